@@ -1,0 +1,78 @@
+"""The ``robocage`` command line.
+
+Each subcommand lives in its own module of this package and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` to a callable taking the
+parsed arguments and returning an exit code. Errors derived from
+:class:`robocage.errors.RobocageError` become one line on stderr and exit code 2; set
+``ROBOCAGE_DEBUG=1`` to see tracebacks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from typing import Sequence
+
+from ..errors import RobocageError
+
+__all__ = ["main", "build_parser"]
+
+#: subcommand modules, in the order they are listed in ``robocage --help``
+_COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"robocage: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = _Parser(prog="robocage", description="Least-robot cooperative manipulation by "
+                     "certified robust caging.")
+    parser.add_argument("--version", action="version", version=f"robocage {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in _COMMANDS:
+        try:
+            mod = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name and exc.name.endswith(f"cli.{name}"):
+                continue  # subcommand not built yet
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``robocage`` console script; returns the exit code."""
+    debug = os.environ.get("ROBOCAGE_DEBUG", "") not in ("", "0")
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 2
+        return int(args.func(args) or 0)
+    except RobocageError as exc:
+        if debug:
+            raise
+        print(f"robocage: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("robocage: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # noqa: BLE001 - last line of defence: no traceback for users
+        if debug:
+            raise
+        print(f"robocage: internal error: {type(exc).__name__}: {exc} "
+              "(set ROBOCAGE_DEBUG=1 for a traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""The one exception hierarchy of robocage.
+
+Every error raised on purpose by robocage derives from :class:`RobocageError`, and the
+input errors also derive from the matching built-in (``ValueError``, ``OSError``), so
+``except ValueError`` keeps working for callers that do not know robocage.
+
+The CLI turns any :class:`RobocageError` into one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RobocageError",
+    "InvalidInputError",
+    "InvalidShapeError",
+    "InvalidParameterError",
+    "ShapeFileError",
+    "CollisionError",
+    "NotCageableError",
+    "SimulationError",
+    "ConfigError",
+    "MissingDependencyError",
+]
+
+
+class RobocageError(Exception):
+    """Base class of every error robocage raises on purpose."""
+
+
+class InvalidInputError(RobocageError, ValueError):
+    """An argument is malformed (NaN, wrong shape, out of range)."""
+
+
+class InvalidShapeError(InvalidInputError):
+    """A shape is invalid: self-intersecting, degenerate, non-finite, unknown syntax."""
+
+
+class InvalidParameterError(InvalidInputError):
+    """A numeric parameter is out of its range (e.g. a negative robot radius)."""
+
+
+class ShapeFileError(RobocageError, OSError):
+    """A shape file cannot be read or parsed."""
+
+
+class CollisionError(InvalidInputError):
+    """The start configuration already overlaps a robot, so caging is undefined."""
+
+
+class NotCageableError(RobocageError):
+    """No formation with the allowed number of robots meets the requirement."""
+
+
+class SimulationError(RobocageError):
+    """The physics simulation could not be set up or run."""
+
+
+class ConfigError(InvalidInputError):
+    """A sweep or experiment configuration is invalid."""
+
+
+class MissingDependencyError(RobocageError, ImportError):
+    """An optional dependency is needed for this feature and is not installed."""
