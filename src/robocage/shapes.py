@@ -227,7 +227,9 @@ class Polygon(Shape):
         if len(v) < 3:
             raise InvalidShapeError(f"a polygon needs at least 3 distinct vertices, got {len(v)}")
         poly = _ShapelyPolygon(v)
-        if abs(poly.area) <= TOL.area * max(1.0, float(np.abs(v).max()) ** 2):
+        scale = max(1.0, float(np.abs(v).max()))
+        flat = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)[-1] <= TOL.length * scale
+        if flat or abs(poly.area) <= TOL.area * scale**2 and poly.is_valid:
             raise InvalidShapeError("polygon has zero area (all vertices collinear?)")
         if not poly.is_valid:
             reason = shapely.is_valid_reason(poly)
