@@ -1,0 +1,982 @@
+"""The robust caging planner (paper Sections IV-V, Fig. 7) with certified robot count.
+
+Pipeline, for each robot count k from the least k with an immobilizing formation up to
+``max_robots`` (the paper's external (a)):
+
+1. Sample the boundary of ``O+`` (:func:`robocage.minkowski.boundary_samples`).
+2. Over formations ``i_1 < ... < i_k`` of samples (boundary order), immobilizing ones
+   (:mod:`robocage.immobilization`): ``tau_max`` = max of ``e_t``
+   (:mod:`robocage.robustness`), ``tau = alpha * tau_max``, ``T_tau`` = immobilizing
+   formations with ``e_t >= tau``, the formation of ``T_tau`` with the smallest scatter.
+3. Fine tuning (external (c)): every robot moves out along its normal by
+   ``beta * tau_max``.
+4. Certification by :mod:`robocage.cspace`: verdict and tolerance eps*. k is accepted when
+   the verdict is ``caged`` and ``eps* >= require``; otherwise the next candidates of
+   ``T_tau`` (at most ``candidates``, skipping symmetric copies) are tried, then k + 1.
+
+**Exact over the samples.** The formation chosen is the one exhaustive enumeration over the
+same samples chooses (:func:`brute_force_search`). Tie rule, applied in this order: smaller
+scatter, then larger ``e_t``, then the lexicographically smaller index tuple
+``(i_1, ..., i_k)`` with ``i_1`` the smallest index. Values are compared as computed
+(floating point, same operations in both searches).
+
+**Fast search (monotone normals: convex O+).** The immobilization test and ``e_t`` both
+decompose into adjacent pairs, so ``tau_max`` is a bottleneck k-cycle problem solved by a
+dynamic programme over the first index with incumbent pruning (numba), and ``T_tau`` is
+enumerated by a depth-first search that only follows edges from which the cycle can still
+be completed (reachability tables from matrix products), so its cost is proportional to
+``|T_tau|``. **Non-convex O+** (normal angle not monotone): the same search runs over all
+boundary-ordered formations with the positive-spanning test at the leaves; ``tau_max`` is
+found by lowering a threshold from the bottleneck bound until an immobilizing formation
+appears (still exact over the samples). Depth there is a sound lower bound (see
+:mod:`robocage.robustness`).
+
+Examples
+--------
+>>> from robocage.shapes import paper_object
+>>> p = plan(paper_object("b"), certify=False)   # doctest: +SKIP
+>>> p.k                                           # doctest: +SKIP
+3
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _kernels as K
+from .config import PAPER
+from .errors import InvalidInputError, InvalidParameterError, NotCageableError
+from .immobilization import ANGLE_TOL, angular_gaps, gap_tables, unwrapped_angles
+from .minkowski import BoundarySamples, boundary_samples
+from .robustness import DifferenceBody, difference_body, pair_tables
+from .shapes import Disk, Polygon, Shape, as_pose, check_nonnegative, check_positive, \
+    shape_from_json, transform_points
+
+__all__ = [
+    "TIE_RULE",
+    "SearchTables",
+    "FormationSearch",
+    "CandidateTrial",
+    "KTrial",
+    "Plan",
+    "build_tables",
+    "fast_search",
+    "brute_force_search",
+    "tau_profile",
+    "plan",
+]
+
+#: The documented tie rule of the formation choice.
+TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest index "
+            "tuple (i_1 < ... < i_k)")
+
+_MAX_FORMATIONS = 200_000_000
+
+
+# --------------------------------------------------------------------------- tables
+
+
+@dataclass(frozen=True, eq=False)
+class SearchTables:
+    """Pair tables over the boundary samples, shared by the fast and brute-force searches.
+
+    Attributes
+    ----------
+    samples : BoundarySamples
+        N samples of the boundary of O+ (object frame).
+    body : DifferenceBody
+        The difference body used for depths.
+    depth : ndarray, shape (N, N)
+        ``depth[a, b]`` = depth of ``c_b - c_a`` in D (m), symmetric.
+    dist : ndarray, shape (N, N)
+        Distances between samples (m), symmetric.
+    angles : ndarray, shape (N,)
+        Normal angles (rad, [0, 2 pi)).
+    monotone : bool
+        True if the normal angle is monotone along the boundary (convex O+): pair
+        decomposition of the immobilization test.
+    W1, Wc : ndarray, shape (N, N)
+        Forward / closing edge weights (``-inf`` = forbidden), see :mod:`robocage._kernels`.
+    """
+
+    samples: BoundarySamples
+    body: DifferenceBody
+    depth: np.ndarray
+    dist: np.ndarray
+    angles: np.ndarray
+    monotone: bool
+    W1: np.ndarray
+    Wc: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.angles)
+
+
+def build_tables(shape: Shape, robot_radius: float, samples: int | None = None,
+                 spacing: float | None = None) -> SearchTables:
+    """Sample O+ and build the pair tables (depth, distance, immobilization gaps).
+
+    Parameters
+    ----------
+    shape : Polygon or Disk
+    robot_radius : float
+        r >= 0 (m).
+    samples : int, optional
+        Number of boundary samples (default: spacing <= ``spacing`` and at least 360).
+    spacing : float, optional
+        Largest arc length between samples (m), default 0.01.
+    """
+    r = check_nonnegative("robot radius", robot_radius)
+    if samples is not None:
+        n = _int_param("samples", samples, 3)
+        bs = boundary_samples(shape, r, count=n)
+    else:
+        bs = boundary_samples(shape, r, spacing=spacing)
+    body = difference_body(shape, r)
+    depth, dist = pair_tables(bs.points, body)
+    uw = unwrapped_angles(bs.normals)
+    n = len(bs)
+    if uw is not None:
+        angles, wraps = uw
+        fwd, clo = gap_tables(angles, wraps)
+        W1 = np.where(fwd, depth, -np.inf)
+        Wc = np.where(clo, depth, -np.inf)
+        monotone = True
+    else:
+        angles = bs.angles
+        upper = np.triu(np.ones((n, n), dtype=bool), 1)
+        W1 = np.where(upper, depth, -np.inf)
+        Wc = np.where(upper.T, depth, -np.inf)
+        monotone = False
+    for a in (depth, dist, angles, W1, Wc):
+        a.setflags(write=False)
+    return SearchTables(bs, body, depth, dist, np.ascontiguousarray(angles), monotone,
+                        np.ascontiguousarray(W1), np.ascontiguousarray(Wc))
+
+
+def _int_param(name: str, value: Any, lo: int) -> int:
+    try:
+        v = int(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be an integer, got {value!r}") from None
+    if v != value or v < lo:
+        raise InvalidParameterError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return v
+
+
+# --------------------------------------------------------------------------- search
+
+
+@dataclass(frozen=True)
+class FormationSearch:
+    """Result of the formation search at one robot count k.
+
+    Attributes
+    ----------
+    k : int
+    tau_max : float or None
+        Max e_t (m) over immobilizing formations; None if there is none.
+    tau : float or None
+        ``alpha * tau_max`` (m).
+    alpha : float
+    count : int
+        ``|T_tau|``.
+    candidates : tuple of (indices, e_t, scatter)
+        The best formations of T_tau under :data:`TIE_RULE`, best first.
+    tau_max_indices : tuple of int or None
+        The lexicographically first formation attaining tau_max.
+    seconds : float
+    method : str
+        ``"fast"`` or ``"brute-force"``.
+    """
+
+    k: int
+    tau_max: float | None
+    tau: float | None
+    alpha: float
+    count: int
+    candidates: tuple
+    tau_max_indices: tuple | None
+    seconds: float
+    method: str
+
+    @property
+    def best(self):
+        return self.candidates[0] if self.candidates else None
+
+    def to_json(self) -> dict:
+        return {"k": self.k, "tau_max": self.tau_max, "tau": self.tau, "alpha": self.alpha,
+                "count": self.count, "seconds": self.seconds, "method": self.method,
+                "tau_max_indices": None if self.tau_max_indices is None
+                else list(self.tau_max_indices),
+                "candidates": [{"indices": list(i), "e_t": e, "scatter": s}
+                               for i, e, s in self.candidates]}
+
+
+def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
+    """Reachability tables ``(k-1, N, N)`` at threshold tau and the number of k-cycles."""
+    E = ((t.W1 >= tau) & np.isfinite(t.W1)).astype(np.float64)
+    R = ((t.Wc >= tau) & np.isfinite(t.Wc)).astype(np.float64)
+    n = t.n
+    reach = np.empty((k - 1, n, n), dtype=np.bool_)
+    reach[0] = R > 0
+    cur = R
+    for h in range(1, k - 1):
+        cur = E @ cur
+        reach[h] = cur > 0
+    # cycles: first edge s -> l, then cur = paths from l with k-2 more samples
+    count = float(np.einsum("sl,ls->", E, cur))
+    return reach, count
+
+
+def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
+               max_formations: int = _MAX_FORMATIONS, only_start: int = -1):
+    reach, count = _reach_tables(t, k, tau)
+    if count > max_formations:
+        raise InvalidParameterError(
+            f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
+            "use fewer --samples or a larger --alpha")
+    span_limit = math.pi - ANGLE_TOL
+    return K.enumerate_cycles(t.W1, t.Wc, t.dist, reach, k, float(tau), int(top_m),
+                              t.angles, not t.monotone, span_limit, int(cap), int(only_start))
+
+
+def _tau_max_nonmonotone(t: SearchTables, k: int,
+                         max_formations: int) -> tuple[float | None, tuple | None]:
+    ub = K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf)
+    if not np.isfinite(ub):
+        return None, None
+    finite = t.depth[np.isfinite(t.depth)]
+    floor = float(finite.min()) - 1.0
+    step = max(abs(ub) * 0.02, 1e-4)
+    thr = ub
+    while True:
+        res = _enumerate(t, k, thr, 1, max_formations=max_formations)
+        count, best_et, best_idx = res[0], res[5], res[6]
+        if count > 0:
+            return float(best_et), tuple(int(i) for i in best_idx)
+        if thr <= floor:
+            return None, None
+        thr = max(thr - step, floor)
+        step *= 2.0
+
+
+def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
+                top_m: int = 64, max_formations: int = _MAX_FORMATIONS) -> FormationSearch:
+    """The exact formation search over the samples (fast).
+
+    Parameters
+    ----------
+    tables : SearchTables
+    k : int
+        Number of robots (>= 3).
+    alpha : float
+        ``tau = alpha * tau_max``, 0 <= alpha <= 1.
+    top_m : int
+        How many best formations of T_tau to return.
+    max_formations : int
+        Refuse (InvalidParameterError) when T_tau would be larger than this.
+
+    Returns
+    -------
+    FormationSearch
+    """
+    k = _int_param("k", k, 3)
+    a = _alpha(alpha)
+    t0 = time.perf_counter()
+    n = tables.n
+    if k > n:
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    if tables.monotone:
+        lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
+        tmax = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
+        tmax = float(tmax) if np.isfinite(tmax) else None
+    else:
+        tmax, _ = _tau_max_nonmonotone(tables, k, max_formations)
+    if tmax is None:
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    tau = a * tmax
+    if tau > tmax:  # rounding for alpha = 1
+        tau = tmax
+    (count, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _) = _enumerate(
+        tables, k, tau, top_m, max_formations=max_formations)
+    if count == 0 or best_et != tmax:  # pragma: no cover - internal consistency
+        raise RuntimeError(f"formation search inconsistent: tau_max {tmax} vs {best_et}")
+    cands = tuple((tuple(int(i) for i in top_idx[q]), float(top_et[q]), float(top_sc[q]))
+                  for q in range(nfill))
+    return FormationSearch(k, tmax, tau, a, int(count), cands,
+                           tuple(int(i) for i in best_idx), time.perf_counter() - t0, "fast")
+
+
+def _alpha(alpha: Any) -> float:
+    a = check_nonnegative("alpha", alpha)
+    if a > 1.0:
+        raise InvalidParameterError(f"alpha must be in [0, 1], got {a!r}")
+    return a
+
+
+def _combinations(n: int, r: int) -> np.ndarray:
+    """All r-subsets of range(n) in lexicographic order, shape (C(n, r), r), int64."""
+    if r == 0:
+        return np.zeros((1, 0), dtype=np.int64)
+    if n < r:
+        return np.zeros((0, r), dtype=np.int64)
+    prev = np.arange(n, dtype=np.int64)[:, None]
+    for size in range(2, r + 1):
+        parts = [np.column_stack([np.full(int((prev[:, 0] > f).sum()), f, dtype=np.int64),
+                                  prev[prev[:, 0] > f]])
+                 for f in range(n - size + 1)]
+        prev = np.concatenate(parts)
+    return prev
+
+
+def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
+                       top_m: int = 64) -> FormationSearch:
+    """Exhaustive enumeration of every k-subset of the samples (reference for the tests).
+
+    The immobilization test sorts the k normal angles of every subset
+    (:func:`robocage.immobilization.angular_gaps`), e_t is the min depth over the cyclic
+    boundary-order pairs and the scatter uses the same formula; it shares only the depth
+    and distance tables with :func:`fast_search`.
+    """
+    k = _int_param("k", k, 3)
+    a = _alpha(alpha)
+    t0 = time.perf_counter()
+    n = tables.n
+    ang = tables.angles
+    dep = tables.depth
+    dist = tables.dist
+    lim = math.pi - ANGLE_TOL
+    rest = _combinations(n, k - 1)  # lexicographic: rows with first element > s are a suffix
+    firsts = rest[:, 0]
+
+    def chunk(s):
+        tail = rest[np.searchsorted(firsts, s, side="right"):]
+        if len(tail) == 0:
+            return None
+        c = np.column_stack([np.full(len(tail), s, dtype=np.int64), tail])
+        aa = np.sort(ang[c], axis=1)
+        gaps = np.concatenate([np.diff(aa, axis=1),
+                               (aa[:, 0] + 2.0 * math.pi - aa[:, -1])[:, None]], axis=1)
+        imm = gaps.max(axis=1) < lim
+        c = c[imm]
+        nxt = np.roll(c, -1, axis=1)
+        et = dep[c, nxt].min(axis=1)
+        d = dist[c, nxt]
+        tot = np.zeros(len(c))
+        for q in range(k):
+            tot = tot + d[:, q]
+        mean = tot / k
+        v = np.zeros(len(c))
+        for q in range(k):
+            y = d[:, q] - mean
+            v = v + y * y
+        sc = mean * (v / k)
+        return c, et, sc
+
+    tmax = -np.inf
+    tmax_idx = None
+    for s in range(n):
+        res = chunk(s)
+        if res is None or len(res[0]) == 0:
+            continue
+        c, et, _ = res
+        j = int(np.argmax(et))
+        if et[j] > tmax:
+            tmax = float(et[j])
+            tmax_idx = tuple(int(i) for i in c[j])
+    if not np.isfinite(tmax):
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0,
+                               "brute-force")
+    tau = a * tmax
+    if tau > tmax:
+        tau = tmax
+    keep_c, keep_e, keep_s = [], [], []
+    count = 0
+    for s in range(n):
+        res = chunk(s)
+        if res is None:
+            continue
+        c, et, sc = res
+        sel = et >= tau
+        count += int(sel.sum())
+        c, et, sc = c[sel], et[sel], sc[sel]
+        if len(c) == 0:
+            continue
+        order = np.lexsort(tuple(c[:, q] for q in range(k - 1, -1, -1)) + (-et, sc))[:top_m]
+        keep_c.append(c[order])
+        keep_e.append(et[order])
+        keep_s.append(sc[order])
+    c = np.concatenate(keep_c)
+    et = np.concatenate(keep_e)
+    sc = np.concatenate(keep_s)
+    order = np.lexsort(tuple(c[:, q] for q in range(k - 1, -1, -1)) + (-et, sc))[:top_m]
+    cands = tuple((tuple(int(i) for i in c[q]), float(et[q]), float(sc[q])) for q in order)
+    return FormationSearch(k, tmax, tau, a, count, cands, tmax_idx,
+                           time.perf_counter() - t0, "brute-force")
+
+
+# --------------------------------------------------------------------------- symmetry
+
+
+def _symmetries(shape: Shape) -> list[np.ndarray]:
+    """Orthogonal 2x2 maps (about the centroid) that map a polygon onto itself."""
+    if not isinstance(shape, Polygon):
+        return [np.eye(2)]
+    v = shape.vertices
+    scale = max(1.0, float(np.abs(v).max()))
+    tol = 1e-9 * scale
+    out = []
+    r0 = math.hypot(*v[0])
+    th0 = math.atan2(v[0, 1], v[0, 0])
+    for j in range(len(v)):
+        if abs(math.hypot(*v[j]) - r0) > tol:
+            continue
+        thj = math.atan2(v[j, 1], v[j, 0])
+        phi = thj - th0
+        c, s = math.cos(phi), math.sin(phi)
+        rot = np.array([[c, -s], [s, c]])
+        psi = th0 + thj  # reflection across the line at angle psi / 2
+        c2, s2 = math.cos(psi), math.sin(psi)
+        ref = np.array([[c2, s2], [s2, -c2]])
+        for g in (rot, ref):
+            img = v @ g.T
+            dmin = np.hypot(*(img[:, None, :] - v[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+            if np.all(dmin <= tol) and not any(np.allclose(g, h) for h in out):
+                out.append(g)
+    return out or [np.eye(2)]
+
+
+def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
+               tol: float) -> bool:
+    """True if some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
+    if len(a) != len(b):
+        return False
+    if isinstance(shape, Disk):
+        ra = np.sort(np.diff(np.sort(np.arctan2(a[:, 1], a[:, 0]))))
+        rb = np.sort(np.diff(np.sort(np.arctan2(b[:, 1], b[:, 0]))))
+        ga = angular_gaps(np.arctan2(a[:, 1], a[:, 0]))
+        gb = angular_gaps(np.arctan2(b[:, 1], b[:, 0]))
+        del ra, rb
+        rad = float(np.hypot(*a[0]))
+        atol = tol / max(rad, 1e-12)
+        k = len(ga)
+        for seq in (gb, gb[::-1]):
+            for sft in range(k):
+                if np.all(np.abs(np.roll(seq, sft) - ga) <= atol):
+                    return True
+        return False
+    for g in syms:
+        img = a @ g.T
+        dmin = np.hypot(*(img[:, None, :] - b[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+        if np.all(dmin <= tol):
+            return True
+    return False
+
+
+# --------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True)
+class CandidateTrial:
+    """One certified candidate formation (a member of T_tau, after fine tuning).
+
+    Attributes
+    ----------
+    indices : tuple of int
+        Sample indices (boundary order).
+    e_t, scatter : float
+        e_t (m) and scatter (m^2) before fine tuning.
+    verdict : str
+        ``caged`` / ``escapes`` / ``uncertain`` of the fine-tuned formation.
+    tolerance : float or None
+        eps* (m) when the verdict is caged.
+    accepted : bool
+        verdict caged and eps* >= require.
+    seconds : float
+        Certification time.
+    note : str
+        What certified it (or why it was not certified).
+    """
+
+    indices: tuple
+    e_t: float
+    scatter: float
+    verdict: str
+    tolerance: float | None
+    accepted: bool
+    seconds: float
+    note: str = ""
+
+    def to_json(self) -> dict:
+        return {"indices": list(self.indices), "e_t": self.e_t, "scatter": self.scatter,
+                "verdict": self.verdict, "tolerance": self.tolerance,
+                "accepted": self.accepted, "seconds": self.seconds, "note": self.note}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "CandidateTrial":
+        return cls(tuple(int(i) for i in d["indices"]), float(d["e_t"]), float(d["scatter"]),
+                   str(d["verdict"]), None if d["tolerance"] is None else float(d["tolerance"]),
+                   bool(d["accepted"]), float(d["seconds"]), str(d.get("note", "")))
+
+
+@dataclass(frozen=True)
+class KTrial:
+    """The per-k log of the robot count (paper's external (a)).
+
+    Attributes
+    ----------
+    k : int
+    immobilizing : bool
+        Whether an immobilizing formation of k samples exists.
+    tau_max, tau : float or None
+        (m).
+    t_tau_size : int
+        ``|T_tau|``.
+    candidates : tuple of CandidateTrial
+        Candidates certified, in order.
+    accepted : bool
+        The certified decision.
+    paper_rule : bool
+        The paper's switch alone: an immobilizing formation exists and
+        ``tau_max >= require``.
+    reason : str
+        Why k was accepted or rejected (one line).
+    search_seconds, certify_seconds : float
+    """
+
+    k: int
+    immobilizing: bool
+    tau_max: float | None
+    tau: float | None
+    t_tau_size: int
+    candidates: tuple
+    accepted: bool
+    paper_rule: bool
+    reason: str
+    search_seconds: float
+    certify_seconds: float
+
+    @property
+    def best_tolerance(self) -> float | None:
+        vals = [c.tolerance for c in self.candidates if c.tolerance is not None]
+        return max(vals) if vals else None
+
+    def to_json(self) -> dict:
+        return {"k": self.k, "immobilizing": self.immobilizing, "tau_max": self.tau_max,
+                "tau": self.tau, "t_tau_size": self.t_tau_size,
+                "candidates": [c.to_json() for c in self.candidates],
+                "accepted": self.accepted,
+                "paper_rule": self.paper_rule,
+                "paper_rule_text": "paper rule: tau_max >= require",
+                "reason": self.reason, "search_seconds": self.search_seconds,
+                "certify_seconds": self.certify_seconds,
+                "verdict": self.candidates[0].verdict if self.candidates else None,
+                "tolerance": self.best_tolerance}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "KTrial":
+        return cls(int(d["k"]), bool(d["immobilizing"]), _opt(d["tau_max"]), _opt(d["tau"]),
+                   int(d["t_tau_size"]),
+                   tuple(CandidateTrial.from_json(c) for c in d["candidates"]),
+                   bool(d["accepted"]), bool(d["paper_rule"]), str(d["reason"]),
+                   float(d["search_seconds"]), float(d["certify_seconds"]))
+
+
+def _opt(v):
+    return None if v is None else float(v)
+
+
+def _ro(a: Any, shape: tuple | None = None) -> np.ndarray:
+    arr = np.array(a, dtype=float)
+    if shape is not None:
+        arr = arr.reshape(shape)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A robust caging plan: k robots around the object, certified.
+
+    All positions are in the **object frame** (reference = area centroid); the plan is
+    certified with the object at pose (0, 0, 0).
+
+    Attributes
+    ----------
+    shape : Polygon or Disk
+    robot_radius : float
+        (m).
+    k : int
+        Number of robots.
+    indices : tuple of int
+        Sample indices of the contacts (boundary order).
+    contacts : ndarray, shape (k, 2)
+        Contact positions on the boundary of O+ (m), before fine tuning.
+    positions : ndarray, shape (k, 2)
+        Robot centres after fine tuning (m): ``contacts + beta * tau_max * normals``.
+    normals : ndarray, shape (k, 2)
+        Outward unit normals of O+ at the contacts.
+    e_t, tau_max, tau : float
+        (m), before fine tuning.
+    scatter : float
+        (m^2), before fine tuning.
+    verdict : str
+        Certified verdict of ``positions``: caged / escapes / uncertain.
+    tolerance : float or None
+        eps* (m) of ``positions`` (None unless caged).
+    accepted : bool
+        verdict caged and tolerance >= require (False only with a fixed robot count).
+    t_tau_size : int
+        ``|T_tau|``.
+    tried : tuple of KTrial
+        Per-k log.
+    params : dict
+        Every parameter, the sampling and the approximations used.
+    seconds : float
+        Wall time (s) of :func:`plan`.
+    """
+
+    shape: Shape
+    robot_radius: float
+    k: int
+    indices: tuple
+    contacts: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray
+    e_t: float
+    tau_max: float
+    tau: float
+    scatter: float
+    verdict: str
+    tolerance: float | None
+    accepted: bool
+    t_tau_size: int
+    tried: tuple
+    params: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def world_positions(self, pose: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
+        """Robot centres ``(k, 2)`` in the world for the object at ``pose`` (x, y, theta)."""
+        return transform_points(self.positions, as_pose(pose))
+
+    def to_json(self) -> dict:
+        """Plain-JSON form (lists, floats, strings); inverse of :meth:`from_json`."""
+        return {
+            "robots": self.k,
+            "contacts": self.contacts.tolist(),
+            "positions": self.positions.tolist(),
+            "normals": self.normals.tolist(),
+            "indices": list(self.indices),
+            "e_t": self.e_t,
+            "tau_max": self.tau_max,
+            "tau": self.tau,
+            "scatter": self.scatter,
+            "verdict": self.verdict,
+            "tolerance": self.tolerance,
+            "accepted": self.accepted,
+            "t_tau_size": self.t_tau_size,
+            "tried": [t.to_json() for t in self.tried],
+            "seconds": self.seconds,
+            "shape": self.shape.to_json(),
+            "robot_radius": self.robot_radius,
+            "params": dict(self.params),
+        }
+
+    @classmethod
+    def from_json(cls, data: dict) -> "Plan":
+        """Rebuild a plan from :meth:`to_json` output (e.g. in a worker process)."""
+        if not isinstance(data, dict):
+            raise InvalidInputError("plan JSON must be an object")
+        try:
+            k = int(data["robots"])
+            return cls(
+                shape=shape_from_json(data["shape"]),
+                robot_radius=float(data["robot_radius"]),
+                k=k,
+                indices=tuple(int(i) for i in data["indices"]),
+                contacts=_ro(data["contacts"], (k, 2)),
+                positions=_ro(data["positions"], (k, 2)),
+                normals=_ro(data["normals"], (k, 2)),
+                e_t=float(data["e_t"]), tau_max=float(data["tau_max"]),
+                tau=float(data["tau"]), scatter=float(data["scatter"]),
+                verdict=str(data["verdict"]),
+                tolerance=_opt(data["tolerance"]),
+                accepted=bool(data["accepted"]),
+                t_tau_size=int(data["t_tau_size"]),
+                tried=tuple(KTrial.from_json(t) for t in data["tried"]),
+                params=dict(data.get("params", {})),
+                seconds=float(data.get("seconds", 0.0)),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InvalidInputError(f"invalid plan JSON: {exc}") from None
+
+    def tau_profile(self, **kwargs) -> dict:
+        """|T_tau| and the best scatter as functions of tau (see :func:`tau_profile`)."""
+        return tau_profile(self.shape, self.robot_radius, self.k, **kwargs)
+
+    def plot(self, path: Any = None, *, profile: bool = True, **kwargs):
+        """Figure: shape, O+, robots, adjacent C-obstacle intersections (paper Fig. 5) and
+        |T_tau| / best scatter versus tau (Fig. 6). Saved to ``path`` if given."""
+        from .viz.plan import plot_plan
+
+        return plot_plan(self, path=path, profile=profile, **kwargs)
+
+
+# --------------------------------------------------------------------------- profile
+
+
+def tau_profile(shape: Shape, robot_radius: float, k: int, *, samples: int | None = None,
+                max_formations: int = 3_000_000, points: int = 60) -> dict:
+    """Size of T_tau and the smallest scatter in T_tau as functions of tau (paper Fig. 6).
+
+    Every immobilizing formation is enumerated once (e_t, scatter), so the curves are exact
+    over the samples used. To bound the work the boundary is re-sampled with the largest
+    number of samples (at most the plan's default) for which the immobilizing formations
+    number at most ``max_formations``; the number used is reported.
+
+    Returns
+    -------
+    dict
+        ``tau`` (points,), ``size`` (points,), ``best_scatter`` (points,) (NaN where T_tau is
+        empty), ``tau_max``, ``samples``, ``formations``.
+    """
+    k = _int_param("k", k, 3)
+    n = samples if samples is not None else len(boundary_samples(shape, robot_radius))
+    n = int(n)
+    while True:
+        t = build_tables(shape, robot_radius, samples=n)
+        _, count = _reach_tables(t, k, -np.inf)
+        if count <= max_formations or n <= 3 * k:
+            break
+        n = max(3 * k, int(n * (max_formations / count) ** (1.0 / k) * 0.95))
+    cap = int(count) + 1
+    res = _enumerate(t, k, -np.inf, 1, cap=cap, max_formations=max(max_formations, cap))
+    cnt = int(res[0])
+    et = res[7][:cnt]
+    sc = res[8][:cnt]
+    if cnt == 0:
+        return {"tau": [], "size": [], "best_scatter": [], "tau_max": None,
+                "samples": n, "formations": 0}
+    order = np.argsort(-et, kind="stable")
+    et_s = et[order]
+    best = np.minimum.accumulate(sc[order])
+    tmax = float(et_s[0])
+    taus = np.linspace(0.0, tmax, points)
+    # |T_tau| = number with e_t >= tau
+    pos = np.searchsorted(-et_s, -taus, side="right")
+    size = pos.astype(int)
+    bsc = np.where(pos > 0, best[np.maximum(pos - 1, 0)], np.nan)
+    return {"tau": taus.tolist(), "size": size.tolist(),
+            "best_scatter": [None if not np.isfinite(x) else float(x) for x in bsc],
+            "tau_max": tmax, "samples": n, "formations": cnt}
+
+
+# --------------------------------------------------------------------------- planning
+
+
+def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
+             resolution: float) -> tuple[str, float | None, str, float]:
+    """(verdict, eps* or None, note, seconds) of robots at ``positions`` (object at 0)."""
+    t0 = time.perf_counter()
+    try:
+        from . import cspace
+    except ModuleNotFoundError as exc:
+        if exc.name == "robocage.cspace":
+            return ("uncertain", None, "not certified: robocage.cspace is not available",
+                    time.perf_counter() - t0)
+        raise
+    res = cspace.check_cage(shape, positions, r, (0.0, 0.0, 0.0), band=band)
+    verdict = str(res.verdict)
+    note = f"check_cage: {getattr(res, 'approximation', '')}".strip()
+    eps = None
+    if verdict == "caged":
+        tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0),
+                                    resolution=resolution, band=band)
+        eps = float(tol.eps)
+    return verdict, eps, note, time.perf_counter() - t0
+
+
+def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
+         require: float = PAPER.require, alpha: float = PAPER.alpha,
+         beta: float | None = None, samples: int | None = None, robots: int | None = None,
+         max_robots: int = PAPER.max_robots, candidates: int = 4, band: float = 0.01,
+         resolution: float = 1e-3, certify: bool = True) -> Plan:
+    """Plan a certified robust cage with the least number of robots.
+
+    Parameters
+    ----------
+    shape : Polygon, Disk or str
+        The planar caging shape (a string is parsed by :func:`robocage.shapes.parse_shape`).
+    robot_radius : float
+        r (m), default 0.15.
+    require : float
+        Required tolerance eps* (m), default 0.01 (the paper's 1 cm control error).
+    alpha : float
+        ``tau = alpha * tau_max``, default 0.7.
+    beta : float, optional
+        Fine tuning ``beta * tau_max`` (default 0.1, or 0.01 when ``shape.solid == "ball"``).
+    samples : int, optional
+        Boundary samples (default: spacing <= 1 cm and at least 360).
+    robots : int, optional
+        Fix k (the plan is returned even if it does not meet ``require``; see ``accepted``).
+    max_robots : int
+        Largest k tried (default 8).
+    candidates : int
+        Candidates of T_tau certified per k before trying k + 1 (symmetric copies of a
+        candidate already tried are skipped).
+    band, resolution : float
+        Passed to :func:`robocage.cspace.check_cage` / ``cage_tolerance`` (m).
+    certify : bool
+        If False (or if :mod:`robocage.cspace` is unavailable), no certification: verdict
+        ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    NotCageableError
+        No k up to ``max_robots`` qualifies (the message names the best found).
+    """
+    t_start = time.perf_counter()
+    from .shapes import parse_shape
+
+    shp = parse_shape(shape)
+    r = check_nonnegative("robot radius", robot_radius)
+    req = check_nonnegative("require", require)
+    a = _alpha(alpha)
+    if beta is None:
+        b = PAPER.beta_ball if getattr(shp, "solid", "") == "ball" else PAPER.beta
+    else:
+        b = check_nonnegative("beta", beta)
+    kmax = _int_param("max_robots", max_robots, 3)
+    if robots is not None:
+        kfix = _int_param("robots", robots, 3)
+        ks = [kfix]
+    else:
+        ks = list(range(3, kmax + 1))
+    ncand = _int_param("candidates", candidates, 1)
+    band = check_positive("band", band)
+    resolution = check_positive("resolution", resolution)
+
+    tables = build_tables(shp, r, samples=samples)
+    bs = tables.samples
+    spacing = bs.length / len(bs)
+    syms = _symmetries(shp)
+    use_cert = bool(certify)
+    tried: list[KTrial] = []
+    chosen = None  # (trial, cand tuple, FormationSearch, cert)
+    fallback = None
+    for k in ks:
+        fs = fast_search(tables, k, a, top_m=max(64, 16 * ncand))
+        if fs.tau_max is None:
+            tried.append(KTrial(k, False, None, None, 0, (), False, False,
+                                f"no immobilizing formation of {k} samples", fs.seconds, 0.0))
+            continue
+        paper_ok = fs.tau_max >= req
+        trials: list[CandidateTrial] = []
+        done: list[np.ndarray] = []
+        cert_secs = 0.0
+        accepted = None
+        for idx, et, sc in fs.candidates:
+            if len(trials) >= ncand:
+                break
+            ii = np.array(idx)
+            c = bs.points[ii]
+            if any(_congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
+                continue
+            done.append(c)
+            pos = c + b * fs.tau_max * bs.normals[ii]
+            if use_cert:
+                verdict, eps, note, secs = _certify(shp, pos, r, band, resolution)
+                if note.startswith("not certified"):
+                    use_cert = False
+            else:
+                verdict, eps, note, secs = ("uncertain", None, "not certified (certify=False)",
+                                            0.0)
+            cert_secs += secs
+            if use_cert:
+                ok = verdict == "caged" and eps is not None and eps >= req
+            else:
+                ok = paper_ok
+            trials.append(CandidateTrial(idx, et, sc, verdict, eps, ok, secs, note))
+            if ok:
+                accepted = (idx, et, sc, pos)
+                break
+        if accepted is not None:
+            if use_cert:
+                t = trials[-1]
+                reason = (f"accepted: candidate {len(trials)} certified caged with "
+                          f"eps* {t.tolerance:.4f} m >= require {req:g} m")
+            else:
+                reason = (f"accepted by the paper rule (not certified): tau_max "
+                          f"{fs.tau_max:.4f} m >= require {req:g} m")
+        else:
+            parts = []
+            for t in trials:
+                parts.append(f"{t.verdict}" + (f" eps* {t.tolerance:.4f} m" if t.tolerance
+                                                is not None else ""))
+            if use_cert:
+                reason = (f"rejected: {len(trials)} candidate(s) not certified with eps* >= "
+                          f"{req:g} m ({'; '.join(parts)})")
+            else:
+                reason = f"rejected by the paper rule: tau_max {fs.tau_max:.4f} m < {req:g} m"
+        kt = KTrial(k, True, fs.tau_max, fs.tau, fs.count, tuple(trials), accepted is not None,
+                    bool(paper_ok), reason, fs.seconds, cert_secs)
+        tried.append(kt)
+        if fallback is None and trials:
+            first = fs.candidates[0]
+            ii = np.array(first[0])
+            fallback = (kt, first, fs, bs.points[ii] + b * fs.tau_max * bs.normals[ii],
+                        trials[0])
+        if accepted is not None:
+            chosen = (kt, accepted, fs, trials[-1])
+            break
+    params = {
+        "robot_radius": r, "require": req, "alpha": a, "beta": b, "samples": len(bs),
+        "spacing": spacing, "robots": robots, "max_robots": kmax, "candidates": ncand,
+        "band": band, "resolution": resolution, "certified": use_cert,
+        "angle_tol": ANGLE_TOL, "monotone_normals": tables.monotone,
+        "search": "pair-decomposed DP + DFS" if tables.monotone
+        else "DFS with positive-span test at the leaves (non-convex)",
+        "depth": tables.body.approximation, "depth_error": tables.body.error,
+        "samples_exact": bs.exact, "tie_rule": TIE_RULE,
+        "planar_mode": getattr(shp, "planar_mode", ""),
+        "fine_tuning": f"positions = contacts + beta * tau_max * normals (beta {b:g})",
+    }
+    if chosen is None:
+        if robots is not None and fallback is not None:
+            kt, (idx, et, sc), fs, pos, ct = fallback
+            return _make_plan(shp, r, kt.k, idx, bs, pos, et, fs, sc, ct, False, tried,
+                              params, t_start)
+        best = max((t for t in tried if t.immobilizing),
+                   key=lambda t: ((t.best_tolerance or -1.0), t.tau_max or -1.0), default=None)
+        if best is None:
+            raise NotCageableError(f"no immobilizing formation with k in {ks[0]}..{ks[-1]} "
+                                   f"robots on {len(bs)} samples of {shp.name or 'the shape'}")
+        tol = best.best_tolerance
+        raise NotCageableError(
+            f"no formation of {ks[0]}..{ks[-1]} robots is certified caged with eps* >= "
+            f"{req:g} m; best found: k={best.k}, tau_max {best.tau_max:.4f} m, verdict "
+            f"{best.candidates[0].verdict if best.candidates else 'n/a'}, eps* "
+            f"{'n/a' if tol is None else f'{tol:.4f} m'}")
+    kt, (idx, et, sc, pos), fs, ct = chosen
+    return _make_plan(shp, r, kt.k, idx, bs, pos, et, fs, sc, ct, True, tried, params, t_start)
+
+
+def _make_plan(shp, r, k, idx, bs, pos, et, fs, sc, ct, accepted, tried, params, t_start):
+    ii = np.array(idx)
+    return Plan(shape=shp, robot_radius=r, k=k, indices=tuple(int(i) for i in idx),
+                contacts=_ro(bs.points[ii]), positions=_ro(pos), normals=_ro(bs.normals[ii]),
+                e_t=float(et), tau_max=float(fs.tau_max), tau=float(fs.tau),
+                scatter=float(sc), verdict=ct.verdict, tolerance=ct.tolerance,
+                accepted=bool(accepted), t_tau_size=int(fs.count), tried=tuple(tried),
+                params=params, seconds=time.perf_counter() - t_start)
