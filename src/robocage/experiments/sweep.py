@@ -557,9 +557,10 @@ class _Planner:
         robots = None if request == "least" else int(request)
         try:
             plan = _plain(self.fn(obj, robots, **_planner_kwargs(self.cfg)))
-            k = plan.get("k") if isinstance(plan, dict) else None
+            k = plan.get("k", plan.get("robots")) if isinstance(plan, dict) else None
             if isinstance(k, bool) or not isinstance(k, int):
-                raise ConfigError(f"planner {self.cfg.planner!r} returned no integer 'k'")
+                raise ConfigError(f"planner {self.cfg.planner!r} returned no integer 'k' "
+                                  "or 'robots'")
             row = {"type": "plan", "key": key, "status": "ok", "object": obj,
                    "request": request, "k": k, "plan": plan, "error": None}
         except Exception as exc:  # noqa: BLE001 - a failed plan becomes an error row

@@ -1,0 +1,276 @@
+"""Figures of the experiment report (success rates, inter-robot distances, eps*, heatmaps).
+
+Every function returns a matplotlib ``Figure`` (or draws on ``ax`` when given) and takes
+plain data (lists, dicts, the dataclasses of :mod:`robocage.experiments`), so the report
+module decides what to plot and this module only how. Lengths in metres, times in seconds
+(periods are labelled in ms).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import pyplot
+
+__all__ = [
+    "figure_png",
+    "png_base64",
+    "plot_success",
+    "plot_distances",
+    "plot_plan",
+    "plot_eps",
+    "plot_heatmap",
+    "plot_summary",
+    "OUTCOME_COLORS",
+]
+
+OUTCOME_COLORS = {"delivered": "#2a9d4b", "escaped": "#d62728", "jammed": "#9467bd",
+                  "timeout": "#ff7f0e", "unstable": "#8c564b", "error": "#7f7f7f"}
+
+
+def figure_png(fig, dpi: int = 100) -> bytes:
+    """Render ``fig`` to PNG bytes and close it."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    pyplot().close(fig)
+    return buf.getvalue()
+
+
+def png_base64(png: bytes) -> str:
+    return base64.b64encode(png).decode("ascii")
+
+
+def _ms(period: float) -> str:
+    return f"{period * 1000:.0f} ms"
+
+
+def plot_success(data, ax=None, noise: float | None = None):
+    """Success rate per (object, robots) row and control period column.
+
+    Parameters
+    ----------
+    data : ResultSet or sequence of Cell
+        Results (cells are computed with :func:`robocage.experiments.report.success_cells`)
+        or the cells themselves.
+    noise : float, optional
+        Only cells with this control noise (m); default: the most common noise.
+    """
+    cells = data
+    if hasattr(data, "episodes"):
+        from ..experiments.report import success_cells
+
+        cells = list(success_cells(data.episodes).values())
+    cells = [c for c in cells if c.n > 0]
+    if noise is None and cells:
+        noises = [c.noise for c in cells]
+        noise = max(set(noises), key=noises.count)
+    cells = [c for c in cells if noise is None or abs(c.noise - noise) < 1e-9]
+    rows = sorted({(c.object, c.robots) for c in cells})
+    cols = sorted({c.period for c in cells})
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(1.3 * max(len(cols), 1) + 2.5, 0.45 * max(len(rows), 1) + 1.2),
+                               layout="constrained")
+    else:
+        fig = ax.figure
+    grid = np.full((len(rows), len(cols)), np.nan)
+    for c in cells:
+        grid[rows.index((c.object, c.robots)), cols.index(c.period)] = c.rate
+    im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+    for c in cells:
+        i, j = rows.index((c.object, c.robots)), cols.index(c.period)
+        ax.text(j, i, f"{c.successes}/{c.n}", ha="center", va="center", fontsize=9)
+    ax.set_xticks(range(len(cols)), [_ms(p) for p in cols])
+    ax.set_yticks(range(len(rows)), [f"{o}  k={k}" for o, k in rows])
+    ax.set_xlabel("control period")
+    ax.set_title(f"success rate (noise {noise if noise is not None else '-'} m)")
+    fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02)
+    return fig
+
+
+def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
+                   tolerance: float | None = None):
+    """Inter-robot distances and formation deviation over time (like the paper's Figs. 10-14).
+
+    Parameters
+    ----------
+    panels : sequence of dict
+        One per column (control period), with keys ``label`` (str), ``t`` (T,) in s,
+        ``distances`` (T, k) adjacent inter-robot distances in m, ``planned`` (k,) planned
+        distances in m, optional ``deviation`` (T,) formation deviation in m and
+        ``outcome`` (str).
+    title : str
+    tolerance : float, optional
+        Certified tolerance eps* (m), drawn on the deviation plots.
+    """
+    plt = pyplot()
+    n = max(len(panels), 1)
+    has_dev = any(p.get("deviation") is not None for p in panels)
+    nrows = 2 if has_dev else 1
+    fig, axes = plt.subplots(nrows, n, figsize=(4.2 * n, 2.8 * nrows), squeeze=False,
+                             layout="constrained")
+    for j, p in enumerate(panels):
+        ax = axes[0, j]
+        t = np.asarray(p["t"], dtype=float)
+        d = np.asarray(p["distances"], dtype=float)
+        if d.ndim == 1:
+            d = d[:, None]
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for i in range(d.shape[1]):
+            ax.plot(t, d[:, i], lw=1.0, color=colors[i % len(colors)], label=f"d{i}{(i + 1) % d.shape[1]}")
+        for i, v in enumerate(np.asarray(p.get("planned", []), dtype=float).ravel()):
+            ax.axhline(v, ls="--", lw=0.8, color=colors[i % len(colors)])
+        outcome = p.get("outcome")
+        ax.set_title(f"{p.get('label', '')}" + (f" ({outcome})" if outcome else ""),
+                     color=OUTCOME_COLORS.get(outcome or "", "black"), fontsize=10)
+        ax.set_xlabel("t (s)")
+        if j == 0:
+            ax.set_ylabel("inter-robot distance (m)")
+        if has_dev:
+            ax2 = axes[1, j]
+            dev = p.get("deviation")
+            if dev is not None:
+                ax2.plot(t[: len(dev)], np.asarray(dev, dtype=float), lw=1.0, color="#444")
+            if tolerance is not None:
+                ax2.axhline(tolerance, color="#d62728", ls="--", lw=1.0, label="eps*")
+                ax2.legend(loc="upper right", fontsize=8)
+            ax2.set_xlabel("t (s)")
+            if j == 0:
+                ax2.set_ylabel("formation deviation (m)")
+    if panels:
+        axes[0, 0].legend(loc="best", fontsize=7, ncol=2)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_plan(shape, positions: Any, robot_radius: float, title: str = "",
+              tolerance: float | None = None, ax=None):
+    """The object (object frame) and the planned robot discs, numbered in boundary order.
+
+    Parameters
+    ----------
+    shape : Shape
+        Planar caging shape.
+    positions : array_like, shape (k, 2)
+        Planned robot centres (m), object frame.
+    robot_radius : float
+        Robot radius (m).
+    tolerance : float, optional
+        Certified tolerance eps* (m): drawn as a dashed circle of radius ``eps*`` around
+        each centre.
+    """
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(4, 4), layout="constrained")
+    else:
+        fig = ax.figure
+    geom = shape.to_shapely((0.0, 0.0, 0.0))
+    xs, ys = geom.exterior.xy
+    ax.fill(xs, ys, color="#c9d6ea", ec="#1f4e79", lw=1.2)
+    pos = np.asarray(positions, dtype=float).reshape(-1, 2)
+    for i, (x, y) in enumerate(pos):
+        ax.add_patch(plt.Circle((x, y), robot_radius, color="#f4a261", ec="#9c4a00", lw=1.0,
+                                alpha=0.85))
+        if tolerance:
+            ax.add_patch(plt.Circle((x, y), tolerance, fill=False, ls="--", ec="#d62728", lw=0.8))
+        ax.text(x, y, str(i), ha="center", va="center", fontsize=8)
+    if len(pos) > 1:
+        loop = np.vstack([pos, pos[:1]])
+        ax.plot(loop[:, 0], loop[:, 1], ":", color="#555", lw=0.8)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return fig
+
+
+def plot_eps(groups: Sequence[Mapping[str, Any]], ax=None):
+    """Measured max formation error of each episode against the certified eps* of its plan.
+
+    Parameters
+    ----------
+    groups : sequence of dict
+        One per (object, robots): ``label`` (str), ``tolerance`` (eps*, m) and ``points``,
+        a list of ``(max_formation_error (m), outcome)`` pairs.
+    """
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(groups) + 1.5), 3.8),
+                               layout="constrained")
+    else:
+        fig = ax.figure
+    rng = np.random.default_rng(0)  # jitter only, fixed seed
+    seen = set()
+    for i, g in enumerate(groups):
+        for err, outcome in g["points"]:
+            if err is None:
+                continue
+            lab = outcome if outcome not in seen else None
+            seen.add(outcome)
+            ax.scatter(i + rng.uniform(-0.18, 0.18), err, s=14,
+                       color=OUTCOME_COLORS.get(outcome, "#333"), label=lab, zorder=3)
+        tol = g.get("tolerance")
+        if tol is not None:
+            ax.hlines(tol, i - 0.35, i + 0.35, color="black", lw=2.0,
+                      label="eps* (certified)" if i == 0 else None, zorder=4)
+    ax.set_xticks(range(len(groups)), [g["label"] for g in groups], rotation=30, ha="right")
+    ax.set_ylabel("max formation error (m)")
+    ax.set_title("certified eps* vs measured max formation error")
+    errs = [e for g in groups for e, _ in g["points"] if e is not None and e > 0]
+    if errs and max(errs) / min(errs) > 30:
+        ax.set_yscale("log")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def plot_heatmap(panels: Sequence[Mapping[str, Any]], title: str = ""):
+    """Success rate over control period (x) and noise (y), one panel per robot count.
+
+    Parameters
+    ----------
+    panels : sequence of dict
+        ``label`` (str), ``periods`` (P,) in s, ``noises`` (M,) in m, ``rates`` (M, P) in
+        [0, 1] or NaN for missing cells, ``counts`` (M, P) as ``"s/n"`` strings.
+    """
+    plt = pyplot()
+    n = max(len(panels), 1)
+    fig, axes = plt.subplots(1, n, figsize=(4.3 * n, 3.6), squeeze=False,
+                                 layout="constrained")
+    im = None
+    for ax, p in zip(axes[0], panels):
+        rates = np.asarray(p["rates"], dtype=float)
+        im = ax.imshow(rates, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+        for i in range(rates.shape[0]):
+            for j in range(rates.shape[1]):
+                ax.text(j, i, p["counts"][i][j], ha="center", va="center", fontsize=8)
+        ax.set_xticks(range(len(p["periods"])), [_ms(v) for v in p["periods"]], rotation=30)
+        ax.set_yticks(range(len(p["noises"])), [f"{v * 100:g} cm" for v in p["noises"]])
+        ax.set_xlabel("control period")
+        ax.set_ylabel("control noise")
+        ax.set_title(p["label"], fontsize=10)
+    if im is not None:
+        fig.colorbar(im, ax=list(axes[0]), fraction=0.04, pad=0.02, label="success rate")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_summary(summary, ax=None):
+    """Bar chart of a :class:`~robocage.experiments.sweep.SweepSummary`."""
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(4, 2.5), layout="constrained")
+    else:
+        fig = ax.figure
+    names = ["ok", "errors", "skipped"]
+    vals = [summary.ok, summary.errors, summary.skipped]
+    ax.bar(names, vals, color=["#2a9d4b", "#d62728", "#7f7f7f"])
+    ax.set_ylabel("episodes")
+    ax.set_title(f"sweep: {summary.episodes_per_second:.2f} episodes/s")
+    return fig
