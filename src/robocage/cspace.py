@@ -910,7 +910,10 @@ class _Engine:
         direction = d / nd if nd > 0 else np.array([1.0, 0.0])
         far_pt = self.cbar + self.target * direction
         translate(prev_geom, far_pt)
-        return np.array(poses)
+        arr = np.array(poses)
+        keep = np.ones(len(arr), dtype=bool)
+        keep[1:] = np.any(np.abs(np.diff(arr, axis=0)) > 1e-12 * self.scale, axis=1)
+        return arr[keep]
 
 
 # --------------------------------------------------------------------------- API
