@@ -170,7 +170,7 @@ def test_dying_worker_becomes_error_row_and_sweep_goes_on(tmp_path):
     bad = [r for r in rows if r["status"] == "error"]
     assert {r["spec"]["seed"] for r in bad} == {2} and len(bad) == 2
     assert all("worker process died" in r["error"] for r in bad)
-    assert all("exit code 7" in r["error"] for r in bad)
+    assert all("exit code 7" in r["error"] for r in bad), [r["error"] for r in bad]
 
 
 def test_failed_plan_gives_error_rows(tmp_path):

@@ -1020,10 +1020,14 @@ def _run_local(cfg: SweepConfig, tasks: Sequence[Task], plans: Mapping[str, dict
                     solo = new_pool(1)
                     try:
                         fut = solo.submit(_execute, *_task_args(cfg, task, plans))
+                        procs = list((getattr(solo, "_processes", None) or {}).values())
                         try:
                             emit(fut.result())
                         except BrokenProcessPool:
-                            codes = exit_codes(solo)
+                            for proc in procs:
+                                proc.join(timeout=5)
+                            codes = [proc.exitcode for proc in procs
+                                     if proc.exitcode not in (None, 0)] or exit_codes(solo)
                             code = f" (exit code {codes[0]})" if codes else ""
                             emit(_error_row(task, f"worker process died while running this "
                                                   f"episode{code}"))
@@ -1034,11 +1038,17 @@ def _run_local(cfg: SweepConfig, tasks: Sequence[Task], plans: Mapping[str, dict
                 suspects = []
                 pool = new_pool(workers)
                 continue
-            while queue and len(inflight) < window:
-                task = queue.popleft()
-                inflight[pool.submit(_execute, *_task_args(cfg, task, plans))] = task
-            done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
             broken = False
+            while queue and len(inflight) < window and not broken:
+                task = queue.popleft()
+                try:
+                    inflight[pool.submit(_execute, *_task_args(cfg, task, plans))] = task
+                except BrokenProcessPool:  # a worker died since the last wait
+                    broken = True
+                    suspects.append(task)
+            done = []
+            if inflight and not broken:
+                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
             for fut in done:
                 task = inflight.pop(fut)
                 try:
@@ -1049,7 +1059,11 @@ def _run_local(cfg: SweepConfig, tasks: Sequence[Task], plans: Mapping[str, dict
                 except Exception as exc:  # noqa: BLE001 - e.g. unpicklable arguments
                     emit(_error_row(task, _one_line(exc)))
             if broken:
-                suspects.extend(inflight.values())
+                for fut, task in inflight.items():
+                    if fut.done() and not fut.cancelled() and fut.exception() is None:
+                        emit(fut.result())  # finished before the pool broke
+                    else:
+                        suspects.append(task)
                 inflight.clear()
     finally:
         kill(pool)
