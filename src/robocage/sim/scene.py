@@ -1,0 +1,615 @@
+"""The transport scene, built in code with :class:`mujoco.MjSpec`.
+
+Layout (world frame, metres, x towards the goal, z up)::
+
+    start area | up 0.2 rad | flat top | down 0.2 rad | goal region
+    x = 0        x0 .. x1     x1 .. x2   x2 .. x3       gx0 .. gx1
+
+* The ground is a plane; the ridge is three static boxes (up slope, flat top, down
+  slope) whose top faces meet edge to edge, so the surface has no steps.
+* The object is a free body (one free joint) with every contact frictionless
+  (``condim=1``: DESIGN.md's gotcha, friction 0 with ``condim=3`` lets a box sink into a
+  slope). Prisms are the planar polygon extruded by ``shape.height`` (a non-convex
+  polygon is split into triangles, each a convex mesh, because MuJoCo collides meshes by
+  their convex hulls); an upright cylinder is a cylinder geom; the ball is a sphere.
+* Robots are upright cylinders on three slide joints (x, y actuated by velocity servos,
+  z passive so they ride the slopes). Their ground contact is frictionless too, so the
+  servos alone decide their motion (ground friction makes robots lag their commands).
+  A robot body sits at its start position, so slide-joint ``qpos`` is the displacement
+  from there (``qpos`` of a slide joint is relative to the body's position);
+  :meth:`Scene.robot_xy` converts to world coordinates.
+
+Angles are radians everywhere (``compiler.degree`` is switched off so the written MJCF
+says ``angle="radian"``); orientations are given as quaternions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from ..config import PAPER
+from ..errors import InvalidParameterError, SimulationError
+from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
+from ._mj import mujoco
+
+__all__ = [
+    "SceneConfig",
+    "Course",
+    "Scene",
+    "ball_radius",
+    "make_course",
+    "build_scene",
+]
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Physical parameters of the scene (SI units: m, kg, s, N, rad).
+
+    Attributes
+    ----------
+    robot_radius, robot_height : float
+        Robot cylinder size (m). Paper: 0.15 and 0.28.
+    robot_mass : float
+        Mass of one robot (kg).
+    robot_kv : float
+        Velocity-servo gain (N per m/s) of each planar actuator; the servo time constant is
+        ``robot_mass / robot_kv`` (10 ms by default).
+    robot_force : float
+        Force limit (N) of each planar actuator.
+    object_mass : float
+        Mass of the object (kg); friction is always 0.
+    slope : float
+        Inclination of both ridge slopes (rad). Paper: 0.2.
+    ridge_height, ridge_top : float
+        Height of the ridge (m) and length of its flat top (m).
+    margin : float
+        Free distance (m) between the formation's outer edge and the ridge foot at the
+        start, and between the ridge's far foot and the goal region.
+    goal_size : float or None
+        Side (m) of the square goal region; ``None`` = ``max(2, 2 * formation radius + 0.5)``.
+    half_width : float
+        Half width (m) of the ridge in y.
+    timestep : float
+        Physics step (s), at most 0.002.
+    obstacles : tuple of (x, y, radius)
+        Optional static posts (m) that the potential-field path avoids.
+    """
+
+    robot_radius: float = PAPER.robot_radius
+    robot_height: float = PAPER.robot_height
+    robot_mass: float = 10.0
+    robot_kv: float = 1000.0
+    robot_force: float = 200.0
+    object_mass: float = 5.0
+    slope: float = PAPER.slope
+    ridge_height: float = 0.25
+    ridge_top: float = 0.6
+    margin: float = 0.5
+    goal_size: float | None = None
+    half_width: float = 5.0
+    timestep: float = 0.002
+    obstacles: tuple = ()
+
+    def __post_init__(self) -> None:
+        for name in ("robot_radius", "robot_height", "robot_mass", "robot_kv", "robot_force",
+                     "object_mass", "ridge_height", "half_width", "timestep"):
+            check_positive(name, getattr(self, name))
+        for name in ("ridge_top", "margin"):
+            check_nonnegative(name, getattr(self, name))
+        s = check_positive("slope", self.slope)
+        if s >= math.pi / 2 - 1e-6:
+            raise InvalidParameterError(f"slope must be below pi/2 rad, got {s!r}")
+        if self.timestep > 0.002 + 1e-15:
+            raise InvalidParameterError(f"timestep must be <= 0.002 s, got {self.timestep!r}")
+        if self.goal_size is not None:
+            check_positive("goal_size", self.goal_size)
+        obs = []
+        for ob in self.obstacles:
+            try:
+                x, y, r = (float(v) for v in ob)
+            except (TypeError, ValueError):
+                raise InvalidParameterError(f"obstacle must be (x, y, radius), got {ob!r}") from None
+            if not all(math.isfinite(v) for v in (x, y, r)) or r <= 0:
+                raise InvalidParameterError(f"obstacle must be finite with radius > 0, got {ob!r}")
+            obs.append((x, y, r))
+        object.__setattr__(self, "obstacles", tuple(obs))
+
+    def to_json(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["obstacles"] = [list(o) for o in self.obstacles]
+        return out
+
+    @classmethod
+    def from_json(cls, data: dict) -> "SceneConfig":
+        d = dict(data)
+        d["obstacles"] = tuple(tuple(o) for o in d.get("obstacles", ()))
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class Course:
+    """The course geometry derived from a :class:`SceneConfig` and the formation size.
+
+    Attributes
+    ----------
+    start : (float, float)
+        Start position (m) of the object reference point (the formation centre).
+    x0, x1, x2, x3 : float
+        Ridge foot, top start, top end and far foot (m, along x).
+    slope, ridge_height : float
+        Slope (rad) and ridge height (m).
+    goal_box : (xmin, xmax, ymin, ymax)
+        The goal region (m): delivered means the object reference point is inside.
+    goal : (float, float)
+        End of the leader path: the goal region's centre (m).
+    formation_radius : float
+        Largest distance (m) from the formation centre to a robot's outer edge.
+    """
+
+    start: tuple[float, float]
+    x0: float
+    x1: float
+    x2: float
+    x3: float
+    slope: float
+    ridge_height: float
+    goal_box: tuple[float, float, float, float]
+    goal: tuple[float, float]
+    formation_radius: float
+    half_width: float
+
+    def terrain_height(self, x: Any) -> np.ndarray:
+        """Ground height (m) at abscissae ``x`` (any shape)."""
+        x = np.asarray(x, dtype=float)
+        up = np.clip((x - self.x0) / max(self.x1 - self.x0, 1e-12), 0.0, 1.0)
+        down = np.clip((self.x3 - x) / max(self.x3 - self.x2, 1e-12), 0.0, 1.0)
+        return self.ridge_height * np.minimum(up, down)
+
+    def in_goal(self, xy: Any) -> bool:
+        """Whether the point ``xy`` (m) lies in the goal region."""
+        x, y = float(xy[0]), float(xy[1])
+        gx0, gx1, gy0, gy1 = self.goal_box
+        return gx0 <= x <= gx1 and gy0 <= y <= gy1
+
+    def to_json(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def make_course(config: SceneConfig, formation_radius: float) -> Course:
+    """Lay the course out for a formation of outer radius ``formation_radius`` (m)."""
+    fr = check_positive("formation radius", formation_radius)
+    run = config.ridge_height / math.tan(config.slope)
+    x0 = fr + config.margin
+    x1 = x0 + run
+    x2 = x1 + config.ridge_top
+    x3 = x2 + run
+    size = config.goal_size if config.goal_size is not None else max(2.0, 2 * fr + 0.5)
+    gx0 = x3 + fr + config.margin
+    box = (gx0, gx0 + size, -size / 2, size / 2)
+    return Course(start=(0.0, 0.0), x0=x0, x1=x1, x2=x2, x3=x3, slope=config.slope,
+                  ridge_height=config.ridge_height, goal_box=box, goal=(gx0 + size / 2, 0.0),
+                  formation_radius=fr, half_width=config.half_width)
+
+
+def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
+    """3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
+
+    The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
+    planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
+    in ``band`` mode ``rho`` is the section at ``z = h`` of a ball of radius ``R`` resting on
+    the ground, ``rho^2 = R^2 - (R - h)^2`` so ``R = (rho^2 + h^2) / (2 h)`` when
+    ``rho >= h``, and ``R = rho`` (the ball lies entirely inside the band) otherwise.
+    """
+    if not isinstance(shape, Disk):
+        raise InvalidParameterError("ball_radius needs a circular planar shape")
+    if shape.name == "paper:c":
+        return 0.5
+    rho = shape.radius
+    h = check_positive("robot height", robot_height)
+    if shape.planar_mode == "band" and rho >= h:
+        return (rho * rho + h * h) / (2 * h)
+    return rho
+
+
+# collision bits: terrain-object, terrain-wheel, object-robot, robot-robot collide;
+# robot bodies do not touch the terrain (their wheel does), wheels touch nothing else
+_TERRAIN, _ROBOT, _WHEEL, _OBJECT = 1, 2, 4, 8
+
+
+def _quat_z(theta: float) -> list[float]:
+    return [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
+
+
+def _prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
+    out: list[float] = []
+    for z in (-height / 2, height / 2):
+        for x, y in poly2d:
+            out += [float(x), float(y), z]
+    return out
+
+
+def _convex_pieces(shape: Polygon) -> list[np.ndarray]:
+    """The polygon itself if convex, else its constrained Delaunay triangles."""
+    if shape.is_convex:
+        return [np.asarray(shape.vertices)]
+    import shapely
+
+    tris = shapely.constrained_delaunay_triangles(shape.to_shapely())
+    pieces = []
+    for g in shapely.get_parts(tris):
+        c = np.asarray(g.exterior.coords)[:-1]
+        if abs(g.area) > 1e-12:
+            pieces.append(c)
+    if not pieces:  # pragma: no cover - a valid polygon always triangulates
+        raise SimulationError(f"cannot triangulate polygon {shape.name!r}")
+    return pieces
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A compiled scene: the MuJoCo model plus the indices the controller needs.
+
+    Attributes
+    ----------
+    model : mujoco.MjModel
+    xml : str
+        The MJCF text of the scene (opens in MuJoCo's viewer; reloads with
+        ``mujoco.MjModel.from_xml_string``).
+    shape : Shape
+        The planar caging shape of the object.
+    solid : str
+        ``"prism"``, ``"cylinder"`` or ``"ball"``.
+    object_height : float
+        Prism/cylinder height, or ball diameter (m).
+    object_radius3d : float or None
+        Ball radius (m) for a ball, else None.
+    course : Course
+    config : SceneConfig
+    k : int
+        Number of robots.
+    robot_origin : ndarray, shape (k, 2)
+        World position (m) of each robot body at ``qpos = 0``.
+    object_points : ndarray, shape (M, 3)
+        Points in the object body frame whose convex hull is the solid (for a ball: the
+        centre only; add :attr:`object_radius3d`).
+    """
+
+    model: Any
+    xml: str
+    shape: Shape
+    solid: str
+    object_height: float
+    object_radius3d: float | None
+    course: Course
+    config: SceneConfig
+    k: int
+    robot_origin: np.ndarray
+    object_points: np.ndarray
+    start_pose: tuple[float, float, float]
+    robot_qadr: np.ndarray = field(repr=False)
+    robot_vadr: np.ndarray = field(repr=False)
+    object_qadr: int = field(repr=False)
+    object_vadr: int = field(repr=False)
+    object_body: int = field(repr=False)
+    robot_geoms: np.ndarray = field(repr=False)
+    object_geoms: np.ndarray = field(repr=False)
+
+    # state access ---------------------------------------------------------------
+    def make_data(self):
+        """A fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
+        d = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, d)
+        return d
+
+    def robot_xy(self, data) -> np.ndarray:
+        """World positions (m) of the robot centres, shape ``(k, 2)``."""
+        return self.robot_origin + data.qpos[self.robot_qadr[:, :2]]
+
+    def robot_z(self, data) -> np.ndarray:
+        """Height (m) of each robot's bottom face above z = 0, shape ``(k,)``."""
+        return data.qpos[self.robot_qadr[:, 2]].copy()
+
+    def robot_velocity(self, data) -> np.ndarray:
+        """Planar velocities (m/s) of the robots, shape ``(k, 2)``."""
+        return data.qvel[self.robot_vadr[:, :2]].copy()
+
+    def object_position(self, data) -> np.ndarray:
+        """World position (m) of the object reference point, shape ``(3,)``."""
+        return data.qpos[self.object_qadr:self.object_qadr + 3].copy()
+
+    def object_pose(self, data) -> tuple[float, float, float]:
+        """Planar pose ``(x, y, theta)`` of the object: position of the reference point and
+        heading of the body x axis projected on the ground (rad)."""
+        q = data.qpos[self.object_qadr:self.object_qadr + 7]
+        w, x, y, z = q[3], q[4], q[5], q[6]
+        r00 = 1 - 2 * (y * y + z * z)
+        r10 = 2 * (x * y + w * z)
+        return float(q[0]), float(q[1]), math.atan2(r10, r00)
+
+    def object_tilt(self, data) -> float:
+        """Angle (rad) between the object's body z axis and the world z axis."""
+        q = data.qpos[self.object_qadr + 3:self.object_qadr + 7]
+        w, x, y, z = q
+        r22 = 1 - 2 * (x * x + y * y)
+        n = w * w + x * x + y * y + z * z
+        return math.acos(max(-1.0, min(1.0, r22 / n if n > 0 else 1.0)))
+
+    def object_points_world(self, data) -> np.ndarray:
+        """The object's hull points in world coordinates, shape ``(M, 3)``."""
+        b = self.object_body
+        rot = data.xmat[b].reshape(3, 3)
+        return self.object_points @ rot.T + data.xpos[b]
+
+    def to_xml(self) -> str:
+        return self.xml
+
+    def write_mjcf(self, path) -> str:
+        """Write the MJCF scene to ``path`` and return the path."""
+        import os
+
+        p = os.fspath(path)
+        parent = os.path.dirname(p)
+        if parent:
+            os.makedirs(parent, exist_ok=True)
+        with open(p, "w", encoding="utf-8") as fh:
+            fh.write(self.xml)
+        return p
+
+
+def _solid_of(shape: Shape) -> str:
+    solid = getattr(shape, "solid", "prism")
+    if isinstance(shape, Disk):
+        return "ball" if solid == "ball" else "cylinder"
+    return "prism"
+
+
+def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = None,
+                start_pose: Any = (0.0, 0.0, 0.0), course: Course | None = None) -> Scene:
+    """Build and compile the transport scene.
+
+    Parameters
+    ----------
+    shape : Shape
+        Planar caging shape of the object with its metadata (``solid``, ``height``).
+    robots_world : array_like, shape (k, 2)
+        Start positions (m, world frame) of the robot centres.
+    config : SceneConfig, optional
+    start_pose : (x, y, theta)
+        Start pose of the object (m, m, rad).
+    course : Course, optional
+        Default: :func:`make_course` with the formation radius measured from
+        ``robots_world`` around ``start_pose``.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    InvalidParameterError
+        Bad robot positions or sizes. SimulationError if MuJoCo refuses the model.
+    """
+    cfg = config or SceneConfig()
+    pts = np.asarray(robots_world, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
+        raise InvalidParameterError(f"robot positions must have shape (k, 2), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise InvalidParameterError("robot positions contain NaN or infinite values")
+    sx, sy, sth = (float(v) for v in start_pose)
+    k = len(pts)
+    r, h = cfg.robot_radius, cfg.robot_height
+    if course is None:
+        fr = float(np.max(np.hypot(pts[:, 0] - sx, pts[:, 1] - sy))) + r
+        course = make_course(cfg, max(fr, shape.rho + 2 * r))
+    solid = _solid_of(shape)
+
+    s = mujoco.MjSpec()
+    s.modelname = "robocage_transport"
+    s.compiler.degree = False
+    s.option.timestep = cfg.timestep
+    s.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    s.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    # NaN must reach the monitor (outcome "unstable"), not be hidden by a silent reset
+    s.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    s.visual.global_.offwidth = 640
+    s.visual.global_.offheight = 480
+    s.stat.center = [0.5 * (course.start[0] + course.goal[0]), 0.0, 0.0]
+    s.stat.extent = max(4.0, course.goal_box[1] - course.start[0])
+
+    tex = s.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                        rgb1=[0.82, 0.82, 0.80], rgb2=[0.70, 0.70, 0.68])
+    mat = s.add_material(name="grid", texrepeat=[1, 1], texuniform=True)
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+
+    wb = s.worldbody
+    frictionless = dict(condim=1, friction=[0.0, 0.0, 0.0])
+    extent = max(20.0, course.goal_box[1] + 5.0, course.half_width + 2.0)
+    wb.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[extent, extent, 0.1],
+                material="grid", contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
+    wb.add_light(name="sun", pos=[course.goal[0] / 2, 0, 8], dir=[0, 0, -1],
+                 diffuse=[0.8, 0.8, 0.8], castshadow=False)
+    W = course.half_width
+    H = course.ridge_height
+    _add_ridge(wb, course, dict(contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless))
+    gx0, gx1, gy0, gy1 = course.goal_box
+    wb.add_geom(name="goal_region", type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[(gx0 + gx1) / 2, (gy0 + gy1) / 2, 0.001],
+                size=[(gx1 - gx0) / 2, (gy1 - gy0) / 2, 0.001], rgba=[0.2, 0.8, 0.3, 0.35],
+                contype=0, conaffinity=0, group=2)
+    fr = course.formation_radius
+    wb.add_geom(name="start_area", type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[course.start[0], course.start[1], 0.001], size=[fr, fr, 0.001],
+                rgba=[0.3, 0.4, 0.9, 0.25], contype=0, conaffinity=0, group=2)
+    for i, (ox, oy, orad) in enumerate(cfg.obstacles):
+        wb.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    pos=[ox, oy, 0.5], size=[orad, 0.5, 0], rgba=[0.4, 0.4, 0.4, 1],
+                    contype=_TERRAIN | _ROBOT, conaffinity=_TERRAIN, **frictionless)
+    wb.add_camera(name="overview", pos=[course.goal[0] / 2, -course.goal[0] * 0.9 - 3,
+                                        course.goal[0] * 0.6 + 2],
+                  quat=_look_quat(elev=0.55), mode=mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
+
+    # object ------------------------------------------------------------------------
+    m_obj = cfg.object_mass
+    obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
+    if solid == "ball":
+        R = ball_radius(shape, h)
+        z0, height = R, 2 * R
+        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
+        ob.add_freejoint(name="object")
+        ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[R, 0, 0],
+                    mass=m_obj, rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
+        obj_pts = np.zeros((1, 3))
+        r3d: float | None = R
+    else:
+        height = float(shape.height) if shape.height else 0.4
+        check_positive("object height", height)
+        z0 = height / 2
+        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
+        ob.add_freejoint(name="object")
+        r3d = None
+        if solid == "cylinder":
+            rad = shape.radius  # type: ignore[attr-defined]
+            ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                        size=[rad, height / 2, 0], mass=m_obj, rgba=[0.85, 0.35, 0.2, 1],
+                        **obj_bits)
+            a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+            ring = np.column_stack([rad * np.cos(a), rad * np.sin(a)])
+            obj_pts = np.vstack([np.column_stack([ring, np.full(48, z)]) for z in
+                                 (-height / 2, height / 2)])
+        elif _rectangle_of(shape) is not None:
+            # a rectangle is a box geom: MuJoCo's box colliders are exact and cheaper
+            hx, hy, ang = _rectangle_of(shape)  # type: ignore[misc]
+            ob.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX,
+                        size=[hx, hy, height / 2], quat=_quat_z(ang), mass=m_obj,
+                        rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
+            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
+            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
+                                 (-height / 2, height / 2)])
+        else:
+            pieces = _convex_pieces(shape)  # type: ignore[arg-type]
+            areas = np.array([abs(_area(p)) for p in pieces])
+            for j, piece in enumerate(pieces):
+                s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))
+                ob.add_geom(name=f"object{j}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                            meshname=f"object{j}", mass=m_obj * areas[j] / areas.sum(),
+                            rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
+            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
+            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
+                                 (-height / 2, height / 2)])
+
+    dist = max(3.0, 3.0 * course.formation_radius)
+    ob.add_camera(name="follow", pos=[0.0, -dist, 0.6 * dist], quat=_look_quat(elev=0.54),
+                  mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
+
+    # robots --------------------------------------------------------------------------
+    colours = [[0.15, 0.45, 0.85, 1], [0.2, 0.7, 0.3, 1], [0.9, 0.7, 0.1, 1],
+               [0.6, 0.3, 0.8, 1], [0.1, 0.7, 0.7, 1], [0.8, 0.2, 0.5, 1]]
+    for i, (px, py) in enumerate(pts):
+        rb = s.worldbody.add_body(name=f"robot{i}", pos=[float(px), float(py), h / 2])
+        for ax, name in (([1, 0, 0], "x"), ([0, 1, 0], "y"), ([0, 0, 1], "z")):
+            rb.add_joint(name=f"robot{i}_{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax)
+        rb.add_geom(name=f"robot{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
+                    mass=cfg.robot_mass, rgba=colours[i % len(colours)],
+                    contype=_ROBOT, conaffinity=_ROBOT, **frictionless)
+        # the ground contact is one small sphere at the bottom centre ("wheel"): the robot
+        # cannot tilt (slide joints only), so one contact is enough and much cheaper than
+        # the cylinder's rim contacts
+        rw = min(0.05, r / 2, h / 4)
+        rb.add_geom(name=f"robot{i}_wheel", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[rw, 0, 0],
+                    pos=[0, 0, -h / 2 + rw], mass=1e-3 * cfg.robot_mass, group=3,
+                    contype=_WHEEL, conaffinity=_TERRAIN, rgba=[0.2, 0.2, 0.2, 1],
+                    **frictionless)
+        for name in ("x", "y"):
+            act = s.add_actuator(name=f"robot{i}_v{name}", target=f"robot{i}_{name}",
+                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_velocity(kv=cfg.robot_kv)
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-cfg.robot_force, cfg.robot_force]
+
+    try:
+        model = s.compile()
+        xml = s.to_xml()
+    except Exception as exc:  # mujoco raises ValueError with the compiler message
+        raise SimulationError(f"MuJoCo could not compile the scene: {exc}") from None
+
+    jid = lambda name: model.joint(name).id  # noqa: E731
+    qadr = np.array([[model.jnt_qposadr[jid(f"robot{i}_{a}")] for a in "xyz"] for i in range(k)])
+    vadr = np.array([[model.jnt_dofadr[jid(f"robot{i}_{a}")] for a in "xyz"] for i in range(k)])
+    oj = jid("object")
+    obody = model.body("object").id
+    ogeoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] == obody])
+    rgeoms = np.array([model.geom(f"robot{i}").id for i in range(k)])
+    obj_pts.setflags(write=False)
+    origin = pts.copy()
+    origin.setflags(write=False)
+    return Scene(model=model, xml=xml, shape=shape, solid=solid, object_height=height,
+                 object_radius3d=r3d, course=course, config=cfg, k=k, robot_origin=origin,
+                 object_points=obj_pts, start_pose=(sx, sy, sth), robot_qadr=qadr,
+                 robot_vadr=vadr, object_qadr=int(model.jnt_qposadr[oj]),
+                 object_vadr=int(model.jnt_dofadr[oj]), object_body=int(obody),
+                 robot_geoms=rgeoms, object_geoms=ogeoms)
+
+
+def _add_ridge(body, course: Course, bits: dict) -> None:
+    """The ridge as three static boxes whose top faces are the two slopes and the flat
+    top (box collisions are cheaper than a mesh). Each slope box is tilted about y by the
+    slope; its top face runs exactly from the foot (z = 0) to the top edge (z = H) and the
+    box extends below the ground, so the surface has no steps."""
+    W, H, sl = course.half_width, course.ridge_height, course.slope
+    thick = 0.1
+    rgba = [0.62, 0.55, 0.45, 1]
+    length = math.hypot(course.x1 - course.x0, H)  # along the slope
+    ext = 0.5  # extension below the ground at the foot, along the slope
+    for name, xa, sign in (("ridge_up", course.x0, 1.0), ("ridge_down", course.x3, -1.0)):
+        # unit vector along the slope surface, going up from the foot
+        u = np.array([sign * math.cos(sl), math.sin(sl)])
+        nrm = np.array([-sign * math.sin(sl), math.cos(sl)])  # surface normal (x, z)
+        a = np.array([xa, 0.0]) - ext * u  # lower end of the top face (below ground)
+        b = np.array([xa, 0.0]) + length * u  # upper end: the top edge
+        mid = 0.5 * (a + b) - thick * nrm
+        ang = -sign * sl  # rotation about +y turning +x into u
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+                      pos=[float(mid[0]), 0.0, float(mid[1])],
+                      quat=[math.cos(ang / 2), 0.0, math.sin(ang / 2), 0.0],
+                      size=[0.5 * (length + ext), W, thick], rgba=rgba, **bits)
+    top = max(course.x2 - course.x1, 1e-3)
+    body.add_geom(name="ridge_top", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  pos=[0.5 * (course.x1 + course.x2), 0.0, H - thick],
+                  size=[0.5 * top, W, thick], rgba=rgba, **bits)
+
+
+def _rectangle_of(shape: Shape) -> tuple[float, float, float] | None:
+    """``(half_x, half_y, angle)`` if ``shape`` is a rectangle centred at the origin."""
+    if not isinstance(shape, Polygon) or len(shape.vertices) != 4:
+        return None
+    v = np.asarray(shape.vertices)
+    e = np.roll(v, -1, axis=0) - v
+    lens = np.hypot(e[:, 0], e[:, 1])
+    tol = 1e-9 * max(1.0, float(lens.max()))
+    for i in range(4):
+        j = (i + 1) % 4
+        if abs(float(e[i] @ e[j])) > tol * lens.max():
+            return None
+    if abs(lens[0] - lens[2]) > tol or abs(lens[1] - lens[3]) > tol:
+        return None
+    if float(np.abs(v.mean(axis=0)).max()) > tol:
+        return None
+    return float(lens[0] / 2), float(lens[1] / 2), math.atan2(float(e[0, 1]), float(e[0, 0]))
+
+
+def _area(p: np.ndarray) -> float:
+    x, y = p[:, 0], p[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _look_quat(elev: float) -> list[float]:
+    """Quaternion of a camera looking along +y, tilted down by ``elev`` rad."""
+    # camera looks along its -z axis; rotate about x by (pi/2 - elev)
+    a = math.pi / 2 - elev
+    return [math.cos(a / 2), math.sin(a / 2), 0.0, 0.0]

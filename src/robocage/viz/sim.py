@@ -1,0 +1,253 @@
+"""Figures and animations of transport episodes (:class:`robocage.sim.EpisodeResult`).
+
+* :func:`plot_distances` - inter-robot distances over time with their initial values as
+  horizontal lines (the paper's Figs. 10-13), and each robot's formation error against
+  the plan's tolerance eps*.
+* :func:`plot_paths` - top view: course (slopes, goal region), leader path, object path,
+  robot paths, start and final formations.
+* :func:`animate_topview` - the top view as an animation (GIF with Pillow, MP4 with
+  imageio-ffmpeg).
+* :func:`write_frames` - write RGB frames (e.g. MuJoCo offscreen renders) as GIF or MP4.
+
+matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import InvalidParameterError, MissingDependencyError
+from . import pyplot, save_figure
+
+__all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames"]
+
+_COLOURS = ["#2671d9", "#33b34d", "#e6b31a", "#994dcc", "#1ab3b3", "#cc3380", "#777777",
+            "#d9662b"]
+
+
+def _course_patches(ax, course: dict) -> None:
+    import matplotlib.patches as mp
+
+    gx0, gx1, gy0, gy1 = course["goal_box"]
+    ax.add_patch(mp.Rectangle((gx0, gy0), gx1 - gx0, gy1 - gy0, color="#33cc4d", alpha=0.2,
+                              lw=0, label="goal region"))
+    hw = min(course.get("half_width", 3.0), 0.5 * (gy1 - gy0) + 1.5)
+    ax.add_patch(mp.Rectangle((course["x0"], -hw), course["x1"] - course["x0"], 2 * hw,
+                              color="#a08c73", alpha=0.25, lw=0, label="slopes (0.2 rad)"))
+    ax.add_patch(mp.Rectangle((course["x2"], -hw), course["x3"] - course["x2"], 2 * hw,
+                              color="#a08c73", alpha=0.25, lw=0))
+    ax.add_patch(mp.Rectangle((course["x1"], -hw), course["x2"] - course["x1"], 2 * hw,
+                              color="#a08c73", alpha=0.12, lw=0, label="ridge top"))
+
+
+def _outline(shape, pose) -> np.ndarray:
+    from ..shapes import transform_points
+
+    if hasattr(shape, "vertices"):
+        v = np.asarray(shape.vertices)
+    else:
+        a = np.linspace(0, 2 * np.pi, 64)
+        v = np.column_stack([shape.radius * np.cos(a), shape.radius * np.sin(a)])
+    w = transform_points(v, pose)
+    return np.vstack([w, w[:1]])
+
+
+def _episode_title(result) -> str:
+    s = result.spec
+    return (f"{s.object}, k = {result.robots}, period {s.period * 1000:g} ms, noise "
+            f"{s.noise * 100:g} cm, seed {s.seed}: {result.outcome}")
+
+
+def plot_distances(result, path=None, ax=None):
+    """Inter-robot distances and formation errors over time.
+
+    Parameters
+    ----------
+    result : EpisodeResult
+    path : str or path-like, optional
+        Save the figure there (PNG/SVG/PDF) and return the path; else return the figure.
+    ax : matplotlib Axes, optional
+        Draw only the distance panel into ``ax`` and return it.
+    """
+    plt = pyplot()
+    t = np.asarray(result.t)
+    dist = np.asarray(result.distances)
+    pairs = np.asarray(result.pairs)
+    if ax is not None:
+        _distance_panel(ax, t, dist, pairs)
+        return ax
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 2]})
+    _distance_panel(a1, t, dist, pairs)
+    a1.set_title(_episode_title(result), fontsize=10)
+    dev = np.asarray(result.deviation)
+    for i in range(dev.shape[1] if dev.ndim == 2 else 0):
+        a2.plot(t, dev[:, i] * 100, lw=1, color=_COLOURS[i % len(_COLOURS)], label=f"robot {i}")
+    if result.tolerance is not None:
+        a2.axhline(result.tolerance * 100, color="k", ls="--", lw=1,
+                   label=f"plan tolerance eps* = {result.tolerance * 100:.1f} cm")
+    a2.set_xlabel("time (s)")
+    a2.set_ylabel("formation error (cm)")
+    a2.legend(fontsize=7, ncol=3, loc="upper right")
+    a2.grid(alpha=0.3)
+    if path is None:
+        return fig
+    return save_figure(fig, path)
+
+
+def _distance_panel(ax, t, dist, pairs) -> None:
+    for p in range(dist.shape[1] if dist.ndim == 2 else 0):
+        c = _COLOURS[p % len(_COLOURS)]
+        i, j = pairs[p]
+        ax.plot(t, dist[:, p], color=c, lw=1, label=f"d({i},{j})")
+        if len(dist):
+            ax.axhline(dist[0, p], color=c, lw=0.8, ls=":", alpha=0.9)
+    ax.set_ylabel("inter-robot distance (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=4, loc="upper right", title="dotted: initial", title_fontsize=7)
+
+
+def plot_paths(result, path=None, ax=None):
+    """Top view of the episode: course, leader, object and robot paths, formations."""
+    plt = pyplot()
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(10, 4.2))
+    _course_patches(ax, result.course)
+    shape = result.spec.shape()
+    lead = np.asarray(result.leader_xy)
+    ax.plot(lead[:, 0], lead[:, 1], color="k", lw=0.8, ls="--", label="leader path")
+    obj = np.asarray(result.object_pose)
+    ax.plot(obj[:, 0], obj[:, 1], color="#d9402b", lw=1.5, label="object path")
+    rob = np.asarray(result.robot_xy)
+    r = result.spec.robot_radius
+    for i in range(rob.shape[1] if rob.ndim == 3 else 0):
+        c = _COLOURS[i % len(_COLOURS)]
+        ax.plot(rob[:, i, 0], rob[:, i, 1], color=c, lw=0.8, alpha=0.8)
+    for idx, alpha in ((0, 0.35), (len(obj) - 1, 0.9)):
+        if len(obj) == 0:
+            break
+        o = _outline(shape, obj[idx])
+        ax.fill(o[:, 0], o[:, 1], color="#d9402b", alpha=alpha * 0.5, lw=0)
+        for i in range(rob.shape[1]):
+            ax.add_patch(plt.Circle(tuple(rob[idx, i]), r, color=_COLOURS[i % len(_COLOURS)],
+                                    alpha=alpha))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    if not own:
+        return ax
+    ax.set_title(_episode_title(result), fontsize=10)
+    if path is None:
+        return fig
+    return save_figure(fig, path)
+
+
+def plot_episode(result, path=None):
+    """Top view and inter-robot distances in one figure."""
+    plt = pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 8))
+    plot_paths(result, ax=a1)
+    plot_distances(result, ax=a2)
+    a2.set_xlabel("time (s)")
+    a1.set_title(_episode_title(result), fontsize=10)
+    if path is None:
+        return fig
+    return save_figure(fig, path)
+
+
+def _check_video_path(path) -> str:
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower()
+    if ext not in (".gif", ".mp4"):
+        raise InvalidParameterError(f"animation path must end in .gif or .mp4, got {p!r}")
+    parent = os.path.dirname(p)
+    if parent:
+        os.makedirs(parent, exist_ok=True)
+    return p
+
+
+def write_frames(frames: Sequence[np.ndarray], path, fps: int = 15) -> str:
+    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg)."""
+    p = _check_video_path(path)
+    if not frames:
+        raise InvalidParameterError("no frames to write")
+    fps = max(1, int(fps))
+    if p.lower().endswith(".gif"):
+        from PIL import Image
+
+        imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+        imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0,
+                     optimize=False)
+        return p
+    try:
+        import imageio_ffmpeg
+    except ImportError as exc:
+        raise MissingDependencyError("MP4 output needs imageio-ffmpeg: pip install imageio-ffmpeg "
+                                     "(or write a .gif)") from exc
+    h, w = np.asarray(frames[0]).shape[:2]
+    h2, w2 = h - h % 2, w - w % 2
+    writer = imageio_ffmpeg.write_frames(p, (w2, h2), fps=fps, macro_block_size=1,
+                                         ffmpeg_log_level="error")
+    writer.send(None)
+    try:
+        for f in frames:
+            writer.send(np.ascontiguousarray(np.asarray(f, dtype=np.uint8)[:h2, :w2]))
+    finally:
+        writer.close()
+    return p
+
+
+def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
+                    size: tuple[float, float] = (8.0, 3.6), dpi: int = 72) -> str:
+    """Top-view animation of an episode (GIF or MP4, by the extension of ``path``).
+
+    Frames are evenly spaced in simulated time; at most ``max_frames``.
+    """
+    _check_video_path(path)
+    plt = pyplot()
+    t = np.asarray(result.t)
+    if len(t) == 0:
+        raise InvalidParameterError("the episode has no recorded samples to animate")
+    idx = np.unique(np.linspace(0, len(t) - 1, min(max_frames, len(t))).round().astype(int))
+    shape = result.spec.shape()
+    rob = np.asarray(result.robot_xy)
+    obj = np.asarray(result.object_pose)
+    r = result.spec.robot_radius
+    fig, ax = plt.subplots(figsize=size, dpi=dpi)
+    _course_patches(ax, result.course)
+    lead = np.asarray(result.leader_xy)
+    ax.plot(lead[:, 0], lead[:, 1], color="k", lw=0.6, ls="--")
+    xs = np.concatenate([rob[..., 0].ravel(), obj[:, 0], lead[:, 0]])
+    ys = np.concatenate([rob[..., 1].ravel(), obj[:, 1], lead[:, 1]])
+    ok = np.isfinite(xs) & np.isfinite(ys)
+    pad = 0.5 + r
+    ax.set_xlim(float(xs[ok].min()) - pad, float(max(xs[ok].max(), result.course["goal_box"][1])) + pad)
+    ax.set_ylim(float(ys[ok].min()) - pad - 0.5, float(ys[ok].max()) + pad + 0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.grid(alpha=0.3)
+    (trail,) = ax.plot([], [], color="#d9402b", lw=1)
+    (body,) = ax.fill([], [], color="#d9402b", alpha=0.6, lw=0)
+    circles = [plt.Circle((0, 0), r, color=_COLOURS[i % len(_COLOURS)]) for i in range(rob.shape[1])]
+    for c in circles:
+        ax.add_patch(c)
+    title = ax.set_title("", fontsize=9)
+    frames = []
+    for n in idx:
+        o = _outline(shape, obj[n]) if np.all(np.isfinite(obj[n])) else np.zeros((0, 2))
+        body.set_xy(o if len(o) else np.zeros((1, 2)))
+        trail.set_data(obj[: n + 1, 0], obj[: n + 1, 1])
+        for i, c in enumerate(circles):
+            c.center = tuple(rob[n, i])
+        title.set_text(f"{result.spec.object}  t = {t[n]:5.2f} s  ({result.outcome} at the end)")
+        fig.canvas.draw()
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+    plt.close(fig)
+    step = float(t[idx[1]] - t[idx[0]]) if len(idx) > 1 else 1.0 / fps
+    return write_frames(frames, path, fps=min(fps, max(1, int(round(1.0 / max(step, 1e-3))))))
