@@ -794,7 +794,8 @@ class _Engine:
         ks = min(self.kappa, g0 / 2.0)
         if ks <= 4 * self.margin:
             return None
-        q = quad_segs_for(self.r + ks, ks / 4.0) if self.r + ks > 0 else 1
+        arc = self.r + ks + (self.shape.radius if isinstance(self.shape, Disk) else 0.0)
+        q = quad_segs_for(arc, ks / 4.0)
         geom = dilate(self.shape, self.r + ks + self.margin, inscribed=False, quad_segs=q).polygon
         parts, _ = self._free(geom, np.array([self.theta0]))
         inside = np.flatnonzero(shapely.contains_xy(parts, *self.p0))

@@ -175,7 +175,7 @@ def grid_for_band(shape: Shape, band: float) -> tuple[float, int]:
     ``~ 1 / (h^2 dth)`` under ``h sqrt(2)/2 + rho dth/2 <= band``). A disk needs no theta cells.
     """
     shape = _check_shape(shape)
-    b = check_positive("band", band)
+    b = check_positive("band", band) * (1.0 - 1e-9)  # keep L <= band despite rounding
     if isinstance(shape, Disk):
         return b * math.sqrt(2.0), 1
     h = (2.0 * b / 3.0) * math.sqrt(2.0)

@@ -1,0 +1,97 @@
+"""``robocage check``: JSON and text output, figure, and one-line errors with exit 2."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from robocage import reference
+from robocage.cli import main
+from robocage.shapes import parse_shape
+
+CAGED = "[[0.68, 0], [-0.68, 0], [0, 0.48], [0, -0.48]]"
+OPEN = "[[1.0, 0], [-1.0, 0], [0, 0.8], [0, -0.8]]"
+
+
+def run_cli(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_caged_with_tolerance(capsys):
+    code, out, err = run_cli(capsys, "check", "--shape", "paper:a", "--robots", CAGED,
+                             "--robot-radius", "0.15", "--tolerance", "--resolution", "0.004",
+                             "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    for key in ("verdict", "band", "tolerance", "escape_path", "seconds"):
+        assert key in data
+    assert data["verdict"] == "caged"
+    assert data["escape_path"] is None
+    assert 0 < data["tolerance"] < 0.15
+    assert data["tolerance_detail"]["resolution"] <= 0.004
+
+
+def test_json_escape_path_is_collision_free(capsys):
+    code, out, _ = run_cli(capsys, "check", "--shape", "paper:a", "--robots", OPEN,
+                           "--pose", "0,0,0", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["verdict"] == "escapes" and data["tolerance"] is None
+    path = np.array(data["escape_path"])
+    assert path.shape[1] == 3 and np.allclose(path[0], 0.0)
+    robots = np.array(json.loads(OPEN))
+    shape = parse_shape("paper:a")
+    # independent re-check: dense samples (<= 1 mm of motion) with the numpy-only clearance
+    pts = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        mot = np.hypot(*(b[:2] - a[:2])) + shape.rho * abs(b[2] - a[2])
+        t = np.linspace(0, 1, int(np.ceil(mot / 1e-3)) + 1)[1:, None]
+        pts.append(a + t * (b - a))
+    q = np.vstack(pts)
+    g = reference.clearance(shape, robots, 0.15, q)
+    mot = np.hypot(*np.diff(q[:, :2], axis=0).T) + shape.rho * np.abs(np.diff(q[:, 2]))
+    assert np.all(g > 0) and np.all(g[:-1] + g[1:] > mot)
+
+
+def test_text_summary_and_plot(capsys, tmp_path):
+    fig = tmp_path / "cage.png"
+    code, out, _ = run_cli(capsys, "check", "--shape", "circle:0.3", "--robots",
+                           "[[0.8, 0], [-0.4, 0.69], [-0.4, -0.69]]", "--robot-radius", "0.1",
+                           "--tolerance", "--plot", str(fig))
+    assert code == 0
+    assert "verdict:" in out and "escapes" in out
+    assert "tolerance:" in out and "approximation:" in out and "time:" in out
+    assert fig.exists() and fig.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--shape", "polygon:0,0;1,1;1,0;0,1", "--robots", CAGED], "not simple"),
+    (["--shape", "rect:nan,1", "--robots", CAGED], "NaN"),
+    (["--shape", "blob:2", "--robots", CAGED], "unknown shape"),
+    (["--shape", "/no/such/shape.json", "--robots", CAGED], "not found"),
+    (["--shape", "paper:a", "--robots", CAGED, "--robot-radius", "-0.1"], ">= 0"),
+    (["--shape", "paper:a", "--robots", "[1, 2, 3]"], "--robots"),
+    (["--shape", "paper:a", "--robots", "[[NaN, 1]]"], "--robots"),
+    (["--shape", "paper:a", "--robots", CAGED, "--pose", "1,2"], "--pose"),
+    (["--shape", "paper:a", "--robots", "[[0.2, 0.0]]"], "overlaps"),
+    (["--shape", "paper:a", "--robots", CAGED, "--band", "0"], "band"),
+])
+def test_bad_input_one_line_exit_2(capsys, argv, needle):
+    code, out, err = run_cli(capsys, "check", *argv)
+    assert code == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("robocage: error:")
+    assert needle in lines[0]
+    assert "Traceback" not in err
+
+
+def test_unreadable_shape_file(capsys, tmp_path):
+    bad = tmp_path / "shape.json"
+    bad.write_text('{"type": "polygon", "vertices": [[0, 0], [1')
+    code, _, err = run_cli(capsys, "check", "--shape", str(bad), "--robots", CAGED)
+    assert code == 2 and "not valid JSON" in err and len(err.strip().splitlines()) == 1
