@@ -160,10 +160,10 @@ class Expectation:
     noise: float = _NOISE
 
     def describe(self) -> str:
+        """E.g. ``"ball (c), 3 robots, 128 ms, 1 cm noise"``."""
         k = " or ".join(str(r) for r in self.robots)
-        verb = "succeeds" if self.expect == "success" else "fails"
         return (f"{PAPER_OBJECT_NAMES.get(self.object, self.object)}, {k} robots, "
-                f"{self.period * 1000:.0f} ms, {self.noise * 100:g} cm noise: {verb}")
+                f"{self.period * 1000:.0f} ms, {self.noise * 100:g} cm noise")
 
     def to_json(self) -> dict[str, Any]:
         return {"object": self.object, "robots": list(self.robots), "period": self.period,

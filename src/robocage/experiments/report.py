@@ -396,12 +396,18 @@ def _series_panels(rs: ResultSet, obj: str, k: int, periods: Sequence[float],
             continue
         plan = (plans.get(r.get("plan_key")) or {}).get("plan") or {}
         planned = s.get("planned")
-        if planned is None and plan.get("positions"):
-            pos = np.asarray(plan["positions"], dtype=float)
-            planned = np.linalg.norm(np.roll(pos, -1, axis=0) - pos, axis=1)
+        pos = r["result"].get("plan_positions") or plan.get("positions")
+        npair = s["distances"].shape[1] if s["distances"].ndim == 2 else 1
+        pairs = s.get("pairs")
+        if pairs is None and pos is not None and npair == len(pos):  # adjacent pairs
+            pairs = [(i, (i + 1) % len(pos)) for i in range(len(pos))]
+        if planned is None and pos is not None and pairs is not None:
+            p = np.asarray(pos, dtype=float)
+            planned = [float(np.linalg.norm(p[i] - p[j])) for i, j in pairs]
         panels.append({"label": f"{period * 1000:.0f} ms, seed {r['spec']['seed']}",
                        "t": s["t"], "distances": s["distances"], "planned":
                        [] if planned is None else list(np.ravel(planned)),
+                       "pairs": None if pairs is None else [list(q) for q in pairs],
                        "deviation": s.get("deviation"), "outcome": r["result"].get("outcome")})
     return panels
 
@@ -417,22 +423,30 @@ def _normalise_series(series: Mapping[str, Any]) -> dict | None:
     if t is None or d is None:
         return None
     t = np.asarray(t, dtype=float)
-    d = np.asarray(d, dtype=float)
+    d = np.asarray([[np.nan if v is None else v for v in row] if isinstance(row, list)
+                    else (np.nan if row is None else row) for row in d], dtype=float)
     if d.ndim == 2 and d.shape[0] != len(t) and d.shape[1] == len(t):
         d = d.T
     dev = None
     for name in ("deviation", "formation_deviation", "formation_error"):
         if series.get(name) is not None:
-            dev = np.asarray(series[name], dtype=float)
+            dev = np.asarray([[np.nan if v is None else v for v in row] if isinstance(row, list)
+                              else (np.nan if row is None else row) for row in series[name]],
+                             dtype=float)
             if dev.ndim > 1:
-                dev = dev.max(axis=1) if dev.shape[0] == len(t) else dev.max(axis=0)
+                with np.errstate(all="ignore"):
+                    dev = (np.nanmax(dev, axis=1) if dev.shape[0] == len(t)
+                           else np.nanmax(dev, axis=0))
             break
     planned = None
     for name in ("planned_distances", "planned", "initial_distances"):
         if series.get(name) is not None:
             planned = np.asarray(series[name], dtype=float)
             break
-    return {"t": t, "distances": d, "deviation": dev, "planned": planned}
+    pairs = series.get("pairs")
+    if pairs is not None and (d.ndim != 2 or len(pairs) != d.shape[1]):
+        pairs = None
+    return {"t": t, "distances": d, "deviation": dev, "planned": planned, "pairs": pairs}
 
 
 def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
@@ -443,7 +457,7 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
     try:
         from ..planner import Plan
 
-        fig = Plan.from_json(plan).plot()
+        fig = Plan.from_json(plan).plot(profile=False)  # profile: |T_tau| enumeration, slow
         fig = getattr(fig, "figure", fig)
         if fig is not None and hasattr(fig, "savefig"):
             fig.suptitle(title, fontsize=10)
@@ -765,9 +779,7 @@ def _evidence_html(v: ClaimVerdict) -> str:
     items = []
     for e in v.evidence:
         if "expectation" in e:
-            cells = "; ".join(f"k={c['robots']}: {c['successes']}/{c['n']} {c['observed']}"
-                              for c in e["cells"]) or "no data"
-            items.append(f"{_esc(e['expectation'])} &rarr; {_esc(cells)} <b>{e['status']}</b>")
+            items.append(_esc(_expectation_text(e)).replace("-&gt;", "&rarr;"))
         elif "paper" in e:
             items.append(f"{_esc(e['object'])}: paper {e['paper']}, certified "
                          f"{_esc(e['certified'])} <b>{e['status']}</b>")
@@ -775,6 +787,14 @@ def _evidence_html(v: ClaimVerdict) -> str:
             items.append(f"{_esc(e['object'])}: tau_max-only rule k={_esc(e['paper_rule_k'])},"
                          f" certified k={_esc(e['certified_k'])} <b>{e['status']}</b>")
     return "<br>".join(items)
+
+
+def _expectation_text(e: Mapping[str, Any]) -> str:
+    """``"ball (c), 3 robots, 128 ms: paper fails; here k=3 2/2 succeeds -> contradicted"``."""
+    paper = "succeeds" if e["expect"] == "success" else "fails"
+    here = ", ".join(f"k={c['robots']} {c['successes']}/{c['n']} {c['observed']}"
+                     for c in e["cells"]) or "no data"
+    return f"{e['expectation']}: paper {paper}; here {here} -> {e['status']}"
 
 
 def _eps_conclusion(a: Analysis) -> str:
@@ -853,8 +873,7 @@ def _markdown(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> 
 
 def _md_evidence(e: Mapping[str, Any]) -> str:
     if "expectation" in e:
-        cells = ", ".join(f"k={c['robots']} {c['successes']}/{c['n']}" for c in e["cells"])
-        return f"{e['expectation']}: {cells or 'no data'} ({e['status']})"
+        return _expectation_text(e)
     if "paper" in e:
         return f"{e['object']}: paper {e['paper']}, certified {e['certified']} ({e['status']})"
     return (f"{e['object']}: tau_max rule {e['paper_rule_k']}, certified {e['certified_k']} "

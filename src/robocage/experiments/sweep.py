@@ -455,8 +455,14 @@ def simulate(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
         from ..planner import Plan
 
         p = Plan.from_json(dict(plan))
-    return run_episode(es, plan=p).to_json(series=series)
+    out = run_episode(es, plan=p).to_json(series=series)
+    if isinstance(out.get("series"), dict):
+        out["series"] = {k: v for k, v in out["series"].items() if k in SERIES_FIELDS}
+    return out
 
+
+#: time series kept in the results file by :func:`simulate` (the report's figures use them)
+SERIES_FIELDS = ("t", "pairs", "distances", "deviation", "tracking", "object_pose")
 
 simulate.episode_key = _sim_key  # type: ignore[attr-defined]
 

@@ -100,9 +100,9 @@ def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
     ----------
     panels : sequence of dict
         One per column (control period), with keys ``label`` (str), ``t`` (T,) in s,
-        ``distances`` (T, k) adjacent inter-robot distances in m, ``planned`` (k,) planned
-        distances in m, optional ``deviation`` (T,) formation deviation in m and
-        ``outcome`` (str).
+        ``distances`` (T, P) inter-robot distances in m, ``planned`` (P,) planned
+        distances in m, optional ``pairs`` (P, 2) robot indices of the columns (default:
+        adjacent pairs), ``deviation`` (T,) formation deviation in m and ``outcome`` (str).
     title : str
     tolerance : float, optional
         Certified tolerance eps* (m), drawn on the deviation plots.
@@ -120,8 +120,10 @@ def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
         if d.ndim == 1:
             d = d[:, None]
         colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        pairs = p.get("pairs") or [(i, (i + 1) % d.shape[1]) for i in range(d.shape[1])]
         for i in range(d.shape[1]):
-            ax.plot(t, d[:, i], lw=1.0, color=colors[i % len(colors)], label=f"d{i}{(i + 1) % d.shape[1]}")
+            a, b = pairs[i]
+            ax.plot(t, d[:, i], lw=1.0, color=colors[i % len(colors)], label=f"d{a}{b}")
         for i, v in enumerate(np.asarray(p.get("planned", []), dtype=float).ravel()):
             ax.axhline(v, ls="--", lw=0.8, color=colors[i % len(colors)])
         outcome = p.get("outcome")

@@ -1,0 +1,131 @@
+"""The paper's experiment (Section VI): objects a-d, least k and k + 1, three control
+periods, 1 cm noise, N seeds; plus a period x noise heatmap for the ball.
+
+The default configuration ships as package data (``robocage/data/paper.toml``);
+:func:`paper_config` loads and adjusts it and :func:`run_paper_experiment` runs the sweep
+(resumable) and writes the report.
+
+Examples
+--------
+>>> cfg = paper_config(seeds=2, reduced=True)
+>>> cfg.grid("main").seeds, len(cfg.grid("heatmap").periods)
+((0, 1), 3)
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..config import PAPER
+from ..errors import InvalidParameterError
+from .sweep import SweepConfig, SweepSummary, load_config, run_sweep
+
+__all__ = ["paper_config", "run_paper_experiment", "PAPER_CONFIG", "REDUCED_HEATMAP"]
+
+#: resource name of the default configuration
+PAPER_CONFIG = "data/paper.toml"
+
+#: the coarse heatmap grid of the reduced experiment (periods in s, noises in m, seeds)
+REDUCED_HEATMAP = {"periods": (0.064, 0.256, 1.024), "noises": (0.0, 0.02, 0.08),
+                   "seeds": (0,)}
+
+
+def _default_config() -> SweepConfig:
+    ref = resources.files("robocage").joinpath(PAPER_CONFIG)
+    with resources.as_file(ref) as path:
+        return load_config(path)
+
+
+def paper_config(seeds: int | None = None, periods: Sequence[float] | None = None,
+                 reduced: bool = False, planar_mode: str | None = None,
+                 config: str | os.PathLike | None = None) -> SweepConfig:
+    """The paper experiment's :class:`SweepConfig`.
+
+    Parameters
+    ----------
+    seeds : int, optional
+        Seeds per main-grid cell (default 10, or 2 when ``reduced``).
+    periods : sequence of float, optional
+        Control periods (s) of the main grid (default 0.064, 0.128, 0.256).
+    reduced : bool
+        Cheap version for demos: 2 seeds and a 3 x 3 heatmap with 1 seed.
+    planar_mode : {"band", "projection"}, optional
+        Planar shape of the ball (default ``band``; the paper used ``projection``).
+    config : path, optional
+        Another TOML configuration to start from.
+    """
+    cfg = load_config(config) if config is not None else _default_config()
+    if seeds is None:
+        seeds = 2 if reduced else None
+    if seeds is not None:
+        if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+            raise InvalidParameterError(f"seeds must be an integer >= 1, got {seeds!r}")
+        cfg = cfg.replace_grid("main", seeds=seeds)
+    if periods is not None:
+        ps = tuple(float(p) for p in periods)
+        if not ps or any(not p > 0 for p in ps):
+            raise InvalidParameterError(f"periods must be positive seconds, got {periods!r}")
+        cfg = cfg.replace_grid("main", periods=ps)
+    if reduced and any(g.name == "heatmap" for g in cfg.grids):
+        cfg = cfg.replace_grid("heatmap", **REDUCED_HEATMAP)
+    if planar_mode is not None:
+        if planar_mode not in ("band", "projection"):
+            raise InvalidParameterError(f"planar_mode must be 'band' or 'projection', "
+                                        f"got {planar_mode!r}")
+        d = cfg.defaults_dict
+        d["planar_mode"] = planar_mode
+        cfg = cfg.replace(defaults=tuple(sorted(d.items())))
+    return cfg
+
+
+def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = "out/paper",
+                         workers: int | None = None, scheduler: Any = None,
+                         periods: Sequence[float] = PAPER.periods, reduced: bool = False, *,
+                         planar_mode: str | None = None, progress: bool = True,
+                         figures: bool = True, config: str | os.PathLike | None = None,
+                         ) -> Path:
+    """Run (or resume) the paper experiment and write its report.
+
+    Parameters
+    ----------
+    seeds : int, optional
+        Seeds per cell (default 10; 2 when ``reduced``).
+    out_dir : path
+        Results (``results.jsonl``) and report (``report.html``, ``report.md``,
+        ``figures/``) go here. Rerunning with the same folder resumes.
+    workers : int, optional
+        Local worker processes (default: all CPUs).
+    scheduler : str, optional
+        ``tcp://host:port`` of a Dask scheduler to run on instead.
+    periods : sequence of float
+        Main-grid control periods (s).
+    reduced : bool
+        Cheap demo version (2 seeds, coarse heatmap with one seed).
+
+    Returns
+    -------
+    Path
+        The HTML report. The sweep summary is in ``out_dir/summary.json``.
+    """
+    from .report import build_report
+
+    cfg = paper_config(seeds=seeds, periods=periods, reduced=reduced, planar_mode=planar_mode,
+                       config=config)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = run_sweep(cfg, out / "results.jsonl", workers=workers, scheduler=scheduler,
+                        progress=progress)
+    _write_summary(out, summary)
+    if summary.interrupted:
+        raise KeyboardInterrupt
+    rep = build_report(out / "results.jsonl", out, figures=figures)
+    return Path(rep.html_path)
+
+
+def _write_summary(out: Path, summary: SweepSummary) -> None:
+    import json
+
+    (out / "summary.json").write_text(json.dumps(summary.to_json(), indent=1) + "\n")
