@@ -324,3 +324,14 @@ def test_bad_input_raises_typed_errors(tmp_path):
     # every one of them is also a ValueError or OSError for callers that do not know robocage
     with pytest.raises(ValueError):
         check_cage(BOX, good, -0.1)
+
+
+def test_tight_proof_meets_requested_band():
+    coarse = check_cage(BOX, box_cross(0.18), 0.15, band=0.01)
+    tight = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, tight=True)
+    assert coarse.verdict == tight.verdict == "caged"
+    assert coarse.band > 0.01 >= tight.band  # a coarse proof reports its larger margin
+    assert tight.slabs > coarse.slabs
+    # an unresolved verdict reports a band no larger than requested
+    unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05)
+    assert unres.verdict != "caged" or unres.band <= 0.05

@@ -739,12 +739,13 @@ class _Engine:
         return [(slabs[s], slabs[(s + 1) % n]) for s in sorted(positions)
                 if (s + 1) % n in positions]
 
-    def run(self, find_escape: bool) -> dict:
+    def run(self, find_escape: bool, tight: bool = False) -> dict:
         if self.rotation_free:
             slabs = [(0, 0)]
         else:
             slabs = [(0, i) for i in range(_N_SLABS0)]
         iterations = 0
+        proven = None
         while True:
             iterations += 1
             self.ensure("inner", slabs)
@@ -764,29 +765,41 @@ class _Engine:
                 if len(slabs) > 1:
                     for s in reach:
                         used.update({(s - 1) % len(slabs), (s + 1) % len(slabs)})
-                lv = max(slabs[s][0] for s in used)
-                return {"verdict": "caged", "slabs": slabs, "band": self.margin_of(lv), "level": lv, "min_level": min(k[0] for k in slabs),
-                        "iterations": iterations}
+                lv = min(slabs[s][0] for s in used)  # the coarsest slab the proof relies on
+                proven = {"verdict": "caged", "slabs": slabs, "band": self.margin_of(lv),
+                          "iterations": iterations}
+                coarse = [s for s in used if self.margin_of(slabs[s][0]) > self.band]
+                if not tight or not coarse or len(slabs) + len(coarse) > self.max_slabs:
+                    return proven
+                slabs = self.split(slabs, set(coarse))
+                continue
+            if proven is not None:
+                # a finer partition lost the proof (possible in principle, as the polygonal
+                # sets are not nested): the coarser proof stands
+                return proven
             if find_escape:
                 path = self.escape(slabs, reach)
                 if path is not None:
                     return path | {"slabs": slabs, "iterations": iterations}
-            refine = [s for s in reach if self.delta(slabs[s][0]) > self.band]
-            lv = max(slabs[s][0] for s in reach)
+            refine = [s for s in reach if self.margin_of(slabs[s][0]) > self.band]
+            lv = min(slabs[s][0] for s in reach)
             if not refine or len(slabs) + len(refine) > self.max_slabs or self.rotation_free:
-                band = self.margin_of(lv)
-                return {"verdict": "uncertain", "slabs": slabs, "band": band, "level": lv,
+                return {"verdict": "uncertain", "slabs": slabs, "band": self.margin_of(lv),
                         "iterations": iterations, "stopped": (
                             "slab budget max_slabs reached" if refine and not self.rotation_free
                             else "requested band reached")}
-            rs = set(refine)
-            new = []
-            for s, (lvl, i) in enumerate(slabs):
-                if s in rs:
-                    new.extend([(lvl + 1, 2 * i), (lvl + 1, 2 * i + 1)])
-                else:
-                    new.append((lvl, i))
-            slabs = new
+            slabs = self.split(slabs, set(refine))
+
+    @staticmethod
+    def split(slabs: list, positions: set[int]) -> list:
+        """Halve the slabs at the given positions (the list stays sorted by angle)."""
+        new = []
+        for s, (lvl, i) in enumerate(slabs):
+            if s in positions:
+                new.extend([(lvl + 1, 2 * i), (lvl + 1, 2 * i + 1)])
+            else:
+                new.append((lvl, i))
+        return new
 
     # escape certificate ---------------------------------------------------------
     def start_component(self, g0: float) -> tuple[Any, float] | None:
@@ -922,7 +935,8 @@ class _Engine:
 
 def check_cage(shape: Any, robots: Any, robot_radius: float,
                pose: Any = (0.0, 0.0, 0.0), *, band: float = 0.01,
-               max_slabs: int = 2048, find_escape: bool = True) -> CageResult:
+               max_slabs: int = 2048, find_escape: bool = True,
+               tight: bool = False) -> CageResult:
     """Certified caging test of an object among fixed disk robots in ``R^2 x S^1``.
 
     Parameters
@@ -938,13 +952,18 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
         Start pose of the object (m, m, rad).
     band : float
         Target resolution (m): theta slabs are refined until a verdict is proven or the
-        rotation margin ``delta`` of every slab that matters is <= ``band``. Also sets the
-        clearance ``band / 4`` kept by escape paths and the arc error ``min(1e-4, band/10)``.
+        margin ``delta + arc error`` of every reachable slab is <= ``band``. Also sets the
+        clearance ``band / 4`` kept by escape paths; arcs are polygonised with error
+        ``min(max(delta / 8, 1e-4), band / 4)``.
     max_slabs : int
         Budget of theta slabs; beyond it the verdict stays ``uncertain``.
     find_escape : bool
         Also search for a certified escape path (otherwise the verdict is ``caged`` or
         ``uncertain``).
+    tight : bool
+        After proving ``caged``, keep refining the slabs the proof uses until its ``band``
+        is <= ``band`` (or ``max_slabs``). By default a proof found with coarse slabs is
+        returned as is: it holds with the larger margin it reports.
 
     Returns
     -------
@@ -993,6 +1012,8 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
     sequence). So ``T = [0, 1]``: the free component of the start is inside ``W``, which is
     bounded. Slabs not reachable need no refinement; the reported ``band`` is the largest
     ``delta + arc error`` of the slabs the proof used (reachable ones and their neighbours).
+    The argument holds for any partition of ``S^1`` into closed slabs, so slabs of different
+    widths may be mixed (adaptive refinement).
 
     **Certificate of ``escapes``.** The same graph on the certainly-free ``H_j`` (joined
     when the intersection has positive area), starting from the component of ``p0`` in a
@@ -1025,7 +1046,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
     if g0 < -0.5 * eng.margin:
         raise CollisionError(f"the start pose overlaps a robot (clearance {g0:.3g} m)")
     eng.g0 = g0
-    out = eng.run(find_escape)
+    out = eng.run(find_escape, tight=bool(tight))
     verdict = out["verdict"]
     slabs = out["slabs"]
     n = len(slabs)
