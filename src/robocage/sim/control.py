@@ -56,6 +56,9 @@ class ControlConfig:
         Time (s) the leader waits before moving (lets contacts settle).
     path_step : float
         Spacing (m) of the potential-field path's waypoints.
+    periods : tuple of float or None
+        Per-robot control periods (s), overriding the episode's single period (one per
+        robot, e.g. ``(0.064, 0.128, 0.256)``).
     """
 
     leader_speed: float = 0.25
@@ -64,14 +67,22 @@ class ControlConfig:
     max_accel: float = 2.0
     start_delay: float = 0.3
     path_step: float = 0.05
+    periods: tuple | None = None
 
     def __post_init__(self) -> None:
         for name in ("leader_speed", "leader_accel", "max_speed", "max_accel", "path_step"):
             check_positive(name, getattr(self, name))
         check_nonnegative("start_delay", self.start_delay)
+        if self.periods is not None:
+            per = tuple(check_positive("control period", p) for p in self.periods)
+            if not per:
+                raise InvalidParameterError("periods must list one period per robot")
+            object.__setattr__(self, "periods", per)
 
     def to_json(self) -> dict:
-        return dict(self.__dict__)
+        out = dict(self.__dict__)
+        out["periods"] = None if self.periods is None else list(self.periods)
+        return out
 
 
 def potential_field_path(start: Any, goal: Any, obstacles: Sequence = (), clearance: float = 0.0,

@@ -820,7 +820,12 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
                                      clearance=course.formation_radius, step=ctl.path_step)
     leader = LeaderPath(waypoints, ctl.leader_speed, ctl.leader_accel, heading=start_pose[2],
                         t_start=ctl.start_delay)
-    robots_ctl = RobotControllers(offsets, spec.period, dt, ctl, spec.noise, spec.speed_noise,
+    periods: Any = spec.period
+    if ctl.periods is not None:
+        if len(ctl.periods) != k:
+            raise InvalidParameterError(f"control periods list {len(ctl.periods)} values for {k} robots")
+        periods = np.asarray(ctl.periods)
+    robots_ctl = RobotControllers(offsets, periods, dt, ctl, spec.noise, spec.speed_noise,
                                   spec.seed)
     mon = cfg.monitor
     certifier = _Certifier(shape, spec.robot_radius, cfg.certify, mon.cage_check_interval,

@@ -7,6 +7,7 @@ renderer is always closed, also on error.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -55,7 +56,9 @@ def render_frames(result: Any, width: int = 320, height: int = 240, camera: str 
     data = mujoco.MjData(model)
     idx = np.unique(np.linspace(0, len(qpos) - 1, min(int(max_frames), len(qpos))).round().astype(int))
     try:
-        renderer = mujoco.Renderer(model, int(height), int(width))
+        with warnings.catch_warnings():  # GLFW warns before failing without a display
+            warnings.simplefilter("ignore")
+            renderer = mujoco.Renderer(model, int(height), int(width))
     except Exception as exc:  # noqa: BLE001 - any GL failure
         raise SimulationError(f"MuJoCo offscreen rendering unavailable ({type(exc).__name__}: "
                               f"{exc}); set MUJOCO_GL=egl or osmesa") from None

@@ -58,7 +58,8 @@ class SceneConfig:
         Mass of one robot (kg).
     robot_kv : float
         Velocity-servo gain (N per m/s) of each planar actuator; the servo time constant is
-        ``robot_mass / robot_kv`` (10 ms by default).
+        ``robot_mass / robot_kv`` (3.3 ms by default); on a 0.2 rad slope the
+        steady velocity lag is ``robot_mass g tan(slope) / robot_kv`` (0.007 m/s).
     robot_force : float
         Force limit (N) of each planar actuator.
     object_mass : float
@@ -83,7 +84,7 @@ class SceneConfig:
     robot_radius: float = PAPER.robot_radius
     robot_height: float = PAPER.robot_height
     robot_mass: float = 10.0
-    robot_kv: float = 1000.0
+    robot_kv: float = 3000.0
     robot_force: float = 200.0
     object_mass: float = 5.0
     slope: float = PAPER.slope

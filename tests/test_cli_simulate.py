@@ -1,0 +1,72 @@
+"""``robocage simulate``: JSON fields, output files, typed errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from robocage.cli import main  # noqa: E402
+
+pytestmark = pytest.mark.sim
+
+
+def _json(capsys, argv):
+    rc = main(argv)
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    return json.loads(out.out)
+
+
+def test_simulate_json_fields(capsys):
+    data = _json(capsys, ["simulate", "--object", "paper:b", "--robots", "3", "--period", "0.128",
+                          "--noise", "0.005", "--seed", "2", "--max-time", "2", "--json"])
+    for key in ("outcome", "success", "robots", "period", "noise", "seed", "max_formation_error",
+                "tolerance", "sim_seconds", "wall_seconds", "realtime_factor"):
+        assert key in data, key
+    assert data["outcome"] == "timeout" and data["success"] is False
+    assert (data["robots"], data["period"], data["noise"], data["seed"]) == (3, 0.128, 0.005, 2)
+    assert data["tolerance"] > 0
+    assert data["sim_seconds"] == pytest.approx(2.0, abs=0.02)
+
+
+def test_simulate_writes_outputs_and_animation(capsys, tmp_path):
+    out = tmp_path / "sim"
+    data = _json(capsys, ["simulate", "--object", "paper:b", "--robots", "3", "--max-time", "1.5",
+                          "--out", str(out), "--animate", "--frames", "8", "--json"])
+    files = data["files"]
+    for key in ("trajectory", "metrics", "scene", "distances_figure", "paths_figure", "topview"):
+        assert (out / files[key].rsplit("/", 1)[1]).stat().st_size > 0, key
+    assert files["topview"].endswith(".gif")
+    # the MuJoCo render is written where offscreen GL works, else a note says why
+    assert "render" in files or any("render" in n for n in data["notes"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["outcome"] == data["outcome"]
+
+
+def test_simulate_human_output(capsys):
+    rc = main(["simulate", "--object", "paper:b", "--robots", "3", "--max-time", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "outcome:" in text and "timeout" in text and "real-time factor" in text
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--period", "-0.1"], "period"),
+    (["--noise", "-1"], "noise"),
+    (["--animate"], "--out"),
+    (["--plan", "/nonexistent/plan.json"], "plan file"),
+])
+def test_simulate_bad_input_is_one_line_exit_2(capsys, argv, needle):
+    rc = main(["simulate", "--object", "paper:b", "--robots", "3", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert needle in err and err.count("\n") == 1
+
+
+def test_simulate_unknown_shape(capsys):
+    rc = main(["simulate", "--object", "blob:3"])
+    assert rc == 2
+    assert "unknown shape" in capsys.readouterr().err
