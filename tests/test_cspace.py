@@ -334,4 +334,7 @@ def test_tight_proof_meets_requested_band():
     assert tight.slabs > coarse.slabs
     # an unresolved verdict reports a band no larger than requested
     unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05)
-    assert unres.verdict != "caged" or unres.band <= 0.05
+    assert unres.verdict == "uncertain" and unres.band <= 0.05
+    assert "requested band reached" in unres.approximation
+    # ... and the same scene is resolved at the default band
+    assert check_cage(BOX, box_cross(0.25), 0.15).verdict == "caged"

@@ -58,6 +58,7 @@ __all__ = [
 VERDICTS = ("caged", "escapes", "uncertain")
 
 _N_SLABS0 = 32  # initial number of theta slabs for polygons
+_WITNESS = True
 
 
 # --------------------------------------------------------------------------- validation
@@ -782,6 +783,18 @@ class _Engine:
                 if path is not None:
                     return path | {"slabs": slabs, "iterations": iterations}
             refine = [s for s in reach if self.margin_of(slabs[s][0]) > self.band]
+            if _WITNESS and refine:
+                # counterexample-guided: refine the slabs of one path to the unbounded
+                # component first (and their neighbours); all reachable ones only when the
+                # path is already at the requested band
+                wit = set()
+                node = hit
+                while node is not None:
+                    wit.update({(node[0] + o) % len(slabs) for o in (-1, 0, 1)})
+                    node = parent[node]
+                wref = [s for s in refine if s in wit]
+                if wref:
+                    refine = wref
             lv = min(slabs[s][0] for s in reach)
             if not refine or len(slabs) + len(refine) > self.max_slabs or self.rotation_free:
                 return {"verdict": "uncertain", "slabs": slabs, "band": self.margin_of(lv),
