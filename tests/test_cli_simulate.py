@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
@@ -70,3 +71,18 @@ def test_simulate_unknown_shape(capsys):
     rc = main(["simulate", "--object", "blob:3"])
     assert rc == 2
     assert "unknown shape" in capsys.readouterr().err
+
+
+def test_simulate_reuses_a_plan_file(capsys, tmp_path):
+    from robocage.planner import plan
+
+    pl = plan("paper:b", robot_radius=0.15)
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(pl.to_json()))
+    data = _json(capsys, ["simulate", "--object", "paper:b", "--plan", str(path), "--max-time", "1",
+                          "--json"])
+    assert data["robots"] == pl.k
+    assert np.allclose(data["plan_positions"], pl.positions)
+    assert data["plan_seconds"] == 0.0
+    rc = main(["simulate", "--object", "paper:a", "--plan", str(path), "--max-time", "1"])
+    assert rc == 2 and "plan is for shape" in capsys.readouterr().err

@@ -293,6 +293,18 @@ class RobotControllers:
         self.v_cmd = [[0.0, 0.0] for _ in range(k)]
         self.ticks = [0] * k
         self._off = [tuple(o) for o in self.offsets.tolist()]
+        self._buf: list[list[float]] = [[] for _ in range(k)]
+        self._pos = [0] * k
+
+    def _normal_pair(self, i: int) -> tuple[float, float]:
+        """Two standard normal draws of robot ``i`` (from a per-robot block buffer)."""
+        buf = self._buf[i]
+        j = self._pos[i]
+        if j + 2 > len(buf):
+            buf = self._buf[i] = self.rngs[i].standard_normal(512).tolist()
+            j = 0
+        self._pos[i] = j + 2
+        return buf[j], buf[j + 1]
 
     def slot_offsets(self, heading: float) -> np.ndarray:
         """Formation slots (m) relative to the leader at ``heading`` (rad), shape ``(k, 2)``."""
@@ -311,15 +323,15 @@ class RobotControllers:
         tx = lx + c * ox - s * oy
         ty = ly + s * ox + c * oy
         if self.noise > 0:
-            e = self.rngs[i].normal(0.0, self.noise, 2)
-            tx += float(e[0])
-            ty += float(e[1])
+            ex, ey = self._normal_pair(i)
+            tx += self.noise * ex
+            ty += self.noise * ey
         vx = (tx - x) / T
         vy = (ty - y) / T
         if self.speed_noise > 0:
-            e = self.rngs[i].normal(0.0, self.speed_noise, 2)
-            vx += float(e[0])
-            vy += float(e[1])
+            ex, ey = self._normal_pair(i)
+            vx += self.speed_noise * ex
+            vy += self.speed_noise * ey
         sp = math.hypot(vx, vy)
         if sp > cfg.max_speed:
             vx *= cfg.max_speed / sp

@@ -641,10 +641,11 @@ class _Loop:
         # a NaN or inf anywhere makes the sum non-finite
         if not (math.isfinite(math.fsum(ql)) and math.isfinite(math.fsum(vl))):
             return self._stop("unstable", f"NaN or inf in the state at t = {t:.3f} s")
-        warn = d.warning
-        for w in _BAD_WARNINGS:
-            if warn[w].number:
-                return self._stop("unstable", f"MuJoCo reported a bad state at t = {t:.3f} s")
+        if self.n % 16 == 0:  # NaN persists (no auto-reset), so a sparse check suffices
+            warn = d.warning
+            for w in _BAD_WARNINGS:
+                if warn[w].number:
+                    return self._stop("unstable", f"MuJoCo reported a bad state at t = {t:.3f} s")
         vmax = max(map(abs, vl))
         if vmax > mon.max_velocity:
             return self._stop("unstable", f"velocity blow-up ({vmax:.3g}) at t = {t:.3f} s")
