@@ -141,9 +141,12 @@ class EpsRow:
     eps_accuracy: float | None
     best_threshold: float | None
     best_accuracy: float | None
+    failed_within_eps_keys: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        d = dataclasses.asdict(self)
+        d["failed_within_eps_keys"] = list(self.failed_within_eps_keys)
+        return d
 
 
 def _best_split(errors: Sequence[float], success: Sequence[bool]) -> tuple[float | None, float | None]:
@@ -201,7 +204,10 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
                 if f["max_formation_error"] is not None]
         d_err = [e for e, s, _ in errs if s]
         f_err = [e for e, s, _ in errs if not s]
-        within = sum(1 for e in f_err if tol is not None and e <= tol)
+        within_keys = tuple(f["key"] for f in fs if not f["success"] and tol is not None
+                            and f["max_formation_error"] is not None
+                            and f["max_formation_error"] <= tol)
+        within = len(within_keys)
         beyond = sum(1 for e in d_err if tol is not None and e > tol)
         acc = (None if tol is None or not errs else
                sum(1 for e, s, _ in errs if (e <= tol) == s) / len(errs))
@@ -213,7 +219,8 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
                           delivered_max_error=max(d_err) if d_err else None,
                           failed_min_error=min(f_err) if f_err else None,
                           failed_within_eps=within, delivered_beyond_eps=beyond,
-                          eps_accuracy=acc, best_threshold=bt, best_accuracy=ba))
+                          eps_accuracy=acc, best_threshold=bt, best_accuracy=ba,
+                          failed_within_eps_keys=within_keys))
     return tuple(out)
 
 
@@ -241,6 +248,8 @@ class Analysis:
         Error rows (key, message).
     thresholds : tuple of float
         (success rate, failure rate) used for the verdicts.
+    robot_radius : float
+        Robot radius (m) of the sweep (eps* cannot exceed it).
     """
 
     title: str
@@ -253,6 +262,7 @@ class Analysis:
     heatmap: dict | None
     errors: tuple[dict, ...]
     thresholds: tuple[float, float] = (SUCCESS_RATE, FAILURE_RATE)
+    robot_radius: float = 0.15
 
     def verdict(self, claim_id: str) -> str:
         for v in self.verdicts:
@@ -266,7 +276,8 @@ class Analysis:
                 "verdicts": [v.to_json() for v in self.verdicts],
                 "eps": [e.to_json() for e in self.eps], "least_k": self.least_k,
                 "plans": list(self.plans), "heatmap": self.heatmap,
-                "errors": list(self.errors), "thresholds": list(self.thresholds)}
+                "errors": list(self.errors), "thresholds": list(self.thresholds),
+                "robot_radius": self.robot_radius}
 
     def plot(self, ax=None):
         """The success-rate table as a figure (:func:`robocage.viz.report.plot_success`)."""
@@ -361,14 +372,15 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     for p in rs.plans:
         if p.get("status") == "ok" and p.get("plan"):
             tolerances[(p["object"], p["k"])] = p["plan"].get("tolerance")
-    eps = eps_analysis(main_rows, tolerances)
+    eps = eps_analysis(episodes, tolerances)  # every grid: failures come from the heatmap
     heat = _heatmap(episodes, grids["heatmap"], least_k) if "heatmap" in grids else None
     errors = tuple({"key": r["key"], "error": r.get("error")} for r in episodes
                    if r.get("status") != "ok")
     return Analysis(title=f"robocage report: {cfg.get('name', Path(rs.path).stem)}",
                     counts=rs.counts(), table=table, verdicts=verdicts, eps=eps,
                     least_k=least_k, plans=tuple(_plan_summary(p) for p in rs.plans),
-                    heatmap=heat, errors=errors, thresholds=(success_rate, failure_rate))
+                    heatmap=heat, errors=errors, thresholds=(success_rate, failure_rate),
+                    robot_radius=float(cfg.get("defaults", {}).get("robot_radius", 0.15)))
 
 
 # --------------------------------------------------------------------------- figures
@@ -639,13 +651,12 @@ def _draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
         for r in rs.episodes:
             f = episode_fields(r)
             if (f["object"], f["robots"]) == (e.object, e.robots) and f["status"] == "ok":
-                if f["noise"] is not None and (noise is None or _r6(f["noise"]) == _r6(noise)):
-                    pts.append((f["max_formation_error"], f["outcome"]))
+                pts.append((f["max_formation_error"], f["outcome"]))
         groups.append({"label": f"{e.object} k={e.robots}", "tolerance": e.tolerance,
                        "points": pts})
     if groups:
-        figs.append(("eps", "Measured max formation error per episode (colour: outcome) "
-                     "against the plan's certified eps* (black bar).",
+        figs.append(("eps", "Measured max formation error per episode of every grid "
+                     "(colour: outcome) against the plan's certified eps* (black bar).",
                      figure_png(plot_eps(groups)), "eps.png"))
     if a.heatmap:
         h = a.heatmap
@@ -805,11 +816,19 @@ def _eps_conclusion(a: Analysis) -> str:
     failed = sum(e.failed for e in rows)
     beyond = sum(e.delivered_beyond_eps for e in rows)
     delivered = sum(e.delivered for e in rows)
-    return (f"{within} of {failed} failed episode(s) stayed within eps* (failures eps* did not "
-            f"prevent); {beyond} of {delivered} delivered episode(s) exceeded eps* (eps* is a "
-            "sufficient bound, so exceeding it need not break the cage). A small first count "
-            "and a measured breaking point above eps* mean eps* is a safe but conservative "
-            "predictor.")
+    keys = [k for e in rows for k in e.failed_within_eps_keys]
+    text = (f"Over every episode in the results: {within} of {failed} failed episode(s) "
+            f"stayed within eps* (failures eps* did not prevent{': ' + ', '.join(keys[:10]) if keys else ''}); "
+            f"{beyond} of {delivered} delivered episode(s) exceeded eps* (eps* is a sufficient "
+            "bound, so exceeding it need not break the cage). Where both outcomes occur, the "
+            "measured breaking point is the error threshold that best separates them; above "
+            "eps* with few failures within eps* means eps* is a safe but conservative predictor.")
+    capped = [f"{e.object} k={e.robots}" for e in rows
+              if e.tolerance is not None and e.tolerance >= a.robot_radius - 1e-9]
+    if capped:
+        text += (f" eps* equals the robot radius {a.robot_radius:g} m for {', '.join(capped)}: "
+                 "that is the cap of the shrunk-radius test, not a measured limit.")
+    return text
 
 
 def _eps_html(a: Analysis) -> str:
