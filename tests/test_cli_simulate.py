@@ -86,3 +86,13 @@ def test_simulate_reuses_a_plan_file(capsys, tmp_path):
     assert data["plan_seconds"] == 0.0
     rc = main(["simulate", "--object", "paper:a", "--plan", str(path), "--max-time", "1"])
     assert rc == 2 and "plan is for shape" in capsys.readouterr().err
+
+
+def test_simulate_with_obstacle(capsys, tmp_path):
+    data = _json(capsys, ["simulate", "--object", "paper:b", "--robots", "3", "--obstacle",
+                          "3,0.3,0.3", "--max-time", "1", "--out", str(tmp_path), "--json"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["config"]["scene"]["obstacles"] == [[3.0, 0.3, 0.3]]
+    assert data["outcome"] == "timeout"
+    rc = main(["simulate", "--object", "paper:b", "--obstacle", "0.2,0,0.3"])
+    assert rc == 2 and "obstacle" in capsys.readouterr().err

@@ -18,7 +18,7 @@ import os
 
 from ..config import PAPER
 from ..errors import InvalidParameterError, RobocageError, ShapeFileError
-from .common import SHAPE_HELP, print_json
+from .common import SHAPE_HELP, parse_floats, print_json
 
 __all__ = ["register", "run"]
 
@@ -49,6 +49,8 @@ def register(subparsers) -> None:
     p.add_argument("--robot-height", type=float, default=PAPER.robot_height, metavar="M",
                    help=f"robot height in m (default {PAPER.robot_height})")
     p.add_argument("--plan", metavar="FILE", help="reuse a plan JSON written by 'robocage plan'")
+    p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
+                   help="a round post (m) that the potential-field path avoids (repeatable)")
     p.add_argument("--out", metavar="DIR", help="write trajectory, metrics, figures and scene here")
     p.add_argument("--animate", action="store_true",
                    help="also write animations (top view; MuJoCo render where EGL works)")
@@ -96,7 +98,13 @@ def run(args: argparse.Namespace) -> int:
                        robot_height=args.robot_height, planar_mode=args.planar_mode,
                        speed_noise=args.speed_noise, max_time=args.max_time)
     plan = _load_plan(args.plan) if args.plan else None
-    result = run_episode(spec, plan)
+    config = None
+    if args.obstacle:
+        from ..sim import EpisodeConfig, SceneConfig
+
+        obs = tuple(parse_floats(o, 3, "--obstacle") for o in args.obstacle)
+        config = EpisodeConfig(scene=SceneConfig(obstacles=obs))
+    result = run_episode(spec, plan, config=config)
     files: dict[str, str] = {}
     notes: list[str] = []
     if args.out:

@@ -43,6 +43,15 @@ def _course_patches(ax, course: dict) -> None:
                               color="#a08c73", alpha=0.12, lw=0, label="ridge top"))
 
 
+def _obstacle_patches(ax, result) -> None:
+    import matplotlib.patches as mp
+
+    obs = (result.config or {}).get("scene", {}).get("obstacles", [])
+    for j, (x, y, r) in enumerate(obs):
+        ax.add_patch(mp.Circle((x, y), r, color="#555555", alpha=0.8, lw=0,
+                               label="obstacle" if j == 0 else None))
+
+
 def _outline(shape, pose) -> np.ndarray:
     from ..shapes import transform_points
 
@@ -117,6 +126,7 @@ def plot_paths(result, path=None, ax=None):
     if own:
         fig, ax = plt.subplots(figsize=(10, 4.2))
     _course_patches(ax, result.course)
+    _obstacle_patches(ax, result)
     shape = result.spec.shape()
     lead = np.asarray(result.leader_xy)
     ax.plot(lead[:, 0], lead[:, 1], color="k", lw=0.8, ls="--", label="leader path")
@@ -221,6 +231,7 @@ def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
     r = result.spec.robot_radius
     fig, ax = plt.subplots(figsize=size, dpi=dpi)
     _course_patches(ax, result.course)
+    _obstacle_patches(ax, result)
     lead = np.asarray(result.leader_xy)
     ax.plot(lead[:, 0], lead[:, 1], color="k", lw=0.6, ls="--")
     xs = np.concatenate([rob[..., 0].ravel(), obj[:, 0], lead[:, 0]])
