@@ -25,6 +25,8 @@ from robocage.experiments.sweep import SweepConfig, read_results, row_signature,
 __all__ = ["main", "cpu_episode"]
 
 LOOP = 600_000
+# importable name of this module for the worker processes (also when run as a script)
+_MODULE = "bench_sweep" if __name__ == "__main__" else __name__
 
 
 def cpu_episode(spec, plan=None, series=False):
@@ -67,7 +69,7 @@ def main() -> dict:
         tmp = Path(d)
         toy = SweepConfig.from_dict({"name": "toy", "objects": ["toy"], "robots": [3],
                                      "periods": [0.1], "noises": [0.0], "seeds": 40,
-                                     "episode": "benchmarks.bench_sweep:cpu_episode",
+                                     "episode": f"{_MODULE}:cpu_episode",
                                      "planner": ""})
         out["toy"] = _pair(toy, "toy", tmp)
         print("toy", json.dumps(out["toy"]), flush=True)
@@ -88,4 +90,7 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=1))
+    result = main()
+    print(json.dumps(result, indent=1))
+    Path("out/bench").mkdir(parents=True, exist_ok=True)
+    Path("out/bench/bench_sweep.json").write_text(json.dumps(result, indent=2))

@@ -117,3 +117,15 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
     b = {r["key"]: row_signature(r) for r in read_results(tmp_path / "w1.jsonl")[0]
          if r["type"] == "episode"}
     assert a == b
+    # and on a Dask cluster, through the CLI's --scheduler
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        code = main(["sweep", str(cfg_file), "--results", str(tmp_path / "dask.jsonl"),
+                     "--scheduler", cluster.scheduler_address, "--no-progress", "--json"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["ran"] == 4 and summary["complete"] and summary["workers"] == 0
+    c = {r["key"]: row_signature(r) for r in read_results(tmp_path / "dask.jsonl")[0]
+         if r["type"] == "episode"}
+    assert c == a

@@ -291,7 +291,8 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_pool(tmp_path):
     cfg = toy_config(episode="toy_episodes:flaky_episode", seeds=2, objects=["paper:b"])
     run_sweep(cfg, tmp_path / "local.jsonl", workers=2, progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://")
         with distributed.Client(cluster) as client:
             s = run_sweep(cfg, tmp_path / "dask.jsonl", scheduler=client, progress=False)
             assert s.complete and s.workers == 0 and s.errors == 8
@@ -322,3 +323,23 @@ def test_grid_json_roundtrip():
     assert g.robots == ("least+1",) and g.seeds == (3, 4)
     assert Grid.from_dict(g.to_json()) == g
     assert json.loads(json.dumps(g.to_json())) == g.to_json()
+
+
+@pytest.mark.slow
+def test_dask_worker_death_becomes_error_row(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    cfg = toy_config(episode="toy_episodes:dying_episode", seeds=3, objects=["paper:b"],
+                     robots=[3], periods=[0.064], noises=[0.01])
+    env = {"PYTHONPATH": os.pathsep.join([str(FIXTURES), os.environ.get("PYTHONPATH", "")])}
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                      dashboard_address=None, env=env) as cluster:
+            s = run_sweep(cfg, tmp_path / "r.jsonl", scheduler=cluster.scheduler_address,
+                          progress=False)
+    rows = episode_rows(tmp_path / "r.jsonl")
+    assert s.complete and len(rows) == 3
+    bad = [r for r in rows if r["status"] == "error"]
+    assert [r["spec"]["seed"] for r in bad] == [2]
+    assert "worker process died" in bad[0]["error"]

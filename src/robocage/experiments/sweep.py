@@ -1101,7 +1101,7 @@ def _run_dask(cfg: SweepConfig, tasks: Sequence[Task], plans: Mapping[str, dict]
         for task in tasks:
             fut = client.submit(_execute, *_task_args(cfg, task, plans), pure=False)
             futures[fut] = task
-        for fut in as_completed(list(futures)):
+        for fut in as_completed(list(futures), loop=client.loop):
             task = futures[fut]
             try:
                 emit(fut.result())
