@@ -212,3 +212,15 @@ def test_results_are_immutable_and_saved(plan_b, tmp_path):
     assert meta["spec"] == res.spec.to_json()
     m = mujoco.MjModel.from_xml_path(paths["scene"])
     assert m.nq == res.qpos.shape[1]
+
+
+def test_formation_error_beyond_tolerance_is_checked_not_an_outcome():
+    """paper:a has a small eps*; 4 cm noise exceeds it. That alone is no escape: the
+    certified test is run sparsely and open instants are reported."""
+    pl = make_plan("paper:a", robot_radius=0.15)
+    res = run_episode(EpisodeSpec(object="paper:a", robots=4, noise=0.04, max_time=4.0), pl)
+    assert res.max_formation_error > res.tolerance
+    assert res.outcome == "timeout", res.reason
+    assert 1 <= res.cage_checks <= 10
+    assert all(0 < t <= 4.0 for t in res.cage_open_times)
+    assert isinstance(res.to_json()["cage_open_times"], list)

@@ -9,10 +9,12 @@ Outcomes (checked at every recording tick, every ``record_dt`` = 16 ms of simula
     The object left the cage. Exact, cheap test: the convex hull of the object's whole
     horizontal projection is farther than the robot radius from the convex hull of the
     robot centres, so the object can translate away along the separating direction
-    without touching a robot (it has escaped by definition). A cheaper trigger (the
-    object reference point outside the robots' hull, or a formation error above the
-    plan's tolerance) runs the certified caging test :func:`robocage.cspace.check_cage`
-    (rate limited); its verdict ``escapes`` also ends the episode as ``escaped``. An
+    without touching a robot (it has escaped by definition). When the object's reference
+    point is outside the robots' convex hull (a robot may still push it from behind), the
+    certified caging test :func:`robocage.cspace.check_cage` decides (rate limited); its
+    verdict ``escapes`` ends the episode as ``escaped``. A formation error above the
+    plan's tolerance alone does not end it: the certified test is run (sparsely) and the
+    instants where the cage was open are reported in ``cage_open_times``. An
     object lifted above the robots' top or tipped over (tilt > ``max_tilt``) has left the
     planar cage too (reason says which).
 ``jammed``
@@ -163,6 +165,8 @@ class MonitorConfig:
     max_tilt: float = 0.8
     cage_check_interval: float = 0.25
     max_cage_checks: int = 40
+    open_check_interval: float = 1.0
+    max_open_checks: int = 10
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -275,8 +279,14 @@ class EpisodeResult:
     time_to_goal : float or None
         First time (s) the object reference point entered the goal region.
     cage_verdict : str or None
-        Last verdict of the certified caging test (``caged``/``escapes``/``uncertain``);
-        ``None`` if it never ran.
+        Last verdict of the certified caging test on an escape suspicion or at delivery
+        (``caged``/``escapes``/``uncertain``); ``None`` if it never ran.
+    cage_checks : int
+        Number of certified tests run.
+    cage_open_times : tuple of float
+        Times (s) at which the formation error exceeded the plan's tolerance and the
+        certified test found the cage open (``escapes``) although the object had not left
+        (rate limited: at most ``MonitorConfig.max_open_checks`` checks).
     t : ndarray, shape (T,)
     robot_xy : ndarray, shape (T, k, 2)
     object_pose : ndarray, shape (T, 3)
@@ -310,6 +320,7 @@ class EpisodeResult:
     time_to_goal: float | None
     cage_verdict: str | None
     cage_checks: int
+    cage_open_times: tuple
     plan_positions: np.ndarray
     plan_seconds: float
     course: dict
@@ -363,6 +374,7 @@ class EpisodeResult:
             "time_to_goal": _finite_or_none(self.time_to_goal),
             "cage_verdict": self.cage_verdict,
             "cage_checks": int(self.cage_checks),
+            "cage_open_times": [float(x) for x in self.cage_open_times],
             "plan_positions": self.plan_positions.tolist(),
             "max_contact_force": (float(np.nanmax(self.contact_force))
                                   if self.contact_force.size and
@@ -469,15 +481,21 @@ def _plan_for(spec: EpisodeSpec, shape: Shape, plan: Any):
 
 
 class _Certifier:
-    """Rate-limited calls of the certified caging test."""
+    """Rate-limited calls of the certified caging test.
+
+    Two budgets: ``escape`` checks (the object's reference point left the robots' hull, or
+    the final delivery check) and ``open`` checks (the formation error exceeds the plan's
+    tolerance while the object is still inside: is the cage open at that instant?).
+    """
 
     def __init__(self, shape: Shape, robot_radius: float, enabled: bool, interval: float,
                  limit: int) -> None:
         self.shape, self.r = shape, robot_radius
         self.interval, self.limit = interval, limit
-        self.last_t = -math.inf
-        self.count = 0
+        self.last_t = {"escape": -math.inf, "open": -math.inf}
+        self.counts = {"escape": 0, "open": 0}
         self.verdict: str | None = None
+        self.open_times: list[float] = []
         self.fn: Callable | None = None
         self.note = "certified test not run"
         if enabled:
@@ -489,22 +507,30 @@ class _Certifier:
             except ImportError:
                 self.note = "robocage.cspace unavailable: escapes decided by the exact hull test only"
 
-    def due(self, t: float) -> bool:
-        return (self.fn is not None and self.count < self.limit
-                and t - self.last_t >= self.interval)
+    @property
+    def count(self) -> int:
+        return self.counts["escape"] + self.counts["open"]
 
-    def check(self, t: float, robots: np.ndarray, pose: tuple) -> str | None:
+    def due(self, t: float, interval: float | None = None, limit: int | None = None,
+            kind: str = "escape") -> bool:
+        iv = self.interval if interval is None else interval
+        lim = self.limit if limit is None else limit
+        return self.fn is not None and self.counts[kind] < lim and t - self.last_t[kind] >= iv
+
+    def check(self, t: float, robots: np.ndarray, pose: tuple, kind: str = "escape") -> str | None:
         if self.fn is None:
             return None
-        self.last_t = t
-        self.count += 1
+        self.last_t[kind] = t
+        self.counts[kind] += 1
         try:
             res = self.fn(self.shape, robots, self.r, pose=pose)
-            self.verdict = str(getattr(res, "verdict", res))
+            verdict = str(getattr(res, "verdict", res))
         except Exception as exc:  # noqa: BLE001 - a failed certificate is "uncertain"
-            self.verdict = "uncertain"
+            verdict = "uncertain"
             self.note = f"certified test failed once: {type(exc).__name__}: {exc}"
-        return self.verdict
+        if kind == "escape":
+            self.verdict = verdict
+        return verdict
 
 
 def _hull(points: np.ndarray):
@@ -719,11 +745,20 @@ class _Loop:
                 verdict = self.certifier.check(t, rob, pose)
                 return self._stop("escaped", f"object separated from the robots' hull at "
                                   f"t = {t:.3f} s (certified test: {verdict or 'not run'})")
-        tol = self.tolerance
-        if (outside or (tol is not None and dmax > tol)) and self.certifier.due(t):
+        cert = self.certifier
+        if outside and cert.due(t):
+            # the reference point left the robots' hull: has the object left the cage?
             rob = np.column_stack([rx, ry])
-            if self.certifier.check(t, rob, pose) == "escapes":
-                return self._stop("escaped", f"certified test: escapes at t = {t:.3f} s")
+            if cert.check(t, rob, pose) == "escapes":
+                return self._stop("escaped", f"object outside the robots' hull and the certified "
+                                  f"test says escapes at t = {t:.3f} s")
+        elif (self.tolerance is not None and dmax > self.tolerance
+              and cert.due(t, mon.open_check_interval, mon.max_open_checks, kind="open")):
+            # not proven caged by the tolerance: is the cage open at this instant? (the
+            # object has not left, so this is recorded, not an outcome)
+            rob = np.column_stack([rx, ry])
+            if cert.check(t, rob, pose, kind="open") == "escapes":
+                cert.open_times.append(t)
         # jam: squeezing, or no progress towards the goal
         if fmax > mon.jam_force or depth > mon.jam_depth:
             if self.jam_since is None:
@@ -865,6 +900,7 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
         sim_seconds=sim_t, wall_seconds=wall,
         realtime_factor=sim_t / wall if wall > 0 else math.inf,
         time_to_goal=time_to_goal, cage_verdict=certifier.verdict, cage_checks=certifier.count,
+        cage_open_times=tuple(certifier.open_times),
         plan_positions=_ro(offsets.copy()), plan_seconds=plan_seconds,
         course=course.to_json(), t=_ro(loop.T_t[sl]), robot_xy=_ro(rob_s),
         object_pose=_ro(loop.T_obj[sl]), object_z=_ro(loop.T_z[sl]),

@@ -17,7 +17,11 @@ Layout (world frame, metres, x towards the goal, z up)::
   servos alone decide their motion (ground friction makes robots lag their commands).
   A robot body sits at its start position, so slide-joint ``qpos`` is the displacement
   from there (``qpos`` of a slide joint is relative to the body's position);
-  :meth:`Scene.robot_xy` converts to world coordinates.
+  :meth:`Scene.robot_xy` converts to world coordinates. The terrain contact of a robot is
+  one small sphere ("wheel") under its centre: a robot cannot tilt (slide joints only), so
+  one contact suffices; on a slope the upright cylinder's uphill rim therefore dips up to
+  ``r tan(slope)`` (3 cm) into the slope surface visually (it does not collide with the
+  terrain, only with the object and the other robots).
 
 Angles are radians everywhere (``compiler.degree`` is switched off so the written MJCF
 says ``angle="radian"``); orientations are given as quaternions.
