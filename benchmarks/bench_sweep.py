@@ -7,7 +7,10 @@ Two workloads, each run in this one process so the numbers are ratios on the sam
   once in the parent.
 
 Rates are steady-state: (rows - 1) / (time of the last row - time of the first row), so the
-one-off start of the worker processes (imports) is reported apart. The two sim runs must
+one-off start of the worker processes (imports) is reported apart. ``concurrency`` is the
+episodes' own wall time summed over workers divided by the sweep's wall time (about the
+worker count when the engine keeps every worker busy); the 1-minute load average is
+recorded because the 2 cores are shared and other jobs lower the speed-up. The two sim runs must
 give the same rows (determinism across worker counts). If ``out/paper_full/summary.json``
 exists (a full ``robocage experiment paper --out out/paper_full``), its timing is reported.
 """
@@ -44,7 +47,12 @@ def _timed(cfg: SweepConfig, path: Path, workers: int) -> dict:
                   on_row=lambda row: stamps.append(time.perf_counter()))
     n = len(stamps)
     steady = (n - 1) / (stamps[-1] - stamps[0]) if n > 1 and stamps[-1] > stamps[0] else 0.0
+    busy = sum(r.get("wall_seconds", 0.0) for r in read_results(path)[0]
+               if r["type"] == "episode")
     return {"workers": workers, "episodes": s.ran, "errors": s.errors,
+            "load_average_1min": round(os.getloadavg()[0], 2),
+            "worker_busy_seconds": round(busy, 3),
+            "concurrency": round(busy / max(s.wall_seconds, 1e-9), 3),
             "wall_seconds": round(time.perf_counter() - t0, 3),
             "first_row_seconds": round(stamps[0] - t0, 3) if stamps else None,
             "episodes_per_second": round(s.ran / s.wall_seconds, 3),

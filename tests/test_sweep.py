@@ -343,3 +343,11 @@ def test_dask_worker_death_becomes_error_row(tmp_path):
     bad = [r for r in rows if r["status"] == "error"]
     assert [r["spec"]["seed"] for r in bad] == [2]
     assert "worker process died" in bad[0]["error"]
+
+
+def test_progress_bar_runs(tmp_path, capsys):
+    s = run_sweep(toy_config(seeds=1, objects=["paper:b"]), tmp_path / "r.jsonl", workers=1,
+                  progress=True)
+    assert s.complete and s.ran == 8
+    err = capsys.readouterr().err
+    assert "8/8" in err and "eta" in err  # rich writes the bar to stderr

@@ -754,6 +754,20 @@ def _html(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> str:
             "object", "request", "k", "verdict", "tau_max", "e_t", "tolerance",
             "plan_seconds", "error")) + "</tr>")
     parts.append("</table>")
+    for p in rs.plans:
+        if p.get("request") != "least" or not p.get("plan"):
+            continue
+        tried = p["plan"].get("tried") or []
+        if not tried:
+            continue
+        parts.append(f"<p>Robot count of {_esc(p['object'])}, per k (the paper's tau_max-only "
+                     "rule next to the certified rule):</p><table><tr><th>k</th><th>tau_max "
+                     "(m)</th><th>paper rule</th><th>certified</th><th>reason</th></tr>")
+        for t in tried:
+            parts.append(f"<tr><td>{_esc(t.get('k'))}</td><td>{_esc(t.get('tau_max'))}</td>"
+                         f"<td>{_esc(t.get('paper_rule'))}</td><td>{_esc(t.get('accepted'))}"
+                         f"</td><td>{_esc(t.get('reason', ''))}</td></tr>")
+        parts.append("</table>")
     parts += _fig_html(figs, "plans")
     # eps
     parts.append("<h2>Does eps* predict the breaking point?</h2>")
