@@ -61,19 +61,43 @@ def main(reference: bool = True) -> dict:
     result["disk_ring"] = {"verdict": disk.verdict, "band": disk.band, "seconds": t_disk}
     print(f"disk in 4-ring: {disk.verdict} in {t_disk * 1000:.2f} ms", flush=True)
 
+    import robocage.cspace as cspace_mod
+
+    adaptive = []
+    for d in (0.2, 0.25, 0.3):
+        robots = _cross(d)
+        try:
+            cspace_mod._WITNESS = False
+            uni, tu = _timed(lambda: check_cage(box, robots, r))
+        finally:
+            cspace_mod._WITNESS = True
+        wit, tw = _timed(lambda: check_cage(box, robots, r))
+        adaptive.append({"d": d, "reachable_refinement": {"verdict": uni.verdict, "slabs": uni.slabs,
+                                                          "seconds": tu},
+                         "witness_refinement": {"verdict": wit.verdict, "slabs": wit.slabs,
+                                                "seconds": tw}})
+        print(f"refinement d={d:.2f}: all reachable slabs {uni.slabs} slabs {tu * 1000:.1f} ms, "
+              f"witness path first {wit.slabs} slabs {tw * 1000:.1f} ms", flush=True)
+    result["adaptive_refinement"] = adaptive
+
     if reference:
         cmp = []
-        for d in (0.18, 0.16):
+        # the benchmark case at the same band (<= 1 cm), then coarser bands for more cases
+        cases = [(0.18, None)] + [(d, 0.03) for d in (0.16, 0.2, 0.25, 0.35, 0.5)]
+        for d, band in cases:
             robots = _cross(d)
-            tight, tt = _timed(lambda: check_cage(box, robots, r, band=0.01, tight=True))
-            ref = reference_cage(box, robots, r, band=tight.band)
-            cmp.append({"d": d, "band": tight.band, "fast_verdict": tight.verdict,
-                        "fast_seconds": tt, "reference_verdict": ref.verdict,
+            if band is None:
+                fast, tf = _timed(lambda: check_cage(box, robots, r, band=0.01, tight=True))
+            else:
+                fast, tf = _timed(lambda: check_cage(box, robots, r, band=band, tight=True))
+            ref = reference_cage(box, robots, r, band=fast.band)
+            cmp.append({"d": d, "band": fast.band, "fast_verdict": fast.verdict,
+                        "fast_seconds": tf, "reference_verdict": ref.verdict,
                         "reference_band": ref.band, "reference_grid": list(ref.grid),
-                        "reference_seconds": ref.seconds, "ratio": ref.seconds / tt})
+                        "reference_seconds": ref.seconds, "ratio": ref.seconds / tf})
             print(f"reference d={d:.2f} at band {ref.band * 100:.2f} cm: {ref.verdict} "
-                  f"grid {ref.grid} in {ref.seconds:.1f} s; fast {tt * 1000:.1f} ms; "
-                  f"ratio {ref.seconds / tt:.0f}x", flush=True)
+                  f"grid {ref.grid} in {ref.seconds:.1f} s; fast {fast.verdict} "
+                  f"{tf * 1000:.1f} ms; ratio {ref.seconds / tf:.0f}x", flush=True)
         result["reference"] = cmp
     return result
 
