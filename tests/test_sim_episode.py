@@ -98,7 +98,7 @@ def test_paper_b_three_robots_64ms_is_delivered(plan_b):
     res = run_episode(spec, plan_b)
     assert res.outcome == "delivered", res.reason
     assert res.success and res.time_to_goal is not None
-    assert res.cage_verdict in ("caged", "uncertain")
+    assert res.cage_verdict == "caged"  # proven at delivery (robots shrunk by the contact overlap)
     # metrics: the formation error is measured and below the plan's tolerance
     assert res.tolerance == pytest.approx(plan_b.tolerance)
     assert 0.005 < res.max_formation_error < res.tolerance
@@ -224,3 +224,20 @@ def test_formation_error_beyond_tolerance_is_checked_not_an_outcome():
     assert 1 <= res.cage_checks <= 10
     assert all(0 < t <= 4.0 for t in res.cage_open_times)
     assert isinstance(res.to_json()["cage_open_times"], list)
+
+
+def test_certified_check_tolerates_soft_contact_overlap(plan_b):
+    """A pushing robot overlaps the object by ~1 mm in soft contact; the certified test
+    runs with robots shrunk by the overlap, which can only make caging harder."""
+    from robocage.shapes import parse_shape
+    from robocage.sim.episode import _Certifier
+
+    shape = parse_shape("paper:b")
+    robots = np.array(plan_b.positions)
+    # push robot 0 onto the object (along its normal) so that it overlaps by 1 mm
+    sd = float(shape.signed_distance(robots[:1])[0]) - 0.15
+    robots[0] -= (sd + 0.001) * plan_b.normals[0]
+    assert float(shape.signed_distance(robots[:1])[0]) - 0.15 == pytest.approx(-0.001, abs=1e-6)
+    cert = _Certifier(shape, 0.15, True, 0.25, 40)
+    assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "caged"
+    assert cert.max_shrink == pytest.approx(0.0011, abs=1e-6)

@@ -496,6 +496,7 @@ class _Certifier:
         self.counts = {"escape": 0, "open": 0}
         self.verdict: str | None = None
         self.open_times: list[float] = []
+        self.max_shrink = 0.0
         self.fn: Callable | None = None
         self.note = "certified test not run"
         if enabled:
@@ -522,8 +523,21 @@ class _Certifier:
             return None
         self.last_t[kind] = t
         self.counts[kind] += 1
+        # soft contacts let a pushing robot overlap the object by ~1 mm, which the test
+        # would reject; shrink the robots by the overlap (+0.1 mm): a cage proven for
+        # smaller robots holds for the real ones
+        c, sn = math.cos(pose[2]), math.sin(pose[2])
+        rel = np.asarray(robots, dtype=float) - np.array(pose[:2])
+        local = np.column_stack([c * rel[:, 0] + sn * rel[:, 1], -sn * rel[:, 0] + c * rel[:, 1]])
+        clearance = float(np.min(self.shape.signed_distance(local))) - self.r
+        r_eff = self.r
+        if clearance < 1e-4:
+            r_eff = self.r + min(clearance, 0.0) - 1e-4
+            self.max_shrink = max(self.max_shrink, self.r - r_eff)
         try:
-            res = self.fn(self.shape, robots, self.r, pose=pose)
+            if r_eff <= 0:
+                raise ValueError(f"robots overlap the object by {-clearance:.3g} m")
+            res = self.fn(self.shape, robots, r_eff, pose=pose)
             verdict = str(getattr(res, "verdict", res))
         except Exception as exc:  # noqa: BLE001 - a failed certificate is "uncertain"
             verdict = "uncertain"
@@ -888,6 +902,9 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
         "escape_test": "exact: convex hulls of object projection and robot centres farther "
                        "apart than the robot radius",
         "certified_test": certifier.note,
+        "certified_radius_shrink": (f"robot radius reduced by up to {certifier.max_shrink * 1000:.2f} mm "
+                                    "in the certified test (soft-contact overlap)"
+                                    if certifier.max_shrink > 0 else "none"),
         "formation_error": "rigid-fit (Kabsch) residual of robots vs the planned formation",
         "ball_radius_3d": scene.object_radius3d,
         "planar_shape": f"{shape.name} ({getattr(shape, 'planar_mode', '')})",

@@ -15,7 +15,7 @@ matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
 from __future__ import annotations
 
 import os
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
