@@ -572,7 +572,9 @@ class _Engine:
         self.rc = float(np.hypot(*(robots - self.cbar).T).max())
         scale = max(1.0, self.rc + self.rho + r)
         self.scale = scale
-        self.margin = TOL.numeric_margin * scale
+        # rounding in GEOS grows with the magnitude of the coordinates
+        self.margin = TOL.numeric_margin * max(scale, float(np.abs(self.cbar).max())
+                                               + scale, float(np.abs(self.p0).max()))
         self.kappa = band / 4.0
         self.far = self.rc + self.rho + r  # beyond: every pose is free
         self.d0 = 2 * math.pi / _N_SLABS0
@@ -1039,8 +1041,13 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
     (exact clearance, Lipschitz-dense samples); only if that passes is the verdict
     ``escapes``.
 
-    **Otherwise** slabs reachable in the ``G`` graph are halved until a verdict is proven,
-    their ``delta <= band``, or ``max_slabs`` is hit: ``uncertain``.
+    **Otherwise** slabs reachable in the ``G`` graph are halved (those on one witness path
+    to the unbounded component first) until a verdict is proven, their margin is <=
+    ``band``, or ``max_slabs`` is hit: ``uncertain``.
+
+    A start pose that touches a robot (clearance below a few ``1e-9`` m) can be proven
+    ``caged`` but not certified to escape (the Lipschitz re-check needs positive clearance),
+    so such a scene is at best ``uncertain``; the approximation string says so.
     """
     t_start = time.perf_counter()
     shp = _as_shape(shape)
