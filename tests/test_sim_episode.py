@@ -241,3 +241,11 @@ def test_certified_check_tolerates_soft_contact_overlap(plan_b):
     cert = _Certifier(shape, 0.15, True, 0.25, 40)
     assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "caged"
     assert cert.max_shrink == pytest.approx(0.0011, abs=1e-6)
+
+
+def test_series_buffers_grow_for_long_records(plan_b):
+    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=18.0), plan_b,
+                      config=EpisodeConfig(record_dt=0.004))
+    assert len(res.t) == 4501  # more than the initial 4096-sample buffer
+    np.testing.assert_allclose(np.diff(res.t), 0.004)
+    assert np.isfinite(res.qpos).all() and np.isfinite(res.robot_xy).all()

@@ -45,3 +45,33 @@ def test_offscreen_render_where_egl_works(tmp_path):
     assert data["n"] == 4 and data["shape"] == [120, 160, 3]
     assert data["std"] > 5  # not a blank image
     assert out.stat().st_size > 0
+
+
+@pytest.mark.parametrize("ext", ["gif", "mp4"])
+def test_write_frames(tmp_path, ext):
+    import numpy as np
+
+    from robocage.viz.sim import write_frames
+
+    frames = [np.full((31, 41, 3), 40 * i, dtype=np.uint8) for i in range(4)]
+    if ext == "mp4":
+        pytest.importorskip("imageio_ffmpeg")
+    path = write_frames(frames, tmp_path / f"a.{ext}", fps=5)
+    assert (tmp_path / f"a.{ext}").stat().st_size > 0
+    if ext == "gif":
+        from PIL import Image
+
+        with Image.open(path) as im:
+            assert im.n_frames == 4 and im.size == (41, 31)
+
+
+def test_write_frames_rejects_bad_path(tmp_path):
+    import numpy as np
+
+    from robocage.errors import InvalidParameterError
+    from robocage.viz.sim import write_frames
+
+    with pytest.raises(InvalidParameterError):
+        write_frames([np.zeros((4, 4, 3), dtype=np.uint8)], tmp_path / "a.avi")
+    with pytest.raises(InvalidParameterError):
+        write_frames([], tmp_path / "a.gif")

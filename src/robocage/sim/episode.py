@@ -591,7 +591,8 @@ class _Loop:
         self.max_steps = int(math.ceil(spec.max_time / self.dt))
         k = scene.k
         self.k = k
-        n_rec = self.max_steps // self.rec_steps + 2
+        # series buffers grow by doubling (max_time may be long, episodes usually end early)
+        n_rec = min(self.max_steps // self.rec_steps + 2, 4096)
         self.T_t = np.full(n_rec, np.nan)
         self.T_rob = np.full((n_rec, k, 2), np.nan)
         self.T_obj = np.full((n_rec, 3), np.nan)
@@ -626,6 +627,13 @@ class _Loop:
         self.jam_since: float | None = None
         self.best_goal = math.inf
         self.best_goal_t = 0.0
+
+    def _grow(self) -> None:
+        for name in ("T_t", "T_rob", "T_obj", "T_z", "T_lead", "T_force", "T_qpos"):
+            a = getattr(self, name)
+            b = np.full((2 * len(a),) + a.shape[1:], np.nan)
+            b[:len(a)] = a
+            setattr(self, name, b)
 
     def _stop(self, outcome: str, reason: str) -> bool:
         self.outcome, self.reason = outcome, reason
@@ -698,6 +706,8 @@ class _Loop:
         pose = (px, py, math.atan2(2 * (qi * qj + qw * qk), 1 - 2 * (qj * qj + qk * qk)))
         lx, ly = self.leader.position_xy(t)
         n = self.n
+        if n >= len(self.T_t):
+            self._grow()
         self.T_t[n] = t
         self.T_rob[n, :, 0] = rx
         self.T_rob[n, :, 1] = ry
