@@ -8,14 +8,14 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 
 from robocage import reference
 from robocage.cspace import (CageResult, CageTolerance, cage_tolerance, c_obstacle, check_cage,
                              pose_clearance, verify_path)
 from robocage.errors import (CollisionError, InvalidInputError, InvalidParameterError,
                              InvalidShapeError, ShapeFileError)
-from robocage.shapes import (circle, equilateral_triangle, paper_object, polygon, rectangle,
-                             rotation)
+from robocage.shapes import circle, equilateral_triangle, paper_object, polygon, rotation
 
 BOX = paper_object("a")
 L_SHAPE = polygon(np.array([[0, 0], [1, 0], [1, 0.35], [0.35, 0.35], [0.35, 1], [0, 1]]) * 0.5)
@@ -253,8 +253,8 @@ def test_clearance_matches_reference_and_shapely():
         assert np.allclose(g, reference.clearance(shape, robots, 0.1, poses), atol=1e-12)
         for p, gi in zip(poses[:20], g[:20]):
             geo = shape.to_shapely(p, quad_segs=256)
-            d = min(geo.exterior.distance(__import__("shapely").Point(c)) for c in robots)
-            inside = any(geo.contains(__import__("shapely").Point(c)) for c in robots)
+            d = min(geo.exterior.distance(shapely.Point(c)) for c in robots)
+            inside = any(geo.contains(shapely.Point(c)) for c in robots)
             if not inside:
                 assert gi == pytest.approx(d - 0.1, abs=2e-5)
 
@@ -276,8 +276,6 @@ def test_c_obstacle_slice_contains_colliding_positions():
     robots = ring(3, 0.7)
     co_in = c_obstacle(BOX, robots, 0.15, 0.4, inscribed=True)
     co_out = c_obstacle(BOX, robots, 0.15, 0.4, inscribed=False)
-    import shapely
-
     pts = rng.uniform(-1.5, 1.5, (400, 2))
     g = pose_clearance(BOX, robots, 0.15, np.column_stack([pts, np.full(400, 0.4)]))
     ins = shapely.contains_xy(co_in, pts[:, 0], pts[:, 1])

@@ -34,8 +34,7 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point
-from shapely.geometry import Polygon as _ShapelyPolygon
+from shapely.geometry import LineString
 
 from .config import TOL
 from .errors import CollisionError, InvalidInputError, InvalidParameterError, InvalidShapeError
