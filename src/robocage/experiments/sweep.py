@@ -1154,9 +1154,9 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *,
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
-    rows, _ = read_results(path, repair=True)
-    writer = _Writer(path)
+    writer = _Writer(path)  # lock first: no other sweep may append while we repair
     try:
+        rows, _ = read_results(path, repair=True)
         done = {}
         plans: dict[str, dict] = {}
         for row in rows:
