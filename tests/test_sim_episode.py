@@ -249,3 +249,14 @@ def test_series_buffers_grow_for_long_records(plan_b):
     assert len(res.t) == 4501  # more than the initial 4096-sample buffer
     np.testing.assert_allclose(np.diff(res.t), 0.004)
     assert np.isfinite(res.qpos).all() and np.isfinite(res.robot_xy).all()
+
+
+def test_no_progress_is_jammed(plan_b):
+    """Robots that cannot keep up (1 mm/s speed bound) leave the object where it is."""
+    from robocage.sim import MonitorConfig
+
+    cfg = EpisodeConfig(control=ControlConfig(max_speed=0.001),
+                        monitor=MonitorConfig(stall_time=3.0))
+    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=20.0), plan_b, config=cfg)
+    assert res.outcome == "jammed" and "no progress" in res.reason
+    assert 3.0 < res.sim_seconds < 5.0

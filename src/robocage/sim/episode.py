@@ -19,8 +19,9 @@ Outcomes (checked at every recording tick, every ``record_dt`` = 16 ms of simula
     planar cage too (reason says which).
 ``jammed``
     A robot-object contact force above ``jam_force`` or a penetration above
-    ``jam_depth`` sustained for ``jam_time``; or no progress (the object's distance to
-    the goal did not improve by ``progress`` metres within ``stall_time``).
+    ``jam_depth`` sustained for ``jam_time``; or no progress (the object's position along
+    the leader's path, taken at its nearest waypoint, did not advance by ``progress``
+    metres within ``stall_time``).
 ``delivered``
     The leader has finished its path, the object reference point has been in the goal
     region for ``settle_time`` and the cage still holds (no escape by the exact test,
@@ -369,7 +370,7 @@ class EpisodeResult:
                                  else bool(self.max_formation_error <= self.tolerance)),
             "sim_seconds": float(self.sim_seconds),
             "wall_seconds": float(self.wall_seconds),
-            "realtime_factor": float(self.realtime_factor),
+            "realtime_factor": _finite_or_none(self.realtime_factor),
             "plan_seconds": float(self.plan_seconds),
             "time_to_goal": _finite_or_none(self.time_to_goal),
             "cage_verdict": self.cage_verdict,
@@ -625,8 +626,9 @@ class _Loop:
         self.goal = scene.course.goal
         self.in_goal_since: float | None = None
         self.jam_since: float | None = None
-        self.best_goal = math.inf
-        self.best_goal_t = 0.0
+        self.waypoints = np.asarray(leader.waypoints)
+        self.best_s = 0.0
+        self.best_s_t = 0.0
 
     def _grow(self) -> None:
         for name in ("T_t", "T_rob", "T_obj", "T_z", "T_lead", "T_force", "T_qpos"):
@@ -793,11 +795,15 @@ class _Loop:
                                   f"t = {t:.3f} s")
         else:
             self.jam_since = None
-        gdist = math.hypot(px - self.goal[0], py - self.goal[1])
-        if gdist < self.best_goal - mon.progress:
-            self.best_goal, self.best_goal_t = gdist, t
-        elif t - self.best_goal_t > mon.stall_time and t > self.leader.t_start + mon.stall_time:
-            return self._stop("jammed", f"no progress for {mon.stall_time:g} s at t = {t:.3f} s")
+        if n % 16 == 0:  # progress = arc length of the path point nearest to the object
+            wp = self.waypoints
+            j = int(np.argmin((wp[:, 0] - px) ** 2 + (wp[:, 1] - py) ** 2))
+            s_obj = float(self.leader.s[j])
+            if s_obj > self.best_s + mon.progress:
+                self.best_s, self.best_s_t = s_obj, t
+            elif t - self.best_s_t > mon.stall_time and t > self.leader.t_start + mon.stall_time:
+                return self._stop("jammed", f"no progress along the path for {mon.stall_time:g} s "
+                                  f"at t = {t:.3f} s")
         # delivery
         if scene.course.in_goal(pose):
             if self.time_to_goal is None:
