@@ -3,3 +3,4 @@
 Each ``bench_*.py`` module has a ``main()`` that measures ratios against a baseline run in
 the same process, prints a short table and returns a dict that is written to
 ``out/bench/<name>.json``.
+"""
