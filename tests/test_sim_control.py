@@ -152,3 +152,12 @@ def test_robots_track_commanded_velocity(where):
         assert scene.robot_z(d)[0] > 0.05
     # the others were not commanded and did not move
     np.testing.assert_allclose(scene.robot_xy(d)[1:], robots[1:], atol=1e-6)
+
+
+def test_controller_without_lookahead_aims_at_current_slot():
+    cfg = ControlConfig(max_speed=10.0, max_accel=1e3, lookahead=False)
+    leader = LeaderPath([[0, 0], [10, 0]], speed=0.25, accel=0.25)
+    ctl = RobotControllers([[0.5, 0.2]], 0.256, 0.002, cfg, 0.0, 0.0, seed=0)
+    v = ctl.tick(0, 5.0, 0.3, 0.1, leader)
+    target = leader.position(5.0) + [0.5, 0.2]
+    np.testing.assert_allclose(np.array([0.3, 0.1]) + 0.256 * np.array(v), target, atol=1e-12)

@@ -8,7 +8,8 @@ controller:
 
 * its own period ``T_i`` (e.g. 64, 128 or 256 ms) and a random clock phase in ``[0, T_i)``;
 * at each of its ticks ``t`` it aims at where its formation slot will be one period
-  later, ``p*_i = leader(t + T_i) + Rot(theta_L) offset_i``, plus a Gaussian position
+  later, ``p*_i = leader(t + T_i) + Rot(theta_L) offset_i`` (or, without look-ahead, at
+  the slot at time ``t``), plus a Gaussian position
   error ``N(0, sigma^2 I)`` (the control error, sigma = 0.01 m by default);
 * it commands the constant velocity that reaches that target in one period, bounded in
   speed (``max_speed``) and in change per tick (``max_accel * T_i``), optionally with
@@ -59,6 +60,10 @@ class ControlConfig:
     periods : tuple of float or None
         Per-robot control periods (s), overriding the episode's single period (one per
         robot, e.g. ``(0.064, 0.128, 0.256)``).
+    lookahead : bool
+        Aim at the slot one period ahead (default, feed-forward of the leader's motion);
+        ``False`` aims at the slot at the tick time (pure feedback: every robot lags the
+        leader by about ``leader_speed * T``).
     """
 
     leader_speed: float = 0.25
@@ -68,6 +73,7 @@ class ControlConfig:
     start_delay: float = 0.3
     path_step: float = 0.05
     periods: tuple | None = None
+    lookahead: bool = True
 
     def __post_init__(self) -> None:
         for name in ("leader_speed", "leader_accel", "max_speed", "max_accel", "path_step"):
@@ -317,7 +323,7 @@ class RobotControllers:
         return its new velocity command ``[vx, vy]`` (m/s)."""
         cfg = self.config
         T = self.periods[i]
-        lx, ly = leader.position_xy(t + T)
+        lx, ly = leader.position_xy(t + T if cfg.lookahead else t)
         c, s = math.cos(leader.heading), math.sin(leader.heading)
         ox, oy = self._off[i]
         tx = lx + c * ox - s * oy
