@@ -25,7 +25,8 @@ EXPECTED = {
     "prism-all-periods": "partly",        # 0/4 at 256 ms
     "ball-3-only-64": "partly",           # succeeds at 128 ms too
     "ball-4-256": "refuted",              # 0/4 at 256 ms
-    "cylinder-3-64-128": "confirmed",     # 4/4, 4/4, 0/4
+    "cylinder-3-64-128": "confirmed",     # 4/4, 4/4
+    "cylinder-3-not-256": "confirmed",    # 0/4
     "cylinder-4-256": "partly",           # 3/4: mixed
     "tolerates-256ms-1cm": "partly",      # the ball fails with 3 and 4
     "least-robots": "partly",             # ball: certified 4, paper 3
@@ -112,7 +113,7 @@ def test_claim_logic_on_synthetic_cells():
     mid = {k: Cell(*k, 10, 7) for k in cells}
     assert evaluate_claim(claim, mid).verdict == "partly"
     assert evaluate_claim(claim, mid, success_rate=0.7, failure_rate=0.0).verdict == "partly"
-    assert len(PAPER_CLAIMS) == 7
+    assert len(PAPER_CLAIMS) == 8
 
 
 def test_plan_claims():

@@ -230,9 +230,12 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
           "The ball (c) with 4 robots (one redundant) is transported at 256 ms.",
           "Sec. VI, Fig. 14", _exp("paper:c", 4, _P[2:], "success")),
     Claim("cylinder-3-64-128",
-          "The cylinder (d) with 3 robots is transported at 64 and 128 ms (and, implied by "
-          "the need for a redundant robot, not at 256 ms).", "Sec. VI, Fig. 13",
-          _exp("paper:d", 3, _P[:2], "success") + _exp("paper:d", 3, _P[2:], "failure")),
+          "The cylinder (d) with 3 robots is transported at 64 and 128 ms.", "Sec. VI, Fig. 13",
+          _exp("paper:d", 3, _P[:2], "success")),
+    Claim("cylinder-3-not-256",
+          "(Implied) The cylinder (d) with 3 robots is not transported reliably at 256 ms: "
+          "the paper adds a redundant robot for 256 ms.", "Sec. VI",
+          _exp("paper:d", 3, _P[2:], "failure")),
     Claim("cylinder-4-256",
           "The cylinder (d) with 4 robots is transported at 256 ms.", "Sec. VI",
           _exp("paper:d", 4, _P[2:], "success")),
