@@ -58,6 +58,12 @@ def test_mjcf_round_trip_and_frictionless(spec):
     mujoco.mj_forward(m2, d2)
     np.testing.assert_allclose(d2.xpos, d1.xpos, atol=1e-5)
     np.testing.assert_allclose(d2.geom_xpos, d1.geom_xpos, atol=1e-4)
+    # orientations survive the XML (radians, not degrees): the tilted slope boxes included
+    prim = m.geom_type != mujoco.mjtGeom.mjGEOM_MESH
+    np.testing.assert_allclose(d2.geom_xmat[prim], d1.geom_xmat[prim], atol=1e-5)
+    up = m.geom("ridge_up").id
+    tilt = math.acos(float(d1.geom_xmat[up].reshape(3, 3)[2, 2]))
+    assert tilt == pytest.approx(SceneConfig().slope, abs=1e-9)
     np.testing.assert_allclose(m2.body_mass, m.body_mass, rtol=1e-4)
     assert math.isclose(m.body_mass[m.body("object").id], SceneConfig().object_mass, rel_tol=1e-6)
 
