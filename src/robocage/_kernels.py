@@ -143,8 +143,125 @@ def _max_gap(ang, k, buf):
 
 
 @njit(cache=True)
+def _cubic(mu, a1, a2, a3):
+    return mu * (a1 + mu * (a2 + mu * a3))
+
+
+@njit(cache=True)
+def _scatter_bound(S, Q, m, k, rlo, rhi):
+    """Lower bound on mean * population variance of k distances, m of them known.
+
+    Known: sum S, sum of squares Q of m distances. The k - m unknown ones sum to R in
+    [rlo, rhi]. With mu = (S + R) / k, the unknown ones contribute at least
+    (R - (k - m) mu)^2 / (k - m) = (m mu - S)^2 / (k - m) to the sum of squared deviations,
+    so k * scatter >= mu (Q - 2 mu S + m mu^2 + (m mu - S)^2 / (k - m)), a cubic in mu that
+    is minimised exactly over mu in [(S + rlo) / k, (S + rhi) / k].
+    """
+    c = 1.0 / (k - m)
+    a1 = Q + c * S * S
+    a2 = -2.0 * S * (1.0 + m * c)
+    a3 = m * (1.0 + m * c)
+    lo = (S + rlo) / k
+    hi = (S + rhi) / k
+    if hi < lo:
+        hi = lo
+    best = _cubic(lo, a1, a2, a3)
+    g = _cubic(hi, a1, a2, a3)
+    if g < best:
+        best = g
+    # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
+    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1
+    if disc >= 0.0 and a3 > 0.0:
+        sq = math.sqrt(disc)
+        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
+            if lo <= mu <= hi:
+                g = _cubic(mu, a1, a2, a3)
+                if g < best:
+                    best = g
+    best = best / k
+    if best < 0.0:
+        best = 0.0
+    return best
+
+
+@njit(cache=True)
+def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
+    """-1 if (sc, et, idx) ranks before entry q of the top list, 0 if equal, 1 if after."""
+    if sc < top_sc[q]:
+        return -1
+    if sc > top_sc[q]:
+        return 1
+    if et > top_et[q]:
+        return -1
+    if et < top_et[q]:
+        return 1
+    for t in range(k):
+        if idx[t] < top_idx[q, t]:
+            return -1
+        if idx[t] > top_idx[q, t]:
+            return 1
+    return 0
+
+
+@njit(cache=True)
+def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
+    """Insert a formation into the sorted top list (no duplicates); returns the new fill."""
+    pos = nfill
+    while pos > 0:
+        c = _better(sc, et, idx, pos - 1, top_sc, top_et, top_idx, k)
+        if c == 0:
+            return nfill  # already held
+        if c < 0:
+            pos -= 1
+        else:
+            break
+    if pos >= top_m:
+        return nfill
+    last_slot = nfill if nfill < top_m else top_m - 1
+    for q in range(last_slot, pos, -1):
+        top_sc[q] = top_sc[q - 1]
+        top_et[q] = top_et[q - 1]
+        for t in range(k):
+            top_idx[q, t] = top_idx[q - 1, t]
+    top_sc[pos] = sc
+    top_et[pos] = et
+    for t in range(k):
+        top_idx[pos, t] = idx[t]
+    return nfill + 1 if nfill < top_m else nfill
+
+
+@njit(cache=True)
+def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang, buf):
+    """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau."""
+    et = np.inf
+    for t in range(k - 1):
+        if idx[t + 1] <= idx[t]:
+            return False, 0.0, 0.0
+        w = W1[idx[t], idx[t + 1]]
+        if not (w >= tau and w > _NEG):
+            return False, 0.0, 0.0
+        if w < et:
+            et = w
+    w = Wc[idx[k - 1], idx[0]]
+    if not (w >= tau and w > _NEG):
+        return False, 0.0, 0.0
+    if w < et:
+        et = w
+    if check_span:
+        for t in range(k):
+            ang[t] = angles[idx[t]]
+        if _max_gap(ang, k, buf) >= span_limit:
+            return False, 0.0, 0.0
+    for t in range(k - 1):
+        d[t] = dist[idx[t], idx[t + 1]]
+    d[k - 1] = dist[idx[k - 1], idx[0]]
+    return True, et, scatter_of(d)
+
+
+@njit(cache=True)
 def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, span_limit,
-                     cap, only_start):
+                     cap, only_start, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
+                     max_scans):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
     Parameters
@@ -157,21 +274,43 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
         (``angles`` in [0, 2 pi)) is < ``span_limit``.
     top_m : int
         How many best formations to keep, ordered by (scatter ascending, e_t descending,
-        index tuple lexicographically ascending).
+        index tuple lexicographically ascending); the order of discovery does not matter.
     cap : int
         Store (e_t, scatter) of the first ``cap`` formations (for profiles).
     only_start : int
         If >= 0, only formations whose smallest index is ``only_start``.
+    prune : bool
+        Branch and bound on the scatter (:func:`_scatter_bound`): the distances still to
+        come, from the current sample l back to s, sum to at least ``max(|c_s - c_l|,
+        h lmin)`` and at most ``min(h lmax, boundary arc from l to s)`` (chords are shorter
+        than the arcs they cut off; ``arc`` is the arc-length parameter, ``length`` the
+        perimeter; valid for convex O+). Once ``top_m`` formations are held, a branch is cut when its bound
+        exceeds the worst held scatter by more than ``abs_margin`` plus a relative 1e-9
+        (covering floating-point rounding), so the top list is unchanged. ``count``,
+        ``best_et`` and the profile arrays then cover only the visited formations.
+
+    seeds : int array (S, k)
+        Formations (increasing indices) evaluated first to start the top list (members of
+        T_tau only; not counted). They only speed up the pruning.
+
+    stop_after : int
+        Stop after this many leaves (0: no limit); with 1 the result is the
+        lexicographically first member of T_tau.
+    max_scans : int
+        Budget of candidate checks; when exceeded the search stops and ``complete`` is
+        False.
 
     Returns
     -------
     count, top_sc (top_m,), top_et (top_m,), top_idx (top_m, k), nfill,
-    best_et, best_et_idx (k,), out_et (cap,), out_sc (cap,)
+    best_et, best_et_idx (k,), out_et (cap,), out_sc (cap,), complete
     """
     n = W1.shape[0]
     idx = np.empty(k, np.int64)
     nxt = np.empty(k + 1, np.int64)
     emin = np.empty(k + 1)
+    ssum = np.zeros(k + 1)
+    qsum = np.zeros(k + 1)
     d = np.empty(k)
     ang = np.empty(k)
     buf = np.empty(k)
@@ -189,7 +328,42 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     if only_start >= 0:
         s0 = only_start
         s1 = only_start + 1
+    # seeds, polished by a local search (move one index by up to 3 while the scatter
+    # drops); every formation inserted is a real member of T_tau
+    cur = np.empty(k, np.int64)
+    for q in range(seeds.shape[0]):
+        for t in range(k):
+            cur[t] = seeds[q, t]
+        ok, et, sc = _evaluate(cur, W1, Wc, dist, tau, k, check_span, angles, span_limit,
+                               d, ang, buf)
+        if not ok:
+            continue
+        improved = True
+        rounds = 0
+        while improved and rounds < 50:
+            improved = False
+            rounds += 1
+            for t in range(k):
+                for step in (-3, -2, -1, 1, 2, 3):
+                    for u in range(k):
+                        idx[u] = cur[u]
+                    idx[t] = cur[t] + step
+                    if idx[t] < 0 or idx[t] >= n:
+                        continue
+                    ok2, et2, sc2 = _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles,
+                                              span_limit, d, ang, buf)
+                    if ok2 and sc2 < sc:
+                        for u in range(k):
+                            cur[u] = idx[u]
+                        sc = sc2
+                        et = et2
+                        improved = True
+        nfill = _insert(top_sc, top_et, top_idx, nfill, sc, et, cur, k, top_m)
+    scans = 0
+    complete = True
     for s in range(s0, s1):
+        if not complete:
+            break
         idx[0] = s
         emin[0] = np.inf
         m = 1
@@ -220,36 +394,37 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                         best_et = et
                         for t in range(k):
                             best_et_idx[t] = idx[t]
-                    # insertion into the top list (stable: equal keys go after)
-                    pos = nfill
-                    while pos > 0:
-                        p = pos - 1
-                        if sc < top_sc[p] or (sc == top_sc[p] and et > top_et[p]):
-                            pos = p
-                        else:
-                            break
-                    if pos < top_m:
-                        last_slot = nfill if nfill < top_m else top_m - 1
-                        for q in range(last_slot, pos, -1):
-                            top_sc[q] = top_sc[q - 1]
-                            top_et[q] = top_et[q - 1]
-                            for t in range(k):
-                                top_idx[q, t] = top_idx[q - 1, t]
-                        top_sc[pos] = sc
-                        top_et[pos] = et
-                        for t in range(k):
-                            top_idx[pos, t] = idx[t]
-                        if nfill < top_m:
-                            nfill += 1
+                    nfill = _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m)
+                    if stop_after > 0 and count >= stop_after:
+                        complete = False
+                        break
                 m -= 1
                 continue
             j = idx[m - 1]
             h = k - 1 - m
             found = -1
             l = nxt[m]
+            if scans > max_scans:
+                complete = False
+                break
             while l < n:
+                scans += 1
                 w = W1[j, l]
                 if w >= tau and w > _NEG and reach[h, l, s]:
+                    if prune and nfill == top_m:
+                        dl = dist[j, l]
+                        hh = k - m
+                        rlo = dist[l, s]
+                        if hh * lmin > rlo:
+                            rlo = hh * lmin
+                        rhi = (length - (arc[l] - arc[s])) * (1.0 + 1e-12)
+                        if hh * lmax < rhi:
+                            rhi = hh * lmax
+                        sb = _scatter_bound(ssum[m - 1] + dl, qsum[m - 1] + dl * dl, m, k,
+                                            rlo, rhi)
+                        if sb * (1.0 - 1e-9) - abs_margin > top_sc[top_m - 1]:
+                            l += 1
+                            continue
                     found = l
                     break
                 l += 1
@@ -261,7 +436,11 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                 w = W1[j, found]
                 e0 = emin[m - 1]
                 emin[m] = w if w < e0 else e0
+                dl = dist[j, found]
+                ssum[m] = ssum[m - 1] + dl
+                qsum[m] = qsum[m - 1] + dl * dl
                 m += 1
                 if m < k:
                     nxt[m] = found + 1
-    return (count, top_sc, top_et, top_idx, nfill, best_et, best_et_idx, out_et, out_sc)
+    return (count, top_sc, top_et, top_idx, nfill, best_et, best_et_idx, out_et, out_sc,
+            complete)

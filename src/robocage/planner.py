@@ -59,6 +59,7 @@ from .shapes import Disk, Polygon, Shape, as_pose, check_nonnegative, check_posi
 
 __all__ = [
     "TIE_RULE",
+    "SearchBudgetError",
     "SearchTables",
     "FormationSearch",
     "CandidateTrial",
@@ -76,6 +77,11 @@ TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest
             "tuple (i_1 < ... < i_k)")
 
 _MAX_FORMATIONS = 200_000_000
+_MAX_SCANS = 1_500_000_000
+
+
+class SearchBudgetError(InvalidParameterError):
+    """The exact search would take longer than its budget (too many samples for this k)."""
 
 
 # --------------------------------------------------------------------------- tables
@@ -235,16 +241,40 @@ def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, floa
     return reach, count
 
 
+def _seeds(n: int, k: int) -> np.ndarray:
+    """Equally spaced formations (one per start), sorted, to seed the scatter pruning."""
+    s = np.arange(n)[:, None]
+    f = np.sort((s + (np.arange(k)[None, :] * n) // k) % n, axis=1)
+    return np.ascontiguousarray(np.unique(f, axis=0).astype(np.int64))
+
+
 def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
-               max_formations: int = _MAX_FORMATIONS, only_start: int = -1):
+               max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
+               prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
+    """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count."""
     reach, count = _reach_tables(t, k, tau)
-    if count > max_formations:
+    if count > max_formations and not prune and stop_after == 0:
         raise InvalidParameterError(
             f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
             "use fewer --samples or a larger --alpha")
     span_limit = math.pi - ANGLE_TOL
-    return K.enumerate_cycles(t.W1, t.Wc, t.dist, reach, k, float(tau), int(top_m),
-                              t.angles, not t.monotone, span_limit, int(cap), int(only_start))
+    allowed = np.concatenate([t.dist[(t.W1 >= tau) & np.isfinite(t.W1)],
+                              t.dist[(t.Wc >= tau) & np.isfinite(t.Wc)]])
+    lmin = float(allowed.min()) if allowed.size else 0.0
+    lmax = float(allowed.max()) if allowed.size else 0.0
+    margin = 1e-12 * max(lmax, 1e-300) ** 3
+    res = K.enumerate_cycles(t.W1, t.Wc, t.dist, reach, k, float(tau), int(top_m),
+                             t.angles, not t.monotone, span_limit, int(cap), int(only_start),
+                             bool(prune), lmin, lmax, margin,
+                             np.ascontiguousarray(t.samples.s, dtype=np.float64),
+                             float(t.samples.length), _seeds(t.n, k) if prune
+                             else np.zeros((0, k), dtype=np.int64), int(stop_after),
+                             int(max_scans))
+    if not res[-1] and stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
+            f"candidate checks on {t.n} samples: use fewer samples")
+    return res[:-1] + (count,)
 
 
 def _tau_max_nonmonotone(t: SearchTables, k: int,
@@ -259,7 +289,7 @@ def _tau_max_nonmonotone(t: SearchTables, k: int,
     while True:
         res = _enumerate(t, k, thr, 1, max_formations=max_formations)
         count, best_et, best_idx = res[0], res[5], res[6]
-        if count > 0:
+        if count > 0:  # (no pruning here: the leaf count is exact)
             return float(best_et), tuple(int(i) for i in best_idx)
         if thr <= floor:
             return None, None
@@ -304,9 +334,17 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
-    (count, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _) = _enumerate(
-        tables, k, tau, top_m, max_formations=max_formations)
-    if count == 0 or best_et != tmax:  # pragma: no cover - internal consistency
+    # convex: every cycle of the threshold graph is immobilizing, so the matrix count is
+    # |T_tau| and the DFS may prune on the scatter; non-convex: the DFS counts the leaves
+    # (pruning also needs exact arc lengths: chords are bounded by the arcs they cut off)
+    prune = tables.monotone and tables.samples.exact
+    (dfs_count, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _, mcount) = _enumerate(
+        tables, k, tau, top_m, max_formations=max_formations, prune=prune)
+    count = int(round(mcount)) if tables.monotone else int(dfs_count)
+    # the lexicographically first formation attaining tau_max (T_{tau_max} is small)
+    res = _enumerate(tables, k, tmax, 1, max_formations=max_formations, stop_after=1)
+    best_et, best_idx = res[5], res[6]
+    if count == 0 or nfill == 0 or best_et != tmax:  # pragma: no cover - consistency
         raise RuntimeError(f"formation search inconsistent: tau_max {tmax} vs {best_et}")
     cands = tuple((tuple(int(i) for i in top_idx[q]), float(top_et[q]), float(top_sc[q]))
                   for q in range(nfill))
@@ -792,14 +830,14 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
             return ("uncertain", None, "not certified: robocage.cspace is not available",
                     time.perf_counter() - t0)
         raise
-    res = cspace.check_cage(shape, positions, r, (0.0, 0.0, 0.0), band=band)
-    verdict = str(res.verdict)
-    note = f"check_cage: {getattr(res, 'approximation', '')}".strip()
-    eps = None
-    if verdict == "caged":
-        tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0),
-                                    resolution=resolution, band=band)
-        eps = float(tol.eps)
+    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0),
+                                resolution=resolution, band=band)
+    verdict = str(tol.verdict_at_zero)
+    eps = float(tol.eps) if verdict == "caged" else None
+    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m"
+            + ("" if eps is None else
+               f", eps* in [{tol.eps:.4f}, {tol.upper:.4f}] m"
+               + (" (capped at the robot radius)" if tol.capped else "")))
     return verdict, eps, note, time.perf_counter() - t0
 
 
@@ -876,7 +914,13 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
     chosen = None  # (trial, cand tuple, FormationSearch, cert)
     fallback = None
     for k in ks:
-        fs = fast_search(tables, k, a, top_m=max(64, 16 * ncand))
+        t_k = time.perf_counter()
+        try:
+            fs = fast_search(tables, k, a, top_m=max(64, 16 * ncand))
+        except SearchBudgetError as exc:
+            tried.append(KTrial(k, True, None, None, 0, (), False, False,
+                                f"not searched: {exc}", time.perf_counter() - t_k, 0.0))
+            break
         if fs.tau_max is None:
             tried.append(KTrial(k, False, None, None, 0, (), False, False,
                                 f"no immobilizing formation of {k} samples", fs.seconds, 0.0))

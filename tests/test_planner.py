@@ -1,0 +1,220 @@
+"""Planner: exactness against brute force, analytic cases, certification, invariances."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from robocage import cspace
+from robocage.errors import InvalidParameterError, InvalidShapeError, NotCageableError
+from robocage.immobilization import positively_spans
+from robocage.planner import (Plan, brute_force_search, build_tables, fast_search, plan,
+                              tau_profile)
+from robocage.shapes import Disk, Polygon, paper_object, polygon, rectangle, \
+    regular_polygon, rotation
+
+L_SHAPE = polygon([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], name="L")
+
+
+def _same(fast, brute, n_cands=5):
+    assert fast.tau_max == brute.tau_max
+    assert fast.count == brute.count
+    assert fast.tau_max_indices == brute.tau_max_indices
+    assert fast.candidates[:n_cands] == brute.candidates[:n_cands]
+
+
+@st.composite
+def convex_polygons(draw):
+    n = draw(st.integers(3, 7))
+    pts = np.array(draw(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)),
+                                 min_size=n, max_size=n)))
+    hull = shapely.MultiPoint(pts).convex_hull
+    if hull.geom_type != "Polygon" or hull.area < 0.05:
+        return None
+    try:
+        return Polygon(np.asarray(hull.exterior.coords)[:-1])
+    except InvalidShapeError:
+        return None
+
+
+@pytest.mark.parametrize("k", [3, 4, 5])
+@settings(max_examples=8, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(shape=convex_polygons(), n=st.integers(12, 22), r=st.sampled_from([0.0, 0.1]),
+       alpha=st.sampled_from([0.0, 0.5, 0.7, 1.0]))
+def test_fast_equals_brute_force_convex_polygons(k, shape, n, r, alpha):
+    if shape is None:
+        return
+    t = build_tables(shape, r, samples=n)
+    assert t.monotone
+    _same(fast_search(t, k, alpha), brute_force_search(t, k, alpha))
+
+
+@pytest.mark.parametrize("k", [3, 4, 5])
+@settings(max_examples=6, derandomize=True, deadline=None)
+@given(R=st.floats(0.2, 1.5), r=st.floats(0.0, 0.3), n=st.integers(12, 24))
+def test_fast_equals_brute_force_disks(k, R, r, n):
+    t = build_tables(Disk(R), r, samples=n)
+    _same(fast_search(t, k), brute_force_search(t, k))
+
+
+@pytest.mark.parametrize("k", [3, 4])
+def test_fast_equals_brute_force_nonconvex(k):
+    t = build_tables(L_SHAPE, 0.1, samples=26)
+    assert not t.monotone
+    _same(fast_search(t, k), brute_force_search(t, k))
+
+
+@pytest.mark.parametrize("k", [3, 4, 5, 6])
+def test_disk_tau_max_is_analytic(k):
+    R, r = 0.5, 0.15
+    t = build_tables(Disk(R), r, samples=60 * k)
+    exact = 2 * (R + r) * (1 - math.sin(math.pi / k))
+    assert fast_search(t, k).tau_max == pytest.approx(exact, abs=1e-12)
+    # off-lattice sampling: within the chord error of one sample spacing
+    t2 = build_tables(Disk(R), r, samples=60 * k + 1)
+    got = fast_search(t2, k).tau_max
+    assert exact - (R + r) * 2 * math.pi / (60 * k + 1) <= got <= exact + 1e-12
+
+
+def _least_k(shape, r, n=60):
+    t = build_tables(shape, r, samples=n)
+    for k in range(3, 9):
+        if fast_search(t, k).tau_max is not None:
+            return k
+    return None
+
+
+@pytest.mark.parametrize("shape,expected", [
+    (rectangle(1.0, 0.6), 4),
+    (polygon([[0, 0], [1, 0], [1.4, 0.6], [0.4, 0.6]]), 4),  # parallelogram
+    (regular_polygon(4, 0.5), 4),
+    (polygon([[0, 0], [1, 0], [0.3, 0.8]]), 3),
+    (regular_polygon(5, 0.5), 3),
+    (regular_polygon(6, 0.5), 3),
+    (polygon([[0, 0], [1, 0], [1.2, 0.5], [0.1, 0.7]]), 3),  # trapezoid-ish quadrilateral
+    (polygon([[0, 0], [1, 0], [1.4, 0.6], [0.45, 0.6]]), 3),  # almost a parallelogram
+])
+def test_point_robots_need_four_only_for_parallelograms(shape, expected):
+    assert _least_k(shape, 0.0) == expected
+
+
+def _check_plan(p, require=0.01):
+    assert p.accepted and p.verdict == "caged" and p.tolerance >= require
+    r = p.robot_radius
+    assert np.allclose(p.shape.signed_distance(p.contacts), r, atol=1e-9)
+    assert positively_spans(p.normals)
+    assert np.allclose(p.positions, p.contacts + p.params["beta"] * p.tau_max * p.normals)
+    # independent re-check of the certificate
+    assert cspace.check_cage(p.shape, p.positions, r).verdict == "caged"
+    assert p.e_t >= p.tau - 1e-15 and p.tau == pytest.approx(p.params["alpha"] * p.tau_max)
+    json.dumps(p.to_json(), allow_nan=False)
+
+
+@pytest.mark.slow
+def test_paper_objects_least_robots_and_both_rules():
+    got = {}
+    for letter in "abcd":
+        p = plan(paper_object(letter))
+        _check_plan(p)
+        got[letter] = p.k
+        first = p.tried[0]
+        assert first.k == 3 and first.immobilizing
+        if letter == "a":
+            # the paper's tau_max switch alone accepts 3 robots at the rounded corners;
+            # certification rejects them
+            assert first.paper_rule and not first.accepted and first.tau_max > 0.03
+    assert got == {"a": 4, "b": 3, "c": 3, "d": 3}
+
+
+def test_plan_triangle_certified_and_round_trip():
+    p = plan(paper_object("b"), samples=150)
+    _check_plan(p)
+    assert p.k == 3 and p.params["beta"] == 0.1
+    q = Plan.from_json(json.loads(json.dumps(p.to_json())))
+    assert q.k == p.k and np.array_equal(q.positions, p.positions)
+    assert q.tried == p.tried and q.tolerance == p.tolerance
+    a, b = q.to_json(), p.to_json()
+    # shapes re-centre vertices on construction (1e-16 changes); everything else is exact
+    assert np.allclose(a.pop("shape")["vertices"], b.pop("shape")["vertices"], atol=1e-12)
+    assert a == b
+    w = p.world_positions((1.0, 2.0, math.pi / 2))
+    assert np.allclose(w, p.positions @ rotation(math.pi / 2).T + [1.0, 2.0])
+
+
+def test_ball_uses_small_fine_tuning():
+    p = plan(paper_object("c"), samples=120)
+    assert p.params["beta"] == 0.01 and p.k == 3
+    _check_plan(p)
+
+
+def test_rigid_motion_and_scale_invariance():
+    base = polygon([[0, 0], [1.0, 0.05], [0.85, 0.6], [0.2, 0.75]])
+    n = 120
+    p0 = plan(base, 0.15, samples=n)
+    rot = Polygon(base.vertices @ rotation(1.1).T + [3.0, -2.0])
+    p1 = plan(rot, 0.15, samples=n)
+    f = 2.0
+    p2 = plan(base.scaled(f), 0.15 * f, samples=n, require=0.01 * f, band=0.01 * f,
+              resolution=1e-3 * f)
+    assert p0.k == p1.k == p2.k
+    assert p1.indices == p0.indices
+    for a, b in ((p0.e_t, p1.e_t), (p0.tau_max, p1.tau_max)):
+        assert b == pytest.approx(a, abs=1e-9)
+    assert p2.e_t == pytest.approx(f * p0.e_t, rel=1e-9)
+    assert p2.tau_max == pytest.approx(f * p0.tau_max, rel=1e-9)
+    res = 1e-3 + 0.011  # bisection resolution plus the slab band of the certificate
+    assert p1.tolerance == pytest.approx(p0.tolerance, abs=res)
+    assert p2.tolerance == pytest.approx(f * p0.tolerance, abs=f * res)
+
+
+def test_nonconvex_plan_works():
+    p = plan(L_SHAPE, 0.15, samples=90)
+    assert not p.params["monotone_normals"]
+    _check_plan(p)
+
+
+def test_fixed_robot_count_and_not_cageable():
+    p = plan(paper_object("a"), robots=3, samples=150, candidates=1)
+    assert p.k == 3 and len(p.tried) == 1
+    assert p.accepted == (p.verdict == "caged" and p.tolerance >= 0.01)
+    with pytest.raises(NotCageableError, match="best found"):
+        plan(paper_object("b"), samples=90, require=0.5, max_robots=3)
+
+
+def test_uncertified_mode_uses_paper_rule():
+    p = plan(paper_object("a"), samples=150, certify=False)
+    assert p.k == 3 and p.verdict == "uncertain" and p.tolerance is None
+    assert p.tried[0].paper_rule and p.tried[0].accepted
+
+
+def test_bad_parameters():
+    with pytest.raises(InvalidParameterError):
+        plan(paper_object("b"), alpha=1.5)
+    with pytest.raises(InvalidParameterError):
+        plan(paper_object("b"), robots=2)
+    with pytest.raises(InvalidParameterError):
+        plan(paper_object("b"), robot_radius=-0.1)
+    with pytest.raises(InvalidParameterError):
+        plan(paper_object("b"), samples=2)
+
+
+def test_tau_profile_matches_counts():
+    t = build_tables(paper_object("b"), 0.15, samples=40)
+    prof = tau_profile(paper_object("b"), 0.15, 3, samples=40)
+    assert prof["samples"] == 40
+    fs = fast_search(t, 3, 0.5)
+    # |T_tau| at tau = 0.5 tau_max from the profile equals the search count
+    taus = np.array(prof["tau"])
+    assert prof["tau_max"] == fs.tau_max
+    i = int(np.argmin(np.abs(taus - fs.tau)))
+    if taus[i] == fs.tau:
+        assert prof["size"][i] == fs.count
+    assert prof["size"][0] == fast_search(t, 3, 0.0).count
+    assert prof["size"] == sorted(prof["size"], reverse=True)
+    assert prof["best_scatter"][0] == fast_search(t, 3, 0.0).candidates[0][2]
