@@ -31,6 +31,9 @@ EXPECTED = {
     "tolerates-256ms-1cm": "partly",      # the ball fails with 3 and 4
     "least-robots": "partly",             # ball: certified 4, paper 3
     "tau-max-rule": "partly",             # ball: tau_max rule 3, certified 4
+    # the ball planned on its ground projection (grid "ball-projection")
+    "ball-3-only-64@projection": "partly",  # 2/4 (mixed) at 64 ms, 0/4 at 128 and 256 ms
+    "ball-4-256@projection": "confirmed",   # 4/4
 }
 
 
@@ -58,7 +61,8 @@ def test_success_table_counts(analysis):
     assert by[("paper:d", 4, 0.256)].observed() == "mixed"
     # 8 designed (object, k) x 3 periods, plus the ball with least+1 = 5 robots at 64 and
     # 256 ms (heatmap episodes that are also main-grid points); the 2 cm error row is outside
-    assert len(analysis.table) == 26
+    assert len(analysis.table) == 26  # the projection rows are not in the main grid
+    assert not any("projection" in c.object for c in analysis.table)
     assert {c.period for c in analysis.table if (c.object, c.robots) == ("paper:c", 5)} == {
         0.064, 0.256}
     assert all(c.errors == 0 for c in analysis.table)
@@ -114,6 +118,12 @@ def test_claim_logic_on_synthetic_cells():
     assert evaluate_claim(claim, mid).verdict == "partly"
     assert evaluate_claim(claim, mid, success_rate=0.7, failure_rate=0.0).verdict == "partly"
     assert len(PAPER_CLAIMS) == 8
+    from robocage.experiments.claims import claim_variant
+
+    v = claim_variant(PAPER_CLAIMS[2], "paper:c [projection]")
+    assert v.id == "ball-3-only-64@projection"
+    assert {e.object for e in v.expectations} == {"paper:c [projection]"}
+    assert claim_variant(PAPER_CLAIMS[0], "paper:c [projection]") is None
 
 
 def test_plan_claims():
@@ -121,6 +131,10 @@ def test_plan_claims():
     assert v.verdict == "confirmed"
     assert least_robots_verdict({"paper:a": 5, "paper:b": 4, "paper:c": 4,
                                  "paper:d": 4}).verdict == "refuted"
+    v = least_robots_verdict({"paper:a": 4, "paper:b": 3, "paper:c": 4, "paper:d": 3,
+                              "paper:c [projection]": 3})
+    assert [e["status"] for e in v.evidence] == ["matched", "matched", "contradicted",
+                                                 "matched", "matched"]
     plan = {"robots": 3, "tried": [{"k": 3, "paper_rule": False, "accepted": True}]}
     v = tau_rule_verdict({"paper:b": plan})
     assert v.evidence[0]["status"] == "contradicted"  # paper rule would need more robots

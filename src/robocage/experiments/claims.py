@@ -25,6 +25,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
@@ -41,6 +42,7 @@ __all__ = [
     "PAPER_CLAIMS",
     "evaluate_claim",
     "evaluate_claims",
+    "claim_variant",
     "least_robots_verdict",
     "tau_rule_verdict",
     "wilson_interval",
@@ -162,7 +164,9 @@ class Expectation:
     def describe(self) -> str:
         """E.g. ``"ball (c), 3 robots, 128 ms, 1 cm noise"``."""
         k = " or ".join(str(r) for r in self.robots)
-        return (f"{PAPER_OBJECT_NAMES.get(self.object, self.object)}, {k} robots, "
+        base = _base(self.object)
+        name = PAPER_OBJECT_NAMES.get(base, base) + self.object[len(base):]
+        return (f"{name}, {k} robots, "
                 f"{self.period * 1000:.0f} ms, {self.noise * 100:g} cm noise")
 
     def to_json(self) -> dict[str, Any]:
@@ -323,16 +327,24 @@ def _verdict_from(statuses: Sequence[str]) -> str:
     return "partly"
 
 
+def _base(label: str) -> str:
+    return label.split(" [", 1)[0]
+
+
 def least_robots_verdict(least_k: Mapping[str, int | None]) -> ClaimVerdict:
     """Compare the paper's least counts with the planner's certified least ``k`` per object.
 
     Parameters
     ----------
     least_k : dict
-        Object spec -> the planner's least certified ``k`` (``None`` if planning failed).
+        Object label (``"paper:c"`` or ``"paper:c [projection]"``) -> the planner's least
+        certified ``k`` (``None`` if planning failed).
     """
     evidence = []
-    for obj, paper_k in PAPER_LEAST_ROBOTS.items():
+    labels = [o for o in PAPER_LEAST_ROBOTS] + sorted(
+        o for o in least_k if o not in PAPER_LEAST_ROBOTS and _base(o) in PAPER_LEAST_ROBOTS)
+    for obj in labels:
+        paper_k = PAPER_LEAST_ROBOTS[_base(obj)]
         k = least_k.get(obj)
         status = "untested" if k is None else ("matched" if k == paper_k else "contradicted")
         evidence.append({"object": obj, "paper": paper_k, "certified": k, "status": status})
@@ -400,12 +412,33 @@ def tau_rule_verdict(least_plans: Mapping[str, Mapping[str, Any] | None]) -> Cla
                         tuple(evidence), "from the least plan's per-k log ('tried')")
 
 
+def claim_variant(claim: Claim, label: str) -> Claim | None:
+    """The claim for another label of its object (e.g. ``"paper:c [projection]"``).
+
+    ``None`` unless every expectation of ``claim`` is about the base object of ``label``.
+    """
+    base = _base(label)
+    if not claim.expectations or any(e.object != base for e in claim.expectations):
+        return None
+    suffix = label[len(base):].strip()
+    return Claim(f"{claim.id}@{suffix.strip('[]')}", f"{suffix} {claim.text}", claim.source,
+                 tuple(dataclasses.replace(e, object=label) for e in claim.expectations))
+
+
 def evaluate_claims(cells: Mapping[tuple, Cell], least_k: Mapping[str, int | None] | None = None,
                     least_plans: Mapping[str, Mapping[str, Any] | None] | None = None,
                     success_rate: float = SUCCESS_RATE,
-                    failure_rate: float = FAILURE_RATE) -> tuple[ClaimVerdict, ...]:
-    """Verdicts of :data:`PAPER_CLAIMS` plus the two plan claims (when plans are given)."""
-    out = [evaluate_claim(c, cells, success_rate, failure_rate) for c in PAPER_CLAIMS]
+                    failure_rate: float = FAILURE_RATE,
+                    variants: Sequence[str] = ()) -> tuple[ClaimVerdict, ...]:
+    """Verdicts of :data:`PAPER_CLAIMS` plus the two plan claims (when plans are given).
+
+    ``variants`` are object labels such as ``"paper:c [projection]"``: each single-object
+    claim about their base object is also evaluated on them (id ``"<id>@projection"``).
+    """
+    claims = list(PAPER_CLAIMS)
+    for label in variants:
+        claims += [v for v in (claim_variant(c, label) for c in PAPER_CLAIMS) if v is not None]
+    out = [evaluate_claim(c, cells, success_rate, failure_rate) for c in claims]
     if least_k is not None:
         out.append(least_robots_verdict(least_k))
     if least_plans is not None:

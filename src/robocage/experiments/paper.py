@@ -1,5 +1,6 @@
 """The paper's experiment (Section VI): objects a-d, least k and k + 1, three control
-periods, 1 cm noise, N seeds; plus a period x noise heatmap for the ball.
+periods, 1 cm noise, N seeds; the ball again planned on its ground projection (what the
+paper did); plus a period x noise heatmap for the ball.
 
 The default configuration ships as package data (``robocage/data/paper.toml``);
 :func:`paper_config` loads and adjusts it and :func:`run_paper_experiment` runs the sweep
@@ -47,9 +48,9 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
     Parameters
     ----------
     seeds : int, optional
-        Seeds per main-grid cell (default 10, or 2 when ``reduced``).
+        Seeds per cell of every grid but the heatmap (default 10, or 2 when ``reduced``).
     periods : sequence of float, optional
-        Control periods (s) of the main grid (default 0.064, 0.128, 0.256).
+        Control periods (s) of every grid but the heatmap (default 0.064, 0.128, 0.256).
     reduced : bool
         Cheap version for demos: 2 seeds and a 3 x 3 heatmap with 1 seed.
     planar_mode : {"band", "projection"}, optional
@@ -60,15 +61,18 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
     cfg = load_config(config) if config is not None else _default_config()
     if seeds is None:
         seeds = 2 if reduced else None
+    paper_grids = [g.name for g in cfg.grids if g.name != "heatmap"]
     if seeds is not None:
         if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
             raise InvalidParameterError(f"seeds must be an integer >= 1, got {seeds!r}")
-        cfg = cfg.replace_grid("main", seeds=seeds)
+        for name in paper_grids:
+            cfg = cfg.replace_grid(name, seeds=seeds)
     if periods is not None:
         ps = tuple(float(p) for p in periods)
         if not ps or any(not p > 0 for p in ps):
             raise InvalidParameterError(f"periods must be positive seconds, got {periods!r}")
-        cfg = cfg.replace_grid("main", periods=ps)
+        for name in paper_grids:
+            cfg = cfg.replace_grid(name, periods=ps)
     if reduced and any(g.name == "heatmap" for g in cfg.grids):
         cfg = cfg.replace_grid("heatmap", **REDUCED_HEATMAP)
     if planar_mode is not None:

@@ -56,12 +56,32 @@ def _r6(x: float) -> float:
     return round(float(x), 6)
 
 
+def object_label(obj: str, planar_mode: str | None = None) -> str:
+    """``obj``, or ``"obj [projection]"`` when the planar mode is not the default band."""
+    return obj if planar_mode in (None, "", "band") else f"{obj} [{planar_mode}]"
+
+
+def _base(label: str) -> str:
+    return label.split(" [", 1)[0]
+
+
+def _name(label: str) -> str:
+    """Readable object name: ``"ball (c) [projection]"``."""
+    base = _base(label)
+    return PAPER_OBJECT_NAMES.get(base, base) + label[len(base):]
+
+
 def episode_fields(row: Mapping[str, Any]) -> dict[str, Any]:
-    """One flat dict per episode row: spec fields, outcome, errors (no time series)."""
+    """One flat dict per episode row: spec fields, outcome, errors (no time series).
+
+    ``object`` is the object label (:func:`object_label`: the planar mode is part of it).
+    """
     spec = row.get("spec") or {}
     res = row.get("result") or {}
+    mode = spec.get("planar_mode", "band")
     out = {"key": row.get("key"), "status": row.get("status"), "label": row.get("label"),
-           "object": spec.get("object"), "robots": spec.get("robots"),
+           "object": object_label(spec.get("object"), mode), "shape": spec.get("object"),
+           "planar_mode": mode, "robots": spec.get("robots"),
            "period": spec.get("period"), "noise": spec.get("noise"), "seed": spec.get("seed")}
     for name in ("outcome", "success", "max_formation_error", "tolerance", "sim_seconds",
                  "wall_seconds", "realtime_factor"):
@@ -286,9 +306,15 @@ class Analysis:
         return plot_success(list(self.table), ax=ax)
 
 
-def _plan_summary(row: Mapping[str, Any]) -> dict[str, Any]:
+def _plan_label(row: Mapping[str, Any], mode: str = "band") -> str:
+    """Object label of a plan row (its planar mode, else the sweep's)."""
+    return object_label(row.get("object"), row.get("planar_mode", mode))
+
+
+def _plan_summary(row: Mapping[str, Any], mode: str = "band") -> dict[str, Any]:
     plan = row.get("plan") or {}
-    return {"key": row.get("key"), "object": row.get("object"), "request": row.get("request"),
+    return {"key": row.get("key"), "object": _plan_label(row, mode),
+            "request": row.get("request"),
             "k": row.get("k"), "status": row.get("status"), "error": row.get("error"),
             "tolerance": plan.get("tolerance"), "tau_max": plan.get("tau_max"),
             "e_t": plan.get("e_t"), "verdict": plan.get("verdict"),
@@ -296,12 +322,15 @@ def _plan_summary(row: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _in_grid(f: Mapping[str, Any], grid: Mapping[str, Any],
-             least_k: Mapping[str, int | None] | None = None) -> bool:
+             least_k: Mapping[str, int | None] | None = None, mode: str = "band") -> bool:
+    mode = (grid.get("defaults") or {}).get("planar_mode", mode)
+    if f["object"] not in {object_label(o, mode) for o in grid["objects"]}:
+        return False
     if least_k is not None and "robots" in grid:
         ks = {_resolve_label(lab, f["object"], least_k) for lab in grid["robots"]}
         if f["robots"] not in ks:
             return False
-    return (f["object"] in grid["objects"]
+    return (True
             and _r6(f["period"]) in {_r6(p) for p in grid["periods"]}
             and _r6(f["noise"]) in {_r6(p) for p in grid["noises"]}
             and f["seed"] in set(grid["seeds"]))
@@ -313,15 +342,16 @@ def _resolve_label(label: Any, obj: str, least_k: Mapping[str, int | None]) -> i
         return label
     base, _, plus = str(label).partition("+")
     extra = int(plus) if plus.isdigit() else 0
-    k = least_k.get(obj) if base == "least" else PAPER_LEAST_ROBOTS.get(obj)
+    k = least_k.get(obj) if base == "least" else PAPER_LEAST_ROBOTS.get(_base(obj))
     return None if k is None else k + extra
 
 
 def _heatmap(episodes: Sequence[Mapping[str, Any]], grid: Mapping[str, Any],
-             least_k: Mapping[str, int | None]) -> dict | None:
-    obj = grid["objects"][0]
+             least_k: Mapping[str, int | None], mode: str = "band") -> dict | None:
+    obj = object_label(grid["objects"][0], (grid.get("defaults") or {}).get("planar_mode", mode))
     rows = [r for r in episodes
-            if _in_grid(episode_fields(r), {**grid, "objects": [obj]}, least_k)]
+            if _in_grid(episode_fields(r), {**grid, "objects": [grid["objects"][0]]}, least_k,
+                        mode)]
     cells = success_cells(rows)
     if not cells:
         return None
@@ -349,6 +379,7 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     """Compute the report's numbers from a results file or :class:`ResultSet`."""
     rs = results if isinstance(results, ResultSet) else load_results(results)
     cfg = rs.config or {}
+    mode = (cfg.get("defaults") or {}).get("planar_mode", "band")
     grids = {g["name"]: g for g in cfg.get("grids", [])}
     main = grids.get("main") or (next(iter(grids.values())) if grids else None)
     episodes = list(rs.episodes)
@@ -357,28 +388,31 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     least_plans: dict[str, dict | None] = {}
     for p in rs.plans:
         if p.get("request") == "least":
-            least_k[p["object"]] = p.get("k") if p.get("status") == "ok" else None
-            least_plans[p["object"]] = p.get("plan") if p.get("status") == "ok" else None
-    main_rows = ([r for r in episodes if _in_grid(episode_fields(r), main, least_k)] if main
-                 else episodes)
+            lab = _plan_label(p, mode)
+            least_k[lab] = p.get("k") if p.get("status") == "ok" else None
+            least_plans[lab] = p.get("plan") if p.get("status") == "ok" else None
+    main_rows = ([r for r in episodes if _in_grid(episode_fields(r), main, least_k, mode)]
+                 if main else episodes)
     table = tuple(success_cells(main_rows).values())
     all_cells = success_cells(episodes)
-    paper_least = {o: least_k[o] for o in PAPER_LEAST_ROBOTS if o in least_k}
-    paper_plans = {o: least_plans[o] for o in PAPER_LEAST_ROBOTS if o in least_plans}
+    paper_least = {o: k for o, k in least_k.items() if _base(o) in PAPER_LEAST_ROBOTS}
+    paper_plans = {o: p for o, p in least_plans.items() if _base(o) in PAPER_LEAST_ROBOTS}
     verdicts = evaluate_claims(all_cells, paper_least if paper_least else None,
                                paper_plans if paper_plans else None,
-                               success_rate=success_rate, failure_rate=failure_rate)
+                               success_rate=success_rate, failure_rate=failure_rate,
+                               variants=sorted({c.object for c in all_cells.values()
+                                                if c.object != _base(c.object)}))
     tolerances = {}
     for p in rs.plans:
         if p.get("status") == "ok" and p.get("plan"):
-            tolerances[(p["object"], p["k"])] = p["plan"].get("tolerance")
+            tolerances[(_plan_label(p, mode), p["k"])] = p["plan"].get("tolerance")
     eps = eps_analysis(episodes, tolerances)  # every grid: failures come from the heatmap
-    heat = _heatmap(episodes, grids["heatmap"], least_k) if "heatmap" in grids else None
+    heat = _heatmap(episodes, grids["heatmap"], least_k, mode) if "heatmap" in grids else None
     errors = tuple({"key": r["key"], "error": r.get("error")} for r in episodes
                    if r.get("status") != "ok")
     return Analysis(title=f"robocage report: {cfg.get('name', Path(rs.path).stem)}",
                     counts=rs.counts(), table=table, verdicts=verdicts, eps=eps,
-                    least_k=least_k, plans=tuple(_plan_summary(p) for p in rs.plans),
+                    least_k=least_k, plans=tuple(_plan_summary(p, mode) for p in rs.plans),
                     heatmap=heat, errors=errors, thresholds=(success_rate, failure_rate),
                     robot_radius=float(cfg.get("defaults", {}).get("robot_radius", 0.15)))
 
@@ -464,7 +498,8 @@ def _normalise_series(series: Mapping[str, Any]) -> dict | None:
 def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
                  robot_height: float):
     plan = row.get("plan") or {}
-    title = (f"{row['object']}  k={row['k']}  eps*={_fmt(plan.get('tolerance'))} m  "
+    planar_mode = row.get("planar_mode", planar_mode)
+    title = (f"{_plan_label(row, planar_mode)}  k={row['k']}  eps*={_fmt(plan.get('tolerance'))} m  "
              f"{plan.get('verdict', '')}")
     try:
         from ..planner import Plan
@@ -529,7 +564,7 @@ def _label_for(obj: str, k: int, least_k: Mapping[str, Any]) -> str:
             marks.append("least")
         elif k > lk:
             marks.append(f"least+{k - lk}")
-    if PAPER_LEAST_ROBOTS.get(obj) == k:
+    if PAPER_LEAST_ROBOTS.get(_base(obj)) == k:
         marks.append("paper")
     return ", ".join(marks)
 
@@ -628,7 +663,7 @@ def _draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
         if not panels:
             continue
         name = f"distances_{_slug(obj)}_k{k}.png"
-        title = f"{PAPER_OBJECT_NAMES.get(obj, obj)}, {k} robots"
+        title = f"{_name(obj)}, {k} robots"
         figs.append(("distances", f"Inter-robot distances (top; dashed: planned) and "
                      f"formation deviation (bottom; red: eps*) of {title}.",
                      figure_png(plot_distances(panels, title=title, tolerance=tol.get((obj, k)))),
@@ -637,13 +672,14 @@ def _draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
     for p in rs.plans:
         if p.get("status") != "ok" or not p.get("plan"):
             continue
-        if any(q is not p and q.get("status") == "ok" and q["object"] == p["object"]
+        lab = _plan_label(p, mode)
+        if any(q is not p and q.get("status") == "ok" and _plan_label(q, mode) == lab
                and q["k"] == p["k"] and q.get("request") == "least" for q in rs.plans):
             continue  # same formation as the least plan
         fig, how = _plan_figure(p, radius, mode, height)
-        figs.append(("plans", f"Plan for {p['object']} with {p['k']} robots "
+        figs.append(("plans", f"Plan for {lab} with {p['k']} robots "
                      f"(request {p['request']}; drawn by {how}).", figure_png(fig),
-                     f"plan_{_slug(p['object'])}_k{p['k']}.png"))
+                     f"plan_{_slug(lab)}_k{p['k']}.png"))
     # eps* against the measured error
     groups = []
     for e in a.eps:
@@ -693,7 +729,7 @@ def _success_text(c: Cell | None) -> str:
 
 
 def _html(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> str:
-    from ..viz.report import png_base64
+    mode = defaults.get("planar_mode", "band")
 
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{_esc(a.title)}</title>",
              "<style>body{font-family:sans-serif;max-width:1150px;margin:auto;padding:1em;}"
@@ -736,7 +772,7 @@ def _html(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> str:
         tol = {(e.object, e.robots): e.tolerance for e in a.eps}
         for obj, k, nz in keys:
             lab = _label_for(obj, k, a.least_k)
-            parts.append(f"<tr><td>{_esc(PAPER_OBJECT_NAMES.get(obj, obj))}</td>"
+            parts.append(f"<tr><td>{_esc(_name(obj))}</td>"
                          f"<td>{k}{' (' + _esc(lab) + ')' if lab else ''}</td><td>{nz:g}</td>"
                          f"<td>{_esc(tol.get((obj, k)))}</td>"
                          + "".join(f"<td>{_esc(_success_text(extra['by'].get((obj, k, nz, p))))}"
@@ -760,7 +796,7 @@ def _html(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> str:
         tried = p["plan"].get("tried") or []
         if not tried:
             continue
-        parts.append(f"<p>Robot count of {_esc(p['object'])}, per k (the paper's tau_max-only "
+        parts.append(f"<p>Robot count of {_esc(_plan_label(p, mode))}, per k (the paper's tau_max-only "
                      "rule next to the certified rule):</p><table><tr><th>k</th><th>tau_max "
                      "(m)</th><th>paper rule</th><th>certified</th><th>reason</th></tr>")
         for t in tried:
@@ -880,7 +916,7 @@ def _markdown(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> 
         lines.append("| --- | --- | --- | " + " | ".join("---" for _ in periods) + " |")
         for obj, k, nz in keys:
             lab = _label_for(obj, k, a.least_k)
-            lines.append(f"| {PAPER_OBJECT_NAMES.get(obj, obj)} | {k}"
+            lines.append(f"| {_name(obj)} | {k}"
                          f"{' (' + lab + ')' if lab else ''} | {nz:g} | "
                          + " | ".join(_success_text(extra["by"].get((obj, k, nz, p)))
                                       for p in periods) + " |")

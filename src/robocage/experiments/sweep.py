@@ -186,6 +186,18 @@ def _number_list(name: str, value: Any, *, positive: bool = False,
 # --------------------------------------------------------------------------- configuration
 
 
+def _check_defaults(defaults: Any, where: str) -> tuple[tuple[str, Any], ...]:
+    if not isinstance(defaults, Mapping):
+        raise ConfigError(f"{where} must be a table")
+    reserved = {"object", "robots", "period", "noise", "seed"} & set(defaults)
+    if reserved:
+        raise ConfigError(f"{where} cannot set grid field(s) {sorted(reserved)}")
+    for k, v in defaults.items():
+        if isinstance(v, bool) or not isinstance(v, (str, int, float)):
+            raise ConfigError(f"{where}: {k} must be a number or a string, got {v!r}")
+    return tuple(sorted((str(k), v) for k, v in defaults.items()))
+
+
 @dataclass(frozen=True)
 class Grid:
     """One product of episode parameters.
@@ -207,6 +219,9 @@ class Grid:
     series_seeds : int
         Store the time series of the episodes whose seed is among the first
         ``series_seeds`` seeds of :attr:`seeds` (for figures).
+    defaults : tuple of (str, value)
+        Episode-spec fields of this grid only, over the configuration's ``[defaults]``
+        (e.g. ``planar_mode = "projection"``).
     """
 
     name: str
@@ -216,10 +231,12 @@ class Grid:
     noises: tuple[float, ...]
     seeds: tuple[int, ...]
     series_seeds: int = 1
+    defaults: tuple[tuple[str, Any], ...] = ()
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], default_name: str = "main") -> "Grid":
-        known = {"name", "objects", "robots", "periods", "noises", "seeds", "series_seeds"}
+        known = {"name", "objects", "robots", "periods", "noises", "seeds", "series_seeds",
+                 "defaults"}
         unknown = set(data) - known
         if unknown:
             raise ConfigError(f"unknown grid field(s): {', '.join(sorted(unknown))}")
@@ -270,7 +287,8 @@ class Grid:
                    robots=tuple(dict.fromkeys(rob)),
                    periods=_number_list("periods", data["periods"], positive=True),
                    noises=_number_list("noises", data["noises"]),
-                   seeds=seed_t, series_seeds=series)
+                   seeds=seed_t, series_seeds=series,
+                   defaults=_check_defaults(data.get("defaults", {}), f"grid {name!r} defaults"))
 
     @property
     def size(self) -> int:
@@ -279,9 +297,12 @@ class Grid:
                 * len(self.seeds))
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "objects": list(self.objects), "robots": list(self.robots),
-                "periods": list(self.periods), "noises": list(self.noises),
-                "seeds": list(self.seeds), "series_seeds": self.series_seeds}
+        d = {"name": self.name, "objects": list(self.objects), "robots": list(self.robots),
+             "periods": list(self.periods), "noises": list(self.noises),
+             "seeds": list(self.seeds), "series_seeds": self.series_seeds}
+        if self.defaults:
+            d["defaults"] = dict(self.defaults)
+        return d
 
 
 @dataclass(frozen=True)
@@ -342,15 +363,7 @@ class SweepConfig:
         names = [g.name for g in grids]
         if len(set(names)) != len(names):
             raise ConfigError(f"grid names must be unique, got {names}")
-        defaults = data.get("defaults", {})
-        if not isinstance(defaults, Mapping):
-            raise ConfigError("[defaults] must be a table")
-        reserved = {"object", "robots", "period", "noise", "seed"} & set(defaults)
-        if reserved:
-            raise ConfigError(f"[defaults] cannot set grid field(s) {sorted(reserved)}")
-        for k, v in defaults.items():
-            if not isinstance(v, (str, int, float, bool)):
-                raise ConfigError(f"[defaults] {k} must be a plain value, got {v!r}")
+        defaults = dict(_check_defaults(data.get("defaults", {}), "[defaults]"))
         for attr in ("episode", "planner"):
             if attr in data and not isinstance(data[attr], str):
                 raise ConfigError(f"{attr} must be a 'module:function' string")
@@ -523,8 +536,9 @@ class Task:
         return dict(self.spec)
 
 
-def _plan_key(cfg: SweepConfig, obj: str, request: str | int) -> str:
-    d = cfg.defaults_dict
+def _plan_key(cfg: SweepConfig, obj: str, request: str | int,
+              defaults: Mapping[str, Any] | None = None) -> str:
+    d = cfg.defaults_dict if defaults is None else defaults
     ident = {"planner": cfg.planner, "object": obj, "request": request,
              "robot_radius": d.get("robot_radius", 0.15),
              "planar_mode": d.get("planar_mode", "band"),
@@ -533,8 +547,7 @@ def _plan_key(cfg: SweepConfig, obj: str, request: str | int) -> str:
     return f"plan|{obj}|{request}|{digest}"
 
 
-def _planner_kwargs(cfg: SweepConfig) -> dict[str, Any]:
-    d = cfg.defaults_dict
+def _planner_kwargs(d: Mapping[str, Any]) -> dict[str, Any]:
     kw = {k: d[k] for k in ("robot_radius", "planar_mode", "robot_height") if k in d}
     return kw
 
@@ -549,20 +562,21 @@ class _Planner:
         self.fn = resolve_callable(cfg.planner) if cfg.planner else None
         self.computed = 0
 
-    def get(self, obj: str, request: str | int) -> dict:
-        key = _plan_key(self.cfg, obj, request)
+    def get(self, obj: str, request: str | int, defaults: Mapping[str, Any]) -> dict:
+        key = _plan_key(self.cfg, obj, request, defaults)
         row = self.known.get(key)
         if row is not None:
             return row
         if request != "least":  # the least plan already has this k: reuse it
-            least = self.known.get(_plan_key(self.cfg, obj, "least"))
+            least = self.known.get(_plan_key(self.cfg, obj, "least", defaults))
             if least is not None and least.get("status") == "ok" and least["k"] == request:
                 return least
         assert self.fn is not None
         t0 = time.perf_counter()
         robots = None if request == "least" else int(request)
         try:
-            plan = _plain(self.fn(obj, robots, **_planner_kwargs(self.cfg)))
+            kwargs = _planner_kwargs(defaults)
+            plan = _plain(self.fn(obj, robots, **kwargs))
             k = plan.get("k", plan.get("robots")) if isinstance(plan, dict) else None
             if isinstance(k, bool) or not isinstance(k, int):
                 raise ConfigError(f"planner {self.cfg.planner!r} returned no integer 'k' "
@@ -572,6 +586,7 @@ class _Planner:
         except Exception as exc:  # noqa: BLE001 - a failed plan becomes an error row
             row = {"type": "plan", "key": key, "status": "error", "object": obj,
                    "request": request, "k": None, "plan": None, "error": _one_line(exc)}
+        row["planar_mode"] = defaults.get("planar_mode", "band")
         row["plan_seconds"] = round(time.perf_counter() - t0, 4)
         self.computed += 1
         self.known[key] = row
@@ -608,15 +623,15 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     planner = _Planner(cfg, known_plans or {}, write_plan or (lambda row: None))
     episode_fn = resolve_callable(cfg.episode)
     key_fn = getattr(episode_fn, "episode_key", None) or canonical_key
-    defaults = cfg.defaults_dict
     tasks: dict[str, Task] = {}
     for grid in cfg.grids:
+        defaults = {**cfg.defaults_dict, **dict(grid.defaults)}
         series_seeds = set(grid.seeds[: grid.series_seeds])
         for obj in grid.objects:
             resolved: list[tuple[str, int | None, str | None, str | None]] = []
             seen_k: set[Any] = set()
             for label in grid.robots:
-                k, plan_key, error = _resolve_robots(cfg, planner, obj, label)
+                k, plan_key, error = _resolve_robots(cfg, planner, obj, label, defaults)
                 mark = k if k is not None else f"?{label}"
                 if mark in seen_k:
                     continue
@@ -646,8 +661,8 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     return list(tasks.values())
 
 
-def _resolve_robots(cfg: SweepConfig, planner: _Planner, obj: str,
-                    label: str | int) -> tuple[int | None, str | None, str | None]:
+def _resolve_robots(cfg: SweepConfig, planner: _Planner, obj: str, label: str | int,
+                    defaults: Mapping[str, Any]) -> tuple[int | None, str | None, str | None]:
     """(k, plan key, error) for one robot-count label of one object."""
     if not cfg.planner:
         if not isinstance(label, int):
@@ -659,7 +674,7 @@ def _resolve_robots(cfg: SweepConfig, planner: _Planner, obj: str,
         base, _, plus = label.partition("+")
         extra = int(plus) if plus else 0
         if base == "least":
-            row = planner.get(obj, "least")
+            row = planner.get(obj, "least", defaults)
             if row["status"] != "ok":
                 return None, row["key"], f"planning least robots for {obj} failed: {row['error']}"
             if extra == 0:
@@ -667,7 +682,7 @@ def _resolve_robots(cfg: SweepConfig, planner: _Planner, obj: str,
             k = row["k"] + extra
         else:
             k = _paper_least(obj) + extra
-    row = planner.get(obj, k)
+    row = planner.get(obj, k, defaults)
     if row["status"] != "ok":
         return k, row["key"], f"planning {k} robots for {obj} failed: {row['error']}"
     return k, row["key"], None
@@ -1101,13 +1116,24 @@ def _run_dask(cfg: SweepConfig, tasks: Sequence[Task], plans: Mapping[str, dict]
         for task in tasks:
             fut = client.submit(_execute, *_task_args(cfg, task, plans), pure=False)
             futures[fut] = task
+        suspects = []
         for fut in as_completed(list(futures), loop=client.loop):
             task = futures[fut]
             try:
                 emit(fut.result())
             except Exception as exc:  # noqa: BLE001 - KilledWorker and the like
-                name = type(exc).__name__
-                if name == "KilledWorker":
+                if type(exc).__name__ == "KilledWorker":
+                    suspects.append(task)  # it, or a task beside it, killed the worker
+                else:
+                    emit(_error_row(task, _one_line(exc)))
+        # rerun each suspect alone: the one that kills its worker again is the culprit
+        for task in suspects:
+            fut = client.submit(_execute, *_task_args(cfg, task, plans), pure=False)
+            futures[fut] = task
+            try:
+                emit(fut.result())
+            except Exception as exc:  # noqa: BLE001
+                if type(exc).__name__ == "KilledWorker":
                     emit(_error_row(task, "worker process died while running this episode "
                                           f"({_one_line(exc)})"))
                 else:
