@@ -351,3 +351,22 @@ def test_progress_bar_runs(tmp_path, capsys):
     assert s.complete and s.ran == 8
     err = capsys.readouterr().err
     assert "8/8" in err and "eta" in err  # rich writes the bar to stderr
+
+
+def test_grid_defaults_override_the_shared_ones():
+    cfg = SweepConfig.from_dict({
+        "episode": "toy_episodes:toy_episode", "planner": "toy_episodes:toy_plan",
+        "defaults": {"planar_mode": "band", "robot_radius": 0.15},
+        "grid": [{"name": "band", "objects": ["paper:c"], "robots": ["least"],
+                  "periods": [0.064], "noises": [0.01], "seeds": 1},
+                 {"name": "proj", "objects": ["paper:c"], "robots": ["least"],
+                  "periods": [0.064], "noises": [0.01], "seeds": 1,
+                  "defaults": {"planar_mode": "projection"}}]})
+    tasks = expand_tasks(cfg)
+    assert sorted(t.spec_dict["planar_mode"] for t in tasks) == ["band", "projection"]
+    assert len({t.plan_key for t in tasks}) == 2  # planned once per planar mode
+    assert all(t.spec_dict["robot_radius"] == 0.15 for t in tasks)
+    assert SweepConfig.from_json(cfg.to_json()).grids == cfg.grids
+    with pytest.raises(ConfigError, match="cannot set grid field"):
+        Grid.from_dict({"objects": ["a"], "periods": [1], "noises": [0], "seeds": 1,
+                        "defaults": {"seed": 3}})
