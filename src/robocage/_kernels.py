@@ -19,7 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["bottleneck_cycle", "equal_spacing_bound", "enumerate_cycles", "scatter_of"]
+__all__ = ["bottleneck_cycle", "equal_spacing_bound", "enumerate_cycles", "reach_tables",
+           "scatter_of"]
 
 _NEG = -np.inf
 
@@ -105,6 +106,48 @@ def bottleneck_cycle(W1, Wc, k, lower):
             if c > best:
                 best = c
     return best
+
+
+@njit(cache=True)
+def reach_tables(W1, Wc, k, tau):
+    """Reachability tables and the number of k-cycles with every edge weight >= tau.
+
+    ``cnt[h, l, s]`` (for l > s) = number of ways to add h more samples after l (forward
+    edges >= tau) and close back to s (``Wc >= tau``); ``reach = cnt > 0``. The number of
+    k-cycles is ``sum_s sum_l [W1[s, l] >= tau] cnt[k-2, l, s]`` (float64: exact below
+    2^53).
+    """
+    n = W1.shape[0]
+    reach = np.zeros((k - 1, n, n), dtype=np.bool_)
+    prev = np.zeros((n, n))
+    cur = np.zeros((n, n))
+    for l in range(n):
+        for s in range(l):
+            w = Wc[l, s]
+            if w >= tau and w > _NEG:
+                prev[l, s] = 1.0
+                reach[0, l, s] = True
+    for h in range(1, k - 1):
+        for j in range(n):
+            for s in range(j):
+                cur[j, s] = 0.0
+            for l in range(j + 1, n):
+                w = W1[j, l]
+                if w >= tau and w > _NEG:
+                    for s in range(j):
+                        cur[j, s] += prev[l, s]
+            for s in range(j):
+                reach[h, j, s] = cur[j, s] > 0.0
+        for j in range(n):
+            for s in range(j):
+                prev[j, s] = cur[j, s]
+    count = 0.0
+    for s in range(n):
+        for l in range(s + 1, n):
+            w = W1[s, l]
+            if w >= tau and w > _NEG:
+                count += prev[l, s]
+    return reach, count
 
 
 @njit(cache=True)

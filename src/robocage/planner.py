@@ -227,18 +227,7 @@ class FormationSearch:
 
 def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
     """Reachability tables ``(k-1, N, N)`` at threshold tau and the number of k-cycles."""
-    E = ((t.W1 >= tau) & np.isfinite(t.W1)).astype(np.float64)
-    R = ((t.Wc >= tau) & np.isfinite(t.Wc)).astype(np.float64)
-    n = t.n
-    reach = np.empty((k - 1, n, n), dtype=np.bool_)
-    reach[0] = R > 0
-    cur = R
-    for h in range(1, k - 1):
-        cur = E @ cur
-        reach[h] = cur > 0
-    # cycles: first edge s -> l, then cur = paths from l with k-2 more samples
-    count = float(np.einsum("sl,ls->", E, cur))
-    return reach, count
+    return K.reach_tables(t.W1, t.Wc, int(k), float(tau))
 
 
 def _seeds(n: int, k: int) -> np.ndarray:

@@ -1,0 +1,91 @@
+"""Planner speed: fast exact search vs brute force, and full certified plans.
+
+1. ``paper:a``, k = 4, N = 120 samples: :func:`robocage.planner.fast_search` against
+   :func:`robocage.planner.brute_force_search` over the same samples (same answer
+   required); target ratio >= 100.
+2. Full :func:`robocage.planner.plan` with certification for each paper object at the
+   default sampling (spacing <= 1 cm); target < 5 s each.
+3. Search time per k at the default sampling (the part of 2. that is the planner's own).
+
+Timings are best-of-n in one process after a warm-up call (numba compilation excluded and
+reported separately).
+"""
+
+from __future__ import annotations
+
+import time
+
+__all__ = ["main"]
+
+
+def _best(fn, n):
+    best = float("inf")
+    out = None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main() -> dict:
+    from robocage.planner import brute_force_search, build_tables, fast_search, plan
+    from robocage.shapes import paper_object
+
+    t0 = time.perf_counter()
+    warm = build_tables(paper_object("b"), 0.15, samples=30)
+    fast_search(warm, 3)
+    compile_s = time.perf_counter() - t0
+
+    tables = build_tables(paper_object("a"), 0.15, samples=120)
+    t_fast, fast = _best(lambda: fast_search(tables, 4), 5)
+    t_brute, brute = _best(lambda: brute_force_search(tables, 4), 1)
+    same = (fast.tau_max == brute.tau_max and fast.count == brute.count
+            and fast.candidates[:5] == brute.candidates[:5])
+    out = {
+        "first_call_seconds_incl_compile": compile_s,
+        "search_paper_a_k4_n120": {
+            "fast_seconds": t_fast, "brute_force_seconds": t_brute,
+            "ratio": t_brute / t_fast, "same_answer": bool(same),
+            "tau_max": fast.tau_max, "t_tau_size": fast.count,
+            "chosen": list(fast.candidates[0][0]), "target_ratio": 100,
+        },
+        "plans": {},
+        "search_default_sampling": {},
+    }
+    print(f"paper:a k=4 N=120: fast {t_fast * 1e3:.2f} ms, brute force {t_brute:.2f} s, "
+          f"ratio {t_brute / t_fast:.0f}x, same answer {same}")
+    for letter in "abcd":
+        shape = paper_object(letter)
+        t_plan, p = _best(lambda: plan(shape), 2)
+        rec = {"seconds": t_plan, "k": p.k, "verdict": p.verdict, "tolerance": p.tolerance,
+               "samples": p.params["samples"],
+               "tried": [{"k": t.k, "tau_max": t.tau_max, "paper_rule": t.paper_rule,
+                          "accepted": t.accepted, "t_tau_size": t.t_tau_size,
+                          "search_seconds": t.search_seconds,
+                          "certify_seconds": t.certify_seconds,
+                          "verdict": t.candidates[0].verdict if t.candidates else None,
+                          "tolerance": t.best_tolerance} for t in p.tried]}
+        out["plans"][f"paper:{letter}"] = rec
+        print(f"plan paper:{letter}: {t_plan:.2f} s, k={p.k}, {p.verdict}, eps* "
+              f"{p.tolerance:.4f} m; per k: "
+              + ", ".join(f"k={t['k']} tau_max {t['tau_max']:.4f} paper "
+                          f"{'acc' if t['paper_rule'] else 'rej'} cert "
+                          f"{'acc' if t['accepted'] else 'rej'} ({t['verdict']}, eps* "
+                          f"{t['tolerance'] if t['tolerance'] is None else round(t['tolerance'], 4)})"
+                          for t in rec["tried"]))
+        full = build_tables(shape, 0.15)
+        per_k = {}
+        for k in (3, 4, 5, 6):
+            ts, fs = _best(lambda: fast_search(full, k), 1)
+            per_k[str(k)] = {"seconds": ts, "tau_max": fs.tau_max, "t_tau_size": fs.count}
+        out["search_default_sampling"][f"paper:{letter}"] = {"samples": full.n, **per_k}
+        print(f"  search at N={full.n}: " + ", ".join(
+            f"k={k} {v['seconds']:.3f} s" for k, v in per_k.items()))
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    print(json.dumps(main(), indent=2, default=float))
