@@ -27,7 +27,7 @@ EXPECTED = {
     "ball-4-256": "refuted",              # 0/4 at 256 ms
     "cylinder-3-64-128": "confirmed",     # 4/4, 4/4
     "cylinder-3-not-256": "confirmed",    # 0/4
-    "cylinder-4-256": "partly",           # 3/4: mixed
+    "cylinder-4-256": "uncertain",        # 3/4: mixed
     "tolerates-256ms-1cm": "partly",      # the ball fails with 3 and 4
     "least-robots": "partly",             # ball: certified 4, paper 3
     "tau-max-rule": "partly",             # ball: tau_max rule 3, certified 4
@@ -61,8 +61,9 @@ def test_success_table_counts(analysis):
     assert by[("paper:d", 4, 0.256)].observed() == "mixed"
     # 8 designed (object, k) x 3 periods, plus the ball with least+1 = 5 robots at 64 and
     # 256 ms (heatmap episodes that are also main-grid points); the 2 cm error row is outside
-    assert len(analysis.table) == 26  # the projection rows are not in the main grid
-    assert not any("projection" in c.object for c in analysis.table)
+    # + the ball [projection] grid: 2 robot counts x 3 periods
+    assert len(analysis.table) == 32
+    assert sum("projection" in c.object for c in analysis.table) == 6
     assert {c.period for c in analysis.table if (c.object, c.robots) == ("paper:c", 5)} == {
         0.064, 0.256}
     assert all(c.errors == 0 for c in analysis.table)
@@ -114,8 +115,9 @@ def test_claim_logic_on_synthetic_cells():
     one = {k: v for k, v in cells.items() if k[2] == 0.064}
     assert evaluate_claim(claim, one).verdict == "partly"  # half untested: not confirmed
     # thresholds are parameters
+    mid = {k: Cell(*k, 10, 5) for k in cells}
+    assert evaluate_claim(claim, mid).verdict == "uncertain"  # only mixed cells
     mid = {k: Cell(*k, 10, 7) for k in cells}
-    assert evaluate_claim(claim, mid).verdict == "partly"
     assert evaluate_claim(claim, mid, success_rate=0.7, failure_rate=0.0).verdict == "partly"
     assert len(PAPER_CLAIMS) == 8
     from robocage.experiments.claims import claim_variant

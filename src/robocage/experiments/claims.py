@@ -9,7 +9,8 @@ cell of episodes (:class:`Cell`):
 * an expectation is *matched* when the cell does what the paper says, *contradicted* when it
   does the opposite, and neither when the cell is mixed or missing;
 * a claim is ``confirmed`` when every expectation is matched, ``refuted`` when none is
-  matched and at least one is contradicted, ``partly`` otherwise, and ``untested`` when no
+  matched and at least one is contradicted, ``partly`` when some but not all are matched,
+  ``uncertain`` when the cells with data are all mixed, and ``untested`` when no
   expectation has data.
 
 Two further claims compare plans, not episodes: the paper's least robot counts
@@ -195,7 +196,7 @@ class ClaimVerdict:
     Attributes
     ----------
     claim : Claim
-    verdict : {"confirmed", "refuted", "partly", "untested"}
+    verdict : {"confirmed", "refuted", "partly", "uncertain", "untested"}
     evidence : tuple of dict
         One per expectation (or per object for the plan claims): what was expected, what
         was observed, with counts.
@@ -295,6 +296,8 @@ def evaluate_claim(claim: Claim, cells: Mapping[tuple, Cell],
         verdict = "confirmed"
     elif matched == 0 and contradicted > 0:
         verdict = "refuted"
+    elif matched == 0:
+        verdict = "uncertain"  # only mixed cells: neither success nor failure shown
     else:
         verdict = "partly"
     note = (f"{matched} of {total} expectation(s) matched, {contradicted} contradicted, "

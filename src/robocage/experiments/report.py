@@ -254,7 +254,7 @@ class Analysis:
     counts : dict
         Episodes, ok, errors, plans, unreadable lines.
     table : tuple of Cell
-        Main-grid cells (object x robots x period, at the main noise levels).
+        Cells (object x robots x period x noise) of every grid but the heatmap.
     verdicts : tuple of ClaimVerdict
     eps : tuple of EpsRow
     least_k : dict
@@ -381,7 +381,7 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     cfg = rs.config or {}
     mode = (cfg.get("defaults") or {}).get("planar_mode", "band")
     grids = {g["name"]: g for g in cfg.get("grids", [])}
-    main = grids.get("main") or (next(iter(grids.values())) if grids else None)
+    table_grids = [g for name, g in grids.items() if name != "heatmap"]
     episodes = list(rs.episodes)
     # least k and least plans, per object
     least_k: dict[str, int | None] = {}
@@ -391,8 +391,9 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
             lab = _plan_label(p, mode)
             least_k[lab] = p.get("k") if p.get("status") == "ok" else None
             least_plans[lab] = p.get("plan") if p.get("status") == "ok" else None
-    main_rows = ([r for r in episodes if _in_grid(episode_fields(r), main, least_k, mode)]
-                 if main else episodes)
+    main_rows = ([r for r in episodes
+                  if any(_in_grid(episode_fields(r), g, least_k, mode) for g in table_grids)]
+                 if table_grids else episodes)
     table = tuple(success_cells(main_rows).values())
     all_cells = success_cells(episodes)
     paper_least = {o: k for o, k in least_k.items() if _base(o) in PAPER_LEAST_ROBOTS}
@@ -553,7 +554,7 @@ class Report:
 
 
 _VERDICT_COLOR = {"confirmed": "#2a9d4b", "refuted": "#d62728", "partly": "#e9a23b",
-                  "untested": "#7f7f7f"}
+                  "uncertain": "#5b7fa6", "untested": "#7f7f7f"}
 
 
 def _label_for(obj: str, k: int, least_k: Mapping[str, Any]) -> str:
