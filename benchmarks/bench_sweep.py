@@ -11,7 +11,9 @@ one-off start of the worker processes (imports) is reported apart. ``concurrency
 episodes' own wall time summed over workers divided by the sweep's wall time (about the
 worker count when the engine keeps every worker busy); the 1-minute load average is
 recorded because the 2 cores are shared and other jobs lower the speed-up. The two sim runs must
-give the same rows (determinism across worker counts). If ``out/paper_full/summary.json``
+give the same rows (determinism across worker counts). ``raw`` is the speed-up of a bare
+``multiprocessing`` pool on the same loop (no robocage): the ceiling this machine allows;
+``engine_efficiency`` = the sweep's speed-up / that ceiling. If ``out/paper_full/summary.json``
 exists (a full ``robocage experiment paper --out out/paper_full``), its timing is reported.
 """
 
@@ -59,6 +61,30 @@ def _timed(cfg: SweepConfig, path: Path, workers: int) -> dict:
             "steady_episodes_per_second": round(steady, 3)}
 
 
+def _raw_loop(n: int) -> float:
+    t = time.perf_counter()
+    acc = 0
+    for i in range(n):
+        acc = (acc * 31 + i) % 1_000_003
+    return time.perf_counter() - t
+
+
+def raw_process_speedup(n: int = 4_000_000, tasks: int = 4) -> dict:
+    """Baseline without robocage: the same loop in a bare spawn Pool of 1 and 2 processes."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    out = {}
+    for w in (1, 2):
+        with ctx.Pool(w) as pool:
+            pool.map(_raw_loop, [1000] * w)  # start the processes first
+            t = time.perf_counter()
+            pool.map(_raw_loop, [n] * tasks)
+            out[w] = time.perf_counter() - t
+    return {"one_seconds": round(out[1], 3), "two_seconds": round(out[2], 3),
+            "speedup": round(out[1] / out[2], 3)}
+
+
 def _pair(cfg: SweepConfig, tag: str, tmp: Path) -> dict:
     one = _timed(cfg, tmp / f"{tag}1.jsonl", 1)
     two = _timed(cfg, tmp / f"{tag}2.jsonl", 2)
@@ -72,7 +98,8 @@ def _pair(cfg: SweepConfig, tag: str, tmp: Path) -> dict:
 
 
 def main() -> dict:
-    out: dict = {"cpus": os.cpu_count()}
+    out: dict = {"cpus": os.cpu_count(), "raw": raw_process_speedup()}
+    print("raw", json.dumps(out["raw"]), flush=True)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         toy = SweepConfig.from_dict({"name": "toy", "objects": ["toy"], "robots": [3],
@@ -91,6 +118,8 @@ def main() -> dict:
         out["sim_plan_seconds"] = round(time.perf_counter() - t0, 3)
         out["sim"] = _pair(sim, "sim", tmp)
         print("sim", json.dumps(out["sim"]), flush=True)
+    raw = out["raw"]["speedup"]
+    out["engine_efficiency"] = {k: round(out[k]["speedup_steady"] / raw, 3) for k in ("toy", "sim")}
     full = Path("out/paper_full/summary.json")
     if full.exists():
         out["paper_full"] = json.loads(full.read_text())
