@@ -53,6 +53,8 @@ def test_fast_equals_brute_force_convex_polygons(k, shape, n, r, alpha):
     t = build_tables(shape, r, samples=n)
     assert t.monotone
     _same(fast_search(t, k, alpha), brute_force_search(t, k, alpha))
+    # a short top list fills from the seeds, which switches on the windowed search
+    _same(fast_search(t, k, alpha, top_m=3), brute_force_search(t, k, alpha, top_m=3), 3)
 
 
 @pytest.mark.parametrize("k", [3, 4, 5])
@@ -61,6 +63,13 @@ def test_fast_equals_brute_force_convex_polygons(k, shape, n, r, alpha):
 def test_fast_equals_brute_force_disks(k, R, r, n):
     t = build_tables(Disk(R), r, samples=n)
     _same(fast_search(t, k), brute_force_search(t, k))
+    _same(fast_search(t, k, top_m=2), brute_force_search(t, k, top_m=2), 2)
+
+
+@pytest.mark.parametrize("letter,k,top_m", [("a", 5, 8), ("b", 4, 64), ("c", 5, 4)])
+def test_fast_equals_brute_force_paper_objects(letter, k, top_m):
+    t = build_tables(paper_object(letter), 0.15, samples=34)
+    _same(fast_search(t, k, top_m=top_m), brute_force_search(t, k, top_m=top_m), top_m)
 
 
 @pytest.mark.parametrize("k", [3, 4])

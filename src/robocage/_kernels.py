@@ -19,8 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["bottleneck_cycle", "equal_spacing_bound", "enumerate_cycles", "reach_tables",
-           "scatter_of"]
+__all__ = ["bottleneck_cycle", "equal_spacing_bound", "enumerate_cycles", "guided_seeds",
+           "perimeter_range", "reach_tables", "scatter_of"]
 
 _NEG = -np.inf
 
@@ -302,9 +302,104 @@ def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang,
 
 
 @njit(cache=True)
+def perimeter_range(W1, Wc, dist, reach, k, tau):
+    """Smallest and largest sum of adjacent distances over k-cycles with edges >= tau.
+
+    Min-plus / max-plus dynamic programme over the first index (O(N^3 k / 6)); entries
+    from which the cycle cannot be closed (``reach``) are skipped.
+    """
+    n = W1.shape[0]
+    pmin = np.inf
+    pmax = -np.inf
+    A = np.empty(n)
+    B = np.empty(n)
+    A2 = np.empty(n)
+    B2 = np.empty(n)
+    for s in range(n):
+        for i in range(n):
+            A[i] = np.inf
+            B[i] = -np.inf
+        for i in range(s + 1, n):
+            w = W1[s, i]
+            if w >= tau and w > _NEG and reach[k - 2, i, s]:
+                A[i] = dist[s, i]
+                B[i] = dist[s, i]
+        for m in range(2, k):
+            h = k - 1 - m
+            for j in range(n):
+                A2[j] = np.inf
+                B2[j] = -np.inf
+            for i in range(s + 1, n):
+                if A[i] == np.inf:
+                    continue
+                a = A[i]
+                b = B[i]
+                for j in range(i + 1, n):
+                    w = W1[i, j]
+                    if w >= tau and w > _NEG and reach[h, j, s]:
+                        dj = dist[i, j]
+                        if a + dj < A2[j]:
+                            A2[j] = a + dj
+                        if b + dj > B2[j]:
+                            B2[j] = b + dj
+            for j in range(n):
+                A[j] = A2[j]
+                B[j] = B2[j]
+        for j in range(s + 1, n):
+            if A[j] == np.inf:
+                continue
+            w = Wc[j, s]
+            if w >= tau and w > _NEG:
+                if A[j] + dist[j, s] < pmin:
+                    pmin = A[j] + dist[j, s]
+                if B[j] + dist[j, s] > pmax:
+                    pmax = B[j] + dist[j, s]
+    return pmin, pmax
+
+
+@njit(cache=True)
+def guided_seeds(W1, Wc, dist, reach, k, tau, targets):
+    """Members of T_tau built greedily: from every start s, repeatedly step to the allowed
+    sample (forward edge >= tau, cycle still closable by ``reach``) whose distance is
+    closest to a target length. One formation per (start, target); rows of -1 where the
+    start has no member. Never backtracks: ``reach`` guarantees a completion exists.
+    """
+    n = W1.shape[0]
+    nt = targets.shape[0]
+    out = np.full((n * nt, k), -1, np.int64)
+    for s in range(n):
+        for q in range(nt):
+            L = targets[q]
+            row = s * nt + q
+            j = s
+            ok = True
+            out[row, 0] = s
+            for m in range(1, k):
+                h = k - 1 - m
+                best = -1
+                bd = np.inf
+                for l in range(j + 1, n):
+                    w = W1[j, l]
+                    if w >= tau and w > _NEG and reach[h, l, s]:
+                        e = abs(dist[j, l] - L)
+                        if e < bd:
+                            bd = e
+                            best = l
+                if best < 0:
+                    ok = False
+                    break
+                out[row, m] = best
+                j = best
+            if not ok:
+                for m in range(k):
+                    out[row, m] = -1
+    return out
+
+
+@njit(cache=True)
 def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, span_limit,
                      cap, only_start, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
-                     max_scans):
+                     max_scans, init_sc, init_et, init_idx, init_fill, mu_lo, mu_hi):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
     Parameters
@@ -342,6 +437,11 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     max_scans : int
         Budget of candidate checks; when exceeded the search stops and ``complete`` is
         False.
+    init_sc, init_et, init_idx, init_fill
+        A top list to start from (``init_fill`` entries; arrays of length ``top_m``).
+    mu_lo, mu_hi : float
+        Leaves count only when their mean adjacent distance is in ``[mu_lo, mu_hi)``
+        (used by the windowed search; pass -inf, inf otherwise).
 
     Returns
     -------
@@ -360,7 +460,12 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     top_sc = np.full(top_m, np.inf)
     top_et = np.full(top_m, _NEG)
     top_idx = np.full((top_m, k), -1, np.int64)
-    nfill = 0
+    nfill = init_fill
+    for q in range(init_fill):
+        top_sc[q] = init_sc[q]
+        top_et[q] = init_et[q]
+        for t in range(k):
+            top_idx[q, t] = init_idx[q, t]
     count = 0
     best_et = _NEG
     best_et_idx = np.full(k, -1, np.int64)
@@ -375,6 +480,8 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     # drops); every formation inserted is a real member of T_tau
     cur = np.empty(k, np.int64)
     for q in range(seeds.shape[0]):
+        if seeds[q, 0] < 0:
+            continue
         for t in range(k):
             cur[t] = seeds[q, t]
         ok, et, sc = _evaluate(cur, W1, Wc, dist, tau, k, check_span, angles, span_limit,
@@ -429,6 +536,13 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                         d[t] = dist[idx[t], idx[t + 1]]
                     d[k - 1] = dist[last, s]
                     sc = scatter_of(d)
+                    tot = 0.0
+                    for t in range(k):
+                        tot += d[t]
+                    mu = tot / k
+                    if not (mu >= mu_lo and mu < mu_hi):
+                        m -= 1
+                        continue
                     if count < cap:
                         out_et[count] = et
                         out_sc[count] = sc

@@ -237,33 +237,108 @@ def _seeds(n: int, k: int) -> np.ndarray:
     return np.ascontiguousarray(np.unique(f, axis=0).astype(np.int64))
 
 
+def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, float]:
+    W1 = t.W1 if W1 is None else W1
+    Wc = t.Wc if Wc is None else Wc
+    allowed = np.concatenate([t.dist[(W1 >= tau) & np.isfinite(W1)],
+                              t.dist[(Wc >= tau) & np.isfinite(Wc)]])
+    if allowed.size == 0:
+        return 0.0, 0.0
+    return float(allowed.min()), float(allowed.max())
+
+
+def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, lmax,
+                 seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf):
+    margin = 1e-12 * max(lmax, 1e-300) ** 3
+    if init is None:
+        init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
+                np.full((top_m, k), -1, dtype=np.int64), 0)
+    res = K.enumerate_cycles(W1, Wc, t.dist, reach, k, float(tau), int(top_m), t.angles,
+                             not t.monotone, math.pi - ANGLE_TOL, int(cap), int(only_start),
+                             bool(prune), lmin, lmax, margin,
+                             np.ascontiguousarray(t.samples.s, dtype=np.float64),
+                             float(t.samples.length), seeds, int(stop_after), int(max_scans),
+                             init[0], init[1], init[2], int(init[3]), float(mu_lo),
+                             float(mu_hi))
+    if not res[-1] and stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
+            f"candidate checks on {t.n} samples: use fewer samples")
+    return res[:-1]
+
+
 def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
                max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
                prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
-    """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count."""
+    """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count.
+
+    With ``prune`` (convex O+ only), the top list is first seeded with polished equally
+    spaced formations; then, if it is full with worst scatter sigma, the search is split
+    by the mean adjacent distance mu of the formations: every formation with scatter <=
+    sigma has all its distances within ``sqrt(k sigma / mu)`` of mu, so each mu-cell only
+    needs the edges in a narrow length window, with its own reachability tables (strong
+    pruning of paths that cannot close). Each formation belongs to exactly one cell, so
+    the top list is the same as without the split.
+    """
     reach, count = _reach_tables(t, k, tau)
     if count > max_formations and not prune and stop_after == 0:
         raise InvalidParameterError(
             f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
             "use fewer --samples or a larger --alpha")
-    span_limit = math.pi - ANGLE_TOL
-    allowed = np.concatenate([t.dist[(t.W1 >= tau) & np.isfinite(t.W1)],
-                              t.dist[(t.Wc >= tau) & np.isfinite(t.Wc)]])
-    lmin = float(allowed.min()) if allowed.size else 0.0
-    lmax = float(allowed.max()) if allowed.size else 0.0
-    margin = 1e-12 * max(lmax, 1e-300) ** 3
-    res = K.enumerate_cycles(t.W1, t.Wc, t.dist, reach, k, float(tau), int(top_m),
-                             t.angles, not t.monotone, span_limit, int(cap), int(only_start),
-                             bool(prune), lmin, lmax, margin,
-                             np.ascontiguousarray(t.samples.s, dtype=np.float64),
-                             float(t.samples.length), _seeds(t.n, k) if prune
-                             else np.zeros((0, k), dtype=np.int64), int(stop_after),
-                             int(max_scans))
-    if not res[-1] and stop_after == 0:
-        raise SearchBudgetError(
-            f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
-            f"candidate checks on {t.n} samples: use fewer samples")
-    return res[:-1] + (count,)
+    lmin, lmax = _edge_range(t, tau)
+    empty = np.zeros((0, k), dtype=np.int64)
+    if not prune:
+        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, False,
+                           lmin, lmax, empty, stop_after, max_scans, None)
+        return res + (count,)
+    # 1. seeds only (a start s beyond the last sample: no DFS)
+    targets = np.array([f * t.samples.length / k for f in (0.8, 0.9, 0.95, 1.0)])
+    seeds = np.concatenate([_seeds(t.n, k),
+                            K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau), targets)])
+    res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, 0, t.n, True, lmin, lmax,
+                       np.ascontiguousarray(seeds), 0, max_scans, None)
+    init = (res[1], res[2], res[3], res[4])
+    sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
+    if not np.isfinite(sigma) or lmax <= 0.0:
+        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, True,
+                           lmin, lmax, empty, stop_after, max_scans, init)
+        return res + (count,)
+    # 2. mu-cells over the exact range of the mean distance of the members of T_tau
+    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    mu_min = max(lmin, pmin / k * (1.0 - 1e-12))
+    mu_max = min(lmax, pmax / k * (1.0 + 1e-12))
+    sig = sigma * (1.0 + 1e-9) + 1e-12 * lmax ** 3
+    visited = 0
+    best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
+    mu_a = mu_min
+    cells = 0
+    while mu_a <= mu_max:
+        delta = math.sqrt(k * sig / max(mu_a, 1e-300))
+        width = max(2.0 * delta, (mu_max - mu_min) / 48.0, 1e-12)
+        mu_b = mu_a + width
+        lo, hi = mu_a - delta, mu_b + delta
+        inwin = (t.dist >= lo) & (t.dist <= hi)
+        W1w = np.where(inwin, t.W1, -np.inf)
+        Wcw = np.where(inwin, t.Wc, -np.inf)
+        rw, cw = _reach_tables_w(W1w, Wcw, k, tau)
+        cells += 1
+        if cw > 0:
+            res = _kernel_call(t, W1w, Wcw, rw, k, tau, top_m, 0, only_start, True,
+                               max(lmin, lo), min(lmax, hi), empty, 0, max_scans, init,
+                               mu_a if cells > 1 else -np.inf,
+                               mu_b if mu_b <= mu_max else np.inf)
+            init = (res[1], res[2], res[3], res[4])
+            visited += int(res[0])
+            if res[5] > best_et:
+                best_et, best_idx = res[5], res[6]
+        mu_a = mu_b
+    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx,
+            np.empty(0), np.empty(0), count)
+
+
+def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
+    return K.reach_tables(np.ascontiguousarray(W1), np.ascontiguousarray(Wc), int(k),
+                          float(tau))
 
 
 def _tau_max_nonmonotone(t: SearchTables, k: int,
