@@ -1,0 +1,118 @@
+"""``robocage demo``: the main job on the embedded default (what ``make demo`` runs).
+
+For each of the paper's four objects (DESIGN.md sizes, robot radius 0.15 m) it
+
+1. plans the least number of robots and the robust formation (``robocage plan``),
+2. certifies the formation in the full configuration space and computes its tolerance eps*,
+   and shows what happens when the same robots stand farther out than eps* allows
+   (an escape path, or ``uncertain``),
+3. writes the figures and JSON under ``OUT/plans`` and ``OUT/cage``,
+
+then runs a reduced paper experiment (MuJoCo transport over the ridge, few seeds) and writes
+its report under ``OUT/report`` (``index.html``, ``summary.md``, raw results).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+from ..config import PAPER
+
+__all__ = ["register", "run", "plan_paper_objects"]
+
+PAPER_LEAST = {"a": 4, "b": 3, "c": 3, "d": 3}
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "demo", help="plan, certify and simulate the paper's objects; write figures and a report",
+        description="The main job: plans the four paper objects, certifies each formation, "
+                    "runs a reduced paper experiment and writes everything under --out.")
+    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
+    p.add_argument("--seeds", type=int, default=2, metavar="N",
+                   help="seeds per experiment cell (default 2; the full experiment uses 10)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes for the experiment (default: all cores)")
+    p.add_argument("--no-experiment", action="store_true",
+                   help="only plan and certify (no physics simulation)")
+    p.set_defaults(func=run)
+
+
+def _write_json(path: str, data) -> None:
+    from .common import json_default
+
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, default=json_default)
+
+
+def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
+                       verbose: bool = True) -> list[dict]:
+    """Plan and certify the four paper objects; write figures and JSON; return summary rows."""
+    from ..cspace import check_cage
+    from ..planner import plan
+    from ..shapes import paper_object
+    from ..viz import save_figure
+
+    rows = []
+    for letter in "abcd":
+        shape = paper_object(letter)
+        t0 = time.perf_counter()
+        p = plan(shape, robot_radius)
+        name = f"paper-{letter}"
+        _write_json(os.path.join(out_dir, "plans", f"{name}.json"), p.to_json())
+        fig = p.plot()
+        save_figure(getattr(fig, "figure", fig), os.path.join(out_dir, "plans", f"{name}.png"))
+        # the certified formation, and the same robots pushed out radially beyond eps*
+        world = p.world_positions()
+        caged = check_cage(shape, world, robot_radius)
+        ax = caged.plot()
+        save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-plan.png"))
+        push = 2.0 * (p.tolerance or 0.0) + 0.05
+        spread = world + push * p.normals
+        loose = check_cage(shape, spread, robot_radius)
+        ax = loose.plot()
+        save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-spread.png"))
+        _write_json(os.path.join(out_dir, "cage", f"{name}.json"),
+                    {"plan": caged.to_json(), "spread_by": push, "spread": loose.to_json()})
+        paper_rule_k = next((t.k for t in p.tried if getattr(t, "paper_rule", False)), None)
+        row = {
+            "object": shape.name, "paper_k": PAPER_LEAST[letter], "k": p.k,
+            "paper_rule_k": paper_rule_k, "tau_max": p.tau_max, "e_t": p.e_t,
+            "tolerance": p.tolerance, "verdict": caged.verdict,
+            "spread_by": push, "spread_verdict": loose.verdict,
+            "seconds": time.perf_counter() - t0,
+        }
+        rows.append(row)
+        if verbose:
+            tol = "-" if p.tolerance is None else f"{p.tolerance * 100:.1f} cm"
+            print(f"  {shape.name}: {p.k} robots (paper {PAPER_LEAST[letter]}, tau_max rule "
+                  f"{paper_rule_k}), tau_max {p.tau_max * 100:.1f} cm, verdict {caged.verdict}, "
+                  f"eps* {tol}; pushed out {push * 100:.1f} cm -> {loose.verdict} "
+                  f"[{row['seconds']:.1f} s]", flush=True)
+    _write_json(os.path.join(out_dir, "plans", "summary.json"), rows)
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..shapes import check_positive
+
+    out = args.out
+    seeds = int(check_positive("--seeds", args.seeds))
+    os.makedirs(out, exist_ok=True)
+    t0 = time.perf_counter()
+    print(f"robocage demo -> {os.path.abspath(out)}")
+    print("1) plan and certify the paper objects (robot radius 0.15 m)")
+    plan_paper_objects(out)
+    if not args.no_experiment:
+        from ..experiments import run_paper_experiment
+
+        print(f"2) reduced paper experiment: {seeds} seed(s) per cell, MuJoCo transport")
+        report = run_paper_experiment(seeds=seeds, out_dir=os.path.join(out, "report"),
+                                      workers=args.workers, reduced=True)
+        print(f"   report: {report}")
+    print(f"done in {time.perf_counter() - t0:.0f} s; figures in {out}/plans and {out}/cage")
+    return 0
