@@ -12,8 +12,8 @@
 What the numbers are: a success rate is delivered / finished episodes of a cell (error rows
 are listed apart, not counted as failures); ``eps*`` is the plan's certified tolerance (the
 planner's sound sufficient test: the cage holds with every robot radius shrunk by eps);
-the measured error is the episode's ``max_formation_error`` (largest distance of a robot
-from its place in the formation, as the simulation reports it).
+the measured error is the episode's ``max_formation_error`` as the simulation reports it
+(largest rigid-fit residual of a robot against the planned formation over the episode).
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConfigError
 from .claims import (FAILURE_RATE, PAPER_LEAST_ROBOTS, PAPER_OBJECT_NAMES, SUCCESS_RATE, Cell,
                      ClaimVerdict, evaluate_claims)
 from .sweep import ResultSet, load_results
@@ -753,7 +752,9 @@ def _html(a: Analysis, rs: ResultSet, figs, defaults: Mapping[str, Any]) -> str:
              f"<i>succeeds</i> at success rate &ge; {a.thresholds[0]:g} and <i>fails</i> at "
              f"&le; {a.thresholds[1]:g}; in between it is <i>mixed</i>. eps* is the plan's "
              "certified tolerance (sound sufficient test: the cage holds with every robot "
-             "radius shrunk by eps).</p>"]
+             "radius shrunk by eps); the measured formation error is the simulation's "
+             "max_formation_error (largest rigid-fit residual of a robot against the planned "
+             "formation).</p>"]
     # claims
     parts.append("<h2>The paper's claims</h2><table><tr><th>claim</th><th>source</th>"
                  "<th>verdict</th><th>evidence</th></tr>")

@@ -57,9 +57,9 @@ import time
 import tomllib
 import traceback
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import ConfigError, InvalidParameterError, MissingDependencyError, RobocageError
 
