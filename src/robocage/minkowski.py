@@ -3,14 +3,16 @@
 Polygonal approximations of circular arcs come in two flavours, and every function says
 which one it returns, because soundness depends on it:
 
-* **inscribed** (vertices on the true arc): the polygon is *inside* the true set. Its error
-  (largest gap, the chord sagitta) is ``r * (1 - cos(pi / (4 * quad_segs)))``.
-* **circumscribed** (edges tangent to, or outside, the true arc): the polygon *contains* the
-  true set, with the same error bound after scaling the radius by ``1 / cos(pi / (4 q))``.
+* **inscribed** (chords of the true arcs): the polygon is *inside* the true set. Its error
+  (largest gap, the chord sagitta) is at most ``r * (1 - cos(pi / (4 * quad_segs)))``.
+* **circumscribed** (tangent segments of the true arcs): the polygon *contains* the true
+  set; its overshoot is at most ``r * (1 / cos(pi / (4 * quad_segs)) - 1)``.
 
 A set used as an obstacle in a proof of caging must be inscribed (the true obstacle is
-larger, so proved-free space is really free... of that obstacle, i.e. the free space is
-over-approximated); a set used to certify free space must be circumscribed.
+larger, so the free space is over-approximated); a set used to certify free space must be
+circumscribed. :func:`dilate` builds both flavours itself from exact edge rectangles and
+polygonised vertex sectors (GEOS buffers are not used: their arc pieces may span 1.5 angle
+quanta, which breaks the usual radius-scaling argument for circumscribed polygons).
 
 Examples
 --------
@@ -84,6 +86,65 @@ class Dilation:
     inscribed: bool
 
 
+def _quad_segs_both(radius: float, max_error: float) -> int:
+    """Segments per quarter circle such that both the chord sagitta and the tangent-polygon
+    overshoot of a radius-``radius`` arc are <= ``max_error`` (m)."""
+    if radius <= 0.0:
+        return 1
+    if not (math.isfinite(max_error) and max_error > 0.0):
+        raise InvalidParameterError(f"max_error must be > 0, got {max_error!r}")
+    half = math.acos(radius / (radius + max_error))  # radius (1 / cos(half) - 1) = max_error
+    if half <= 0.0:  # max_error below the floating-point resolution of radius
+        raise InvalidParameterError(f"max_error {max_error!r} too small for radius {radius!r}")
+    return max(1, int(math.ceil(math.pi / (4.0 * half) - 1e-12)))
+
+
+def _fan(centre: np.ndarray, radius: float, a0: float, sweep: float, quantum: float,
+         outside: bool) -> _ShapelyPolygon:
+    """Polygon ``centre, arc`` approximating the circular sector from angle ``a0`` (rad)
+    sweeping ``sweep`` rad (signed, ``|sweep| < 2 pi``) of radius ``radius`` around ``centre``.
+
+    The arc is cut into ``m = ceil(|sweep| / quantum)`` equal pieces of angle ``phi``.
+    ``outside=False``: its points lie on the circle, so the arc is a chain of chords and the
+    fan lies inside the sector. ``outside=True``: the end points lie on the circle and the
+    interior points are the intersections of consecutive tangent lines (radius
+    ``radius / cos(phi / 2)`` at the half-angles), so the fan contains the sector.
+    """
+    m = max(1, int(math.ceil(abs(sweep) / quantum - 1e-12)))
+    phi = sweep / m
+    if outside:
+        ang = np.concatenate([[a0], a0 + (np.arange(m) + 0.5) * phi, [a0 + sweep]])
+        rad = np.full(m + 2, radius / math.cos(0.5 * abs(phi)))
+        rad[0] = rad[-1] = radius
+    else:
+        ang = a0 + np.arange(m + 1) * phi
+        rad = np.full(m + 1, radius)
+    arc = centre + rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+    return _ShapelyPolygon(np.vstack([centre[None, :], arc]))
+
+
+def _drop_slivers(geom: Any, tiny: float, inscribed: bool) -> Any:
+    """Remove rounding leftovers of the overlay (areas in m^2).
+
+    A subset (``inscribed``) may lose parts of area <= ``tiny``; a superset loses only
+    degenerate parts (area <= ``1e-9 tiny``: a rounding leftover at a vertex), and its holes
+    of area <= ``tiny`` are filled (which only enlarges).
+    """
+    parts = []
+    for g in shapely.get_parts(geom):
+        if g.geom_type != "Polygon" or g.area <= (tiny if inscribed else 1e-9 * tiny):
+            continue
+        if not inscribed and len(g.interiors):
+            holes = [h for h in g.interiors if _ShapelyPolygon(h).area > tiny]
+            g = _ShapelyPolygon(g.exterior, holes)
+        parts.append(g)
+    if not parts:
+        return _ShapelyPolygon()
+    if len(parts) == 1:
+        return parts[0]
+    return shapely.MultiPolygon(parts)
+
+
 def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
            max_error: float = TOL.arc_error, quad_segs: int | None = None) -> Dilation:
     """Polygonal ``shape (+) disk(radius)`` (``radius`` may be negative: erosion).
@@ -92,51 +153,109 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
     ----------
     shape : Polygon or Disk
     radius : float
-        Dilation radius (m); negative erodes by ``-radius``.
+        Dilation radius (m); negative erodes by ``-radius``: the set of points whose closed
+        disk of radius ``-radius`` lies in the shape.
     inscribed : bool
         True: the result lies inside the true set; False: it contains it.
     max_error : float
-        Largest allowed arc error (m); ignored if ``quad_segs`` is given.
+        Largest allowed Hausdorff distance (m) to the true set; ignored if ``quad_segs`` is
+        given.
+    quad_segs : int, optional
+        Arc resolution: no polygon piece of an arc spans more than ``pi / (2 quad_segs)``.
+
+    Returns
+    -------
+    Dilation
+        ``error`` bounds the Hausdorff distance to the true set (up to floating point).
 
     Notes
     -----
-    GEOS places buffer-arc vertices on the true circle, so with a round join the polygon is
-    inscribed in every arc it approximates. For dilation, the true set is the union of the
-    disks around the shape, so inscribed arcs give a subset; scaling the radius by
-    ``1 / cos(pi / (4 q))`` moves every chord outside its circle and gives a superset. For
-    erosion the arcs appear around reflex vertices as *excluded* disks, so the roles swap.
-    The returned ``error`` bounds the Hausdorff distance to the true set.
+    The construction does not use GEOS buffering (whose fillets may span up to 1.5 angle
+    quanta, so radius-scaling tricks are not sound, see the regression tests). For a polygon
+    ``O`` with outward edge normals ``n_i``, exactly:
+
+    * ``O (+) B_s = O  u  rect_i(+s)  u  sector at each convex vertex`` between the normals
+      of its two edges (a point outside ``O`` has its nearest point on an edge interior or
+      at a convex vertex);
+    * ``O (-) B_s = O  minus  (rect_i(-s)  u  sector at each reflex vertex)`` between the
+      inward normals (an interior point has its nearest boundary point on an edge interior
+      or at a reflex vertex);
+
+    with ``rect_i(+-s)`` the rectangle between edge ``i`` and its copy shifted by ``+-s n_i``.
+    The rectangles are exact; each sector is replaced by a fan whose arc is a chain of chords
+    (inside the sector) or of tangent segments (containing it). A subset of the dilation
+    uses chord fans, a superset tangent fans; for the erosion the roles swap because the
+    sectors are removed. The union/difference is computed by GEOS overlay (exact up to
+    floating-point rounding of the output coordinates).
     """
     r = float(radius)
     if not math.isfinite(r):
         raise InvalidParameterError(f"dilation radius must be finite, got {radius!r}")
-    base_r = shape.radius if isinstance(shape, Disk) else 0.0
-    total = base_r + r
-    if isinstance(shape, Disk) and total <= 0.0:
-        return Dilation(_ShapelyPolygon(), r, 0.0, inscribed)
-    mag = abs(total) if isinstance(shape, Disk) else abs(r)
-    q = quad_segs if quad_segs is not None else quad_segs_for(mag, max_error / 2.0)
-    grow = 1.0 / math.cos(math.pi / (4.0 * q))
+    if quad_segs is not None:
+        try:
+            q_given = int(quad_segs)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"quad_segs must be an integer, got {quad_segs!r}") from None
+        if q_given < 1:
+            raise InvalidParameterError(f"quad_segs must be >= 1, got {quad_segs!r}")
     if isinstance(shape, Disk):
-        rr = total if inscribed else total * grow
-        poly = shapely.Point(0.0, 0.0).buffer(rr, quad_segs=q)
-        err = abs(rr - total) + arc_error(rr, q)
+        total = shape.radius + r
+        if total <= 0.0:
+            return Dilation(_ShapelyPolygon(), r, 0.0, inscribed)
+        q = q_given if quad_segs is not None else _quad_segs_both(total, max_error)
+        quantum = math.pi / (2.0 * q)
+        rr = total if inscribed else total * (1.0 + 1e-12) / math.cos(0.5 * quantum)
+        ang = np.arange(4 * q) * quantum
+        poly = _ShapelyPolygon(rr * np.column_stack([np.cos(ang), np.sin(ang)]))
+        err = arc_error(total, q) if inscribed else rr - total
         return Dilation(poly, r, err, inscribed)
-    assert isinstance(shape, Polygon)
+    if not isinstance(shape, Polygon):  # pragma: no cover - defensive
+        raise InvalidParameterError(f"unsupported shape type {type(shape).__name__}")
     base = shape.to_shapely()
     if r == 0.0:
         return Dilation(base, 0.0, 0.0, inscribed)
-    if r > 0.0:
-        rr = r if inscribed else r * grow
-    else:
-        # erosion: excluded disks around reflex vertices are polygonised by chords inside
-        # the disk; enlarging the erosion radius pushes the chords outside (subset).
-        rr = r * grow if inscribed else r
-    poly = base.buffer(rr, quad_segs=q, join_style="round")
-    if poly.geom_type != "Polygon":
-        # an erosion may split the shape; keep the union as a MultiPolygon is not a Polygon
-        poly = shapely.make_valid(poly)
-    err = abs(rr - r) + arc_error(abs(rr), q)
+    s = abs(r)
+    sign = 1.0 if r > 0.0 else -1.0
+    q = q_given if quad_segs is not None else _quad_segs_both(s, max_error)
+    quantum = math.pi / (2.0 * q)
+    # a superset keeps a relative slack of 1e-12 so that it strictly contains the subset
+    # built with the same parameters despite rounding of the overlay output
+    slack = 0.0 if inscribed else 1e-12 * (s + float(shape.rho))
+    rad = s + slack if r > 0.0 else s - slack
+    if rad <= 0.0:  # superset of an erosion by less than the slack: the shape itself
+        return Dilation(base, r, s, inscribed)
+    v = shape.vertices
+    w = np.roll(v, -1, axis=0)
+    e = w - v
+    nrm = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    off_a = v + (sign * rad) * nrm  # v_i shifted along n_i
+    off_b = w + (sign * rad) * nrm  # v_{i+1} shifted along n_i
+    back_a = v - (sign * rad) * nrm
+    back_b = w - (sign * rad) * nrm
+    # rectangles on both sides of each edge: every point is within s of the edge, and the
+    # polygon's boundary lies inside their union (no coincident edges for the overlay)
+    pieces = [_ShapelyPolygon([back_a[i], back_b[i], off_b[i], off_a[i]]) for i in range(len(v))]
+    prev = np.roll(nrm, 1, axis=0)  # normal of the edge ending at vertex i
+    turn = np.arctan2(prev[:, 0] * nrm[:, 1] - prev[:, 1] * nrm[:, 0],
+                      np.einsum("ij,ij->i", prev, nrm))
+    # chords inside the sector: subset of a dilation, superset of an erosion
+    outside = (not inscribed) if r > 0.0 else inscribed
+    # sectors are widened by eps on both sides so that they overlap the rectangles (every
+    # point of a widened sector is still within s of the vertex): no coincident edges
+    eps = min(0.5 * quantum, 0.1)
+    for i in range(len(v)):
+        t = float(turn[i])
+        a_prev = math.atan2(sign * prev[i, 1], sign * prev[i, 0])
+        if sign * t > 0.0:  # convex vertex of a dilation, reflex vertex of an erosion
+            pieces.append(_fan(v[i], rad, a_prev - sign * eps, t + 2.0 * sign * eps, quantum,
+                               outside))
+        elif abs(t) < eps:  # (nearly) straight vertex: cover the seam between rectangles
+            pieces.append(_fan(v[i], rad, a_prev + 0.5 * t - eps, 2.0 * eps, quantum, outside))
+    ring = shapely.union_all(np.array(pieces, dtype=object))
+    poly = shapely.union(base, ring) if r > 0.0 else shapely.difference(base, ring)
+    poly = _drop_slivers(poly, 1e-9 * s * s, inscribed)
+    err = arc_error(rad, q) if not outside else rad * (1.0 / math.cos(0.5 * quantum) - 1.0)
+    err += slack
     return Dilation(poly, r, err, inscribed)
 
 
