@@ -9,6 +9,11 @@
   (one flat line per episode, without time series),
 * ``analysis.json``: the :class:`Analysis` as JSON.
 
+Grids: a grid named ``heatmap`` (in the results' ``meta`` row) is drawn as the success
+heatmap over control period x noise of its first object, one panel per robot count; every
+other grid feeds the success table. Objects planned with a planar mode other than ``band``
+are labelled ``"paper:c [projection]"`` and get their own rows and claim variants.
+
 What the numbers are: a success rate is delivered / finished episodes of a cell (error rows
 are listed apart, not counted as failures); ``eps*`` is the plan's certified tolerance (the
 planner's sound sufficient test: the cage holds with every robot radius shrunk by eps);
