@@ -399,7 +399,8 @@ def guided_seeds(W1, Wc, dist, reach, k, tau, targets):
 @njit(cache=True)
 def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, span_limit,
                      cap, only_start, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
-                     max_scans, init_sc, init_et, init_idx, init_fill, mu_lo, mu_hi):
+                     max_scans, init_sc, init_et, init_idx, init_fill, mu_lo, mu_hi,
+                     maximize, et_floor):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
     Parameters
@@ -442,6 +443,10 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     mu_lo, mu_hi : float
         Leaves count only when their mean adjacent distance is in ``[mu_lo, mu_hi)``
         (used by the windowed search; pass -inf, inf otherwise).
+    maximize : bool
+        Branch and bound for the largest e_t: only edges (and leaves) strictly above the
+        best e_t found so far (initially ``et_floor``) are followed; ``best_et`` /
+        ``best_et_idx`` are then the maximum (lexicographically first) above ``et_floor``.
 
     Returns
     -------
@@ -468,6 +473,8 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
             top_idx[q, t] = init_idx[q, t]
     count = 0
     best_et = _NEG
+    if maximize:
+        best_et = et_floor
     best_et_idx = np.full(k, -1, np.int64)
     out_et = np.empty(cap)
     out_sc = np.empty(cap)
@@ -526,6 +533,8 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                 if w < et:
                     et = w
                 ok = True
+                if maximize and not (et > best_et):
+                    ok = False
                 if check_span:
                     for t in range(k):
                         ang[t] = angles[idx[t]]
@@ -568,6 +577,9 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                 scans += 1
                 w = W1[j, l]
                 if w >= tau and w > _NEG and reach[h, l, s]:
+                    if maximize and not (w > best_et):
+                        l += 1
+                        continue
                     if prune and nfill == top_m:
                         dl = dist[j, l]
                         hh = k - m

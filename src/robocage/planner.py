@@ -78,6 +78,7 @@ TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest
 
 _MAX_FORMATIONS = 200_000_000
 _MAX_SCANS = 1_500_000_000
+_EXACT_COUNT_LIMIT = 20_000_000
 
 
 class SearchBudgetError(InvalidParameterError):
@@ -200,6 +201,10 @@ class FormationSearch:
     seconds : float
     method : str
         ``"fast"`` or ``"brute-force"``.
+    count_exact : bool
+        False when ``count`` is an upper bound (non-convex shapes with a large T_tau: the
+        number of boundary-order formations with e_t >= tau, immobilizing or not) or
+        beyond 2^53.
     """
 
     k: int
@@ -211,6 +216,7 @@ class FormationSearch:
     tau_max_indices: tuple | None
     seconds: float
     method: str
+    count_exact: bool = True
 
     @property
     def best(self):
@@ -218,7 +224,8 @@ class FormationSearch:
 
     def to_json(self) -> dict:
         return {"k": self.k, "tau_max": self.tau_max, "tau": self.tau, "alpha": self.alpha,
-                "count": self.count, "seconds": self.seconds, "method": self.method,
+                "count": self.count, "count_exact": self.count_exact,
+                "seconds": self.seconds, "method": self.method,
                 "tau_max_indices": None if self.tau_max_indices is None
                 else list(self.tau_max_indices),
                 "candidates": [{"indices": list(i), "e_t": e, "scatter": s}
@@ -248,18 +255,22 @@ def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, f
 
 
 def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, lmax,
-                 seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf):
+                 seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf,
+                 maximize=False, et_floor=-np.inf):
     margin = 1e-12 * max(lmax, 1e-300) ** 3
+    if t.samples.exact:
+        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
+    else:  # no exact arc lengths: no arc bound on the remaining chords
+        arc, length = np.zeros(t.n), 1e300
     if init is None:
         init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
                 np.full((top_m, k), -1, dtype=np.int64), 0)
     res = K.enumerate_cycles(W1, Wc, t.dist, reach, k, float(tau), int(top_m), t.angles,
                              not t.monotone, math.pi - ANGLE_TOL, int(cap), int(only_start),
-                             bool(prune), lmin, lmax, margin,
-                             np.ascontiguousarray(t.samples.s, dtype=np.float64),
-                             float(t.samples.length), seeds, int(stop_after), int(max_scans),
+                             bool(prune), lmin, lmax, margin, arc, length, seeds,
+                             int(stop_after), int(max_scans),
                              init[0], init[1], init[2], int(init[3]), float(mu_lo),
-                             float(mu_hi))
+                             float(mu_hi), bool(maximize), float(et_floor))
     if not res[-1] and stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
@@ -343,18 +354,55 @@ def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
 
 def _tau_max_nonmonotone(t: SearchTables, k: int,
                          max_formations: int) -> tuple[float | None, tuple | None]:
+    """tau_max without pair decomposition: branch and bound on e_t with span at leaves.
+
+    A lower bound comes from the equally spaced formations that are immobilizing; the
+    search then follows only edges strictly above the best e_t found so far. Exact over
+    the samples (a formation with a larger e_t has every edge above the incumbent).
+    """
+    lb = -np.inf
+    empty = np.zeros((0, k), dtype=np.int64)
+    seeds = _seeds(t.n, k)
+    lim = math.pi - ANGLE_TOL
+    for row in seeds:
+        if angular_gaps(t.angles[row]).max() < lim:
+            e = min(float(t.W1[row[q], row[q + 1]]) for q in range(k - 1))
+            e = min(e, float(t.Wc[row[-1], row[0]]))
+            lb = max(lb, e)
     ub = K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf)
     if not np.isfinite(ub):
         return None, None
+    if np.isfinite(lb):
+        # passes at thresholds descending from the bottleneck bound (no span test) towards
+        # the seed bound; the first pass that finds an immobilizing formation is exact
+        fr = [1.0 / 64, 1.0 / 32, 1.0 / 16, 1.0 / 8, 1.0 / 4, 1.0 / 2, 1.0]
+        for f in fr:
+            thr = lb if f == 1.0 else ub - (ub - lb) * f
+            if thr < lb:
+                thr = lb
+            reach, cnt = _reach_tables(t, k, thr)
+            if cnt == 0:
+                continue
+            lmin, lmax = _edge_range(t, thr)
+            res = _kernel_call(t, t.W1, t.Wc, reach, k, thr, 1, 0, -1, False, lmin, lmax,
+                               empty, 0, _MAX_SCANS, None, maximize=True,
+                               et_floor=float(np.nextafter(thr, -np.inf)))
+            if res[6][0] >= 0:
+                return float(res[5]), tuple(int(i) for i in res[6])
+        raise RuntimeError("tau_max search missed the seed formation")  # pragma: no cover
+    # no immobilizing seed: lower a threshold from the bottleneck bound
     finite = t.depth[np.isfinite(t.depth)]
     floor = float(finite.min()) - 1.0
     step = max(abs(ub) * 0.02, 1e-4)
     thr = ub
     while True:
-        res = _enumerate(t, k, thr, 1, max_formations=max_formations)
-        count, best_et, best_idx = res[0], res[5], res[6]
-        if count > 0:  # (no pruning here: the leaf count is exact)
-            return float(best_et), tuple(int(i) for i in best_idx)
+        reach, _ = _reach_tables(t, k, thr)
+        lmin, lmax = _edge_range(t, thr)
+        res = _kernel_call(t, t.W1, t.Wc, reach, k, thr, 1, 0, -1, False, lmin, lmax, empty,
+                           0, _MAX_SCANS, None, maximize=True,
+                           et_floor=float(np.nextafter(thr, -np.inf)))
+        if res[6][0] >= 0:
+            return float(res[5]), tuple(int(i) for i in res[6])
         if thr <= floor:
             return None, None
         thr = max(thr - step, floor)
@@ -399,12 +447,19 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
     # convex: every cycle of the threshold graph is immobilizing, so the matrix count is
-    # |T_tau| and the DFS may prune on the scatter; non-convex: the DFS counts the leaves
-    # (pruning also needs exact arc lengths: chords are bounded by the arcs they cut off)
-    prune = tables.monotone and tables.samples.exact
+    # |T_tau| and the DFS prunes on the scatter. Non-convex: the DFS counts the
+    # immobilizing leaves exactly when T_tau's superset (boundary-order cycles with
+    # e_t >= tau) is small enough; otherwise it prunes too and |T_tau| is reported as that
+    # upper bound (count_exact False). The top list is exact either way.
+    if tables.monotone:
+        prune, count_exact = True, True
+    else:
+        _, sup = _reach_tables(tables, k, tau)
+        prune = sup > _EXACT_COUNT_LIMIT
+        count_exact = not prune
     (dfs_count, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _, mcount) = _enumerate(
         tables, k, tau, top_m, max_formations=max_formations, prune=prune)
-    count = int(round(mcount)) if tables.monotone else int(dfs_count)
+    count = int(round(mcount)) if (tables.monotone or prune) else int(dfs_count)
     # the lexicographically first formation attaining tau_max (T_{tau_max} is small)
     res = _enumerate(tables, k, tmax, 1, max_formations=max_formations, stop_after=1)
     best_et, best_idx = res[5], res[6]
@@ -413,7 +468,8 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     cands = tuple((tuple(int(i) for i in top_idx[q]), float(top_et[q]), float(top_sc[q]))
                   for q in range(nfill))
     return FormationSearch(k, tmax, tau, a, int(count), cands,
-                           tuple(int(i) for i in best_idx), time.perf_counter() - t0, "fast")
+                           tuple(int(i) for i in best_idx), time.perf_counter() - t0, "fast",
+                           count_exact and count < 2**53)
 
 
 def _alpha(alpha: Any) -> float:
@@ -640,7 +696,7 @@ class KTrial:
     tau_max, tau : float or None
         (m).
     t_tau_size : int
-        ``|T_tau|``.
+        ``|T_tau|`` (an upper bound when ``t_tau_exact`` is False).
     candidates : tuple of CandidateTrial
         Candidates certified, in order.
     accepted : bool
@@ -664,6 +720,7 @@ class KTrial:
     reason: str
     search_seconds: float
     certify_seconds: float
+    t_tau_exact: bool = True
 
     @property
     def best_tolerance(self) -> float | None:
@@ -673,6 +730,7 @@ class KTrial:
     def to_json(self) -> dict:
         return {"k": self.k, "immobilizing": self.immobilizing, "tau_max": self.tau_max,
                 "tau": self.tau, "t_tau_size": self.t_tau_size,
+                "t_tau_exact": self.t_tau_exact,
                 "candidates": [c.to_json() for c in self.candidates],
                 "accepted": self.accepted,
                 "paper_rule": self.paper_rule,
@@ -688,7 +746,8 @@ class KTrial:
                    int(d["t_tau_size"]),
                    tuple(CandidateTrial.from_json(c) for c in d["candidates"]),
                    bool(d["accepted"]), bool(d["paper_rule"]), str(d["reason"]),
-                   float(d["search_seconds"]), float(d["certify_seconds"]))
+                   float(d["search_seconds"]), float(d["certify_seconds"]),
+                   bool(d.get("t_tau_exact", True)))
 
 
 def _opt(v):
@@ -1038,7 +1097,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
             else:
                 reason = f"rejected by the paper rule: tau_max {fs.tau_max:.4f} m < {req:g} m"
         kt = KTrial(k, True, fs.tau_max, fs.tau, fs.count, tuple(trials), accepted is not None,
-                    bool(paper_ok), reason, fs.seconds, cert_secs)
+                    bool(paper_ok), reason, fs.seconds, cert_secs, fs.count_exact)
         tried.append(kt)
         if fallback is None and trials:
             first = fs.candidates[0]
