@@ -79,6 +79,18 @@ def test_fast_equals_brute_force_nonconvex(k):
     _same(fast_search(t, k), brute_force_search(t, k))
 
 
+@pytest.mark.parametrize("k", [3, 4])
+def test_nonconvex_pruned_search_keeps_the_top_list(k, monkeypatch):
+    import robocage.planner as planner_mod
+
+    t = build_tables(L_SHAPE, 0.1, samples=26)
+    monkeypatch.setattr(planner_mod, "_EXACT_COUNT_LIMIT", 0)
+    f = fast_search(t, k, top_m=4)
+    b = brute_force_search(t, k, top_m=4)
+    assert not f.count_exact and f.count >= b.count
+    assert f.tau_max == b.tau_max and f.candidates == b.candidates
+
+
 @pytest.mark.parametrize("k", [3, 4, 5, 6])
 def test_disk_tau_max_is_analytic(k):
     R, r = 0.5, 0.15
