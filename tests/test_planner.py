@@ -239,3 +239,21 @@ def test_tau_profile_matches_counts():
     assert prof["size"][0] == fast_search(t, 3, 0.0).count
     assert prof["size"] == sorted(prof["size"], reverse=True)
     assert prof["best_scatter"][0] == fast_search(t, 3, 0.0).candidates[0][2]
+
+
+def test_symmetry_groups_and_candidate_dedupe():
+    from robocage.planner import _congruent, _symmetries
+
+    assert len(_symmetries(rectangle(1.0, 0.6))) == 4
+    assert len(_symmetries(paper_object("b"))) == 6
+    assert len(_symmetries(regular_polygon(5, 0.5))) == 10
+    assert len(_symmetries(polygon([[0, 0], [1.0, 0.05], [0.85, 0.6], [0.2, 0.75]]))) == 1
+    box = rectangle(1.0, 0.6)
+    c = np.array([[0.3, -0.45], [0.65, 0.1], [-0.2, 0.45]])
+    mirrored = c * np.array([-1.0, 1.0])
+    assert _congruent(box, _symmetries(box), c, mirrored, 1e-9)
+    assert not _congruent(box, _symmetries(box), c, c + [0.05, 0.0], 1e-3)
+    disk = Disk(0.5)
+    a = 0.65 * np.column_stack([np.cos([0.0, 2.0, 4.0]), np.sin([0.0, 2.0, 4.0])])
+    b = a @ rotation(0.7).T
+    assert _congruent(disk, [], a, b, 1e-9)

@@ -617,11 +617,10 @@ def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarra
     if len(a) != len(b):
         return False
     if isinstance(shape, Disk):
-        ra = np.sort(np.diff(np.sort(np.arctan2(a[:, 1], a[:, 0]))))
-        rb = np.sort(np.diff(np.sort(np.arctan2(b[:, 1], b[:, 0]))))
+        # a disk's symmetries are all rotations and reflections: compare the cyclic
+        # sequences of angular gaps up to shift and reversal
         ga = angular_gaps(np.arctan2(a[:, 1], a[:, 0]))
         gb = angular_gaps(np.arctan2(b[:, 1], b[:, 0]))
-        del ra, rb
         rad = float(np.hypot(*a[0]))
         atol = tol / max(rad, 1e-12)
         k = len(ga)
