@@ -20,7 +20,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["bottleneck_cycle", "equal_spacing_bound", "enumerate_cycles", "guided_seeds",
-           "perimeter_range", "reach_tables", "scatter_of"]
+           "perimeter_range", "reach_tables", "completion_ranges",
+           "scatter_of"]
 
 _NEG = -np.inf
 
@@ -148,6 +149,39 @@ def reach_tables(W1, Wc, k, tau):
             if w >= tau and w > _NEG:
                 count += prev[l, s]
     return reach, count
+
+
+@njit(cache=True)
+def completion_ranges(W1, Wc, dist, reach, k, tau):
+    """Smallest / largest total length of the completions of a partial formation.
+
+    ``rmin[h, l, s]`` / ``rmax[h, l, s]`` (l > s, ``reach[h, l, s]``): over all ways to
+    add h more samples after l (forward edges >= tau) and close back to s, the smallest /
+    largest sum of the h + 1 distances still to come. Min-plus / max-plus programme.
+    """
+    n = W1.shape[0]
+    rmin = np.full((k - 1, n, n), np.inf)
+    rmax = np.full((k - 1, n, n), -np.inf)
+    for l in range(n):
+        for s in range(l):
+            if reach[0, l, s]:
+                rmin[0, l, s] = dist[l, s]
+                rmax[0, l, s] = dist[l, s]
+    for h in range(1, k - 1):
+        for j in range(n):
+            for l in range(j + 1, n):
+                w = W1[j, l]
+                if w >= tau and w > _NEG:
+                    djl = dist[j, l]
+                    for s in range(j):
+                        if reach[h - 1, l, s]:
+                            a = djl + rmin[h - 1, l, s]
+                            b = djl + rmax[h - 1, l, s]
+                            if a < rmin[h, j, s]:
+                                rmin[h, j, s] = a
+                            if b > rmax[h, j, s]:
+                                rmax[h, j, s] = b
+    return rmin, rmax
 
 
 @njit(cache=True)
@@ -400,7 +434,7 @@ def guided_seeds(W1, Wc, dist, reach, k, tau, targets):
 def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, span_limit,
                      cap, only_start, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
                      max_scans, init_sc, init_et, init_idx, init_fill, mu_lo, mu_hi,
-                     maximize, et_floor):
+                     maximize, et_floor, use_ranges, rmin, rmax):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
     Parameters
@@ -443,6 +477,9 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
     mu_lo, mu_hi : float
         Leaves count only when their mean adjacent distance is in ``[mu_lo, mu_hi)``
         (used by the windowed search; pass -inf, inf otherwise).
+    use_ranges : bool
+        Use ``rmin``, ``rmax`` (:func:`completion_ranges`) as the exact range of the sum
+        of the distances still to come in the scatter bound.
     maximize : bool
         Branch and bound for the largest e_t: only edges (and leaves) strictly above the
         best e_t found so far (initially ``et_floor``) are followed; ``best_et`` /
@@ -589,6 +626,12 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                         rhi = (length - (arc[l] - arc[s])) * (1.0 + 1e-12)
                         if hh * lmax < rhi:
                             rhi = hh * lmax
+                        if use_ranges:
+                            # the remaining distances after this edge: from l back to s
+                            if rmin[k - 1 - m, l, s] > rlo:
+                                rlo = rmin[k - 1 - m, l, s]
+                            if rmax[k - 1 - m, l, s] < rhi:
+                                rhi = rmax[k - 1 - m, l, s]
                         sb = _scatter_bound(ssum[m - 1] + dl, qsum[m - 1] + dl * dl, m, k,
                                             rlo, rhi)
                         if sb * (1.0 - 1e-9) - abs_margin > top_sc[top_m - 1]:

@@ -79,6 +79,7 @@ TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest
 _MAX_FORMATIONS = 200_000_000
 _MAX_SCANS = 1_500_000_000
 _EXACT_COUNT_LIMIT = 20_000_000
+_NO_RANGE = np.zeros((1, 1, 1))
 
 
 class SearchBudgetError(InvalidParameterError):
@@ -256,7 +257,7 @@ def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, f
 
 def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, lmax,
                  seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf,
-                 maximize=False, et_floor=-np.inf):
+                 maximize=False, et_floor=-np.inf, ranges=None):
     margin = 1e-12 * max(lmax, 1e-300) ** 3
     if t.samples.exact:
         arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
@@ -270,7 +271,10 @@ def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, 
                              bool(prune), lmin, lmax, margin, arc, length, seeds,
                              int(stop_after), int(max_scans),
                              init[0], init[1], init[2], int(init[3]), float(mu_lo),
-                             float(mu_hi), bool(maximize), float(et_floor))
+                             float(mu_hi), bool(maximize), float(et_floor),
+                             ranges is not None,
+                             ranges[0] if ranges is not None else _NO_RANGE,
+                             ranges[1] if ranges is not None else _NO_RANGE)
     if not res[-1] and stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
@@ -303,7 +307,8 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
                            lmin, lmax, empty, stop_after, max_scans, None)
         return res + (count,)
     # 1. seeds only (a start s beyond the last sample: no DFS)
-    targets = np.array([f * t.samples.length / k for f in (0.8, 0.9, 0.95, 1.0)])
+    targets = np.array([f * t.samples.length / k
+                        for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
     seeds = np.concatenate([_seeds(t.n, k),
                             K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau), targets)])
     res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, 0, t.n, True, lmin, lmax,
@@ -311,8 +316,9 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
     init = (res[1], res[2], res[3], res[4])
     sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
     if not np.isfinite(sigma) or lmax <= 0.0:
+        ranges = K.completion_ranges(t.W1, t.Wc, t.dist, reach, k, float(tau))
         res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, True,
-                           lmin, lmax, empty, stop_after, max_scans, init)
+                           lmin, lmax, empty, stop_after, max_scans, init, ranges=ranges)
         return res + (count,)
     # 2. mu-cells over the exact range of the mean distance of the members of T_tau
     pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
@@ -334,10 +340,11 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
         rw, cw = _reach_tables_w(W1w, Wcw, k, tau)
         cells += 1
         if cw > 0:
+            ranges = K.completion_ranges(W1w, Wcw, t.dist, rw, k, float(tau))
             res = _kernel_call(t, W1w, Wcw, rw, k, tau, top_m, 0, only_start, True,
                                max(lmin, lo), min(lmax, hi), empty, 0, max_scans, init,
                                mu_a if cells > 1 else -np.inf,
-                               mu_b if mu_b <= mu_max else np.inf)
+                               mu_b if mu_b <= mu_max else np.inf, ranges=ranges)
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
