@@ -6,6 +6,7 @@
 2. Full :func:`robocage.planner.plan` with certification for each paper object at the
    default sampling (spacing <= 1 cm); target < 5 s each.
 3. Search time per k at the default sampling (the part of 2. that is the planner's own).
+4. A non-convex L-shaped plan at the default sampling.
 
 Timings are best-of-n in one process after a warm-up call (numba compilation excluded and
 reported separately).
@@ -76,12 +77,22 @@ def main() -> dict:
                           for t in rec["tried"]))
         full = build_tables(shape, 0.15)
         per_k = {}
-        for k in (3, 4, 5, 6):
+        for k in (3, 4, 5, 6, 8):
             ts, fs = _best(lambda: fast_search(full, k), 1)
             per_k[str(k)] = {"seconds": ts, "tau_max": fs.tau_max, "t_tau_size": fs.count}
         out["search_default_sampling"][f"paper:{letter}"] = {"samples": full.n, **per_k}
         print(f"  search at N={full.n}: " + ", ".join(
             f"k={k} {v['seconds']:.3f} s" for k, v in per_k.items()))
+    # a non-convex shape (pair decomposition does not apply): L of 1 m, default sampling
+    from robocage.shapes import polygon
+
+    ell = polygon([[0, 0], [1.0, 0], [1.0, 0.5], [0.5, 0.5], [0.5, 1.0], [0, 1.0]], name="L")
+    t_l, pl = _best(lambda: plan(ell), 1)
+    out["plan_nonconvex_L"] = {"seconds": t_l, "k": pl.k, "verdict": pl.verdict,
+                               "tolerance": pl.tolerance, "samples": pl.params["samples"],
+                               "search_seconds": [t.search_seconds for t in pl.tried]}
+    print(f"plan non-convex L (N={pl.params['samples']}): {t_l:.2f} s, k={pl.k}, "
+          f"{pl.verdict}, eps* {pl.tolerance}")
     return out
 
 

@@ -553,6 +553,10 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                         et = et2
                         improved = True
         nfill = _insert(top_sc, top_et, top_idx, nfill, sc, et, cur, k, top_m)
+    nbins = 256
+    occ = np.zeros(nbins, np.bool_)
+    bin_width = 2.0 * math.pi / nbins
+    bin_scale = nbins / (2.0 * math.pi)
     scans = 0
     complete = True
     for s in range(s0, s1):
@@ -607,6 +611,38 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
             h = k - 1 - m
             found = -1
             l = nxt[m]
+            if check_span and m <= 3 and l == j + 1:
+                # entering this level: can the normals of the chosen samples together with
+                # every sample that can still follow positively span? (lower bound of the
+                # largest gap on 256 angle bins; a subset only has larger gaps)
+                for b in range(nbins):
+                    occ[b] = False
+                for t in range(m):
+                    occ[int(angles[idx[t]] * bin_scale) % nbins] = True
+                for q in range(j + 1, n):
+                    for hh in range(h + 1):
+                        if reach[hh, q, s]:
+                            occ[int(angles[q] * bin_scale) % nbins] = True
+                            break
+                first = -1
+                prev = -1
+                gmax = 0
+                for b in range(nbins):
+                    if occ[b]:
+                        if first < 0:
+                            first = b
+                        else:
+                            g = b - prev - 1
+                            if g > gmax:
+                                gmax = g
+                        prev = b
+                if first >= 0:
+                    g = first + nbins - prev - 1
+                    if g > gmax:
+                        gmax = g
+                if gmax * bin_width >= span_limit:
+                    m -= 1
+                    continue
             if scans > max_scans:
                 complete = False
                 break
