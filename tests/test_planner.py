@@ -72,9 +72,15 @@ def test_fast_equals_brute_force_paper_objects(letter, k, top_m):
     _same(fast_search(t, k, top_m=top_m), brute_force_search(t, k, top_m=top_m), top_m)
 
 
-@pytest.mark.parametrize("k", [3, 4])
-def test_fast_equals_brute_force_nonconvex(k):
-    t = build_tables(L_SHAPE, 0.1, samples=26)
+U_SHAPE = polygon([[0, 0], [1.2, 0], [1.2, 1.0], [0.8, 1.0], [0.8, 0.4], [0.4, 0.4],
+                   [0.4, 1.0], [0, 1.0]], name="U")
+
+
+@pytest.mark.parametrize("shape,r", [(L_SHAPE, 0.1), (U_SHAPE, 0.05), (U_SHAPE, 0.0)],
+                         ids=["L", "U", "U-points"])
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_fast_equals_brute_force_nonconvex(shape, r, k):
+    t = build_tables(shape, r, samples=26)
     assert not t.monotone
     _same(fast_search(t, k), brute_force_search(t, k))
 
