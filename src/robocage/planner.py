@@ -22,14 +22,22 @@ scatter, then larger ``e_t``, then the lexicographically smaller index tuple
 
 **Fast search (monotone normals: convex O+).** The immobilization test and ``e_t`` both
 decompose into adjacent pairs, so ``tau_max`` is a bottleneck k-cycle problem solved by a
-dynamic programme over the first index with incumbent pruning (numba), and ``T_tau`` is
-enumerated by a depth-first search that only follows edges from which the cycle can still
-be completed (reachability tables from matrix products), so its cost is proportional to
-``|T_tau|``. **Non-convex O+** (normal angle not monotone): the same search runs over all
-boundary-ordered formations with the positive-spanning test at the leaves; ``tau_max`` is
-found by lowering a threshold from the bottleneck bound until an immobilizing formation
-appears (still exact over the samples). Depth there is a sound lower bound (see
-:mod:`robocage.robustness`).
+dynamic programme over the first index with incumbent pruning (numba). ``|T_tau|`` is
+counted exactly by a counting programme over the same pair tables. The smallest scatter in
+``T_tau`` is found by a depth-first search that only follows edges from which the cycle
+can still be closed (reachability tables), with branch and bound on the scatter: the top
+list is seeded by polished equally spaced / greedy formations, the search is split into
+windows of the mean adjacent distance (a formation with scatter <= sigma has all its
+distances within ``sqrt(k sigma / mean)`` of the mean), and the bound uses the exact range
+of the length still to come (min/max-plus tables). Pruning never drops a formation of the
+top list (floating-point margins included), so the choice equals brute force.
+
+**Non-convex O+** (normal angle not monotone): the same search runs over all
+boundary-ordered formations with the positive-spanning test at the leaves (and a binned
+necessary test on prefixes); ``tau_max`` by branch and bound on e_t with descending
+thresholds. Still exact over the samples, but slower (seconds at 1 cm spacing); when
+``T_tau``'s superset is large, ``|T_tau|`` is reported as an upper bound
+(``count_exact``). Depth there is a sound lower bound (see :mod:`robocage.robustness`).
 
 Examples
 --------
