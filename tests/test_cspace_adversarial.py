@@ -114,3 +114,312 @@ def test_dilate_subset_superset_and_error_on_random_nonconvex(shape, r, err, see
         assert exact_sd(shape, boundary_points(inner.polygon, 3000)).max() <= r + 1e-12
     if not outer.polygon.is_empty:
         assert exact_sd(shape, boundary_points(outer.polygon, 3000)).min() >= r - 1e-12
+
+
+# --------------------------------------------------------------------------- cspace sets
+
+
+from robocage import cspace  # noqa: E402  (after the dilate tests on purpose)
+from robocage.cspace import check_cage, cage_tolerance, verify_path  # noqa: E402
+from robocage.shapes import Disk, circle, rectangle, rotation  # noqa: E402
+
+
+def slab_set_extremes(shape, robots, r, key, *, pose=(0.0, 0.0, 0.0), band=0.01, nb=1500,
+                      nth=17):
+    """Largest clearance on the inner obstacles and smallest clearance - kappa on the boundary
+    of the outer obstacles of one theta slab, over dense boundary samples and dense theta.
+
+    Soundness needs the first < 0 (inner obstacles collide at every theta of the slab) and
+    the second >= 0 (outside the outer obstacles the clearance is >= kappa).
+    """
+    robots = np.asarray(robots, dtype=float)
+    eng = cspace._Engine(shape, robots, r, pose, band, 1 << 20)
+    lo, hi = eng.lohi(key)
+    ths = eng.base + np.linspace(lo, hi, nth)
+    out = []
+    for kind in ("inner", "outer"):
+        geom = eng._dilation(eng.radius(kind, key[0]), kind == "inner", eng.arc_error(key[0]))
+        if geom.is_empty:
+            out.append(-np.inf if kind == "inner" else np.inf)
+            continue
+        obst = shapely.union_all(cspace._mirror_place(geom, robots,
+                                                      np.array([eng.mid_angle(key)]))[0])
+        pts = boundary_points(obst, nb)
+        q = np.column_stack([np.repeat(pts, nth, axis=0), np.tile(ths, len(pts))])
+        g = reference.clearance(shape, robots, r, q)
+        out.append(g.max() if kind == "inner" else g.min() - eng.kappa)
+    return tuple(out)
+
+
+def notch_needle() -> Polygon:
+    """Thin bar 2 x 0.05 with a shallow V notch near one tip (reflex vertex near rho)."""
+    hw, depth = 0.02, 0.008
+    return polygon([[-1, -0.025], [1, -0.025], [1, 0.025], [0.98 + hw, 0.025],
+                    [0.98, 0.025 - depth], [0.98 - hw, 0.025], [-1, 0.025]])
+
+
+def test_regression_inner_obstacle_collides_near_a_reflex_vertex():
+    # with the GEOS-buffer erosion, the inner obstacle of a point robot sitting in the
+    # notch contained positions that are free (clearance +2.7e-5 m) at level-3 slabs
+    shape = notch_needle()
+    robots = [shape.vertices[4] + np.array([0.0, 0.001]), [5.0, 5.0]]
+    worst_in, worst_out = slab_set_extremes(shape, robots, 0.0, (3, 0))
+    assert worst_in < 0.0
+    assert worst_out >= -1e-12
+
+
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(shape=st.one_of(random_star(), st.sampled_from([rectangle(1.0, 0.6), rectangle(1.2, 0.05),
+                                                          notch_needle()])),
+       r=st.sampled_from([0.0, 0.004, 0.05, 0.15]), level=st.integers(0, 6),
+       slab=st.integers(0, 10**6), seed=st.integers(0, 2**16))
+def test_inner_and_outer_slab_sets_are_sound(shape, r, level, slab, seed):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 4))
+    # robots near the shape (some inside its hull, in concavities): the sets must still be sound
+    robots = rng.uniform(-1.0, 1.0, (k, 2)) * (shape.rho + r)
+    key = (level, slab % (32 * 2**level))
+    worst_in, worst_out = slab_set_extremes(shape, robots, r, key, nb=600, nth=9)
+    assert worst_in < 0.0
+    assert worst_out >= -1e-12
+
+
+# --------------------------------------------------------------------------- independent re-check
+
+
+def shapely_clearance(shape, robots, r, poses) -> np.ndarray:
+    """Clearance (m) by shapely distances of the transformed polygon to the robot points."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    robots = np.asarray(robots, dtype=float)
+    if isinstance(shape, Disk):
+        d = np.hypot(robots[None, :, 0] - poses[:, None, 0], robots[None, :, 1] - poses[:, None, 1])
+        return (d - shape.radius).min(axis=1) - r
+    v = np.asarray(shape.vertices)
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    x = poses[:, None, 0] + c[:, None] * v[None, :, 0] - s[:, None] * v[None, :, 1]
+    y = poses[:, None, 1] + s[:, None] * v[None, :, 0] + c[:, None] * v[None, :, 1]
+    polys = shapely.polygons(np.stack([x, y], axis=-1))
+    pts = shapely.points(robots)
+    outside = shapely.distance(polys[:, None], pts[None, :])
+    to_ring = shapely.distance(shapely.get_exterior_ring(polys)[:, None], pts[None, :])
+    inside = shapely.contains(polys[:, None], pts[None, :])
+    return np.where(inside, -to_ring, outside).min(axis=1) - r
+
+
+def assert_escape_independently(shape, robots, r, path) -> float:
+    """Prove a pose path free with shapely clearances (adaptive Lipschitz bisection)."""
+    path = np.asarray(path, dtype=float)
+    robots = np.asarray(robots, dtype=float)
+    rho = 0.0 if isinstance(shape, Disk) else float(np.hypot(*np.asarray(shape.vertices).T).max())
+    size = shape.radius if isinstance(shape, Disk) else rho
+    cbar = robots.mean(axis=0)
+    assert np.hypot(*(path[-1, :2] - cbar)) > np.hypot(*(robots - cbar).T).max() + size + r
+    qa, qb = path[:-1], path[1:]
+    ga, gb = shapely_clearance(shape, robots, r, qa), shapely_clearance(shape, robots, r, qb)
+    gmin = min(ga.min(), gb.min())
+    assert gmin > 0
+    for _ in range(60):
+        mot = np.hypot(*(qb[:, :2] - qa[:, :2]).T) + rho * np.abs(qb[:, 2] - qa[:, 2])
+        bad = ga + gb <= mot * (1 + 1e-9) + 1e-13
+        if not bad.any():
+            return float(gmin)
+        qa, qb, ga, gb = qa[bad], qb[bad], ga[bad], gb[bad]
+        assert len(qa) < 200_000, "escape path not resolved"
+        qm = 0.5 * (qa + qb)
+        gm = shapely_clearance(shape, robots, r, qm)
+        gmin = min(gmin, float(gm.min()))
+        assert gm.min() > 0, f"escape path collides (clearance {gm.min():.3g} m)"
+        qa, qb = np.concatenate([qa, qm]), np.concatenate([qm, qb])
+        ga, gb = np.concatenate([ga, gm]), np.concatenate([gm, gb])
+    raise AssertionError("escape path not resolved")
+
+
+def verdict(shape, robots, r, pose=(0.0, 0.0, 0.0), **kw) -> str:
+    """check_cage verdict; an escape path is re-proven independently before it counts."""
+    res = check_cage(shape, robots, r, pose, **kw)
+    if res.verdict == "escapes":
+        assert np.array_equal(res.escape_path[0], np.asarray(res.pose, dtype=float))
+        assert_escape_independently(shape, robots, r, res.escape_path)
+    return res.verdict
+
+
+# --------------------------------------------------------------------------- analytic scenes
+
+
+def c_shape(mouth: float) -> Polygon:
+    """1 x 1 square ring (wall 0.2, pocket 0.6 x 0.6) with a slot of width ``mouth`` (m)."""
+    h = mouth / 2
+    return polygon([[-0.5, -0.5], [0.5, -0.5], [0.5, -h], [0.3, -h], [0.3, -0.3], [-0.3, -0.3],
+                    [-0.3, 0.3], [0.3, 0.3], [0.3, h], [0.5, h], [0.5, 0.5], [-0.5, 0.5]])
+
+
+@pytest.mark.parametrize("mouth,r", [(0.25, 0.14), (0.25, 0.13), (0.25, 0.12), (0.29, 0.15),
+                                     (0.31, 0.15)])
+def test_one_robot_cages_a_c_shape_iff_the_slot_is_narrower_than_the_robot(mouth, r):
+    # one robot in the pocket: it can only leave through the slot (truth: caged iff mouth < 2r)
+    shape = c_shape(mouth)
+    robot = -np.array(shape.given_centroid)[None, :]  # pocket centre in the object frame
+    v = verdict(shape, robot, r)
+    assert v == ("caged" if mouth < 2 * r else "escapes")
+
+
+def test_two_robots_cage_a_u_but_one_does_not():
+    # a U with a narrow slot: robot A deep in the slot, robot B right under the base
+    u = polygon([[-0.3, -0.3], [0.3, -0.3], [0.3, 0.3], [0.12, 0.3], [0.12, -0.1],
+                 [-0.12, -0.1], [-0.12, 0.3], [-0.3, 0.3]])
+    off = -np.array(u.given_centroid)
+    a = off + [0.0, 0.03]  # slot is 0.24 wide, robot 0.22: it cannot turn much
+    b = off + [0.0, -0.3 - 0.115]
+    assert verdict(u, [a, b], 0.11) == "caged"
+    assert verdict(u, [a], 0.11) == "escapes"  # the U slides off robot A
+    assert verdict(u, [b], 0.11) == "escapes"
+
+
+def gate_lemma_caged(robots, p0, min_width, r) -> bool:
+    """Sufficient caging condition for a centrally symmetric convex object (no shared code).
+
+    The object centre must leave the convex hull of the robot centres through a hull edge
+    (a robot itself is never on the centre's path); there, the chord of the r-grown object
+    along that edge passes through the centre, so it is at least ``min_width + 2 r`` long
+    and lies between the two robots. Hence if every hull edge is shorter, the object is
+    caged (given the robots are in convex position around the start).
+    """
+    hull = shapely.convex_hull(shapely.MultiPoint(np.asarray(robots)))
+    if hull.geom_type != "Polygon" or not hull.contains(shapely.Point(p0)):
+        return False
+    ring = np.asarray(hull.exterior.coords)
+    if len(ring) - 1 != len(robots):
+        return False  # a robot inside the hull: keep the lemma's setting simple
+    return bool(np.all(np.hypot(*np.diff(ring, axis=0).T) < min_width + 2 * r))
+
+
+def box_cross(d, w=1.0, h=0.6):
+    return np.array([[w / 2 + d, 0], [-w / 2 - d, 0], [0, h / 2 + d], [0, -h / 2 - d]])
+
+
+@pytest.mark.parametrize("d", [0.16, 0.2, 0.228])
+def test_box_cross_below_the_gate_lemma_threshold_is_caged(d):
+    # gates sqrt((0.5 + d)^2 + (0.3 + d)^2) < 0.6 + 2 r  <=>  d < 0.2285 (r = 0.15)
+    assert gate_lemma_caged(box_cross(d), (0, 0), 0.6, 0.15)
+    assert verdict(rectangle(1.0, 0.6), box_cross(d), 0.15) == "caged"
+
+
+def test_box_cross_translational_escape_threshold():
+    # at theta = 0 the box lifts over the side robot iff d >= h/2 + 2r = 0.6 (r = 0.15)
+    assert verdict(rectangle(1.0, 0.6), box_cross(0.62), 0.15) == "escapes"
+    # well before that it escapes by rotating (d between the gate lemma and 0.6)
+    assert verdict(rectangle(1.0, 0.6), box_cross(0.35), 0.15) == "escapes"
+
+
+@settings(max_examples=16, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(w=st.floats(0.3, 1.0), aspect=st.floats(0.3, 1.0), r=st.sampled_from([0.05, 0.15]),
+       gap=st.floats(0.0, 0.03), f=st.floats(0.7, 2.2), theta0=st.floats(0.0, 2 * math.pi),
+       jitter=st.floats(0.0, 0.4), seed=st.integers(0, 2**16))
+def _gate_lemma_case(w, aspect, r, gap, f, theta0, jitter, seed):
+    """Robots in convex position on the grown boundary of a rectangle, spaced near the gate
+    lemma's threshold; when the lemma proves a cage the fast test must not report an
+    (independently re-proven) escape."""
+    from robocage.minkowski import boundary_samples
+
+    rng = np.random.default_rng(seed)
+    h = w * aspect
+    box = rectangle(w, h)
+    turned = Polygon(box.vertices @ rotation(theta0).T)
+    per = boundary_samples(turned, r + gap, count=64).length
+    n = int(min(16, max(3, math.ceil(per / (f * (h + 2 * r))))))
+    dense = boundary_samples(turned, r + gap, count=8 * n).points
+    idx = (np.arange(n) * 8 + np.round(jitter * rng.uniform(-4, 4, n))).astype(int) % (8 * n)
+    robots = dense[np.unique(idx)]
+    v = verdict(box, robots, r, (0.0, 0.0, theta0))
+    if gate_lemma_caged(robots, (0.0, 0.0), h, r):
+        assert v != "escapes"
+        _GATE_OUTCOMES.append(("lemma", v))
+    else:
+        _GATE_OUTCOMES.append(("open", v))
+
+
+_GATE_OUTCOMES: list = []
+
+
+def test_gate_lemma_never_contradicted():
+    _GATE_OUTCOMES.clear()
+    _gate_lemma_case()
+    kinds = {v for k, v in _GATE_OUTCOMES}
+    assert any(k == "lemma" for k, _ in _GATE_OUTCOMES), _GATE_OUTCOMES
+    assert {"caged", "escapes"} <= kinds, _GATE_OUTCOMES
+
+
+def disk_enclosed(robots, p0, reach) -> bool:
+    """Analytic caging proof for a disk (no shared code): the segments between robot centres
+    closer than ``2 reach`` (``reach = R + r``) lie in the union of the open C-obstacle
+    disks; if they enclose ``p0``, its free component is bounded."""
+    c = np.asarray(robots, dtype=float)
+    segs = [shapely.LineString([c[i], c[j]]) for i in range(len(c)) for j in range(i + 1, len(c))
+            if math.dist(c[i], c[j]) < 2 * reach]
+    if not segs:
+        return False
+    faces = shapely.get_parts(shapely.polygonize(shapely.get_parts(
+        shapely.union_all(segs))))
+    return bool(np.any(shapely.contains_xy(faces, p0[0], p0[1]))) if len(faces) else False
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(n=st.integers(2, 9), R=st.floats(0.05, 0.5), r=st.sampled_from([0.0, 0.02, 0.15]),
+       spread=st.floats(0.6, 1.6), seed=st.integers(0, 2**16))
+def test_disk_among_random_robots_matches_analytic_enclosure(n, R, r, spread, seed):
+    rng = np.random.default_rng(seed)
+    robots = rng.uniform(-1, 1, (n, 2)) * spread * (R + r) * 1.5
+    p0 = rng.uniform(-0.2, 0.2, 2) * (R + r)
+    if np.hypot(*(robots - p0).T).min() < R + r:
+        return
+    v = verdict(circle(R), robots, r, (p0[0], p0[1], 0.3))
+    enclosed = disk_enclosed(robots, p0, R + r)
+    if enclosed:
+        assert v != "escapes"
+    ref = reference.reference_cage(circle(R), robots, r, (p0[0], p0[1], 0.3), band=0.002)
+    assert {v, ref.verdict} != {"caged", "escapes"}
+    if ref.verdict == "caged":
+        assert v == "caged"  # the fast test is exact for disks up to its 1e-4 m arcs
+
+
+def test_disk_threshold_just_inside_and_outside():
+    R, r, n = 0.3, 0.1, 5
+    a_star = (R + r) / math.sin(math.pi / n)
+    ring = lambda a: a * np.column_stack([np.cos(2 * np.pi * np.arange(n) / n),  # noqa: E731
+                                          np.sin(2 * np.pi * np.arange(n) / n)])
+    for rel in (1e-12, 1e-9, 1e-6):
+        assert verdict(circle(R), ring(a_star * (1 - rel)), r) in ("caged", "uncertain")
+        assert verdict(circle(R), ring(a_star * (1 + rel)), r) in ("escapes", "uncertain")
+    assert verdict(circle(R), ring(a_star), r) == "uncertain"
+    assert verdict(circle(R), ring(a_star * (1 - 1e-3)), r) == "caged"
+    # the gap exceeds the diameter by 8e-4 m: an escape needs clearance band / 4 < 4e-4 m
+    assert verdict(circle(R), ring(a_star * (1 + 1e-3)), r) == "uncertain"
+    assert verdict(circle(R), ring(a_star * (1 + 1e-3)), r, band=1e-3) == "escapes"
+
+
+# --------------------------------------------------------------------------- invariance
+
+
+@pytest.mark.parametrize("d,expected", [(0.18, "caged"), (0.25, "caged"), (0.29, "escapes")])
+@pytest.mark.parametrize("scale,offset", [(1e-3, 0.0), (1e3, 0.0), (1.0, 1e4), (1e-3, 1e4),
+                                          (1.0, -3e5)])
+def test_scale_and_far_offset_keep_the_verdict(d, expected, scale, offset):
+    # regression: at scale 1e-3 with a 1e4 offset the numeric margin (1e-9 times the
+    # coordinate magnitude) used to exceed the band, so every verdict was "uncertain";
+    # check_cage now works in a frame centred at the robots
+    box = rectangle(1.0, 0.6).scaled(scale)
+    robots = box_cross(d) * scale + offset
+    assert verdict(box, robots, 0.15 * scale, (offset, offset, 0.0), band=0.01 * scale) == expected
+
+
+@pytest.mark.parametrize("theta0", [1e-13, -1e-13, 2 * math.pi / 64, 2 * math.pi - 1e-13,
+                                    2 * math.pi, -math.pi, 1e3, -1e4 + 0.3])
+def test_start_angle_edge_cases(theta0):
+    # the whole scene turned with the start angle, including angles on (initial) slab
+    # boundaries and far outside [0, 2 pi)
+    box = rectangle(1.0, 0.6)
+    for d, expected in ((0.25, "caged"), (0.29, "escapes")):
+        robots = box_cross(d) @ rotation(theta0).T
+        assert verdict(box, robots, 0.15, (0.0, 0.0, theta0)) == expected

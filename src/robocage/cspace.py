@@ -218,7 +218,8 @@ def verify_path(shape: Shape, robots: Any, robot_radius: float, path: Any, *,
     far = float(np.hypot(*(c - cbar).T).max()) + float(shape.rho) + r
     end = float(np.hypot(*(q[-1, :2] - cbar)))
     scale = max(1.0, far)
-    tiny = 1e-12 * scale
+    # rounding of the clearance grows with the magnitude of the coordinates
+    tiny = 1e-12 * max(scale, float(np.abs(c).max()), float(np.abs(q[:, :2]).max()))
     g = _clearance(shape, c, r, q)
     samples = len(q)
     gmin = float(g.min())
@@ -1060,13 +1061,30 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
         raise InvalidParameterError(f"max_slabs must be an integer, got {max_slabs!r}") from None
     if ms < _N_SLABS0:
         raise InvalidParameterError(f"max_slabs must be >= {_N_SLABS0}, got {max_slabs!r}")
-    eng = _Engine(shp, c, r, p, b, ms)
+    # work in a frame centred at the mean robot position: caging is translation invariant,
+    # and GEOS rounding then scales with the size of the scene, not with its offset
+    origin = c.mean(axis=0)
+    c_loc = c - origin
+    p_loc = (p[0] - origin[0], p[1] - origin[1], p[2])
+    eng = _Engine(shp, c_loc, r, p_loc, b, ms)
     g0 = float(_clearance(shp, c, r, np.array([p]))[0])
     if g0 < -0.5 * eng.margin:
         raise CollisionError(f"the start pose overlaps a robot (clearance {g0:.3g} m)")
-    eng.g0 = g0
+    eng.g0 = min(g0, float(_clearance(shp, c_loc, r, np.array([p_loc]))[0]))
     out = eng.run(find_escape, tight=bool(tight))
     verdict = out["verdict"]
+    if verdict == "escapes":
+        # the path was verified in the local frame; re-check it where it is reported
+        world = np.array(out["path"], dtype=float)
+        world[:, :2] += origin
+        world[0] = p
+        check = verify_path(shp, c, r, world)
+        if check.ok:
+            out = out | {"path": world, "check": check}
+        else:  # pragma: no cover - rounding between the frames would have to exceed kappa
+            out = {"verdict": "uncertain", "slabs": out["slabs"], "band": out["band"],
+                   "stopped": f"the escape path failed the world-frame re-check ({check.reason})"}
+            verdict = "uncertain"
     slabs = out["slabs"]
     n = len(slabs)
     if eng.rotation_free:
