@@ -423,3 +423,157 @@ def test_start_angle_edge_cases(theta0):
     for d, expected in ((0.25, "caged"), (0.29, "escapes")):
         robots = box_cross(d) @ rotation(theta0).T
         assert verdict(box, robots, 0.15, (0.0, 0.0, theta0)) == expected
+
+
+# --------------------------------------------------------------------------- verify_path
+
+
+@pytest.mark.parametrize("eps,ok", [(1e-4, True), (1e-6, True), (-1e-7, False), (-1e-10, False)])
+def test_verify_path_grazing_a_robot(eps, ok):
+    # a disk slides past a robot at lateral distance R + r + eps; the closest approach is
+    # not a sample (asymmetric path), so only the Lipschitz bisection can find it
+    R, r = 0.3, 0.1
+    robots = np.array([[0.0, 0.0], [0.0, 5.0]])
+    path = np.array([[-10.0, R + r + eps, 0.0], [7.3, R + r + eps, 0.0]])
+    chk = verify_path(circle(R), robots, r, path)
+    assert chk.ok is ok
+    if ok:
+        assert eps <= chk.min_clearance <= eps + 1e-5
+        assert_escape_independently(circle(R), robots, r, path)
+
+
+def test_verify_path_sees_collisions_during_rotation():
+    needle = rectangle(1.0, 0.02)
+    robots = np.array([[0.1, 0.45]])
+    # two full turns in one straight piece: the tip sweeps through the robot
+    spin = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 4 * math.pi], [5.0, 0.0, 4 * math.pi]])
+    assert not verify_path(needle, robots, 0.02, spin).ok
+    # the same end poses without turning are fine
+    assert verify_path(needle, robots, 0.02, [[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]).ok
+    # and a path that stays near the robots does not prove an escape
+    short = verify_path(needle, robots, 0.02, [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    assert not short.ok and "reach" in short.reason
+
+
+# --------------------------------------------------------------------------- robot counts
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(shape=st.sampled_from([rectangle(1.0, 0.6), rectangle(1.0, 0.03), circle(0.3)]),
+       angle=st.floats(0, 2 * math.pi), gap=st.floats(0.0, 0.05),
+       r=st.sampled_from([0.0, 0.15]), theta0=st.floats(0, 2 * math.pi))
+def test_one_robot_never_cages_a_convex_object(shape, angle, gap, r, theta0):
+    # a separating line exists: translating away from the robot is free forever
+    size = shape.rho if isinstance(shape, Polygon) else shape.radius
+    robot = (size + r + gap) * np.array([[math.cos(angle), math.sin(angle)]])
+    if shapely_clearance(shape, robot, r, [(0.0, 0.0, theta0)])[0] < 0:
+        return
+    assert verdict(shape, robot, r, (0.0, 0.0, theta0)) != "caged"
+
+
+# --------------------------------------------------------------------------- tolerance
+
+
+def test_tolerance_of_the_c_shape_is_below_the_exact_value():
+    # one robot in the pocket: with radius r - eps it escapes iff 2 (r - eps) <= mouth, so
+    # eps* = r - mouth / 2 exactly; the bisection must stay below it and resolve it
+    mouth, r = 0.25, 0.15
+    shape = c_shape(mouth)
+    robot = -np.array(shape.given_centroid)[None, :]
+    tol = cage_tolerance(shape, robot, r, resolution=2e-3)
+    truth = r - mouth / 2
+    assert tol.verdict_at_zero == "caged" and not tol.capped
+    assert tol.eps <= truth
+    assert tol.eps >= truth - tol.resolution - 0.01  # within resolution + band
+    # just above the truth the shrunk-radius cage is open: never "caged"
+    assert check_cage(shape, robot, r - truth - 1e-6).verdict != "caged"
+
+
+# --------------------------------------------------------------------------- path consistency
+
+
+def free_segment(shape, robots, r, a, b) -> bool:
+    """Lipschitz proof (shapely clearances) that the straight pose segment a-b is free."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    rho = 0.0 if isinstance(shape, Disk) else shape.rho
+    mot = math.hypot(*(b[:2] - a[:2])) + rho * abs(b[2] - a[2])
+    n = max(1, int(math.ceil(mot / 2e-3)))
+    q = a + np.linspace(0, 1, n + 1)[:, None] * (b - a)
+    g = shapely_clearance(shape, robots, r, q)
+    return bool(np.all(g > 0) and np.all(g[:-1] + g[1:] > mot / n))
+
+
+@pytest.mark.parametrize("case", ["box", "L", "needle"])
+def test_every_pose_on_an_escape_path_escapes_and_caged_neighbours_are_caged(case):
+    """Poses connected to the start are in the same free component: same truth."""
+    rng = np.random.default_rng(11)
+    if case == "box":
+        shape, robots, r = rectangle(1.0, 0.6), box_cross(0.29), 0.15
+        caged_robots = box_cross(0.22)
+    elif case == "L":
+        shape = polygon(np.array([[0, 0], [1, 0], [1, 0.35], [0.35, 0.35], [0.35, 1], [0, 1]]) * 0.5)
+        robots, r = c_ring(shape, 0.1, 0.03, 5), 0.1
+        caged_robots = c_ring(shape, 0.1, 0.012, 11)
+    else:
+        shape, r = rectangle(0.4, 0.02), 0.02
+        robots = needle_ring(0.03, 36)
+        caged_robots = None  # covered by test_needle_ring_needs_alignment (slow to prove)
+    res = check_cage(shape, robots, r)
+    assert res.verdict == "escapes"
+    assert_escape_independently(shape, robots, r, res.escape_path)
+    path = res.escape_path
+    for t in (0.25, 0.5, 0.75):
+        i = int(t * (len(path) - 1))
+        q = path[i] + 0.5 * (path[i + 1] - path[i])
+        assert check_cage(shape, robots, r, tuple(q)).verdict != "caged"
+    if caged_robots is None:
+        return
+    base = check_cage(shape, caged_robots, r, band=0.005)
+    assert base.verdict == "caged"
+    tried = 0
+    for _ in range(40):
+        q = rng.normal(0, 1, 3) * np.array([0.02, 0.02, 0.05])
+        if free_segment(shape, caged_robots, r, (0.0, 0.0, 0.0), q):
+            tried += 1
+            assert check_cage(shape, caged_robots, r, tuple(q), band=0.005).verdict != "escapes"
+        if tried == 3:
+            break
+    assert tried >= 1
+
+
+def c_ring(shape, r, gap, n):
+    """n robots evenly on the convex hull of ``shape`` grown by r + gap."""
+    from robocage.minkowski import boundary_samples
+
+    hull = Polygon(np.asarray(shapely.convex_hull(shape.to_shapely()).exterior.coords)[:-1])
+    return boundary_samples(hull, r + gap, count=n).points + np.array(hull.given_centroid)
+
+
+def needle_ring(gap, n, r=0.02):
+    """n robots on a circle with gaps (between robot disks) of ``gap`` m at angles 2 pi k / n."""
+    a = (gap + 2 * r) / (2 * math.sin(math.pi / n))
+    ang = (np.arange(n) + 0.5) * 2 * math.pi / n
+    return a * np.column_stack([np.cos(ang), np.sin(ang)])
+
+
+@pytest.mark.parametrize("gap,band,expected", [(0.014, 0.002, "caged"), (0.026, 0.002, "escapes"),
+                                               (0.03, 0.01, "escapes")])
+def test_needle_ring_needs_alignment(gap, band, expected):
+    # a 0.4 x 0.02 needle inside 36 robots (r = 0.02, ring radius 0.31-0.36 > half length):
+    # by the gate lemma it is caged iff every gap < 0.02; otherwise it turns to a gap and
+    # slides out radially (analytic escape). Started misaligned by 0.07 rad.
+    shape, r = rectangle(0.4, 0.02), 0.02
+    robots = needle_ring(gap, 36)
+    assert gate_lemma_caged(robots, (0, 0), 0.02, r) == (gap < 0.02)
+    assert verdict(shape, robots, r, (0.0, 0.0, 0.07), band=band) == expected
+
+
+def test_touching_start_is_never_caged_when_the_object_escapes():
+    box = rectangle(1.0, 0.6)
+    robots = box_cross(0.5)
+    # the box shifted right until its side touches the right robot exactly
+    pose = (0.5 - 0.15, 0.0, 0.0)
+    assert abs(shapely_clearance(box, robots, 0.15, [pose])[0]) < 1e-12
+    res = check_cage(box, robots, 0.15, pose)
+    assert res.verdict == "uncertain"
+    assert "touches a robot" in res.approximation
