@@ -140,7 +140,7 @@ def test_json_round_trip():
     p = polygon(L_SHAPE, name="L")
     from robocage.shapes import shape_from_json
     back = shape_from_json(json.loads(json.dumps(p.to_json())))
-    assert np.allclose(back.vertices, p.vertices)
+    assert np.array_equal(back.vertices, p.vertices)  # exact: centred vertices are kept
     d = shape_from_json(paper_object("c").to_json())
     assert d.radius == pytest.approx(paper_object("c").radius) and d.solid == "ball"
 

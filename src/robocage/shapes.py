@@ -237,7 +237,10 @@ class Polygon(Shape):
         if not poly.exterior.is_ccw:
             v = v[::-1].copy()
         c = np.array(poly.centroid.coords[0])
-        v = v - c
+        if float(np.hypot(c[0], c[1])) > 1e-14 * scale:  # already centred: keep exact values
+            v = v - c
+        else:
+            v = v.copy()
         v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
         object.__setattr__(self, "given_centroid", (float(c[0]), float(c[1])))
