@@ -577,3 +577,33 @@ def test_touching_start_is_never_caged_when_the_object_escapes():
     res = check_cage(box, robots, 0.15, pose)
     assert res.verdict == "uncertain"
     assert "touches a robot" in res.approximation
+
+
+@pytest.mark.parametrize("r,expected", [(0.15, "caged"), (0.10, "escapes")])
+def test_c_shape_reference_agrees(r, expected):
+    # the brute-force grid settles the one-robot pocket scene at band 0.02 (3-4 s each)
+    shape = c_shape(0.25)
+    robot = -np.array(shape.given_centroid)[None, :]
+    assert reference.reference_cage(shape, robot, r, band=0.02).verdict == expected
+    assert verdict(shape, robot, r) == expected
+
+
+def test_free_component_with_a_hole_and_an_island():
+    # disk between a ring of 16 robots and one robot at the centre: the start's free slice
+    # is an annulus (a polygon with a hole); the centre robot's obstacle is the island
+    R, r, a = 0.1, 0.05, 0.6
+    ang = np.arange(16) * np.pi / 8
+    robots = np.vstack([a * np.column_stack([np.cos(ang), np.sin(ang)]), [[0.0, 0.0]]])
+    start = (0.3, 0.05, 0.0)  # between the centre robot (reach 0.15) and the ring (0.45)
+    assert 2 * a * math.sin(math.pi / 16) < 2 * (R + r)  # ring gaps closed
+    assert disk_enclosed(robots, start[:2], R + r)
+    assert verdict(circle(R), robots, r, start) == "caged"
+    # open one gap of the ring: it escapes, around the island
+    assert verdict(circle(R), np.delete(robots, 1, axis=0), r, start) == "escapes"
+    # same for a box (rotation included): gate lemma 2 sin(pi / 20) < 0.1 + 2 r
+    box = rectangle(0.2, 0.1)
+    ang = np.arange(20) * np.pi / 10
+    robots = np.vstack([np.column_stack([np.cos(ang), np.sin(ang)]), [[0.0, 0.0]]])
+    assert gate_lemma_caged(robots[:-1], (0.55, 0.0), 0.1, 0.12)
+    assert verdict(box, robots, 0.12, (0.55, 0.0, 0.3)) == "caged"
+    assert verdict(box, np.delete(robots, 0, axis=0), 0.12, (0.55, 0.0, 0.3)) == "escapes"
