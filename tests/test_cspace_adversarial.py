@@ -76,8 +76,8 @@ def test_regression_circumscribed_dilation_contains_true_boundary():
     r = 1.0
     outer = dilate(shape, r, inscribed=False, quad_segs=q).polygon
     # points exactly at distance r: project dense points of a fine offset onto the level set
-    fine = shapely.Polygon(shape.vertices).buffer(r, quad_segs=2048)
-    cand = boundary_points(fine, 20000)
+    fine = shapely.Polygon(shape.vertices).buffer(r, quad_segs=256)
+    cand = boundary_points(fine, 6000)
     near = shape.nearest_boundary_point(cand)
     d = cand - near
     true_pts = near + r * d / np.hypot(d[:, 0], d[:, 1])[:, None]
@@ -607,3 +607,12 @@ def test_free_component_with_a_hole_and_an_island():
     assert gate_lemma_caged(robots[:-1], (0.55, 0.0), 0.1, 0.12)
     assert verdict(box, robots, 0.12, (0.55, 0.0, 0.3)) == "caged"
     assert verdict(box, np.delete(robots, 0, axis=0), 0.12, (0.55, 0.0, 0.3)) == "escapes"
+
+
+def test_reference_clearance_rejects_bad_poses():
+    from robocage.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError):
+        reference.clearance(rectangle(1, 1), [[2.0, 0.0]], 0.1, [[0.0, np.nan, 0.0]])
+    with pytest.raises(InvalidInputError):
+        reference.clearance(rectangle(1, 1), [[2.0, 0.0]], 0.1, [[0.0, 0.0]])

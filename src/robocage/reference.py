@@ -105,7 +105,12 @@ def clearance(shape: Shape, robots: Any, robot_radius: float, poses: Any) -> np.
     shape = _check_shape(shape)
     c = _robots(robots)
     r = check_nonnegative("robot radius", robot_radius)
-    q = np.asarray(poses, dtype=float).reshape(-1, 3)
+    try:
+        q = np.asarray(poses, dtype=float).reshape(-1, 3)
+    except (TypeError, ValueError):
+        raise InvalidInputError("poses must be an array of (x, y, theta), shape (M, 3)") from None
+    if not np.all(np.isfinite(q)):
+        raise InvalidInputError("poses contain NaN or infinite values")
     return _clearance(shape, c, r, q)
 
 
