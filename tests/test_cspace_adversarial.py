@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from robocage import reference
@@ -616,3 +616,78 @@ def test_reference_clearance_rejects_bad_poses():
         reference.clearance(rectangle(1, 1), [[2.0, 0.0]], 0.1, [[0.0, np.nan, 0.0]])
     with pytest.raises(InvalidInputError):
         reference.clearance(rectangle(1, 1), [[2.0, 0.0]], 0.1, [[0.0, 0.0]])
+
+
+# --------------------------------------------------------------------------- one robot: exact truth
+
+
+def spiral(turns=1.6, a=0.15, pitch=0.22, t=0.08, n=80) -> Polygon:
+    """A thick polygonal spiral arm (m); its channel winds from the centre to the outside."""
+    phi = np.linspace(0, 2 * math.pi * turns, n)
+    rr = a + pitch * phi / (2 * math.pi)
+    line = shapely.LineString(np.column_stack([rr * np.cos(phi), rr * np.sin(phi)]))
+    g = shapely.simplify(line.buffer(t / 2, cap_style="flat", join_style="mitre"), 1e-4)
+    return polygon(np.asarray(g.exterior.coords)[:-1])
+
+
+def one_robot_truth(shape, x, r) -> str:
+    """Exact caging truth for ONE robot, by a 2-D argument sharing no code with cspace.
+
+    ``(p, theta) -> (Rot(-theta)(c - p), theta)`` maps the free configurations onto
+    ``F x S^1`` with ``F = {x : dist(x, O) >= r}`` in the object frame, so the object is
+    caged iff the robot's object-frame position lies in a bounded component of ``F``.
+    Decided with a GEOS buffer slightly smaller (vertices on circles of radius < r: a
+    subset of the dilation) and one 1 % larger (a superset despite its fillet rounding).
+    """
+    geo = shapely.Polygon(shape.vertices)
+    box = shapely.box(-10, -10, 10, 10)
+    out = []
+    for obst in (geo.buffer(r * (1 - 1e-3), quad_segs=64) if r > 0 else geo,
+                 geo.buffer(r * 1.01 + 1e-4, quad_segs=64)):
+        comp = [p for p in shapely.get_parts(shapely.difference(box, obst))
+                if p.covers(shapely.Point(x))]
+        out.append(None if not comp else bool(comp[0].intersects(shapely.Point(-10, -10))))
+    if out[0] is False:
+        return "caged"
+    if out[1] is True:
+        return "escapes"
+    return "uncertain"
+
+
+ONE_ROBOT_SHAPES = [spiral(), c_shape(0.25), c_shape(0.2),
+                    polygon([[0, 0], [1, 0], [1, 0.6], [0.85, 0.6], [0.85, 0.2], [0.6, 0.2],
+                             [0.6, 0.6], [0.4, 0.6], [0.4, 0.2], [0.15, 0.2], [0.15, 0.6],
+                             [0, 0.6]]),  # comb
+                    star([0.5, 0.25] * 5)]
+
+
+@settings(max_examples=24, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(si=st.integers(0, len(ONE_ROBOT_SHAPES) - 1), r=st.sampled_from([0.0, 0.05, 0.11, 0.14]),
+       u=st.floats(-1, 1), v=st.floats(-1, 1), theta0=st.floats(0, 2 * math.pi),
+       pocket=st.booleans())
+@example(si=1, r=0.14, u=0.3, v=-0.5, theta0=1.0, pocket=True)
+@example(si=2, r=0.11, u=-0.9, v=0.2, theta0=5.0, pocket=True)
+@example(si=2, r=0.09, u=0.0, v=0.0, theta0=2.0, pocket=True)
+@example(si=0, r=0.05, u=0.26, v=-0.26, theta0=0.4, pocket=False)
+def _one_robot_case(si, r, u, v, theta0, pocket):
+    shape = ONE_ROBOT_SHAPES[si]
+    # object-frame robot position: random, or the middle of the C's pocket
+    x = np.array([0.1 * u, 0.1 * v]) - np.array(shape.given_centroid) if pocket and si in (1, 2) \
+        else np.array([u, v]) * shape.rho
+    if exact_sd(shape, x[None, :])[0] < r + 1e-3:
+        return
+    truth = one_robot_truth(shape, x, r)
+    robot = (rotation(theta0) @ x)[None, :]
+    got = verdict(shape, robot, r, (0.0, 0.0, theta0))
+    assert got == truth or got == "uncertain", (truth, got)
+    _ONE_ROBOT.append((si, truth, got))
+
+
+_ONE_ROBOT: list = []
+
+
+def test_one_robot_matches_the_exact_planar_truth():
+    _ONE_ROBOT.clear()
+    _one_robot_case()
+    assert {"caged", "escapes"} <= {t for _, t, _ in _ONE_ROBOT}, _ONE_ROBOT
