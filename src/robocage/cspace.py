@@ -1045,6 +1045,11 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
     to the unbounded component first) until a verdict is proven, their margin is <=
     ``band``, or ``max_slabs`` is hit: ``uncertain``.
 
+    All sets are computed in a frame centred at the mean robot position (caging is
+    translation invariant; GEOS rounding then scales with the size of the scene rather than
+    its offset), and an escape path is re-checked by :func:`verify_path` again in world
+    coordinates before it is returned.
+
     A start pose that touches a robot (clearance below a few ``1e-9`` m) can be proven
     ``caged`` but not certified to escape (the Lipschitz re-check needs positive clearance),
     so such a scene is at best ``uncertain``; the approximation string says so.
