@@ -9,7 +9,7 @@ For each of the paper's four objects (DESIGN.md sizes, robot radius 0.15 m) it
 3. writes the figures and JSON under ``OUT/plans`` and ``OUT/cage``,
 
 then runs a reduced paper experiment (MuJoCo transport over the ridge, few seeds) and writes
-its report under ``OUT/report`` (``index.html``, ``summary.md``, raw results).
+its report under ``OUT/report`` (``report.html``, ``report.md``, raw results).
 """
 
 from __future__ import annotations
