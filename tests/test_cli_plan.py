@@ -49,3 +49,29 @@ def test_plan_errors_are_one_line(argv, msg, capsys):
 def test_plan_bad_shape(capsys):
     assert main(["plan", "--shape", "blob:1"]) == 2
     assert "unknown shape" in capsys.readouterr().err
+
+
+def test_plan_fixed_robots_search_failure_is_one_line(capsys, monkeypatch):
+    # issue 3: `--robots 4` on a 2 m L crashed with an internal TypeError when the
+    # search of that k did not finish (tau_max None in the message)
+    import robocage.planner as planner_mod
+
+    def over_budget(tables, k, *args, **kwargs):
+        raise planner_mod.SearchBudgetError(f"test budget: {tables.n} samples")
+
+    monkeypatch.setattr(planner_mod, "fast_search", over_budget)
+    rc = main(["plan", "--shape", "polygon:0,0;2,0;2,1;1,1;1,2;0,2", "--robots", "4",
+               "--samples", "200"])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("robocage: error:") and "\n" not in err
+    assert "internal error" not in err and "k=4 not searched" in err
+
+
+def test_plan_fixed_robots_nonconvex(capsys):
+    rc = main(["plan", "--shape", "polygon:0,0;1,0;1,0.5;0.5,0.5;0.5,1;0,1", "--robots",
+               "4", "--samples", "160", "--json"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["robots"] == 4 and data["tried"][0]["samples"] == 160
+    assert data["params"]["monotone_normals"] is False

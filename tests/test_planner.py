@@ -263,3 +263,93 @@ def test_symmetry_groups_and_candidate_dedupe():
     a = 0.65 * np.column_stack([np.cos([0.0, 2.0, 4.0]), np.sin([0.0, 2.0, 4.0])])
     b = a @ rotation(0.7).T
     assert _congruent(disk, [], a, b, 1e-9)
+
+
+# --------------------------------------------------------------------------- issue 3 follow-up
+
+L2_SPEC = "polygon:0,0;2,0;2,1;1,1;1,2;0,2"  # a 2 m L: failed after ~22 s before the fix
+T_SHAPE = polygon([[0, 0], [0.4, 0], [0.4, 0.8], [0.9, 0.8], [0.9, 1.1], [-0.5, 1.1],
+                   [-0.5, 0.8], [0, 0.8]], name="T")
+STAR = polygon([[1, 0], [0.3, 0.3], [0, 1], [-0.3, 0.3], [-1, 0], [-0.3, -0.3], [0, -1],
+                [0.3, -0.3]], name="star")
+
+
+@pytest.mark.parametrize("shape,r", [(T_SHAPE, 0.07), (STAR, 0.0), (STAR, 0.1)],
+                         ids=["T", "star-points", "star"])
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_span_search_equals_brute_force_more_shapes(shape, r, k, monkeypatch):
+    import robocage.planner as planner_mod
+
+    t = build_tables(shape, r, samples=24)
+    assert not t.monotone
+    b = brute_force_search(t, k)
+    _same(fast_search(t, k), b)
+    monkeypatch.setattr(planner_mod, "_EXACT_COUNT_LIMIT", 0)  # scatter branch and bound
+    f = fast_search(t, k, top_m=4)
+    assert f.tau_max == b.tau_max and f.tau_max_indices == b.tau_max_indices
+    assert f.candidates == b.candidates[:4]
+
+
+@pytest.mark.slow
+def test_two_metre_L_plans_at_default_sampling():
+    p = plan(L2_SPEC)
+    _check_plan(p)
+    assert p.k == 4 and not p.params["monotone_normals"]
+    assert p.params["samples"] == p.params["samples_default"] > 800
+    for t in p.tried:  # every k reported was searched on the default sampling and decided
+        assert t.samples == p.params["samples"] and t.sampling == "default"
+        assert t.immobilizing and t.candidates and t.tau_max is not None
+    assert [t.accepted for t in p.tried] == [False, True]
+    q = Plan.from_json(json.loads(json.dumps(p.to_json())))
+    assert q.k == p.k and q.tried == p.tried and q.params == p.params
+    assert np.array_equal(q.positions, p.positions) and q.tolerance == p.tolerance
+
+
+def _budget_below(monkeypatch, n_max):
+    """fast_search raises SearchBudgetError on more than n_max samples."""
+    import robocage.planner as planner_mod
+
+    real = planner_mod.fast_search
+
+    def limited(tables, k, *args, **kwargs):
+        if tables.n > n_max:
+            raise planner_mod.SearchBudgetError(f"test budget: {tables.n} samples")
+        return real(tables, k, *args, **kwargs)
+
+    monkeypatch.setattr(planner_mod, "fast_search", limited)
+
+
+def test_budget_falls_back_to_coarser_sampling_and_continues(monkeypatch):
+    _budget_below(monkeypatch, 100)
+    p = plan(L_SHAPE, 0.15, samples=200)
+    assert p.accepted and p.params["samples"] == 100 and p.params["samples_default"] == 200
+    first = p.tried[0]
+    assert first.samples == 100 and "budget exceeded on 200 samples" in first.sampling
+    assert "on 100 samples" in first.reason
+    assert p.params["sampling"][0] == ("k=3: searched on 100 samples (budget exceeded on 200 "
+                                       "samples)")
+    # the plan lives on the coarser samples: contacts on O+, exact over those samples
+    t = build_tables(L_SHAPE, 0.15, samples=100)
+    assert np.allclose(p.contacts, t.samples.points[list(p.indices)])
+    fs = fast_search(t, p.k)
+    assert p.tau_max == fs.tau_max and tuple(p.indices) in [c[0] for c in fs.candidates]
+    for later in p.tried[1:]:  # larger k start at the sampling that worked
+        assert later.samples == 100
+
+
+def test_budget_exhausted_names_each_k(monkeypatch):
+    _budget_below(monkeypatch, 10)
+    with pytest.raises(NotCageableError) as info:
+        plan(L_SHAPE, 0.15, samples=200, max_robots=4)
+    msg = str(info.value)
+    assert "3..4 robots" in msg and "\n" not in msg
+    assert "k=3 not searched (budget exceeded on 200, 100 samples)" in msg
+    assert "k=4 not searched" in msg and "best found: none" in msg
+
+
+def test_not_cageable_message_names_k_tried_and_why():
+    with pytest.raises(NotCageableError) as info:
+        plan(paper_object("b"), samples=90, require=0.5, max_robots=4)
+    msg = str(info.value)
+    assert "3..4 robots" in msg and "k=3 tau_max" in msg and "k=4 tau_max" in msg
+    assert "caged x" in msg and "best found: k=" in msg and "\n" not in msg

@@ -32,12 +32,28 @@ distances within ``sqrt(k sigma / mean)`` of the mean), and the bound uses the e
 of the length still to come (min/max-plus tables). Pruning never drops a formation of the
 top list (floating-point margins included), so the choice equals brute force.
 
-**Non-convex O+** (normal angle not monotone): the same search runs over all
-boundary-ordered formations with the positive-spanning test at the leaves (and a binned
-necessary test on prefixes); ``tau_max`` by branch and bound on e_t with descending
-thresholds. Still exact over the samples, but slower (seconds at 1 cm spacing); when
-``T_tau``'s superset is large, ``|T_tau|`` is reported as an upper bound
-(``count_exact``). Depth there is a sound lower bound (see :mod:`robocage.robustness`).
+**Non-convex O+** (normal angle not monotone): the immobilization test does not
+decompose into pairs, but it only depends on the *set* of normal angles. The search
+(:func:`robocage._kernels.span_cycles`) runs over boundary-ordered formations and cuts a
+prefix as soon as its angular gaps cannot be closed by the robots still to come: a gap
+>= pi needs a sample inside it (and, when every remaining robot is needed, within pi of
+both ends), and that sample must be one that can still follow (later in boundary order,
+reachable through edges >= tau that close the cycle: path masks, and a joint table for the
+last two samples). Angles are handled as classes of equal value, so these tests are exact
+class ranges up to a 1e-10 rad margin; the exact positive-span test decides at the leaves.
+``tau_max`` is a branch and bound on e_t from a polished lower bound; ``T_tau`` is counted
+exactly when its superset (boundary-order cycles with e_t >= tau) is small, otherwise the
+top list is found by branch and bound on the scatter (candidates gathered from the narrow
+window of adjacent distances the worst kept scatter allows) and ``|T_tau|`` is reported as
+that upper bound (``count_exact``). Depth there is a sound lower bound (see
+:mod:`robocage.robustness`). At 1 cm sampling, k = 3 and 4 take about 1 s on a 2 m L.
+
+**Budget.** Every depth-first search has a budget of candidate checks (``_MAX_SCANS``
+convex, ``_SPAN_MAX_SCANS`` non-convex). When the search for a k exceeds it,
+:func:`plan` halves the number of samples for that k until it fits (not below
+``_MIN_FALLBACK_SAMPLES``), records it in the per-k log (``KTrial.samples`` /
+``KTrial.sampling``) and in ``params["sampling"]``, and continues; larger k start at the
+sampling that worked. The result is then exact over those coarser samples.
 
 Examples
 --------
@@ -87,6 +103,8 @@ TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest
 _MAX_FORMATIONS = 200_000_000
 _MAX_SCANS = 1_500_000_000
 _EXACT_COUNT_LIMIT = 20_000_000
+#: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
+_SPAN_MAX_SCANS = 120_000_000
 _NO_RANGE = np.zeros((1, 1, 1))
 
 
@@ -128,6 +146,7 @@ class SearchTables:
     monotone: bool
     W1: np.ndarray
     Wc: np.ndarray
+    _cache: dict = field(default_factory=dict, repr=False)
 
     @property
     def n(self) -> int:
@@ -367,65 +386,130 @@ def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
                           float(tau))
 
 
-def _tau_max_nonmonotone(t: SearchTables, k: int,
-                         max_formations: int) -> tuple[float | None, tuple | None]:
-    """tau_max without pair decomposition: branch and bound on e_t with span at leaves.
+class _SpanTables:
+    """Angle classes of the samples and the distance-sorted rows, for the span-aware
+    search (non-convex O+); built once per :class:`SearchTables` (see :meth:`of`)."""
 
-    A lower bound comes from the equally spaced formations that are immobilizing; the
-    search then follows only edges strictly above the best e_t found so far. Exact over
-    the samples (a formation with a larger e_t has every edge above the incumbent).
+    def __init__(self, t: SearchTables):
+        (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
+         self.group, self.bits) = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
+        self.dord = np.ascontiguousarray(np.argsort(t.dist, axis=1, kind="stable"))
+        self.dsort = np.ascontiguousarray(np.take_along_axis(t.dist, self.dord, axis=1))
+
+    @classmethod
+    def of(cls, t: SearchTables) -> "_SpanTables":
+        sp = t._cache.get("span")
+        if sp is None:
+            sp = t._cache["span"] = cls(t)
+        return sp
+
+    @property
+    def classes(self) -> int:
+        return len(self.val)
+
+
+def _span_call(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, *,
+               budget: list, prune: bool = False, seeds: np.ndarray | None = None,
+               stop_after: int = 0, maximize: bool = False, et_floor: float = -np.inf,
+               cap: int = 0, reach: np.ndarray | None = None, ranges=None):
+    """One run of :func:`robocage._kernels.span_cycles` at threshold tau.
+
+    ``budget`` is a one-element list of the candidate checks still allowed; it is
+    decreased, and SearchBudgetError raised when a search does not finish within it.
     """
-    lb = -np.inf
-    empty = np.zeros((0, k), dtype=np.int64)
-    seeds = _seeds(t.n, k)
+    if reach is None:
+        reach, _ = _reach_tables(t, k, tau)
+    M = K.span_masks(t.W1, reach, k, float(tau), sp.bits)
+    use_pairs = k >= 4
+    if use_pairs:
+        J, g16c, ext = K.span_pairs(t.W1, reach, float(tau), sp.group, sp.cls)
+    else:
+        J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
+        ext = np.full((16, 2), -1, dtype=np.int64)
+    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau)
+    margin = 1e-12 * max(lmax, 1e-300) ** 3
+    if t.samples.exact:
+        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
+    else:
+        arc, length = np.zeros(t.n), 1e300
+    init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
+            np.full((top_m, k), -1, dtype=np.int64), 0)
+    if seeds is None:
+        seeds = np.zeros((0, k), dtype=np.int64)
+    res = K.span_cycles(t.W1, t.Wc, t.dist, reach_t, M, int(k), float(tau), int(top_m),
+                        t.angles, math.pi - ANGLE_TOL, sp.cls, sp.classes, sp.ptr, sp.items,
+                        sp.sparse, sp.lg, sp.up, sp.dn, sp.group, sp.dord, sp.dsort,
+                        use_pairs, J, g16c, ext, int(cap), bool(prune),
+                        lmin, lmax, margin, arc, length, np.ascontiguousarray(seeds),
+                        int(stop_after), int(max(budget[0], 0)), init[0], init[1], init[2],
+                        int(init[3]), bool(maximize), float(et_floor), ranges is not None,
+                        ranges[0] if ranges is not None else _NO_RANGE,
+                        ranges[1] if ranges is not None else _NO_RANGE)
+    budget[0] -= int(res[10])
+    if not res[9] and stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of candidate checks on "
+            f"{t.n} samples")
+    return res
+
+
+def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
+                 t0: float) -> FormationSearch:
+    """The exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
+
+    1. Lower bound of tau_max: equally spaced formations polished by a local search on
+       e_t (immobilizing ones only).
+    2. tau_max: branch and bound on e_t (edges strictly above the incumbent, starting
+       just below the lower bound), with span pruning; exact, and its formation is the
+       lexicographically first attaining tau_max (lexicographic depth-first order).
+    3. T_tau: exact count and top list by the span-pruned search when the boundary-order
+       cycles with e_t >= tau are at most ``_EXACT_COUNT_LIMIT``; otherwise branch and
+       bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
+    """
+    sp = _SpanTables.of(t)
     lim = math.pi - ANGLE_TOL
-    for row in seeds:
-        if angular_gaps(t.angles[row]).max() < lim:
-            e = min(float(t.W1[row[q], row[q + 1]]) for q in range(k - 1))
-            e = min(e, float(t.Wc[row[-1], row[0]]))
-            lb = max(lb, e)
-    ub = K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf)
-    if not np.isfinite(ub):
-        return None, None
+    budget = [int(max_scans)]
+    lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles, lim, k)
     if np.isfinite(lb):
-        # passes at thresholds descending from the bottleneck bound (no span test) towards
-        # the seed bound; the first pass that finds an immobilizing formation is exact
-        fr = [1.0 / 64, 1.0 / 32, 1.0 / 16, 1.0 / 8, 1.0 / 4, 1.0 / 2, 1.0]
-        for f in fr:
-            thr = lb if f == 1.0 else ub - (ub - lb) * f
-            if thr < lb:
-                thr = lb
-            reach, cnt = _reach_tables(t, k, thr)
-            if cnt == 0:
-                continue
-            lmin, lmax = _edge_range(t, thr)
-            res = _kernel_call(t, t.W1, t.Wc, reach, k, thr, 1, 0, -1, False, lmin, lmax,
-                               empty, 0, _MAX_SCANS, None, maximize=True,
-                               et_floor=float(np.nextafter(thr, -np.inf)))
-            if res[6][0] >= 0:
-                return float(res[5]), tuple(int(i) for i in res[6])
-        raise RuntimeError("tau_max search missed the seed formation")  # pragma: no cover
-    # no immobilizing seed: lower a threshold from the bottleneck bound
-    finite = t.depth[np.isfinite(t.depth)]
-    floor = float(finite.min()) - 1.0
-    step = max(abs(ub) * 0.02, 1e-4)
-    thr = ub
-    while True:
-        reach, _ = _reach_tables(t, k, thr)
-        lmin, lmax = _edge_range(t, thr)
-        res = _kernel_call(t, t.W1, t.Wc, reach, k, thr, 1, 0, -1, False, lmin, lmax, empty,
-                           0, _MAX_SCANS, None, maximize=True,
-                           et_floor=float(np.nextafter(thr, -np.inf)))
-        if res[6][0] >= 0:
-            return float(res[5]), tuple(int(i) for i in res[6])
-        if thr <= floor:
-            return None, None
-        thr = max(thr - step, floor)
-        step *= 2.0
+        thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
+    else:
+        thr, floor = -np.inf, -np.inf
+    res = _span_call(t, sp, k, thr, 1, budget=budget, maximize=True, et_floor=floor)
+    if res[6][0] < 0:
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    tmax = float(res[5])
+    tidx = tuple(int(i) for i in res[6])
+    tau = a * tmax
+    if tau > tmax:  # rounding for alpha = 1
+        tau = tmax
+    reach, sup = _reach_tables(t, k, tau)
+    prune = sup > _EXACT_COUNT_LIMIT
+    if not prune:
+        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach)
+        count = int(res[0])
+    else:
+        targets = np.array([f * t.samples.length / k
+                            for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
+        seeds = np.concatenate([_seeds(t.n, k),
+                                K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau),
+                                               targets),
+                                np.array([tidx], dtype=np.int64)])
+        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach, prune=True,
+                         seeds=seeds)
+        count = int(round(sup))
+    nfill = int(res[4])
+    if nfill == 0:  # pragma: no cover - the tau_max formation is a member
+        raise RuntimeError("formation search inconsistent: T_tau is empty")
+    cands = tuple((tuple(int(i) for i in res[3][q]), float(res[2][q]), float(res[1][q]))
+                  for q in range(nfill))
+    return FormationSearch(k, tmax, tau, a, count, cands, tidx, time.perf_counter() - t0,
+                           "fast", (not prune) and count < 2**53)
 
 
 def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
-                top_m: int = 64, max_formations: int = _MAX_FORMATIONS) -> FormationSearch:
+                top_m: int = 64, max_formations: int = _MAX_FORMATIONS,
+                max_scans: int | None = None) -> FormationSearch:
     """The exact formation search over the samples (fast).
 
     Parameters
@@ -439,10 +523,19 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
         How many best formations of T_tau to return.
     max_formations : int
         Refuse (InvalidParameterError) when T_tau would be larger than this.
+    max_scans : int, optional
+        Budget of candidate checks of the depth-first searches (default
+        ``_MAX_SCANS`` for convex O+, ``_SPAN_MAX_SCANS`` shared by the non-convex
+        searches); SearchBudgetError when exceeded.
 
     Returns
     -------
     FormationSearch
+
+    Raises
+    ------
+    SearchBudgetError
+        The search did not finish within its budget (use fewer samples).
     """
     k = _int_param("k", k, 3)
     a = _alpha(alpha)
@@ -450,33 +543,27 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     n = tables.n
     if k > n:
         return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
-    if tables.monotone:
-        lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
-        tmax = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
-        tmax = float(tmax) if np.isfinite(tmax) else None
-    else:
-        tmax, _ = _tau_max_nonmonotone(tables, k, max_formations)
+    if not tables.monotone:
+        return _span_search(tables, k, a, top_m,
+                            _SPAN_MAX_SCANS if max_scans is None else int(max_scans), t0)
+    scans = _MAX_SCANS if max_scans is None else int(max_scans)
+    lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
+    tmax = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
+    tmax = float(tmax) if np.isfinite(tmax) else None
     if tmax is None:
         return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
     # convex: every cycle of the threshold graph is immobilizing, so the matrix count is
-    # |T_tau| and the DFS prunes on the scatter. Non-convex: the DFS counts the
-    # immobilizing leaves exactly when T_tau's superset (boundary-order cycles with
-    # e_t >= tau) is small enough; otherwise it prunes too and |T_tau| is reported as that
-    # upper bound (count_exact False). The top list is exact either way.
-    if tables.monotone:
-        prune, count_exact = True, True
-    else:
-        _, sup = _reach_tables(tables, k, tau)
-        prune = sup > _EXACT_COUNT_LIMIT
-        count_exact = not prune
-    (dfs_count, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _, mcount) = _enumerate(
-        tables, k, tau, top_m, max_formations=max_formations, prune=prune)
-    count = int(round(mcount)) if (tables.monotone or prune) else int(dfs_count)
+    # |T_tau| and the DFS prunes on the scatter
+    (_, top_sc, top_et, top_idx, nfill, best_et, best_idx, _, _, mcount) = _enumerate(
+        tables, k, tau, top_m, max_formations=max_formations, prune=True, max_scans=scans)
+    count = int(round(mcount))
+    count_exact = True
     # the lexicographically first formation attaining tau_max (T_{tau_max} is small)
-    res = _enumerate(tables, k, tmax, 1, max_formations=max_formations, stop_after=1)
+    res = _enumerate(tables, k, tmax, 1, max_formations=max_formations, stop_after=1,
+                     max_scans=scans)
     best_et, best_idx = res[5], res[6]
     if count == 0 or nfill == 0 or best_et != tmax:  # pragma: no cover - consistency
         raise RuntimeError(f"formation search inconsistent: tau_max {tmax} vs {best_et}")
@@ -721,6 +808,13 @@ class KTrial:
     reason : str
         Why k was accepted or rejected (one line).
     search_seconds, certify_seconds : float
+    t_tau_exact : bool
+        False when ``t_tau_size`` is an upper bound.
+    samples : int or None
+        Boundary samples the search of this k ran on (None: not searched).
+    sampling : str
+        How the sampling was chosen, e.g. ``"default"`` or ``"888 samples: budget
+        exceeded; searched on 444"``.
     """
 
     k: int
@@ -735,6 +829,8 @@ class KTrial:
     search_seconds: float
     certify_seconds: float
     t_tau_exact: bool = True
+    samples: int | None = None
+    sampling: str = ""
 
     @property
     def best_tolerance(self) -> float | None:
@@ -752,7 +848,8 @@ class KTrial:
                 "reason": self.reason, "search_seconds": self.search_seconds,
                 "certify_seconds": self.certify_seconds,
                 "verdict": self.candidates[0].verdict if self.candidates else None,
-                "tolerance": self.best_tolerance}
+                "tolerance": self.best_tolerance, "samples": self.samples,
+                "sampling": self.sampling}
 
     @classmethod
     def from_json(cls, d: dict) -> "KTrial":
@@ -761,7 +858,9 @@ class KTrial:
                    tuple(CandidateTrial.from_json(c) for c in d["candidates"]),
                    bool(d["accepted"]), bool(d["paper_rule"]), str(d["reason"]),
                    float(d["search_seconds"]), float(d["certify_seconds"]),
-                   bool(d.get("t_tau_exact", True)))
+                   bool(d.get("t_tau_exact", True)),
+                   None if d.get("samples") is None else int(d["samples"]),
+                   str(d.get("sampling", "")))
 
 
 def _opt(v):
@@ -1043,24 +1142,30 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
     resolution = check_positive("resolution", resolution)
 
     tables = build_tables(shp, r, samples=samples)
-    bs = tables.samples
-    spacing = bs.length / len(bs)
+    n_full = tables.n
+    cache = {n_full: tables}
     syms = _symmetries(shp)
     use_cert = bool(certify)
+    top_m = max(64, 16 * ncand)
     tried: list[KTrial] = []
-    chosen = None  # (trial, cand tuple, FormationSearch, cert)
+    chosen = None  # (trial, cand tuple, FormationSearch, cert, tables)
     fallback = None
+    n_start = n_full
     for k in ks:
         t_k = time.perf_counter()
-        try:
-            fs = fast_search(tables, k, a, top_m=max(64, 16 * ncand))
-        except SearchBudgetError as exc:
-            tried.append(KTrial(k, True, None, None, 0, (), False, False,
-                                f"not searched: {exc}", time.perf_counter() - t_k, 0.0))
-            break
+        fs, tb, note = _search_k(shp, r, k, a, top_m, cache, n_start)
+        if fs is None:
+            tried.append(KTrial(k, False, None, None, 0, (), False, False,
+                                f"not searched: {note}", time.perf_counter() - t_k, 0.0,
+                                True, None, note))
+            continue
+        n_start = min(n_start, tb.n)  # larger k only get harder
+        bs = tb.samples
+        spacing = bs.length / len(bs)
         if fs.tau_max is None:
             tried.append(KTrial(k, False, None, None, 0, (), False, False,
-                                f"no immobilizing formation of {k} samples", fs.seconds, 0.0))
+                                f"no immobilizing formation of {k} samples",
+                                time.perf_counter() - t_k, 0.0, True, tb.n, note))
             continue
         paper_ok = fs.tau_max >= req
         trials: list[CandidateTrial] = []
@@ -1077,80 +1182,164 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
             done.append(c)
             pos = c + b * fs.tau_max * bs.normals[ii]
             if use_cert:
-                verdict, eps, note, secs = _certify(shp, pos, r, band, resolution)
-                if note.startswith("not certified"):
+                verdict, eps, cnote, secs = _certify(shp, pos, r, band, resolution)
+                if cnote.startswith("not certified"):
                     use_cert = False
             else:
-                verdict, eps, note, secs = ("uncertain", None, "not certified (certify=False)",
-                                            0.0)
+                verdict, eps, cnote, secs = ("uncertain", None,
+                                             "not certified (certify=False)", 0.0)
             cert_secs += secs
             if use_cert:
                 ok = verdict == "caged" and eps is not None and eps >= req
             else:
                 ok = paper_ok
-            trials.append(CandidateTrial(idx, et, sc, verdict, eps, ok, secs, note))
+            trials.append(CandidateTrial(idx, et, sc, verdict, eps, ok, secs, cnote))
             if ok:
                 accepted = (idx, et, sc, pos)
                 break
+        where = "" if tb.n == n_full else f" on {tb.n} samples ({note})"
         if accepted is not None:
             if use_cert:
                 t = trials[-1]
                 reason = (f"accepted: candidate {len(trials)} certified caged with "
-                          f"eps* {t.tolerance:.4f} m >= require {req:g} m")
+                          f"eps* {t.tolerance:.4f} m >= require {req:g} m{where}")
             else:
                 reason = (f"accepted by the paper rule (not certified): tau_max "
-                          f"{fs.tau_max:.4f} m >= require {req:g} m")
+                          f"{fs.tau_max:.4f} m >= require {req:g} m{where}")
         else:
-            parts = []
-            for t in trials:
-                parts.append(f"{t.verdict}" + (f" eps* {t.tolerance:.4f} m" if t.tolerance
-                                                is not None else ""))
             if use_cert:
                 reason = (f"rejected: {len(trials)} candidate(s) not certified with eps* >= "
-                          f"{req:g} m ({'; '.join(parts)})")
+                          f"{req:g} m ({_verdicts(trials)}){where}")
             else:
-                reason = f"rejected by the paper rule: tau_max {fs.tau_max:.4f} m < {req:g} m"
+                reason = (f"rejected by the paper rule: tau_max {fs.tau_max:.4f} m < "
+                          f"{req:g} m{where}")
         kt = KTrial(k, True, fs.tau_max, fs.tau, fs.count, tuple(trials), accepted is not None,
-                    bool(paper_ok), reason, fs.seconds, cert_secs, fs.count_exact)
+                    bool(paper_ok), reason, fs.seconds, cert_secs, fs.count_exact, tb.n, note)
         tried.append(kt)
         if fallback is None and trials:
             first = fs.candidates[0]
             ii = np.array(first[0])
             fallback = (kt, first, fs, bs.points[ii] + b * fs.tau_max * bs.normals[ii],
-                        trials[0])
+                        trials[0], tb)
         if accepted is not None:
-            chosen = (kt, accepted, fs, trials[-1])
+            chosen = (kt, accepted, fs, trials[-1], tb)
             break
+    final = (chosen[4] if chosen is not None else fallback[5] if fallback is not None
+             else tables)
+    fbs = final.samples
     params = {
-        "robot_radius": r, "require": req, "alpha": a, "beta": b, "samples": len(bs),
-        "spacing": spacing, "robots": robots, "max_robots": kmax, "candidates": ncand,
+        "robot_radius": r, "require": req, "alpha": a, "beta": b, "samples": len(fbs),
+        "spacing": fbs.length / len(fbs), "samples_default": n_full,
+        "sampling": [f"k={t.k}: " + (f"searched on {t.samples} samples"
+                                     if t.samples is not None else "not searched")
+                     + ("" if t.sampling == "default" else f" ({t.sampling})")
+                     for t in tried],
+        "robots": robots, "max_robots": kmax, "candidates": ncand,
         "band": band, "resolution": resolution, "certified": use_cert,
         "angle_tol": ANGLE_TOL, "monotone_normals": tables.monotone,
         "search": "pair-decomposed DP + DFS" if tables.monotone
-        else "DFS with positive-span test at the leaves (non-convex)",
+        else "DFS with span pruning of prefixes and positive-span test at the leaves "
+             "(non-convex)",
+        "search_budget": _MAX_SCANS if tables.monotone else _SPAN_MAX_SCANS,
         "depth": tables.body.approximation, "depth_error": tables.body.error,
-        "samples_exact": bs.exact, "tie_rule": TIE_RULE,
+        "samples_exact": fbs.exact, "tie_rule": TIE_RULE,
         "planar_mode": getattr(shp, "planar_mode", ""),
         "fine_tuning": f"positions = contacts + beta * tau_max * normals (beta {b:g})",
     }
     if chosen is None:
         if robots is not None and fallback is not None:
-            kt, (idx, et, sc), fs, pos, ct = fallback
-            return _make_plan(shp, r, kt.k, idx, bs, pos, et, fs, sc, ct, False, tried,
-                              params, t_start)
-        best = max((t for t in tried if t.immobilizing),
-                   key=lambda t: ((t.best_tolerance or -1.0), t.tau_max or -1.0), default=None)
-        if best is None:
-            raise NotCageableError(f"no immobilizing formation with k in {ks[0]}..{ks[-1]} "
-                                   f"robots on {len(bs)} samples of {shp.name or 'the shape'}")
-        tol = best.best_tolerance
-        raise NotCageableError(
-            f"no formation of {ks[0]}..{ks[-1]} robots is certified caged with eps* >= "
-            f"{req:g} m; best found: k={best.k}, tau_max {best.tau_max:.4f} m, verdict "
-            f"{best.candidates[0].verdict if best.candidates else 'n/a'}, eps* "
-            f"{'n/a' if tol is None else f'{tol:.4f} m'}")
-    kt, (idx, et, sc, pos), fs, ct = chosen
-    return _make_plan(shp, r, kt.k, idx, bs, pos, et, fs, sc, ct, True, tried, params, t_start)
+            kt, (idx, et, sc), fs, pos, ct, tb = fallback
+            return _make_plan(shp, r, kt.k, idx, tb.samples, pos, et, fs, sc, ct, False,
+                              tried, params, t_start)
+        raise NotCageableError(_not_cageable_message(shp, tried, req, n_full))
+    kt, (idx, et, sc, pos), fs, ct, tb = chosen
+    return _make_plan(shp, r, kt.k, idx, tb.samples, pos, et, fs, sc, ct, True, tried,
+                      params, t_start)
+
+
+#: Coarsest sampling the budget fallback goes down to.
+_MIN_FALLBACK_SAMPLES = 64
+
+
+def _search_k(shp: Shape, r: float, k: int, a: float, top_m: int, cache: dict,
+              n_start: int):
+    """fast_search for one k, halving the samples while the search exceeds its budget.
+
+    The search starts at ``n_start`` samples (the default sampling, or the coarser one a
+    smaller k fell back to: the work grows with k). Returns ``(FormationSearch or None,
+    SearchTables or None, note)``; ``note`` is ``"default"`` or says which samplings
+    exceeded the budget.
+    """
+    n = n_start
+    failed: list[int] = []
+    n_full = max(cache)
+    start = ("" if n_start == n_full else
+             f"started at {n_start} samples as a smaller k exceeded the budget on more")
+    while True:
+        tb = cache.get(n)
+        if tb is None:
+            tb = cache[n] = build_tables(shp, r, samples=n)
+        try:
+            fs = fast_search(tb, k, a, top_m=top_m)
+        except SearchBudgetError:
+            failed.append(n)
+            nxt = n // 2
+            if nxt < max(_MIN_FALLBACK_SAMPLES, 3 * k):
+                return None, None, "; ".join(
+                    x for x in (start, "budget exceeded on "
+                                + ", ".join(map(str, failed)) + " samples") if x)
+            n = nxt
+            continue
+        notes = [x for x in (start, "budget exceeded on " + ", ".join(map(str, failed))
+                             + " samples" if failed else "") if x]
+        return fs, tb, "; ".join(notes) if notes else "default"
+
+
+def _verdicts(trials) -> str:
+    """'escapes x3, uncertain x1' (best eps* when one is caged)."""
+    if not trials:
+        return "no candidate"
+    counts: dict[str, int] = {}
+    for t in trials:
+        counts[t.verdict] = counts.get(t.verdict, 0) + 1
+    out = ", ".join(f"{v} x{c}" for v, c in counts.items())
+    tols = [t.tolerance for t in trials if t.tolerance is not None]
+    if tols:
+        out += f", best eps* {max(tols):.4f} m"
+    return out
+
+
+def _not_cageable_message(shp: Shape, tried: list, req: float, n_full: int) -> str:
+    """One line: the k tried and why each failed, then the best found."""
+    name = shp.name or type(shp).__name__.lower()
+    ks = [t.k for t in tried]
+    krange = f"{ks[0]}" if len(ks) == 1 else f"{ks[0]}..{ks[-1]}"
+    parts = []
+    for t in tried:
+        if t.samples is None:
+            parts.append(f"k={t.k} not searched ({t.sampling})")
+            continue
+        on = "" if t.samples == n_full else f" on {t.samples} samples"
+        if not t.immobilizing:
+            parts.append(f"k={t.k} no immobilizing formation{on}")
+        else:
+            parts.append(f"k={t.k} tau_max {_fmt_m(t.tau_max)}{on}: "
+                         f"{_verdicts(t.candidates)}")
+    searched = [t for t in tried if t.immobilizing and t.candidates]
+    if not searched:
+        best = "none (no k has a certified candidate)"
+    else:
+        bt = max(searched, key=lambda t: ((t.best_tolerance if t.best_tolerance is not None
+                                           else -1.0),
+                                          t.tau_max if t.tau_max is not None else -1.0))
+        best = (f"k={bt.k}, tau_max {_fmt_m(bt.tau_max)}, verdict {bt.candidates[0].verdict}, "
+                f"eps* {_fmt_m(bt.best_tolerance)}")
+    return (f"no formation of {krange} robots is certified caged with eps* >= {req:g} m for "
+            f"{name} ({n_full} samples): {'; '.join(parts)}; best found: {best}")
+
+
+def _fmt_m(x) -> str:
+    return "n/a" if x is None else f"{x:.4f} m"
 
 
 def _make_plan(shp, r, k, idx, bs, pos, et, fs, sc, ct, accepted, tried, params, t_start):
