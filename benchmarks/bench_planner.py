@@ -6,7 +6,8 @@
 2. Full :func:`robocage.planner.plan` with certification for each paper object at the
    default sampling (spacing <= 1 cm); target < 5 s each.
 3. Search time per k at the default sampling (the part of 2. that is the planner's own).
-4. A non-convex L-shaped plan at the default sampling.
+4. Non-convex plans at the default sampling: a 1 m L, a 2 m L, a U and a 1.2 m L (robot
+   radius 0.15 m); target < 15 s each (issue 3: the 2 m L failed after ~22 s).
 
 Timings are best-of-n in one process after a warm-up call (numba compilation excluded and
 reported separately).
@@ -83,16 +84,24 @@ def main() -> dict:
         out["search_default_sampling"][f"paper:{letter}"] = {"samples": full.n, **per_k}
         print(f"  search at N={full.n}: " + ", ".join(
             f"k={k} {v['seconds']:.3f} s" for k, v in per_k.items()))
-    # a non-convex shape (pair decomposition does not apply): L of 1 m, default sampling
-    from robocage.shapes import polygon
+    # non-convex shapes (pair decomposition does not apply), default sampling
+    from robocage.shapes import parse_shape
 
-    ell = polygon([[0, 0], [1.0, 0], [1.0, 0.5], [0.5, 0.5], [0.5, 1.0], [0, 1.0]], name="L")
-    t_l, pl = _best(lambda: plan(ell), 1)
-    out["plan_nonconvex_L"] = {"seconds": t_l, "k": pl.k, "verdict": pl.verdict,
-                               "tolerance": pl.tolerance, "samples": pl.params["samples"],
-                               "search_seconds": [t.search_seconds for t in pl.tried]}
-    print(f"plan non-convex L (N={pl.params['samples']}): {t_l:.2f} s, k={pl.k}, "
-          f"{pl.verdict}, eps* {pl.tolerance}")
+    out["plans_nonconvex"] = {}
+    for name, spec in (("L 1 m", "polygon:0,0;1,0;1,0.5;0.5,0.5;0.5,1;0,1"),
+                       ("L 2 m", "polygon:0,0;2,0;2,1;1,1;1,2;0,2"),
+                       ("U 1.5 m", "polygon:0,0;1.5,0;1.5,1;1,1;1,0.4;0.5,0.4;0.5,1;0,1"),
+                       ("L 1.2 m", "polygon:0,0;1.2,0;1.2,0.6;0.6,0.6;0.6,1.2;0,1.2")):
+        shape = parse_shape(spec)
+        t_l, pl = _best(lambda: plan(shape), 1)
+        out["plans_nonconvex"][name] = {
+            "seconds": t_l, "k": pl.k, "verdict": pl.verdict, "tolerance": pl.tolerance,
+            "samples": pl.params["samples"], "sampling": pl.params["sampling"],
+            "search_seconds": [t.search_seconds for t in pl.tried],
+            "certify_seconds": [t.certify_seconds for t in pl.tried], "target_seconds": 15}
+        print(f"plan non-convex {name} (N={pl.params['samples']}): {t_l:.2f} s, k={pl.k}, "
+              f"{pl.verdict}, eps* {pl.tolerance:.4f} m; search per k "
+              + ", ".join(f"{t.search_seconds:.2f}" for t in pl.tried) + " s")
     return out
 
 
