@@ -57,9 +57,11 @@ def _f(x, nd=4):
 
 def format_plan(plan) -> str:
     """Short human-readable table of the k tried and the chosen formation."""
+    n, n0 = plan.params["samples"], plan.params.get("samples_default", plan.params["samples"])
     lines = [f"shape {plan.shape.name or type(plan.shape).__name__}, robot radius "
-             f"{plan.robot_radius:g} m, {plan.params['samples']} samples, require "
-             f"{plan.params['require']:g} m",
+             f"{plan.robot_radius:g} m, {n} samples"
+             + ("" if n == n0 else f" (default {n0}; see sampling below)")
+             + f", require {plan.params['require']:g} m",
              "",
              f"{'k':>2}  {'tau_max':>8}  {'|T_tau|':>10}  {'paper rule':>10}  "
              f"{'verdict':>9}  {'eps*':>7}  decision"]
@@ -69,6 +71,12 @@ def format_plan(plan) -> str:
         lines.append(f"{t.k:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
                      f"{verdict:>9}  {_f(t.best_tolerance):>7}  "
                      f"{'ACCEPT' if t.accepted else 'reject'}: {t.reason}")
+    coarse = [t for t in plan.tried if getattr(t, "sampling", "default") != "default"]
+    if coarse:
+        lines.append("")
+        lines.append("sampling (search budget): " + "; ".join(
+            f"k={t.k} " + (f"on {t.samples} samples" if t.samples is not None
+                           else "not searched") + f" ({t.sampling})" for t in coarse))
     lines.append("")
     status = "accepted" if plan.accepted else "NOT meeting the requirement"
     lines.append(f"chosen: k = {plan.k} ({status}), verdict {plan.verdict}, eps* "
