@@ -46,7 +46,7 @@ from shapely.geometry import MultiPoint
 
 from .config import TOL
 from .errors import InvalidInputError, InvalidShapeError
-from .minkowski import quad_segs_for, arc_error
+from .minkowski import quad_segs_for
 from .shapes import Disk, Polygon, Shape, check_nonnegative
 
 __all__ = [
@@ -215,9 +215,12 @@ def difference_body(shape: Shape, robot_radius: float, *,
     buf = None
     err = 2.0 * r
     if r > 0.0:
-        q = quad_segs_for(2.0 * r, max_error)
+        # GEOS rounds the segment count of each buffer arc, so one chord can span up to 1.5
+        # angle quanta pi/(2q): its sagitta is at most 2r (1 - cos(3 pi / (8 q))), about
+        # 2.25x arc_error(2r, q); choose q for that bound and report it.
+        q = quad_segs_for(2.0 * r, max_error / 2.25)
         buf = k.buffer(2.0 * r, quad_segs=q)
-        err = arc_error(2.0 * r, q)
+        err = 2.0 * r * (1.0 - math.cos(3.0 * math.pi / (8.0 * q)))
         shapely.prepare(buf)
     shapely.prepare(k)
     return DifferenceBody(r, k, 0.0, False, float(err) if r > 0 else 0.0,
