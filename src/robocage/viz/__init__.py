@@ -7,7 +7,7 @@ that delegates to a function of this package. Modules here import matplotlib laz
 
 from __future__ import annotations
 
-__all__ = ["pyplot", "save_figure"]
+__all__ = ["pyplot", "save_figure", "fill_geometry"]
 
 
 def pyplot():
@@ -39,3 +39,22 @@ def save_figure(fig, path, dpi: int = 120) -> str:
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     pyplot().close(fig)
     return path
+
+
+def fill_geometry(ax, geom, **kw) -> None:
+    """Fill a shapely (multi)polygon on ``ax``, holes included, as one path patch."""
+    import numpy as np
+    import shapely
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+
+    verts, codes = [], []
+    for part in shapely.get_parts(geom):
+        if part.is_empty or part.geom_type != "Polygon":
+            continue
+        for ring in [part.exterior, *part.interiors]:
+            xy = np.asarray(ring.coords)
+            verts.append(xy)
+            codes.append([Path.MOVETO] + [Path.LINETO] * (len(xy) - 2) + [Path.CLOSEPOLY])
+    if verts:
+        ax.add_patch(PathPatch(Path(np.vstack(verts), np.concatenate(codes)), **kw))

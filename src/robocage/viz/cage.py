@@ -10,29 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from . import pyplot
+from . import fill_geometry, pyplot
 
 __all__ = ["plot_cage", "VERDICT_COLORS"]
 
 VERDICT_COLORS = {"caged": "#2a9d4b", "escapes": "#d62728", "uncertain": "#ff7f0e"}
-
-
-def _fill_geometry(ax, geom, **kw) -> None:
-    """Fill a shapely (multi)polygon, holes included, as one path patch."""
-    import shapely
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path
-
-    verts, codes = [], []
-    for part in shapely.get_parts(geom):
-        if part.is_empty or part.geom_type != "Polygon":
-            continue
-        for ring in [part.exterior, *part.interiors]:
-            xy = np.asarray(ring.coords)
-            verts.append(xy)
-            codes.append([Path.MOVETO] + [Path.LINETO] * (len(xy) - 2) + [Path.CLOSEPOLY])
-    if verts:
-        ax.add_patch(PathPatch(Path(np.vstack(verts), np.concatenate(codes)), **kw))
 
 
 def _outline(shape, pose) -> np.ndarray:
@@ -76,7 +58,7 @@ def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
     r = float(result.robot_radius)
     if show_obstacle:
         co = c_obstacle(result.shape, robots, r, result.pose[2], inscribed=True)
-        _fill_geometry(ax, co, color="#9bb7d4", alpha=0.5, lw=0,
+        fill_geometry(ax, co, color="#9bb7d4", alpha=0.5, lw=0,
                        label="C-obstacle at start angle")
     for i, (x, y) in enumerate(robots):
         ax.add_patch(plt.Circle((x, y), r if r > 0 else 0.01, color="#444444", alpha=0.8,

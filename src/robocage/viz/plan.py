@@ -12,26 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from . import pyplot, save_figure
+from . import fill_geometry, pyplot, save_figure
 
 __all__ = ["plot_plan"]
-
-
-def _fill(ax, geom, **kw) -> None:
-    import shapely
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path
-
-    verts, codes = [], []
-    for part in shapely.get_parts(geom):
-        if part.is_empty or part.geom_type != "Polygon":
-            continue
-        for ring in [part.exterior, *part.interiors]:
-            xy = np.asarray(ring.coords)
-            verts.append(xy)
-            codes.append([Path.MOVETO] + [Path.LINETO] * (len(xy) - 2) + [Path.CLOSEPOLY])
-    if verts:
-        ax.add_patch(PathPatch(Path(np.vstack(verts), np.concatenate(codes)), **kw))
 
 
 def _line(ax, geom, **kw) -> None:
@@ -78,7 +61,7 @@ def plot_plan(plan: Any, path: Any = None, *, profile: bool = True,
 
     # (1) object, O+, robots
     ax = axes[0]
-    _fill(ax, obj, color="#c9c9c9", lw=0, label="object O")
+    fill_geometry(ax, obj, color="#c9c9c9", lw=0, label="object O")
     _line(ax, oplus, color="#555555", ls="--", lw=1, label="O+ = O (+) robot disk")
     pos, con, nrm = plan.positions, plan.contacts, plan.normals
     for i, (x, y) in enumerate(pos):
@@ -102,14 +85,14 @@ def plot_plan(plan: Any, path: Any = None, *, profile: bool = True,
     neg = affinity.scale(oplus, -1.0, -1.0, origin=(0.0, 0.0))
     cos = [affinity.translate(neg, float(x), float(y)) for x, y in pos]
     for i, g in enumerate(cos):
-        _fill(ax, g, color="#9bb7d4", alpha=0.35, lw=0,
+        fill_geometry(ax, g, color="#9bb7d4", alpha=0.35, lw=0,
               label="C-obstacles c_i - O+ (theta = 0)" if i == 0 else None)
         _line(ax, g, color="#4a78a8", lw=0.8)
     k = len(cos)
     for i in range(k):
         inter = cos[i].intersection(cos[(i + 1) % k])
         if not inter.is_empty:
-            _fill(ax, inter, color="#e377c2", alpha=0.8, lw=0,
+            fill_geometry(ax, inter, color="#e377c2", alpha=0.8, lw=0,
                   label="adjacent intersections" if i == 0 else None)
     ax.plot([0.0], [0.0], "k+", ms=10, mew=2, label="object reference (start)")
     ax.set_title(f"C-obstacles at theta = 0; e_t {plan.e_t:.3f} m, tau_max "
