@@ -265,7 +265,9 @@ def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
 def test_ctrl_c_stops_cleanly_and_keeps_rows(tmp_path):
     cfg = _write_cli_config(tmp_path, seeds=10)
     path = tmp_path / "r.jsonl"
-    proc = _start_cli(cfg, "0.1")
+    # 40 episodes of 0.4 s on 2 workers take about 8 s: a test process starved by a loaded
+    # machine still signals the sweep mid-run (with 0.1 s episodes it could finish first)
+    proc = _start_cli(cfg, "0.4")
     try:
         _wait_rows(path, 4, proc)
         os.kill(proc.pid, signal.SIGINT)
