@@ -244,9 +244,9 @@ def _wait_rows(path: Path, n: int, proc: subprocess.Popen, timeout: float = 60.0
 
 
 def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
-    cfg = _write_cli_config(tmp_path, seeds=10)  # 40 episodes of 0.1 s
+    cfg = _write_cli_config(tmp_path, seeds=10)  # 40 episodes of 0.3 s (about 6 s)
     path = tmp_path / "r.jsonl"
-    proc = _start_cli(cfg, "0.1")
+    proc = _start_cli(cfg, "0.3")
     try:
         _wait_rows(path, 6, proc)
     finally:
