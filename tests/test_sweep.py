@@ -229,7 +229,14 @@ def _start_cli(cfg: Path, sleep: str) -> subprocess.Popen:
            "TOY_SLEEP": sleep}
     return subprocess.Popen([sys.executable, "-m", "robocage", "sweep", str(cfg), "--workers",
                              "2", "--no-progress"], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    # A test runner started in the background (a non-interactive shell's `cmd &`) ignores
+    # SIGINT, and the sweep would inherit that; Ctrl-C tests need the default disposition.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_rows(path: Path, n: int, proc: subprocess.Popen, timeout: float = 60.0) -> None:
@@ -244,9 +251,9 @@ def _wait_rows(path: Path, n: int, proc: subprocess.Popen, timeout: float = 60.0
 
 
 def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
-    cfg = _write_cli_config(tmp_path, seeds=10)  # 40 episodes of 0.3 s (about 6 s)
+    cfg = _write_cli_config(tmp_path, seeds=10)  # 40 episodes of 0.1 s
     path = tmp_path / "r.jsonl"
-    proc = _start_cli(cfg, "0.3")
+    proc = _start_cli(cfg, "0.1")
     try:
         _wait_rows(path, 6, proc)
     finally:
@@ -265,9 +272,7 @@ def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
 def test_ctrl_c_stops_cleanly_and_keeps_rows(tmp_path):
     cfg = _write_cli_config(tmp_path, seeds=10)
     path = tmp_path / "r.jsonl"
-    # 40 episodes of 0.4 s on 2 workers take about 8 s: a test process starved by a loaded
-    # machine still signals the sweep mid-run (with 0.1 s episodes it could finish first)
-    proc = _start_cli(cfg, "0.4")
+    proc = _start_cli(cfg, "0.1")
     try:
         _wait_rows(path, 4, proc)
         os.kill(proc.pid, signal.SIGINT)
