@@ -31,6 +31,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon as _ShapelyPolygon
 
+from ._io import read_text
 from .config import PAPER, TOL
 from .errors import InvalidParameterError, InvalidShapeError, ShapeFileError
 
@@ -545,13 +546,9 @@ def parse_shape(spec: Any, mode: str = "band",
 def load_shape_file(path: Any) -> AnyShape:
     """Read a shape from a JSON file; raise :class:`ShapeFileError` if unreadable."""
     p = os.fspath(path)
+    text = read_text(p, "shape file", ShapeFileError)
     try:
-        with open(p, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except FileNotFoundError:
-        raise ShapeFileError(f"shape file not found: {p}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShapeFileError(f"cannot read shape file {p}: {exc}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ShapeFileError(f"shape file {p} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
     return shape_from_json(data, default_name=os.path.basename(p))

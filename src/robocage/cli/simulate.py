@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 
+from .._io import read_text
 from ..config import PAPER
 from ..errors import InvalidParameterError, RobocageError, ShapeFileError
 from .common import SHAPE_HELP, parse_floats, print_json
@@ -65,13 +66,9 @@ def register(subparsers) -> None:
 def _load_plan(path: str):
     from ..planner import Plan
 
+    text = read_text(path, "plan file", ShapeFileError)
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except FileNotFoundError:
-        raise ShapeFileError(f"plan file not found: {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ShapeFileError(f"cannot read plan file {path}: {exc}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ShapeFileError(f"plan file {path} is not valid JSON: {exc.msg}") from None
     if isinstance(data, dict) and "plan" in data and isinstance(data["plan"], dict):

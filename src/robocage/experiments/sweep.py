@@ -61,6 +61,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from .._io import read_text
 from ..errors import ConfigError, InvalidParameterError, MissingDependencyError, RobocageError
 
 __all__ = [
@@ -427,12 +428,9 @@ def load_config(path: str | os.PathLike) -> SweepConfig:
         If the file is missing, is not TOML, or describes an invalid sweep.
     """
     p = Path(path)
+    text = read_text(p, "configuration file", ConfigError)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"configuration file not found: {p}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read configuration {p}: {exc}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"configuration {p} is not valid TOML: {exc}") from None
     return SweepConfig.from_dict(data, base_dir=p.resolve().parent)
