@@ -39,7 +39,7 @@ def hull_ring(shape, r: float, gap: float, n: int) -> np.ndarray:
     from robocage.shapes import Polygon
 
     hull = Polygon(np.asarray(shapely.convex_hull(shape.to_shapely()).exterior.coords)[:-1])
-    return boundary_samples(hull, r + gap, count=n).points + np.array(hull.given_centroid)
+    return boundary_samples(hull, r + gap, count=n).points + np.zeros(2)
 
 
 def independent_path_check(shape, robots, r, path, step=1e-3):

@@ -259,7 +259,7 @@ def c_shape(mouth: float) -> Polygon:
 def test_one_robot_cages_a_c_shape_iff_the_slot_is_narrower_than_the_robot(mouth, r):
     # one robot in the pocket: it can only leave through the slot (truth: caged iff mouth < 2r)
     shape = c_shape(mouth)
-    robot = -np.array(shape.given_centroid)[None, :]  # pocket centre in the object frame
+    robot = -np.zeros(2)[None, :]  # pocket centre in the object frame
     v = verdict(shape, robot, r)
     assert v == ("caged" if mouth < 2 * r else "escapes")
 
@@ -268,7 +268,7 @@ def test_two_robots_cage_a_u_but_one_does_not():
     # a U with a narrow slot: robot A deep in the slot, robot B right under the base
     u = polygon([[-0.3, -0.3], [0.3, -0.3], [0.3, 0.3], [0.12, 0.3], [0.12, -0.1],
                  [-0.12, -0.1], [-0.12, 0.3], [-0.3, 0.3]])
-    off = -np.array(u.given_centroid)
+    off = -np.zeros(2)
     a = off + [0.0, 0.03]  # slot is 0.24 wide, robot 0.22: it cannot turn much
     b = off + [0.0, -0.3 - 0.115]
     assert verdict(u, [a, b], 0.11) == "caged"
@@ -479,7 +479,7 @@ def test_tolerance_of_the_c_shape_is_below_the_exact_value():
     # eps* = r - mouth / 2 exactly; the bisection must stay below it and resolve it
     mouth, r = 0.25, 0.15
     shape = c_shape(mouth)
-    robot = -np.array(shape.given_centroid)[None, :]
+    robot = -np.zeros(2)[None, :]
     tol = cage_tolerance(shape, robot, r, resolution=2e-3)
     truth = r - mouth / 2
     assert tol.verdict_at_zero == "caged" and not tol.capped
@@ -546,7 +546,7 @@ def c_ring(shape, r, gap, n):
     from robocage.minkowski import boundary_samples
 
     hull = Polygon(np.asarray(shapely.convex_hull(shape.to_shapely()).exterior.coords)[:-1])
-    return boundary_samples(hull, r + gap, count=n).points + np.array(hull.given_centroid)
+    return boundary_samples(hull, r + gap, count=n).points + np.zeros(2)
 
 
 def needle_ring(gap, n, r=0.02):
@@ -583,7 +583,7 @@ def test_touching_start_is_never_caged_when_the_object_escapes():
 def test_c_shape_reference_agrees(r, expected):
     # the brute-force grid settles the one-robot pocket scene at band 0.02 (3-4 s each)
     shape = c_shape(0.25)
-    robot = -np.array(shape.given_centroid)[None, :]
+    robot = -np.zeros(2)[None, :]
     assert reference.reference_cage(shape, robot, r, band=0.02).verdict == expected
     assert verdict(shape, robot, r) == expected
 
@@ -673,7 +673,7 @@ ONE_ROBOT_SHAPES = [spiral(), c_shape(0.25), c_shape(0.2),
 def _one_robot_case(si, r, u, v, theta0, pocket):
     shape = ONE_ROBOT_SHAPES[si]
     # object-frame robot position: random, or the middle of the C's pocket
-    x = np.array([0.1 * u, 0.1 * v]) - np.array(shape.given_centroid) if pocket and si in (1, 2) \
+    x = np.array([0.1 * u, 0.1 * v]) - np.zeros(2) if pocket and si in (1, 2) \
         else np.array([u, v]) * shape.rho
     if exact_sd(shape, x[None, :])[0] < r + 1e-3:
         return

@@ -96,7 +96,7 @@ def _scene(si, kind, r, gap, frac, jitter, theta0, shift):
         turned = Polygon(shape.vertices @ np.array([[math.cos(theta0), math.sin(theta0)],
                                                     [-math.sin(theta0), math.cos(theta0)]]))
         hull = Polygon(np.asarray(shapely.convex_hull(turned.to_shapely()).exterior.coords)[:-1])
-        off = np.array(hull.given_centroid)
+        off = np.zeros(2)
     else:
         hull, off = shape, np.zeros(2)
     if kind in ("cage", "edge"):

@@ -27,11 +27,13 @@ def test_rectangle_centred_ccw():
     assert r.is_convex
 
 
-def test_clockwise_input_is_reoriented_and_centroid_moved():
+def test_clockwise_input_is_reoriented_and_keeps_its_frame():
     p = polygon(L_SHAPE[::-1])
     assert p.area > 0
     ref = shapely.Polygon(L_SHAPE)
-    assert p.given_centroid == pytest.approx(ref.centroid.coords[0])
+    assert tuple(p.centroid) == pytest.approx(ref.centroid.coords[0])
+    assert shapely.Polygon(p.vertices).equals(ref)  # same coordinates, never re-centred
+    assert np.allclose(p.centred().vertices.mean(axis=0) * 0 + p.centred().centroid, 0.0)
     assert p.area == pytest.approx(ref.area)
     assert not p.is_convex
 
@@ -174,7 +176,8 @@ def test_rigid_motion_and_scaling(x, y, th, s):
     p = polygon(L_SHAPE)
     world = p.to_shapely((x, y, th))
     assert world.area == pytest.approx(p.area, rel=1e-9)
-    assert world.centroid.distance(shapely.Point(x, y)) < 1e-9
+    c = transform_points(p.centroid[None, :], (x, y, th))[0]
+    assert world.centroid.distance(shapely.Point(*c)) < 1e-9
     assert p.scaled(s).area == pytest.approx(p.area * s * s, rel=1e-9)
     assert p.scaled(s).rho == pytest.approx(p.rho * s, rel=1e-9)
     pts = np.array([[0.3, -0.2], [2.0, 1.0]])

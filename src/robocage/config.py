@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER"]
+__all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
+           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL", "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,43 @@ class Tolerances:
     numeric_margin: float = 1e-9
 
 
+# Purpose-named tolerances, one dataclass per layer (trimesh's ``tol`` is the model).
+# Each layer owns its block; literal 1e-9 / 1e-12 / 1e-14 values belong here, not in code.
+
+
+@dataclass(frozen=True)
+class GeometryTolerances:
+    """Tolerances of shapes, Minkowski sums and boundary samples (m, m^2, rad)."""
+
+    length: float = 1e-9
+
+
+@dataclass(frozen=True)
+class CertifierTolerances:
+    """Tolerances of the certified caging test and the tolerance bisection."""
+
+    numeric_margin: float = 1e-9
+
+
+@dataclass(frozen=True)
+class PlannerTolerances:
+    """Tolerances of the formation search (angles in rad, lengths in m)."""
+
+    angle: float = 1e-10
+
+
+@dataclass(frozen=True)
+class SimTolerances:
+    """Tolerances of the simulation monitor and metrics."""
+
+    length: float = 1e-9
+
+
 TOL = Tolerances()
+GEOMETRY_TOL = GeometryTolerances()
+CERTIFIER_TOL = CertifierTolerances()
+PLANNER_TOL = PlannerTolerances()
+SIM_TOL = SimTolerances()
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,12 @@ __all__ = [
     "SimulationError",
     "ConfigError",
     "MissingDependencyError",
+    "LimitExceededError",
+    "SearchBudgetError",
+    "OutputError",
+    "MeshError",
+    "ClusterError",
+    "ResultsFileError",
 ]
 
 
@@ -61,3 +67,30 @@ class ConfigError(InvalidInputError):
 
 class MissingDependencyError(RobocageError, ImportError):
     """An optional dependency is needed for this feature and is not installed."""
+
+
+class LimitExceededError(InvalidInputError):
+    """An input is larger than a documented limit (vertices, object size, samples, grid).
+
+    The message names the limit, so the caller can simplify the input or raise the limit.
+    """
+
+
+class SearchBudgetError(RobocageError, RuntimeError):
+    """An exact formation search ran out of its work budget (not bad input)."""
+
+
+class OutputError(RobocageError, OSError):
+    """An output path is unusable (bad extension, missing or read-only directory)."""
+
+
+class MeshError(ShapeFileError):
+    """A mesh file cannot be used: not a mesh, empty, several bodies, not repairable."""
+
+
+class ClusterError(RobocageError, RuntimeError):
+    """The compute cluster failed (scheduler lost, unreachable, no workers): not a result."""
+
+
+class ResultsFileError(RobocageError, OSError):
+    """A results file is unusable (written by another version, not writable, corrupt)."""

@@ -3,11 +3,14 @@
 Conventions (DESIGN.md):
 
 * Lengths in metres, angles in radians, point arrays of shape ``(N, 2)``.
-* The **object frame** has its origin at the area centroid of the shape and angle 0 is the
-  shape as given. Constructors move the given vertices so that the centroid is the origin;
-  the original centroid is kept in :attr:`Polygon.given_centroid` for information only.
-* A **pose** ``(x, y, theta)`` puts the object-frame origin at ``(x, y)`` and rotates the
-  shape by ``theta`` counter-clockwise.
+* The **object frame** is the frame the user gave the shape in: pose ``(0, 0, 0)`` is the
+  shape exactly as given, never re-centred. The area centroid is reported
+  (:attr:`Polygon.centroid`) and may serve as an internal reference (:meth:`Shape.centred`),
+  but it is never imposed on the user's coordinates. The built-in constructors
+  (``rect``, ``triangle``, ``regular``, ``circle``, ``paper``) define their shapes with the
+  centroid at the origin.
+* A **pose** ``(x, y, theta)`` rotates the shape by ``theta`` counter-clockwise about the
+  object-frame origin, then translates it by ``(x, y)``.
 
 Examples
 --------
@@ -170,6 +173,15 @@ class Shape:
     def is_convex(self) -> bool:
         raise NotImplementedError  # pragma: no cover - abstract
 
+    @property
+    def centroid(self) -> np.ndarray:
+        """Area centroid ``(2,)`` (m) in the object frame."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
+    def centred(self) -> "Shape":
+        """The same shape translated so that its centroid is the origin."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
     def to_shapely(self, pose: Any = (0.0, 0.0, 0.0), quad_segs: int = 64) -> _ShapelyPolygon:
         raise NotImplementedError  # pragma: no cover - abstract
 
@@ -196,7 +208,7 @@ class Shape:
 
 @dataclass(frozen=True, eq=False)
 class Polygon(Shape):
-    """A simple polygon (convex or not), counter-clockwise, centroid at the origin.
+    """A simple polygon (convex or not), counter-clockwise, in the coordinates it was given in.
 
     Parameters
     ----------
@@ -211,7 +223,6 @@ class Polygon(Shape):
     """
 
     vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    given_centroid: tuple[float, float] = field(default=(0.0, 0.0), kw_only=True)
 
     kind: str = field(default="polygon", init=False, repr=False)
 
@@ -237,16 +248,34 @@ class Polygon(Shape):
             raise InvalidShapeError(f"polygon is not simple ({reason})")
         if not poly.exterior.is_ccw:
             v = v[::-1].copy()
-        c = np.array(poly.centroid.coords[0])
-        if float(np.hypot(c[0], c[1])) > 1e-14 * scale:  # already centred: keep exact values
-            v = v - c
-        else:
-            v = v.copy()
+        v = v.copy()
         v.setflags(write=False)
         object.__setattr__(self, "vertices", v)
-        object.__setattr__(self, "given_centroid", (float(c[0]), float(c[1])))
 
     # geometry ---------------------------------------------------------------------
+    @property
+    def centroid(self) -> np.ndarray:
+        """Area centroid ``(2,)`` (m) in the object frame (reported, never imposed)."""
+        x, y = self.vertices[:, 0], np.asarray(self.vertices[:, 1])
+        xn, yn = np.roll(x, -1), np.roll(y, -1)
+        cr = x * yn - xn * y
+        a = 0.5 * float(cr.sum())
+        c = np.array([float(((x + xn) * cr).sum()), float(((y + yn) * cr).sum())]) / (6.0 * a)
+        c.setflags(write=False)
+        return c
+
+    def centred(self) -> "Polygon":
+        """The same polygon translated so that its centroid is the origin.
+
+        The internal reference frame of the certifier: rotations about the centroid keep the
+        motion bound ``rho`` small. Map results back with ``+ self.centroid``.
+        """
+        c = self.centroid
+        if float(np.hypot(c[0], c[1])) <= 1e-14 * max(1.0, self.rho):
+            return self
+        return Polygon(self.vertices - c, name=self.name, height=self.height, solid=self.solid,
+                       planar_mode=self.planar_mode)
+
     @property
     def edges(self) -> np.ndarray:
         """Edge segments, shape ``(N, 2, 2)``: ``edges[i] = (v_i, v_{i+1})``."""
@@ -265,6 +294,7 @@ class Polygon(Shape):
 
     @property
     def rho(self) -> float:
+        """Largest distance (m) from the object-frame origin to a point of the polygon."""
         return float(np.hypot(self.vertices[:, 0], self.vertices[:, 1]).max())
 
     @property
@@ -320,9 +350,10 @@ class Polygon(Shape):
 
 @dataclass(frozen=True, eq=False)
 class Disk(Shape):
-    """A disk of radius ``radius`` (m) centred at the origin."""
+    """A disk of radius ``radius`` (m) centred at ``center`` ``(2,)`` of the object frame."""
 
     radius: float = 1.0
+    center: tuple[float, float] = field(default=(0.0, 0.0), kw_only=True)
     kind: str = field(default="disk", init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -330,7 +361,23 @@ class Disk(Shape):
             r = check_positive("circle radius", self.radius)
         except InvalidParameterError as exc:
             raise InvalidShapeError(str(exc)) from None
+        c = _as_points("circle center", [self.center])[0]
         object.__setattr__(self, "radius", r)
+        object.__setattr__(self, "center", (float(c[0]), float(c[1])))
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """The centre ``(2,)`` (m) in the object frame."""
+        c = np.array(self.center, dtype=float)
+        c.setflags(write=False)
+        return c
+
+    def centred(self) -> "Disk":
+        """The same disk moved to the origin (see :meth:`Polygon.centred`)."""
+        if self.center == (0.0, 0.0):
+            return self
+        return Disk(self.radius, name=self.name, height=self.height, solid=self.solid,
+                    planar_mode=self.planar_mode)
 
     @property
     def area(self) -> float:
@@ -342,7 +389,8 @@ class Disk(Shape):
 
     @property
     def rho(self) -> float:
-        return self.radius
+        """Largest distance (m) from the object-frame origin to a point of the disk."""
+        return self.radius + math.hypot(*self.center)
 
     @property
     def is_convex(self) -> bool:
@@ -350,32 +398,36 @@ class Disk(Shape):
 
     def to_shapely(self, pose: Any = (0.0, 0.0, 0.0), quad_segs: int = 64) -> _ShapelyPolygon:
         """An inscribed polygon of the disk at ``pose`` (vertices on the circle)."""
-        x, y, _ = as_pose(pose)
+        x, y = transform_points(np.array([self.center]), pose)[0]
         return shapely.Point(x, y).buffer(self.radius, quad_segs=quad_segs)
 
     def contains(self, points: Any) -> np.ndarray:
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = np.asarray(points, dtype=float).reshape(-1, 2) - self.centroid
         return np.hypot(p[:, 0], p[:, 1]) <= self.radius
 
     def signed_distance(self, points: Any) -> np.ndarray:
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = np.asarray(points, dtype=float).reshape(-1, 2) - self.centroid
         return np.hypot(p[:, 0], p[:, 1]) - self.radius
 
     def nearest_boundary_point(self, points: Any) -> np.ndarray:
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = np.asarray(points, dtype=float).reshape(-1, 2) - self.centroid
         n = np.hypot(p[:, 0], p[:, 1])
         safe = np.where(n > 0, n, 1.0)
         u = np.where((n > 0)[:, None], p / safe[:, None], np.array([1.0, 0.0]))
-        return u * self.radius
+        return u * self.radius + self.centroid
 
     def scaled(self, factor: float) -> "Disk":
         f = check_positive("scale factor", factor)
         h = None if self.height is None else self.height * f
         return Disk(self.radius * f, name=self.name, height=h, solid=self.solid,
-                    planar_mode=self.planar_mode)
+                    planar_mode=self.planar_mode,
+                    center=(self.center[0] * f, self.center[1] * f))
 
     def to_json(self) -> dict:
-        return {"type": "circle", "radius": self.radius, **self._meta_json()}
+        d = {"type": "circle", "radius": self.radius, **self._meta_json()}
+        if self.center != (0.0, 0.0):
+            d["center"] = list(self.center)
+        return d
 
 
 AnyShape = Union[Polygon, Disk]
@@ -401,7 +453,8 @@ def equilateral_triangle(side: float, name: str | None = None,
                          height: float | None = 0.4) -> Polygon:
     """Equilateral triangle of side ``side`` (m), one edge parallel to the x axis."""
     s = _shape_size("triangle side", side)
-    v = [[0.0, 0.0], [s, 0.0], [s / 2, s * math.sqrt(3) / 2]]
+    h = s * math.sqrt(3) / 2
+    v = np.array([[0.0, 0.0], [s, 0.0], [s / 2, h]]) - np.array([s / 2, h / 3])
     return Polygon(v, name=name or f"triangle:{s:g}", height=height)
 
 
@@ -573,7 +626,7 @@ def shape_from_json(data: Any, default_name: str = "shape") -> AnyShape:
         r = data["radius"]
         if not isinstance(r, (int, float)) or isinstance(r, bool):
             raise InvalidShapeError(f"circle radius must be a number, got {r!r}")
-        return Disk(float(r), name=name, height=height,
+        return Disk(float(r), name=name, height=height, center=tuple(data.get("center", (0.0, 0.0))),
                     solid=str(data.get("solid", "cylinder")),
                     planar_mode=str(data.get("planar_mode", "footprint")))
     raise InvalidShapeError(f'unknown shape type {data["type"]!r} (use "polygon" or "circle")')
