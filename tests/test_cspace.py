@@ -122,7 +122,9 @@ def test_exactly_at_threshold_is_not_certified():
 def test_box_cross_caged_and_escapes():
     caged = check_cage(BOX, box_cross(0.18), 0.15)
     assert caged.verdict == "caged" and caged.escape_path is None
-    assert caged.slabs >= 32
+    assert caged.slabs == 0 and "combinatorial" in caged.approximation  # no slabs needed
+    slab = check_cage(BOX, box_cross(0.18), 0.15, combinatorial=False)
+    assert slab.verdict == "caged" and slab.slabs >= 32
     esc = check_cage(BOX, box_cross(0.5), 0.15)
     assert_escape_ok(esc)
 
@@ -144,7 +146,7 @@ def test_triangle_three_robots():
 
 
 def test_nonconvex_polygon_caged_and_escapes():
-    robots = hull_ring(L_SHAPE, 0.1, 0.012, 11)
+    robots = hull_ring(L_SHAPE, 0.1, 0.012, 10)  # 11 would overlap each other
     assert check_cage(L_SHAPE, robots, 0.1).verdict == "caged"
     assert_escape_ok(check_cage(L_SHAPE, robots[::3], 0.1))
 
@@ -325,13 +327,13 @@ def test_bad_input_raises_typed_errors(tmp_path):
 
 
 def test_tight_proof_meets_requested_band():
-    coarse = check_cage(BOX, box_cross(0.18), 0.15, band=0.01)
-    tight = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, tight=True)
+    coarse = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, combinatorial=False)
+    tight = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, tight=True, combinatorial=False)
     assert coarse.verdict == tight.verdict == "caged"
     assert coarse.band > 0.01 >= tight.band  # a coarse proof reports its larger margin
     assert tight.slabs > coarse.slabs
     # an unresolved verdict reports a band no larger than requested
-    unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05)
+    unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05, combinatorial=False)
     assert unres.verdict == "uncertain" and unres.band <= 0.05
     assert "requested band reached" in unres.approximation
     # ... and the same scene is resolved at the default band

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from robocage import reference
@@ -332,6 +332,9 @@ def _gate_lemma_case(w, aspect, r, gap, f, theta0, jitter, seed):
     dense = boundary_samples(turned, r + gap, count=8 * n).points
     idx = (np.arange(n) * 8 + np.round(jitter * rng.uniform(-4, 4, n))).astype(int) % (8 * n)
     robots = dense[np.unique(idx)]
+    gaps = np.hypot(*(robots[:, None] - robots[None]).transpose(2, 0, 1))
+    # robots are solid: overlapping formations are invalid input (not a caging question)
+    assume(gaps[np.triu_indices(len(robots), 1)].min() >= 2 * r)
     v = verdict(box, robots, r, (0.0, 0.0, theta0))
     if gate_lemma_caged(robots, (0.0, 0.0), h, r):
         assert v != "escapes"
@@ -513,7 +516,7 @@ def test_every_pose_on_an_escape_path_escapes_and_caged_neighbours_are_caged(cas
     elif case == "L":
         shape = polygon(np.array([[0, 0], [1, 0], [1, 0.35], [0.35, 0.35], [0.35, 1], [0, 1]]) * 0.5)
         robots, r = c_ring(shape, 0.1, 0.03, 5), 0.1
-        caged_robots = c_ring(shape, 0.1, 0.012, 11)
+        caged_robots = c_ring(shape, 0.1, 0.012, 10)  # 11 would overlap each other
     else:
         shape, r = rectangle(0.4, 0.02), 0.02
         robots = needle_ring(0.03, 36)

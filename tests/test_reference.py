@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robocage.cspace import check_cage
@@ -137,6 +137,8 @@ def test_fast_test_agrees_with_reference_on_random_scenes():
     @given(scene_args)
     def run(args):
         shape, robots, pose = _scene(*args)
+        gaps = np.hypot(*(robots[:, None] - robots[None]).transpose(2, 0, 1))
+        assume(gaps[np.triu_indices(len(robots), 1)].min() >= 2 * args[2])  # solid robots
         fast = check_cage(shape, robots, args[2], pose)
         ref = reference_cage(shape, robots, args[2], pose, band=REF_BAND)
         outcomes.append((args[0], args[1], fast.verdict, ref.verdict))

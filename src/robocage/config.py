@@ -48,9 +48,51 @@ class GeometryTolerances:
 
 @dataclass(frozen=True)
 class CertifierTolerances:
-    """Tolerances of the certified caging test and the tolerance bisection."""
+    """Tolerances and size limits of the certified caging test and the tolerance bisection.
+
+    Attributes
+    ----------
+    numeric_margin : float
+        Margin (relative to the scene size, m/m) added on the conservative side of every
+        certified predicate, to absorb floating-point rounding in GEOS.
+    path_rounding : float
+        Relative rounding (m/m of the coordinates' magnitude) allowed in the exact clearance
+        of the escape-path re-check; a clearance below it is not counted as free.
+    area_fraction : float
+        Relative area (m^2 / scene size^2) below which an overlap of two certainly-free
+        components is treated as empty (no escape is built through it).
+    max_vertices : int
+        Largest polygon (vertices) the caging test accepts.
+    max_robots : int
+        Largest number of robots the caging test accepts.
+    max_scene_size : float
+        Largest scene extent (m): robot spread plus object diameter.
+    max_coordinate : float
+        Largest coordinate magnitude (m) of robots and shape centroid.
+    min_band_fraction : float
+        Smallest ``band`` relative to the scene size (below it the rounding margin would
+        swamp the requested resolution).
+    simplify_vertices : int
+        Largest vertex count of the convex piece of the combinatorial proof and (times 4)
+        of the simplified approximations.
+    exact_vertices : int
+        Polygons with more vertices are certified by the slab engine on a simplified inner
+        approximation (for ``caged``) and outer approximation (for ``escapes``).
+    max_slabs : int
+        Largest ``max_slabs`` budget a caller may ask for.
+    """
 
     numeric_margin: float = 1e-9
+    path_rounding: float = 1e-12
+    area_fraction: float = 1e-14
+    max_vertices: int = 200_000
+    max_robots: int = 256
+    max_scene_size: float = 1e4
+    max_coordinate: float = 1e8
+    min_band_fraction: float = 1e-7
+    simplify_vertices: int = 64
+    exact_vertices: int = 256
+    max_slabs: int = 65536
 
 
 @dataclass(frozen=True)
