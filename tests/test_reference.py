@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robocage.cspace import check_cage
-from robocage.errors import InvalidInputError, InvalidParameterError, InvalidShapeError
+from robocage.errors import (InvalidInputError, InvalidParameterError, InvalidShapeError,
+                             LimitExceededError)
 from robocage.minkowski import boundary_samples
 from robocage.reference import clearance, grid_for_band, reference_cage
 from robocage.shapes import Disk, Polygon, circle, equilateral_triangle, polygon, rectangle
@@ -85,8 +86,10 @@ def test_reference_bad_input():
         reference_cage(circle(0.3), ring(3, 1.0), -0.1, band=0.05)
     with pytest.raises(InvalidInputError):
         reference_cage(circle(0.3), [[1.0, np.inf]], 0.1, band=0.05)
-    with pytest.raises(InvalidParameterError):
+    with pytest.raises(LimitExceededError, match="max_cells"):
         reference_cage(circle(0.3), ring(3, 1.0), 0.1, band=1e-4, max_cells=1000)
+    with pytest.raises(LimitExceededError, match="max_cells"):  # 1 km: fails at once
+        reference_cage(rectangle(1000.0, 1000.0), ring(4, 800.0), 0.15, band=0.01)
 
 
 def _scene(si, kind, r, gap, frac, jitter, theta0, shift):

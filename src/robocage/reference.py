@@ -40,7 +40,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .errors import InvalidInputError, InvalidParameterError, InvalidShapeError
+from .errors import InvalidInputError, InvalidParameterError, InvalidShapeError, LimitExceededError
 from .shapes import Disk, Polygon, Shape, as_pose, check_nonnegative, check_positive
 
 __all__ = ["ReferenceResult", "clearance", "reference_cage", "grid_for_band"]
@@ -120,7 +120,8 @@ def _clearance(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.ndarr
     for cx, cy in c:
         dx, dy = cx - q[:, 0], cy - q[:, 1]
         if isinstance(shape, Disk):
-            g = np.hypot(dx, dy) - shape.radius
+            ox, oy = shape.center  # disk centre at the pose: Rot(theta) center
+            g = np.hypot(dx - (cs * ox - sn * oy), dy - (sn * ox + cs * oy)) - shape.radius
         else:
             loc = np.column_stack([cs * dx + sn * dy, -sn * dx + cs * dy])
             g = _polygon_signed_distance(shape.vertices, loc)
@@ -173,6 +174,14 @@ class ReferenceResult:
         }
 
 
+def _motion_radius(shape: Shape) -> float:
+    """Largest speed (m/rad) of an object point under rotation about the frame origin (a disk
+    moves only with its centre)."""
+    if isinstance(shape, Disk):
+        return math.hypot(*shape.center)
+    return float(shape.rho)
+
+
 def grid_for_band(shape: Shape, band: float) -> tuple[float, int]:
     """Cell size ``h`` (m) and ``n_theta`` whose margin ``L`` is at most ``band`` (m).
 
@@ -181,10 +190,11 @@ def grid_for_band(shape: Shape, band: float) -> tuple[float, int]:
     """
     shape = _check_shape(shape)
     b = check_positive("band", band) * (1.0 - 1e-9)  # keep L <= band despite rounding
-    if isinstance(shape, Disk):
+    rho = _motion_radius(shape)
+    if rho == 0.0:
         return b * math.sqrt(2.0), 1
     h = (2.0 * b / 3.0) * math.sqrt(2.0)
-    dth = 2.0 * (b / 3.0) / shape.rho
+    dth = 2.0 * (b / 3.0) / rho
     return h, max(3, int(math.ceil(2.0 * math.pi / dth)))
 
 
@@ -221,7 +231,8 @@ def _pairs(la: np.ndarray, lb: np.ndarray, offsets: list[tuple[int, int]]) -> np
 def reference_cage(shape: Shape, robots: Any, robot_radius: float,
                    pose: Any = (0.0, 0.0, 0.0), *, h: float | None = None,
                    n_theta: int | None = None, band: float | None = None,
-                   max_cells: int = 200_000_000) -> ReferenceResult:
+                   max_cells: int = 200_000_000,
+                   max_slice_cells: int = 4_000_000) -> ReferenceResult:
     """Grid flood-fill caging verdict (see the module docstring for the method).
 
     Parameters
@@ -238,7 +249,9 @@ def reference_cage(shape: Shape, robots: Any, robot_radius: float,
         Largest allowed cell margin ``L`` (m); chooses ``h`` and ``n_theta`` by
         :func:`grid_for_band`.
     max_cells : int
-        Refuse grids larger than this.
+        Refuse grids with more cells than this (LimitExceededError, before any allocation).
+    max_slice_cells : int
+        Refuse grids whose x-y slice (allocated at once) has more cells than this.
 
     Returns
     -------
@@ -257,20 +270,29 @@ def reference_cage(shape: Shape, robots: Any, robot_radius: float,
     nt = int(n_theta)
     if nt < 1:
         raise InvalidParameterError(f"n_theta must be >= 1, got {n_theta!r}")
-    rho = 0.0 if isinstance(shape, Disk) else float(shape.rho)
+    rho = _motion_radius(shape)
     if rho > 0 and nt < 3:
         raise InvalidParameterError("a polygon needs n_theta >= 3")
     dth = 2.0 * math.pi / nt
     L = h * math.sqrt(2.0) / 2.0 + rho * dth / 2.0
     cbar = c.mean(axis=0)
     W = float(np.hypot(*(c - cbar).T).max()) + float(shape.rho) + r + h
+    sx = (abs(cbar[0] - x0) + 2 * W) / h + 4  # cells along x, an upper bound
+    sy = (abs(cbar[1] - y0) + 2 * W) / h + 4
+    if not (math.isfinite(sx) and math.isfinite(sy)) or sx * sy * nt > 1.01 * max_cells + 64:
+        raise LimitExceededError(f"reference grid too large (about {sx:.3g}x{sy:.3g}x{nt} "
+                                 f"cells, limit max_cells={max_cells})")
     ix = np.arange(min(0, math.floor((cbar[0] - W - x0) / h) - 1),
                    max(0, math.ceil((cbar[0] + W - x0) / h) + 1) + 1)
     iy = np.arange(min(0, math.floor((cbar[1] - W - y0) / h) - 1),
                    max(0, math.ceil((cbar[1] + W - y0) / h) + 1) + 1)
     nx, ny = len(ix), len(iy)
     if nx * ny * nt > max_cells:
-        raise InvalidParameterError(f"reference grid too large ({nx}x{ny}x{nt} cells)")
+        raise LimitExceededError(f"reference grid too large ({nx}x{ny}x{nt} cells, limit "
+                                 f"max_cells={max_cells})")
+    if nx * ny > max_slice_cells:
+        raise LimitExceededError(f"reference grid slice too large ({nx}x{ny} cells, limit "
+                                 f"max_slice_cells={max_slice_cells})")
     sx, sy = int(np.flatnonzero(ix == 0)[0]), int(np.flatnonzero(iy == 0)[0])
     X, Y = np.meshgrid(x0 + ix * h, y0 + iy * h, indexing="ij")
     P = np.column_stack([X.ravel(), Y.ravel()])

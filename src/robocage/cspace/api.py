@@ -540,6 +540,6 @@ def _validated(shape: Any, robots: Any, robot_radius: float, pose: Any, band: fl
     if ms > CERTIFIER_TOL.max_slabs:
         raise InvalidParameterError(f"max_slabs must be <= {CERTIFIER_TOL.max_slabs} "
                                     f"(limit max_slabs), got {max_slabs!r}")
-    check_feasible(c, r)
     check_scene_size(shp, c, r, b)
+    check_feasible(c, r)
     return shp, c, r, p, b, ms

@@ -52,6 +52,10 @@ def pose_clearance(shape: Shape, robots: Any, robot_radius: float, poses: Any) -
 def clearance_of(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.ndarray:
     d = c[None, :, :] - q[:, None, :2]  # (M, k, 2) robot centre relative to object origin
     if isinstance(shape, Disk):
+        cx, cy = shape.center
+        if cx or cy:  # the disk centre at the pose: Rot(theta) center
+            cs, sn = np.cos(q[:, 2])[:, None], np.sin(q[:, 2])[:, None]
+            d = d - np.stack([cs * cx - sn * cy, sn * cx + cs * cy], axis=-1)
         return np.hypot(d[..., 0], d[..., 1]).min(axis=1) - shape.radius - r
     cs, sn = np.cos(q[:, 2])[:, None], np.sin(q[:, 2])[:, None]
     # object frame: Rot(-theta) d
@@ -62,7 +66,9 @@ def clearance_of(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.nda
 
 def _motion_rho(shape: Shape) -> float:
     """Largest speed of an object point per radian of rotation (0 for a disk)."""
-    return 0.0 if isinstance(shape, Disk) else float(shape.rho)
+    if isinstance(shape, Disk):  # a disk moves only with its centre
+        return float(np.hypot(*shape.center))
+    return float(shape.rho)
 
 
 # --------------------------------------------------------------------------- path check
