@@ -90,7 +90,7 @@ class CertifierTolerances:
     max_scene_size: float = 1e4
     max_coordinate: float = 1e8
     min_band_fraction: float = 1e-7
-    simplify_vertices: int = 64
+    simplify_vertices: int = 32
     exact_vertices: int = 256
     max_slabs: int = 65536
 

@@ -14,6 +14,7 @@ Approximations are built in the user's object frame. Lengths are metres.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,13 +69,62 @@ def _polygon_of(geom: object) -> _SPolygon | None:
     return max(parts, key=lambda g: g.area) if parts else None
 
 
+def _edge_offsets(points: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, float]:
+    """Largest signed distance (N,) of each point to the edge lines of a convex CCW ring
+    (m, 2) (positive outside; minus the depth inside), and the ring's largest exterior
+    angle (rad). Chunked so that the temporaries stay small."""
+    e = np.roll(ring, -1, axis=0) - ring
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    c = np.einsum("ij,ij->i", ring, n)
+    out = np.empty(len(points))
+    for s0 in range(0, len(points), 2048):
+        p = points[s0:s0 + 2048]
+        # elementwise (no BLAS call: threaded BLAS is slow on a loaded machine for this)
+        off = p[:, 0:1] * n[None, :, 0] + p[:, 1:2] * n[None, :, 1] - c[None, :]
+        out[s0:s0 + 2048] = off.max(axis=1)
+    turn = np.arccos(np.clip(np.einsum("ij,ij->i", n, np.roll(n, -1, axis=0)), -1.0, 1.0))
+    return out, float(turn.max())
+
+
+def _depth_inside(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Distance (N,) from points to the boundary of a convex CCW ring; <= 0 outside."""
+    off, _ = _edge_offsets(points, ring)
+    return -off
+
+
 def _directed_hausdorff(points: np.ndarray, target: _SPolygon) -> float:
-    """``max_p dist(p, target)`` over polygon vertices ``points`` (exact for polygons)."""
-    d = shapely.distance(shapely.points(points), target)
-    return float(np.max(d)) if len(d) else 0.0
+    """Upper bound (m) of ``max_p dist(p, target)`` for a convex ``target``.
+
+    Outside a convex polygon the distance is at most ``s / cos(phi / 2)`` with ``s`` the
+    largest signed distance to an edge line and ``phi`` the largest exterior angle: in the
+    normal cone of a vertex, ``s >= |p - v| cos(phi / 2)``; in an edge's slab it is exact.
+    """
+    ring = np.asarray(target.exterior.coords)[:-1]
+    if not target.exterior.is_ccw:
+        ring = ring[::-1]
+    off, phi = _edge_offsets(np.asarray(points, dtype=float), ring)
+    s = float(np.maximum(off, 0.0).max()) if len(off) else 0.0
+    return s / math.cos(0.5 * phi) if phi < math.pi - 1e-6 else math.inf
+
+
+def _hausdorff(a: _SPolygon, b: _SPolygon) -> float:
+    """Hausdorff distance (m) of the two boundaries, on boundaries densified to quarters of
+    their segments (GEOS discrete Hausdorff; informative, soundness rests on ``covers``)."""
+    return float(shapely.hausdorff_distance(a.exterior, b.exterior, densify=0.25))
+
+
+_PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def convex_inner(shape: Shape, max_vertices: int) -> tuple[ConvexPiece, np.ndarray, float] | None:
+    """:func:`convex_piece`, cached per (immutable) shape object."""
+    per = _PIECES.setdefault(shape, {})
+    if max_vertices not in per:
+        per[max_vertices] = convex_piece(shape, max_vertices)
+    return per[max_vertices]
+
+
+def convex_piece(shape: Shape, max_vertices: int) -> tuple[ConvexPiece, np.ndarray, float] | None:
     """A convex piece ``K`` inside ``shape``: ``(piece around its centroid, centroid, error)``.
 
     ``piece`` is centred at ``K``'s centroid (an interior point of ``K``); ``centroid`` is
@@ -93,8 +143,16 @@ def convex_inner(shape: Shape, max_vertices: int) -> tuple[ConvexPiece, np.ndarr
         if _strictly_convex_ccw(v):
             cand: _SPolygon | None = _SPolygon(_subsample(v, max_vertices))
         else:
-            hull = poly.convex_hull
-            e = float(np.max(shapely.distance(shapely.points(v), hull.exterior)))
+            # a convex polygon inside the hull (a subset of its vertices), and the depth of
+            # the object's deepest vertex inside it: the erosion by that depth should lie in
+            # the object (GEOS ``covers`` decides; the depth grows until it does)
+            hv = np.asarray(poly.convex_hull.exterior.coords)[:-1]
+            hull = _SPolygon(_subsample(hv, max_vertices))
+            ring = np.asarray(hull.exterior.coords)[:-1]
+            if not hull.exterior.is_ccw:
+                ring = ring[::-1]
+            e = max(0.0, float(_depth_inside(v, ring).max()))
+            e = max(e, 1e-9 * float(shape.rho))
             cand = None
             for _ in range(4):
                 eroded = _polygon_of(hull.buffer(-e, join_style="mitre"))
@@ -127,9 +185,11 @@ def inner_polygon(shape: Polygon, error: float, max_vertices: int) -> Approximat
     poly = shape.to_shapely()
     e = float(error)
     for _ in range(4):
-        core = _polygon_of(poly.buffer(-e, join_style="mitre"))
+        raw = poly.buffer(-e, join_style="mitre")
+        core = _polygon_of(raw)
         if core is None:
             return None
+        single = len(shapely.get_parts(raw)) == 1 and not list(core.interiors)
         simp = _polygon_of(shapely.simplify(_SPolygon(core.exterior), 0.5 * e,
                                             preserve_topology=True))
         if (simp is not None and simp.is_valid and poly.covers(simp)
@@ -138,7 +198,9 @@ def inner_polygon(shape: Polygon, error: float, max_vertices: int) -> Approximat
                 out = Polygon(np.asarray(simp.exterior.coords)[:-1], name=shape.name)
             except InvalidShapeError:  # pragma: no cover - valid polygon of positive area
                 return None
-            return Approximation(out, "inner", _directed_hausdorff(shape.vertices, simp))
+            # every object point is within e of the erosion, whose boundary moved <= e / 2
+            err = 1.5 * e if single else _hausdorff(poly, simp)
+            return Approximation(out, "inner", err)
         e *= 2.0
     return None
 
@@ -148,9 +210,11 @@ def outer_polygon(shape: Polygon, error: float, max_vertices: int) -> Approximat
     poly = shape.to_shapely()
     e = float(error)
     for _ in range(4):
-        grown = _polygon_of(poly.buffer(e, join_style="mitre", mitre_limit=2.0))
+        raw = poly.buffer(e, join_style="mitre", mitre_limit=2.0)
+        grown = _polygon_of(raw)
         if grown is None:  # pragma: no cover - a dilation is never empty
             return None
+        single = not list(grown.interiors)
         simp = _polygon_of(shapely.simplify(_SPolygon(grown.exterior), 0.5 * e,
                                             preserve_topology=True))
         if (simp is not None and simp.is_valid and simp.covers(poly)
@@ -159,7 +223,8 @@ def outer_polygon(shape: Polygon, error: float, max_vertices: int) -> Approximat
                 out = Polygon(np.asarray(simp.exterior.coords)[:-1], name=shape.name)
             except InvalidShapeError:  # pragma: no cover
                 return None
-            err = _directed_hausdorff(np.asarray(simp.exterior.coords)[:-1], poly)
+            # a mitred dilation reaches at most 2e out (mitre limit 2), simplification e / 2
+            err = 2.5 * e if single else _hausdorff(simp, poly)
             return Approximation(out, "outer", err)
         e *= 2.0
     return None

@@ -292,18 +292,27 @@ class RingWalk:
 
 def ring_walk(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarray,
               theta0: float, margin: float, n: int = 720) -> RingWalk | None:
-    """Pair-overlap mask of the ring walk; None if fewer than 3 robots."""
+    """Pair-overlap mask of the ring walk; None if fewer than 3 robots or a pair of
+    C-obstacles is not proven to overlap around ``theta0``."""
     k = len(robots)
     if k < 3 or piece.depth_of_origin <= margin:
         return None
     ang = np.arctan2(robots[:, 1] - p0[1], robots[:, 0] - p0[0])
     order = np.argsort(ang, kind="stable")
     db = None if piece.vertices is None else _difference_body(piece.vertices)
+    half = math.pi / n
+    pairs = list(zip(order, np.roll(order, -1)))
+    c0, s0 = math.cos(theta0), math.sin(theta0)
+    for a, b in pairs:  # cheap early exit: the start orientation's cell first
+        d = robots[a] - robots[b]
+        loc = np.array([[c0 * d[0] + s0 * d[1], -s0 * d[0] + c0 * d[1]]])
+        if _dist_to_convex(piece, db, loc)[0] + float(np.hypot(*d)) * half \
+                >= 2.0 * r - 2.0 * margin:
+            return None
     th = theta0 + 2.0 * math.pi * np.arange(n) / n
     cs, sn = np.cos(th), np.sin(th)
     ok = np.ones(n, dtype=bool)
-    half = math.pi / n
-    for a, b in zip(order, np.roll(order, -1)):
+    for a, b in pairs:
         d = robots[a] - robots[b]
         nd = float(np.hypot(*d))
         loc = np.column_stack([cs * d[0] + sn * d[1], -sn * d[0] + cs * d[1]])  # Rot(-th) d
