@@ -1,12 +1,20 @@
-"""Speed of the certified caging test against the brute-force grid reference.
+"""Speed of the certified caging test: new method against the slab-only baseline and the grid.
 
-``python -m benchmarks cspace`` (writes ``out/bench/bench_cspace.json``). Timings are
-wall-clock medians in one process; the ratio to the reference is the number to compare
-across machines. The reference runs once per case (it takes tens of seconds at 1 cm).
+``python -m benchmarks cspace`` (writes ``out/bench/bench_cspace.json``). Every timing is a
+wall-clock median in one process; the numbers to compare across machines are the ratios:
+
+* ``check``: :func:`check_cage` (combinatorial proofs first) against the same call with
+  ``combinatorial=False`` (the 0.1 slab engine) on the paper box with 4 robots, band 1 cm;
+* ``tolerance``: :func:`cage_tolerance` against ``combinatorial=False, slabs=True``;
+* ``vertices``: a wavy 0.5 m polygon with 8 ... 20,000 vertices and 4/8/16 robots just
+  outside, against the slab engine on the full polygon where it is affordable;
+* ``reference``: the brute-force grid :func:`~robocage.reference.reference_cage` beside the
+  check (a coarser band than 1 cm: at 1 cm the grid needs minutes per case).
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 
@@ -14,14 +22,27 @@ import numpy as np
 
 from robocage.cspace import cage_tolerance, check_cage
 from robocage.reference import reference_cage
-from robocage.shapes import circle, paper_object
+from robocage.shapes import Polygon, paper_object
 
-__all__ = ["main"]
+__all__ = ["main", "wavy", "ring"]
 
 
 def _cross(d: float) -> np.ndarray:
     """4 robots near the middle of each side of the 1 x 0.6 box, centres d from the side."""
     return np.array([[0.5 + d, 0.0], [-0.5 - d, 0.0], [0.0, 0.3 + d], [0.0, -0.3 - d]])
+
+
+def wavy(n: int, waves: int = 8, amp: float = 0.05) -> Polygon:
+    """A 0.5 m polygon with ``waves`` bumps of relative amplitude ``amp``, ``n`` vertices."""
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    rr = 0.5 * (1.0 + amp * np.sin(waves * a))
+    return Polygon(np.column_stack([rr * np.cos(a), rr * np.sin(a)]))
+
+
+def ring(k: int, rad: float, phase: float = 0.1) -> np.ndarray:
+    """``k`` robots evenly on a circle of radius ``rad`` (m)."""
+    a = np.arange(k) * 2.0 * math.pi / k + phase
+    return rad * np.column_stack([np.cos(a), np.sin(a)])
 
 
 def _timed(fn, repeat: int = 5):
@@ -33,72 +54,88 @@ def _timed(fn, repeat: int = 5):
     return out, statistics.median(times)
 
 
+def _checks(box, r: float) -> list[dict]:
+    rows = []
+    for d in (0.16, 0.18, 0.2, 0.25, 0.35, 0.5):
+        robots = _cross(d)
+        new, tn = _timed(lambda robots=robots: check_cage(box, robots, r, band=0.01, tight=True))
+        old, to = _timed(lambda robots=robots: check_cage(box, robots, r, band=0.01, tight=True,
+                                                          combinatorial=False), repeat=3)
+        rows.append({"d": d, "verdict": new.verdict.value, "band": new.band,
+                     "seconds": tn, "baseline_verdict": old.verdict.value,
+                     "baseline_seconds": to, "speedup": to / tn})
+        print(f"check paper:a d={d:.2f}: {new.verdict:9s} {tn * 1000:7.2f} ms | slab-only "
+              f"{old.verdict:9s} {to * 1000:7.1f} ms | speed-up {to / tn:6.1f}x", flush=True)
+    return rows
+
+
+def _tolerance(box, r: float) -> list[dict]:
+    rows = []
+    for d in (0.16, 0.18, 0.2):
+        robots = _cross(d)
+        new, tn = _timed(lambda robots=robots: cage_tolerance(box, robots, r, resolution=1e-3),
+                         repeat=3)
+        old, to = _timed(lambda robots=robots: cage_tolerance(
+            box, robots, r, resolution=1e-3, combinatorial=False, slabs=True), repeat=1)
+        rows.append({"d": d, "eps_star": new.eps_star, "checks": new.checks, "seconds": tn,
+                     "baseline_eps_star": old.eps_star, "baseline_checks": old.checks,
+                     "baseline_seconds": to, "speedup": to / tn})
+        print(f"tolerance paper:a d={d:.2f}: eps* {new.eps_star * 100:.2f} cm "
+              f"({new.checks} tests) {tn * 1000:7.1f} ms | slab-only eps* "
+              f"{old.eps_star * 100:.2f} cm ({old.checks} checks) {to * 1000:7.0f} ms | "
+              f"speed-up {to / tn:5.1f}x", flush=True)
+    return rows
+
+
+def _vertices() -> list[dict]:
+    rows = []
+    for n in (8, 128, 512, 2048, 20000):
+        for k in (4, 8, 16):
+            r = 0.15 if k < 16 else 0.08  # 16 robots of 0.15 m would overlap each other
+            robots = ring(k, 0.5 * 1.05 + r + 0.01)
+
+            def fresh(n=n, robots=robots, r=r, **kw):
+                return check_cage(wavy(n), robots, r, **kw)  # no per-shape cache
+
+            new, tn = _timed(fresh, repeat=3)
+            row = {"vertices": n, "robots": k, "verdict": new.verdict.value, "seconds": tn}
+            text = ""
+            if n <= 512 or (n == 2048 and k == 4):
+                old, to = _timed(lambda: fresh(combinatorial=False, approximate=False),
+                                 repeat=1)
+                row |= {"baseline_verdict": old.verdict.value, "baseline_seconds": to,
+                        "speedup": to / tn}
+                text = f" | slab-only {old.verdict} {to * 1000:8.1f} ms ({to / tn:6.1f}x)"
+            rows.append(row)
+            print(f"wavy n={n:5d} k={k:2d}: {new.verdict:9s} {tn * 1000:7.1f} ms{text}",
+                  flush=True)
+    return rows
+
+
+def _reference(box, r: float) -> list[dict]:
+    rows = []
+    for d, band in ((0.18, 0.02), (0.25, 0.03), (0.35, 0.03), (0.5, 0.03)):
+        robots = _cross(d)
+        fast, tf = _timed(lambda robots=robots: check_cage(box, robots, r, band=0.01))
+        ref = reference_cage(box, robots, r, band=band)
+        rows.append({"d": d, "verdict": fast.verdict.value, "seconds": tf,
+                     "reference_verdict": ref.verdict, "reference_band": ref.band,
+                     "reference_grid": list(ref.grid), "reference_seconds": ref.seconds,
+                     "ratio": ref.seconds / tf})
+        print(f"reference d={d:.2f} band {band * 100:.0f} cm: {ref.verdict:9s} grid "
+              f"{ref.grid} {ref.seconds:6.1f} s | check {fast.verdict:9s} {tf * 1000:6.1f} ms"
+              f" | ratio {ref.seconds / tf:8.0f}x", flush=True)
+    return rows
+
+
 def main(reference: bool = True) -> dict:
     box = paper_object("a")
     r = 0.15
-    rows = []
     check_cage(box, _cross(0.18), r)  # warm-up (imports, caches of numpy/shapely)
-    for d in (0.16, 0.18, 0.2, 0.25, 0.35, 0.5):
-        robots = _cross(d)
-        res, t = _timed(lambda: check_cage(box, robots, r, band=0.01))
-        tight, tt = _timed(lambda: check_cage(box, robots, r, band=0.01, tight=True))
-        row = {"d": d, "verdict": res.verdict, "band": res.band, "slabs": res.slabs,
-               "seconds": t, "tight_verdict": tight.verdict, "tight_band": tight.band,
-               "tight_slabs": tight.slabs, "tight_seconds": tt}
-        print(f"paper:a d={d:.2f}: {res.verdict:9s} band {res.band * 100:5.2f} cm "
-              f"{res.slabs:4d} slabs {t * 1000:7.1f} ms | tight: band {tight.band * 100:5.2f} cm "
-              f"{tight.slabs:4d} slabs {tt * 1000:7.1f} ms", flush=True)
-        rows.append(row)
-    result: dict = {"paper_a_cross": rows}
-
-    tol, t_tol = _timed(lambda: cage_tolerance(box, _cross(0.18), r, resolution=1e-3), repeat=1)
-    result["tolerance_d0.18"] = tol.to_json() | {"seconds": t_tol}
-    print(f"cage_tolerance d=0.18: eps {tol.eps * 100:.2f} cm (resolution "
-          f"{tol.resolution * 1000:.2f} mm, {tol.checks} checks) in {t_tol:.2f} s", flush=True)
-
-    ring = np.array([[0.6 * np.cos(a), 0.6 * np.sin(a)] for a in np.arange(4) * np.pi / 2])
-    disk, t_disk = _timed(lambda: check_cage(circle(0.4), ring, r))
-    result["disk_ring"] = {"verdict": disk.verdict, "band": disk.band, "seconds": t_disk}
-    print(f"disk in 4-ring: {disk.verdict} in {t_disk * 1000:.2f} ms", flush=True)
-
-    import robocage.cspace as cspace_mod
-
-    adaptive = []
-    for d in (0.2, 0.25, 0.3):
-        robots = _cross(d)
-        try:
-            cspace_mod._WITNESS = False
-            uni, tu = _timed(lambda: check_cage(box, robots, r))
-        finally:
-            cspace_mod._WITNESS = True
-        wit, tw = _timed(lambda: check_cage(box, robots, r))
-        adaptive.append({"d": d, "reachable_refinement": {"verdict": uni.verdict, "slabs": uni.slabs,
-                                                          "seconds": tu},
-                         "witness_refinement": {"verdict": wit.verdict, "slabs": wit.slabs,
-                                                "seconds": tw}})
-        print(f"refinement d={d:.2f}: all reachable slabs {uni.slabs} slabs {tu * 1000:.1f} ms, "
-              f"witness path first {wit.slabs} slabs {tw * 1000:.1f} ms", flush=True)
-    result["adaptive_refinement"] = adaptive
-
+    result: dict = {"check": _checks(box, r), "tolerance": _tolerance(box, r),
+                    "vertices": _vertices()}
     if reference:
-        cmp = []
-        # the benchmark case at the same band (<= 1 cm), then coarser bands for more cases
-        cases = [(0.18, None)] + [(d, 0.03) for d in (0.16, 0.2, 0.25, 0.35, 0.5)]
-        for d, band in cases:
-            robots = _cross(d)
-            if band is None:
-                fast, tf = _timed(lambda: check_cage(box, robots, r, band=0.01, tight=True))
-            else:
-                fast, tf = _timed(lambda: check_cage(box, robots, r, band=band, tight=True))
-            ref = reference_cage(box, robots, r, band=fast.band)
-            cmp.append({"d": d, "band": fast.band, "fast_verdict": fast.verdict,
-                        "fast_seconds": tf, "reference_verdict": ref.verdict,
-                        "reference_band": ref.band, "reference_grid": list(ref.grid),
-                        "reference_seconds": ref.seconds, "ratio": ref.seconds / tf})
-            print(f"reference d={d:.2f} at band {ref.band * 100:.2f} cm: {ref.verdict} "
-                  f"grid {ref.grid} in {ref.seconds:.1f} s; fast {fast.verdict} "
-                  f"{tf * 1000:.1f} ms; ratio {ref.seconds / tf:.0f}x", flush=True)
-        result["reference"] = cmp
+        result["reference"] = _reference(box, r)
     return result
 
 

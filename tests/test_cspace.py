@@ -11,10 +11,22 @@ import pytest
 import shapely
 
 from robocage import reference
-from robocage.cspace import (CageResult, CageTolerance, cage_tolerance, c_obstacle, check_cage,
-                             pose_clearance, verify_path)
-from robocage.errors import (CollisionError, InvalidInputError, InvalidParameterError,
-                             InvalidShapeError, ShapeFileError)
+from robocage.cspace import (
+    CageResult,
+    CageTolerance,
+    c_obstacle,
+    cage_tolerance,
+    check_cage,
+    pose_clearance,
+    verify_path,
+)
+from robocage.errors import (
+    CollisionError,
+    InvalidInputError,
+    InvalidParameterError,
+    InvalidShapeError,
+    ShapeFileError,
+)
 from robocage.shapes import circle, equilateral_triangle, paper_object, polygon, rotation
 
 BOX = paper_object("a")
@@ -52,7 +64,7 @@ def independent_path_check(shape, robots, r, path, step=1e-3):
     path = np.asarray(path)
     rho = 0.0 if not hasattr(shape, "vertices") else shape.rho
     pts = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in zip(path[:-1], path[1:], strict=False):
         mot = math.hypot(*(b[:2] - a[:2])) + rho * abs(b[2] - a[2])
         n = max(1, int(math.ceil(mot / step)))
         t = np.linspace(0, 1, n + 1)[1:, None]
@@ -253,7 +265,7 @@ def test_clearance_matches_reference_and_shapely():
     for shape in (BOX, L_SHAPE, circle(0.3)):
         g = pose_clearance(shape, robots, 0.1, poses)
         assert np.allclose(g, reference.clearance(shape, robots, 0.1, poses), atol=1e-12)
-        for p, gi in zip(poses[:20], g[:20]):
+        for p, gi in zip(poses[:20], g[:20], strict=False):
             geo = shape.to_shapely(p, quad_segs=256)
             d = min(geo.exterior.distance(shapely.Point(c)) for c in robots)
             inside = any(geo.contains(shapely.Point(c)) for c in robots)

@@ -120,7 +120,7 @@ def test_dilate_subset_superset_and_error_on_random_nonconvex(shape, r, err, see
 
 
 from robocage import cspace  # noqa: E402  (after the dilate tests on purpose)
-from robocage.cspace import check_cage, cage_tolerance, verify_path  # noqa: E402
+from robocage.cspace import cage_tolerance, check_cage, verify_path  # noqa: E402
 from robocage.shapes import Disk, circle, rectangle, rotation  # noqa: E402
 
 

@@ -12,8 +12,7 @@ import pytest
 from robocage import reference
 from robocage.config import CERTIFIER_TOL
 from robocage.cspace import CageResult, CageTolerance, Verdict, cage_tolerance, check_cage
-from robocage.errors import (CollisionError, InvalidInputError, InvalidParameterError,
-                             LimitExceededError)
+from robocage.errors import CollisionError, InvalidInputError, InvalidParameterError, LimitExceededError
 from robocage.shapes import Disk, Polygon, circle, polygon, rectangle, rotation
 
 SQUARE = polygon([[0, 0], [1, 0], [1, 1], [0, 1]])
@@ -31,7 +30,7 @@ def dense_path_clearance(shape, robots, r, path, step=2e-3):
     """Smallest exact clearance (numpy reference, no shared code) on a dense linear
     interpolation of the user-frame path."""
     q = [path[0]]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in zip(path[:-1], path[1:], strict=False):
         mot = math.hypot(*(b[:2] - a[:2])) + shape.rho * abs(b[2] - a[2])
         m = max(1, int(math.ceil(mot / step)))
         q.extend(a + (b - a) * t for t in np.linspace(0, 1, m + 1)[1:])

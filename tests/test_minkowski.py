@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robocage.errors import InvalidParameterError
 from robocage.minkowski import arc_error, boundary_samples, dilate, quad_segs_for
@@ -95,7 +96,8 @@ def test_dilation_inner_and_outer_are_sound(shape, r):
         true_pts = boundary_samples(shape, r, count=500).points
         assert np.all(shapely.intersects_xy(outer.polygon.buffer(1e-9), *true_pts.T))
         # the inner polygon is within `error` of the true boundary
-        assert np.all(shapely.distance(inner.polygon.exterior, shapely.points(true_pts)) <= inner.error + 1e-9)
+        gap = shapely.distance(inner.polygon.exterior, shapely.points(true_pts))
+        assert np.all(gap <= inner.error + 1e-9)
     else:
         # erosion: inner polygon points are at least |r| inside the object
         assert np.all(sd <= r + 1e-9)

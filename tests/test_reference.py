@@ -11,8 +11,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robocage.cspace import check_cage
-from robocage.errors import (InvalidInputError, InvalidParameterError, InvalidShapeError,
-                             LimitExceededError)
+from robocage.errors import InvalidInputError, InvalidParameterError, InvalidShapeError, LimitExceededError
 from robocage.minkowski import boundary_samples
 from robocage.reference import clearance, grid_for_band, reference_cage
 from robocage.shapes import Disk, Polygon, circle, equilateral_triangle, polygon, rectangle
@@ -40,7 +39,7 @@ def test_clearance_against_shapely():
     poses = np.column_stack([rng.uniform(-1, 1, (60, 2)), rng.uniform(-3, 3, 60)])
     for shape in SHAPES:
         g = clearance(shape, robots, 0.05, poses)
-        for p, gi in zip(poses, g):
+        for p, gi in zip(poses, g, strict=False):
             geo = shape.to_shapely(p, quad_segs=512)
             pts = [shapely.Point(c) for c in robots]
             if any(geo.contains(q) for q in pts):

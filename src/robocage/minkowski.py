@@ -87,8 +87,10 @@ class Dilation:
 
 
 def _quad_segs_both(radius: float, max_error: float) -> int:
-    """Segments per quarter circle such that both the chord sagitta and the tangent-polygon
-    overshoot of a radius-``radius`` arc are <= ``max_error`` (m)."""
+    """Segments per quarter circle keeping both arc errors of a ``radius`` arc small.
+
+    Both the chord sagitta and the tangent-polygon overshoot are <= ``max_error`` (m).
+    """
     if radius <= 0.0:
         return 1
     if not (math.isfinite(max_error) and max_error > 0.0):
@@ -101,8 +103,10 @@ def _quad_segs_both(radius: float, max_error: float) -> int:
 
 def _fan(centre: np.ndarray, radius: float, a0: float, sweep: float, quantum: float,
          outside: bool) -> _ShapelyPolygon:
-    """Polygon ``centre, arc`` approximating the circular sector from angle ``a0`` (rad)
-    sweeping ``sweep`` rad (signed, ``|sweep| < 2 pi``) of radius ``radius`` around ``centre``.
+    """Polygon ``centre, arc`` approximating a circular sector.
+
+    The sector starts at angle ``a0`` (rad) and sweeps ``sweep`` rad (signed,
+    ``|sweep| < 2 pi``), radius ``radius`` around ``centre``.
 
     The arc is cut into ``m = ceil(|sweep| / quantum)`` equal pieces of angle ``phi``.
     ``outside=False``: its points lie on the circle, so the arc is a chain of chords and the

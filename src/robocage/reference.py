@@ -70,7 +70,7 @@ def _polygon_signed_distance(vertices: np.ndarray, q: np.ndarray) -> np.ndarray:
     b = np.roll(vertices, -1, axis=0)
     best = np.full(len(q), np.inf)
     inside = np.zeros(len(q), dtype=bool)
-    for (ax, ay), (bx, by) in zip(a, b):
+    for (ax, ay), (bx, by) in zip(a, b, strict=False):
         ex, ey = bx - ax, by - ay
         px, py = q[:, 0] - ax, q[:, 1] - ay
         t = np.clip((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0)
@@ -124,7 +124,7 @@ def _clearance(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.ndarr
             g = np.hypot(dx - (cs * ox - sn * oy), dy - (sn * ox + cs * oy)) - shape.radius
         else:
             loc = np.column_stack([cs * dx + sn * dy, -sn * dx + cs * dy])
-            g = _polygon_signed_distance(shape.vertices, loc)
+            g = _polygon_signed_distance(shape.vertices, loc)  # type: ignore[attr-defined]
         np.minimum(out, g, out=out)
     return out - r
 
@@ -161,6 +161,7 @@ class ReferenceResult:
     seconds: float
 
     def to_json(self) -> dict:
+        """Plain-JSON form of the reference verdict."""
         return {
             "verdict": self.verdict,
             "band": float(self.band),
@@ -175,8 +176,10 @@ class ReferenceResult:
 
 
 def _motion_radius(shape: Shape) -> float:
-    """Largest speed (m/rad) of an object point under rotation about the frame origin (a disk
-    moves only with its centre)."""
+    """Largest speed (m/rad) of an object point under rotation about the frame origin.
+
+    A disk moves only with its centre.
+    """
     if isinstance(shape, Disk):
         return math.hypot(*shape.center)
     return float(shape.rho)
@@ -228,7 +231,7 @@ def _pairs(la: np.ndarray, lb: np.ndarray, offsets: list[tuple[int, int]]) -> np
     return np.column_stack([key // base, key % base])
 
 
-def reference_cage(shape: Shape, robots: Any, robot_radius: float,
+def reference_cage(shape: Shape, robots: Any, robot_radius: float,  # noqa: PLR0913
                    pose: Any = (0.0, 0.0, 0.0), *, h: float | None = None,
                    n_theta: int | None = None, band: float | None = None,
                    max_cells: int = 200_000_000,
@@ -303,7 +306,7 @@ def reference_cage(shape: Shape, robots: Any, robot_radius: float,
     s4 = ndimage.generate_binary_structure(2, 1)
     off9 = [(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
     counts = [0, 0, 0]
-    state = {}
+    state: dict[str, dict[str, Any]] = {}
     for kind in ("nb", "free"):
         state[kind] = {"n": 0, "pairs": [], "border": [], "first": None, "prev": None, "start": 0}
     for k in range(nt):
@@ -331,7 +334,7 @@ def reference_cage(shape: Shape, robots: Any, robot_radius: float,
         for kind, offs in (("nb", off9), ("free", [(0, 0)])):
             st = state[kind]
             st["pairs"].append(_pairs(st["prev"], st["first"], offs))
-    reached = {}
+    reached: dict[str, bool | None] = {}
     for kind in ("nb", "free"):
         st = state[kind]
         if st["start"] == 0:

@@ -60,6 +60,29 @@ def _piece_shape(piece: ConvexPiece) -> Shape:
     return Polygon(piece.vertices)
 
 
+def _inscribed_dilation(piece: ConvexPiece, kshape: Shape, s: float) -> _SPolygon:
+    """A polygon inside ``K (+) B_s`` (convex ``K``): points on its true boundary, in order.
+
+    At each vertex the arc between the two edge normals is sampled with steps of at most
+    ``2 acos(1 - ARC_ERROR / s)``; every sample lies on the boundary of the convex set, so
+    their convex polygon lies inside it (chord error <= ARC_ERROR).
+    """
+    if piece.vertices is None or s <= 0:
+        return dilate(kshape, s, inscribed=True, max_error=ARC_ERROR).polygon
+    v = piece.vertices
+    e = np.roll(v, -1, axis=0) - v
+    nrm = np.arctan2(-e[:, 0], e[:, 1])  # outward normal angle of edge i (CCW polygon)
+    prev = np.roll(nrm, 1)
+    step = 2.0 * np.arccos(max(-1.0, 1.0 - ARC_ERROR / s))
+    pts = []
+    for i in range(len(v)):
+        sweep = (nrm[i] - prev[i]) % (2.0 * np.pi)
+        m = max(1, int(np.ceil(sweep / step)))
+        a = prev[i] + np.linspace(0.0, sweep, m + 1)
+        pts.append(v[i] + s * np.column_stack([np.cos(a), np.sin(a)]))
+    return _SPolygon(np.vstack(pts)).convex_hull
+
+
 def _covered(piece: ConvexPiece, kshape: Shape, robots: np.ndarray, order: np.ndarray,
              r: float, theta: float, margin: float, cache: dict) -> bool:
     curve = ring_curve(piece, robots, order, r, theta, margin)
@@ -70,8 +93,7 @@ def _covered(piece: ConvexPiece, kshape: Shape, robots: np.ndarray, order: np.nd
         return False
     key = round(r, 15)
     if key not in cache:
-        cache[key] = dilate(kshape, r - margin, inscribed=True,
-                            max_error=max(margin, ARC_ERROR)).polygon
+        cache[key] = _inscribed_dilation(piece, kshape, r - margin)
     geom = cache[key]
     if geom.is_empty:
         return False
@@ -79,19 +101,22 @@ def _covered(piece: ConvexPiece, kshape: Shape, robots: np.ndarray, order: np.nd
     return bool(union.covers(region))
 
 
-def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarray,
+def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarray,  # noqa: PLR0913
                   theta0: float, margin: float, *, n: int = 720, stride: int = 4,
                   cache: dict | None = None,
-                  hint: BlockedProof | None = None) -> BlockedProof | None:
+                  hint: BlockedProof | None = None,
+                  max_tests: int = 16) -> BlockedProof | None:
     """Search blocking orientations on both sides of ``theta0`` (module docstring).
 
     ``robots`` (k, 2) and ``p0`` are in the piece's frame; grid of ``n`` angles, covering
     tested every ``stride`` cells (after the angles of ``hint``, a proof found for another
-    radius, and from coarse to fine). Returns None if no proof was found.
+    radius, and from coarse to fine), at most ``max_tests`` per side. Returns None if no
+    proof was found.
     """
     if r <= margin or piece.vertices is None:
         return None  # a disk cannot be blocked by rotation
-    walk = ring_walk(piece, robots, r, p0, theta0, margin, n)
+    cache = {} if cache is None else cache
+    walk = ring_walk(piece, robots, r, p0, theta0, margin, n, cache)
     if walk is None or not walk.ok[0]:
         return None
     curve0 = ring_curve(piece, robots, walk.order, r, theta0, margin)
@@ -101,7 +126,6 @@ def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
     if not w:
         return None
     kshape = _piece_shape(piece)
-    cache = {} if cache is None else cache
     tests = 0
     ends = []
     for sign in (1, -1):
@@ -123,6 +147,8 @@ def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
         for j in cand:
             if j in seen or not 1 <= j <= jmax:
                 continue
+            if len(seen) >= max_tests:
+                break
             seen.add(j)
             tests += 1
             th = theta0 + sign * 2.0 * np.pi * j / n

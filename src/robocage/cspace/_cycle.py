@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -64,6 +65,11 @@ class ConvexPiece:
 
     vertices: np.ndarray | None
     disk_radius: float = 0.0
+
+    @cached_property
+    def difference_body(self) -> tuple | None:
+        """``(vertices, a, b)`` of ``K (+) (-K)`` (None for a disk), computed once."""
+        return None if self.vertices is None else _difference_body(self.vertices)
 
     @property
     def min_width(self) -> float:
@@ -214,7 +220,7 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
     cand = dist[iu, ju] < wmin + 2.0 * r - 2.0 * margin
     order = np.argsort(dist[iu, ju][cand], kind="stable")
     iu, ju = iu[cand][order], ju[cand][order]
-    db = None if piece.vertices is None else _difference_body(piece.vertices)
+    db = piece.difference_body
     cs, sn = math.cos(theta0), math.sin(theta0)
     rot = np.array([[cs, -sn], [sn, cs]])
     half_u = 0.0
@@ -228,7 +234,7 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
             i = parent[i]
         return i, acc
 
-    for i, j in zip(iu.tolist(), ju.tolist()):
+    for i, j in zip(iu.tolist(), ju.tolist(), strict=False):
         ca, cb = robots[i], robots[j]
         dloc = rot.T @ (ca - cb)
         split = _nearest_split(piece, db, dloc)
@@ -291,34 +297,38 @@ class RingWalk:
 
 
 def ring_walk(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarray,
-              theta0: float, margin: float, n: int = 720) -> RingWalk | None:
+              theta0: float, margin: float, n: int = 720,
+              cache: dict | None = None) -> RingWalk | None:
     """Pair-overlap mask of the ring walk; None if fewer than 3 robots or a pair of
-    C-obstacles is not proven to overlap around ``theta0``."""
+    C-obstacles is not proven to overlap around ``theta0``.
+
+    The radius-free part (each grid cell's largest ``dist(Rot(-theta) d, DB) + |d| pi / n``
+    over the pairs) is kept in ``cache`` so that other radii only compare with ``2 r``.
+    """
     k = len(robots)
     if k < 3 or piece.depth_of_origin <= margin:
         return None
-    ang = np.arctan2(robots[:, 1] - p0[1], robots[:, 0] - p0[0])
-    order = np.argsort(ang, kind="stable")
-    db = None if piece.vertices is None else _difference_body(piece.vertices)
-    half = math.pi / n
-    pairs = list(zip(order, np.roll(order, -1)))
-    c0, s0 = math.cos(theta0), math.sin(theta0)
-    for a, b in pairs:  # cheap early exit: the start orientation's cell first
-        d = robots[a] - robots[b]
-        loc = np.array([[c0 * d[0] + s0 * d[1], -s0 * d[0] + c0 * d[1]]])
-        if _dist_to_convex(piece, db, loc)[0] + float(np.hypot(*d)) * half \
-                >= 2.0 * r - 2.0 * margin:
-            return None
-    th = theta0 + 2.0 * math.pi * np.arange(n) / n
-    cs, sn = np.cos(th), np.sin(th)
-    ok = np.ones(n, dtype=bool)
-    for a, b in pairs:
-        d = robots[a] - robots[b]
-        nd = float(np.hypot(*d))
-        loc = np.column_stack([cs * d[0] + sn * d[1], -sn * d[0] + cs * d[1]])  # Rot(-th) d
-        g = _dist_to_convex(piece, db, loc)
-        # the rotated point moves at speed |d|: within a cell g grows by at most |d| half
-        ok &= g + nd * half < 2.0 * r - 2.0 * margin
+    key = ("ring", n)
+    if cache is None or key not in cache:
+        ang = np.arctan2(robots[:, 1] - p0[1], robots[:, 0] - p0[0])
+        order = np.argsort(ang, kind="stable")
+        db = piece.difference_body
+        half = math.pi / n
+        th = theta0 + 2.0 * math.pi * np.arange(n) / n
+        cs, sn = np.cos(th), np.sin(th)
+        bound = np.zeros(n)
+        for a, b in zip(order, np.roll(order, -1), strict=False):
+            d = robots[a] - robots[b]
+            loc = np.column_stack([cs * d[0] + sn * d[1], -sn * d[0] + cs * d[1]])  # Rot(-th) d
+            # the rotated point moves at speed |d|: within a cell g grows by <= |d| pi / n
+            bound = np.maximum(bound, _dist_to_convex(piece, db, loc) + float(np.hypot(*d)) * half)
+        if cache is None:
+            cache = {}
+        cache[key] = (order, bound)
+    order, bound = cache[key]
+    ok = bound < 2.0 * r - 2.0 * margin
+    if not ok[0]:
+        return None
     return RingWalk(order=order, ok=ok, n=n)
 
 
@@ -326,11 +336,11 @@ def ring_curve(piece: ConvexPiece, robots: np.ndarray, order: np.ndarray, r: flo
                theta: float, margin: float) -> np.ndarray | None:
     """The closed polyline ``c_a -> x_ab -> c_b -> ...`` at ``theta`` (M, 2), or None if an
     ``x`` could not be placed in both obstacles with room ``margin``."""
-    db = None if piece.vertices is None else _difference_body(piece.vertices)
+    db = piece.difference_body
     cs, sn = math.cos(theta), math.sin(theta)
     rot = np.array([[cs, -sn], [sn, cs]])
     pts = []
-    for a, b in zip(order, np.roll(order, -1)):
+    for a, b in zip(order, np.roll(order, -1), strict=False):
         ca, cb = robots[a], robots[b]
         dloc = rot.T @ (ca - cb)
         split = _nearest_split(piece, db, dloc)
@@ -348,7 +358,7 @@ def ring_curve(piece: ConvexPiece, robots: np.ndarray, order: np.ndarray, r: flo
 def winding_number(curve: np.ndarray, p: np.ndarray, margin: float) -> int | None:
     """Winding number of the closed polyline around ``p``; None if ``p`` is within margin."""
     total = 0
-    for a, b in zip(curve, np.roll(curve, -1, axis=0)):
+    for a, b in zip(curve, np.roll(curve, -1, axis=0), strict=False):
         if _seg_dist(a, b, p) <= margin:
             return None
         total += _crossings(a, b, p)

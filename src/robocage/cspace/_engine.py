@@ -213,7 +213,7 @@ class _Engine:
             if len(sel):
                 area = shapely.area(shapely.intersection(A[sel], B[sel]))
                 hit[sel] = area > CERTIFIER_TOL.area_fraction * self.scale**2
-        for (n, ia, ib), h in zip(owner, hit):
+        for (n, ia, ib), h in zip(owner, hit, strict=False):
             if h:
                 store.edges[todo[n]].append((ia, ib))
 

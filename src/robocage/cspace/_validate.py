@@ -23,8 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..config import CERTIFIER_TOL
-from ..errors import (CollisionError, InvalidInputError, InvalidShapeError,
-                      LimitExceededError)
+from ..errors import CollisionError, InvalidInputError, InvalidShapeError, LimitExceededError
 from ..shapes import Disk, Polygon, Shape, parse_shape
 
 __all__: list[str] = []
@@ -92,8 +91,8 @@ def check_scene_size(shape: Shape, robots: np.ndarray, r: float, band: float) ->
     """
     lim = CERTIFIER_TOL
     cbar = robots.mean(axis=0)
-    cen = np.asarray(shape.centred().rho if isinstance(shape, Polygon) else shape.radius)
-    size = float(np.hypot(*(robots - cbar).T).max()) + 2.0 * float(cen) + r
+    half = float(shape.centred().rho) if isinstance(shape, Polygon) else float(shape.radius)  # type: ignore[attr-defined]
+    size = float(np.hypot(*(robots - cbar).T).max()) + 2.0 * half + r
     offset = max(float(np.abs(cbar).max()), float(np.abs(shape.centroid).max()))
     if not math.isfinite(size) or size > lim.max_scene_size:
         raise LimitExceededError(f"scene extends {size:.3g} m, above the limit "

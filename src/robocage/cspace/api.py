@@ -16,13 +16,20 @@ import numpy as np
 from .._json import readonly
 from ..config import CERTIFIER_TOL
 from ..errors import InvalidParameterError
-from ..shapes import Disk, Polygon, Shape, as_pose, check_nonnegative, check_positive
-from ._blocked import BlockedProof, blocked_proof
+from ..shapes import Polygon, Shape, as_pose, check_nonnegative, check_positive
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
+from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
 from ._engine import N_SLABS0, EngineOutcome, _Engine
-from ._validate import (Frame, as_robots, as_shape, check_feasible, check_scene_size,
-                        check_start, internal_frame)
+from ._validate import (
+    Frame,
+    as_robots,
+    as_shape,
+    check_feasible,
+    check_scene_size,
+    check_start,
+    internal_frame,
+)
 from .clearance import PathCheck, clearance_of, verify_path
 from .results import CageResult, CageTolerance, Verdict
 
@@ -99,7 +106,7 @@ class _Scene:
         return self._blocked[r]
 
     def fast_proves(self, r: float) -> bool:
-        """True iff a combinatorial proof (all orientations or rotation-limited) holds."""
+        """Tell whether a combinatorial proof (all orientations or rotation-limited) holds."""
         got = self.cycle(r)
         if got is None:
             return False
@@ -155,8 +162,10 @@ class _Scene:
 
     def _escape_path(self, shape: Shape, r: float, out: EngineOutcome, frame: Frame,
                      eng: _Engine) -> tuple[np.ndarray, PathCheck, str] | None:
-        """The engine's path in the user frame, re-checked there (or, failing that, the
-        internal-frame check of the same motion)."""
+        """Convert the engine's path to the user frame and re-check it there.
+
+        Falls back to the internal-frame check of the same motion if that re-check fails.
+        """
         assert out.path is not None and out.check is not None
         user = _to_user_path(out.path, frame, eng.kappa)
         user[0] = self.pose
@@ -237,7 +246,7 @@ class _Scene:
         return _Certified(out.verdict, band, n, text, None, None, out.slabs)
 
 
-def check_cage(shape: Any, robots: Any, robot_radius: float,
+def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
                pose: Any = (0.0, 0.0, 0.0), *, band: float = 0.01,
                max_slabs: int = 2048, find_escape: bool = True,
                tight: bool = False, combinatorial: bool = True,
@@ -394,7 +403,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,
     )
 
 
-def cage_tolerance(shape: Any, robots: Any, robot_radius: float,
+def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
                    pose: Any = (0.0, 0.0, 0.0), *, resolution: float = 1e-3,
                    band: float = 0.01, max_slabs: int = 2048,
                    combinatorial: bool = True, slabs: bool = False,
@@ -511,11 +520,14 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,
 
 
 def _to_user_path(path: np.ndarray, frame: Frame, kappa: float) -> np.ndarray:
-    """Internal poses -> user poses, rotations subdivided so that the user's linear
-    interpolation stays within about ``kappa / 8`` of the certified motion."""
+    """Convert internal poses to user poses, subdividing rotations.
+
+    The user's linear interpolation then stays within about ``kappa / 8`` of the certified
+    motion.
+    """
     cn = float(np.hypot(*frame.c))
     pts = [path[0]]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in zip(path[:-1], path[1:], strict=False):
         dth = abs(float(b[2] - a[2]))
         m = 1 if cn == 0 or dth == 0 else int(math.ceil(dth * math.sqrt(cn / max(kappa, 1e-12))))
         m = min(m, 4096)

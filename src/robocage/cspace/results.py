@@ -238,7 +238,7 @@ class CageTolerance(ResultMixin):
                 f"{self.upper * 100:.3g} cm{uv}")
 
     def __str__(self) -> str:
-        """Same as :meth:`describe`."""
+        """Return :meth:`describe`."""
         return self.describe()
 
     def to_json(self) -> dict:
