@@ -86,7 +86,7 @@ def assert_escape_ok(res: CageResult) -> None:
     assert res.escape_path is not None and res.escape_path.shape[1] == 3
     assert np.allclose(res.escape_path[0], res.pose)
     assert res.path_check.ok
-    independent_path_check(res.shape, res.robots, res.robot_radius, res.escape_path)
+    independent_path_check(res.shape, res.robot_positions, res.robot_radius, res.escape_path)
 
 
 # --------------------------------------------------------------------------- disk object
@@ -211,34 +211,34 @@ def test_disk_tolerance_matches_analytic_and_scales():
     truth = r - (a * math.sin(math.pi / n) - R)  # radius reduction at which the gap opens
     tol = cage_tolerance(circle(R), ring(n, a), r, resolution=1e-3)
     assert isinstance(tol, CageTolerance)
-    assert tol.verdict_at_zero == "caged" and not tol.capped
-    assert tol.eps <= truth + 1e-12  # never above the truth
-    assert tol.eps >= truth - tol.resolution - 2e-4
-    assert tol.resolution <= 1e-3
+    assert tol.verdict_at_zero == "caged" and not tol.eps_star_capped
+    assert tol.eps_star <= truth + 1e-12  # never above the truth
+    assert tol.eps_star >= truth - tol.eps_star_resolution - 2e-4
+    assert tol.eps_star_resolution <= 1e-3
     s = 3.0
     big = cage_tolerance(circle(R * s), ring(n, a * s), r * s, resolution=s * 1e-3, band=s * 0.01)
-    assert big.eps == pytest.approx(s * tol.eps, abs=s * 1e-3)
+    assert big.eps_star == pytest.approx(s * tol.eps_star, abs=s * 1e-3)
 
 
 def test_box_tolerance_scales_and_is_sound():
     tol = cage_tolerance(BOX, box_cross(0.18), 0.15, resolution=2e-3)
-    assert 0 < tol.eps < 0.15 and tol.resolution <= 2e-3
+    assert 0 < tol.eps_star < 0.15 and tol.eps_star_resolution <= 2e-3
     # proven: with radius r - eps the check is caged
-    assert check_cage(BOX, box_cross(0.18), 0.15 - tol.eps).verdict == "caged"
+    assert check_cage(BOX, box_cross(0.18), 0.15 - tol.eps_star).verdict == "caged"
     # escapes clearly for much smaller robots (sanity: the cage is not trivially strong)
-    assert check_cage(BOX, box_cross(0.18), 0.15 - tol.eps - 0.05).verdict != "caged"
+    assert check_cage(BOX, box_cross(0.18), 0.15 - tol.eps_star - 0.05).verdict != "caged"
     s = 2.0
     big = cage_tolerance(BOX.scaled(s), s * box_cross(0.18), s * 0.15, resolution=s * 2e-3,
                          band=s * 0.01)
-    assert big.eps == pytest.approx(s * tol.eps, abs=s * 2.5e-3)
+    assert big.eps_star == pytest.approx(s * tol.eps_star, abs=s * 2.5e-3)
 
 
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
-    assert open_.eps == 0.0 and open_.verdict_at_zero == "escapes"
+    assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"
     # even point robots cage it: eps* capped at r
     capped = cage_tolerance(circle(0.3), ring(6, 0.42), 0.1)
-    assert capped.capped and capped.eps == 0.1
+    assert capped.eps_star_capped and capped.eps_star == 0.1
     json.dumps(capped.to_json(), allow_nan=False)
 
 

@@ -485,9 +485,9 @@ def test_tolerance_of_the_c_shape_is_below_the_exact_value():
     robot = -np.zeros(2)[None, :]
     tol = cage_tolerance(shape, robot, r, resolution=2e-3)
     truth = r - mouth / 2
-    assert tol.verdict_at_zero == "caged" and not tol.capped
-    assert tol.eps <= truth
-    assert tol.eps >= truth - tol.resolution - 0.01  # within resolution + band
+    assert tol.verdict_at_zero == "caged" and not tol.eps_star_capped
+    assert tol.eps_star <= truth
+    assert tol.eps_star >= truth - tol.eps_star_resolution - 0.01  # within resolution + band
     # just above the truth the shrunk-radius cage is open: never "caged"
     assert check_cage(shape, robot, r - truth - 1e-6).verdict != "caged"
 

@@ -174,3 +174,32 @@ def test_capped_tolerance_says_cap_of_the_test():
     assert tol.to_json()["summary"] == tol.describe()
     open_ = cage_tolerance(circle(0.1), ring, 0.05)
     assert open_.to_json()["eps_star"] is None and open_.verdict_at_zero == "escapes"
+
+
+def test_rotation_limited_proof_blocks_rotation_independently():
+    # at the blocking orientations every position enclosed by the robots' ring collides
+    # (checked with the numpy reference clearance on a dense grid, no shared code)
+    import shapely
+
+    from robocage.cspace._cycle import ring_curve
+    from robocage.cspace.api import _Scene
+
+    box = rectangle(1.0, 0.6)
+    d = 0.25
+    robots = np.array([[0.5 + d, 0], [-0.5 - d, 0], [0, 0.3 + d], [0, -0.3 - d]])
+    res = check_cage(box, robots, 0.15)
+    assert res.verdict == "caged" and "rotation-limited" in res.approximation
+    scene = _Scene(box, robots, (0.0, 0.0, 0.0), 0.01, 2048)
+    proof = scene.blocked(0.15)
+    assert proof is not None and proof.alpha < 0.0 < proof.beta
+    piece = scene._piece[0]
+    order = np.argsort(np.arctan2(robots[:, 1], robots[:, 0]))
+    for th in (proof.alpha, proof.beta):
+        curve = ring_curve(piece, robots, order, 0.15, th, 1e-9)
+        region = shapely.Polygon(curve)
+        xs = np.linspace(*region.bounds[::2], 80)
+        ys = np.linspace(*region.bounds[1::2], 80)
+        pts = np.array([(x, y) for x in xs for y in ys])
+        pts = pts[shapely.contains_xy(region, pts[:, 0], pts[:, 1])]
+        g = reference.clearance(box, robots, 0.15, np.column_stack([pts, np.full(len(pts), th)]))
+        assert len(pts) > 100 and g.max() < 0.0
