@@ -137,10 +137,12 @@ def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
         if hint is not None:
             hj = int(round(abs((hint.beta if sign > 0 else hint.alpha) - theta0) * n
                            / (2.0 * np.pi)))
-            cand.append(hj)
+            # a smaller radius blocks farther out: walk outward from the hint first
+            cand.extend(hj + m * stride for m in (0, 1, 2, -1, 3, 4, -2, 6))
         step = stride * 8
         while step >= stride:
-            cand.extend(range(step, jmax + 1, step))
+            # rotation is blocked, if at all, nearer the end of the overlap arc
+            cand.extend(range(jmax - jmax % step, 0, -step))
             step //= 2
         found = None
         seen: set[int] = set()
