@@ -475,7 +475,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                              use_cycle=False)
 
     # phase 1: the combinatorial proofs alone (cheap), bisected to the resolution
-    if cyc is not None:
+    if cyc is not None and scene.fast_proves(r):
         fhi = r
         while fhi - lo > res:
             mid = 0.5 * (lo + fhi)
