@@ -94,8 +94,10 @@ def _vertices() -> list[dict]:
             r = 0.15 if k < 16 else 0.08  # 16 robots of 0.15 m would overlap each other
             robots = ring(k, 0.5 * 1.05 + r + 0.01)
 
-            def fresh(n=n, robots=robots, r=r, **kw):
-                return check_cage(wavy(n), robots, r, **kw)  # no per-shape cache
+            shapes = [wavy(n) for _ in range(4)]  # a fresh shape per call: no per-shape cache
+
+            def fresh(robots=robots, r=r, shapes=shapes, **kw):
+                return check_cage(shapes.pop(), robots, r, **kw)
 
             new, tn = _timed(fresh, repeat=3)
             row = {"vertices": n, "robots": k, "verdict": new.verdict.value, "seconds": tn}

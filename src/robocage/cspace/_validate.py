@@ -91,7 +91,10 @@ def check_scene_size(shape: Shape, robots: np.ndarray, r: float, band: float) ->
     """
     lim = CERTIFIER_TOL
     cbar = robots.mean(axis=0)
-    half = float(shape.centred().rho) if isinstance(shape, Polygon) else float(shape.radius)  # type: ignore[attr-defined]
+    if isinstance(shape, Polygon):  # radius about the centroid, without building a copy
+        half = float(np.hypot(*(shape.vertices - shape.centroid).T).max())
+    else:
+        half = float(shape.radius)  # type: ignore[attr-defined]
     size = float(np.hypot(*(robots - cbar).T).max()) + 2.0 * half + r
     offset = max(float(np.abs(cbar).max()), float(np.abs(shape.centroid).max()))
     if not math.isfinite(size) or size > lim.max_scene_size:

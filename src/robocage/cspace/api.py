@@ -176,9 +176,11 @@ class _Scene:
                                  "certified as interpolated about the centroid")
 
     def certify(self, r: float, *, find_escape: bool = True, tight: bool = False,
-                partition: list | None = None, use_cycle: bool = True) -> _Certified:
-        """Certify the scene with robot radius ``r`` (m)."""
-        g_user = float(clearance_of(self.shape, self.robots, r, np.array([self.pose]))[0])
+                partition: list | None = None, use_cycle: bool = True,
+                g_user: float | None = None) -> _Certified:
+        """Certify the scene with robot radius ``r`` (m); ``g_user``: start clearance (m)."""
+        if g_user is None:
+            g_user = float(clearance_of(self.shape, self.robots, r, np.array([self.pose]))[0])
         check_start(g_user, self.margin)
         if use_cycle:
             fast = self._cycle_result(r)
@@ -385,7 +387,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial),
                    approximate=bool(approximate))
     g0 = float(clearance_of(shp, c, r, np.array([p]))[0])
-    got = scene.certify(r, find_escape=bool(find_escape), tight=bool(tight))
+    got = scene.certify(r, find_escape=bool(find_escape), tight=bool(tight), g_user=g0)
     return CageResult(
         verdict=got.verdict,
         band=float(got.band),
