@@ -203,3 +203,22 @@ def test_rotation_limited_proof_blocks_rotation_independently():
         pts = pts[shapely.contains_xy(region, pts[:, 0], pts[:, 1])]
         g = reference.clearance(box, robots, 0.15, np.column_stack([pts, np.full(len(pts), th)]))
         assert len(pts) > 100 and g.max() < 0.0
+
+
+def test_point_robots_closer_than_the_least_width_cage_at_every_radius():
+    from robocage.shapes import equilateral_triangle
+
+    tri = equilateral_triangle(1.0)  # least width sqrt(3) / 2 = 0.866 m
+    c = np.asarray(tri.centroid)
+    close = ring_of(3, 0.49, c)  # gaps 0.849 m < 0.866 m
+    res = check_cage(tri, close, 0.0)
+    assert res.verdict == "caged" and "combinatorial" in res.approximation
+    tol = cage_tolerance(tri, close, 0.15)
+    assert tol.eps_star_capped and "(cap of the test)" in tol.describe()
+    wide = ring_of(3, 0.53, c)  # gaps 0.918 m: the triangle passes a gap edge first
+    assert check_cage(tri, wide, 0.0).verdict != "caged"
+
+
+def ring_of(k, a, centre):
+    ang = 0.3 + np.arange(k) * 2 * np.pi / k
+    return np.asarray(centre) + a * np.column_stack([np.cos(ang), np.sin(ang)])

@@ -190,16 +190,32 @@ class CycleProof:
     min_width: float
     edge: tuple[int, int] | None
     half_u: float = 0.0
+    depth0: float = 0.0  # depth (m) of the origin inside K
 
     def proves(self, r: float, margin: float) -> bool:
-        """True iff the walk certifies caging for robot radius ``r`` (m)."""
-        return (self.edge is not None and self.gap < self.min_width + 2.0 * r - 2.0 * margin
+        """Tell whether the walk certifies caging for robot radius ``r`` (m).
+
+        Point robots (``r <= margin``) need ``g* < w_min``: then every ``d'`` on the walk
+        lies in ``DB`` at depth ``>= w_min - |d|`` (``u = 0``), its split ``o = mu q`` has
+        ``mu < 1`` and lies in the interior of ``K`` (a strict combination with the interior
+        origin), so ``x`` is in both open obstacles ``c - Rot(theta) int K``.
+        """
+        if self.edge is None:
+            return False
+        if r <= margin:
+            # o is at depth >= (1 - mu) depth0 >= (w_min - g*) / w_min * depth0 in K, which
+            # must exceed the rounding offset |u| / 2 of x
+            room = (self.min_width - self.gap) / self.min_width * self.depth0
+            return self.gap < self.min_width - 2.0 * margin and self.half_u < 0.5 * room
+        return (self.gap < self.min_width + 2.0 * r - 2.0 * margin
                 and self.half_u <= r - margin)
 
     def max_shrink(self, r: float, margin: float) -> float:
         """Largest radius reduction (m, <= ``r``) the proof survives, or -1 if none."""
         if not self.proves(r, margin):
             return -1.0
+        if self.proves(0.0, margin):
+            return r
         eps = min(0.5 * (self.min_width + 2.0 * r - self.gap) - 2.0 * margin,
                   r - margin - self.half_u)
         while eps > 0 and not self.proves(r - eps, margin):  # guard against rounding
@@ -245,7 +261,7 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
         x = ca - rot @ o1 - 0.5 * u
         # x is in both obstacles with room; skip the pair if rounding could break that or
         # the polyline passes (numerically) through the start position
-        if 0.5 * float(np.hypot(*u)) > r - margin:
+        if 0.5 * float(np.hypot(*u)) > (r - margin if r > margin else margin):
             continue
         if min(_seg_dist(ca, x, p0), _seg_dist(x, cb, p0)) <= margin:
             continue
@@ -255,7 +271,8 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
         rj, pj = find(j)
         if ri == rj:
             if pi - pj != w:  # closed walk i -> j -> root -> i has winding w - (pi - pj)
-                return CycleProof(float(dist[i, j]), wmin, (i, j), half_u)
+                return CycleProof(float(dist[i, j]), wmin, (i, j), half_u,
+                                  piece.depth_of_origin)
             continue
         # attach ri below rj: path i -> j (w) then j -> rj (pj), minus i -> ri (pi)
         parent[ri] = rj

@@ -466,6 +466,9 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     cyc = scene.cycle(r)
     if cyc is not None and cyc[0].proves(r, scene.margin):
         lo = cyc[0].max_shrink(r, scene.margin)
+        if lo >= r:  # even point robots: the cap of the sufficient test
+            return CageTolerance(r, 0.0, r, None, v0, True, checks + 1,
+                                 time.perf_counter() - t0, b, r)
     partition = first.partition
     hi = r
     upper_verdict: Verdict | None = None
