@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from robocage import cspace
 from robocage.errors import InvalidParameterError, InvalidShapeError, NotCageableError
 from robocage.immobilization import positively_spans
-from robocage.planner import (Plan, brute_force_search, build_tables, fast_search, plan,
+from robocage.planner import (Plan, canonical_frame, brute_force_search, build_tables, fast_search, plan,
                               tau_profile)
 from robocage.shapes import Disk, Polygon, paper_object, polygon, rectangle, \
     regular_polygon, rotation
@@ -86,12 +86,9 @@ def test_fast_equals_brute_force_nonconvex(shape, r, k):
 
 
 @pytest.mark.parametrize("k", [3, 4])
-def test_nonconvex_pruned_search_keeps_the_top_list(k, monkeypatch):
-    import robocage.planner as planner_mod
-
+def test_nonconvex_pruned_search_keeps_the_top_list(k):
     t = build_tables(L_SHAPE, 0.1, samples=26)
-    monkeypatch.setattr(planner_mod, "_EXACT_COUNT_LIMIT", 0)
-    f = fast_search(t, k, top_m=4)
+    f = fast_search(t, k, top_m=4, exact_count_limit=0)
     b = brute_force_search(t, k, top_m=4)
     assert not f.count_exact and f.count >= b.count
     assert f.tau_max == b.tau_max and f.candidates == b.candidates
@@ -132,13 +129,13 @@ def test_point_robots_need_four_only_for_parallelograms(shape, expected):
 
 
 def _check_plan(p, require=0.01):
-    assert p.accepted and p.verdict == "caged" and p.tolerance >= require
+    assert p.accepted and p.verdict == "caged" and p.eps_star >= require
     r = p.robot_radius
-    assert np.allclose(p.shape.signed_distance(p.contacts), r, atol=1e-9)
+    assert np.allclose(p.shape.signed_distance(p.contact_points), r, atol=1e-9)
     assert positively_spans(p.normals)
-    assert np.allclose(p.positions, p.contacts + p.params["beta"] * p.tau_max * p.normals)
+    assert np.allclose(p.robot_positions, p.contact_points + p.params["beta"] * p.tau_max * p.normals)
     # independent re-check of the certificate
-    assert cspace.check_cage(p.shape, p.positions, r).verdict == "caged"
+    assert cspace.check_cage(p.shape, p.robot_positions, r).verdict == "caged"
     assert p.e_t >= p.tau - 1e-15 and p.tau == pytest.approx(p.params["alpha"] * p.tau_max)
     json.dumps(p.to_json(), allow_nan=False)
 
@@ -149,9 +146,9 @@ def test_paper_objects_least_robots_and_both_rules():
     for letter in "abcd":
         p = plan(paper_object(letter))
         _check_plan(p)
-        got[letter] = p.k
+        got[letter] = p.robot_count
         first = p.tried[0]
-        assert first.k == 3 and first.immobilizing
+        assert first.robot_count == 3 and first.immobilizing
         if letter == "a":
             # the paper's tau_max switch alone accepts 3 robots at the rounded corners;
             # certification rejects them
@@ -162,21 +159,21 @@ def test_paper_objects_least_robots_and_both_rules():
 def test_plan_triangle_certified_and_round_trip():
     p = plan(paper_object("b"), samples=150)
     _check_plan(p)
-    assert p.k == 3 and p.params["beta"] == 0.1
+    assert p.robot_count == 3 and p.params["beta"] == 0.1
     q = Plan.from_json(json.loads(json.dumps(p.to_json())))
-    assert q.k == p.k and np.array_equal(q.positions, p.positions)
-    assert q.tried == p.tried and q.tolerance == p.tolerance
+    assert q.robot_count == p.robot_count and np.array_equal(q.robot_positions, p.robot_positions)
+    assert q.tried == p.tried and q.eps_star == p.eps_star
     a, b = q.to_json(), p.to_json()
     # shapes re-centre vertices on construction (1e-16 changes); everything else is exact
     assert np.allclose(a.pop("shape")["vertices"], b.pop("shape")["vertices"], atol=1e-12)
     assert a == b
     w = p.world_positions((1.0, 2.0, math.pi / 2))
-    assert np.allclose(w, p.positions @ rotation(math.pi / 2).T + [1.0, 2.0])
+    assert np.allclose(w, p.robot_positions @ rotation(math.pi / 2).T + [1.0, 2.0])
 
 
 def test_ball_uses_small_fine_tuning():
     p = plan(paper_object("c"), samples=120)
-    assert p.params["beta"] == 0.01 and p.k == 3
+    assert p.params["beta"] == 0.01 and p.robot_count == 3
     _check_plan(p)
 
 
@@ -189,15 +186,15 @@ def test_rigid_motion_and_scale_invariance():
     f = 2.0
     p2 = plan(base.scaled(f), 0.15 * f, samples=n, require=0.01 * f, band=0.01 * f,
               resolution=1e-3 * f)
-    assert p0.k == p1.k == p2.k
+    assert p0.robot_count == p1.robot_count == p2.robot_count
     assert p1.indices == p0.indices
     for a, b in ((p0.e_t, p1.e_t), (p0.tau_max, p1.tau_max)):
         assert b == pytest.approx(a, abs=1e-9)
     assert p2.e_t == pytest.approx(f * p0.e_t, rel=1e-9)
     assert p2.tau_max == pytest.approx(f * p0.tau_max, rel=1e-9)
     res = 1e-3 + 0.011  # bisection resolution plus the slab band of the certificate
-    assert p1.tolerance == pytest.approx(p0.tolerance, abs=res)
-    assert p2.tolerance == pytest.approx(f * p0.tolerance, abs=f * res)
+    assert p1.eps_star == pytest.approx(p0.eps_star, abs=res)
+    assert p2.eps_star == pytest.approx(f * p0.eps_star, abs=f * res)
 
 
 def test_nonconvex_plan_works():
@@ -208,15 +205,15 @@ def test_nonconvex_plan_works():
 
 def test_fixed_robot_count_and_not_cageable():
     p = plan(paper_object("a"), robots=3, samples=150, candidates=1)
-    assert p.k == 3 and len(p.tried) == 1
-    assert p.accepted == (p.verdict == "caged" and p.tolerance >= 0.01)
+    assert p.robot_count == 3 and len(p.tried) == 1
+    assert p.accepted == (p.verdict == "caged" and p.eps_star >= 0.01)
     with pytest.raises(NotCageableError, match="best found"):
         plan(paper_object("b"), samples=90, require=0.5, max_robots=3)
 
 
 def test_uncertified_mode_uses_paper_rule():
     p = plan(paper_object("a"), samples=150, certify=False)
-    assert p.k == 3 and p.verdict == "uncertain" and p.tolerance is None
+    assert p.robot_count == 3 and p.verdict == "uncertain" and p.eps_star is None
     assert p.tried[0].paper_rule and p.tried[0].accepted
 
 
@@ -277,15 +274,12 @@ STAR = polygon([[1, 0], [0.3, 0.3], [0, 1], [-0.3, 0.3], [-1, 0], [-0.3, -0.3], 
 @pytest.mark.parametrize("shape,r", [(T_SHAPE, 0.07), (STAR, 0.0), (STAR, 0.1)],
                          ids=["T", "star-points", "star"])
 @pytest.mark.parametrize("k", [3, 4, 5])
-def test_span_search_equals_brute_force_more_shapes(shape, r, k, monkeypatch):
-    import robocage.planner as planner_mod
-
+def test_span_search_equals_brute_force_more_shapes(shape, r, k):
     t = build_tables(shape, r, samples=24)
     assert not t.monotone
     b = brute_force_search(t, k)
     _same(fast_search(t, k), b)
-    monkeypatch.setattr(planner_mod, "_EXACT_COUNT_LIMIT", 0)  # scatter branch and bound
-    f = fast_search(t, k, top_m=4)
+    f = fast_search(t, k, top_m=4, exact_count_limit=0)  # scatter branch and bound
     assert f.tau_max == b.tau_max and f.tau_max_indices == b.tau_max_indices
     assert f.candidates == b.candidates[:4]
 
@@ -294,29 +288,30 @@ def test_span_search_equals_brute_force_more_shapes(shape, r, k, monkeypatch):
 def test_two_metre_L_plans_at_default_sampling():
     p = plan(L2_SPEC)
     _check_plan(p)
-    assert p.k == 4 and not p.params["monotone_normals"]
+    assert p.robot_count == 4 and not p.params["monotone_normals"]
     assert p.params["samples"] == p.params["samples_default"] > 800
     for t in p.tried:  # every k reported was searched on the default sampling and decided
         assert t.samples == p.params["samples"] and t.sampling == "default"
         assert t.immobilizing and t.candidates and t.tau_max is not None
     assert [t.accepted for t in p.tried] == [False, True]
     q = Plan.from_json(json.loads(json.dumps(p.to_json())))
-    assert q.k == p.k and q.tried == p.tried and q.params == p.params
-    assert np.array_equal(q.positions, p.positions) and q.tolerance == p.tolerance
+    assert q.robot_count == p.robot_count and q.tried == p.tried and q.params == p.params
+    assert np.array_equal(q.robot_positions, p.robot_positions) and q.eps_star == p.eps_star
 
 
 def _budget_below(monkeypatch, n_max):
     """fast_search raises SearchBudgetError on more than n_max samples."""
-    import robocage.planner as planner_mod
+    import robocage.planner.planning as planning_mod
+    from robocage.errors import SearchBudgetError
 
-    real = planner_mod.fast_search
+    real = planning_mod.fast_search
 
     def limited(tables, k, *args, **kwargs):
         if tables.n > n_max:
-            raise planner_mod.SearchBudgetError(f"test budget: {tables.n} samples")
+            raise SearchBudgetError(f"test budget: {tables.n} samples")
         return real(tables, k, *args, **kwargs)
 
-    monkeypatch.setattr(planner_mod, "fast_search", limited)
+    monkeypatch.setattr(planning_mod, "fast_search", limited)
 
 
 def test_budget_falls_back_to_coarser_sampling_and_continues(monkeypatch):
@@ -329,9 +324,10 @@ def test_budget_falls_back_to_coarser_sampling_and_continues(monkeypatch):
     assert p.params["sampling"][0] == ("k=3: searched on 100 samples (budget exceeded on 200 "
                                        "samples)")
     # the plan lives on the coarser samples: contacts on O+, exact over those samples
-    t = build_tables(L_SHAPE, 0.15, samples=100)
-    assert np.allclose(p.contacts, t.samples.points[list(p.indices)])
-    fs = fast_search(t, p.k)
+    fr = canonical_frame(L_SHAPE)
+    t = build_tables(fr.shape, 0.15, samples=100)
+    assert np.allclose(p.contact_points, fr.points(t.samples.points[list(p.indices)]))
+    fs = fast_search(t, p.robot_count)
     assert p.tau_max == fs.tau_max and tuple(p.indices) in [c[0] for c in fs.candidates]
     for later in p.tried[1:]:  # larger k start at the sampling that worked
         assert later.samples == 100

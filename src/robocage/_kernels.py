@@ -308,9 +308,23 @@ def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
 
 
 @njit(cache=True)
-def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang, buf):
-    """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau."""
+def _separated(idx, m, l, dist, min_sep):
+    """True if sample l is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
+    for t in range(m):
+        if dist[idx[t], l] < min_sep:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang, buf,
+              min_sep):
+    """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
+    every pair of samples at least ``min_sep`` (m) apart (feasible formations)."""
     et = np.inf
+    for t in range(1, k):
+        if not _separated(idx, t, idx[t], dist, min_sep):
+            return False, 0.0, 0.0
     for t in range(k - 1):
         if idx[t + 1] <= idx[t]:
             return False, 0.0, 0.0
@@ -333,6 +347,34 @@ def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang,
         d[t] = dist[idx[t], idx[t + 1]]
     d[k - 1] = dist[idx[k - 1], idx[0]]
     return True, et, scatter_of(d)
+
+
+@njit(cache=True)
+def separation_conflict(dist, min_sep):
+    """Can two non-adjacent robots of a formation be closer than ``min_sep``?
+
+    True if some pair a < b closer than ``min_sep`` (m) has a sample strictly between
+    them and a sample outside ``[a, b]`` each at least ``min_sep`` from both a and b: a
+    necessary condition for a and b to be non-adjacent members of one formation whose
+    adjacent pairs are all separated. False proves the adjacent-pair tables suffice.
+    """
+    n = dist.shape[0]
+    for a in range(n):
+        for b in range(a + 2, n):
+            if dist[a, b] >= min_sep:
+                continue
+            inner = False
+            for c in range(a + 1, b):
+                if dist[a, c] >= min_sep and dist[c, b] >= min_sep:
+                    inner = True
+                    break
+            if not inner:
+                continue
+            for d in range(n - (b - a + 1)):
+                e = (b + 1 + d) % n
+                if dist[a, e] >= min_sep and dist[e, b] >= min_sep:
+                    return True
+    return False
 
 
 @njit(cache=True)
@@ -434,7 +476,7 @@ def guided_seeds(W1, Wc, dist, reach, k, tau, targets):
 def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, span_limit,
                      cap, only_start, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
                      max_scans, init_sc, init_et, init_idx, init_fill, mu_lo, mu_hi,
-                     maximize, et_floor, use_ranges, rmin, rmax):
+                     maximize, et_floor, use_ranges, rmin, rmax, min_sep):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
     Parameters
@@ -529,7 +571,7 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
         for t in range(k):
             cur[t] = seeds[q, t]
         ok, et, sc = _evaluate(cur, W1, Wc, dist, tau, k, check_span, angles, span_limit,
-                               d, ang, buf)
+                               d, ang, buf, min_sep)
         if not ok:
             continue
         improved = True
@@ -545,7 +587,7 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                     if idx[t] < 0 or idx[t] >= n:
                         continue
                     ok2, et2, sc2 = _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles,
-                                              span_limit, d, ang, buf)
+                                              span_limit, d, ang, buf, min_sep)
                     if ok2 and sc2 < sc:
                         for u in range(k):
                             cur[u] = idx[u]
@@ -651,6 +693,9 @@ def enumerate_cycles(W1, Wc, dist, reach, k, tau, top_m, angles, check_span, spa
                 w = W1[j, l]
                 if w >= tau and w > _NEG and reach[h, l, s]:
                     if maximize and not (w > best_et):
+                        l += 1
+                        continue
+                    if not _separated(idx, m, l, dist, min_sep):
                         l += 1
                         continue
                     if prune and nfill == top_m:
@@ -1388,7 +1433,7 @@ def span_cycles(W1, Wc, dist, reach_t, M, k, tau, top_m, angles, span_limit, cls
                 items, sparse, lg, up, dn, group, dord, dsort, use_pairs, J, g16c, ext,
                 cap, prune, lmin, lmax, abs_margin, arc, length, seeds, stop_after,
                 max_scans, init_sc, init_et, init_idx, init_fill, maximize, et_floor,
-                use_ranges, rmin, rmax):
+                use_ranges, rmin, rmax, min_sep):
     """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
 
     Same contract as :func:`enumerate_cycles` with ``check_span`` (the leaf test is the
@@ -1470,7 +1515,7 @@ def span_cycles(W1, Wc, dist, reach_t, M, k, tau, top_m, angles, span_limit, cls
             continue
         for t in range(k):
             cur[t] = seeds[q, t]
-        ok, et, sc = _evaluate(cur, W1, Wc, dist, tau, k, True, angles, L, d, ang, buf)
+        ok, et, sc = _evaluate(cur, W1, Wc, dist, tau, k, True, angles, L, d, ang, buf, min_sep)
         if not ok:
             continue
         improved = True
@@ -1486,7 +1531,7 @@ def span_cycles(W1, Wc, dist, reach_t, M, k, tau, top_m, angles, span_limit, cls
                     if idx[t] < 0 or idx[t] >= n:
                         continue
                     ok2, et2, sc2 = _evaluate(idx, W1, Wc, dist, tau, k, True, angles, L,
-                                              d, ang, buf)
+                                              d, ang, buf, min_sep)
                     if ok2 and sc2 < sc:
                         for u in range(k):
                             cur[u] = idx[u]
@@ -1528,6 +1573,8 @@ def span_cycles(W1, Wc, dist, reach_t, M, k, tau, top_m, angles, span_limit, cls
             j = idx[m - 1]
             w = W1[j, l]
             if maximize and not (w > best_et):
+                continue
+            if not _separated(idx, m, l, dist, min_sep):
                 continue
             dl = dist[j, l]
             if prune and nfill == top_m:
@@ -1609,7 +1656,7 @@ def span_cycles(W1, Wc, dist, reach_t, M, k, tau, top_m, angles, span_limit, cls
 
 
 @njit(cache=True)
-def polish_et(seeds, W1, Wc, dist, angles, span_limit, k):
+def polish_et(seeds, W1, Wc, dist, angles, span_limit, k, min_sep):
     """Best e_t over immobilizing seed formations after a local search on e_t.
 
     Each seed (increasing indices) that is immobilizing is improved by moving one index by
@@ -1631,7 +1678,7 @@ def polish_et(seeds, W1, Wc, dist, angles, span_limit, k):
         for t in range(k):
             cur[t] = seeds[q, t]
         ok, et, _ = _evaluate(cur, W1, Wc, dist, _NEG, k, True, angles, span_limit, d, ang,
-                              buf)
+                              buf, min_sep)
         if not ok:
             continue
         improved = True
@@ -1647,7 +1694,7 @@ def polish_et(seeds, W1, Wc, dist, angles, span_limit, k):
                     if tr[t] < 0 or tr[t] >= n:
                         continue
                     ok2, et2, _ = _evaluate(tr, W1, Wc, dist, _NEG, k, True, angles,
-                                            span_limit, d, ang, buf)
+                                            span_limit, d, ang, buf, min_sep)
                     if ok2 and et2 > et:
                         for u in range(k):
                             cur[u] = tr[u]

@@ -55,9 +55,34 @@ class CertifierTolerances:
 
 @dataclass(frozen=True)
 class PlannerTolerances:
-    """Tolerances of the formation search (angles in rad, lengths in m)."""
+    """Tolerances of the formation search (angles in rad, lengths in m).
+
+    Attributes
+    ----------
+    angle : float
+        Margin (rad) of the angle-class tests of the non-convex search.
+    scatter_bound : float
+        Relative margin of the branch-and-bound cut on the scatter (covers rounding of the
+        bound); the absolute margin is ``scatter_abs * lmax**3`` (m^3).
+    scatter_abs : float
+        See ``scatter_bound``; also the relative widening of the mean-distance range.
+    edge_tie : float
+        Relative tolerance under which two edge lengths tie when choosing the canonical
+        frame's reference edge.
+    symmetry : float
+        Relative tolerance (of the shape's size) of the symmetry tests that skip congruent
+        candidates.
+    canonical_grid : float
+        Grid (m) the canonical-frame vertices are rounded to, so that one polygon given in
+        two frames yields bit-identical canonical coordinates.
+    """
 
     angle: float = 1e-10
+    scatter_bound: float = 1e-9
+    scatter_abs: float = 1e-12
+    edge_tie: float = 1e-9
+    canonical_grid: float = 1e-12
+    symmetry: float = 1e-9
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,541 @@
+"""The planner: the least robot count whose certified formation meets the requirement.
+
+Every position that comes out is in the user's object frame. Internally the shape is
+planned in a canonical frame (centroid at the origin, first longest edge along +x,
+coordinates rounded to :attr:`PlannerTolerances.canonical_grid`), so that a rigidly moved
+polygon gets the rigidly moved plan: the samples, the tables, every tie and the
+certification are then the same numbers in both frames.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..config import PAPER, PLANNER_TOL
+from ..errors import LimitExceededError, NotCageableError
+from ..immobilization import ANGLE_TOL, angular_gaps
+from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
+from .records import CandidateTrial, CertState, KTrial, Plan
+from ..errors import SearchBudgetError
+from .search import _MAX_SCANS, _SPAN_MAX_SCANS, TIE_RULE, FormationSearch, _alpha, fast_search
+from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
+
+__all__ = ["MAX_VERTICES", "plan"]
+
+#: Largest polygon (vertex count) the planner accepts; simplify larger sections first
+#: (the certifier offers a certified simplification).
+MAX_VERTICES = 2000
+
+
+class _Frame(NamedTuple):
+    """The canonical frame: ``user = canonical @ rot + offset`` (points (M, 2))."""
+
+    shape: Shape
+    rot: np.ndarray
+    offset: np.ndarray
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(q, dtype=float) @ self.rot + self.offset
+
+    def vectors(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(q, dtype=float) @ self.rot
+
+
+def canonical_frame(shape: Shape) -> _Frame:
+    """The shape in its canonical frame and the map back to the user's frame.
+
+    A polygon is translated so that its centroid is the origin and rotated so that its
+    first longest edge (in vertex order, lengths equal within a relative
+    ``PLANNER_TOL.edge_tie``) points along +x; the coordinates are then rounded to
+    ``PLANNER_TOL.canonical_grid`` (m) so that the same polygon given in two frames has
+    bit-identical canonical vertices. A disk is moved to the origin.
+    """
+    c = np.array(shape.centroid, dtype=float)
+    if isinstance(shape, Disk):
+        return _Frame(shape.centred(), np.eye(2), c)
+    assert isinstance(shape, Polygon)
+    v = np.asarray(shape.vertices, dtype=float) - c
+    e = np.roll(v, -1, axis=0) - v
+    ln = np.hypot(e[:, 0], e[:, 1])
+    i = int(np.flatnonzero(ln >= ln.max() * (1.0 - PLANNER_TOL.edge_tie))[0])
+    phi = math.atan2(e[i, 1], e[i, 0])
+    co, si = math.cos(phi), math.sin(phi)
+    rot = np.array([[co, si], [-si, co]])  # row vectors: user = canonical @ rot
+    g = PLANNER_TOL.canonical_grid
+    q = np.round((v @ rot.T) / g) * g
+    canon = Polygon(q, name=shape.name, height=shape.height, solid=shape.solid,
+                    planar_mode=shape.planar_mode)
+    return _Frame(canon, rot, c)
+
+
+class _Cert(NamedTuple):
+    verdict: str
+    eps_star: float | None
+    capped: bool
+    note: str
+    seconds: float
+    state: CertState
+
+
+def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
+             resolution: float) -> _Cert:
+    """Verdict and eps* of robots at ``positions`` (object at pose 0)."""
+    t0 = time.perf_counter()
+    try:
+        from .. import cspace
+    except ModuleNotFoundError as exc:
+        if exc.name == "robocage.cspace":
+            return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
+                         "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
+        raise
+    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0),
+                                resolution=resolution, band=band)
+    verdict = str(tol.verdict_at_zero)
+    eps = float(tol.eps) if verdict == "caged" else None
+    capped = bool(tol.capped) if eps is not None else False
+    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m"
+            + ("" if eps is None else
+               f", eps* in [{tol.eps:.4f}, {tol.upper:.4f}] m"
+               + (" (capped at the robot radius)" if capped else "")))
+    return _Cert(verdict, eps, capped, note, time.perf_counter() - t0, CertState.CERTIFIED)
+
+
+def _closest_pair(pos: np.ndarray) -> tuple[int, int, float]:
+    """(i, j, distance) of the closest two rows of ``pos`` (k, 2)."""
+    d = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+    return int(min(i, j)), int(max(i, j)), float(d[i, j])
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Choice:
+    """A k's formation kept for the plan: the accepted one or the fallback."""
+
+    trial: KTrial
+    indices: tuple
+    e_t: float
+    scatter: float
+    search: FormationSearch
+    positions: np.ndarray
+    cert: CandidateTrial
+    tables: SearchTables
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Options:
+    r: float
+    require: float
+    alpha: float
+    beta: float
+    candidates: int
+    band: float
+    resolution: float
+
+
+def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
+         require: float = PAPER.require, alpha: float = PAPER.alpha,
+         beta: float | None = None, samples: int | None = None, robots: int | None = None,
+         max_robots: int = PAPER.max_robots, candidates: int = 4, band: float = 0.01,
+         resolution: float = 1e-3, certify: bool = True, max_samples: int = MAX_SAMPLES,
+         max_vertices: int = MAX_VERTICES) -> Plan:
+    """Plan a certified robust cage with the least number of robots.
+
+    Parameters
+    ----------
+    shape : Polygon, Disk or str
+        The planar caging shape (a string is parsed by :func:`robocage.shapes.parse_shape`),
+        in the user's object frame.
+    robot_radius : float
+        r (m), default 0.15.
+    require : float
+        Required tolerance eps* (m), default 0.01 (the paper's 1 cm control error).
+    alpha : float
+        ``tau = alpha * tau_max``, default 0.7.
+    beta : float, optional
+        Fine tuning ``beta * tau_max`` (default 0.1, or 0.01 when ``shape.solid == "ball"``).
+    samples : int, optional
+        Boundary samples (default: spacing <= 1 cm and at least 360).
+    robots : int, optional
+        Fix k (the plan is returned even if it does not meet ``require``; see ``accepted``).
+    max_robots : int
+        Largest k tried (default 8).
+    candidates : int
+        Candidates of T_tau certified per k, best first, before trying k + 1 (symmetric
+        copies of a candidate already tried are skipped); the first that meets the
+        requirement is taken.
+    band, resolution : float
+        Passed to :func:`robocage.cspace.cage_tolerance` (m).
+    certify : bool
+        If False (or if :mod:`robocage.cspace` is unavailable), no certification: verdict
+        ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
+    max_samples, max_vertices : int
+        Limits checked before any work: boundary samples of the search and polygon vertices.
+
+    Returns
+    -------
+    Plan
+        Robot positions pairwise at least 2 r apart, in the user's frame.
+
+    Raises
+    ------
+    NotCageableError
+        No k up to ``max_robots`` qualifies (the message names the best found).
+    LimitExceededError
+        The shape needs more samples or has more vertices than the limits.
+    """
+    t_start = time.perf_counter()
+    from ..shapes import parse_shape
+
+    user = parse_shape(shape)
+    r = check_nonnegative("robot radius", robot_radius)
+    a = _alpha(alpha)
+    if beta is None:
+        b = PAPER.beta_ball if getattr(user, "solid", "") == "ball" else PAPER.beta
+    else:
+        b = check_nonnegative("beta", beta)
+    opt = _Options(r=r, require=check_nonnegative("require", require), alpha=a, beta=b,
+                   candidates=_int_param("candidates", candidates, 1),
+                   band=check_positive("band", band),
+                   resolution=check_positive("resolution", resolution))
+    kmax = _int_param("max_robots", max_robots, 3)
+    ks = [_int_param("robots", robots, 3)] if robots is not None else list(range(3, kmax + 1))
+    vmax = _int_param("max_vertices", max_vertices, 3)
+    if isinstance(user, Polygon) and len(user.vertices) > vmax:
+        raise LimitExceededError(
+            f"polygon has {len(user.vertices)} vertices, over the planner's limit of {vmax} "
+            "(max_vertices): simplify it first")
+    frame = canonical_frame(user)
+    shp = frame.shape
+    tables = build_tables(shp, r, samples=samples, max_samples=max_samples)
+    n_full = tables.n
+    cache = {n_full: tables}
+    syms = _symmetries(shp)
+    state = CertState.CERTIFIED if certify else CertState.NOT_REQUESTED
+    top_m = max(64, 16 * opt.candidates)
+    tried: list[KTrial] = []
+    chosen: _Choice | None = None
+    fallback: _Choice | None = None
+    n_start = n_full
+    for k in ks:
+        t_k = time.perf_counter()
+        fs, tb, note = _search_k(shp, r, k, a, top_m, cache, n_start)
+        if fs is None or tb is None:
+            tried.append(_empty_trial(k, f"not searched: {note}", time.perf_counter() - t_k,
+                                      None, note))
+            continue
+        n_start = min(n_start, tb.n)  # larger k only get harder
+        if fs.tau_max is None:
+            tried.append(_empty_trial(
+                k, f"no feasible immobilizing formation of {k} samples (robots >= 2r apart)",
+                time.perf_counter() - t_k, tb.n, note))
+            continue
+        trials, accepted, state = _try_candidates(shp, syms, fs, tb, opt, state)
+        kt = _k_trial(k, fs, tb, trials, accepted is not None, state, opt, note, n_full)
+        tried.append(kt)
+        if fallback is None and trials:
+            first = trials[0]
+            ii = np.array(first.indices)
+            fallback = _Choice(trial=kt, indices=first.indices, e_t=first.e_t,
+                               scatter=first.scatter, search=fs, tables=tb, cert=first,
+                               positions=tb.samples.points[ii]
+                               + b * fs.tau_max * tb.samples.normals[ii])
+        if accepted is not None:
+            ct, pos = accepted
+            chosen = _Choice(trial=kt, indices=ct.indices, e_t=ct.e_t, scatter=ct.scatter,
+                             search=fs, tables=tb, cert=ct, positions=pos)
+            break
+    final = chosen or fallback
+    params = _params(opt, tried, tables, final.tables if final else tables, robots, kmax,
+                     state, shp, n_full)
+    if chosen is None:
+        if robots is not None and fallback is not None:
+            return _make_plan(user, frame, fallback, False, tried, params, t_start)
+        raise NotCageableError(_not_cageable_message(shp, tried, opt.require, n_full))
+    return _make_plan(user, frame, chosen, True, tried, params, t_start)
+
+
+def _empty_trial(k: int, reason: str, secs: float, samples: int | None,
+                 note: str) -> KTrial:
+    return KTrial(robot_count=k, immobilizing=False, tau_max=None, tau=None, t_tau_size=0,
+                  candidates=(), accepted=False, paper_rule=False, reason=reason,
+                  search_seconds=secs, certify_seconds=0.0, samples=samples, sampling=note)
+
+
+def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTables,
+                    opt: _Options, state: CertState):
+    """Certify the candidates of T_tau best first; stop at the first that qualifies.
+
+    Returns (trials, (accepted trial, positions) or None, certification state).
+    """
+    bs = tb.samples
+    spacing = bs.length / len(bs)
+    paper_ok = fs.tau_max is not None and fs.tau_max >= opt.require
+    trials: list[CandidateTrial] = []
+    done: list[np.ndarray] = []
+    for idx, et, sc in fs.candidates:
+        if len(trials) >= opt.candidates:
+            break
+        ii = np.array(idx)
+        c = bs.points[ii]
+        if any(_congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
+            continue
+        done.append(c)
+        pos = c + opt.beta * fs.tau_max * bs.normals[ii]
+        i, j, dmin = _closest_pair(pos)
+        if dmin < tb.min_sep:
+            trials.append(CandidateTrial(
+                indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
+                accepted=False, certify_seconds=0.0, state=state,
+                note=f"infeasible after fine tuning: robots {i} and {j} are {dmin:.4f} m "
+                     f"apart < 2r = {tb.min_sep:.4f} m"))
+            continue
+        if state is CertState.CERTIFIED:
+            cert = _certify(shp, pos, opt.r, opt.band, opt.resolution)
+            state = cert.state
+        else:
+            why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE
+                   else "certify=False")
+            cert = _Cert("uncertain", None, False, f"not certified ({why})", 0.0, state)
+        if state is CertState.CERTIFIED:
+            ok = cert.verdict == "caged" and cert.eps_star is not None \
+                and cert.eps_star >= opt.require
+        else:
+            ok = paper_ok
+        ct = CandidateTrial(indices=idx, e_t=et, scatter=sc, verdict=cert.verdict,
+                            eps_star=cert.eps_star, eps_star_capped=cert.capped,
+                            accepted=ok, certify_seconds=cert.seconds, state=cert.state,
+                            note=cert.note)
+        trials.append(ct)
+        if ok:
+            return trials, (ct, pos), state
+    return trials, None, state
+
+
+def _k_trial(k: int, fs: FormationSearch, tb: SearchTables, trials: list, accepted: bool,
+             state: CertState, opt: _Options, note: str, n_full: int) -> KTrial:
+    assert fs.tau_max is not None
+    where = "" if tb.n == n_full else f" on {tb.n} samples ({note})"
+    if accepted and state is CertState.CERTIFIED:
+        reason = (f"accepted: candidate {len(trials)} certified caged with eps* "
+                  f"{trials[-1].eps_star:.4f} m >= require {opt.require:g} m{where}")
+    elif accepted:
+        reason = (f"accepted by the paper rule (not certified): tau_max {fs.tau_max:.4f} m "
+                  f">= require {opt.require:g} m{where}")
+    elif state is CertState.CERTIFIED:
+        reason = (f"rejected: {len(trials)} candidate(s) not certified with eps* >= "
+                  f"{opt.require:g} m ({_verdicts(trials)}){where}")
+    else:
+        reason = (f"rejected by the paper rule: tau_max {fs.tau_max:.4f} m < "
+                  f"{opt.require:g} m{where}")
+    return KTrial(robot_count=k, immobilizing=True, tau_max=fs.tau_max, tau=fs.tau,
+                  t_tau_size=fs.count, candidates=tuple(trials), accepted=accepted,
+                  paper_rule=bool(fs.tau_max >= opt.require), reason=reason,
+                  search_seconds=fs.seconds,
+                  certify_seconds=float(sum(t.certify_seconds for t in trials)),
+                  t_tau_exact=fs.count_exact, samples=tb.n, sampling=note)
+
+
+def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTables,
+            robots: int | None, kmax: int, state: CertState, shp: Shape,
+            n_full: int) -> dict:
+    fbs = final.samples
+    return {
+        "robot_radius": opt.r, "require": opt.require, "alpha": opt.alpha, "beta": opt.beta,
+        "samples": len(fbs), "spacing": fbs.length / len(fbs), "samples_default": n_full,
+        "sampling": [f"k={t.robot_count}: " + (f"searched on {t.samples} samples"
+                                               if t.samples is not None else "not searched")
+                     + ("" if t.sampling == "default" else f" ({t.sampling})")
+                     for t in tried],
+        "robots": robots, "max_robots": kmax, "candidates": opt.candidates,
+        "band": opt.band, "resolution": opt.resolution,
+        "certified": state is CertState.CERTIFIED, "certification": str(state),
+        "angle_tol": ANGLE_TOL, "monotone_normals": tables.monotone,
+        "feasibility": f"robot centres pairwise >= 2r = {tables.min_sep:g} m apart, after "
+                       "fine tuning too",
+        "search": "pair-decomposed DP + DFS" if tables.monotone
+        else "DFS with span pruning of prefixes and positive-span test at the leaves "
+             "(non-convex)",
+        "search_budget": _MAX_SCANS if tables.monotone else _SPAN_MAX_SCANS,
+        "depth": tables.body.approximation, "depth_error": tables.body.error,
+        "samples_exact": fbs.exact, "tie_rule": TIE_RULE,
+        "planar_mode": getattr(shp, "planar_mode", ""),
+        "frame": "user (planned in the canonical frame: centroid at the origin, first "
+                 "longest edge along +x)",
+        "fine_tuning": f"positions = contacts + beta * tau_max * normals (beta {opt.beta:g})",
+    }
+
+
+def _make_plan(user: Shape, frame: _Frame, ch: _Choice, accepted: bool, tried: list,
+               params: dict, t_start: float) -> Plan:
+    ii = np.array(ch.indices)
+    bs = ch.tables.samples
+    fs = ch.search
+    assert fs.tau_max is not None and fs.tau is not None
+
+    def ro(x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=float)
+        x.setflags(write=False)
+        return x
+
+    return Plan(shape=user, robot_radius=float(params["robot_radius"]),
+                robot_count=len(ch.indices), indices=tuple(int(i) for i in ch.indices),
+                contact_points=ro(frame.points(bs.points[ii])),
+                robot_positions=ro(frame.points(ch.positions)),
+                normals=ro(frame.vectors(bs.normals[ii])),
+                e_t=float(ch.e_t), tau_max=float(fs.tau_max), tau=float(fs.tau),
+                scatter=float(ch.scatter), verdict=ch.cert.verdict,
+                eps_star=ch.cert.eps_star, eps_star_capped=ch.cert.eps_star_capped,
+                accepted=bool(accepted), t_tau_size=int(fs.count), tried=tuple(tried),
+                params=params, plan_seconds=time.perf_counter() - t_start,
+                search_seconds=float(sum(t.search_seconds for t in tried)),
+                certify_seconds=float(sum(t.certify_seconds for t in tried)))
+
+
+
+
+def _symmetries(shape: Shape) -> list[np.ndarray]:
+    """Orthogonal 2x2 maps (about the centroid) that map a polygon onto itself."""
+    if not isinstance(shape, Polygon):
+        return [np.eye(2)]
+    v = shape.vertices
+    scale = max(1.0, float(np.abs(v).max()))
+    tol = PLANNER_TOL.symmetry * scale
+    out = []
+    r0 = math.hypot(*v[0])
+    th0 = math.atan2(v[0, 1], v[0, 0])
+    for j in range(len(v)):
+        if abs(math.hypot(*v[j]) - r0) > tol:
+            continue
+        thj = math.atan2(v[j, 1], v[j, 0])
+        phi = thj - th0
+        c, s = math.cos(phi), math.sin(phi)
+        rot = np.array([[c, -s], [s, c]])
+        psi = th0 + thj  # reflection across the line at angle psi / 2
+        c2, s2 = math.cos(psi), math.sin(psi)
+        ref = np.array([[c2, s2], [s2, -c2]])
+        for g in (rot, ref):
+            img = v @ g.T
+            dmin = np.hypot(*(img[:, None, :] - v[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+            if np.all(dmin <= tol) and not any(np.allclose(g, h) for h in out):
+                out.append(g)
+    return out or [np.eye(2)]
+
+
+def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
+               tol: float) -> bool:
+    """True if some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
+    if len(a) != len(b):
+        return False
+    if isinstance(shape, Disk):
+        # a disk's symmetries are all rotations and reflections: compare the cyclic
+        # sequences of angular gaps up to shift and reversal
+        ga = angular_gaps(np.arctan2(a[:, 1], a[:, 0]))
+        gb = angular_gaps(np.arctan2(b[:, 1], b[:, 0]))
+        rad = float(np.hypot(*a[0]))
+        atol = tol / max(rad, PLANNER_TOL.symmetry)
+        k = len(ga)
+        for seq in (gb, gb[::-1]):
+            for sft in range(k):
+                if np.all(np.abs(np.roll(seq, sft) - ga) <= atol):
+                    return True
+        return False
+    for g in syms:
+        img = a @ g.T
+        dmin = np.hypot(*(img[:, None, :] - b[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+        if np.all(dmin <= tol):
+            return True
+    return False
+
+
+
+#: Coarsest sampling the budget fallback goes down to.
+_MIN_FALLBACK_SAMPLES = 64
+
+
+def _search_k(shp: Shape, r: float, k: int, a: float, top_m: int, cache: dict,
+              n_start: int):
+    """fast_search for one k, halving the samples while the search exceeds its budget.
+
+    The search starts at ``n_start`` samples (the default sampling, or the coarser one a
+    smaller k fell back to: the work grows with k). Returns ``(FormationSearch or None,
+    SearchTables or None, note)``; ``note`` is ``"default"`` or says which samplings
+    exceeded the budget.
+    """
+    n = n_start
+    failed: list[int] = []
+    n_full = max(cache)
+    start = ("" if n_start == n_full else
+             f"started at {n_start} samples as a smaller k exceeded the budget on more")
+    while True:
+        tb = cache.get(n)
+        if tb is None:
+            tb = cache[n] = build_tables(shp, r, samples=n, max_samples=max(n, 3))
+        try:
+            fs = fast_search(tb, k, a, top_m=top_m)
+        except SearchBudgetError:
+            failed.append(n)
+            nxt = n // 2
+            if nxt < max(_MIN_FALLBACK_SAMPLES, 3 * k):
+                return None, None, "; ".join(
+                    x for x in (start, "budget exceeded on "
+                                + ", ".join(map(str, failed)) + " samples") if x)
+            n = nxt
+            continue
+        notes = [x for x in (start, "budget exceeded on " + ", ".join(map(str, failed))
+                             + " samples" if failed else "") if x]
+        return fs, tb, "; ".join(notes) if notes else "default"
+
+
+def _verdicts(trials) -> str:
+    """'escapes x3, uncertain x1' (best eps* when one is caged)."""
+    if not trials:
+        return "no candidate"
+    counts: dict[str, int] = {}
+    for t in trials:
+        counts[t.verdict] = counts.get(t.verdict, 0) + 1
+    out = ", ".join(f"{v} x{c}" for v, c in counts.items())
+    tols = [t.eps_star for t in trials if t.eps_star is not None]
+    if tols:
+        out += f", best eps* {max(tols):.4f} m"
+    return out
+
+
+def _not_cageable_message(shp: Shape, tried: list, req: float, n_full: int) -> str:
+    """One line: the k tried and why each failed, then the best found."""
+    name = shp.name or type(shp).__name__.lower()
+    ks = [t.robot_count for t in tried]
+    krange = f"{ks[0]}" if len(ks) == 1 else f"{ks[0]}..{ks[-1]}"
+    parts = []
+    for t in tried:
+        if t.samples is None:
+            parts.append(f"k={t.robot_count} not searched ({t.sampling})")
+            continue
+        on = "" if t.samples == n_full else f" on {t.samples} samples"
+        if not t.immobilizing:
+            parts.append(f"k={t.robot_count} no immobilizing formation{on}")
+        else:
+            parts.append(f"k={t.robot_count} tau_max {_fmt_m(t.tau_max)}{on}: "
+                         f"{_verdicts(t.candidates)}")
+    searched = [t for t in tried if t.immobilizing and t.candidates]
+    if not searched:
+        best = "none (no k has a certified candidate)"
+    else:
+        bt = max(searched, key=lambda t: ((t.best_eps_star if t.best_eps_star is not None
+                                           else -1.0),
+                                          t.tau_max if t.tau_max is not None else -1.0))
+        best = (f"k={bt.robot_count}, tau_max {_fmt_m(bt.tau_max)}, verdict {bt.candidates[0].verdict}, "
+                f"eps* {_fmt_m(bt.best_eps_star)}")
+    return (f"no formation of {krange} robots is certified caged with eps* >= {req:g} m for "
+            f"{name} ({n_full} samples): {'; '.join(parts)}; best found: {best}")
+
+
+def _fmt_m(x) -> str:
+    return "n/a" if x is None else f"{x:.4f} m"
+
+

@@ -1,0 +1,553 @@
+"""The exact formation search over boundary samples (fast) and its brute-force reference.
+
+See :mod:`robocage.planner` for the method. Lengths are metres, angles radians; index
+tuples are increasing sample indices (boundary order).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import _kernels as K
+from ..config import PAPER, PLANNER_TOL
+from ..errors import InvalidParameterError, SearchBudgetError
+from ..immobilization import ANGLE_TOL
+from ..shapes import check_nonnegative
+from .tables import SearchTables, _int_param
+
+__all__ = ["TIE_RULE", "FormationSearch", "fast_search", "brute_force_search"]
+
+#: The documented tie rule of the formation choice.
+TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest index "
+            "tuple (i_1 < ... < i_k)")
+
+_MAX_FORMATIONS = 200_000_000
+_MAX_SCANS = 1_500_000_000
+_EXACT_COUNT_LIMIT = 20_000_000
+#: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
+_SPAN_MAX_SCANS = 120_000_000
+_NO_RANGE = np.zeros((1, 1, 1))
+_TINY = 1e-300  # guards divisions by a zero length
+
+@dataclass(frozen=True)
+class FormationSearch:
+    """Result of the formation search at one robot count k.
+
+    Attributes
+    ----------
+    k : int
+    tau_max : float or None
+        Max e_t (m) over immobilizing formations; None if there is none.
+    tau : float or None
+        ``alpha * tau_max`` (m).
+    alpha : float
+    count : int
+        ``|T_tau|``.
+    candidates : tuple of (indices, e_t, scatter)
+        The best formations of T_tau under :data:`TIE_RULE`, best first.
+    tau_max_indices : tuple of int or None
+        The lexicographically first formation attaining tau_max.
+    seconds : float
+    method : str
+        ``"fast"`` or ``"brute-force"``.
+    count_exact : bool
+        False when ``count`` is an upper bound (non-convex shapes with a large T_tau: the
+        number of boundary-order formations with e_t >= tau, immobilizing or not) or
+        beyond 2^53.
+    """
+
+    k: int
+    tau_max: float | None
+    tau: float | None
+    alpha: float
+    count: int
+    candidates: tuple
+    tau_max_indices: tuple | None
+    seconds: float
+    method: str
+    count_exact: bool = True
+
+    @property
+    def best(self):
+        return self.candidates[0] if self.candidates else None
+
+    def to_json(self) -> dict:
+        return {"k": self.k, "tau_max": self.tau_max, "tau": self.tau, "alpha": self.alpha,
+                "count": self.count, "count_exact": self.count_exact,
+                "seconds": self.seconds, "method": self.method,
+                "tau_max_indices": None if self.tau_max_indices is None
+                else list(self.tau_max_indices),
+                "candidates": [{"indices": list(i), "e_t": e, "scatter": s}
+                               for i, e, s in self.candidates]}
+
+
+def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
+    """Reachability tables ``(k-1, N, N)`` at threshold tau and the number of k-cycles."""
+    return K.reach_tables(t.W1, t.Wc, int(k), float(tau))
+
+
+def _seeds(n: int, k: int) -> np.ndarray:
+    """Equally spaced formations (one per start), sorted, to seed the scatter pruning."""
+    s = np.arange(n)[:, None]
+    f = np.sort((s + (np.arange(k)[None, :] * n) // k) % n, axis=1)
+    return np.ascontiguousarray(np.unique(f, axis=0).astype(np.int64))
+
+
+def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, float]:
+    W1 = t.W1 if W1 is None else W1
+    Wc = t.Wc if Wc is None else Wc
+    allowed = np.concatenate([t.dist[(W1 >= tau) & np.isfinite(W1)],
+                              t.dist[(Wc >= tau) & np.isfinite(Wc)]])
+    if allowed.size == 0:
+        return 0.0, 0.0
+    return float(allowed.min()), float(allowed.max())
+
+
+def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, lmax,
+                 seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf,
+                 maximize=False, et_floor=-np.inf, ranges=None):
+    margin = PLANNER_TOL.scatter_abs * max(lmax, _TINY) ** 3
+    if t.samples.exact:
+        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
+    else:  # no exact arc lengths: no arc bound on the remaining chords
+        arc, length = np.zeros(t.n), 1e300
+    if init is None:
+        init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
+                np.full((top_m, k), -1, dtype=np.int64), 0)
+    res = K.enumerate_cycles(W1, Wc, t.dist, reach, k, float(tau), int(top_m), t.angles,
+                             not t.monotone, math.pi - ANGLE_TOL, int(cap), int(only_start),
+                             bool(prune), lmin, lmax, margin, arc, length, seeds,
+                             int(stop_after), int(max_scans),
+                             init[0], init[1], init[2], int(init[3]), float(mu_lo),
+                             float(mu_hi), bool(maximize), float(et_floor),
+                             ranges is not None,
+                             ranges[0] if ranges is not None else _NO_RANGE,
+                             ranges[1] if ranges is not None else _NO_RANGE,
+                             float(t.min_sep))
+    if not res[-1] and stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
+            f"candidate checks on {t.n} samples: use fewer samples")
+    return res[:-1]
+
+
+def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
+               max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
+               prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
+    """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count.
+
+    With ``prune`` (convex O+ only), the top list is first seeded with polished equally
+    spaced formations; then, if it is full with worst scatter sigma, the search is split
+    by the mean adjacent distance mu of the formations: every formation with scatter <=
+    sigma has all its distances within ``sqrt(k sigma / mu)`` of mu, so each mu-cell only
+    needs the edges in a narrow length window, with its own reachability tables (strong
+    pruning of paths that cannot close). Each formation belongs to exactly one cell, so
+    the top list is the same as without the split.
+    """
+    reach, count = _reach_tables(t, k, tau)
+    if count > max_formations and not prune and stop_after == 0:
+        raise InvalidParameterError(
+            f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
+            "use fewer --samples or a larger --alpha")
+    lmin, lmax = _edge_range(t, tau)
+    empty = np.zeros((0, k), dtype=np.int64)
+    if not prune:
+        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, False,
+                           lmin, lmax, empty, stop_after, max_scans, None)
+        return res + (count,)
+    # 1. seeds only (a start s beyond the last sample: no DFS)
+    targets = np.array([f * t.samples.length / k
+                        for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
+    seeds = np.concatenate([_seeds(t.n, k),
+                            K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau), targets)])
+    res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, 0, t.n, True, lmin, lmax,
+                       np.ascontiguousarray(seeds), 0, max_scans, None)
+    init = (res[1], res[2], res[3], res[4])
+    sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
+    if not np.isfinite(sigma) or lmax <= 0.0:
+        ranges = K.completion_ranges(t.W1, t.Wc, t.dist, reach, k, float(tau))
+        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, True,
+                           lmin, lmax, empty, stop_after, max_scans, init, ranges=ranges)
+        return res + (count,)
+    # 2. mu-cells over the exact range of the mean distance of the members of T_tau
+    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    mu_min = max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs))
+    mu_max = min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs))
+    sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
+    visited = 0
+    best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
+    mu_a = mu_min
+    cells = 0
+    while mu_a <= mu_max:
+        delta = math.sqrt(k * sig / max(mu_a, _TINY))
+        width = max(2.0 * delta, (mu_max - mu_min) / 48.0, PLANNER_TOL.scatter_abs)
+        mu_b = mu_a + width
+        lo, hi = mu_a - delta, mu_b + delta
+        inwin = (t.dist >= lo) & (t.dist <= hi)
+        W1w = np.where(inwin, t.W1, -np.inf)
+        Wcw = np.where(inwin, t.Wc, -np.inf)
+        rw, cw = _reach_tables_w(W1w, Wcw, k, tau)
+        cells += 1
+        if cw > 0:
+            ranges = K.completion_ranges(W1w, Wcw, t.dist, rw, k, float(tau))
+            res = _kernel_call(t, W1w, Wcw, rw, k, tau, top_m, 0, only_start, True,
+                               max(lmin, lo), min(lmax, hi), empty, 0, max_scans, init,
+                               mu_a if cells > 1 else -np.inf,
+                               mu_b if mu_b <= mu_max else np.inf, ranges=ranges)
+            init = (res[1], res[2], res[3], res[4])
+            visited += int(res[0])
+            if res[5] > best_et:
+                best_et, best_idx = res[5], res[6]
+        mu_a = mu_b
+    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx,
+            np.empty(0), np.empty(0), count)
+
+
+def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
+    return K.reach_tables(np.ascontiguousarray(W1), np.ascontiguousarray(Wc), int(k),
+                          float(tau))
+
+
+class _SpanTables:
+    """Angle classes of the samples and the distance-sorted rows, for the span-aware
+    search (non-convex O+); built once per :class:`SearchTables` (see :meth:`of`)."""
+
+    def __init__(self, t: SearchTables):
+        (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
+         self.group, self.bits) = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
+        self.dord = np.ascontiguousarray(np.argsort(t.dist, axis=1, kind="stable"))
+        self.dsort = np.ascontiguousarray(np.take_along_axis(t.dist, self.dord, axis=1))
+
+    @classmethod
+    def of(cls, t: SearchTables) -> "_SpanTables":
+        sp = t._cache.get("span")
+        if sp is None:
+            sp = t._cache["span"] = cls(t)
+        return sp
+
+    @property
+    def classes(self) -> int:
+        return len(self.val)
+
+
+def _span_call(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, *,
+               budget: list, prune: bool = False, seeds: np.ndarray | None = None,
+               stop_after: int = 0, maximize: bool = False, et_floor: float = -np.inf,
+               cap: int = 0, reach: np.ndarray | None = None, ranges=None):
+    """One run of :func:`robocage._kernels.span_cycles` at threshold tau.
+
+    ``budget`` is a one-element list of the candidate checks still allowed; it is
+    decreased, and SearchBudgetError raised when a search does not finish within it.
+    """
+    if reach is None:
+        reach, _ = _reach_tables(t, k, tau)
+    M = K.span_masks(t.W1, reach, k, float(tau), sp.bits)
+    use_pairs = k >= 4
+    if use_pairs:
+        J, g16c, ext = K.span_pairs(t.W1, reach, float(tau), sp.group, sp.cls)
+    else:
+        J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
+        ext = np.full((16, 2), -1, dtype=np.int64)
+    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau)
+    margin = PLANNER_TOL.scatter_abs * max(lmax, _TINY) ** 3
+    if t.samples.exact:
+        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
+    else:
+        arc, length = np.zeros(t.n), 1e300
+    init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
+            np.full((top_m, k), -1, dtype=np.int64), 0)
+    if seeds is None:
+        seeds = np.zeros((0, k), dtype=np.int64)
+    res = K.span_cycles(t.W1, t.Wc, t.dist, reach_t, M, int(k), float(tau), int(top_m),
+                        t.angles, math.pi - ANGLE_TOL, sp.cls, sp.classes, sp.ptr, sp.items,
+                        sp.sparse, sp.lg, sp.up, sp.dn, sp.group, sp.dord, sp.dsort,
+                        use_pairs, J, g16c, ext, int(cap), bool(prune),
+                        lmin, lmax, margin, arc, length, np.ascontiguousarray(seeds),
+                        int(stop_after), int(max(budget[0], 0)), init[0], init[1], init[2],
+                        int(init[3]), bool(maximize), float(et_floor), ranges is not None,
+                        ranges[0] if ranges is not None else _NO_RANGE,
+                        ranges[1] if ranges is not None else _NO_RANGE, float(t.min_sep))
+    budget[0] -= int(res[10])
+    if not res[9] and stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of candidate checks on "
+            f"{t.n} samples")
+    return res
+
+
+def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
+                 t0: float, exact_limit: int) -> FormationSearch:
+    """The exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
+
+    1. Lower bound of tau_max: equally spaced formations polished by a local search on
+       e_t (immobilizing ones only).
+    2. tau_max: branch and bound on e_t (edges strictly above the incumbent, starting
+       just below the lower bound), with span pruning; exact, and its formation is the
+       lexicographically first attaining tau_max (lexicographic depth-first order).
+    3. T_tau: exact count and top list by the span-pruned search when the boundary-order
+       cycles with e_t >= tau are at most ``_EXACT_COUNT_LIMIT``; otherwise branch and
+       bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
+    """
+    sp = _SpanTables.of(t)
+    lim = math.pi - ANGLE_TOL
+    budget = [int(max_scans)]
+    lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles, lim, k,
+                        float(t.min_sep))
+    if np.isfinite(lb):
+        thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
+    else:
+        thr, floor = -np.inf, -np.inf
+    res = _span_call(t, sp, k, thr, 1, budget=budget, maximize=True, et_floor=floor)
+    if res[6][0] < 0:
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    tmax = float(res[5])
+    tidx = tuple(int(i) for i in res[6])
+    tau = a * tmax
+    if tau > tmax:  # rounding for alpha = 1
+        tau = tmax
+    reach, sup = _reach_tables(t, k, tau)
+    prune = sup > exact_limit
+    if not prune:
+        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach)
+        count = int(res[0])
+    else:
+        targets = np.array([f * t.samples.length / k
+                            for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
+        seeds = np.concatenate([_seeds(t.n, k),
+                                K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau),
+                                               targets),
+                                np.array([tidx], dtype=np.int64)])
+        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach, prune=True,
+                         seeds=seeds)
+        count = int(round(sup))
+    nfill = int(res[4])
+    if nfill == 0:  # pragma: no cover - the tau_max formation is a member
+        raise RuntimeError("formation search inconsistent: T_tau is empty")
+    cands = tuple((tuple(int(i) for i in res[3][q]), float(res[2][q]), float(res[1][q]))
+                  for q in range(nfill))
+    return FormationSearch(k, tmax, tau, a, count, cands, tidx, time.perf_counter() - t0,
+                           "fast", (not prune) and count < 2**53)
+
+
+def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
+                top_m: int = 64, max_formations: int = _MAX_FORMATIONS,
+                max_scans: int | None = None,
+                exact_count_limit: int = _EXACT_COUNT_LIMIT) -> FormationSearch:
+    """The exact formation search over the samples (fast).
+
+    Parameters
+    ----------
+    tables : SearchTables
+    k : int
+        Number of robots (>= 3).
+    alpha : float
+        ``tau = alpha * tau_max``, 0 <= alpha <= 1.
+    top_m : int
+        How many best formations of T_tau to return.
+    max_formations : int
+        Refuse (InvalidParameterError) when T_tau would be larger than this.
+    max_scans : int, optional
+        Budget of candidate checks of the depth-first searches (default
+        ``_MAX_SCANS`` for convex O+, ``_SPAN_MAX_SCANS`` shared by the non-convex
+        searches); SearchBudgetError when exceeded.
+    exact_count_limit : int
+        ``|T_tau|`` is counted exactly (leaf by leaf) when its superset (cycles of the
+        pair tables) holds at most this many formations; otherwise it is reported as that
+        upper bound (``count_exact`` False) and only the top list is searched exactly.
+
+    Returns
+    -------
+    FormationSearch
+
+    Raises
+    ------
+    SearchBudgetError
+        The search did not finish within its budget (use fewer samples).
+    """
+    k = _int_param("k", k, 3)
+    a = _alpha(alpha)
+    t0 = time.perf_counter()
+    n = tables.n
+    if k > n:
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    if not tables.monotone:
+        return _span_search(tables, k, a, top_m,
+                            _SPAN_MAX_SCANS if max_scans is None else int(max_scans), t0,
+                            int(exact_count_limit))
+    scans = _MAX_SCANS if max_scans is None else int(max_scans)
+    lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
+    # upper bound: the bottleneck k-cycle over feasible adjacent pairs (non-adjacent pairs
+    # may still be closer than 2r for k >= 4)
+    ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
+    if not np.isfinite(ub):
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+    # the lexicographically first feasible formation attaining the bound, if any
+    res = _enumerate(tables, k, float(ub), 1, max_formations=max_formations, stop_after=1,
+                     max_scans=scans)
+    if int(res[4]) > 0 and res[5] == ub:
+        tmax, best_idx = float(ub), res[6]
+    else:  # non-adjacent pairs too close at the bound: branch and bound on e_t
+        found = _max_feasible_et(tables, k, scans)
+        if found is None:
+            return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0,
+                                   "fast")
+        tmax, best_idx = found
+    tau = a * tmax
+    if tau > tmax:  # rounding for alpha = 1
+        tau = tmax
+    # convex: every cycle of the threshold graph is immobilizing; the DFS prunes on the
+    # scatter and checks every pair's separation
+    (_, top_sc, top_et, top_idx, nfill, _, _, _, _, mcount) = _enumerate(
+        tables, k, tau, top_m, max_formations=max_formations, prune=True, max_scans=scans)
+    count = int(round(mcount))
+    count_exact = True
+    if k >= 4 and K.separation_conflict(tables.dist, float(tables.min_sep)):
+        # the matrix count may hold formations whose non-adjacent robots overlap: count
+        # the feasible ones exactly when that is affordable, else report the upper bound
+        if mcount <= exact_count_limit:
+            count = int(_enumerate(tables, k, tau, 1, max_formations=max_formations,
+                                   max_scans=scans)[0])
+        else:
+            count_exact = False
+    if count == 0 or nfill == 0:  # pragma: no cover - consistency
+        raise RuntimeError(f"formation search inconsistent: T_tau empty at tau_max {tmax}")
+    cands = tuple((tuple(int(i) for i in top_idx[q]), float(top_et[q]), float(top_sc[q]))
+                  for q in range(nfill))
+    return FormationSearch(k, tmax, tau, a, int(count), cands,
+                           tuple(int(i) for i in best_idx), time.perf_counter() - t0, "fast",
+                           count_exact and count < 2**53)
+
+
+def _max_feasible_et(t: SearchTables, k: int, scans: int):
+    """(tau_max, indices) by branch and bound on e_t from a polished lower bound, or None
+    when no feasible immobilizing formation exists (lexicographically first maximiser)."""
+    lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles,
+                        math.pi - ANGLE_TOL, k, float(t.min_sep))
+    floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
+    reach, _ = _reach_tables(t, k, floor)
+    lmin, lmax = _edge_range(t, floor)
+    res = _kernel_call(t, t.W1, t.Wc, reach, k, floor, 1, 0, -1, False, lmin, lmax,
+                       np.zeros((0, k), dtype=np.int64), 0, scans, None, maximize=True,
+                       et_floor=floor)
+    if res[6][0] < 0:
+        return None
+    return float(res[5]), res[6]
+
+
+def _alpha(alpha: Any) -> float:
+    a = check_nonnegative("alpha", alpha)
+    if a > 1.0:
+        raise InvalidParameterError(f"alpha must be in [0, 1], got {a!r}")
+    return a
+
+
+def _combinations(n: int, r: int) -> np.ndarray:
+    """All r-subsets of range(n) in lexicographic order, shape (C(n, r), r), int64."""
+    if r == 0:
+        return np.zeros((1, 0), dtype=np.int64)
+    if n < r:
+        return np.zeros((0, r), dtype=np.int64)
+    prev = np.arange(n, dtype=np.int64)[:, None]
+    for size in range(2, r + 1):
+        parts = [np.column_stack([np.full(int((prev[:, 0] > f).sum()), f, dtype=np.int64),
+                                  prev[prev[:, 0] > f]])
+                 for f in range(n - size + 1)]
+        prev = np.concatenate(parts)
+    return prev
+
+
+def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
+                       top_m: int = 64) -> FormationSearch:
+    """Exhaustive enumeration of every k-subset of the samples (reference for the tests).
+
+    The immobilization test sorts the k normal angles of every subset
+    (:func:`robocage.immobilization.angular_gaps`), e_t is the min depth over the cyclic
+    boundary-order pairs and the scatter uses the same formula; it shares only the depth
+    and distance tables with :func:`fast_search`.
+    """
+    k = _int_param("k", k, 3)
+    a = _alpha(alpha)
+    t0 = time.perf_counter()
+    n = tables.n
+    ang = tables.angles
+    dep = tables.depth
+    dist = tables.dist
+    lim = math.pi - ANGLE_TOL
+    min_sep = float(tables.min_sep)
+    rest = _combinations(n, k - 1)  # lexicographic: rows with first element > s are a suffix
+    firsts = rest[:, 0]
+
+    def chunk(s):
+        tail = rest[np.searchsorted(firsts, s, side="right"):]
+        if len(tail) == 0:
+            return None
+        c = np.column_stack([np.full(len(tail), s, dtype=np.int64), tail])
+        aa = np.sort(ang[c], axis=1)
+        gaps = np.concatenate([np.diff(aa, axis=1),
+                               (aa[:, 0] + 2.0 * math.pi - aa[:, -1])[:, None]], axis=1)
+        keep = gaps.max(axis=1) < lim
+        for p in range(k):  # feasible: every pair of robots at least 2r apart
+            for q in range(p + 1, k):
+                keep &= dist[c[:, p], c[:, q]] >= min_sep
+        c = c[keep]
+        nxt = np.roll(c, -1, axis=1)
+        et = dep[c, nxt].min(axis=1)
+        d = dist[c, nxt]
+        tot = np.zeros(len(c))
+        for q in range(k):
+            tot = tot + d[:, q]
+        mean = tot / k
+        v = np.zeros(len(c))
+        for q in range(k):
+            y = d[:, q] - mean
+            v = v + y * y
+        sc = mean * (v / k)
+        return c, et, sc
+
+    tmax = -np.inf
+    tmax_idx = None
+    for s in range(n):
+        res = chunk(s)
+        if res is None or len(res[0]) == 0:
+            continue
+        c, et, _ = res
+        j = int(np.argmax(et))
+        if et[j] > tmax:
+            tmax = float(et[j])
+            tmax_idx = tuple(int(i) for i in c[j])
+    if not np.isfinite(tmax):
+        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0,
+                               "brute-force")
+    tau = a * tmax
+    if tau > tmax:
+        tau = tmax
+    keep_c, keep_e, keep_s = [], [], []
+    count = 0
+    for s in range(n):
+        res = chunk(s)
+        if res is None:
+            continue
+        c, et, sc = res
+        sel = et >= tau
+        count += int(sel.sum())
+        c, et, sc = c[sel], et[sel], sc[sel]
+        if len(c) == 0:
+            continue
+        order = np.lexsort(tuple(c[:, q] for q in range(k - 1, -1, -1)) + (-et, sc))[:top_m]
+        keep_c.append(c[order])
+        keep_e.append(et[order])
+        keep_s.append(sc[order])
+    c = np.concatenate(keep_c)
+    et = np.concatenate(keep_e)
+    sc = np.concatenate(keep_s)
+    order = np.lexsort(tuple(c[:, q] for q in range(k - 1, -1, -1)) + (-et, sc))[:top_m]
+    cands = tuple((tuple(int(i) for i in c[q]), float(et[q]), float(sc[q])) for q in order)
+    return FormationSearch(k, tmax, tau, a, count, cands, tmax_idx,
+                           time.perf_counter() - t0, "brute-force")
+
