@@ -518,7 +518,7 @@ def _not_cageable_message(shp: Shape, tried: list, req: float, n_full: int) -> s
             continue
         on = "" if t.samples == n_full else f" on {t.samples} samples"
         if not t.immobilizing:
-            parts.append(f"k={t.robot_count} no immobilizing formation{on}")
+            parts.append(f"k={t.robot_count} no feasible immobilizing formation (robots >= 2r apart){on}")
         else:
             parts.append(f"k={t.robot_count} tau_max {_fmt_m(t.tau_max)}{on}: "
                          f"{_verdicts(t.candidates)}")
