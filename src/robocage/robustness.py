@@ -132,13 +132,14 @@ class DifferenceBody:
         if self.convex:
             return two_r - convex_signed_distance(self._kernel_vertices, v)
         inside = shapely.contains_xy(self.kernel, v[:, 0], v[:, 1])
-        dist = shapely.distance(self.kernel.boundary, shapely.points(v))
+        pts = shapely.points(v)  # built once for both distances
+        dist = shapely.distance(self.kernel.boundary, pts)
         lb1 = two_r - np.where(inside, -dist, dist)
         if self._buffer_in is None:
             return lb1
         b = self._buffer_in
         ins = shapely.contains_xy(b, v[:, 0], v[:, 1])
-        db = shapely.distance(b.boundary, shapely.points(v))
+        db = shapely.distance(b.boundary, pts)
         lb2 = np.where(ins, db, -db)
         return np.maximum(lb1, lb2)
 

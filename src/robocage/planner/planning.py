@@ -83,8 +83,16 @@ class _Cert(NamedTuple):
 
 
 def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
-             resolution: float) -> _Cert:
-    """Verdict and eps* of robots at ``positions`` (object at pose 0)."""
+             resolution: float, require: float) -> _Cert:
+    """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
+
+    1. :func:`robocage.cspace.check_cage` of the formation: not caged -> that verdict.
+    2. ``check_cage`` with every robot radius reduced by ``require`` (the sound tolerance
+       test): not caged -> caged, but eps* < require is not excluded, so the candidate
+       does not qualify (two checks instead of a full bisection).
+    3. :func:`robocage.cspace.cage_tolerance` for the eps* of the candidate that does
+       qualify; its eps* is at least ``require``, which step 2 proved.
+    """
     t0 = time.perf_counter()
     try:
         from .. import cspace
@@ -93,16 +101,31 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
             return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
                          "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
         raise
-    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0),
-                                resolution=resolution, band=band)
-    verdict = str(tol.verdict_at_zero)
-    eps = float(tol.eps) if verdict == "caged" else None
-    capped = bool(tol.capped) if eps is not None else False
-    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m"
-            + ("" if eps is None else
-               f", eps* in [{tol.eps:.4f}, {tol.upper:.4f}] m"
-               + (" (capped at the robot radius)" if capped else "")))
-    return _Cert(verdict, eps, capped, note, time.perf_counter() - t0, CertState.CERTIFIED)
+    pose0 = (0.0, 0.0, 0.0)
+    v0 = str(cspace.check_cage(shape, positions, r, pose0, band=band).verdict)
+    if v0 != "caged":
+        return _Cert(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
+                     time.perf_counter() - t0, CertState.CERTIFIED)
+    if 0.0 < require < r:
+        vr = str(cspace.check_cage(shape, positions, r - require, pose0, band=band,
+                                   find_escape=False).verdict)
+        if vr != "caged":
+            return _Cert("caged", None, False,
+                         f"robocage.cspace.check_cage: caged, but {vr} with radii reduced "
+                         f"by require {require:g} m (eps* < require not excluded), band "
+                         f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
+    tol = cspace.cage_tolerance(shape, positions, r, pose0, resolution=resolution, band=band)
+    if str(tol.verdict_at_zero) != "caged":  # pragma: no cover - contradicts step 1
+        return _Cert("uncertain", None, False, "cage_tolerance disagrees with check_cage",
+                     time.perf_counter() - t0, CertState.CERTIFIED)
+    eps = float(tol.eps)
+    if 0.0 < require < r:
+        eps = max(eps, require)  # proven by step 2
+    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
+            f"eps* in [{tol.eps:.4f}, {tol.upper:.4f}] m"
+            + (" (capped at the robot radius)" if tol.capped else ""))
+    return _Cert("caged", eps, bool(tol.capped), note, time.perf_counter() - t0,
+                 CertState.CERTIFIED)
 
 
 def _closest_pair(pos: np.ndarray) -> tuple[int, int, float]:
@@ -296,7 +319,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
                      f"apart < 2r = {tb.min_sep:.4f} m"))
             continue
         if state is CertState.CERTIFIED:
-            cert = _certify(shp, pos, opt.r, opt.band, opt.resolution)
+            cert = _certify(shp, pos, opt.r, opt.band, opt.resolution, opt.require)
             state = cert.state
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE
