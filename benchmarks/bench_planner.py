@@ -60,21 +60,22 @@ def main() -> dict:
     for letter in "abcd":
         shape = paper_object(letter)
         t_plan, p = _best(lambda: plan(shape), 2)
-        rec = {"seconds": t_plan, "k": p.k, "verdict": p.verdict, "tolerance": p.tolerance,
+        rec = {"plan_seconds": t_plan, "robot_count": p.robot_count, "verdict": p.verdict,
+               "eps_star": p.eps_star,
                "samples": p.params["samples"],
-               "tried": [{"k": t.k, "tau_max": t.tau_max, "paper_rule": t.paper_rule,
+               "tried": [{"robot_count": t.robot_count, "tau_max": t.tau_max, "paper_rule": t.paper_rule,
                           "accepted": t.accepted, "t_tau_size": t.t_tau_size,
                           "search_seconds": t.search_seconds,
                           "certify_seconds": t.certify_seconds,
                           "verdict": t.candidates[0].verdict if t.candidates else None,
-                          "tolerance": t.best_tolerance} for t in p.tried]}
+                          "eps_star": t.best_eps_star} for t in p.tried]}
         out["plans"][f"paper:{letter}"] = rec
-        print(f"plan paper:{letter}: {t_plan:.2f} s, k={p.k}, {p.verdict}, eps* "
-              f"{p.tolerance:.4f} m; per k: "
-              + ", ".join(f"k={t['k']} tau_max {t['tau_max']:.4f} paper "
+        print(f"plan paper:{letter}: {t_plan:.2f} s, k={p.robot_count}, {p.verdict}, eps* "
+              f"{p.eps_star:.4f} m; per k: "
+              + ", ".join(f"k={t['robot_count']} tau_max {t['tau_max']:.4f} paper "
                           f"{'acc' if t['paper_rule'] else 'rej'} cert "
                           f"{'acc' if t['accepted'] else 'rej'} ({t['verdict']}, eps* "
-                          f"{t['tolerance'] if t['tolerance'] is None else round(t['tolerance'], 4)})"
+                          f"{t['eps_star'] if t['eps_star'] is None else round(t['eps_star'], 4)})"
                           for t in rec["tried"]))
         full = build_tables(shape, 0.15)
         per_k = {}
@@ -95,12 +96,13 @@ def main() -> dict:
         shape = parse_shape(spec)
         t_l, pl = _best(lambda: plan(shape), 1)
         out["plans_nonconvex"][name] = {
-            "seconds": t_l, "k": pl.k, "verdict": pl.verdict, "tolerance": pl.tolerance,
+            "plan_seconds": t_l, "robot_count": pl.robot_count, "verdict": pl.verdict,
+            "eps_star": pl.eps_star,
             "samples": pl.params["samples"], "sampling": pl.params["sampling"],
             "search_seconds": [t.search_seconds for t in pl.tried],
             "certify_seconds": [t.certify_seconds for t in pl.tried], "target_seconds": 15}
-        print(f"plan non-convex {name} (N={pl.params['samples']}): {t_l:.2f} s, k={pl.k}, "
-              f"{pl.verdict}, eps* {pl.tolerance:.4f} m; search per k "
+        print(f"plan non-convex {name} (N={pl.params['samples']}): {t_l:.2f} s, "
+              f"k={pl.robot_count}, {pl.verdict}, eps* {pl.eps_star:.4f} m; search per k "
               + ", ".join(f"{t.search_seconds:.2f}" for t in pl.tried) + " s")
     return out
 

@@ -12,16 +12,15 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from ..config import PAPER, PLANNER_TOL
-from ..errors import LimitExceededError, NotCageableError
+from ..errors import LimitExceededError, NotCageableError, SearchBudgetError
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
 from .records import CandidateTrial, CertState, KTrial, Plan
-from ..errors import SearchBudgetError
 from .search import _MAX_SCANS, _SPAN_MAX_SCANS, TIE_RULE, FormationSearch, _alpha, fast_search
 from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
 

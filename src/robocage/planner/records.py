@@ -388,7 +388,8 @@ class Plan(ResultMixin):
 
     def tau_profile(self, **kwargs: Any) -> dict:
         """|T_tau| and the best scatter as functions of tau (see
-        :func:`robocage.planner.tau_profile`)."""
+        :func:`robocage.planner.tau_profile`).
+        """
         from .profile import tau_profile
 
         return tau_profile(self.shape, self.robot_radius, self.robot_count, **kwargs)
@@ -396,7 +397,8 @@ class Plan(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Figure (matplotlib ``Figure``): shape, O+, robots, adjacent C-obstacle
         intersections (paper Fig. 5) and |T_tau| / best scatter versus tau (Fig. 6);
-        drawn by :func:`robocage.viz.plan.plot_plan`."""
+        drawn by :func:`robocage.viz.plan.plot_plan`.
+        """
         from ..viz.plan import plot_plan
 
         if ax is not None:

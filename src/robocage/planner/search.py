@@ -6,6 +6,7 @@ tuples are increasing sample indices (boundary order).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -108,31 +109,68 @@ def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, f
     return float(allowed.min()), float(allowed.max())
 
 
-def _kernel_call(t, W1, Wc, reach, k, tau, top_m, cap, only_start, prune, lmin, lmax,
-                 seeds, stop_after, max_scans, init, mu_lo=-np.inf, mu_hi=np.inf,
-                 maximize=False, et_floor=-np.inf, ranges=None):
-    margin = PLANNER_TOL.scatter_abs * max(lmax, _TINY) ** 3
-    if t.samples.exact:
-        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
-    else:  # no exact arc lengths: no arc bound on the remaining chords
-        arc, length = np.zeros(t.n), 1e300
-    if init is None:
-        init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
-                np.full((top_m, k), -1, dtype=np.int64), 0)
-    res = K.enumerate_cycles(W1, Wc, t.dist, reach, k, float(tau), int(top_m), t.angles,
-                             not t.monotone, math.pi - ANGLE_TOL, int(cap), int(only_start),
-                             bool(prune), lmin, lmax, margin, arc, length, seeds,
-                             int(stop_after), int(max_scans),
-                             init[0], init[1], init[2], int(init[3]), float(mu_lo),
-                             float(mu_hi), bool(maximize), float(et_floor),
-                             ranges is not None,
-                             ranges[0] if ranges is not None else _NO_RANGE,
-                             ranges[1] if ranges is not None else _NO_RANGE,
-                             float(t.min_sep))
-    if not res[-1] and stop_after == 0:
+@dataclass(frozen=True, kw_only=True)
+class _Run:
+    """One depth-first search run: what to look for (see
+    :func:`robocage._kernels.enumerate_cycles`), built by keyword."""
+
+    k: int
+    tau: float
+    top_m: int
+    lmin: float
+    lmax: float
+    max_scans: int
+    cap: int = 0
+    only_start: int = -1
+    prune: bool = False
+    seeds: np.ndarray | None = None
+    stop_after: int = 0
+    init: tuple | None = None
+    mu_lo: float = -np.inf
+    mu_hi: float = np.inf
+    maximize: bool = False
+    et_floor: float = -np.inf
+    ranges: tuple | None = None
+
+    def search(self, t: SearchTables, check_span: bool) -> K.Search:
+        return K.Search(int(self.k), float(self.tau), int(self.top_m), int(self.cap),
+                        bool(self.prune), int(self.stop_after), int(max(self.max_scans, 0)),
+                        bool(self.maximize), float(self.et_floor), float(t.min_sep),
+                        float(math.pi - ANGLE_TOL), bool(check_span))
+
+    def bound(self, t: SearchTables) -> K.Bound:
+        margin = PLANNER_TOL.scatter_abs * max(self.lmax, _TINY) ** 3
+        if t.samples.exact:
+            arc = np.ascontiguousarray(t.samples.s, dtype=np.float64)
+            length = float(t.samples.length)
+        else:  # no exact arc lengths: no arc bound on the remaining chords
+            arc, length = np.zeros(t.n), 1e300
+        rmin, rmax = self.ranges if self.ranges is not None else (_NO_RANGE, _NO_RANGE)
+        return K.Bound(float(self.lmin), float(self.lmax), float(margin), arc, length,
+                       self.ranges is not None, rmin, rmax)
+
+    def top(self) -> K.TopInit:
+        if self.init is None:
+            return K.TopInit(np.full(self.top_m, np.inf), np.full(self.top_m, -np.inf),
+                             np.full((self.top_m, self.k), -1, dtype=np.int64), 0)
+        return K.TopInit(self.init[0], self.init[1], self.init[2], int(self.init[3]))
+
+    def seed_rows(self) -> np.ndarray:
+        if self.seeds is None:
+            return np.zeros((0, self.k), dtype=np.int64)
+        return np.ascontiguousarray(self.seeds, dtype=np.int64)
+
+
+def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndarray,
+                 run: _Run) -> tuple:
+    pr = K.Pairs(W1, Wc, t.dist, t.angles)
+    res = K.enumerate_cycles(pr, reach, run.search(t, not t.monotone), run.bound(t),
+                             run.seed_rows(), run.top(),
+                             K.Cell(int(run.only_start), float(run.mu_lo), float(run.mu_hi)))
+    if not res[-1] and run.stop_after == 0:
         raise SearchBudgetError(
-            f"exact formation search for k={k} exceeded its budget of {max_scans:.3g} "
-            f"candidate checks on {t.n} samples: use fewer samples")
+            f"exact formation search for k={run.k} exceeded its budget of "
+            f"{run.max_scans:.3g} candidate checks on {t.n} samples: use fewer samples")
     return res[:-1]
 
 
@@ -155,24 +193,25 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
             f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
             "use fewer --samples or a larger --alpha")
     lmin, lmax = _edge_range(t, tau)
-    empty = np.zeros((0, k), dtype=np.int64)
+    base = dict(k=k, tau=tau, top_m=top_m, lmin=lmin, lmax=lmax, max_scans=max_scans)
     if not prune:
-        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, False,
-                           lmin, lmax, empty, stop_after, max_scans, None)
+        res = _kernel_call(t, t.W1, t.Wc, reach, _Run(**base, cap=cap, only_start=only_start,
+                                                       stop_after=stop_after))
         return res + (count,)
     # 1. seeds only (a start s beyond the last sample: no DFS)
     targets = np.array([f * t.samples.length / k
                         for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
     seeds = np.concatenate([_seeds(t.n, k),
-                            K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau), targets)])
-    res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, 0, t.n, True, lmin, lmax,
-                       np.ascontiguousarray(seeds), 0, max_scans, None)
+                            K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)])
+    res = _kernel_call(t, t.W1, t.Wc, reach, _Run(**base, only_start=t.n, prune=True,
+                                                   seeds=seeds))
     init = (res[1], res[2], res[3], res[4])
     sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
     if not np.isfinite(sigma) or lmax <= 0.0:
-        ranges = K.completion_ranges(t.W1, t.Wc, t.dist, reach, k, float(tau))
-        res = _kernel_call(t, t.W1, t.Wc, reach, k, tau, top_m, cap, only_start, True,
-                           lmin, lmax, empty, stop_after, max_scans, init, ranges=ranges)
+        ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+        res = _kernel_call(t, t.W1, t.Wc, reach, _Run(
+            **base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
+            init=init, ranges=ranges))
         return res + (count,)
     # 2. mu-cells over the exact range of the mean distance of the members of T_tau
     pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
@@ -194,11 +233,12 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
         rw, cw = _reach_tables_w(W1w, Wcw, k, tau)
         cells += 1
         if cw > 0:
-            ranges = K.completion_ranges(W1w, Wcw, t.dist, rw, k, float(tau))
-            res = _kernel_call(t, W1w, Wcw, rw, k, tau, top_m, 0, only_start, True,
-                               max(lmin, lo), min(lmax, hi), empty, 0, max_scans, init,
-                               mu_a if cells > 1 else -np.inf,
-                               mu_b if mu_b <= mu_max else np.inf, ranges=ranges)
+            ranges = K.completion_ranges(W1w, t.dist, rw, k, float(tau))
+            res = _kernel_call(t, W1w, Wcw, rw, _Run(
+                k=k, tau=tau, top_m=top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
+                max_scans=max_scans, only_start=only_start, prune=True, init=init,
+                mu_lo=mu_a if cells > 1 else -np.inf,
+                mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
@@ -215,7 +255,8 @@ def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
 
 class _SpanTables:
     """Angle classes of the samples and the distance-sorted rows, for the span-aware
-    search (non-convex O+); built once per :class:`SearchTables` (see :meth:`of`)."""
+    search (non-convex O+); built once per :class:`SearchTables` (see :meth:`of`).
+    """
 
     def __init__(self, t: SearchTables):
         (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
@@ -224,7 +265,7 @@ class _SpanTables:
         self.dsort = np.ascontiguousarray(np.take_along_axis(t.dist, self.dord, axis=1))
 
     @classmethod
-    def of(cls, t: SearchTables) -> "_SpanTables":
+    def of(cls, t: SearchTables) -> _SpanTables:
         sp = t._cache.get("span")
         if sp is None:
             sp = t._cache["span"] = cls(t)
@@ -235,50 +276,41 @@ class _SpanTables:
         return len(self.val)
 
 
-def _span_call(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, *,
-               budget: list, prune: bool = False, seeds: np.ndarray | None = None,
-               stop_after: int = 0, maximize: bool = False, et_floor: float = -np.inf,
-               cap: int = 0, reach: np.ndarray | None = None, ranges=None):
-    """One run of :func:`robocage._kernels.span_cycles` at threshold tau.
+def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,
+               reach: np.ndarray | None = None) -> tuple:
+    """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
 
     ``budget`` is a one-element list of the candidate checks still allowed; it is
     decreased, and SearchBudgetError raised when a search does not finish within it.
     """
+    k, tau = run.k, float(run.tau)
     if reach is None:
         reach, _ = _reach_tables(t, k, tau)
-    M = K.span_masks(t.W1, reach, k, float(tau), sp.bits)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits)
     use_pairs = k >= 4
     if use_pairs:
-        J, g16c, ext = K.span_pairs(t.W1, reach, float(tau), sp.group, sp.cls)
+        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls)
     else:
         J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
         ext = np.full((16, 2), -1, dtype=np.int64)
     reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     lmin, lmax = _edge_range(t, tau)
-    margin = PLANNER_TOL.scatter_abs * max(lmax, _TINY) ** 3
-    if t.samples.exact:
-        arc, length = np.ascontiguousarray(t.samples.s, dtype=np.float64), float(t.samples.length)
-    else:
-        arc, length = np.zeros(t.n), 1e300
-    init = (np.full(top_m, np.inf), np.full(top_m, -np.inf),
-            np.full((top_m, k), -1, dtype=np.int64), 0)
-    if seeds is None:
-        seeds = np.zeros((0, k), dtype=np.int64)
-    res = K.span_cycles(t.W1, t.Wc, t.dist, reach_t, M, int(k), float(tau), int(top_m),
-                        t.angles, math.pi - ANGLE_TOL, sp.cls, sp.classes, sp.ptr, sp.items,
-                        sp.sparse, sp.lg, sp.up, sp.dn, sp.group, sp.dord, sp.dsort,
-                        use_pairs, J, g16c, ext, int(cap), bool(prune),
-                        lmin, lmax, margin, arc, length, np.ascontiguousarray(seeds),
-                        int(stop_after), int(max(budget[0], 0)), init[0], init[1], init[2],
-                        int(init[3]), bool(maximize), float(et_floor), ranges is not None,
-                        ranges[0] if ranges is not None else _NO_RANGE,
-                        ranges[1] if ranges is not None else _NO_RANGE, float(t.min_sep))
+    run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
+    tb = K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up, sp.dn,
+                    sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext)
+    res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
+                        run.search(t, True), run.bound(t), tb, run.seed_rows(), run.top())
     budget[0] -= int(res[10])
-    if not res[9] and stop_after == 0:
+    if not res[9] and run.stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={k} exceeded its budget of candidate checks on "
             f"{t.n} samples")
     return res
+
+
+def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
+    """A :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
+    return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
 
 
 def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
@@ -303,7 +335,8 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
         thr, floor = -np.inf, -np.inf
-    res = _span_call(t, sp, k, thr, 1, budget=budget, maximize=True, et_floor=floor)
+    res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
+                     budget=budget)
     if res[6][0] < 0:
         return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
     tmax = float(res[5])
@@ -314,17 +347,16 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     reach, sup = _reach_tables(t, k, tau)
     prune = sup > exact_limit
     if not prune:
-        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach)
+        res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
         count = int(res[0])
     else:
         targets = np.array([f * t.samples.length / k
                             for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
         seeds = np.concatenate([_seeds(t.n, k),
-                                K.guided_seeds(t.W1, t.Wc, t.dist, reach, k, float(tau),
-                                               targets),
+                                K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
                                 np.array([tidx], dtype=np.int64)])
-        res = _span_call(t, sp, k, tau, top_m, budget=budget, reach=reach, prune=True,
-                         seeds=seeds)
+        res = _span_call(t, sp, _span_run(k, tau, top_m, prune=True, seeds=seeds),
+                         budget=budget, reach=reach)
         count = int(round(sup))
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
@@ -426,15 +458,16 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
 
 def _max_feasible_et(t: SearchTables, k: int, scans: int):
     """(tau_max, indices) by branch and bound on e_t from a polished lower bound, or None
-    when no feasible immobilizing formation exists (lexicographically first maximiser)."""
+    when no feasible immobilizing formation exists (lexicographically first maximiser).
+    """
     lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles,
                         math.pi - ANGLE_TOL, k, float(t.min_sep))
     floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
     reach, _ = _reach_tables(t, k, floor)
     lmin, lmax = _edge_range(t, floor)
-    res = _kernel_call(t, t.W1, t.Wc, reach, k, floor, 1, 0, -1, False, lmin, lmax,
-                       np.zeros((0, k), dtype=np.int64), 0, scans, None, maximize=True,
-                       et_floor=floor)
+    res = _kernel_call(t, t.W1, t.Wc, reach, _Run(k=k, tau=floor, top_m=1, lmin=lmin,
+                                                   lmax=lmax, max_scans=scans, maximize=True,
+                                                   et_floor=floor))
     if res[6][0] < 0:
         return None
     return float(res[5]), res[6]

@@ -137,7 +137,8 @@ def _int_param(name: str, value: Any, lo: int) -> int:
 def sample_count(shape: Shape, robot_radius: float, spacing: float | None = None,
                  min_count: int = 360) -> int:
     """Number of samples :func:`robocage.minkowski.boundary_samples` takes at ``spacing``
-    (m, default 0.01), from the perimeter of O+ (an upper bound for non-convex O+)."""
+    (m, default 0.01), from the perimeter of O+ (an upper bound for non-convex O+).
+    """
     sp = 0.01 if spacing is None else float(spacing)
     if not (np.isfinite(sp) and sp > 0):
         raise InvalidParameterError(f"sample spacing must be > 0, got {spacing!r}")

@@ -1,0 +1,108 @@
+"""Certified plans of ordinary shapes: the first table of the speed issue.
+
+For each shape (robot radius 0.15 m, default 1 cm sampling, ``require`` 1 cm) it prints the
+full certified :func:`robocage.planner.plan` time in process after a warm-up, its search
+and certification seconds, the samples used (and whether the search fell back to a coarser
+sampling), k, eps* and the number of certification calls. Beside each row stands the
+brute-force reference of the search: exhaustive enumeration of every feasible formation
+(:func:`robocage.planner.brute_force_search`) against the fast search on the same samples,
+at the plan's k on ``REF_SAMPLES`` samples (exhaustive enumeration of the default sampling is
+out of reach beyond k = 3), and at the default sampling for k = 3 where it takes seconds.
+
+Absolute times depend on the machine's load; compare the ratios within one run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+__all__ = ["SHAPES", "main"]
+
+#: Samples of the brute-force reference at the plan's k.
+REF_SAMPLES = 60
+
+
+def _star(points: int = 5, outer: float = 0.5, inner: float = 0.2) -> str:
+    pts = []
+    for i in range(2 * points):
+        rad = outer if i % 2 == 0 else inner
+        a = math.pi / 2 + i * math.pi / points
+        pts.append(f"{rad * math.cos(a):.6f},{rad * math.sin(a):.6f}")
+    return "polygon:" + ";".join(pts)
+
+
+SHAPES = {
+    "paper:a": "paper:a", "paper:b": "paper:b", "paper:c": "paper:c", "paper:d": "paper:d",
+    "rect:0.8,0.3": "rect:0.8,0.3", "regular:6,0.5": "regular:6,0.5",
+    "5-point star": _star(), "1 m L": "polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1",
+    "2 m L": "polygon:0,0;2,0;2,1;1,1;1,2;0,2",
+    "1.5 m U": "polygon:0,0;1.5,0;1.5,1;1,1;1,0.4;0.5,0.4;0.5,1;0,1",
+    "rect:2.0,0.1": "rect:2.0,0.1",
+}
+
+
+def _reference(shape, k: int, samples: int | None) -> dict:
+    from robocage.planner import brute_force_search, build_tables, fast_search
+
+    t = build_tables(shape, 0.15, samples=samples)
+    t0 = time.perf_counter()
+    fast = fast_search(t, k)
+    t_fast = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    brute = brute_force_search(t, k)
+    t_brute = time.perf_counter() - t0
+    same = (fast.tau_max == brute.tau_max and fast.tau_max_indices == brute.tau_max_indices
+            and fast.candidates == brute.candidates[:len(fast.candidates)]
+            and (not fast.count_exact or fast.count == brute.count))
+    return {"samples": t.n, "k": k, "fast_seconds": t_fast, "brute_force_seconds": t_brute,
+            "ratio": t_brute / max(t_fast, 1e-9), "same_answer": bool(same)}
+
+
+def main() -> dict:
+    from robocage.planner import plan
+    from robocage.shapes import parse_shape
+
+    t0 = time.perf_counter()
+    plan("paper:b", samples=60)
+    out: dict = {"warm_up_seconds_incl_compile": time.perf_counter() - t0, "rows": {}}
+    head = (f"{'shape':14s} {'k':>2s} {'plan s':>7s} {'search':>7s} {'certify':>7s} "
+            f"{'N':>4s} {'eps* m':>7s} {'certs':>5s} | reference: N k fast/brute (ratio) same")
+    print(head)
+    for name, spec in SHAPES.items():
+        shape = parse_shape(spec)
+        t0 = time.perf_counter()
+        p = plan(shape)
+        t_plan = time.perf_counter() - t0
+        certs = sum(len(t.candidates) for t in p.tried)
+        fell_back = any(t.sampling != "default" for t in p.tried)
+        ref = _reference(shape, p.robot_count, REF_SAMPLES)
+        row = {"robot_count": p.robot_count, "plan_seconds": t_plan,
+               "search_seconds": p.search_seconds, "certify_seconds": p.certify_seconds,
+               "samples": p.params["samples"], "fell_back": fell_back,
+               "eps_star": p.eps_star, "certified_candidates": certs,
+               "search_seconds_per_k": {str(t.robot_count): t.search_seconds
+                                        for t in p.tried},
+               "reference": ref}
+        if p.params["samples"] <= 450:
+            row["reference_k3_default"] = _reference(shape, 3, None)
+        out["rows"][name] = row
+        eps = "n/a" if p.eps_star is None else f"{p.eps_star:.4f}"
+        print(f"{name:14s} {p.robot_count:2d} {t_plan:7.2f} {p.search_seconds:7.3f} "
+              f"{p.certify_seconds:7.2f} {p.params['samples']:4d}{'*' if fell_back else ' '}"
+              f"{eps:>7s} {certs:5d} | {ref['samples']} {ref['k']} "
+              f"{ref['fast_seconds'] * 1e3:.1f} ms/{ref['brute_force_seconds']:.2f} s "
+              f"({ref['ratio']:.0f}x) {ref['same_answer']}", flush=True)
+        if "reference_k3_default" in row:
+            r3 = row["reference_k3_default"]
+            print(f"{'':14s} k=3 at N={r3['samples']}: fast {r3['fast_seconds'] * 1e3:.1f} ms, "
+                  f"brute force {r3['brute_force_seconds']:.2f} s ({r3['ratio']:.0f}x), "
+                  f"same {r3['same_answer']}", flush=True)
+    print("* = the search fell back to a coarser sampling")
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    print(json.dumps(main(), indent=2, default=float))

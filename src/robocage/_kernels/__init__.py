@@ -1,0 +1,33 @@
+"""Numba kernels of the formation search (private; see :mod:`robocage.planner`).
+
+Conventions shared by every kernel. Samples are indexed ``0 .. N-1`` in boundary order; a
+formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
+
+* ``W1[a, b]`` (a < b): weight of the forward edge a -> b (depth of ``c_b - c_a``), or
+  ``-inf`` if the edge is forbidden (immobilization gap >= pi for convex shapes, or the
+  two robots closer than 2 r).
+* ``Wc[j, s]`` (j > s): weight of the closing edge j -> s, or ``-inf``.
+* ``dist[a, b]``: Euclidean distance between samples (symmetric).
+
+``e_t`` of a formation is the minimum weight over its k edges. Only entries above (W1) or
+below (Wc) the diagonal are read. Modules: :mod:`.params` (the NamedTuple parameter
+objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
+:mod:`.tables` (pair-table programmes), :mod:`.convex` (the pair-decomposed search),
+:mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search).
+"""
+
+from __future__ import annotations
+
+from .convex import enumerate_cycles
+from .params import Bound, Cell, Pairs, Scratch, Search, SpanTabs, TopInit
+from .span import span_cycles
+from .span_tables import angle_classes, span_masks, span_pairs
+from .tables import (bottleneck_cycle, completion_ranges, equal_spacing_bound, guided_seeds,
+                     perimeter_range, polish_et, reach_tables, separation_conflict)
+from .toplist import scatter_of
+
+__all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
+           "angle_classes", "bottleneck_cycle", "completion_ranges", "enumerate_cycles",
+           "equal_spacing_bound", "guided_seeds", "perimeter_range", "polish_et",
+           "reach_tables", "scatter_of", "separation_conflict", "span_cycles", "span_masks",
+           "span_pairs"]

@@ -1,0 +1,118 @@
+"""Parameter objects of the search kernels (NamedTuples: numba passes them in nopython mode).
+
+Lengths are metres, angles radians; ``(N, N)`` tables are over ordered pairs of the N
+boundary samples.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "SpanTabs", "Scratch"]
+
+
+class Pairs(NamedTuple):
+    """The pair tables: edge weights ``W1`` (forward) / ``Wc`` (closing) ``(N, N)``,
+    ``-inf`` = forbidden; distances ``dist`` ``(N, N)``; normal angles ``angles`` ``(N,)``."""
+
+    W1: np.ndarray
+    Wc: np.ndarray
+    dist: np.ndarray
+    angles: np.ndarray
+
+
+class Search(NamedTuple):
+    """What one depth-first search looks for (see :func:`enumerate_cycles`)."""
+
+    k: int
+    tau: float
+    top_m: int
+    cap: int
+    prune: bool
+    stop_after: int
+    max_scans: int
+    maximize: bool
+    et_floor: float
+    min_sep: float
+    span_limit: float
+    check_span: bool
+
+
+class Bound(NamedTuple):
+    """Inputs of the scatter bound: edge length range ``[lmin, lmax]``, absolute margin
+    (m^3), arc-length parameter ``arc`` ``(N,)`` and perimeter ``length`` (m), optional
+    completion ranges ``rmin``/``rmax`` ``(k-1, N, N)``."""
+
+    lmin: float
+    lmax: float
+    abs_margin: float
+    arc: np.ndarray
+    length: float
+    use_ranges: bool
+    rmin: np.ndarray
+    rmax: np.ndarray
+
+
+class TopInit(NamedTuple):
+    """A top list to start from: ``fill`` entries of ``sc``/``et`` ``(top_m,)``, ``idx``
+    ``(top_m, k)``."""
+
+    sc: np.ndarray
+    et: np.ndarray
+    idx: np.ndarray
+    fill: int
+
+
+class Cell(NamedTuple):
+    """Restriction of the convex search: first index ``only_start`` (-1: any), mean
+    adjacent distance in ``[mu_lo, mu_hi)``."""
+
+    only_start: int
+    mu_lo: float
+    mu_hi: float
+
+
+class SpanTabs(NamedTuple):
+    """Tables of the span-aware (non-convex) search: angle classes
+    (:func:`angle_classes`), path masks ``M``, distance-sorted rows ``dord``/``dsort`` and
+    the joint table of the last two samples (``use_pairs``, ``J``, ``g16c``, ``ext``)."""
+
+    cls: np.ndarray
+    C: int
+    ptr: np.ndarray
+    items: np.ndarray
+    sparse: np.ndarray
+    lg: np.ndarray
+    up: np.ndarray
+    dn: np.ndarray
+    group: np.ndarray
+    M: np.ndarray
+    dord: np.ndarray
+    dsort: np.ndarray
+    use_pairs: bool
+    J: np.ndarray
+    g16c: np.ndarray
+    ext: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Scratch buffers of the span-aware search (k robots, N samples): sorted prefix
+    angles ``sv`` / classes ``sc`` ``(k, k+1)``, candidates ``cand`` ``(k, N)``, ``mark``
+    ``(N,)`` and ``stamp`` ``(1,)`` to drop duplicates, gap ``gaps``/``needs`` ``(k,)``,
+    windows ``wins`` ``(k, 3, 2)`` and ``tmp`` ``(3, 2)``, pair-table work ``gw``, ``gc``,
+    ``gn``."""
+
+    sv: np.ndarray
+    sc: np.ndarray
+    cand: np.ndarray
+    mark: np.ndarray
+    stamp: np.ndarray
+    gaps: np.ndarray
+    needs: np.ndarray
+    wins: np.ndarray
+    tmp: np.ndarray
+    gw: np.ndarray
+    gc: np.ndarray
+    gn: np.ndarray

@@ -1,0 +1,273 @@
+"""Span-aware depth-first search for non-convex O+ (non-monotone normals)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .params import Scratch
+from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, \
+    _prefix_gaps, _split_ok
+from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, \
+    scatter_cut, scatter_of
+
+__all__ = ["span_cycles"]
+
+
+@njit(cache=True)
+def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
+    """Candidates (increasing indices) for position m of the formation; returns
+    (count, scans). ``tb`` are the span tables (:class:`~.params.SpanTabs`), ``scratch`` the
+    scratch buffers (:class:`~.params.Scratch`). With ``win = (use_d, dlo, dhi)`` and
+    ``use_d``, only samples at a distance in ``[dlo, dhi]`` from the last one are
+    candidates (gathered from ``dord`` / ``dsort``: each row's samples sorted by
+    distance)."""
+    W1 = pr.W1
+    dist = pr.dist
+    angles = pr.angles
+    k = sp.k
+    tau = sp.tau
+    L = sp.span_limit
+    maximize = sp.maximize
+    cls, C, ptr, items, sparse = tb.cls, tb.C, tb.ptr, tb.items, tb.sparse
+    lg, up, dn, group, M = tb.lg, tb.up, tb.dn, tb.group, tb.M
+    dord, dsort, use_pairs, J, g16c, ext = tb.dord, tb.dsort, tb.use_pairs, tb.J, tb.g16c, tb.ext
+    sv, sc, cand, mark, stamp = (scratch.sv, scratch.sc, scratch.cand, scratch.mark,
+                                 scratch.stamp)
+    gaps, needs, wins, tmp = scratch.gaps, scratch.needs, scratch.wins, scratch.tmp
+    gw, gc, gn = scratch.gw, scratch.gc, scratch.gn
+    use_d, dlo, dhi = win
+    n = W1.shape[0]
+    j = idx[m - 1]
+    h = k - 1 - m
+    r = k - m
+    scans = 0
+    svr = sv[m - 1]
+    scr = sc[m - 1]
+    need = _prefix_gaps(svr, scr, m, L, C, up, dn, gaps, needs, wins)
+    if need > r:
+        return 0, 0
+    c = 0
+    forced = need == r
+    if forced:
+        # every remaining sample must close a gap: gather the window classes only
+        stamp[0] += 1
+        st = stamp[0]
+        for t in range(m):
+            for part in range(needs[t]):
+                # one sample: the intersection window; two: one in each window
+                w_ = 2 if needs[t] == 1 else part
+                c0 = wins[t, w_, 0]
+                c1 = wins[t, w_, 1]
+                for cc in range(c0, c1 + 1):
+                    cl = cc % C
+                    p0 = ptr[cl]
+                    p1 = ptr[cl + 1]
+                    if items[p1 - 1] <= j:
+                        continue
+                    lo_i, hi_i = p0, p1
+                    while lo_i < hi_i:
+                        mid = (lo_i + hi_i) // 2
+                        if items[mid] <= j:
+                            lo_i = mid + 1
+                        else:
+                            hi_i = mid
+                    for q in range(lo_i, p1):
+                        it = items[q]
+                        if mark[it] != st:
+                            mark[it] = st
+                            cand[m, c] = it
+                            c += 1
+        if c > 1:
+            cand[m, :c] = np.sort(cand[m, :c])
+        ncheck = c
+        listed = True
+    elif use_d:
+        p0 = _first_at_least(dsort[j], dlo)
+        p1 = _first_above(dsort[j], dhi)
+        for q in range(p0, p1):
+            it = dord[j, q]
+            if it > j:
+                cand[m, c] = it
+                c += 1
+        if c > 1:
+            cand[m, :c] = np.sort(cand[m, :c])
+        ncheck = c
+        listed = True
+    else:
+        ncheck = n - j - 1
+        listed = False
+    u = 0
+    for q in range(ncheck):
+        l = cand[m, q] if listed else j + 1 + q
+        scans += 1
+        if use_d:
+            dj = dist[j, l]
+            if not (dj >= dlo and dj <= dhi):
+                continue
+        w = W1[j, l]
+        if not (w >= tau and w > _NEG and reach_t[h, s, l]):
+            continue
+        if maximize and not (w > best_et):
+            continue
+        if m < k - 1:
+            if not _split_ok(angles[l], cls[l], m, svr, scr, needs, need, wins,
+                             r - 1, l + 1, L, C, up, dn, sparse, lg, group, M[r - 1, s, l],
+                             tmp, use_pairs, J[s, l], g16c, ext, gw, gc, gn):
+                continue
+        cand[m, u] = l
+        u += 1
+    return u, scans
+
+
+@njit(cache=True)
+def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
+    """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
+
+    Same contract as :func:`enumerate_cycles` with ``check_span`` (the leaf test is the
+    exact :func:`_max_gap` test, so the result equals exhaustive enumeration), plus span
+    pruning of prefixes (see the section comment).
+
+    Parameters
+    ----------
+    pr, sp, bd, seeds, init
+        As in :func:`~.convex.enumerate_cycles` (no ``only_start`` / ``mu`` cells).
+    reach_t : bool array (k-1, N, N)
+        ``reach_t[h, s, l] = reach[h, l, s]`` of :func:`reach_tables` (scan-friendly).
+    tb : SpanTabs
+        Angle classes of :func:`angle_classes` (``cls, C, ptr, items, sparse, lg, up, dn,
+        group``); path masks ``M`` (uint64 ``(k-1, N, N)``) of :func:`span_masks` at the
+        same tau; ``dord``, ``dsort`` ``(N, N)``: each row's sample indices sorted by
+        distance and the sorted distances (with ``prune``, candidates are gathered from
+        the distance window of :func:`_dist_window`); ``use_pairs, J, g16c, ext``: joint
+        table of the last two samples (:func:`span_pairs`).
+
+    Candidates of a level are visited in increasing index order, so the depth-first order
+    is lexicographic: with ``stop_after`` 1 the result is the lexicographically first
+    member, and in ``maximize`` mode ``best_et_idx`` is the lexicographically first
+    formation attaining the maximum.
+
+    Returns
+    -------
+    count, top_sc, top_et, top_idx, nfill, best_et, best_et_idx, out_et, out_sc,
+    complete, scans (int), level_nodes (k,), level_scans (k,)
+        The last two are diagnostics: nodes entered and candidates checked per level.
+    """
+    W1 = pr.W1
+    Wc = pr.Wc
+    dist = pr.dist
+    angles = pr.angles
+    k = sp.k
+    L = sp.span_limit
+    maximize = sp.maximize
+    top_m = sp.top_m
+    cls = tb.cls
+    n = W1.shape[0]
+    idx = np.empty(k, np.int64)
+    emin = np.empty(k + 1)
+    ssum = np.zeros(k + 1)
+    qsum = np.zeros(k + 1)
+    dmn = np.full(k + 1, np.inf)
+    dmx = np.full(k + 1, -np.inf)
+    d = np.empty(k)
+    ang = np.empty(k)
+    buf = np.empty(k)
+    sv = np.empty((k, k + 1))
+    scl = np.empty((k, k + 1), np.int64)
+    scratch = Scratch(sv, scl, np.empty((k, n), np.int64), np.full(n, -1, np.int64),
+                      np.zeros(1, np.int64), np.empty(k), np.zeros(k, np.int64),
+                      np.zeros((k, 3, 2), np.int64), np.zeros((3, 2), np.int64),
+                      np.zeros((k + 1, 3), np.int64), np.zeros((k + 1, 3, 2), np.int64),
+                      np.zeros(k + 1, np.int64))
+    cand = scratch.cand
+    ncand = np.zeros(k, np.int64)
+    ptrs = np.zeros(k, np.int64)
+    st = new_state(sp, init)
+    polish_seeds(seeds, pr, sp, st)  # sp.check_span is True here
+    scans = 0
+    level_scans = np.zeros(k, np.int64)
+    level_nodes = np.zeros(k, np.int64)
+    complete = True
+    for s in range(n):
+        if not complete:
+            break
+        idx[0] = s
+        emin[0] = np.inf
+        sv[0, 0] = angles[s]
+        scl[0, 0] = cls[s]
+        m = 1
+        c, sc_ = _build_level(1, idx, s, pr, reach_t, tb, sp, st.best[0], scratch,
+                              (False, 0.0, 0.0))
+        scans += sc_
+        level_scans[1] += sc_
+        level_nodes[1] += 1
+        ncand[1] = c
+        ptrs[1] = 0
+        while m >= 1:
+            if ptrs[m] >= ncand[m]:
+                m -= 1
+                continue
+            if scans > sp.max_scans:
+                complete = False
+                break
+            l = cand[m, ptrs[m]]
+            ptrs[m] += 1
+            j = idx[m - 1]
+            w = W1[j, l]
+            if maximize and not (w > st.best[0]):
+                continue
+            if not _separated(idx, m, l, dist, sp.min_sep):
+                continue
+            dl = dist[j, l]
+            if sp.prune and st.ints[1] == top_m and scatter_cut(
+                    m, l, s, dl, ssum[m - 1], qsum[m - 1], pr, bd, sp, st.top_sc[top_m - 1]):
+                continue
+            if m == k - 1:
+                # leaf
+                et = emin[m - 1]
+                if w < et:
+                    et = w
+                wc = Wc[l, s]
+                if wc < et:
+                    et = wc
+                if maximize and not (et > st.best[0]):
+                    continue
+                idx[k - 1] = l
+                for t in range(k):
+                    ang[t] = angles[idx[t]]
+                if _max_gap(ang, k, buf) >= L:
+                    continue
+                for t in range(k - 1):
+                    d[t] = dist[idx[t], idx[t + 1]]
+                d[k - 1] = dist[l, s]
+                if record_leaf(st, sp, idx, et, scatter_of(d)):
+                    complete = False
+                    break
+                continue
+            idx[m] = l
+            e0 = emin[m - 1]
+            emin[m] = w if w < e0 else e0
+            ssum[m] = ssum[m - 1] + dl
+            qsum[m] = qsum[m - 1] + dl * dl
+            dmn[m] = dl if dl < dmn[m - 1] else dmn[m - 1]
+            dmx[m] = dl if dl > dmx[m - 1] else dmx[m - 1]
+            _insert_sorted(sv[m - 1], scl[m - 1], m, angles[l], cls[l], sv[m], scl[m])
+            m += 1
+            use_d = False
+            dlo = 0.0
+            dhi = 0.0
+            if sp.prune and st.ints[1] == top_m:
+                use_d, dlo, dhi = _dist_window(k, ssum[m - 1], dmn[m - 1], dmx[m - 1],
+                                               bd.lmin, st.top_sc[top_m - 1],
+                                               bd.abs_margin)
+            c, sc_ = _build_level(m, idx, s, pr, reach_t, tb, sp, st.best[0], scratch,
+                                  (use_d, dlo, dhi))
+            scans += sc_
+            level_scans[m] += sc_
+            level_nodes[m] += 1
+            ncand[m] = c
+            ptrs[m] = 0
+    return (st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
+            st.best_idx, st.out_et, st.out_sc, complete, scans, level_nodes, level_scans)
+
+

@@ -1,0 +1,346 @@
+"""Pair-table programmes of the formation search: bounds, reachability, ranges, seeds."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .toplist import _NEG, _evaluate
+
+__all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
+           "perimeter_range", "polish_et", "reach_tables", "separation_conflict"]
+
+
+@njit(cache=True)
+def equal_spacing_bound(W1, Wc, k):
+    """Best e_t among the N formations of k samples spaced N/k apart (a lower bound)."""
+    n = W1.shape[0]
+    best = _NEG
+    idx = np.empty(k, np.int64)
+    for s in range(n):
+        # indices s + floor(t n / k) mod n, rotated so that they increase
+        for t in range(k):
+            idx[t] = (s + (t * n) // k) % n
+        # rotate to start at the smallest
+        start = 0
+        for t in range(1, k):
+            if idx[t] < idx[start]:
+                start = t
+        val = np.inf
+        ok = True
+        for t in range(k):
+            a = idx[(start + t) % k]
+            b = idx[(start + t + 1) % k]
+            if t < k - 1:
+                if b <= a:
+                    ok = False
+                    break
+                w = W1[a, b]
+            else:
+                w = Wc[a, b]
+            if w < val:
+                val = w
+        if ok and val > best:
+            best = val
+    return best
+
+
+@njit(cache=True)
+def bottleneck_cycle(W1, Wc, k, lower):
+    """Largest bottleneck (min edge weight) over all k-cycles ``i_1 < ... < i_k``.
+
+    Dynamic programme over the first index s: ``P_m[j]`` = best bottleneck of a path
+    ``s -> ... -> j`` with m forward hops; the cycle closes with ``Wc[j, s]``. Rows whose
+    value cannot beat the incumbent are skipped (sound: the bottleneck only decreases along
+    a path). Returns ``max(lower, best)``; ``lower`` must be the value of a real formation
+    (or -inf). O(N^3 k / 6) in the worst case.
+    """
+    n = W1.shape[0]
+    best = lower
+    P = np.empty(n)
+    Q = np.empty(n)
+    for s in range(n - k + 1):
+        for i in range(n):
+            P[i] = _NEG
+        anyv = False
+        for i in range(s + 1, n):
+            P[i] = W1[s, i]
+            if P[i] > best:
+                anyv = True
+        if not anyv:
+            continue
+        for m in range(2, k):
+            for j in range(n):
+                Q[j] = _NEG
+            for i in range(s + m - 1, n):
+                v = P[i]
+                if v <= best:
+                    continue
+                for j in range(i + 1, n):
+                    c = W1[i, j]
+                    if v < c:
+                        c = v
+                    if c > Q[j]:
+                        Q[j] = c
+            for j in range(n):
+                P[j] = Q[j]
+        for j in range(s + k - 1, n):
+            c = Wc[j, s]
+            v = P[j]
+            if v < c:
+                c = v
+            if c > best:
+                best = c
+    return best
+
+
+@njit(cache=True)
+def reach_tables(W1, Wc, k, tau):
+    """Reachability tables and the number of k-cycles with every edge weight >= tau.
+
+    ``cnt[h, l, s]`` (for l > s) = number of ways to add h more samples after l (forward
+    edges >= tau) and close back to s (``Wc >= tau``); ``reach = cnt > 0``. The number of
+    k-cycles is ``sum_s sum_l [W1[s, l] >= tau] cnt[k-2, l, s]`` (float64: exact below
+    2^53).
+    """
+    n = W1.shape[0]
+    reach = np.zeros((k - 1, n, n), dtype=np.bool_)
+    prev = np.zeros((n, n))
+    cur = np.zeros((n, n))
+    for l in range(n):
+        for s in range(l):
+            w = Wc[l, s]
+            if w >= tau and w > _NEG:
+                prev[l, s] = 1.0
+                reach[0, l, s] = True
+    for h in range(1, k - 1):
+        for j in range(n):
+            for s in range(j):
+                cur[j, s] = 0.0
+            for l in range(j + 1, n):
+                w = W1[j, l]
+                if w >= tau and w > _NEG:
+                    for s in range(j):
+                        cur[j, s] += prev[l, s]
+            for s in range(j):
+                reach[h, j, s] = cur[j, s] > 0.0
+        for j in range(n):
+            for s in range(j):
+                prev[j, s] = cur[j, s]
+    count = 0.0
+    for s in range(n):
+        for l in range(s + 1, n):
+            w = W1[s, l]
+            if w >= tau and w > _NEG:
+                count += prev[l, s]
+    return reach, count
+
+
+@njit(cache=True)
+def completion_ranges(W1, dist, reach, k, tau):
+    """Smallest / largest total length of the completions of a partial formation.
+
+    ``rmin[h, l, s]`` / ``rmax[h, l, s]`` (l > s, ``reach[h, l, s]``): over all ways to
+    add h more samples after l (forward edges >= tau) and close back to s, the smallest /
+    largest sum of the h + 1 distances still to come. Min-plus / max-plus programme.
+    """
+    n = W1.shape[0]
+    rmin = np.full((k - 1, n, n), np.inf)
+    rmax = np.full((k - 1, n, n), -np.inf)
+    for l in range(n):
+        for s in range(l):
+            if reach[0, l, s]:
+                rmin[0, l, s] = dist[l, s]
+                rmax[0, l, s] = dist[l, s]
+    for h in range(1, k - 1):
+        for j in range(n):
+            for l in range(j + 1, n):
+                w = W1[j, l]
+                if w >= tau and w > _NEG:
+                    djl = dist[j, l]
+                    for s in range(j):
+                        if reach[h - 1, l, s]:
+                            a = djl + rmin[h - 1, l, s]
+                            b = djl + rmax[h - 1, l, s]
+                            if a < rmin[h, j, s]:
+                                rmin[h, j, s] = a
+                            if b > rmax[h, j, s]:
+                                rmax[h, j, s] = b
+    return rmin, rmax
+
+
+
+@njit(cache=True)
+def separation_conflict(dist, min_sep):
+    """Can two non-adjacent robots of a formation be closer than ``min_sep``?
+
+    True if some pair a < b closer than ``min_sep`` (m) has a sample strictly between
+    them and a sample outside ``[a, b]`` each at least ``min_sep`` from both a and b: a
+    necessary condition for a and b to be non-adjacent members of one formation whose
+    adjacent pairs are all separated. False proves the adjacent-pair tables suffice.
+    """
+    n = dist.shape[0]
+    for a in range(n):
+        for b in range(a + 2, n):
+            if dist[a, b] >= min_sep:
+                continue
+            inner = False
+            for c in range(a + 1, b):
+                if dist[a, c] >= min_sep and dist[c, b] >= min_sep:
+                    inner = True
+                    break
+            if not inner:
+                continue
+            for d in range(n - (b - a + 1)):
+                e = (b + 1 + d) % n
+                if dist[a, e] >= min_sep and dist[e, b] >= min_sep:
+                    return True
+    return False
+
+
+@njit(cache=True)
+def perimeter_range(W1, Wc, dist, reach, k, tau):
+    """Smallest and largest sum of adjacent distances over k-cycles with edges >= tau.
+
+    Min-plus / max-plus dynamic programme over the first index (O(N^3 k / 6)); entries
+    from which the cycle cannot be closed (``reach``) are skipped.
+    """
+    n = W1.shape[0]
+    pmin = np.inf
+    pmax = -np.inf
+    A = np.empty(n)
+    B = np.empty(n)
+    A2 = np.empty(n)
+    B2 = np.empty(n)
+    for s in range(n):
+        for i in range(n):
+            A[i] = np.inf
+            B[i] = -np.inf
+        for i in range(s + 1, n):
+            w = W1[s, i]
+            if w >= tau and w > _NEG and reach[k - 2, i, s]:
+                A[i] = dist[s, i]
+                B[i] = dist[s, i]
+        for m in range(2, k):
+            h = k - 1 - m
+            for j in range(n):
+                A2[j] = np.inf
+                B2[j] = -np.inf
+            for i in range(s + 1, n):
+                if A[i] == np.inf:
+                    continue
+                a = A[i]
+                b = B[i]
+                for j in range(i + 1, n):
+                    w = W1[i, j]
+                    if w >= tau and w > _NEG and reach[h, j, s]:
+                        dj = dist[i, j]
+                        if a + dj < A2[j]:
+                            A2[j] = a + dj
+                        if b + dj > B2[j]:
+                            B2[j] = b + dj
+            for j in range(n):
+                A[j] = A2[j]
+                B[j] = B2[j]
+        for j in range(s + 1, n):
+            if A[j] == np.inf:
+                continue
+            w = Wc[j, s]
+            if w >= tau and w > _NEG:
+                if A[j] + dist[j, s] < pmin:
+                    pmin = A[j] + dist[j, s]
+                if B[j] + dist[j, s] > pmax:
+                    pmax = B[j] + dist[j, s]
+    return pmin, pmax
+
+
+@njit(cache=True)
+def guided_seeds(W1, dist, reach, k, tau, targets):
+    """Members of T_tau built greedily: from every start s, repeatedly step to the allowed
+    sample (forward edge >= tau, cycle still closable by ``reach``) whose distance is
+    closest to a target length. One formation per (start, target); rows of -1 where the
+    start has no member. Never backtracks: ``reach`` guarantees a completion exists.
+    """
+    n = W1.shape[0]
+    nt = targets.shape[0]
+    out = np.full((n * nt, k), -1, np.int64)
+    for s in range(n):
+        for q in range(nt):
+            L = targets[q]
+            row = s * nt + q
+            j = s
+            ok = True
+            out[row, 0] = s
+            for m in range(1, k):
+                h = k - 1 - m
+                best = -1
+                bd = np.inf
+                for l in range(j + 1, n):
+                    w = W1[j, l]
+                    if w >= tau and w > _NEG and reach[h, l, s]:
+                        e = abs(dist[j, l] - L)
+                        if e < bd:
+                            bd = e
+                            best = l
+                if best < 0:
+                    ok = False
+                    break
+                out[row, m] = best
+                j = best
+            if not ok:
+                for m in range(k):
+                    out[row, m] = -1
+    return out
+
+
+
+@njit(cache=True)
+def polish_et(seeds, W1, Wc, dist, angles, span_limit, k, min_sep):
+    """Best e_t over immobilizing seed formations after a local search on e_t.
+
+    Each seed (increasing indices) that is immobilizing is improved by moving one index by
+    up to 16 samples while e_t grows (strictly) and the formation stays immobilizing; only
+    real formations are ever evaluated, so the result is a lower bound of tau_max.
+    Returns (best e_t, indices (k,)); (-inf, -1s) if no seed is immobilizing.
+    """
+    n = W1.shape[0]
+    best = _NEG
+    best_idx = np.full(k, -1, np.int64)
+    cur = np.empty(k, np.int64)
+    tr = np.empty(k, np.int64)
+    d = np.empty(k)
+    ang = np.empty(k)
+    buf = np.empty(k)
+    for q in range(seeds.shape[0]):
+        if seeds[q, 0] < 0:
+            continue
+        for t in range(k):
+            cur[t] = seeds[q, t]
+        ok, et, _ = _evaluate(cur, W1, Wc, dist, _NEG, k, True, angles, span_limit, d, ang,
+                              buf, min_sep)
+        if not ok:
+            continue
+        improved = True
+        rounds = 0
+        while improved and rounds < 200:
+            improved = False
+            rounds += 1
+            for t in range(k):
+                for step in (-16, -8, -4, -2, -1, 1, 2, 4, 8, 16):
+                    for u in range(k):
+                        tr[u] = cur[u]
+                    tr[t] = cur[t] + step
+                    if tr[t] < 0 or tr[t] >= n:
+                        continue
+                    ok2, et2, _ = _evaluate(tr, W1, Wc, dist, _NEG, k, True, angles,
+                                            span_limit, d, ang, buf, min_sep)
+                    if ok2 and et2 > et:
+                        for u in range(k):
+                            cur[u] = tr[u]
+                        et = et2
+                        improved = True
+        if et > best:
+            best = et
+            for t in range(k):
+                best_idx[t] = cur[t]
+    return best, best_idx

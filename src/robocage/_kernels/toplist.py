@@ -1,0 +1,324 @@
+"""The one top list of the formation searches: evaluation, ordering, seeds, leaves.
+
+Shared by the convex (:mod:`.convex`) and non-convex (:mod:`.span`) searches.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..config import PLANNER_TOL
+
+_NEG = -np.inf
+_CUT_REL = PLANNER_TOL.scatter_bound  # relative margin of the scatter cut
+_ARC_REL = PLANNER_TOL.scatter_abs  # relative margin of the arc-length bound
+
+
+@njit(cache=True)
+def scatter_of(d):
+    """mean(d) * population variance(d), summed left to right (the reference formula)."""
+    k = d.shape[0]
+    tot = 0.0
+    for t in range(k):
+        tot += d[t]
+    mean = tot / k
+    v = 0.0
+    for t in range(k):
+        y = d[t] - mean
+        v += y * y
+    return mean * (v / k)
+
+
+@njit(cache=True)
+def _max_gap(ang, k, buf):
+    for t in range(k):
+        buf[t] = ang[t]
+    # insertion sort (k <= ~16)
+    for t in range(1, k):
+        x = buf[t]
+        u = t - 1
+        while u >= 0 and buf[u] > x:
+            buf[u + 1] = buf[u]
+            u -= 1
+        buf[u + 1] = x
+    g = buf[0] + 2.0 * math.pi - buf[k - 1]
+    for t in range(k - 1):
+        d = buf[t + 1] - buf[t]
+        if d > g:
+            g = d
+    return g
+
+
+@njit(cache=True)
+def _cubic(mu, a1, a2, a3):
+    return mu * (a1 + mu * (a2 + mu * a3))
+
+
+@njit(cache=True)
+def _scatter_bound(S, Q, m, k, rlo, rhi):
+    """Lower bound on mean * population variance of k distances, m of them known.
+
+    Known: sum S, sum of squares Q of m distances. The k - m unknown ones sum to R in
+    [rlo, rhi]. With mu = (S + R) / k, the unknown ones contribute at least
+    (R - (k - m) mu)^2 / (k - m) = (m mu - S)^2 / (k - m) to the sum of squared deviations,
+    so k * scatter >= mu (Q - 2 mu S + m mu^2 + (m mu - S)^2 / (k - m)), a cubic in mu that
+    is minimised exactly over mu in [(S + rlo) / k, (S + rhi) / k].
+    """
+    c = 1.0 / (k - m)
+    a1 = Q + c * S * S
+    a2 = -2.0 * S * (1.0 + m * c)
+    a3 = m * (1.0 + m * c)
+    lo = (S + rlo) / k
+    hi = (S + rhi) / k
+    if hi < lo:
+        hi = lo
+    best = _cubic(lo, a1, a2, a3)
+    g = _cubic(hi, a1, a2, a3)
+    if g < best:
+        best = g
+    # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
+    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1
+    if disc >= 0.0 and a3 > 0.0:
+        sq = math.sqrt(disc)
+        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
+            if lo <= mu <= hi:
+                g = _cubic(mu, a1, a2, a3)
+                if g < best:
+                    best = g
+    best = best / k
+    if best < 0.0:
+        best = 0.0
+    return best
+
+
+@njit(cache=True)
+def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
+    """-1 if (sc, et, idx) ranks before entry q of the top list, 0 if equal, 1 if after."""
+    if sc < top_sc[q]:
+        return -1
+    if sc > top_sc[q]:
+        return 1
+    if et > top_et[q]:
+        return -1
+    if et < top_et[q]:
+        return 1
+    for t in range(k):
+        if idx[t] < top_idx[q, t]:
+            return -1
+        if idx[t] > top_idx[q, t]:
+            return 1
+    return 0
+
+
+@njit(cache=True)
+def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
+    """Insert a formation into the sorted top list (no duplicates); returns the new fill."""
+    pos = nfill
+    while pos > 0:
+        c = _better(sc, et, idx, pos - 1, top_sc, top_et, top_idx, k)
+        if c == 0:
+            return nfill  # already held
+        if c < 0:
+            pos -= 1
+        else:
+            break
+    if pos >= top_m:
+        return nfill
+    last_slot = nfill if nfill < top_m else top_m - 1
+    for q in range(last_slot, pos, -1):
+        top_sc[q] = top_sc[q - 1]
+        top_et[q] = top_et[q - 1]
+        for t in range(k):
+            top_idx[q, t] = top_idx[q - 1, t]
+    top_sc[pos] = sc
+    top_et[pos] = et
+    for t in range(k):
+        top_idx[pos, t] = idx[t]
+    return nfill + 1 if nfill < top_m else nfill
+
+
+@njit(cache=True)
+def _separated(idx, m, l, dist, min_sep):
+    """True if sample l is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
+    for t in range(m):
+        if dist[idx[t], l] < min_sep:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang, buf,
+              min_sep):
+    """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
+    every pair of samples at least ``min_sep`` (m) apart (feasible formations)."""
+    et = np.inf
+    for t in range(1, k):
+        if not _separated(idx, t, idx[t], dist, min_sep):
+            return False, 0.0, 0.0
+    for t in range(k - 1):
+        if idx[t + 1] <= idx[t]:
+            return False, 0.0, 0.0
+        w = W1[idx[t], idx[t + 1]]
+        if not (w >= tau and w > _NEG):
+            return False, 0.0, 0.0
+        if w < et:
+            et = w
+    w = Wc[idx[k - 1], idx[0]]
+    if not (w >= tau and w > _NEG):
+        return False, 0.0, 0.0
+    if w < et:
+        et = w
+    if check_span:
+        for t in range(k):
+            ang[t] = angles[idx[t]]
+        if _max_gap(ang, k, buf) >= span_limit:
+            return False, 0.0, 0.0
+    for t in range(k - 1):
+        d[t] = dist[idx[t], idx[t + 1]]
+    d[k - 1] = dist[idx[k - 1], idx[0]]
+    return True, et, scatter_of(d)
+
+
+
+
+# --------------------------------------------------------------------------- search state
+#
+# The mutable state of one depth-first search, in arrays so that the shared helpers below
+# can update it: the top list, the profile arrays (``out_*``, first ``cap`` leaves), the
+# best e_t and its formation, and the counters ``ints = [count, nfill]``.
+
+
+class State(NamedTuple):
+    """Top list ``top_sc``/``top_et`` ``(top_m,)``, ``top_idx`` ``(top_m, k)``; profile
+    ``out_et``/``out_sc`` ``(cap,)``; ``best`` ``[best e_t]``, ``best_idx`` ``(k,)``;
+    ``ints`` ``[leaf count, top-list fill]``."""
+
+    top_sc: np.ndarray
+    top_et: np.ndarray
+    top_idx: np.ndarray
+    out_et: np.ndarray
+    out_sc: np.ndarray
+    best: np.ndarray
+    best_idx: np.ndarray
+    ints: np.ndarray
+
+
+@njit(cache=True)
+def new_state(sp, init):
+    """A fresh :class:`State` for search ``sp`` (:class:`~.params.Search`), starting from
+    the top list ``init`` (:class:`~.params.TopInit`)."""
+    k = sp.k
+    top_m = sp.top_m
+    top_sc = np.full(top_m, np.inf)
+    top_et = np.full(top_m, _NEG)
+    top_idx = np.full((top_m, k), -1, np.int64)
+    for q in range(init.fill):
+        top_sc[q] = init.sc[q]
+        top_et[q] = init.et[q]
+        for t in range(k):
+            top_idx[q, t] = init.idx[q, t]
+    best = np.full(1, _NEG)
+    if sp.maximize:
+        best[0] = sp.et_floor
+    ints = np.zeros(2, np.int64)
+    ints[1] = init.fill
+    return State(top_sc, top_et, top_idx, np.empty(sp.cap), np.empty(sp.cap), best,
+                 np.full(k, -1, np.int64), ints)
+
+
+@njit(cache=True)
+def polish_seeds(seeds, pr, sp, st):
+    """Evaluate the seed formations ``(S, k)`` (rows starting with -1 are skipped), each
+    polished by a local search (move one index by up to 3 while the scatter drops), and
+    insert them into the top list; every formation inserted is a real member of T_tau.
+    Seeds only speed up the pruning: they are not counted."""
+    k = sp.k
+    n = pr.W1.shape[0]
+    cur = np.empty(k, np.int64)
+    idx = np.empty(k, np.int64)
+    d = np.empty(k)
+    ang = np.empty(k)
+    buf = np.empty(k)
+    for q in range(seeds.shape[0]):
+        if seeds[q, 0] < 0:
+            continue
+        for t in range(k):
+            cur[t] = seeds[q, t]
+        ok, et, sc = _evaluate(cur, pr.W1, pr.Wc, pr.dist, sp.tau, k, sp.check_span,
+                               pr.angles, sp.span_limit, d, ang, buf, sp.min_sep)
+        if not ok:
+            continue
+        improved = True
+        rounds = 0
+        while improved and rounds < 50:
+            improved = False
+            rounds += 1
+            for t in range(k):
+                for step in (-3, -2, -1, 1, 2, 3):
+                    for u in range(k):
+                        idx[u] = cur[u]
+                    idx[t] = cur[t] + step
+                    if idx[t] < 0 or idx[t] >= n:
+                        continue
+                    ok2, et2, sc2 = _evaluate(idx, pr.W1, pr.Wc, pr.dist, sp.tau, k,
+                                              sp.check_span, pr.angles, sp.span_limit, d,
+                                              ang, buf, sp.min_sep)
+                    if ok2 and sc2 < sc:
+                        for u in range(k):
+                            cur[u] = idx[u]
+                        sc = sc2
+                        et = et2
+                        improved = True
+        st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et, cur, k,
+                             sp.top_m)
+
+
+@njit(cache=True)
+def scatter_cut(m, l, s, dl, ssum, qsum, pr, bd, sp, worst):
+    """True if every completion of the prefix ``idx[:m]`` + sample l (edge length dl; the
+    prefix's distance sums ``ssum``/``qsum``) back to start s has a scatter above ``worst``
+    by more than the margins (:func:`_scatter_bound`; ``bd`` is a
+    :class:`~.params.Bound`): the branch can be cut without changing the top list.
+
+    The distances still to come sum to at least ``max(|c_s - c_l|, h lmin)`` and at most
+    ``min(h lmax, boundary arc from l to s)`` (chords are shorter than the arcs they cut
+    off), or to the exact completion range when ``bd.use_ranges``.
+    """
+    k = sp.k
+    hh = k - m
+    rlo = pr.dist[l, s]
+    if hh * bd.lmin > rlo:
+        rlo = hh * bd.lmin
+    rhi = (bd.length - (bd.arc[l] - bd.arc[s])) * (1.0 + _ARC_REL)
+    if hh * bd.lmax < rhi:
+        rhi = hh * bd.lmax
+    if bd.use_ranges:
+        if bd.rmin[k - 1 - m, l, s] > rlo:
+            rlo = bd.rmin[k - 1 - m, l, s]
+        if bd.rmax[k - 1 - m, l, s] < rhi:
+            rhi = bd.rmax[k - 1 - m, l, s]
+    sb = _scatter_bound(ssum + dl, qsum + dl * dl, m, k, rlo, rhi)
+    return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
+
+
+@njit(cache=True)
+def record_leaf(st, sp, idx, et, sc):
+    """Count a member ``idx`` (k,) of T_tau with its e_t and scatter: profile arrays, best
+    e_t (lexicographically first maximiser) and the top list. True when ``stop_after``
+    leaves have been found."""
+    count = st.ints[0]
+    if count < sp.cap:
+        st.out_et[count] = et
+        st.out_sc[count] = sc
+    st.ints[0] = count + 1
+    if et > st.best[0]:
+        st.best[0] = et
+        for t in range(sp.k):
+            st.best_idx[t] = idx[t]
+    st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et, idx, sp.k,
+                         sp.top_m)
+    return sp.stop_after > 0 and st.ints[0] >= sp.stop_after
