@@ -59,7 +59,7 @@ def main() -> dict:
           f"ratio {t_brute / t_fast:.0f}x, same answer {same}")
     for letter in "abcd":
         shape = paper_object(letter)
-        t_plan, p = _best(lambda: plan(shape), 2)
+        t_plan, p = _best(lambda shape=shape: plan(shape), 2)
         rec = {"plan_seconds": t_plan, "robot_count": p.robot_count, "verdict": p.verdict,
                "eps_star": p.eps_star,
                "samples": p.params["samples"],
@@ -80,7 +80,7 @@ def main() -> dict:
         full = build_tables(shape, 0.15)
         per_k = {}
         for k in (3, 4, 5, 6, 8):
-            ts, fs = _best(lambda: fast_search(full, k), 1)
+            ts, fs = _best(lambda full=full, k=k: fast_search(full, k), 1)
             per_k[str(k)] = {"seconds": ts, "tau_max": fs.tau_max, "t_tau_size": fs.count}
         out["search_default_sampling"][f"paper:{letter}"] = {"samples": full.n, **per_k}
         print(f"  search at N={full.n}: " + ", ".join(
@@ -94,7 +94,7 @@ def main() -> dict:
                        ("U 1.5 m", "polygon:0,0;1.5,0;1.5,1;1,1;1,0.4;0.5,0.4;0.5,1;0,1"),
                        ("L 1.2 m", "polygon:0,0;1.2,0;1.2,0.6;0.6,0.6;0.6,1.2;0,1.2")):
         shape = parse_shape(spec)
-        t_l, pl = _best(lambda: plan(shape), 1)
+        t_l, pl = _best(lambda shape=shape: plan(shape), 1)
         out["plans_nonconvex"][name] = {
             "plan_seconds": t_l, "robot_count": pl.robot_count, "verdict": pl.verdict,
             "eps_star": pl.eps_star,

@@ -19,8 +19,10 @@ import time
 
 __all__ = ["SHAPES", "main"]
 
-#: Samples of the brute-force reference at the plan's k.
+#: Samples of the brute-force reference at the plan's k (fewer from k = 6 on: C(60, 6) is
+#: 50 million formations).
 REF_SAMPLES = 60
+REF_SAMPLES_LARGE_K = 40
 
 
 def _star(points: int = 5, outer: float = 0.5, inner: float = 0.2) -> str:
@@ -76,7 +78,8 @@ def main() -> dict:
         t_plan = time.perf_counter() - t0
         certs = sum(len(t.candidates) for t in p.tried)
         fell_back = any(t.sampling != "default" for t in p.tried)
-        ref = _reference(shape, p.robot_count, REF_SAMPLES)
+        ref = _reference(shape, p.robot_count,
+                         REF_SAMPLES if p.robot_count <= 5 else REF_SAMPLES_LARGE_K)
         row = {"robot_count": p.robot_count, "plan_seconds": t_plan,
                "search_seconds": p.search_seconds, "certify_seconds": p.certify_seconds,
                "samples": p.params["samples"], "fell_back": fell_back,

@@ -46,7 +46,7 @@ def test_paper_plans_are_the_golden_formations(name, plans):
     assert p.eps_star == pytest.approx(old["tolerance"], abs=res)
     assert p.eps_star_capped == old["cage_tolerance"]["capped"]
     assert [t.robot_count for t in p.tried] == [t["k"] for t in old["tried"]]
-    for t, o in zip(p.tried, old["tried"]):
+    for t, o in zip(p.tried, old["tried"], strict=True):
         assert t.tau_max == pytest.approx(o["tau_max"], rel=1e-9)
         assert [list(c.indices) for c in t.candidates] == [c["indices"] for c in o["candidates"]]
         assert [c.verdict for c in t.candidates] == [c["verdict"] for c in o["candidates"]]

@@ -8,15 +8,22 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from robocage import cspace
 from robocage.errors import InvalidParameterError, InvalidShapeError, NotCageableError
 from robocage.immobilization import positively_spans
-from robocage.planner import (Plan, canonical_frame, brute_force_search, build_tables, fast_search, plan,
-                              tau_profile)
-from robocage.shapes import Disk, Polygon, paper_object, polygon, rectangle, \
-    regular_polygon, rotation
+from robocage.planner import (
+    Plan,
+    brute_force_search,
+    build_tables,
+    canonical_frame,
+    fast_search,
+    plan,
+    tau_profile,
+)
+from robocage.shapes import Disk, Polygon, paper_object, polygon, rectangle, regular_polygon, rotation
 
 L_SHAPE = polygon([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], name="L")
 

@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
-           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL", "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
+           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
+           "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
 
 @dataclass(frozen=True)

@@ -82,7 +82,7 @@ def max_angular_gap(normals: Any) -> float:
 
 
 def positively_spans(normals: Any, tol: float = ANGLE_TOL) -> bool:
-    """True iff the vectors ``(N, 2)`` positively span R^2 (every gap < ``pi - tol``)."""
+    """Tell whether the vectors ``(N, 2)`` positively span R^2 (every gap < ``pi - tol``)."""
     n = _normals(normals)
     if len(n) < 3:
         return False
@@ -103,7 +103,7 @@ def is_immobilizing(normals: Any, tol: float = ANGLE_TOL) -> bool:
 
 
 def unwrapped_angles(normals: Any, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
-    """Normal angles with their wrap counts along the boundary, or None if not monotone.
+    """Return the normal angles with their wrap counts along the boundary (None if not monotone).
 
     Parameters
     ----------

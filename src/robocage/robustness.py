@@ -144,7 +144,7 @@ class DifferenceBody:
         return np.maximum(lb1, lb2)
 
     def to_shapely(self, quad_segs: int = 32):
-        """A polygon of D (inscribed arcs) for plotting, object frame."""
+        """Return a polygon of D (inscribed arcs) for plotting, object frame."""
         two_r = 2.0 * self.robot_radius
         if self.kernel is None:
             return shapely.Point(0.0, 0.0).buffer(self.kernel_radius + two_r, quad_segs=quad_segs)
@@ -153,6 +153,7 @@ class DifferenceBody:
         return self.kernel.buffer(two_r, quad_segs=quad_segs)
 
     def to_json(self) -> dict:
+        """Plain-JSON form (kernel vertices in m)."""
         return {"robot_radius": self.robot_radius, "convex": self.convex,
                 "error": self.error, "approximation": self.approximation,
                 "kernel": None if self.kernel is None else
@@ -184,7 +185,7 @@ def _nonconvex_kernel(shape: Polygon):
 
 def difference_body(shape: Shape, robot_radius: float, *,
                     max_error: float = TOL.arc_error) -> DifferenceBody:
-    """The difference body of ``O+ = shape (+) disk(robot_radius)``.
+    """Build the difference body of ``O+ = shape (+) disk(robot_radius)``.
 
     Parameters
     ----------

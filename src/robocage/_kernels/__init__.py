@@ -22,8 +22,16 @@ from .convex import enumerate_cycles
 from .params import Bound, Cell, Pairs, Scratch, Search, SpanTabs, TopInit
 from .span import span_cycles
 from .span_tables import angle_classes, span_masks, span_pairs
-from .tables import (bottleneck_cycle, completion_ranges, equal_spacing_bound, guided_seeds,
-                     perimeter_range, polish_et, reach_tables, separation_conflict)
+from .tables import (
+                     bottleneck_cycle,
+                     completion_ranges,
+                     equal_spacing_bound,
+                     guided_seeds,
+                     perimeter_range,
+                     polish_et,
+                     reach_tables,
+                     separation_conflict,
+)
 from .toplist import scatter_of
 
 __all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",

@@ -7,8 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, \
-    scatter_of
+from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
 
 __all__ = ["enumerate_cycles"]
 
@@ -27,7 +26,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     Parameters
     ----------
     reach : bool array (k-1, N, N)
-        ``reach[h, l, s]``: from sample l, h more samples can be added (forward edges >= tau)
+        ``reach[h, nx, s]``: from sample nx, h more samples can be added (forward edges >= tau)
         and the cycle closed back to s with ``Wc >= tau``. Makes the search output-sensitive.
     check_span : bool
         If True (non-convex shapes), a leaf counts only if its normals' largest angular gap
@@ -41,8 +40,8 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
         If >= 0, only formations whose smallest index is ``only_start``.
     prune : bool
         Branch and bound on the scatter (:func:`_scatter_bound`): the distances still to
-        come, from the current sample l back to s, sum to at least ``max(|c_s - c_l|,
-        h lmin)`` and at most ``min(h lmax, boundary arc from l to s)`` (chords are shorter
+        come, from the current sample nx back to s, sum to at least ``max(|c_s - c_l|,
+        h lmin)`` and at most ``min(h lmax, boundary arc from nx to s)`` (chords are shorter
         than the arcs they cut off; ``arc`` is the arc-length parameter, ``length`` the
         perimeter; valid for convex O+). Once ``top_m`` formations are held, a branch is cut when its bound
         exceeds the worst held scatter by more than ``abs_margin`` plus a relative 1e-9
@@ -150,8 +149,8 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
             j = idx[m - 1]
             h = k - 1 - m
             found = -1
-            l = nxt[m]
-            if check_span and m <= 3 and l == j + 1:
+            nx = nxt[m]
+            if check_span and m <= 3 and nx == j + 1:
                 # entering this level: can the normals of the chosen samples together with
                 # every sample that can still follow positively span? (lower bound of the
                 # largest gap on 256 angle bins; a subset only has larger gaps)
@@ -186,24 +185,24 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
             if scans > sp.max_scans:
                 complete = False
                 break
-            while l < n:
+            while nx < n:
                 scans += 1
-                w = W1[j, l]
-                if w >= tau and w > _NEG and reach[h, l, s]:
+                w = W1[j, nx]
+                if w >= tau and w > _NEG and reach[h, nx, s]:
                     if maximize and not (w > st.best[0]):
-                        l += 1
+                        nx += 1
                         continue
-                    if not _separated(idx, m, l, dist, sp.min_sep):
-                        l += 1
+                    if not _separated(idx, m, nx, dist, sp.min_sep):
+                        nx += 1
                         continue
                     if sp.prune and st.ints[1] == sp.top_m and scatter_cut(
-                            m, l, s, dist[j, l], ssum[m - 1], qsum[m - 1], pr, bd, sp,
+                            m, nx, s, dist[j, nx], ssum[m - 1], qsum[m - 1], pr, bd, sp,
                             st.top_sc[sp.top_m - 1]):
-                        l += 1
+                        nx += 1
                         continue
-                    found = l
+                    found = nx
                     break
-                l += 1
+                nx += 1
             if found < 0:
                 m -= 1
             else:

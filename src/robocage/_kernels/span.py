@@ -6,10 +6,8 @@ import numpy as np
 from numba import njit
 
 from .params import Scratch
-from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, \
-    _prefix_gaps, _split_ok
-from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, \
-    scatter_cut, scatter_of
+from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
+from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
 
 __all__ = ["span_cycles"]
 
@@ -99,23 +97,23 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
         listed = False
     u = 0
     for q in range(ncheck):
-        l = cand[m, q] if listed else j + 1 + q
+        nx = cand[m, q] if listed else j + 1 + q
         scans += 1
         if use_d:
-            dj = dist[j, l]
+            dj = dist[j, nx]
             if not (dj >= dlo and dj <= dhi):
                 continue
-        w = W1[j, l]
-        if not (w >= tau and w > _NEG and reach_t[h, s, l]):
+        w = W1[j, nx]
+        if not (w >= tau and w > _NEG and reach_t[h, s, nx]):
             continue
         if maximize and not (w > best_et):
             continue
         if m < k - 1:
-            if not _split_ok(angles[l], cls[l], m, svr, scr, needs, need, wins,
-                             r - 1, l + 1, L, C, up, dn, sparse, lg, group, M[r - 1, s, l],
-                             tmp, use_pairs, J[s, l], g16c, ext, gw, gc, gn):
+            if not _split_ok(angles[nx], cls[nx], m, svr, scr, needs, need, wins,
+                             r - 1, nx + 1, L, C, up, dn, sparse, lg, group, M[r - 1, s, nx],
+                             tmp, use_pairs, J[s, nx], g16c, ext, gw, gc, gn):
                 continue
-        cand[m, u] = l
+        cand[m, u] = nx
         u += 1
     return u, scans
 
@@ -133,7 +131,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
     pr, sp, bd, seeds, init
         As in :func:`~.convex.enumerate_cycles` (no ``only_start`` / ``mu`` cells).
     reach_t : bool array (k-1, N, N)
-        ``reach_t[h, s, l] = reach[h, l, s]`` of :func:`reach_tables` (scan-friendly).
+        ``reach_t[h, s, nx] = reach[h, nx, s]`` of :func:`reach_tables` (scan-friendly).
     tb : SpanTabs
         Angle classes of :func:`angle_classes` (``cls, C, ptr, items, sparse, lg, up, dn,
         group``); path masks ``M`` (uint64 ``(k-1, N, N)``) of :func:`span_masks` at the
@@ -210,48 +208,48 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
             if scans > sp.max_scans:
                 complete = False
                 break
-            l = cand[m, ptrs[m]]
+            nx = cand[m, ptrs[m]]
             ptrs[m] += 1
             j = idx[m - 1]
-            w = W1[j, l]
+            w = W1[j, nx]
             if maximize and not (w > st.best[0]):
                 continue
-            if not _separated(idx, m, l, dist, sp.min_sep):
+            if not _separated(idx, m, nx, dist, sp.min_sep):
                 continue
-            dl = dist[j, l]
+            dl = dist[j, nx]
             if sp.prune and st.ints[1] == top_m and scatter_cut(
-                    m, l, s, dl, ssum[m - 1], qsum[m - 1], pr, bd, sp, st.top_sc[top_m - 1]):
+                    m, nx, s, dl, ssum[m - 1], qsum[m - 1], pr, bd, sp, st.top_sc[top_m - 1]):
                 continue
             if m == k - 1:
                 # leaf
                 et = emin[m - 1]
                 if w < et:
                     et = w
-                wc = Wc[l, s]
+                wc = Wc[nx, s]
                 if wc < et:
                     et = wc
                 if maximize and not (et > st.best[0]):
                     continue
-                idx[k - 1] = l
+                idx[k - 1] = nx
                 for t in range(k):
                     ang[t] = angles[idx[t]]
                 if _max_gap(ang, k, buf) >= L:
                     continue
                 for t in range(k - 1):
                     d[t] = dist[idx[t], idx[t + 1]]
-                d[k - 1] = dist[l, s]
+                d[k - 1] = dist[nx, s]
                 if record_leaf(st, sp, idx, et, scatter_of(d)):
                     complete = False
                     break
                 continue
-            idx[m] = l
+            idx[m] = nx
             e0 = emin[m - 1]
             emin[m] = w if w < e0 else e0
             ssum[m] = ssum[m - 1] + dl
             qsum[m] = qsum[m - 1] + dl * dl
             dmn[m] = dl if dl < dmn[m - 1] else dmn[m - 1]
             dmx[m] = dl if dl > dmx[m - 1] else dmx[m - 1]
-            _insert_sorted(sv[m - 1], scl[m - 1], m, angles[l], cls[l], sv[m], scl[m])
+            _insert_sorted(sv[m - 1], scl[m - 1], m, angles[nx], cls[nx], sv[m], scl[m])
             m += 1
             use_d = False
             dlo = 0.0

@@ -10,6 +10,7 @@ from numba import njit
 from ..config import PLANNER_TOL
 from .toplist import _NEG
 
+__all__ = ["angle_classes", "span_masks", "span_pairs"]
 
 # --------------------------------------------------------------------------- non-convex
 #
@@ -192,27 +193,27 @@ def span_masks(W1, reach, k, tau, bits):
     """Angle groups (bits, :func:`angle_classes`) of the samples that can complete a
     partial formation.
 
-    ``M[h, s, l]`` (l > s) = union, over every way to add h more samples after l (forward
+    ``M[h, s, nx]`` (nx > s) = union, over every way to add h more samples after nx (forward
     edges >= tau, closing back to s as in ``reach``), of the groups of those h samples;
-    ``M[0] = 0``. O(k N^3 / 6). (Layout ``[h, s, l]``: the search scans l.)
+    ``M[0] = 0``. O(k N^3 / 6). (Layout ``[h, s, nx]``: the search scans nx.)
     """
     n = W1.shape[0]
     Mt = np.zeros((k - 1, n, n), np.uint64)
     for h in range(1, k - 1):
-        for l in range(n):
-            for q in range(l + 1, n):
-                w = W1[l, q]
+        for nx in range(n):
+            for q in range(nx + 1, n):
+                w = W1[nx, q]
                 if not (w >= tau and w > _NEG):
                     continue
                 bq = bits[q]
-                for s in range(l):
+                for s in range(nx):
                     if reach[h - 1, q, s]:
-                        Mt[h, l, s] |= bq | Mt[h - 1, q, s]
+                        Mt[h, nx, s] |= bq | Mt[h - 1, q, s]
     M = np.empty((k - 1, n, n), np.uint64)
     for h in range(k - 1):
-        for l in range(n):
+        for nx in range(n):
             for s in range(n):
-                M[h, s, l] = Mt[h, l, s]
+                M[h, s, nx] = Mt[h, nx, s]
     return M
 
 
@@ -276,7 +277,7 @@ def span_pairs(W1, reach, tau, group, cls):
     """Joint groups of the last two samples of the completions (for r = 2 remaining).
 
     Coarse groups ``g16 = group * 16 // G`` (G = number of groups, consecutive classes).
-    ``J[s, l, a]`` (l > s) has bit b iff some completion ``l -> q1 -> q2 -> s`` (forward
+    ``J[s, nx, a]`` (nx > s) has bit b iff some completion ``nx -> q1 -> q2 -> s`` (forward
     edges >= tau, closing edge >= tau) has q1 in coarse group a and q2 in coarse group b.
     Returns ``(J (N, N, 16) uint16, g16 of each class (C,), ext (16, 2))`` with ``ext``
     the first / last class of each coarse group (-1 if empty). O(N^3 / 3).
@@ -310,15 +311,15 @@ def span_pairs(W1, reach, tau, group, cls):
                 if reach[0, q2, s_]:
                     M1[s_, q1] |= bb
     J = np.zeros((n, n, _PAIR_GROUPS), np.uint16)
-    for l in range(n):
-        for q1 in range(l + 1, n):
-            w = W1[l, q1]
+    for nx in range(n):
+        for q1 in range(nx + 1, n):
+            w = W1[nx, q1]
             if not (w >= tau and w > _NEG):
                 continue
             a = g16[q1]
-            for s_ in range(l):
+            for s_ in range(nx):
                 if reach[1, q1, s_]:
-                    J[s_, l, a] |= M1[s_, q1]
+                    J[s_, nx, a] |= M1[s_, q1]
     return J, g16c, ext
 
 
@@ -405,8 +406,8 @@ def _pair_ok(J, gw, gc, gn, ng, ext, up, C):
     """Joint test of the last two samples: ``ng`` large gaps with needs ``gn``, 16-bit
     window masks ``gw[t] = (A, B, I)`` and class ranges ``gc[t]`` (:func:`_windows`)."""
     if ng == 1 and gn[0] == 1:
-        I = gw[0, 2]
-        if _pair_hit(J, I, 0xFFFF) or _pair_hit(J, 0xFFFF, I):
+        Iw = gw[0, 2]
+        if _pair_hit(J, Iw, 0xFFFF) or _pair_hit(J, 0xFFFF, Iw):
             return True
         return _pair_split_hit(J, gw[0, 0], gw[0, 1], gc[0, 0, 0], gc[0, 0, 1], gc[0, 1, 0],
                                gc[0, 1, 1], ext, up, C)

@@ -98,30 +98,30 @@ def bottleneck_cycle(W1, Wc, k, lower):
 def reach_tables(W1, Wc, k, tau):
     """Reachability tables and the number of k-cycles with every edge weight >= tau.
 
-    ``cnt[h, l, s]`` (for l > s) = number of ways to add h more samples after l (forward
+    ``cnt[h, nx, s]`` (for nx > s) = number of ways to add h more samples after nx (forward
     edges >= tau) and close back to s (``Wc >= tau``); ``reach = cnt > 0``. The number of
-    k-cycles is ``sum_s sum_l [W1[s, l] >= tau] cnt[k-2, l, s]`` (float64: exact below
+    k-cycles is ``sum_s sum_l [W1[s, nx] >= tau] cnt[k-2, nx, s]`` (float64: exact below
     2^53).
     """
     n = W1.shape[0]
     reach = np.zeros((k - 1, n, n), dtype=np.bool_)
     prev = np.zeros((n, n))
     cur = np.zeros((n, n))
-    for l in range(n):
-        for s in range(l):
-            w = Wc[l, s]
+    for nx in range(n):
+        for s in range(nx):
+            w = Wc[nx, s]
             if w >= tau and w > _NEG:
-                prev[l, s] = 1.0
-                reach[0, l, s] = True
+                prev[nx, s] = 1.0
+                reach[0, nx, s] = True
     for h in range(1, k - 1):
         for j in range(n):
             for s in range(j):
                 cur[j, s] = 0.0
-            for l in range(j + 1, n):
-                w = W1[j, l]
+            for nx in range(j + 1, n):
+                w = W1[j, nx]
                 if w >= tau and w > _NEG:
                     for s in range(j):
-                        cur[j, s] += prev[l, s]
+                        cur[j, s] += prev[nx, s]
             for s in range(j):
                 reach[h, j, s] = cur[j, s] > 0.0
         for j in range(n):
@@ -129,10 +129,10 @@ def reach_tables(W1, Wc, k, tau):
                 prev[j, s] = cur[j, s]
     count = 0.0
     for s in range(n):
-        for l in range(s + 1, n):
-            w = W1[s, l]
+        for nx in range(s + 1, n):
+            w = W1[s, nx]
             if w >= tau and w > _NEG:
-                count += prev[l, s]
+                count += prev[nx, s]
     return reach, count
 
 
@@ -140,28 +140,28 @@ def reach_tables(W1, Wc, k, tau):
 def completion_ranges(W1, dist, reach, k, tau):
     """Smallest / largest total length of the completions of a partial formation.
 
-    ``rmin[h, l, s]`` / ``rmax[h, l, s]`` (l > s, ``reach[h, l, s]``): over all ways to
-    add h more samples after l (forward edges >= tau) and close back to s, the smallest /
+    ``rmin[h, nx, s]`` / ``rmax[h, nx, s]`` (nx > s, ``reach[h, nx, s]``): over all ways to
+    add h more samples after nx (forward edges >= tau) and close back to s, the smallest /
     largest sum of the h + 1 distances still to come. Min-plus / max-plus programme.
     """
     n = W1.shape[0]
     rmin = np.full((k - 1, n, n), np.inf)
     rmax = np.full((k - 1, n, n), -np.inf)
-    for l in range(n):
-        for s in range(l):
-            if reach[0, l, s]:
-                rmin[0, l, s] = dist[l, s]
-                rmax[0, l, s] = dist[l, s]
+    for nx in range(n):
+        for s in range(nx):
+            if reach[0, nx, s]:
+                rmin[0, nx, s] = dist[nx, s]
+                rmax[0, nx, s] = dist[nx, s]
     for h in range(1, k - 1):
         for j in range(n):
-            for l in range(j + 1, n):
-                w = W1[j, l]
+            for nx in range(j + 1, n):
+                w = W1[j, nx]
                 if w >= tau and w > _NEG:
-                    djl = dist[j, l]
+                    djl = dist[j, nx]
                     for s in range(j):
-                        if reach[h - 1, l, s]:
-                            a = djl + rmin[h - 1, l, s]
-                            b = djl + rmax[h - 1, l, s]
+                        if reach[h - 1, nx, s]:
+                            a = djl + rmin[h - 1, nx, s]
+                            b = djl + rmax[h - 1, nx, s]
                             if a < rmin[h, j, s]:
                                 rmin[h, j, s] = a
                             if b > rmax[h, j, s]:
@@ -275,13 +275,13 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
                 h = k - 1 - m
                 best = -1
                 bd = np.inf
-                for l in range(j + 1, n):
-                    w = W1[j, l]
-                    if w >= tau and w > _NEG and reach[h, l, s]:
-                        e = abs(dist[j, l] - L)
+                for nx in range(j + 1, n):
+                    w = W1[j, nx]
+                    if w >= tau and w > _NEG and reach[h, nx, s]:
+                        e = abs(dist[j, nx] - L)
                         if e < bd:
                             bd = e
-                            best = l
+                            best = nx
                 if best < 0:
                     ok = False
                     break

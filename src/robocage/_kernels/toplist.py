@@ -13,6 +13,8 @@ from numba import njit
 
 from ..config import PLANNER_TOL
 
+__all__ = ["State", "new_state", "polish_seeds", "record_leaf", "scatter_cut", "scatter_of"]
+
 _NEG = -np.inf
 _CUT_REL = PLANNER_TOL.scatter_bound  # relative margin of the scatter cut
 _ARC_REL = PLANNER_TOL.scatter_abs  # relative margin of the arc-length bound
@@ -142,10 +144,10 @@ def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
 
 
 @njit(cache=True)
-def _separated(idx, m, l, dist, min_sep):
-    """True if sample l is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
+def _separated(idx, m, nx, dist, min_sep):
+    """True if sample nx is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
     for t in range(m):
-        if dist[idx[t], l] < min_sep:
+        if dist[idx[t], nx] < min_sep:
             return False
     return True
 
@@ -278,29 +280,29 @@ def polish_seeds(seeds, pr, sp, st):
 
 
 @njit(cache=True)
-def scatter_cut(m, l, s, dl, ssum, qsum, pr, bd, sp, worst):
-    """True if every completion of the prefix ``idx[:m]`` + sample l (edge length dl; the
+def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
+    """True if every completion of the prefix ``idx[:m]`` + sample nx (edge length dl; the
     prefix's distance sums ``ssum``/``qsum``) back to start s has a scatter above ``worst``
     by more than the margins (:func:`_scatter_bound`; ``bd`` is a
     :class:`~.params.Bound`): the branch can be cut without changing the top list.
 
     The distances still to come sum to at least ``max(|c_s - c_l|, h lmin)`` and at most
-    ``min(h lmax, boundary arc from l to s)`` (chords are shorter than the arcs they cut
+    ``min(h lmax, boundary arc from nx to s)`` (chords are shorter than the arcs they cut
     off), or to the exact completion range when ``bd.use_ranges``.
     """
     k = sp.k
     hh = k - m
-    rlo = pr.dist[l, s]
+    rlo = pr.dist[nx, s]
     if hh * bd.lmin > rlo:
         rlo = hh * bd.lmin
-    rhi = (bd.length - (bd.arc[l] - bd.arc[s])) * (1.0 + _ARC_REL)
+    rhi = (bd.length - (bd.arc[nx] - bd.arc[s])) * (1.0 + _ARC_REL)
     if hh * bd.lmax < rhi:
         rhi = hh * bd.lmax
     if bd.use_ranges:
-        if bd.rmin[k - 1 - m, l, s] > rlo:
-            rlo = bd.rmin[k - 1 - m, l, s]
-        if bd.rmax[k - 1 - m, l, s] < rhi:
-            rhi = bd.rmax[k - 1 - m, l, s]
+        if bd.rmin[k - 1 - m, nx, s] > rlo:
+            rlo = bd.rmin[k - 1 - m, nx, s]
+        if bd.rmax[k - 1 - m, nx, s] < rhi:
+            rhi = bd.rmax[k - 1 - m, nx, s]
     sb = _scatter_bound(ssum + dl, qsum + dl * dl, m, k, rlo, rhi)
     return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
 

@@ -46,7 +46,7 @@ class _Frame(NamedTuple):
 
 
 def canonical_frame(shape: Shape) -> _Frame:
-    """The shape in its canonical frame and the map back to the user's frame.
+    """Return the shape in its canonical frame and the map back to the user's frame.
 
     A polygon is translated so that its centroid is the origin and rotated so that its
     first longest edge (in vertex order, lengths equal within a relative
@@ -160,7 +160,7 @@ class _Options:
     resolution: float
 
 
-def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
+def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noqa: PLR0913
          require: float = PAPER.require, alpha: float = PAPER.alpha,
          beta: float | None = None, samples: int | None = None, robots: int | None = None,
          max_robots: int = PAPER.max_robots, candidates: int = 4, band: float = 0.01,
@@ -258,7 +258,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
                 time.perf_counter() - t_k, tb.n, note))
             continue
         trials, accepted, state = _try_candidates(shp, syms, fs, tb, opt, state)
-        kt = _k_trial(k, fs, tb, trials, accepted is not None, state, opt, note, n_full)
+        kt = _k_trial(fs, tb, trials, accepted is not None, state, opt, note, n_full)
         tried.append(kt)
         if fallback is None and trials:
             first = trials[0]
@@ -274,7 +274,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
             break
     final = chosen or fallback
     params = _params(opt, tried, tables, final.tables if final else tables, robots, kmax,
-                     state, shp, n_full)
+                     state, shp)
     if chosen is None:
         if robots is not None and fallback is not None:
             return _make_plan(user, frame, fallback, False, tried, params, t_start)
@@ -297,7 +297,8 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
     """
     bs = tb.samples
     spacing = bs.length / len(bs)
-    paper_ok = fs.tau_max is not None and fs.tau_max >= opt.require
+    assert fs.tau_max is not None
+    paper_ok = fs.tau_max >= opt.require
     trials: list[CandidateTrial] = []
     done: list[np.ndarray] = []
     for idx, et, sc in fs.candidates:
@@ -339,9 +340,10 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
     return trials, None, state
 
 
-def _k_trial(k: int, fs: FormationSearch, tb: SearchTables, trials: list, accepted: bool,
+def _k_trial(fs: FormationSearch, tb: SearchTables, trials: list, accepted: bool,
              state: CertState, opt: _Options, note: str, n_full: int) -> KTrial:
     assert fs.tau_max is not None
+    k = fs.k
     where = "" if tb.n == n_full else f" on {tb.n} samples ({note})"
     if accepted and state is CertState.CERTIFIED:
         reason = (f"accepted: candidate {len(trials)} certified caged with eps* "
@@ -364,8 +366,8 @@ def _k_trial(k: int, fs: FormationSearch, tb: SearchTables, trials: list, accept
 
 
 def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTables,
-            robots: int | None, kmax: int, state: CertState, shp: Shape,
-            n_full: int) -> dict:
+            robots: int | None, kmax: int, state: CertState, shp: Shape) -> dict:
+    n_full = tables.n
     fbs = final.samples
     return {
         "robot_radius": opt.r, "require": opt.require, "alpha": opt.alpha, "beta": opt.beta,
@@ -428,7 +430,7 @@ def _symmetries(shape: Shape) -> list[np.ndarray]:
     v = shape.vertices
     scale = max(1.0, float(np.abs(v).max()))
     tol = PLANNER_TOL.symmetry * scale
-    out = []
+    out: list[np.ndarray] = []
     r0 = math.hypot(*v[0])
     th0 = math.atan2(v[0, 1], v[0, 0])
     for j in range(len(v)):
@@ -451,7 +453,7 @@ def _symmetries(shape: Shape) -> list[np.ndarray]:
 
 def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
                tol: float) -> bool:
-    """True if some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
+    """Tell whether some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
     if len(a) != len(b):
         return False
     if isinstance(shape, Disk):

@@ -387,17 +387,19 @@ class Plan(ResultMixin):
             raise InvalidInputError(f"invalid plan JSON: {exc}") from None
 
     def tau_profile(self, **kwargs: Any) -> dict:
-        """|T_tau| and the best scatter as functions of tau (see
-        :func:`robocage.planner.tau_profile`).
+        """Compute |T_tau| and the best scatter as functions of tau.
+
+        See :func:`robocage.planner.tau_profile`.
         """
         from .profile import tau_profile
 
         return tau_profile(self.shape, self.robot_radius, self.robot_count, **kwargs)
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Figure (matplotlib ``Figure``): shape, O+, robots, adjacent C-obstacle
-        intersections (paper Fig. 5) and |T_tau| / best scatter versus tau (Fig. 6);
-        drawn by :func:`robocage.viz.plan.plot_plan`.
+        """Draw the plan; returns a matplotlib ``Figure``.
+
+        Shape, O+, robots, adjacent C-obstacle intersections (paper Fig. 5) and |T_tau| /
+        best scatter versus tau (Fig. 6), drawn by :func:`robocage.viz.plan.plot_plan`.
         """
         from ..viz.plan import plot_plan
 

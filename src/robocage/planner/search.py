@@ -75,10 +75,12 @@ class FormationSearch:
 
     @property
     def best(self):
+        """The best candidate ``(indices, e_t, scatter)`` or None."""
         return self.candidates[0] if self.candidates else None
 
     def to_json(self) -> dict:
-        return {"k": self.k, "tau_max": self.tau_max, "tau": self.tau, "alpha": self.alpha,
+        """Plain-JSON form."""
+        return {"robot_count": self.k, "tau_max": self.tau_max, "tau": self.tau, "alpha": self.alpha,
                 "count": self.count, "count_exact": self.count_exact,
                 "seconds": self.seconds, "method": self.method,
                 "tau_max_indices": None if self.tau_max_indices is None
@@ -111,8 +113,10 @@ def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, f
 
 @dataclass(frozen=True, kw_only=True)
 class _Run:
-    """One depth-first search run: what to look for (see
-    :func:`robocage._kernels.enumerate_cycles`), built by keyword."""
+    """One depth-first search run, built by keyword.
+
+    What to look for: see :func:`robocage._kernels.enumerate_cycles`.
+    """
 
     k: int
     tau: float
@@ -174,7 +178,7 @@ def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndar
     return res[:-1]
 
 
-def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
+def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  # noqa: PLR0913
                max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
                prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
     """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count.
@@ -193,24 +197,24 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,
             f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
             "use fewer --samples or a larger --alpha")
     lmin, lmax = _edge_range(t, tau)
-    base = dict(k=k, tau=tau, top_m=top_m, lmin=lmin, lmax=lmax, max_scans=max_scans)
+    base = _Run(k=k, tau=tau, top_m=top_m, lmin=lmin, lmax=lmax, max_scans=max_scans)
     if not prune:
-        res = _kernel_call(t, t.W1, t.Wc, reach, _Run(**base, cap=cap, only_start=only_start,
-                                                       stop_after=stop_after))
+        res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+            base, cap=cap, only_start=only_start, stop_after=stop_after))
         return res + (count,)
     # 1. seeds only (a start s beyond the last sample: no DFS)
     targets = np.array([f * t.samples.length / k
                         for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
     seeds = np.concatenate([_seeds(t.n, k),
                             K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)])
-    res = _kernel_call(t, t.W1, t.Wc, reach, _Run(**base, only_start=t.n, prune=True,
-                                                   seeds=seeds))
+    res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+        base, only_start=t.n, prune=True, seeds=seeds))
     init = (res[1], res[2], res[3], res[4])
     sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
     if not np.isfinite(sigma) or lmax <= 0.0:
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
-        res = _kernel_call(t, t.W1, t.Wc, reach, _Run(
-            **base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
+        res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+            base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
             init=init, ranges=ranges))
         return res + (count,)
     # 2. mu-cells over the exact range of the mean distance of the members of T_tau
@@ -254,8 +258,10 @@ def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
 
 
 class _SpanTables:
-    """Angle classes of the samples and the distance-sorted rows, for the span-aware
-    search (non-convex O+); built once per :class:`SearchTables` (see :meth:`of`).
+    """Angle classes of the samples and the distance-sorted rows.
+
+    For the span-aware search (non-convex O+); built once per :class:`SearchTables` (see
+    :meth:`of`).
     """
 
     def __init__(self, t: SearchTables):
@@ -309,13 +315,13 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,
 
 
 def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
-    """A :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
+    """Build a :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
     return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
 
 
 def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                  t0: float, exact_limit: int) -> FormationSearch:
-    """The exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
+    """Run the exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
 
     1. Lower bound of tau_max: equally spaced formations polished by a local search on
        e_t (immobilizing ones only).
@@ -371,7 +377,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
                 top_m: int = 64, max_formations: int = _MAX_FORMATIONS,
                 max_scans: int | None = None,
                 exact_count_limit: int = _EXACT_COUNT_LIMIT) -> FormationSearch:
-    """The exact formation search over the samples (fast).
+    """Run the exact formation search over the samples (fast).
 
     Parameters
     ----------
@@ -457,8 +463,10 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
 
 
 def _max_feasible_et(t: SearchTables, k: int, scans: int):
-    """(tau_max, indices) by branch and bound on e_t from a polished lower bound, or None
-    when no feasible immobilizing formation exists (lexicographically first maximiser).
+    """Find (tau_max, indices) by branch and bound on e_t from a polished lower bound.
+
+    None when no feasible immobilizing formation exists; the maximiser is the
+    lexicographically first.
     """
     lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles,
                         math.pi - ANGLE_TOL, k, float(t.min_sep))

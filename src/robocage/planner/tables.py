@@ -15,7 +15,7 @@ from ..errors import InvalidParameterError, LimitExceededError
 from ..immobilization import gap_tables, unwrapped_angles
 from ..minkowski import BoundarySamples, boundary_samples
 from ..robustness import DifferenceBody, difference_body, pair_tables
-from ..shapes import Shape, check_nonnegative
+from ..shapes import Disk, Polygon, Shape, check_nonnegative
 
 __all__ = ["MAX_SAMPLES", "SearchTables", "build_tables"]
 
@@ -63,6 +63,7 @@ class SearchTables:
 
     @property
     def n(self) -> int:
+        """Number of samples N."""
         return len(self.angles)
 
 
@@ -136,12 +137,16 @@ def _int_param(name: str, value: Any, lo: int) -> int:
 
 def sample_count(shape: Shape, robot_radius: float, spacing: float | None = None,
                  min_count: int = 360) -> int:
-    """Number of samples :func:`robocage.minkowski.boundary_samples` takes at ``spacing``
-    (m, default 0.01), from the perimeter of O+ (an upper bound for non-convex O+).
+    """Count the samples :func:`robocage.minkowski.boundary_samples` takes at ``spacing``.
+
+    ``spacing`` in m (default 0.01); from the perimeter of O+ (an upper bound for non-convex
+    O+).
     """
     sp = 0.01 if spacing is None else float(spacing)
     if not (np.isfinite(sp) and sp > 0):
         raise InvalidParameterError(f"sample spacing must be > 0, got {spacing!r}")
+    if not isinstance(shape, Polygon | Disk):
+        raise InvalidParameterError(f"unsupported shape type {type(shape).__name__}")
     perim = float(shape.perimeter) + 2.0 * np.pi * float(robot_radius)
     if not np.isfinite(perim):
         raise LimitExceededError(f"the object's perimeter {perim!r} m is not finite")
