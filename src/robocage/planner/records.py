@@ -6,6 +6,7 @@ Lengths are metres, times seconds; every position is in the user's object frame.
 from __future__ import annotations
 
 import enum
+import os
 import warnings
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -403,6 +404,9 @@ class Plan(ResultMixin):
         """
         from ..viz.plan import plot_plan
 
+        if isinstance(ax, str | os.PathLike):  # 0.1.0: plot(path) saved the figure
+            _deprecated("Plan.plot(path)", "Plan.save(path) or plot(ax=...)")
+            return plot_plan(self, path=ax, **kwargs)
         if ax is not None:
             kwargs["ax"] = ax
         return plot_plan(self, **kwargs)
