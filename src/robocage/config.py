@@ -41,9 +41,44 @@ class Tolerances:
 
 @dataclass(frozen=True)
 class GeometryTolerances:
-    """Tolerances of shapes, Minkowski sums and boundary samples (m, m^2, rad)."""
+    """Tolerances and size limits of shapes, mesh sections and boundary samples.
+
+    Attributes
+    ----------
+    length : float
+        Points closer than this (m) are the same vertex.
+    area : float
+        Polygons with area below ``area * scale**2`` (m^2, ``scale`` = the largest coordinate,
+        at least 1 m) are degenerate.
+    centre_snap : float
+        A centroid closer to the origin than ``centre_snap * max(1, rho)`` (m) counts as the
+        origin (the shape is already centred).
+    max_coordinate : float
+        Largest accepted coordinate or size (m) of a shape: 1000 km. Beyond this the
+        geometry overflows or loses all precision, so it is an input error.
+    section_area_rel : float
+        Relative area mismatch under which a fast coverage union of projected mesh triangles
+        is accepted as exact (else the exact overlay union is used).
+    degenerate_area_rel : float
+        Projected triangles with area below ``degenerate_area_rel * bbox_area`` are dropped
+        (vertical faces project to segments).
+    zero_volume_rel : float
+        A mesh whose volume is below ``zero_volume_rel * extent**3`` is flat (no volume).
+    max_mesh_bytes : int
+        Largest mesh file read (bytes): 2 GiB.
+    max_shape_file_bytes : int
+        Largest shape JSON file read (bytes): 64 MiB.
+    """
 
     length: float = 1e-9
+    area: float = 1e-12
+    centre_snap: float = 1e-14
+    max_coordinate: float = 1e6
+    section_area_rel: float = 1e-9
+    degenerate_area_rel: float = 1e-15
+    zero_volume_rel: float = 1e-9
+    max_mesh_bytes: int = 2 * 1024**3
+    max_shape_file_bytes: int = 64 * 1024**2
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,352 @@
+"""3-D meshes as caging objects: :func:`from_mesh` and the :class:`MeshSource` record.
+
+A mesh file (``.stl .obj .ply .glb .gltf .off``, read with trimesh) or a ``trimesh.Trimesh``
+becomes a :class:`~robocage.shapes.Polygon`, the planar caging shape, that carries a
+:class:`MeshSource`: where it came from and the 3-D mesh for the simulation.
+
+Frame and units
+    Lengths are converted to metres (``units``: ``m``, ``cm`` or ``mm``; CAD files are
+    usually millimetres). With ``up="y"`` (glTF and many CAD exports) the file's ``(x, y, z)``
+    becomes ``(x, -z, y)``: a rotation about x, so the ground plane is the file's x-z plane.
+    The solid is lifted so that its lowest point is at ``z = 0`` (it rests on the ground);
+    x and y are kept, so the planar shape is in the user's x-y frame.
+Planar mode
+    ``band`` (default): the exact ground projection of the part of the solid inside
+    ``0 <= z <= robot_height``, what a robot of that height can touch; ``projection``: the
+    whole ground projection.
+Holes
+    A hole of the section is never reachable by robots standing outside the object, so the
+    caging shape is the outer boundary; the filled holes are recorded in
+    :attr:`MeshSource.holes_filled` (area, inscribed radius, whether a robot fits).
+
+Examples
+--------
+>>> import trimesh
+>>> from robocage.shapes import from_mesh
+>>> box = from_mesh(trimesh.creation.box((1.0, 0.6, 0.4)))
+>>> round(box.area, 9), box.planar_mode, box.source.faces
+(0.6, 'band', 12)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+
+from .._io import read_bytes
+from ..config import GEOMETRY_TOL, PAPER
+from ..errors import InvalidParameterError, MeshError
+from ._common import check_positive
+from ._section import down_pieces, project_union
+from .core import Polygon
+
+__all__ = ["MeshSource", "from_mesh", "UNITS", "UP_AXES"]
+
+#: Length units of mesh files and their size in metres.
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Up axes of mesh files.
+UP_AXES = ("z", "y")
+_MODES = ("band", "projection")
+
+
+@dataclass(frozen=True, eq=False)
+class MeshSource:
+    """Where a mesh shape came from, and its 3-D mesh for the simulation.
+
+    Attributes
+    ----------
+    file : str or None
+        Path of the mesh file as given (``None`` for an in-memory trimesh).
+    sha256 : str
+        SHA-256 of the file's bytes (of the vertex and face arrays for an in-memory mesh).
+    units : {"m", "cm", "mm"}
+        Length unit the file was read in.
+    up : {"z", "y"}
+        Up axis of the file.
+    faces : int
+        Number of triangles of the (repaired) mesh.
+    section_area : float
+        Area (m^2) of the planar caging shape (holes filled).
+    planar_mode : {"band", "projection"}
+        How the planar shape was taken from the solid.
+    robot_height, robot_radius : float
+        Robot size (m) used for the band and for the hole test.
+    height : float
+        Height (m) of the solid resting on the ground.
+    volume : float
+        Volume (m^3) of the solid.
+    holes_filled : tuple of dict
+        Each filled hole: ``area`` (m^2), ``inscribed_radius`` (m), ``robot_fits`` (bool).
+    repairs : tuple of str
+        What was repaired (e.g. ``"filled holes"``, ``"fixed winding"``).
+    """
+
+    file: str | None
+    sha256: str
+    units: str
+    up: str
+    faces: int
+    section_area: float
+    planar_mode: str
+    robot_height: float
+    robot_radius: float
+    height: float
+    volume: float
+    holes_filled: tuple = ()
+    repairs: tuple = ()
+    _mesh: list = field(default_factory=list, repr=False)
+
+    def mesh(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the solid as vertices ``(V, 3)`` and triangles ``(F, 3)``.
+
+        Vertices are in metres, z up, resting on z = 0, in the user's x-y frame; triangles
+        (int) are counter-clockwise seen from outside.
+        After a JSON round trip the mesh is read again from :attr:`file`; a file that
+        changed since (another SHA-256) is a :class:`MeshError`.
+        """
+        if not self._mesh:
+            if self.file is None:
+                raise MeshError("the mesh of this shape was in memory only; it cannot be reloaded")
+            data = read_bytes(self.file, "mesh file", MeshError, GEOMETRY_TOL.max_mesh_bytes)
+            digest = hashlib.sha256(data).hexdigest()
+            if digest != self.sha256:
+                raise MeshError(f"mesh file {self.file} changed since the shape was made "
+                                f"(sha256 {digest[:12]}..., expected {self.sha256[:12]}...)")
+            tm = _load_bytes(data, self.file)
+            tm, _ = _prepare(tm, self.units, self.up, self.file)
+            self._mesh.append((_frozen(tm.vertices, float), _frozen(tm.faces, np.int64)))
+        return self._mesh[0]
+
+    def trimesh(self) -> Any:
+        """Return the solid as a new ``trimesh.Trimesh`` (see :meth:`mesh`)."""
+        import trimesh
+
+        v, f = self.mesh()
+        return trimesh.Trimesh(vertices=v.copy(), faces=f.copy(), process=False)
+
+    def to_json(self) -> dict:
+        """Return the JSON form (the mesh itself is not included; it reloads from ``file``)."""
+        return {"file": self.file, "sha256": self.sha256, "units": self.units, "up": self.up,
+                "faces": self.faces, "section_area": self.section_area,
+                "planar_mode": self.planar_mode, "robot_height": self.robot_height,
+                "robot_radius": self.robot_radius, "height": self.height,
+                "volume": self.volume, "holes_filled": [dict(h) for h in self.holes_filled],
+                "repairs": list(self.repairs)}
+
+    @classmethod
+    def from_json(cls, data: Any) -> MeshSource:
+        """Read the JSON form back (the mesh reloads lazily from ``file``)."""
+        if not isinstance(data, dict):
+            raise MeshError('shape "source" must be an object')
+        try:
+            return cls(file=None if data.get("file") is None else str(data["file"]),
+                       sha256=str(data["sha256"]), units=str(data["units"]),
+                       up=str(data["up"]), faces=int(data["faces"]),
+                       section_area=float(data["section_area"]),
+                       planar_mode=str(data["planar_mode"]),
+                       robot_height=float(data.get("robot_height", PAPER.robot_height)),
+                       robot_radius=float(data.get("robot_radius", PAPER.robot_radius)),
+                       height=float(data.get("height", 0.0)),
+                       volume=float(data.get("volume", 0.0)),
+                       holes_filled=tuple(dict(h) for h in data.get("holes_filled", ())),
+                       repairs=tuple(str(r) for r in data.get("repairs", ())))
+        except KeyError as exc:
+            raise MeshError(f'shape "source" lacks the key {exc.args[0]!r}') from None
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise MeshError(f'shape "source" is malformed: {exc}'[:200]) from None
+
+
+def _frozen(a: Any, dtype: Any) -> np.ndarray:
+    out = np.array(a, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+def _load_bytes(data: bytes, name: str) -> Any:
+    import trimesh
+
+    suffix = os.path.splitext(name)[1].lower().lstrip(".")
+    if not data.strip():
+        raise MeshError(f"mesh file {name} is empty")
+    try:
+        if suffix == "gltf":  # may reference buffers next to it
+            loaded = trimesh.load(name, force="mesh")
+        else:
+            loaded = trimesh.load(io.BytesIO(data), file_type=suffix, force="mesh")
+    except MeshError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - trimesh raises anything on garbage input
+        msg = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise MeshError(f"mesh file {name} is not a readable {suffix.upper()} mesh: {msg}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise MeshError(f"mesh file {name} holds no triangles (not a {suffix.upper()} mesh?)")
+    return loaded
+
+
+def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, ...]]:
+    """Validate and repair ``tm``; return it in metres, z up, resting on z = 0."""
+    import trimesh
+
+    v = np.asarray(tm.vertices, dtype=float)
+    if len(tm.faces) == 0 or len(v) == 0:
+        raise MeshError(f"mesh {name} is empty (no triangles)")
+    if not np.all(np.isfinite(v)):
+        raise MeshError(f"mesh {name} has NaN or infinite vertex coordinates")
+    v = v * UNITS[units]
+    if up == "y":
+        v = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
+    lim = GEOMETRY_TOL.max_coordinate
+    if float(np.abs(v).max()) > lim:
+        raise MeshError(f"mesh {name} extends to {float(np.abs(v).max()):.3g} m, beyond the "
+                        f"limit of {lim:.0e} m (wrong units?)")
+    v[:, 2] -= v[:, 2].min()
+    m = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=True, validate=True)
+    if len(m.faces) == 0:
+        raise MeshError(f"mesh {name} has only degenerate triangles (no volume)")
+    extent = float(np.ptp(m.vertices, axis=0).max())
+    if extent <= 0.0:
+        raise MeshError(f"mesh {name} is a single point")
+    bodies = int(m.body_count)
+    if bodies > 1:
+        raise MeshError(f"mesh {name} has {bodies} separate bodies; give one solid object")
+    repairs: list[str] = []
+    if not m.is_watertight:
+        trimesh.repair.fill_holes(m)
+        if not m.is_watertight:
+            raise MeshError(f"mesh {name} is not watertight and cannot be repaired safely "
+                            "(open boundaries that are not simple holes)")
+        repairs.append("filled holes")
+    if not m.is_winding_consistent:
+        trimesh.repair.fix_winding(m)
+        if not m.is_winding_consistent:
+            raise MeshError(f"mesh {name} has an inconsistent winding that cannot be fixed")
+        repairs.append("fixed winding")
+    vol = float(m.volume)
+    if abs(vol) <= GEOMETRY_TOL.zero_volume_rel * extent**3:
+        raise MeshError(f"mesh {name} has zero volume (flat or degenerate)")
+    if vol < 0:
+        m.invert()
+        repairs.append("inverted normals")
+    if not m.is_volume:
+        raise MeshError(f"mesh {name} does not bound a volume (self-intersecting or open)")
+    return m, tuple(repairs)
+
+
+def _source_of(source: Any) -> tuple[Any, str | None, str]:
+    if isinstance(source, (str, os.PathLike)):
+        path = os.fspath(source).strip()
+        data = read_bytes(path, "mesh file", MeshError, GEOMETRY_TOL.max_mesh_bytes)
+        return _load_bytes(data, path), path, hashlib.sha256(data).hexdigest()
+    if type(source).__module__.split(".")[0] == "trimesh":
+        import trimesh
+
+        if not isinstance(source, trimesh.Trimesh):
+            raise MeshError(f"need a trimesh.Trimesh, got {type(source).__name__}")
+        v = np.ascontiguousarray(source.vertices, dtype=float)
+        f = np.ascontiguousarray(source.faces, dtype=np.int64)
+        digest = hashlib.sha256(v.tobytes() + f.tobytes()).hexdigest()
+        return source, None, digest
+    raise MeshError(f"from_mesh needs a file path or a trimesh.Trimesh, got {type(source).__name__}")
+
+
+def _holes(geom: shapely.Polygon, robot_radius: float) -> tuple[shapely.Polygon, tuple]:
+    filled = []
+    for ring in geom.interiors:
+        hole = shapely.Polygon(ring)
+        if hole.area <= 0.0:
+            continue
+        circ = shapely.maximum_inscribed_circle(hole, tolerance=max(robot_radius, 1e-6) * 1e-3)
+        rad = float(circ.length)
+        filled.append({"area": float(hole.area), "inscribed_radius": rad,
+                       "robot_fits": bool(rad >= robot_radius)})
+    return shapely.Polygon(geom.exterior), tuple(filled)
+
+
+def _pieces_error(name: str, geom: Any, vertices: np.ndarray, faces: np.ndarray,
+                  zmax: float | None) -> MeshError:
+    parts = [g for g in shapely.get_parts(geom) if g.area > 0]
+    cent = vertices[faces].mean(axis=1)
+    desc = []
+    for g in parts[:4]:
+        inside = shapely.contains_xy(g, cent[:, 0], cent[:, 1])
+        zs = vertices[faces[inside]][:, :, 2] if inside.any() else np.zeros((1, 1))
+        top = float(zs.max()) if zmax is None else min(float(zs.max()), zmax)
+        desc.append(f"z {float(zs.min()):.3g}..{top:.3g} m, {g.area:.3g} m^2")
+    band = "whole ground projection" if zmax is None else f"section z = 0..{zmax:g} m"
+    more = "" if len(parts) <= 4 else f" and {len(parts) - 4} more"
+    return MeshError(f"mesh {name}: the {band} has {len(parts)} separate pieces "
+                     f"({'; '.join(desc)}{more}); robots cage one connected section")
+
+
+def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str = "band",
+              robot_height: float = PAPER.robot_height, robot_radius: float = PAPER.robot_radius,
+              name: str | None = None, mass: float | None = None) -> Polygon:
+    """Return the planar caging shape of a 3-D mesh, carrying its :class:`MeshSource`.
+
+    Parameters
+    ----------
+    source : str, PathLike or trimesh.Trimesh
+        A mesh file (``.stl .obj .ply .glb .gltf .off``) or an in-memory mesh.
+    units : {"m", "cm", "mm"}
+        Length unit of the file.
+    up : {"z", "y"}
+        Up axis of the file.
+    planar_mode : {"band", "projection"}
+        ``band``: projection of the solid's part inside ``0 <= z <= robot_height``;
+        ``projection``: the whole ground projection.
+    robot_height, robot_radius : float
+        Robot cylinder size (m).
+    name : str, optional
+        Label (default: the file name, or ``"mesh"``).
+    mass : float, optional
+        Mass of the solid (kg); ``None`` = the simulation's default (5 kg).
+
+    Returns
+    -------
+    Polygon
+        With ``solid="mesh"``, ``height`` the solid's height (m) and ``source`` set.
+
+    Raises
+    ------
+    MeshError
+        Not a mesh, empty, zero volume, several bodies, not repairable, or a section in
+        several pieces (the message names the heights). One line.
+    """
+    if not isinstance(units, str) or units not in UNITS:
+        raise InvalidParameterError(f"units must be m, cm or mm, got {units!r}"[:120])
+    if not isinstance(up, str) or up not in UP_AXES:
+        raise InvalidParameterError(f"up must be z or y, got {up!r}"[:120])
+    if not isinstance(planar_mode, str) or planar_mode not in _MODES:
+        raise InvalidParameterError(f"planar_mode must be band or projection, got {planar_mode!r}"[:120])
+    h = check_positive("robot height", robot_height)
+    r = check_positive("robot radius", robot_radius)
+    tm, path, digest = _source_of(source)
+    label = name or (os.path.basename(path) if path else "mesh")
+    m, repairs = _prepare(tm, units, up, label)
+    verts = np.asarray(m.vertices, dtype=float)
+    faces = np.asarray(m.faces, dtype=np.int64)
+    zmax = h if planar_mode == "band" else None
+    geom, _ = project_union(down_pieces(verts, faces, zmax))
+    if geom.is_empty or geom.area <= 0.0:
+        raise MeshError(f"mesh {label}: empty section in the band z = 0..{h:g} m")
+    if not geom.is_valid:
+        geom = shapely.make_valid(geom)
+    geom = shapely.remove_repeated_points(geom, GEOMETRY_TOL.length)
+    polys = [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon" and g.area > 0]
+    if len(polys) != 1:
+        raise _pieces_error(label, geom, verts, faces, zmax)
+    outer, holes = _holes(polys[0], r)
+    outer = shapely.simplify(outer, 0.0)
+    src = MeshSource(file=path, sha256=digest, units=units, up=up, faces=int(len(faces)),
+                     section_area=float(outer.area), planar_mode=planar_mode,
+                     robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
+                     volume=float(m.volume), holes_filled=holes, repairs=repairs,
+                     _mesh=[(_frozen(verts, float), _frozen(faces, np.int64))])
+    return Polygon(outer, name=label, height=src.height, mass=mass, solid="mesh",
+                   planar_mode=planar_mode, source=src)
