@@ -119,7 +119,7 @@ class MeshSource:
                 raise MeshError(f"mesh file {self.file} changed since the shape was made "
                                 f"(sha256 {digest[:12]}..., expected {self.sha256[:12]}...)")
             tm = _load_bytes(data, self.file)
-            tm, _ = _prepare(tm, self.units, self.up, self.file)
+            tm, _ = _prepare(tm, self.units, self.up, self.file, processed=True)
             self._mesh.append((_frozen(tm.vertices, float), _frozen(tm.faces, np.int64)))
         return self._mesh[0]
 
@@ -189,7 +189,8 @@ def _load_bytes(data: bytes, name: str) -> Any:
     return loaded
 
 
-def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, ...]]:
+def _prepare(tm: Any, units: str, up: str, name: str, *,
+             processed: bool = False) -> tuple[Any, tuple[str, ...]]:
     """Validate and repair ``tm``; return it in metres, z up, resting on z = 0."""
     import trimesh
 
@@ -206,7 +207,12 @@ def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, .
         raise MeshError(f"mesh {name} extends to {float(np.abs(v).max()):.3g} m, beyond the "
                         f"limit of {lim:.0e} m (wrong units?)")
     v[:, 2] -= v[:, 2].min()
-    m = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=True, validate=True)
+    if processed:  # merged on load: scaling and turning keep it merged
+        m = tm  # freshly loaded from a file: ours to change
+        m.vertices = v
+        m.update_faces(m.nondegenerate_faces())
+    else:
+        m = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=True, validate=True)
     if len(m.faces) == 0:
         raise MeshError(f"mesh {name} has only degenerate triangles (no volume)")
     extent = float(np.ptp(m.vertices, axis=0).max())
@@ -227,7 +233,8 @@ def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, .
         if not m.is_winding_consistent:
             raise MeshError(f"mesh {name} has an inconsistent winding that cannot be fixed")
         repairs.append("fixed winding")
-    vol = float(m.volume)
+    with np.errstate(all="ignore"):  # trimesh divides by a zero volume
+        vol = float(m.volume)
     if abs(vol) <= GEOMETRY_TOL.zero_volume_rel * extent**3:
         raise MeshError(f"mesh {name} has zero volume (flat or degenerate)")
     if vol < 0:
@@ -271,13 +278,13 @@ def _holes(geom: shapely.Polygon, robot_radius: float) -> tuple[shapely.Polygon,
 def _pieces_error(name: str, geom: Any, vertices: np.ndarray, faces: np.ndarray,
                   zmax: float | None) -> MeshError:
     parts = [g for g in shapely.get_parts(geom) if g.area > 0]
-    cent = vertices[faces].mean(axis=1)
     desc = []
     for g in parts[:4]:
-        inside = shapely.contains_xy(g, cent[:, 0], cent[:, 1])
-        zs = vertices[faces[inside]][:, :, 2] if inside.any() else np.zeros((1, 1))
+        on = shapely.intersects_xy(g.buffer(GEOMETRY_TOL.length), vertices[:, 0], vertices[:, 1])
+        zs = vertices[on, 2] if on.any() else np.zeros(1)
+        lo = float(zs.min())
         top = float(zs.max()) if zmax is None else min(float(zs.max()), zmax)
-        desc.append(f"z {float(zs.min()):.3g}..{top:.3g} m, {g.area:.3g} m^2")
+        desc.append(f"z {lo:.3g}..{top:.3g} m, {g.area:.3g} m^2")
     band = "whole ground projection" if zmax is None else f"section z = 0..{zmax:g} m"
     more = "" if len(parts) <= 4 else f" and {len(parts) - 4} more"
     return MeshError(f"mesh {name}: the {band} has {len(parts)} separate pieces "
@@ -328,7 +335,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     r = check_positive("robot radius", robot_radius)
     tm, path, digest = _source_of(source)
     label = name or (os.path.basename(path) if path else "mesh")
-    m, repairs = _prepare(tm, units, up, label)
+    m, repairs = _prepare(tm, units, up, label, processed=path is not None)
     verts = np.asarray(m.vertices, dtype=float)
     faces = np.asarray(m.faces, dtype=np.int64)
     zmax = h if planar_mode == "band" else None
@@ -342,7 +349,9 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     if len(polys) != 1:
         raise _pieces_error(label, geom, verts, faces, zmax)
     outer, holes = _holes(polys[0], r)
-    outer = shapely.simplify(outer, 0.0)
+    ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
+    start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, then y
+    outer = shapely.Polygon(np.roll(ring, -start, axis=0))
     src = MeshSource(file=path, sha256=digest, units=units, up=up, faces=int(len(faces)),
                      section_area=float(outer.area), planar_mode=planar_mode,
                      robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
