@@ -12,8 +12,7 @@ import shapely
 import trimesh
 
 from robocage.errors import InvalidParameterError, MeshError, ShapeFileError
-from robocage.shapes import (Polygon, circle, from_mesh, parse_shape, rectangle,
-                             shape_from_json)
+from robocage.shapes import Polygon, circle, from_mesh, parse_shape, rectangle, shape_from_json
 
 H = 0.28  # robot height (m)
 

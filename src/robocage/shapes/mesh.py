@@ -275,7 +275,7 @@ def _holes(geom: shapely.Polygon, robot_radius: float) -> tuple[shapely.Polygon,
     return shapely.Polygon(geom.exterior), tuple(filled)
 
 
-def _pieces_error(name: str, geom: Any, vertices: np.ndarray, faces: np.ndarray,
+def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
                   zmax: float | None) -> MeshError:
     parts = [g for g in shapely.get_parts(geom) if g.area > 0]
     desc = []
@@ -347,7 +347,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     geom = shapely.remove_repeated_points(geom, GEOMETRY_TOL.length)
     polys = [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon" and g.area > 0]
     if len(polys) != 1:
-        raise _pieces_error(label, geom, verts, faces, zmax)
+        raise _pieces_error(label, geom, verts, zmax)
     outer, holes = _holes(polys[0], r)
     ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
     start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, then y
