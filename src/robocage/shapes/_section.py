@@ -9,7 +9,10 @@ faces, each clipped to a triangle or a quadrilateral, projected, and united.
 
 The union is first tried as a coverage union (fast; valid when the projected pieces do not
 overlap, as for every convex solid); it is accepted only if its area equals the sum of the
-pieces' areas and it is valid, otherwise the exact overlay union is used.
+pieces' areas and it is valid. Otherwise the faces are grouped in connected patches (a patch
+of down-facing faces has no fold, so its projection is usually a coverage, again verified),
+and the patches are united with the exact overlay union; small patches already covered by
+the big ones are skipped (exact ``covers`` test).
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ def _crossings(v: np.ndarray, ia: np.ndarray, ib: np.ndarray, h: float) -> np.nd
     return a[:, :2] + t[:, None] * (b[:, :2] - a[:, :2])
 
 
-def down_pieces(vertices: np.ndarray, faces: np.ndarray, zmax: float | None) -> list[np.ndarray]:
+def down_pieces(vertices: np.ndarray, faces: np.ndarray,
+                zmax: float | None) -> list[tuple[np.ndarray, np.ndarray]]:
     """Projected pieces of the down-facing faces clipped to ``z <= zmax``.
 
     Parameters
@@ -46,8 +50,9 @@ def down_pieces(vertices: np.ndarray, faces: np.ndarray, zmax: float | None) -> 
 
     Returns
     -------
-    list of ndarray
-        Rings ``(M, 3, 2)`` (triangles) and ``(M, 4, 2)`` (quadrilaterals), x-y in metres.
+    list of (ndarray, ndarray)
+        Rings ``(M, 3, 2)`` (triangles) and ``(M, 4, 2)`` (quadrilaterals), x-y in metres,
+        each with the ``(M, 3)`` vertex indices of the face it came from.
     """
     v = np.asarray(vertices, dtype=float)
     f = np.asarray(faces, dtype=np.int64)
@@ -59,10 +64,10 @@ def down_pieces(vertices: np.ndarray, faces: np.ndarray, zmax: float | None) -> 
     keep = nz < -2.0 * tiny  # twice the signed projected area, clockwise seen from above
     f, p = f[keep], p[keep]
     if zmax is None:
-        return [p[:, :, :2]]
+        return [(p[:, :, :2], f)]
     above = p[:, :, 2] > zmax
     na = above.sum(axis=1)
-    out = [p[na == 0][:, :, :2]]
+    out = [(p[na == 0][:, :, :2], f[na == 0])]
     # one vertex above: roll so that it is the third; ring a, b, x(b, c), x(c, a)
     sel = na == 1
     if sel.any():
@@ -75,7 +80,7 @@ def down_pieces(vertices: np.ndarray, faces: np.ndarray, zmax: float | None) -> 
         q[:, 1] = v[fr[:, 1], :2]
         q[:, 2] = _crossings(v, fr[:, 1], fr[:, 2], zmax)
         q[:, 3] = _crossings(v, fr[:, 2], fr[:, 0], zmax)
-        out.append(q)
+        out.append((q, fs))
     # two vertices above: roll so the one below is first; ring a, x(a, b), x(c, a)
     sel = na == 2
     if sel.any():
@@ -87,8 +92,8 @@ def down_pieces(vertices: np.ndarray, faces: np.ndarray, zmax: float | None) -> 
         q[:, 0] = v[fr[:, 0], :2]
         q[:, 1] = _crossings(v, fr[:, 0], fr[:, 1], zmax)
         q[:, 2] = _crossings(v, fr[:, 2], fr[:, 0], zmax)
-        out.append(q)
-    return [o for o in out if len(o)]
+        out.append((q, fs))
+    return [o for o in out if len(o[0])]
 
 
 def _ring_areas(rings: np.ndarray) -> np.ndarray:
@@ -96,27 +101,83 @@ def _ring_areas(rings: np.ndarray) -> np.ndarray:
     return 0.5 * np.abs((x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
 
 
-def project_union(pieces: list[np.ndarray]) -> tuple[shapely.Geometry, str]:
-    """Union of the projected pieces; returns ``(geometry, method)`` where ``method`` is
-    ``"coverage"`` (verified fast path) or ``"overlay"`` (exact general union)."""
-    polys, areas = [], []
-    for rings in pieces:
-        a = _ring_areas(rings)
-        ok = a > 0.0
-        polys.append(shapely.polygons(rings[ok]))
-        areas.append(a[ok])
-    if not polys:
-        return shapely.Polygon(), "coverage"
-    allp = np.concatenate(polys)
-    total = float(np.concatenate(areas).sum())
-    if len(allp) == 0:
-        return shapely.Polygon(), "coverage"
+def _components(faces: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of faces ``(M, 3)`` sharing an edge: ``(count, labels (M,))``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    m = len(faces)
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(m), 3)
+    _, inv = np.unique(e, axis=0, return_inverse=True)
+    order = np.argsort(inv, kind="stable")
+    inv_s, own_s = inv.ravel()[order], owner[order]
+    same = inv_s[1:] == inv_s[:-1]
+    a, b = own_s[:-1][same], own_s[1:][same]
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
+    return connected_components(g, directed=False)
+
+
+def _checked_coverage(polys: np.ndarray, areas: np.ndarray) -> shapely.Geometry | None:
+    """Coverage union of ``polys`` if it is exact (valid, area = sum of areas), else None."""
+    total = float(areas.sum())
     try:
-        cov = shapely.coverage_union_all(allp)
-        fits = (cov.is_valid and abs(cov.area - total)
-                <= GEOMETRY_TOL.section_area_rel * max(total, 1e-300))
+        cov = shapely.coverage_union_all(polys)
     except shapely.errors.GEOSException:
-        fits = False
-    if fits:
+        return None
+    if cov.is_valid and abs(cov.area - total) <= GEOMETRY_TOL.section_area_rel * max(total, 1e-300):
+        return cov
+    return None
+
+
+def project_union(pieces: list[tuple[np.ndarray, np.ndarray]]) -> tuple[shapely.Geometry, str]:
+    """Union of the projected pieces; returns ``(geometry, method)``.
+
+    ``method`` is ``"coverage"`` (all pieces tile the plane without overlap: one verified
+    coverage union), ``"patches"`` (per connected patch of faces a verified coverage union,
+    overlay union of the patches, pieces inside the big patches skipped after an exact
+    containment test) or ``"overlay"`` (some patch overlaps itself: general union).
+    """
+    rings, faces, areas = [], [], []
+    for rg, fc in pieces:
+        a = _ring_areas(rg)
+        ok = a > 0.0
+        rings.append(shapely.polygons(rg[ok]))
+        faces.append(fc[ok])
+        areas.append(a[ok])
+    if not rings or sum(len(r) for r in rings) == 0:
+        return shapely.Polygon(), "coverage"
+    polys = np.concatenate(rings)
+    fids = np.concatenate(faces)
+    area = np.concatenate(areas)
+    cov = _checked_coverage(polys, area)
+    if cov is not None:
         return cov, "coverage"
-    return shapely.union_all(allp), "overlay"
+    n, labels = _components(fids)
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n + 1))
+    patch_area = np.bincount(labels, weights=area, minlength=n)
+    # big patches first: small ones are often inside them and then need no union at all
+    method = "patches"
+    merged: shapely.Geometry | None = None
+    small: list[np.ndarray] = []
+    big_cut = 1e-3 * float(area.sum())
+    for c in np.argsort(-patch_area, kind="stable"):
+        idx = order[bounds[c]:bounds[c + 1]]
+        if patch_area[c] < big_cut:
+            small.append(idx)
+            continue
+        part = _checked_coverage(polys[idx], area[idx])
+        if part is None:
+            part, method = shapely.union_all(polys[idx]), "overlay"
+        merged = part if merged is None else shapely.union(merged, part)
+    if small:
+        rest = polys[np.concatenate(small)]
+        if merged is not None:
+            shapely.prepare(merged)
+            rest = rest[~shapely.covers(merged, rest)]
+        if len(rest):
+            extra = shapely.union_all(rest)
+            merged = extra if merged is None else shapely.union(merged, extra)
+            method = "overlay"
+    return (merged if merged is not None else shapely.Polygon()), method

@@ -233,16 +233,20 @@ def _prepare(tm: Any, units: str, up: str, name: str, *,
         if not m.is_winding_consistent:
             raise MeshError(f"mesh {name} has an inconsistent winding that cannot be fixed")
         repairs.append("fixed winding")
-    with np.errstate(all="ignore"):  # trimesh divides by a zero volume
-        vol = float(m.volume)
+    vol = _signed_volume(m.vertices, m.faces)
     if abs(vol) <= GEOMETRY_TOL.zero_volume_rel * extent**3:
         raise MeshError(f"mesh {name} has zero volume (flat or degenerate)")
     if vol < 0:
         m.invert()
         repairs.append("inverted normals")
-    if not m.is_volume:
-        raise MeshError(f"mesh {name} does not bound a volume (self-intersecting or open)")
     return m, tuple(repairs)
+
+
+def _signed_volume(vertices: Any, faces: Any) -> float:
+    """Volume (m^3) enclosed by a closed triangle mesh (positive for outward winding)."""
+    p = np.asarray(vertices, dtype=float)[np.asarray(faces)]
+    p = p - p.reshape(-1, 3).mean(axis=0)  # better conditioned far from the origin
+    return float(np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6.0)
 
 
 def _source_of(source: Any) -> tuple[Any, str | None, str]:
@@ -355,7 +359,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     src = MeshSource(file=path, sha256=digest, units=units, up=up, faces=int(len(faces)),
                      section_area=float(outer.area), planar_mode=planar_mode,
                      robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
-                     volume=float(m.volume), holes_filled=holes, repairs=repairs,
+                     volume=abs(_signed_volume(verts, faces)), holes_filled=holes, repairs=repairs,
                      _mesh=[(_frozen(verts, float), _frozen(faces, np.int64))])
     return Polygon(outer, name=label, height=src.height, mass=mass, solid="mesh",
                    planar_mode=planar_mode, source=src)
