@@ -190,3 +190,100 @@ def test_pose_validation():
         as_pose((0, 0))
     with pytest.raises(InvalidParameterError):
         as_pose((0, float("nan"), 0))
+
+
+# --------------------------------------------------------------------------- 0.2: frame, solid keys, bad input
+
+
+def test_shapely_polygon_input_keeps_its_coordinates():
+    sq = shapely.Polygon([(0, 0), (1, 0), (1, 1), (0, 1)])
+    for p in (parse_shape(sq), polygon(sq), Polygon(sq)):
+        assert shapely.Polygon(p.vertices).equals(sq)
+        assert p.centroid.tolist() == [0.5, 0.5]
+        assert p.to_json()["centroid"] == [0.5, 0.5]
+    ring = sq.difference(shapely.box(0.4, 0.4, 0.6, 0.6))
+    for bad, word in [(ring, "hole"), (shapely.MultiPolygon([sq, shapely.box(2, 2, 3, 3)]),
+                                         "MultiPolygon"),
+                      (shapely.GeometryCollection([sq]), "GeometryCollection"),
+                      (shapely.Polygon(), "empty"), (shapely.Point(0, 0), "Point")]:
+        with pytest.raises(InvalidShapeError, match=word):
+            parse_shape(bad)
+
+
+def test_height_and_mass_on_every_shape():
+    from robocage.shapes import shape_from_json
+
+    for s in (rectangle(1, 0.6), circle(0.5), paper_object("c"), polygon(L_SHAPE)):
+        h = s.with_height(0.7)
+        m = s.with_mass(2.5)
+        assert h.height == 0.7 and h.mass is None and m.mass == 2.5 and m.height == s.height
+        back = shape_from_json(json.loads(json.dumps(m.to_json())))
+        assert back.mass == 2.5 and back.height == s.height and back.solid == s.solid
+    assert rectangle(1, 0.6, mass=3.0).mass == 3.0 and circle(1.0, height=0.2).height == 0.2
+    with pytest.raises(InvalidShapeError, match="mass"):
+        rectangle(1, 0.6).with_mass(-1.0)
+    with pytest.raises(InvalidShapeError, match="height"):
+        rectangle(1, 0.6).with_height(float("nan"))
+
+
+@pytest.mark.parametrize("doc, word", [
+    ({"type": "polygon", "vertices": L_SHAPE, "height": "tall"}, "height must be a number"),
+    ({"type": "polygon", "vertices": L_SHAPE, "mass": [1]}, "mass must be a number"),
+    ({"type": "polygon", "vertices": L_SHAPE, "solid": "jelly"}, "unknown solid"),
+    ({"type": "circle", "radius": 1.0, "solid": "prism!"}, "unknown solid"),
+    ({"type": "circle", "radius": 1.0, "solid": "mesh"}, "cylinder or ball"),
+    ({"type": "polygon", "vertices": L_SHAPE, "planar_mode": "sideways"}, "planar mode"),
+    ({"type": "polygon", "vertices": L_SHAPE, "hieght": 0.3}, "unknown key"),
+    ({"type": "circle", "radius": 10**400}, "must be"),
+    ({"type": "circle", "radius": 1.0, "center": "middle"}, "center"),
+    ({"type": "polygon", "vertices": [[0, 0], [1e300, 0], [0, 1]]}, "limit"),
+])
+def test_bad_shape_json_is_one_typed_line(doc, word):
+    from robocage.errors import InvalidInputError
+    from robocage.shapes import shape_from_json
+
+    with pytest.raises(InvalidInputError, match=word) as exc:
+        shape_from_json(doc)
+    assert "\n" not in str(exc.value) and len(str(exc.value)) < 300
+
+
+@pytest.mark.parametrize("spec", ["rect:1e300,1", "rect:1e150,1e150", "circle:1e300",
+                                  "triangle:2e6", "regular:1000000000,1"])
+def test_huge_shapes_are_limit_errors(spec):
+    from robocage.errors import LimitExceededError
+
+    with pytest.raises(LimitExceededError, match="limit"):
+        parse_shape(spec)
+
+
+def test_api_constructors_raise_typed_errors():
+    from robocage.errors import LimitExceededError
+
+    with pytest.raises(LimitExceededError):
+        rectangle(1e300, 1e300)
+    with pytest.raises(InvalidShapeError):
+        rectangle("wide", 1.0)
+
+
+def test_hostile_shape_files(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ShapeFileError, match="nested too deeply"):
+        parse_shape(str(deep))
+    binary = tmp_path / "bin.json"
+    binary.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ShapeFileError, match="UTF-8"):
+        parse_shape(str(binary))
+    if os.path.exists("/dev/zero"):
+        # a device never ends: refused at once (in a subprocess with a timeout, so a
+        # regression cannot hang the test run)
+        code = ("from robocage.shapes import parse_shape\n"
+                "try:\n    parse_shape('/dev/zero')\n"
+                "except Exception as e:\n    print(type(e).__name__, e)\n")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=60, env={**os.environ})
+        assert out.stdout.startswith("ShapeFileError") and "not a regular file" in out.stdout
