@@ -8,12 +8,23 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from robocage.errors import InvalidShapeError, ShapeFileError, InvalidParameterError
-from robocage.shapes import (Disk, Polygon, circle, equilateral_triangle, paper_object,
-                             parse_shape, polygon, rectangle, regular_polygon, transform_points,
-                             as_pose)
+from robocage.errors import InvalidParameterError, InvalidShapeError, ShapeFileError
+from robocage.shapes import (
+    Disk,
+    Polygon,
+    as_pose,
+    circle,
+    equilateral_triangle,
+    paper_object,
+    parse_shape,
+    polygon,
+    rectangle,
+    regular_polygon,
+    transform_points,
+)
 
 L_SHAPE = [[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]
 
@@ -192,7 +203,7 @@ def test_pose_validation():
         as_pose((0, float("nan"), 0))
 
 
-# --------------------------------------------------------------------------- 0.2: frame, solid keys, bad input
+# ------------------------------------------------------------- 0.2: frame, solid keys, bad input
 
 
 def test_shapely_polygon_input_keeps_its_coordinates():
