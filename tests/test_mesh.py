@@ -178,7 +178,7 @@ def test_holes_are_filled_and_recorded():
     assert hole["robot_fits"] and hole["inscribed_radius"] == pytest.approx(0.3, abs=0.01)
 
 
-def test_json_round_trip_reloads_the_mesh(tmp_path):
+def test_json_round_trip_reloads_the_mesh(tmp_path, monkeypatch):
     f = tmp_path / "l.obj"
     _overhang().export(f)
     s = from_mesh(f, mass=3.0)
@@ -190,6 +190,12 @@ def test_json_round_trip_reloads_the_mesh(tmp_path):
     v0, f0 = s.source.mesh()
     v1, f1 = back.source.mesh()  # read again from the file
     assert np.array_equal(v0, v1) and np.array_equal(f0, f1)
+    # a relative path still reloads from another working directory
+    monkeypatch.chdir(tmp_path)
+    rel = from_mesh("l.obj")
+    monkeypatch.chdir("/")
+    v2, _ = shape_from_json(json.loads(json.dumps(rel.to_json()))).source.mesh()
+    assert np.array_equal(v2, v0) and rel.source.file == "l.obj"
     f.write_text(f.read_text() + "\n# edited\n")
     again = shape_from_json(data)
     with pytest.raises(MeshError, match="changed"):

@@ -63,6 +63,8 @@ class MeshSource:
     ----------
     file : str or None
         Path of the mesh file as given (``None`` for an in-memory trimesh).
+    path : str or None
+        The same file as an absolute path (used to read the mesh again).
     sha256 : str
         SHA-256 of the file's bytes (of the vertex and face arrays for an in-memory mesh).
     units : {"m", "cm", "mm"}
@@ -88,6 +90,7 @@ class MeshSource:
     """
 
     file: str | None
+    path: str | None
     sha256: str
     units: str
     up: str
@@ -113,13 +116,16 @@ class MeshSource:
         if not self._mesh:
             if self.file is None:
                 raise MeshError("the mesh of this shape was in memory only; it cannot be reloaded")
-            data = read_bytes(self.file, "mesh file", MeshError, GEOMETRY_TOL.max_mesh_bytes)
+            where = self.file
+            if self.path and not os.path.exists(where) and os.path.exists(self.path):
+                where = self.path
+            data = read_bytes(where, "mesh file", MeshError, GEOMETRY_TOL.max_mesh_bytes)
             digest = hashlib.sha256(data).hexdigest()
             if digest != self.sha256:
                 raise MeshError(f"mesh file {self.file} changed since the shape was made "
                                 f"(sha256 {digest[:12]}..., expected {self.sha256[:12]}...)")
-            tm = _load_bytes(data, self.file)
-            tm, _ = _prepare(tm, self.units, self.up, self.file, processed=True)
+            tm = _load_bytes(data, where)
+            tm, _ = _prepare(tm, self.units, self.up, where, processed=True)
             self._mesh.append((_frozen(tm.vertices, float), _frozen(tm.faces, np.int64)))
         return self._mesh[0]
 
@@ -132,7 +138,7 @@ class MeshSource:
 
     def to_json(self) -> dict:
         """Return the JSON form (the mesh itself is not included; it reloads from ``file``)."""
-        return {"file": self.file, "sha256": self.sha256, "units": self.units, "up": self.up,
+        return {"file": self.file, "path": self.path, "sha256": self.sha256, "units": self.units, "up": self.up,
                 "faces": self.faces, "section_area": self.section_area,
                 "planar_mode": self.planar_mode, "robot_height": self.robot_height,
                 "robot_radius": self.robot_radius, "height": self.height,
@@ -146,6 +152,7 @@ class MeshSource:
             raise MeshError('shape "source" must be an object')
         try:
             return cls(file=None if data.get("file") is None else str(data["file"]),
+                       path=None if data.get("path") is None else str(data["path"]),
                        sha256=str(data["sha256"]), units=str(data["units"]),
                        up=str(data["up"]), faces=int(data["faces"]),
                        section_area=float(data["section_area"]),
@@ -356,7 +363,8 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
     start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, then y
     outer = shapely.Polygon(np.roll(ring, -start, axis=0))
-    src = MeshSource(file=path, sha256=digest, units=units, up=up, faces=int(len(faces)),
+    src = MeshSource(file=path, path=None if path is None else os.path.abspath(path),
+                     sha256=digest, units=units, up=up, faces=int(len(faces)),
                      section_area=float(outer.area), planar_mode=planar_mode,
                      robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
                      volume=abs(_signed_volume(verts, faces)), holes_filled=holes, repairs=repairs,
