@@ -259,3 +259,21 @@ def test_rigid_motion_in_the_plane_moves_the_section():
     moved = shapely.affinity.rotate(s0.to_shapely(), 0.7, origin=(0, 0), use_radians=True)
     moved = shapely.affinity.translate(moved, 10.0, 5.0)
     _same_polygon(s1.to_shapely(), moved, 1e-9)
+
+
+def test_overhang_band_and_projection_plans_are_the_plans_of_their_sections():
+    """Band: the robots see the 1.0 x 0.6 block under the overhang; projection: 1.6 x 0.6.
+    Each plan is the rectangle's plan moved by the section's offset (user frame kept)."""
+    from robocage.planner import plan
+
+    def pos(p):
+        return np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+
+    m = _overhang()
+    band = plan(from_mesh(m), robots=4)
+    ref = plan(rectangle(1.0, 0.6), robots=4)
+    assert np.abs(pos(band) - [0.5, -0.3] - pos(ref)).max() <= 1e-3
+    proj = plan(from_mesh(m, planar_mode="projection"), robots=5, samples=200)
+    ref5 = plan(rectangle(1.6, 0.6), robots=5, samples=200)
+    assert np.abs(pos(proj) - [0.8, -0.3] - pos(ref5)).max() <= 1e-3
+    assert pos(proj)[:, 0].max() > 1.6 > pos(band)[:, 0].max()  # robots go round the overhang
