@@ -298,3 +298,20 @@ def test_hostile_shape_files(tmp_path):
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              timeout=60, env={**os.environ})
         assert out.stdout.startswith("ShapeFileError") and "not a regular file" in out.stdout
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(text=st.one_of(
+    st.text(max_size=40),
+    st.from_regex(r"(rect|circle|triangle|regular|polygon|paper):[-0-9e.,;a-z ]{0,30}",
+                  fullmatch=True)))
+def test_parse_shape_fuzz_gives_a_shape_or_a_typed_error(text):
+    from robocage.errors import RobocageError
+
+    try:
+        s = parse_shape(text)
+    except RobocageError as exc:
+        msg = str(exc)
+        assert msg and "\n" not in msg
+    else:
+        assert s.area > 0 and math.isfinite(s.area)

@@ -65,7 +65,9 @@ class GeometryTolerances:
     zero_volume_rel : float
         A mesh whose volume is below ``zero_volume_rel * extent**3`` is flat (no volume).
     max_mesh_bytes : int
-        Largest mesh file read (bytes): 2 GiB.
+        Largest mesh file read (bytes): 256 MiB (a binary STL of about 5 million faces).
+    max_mesh_faces : int
+        Largest mesh (triangles) sectioned: 5 million.
     max_shape_file_bytes : int
         Largest shape JSON file read (bytes): 64 MiB.
     """
@@ -77,7 +79,8 @@ class GeometryTolerances:
     section_area_rel: float = 1e-9
     degenerate_area_rel: float = 1e-15
     zero_volume_rel: float = 1e-9
-    max_mesh_bytes: int = 2 * 1024**3
+    max_mesh_bytes: int = 256 * 1024**2
+    max_mesh_faces: int = 5_000_000
     max_shape_file_bytes: int = 64 * 1024**2
 
 

@@ -41,7 +41,7 @@ import shapely
 
 from .._io import read_bytes
 from ..config import GEOMETRY_TOL, PAPER
-from ..errors import InvalidParameterError, MeshError
+from ..errors import InvalidParameterError, LimitExceededError, MeshError
 from ._common import check_positive
 from ._section import down_pieces, project_union
 from .core import Polygon
@@ -204,6 +204,9 @@ def _prepare(tm: Any, units: str, up: str, name: str, *,
     v = np.asarray(tm.vertices, dtype=float)
     if len(tm.faces) == 0 or len(v) == 0:
         raise MeshError(f"mesh {name} is empty (no triangles)")
+    if len(tm.faces) > GEOMETRY_TOL.max_mesh_faces:
+        raise LimitExceededError(f"mesh {name} has {len(tm.faces):,} triangles, more than the "
+                                 f"limit of {GEOMETRY_TOL.max_mesh_faces:,} (decimate it)")
     if not np.all(np.isfinite(v)):
         raise MeshError(f"mesh {name} has NaN or infinite vertex coordinates")
     v = v * UNITS[units]
