@@ -138,7 +138,8 @@ class MeshSource:
 
     def to_json(self) -> dict:
         """Return the JSON form (the mesh itself is not included; it reloads from ``file``)."""
-        return {"file": self.file, "path": self.path, "sha256": self.sha256, "units": self.units, "up": self.up,
+        return {"file": self.file, "path": self.path, "sha256": self.sha256,
+                "units": self.units, "up": self.up,
                 "faces": self.faces, "section_area": self.section_area,
                 "planar_mode": self.planar_mode, "robot_height": self.robot_height,
                 "robot_radius": self.robot_radius, "height": self.height,
