@@ -315,3 +315,26 @@ def test_parse_shape_fuzz_gives_a_shape_or_a_typed_error(text):
         assert msg and "\n" not in msg
     else:
         assert s.area > 0 and math.isfinite(s.area)
+
+
+def test_shape_is_a_result_value(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from robocage._json import SCHEMA_VERSION
+    from robocage.errors import OutputError
+    from robocage.shapes import shape_from_json
+
+    p = polygon(L_SHAPE, name="L")
+    js = p.to_json()
+    assert js["schema_version"] == SCHEMA_VERSION and js["centroid"] == list(p.centroid)
+    out = p.save(tmp_path / "l.json")
+    back = shape_from_json(json.loads(out.read_text()))
+    assert np.array_equal(back.vertices, p.vertices)
+    fig = p.plot(robot_radius=0.15)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "x (m)" and "planar mode: footprint" in ax.get_title()
+    assert p.save(tmp_path / "l.png").stat().st_size > 5000
+    with pytest.raises(OutputError):
+        p.save(tmp_path / "l.txt")
+    matplotlib.pyplot.close("all")

@@ -25,6 +25,8 @@ import shapely
 from shapely.geometry import Polygon as _ShapelyPolygon
 from shapely.geometry.base import BaseGeometry
 
+from .._json import SCHEMA_VERSION
+from .._result import ResultMixin
 from ..config import GEOMETRY_TOL
 from ..errors import InvalidParameterError, InvalidShapeError
 from ._common import (
@@ -44,7 +46,7 @@ __all__ = ["Shape", "Polygon", "Disk", "AnyShape"]
 
 
 @dataclass(frozen=True, eq=False)
-class Shape:
+class Shape(ResultMixin):
     """Common interface of planar shapes (abstract; use :class:`Polygon` or :class:`Disk`).
 
     Attributes
@@ -140,6 +142,15 @@ class Shape:
     def to_json(self) -> dict:
         """Return the JSON form (``type``, geometry, ``centroid`` and the solid's keys)."""
         raise NotImplementedError  # pragma: no cover - abstract
+
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Draw the shape (object frame, m); see :func:`robocage.viz.shape.plot_shape`.
+
+        Returns the matplotlib ``Figure``.
+        """
+        from ..viz.shape import plot_shape
+
+        return plot_shape(self, ax=ax, **kwargs)
 
     def _meta_json(self) -> dict:
         out = {
@@ -310,7 +321,8 @@ class Polygon(Shape):
 
     def to_json(self) -> dict:
         """Return the JSON form: ``type``, ``vertices`` (N, 2) and the solid's keys."""
-        return {"type": "polygon", "vertices": self.vertices.tolist(), **self._meta_json()}
+        return {"schema_version": SCHEMA_VERSION, "type": "polygon",
+                "vertices": self.vertices.tolist(), **self._meta_json()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -405,7 +417,8 @@ class Disk(Shape):
 
     def to_json(self) -> dict:
         """Return the JSON form: ``type`` ``"circle"``, ``radius``, ``center`` and the solid's keys."""
-        d: dict[str, Any] = {"type": "circle", "radius": self.radius, **self._meta_json()}
+        d: dict[str, Any] = {"schema_version": SCHEMA_VERSION, "type": "circle",
+                             "radius": self.radius, **self._meta_json()}
         if self.center != (0.0, 0.0):
             d["center"] = list(self.center)
         return d

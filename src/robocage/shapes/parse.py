@@ -16,8 +16,9 @@ Shape JSON keys (lengths in metres, mass in kg):
     a mesh, with ``source``). Anything else is an error.
 ``planar_mode``
     ``"footprint"``, ``"band"`` or ``"projection"``.
-``centroid``
-    Written on output (the area centroid, object frame); ignored on input.
+``centroid``, ``schema_version``
+    Written on output (the area centroid in the object frame; the JSON layout version);
+    ignored on input.
 ``source``
     Where a mesh section came from (see :class:`~robocage.shapes.mesh.MeshSource`).
 
@@ -53,7 +54,7 @@ __all__ = ["parse_shape", "load_shape_file", "shape_from_json", "MESH_SUFFIXES",
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 
 _JSON_KEYS = {"type", "vertices", "radius", "center", "name", "height", "mass", "solid",
-              "planar_mode", "centroid", "source"}
+              "planar_mode", "centroid", "source", "schema_version"}
 
 
 def is_mesh_path(spec: Any) -> bool:
