@@ -21,7 +21,7 @@ PLANAR_MODES = ("footprint", "band", "projection")
 
 def finite_float(name: str, value: Any) -> float:
     """``value`` as a finite float, or :class:`InvalidParameterError`."""
-    if isinstance(value, (bool, np.bool_)) or isinstance(value, (str, bytes)):
+    if isinstance(value, (bool, np.bool_)):
         raise InvalidParameterError(f"{name} must be a number, got {value!r}")
     try:
         v = float(value)

@@ -82,7 +82,9 @@ def mode_note(shape: Any, robot_height: float | None = None) -> str:
     units = "lengths in m"
     if src is not None and getattr(src, "units", "m") != "m":
         units += f" (mesh file read in {src.units})"
-    return f"planar mode: {mode} ({what}); {units}"
+    holes = len(getattr(src, "holes_filled", ()) or ()) if src is not None else 0
+    filled = f"; {holes} hole(s) of the section filled" if holes else ""
+    return f"planar mode: {mode} ({what}){filled}; {units}"
 
 
 def _line(ax: Any, geom: Any, **kw: Any) -> None:
