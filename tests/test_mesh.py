@@ -277,3 +277,13 @@ def test_overhang_band_and_projection_plans_are_the_plans_of_their_sections():
     ref5 = plan(rectangle(1.6, 0.6), robots=5, samples=200)
     assert np.abs(pos(proj) - [0.8, -0.3] - pos(ref5)).max() <= 1e-3
     assert pos(proj)[:, 0].max() > 1.6 > pos(band)[:, 0].max()  # robots go round the overhang
+
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply", "glb", "gltf", "off"])
+def test_every_mesh_format_reads_the_box(tmp_path, ext, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a .gltf export writes its buffers next to it
+    f = tmp_path / f"box.{ext}"
+    _box().export(f)
+    s = parse_shape(str(f))
+    assert s.solid == "mesh" and s.source.faces == 12
+    assert np.allclose(s.vertices, rectangle(1.0, 0.6).vertices, atol=1e-7, rtol=0)
