@@ -180,7 +180,7 @@ def _load_bytes(data: bytes, name: str) -> Any:
     import trimesh
 
     suffix = os.path.splitext(name)[1].lower().lstrip(".")
-    if not data.strip():
+    if not data or data.isspace():
         raise MeshError(f"mesh file {name} is empty")
     try:
         if suffix == "gltf":  # may reference buffers next to it
