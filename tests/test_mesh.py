@@ -11,7 +11,7 @@ import pytest
 import shapely
 import trimesh
 
-from robocage.errors import InvalidParameterError, MeshError, ShapeFileError
+from robocage.errors import InvalidParameterError, InvalidShapeError, MeshError, ShapeFileError
 from robocage.shapes import Polygon, circle, from_mesh, parse_shape, rectangle, shape_from_json
 
 H = 0.28  # robot height (m)
@@ -227,6 +227,13 @@ def test_bad_meshes_are_one_line_mesh_errors(tmp_path):
         _one_line(exc)
     with pytest.raises(ShapeFileError):  # MeshError is a ShapeFileError (and an OSError)
         parse_shape(str(garbage))
+
+
+def test_mesh_height_comes_from_the_mesh_and_mass_can_be_set():
+    s = from_mesh(_box())
+    with pytest.raises(InvalidShapeError, match="height of a mesh"):
+        s.with_height(1.0)
+    assert s.with_mass(7.0).mass == 7.0 and s.with_mass(7.0).source is s.source
 
 
 def test_repairable_hole_is_repaired():

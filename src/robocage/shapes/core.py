@@ -85,6 +85,11 @@ class Shape(ResultMixin):
         solid = self.solid
         if not isinstance(solid, str) or solid not in SOLIDS:
             raise InvalidShapeError(f"unknown solid {solid!r} (use {', '.join(SOLIDS)})"[:200])
+        src_h = getattr(self.source, "height", None)
+        if solid == "mesh" and src_h and self.height is not None \
+                and abs(self.height - src_h) > GEOMETRY_TOL.length * max(1.0, src_h):
+            raise InvalidShapeError(f"the height of a mesh shape is the mesh's ({src_h:g} m); "
+                                    "it cannot be set")
         mode = self.planar_mode
         if not isinstance(mode, str) or mode not in PLANAR_MODES:
             raise InvalidShapeError(f"unknown planar mode {mode!r} "
