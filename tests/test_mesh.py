@@ -294,3 +294,23 @@ def test_every_mesh_format_reads_the_box(tmp_path, ext, monkeypatch):
     s = parse_shape(str(f))
     assert s.solid == "mesh" and s.source.faces == 12
     assert np.allclose(s.vertices, rectangle(1.0, 0.6).vertices, atol=1e-7, rtol=0)
+
+
+def test_overlapping_layers_are_united_exactly():
+    """A block with a through slot at z 0.1..0.2: the slot's roof (down-facing) projects
+    onto the bottom face, so the pieces overlap and the per-patch union is used."""
+    from robocage.shapes._section import down_pieces, project_union
+
+    block = trimesh.creation.box((1.0, 0.6, 0.4),
+                                 transform=trimesh.transformations.translation_matrix([0, 0, 0.2]))
+    slot = trimesh.creation.box((0.8, 1.0, 0.1),
+                                transform=trimesh.transformations.translation_matrix([0.2, 0, 0.15]))
+    m = block.difference(slot)
+    geom, method = project_union(down_pieces(m.vertices, m.faces, H))
+    assert method in ("patches", "overlay")
+    _same_polygon(geom, shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    s = from_mesh(m)
+    _same_polygon(s.to_shapely(), shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    # robots lower than the slot's floor see the same; a section just inside the slot
+    # (z = 0.1..0.15) is still the whole footprint, the bottom slab being under it
+    _same_polygon(from_mesh(m, robot_height=0.15).to_shapely(), s.to_shapely(), 1e-9)

@@ -159,8 +159,7 @@ def project_union(pieces: list[tuple[np.ndarray, np.ndarray]]) -> tuple[shapely.
     patch_area = np.bincount(labels, weights=area, minlength=n)
     # big patches first: small ones are often inside them and then need no union at all
     method = "patches"
-    merged: shapely.Geometry | None = None
-    small: list[np.ndarray] = []
+    parts, small = [], []
     big_cut = 1e-3 * float(area.sum())
     for c in np.argsort(-patch_area, kind="stable"):
         idx = order[bounds[c]:bounds[c + 1]]
@@ -170,7 +169,8 @@ def project_union(pieces: list[tuple[np.ndarray, np.ndarray]]) -> tuple[shapely.
         part = _checked_coverage(polys[idx], area[idx])
         if part is None:
             part, method = shapely.union_all(polys[idx]), "overlay"
-        merged = part if merged is None else shapely.union(merged, part)
+        parts.append(part)
+    merged = shapely.union_all(parts) if parts else None
     if small:
         rest = polys[np.concatenate(small)]
         if merged is not None:
