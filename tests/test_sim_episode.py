@@ -16,8 +16,15 @@ mujoco = pytest.importorskip("mujoco")
 from robocage.errors import InvalidInputError, InvalidParameterError  # noqa: E402
 from robocage.planner import plan as make_plan  # noqa: E402
 from robocage.shapes import rotation  # noqa: E402
-from robocage.sim import (OUTCOMES, ControlConfig, EpisodeConfig, EpisodeResult,  # noqa: E402
-                          EpisodeSpec, rigid_fit_residuals, run_episode)
+from robocage.sim import (  # noqa: E402
+    OUTCOMES,
+    ControlConfig,
+    EpisodeConfig,
+    EpisodeResult,
+    EpisodeSpec,
+    rigid_fit_residuals,
+    run_episode,
+)
 
 pytestmark = pytest.mark.sim
 
@@ -31,23 +38,24 @@ def plan_b():
 
 
 def test_spec_json_round_trip_and_stable_key():
-    s = EpisodeSpec(object="paper:b", robots=3, period=0.128, noise=0.02, seed=5)
+    s = EpisodeSpec("paper:b", robot_count=3, period=0.128, noise=0.02, seed=5)
     data = s.to_json()
     assert json.loads(json.dumps(data)) == data
     s2 = EpisodeSpec.from_json(data)
     assert s2 == s and s2.key() == s.key()
     assert s.key() != dataclasses.replace(s, seed=6).key()
     assert s.key() == "paper_b-k3-T0.128-n0.02-s5-" + s.key().rsplit("-", 1)[1]
-    assert set(data) >= {"object", "robots", "period", "noise", "seed", "robot_radius",
-                         "robot_height", "planar_mode", "speed_noise", "max_time"}
+    assert set(data) >= {"shape_spec", "robot_count", "period", "noise", "seed", "robot_radius",
+                         "robot_height", "planar_mode", "speed_noise", "max_time", "controller"}
 
 
 @pytest.mark.parametrize("bad", [dict(period=0), dict(period=0.001), dict(noise=-0.01),
-                                 dict(seed=-1), dict(robots=1), dict(robots=2.5),
+                                 dict(seed=-1), dict(robot_count=1), dict(robot_count=2.5),
                                  dict(planar_mode="top"), dict(max_time=math.nan),
-                                 dict(object="")])
+                                 dict(shape_spec=""), dict(controller="boss"),
+                                 dict(mass=1.0, density=2.0), dict(height=-1.0)])
 def test_spec_rejects_bad_values(bad):
-    kw = dict(object="paper:b")
+    kw: dict = dict(shape_spec="paper:b")
     kw.update(bad)
     with pytest.raises(InvalidParameterError):
         EpisodeSpec(**kw)
@@ -55,16 +63,16 @@ def test_spec_rejects_bad_values(bad):
 
 def test_spec_from_json_rejects_unknown_fields():
     with pytest.raises(InvalidParameterError, match="unknown"):
-        EpisodeSpec.from_json({"object": "paper:b", "speed": 3})
+        EpisodeSpec.from_json({"shape_spec": "paper:b", "speed": 3})
 
 
 def test_plan_mismatch_is_a_typed_error(plan_b):
     with pytest.raises(InvalidInputError, match="robots"):
-        run_episode(EpisodeSpec(object="paper:b", robots=4), plan_b)
+        run_episode(EpisodeSpec("paper:b", robot_count=4), plan_b)
     with pytest.raises(InvalidInputError, match="shape"):
-        run_episode(EpisodeSpec(object="paper:a", robots=3), plan_b)
+        run_episode(EpisodeSpec("paper:a", robot_count=3), plan_b)
     with pytest.raises(InvalidInputError):
-        run_episode({"object": "paper:b"})
+        run_episode({"shape_spec": "paper:b"})
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -94,14 +102,14 @@ def test_rigid_fit_residual_invariant_under_rigid_motion(theta, dx, dy, k):
 
 
 def test_paper_b_three_robots_64ms_is_delivered(plan_b):
-    spec = EpisodeSpec(object="paper:b", robots=3, period=0.064, noise=0.01, seed=0)
+    spec = EpisodeSpec("paper:b", robot_count=3, period=0.064, noise=0.01, seed=0)
     res = run_episode(spec, plan_b)
     assert res.outcome == "delivered", res.reason
     assert res.success and res.time_to_goal is not None
     assert res.cage_verdict == "caged"  # proven at delivery (robots shrunk by the contact overlap)
     # metrics: the formation error is measured and below the plan's tolerance
-    assert res.tolerance == pytest.approx(plan_b.tolerance)
-    assert 0.005 < res.max_formation_error < res.tolerance
+    assert res.eps_star == pytest.approx(plan_b.tolerance)
+    assert 0.005 < res.max_formation_error < res.eps_star
     # the object went over the ridge (it was lifted by the ridge height) into the goal
     assert np.nanmax(res.object_z) > 0.2 + 0.25 - 0.02
     assert res.object_pose[-1, 0] > res.course["goal_box"][0]
@@ -111,10 +119,13 @@ def test_paper_b_three_robots_64ms_is_delivered(plan_b):
     np.testing.assert_allclose(res.distances[0], d0)
     out = res.to_json()
     json.dumps(out, allow_nan=False)
-    for key in ("outcome", "success", "robots", "period", "noise", "seed", "max_formation_error",
-                "tolerance", "sim_seconds", "wall_seconds", "realtime_factor", "time_to_goal"):
+    for key in ("outcome", "success", "robot_count", "period", "noise", "seed",
+                "max_formation_error", "mean_formation_error", "eps_star", "sim_seconds",
+                "wall_seconds", "realtime_factor", "time_to_goal", "controller",
+                "schema_version", "escape_kind", "shape_spec", "robot_positions"):
         assert key in out
-    assert out["robots"] == 3 and out["outcome"] == "delivered"
+    assert out["robot_count"] == 3 and out["outcome"] == "delivered"
+    assert out["controller"] == "virtual" and out["escape_kind"] is None
     series = res.to_json(series=True, max_samples=50)["series"]
     assert len(series["t"]) == 50 and len(series["distances"][0]) == 3
 
@@ -123,10 +134,11 @@ def test_spread_formation_escape_is_detected(plan_b):
     """Robots 0.3 m farther out than planned (twice eps*): the object escapes between
     them, the certified test confirms it."""
     spread = dataclasses.replace(plan_b, positions=plan_b.positions + 0.3 * plan_b.normals)
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, seed=1, max_time=30), spread)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, seed=1, max_time=30), spread)
     assert res.outcome == "escaped", res.reason
     assert not res.success
     assert res.cage_verdict == "escapes"
+    assert res.escape_kind == "planar"  # through the widened gaps, on the ground
     # measured against the real plan, the formation error was far beyond its tolerance
     err = rigid_fit_residuals(plan_b.positions, res.robot_xy).max()
     assert err > 2 * plan_b.tolerance
@@ -135,13 +147,13 @@ def test_spread_formation_escape_is_detected(plan_b):
 
 def test_squeezing_formation_is_jammed(plan_b):
     tight = dataclasses.replace(plan_b, positions=plan_b.positions - 0.1 * plan_b.normals)
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=30), tight)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=30), tight)
     assert res.outcome == "jammed", res.reason
     assert np.nanmax(res.contact_force) > 150
 
 
 def test_timeout(plan_b):
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=2.0), plan_b)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=2.0), plan_b)
     assert res.outcome == "timeout"
     assert res.sim_seconds == pytest.approx(2.0, abs=0.02)
     assert res.time_to_goal is None
@@ -152,7 +164,7 @@ def test_injected_nan_gives_unstable_not_a_crash(plan_b):
         if t >= 1.0:
             data.qvel[0] = np.nan
 
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=5.0), plan_b,
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=5.0), plan_b,
                       disturbance=inject)
     assert res.outcome == "unstable"
     assert "NaN" in res.reason
@@ -165,13 +177,13 @@ def test_blow_up_gives_unstable(plan_b):
         if t >= 0.5:
             data.qvel[:] = 1e4
 
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=3.0), plan_b,
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=3.0), plan_b,
                       disturbance=kick)
     assert res.outcome == "unstable"
 
 
 def test_same_inputs_same_outcome_and_metrics(plan_b):
-    spec = EpisodeSpec(object="paper:b", robots=3, period=0.128, noise=0.02, seed=3,
+    spec = EpisodeSpec("paper:b", robot_count=3, period=0.128, noise=0.02, seed=3,
                        speed_noise=0.02, max_time=6.0)
     a = run_episode(spec, plan_b)
     b = run_episode(spec, plan_b)
@@ -188,22 +200,22 @@ def test_same_inputs_same_outcome_and_metrics(plan_b):
 
 def test_per_robot_periods(plan_b):
     cfg = EpisodeConfig(control=ControlConfig(periods=(0.064, 0.128, 0.256)))
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=3.0), plan_b, config=cfg)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=3.0), plan_b, config=cfg)
     assert res.outcome == "timeout"
     assert res.config["control"]["periods"] == [0.064, 0.128, 0.256]
     with pytest.raises(InvalidParameterError):
-        run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=1.0), plan_b,
+        run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=1.0), plan_b,
                     config=EpisodeConfig(control=ControlConfig(periods=(0.064, 0.128))))
 
 
 def test_results_are_immutable_and_saved(plan_b, tmp_path):
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=3.0), plan_b)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=3.0), plan_b)
     assert isinstance(res, EpisodeResult) and res.outcome in OUTCOMES
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.outcome = "delivered"
     with pytest.raises(ValueError):
         res.robot_xy[0, 0, 0] = 1.0
-    paths = res.save(tmp_path / "ep")
+    paths = res.save_run(tmp_path / "ep")
     for key in ("trajectory", "metrics", "scene", "distances_figure", "paths_figure"):
         assert (tmp_path / "ep").joinpath(paths[key].rsplit("/", 1)[1]).stat().st_size > 0
     with np.load(paths["trajectory"]) as z:
@@ -212,14 +224,24 @@ def test_results_are_immutable_and_saved(plan_b, tmp_path):
     assert meta["spec"] == res.spec.to_json()
     m = mujoco.MjModel.from_xml_path(paths["scene"])
     assert m.nq == res.qpos.shape[1]
+    # the result protocol: JSON by suffix (with schema_version), figures by suffix
+    p = res.save(tmp_path / "ep.json")
+    assert json.loads(p.read_text())["schema_version"] == res.to_json()["schema_version"]
+    assert res.save(tmp_path / "ep.png").stat().st_size > 0
+    from robocage.errors import OutputError
+
+    with pytest.raises(OutputError):
+        res.save(tmp_path / "ep.txt")
+    with pytest.warns(DeprecationWarning):
+        res.save(tmp_path / "ep_old")
 
 
 def test_formation_error_beyond_tolerance_is_checked_not_an_outcome():
     """paper:a has a small eps*; 4 cm noise exceeds it. That alone is no escape: the
     certified test is run sparsely and open instants are reported."""
     pl = make_plan("paper:a", robot_radius=0.15)
-    res = run_episode(EpisodeSpec(object="paper:a", robots=4, noise=0.04, max_time=4.0), pl)
-    assert res.max_formation_error > res.tolerance
+    res = run_episode(EpisodeSpec("paper:a", robot_count=4, noise=0.04, max_time=4.0), pl)
+    assert res.max_formation_error > res.eps_star
     assert res.outcome == "timeout", res.reason
     assert 1 <= res.cage_checks <= 10
     assert all(0 < t <= 4.0 for t in res.cage_open_times)
@@ -230,7 +252,7 @@ def test_certified_check_tolerates_soft_contact_overlap(plan_b):
     """A pushing robot overlaps the object by ~1 mm in soft contact; the certified test
     runs with robots shrunk by the overlap, which can only make caging harder."""
     from robocage.shapes import parse_shape
-    from robocage.sim.episode import _Certifier
+    from robocage.sim.monitor import CageChecker
 
     shape = parse_shape("paper:b")
     robots = np.array(plan_b.positions)
@@ -238,13 +260,13 @@ def test_certified_check_tolerates_soft_contact_overlap(plan_b):
     sd = float(shape.signed_distance(robots[:1])[0]) - 0.15
     robots[0] -= (sd + 0.001) * plan_b.normals[0]
     assert float(shape.signed_distance(robots[:1])[0]) - 0.15 == pytest.approx(-0.001, abs=1e-6)
-    cert = _Certifier(shape, 0.15, True, 0.25, 40)
+    cert = CageChecker(shape, 0.15, True, 0.25, 40)
     assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "caged"
     assert cert.max_shrink == pytest.approx(0.0011, abs=1e-6)
 
 
 def test_series_buffers_grow_for_long_records(plan_b):
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=18.0), plan_b,
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=18.0), plan_b,
                       config=EpisodeConfig(record_dt=0.004))
     assert len(res.t) == 4501  # more than the initial 4096-sample buffer
     np.testing.assert_allclose(np.diff(res.t), 0.004)
@@ -257,6 +279,6 @@ def test_no_progress_is_jammed(plan_b):
 
     cfg = EpisodeConfig(control=ControlConfig(max_speed=0.001),
                         monitor=MonitorConfig(stall_time=3.0))
-    res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=20.0), plan_b, config=cfg)
+    res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=20.0), plan_b, config=cfg)
     assert res.outcome == "jammed" and "no progress" in res.reason
     assert 3.0 < res.sim_seconds < 5.0

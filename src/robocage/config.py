@@ -62,9 +62,30 @@ class PlannerTolerances:
 
 @dataclass(frozen=True)
 class SimTolerances:
-    """Tolerances of the simulation monitor and metrics."""
+    """Tolerances of the simulation monitor, metrics and slope sections (m).
+
+    Attributes
+    ----------
+    length : float
+        Coordinates closer than this (m) are the same point.
+    contact_overlap_margin : float
+        Extra radius shrink (m) of the simulation's certified check beyond the measured
+        soft-contact overlap of a robot pushing the object.
+    lift_height : float
+        Rise (m) of the object above its resting height, while touching a robot, that
+        marks an escape as vertical (the object rode over a robot's rim).
+    plan_radius_match : float
+        Largest difference (m) between a given plan's robot radius and the spec's.
+    section_simplify : float
+        Vertex-removal tolerance (m) of slope sections (the section is then shrunk by
+        this much so that it stays inside the exact one).
+    """
 
     length: float = 1e-9
+    contact_overlap_margin: float = 1e-4
+    lift_height: float = 0.02
+    plan_radius_match: float = 1e-9
+    section_simplify: float = 1e-4
 
 
 TOL = Tolerances()

@@ -1,13 +1,30 @@
-"""Formation control: potential-field path, a virtual leader, one controller per robot.
+"""Formation control: potential-field path, two formation controllers, one controller per robot.
 
 The paper's Section V-B: a leader follows a path from a potential-field planner and every
-robot follows the leader while keeping its planned offset ``R'``. Here the leader is a
-virtual formation centre (the object's start reference point carried along the path with
-a trapezoidal speed profile and constant heading), and each robot runs its own sampled
-controller:
+robot follows the leader while keeping its planned offset ``R'``. A reference point (the
+object's start reference point carried along the path with a trapezoidal speed profile and
+constant heading) moves along the path, and each robot runs its own sampled controller.
+Two modes (``ControlConfig.mode``):
+
+``virtual`` (default)
+    Every robot tracks its slot on the perfect reference (below).
+``leader`` (the paper's controller)
+    One robot, the leader (by default the one nearest the front of the formation along
+    the path's initial direction; ``ControlConfig.leader`` chooses it), tracks its slot on
+    the reference exactly as in ``virtual`` mode, with its own period, phase and control
+    error. Each follower ``i``, at its own ticks ``t``, reads the leader's current
+    measured position ``x_L + N(0, sigma^2 I)`` and heading ``theta_L + N(0, (sigma /
+    |o_i - o_L|)^2)`` (the control error as measurement noise; the heading noise moves the
+    slot by about sigma) and aims at ``x_L + Rot(theta_L) (o_i - o_L)`` with no
+    feed-forward. It lags the moving leader by about ``speed * T_i``, which deforms the
+    formation as the period grows (the paper's Fig. 12).
+
+The robots' velocity servos have a finite gain and a force limit (``SceneConfig.robot_kv``
+and ``robot_force``), so contact forces can push a robot off its command; the lag of the
+leader mode is kinematic and does not depend on that. In both modes each robot:
 
 * its own period ``T_i`` (e.g. 64, 128 or 256 ms) and a random clock phase in ``[0, T_i)``;
-* at each of its ticks ``t`` it aims at where its formation slot will be one period
+* at each of its ticks ``t`` it aims at a target (``virtual``: where its slot will be one period
   later, ``p*_i = leader(t + T_i) + Rot(theta_L) offset_i`` (or, without look-ahead, at
   the slot at time ``t``), plus a Gaussian position
   error ``N(0, sigma^2 I)`` (the control error, sigma = 0.01 m by default);
@@ -22,8 +39,9 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -31,11 +49,16 @@ from ..errors import InvalidParameterError, SimulationError
 from ..shapes import check_nonnegative, check_positive
 
 __all__ = [
+    "CONTROLLERS",
     "ControlConfig",
     "potential_field_path",
     "LeaderPath",
     "RobotControllers",
 ]
+
+
+#: The formation controller modes.
+CONTROLLERS = ("virtual", "leader")
 
 
 @dataclass(frozen=True)
@@ -63,7 +86,13 @@ class ControlConfig:
     lookahead : bool
         Aim at the slot one period ahead (default, feed-forward of the leader's motion);
         ``False`` aims at the slot at the tick time (pure feedback: every robot lags the
-        leader by about ``leader_speed * T``).
+        leader by about ``leader_speed * T``). In ``leader`` mode this applies to the
+        leader robot; followers never use feed-forward.
+    mode : {"virtual", "leader"}
+        Formation controller (module docstring).
+    leader : int or None
+        Index of the leader robot in ``leader`` mode; ``None`` = the robot nearest the
+        front of the formation along the path.
     """
 
     leader_speed: float = 0.25
@@ -74,8 +103,16 @@ class ControlConfig:
     path_step: float = 0.05
     periods: tuple | None = None
     lookahead: bool = True
+    mode: str = "virtual"
+    leader: int | None = None
 
     def __post_init__(self) -> None:
+        if self.mode not in CONTROLLERS:
+            raise InvalidParameterError(f"controller mode must be one of {', '.join(CONTROLLERS)}, "
+                                        f"got {self.mode!r}")
+        if self.leader is not None and (isinstance(self.leader, bool) or not isinstance(
+                self.leader, (int, np.integer)) or int(self.leader) < 0):
+            raise InvalidParameterError(f"leader must be a robot index >= 0 or None, got {self.leader!r}")
         for name in ("leader_speed", "leader_accel", "max_speed", "max_accel", "path_step"):
             check_positive(name, getattr(self, name))
         check_nonnegative("start_delay", self.start_delay)
@@ -86,6 +123,7 @@ class ControlConfig:
             object.__setattr__(self, "periods", per)
 
     def to_json(self) -> dict:
+        """The parameters as plain JSON."""
         out = dict(self.__dict__)
         out["periods"] = None if self.periods is None else list(self.periods)
         return out
@@ -269,6 +307,9 @@ class RobotControllers:
         Standard deviation (m/s) of additive Gaussian noise on each velocity command.
     seed : int
         Seeds the per-robot generators (phases and noise).
+    front : (float, float), optional
+        Direction of travel at the start (the path's first segment), rotated into the
+        offsets' frame; picks the default leader robot in ``leader`` mode.
 
     Attributes
     ----------
@@ -276,10 +317,12 @@ class RobotControllers:
         Physics step index of each robot's next tick.
     v_cmd : list of [vx, vy]
         Current velocity command (m/s) of each robot.
+    leader_index : int or None
+        The leader robot in ``leader`` mode, else None.
     """
 
     def __init__(self, offsets: Any, periods: Any, dt: float, config: ControlConfig,
-                 noise: float, speed_noise: float, seed: int) -> None:
+                 noise: float, speed_noise: float, seed: int, front: Any = None) -> None:
         self.offsets = np.asarray(offsets, dtype=float).reshape(-1, 2)
         k = len(self.offsets)
         per = np.broadcast_to(np.asarray(periods, dtype=float), (k,)).copy()
@@ -301,6 +344,25 @@ class RobotControllers:
         self._off = [tuple(o) for o in self.offsets.tolist()]
         self._buf: list[list[float]] = [[] for _ in range(k)]
         self._pos = [0] * k
+        self.mode = config.mode
+        self.leader_index: int | None = None
+        if self.mode == "leader":
+            self.leader_index = self._pick_leader(config.leader, front)
+            o_l = self.offsets[self.leader_index]
+            rel = self.offsets - o_l
+            self._rel = [tuple(o) for o in rel.tolist()]
+            dist = np.hypot(rel[:, 0], rel[:, 1])
+            self._head_sigma = [self.noise / d if d > 0 else 0.0 for d in dist.tolist()]
+
+    def _pick_leader(self, chosen: int | None, front: Any) -> int:
+        if chosen is not None:
+            if int(chosen) >= self.k:
+                raise InvalidParameterError(f"leader index {chosen} out of range for {self.k} robots")
+            return int(chosen)
+        d = np.asarray(front if front is not None else (1.0, 0.0), dtype=float).reshape(2)
+        n = float(np.hypot(*d))
+        d = d / n if n > 0 else np.array([1.0, 0.0])
+        return int(np.argmax(self.offsets @ d))
 
     def _normal_pair(self, i: int) -> tuple[float, float]:
         """Two standard normal draws of robot ``i`` (from a per-robot block buffer)."""
@@ -318,20 +380,21 @@ class RobotControllers:
         o = self.offsets
         return np.column_stack([c * o[:, 0] - s * o[:, 1], s * o[:, 0] + c * o[:, 1]])
 
-    def tick(self, i: int, t: float, x: float, y: float, leader: LeaderPath) -> list:
-        """Update robot ``i`` at its tick time ``t`` (s) from its position ``(x, y)`` (m);
-        return its new velocity command ``[vx, vy]`` (m/s)."""
+    def tick(self, i: int, t: float, x: float, y: float, leader: LeaderPath,
+             leader_xy: tuple[float, float] | None = None) -> list:
+        """Update robot ``i`` at its tick time ``t`` (s) from its position ``(x, y)`` (m).
+
+        ``leader_xy`` is the leader robot's true position (m) at ``t``, needed for the
+        followers in ``leader`` mode. Returns the new velocity command ``[vx, vy]`` (m/s).
+        """
         cfg = self.config
         T = self.periods[i]
-        lx, ly = leader.position_xy(t + T if cfg.lookahead else t)
-        c, s = math.cos(leader.heading), math.sin(leader.heading)
-        ox, oy = self._off[i]
-        tx = lx + c * ox - s * oy
-        ty = ly + s * ox + c * oy
-        if self.noise > 0:
-            ex, ey = self._normal_pair(i)
-            tx += self.noise * ex
-            ty += self.noise * ey
+        if self.leader_index is None or i == self.leader_index:
+            tx, ty = self._path_target(i, t, leader)
+        else:
+            if leader_xy is None:
+                raise InvalidParameterError("a follower tick needs the leader robot's position")
+            tx, ty = self._follower_target(i, leader_xy, leader.heading)
         vx = (tx - x) / T
         vy = (ty - y) / T
         if self.speed_noise > 0:
@@ -353,3 +416,31 @@ class RobotControllers:
         self.next_tick[i] += self.period_steps[i]
         self.ticks[i] += 1
         return v
+
+    def _path_target(self, i: int, t: float, leader: LeaderPath) -> tuple[float, float]:
+        """Robot ``i``'s slot on the reference path plus its position error (m)."""
+        lx, ly = leader.position_xy(t + self.periods[i] if self.config.lookahead else t)
+        c, s = math.cos(leader.heading), math.sin(leader.heading)
+        ox, oy = self._off[i]
+        tx = lx + c * ox - s * oy
+        ty = ly + s * ox + c * oy
+        if self.noise > 0:
+            ex, ey = self._normal_pair(i)
+            tx += self.noise * ex
+            ty += self.noise * ey
+        return tx, ty
+
+    def _follower_target(self, i: int, leader_xy: tuple[float, float],
+                         heading: float) -> tuple[float, float]:
+        """Follower ``i``'s slot relative to the leader's measured pose (m), no feed-forward."""
+        lx, ly = leader_xy
+        th = heading
+        if self.noise > 0:
+            ex, ey = self._normal_pair(i)
+            lx += self.noise * ex
+            ly += self.noise * ey
+            eh, _ = self._normal_pair(i)
+            th += self._head_sigma[i] * eh
+        c, s = math.cos(th), math.sin(th)
+        ox, oy = self._rel[i]
+        return lx + c * ox - s * oy, ly + s * ox + c * oy

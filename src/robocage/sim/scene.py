@@ -68,6 +68,9 @@ class SceneConfig:
         Force limit (N) of each planar actuator.
     object_mass : float
         Mass of the object (kg); friction is always 0.
+    object_density : float or None
+        Density (kg/m^3) of the object; when given it sets the mass from the solid's
+        volume instead of ``object_mass``.
     slope : float
         Inclination of both ridge slopes (rad). Paper: 0.2.
     ridge_height, ridge_top : float
@@ -91,6 +94,7 @@ class SceneConfig:
     robot_kv: float = 3000.0
     robot_force: float = 200.0
     object_mass: float = 5.0
+    object_density: float | None = None
     slope: float = PAPER.slope
     ridge_height: float = 0.25
     ridge_top: float = 0.6
@@ -113,6 +117,8 @@ class SceneConfig:
             raise InvalidParameterError(f"timestep must be <= 0.002 s, got {self.timestep!r}")
         if self.goal_size is not None:
             check_positive("goal_size", self.goal_size)
+        if self.object_density is not None:
+            check_positive("object_density", self.object_density)
         obs = []
         for ob in self.obstacles:
             try:
@@ -130,7 +136,7 @@ class SceneConfig:
         return out
 
     @classmethod
-    def from_json(cls, data: dict) -> "SceneConfig":
+    def from_json(cls, data: dict) -> SceneConfig:
         d = dict(data)
         d["obstacles"] = tuple(tuple(o) for o in d.get("obstacles", ()))
         return cls(**d)
@@ -273,6 +279,12 @@ class Scene:
         Prism/cylinder height, or ball diameter (m).
     object_radius3d : float or None
         Ball radius (m) for a ball, else None.
+    object_mass : float
+        Mass of the object (kg).
+    object_rest_z : float
+        Height (m) of the object body origin above flat ground at rest. The body origin
+        is the object frame's origin (lifted to the solid's mid-height for prisms and
+        cylinders, to the centre for a ball, at the ground for a mesh).
     course : Course
     config : SceneConfig
     k : int
@@ -290,6 +302,8 @@ class Scene:
     solid: str
     object_height: float
     object_radius3d: float | None
+    object_mass: float
+    object_rest_z: float
     course: Course
     config: SceneConfig
     k: int
@@ -329,7 +343,8 @@ class Scene:
 
     def object_pose(self, data) -> tuple[float, float, float]:
         """Planar pose ``(x, y, theta)`` of the object: position of the reference point and
-        heading of the body x axis projected on the ground (rad)."""
+        heading of the body x axis projected on the ground (rad).
+        """
         q = data.qpos[self.object_qadr:self.object_qadr + 7]
         w, x, y, z = q[3], q[4], q[5], q[6]
         r00 = 1 - 2 * (y * y + z * z)
@@ -368,6 +383,8 @@ class Scene:
 
 def _solid_of(shape: Shape) -> str:
     solid = getattr(shape, "solid", "prism")
+    if getattr(shape, "source", None) is not None and hasattr(shape.source, "mesh"):
+        return "mesh"
     if isinstance(shape, Disk):
         return "ball" if solid == "ball" else "cylinder"
     return "prism"
@@ -460,53 +477,9 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
                   quat=_look_quat(elev=0.55), mode=mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
 
     # object ------------------------------------------------------------------------
-    m_obj = cfg.object_mass
     obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
-    if solid == "ball":
-        R = ball_radius(shape, h)
-        z0, height = R, 2 * R
-        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
-        ob.add_freejoint(name="object")
-        ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[R, 0, 0],
-                    mass=m_obj, rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-        obj_pts = np.zeros((1, 3))
-        r3d: float | None = R
-    else:
-        height = float(shape.height) if shape.height else 0.4
-        check_positive("object height", height)
-        z0 = height / 2
-        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
-        ob.add_freejoint(name="object")
-        r3d = None
-        if solid == "cylinder":
-            rad = shape.radius  # type: ignore[attr-defined]
-            ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                        size=[rad, height / 2, 0], mass=m_obj, rgba=[0.85, 0.35, 0.2, 1],
-                        **obj_bits)
-            a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
-            ring = np.column_stack([rad * np.cos(a), rad * np.sin(a)])
-            obj_pts = np.vstack([np.column_stack([ring, np.full(48, z)]) for z in
-                                 (-height / 2, height / 2)])
-        elif _rectangle_of(shape) is not None:
-            # a rectangle is a box geom: MuJoCo's box colliders are exact and cheaper
-            hx, hy, ang = _rectangle_of(shape)  # type: ignore[misc]
-            ob.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX,
-                        size=[hx, hy, height / 2], quat=_quat_z(ang), mass=m_obj,
-                        rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
-            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
-                                 (-height / 2, height / 2)])
-        else:
-            pieces = _convex_pieces(shape)  # type: ignore[arg-type]
-            areas = np.array([abs(_area(p)) for p in pieces])
-            for j, piece in enumerate(pieces):
-                s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))
-                ob.add_geom(name=f"object{j}", type=mujoco.mjtGeom.mjGEOM_MESH,
-                            meshname=f"object{j}", mass=m_obj * areas[j] / areas.sum(),
-                            rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
-            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
-                                 (-height / 2, height / 2)])
+    ob, obj_pts, height, z0, r3d, m_obj = _add_object(s, wb, shape, solid, cfg, (sx, sy, sth),
+                                                       obj_bits)
 
     dist = max(3.0, 3.0 * course.formation_radius)
     ob.add_camera(name="follow", pos=[0.0, -dist, 0.6 * dist], quat=_look_quat(elev=0.54),
@@ -554,18 +527,94 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     origin = pts.copy()
     origin.setflags(write=False)
     return Scene(model=model, xml=xml, shape=shape, solid=solid, object_height=height,
-                 object_radius3d=r3d, course=course, config=cfg, k=k, robot_origin=origin,
+                 object_radius3d=r3d, object_mass=m_obj, object_rest_z=z0, course=course,
+                 config=cfg, k=k, robot_origin=origin,
                  object_points=obj_pts, start_pose=(sx, sy, sth), robot_qadr=qadr,
                  robot_vadr=vadr, object_qadr=int(model.jnt_qposadr[oj]),
                  object_vadr=int(model.jnt_dofadr[oj]), object_body=int(obody),
                  robot_geoms=rgeoms, object_geoms=ogeoms)
 
 
+def _object_mass(cfg: SceneConfig, volume: float) -> float:
+    return cfg.object_mass if cfg.object_density is None else cfg.object_density * volume
+
+
+def _ring(rad: float, centre: tuple[float, float], zs: tuple[float, ...], n: int = 48) -> np.ndarray:
+    a = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ring = np.column_stack([centre[0] + rad * np.cos(a), centre[1] + rad * np.sin(a)])
+    return np.vstack([np.column_stack([ring, np.full(n, z)]) for z in zs])
+
+
+def _add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: SceneConfig,
+                pose: tuple[float, float, float], bits: dict) -> tuple:
+    """Add the object body; return ``(body, hull points, height, rest z, ball radius, mass)``.
+
+    The body origin is the object frame's origin (the user's coordinates), lifted to the
+    solid's mid-height (prism, cylinder), to the ball's centre height, or at the ground
+    (mesh), so recorded poses are poses of the user's frame.
+    """
+    sx, sy, sth = pose
+    h = cfg.robot_height
+    rgba = [0.85, 0.35, 0.2, 1]
+    centre = tuple(float(c) for c in np.asarray(getattr(shape, "center", (0.0, 0.0))))
+    if solid == "mesh":
+        verts, _ = shape.source.mesh()  # type: ignore[attr-defined]
+        height = float(np.max(verts[:, 2]))
+        volume = float(getattr(shape.source, "volume", 0.0))  # type: ignore[attr-defined]
+        m_obj = _object_mass(cfg, volume)
+        ob = wb.add_body(name="object", pos=[sx, sy, 0.0], quat=_quat_z(sth))
+        ob.add_freejoint(name="object")
+        from .meshbody import add_mesh_object
+
+        pts = add_mesh_object(s, ob, shape, mass=m_obj, geom_kwargs=dict(rgba=rgba, **bits))
+        obj_pts = np.asarray(pts if pts is not None else verts, dtype=float)
+        return ob, obj_pts, height, 0.0, None, m_obj
+    if solid == "ball":
+        R = ball_radius(shape, h)
+        m_obj = _object_mass(cfg, 4.0 / 3.0 * math.pi * R ** 3)
+        ob = wb.add_body(name="object", pos=[sx, sy, R], quat=_quat_z(sth))
+        ob.add_freejoint(name="object")
+        ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[R, 0, 0],
+                    pos=[centre[0], centre[1], 0.0], mass=m_obj, rgba=rgba, **bits)
+        return ob, np.array([[centre[0], centre[1], 0.0]]), 2 * R, R, R, m_obj
+    height = float(shape.height) if shape.height else 0.4
+    check_positive("object height", height)
+    z0 = height / 2
+    ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
+    ob.add_freejoint(name="object")
+    if solid == "cylinder":
+        rad = shape.radius  # type: ignore[attr-defined]
+        m_obj = _object_mass(cfg, math.pi * rad * rad * height)
+        ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    size=[rad, height / 2, 0], pos=[centre[0], centre[1], 0.0], mass=m_obj,
+                    rgba=rgba, **bits)
+        return ob, _ring(rad, centre, (-height / 2, height / 2)), height, z0, None, m_obj
+    m_obj = _object_mass(cfg, abs(float(shape.area)) * height)
+    v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
+    obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
+                         (-height / 2, height / 2)])
+    rect = _rectangle_of(shape)
+    if rect is not None:
+        # a rectangle is a box geom: MuJoCo's box colliders are exact and cheaper
+        hx, hy, ang, cx, cy = rect
+        ob.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, height / 2],
+                    pos=[cx, cy, 0.0], quat=_quat_z(ang), mass=m_obj, rgba=rgba, **bits)
+        return ob, obj_pts, height, z0, None, m_obj
+    pieces = _convex_pieces(shape)  # type: ignore[arg-type]
+    areas = np.array([abs(_area(p)) for p in pieces])
+    for j, piece in enumerate(pieces):
+        s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))
+        ob.add_geom(name=f"object{j}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object{j}",
+                    mass=m_obj * areas[j] / areas.sum(), rgba=rgba, **bits)
+    return ob, obj_pts, height, z0, None, m_obj
+
+
 def _add_ridge(body, course: Course, bits: dict) -> None:
     """The ridge as three static boxes whose top faces are the two slopes and the flat
     top (box collisions are cheaper than a mesh). Each slope box is tilted about y by the
     slope; its top face runs exactly from the foot (z = 0) to the top edge (z = H) and the
-    box extends below the ground, so the surface has no steps."""
+    box extends below the ground, so the surface has no steps.
+    """
     W, H, sl = course.half_width, course.ridge_height, course.slope
     thick = 0.1
     rgba = [0.62, 0.55, 0.45, 1]
@@ -589,8 +638,8 @@ def _add_ridge(body, course: Course, bits: dict) -> None:
                   size=[0.5 * top, W, thick], rgba=rgba, **bits)
 
 
-def _rectangle_of(shape: Shape) -> tuple[float, float, float] | None:
-    """``(half_x, half_y, angle)`` if ``shape`` is a rectangle centred at the origin."""
+def _rectangle_of(shape: Shape) -> tuple[float, float, float, float, float] | None:
+    """``(half_x, half_y, angle, centre_x, centre_y)`` if ``shape`` is a rectangle."""
     if not isinstance(shape, Polygon) or len(shape.vertices) != 4:
         return None
     v = np.asarray(shape.vertices)
@@ -603,9 +652,9 @@ def _rectangle_of(shape: Shape) -> tuple[float, float, float] | None:
             return None
     if abs(lens[0] - lens[2]) > tol or abs(lens[1] - lens[3]) > tol:
         return None
-    if float(np.abs(v.mean(axis=0)).max()) > tol:
-        return None
-    return float(lens[0] / 2), float(lens[1] / 2), math.atan2(float(e[0, 1]), float(e[0, 0]))
+    c = v.mean(axis=0)
+    return (float(lens[0] / 2), float(lens[1] / 2), math.atan2(float(e[0, 1]), float(e[0, 0])),
+            float(c[0]), float(c[1]))
 
 
 def _area(p: np.ndarray) -> float:

@@ -1,0 +1,289 @@
+"""What an episode simulates: :class:`EpisodeSpec`, :class:`MonitorConfig`, :class:`EpisodeConfig`.
+
+Every field of :class:`EpisodeSpec` is a plain JSON value, so a spec is a row of a sweep
+and reproduces its episode exactly (same spec and seed -> same outcome and metrics).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from ..config import PAPER
+from ..errors import InvalidParameterError
+from ..shapes import Shape, check_nonnegative, check_positive, parse_shape
+from .control import CONTROLLERS, ControlConfig
+from .scene import SceneConfig
+
+__all__ = ["EpisodeSpec", "MonitorConfig", "EpisodeConfig"]
+
+#: Spec fields of 0.1 (their JSON names); the episode key hashes these names so keys of
+#: old result files stay valid.
+_LEGACY_NAMES = {"shape_spec": "object", "robot_count": "robots"}
+#: Fields added in 0.2; they enter the key only when they differ from their defaults.
+_NEW_FIELDS = ("controller", "height", "mass", "density")
+
+
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"EpisodeSpec {old!r} is deprecated; use {new!r}", DeprecationWarning,
+                  stacklevel=3)
+
+
+def _check_count(value: Any) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < 2:
+        raise InvalidParameterError(f"robot_count must be an integer >= 2 or None, got {value!r}")
+    return int(value)
+
+
+def _opt_positive(name: str, value: Any) -> float | None:
+    return None if value is None else check_positive(name, value)
+
+
+@dataclass(frozen=True, init=False)
+class EpisodeSpec:
+    """What to simulate; every field is a plain JSON value.
+
+    Attributes
+    ----------
+    shape_spec : str
+        Shape specification (``paper:a``, ``rect:1,0.6``, a file, ...; see
+        :func:`robocage.shapes.parse_shape`).
+    robot_count : int or None
+        Number of robots; ``None`` = the planner's least number.
+    period : float
+        Control period (s) of every robot (each with its own random phase).
+    noise : float
+        Standard deviation (m) of each robot's Gaussian position error per tick.
+    seed : int
+        Seeds phases and noise; same spec -> same outcome and metrics.
+    robot_radius, robot_height : float
+        Robot cylinder size (m).
+    planar_mode : {"band", "projection"}
+        Planar shape of a 3-D object (see :func:`robocage.shapes.parse_shape`).
+    speed_noise : float
+        Standard deviation (m/s) of additive noise on each velocity command.
+    max_time : float
+        Simulated time limit (s).
+    controller : {"virtual", "leader"}
+        Formation controller (see :mod:`robocage.sim.control`); overrides
+        ``ControlConfig.mode`` of the episode's configuration.
+    height : float or None
+        Object height (m) of a prism or cylinder; ``None`` = the shape's own (0.4 m default).
+    mass, density : float or None
+        Object mass (kg) or density (kg/m^3); at most one; ``None`` = the scene's 5 kg.
+
+    Notes
+    -----
+    The 0.1 keywords ``object=`` and ``robots=`` are still accepted (DeprecationWarning).
+    """
+
+    shape_spec: str
+    robot_count: int | None = None
+    period: float = 0.064
+    noise: float = PAPER.control_noise
+    seed: int = 0
+    robot_radius: float = PAPER.robot_radius
+    robot_height: float = PAPER.robot_height
+    planar_mode: str = "band"
+    speed_noise: float = 0.0
+    max_time: float = 120.0
+    controller: str = "virtual"
+    height: float | None = None
+    mass: float | None = None
+    density: float | None = None
+
+    def __init__(self, shape_spec: str | None = None, robot_count: int | None = None,
+                 period: float = 0.064, noise: float = PAPER.control_noise, seed: int = 0,
+                 robot_radius: float = PAPER.robot_radius,
+                 robot_height: float = PAPER.robot_height, planar_mode: str = "band",
+                 speed_noise: float = 0.0, max_time: float = 120.0, *,
+                 controller: str = "virtual", height: float | None = None,
+                 mass: float | None = None, density: float | None = None,
+                 **legacy: Any) -> None:  # noqa: PLR0913 - a flat JSON record
+        if "object" in legacy:
+            _deprecated("object", "shape_spec")
+            if shape_spec is not None:
+                raise InvalidParameterError("give shape_spec or object, not both")
+            shape_spec = legacy.pop("object")
+        if "robots" in legacy:
+            _deprecated("robots", "robot_count")
+            if robot_count is not None:
+                raise InvalidParameterError("give robot_count or robots, not both")
+            robot_count = legacy.pop("robots")
+        if legacy:
+            raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(legacy))}")
+        if not isinstance(shape_spec, str) or not shape_spec.strip():
+            raise InvalidParameterError("shape_spec must be a non-empty shape specification string")
+        p = check_positive("period", period)
+        if p < 0.002:
+            raise InvalidParameterError(f"period must be >= 0.002 s (one physics step), got {p!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InvalidParameterError(f"seed must be a non-negative integer, got {seed!r}")
+        if planar_mode not in ("band", "projection"):
+            raise InvalidParameterError(f"planar_mode must be 'band' or 'projection', got {planar_mode!r}")
+        if controller not in CONTROLLERS:
+            raise InvalidParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, "
+                                        f"got {controller!r}")
+        if mass is not None and density is not None:
+            raise InvalidParameterError("give the object's mass or its density, not both")
+        values = dict(
+            shape_spec=shape_spec, robot_count=_check_count(robot_count), period=p,
+            noise=check_nonnegative("noise", noise), seed=int(seed),
+            robot_radius=check_positive("robot_radius", robot_radius),
+            robot_height=check_positive("robot_height", robot_height), planar_mode=planar_mode,
+            speed_noise=check_nonnegative("speed_noise", speed_noise),
+            max_time=check_positive("max_time", max_time), controller=str(controller),
+            height=_opt_positive("height", height), mass=_opt_positive("mass", mass),
+            density=_opt_positive("density", density))
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    # deprecated 0.1 names ------------------------------------------------------------
+    @property
+    def object(self) -> str:
+        """Deprecated alias of :attr:`shape_spec`."""
+        _deprecated("object", "shape_spec")
+        return self.shape_spec
+
+    @property
+    def robots(self) -> int | None:
+        """Deprecated alias of :attr:`robot_count`."""
+        _deprecated("robots", "robot_count")
+        return self.robot_count
+
+    # JSON ---------------------------------------------------------------------------
+    def to_json(self) -> dict:
+        """The spec as plain JSON (vocabulary names)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_json(cls, data: dict) -> EpisodeSpec:
+        """Inverse of :meth:`to_json`; rows of 0.1 (``object``, ``robots``) load too."""
+        if not isinstance(data, dict):
+            raise InvalidParameterError("episode spec JSON must be an object")
+        d = dict(data)
+        for new, old in _LEGACY_NAMES.items():
+            if old in d:
+                if new in d:
+                    raise InvalidParameterError(f"episode spec has both {new!r} and {old!r}")
+                d[new] = d.pop(old)
+        names = {f.name for f in fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(unknown))}")
+        return cls(**d)
+
+    def _key_blob(self) -> dict:
+        blob = {_LEGACY_NAMES.get(f.name, f.name): getattr(self, f.name) for f in fields(self)
+                if f.name not in _NEW_FIELDS}
+        for f in fields(self):
+            if f.name in _NEW_FIELDS and getattr(self, f.name) != f.default:
+                blob[f.name] = getattr(self, f.name)
+        return blob
+
+    def key(self) -> str:
+        """A stable, file-name-safe string identifying this episode.
+
+        Specs of 0.1 keep their keys (the hash uses the 0.1 field names, and the fields
+        added since enter it only when they differ from their defaults).
+        """
+        blob = json.dumps(self._key_blob(), sort_keys=True, separators=(",", ":"))
+        digest = hashlib.sha1(blob.encode()).hexdigest()[:10]
+        name = "".join(ch if ch.isalnum() else "_" for ch in self.shape_spec)[:24]
+        k = "auto" if self.robot_count is None else str(self.robot_count)
+        return f"{name}-k{k}-T{self.period:g}-n{self.noise:g}-s{self.seed}-{digest}"
+
+    def shape(self) -> Shape:
+        """The planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
+        shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height)
+        if self.height is not None and getattr(shp, "solid", None) != "ball":
+            shp = replace(shp, height=self.height)
+        return shp
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Thresholds of the outcome monitor (SI units: N, m, s, m/s, rad).
+
+    Attributes
+    ----------
+    jam_force, jam_depth, jam_time : float
+        A robot-object contact force (N) or penetration (m) above these for ``jam_time``
+        (s) is a jam.
+    stall_time, progress : float
+        No advance of ``progress`` metres along the path within ``stall_time`` seconds
+        is a jam.
+    settle_time : float
+        Time (s) in the goal region after the leader finished before ``delivered``.
+    max_velocity : float
+        Any generalised velocity above this is ``unstable``.
+    max_tilt : float
+        Tilt (rad) above which a prism or cylinder has tipped over (escaped).
+    cage_check_interval, max_cage_checks : float, int
+        Rate limit and budget of certified tests on an escape suspicion.
+    open_check_interval, max_open_checks : float, int
+        Rate limit and budget of certified tests while the formation error exceeds eps*.
+    tunnel_depth : float
+        Robot-object penetration (m) beyond which an escape is classified ``tunnelling``.
+    rim_window : float
+        How long (s) before an escape a contact at a robot's top rim classifies it
+        ``vertical``.
+    """
+
+    jam_force: float = 150.0
+    jam_depth: float = 0.02
+    jam_time: float = 0.5
+    stall_time: float = 10.0
+    progress: float = 0.02
+    settle_time: float = 0.5
+    max_velocity: float = 50.0
+    max_tilt: float = 0.8
+    cage_check_interval: float = 0.25
+    max_cage_checks: int = 40
+    open_check_interval: float = 1.0
+    max_open_checks: int = 10
+    tunnel_depth: float = 0.05
+    rim_window: float = 2.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check_positive(f.name, getattr(self, f.name))
+
+    def to_json(self) -> dict:
+        """The thresholds as plain JSON."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Everything about an episode that is not in :class:`EpisodeSpec`.
+
+    The defaults are the standard scenario ``ridge-v1``.
+    """
+
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    record_dt: float = 0.016
+    certify: bool = True
+    scenario: str = "ridge-v1"
+
+    def __post_init__(self) -> None:
+        check_positive("record_dt", self.record_dt)
+        for name, cls in (("scene", SceneConfig), ("control", ControlConfig),
+                          ("monitor", MonitorConfig)):
+            if not isinstance(getattr(self, name), cls):
+                raise InvalidParameterError(f"EpisodeConfig.{name} must be a {cls.__name__}")
+
+    def to_json(self) -> dict:
+        """The configuration as plain JSON."""
+        return {"scene": self.scene.to_json(), "control": self.control.to_json(),
+                "monitor": self.monitor.to_json(), "record_dt": self.record_dt,
+                "certify": self.certify, "scenario": self.scenario}
