@@ -123,7 +123,7 @@ class ControlConfig:
             object.__setattr__(self, "periods", per)
 
     def to_json(self) -> dict:
-        """The parameters as plain JSON."""
+        """Return the parameters as plain JSON."""
         out = dict(self.__dict__)
         out["periods"] = None if self.periods is None else list(self.periods)
         return out
@@ -132,7 +132,7 @@ class ControlConfig:
 def potential_field_path(start: Any, goal: Any, obstacles: Sequence = (), clearance: float = 0.0,
                          step: float = 0.05, influence: float = 1.0, k_rep: float = 0.5,
                          max_iter: int = 20000) -> np.ndarray:
-    """A path from ``start`` to ``goal`` by descending an artificial potential.
+    """Find a path from ``start`` to ``goal`` by descending an artificial potential.
 
     The potential is a conic attraction ``|p - goal|`` plus, for each disc obstacle
     ``(x, y, radius)``, the classic repulsion ``k_rep/2 (1/d - 1/influence)^2`` for
@@ -285,6 +285,7 @@ class LeaderPath:
         return np.array([self.position_xy(float(x)) for x in ts.reshape(-1)]).reshape(ts.shape + (2,))
 
     def finished(self, t: float) -> bool:
+        """Whether the leader has reached the path's end at time ``t`` (s)."""
         return t >= self.t_end
 
 
@@ -337,7 +338,8 @@ class RobotControllers:
         self.speed_noise = check_nonnegative("speed_noise", speed_noise)
         root = np.random.SeedSequence(int(seed))
         self.rngs = [np.random.default_rng(c) for c in root.spawn(k)]
-        self.phase_steps = [int(rng.integers(0, n)) for rng, n in zip(self.rngs, self.period_steps)]
+        self.phase_steps = [int(rng.integers(0, n))
+                            for rng, n in zip(self.rngs, self.period_steps, strict=True)]
         self.next_tick = list(self.phase_steps)
         self.v_cmd = [[0.0, 0.0] for _ in range(k)]
         self.ticks = [0] * k
@@ -375,7 +377,7 @@ class RobotControllers:
         return buf[j], buf[j + 1]
 
     def slot_offsets(self, heading: float) -> np.ndarray:
-        """Formation slots (m) relative to the leader at ``heading`` (rad), shape ``(k, 2)``."""
+        """Return the formation slots (m) relative to the reference at ``heading`` (rad), ``(k, 2)``."""
         c, s = math.cos(heading), math.sin(heading)
         o = self.offsets
         return np.column_stack([c * o[:, 0] - s * o[:, 1], s * o[:, 0] + c * o[:, 1]])

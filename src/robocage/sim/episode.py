@@ -118,7 +118,8 @@ class Episode:
         if cfg.control.mode != spec.controller:
             cfg = replace(cfg, control=replace(cfg.control, mode=spec.controller))
         scfg = cfg.scene
-        over = {"robot_radius": spec.robot_radius, "robot_height": spec.robot_height}
+        over: dict[str, Any] = {"robot_radius": spec.robot_radius,
+                                "robot_height": spec.robot_height}
         if spec.mass is not None:
             over["object_mass"] = spec.mass
         if spec.density is not None:
@@ -378,14 +379,14 @@ class Episode:
             dmax = max(dmax, math.hypot(rx[i] - mx - fx, ry[i] - my - fy))
         self.last_error = dmax
         rtop = max(ql[a] for a in self.qz) + self.spec.robot_height
-        smp = Sample(t=t, rx=rx, ry=ry, pose=pose, z=ql[oq + 2], quat=quat, rtop=rtop,
-                     force=fmax, depth=depth, dmax=dmax, index=n)
+        smp = Sample(time=t, rx=rx, ry=ry, pose=pose, z=ql[oq + 2], quat=quat, rtop=rtop,
+                     force=fmax, depth=depth, dmax=dmax, n=n)
         return (mon.escaped(smp, d) or mon.jammed(smp, self.path.t_start)
                 or mon.delivered(smp, self.path.t_end))
 
     # observation and result -------------------------------------------------------
     def observe(self) -> dict:
-        """The current state (SI units; world frame = object frame at the start pose).
+        """Return the current state (SI units; world frame = object frame at the start pose).
 
         Returns
         -------
@@ -415,7 +416,7 @@ class Episode:
         }
 
     def result(self) -> EpisodeResult:
-        """The :class:`EpisodeResult` so far (``timeout`` if the episode has not ended)."""
+        """Return the :class:`EpisodeResult` so far (``timeout`` if the episode has not ended)."""
         spec, k, n = self.spec, self.k, self.n
         sl = slice(0, n)
         ii, jj = np.triu_indices(k, 1)

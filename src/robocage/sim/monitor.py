@@ -92,10 +92,11 @@ class Sample(NamedTuple):
     ``rx``/``ry`` are the robot centres, ``pose`` the object's planar pose, ``z`` the
     object reference point's height, ``quat`` its orientation ``(w, x, y, z)``, ``rtop``
     the highest robot top, ``force``/``depth`` the largest robot-object contact force
-    and penetration, ``dmax`` the formation error (largest rigid-fit residual).
+    and penetration, ``dmax`` the formation error (largest rigid-fit residual), ``n``
+    the sample's index.
     """
 
-    t: float
+    time: float
     rx: list[float]
     ry: list[float]
     pose: tuple[float, float, float]
@@ -105,7 +106,12 @@ class Sample(NamedTuple):
     force: float
     depth: float
     dmax: float
-    index: int
+    n: int
+
+    @property
+    def t(self) -> float:
+        """Time (s) of the sample."""
+        return self.time
 
 
 class CageChecker:
@@ -150,8 +156,9 @@ class CageChecker:
         return self.fn is not None and self.counts[kind] < lim and t - self.last_t[kind] >= iv
 
     def check(self, t: float, robots: np.ndarray, pose: tuple, kind: str = "escape") -> str | None:
-        """Verdict of the certified test at time ``t`` for robots ``(k, 2)`` (m) around the
-        object at ``pose``; None when disabled.
+        """Run the certified test at time ``t`` (s) for robots ``(k, 2)`` (m).
+
+        The object is at ``pose``; returns the verdict, or None when disabled.
         """
         if self.fn is None:
             return None
@@ -195,8 +202,9 @@ def _hull(points: np.ndarray) -> Any:
 
 
 def separated(scene: Scene, data: Any, robots: np.ndarray, r: float) -> bool:
-    """Exact sufficient escape test: object projection hull farther than ``r`` (m) from the
-    robots' hull (module docstring).
+    """Exact sufficient escape test (module docstring).
+
+    True when the object projection's hull is farther than ``r`` (m) from the robots' hull.
     """
     import shapely
 
@@ -279,7 +287,7 @@ class Monitor:
 
     # one method per outcome ------------------------------------------------------------
     def unstable(self, t: float, ql: list[float], vl: list[float], bad_warning: bool) -> Stop | None:
-        """NaN/inf in the state, a MuJoCo bad-state warning or a velocity blow-up."""
+        """Detect NaN/inf in the state, a MuJoCo bad-state warning or a velocity blow-up."""
         # a NaN or inf anywhere makes the sum non-finite
         if not (math.isfinite(math.fsum(ql)) and math.isfinite(math.fsum(vl))):
             return Stop(Outcome.UNSTABLE, f"NaN or inf in the state at t = {t:.3f} s")
@@ -291,7 +299,7 @@ class Monitor:
         return None
 
     def escaped(self, s: Sample, data: Any) -> Stop | None:
-        """The object lifted above the robots, tipped over or left the cage."""
+        """Detect an object lifted above the robots, tipped over or out of the cage."""
         t, pose = s.t, s.pose
         scene, mon = self.scene, self.cfg
         self.observe_contacts(s)
@@ -345,7 +353,7 @@ class Monitor:
         return None
 
     def jammed(self, s: Sample, path_start: float) -> Stop | None:
-        """Squeezing for ``jam_time``, or no progress along the path for ``stall_time``."""
+        """Detect squeezing for ``jam_time``, or no progress along the path for ``stall_time``."""
         mon, t = self.cfg, s.t
         if s.force > mon.jam_force or s.depth > mon.jam_depth:
             if self.jam_since is None:
@@ -356,7 +364,7 @@ class Monitor:
                             f"t = {t:.3f} s")
         else:
             self.jam_since = None
-        if s.index % 16 == 0:  # progress = arc length of the path point nearest to the object
+        if s.n % 16 == 0:  # progress = arc length of the path point nearest to the object
             wp = self.waypoints
             px, py = s.pose[0], s.pose[1]
             j = int(np.argmin((wp[:, 0] - px) ** 2 + (wp[:, 1] - py) ** 2))
@@ -369,7 +377,7 @@ class Monitor:
         return None
 
     def delivered(self, s: Sample, path_end: float) -> Stop | None:
-        """In the goal for ``settle_time`` after the path ended, and still caged."""
+        """Detect delivery: in the goal for ``settle_time`` after the path ended, still caged."""
         t, pose = s.t, s.pose
         if not self.scene.course.in_goal(pose):
             self.in_goal_since = None
@@ -388,7 +396,7 @@ class Monitor:
         return None
 
     def timeout(self, step: int, max_steps: int, max_time: float) -> Stop | None:
-        """``max_time`` (s) of simulated time elapsed."""
+        """Detect that ``max_time`` (s) of simulated time has elapsed."""
         if step >= max_steps:
             return Stop(Outcome.TIMEOUT, f"max_time {max_time:g} s reached")
         return None

@@ -210,8 +210,9 @@ class EpisodeResult(ResultMixin):
 
     # JSON ------------------------------------------------------------------------------
     def to_json(self, series: bool = False, max_samples: int = 400) -> dict:
-        """Summary fields (plain JSON types, ``docs/vocabulary.md`` names); with ``series``
-        also the series downsampled to at most ``max_samples`` samples.
+        """Return the summary fields as plain JSON (``docs/vocabulary.md`` names).
+
+        With ``series`` also the series, downsampled to at most ``max_samples`` samples.
         """
         s = self.spec
         eps = self.eps_star
@@ -271,8 +272,9 @@ class EpisodeResult(ResultMixin):
 
     # plots -----------------------------------------------------------------------------
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Top view and inter-robot distances (a new figure), or only the top view drawn
-        into ``ax``; returns the matplotlib Figure (:mod:`robocage.viz.sim`).
+        """Plot the top view and the inter-robot distances; return the matplotlib Figure.
+
+        With ``ax``, only the top view is drawn into it (:mod:`robocage.viz.sim`).
         """
         from ..viz.sim import plot_episode, plot_paths
 
@@ -316,8 +318,10 @@ class EpisodeResult(ResultMixin):
         return super().save(path, **kwargs)
 
     def save_run(self, out_dir: Any, figures: bool = True) -> dict:
-        """Write ``trajectory.npz``, ``metrics.json``, ``scene.xml`` and (with ``figures``)
-        ``distances.png`` and ``paths.png`` to ``out_dir``; return the paths.
+        """Write the run directory ``out_dir``; return the paths written.
+
+        Files: ``trajectory.npz``, ``metrics.json``, ``scene.xml`` and (with ``figures``)
+        ``distances.png`` and ``paths.png``.
         """
         d = os.fspath(out_dir)
         if os.path.exists(d) and not os.path.isdir(d):

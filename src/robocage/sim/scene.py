@@ -131,12 +131,14 @@ class SceneConfig:
         object.__setattr__(self, "obstacles", tuple(obs))
 
     def to_json(self) -> dict:
+        """Return the parameters as plain JSON."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["obstacles"] = [list(o) for o in self.obstacles]
         return out
 
     @classmethod
     def from_json(cls, data: dict) -> SceneConfig:
+        """Inverse of :meth:`to_json`."""
         d = dict(data)
         d["obstacles"] = tuple(tuple(o) for o in d.get("obstacles", ()))
         return cls(**d)
@@ -188,6 +190,7 @@ class Course:
         return gx0 <= x <= gx1 and gy0 <= y <= gy1
 
     def to_json(self) -> dict:
+        """Return the course as plain JSON."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
@@ -245,7 +248,7 @@ def _prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
 
 
 def _convex_pieces(shape: Polygon) -> list[np.ndarray]:
-    """The polygon itself if convex, else its constrained Delaunay triangles."""
+    """Return the polygon itself if convex, else its constrained Delaunay triangles."""
     if shape.is_convex:
         return [np.asarray(shape.vertices)]
     import shapely
@@ -320,7 +323,7 @@ class Scene:
 
     # state access ---------------------------------------------------------------
     def make_data(self):
-        """A fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
+        """Return a fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
         d = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, d)
         return d
@@ -342,8 +345,9 @@ class Scene:
         return data.qpos[self.object_qadr:self.object_qadr + 3].copy()
 
     def object_pose(self, data) -> tuple[float, float, float]:
-        """Planar pose ``(x, y, theta)`` of the object: position of the reference point and
-        heading of the body x axis projected on the ground (rad).
+        """Return the planar pose ``(x, y, theta)`` of the object frame.
+
+        Position of the body origin and heading of the body x axis projected on the ground.
         """
         q = data.qpos[self.object_qadr:self.object_qadr + 7]
         w, x, y, z = q[3], q[4], q[5], q[6]
@@ -360,12 +364,13 @@ class Scene:
         return math.acos(max(-1.0, min(1.0, r22 / n if n > 0 else 1.0)))
 
     def object_points_world(self, data) -> np.ndarray:
-        """The object's hull points in world coordinates, shape ``(M, 3)``."""
+        """Return the object's hull points in world coordinates, shape ``(M, 3)``."""
         b = self.object_body
         rot = data.xmat[b].reshape(3, 3)
         return self.object_points @ rot.T + data.xpos[b]
 
     def to_xml(self) -> str:
+        """Return the MJCF text."""
         return self.xml
 
     def write_mjcf(self, path) -> str:
@@ -383,7 +388,8 @@ class Scene:
 
 def _solid_of(shape: Shape) -> str:
     solid = getattr(shape, "solid", "prism")
-    if getattr(shape, "source", None) is not None and hasattr(shape.source, "mesh"):
+    src = getattr(shape, "source", None)
+    if src is not None and hasattr(src, "mesh"):
         return "mesh"
     if isinstance(shape, Disk):
         return "ball" if solid == "ball" else "cylinder"
@@ -456,8 +462,6 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
                 material="grid", contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
     wb.add_light(name="sun", pos=[course.goal[0] / 2, 0, 8], dir=[0, 0, -1],
                  diffuse=[0.8, 0.8, 0.8], castshadow=False)
-    W = course.half_width
-    H = course.ridge_height
     _add_ridge(wb, course, dict(contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless))
     gx0, gx1, gy0, gy1 = course.goal_box
     wb.add_geom(name="goal_region", type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -513,7 +517,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     try:
         model = s.compile()
         xml = s.to_xml()
-    except Exception as exc:  # mujoco raises ValueError with the compiler message
+    except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError with the compiler message
         raise SimulationError(f"MuJoCo could not compile the scene: {exc}") from None
 
     jid = lambda name: model.joint(name).id  # noqa: E731
@@ -556,7 +560,8 @@ def _add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: SceneConfig,
     sx, sy, sth = pose
     h = cfg.robot_height
     rgba = [0.85, 0.35, 0.2, 1]
-    centre = tuple(float(c) for c in np.asarray(getattr(shape, "center", (0.0, 0.0))))
+    cxy = np.asarray(getattr(shape, "center", (0.0, 0.0)), dtype=float)
+    centre = (float(cxy[0]), float(cxy[1]))
     if solid == "mesh":
         verts, _ = shape.source.mesh()  # type: ignore[attr-defined]
         height = float(np.max(verts[:, 2]))
@@ -610,8 +615,9 @@ def _add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: SceneConfig,
 
 
 def _add_ridge(body, course: Course, bits: dict) -> None:
-    """The ridge as three static boxes whose top faces are the two slopes and the flat
-    top (box collisions are cheaper than a mesh). Each slope box is tilted about y by the
+    """Add the ridge: three static boxes whose top faces are the two slopes and the top.
+
+    Box collisions are cheaper than a mesh. Each slope box is tilted about y by the
     slope; its top face runs exactly from the foot (z = 0) to the top edge (z = H) and the
     box extends below the ground, so the surface has no steps.
     """

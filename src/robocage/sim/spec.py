@@ -99,7 +99,8 @@ class EpisodeSpec:
     mass: float | None = None
     density: float | None = None
 
-    def __init__(self, shape_spec: str | None = None, robot_count: int | None = None,
+    def __init__(  # noqa: PLR0913 - a flat JSON record
+            self, shape_spec: str | None = None, robot_count: int | None = None,
                  period: float = 0.064, noise: float = PAPER.control_noise, seed: int = 0,
                  robot_radius: float = PAPER.robot_radius,
                  robot_height: float = PAPER.robot_height, planar_mode: str = "band",
@@ -160,7 +161,7 @@ class EpisodeSpec:
 
     # JSON ---------------------------------------------------------------------------
     def to_json(self) -> dict:
-        """The spec as plain JSON (vocabulary names)."""
+        """Return the spec as plain JSON (vocabulary names)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
@@ -189,7 +190,7 @@ class EpisodeSpec:
         return blob
 
     def key(self) -> str:
-        """A stable, file-name-safe string identifying this episode.
+        """Return a stable, file-name-safe string identifying this episode.
 
         Specs of 0.1 keep their keys (the hash uses the 0.1 field names, and the fields
         added since enter it only when they differ from their defaults).
@@ -201,7 +202,7 @@ class EpisodeSpec:
         return f"{name}-k{k}-T{self.period:g}-n{self.noise:g}-s{self.seed}-{digest}"
 
     def shape(self) -> Shape:
-        """The planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
+        """Return the planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
         shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height)
         if self.height is not None and getattr(shp, "solid", None) != "ball":
             shp = replace(shp, height=self.height)
@@ -257,7 +258,7 @@ class MonitorConfig:
             check_positive(f.name, getattr(self, f.name))
 
     def to_json(self) -> dict:
-        """The thresholds as plain JSON."""
+        """Return the thresholds as plain JSON."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
@@ -283,7 +284,7 @@ class EpisodeConfig:
                 raise InvalidParameterError(f"EpisodeConfig.{name} must be a {cls.__name__}")
 
     def to_json(self) -> dict:
-        """The configuration as plain JSON."""
+        """Return the configuration as plain JSON."""
         return {"scene": self.scene.to_json(), "control": self.control.to_json(),
                 "monitor": self.monitor.to_json(), "record_dt": self.record_dt,
                 "certify": self.certify, "scenario": self.scenario}
