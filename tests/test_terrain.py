@@ -1,0 +1,116 @@
+"""Slope sections (robocage.terrain) against the closed form of docs/slope-section.md."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from robocage.errors import InvalidParameterError
+from robocage.shapes import parse_shape
+from robocage.terrain import ridge_tolerance, slope_band, slope_section
+
+R, H = 0.15, 0.28
+
+
+def _box_range(L, alpha, height=0.4, r=R, h=H):
+    """Closed form of docs/slope-section.md: the section's x range on an up slope."""
+    a = r * math.tan(alpha)
+    b = h - a
+    w0, w1 = a * math.cos(alpha), min(b * math.cos(alpha), height)
+    return (-L / 2 * math.cos(alpha) - w1 * math.sin(alpha),
+            L / 2 * math.cos(alpha) - w0 * math.sin(alpha))
+
+
+def test_box_section_on_the_slope_matches_the_closed_form():
+    box = parse_shape("paper:a")  # 1.0 x 0.6, height 0.4
+    sec = slope_section(box, 0.2, robot_radius=R, robot_height=H)
+    v = sec.vertices
+    lo, hi = _box_range(1.0, 0.2)
+    assert (lo, hi) == pytest.approx((-0.538631, 0.484113), abs=1e-6)  # the table in the doc
+    assert v[:, 0].min() == pytest.approx(lo, abs=1e-3)
+    assert v[:, 0].max() == pytest.approx(hi, abs=1e-3)
+    assert v[:, 1].min() == pytest.approx(-0.3, abs=1e-3)
+    assert v[:, 1].max() == pytest.approx(0.3, abs=1e-3)
+    assert sec.area == pytest.approx((hi - lo) * 0.6, abs=1e-3)
+    assert len(v) == 4
+    # the down slope mirrors it
+    down = slope_section(box, -0.2, robot_radius=R, robot_height=H).vertices
+    assert down[:, 0].min() == pytest.approx(-hi, abs=1e-3)
+    assert down[:, 0].max() == pytest.approx(-lo, abs=1e-3)
+
+
+@pytest.mark.parametrize("alpha, L, height", [(0.1, 2.0, 0.5), (0.3, 0.7, 0.15)])
+def test_box_closed_form_other_sizes(alpha, L, height):
+    """Also when the box is lower than the band (w1 = H)."""
+    from robocage.shapes import rectangle
+
+    box = rectangle(L, 0.5, height=height)
+    v = slope_section(box, alpha, robot_radius=R, robot_height=H).vertices
+    lo, hi = _box_range(L, alpha, height)
+    assert v[:, 0].min() == pytest.approx(lo, abs=1e-3)
+    assert v[:, 0].max() == pytest.approx(hi, abs=1e-3)
+
+
+def test_flat_section_is_the_band_section():
+    for name in ("paper:a", "paper:b", "paper:d"):
+        shp = parse_shape(name)
+        sec = slope_section(shp, 0.0, robot_radius=R, robot_height=H)
+        # inscribed polygons and the 0.1 mm shrink: slightly smaller, never larger
+        assert shp.area * 0.995 < sec.area <= shp.area
+    ball = parse_shape("paper:c")  # band: radius 0.449 at z = h
+    sec = slope_section(ball, 0.0, robot_radius=R, robot_height=H)
+    assert np.hypot(*sec.vertices.T).max() == pytest.approx(math.sqrt(0.5**2 - 0.22**2), abs=2e-3)
+
+
+def test_section_is_equivariant_under_heading_and_translation():
+    """Translating the object translates its section; a heading is a rotation of the solid."""
+    from robocage.shapes import polygon
+
+    L = polygon([[0, 0], [1.2, 0], [1.2, 0.4], [0.4, 0.4], [0.4, 1.0], [0, 1.0]])
+    a = slope_section(L, 0.2, heading=0.0)
+    moved = polygon(L.vertices + [3.0, -2.0])
+    b = slope_section(moved, 0.2, heading=0.0)
+    # a translated object: the same section, translated (tilt about the frame origin moves
+    # it along the slope by the heights' lean, which is the same for every point)
+    assert b.area == pytest.approx(a.area, rel=1e-6)
+    np.testing.assert_allclose(np.sort(b.vertices[:, 1]), np.sort(a.vertices[:, 1]) - 2.0,
+                               atol=1e-6)
+    # heading theta = the object turned by theta in its own frame (rigid-transform check)
+    th = 0.7
+    c, sn = math.cos(th), math.sin(th)
+    rot = np.array([[c, -sn], [sn, c]])
+    turned = polygon(L.vertices @ rot.T)
+    direct = slope_section(L, 0.2, heading=th).to_shapely()
+    via = slope_section(turned, 0.2, heading=0.0)
+    via = polygon(via.vertices @ rot).to_shapely()  # back into L's frame
+    assert direct.symmetric_difference(via).area < 1e-6
+    assert abs(direct.area - a.area) > 1e-3  # the heading matters for a non-symmetric solid
+
+
+def test_band_and_errors():
+    lo, hi = slope_band(0.2, R, H)
+    assert lo == pytest.approx(R * math.tan(0.2)) and hi == pytest.approx(H - lo)
+    with pytest.raises(InvalidParameterError):
+        slope_band(1.2, 0.15, 0.28)  # 2 r tan(1.2) > h: no common band
+    with pytest.raises(InvalidParameterError):
+        slope_band(math.pi, 0.15, 0.28)
+
+
+@pytest.mark.slow
+def test_ridge_tolerance_of_the_box_plan():
+    from robocage.cspace import cage_tolerance
+    from robocage.planner import plan
+
+    box = parse_shape("paper:a")
+    pl = plan(box, robot_radius=R)
+    rt = ridge_tolerance(box, pl.positions, R)
+    flat = cage_tolerance(box, pl.positions, R)
+    assert rt.flat.eps_star == pytest.approx(getattr(flat, "eps_star", getattr(flat, "eps", None)))
+    assert rt.eps_star == min(rt.flat.eps_star, rt.up.eps_star, rt.down.eps_star)
+    assert rt.up.section_area > rt.flat.section_area  # longer on the slope
+    assert rt.up.clearance > 0 and rt.down.clearance > 0
+    out = rt.to_json()
+    assert out["eps_star"] == rt.eps_star and "schema_version" in out
+    assert set(out) >= {"flat", "up", "down"}
