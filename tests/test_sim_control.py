@@ -13,8 +13,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from robocage.errors import InvalidParameterError, SimulationError  # noqa: E402
 from robocage.shapes import parse_shape  # noqa: E402
-from robocage.sim.control import (ControlConfig, LeaderPath, RobotControllers,  # noqa: E402
-                                  potential_field_path)
+from robocage.sim.control import ControlConfig, LeaderPath, RobotControllers, potential_field_path  # noqa: E402
 from robocage.sim.scene import build_scene  # noqa: E402
 
 pytestmark = pytest.mark.sim
@@ -81,7 +80,7 @@ def test_controllers_phases_are_seeded_and_within_period():
     assert a.phase_steps == b.phase_steps
     assert a.phase_steps != c.phase_steps
     assert a.period_steps == [32, 64, 128, 50, 15]
-    assert all(0 <= p < n for p, n in zip(a.phase_steps, a.period_steps))
+    assert all(0 <= p < n for p, n in zip(a.phase_steps, a.period_steps, strict=True))
 
 
 def test_controller_without_noise_reaches_slot_in_one_period():

@@ -9,8 +9,7 @@ mujoco = pytest.importorskip("mujoco")
 
 from robocage.errors import InvalidParameterError  # noqa: E402
 from robocage.planner import plan as make_plan  # noqa: E402
-from robocage.sim import (ControlConfig, EpisodeConfig, EpisodeSpec,  # noqa: E402
-                          RobotControllers, run_episode)
+from robocage.sim import ControlConfig, EpisodeConfig, EpisodeSpec, RobotControllers, run_episode  # noqa: E402
 from robocage.sim.control import LeaderPath  # noqa: E402
 
 pytestmark = pytest.mark.sim

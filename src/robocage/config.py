@@ -71,9 +71,6 @@ class SimTolerances:
     contact_overlap_margin : float
         Extra radius shrink (m) of the simulation's certified check beyond the measured
         soft-contact overlap of a robot pushing the object.
-    lift_height : float
-        Rise (m) of the object above its resting height, while touching a robot, that
-        marks an escape as vertical (the object rode over a robot's rim).
     plan_radius_match : float
         Largest difference (m) between a given plan's robot radius and the spec's.
     section_simplify : float
@@ -83,7 +80,6 @@ class SimTolerances:
 
     length: float = 1e-9
     contact_overlap_margin: float = 1e-4
-    lift_height: float = 0.02
     plan_radius_match: float = 1e-9
     section_simplify: float = 1e-4
 

@@ -31,7 +31,7 @@ __all__ = ["Episode", "run_episode"]
 
 _BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
                  mujoco.mjtWarning.mjWARN_BADQPOS)
-_SERIES = ("T_t", "T_rob", "T_obj", "T_z", "T_lead", "T_force", "T_qpos")
+_SERIES = ("T_t", "T_rob", "T_obj", "T_z", "T_lead", "T_force", "T_depth", "T_qpos")
 
 
 def _plan_for(spec: EpisodeSpec, shape: Shape, plan: Any) -> tuple[Any, float]:
@@ -193,6 +193,7 @@ class Episode:
                                    mon.cage_check_interval, mon.max_cage_checks)
         self.monitor = Monitor(self.scene, mon, self.checker, self.eps_star, self.orient,
                                spec.robot_radius, self.path.s, np.asarray(self.path.waypoints))
+        self.monitor.history = self._history
         k, m = self.k, self.m
         n_rec = min(self.max_steps // self.rec_steps + 2, 4096)
         self.T_t = np.full(n_rec, np.nan)
@@ -201,6 +202,7 @@ class Episode:
         self.T_z = np.full(n_rec, np.nan)
         self.T_lead = np.full((n_rec, 2), np.nan)
         self.T_force = np.full(n_rec, np.nan)
+        self.T_depth = np.full(n_rec, np.nan)
         self.T_qpos = np.full((n_rec, m.nq), np.nan)
         self.n = 0
         self.step_index = 0
@@ -209,6 +211,12 @@ class Episode:
         self.last_error = 0.0
         self._wall = self._setup_seconds
         return self.observe()
+
+    def _history(self, t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Robots (n, k, 2), object poses (n, 3) and penetrations (n,) recorded since ``t0``."""
+        n = self.n
+        i0 = int(np.searchsorted(self.T_t[:n], t0))
+        return self.T_rob[i0:n], self.T_obj[i0:n], self.T_depth[i0:n]
 
     @property
     def done(self) -> bool:
@@ -362,6 +370,7 @@ class Episode:
                     fmax = max(fmax, float(d.efc_force[con.efc_address[j]]))
                     depth = max(depth, -float(con.dist[j]))
         self.T_force[n] = fmax
+        self.T_depth[n] = depth
         self.n = n + 1
         # formation error (rigid-fit residual, as rigid_fit_residuals)
         mx, my = sum(rx) / k, sum(ry) / k

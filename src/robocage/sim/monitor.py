@@ -16,11 +16,13 @@ Outcomes (checked at every recording tick, every ``record_dt`` = 16 ms of simula
     certified test is run (sparsely) and the instants where the cage was open are
     reported in ``cage_open_times``. An object lifted above the robots' top or tipped over
     (tilt > ``max_tilt``) has left the planar cage too. Every escape has an
-    :class:`EscapeKind`: ``vertical`` when the object was lifted off its resting height
-    while touching a robot (it rode over a robot's rim) within ``rim_window`` before the
-    escape, else ``tunnelling`` when a robot-object penetration exceeded
-    ``tunnel_depth`` in that window, else ``planar`` (through a gap between robots, the
-    escape the certificate is about).
+    :class:`EscapeKind`, from the samples of the last ``rim_window`` seconds before the
+    escape: ``vertical`` when it was lifted above the robots or tipped over, or when a robot
+    centre got more than ``overlap_depth`` inside the object's whole ground projection
+    while the 3-D contact penetration stayed below ``tunnel_depth`` (the object was above
+    that robot: it rode over its rim); else ``tunnelling`` when the 3-D penetration
+    exceeded ``tunnel_depth``; else ``planar`` (through a gap between robots, the escape the
+    certificate is about).
 ``jammed``
     A robot-object contact force above ``jam_force`` or a penetration above
     ``jam_depth`` sustained for ``jam_time``; or no progress (the object's position along
@@ -256,29 +258,50 @@ class Monitor:
         self.time_to_goal: float | None = None
         self.best_s = 0.0
         self.best_s_t = 0.0
-        self.last_lift_t = -math.inf
-        self.last_deep_t = -math.inf
-        self.max_lift = 0.0
-        course = scene.course
-        self._rest_z = (scene.object_rest_z / math.cos(course.slope))
-        self._course = course
+        #: callable ``(t0) -> (robots (n, k, 2), poses (n, 3), depth (n,))`` giving the
+        #: samples recorded since time ``t0``; set by the episode
+        self.history: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        self.last_overlap = 0.0
 
-    # evidence for the escape kind ------------------------------------------------------
-    def observe_contacts(self, s: Sample) -> None:
-        """Update the escape evidence (lift while touching a robot, deep penetration)."""
-        lift = s.z - float(self._course.terrain_height(s.pose[0])) - self._rest_z
-        if s.force > 0 and lift > SIM_TOL.lift_height:
-            self.last_lift_t = s.t
-            self.max_lift = max(self.max_lift, lift)
-        if s.depth > self.cfg.tunnel_depth:
-            self.last_deep_t = s.t
+    # the escape kind -------------------------------------------------------------------
+    def under_object(self, robots: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Return how far (m) the deepest robot centre lies inside the object's projection.
+
+        ``robots`` (n, k, 2) and ``poses`` (n, 3) give ``(n,)`` depths (negative when every
+        robot centre is outside the object's whole ground projection: a ball's full
+        radius, a prism's footprint).
+        """
+        n, k = robots.shape[0], robots.shape[1]
+        if n == 0:
+            return np.zeros(0)
+        sc = self.scene
+        th = poses[:, 2][:, None]
+        rel = robots - poses[:, None, :2]
+        c, s = np.cos(th), np.sin(th)
+        lx = c * rel[..., 0] + s * rel[..., 1]
+        ly = -s * rel[..., 0] + c * rel[..., 1]
+        if sc.object_radius3d is not None:
+            cen = sc.object_points[0, :2]
+            sd = np.hypot(lx - cen[0], ly - cen[1]) - sc.object_radius3d
+        else:
+            pts = np.column_stack([lx.reshape(-1), ly.reshape(-1)])
+            sd = np.asarray(sc.shape.signed_distance(pts), dtype=float).reshape(n, k)
+        return -sd.min(axis=1)
 
     def escape_kind(self, t: float, lifted: bool = False) -> EscapeKind:
-        """Classify an escape at time ``t`` (s) from the evidence in the last ``rim_window``."""
-        w = self.cfg.rim_window
-        if lifted or t - self.last_lift_t <= w:
+        """Classify an escape at time ``t`` (s) from the samples of the last ``rim_window``."""
+        if lifted:
             return EscapeKind.VERTICAL
-        if t - self.last_deep_t <= w:
+        if self.history is None:
+            return EscapeKind.PLANAR
+        rob, poses, depth = self.history(t - self.cfg.rim_window)
+        ok = np.isfinite(depth) & np.isfinite(poses).all(axis=1) & np.isfinite(rob).all(axis=(1, 2))
+        rob, poses, depth = rob[ok], poses[ok], depth[ok]
+        under = self.under_object(rob, poses)
+        self.last_overlap = float(under.max()) if len(under) else 0.0
+        if np.any((under > self.cfg.overlap_depth) & (depth <= self.cfg.tunnel_depth)):
+            return EscapeKind.VERTICAL
+        if np.any(depth > self.cfg.tunnel_depth):
             return EscapeKind.TUNNELLING
         return EscapeKind.PLANAR
 
@@ -302,7 +325,6 @@ class Monitor:
         """Detect an object lifted above the robots, tipped over or out of the cage."""
         t, pose = s.t, s.pose
         scene, mon = self.scene, self.cfg
-        self.observe_contacts(s)
         # out of the planar band: lifted above the robots (the body origin lies inside the
         # solid, so its lowest point can only be above the robots if the origin is) or tipped
         if s.z > s.rtop:

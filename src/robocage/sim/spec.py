@@ -234,8 +234,10 @@ class MonitorConfig:
     tunnel_depth : float
         Robot-object penetration (m) beyond which an escape is classified ``tunnelling``.
     rim_window : float
-        How long (s) before an escape a contact at a robot's top rim classifies it
-        ``vertical``.
+        How far back (s) before an escape the evidence for its kind is taken.
+    overlap_depth : float
+        A robot centre deeper (m) than this inside the object's ground projection, with
+        little 3-D penetration, means the object is above the robot (``vertical``).
     """
 
     jam_force: float = 150.0
@@ -252,6 +254,7 @@ class MonitorConfig:
     max_open_checks: int = 10
     tunnel_depth: float = 0.05
     rim_window: float = 2.0
+    overlap_depth: float = 0.03
 
     def __post_init__(self) -> None:
         for f in fields(self):

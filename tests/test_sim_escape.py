@@ -1,0 +1,79 @@
+"""How an escape happened: planar, vertical (over a robot's rim) or tunnelling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from robocage.planner import plan as make_plan  # noqa: E402
+from robocage.sim import Episode, EpisodeSpec, EscapeKind  # noqa: E402
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def ball_plan():
+    return make_plan(EpisodeSpec("paper:c", robot_count=3).shape(), robot_radius=0.15, robots=3)
+
+
+def _pushed_ball(plan, force):
+    """Robots hold still; a horizontal force pushes the ball against robot 0."""
+    u = np.asarray(plan.positions[0]) / np.linalg.norm(plan.positions[0])
+
+    def push(t, model, data):
+        data.xfrc_applied[model.body("object").id, :3] = [force * u[0], force * u[1], 0.0]
+
+    ep = Episode(EpisodeSpec("paper:c", robot_count=3, max_time=8.0), plan, disturbance=push)
+    while not ep.done:
+        ep.step(np.zeros((3, 2)))
+    return ep, ep.result()
+
+
+def test_ball_pushed_against_a_robot_rides_over_its_rim(ball_plan):
+    """A 0.5 m ball against 0.28 m robots: 100 N lifts it onto robot 0's rim and over."""
+    ep, res = _pushed_ball(ball_plan, 100.0)
+    assert res.outcome == "escaped" and res.escape_kind == EscapeKind.VERTICAL, res.reason
+    assert res.to_json()["escape_kind"] == "vertical"
+    # the ball went over robot 0, not between robots: it rose above the robots' top rims
+    assert np.nanmax(res.object_z) > 0.5 + 0.2
+    # the evidence alone (robot centre under the ball, little 3-D penetration) says so too
+    assert ep.monitor.escape_kind(res.sim_seconds) == EscapeKind.VERTICAL
+    assert ep.monitor.last_overlap > 0.1
+
+
+def test_kind_from_synthetic_evidence(ball_plan):
+    ep = Episode(EpisodeSpec("paper:c", robot_count=3, max_time=1.0), ball_plan)
+    mon = ep.monitor
+    rob = np.asarray(ball_plan.positions)[None].repeat(5, axis=0)
+    poses = np.zeros((5, 3))
+    calm = np.full(5, 0.002)
+    mon.history = lambda t0: (rob, poses, calm)
+    assert mon.escape_kind(1.0) == EscapeKind.PLANAR
+    assert mon.escape_kind(1.0, lifted=True) == EscapeKind.VERTICAL
+    deep = calm.copy()
+    deep[3] = 0.08  # 8 cm inside a robot
+    mon.history = lambda t0: (rob, poses, deep)
+    assert mon.escape_kind(1.0) == EscapeKind.TUNNELLING
+    under = rob.copy()
+    under[2, 0] *= 0.5  # robot 0 halfway to the centre, under the ball, no penetration
+    mon.history = lambda t0: (under, poses, calm)
+    assert mon.escape_kind(1.0) == EscapeKind.VERTICAL
+    # a robot under the ball and deep inside it is a penetration, not a ride over the rim
+    deep2 = calm.copy()
+    deep2[2] = 0.08
+    mon.history = lambda t0: (under, poses, deep2)
+    assert mon.escape_kind(1.0) == EscapeKind.TUNNELLING
+
+
+def test_no_false_evidence_in_a_normal_ball_transport(ball_plan):
+    ep = Episode(EpisodeSpec("paper:c", robot_count=3, max_time=60.0, noise=0.02, seed=3),
+                 ball_plan)
+    while not ep.done:
+        ep.step()
+    res = ep.result()
+    assert res.outcome == "delivered"
+    under = ep.monitor.under_object(res.robot_xy, res.object_pose)
+    assert under.max() < ep.config.monitor.overlap_depth
+    assert ep.monitor.escape_kind(res.sim_seconds) == EscapeKind.PLANAR
