@@ -452,6 +452,7 @@ class Episode:
                                "mean_formation_error is the time mean of the largest residual",
             "ball_radius_3d": sc.object_radius3d,
             "planar_shape": f"{self.shape.name} ({getattr(self.shape, 'planar_mode', '')})",
+            "solid": sc.solid,
             "tick_grid": f"ticks and phases rounded to the {self.dt * 1000:g} ms physics step",
             "servo": "velocity servo, gain robot_kv and force limit robot_force (contacts can "
                      "push a robot off its command)",
@@ -476,7 +477,7 @@ class Episode:
             deviation=readonly(dev_s), tracking=readonly(trk_s),
             contact_force=readonly(self.T_force[sl]), qpos=readonly(self.T_qpos[sl]),
             mjcf=sc.xml, approximations=approx, config=self.config.to_json(),
-            object_height=sc.object_height, object_mass=sc.object_mass,
+            object_height=sc.object_height, object_mass=sc.object_mass, shape=self.shape,
         )
 
 

@@ -144,6 +144,10 @@ class EpisodeResult(ResultMixin):
         MuJoCo ``qpos`` (for replay and rendering).
     mjcf : str
         The scene's MJCF text.
+    object_height, object_mass : float
+        Height (m) and mass (kg) of the simulated solid.
+    shape : Shape
+        The object's planar caging shape (JSON: ``shape``).
     """
 
     spec: EpisodeSpec
@@ -183,6 +187,7 @@ class EpisodeResult(ResultMixin):
     config: dict = field(repr=False, default_factory=dict)
     object_height: float | None = None
     object_mass: float | None = None
+    shape: Any = field(repr=False, default=None)
 
     @property
     def robot_count(self) -> int:
@@ -224,6 +229,7 @@ class EpisodeResult(ResultMixin):
             "reason": self.reason,
             "escape_kind": self.escape_kind,
             "shape_spec": s.shape_spec,
+            "shape": self.shape,
             "robot_count": self.robot_count,
             "period": s.period,
             "noise": s.noise,
