@@ -9,7 +9,11 @@ rendering. Reported:
   same ratio without time spent waiting for a shared core;
 * ``physics_share`` - CPU time of bare ``mj_step`` for the same number of steps (robots
   driven forward at the leader speed, pushing the object) over the episode's CPU time:
-  the rest is control, recording and outcome checks in Python.
+  the rest is control, recording and outcome checks in Python;
+* ``leader_over_virtual`` - CPU time per episode of the leader controller over the
+  virtual one (``paper:b``, 3 robots, 64 and 256 ms, same seeds, interleaved, best of
+  ``REPEATS``); issue 10's target is at most 1.10. Simulated times are equal (both
+  deliver), so the ratio is the cost per simulated second.
 """
 
 from __future__ import annotations
@@ -25,9 +29,9 @@ def _episode(obj: str, k: int | None, period: float = 0.064):
     from robocage.planner import plan
     from robocage.sim import EpisodeSpec, run_episode
 
-    spec0 = EpisodeSpec(object=obj, robots=k, period=period)
+    spec0 = EpisodeSpec(obj, robot_count=k, period=period)
     pl = plan(spec0.shape(), robot_radius=spec0.robot_radius, robots=k)
-    spec = EpisodeSpec(object=obj, robots=pl.k, period=period)
+    spec = EpisodeSpec(obj, robot_count=pl.k, period=period)
     best_wall, best_cpu, res = np.inf, np.inf, None
     for _ in range(REPEATS):
         c0 = time.process_time()
@@ -53,6 +57,35 @@ def _physics_only(pl, steps: int) -> float:
     return time.process_time() - c0
 
 
+def _leader_cost() -> dict:
+    from robocage.planner import plan
+    from robocage.sim import EpisodeSpec, run_episode
+
+    pl = plan(EpisodeSpec("paper:b", robot_count=3).shape(), robot_radius=0.15, robots=3)
+    out = {}
+    for period in (0.064, 0.256):
+        best = {"virtual": np.inf, "leader": np.inf}
+        sim = {}
+        for _ in range(REPEATS):
+            for mode in ("virtual", "leader"):
+                cpu = 0.0
+                for seed in range(3):
+                    spec = EpisodeSpec("paper:b", robot_count=3, period=period, seed=seed,
+                                       controller=mode)
+                    c0 = time.process_time()
+                    res = run_episode(spec, pl)
+                    cpu += time.process_time() - c0
+                    sim[mode] = res.sim_seconds
+                best[mode] = min(best[mode], cpu)
+        out[f"{period * 1000:g}ms"] = {
+            "virtual_cpu_seconds": round(best["virtual"], 4),
+            "leader_cpu_seconds": round(best["leader"], 4),
+            "leader_over_virtual": round(best["leader"] / best["virtual"], 3),
+            "sim_seconds": sim,
+        }
+    return out
+
+
 def main() -> dict:
     out: dict = {"target_realtime_factor": 100.0, "cases": {}}
     for obj, k in (("paper:a", 4), ("paper:b", 3), ("paper:c", 3), ("paper:d", 3)):
@@ -60,7 +93,7 @@ def main() -> dict:
         steps = int(round(res.sim_seconds / 0.002))
         phys = _physics_only(pl, steps)
         case = {
-            "robots": res.robots,
+            "robot_count": res.robot_count,
             "period": res.spec.period,
             "outcome": res.outcome,
             "sim_seconds": round(res.sim_seconds, 3),
@@ -73,10 +106,14 @@ def main() -> dict:
             "us_per_physics_step": round(phys / steps * 1e6, 2),
         }
         out["cases"][obj] = case
-        print(f"{obj} k={res.robots}: {res.outcome}, {res.sim_seconds:.1f} s simulated, "
+        print(f"{obj} k={res.robot_count}: {res.outcome}, {res.sim_seconds:.1f} s simulated, "
               f"RTF wall {case['realtime_factor_wall']}x, CPU {case['realtime_factor_cpu']}x, "
               f"physics {case['physics_share'] * 100:.0f}% of CPU "
               f"({case['us_per_physics_step']} us/step)", flush=True)
+    out["leader_cost"] = lead = _leader_cost()
+    for name, row in lead.items():
+        print(f"leader / virtual CPU per episode at {name}: {row['leader_over_virtual']}", flush=True)
+    out["leader_within_10_percent"] = all(r["leader_over_virtual"] <= 1.10 for r in lead.values())
     a = out["cases"]["paper:a"]
     out["meets_target_wall"] = a["realtime_factor_wall"] >= 100
     out["meets_target_cpu"] = a["realtime_factor_cpu"] >= 100

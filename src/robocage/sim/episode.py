@@ -264,13 +264,29 @@ class Episode:
                 ctrl[self.act_x[i]] = v[i, 0]
                 ctrl[self.act_y[i]] = v[i, 1]
         else:
-            nt, ps = self.ctl.next_tick, self.ctl.period_steps
-            for i in range(self.k):  # after manual periods: the next tick from now on
-                while nt[i] < self.step_index:
-                    nt[i] += ps[i]
+            self._catch_up_ticks()
         self._run_until(self.step_index + self.period_steps, manual)
         self._wall += time.perf_counter() - w0
         return self.observe()
+
+    def run(self) -> EpisodeResult:
+        """Run the built-in controller to the end of the episode; return :meth:`result`.
+
+        The same as calling ``step()`` until :attr:`done` (without building observations).
+        """
+        while not self.done:
+            w0 = time.perf_counter()
+            self._catch_up_ticks()
+            self._run_until(self.max_steps + self.rec_steps + 1, False)
+            self._wall += time.perf_counter() - w0
+        return self.result()
+
+    def _catch_up_ticks(self) -> None:
+        """After manual periods: every robot's next tick from now on."""
+        nt, ps = self.ctl.next_tick, self.ctl.period_steps
+        for i in range(self.k):
+            while nt[i] < self.step_index:
+                nt[i] += ps[i]
 
     def _run_until(self, end: int, manual: bool) -> None:
         """Process every tick and record event before step ``end``; physics to ``end``."""
@@ -506,7 +522,4 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
     InvalidInputError
         Bad spec, shape or plan (typed errors from :mod:`robocage.errors`).
     """
-    ep = Episode(spec, plan, config, disturbance=disturbance)
-    while not ep.done:
-        ep.step()
-    return ep.result()
+    return Episode(spec, plan, config, disturbance=disturbance).run()
