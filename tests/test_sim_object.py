@@ -70,3 +70,26 @@ def test_height_mass_and_density_overrides():
     scene = build_scene(parse_shape("paper:c"), [[0.8, 0.0], [-0.4, 0.7], [-0.4, -0.7]],
                         SceneConfig(object_density=10.0))
     assert scene.object_mass == pytest.approx(10.0 * 4 / 3 * math.pi * 0.125)
+
+
+def test_mesh_object_is_simulated_as_the_mesh(tmp_path):
+    import robocage.shapes as shapes
+
+    if not hasattr(shapes, "from_mesh"):
+        pytest.skip("robocage.shapes.from_mesh is not available in this tree")
+    pytest.importorskip("robocage.sim.meshbody")
+    trimesh = pytest.importorskip("trimesh")
+    path = tmp_path / "box.stl"
+    trimesh.creation.box(extents=[1.0, 0.6, 0.4]).export(path)
+    shp = shapes.from_mesh(str(path))
+    pl = make_plan("paper:a", robot_radius=0.15)  # the same 1.0 x 0.6 footprint
+    spec = EpisodeSpec(str(path), robot_count=4, max_time=2.0, density=50.0)
+    res = run_episode(spec, pl)
+    assert res.approximations["solid"] == "mesh"
+    assert res.object_mass == pytest.approx(50.0 * 0.24, rel=1e-3)
+    assert res.object_height == pytest.approx(0.4, abs=1e-6)
+    # the body origin is the user frame's origin on the ground
+    assert res.object_z[0] == pytest.approx(0.0, abs=2e-3)
+    np.testing.assert_allclose(res.object_pose[0], [0.0, 0.0, 0.0], atol=2e-3)
+    assert res.outcome == "timeout" and res.max_formation_error < 0.05
+    assert shp.area == pytest.approx(0.6, rel=1e-6)

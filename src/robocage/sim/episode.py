@@ -117,18 +117,22 @@ class Episode:
             raise InvalidInputError(f"config must be an EpisodeConfig, got {type(cfg).__name__}")
         if cfg.control.mode != spec.controller:
             cfg = replace(cfg, control=replace(cfg.control, mode=spec.controller))
+        self.shape = spec.shape()
         scfg = cfg.scene
         over: dict[str, Any] = {"robot_radius": spec.robot_radius,
                                 "robot_height": spec.robot_height}
+        shape_mass = getattr(self.shape, "mass", None)
         if spec.mass is not None:
             over["object_mass"] = spec.mass
+            over["object_density"] = None
+        elif spec.density is None and shape_mass is not None:
+            over["object_mass"] = float(shape_mass)  # the shape's own mass (e.g. a mesh's)
         if spec.density is not None:
             over["object_density"] = spec.density
         if any(getattr(scfg, k) != v for k, v in over.items()):
             scfg = replace(scfg, **over)
         cfg = replace(cfg, scene=scfg)
         self.spec, self.config, self.disturbance = spec, cfg, disturbance
-        self.shape = spec.shape()
         t0 = time.perf_counter()
         pl, self.plan_seconds = _plan_for(spec, self.shape, plan)
         self.plan = pl

@@ -136,14 +136,17 @@ def add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: Any,
         except ImportError:  # the extruded band section stands in (solid_of says "prism")
             add_mesh_object = None
         if add_mesh_object is not None:
-            src = shape.source  # type: ignore[attr-defined]
-            verts, _ = src.mesh()
+            verts, _ = shape.source.mesh()  # type: ignore[attr-defined]
             height = float(np.max(verts[:, 2]))
-            m_obj = _object_mass(cfg, float(getattr(src, "volume", 0.0)))
             ob = wb.add_body(name="object", pos=[sx, sy, 0.0], quat=quat_z(sth))
             ob.add_freejoint(name="object")
-            pts = add_mesh_object(s, ob, shape, mass=m_obj, geom_kwargs=dict(rgba=rgba, **bits))
-            obj_pts = np.asarray(pts if pts is not None else verts, dtype=float)
+            gk = dict(rgba=rgba, **bits)
+            if cfg.object_density is not None:
+                info = add_mesh_object(s, ob, shape, density=cfg.object_density, geom_kwargs=gk)
+            else:
+                info = add_mesh_object(s, ob, shape, mass=cfg.object_mass, geom_kwargs=gk)
+            obj_pts = np.asarray(getattr(info, "points", verts), dtype=float)
+            m_obj = float(getattr(info, "mass", cfg.object_mass))
             return ob, obj_pts, height, 0.0, None, m_obj
     if solid == "ball":
         R = ball_radius(shape, h)
