@@ -125,3 +125,15 @@ def test_episode_keys_of_0_1_are_kept():
     """Sweep results of 0.1 resume: the key of a spec without new fields is unchanged."""
     spec = EpisodeSpec("paper:b", robot_count=3, period=0.128, noise=0.02, seed=5)
     assert spec.key() == "paper_b-k3-T0.128-n0.02-s5-259b93cebf"
+
+
+def test_episode_takes_a_shape_object(pinned_plan):
+    shp = parse_shape("paper:b")
+    a = Episode(EpisodeSpec("paper:b", robot_count=3, max_time=1.0), pinned_plan).run()
+    b = Episode(EpisodeSpec("my triangle", robot_count=3, max_time=1.0), pinned_plan,
+                shape=shp).run()
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    from robocage.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError):
+        Episode(EpisodeSpec("paper:b", robot_count=3), pinned_plan, shape="paper:b")

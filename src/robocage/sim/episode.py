@@ -90,6 +90,8 @@ class Episode:
     disturbance : callable ``(t, model, data)``, optional
         Called at every recording tick before the checks; may change ``data`` (used to
         inject faults in tests).
+    shape : Shape, optional
+        The object itself, instead of parsing ``spec.shape_spec`` (which then only names it).
 
     Notes
     -----
@@ -109,7 +111,8 @@ class Episode:
     """
 
     def __init__(self, spec: EpisodeSpec, plan: Any = None, config: EpisodeConfig | None = None,
-                 *, disturbance: Callable[[float, Any, Any], None] | None = None) -> None:
+                 *, disturbance: Callable[[float, Any, Any], None] | None = None,
+                 shape: Shape | None = None) -> None:
         if not isinstance(spec, EpisodeSpec):
             raise InvalidInputError(f"spec must be an EpisodeSpec, got {type(spec).__name__}")
         cfg = config or EpisodeConfig()
@@ -117,7 +120,9 @@ class Episode:
             raise InvalidInputError(f"config must be an EpisodeConfig, got {type(cfg).__name__}")
         if cfg.control.mode != spec.controller:
             cfg = replace(cfg, control=replace(cfg.control, mode=spec.controller))
-        self.shape = spec.shape()
+        if shape is not None and not isinstance(shape, Shape):
+            raise InvalidInputError(f"shape must be a robocage Shape, got {type(shape).__name__}")
+        self.shape = spec.shape() if shape is None else shape
         scfg = cfg.scene
         over: dict[str, Any] = {"robot_radius": spec.robot_radius,
                                 "robot_height": spec.robot_height}
