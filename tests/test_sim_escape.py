@@ -77,3 +77,23 @@ def test_no_false_evidence_in_a_normal_ball_transport(ball_plan):
     under = ep.monitor.under_object(res.robot_xy, res.object_pose)
     assert under.max() < ep.config.monitor.overlap_depth
     assert ep.monitor.escape_kind(res.sim_seconds) == EscapeKind.PLANAR
+
+
+def test_certified_check_shrinks_robots_pressed_together():
+    """Two robots 1 mm closer than 2 r (soft contact) are not an input error of the check:
+    the radius is shrunk to half their distance, which can only make caging harder."""
+    from robocage.shapes import parse_shape
+    from robocage.sim import CageChecker
+
+    shape = parse_shape("paper:b")
+    calls = []
+
+    def fake_check(shp, robots, r, pose):
+        calls.append(r)
+        return "caged"
+
+    cert = CageChecker(shape, 0.15, True, 0.25, 40, check=fake_check)
+    robots = np.array([[0.0, -0.8], [0.299, -0.8], [0.0, 0.9]])
+    assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "caged"
+    assert calls[0] == pytest.approx(0.1495 - 1e-4)
+    assert cert.max_shrink == pytest.approx(0.15 - calls[0])

@@ -119,9 +119,12 @@ class Sample(NamedTuple):
 class CageChecker:
     """Rate-limited calls of the certified caging test.
 
-    Two budgets: ``escape`` checks (the object's reference point left the robots' hull, or
-    the final delivery check) and ``open`` checks (the formation error exceeds the plan's
-    eps* while the object is still inside: is the cage open at that instant?). A check
+    Soft contacts let robots overlap the object, and each other, by about a millimetre; the
+    test then runs with the robot radius shrunk by the overlap plus a margin (a cage proven
+    for smaller robots holds for the real ones). Two budgets: ``escape`` checks (the
+    object's reference point left the robots' hull, or the final delivery check) and
+    ``open`` checks (the formation error exceeds the plan's eps* while the object is still
+    inside: is the cage open at that instant?). A check
     that cannot decide (robots pushed into the object or into each other by soft contacts
     beyond what a radius shrink absorbs, a spent search budget) is ``uncertain``; any other
     exception is a bug and propagates.
@@ -177,7 +180,14 @@ class CageChecker:
         margin = SIM_TOL.contact_overlap_margin
         if clearance < margin:
             r_eff = self.r + min(clearance, 0.0) - margin
-            self.max_shrink = max(self.max_shrink, self.r - r_eff)
+        # robots pressed together overlap a little too: shrink to half their distance
+        rob = np.asarray(robots, dtype=float)
+        ii, jj = np.triu_indices(len(rob), 1)
+        if len(ii):
+            half = 0.5 * float(np.min(np.hypot(*(rob[ii] - rob[jj]).T)))
+            if half - margin < r_eff:
+                r_eff = half - margin
+        self.max_shrink = max(self.max_shrink, self.r - r_eff)
         if r_eff <= 0:
             return self._uncertain(kind, f"robots overlap the object by {-clearance:.3g} m")
         try:
