@@ -97,3 +97,31 @@ def test_certified_check_shrinks_robots_pressed_together():
     assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "caged"
     assert calls[0] == pytest.approx(0.1495 - 1e-4)
     assert cert.max_shrink == pytest.approx(0.15 - calls[0])
+
+
+def test_certified_check_propagates_bugs_and_keeps_uncertain_for_real_uncertainty():
+    from robocage.errors import SearchBudgetError
+    from robocage.shapes import parse_shape
+    from robocage.sim import CageChecker
+
+    shape = parse_shape("paper:b")
+    robots = np.array([[0.0, -0.8], [0.7, 0.4], [-0.7, 0.4]])
+
+    def budget(*args, **kw):
+        raise SearchBudgetError("slab budget spent")
+
+    cert = CageChecker(shape, 0.15, True, 0.25, 40, check=budget)
+    assert cert.check(0.0, robots, (0.0, 0.0, 0.0)) == "uncertain"
+    assert cert.verdict == "uncertain" and "budget" in cert.note
+
+    def bug(*args, **kw):
+        raise ZeroDivisionError("a bug")
+
+    cert = CageChecker(shape, 0.15, True, 0.25, 40, check=bug)
+    with pytest.raises(ZeroDivisionError):
+        cert.check(0.0, robots, (0.0, 0.0, 0.0))
+
+
+def test_old_rows_load_as_virtual():
+    spec = EpisodeSpec.from_json({"object": "paper:b", "robots": 3, "period": 0.256})
+    assert spec.controller == "virtual" and spec.shape_spec == "paper:b"
