@@ -8,7 +8,6 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from robocage.errors import InvalidParameterError  # noqa: E402
-from robocage.planner import plan as make_plan  # noqa: E402
 from robocage.sim import ControlConfig, EpisodeConfig, EpisodeSpec, RobotControllers, run_episode  # noqa: E402
 from robocage.sim.control import LeaderPath  # noqa: E402
 
@@ -19,7 +18,16 @@ SEEDS = range(10)
 
 @pytest.fixture(scope="module")
 def plan_b():
-    return make_plan("paper:b", robot_radius=0.15, robots=3)
+    """paper:b with 3 robots, pinned (the 0.1 plan) so the numbers do not move with the planner."""
+    import types
+
+    from robocage.shapes import parse_shape
+
+    pos = [[0.004279163193701585, -0.48910581838076633],
+           [0.4247654677415922, 0.2424962653323359],
+           [-0.42405415271241154, 0.24372829910306412]]
+    return types.SimpleNamespace(positions=np.array(pos), robot_radius=0.15,
+                                 tolerance=0.14414062500000002, shape=parse_shape("paper:b"))
 
 
 def _errors(plan, mode, period):
