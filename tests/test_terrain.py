@@ -107,7 +107,8 @@ def test_ridge_tolerance_of_the_box_plan():
     pl = plan(box, robot_radius=R)
     rt = ridge_tolerance(box, pl.positions, R)
     flat = cage_tolerance(box, pl.positions, R)
-    assert rt.flat.eps_star == pytest.approx(getattr(flat, "eps_star", getattr(flat, "eps", None)))
+    flat_eps = flat.eps_star if hasattr(flat, "eps_star") else flat.eps
+    assert rt.flat.eps_star == pytest.approx(flat_eps)
     assert rt.eps_star == min(rt.flat.eps_star, rt.up.eps_star, rt.down.eps_star)
     assert rt.up.section_area > rt.flat.section_area  # longer on the slope
     assert rt.up.clearance > 0 and rt.down.clearance > 0

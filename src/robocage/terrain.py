@@ -318,8 +318,8 @@ def _certify(section: Shape, robots: np.ndarray, r: float, slope: float,
         tol = cage_tolerance(section, robots, r, pose=pose, resolution=resolution)
     except CollisionError:
         return SlopeTolerance(slope, 0.0, False, pose, clear, area)
-    eps = float(getattr(tol, "eps_star", getattr(tol, "eps", 0.0)))
-    capped = bool(getattr(tol, "eps_star_capped", getattr(tol, "capped", False)))
+    eps = float(tol.eps_star if hasattr(tol, "eps_star") else tol.eps)
+    capped = bool(tol.eps_star_capped if hasattr(tol, "eps_star_capped") else tol.capped)
     return SlopeTolerance(slope, eps, capped, pose, clear, area)
 
 
