@@ -29,6 +29,21 @@ from robocage.sim import (  # noqa: E402
 pytestmark = pytest.mark.sim
 
 
+def _pos(p):
+    """Planned robot positions under either the 0.2 or the 0.1 attribute name."""
+    return np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+
+
+def _eps(p):
+    return p.eps_star if hasattr(p, "eps_star") else p.tolerance
+
+
+def _with_positions(p, pos):
+    names = {f.name for f in dataclasses.fields(p)}
+    return dataclasses.replace(p, **{"robot_positions" if "robot_positions" in names
+                                     else "positions": pos})
+
+
 @pytest.fixture(scope="module")
 def plan_b():
     return make_plan("paper:b", robot_radius=0.15)
@@ -108,7 +123,7 @@ def test_paper_b_three_robots_64ms_is_delivered(plan_b):
     assert res.success and res.time_to_goal is not None
     assert res.cage_verdict == "caged"  # proven at delivery (robots shrunk by the contact overlap)
     # metrics: the formation error is measured and below the plan's tolerance
-    assert res.eps_star == pytest.approx(plan_b.tolerance)
+    assert res.eps_star == pytest.approx(_eps(plan_b))
     assert 0.005 < res.max_formation_error < res.eps_star
     # the object went over the ridge (it was lifted by the ridge height) into the goal
     assert np.nanmax(res.object_z) > 0.2 + 0.25 - 0.02
@@ -133,20 +148,20 @@ def test_paper_b_three_robots_64ms_is_delivered(plan_b):
 def test_spread_formation_escape_is_detected(plan_b):
     """Robots 0.3 m farther out than planned (twice eps*): the object escapes between
     them, the certified test confirms it."""
-    spread = dataclasses.replace(plan_b, positions=plan_b.positions + 0.3 * plan_b.normals)
+    spread = _with_positions(plan_b, _pos(plan_b) + 0.3 * plan_b.normals)
     res = run_episode(EpisodeSpec("paper:b", robot_count=3, seed=1, max_time=30), spread)
     assert res.outcome == "escaped", res.reason
     assert not res.success
     assert res.cage_verdict == "escapes"
     assert res.escape_kind == "planar"  # through the widened gaps, on the ground
     # measured against the real plan, the formation error was far beyond its tolerance
-    err = rigid_fit_residuals(plan_b.positions, res.robot_xy).max()
-    assert err > 2 * plan_b.tolerance
+    err = rigid_fit_residuals(_pos(plan_b), res.robot_xy).max()
+    assert err > 2 * _eps(plan_b)
     assert res.sim_seconds < 15
 
 
 def test_squeezing_formation_is_jammed(plan_b):
-    tight = dataclasses.replace(plan_b, positions=plan_b.positions - 0.1 * plan_b.normals)
+    tight = _with_positions(plan_b, _pos(plan_b) - 0.1 * plan_b.normals)
     res = run_episode(EpisodeSpec("paper:b", robot_count=3, max_time=30), tight)
     assert res.outcome == "jammed", res.reason
     assert np.nanmax(res.contact_force) > 150
@@ -255,7 +270,7 @@ def test_certified_check_tolerates_soft_contact_overlap(plan_b):
     from robocage.sim.monitor import CageChecker
 
     shape = parse_shape("paper:b")
-    robots = np.array(plan_b.positions)
+    robots = np.array(_pos(plan_b))
     # push robot 0 onto the object (along its normal) so that it overlaps by 1 mm
     sd = float(shape.signed_distance(robots[:1])[0]) - 0.15
     robots[0] -= (sd + 0.001) * plan_b.normals[0]

@@ -23,7 +23,7 @@ def test_off_centre_rectangle_keeps_the_user_frame():
     spec = "polygon:0,0;1,0;1,0.6;0,0.6"
     shp = parse_shape(spec)
     pl = make_plan(shp, robot_radius=0.15)
-    pos = np.asarray(pl.positions)
+    pos = np.asarray(pl.robot_positions if hasattr(pl, "robot_positions") else pl.positions)
     assert np.allclose(pos.mean(axis=0), [0.5, 0.3], atol=0.1)  # around the box, user frame
     scene = build_scene(shp, pos)
     d = scene.make_data()
