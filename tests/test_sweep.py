@@ -1,4 +1,7 @@
-"""Sweep engine: configuration, resume, error rows, worker deaths, Dask == local pool."""
+"""Sweep engine: configuration, resume, error rows, worker deaths, Dask == local pool.
+
+The faults (security, cluster loss, orphans, results files) are in test_sweep_faults.py.
+"""
 
 from __future__ import annotations
 
@@ -12,14 +15,26 @@ from pathlib import Path
 
 import pytest
 
-from robocage.errors import ConfigError, InvalidParameterError
+from robocage.errors import ConfigError, InvalidParameterError, ResultsFileError
+from robocage.experiments.results import ResultsWriter
 from robocage.experiments.sweep import (Grid, SweepConfig, canonical_key, expand_tasks,
                                         load_config, load_results, read_results,
-                                        row_signature, run_sweep)
+                                        row_signature)
+from robocage.experiments.sweep import run_sweep as _run_sweep
 
 FIXTURES = Path(__file__).parent / "fixtures"
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(FIXTURES))  # toy episode functions, importable by spawned workers
+
+
+def run_sweep(*args, **kwargs):
+    """The sweep, trusting the toy configurations' own code (tests/fixtures)."""
+    kwargs.setdefault("allow_code", True)
+    return _run_sweep(*args, **kwargs)
+
+
+def expand(cfg, *args, **kwargs):
+    return expand_tasks(cfg, *args, allow_code=True, **kwargs)
 
 
 def toy_config(episode="toy_episodes:toy_episode", seeds=3, **grid) -> SweepConfig:
@@ -45,7 +60,7 @@ def signatures(path) -> dict[str, str]:
 def test_config_parsing_and_grid_expansion():
     cfg = toy_config()
     assert cfg.grids[0].name == "main" and cfg.grids[0].seeds == (0, 1, 2)
-    tasks = expand_tasks(cfg)
+    tasks = expand(cfg)
     # 2 objects x 2 robot counts x 2 periods x 2 noises x 3 seeds
     assert len(tasks) == 48 == len({t.key for t in tasks})
     ks = {(t.spec_dict["object"], t.spec_dict["robots"]) for t in tasks}
@@ -56,7 +71,7 @@ def test_config_parsing_and_grid_expansion():
 
 def test_labels_resolving_to_the_same_count_share_episodes():
     cfg = toy_config(robots=["least", "paper", 4, "paper+1"], objects=["paper:a"])
-    tasks = expand_tasks(cfg)
+    tasks = expand(cfg)
     # least = paper = 4 for the toy planner and paper:a; paper+1 = 5
     assert sorted({t.spec_dict["robots"] for t in tasks}) == [4, 5]
     assert len(tasks) == 2 * 2 * 2 * 3
@@ -83,11 +98,15 @@ def test_config_from_toml_file(tmp_path):
     ({"bogus": 1}, "unknown configuration field"),
     ({"objects": []}, "objects"),
     ({"episode": "no_colon"}, "module:function"),
+    ({"robots": [1]}, "robots entry must be >= 2"),
+    ({"periods": []}, "periods must be a non-empty list"),
+    ({"controllers": ["pid"]}, "controllers entry 'pid'"),
+    ({"controllers": []}, "controllers must be a non-empty list"),
 ])
 def test_config_errors(change, message):
     with pytest.raises(ConfigError, match=message):
         cfg = toy_config(**change)
-        expand_tasks(cfg)
+        expand(cfg)
 
 
 def test_missing_or_invalid_toml(tmp_path):
@@ -155,8 +174,11 @@ def test_failing_episode_becomes_error_row(tmp_path):
     assert run_sweep(cfg, path, workers=1, progress=False).ran == 0
     s = run_sweep(cfg, path, workers=1, progress=False, retry_errors=True)
     assert s.ran == 8 and s.errors == 8
-    assert load_results(path).counts() == {"episodes": 24, "ok": 16, "errors": 8, "plans": 2,
-                                           "dropped": 0}
+    counts = load_results(path).counts()
+    assert {k: counts[k] for k in ("episodes", "ok", "errors", "plans", "skipped_lines",
+                                   "duplicate_rows")} == {
+        "episodes": 24, "ok": 16, "errors": 8, "plans": 2, "skipped_lines": 0,
+        "duplicate_rows": 0}
 
 
 def test_dying_worker_becomes_error_row_and_sweep_goes_on(tmp_path):
@@ -173,16 +195,19 @@ def test_dying_worker_becomes_error_row_and_sweep_goes_on(tmp_path):
     assert all("exit code 7" in r["error"] for r in bad), [r["error"] for r in bad]
 
 
-def test_failed_plan_gives_error_rows(tmp_path):
-    cfg = toy_config(robots=[1, 3], objects=["paper:b"], seeds=1)
+def test_failed_plan_is_a_config_error_before_any_episode_runs(tmp_path):
+    # robots = [2]: the toy planner cannot cage with 2 robots. That is known without any
+    # infrastructure, so the sweep stops before running anything (no error rows).
+    cfg = toy_config(robots=[2, 3], objects=["paper:b"], seeds=1)
     path = tmp_path / "r.jsonl"
-    s = run_sweep(cfg, path, workers=1, progress=False)
-    rows = episode_rows(path)
-    assert s.complete and len(rows) == 8
-    bad = [r for r in rows if r["status"] == "error"]
-    assert len(bad) == 4 and all("cannot cage with 1 robots" in r["error"] for r in bad)
-    plans = [r for r in read_results(path)[0] if r["type"] == "plan"]
-    assert {p["status"] for p in plans} == {"ok", "error"}
+    with pytest.raises(ConfigError, match=r"1 grid entry cannot be planned: grid 'main', "
+                                          r"robots 2: paper:b with 2 robots: ValueError"):
+        run_sweep(cfg, path, workers=1, progress=False)
+    assert episode_rows(path) == []
+    # the plan that worked is kept and reused once the grid is fixed
+    s = run_sweep(toy_config(robots=[3], objects=["paper:b"], seeds=1), path, workers=1,
+                  progress=False)
+    assert s.complete and s.plans_computed == 0 and s.ran == 4
 
 
 def test_truncated_last_line_is_dropped_and_rerun(tmp_path):
@@ -202,11 +227,9 @@ def test_truncated_last_line_is_dropped_and_rerun(tmp_path):
 
 
 def test_results_file_is_locked_against_a_second_sweep(tmp_path):
-    from robocage.experiments.sweep import _Writer
-
-    w = _Writer(tmp_path / "r.jsonl")
+    w = ResultsWriter(tmp_path / "r.jsonl")
     try:
-        with pytest.raises(ConfigError, match="in use"):
+        with pytest.raises(ResultsFileError, match="in use"):
             run_sweep(toy_config(seeds=1), tmp_path / "r.jsonl", workers=1, progress=False)
     finally:
         w.close()
@@ -227,8 +250,8 @@ def _write_cli_config(tmp_path, seeds: int) -> Path:
 def _start_cli(cfg: Path, sleep: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(FIXTURES), str(ROOT / "src")]),
            "TOY_SLEEP": sleep}
-    return subprocess.Popen([sys.executable, "-m", "robocage", "sweep", str(cfg), "--workers",
-                             "2", "--no-progress"], env=env, stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "toy_episodes", str(cfg), "--workers", "2"],
+                            env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True,
                             preexec_fn=_default_sigint)
 
@@ -266,7 +289,7 @@ def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
     keys = [r["key"] for r in rows]
     assert len(keys) == len(set(keys)) == 40
     assert s.ran == 40 - n_before and s.skipped == n_before
-    assert {k.key for k in expand_tasks(load_config(cfg))} == set(keys)
+    assert {k.key for k in expand(load_config(cfg))} == set(keys)
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_rows(tmp_path):
@@ -314,16 +337,6 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_pool(tmp_path):
     assert {k: dask[k] for k in local} == local
 
 
-def test_unreachable_scheduler_is_a_config_error(tmp_path, monkeypatch):
-    pytest.importorskip("distributed")
-    from robocage.experiments import sweep
-
-    monkeypatch.setattr(sweep, "DASK_CONNECT_TIMEOUT", 1.0)
-    with pytest.raises(ConfigError, match="cannot connect"):
-        sweep._run_dask(toy_config(seeds=1), expand_tasks(toy_config(seeds=1))[:1], {},
-                        "tcp://127.0.0.1:1", lambda row: None)
-
-
 def test_grid_json_roundtrip():
     g = Grid.from_dict({"objects": "paper:a", "robots": "least + 1", "periods": 0.064,
                         "noises": 0.01, "seeds": [3, 3, 4]})
@@ -369,7 +382,7 @@ def test_grid_defaults_override_the_shared_ones():
                  {"name": "proj", "objects": ["paper:c"], "robots": ["least"],
                   "periods": [0.064], "noises": [0.01], "seeds": 1,
                   "defaults": {"planar_mode": "projection"}}]})
-    tasks = expand_tasks(cfg)
+    tasks = expand(cfg)
     assert sorted(t.spec_dict["planar_mode"] for t in tasks) == ["band", "projection"]
     assert len({t.plan_key for t in tasks}) == 2  # planned once per planar mode
     assert all(t.spec_dict["robot_radius"] == 0.15 for t in tasks)

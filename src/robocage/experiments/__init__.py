@@ -3,8 +3,11 @@
 This package sits above :mod:`robocage.sim` and :mod:`robocage.planner`; the geometry core
 never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazily).
 
-* :mod:`.sweep`: :class:`SweepConfig` (TOML), :func:`run_sweep` (resumable JSONL results,
-  local process pool or Dask), :func:`load_results`.
+* :mod:`.config`: :class:`SweepConfig` (TOML, every grid entry validated);
+  :mod:`.tasks`: grid expansion and planning; :mod:`.results`: the results file and
+  :class:`ResultSet`; :mod:`.runner`: :func:`run_sweep` (resumable, local process pool or
+  Dask); :mod:`.registry`: which functions a configuration may name; :mod:`.sweep` gathers
+  their public names.
 * :mod:`.paper`: :func:`paper_config`, :func:`run_paper_experiment`.
 * :mod:`.claims`: the paper's claims and their verdicts.
 * :mod:`.report`: :func:`analyze`, :func:`build_report` (HTML + Markdown + raw results).
@@ -13,10 +16,12 @@ never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazi
 from __future__ import annotations
 
 from .claims import PAPER_CLAIMS, ClaimVerdict
+from .config import Grid, SweepConfig, load_config
 from .paper import paper_config, run_paper_experiment
 from .report import Analysis, Report, analyze, build_report
-from .sweep import (Grid, ResultSet, SweepConfig, SweepSummary, Task, expand_tasks,
-                    load_config, load_results, read_results, row_signature, run_sweep)
+from .results import ResultSet, load_results, read_results, row_signature
+from .runner import SweepSummary, run_sweep
+from .tasks import Task, expand_tasks
 
 __all__ = [
     "Grid",

@@ -1,0 +1,161 @@
+"""Sweeps on a Dask distributed cluster: failures of the cluster are never episode results.
+
+* The address is checked, then probed with a bounded handshake (an HTTP server or a silent
+  port gives a :class:`~robocage.errors.ClusterError` within the timeout, and SIGTERM still
+  interrupts the wait).
+* With no worker, the sweep reports "waiting for workers" and gives up after the timeout.
+* A worker that dies makes its episodes suspects; each is rerun alone, and the one that
+  kills a worker again is recorded as an error row (the local pool does the same).
+* Any other failure (the scheduler lost, the connection closed) stops the sweep with
+  ``ClusterError("cluster lost ...")``: no row is written for the episodes that did not
+  run, so a rerun runs them.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import re
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ..errors import ClusterError, MissingDependencyError
+from ._pool import Job, error_row
+from ._worker import execute
+
+#: seconds to wait for a scheduler to answer, and for a first worker
+DASK_TIMEOUT = 10.0
+
+_ADDRESS_RE = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://[^\s/:]+(:\d{1,5})?$|^inproc://.+$")
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    from distributed.comm import connect
+
+    comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
+        return await asyncio.wait_for(comm.read(), timeout)
+    finally:
+        comm.abort()
+
+
+def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
+    """Raise :class:`ClusterError` unless a Dask scheduler answers at ``address`` in time."""
+    if not isinstance(address, str) or not _ADDRESS_RE.match(address.strip()):
+        raise ClusterError(f"scheduler {address!r} is not an address like tcp://HOST:PORT")
+    try:
+        reply = asyncio.run(_identity(address.strip(), timeout))
+    except TimeoutError:
+        raise ClusterError(f"no Dask scheduler answered at {address} within {timeout:g} s") \
+            from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise ClusterError(f"cannot connect to Dask scheduler {address}: {_one_line(exc)}") \
+            from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise ClusterError(f"{address} answered, but not as a Dask scheduler")
+
+
+def _client(scheduler: Any, timeout: float) -> tuple[Any, bool]:
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise MissingDependencyError("--scheduler needs dask.distributed: "
+                                     "pip install 'dask[distributed]'") from exc
+    if isinstance(scheduler, str):
+        probe_scheduler(scheduler, timeout)
+        try:
+            return Client(scheduler.strip(), timeout=timeout, set_as_default=False), True
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(f"cannot connect to Dask scheduler {scheduler}: "
+                               f"{_one_line(exc)}") from None
+    if hasattr(scheduler, "submit"):
+        return scheduler, False
+    if hasattr(scheduler, "scheduler_address"):
+        return _client(scheduler.scheduler_address, timeout)
+    raise ClusterError(f"scheduler must be an address or a distributed Client, got {scheduler!r}")
+
+
+def _wait_for_workers(client: Any, timeout: float, status: Callable[[str], None]) -> None:
+    deadline = time.monotonic() + timeout
+    told = False
+    while True:
+        try:
+            n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+        except TypeError:  # older distributed: no n_workers argument
+            n = len(client.scheduler_info().get("workers", {}))
+        except Exception as exc:  # noqa: BLE001 - the scheduler went away
+            raise ClusterError(f"cluster lost while waiting for workers: {_one_line(exc)}") \
+                from None
+        if n:
+            if told:
+                status("")
+            return
+        if not told:
+            status("waiting for workers")
+            told = True
+        if time.monotonic() > deadline:
+            raise ClusterError(f"no Dask worker joined the scheduler within {timeout:g} s")
+        time.sleep(0.2)
+
+
+def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[dict], None],
+             *, timeout: float = DASK_TIMEOUT,
+             status: Callable[[str], None] = lambda _: None) -> None:
+    """Run ``jobs`` on a Dask cluster, calling ``emit`` with each row.
+
+    Raises
+    ------
+    ClusterError
+        If the scheduler cannot be reached, has no worker within ``timeout``, or is lost
+        during the sweep (no row is written for the episodes that did not run).
+    """
+    from distributed import as_completed
+
+    client, own = _client(scheduler, timeout)
+    futures: dict[Any, Job] = {}
+    try:
+        _wait_for_workers(client, timeout, status)
+        for job in jobs:
+            futures[client.submit(execute, target, *job, pure=False)] = job
+        suspects = []
+        finished = 0
+        for fut in as_completed(list(futures), loop=client.loop):
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - classified below
+                if type(exc).__name__ != "KilledWorker":
+                    raise _lost(exc, len(futures) - finished) from None
+                suspects.append(futures[fut])  # it, or a task beside it, killed the worker
+                continue
+            finished += 1
+            emit(row)
+        # rerun each suspect alone: the one that kills its worker again is the culprit
+        for job in suspects:
+            fut = client.submit(execute, target, *job, pure=False)
+            futures[fut] = job
+            try:
+                emit(fut.result())
+            except Exception as exc:  # noqa: BLE001
+                if type(exc).__name__ != "KilledWorker":
+                    raise _lost(exc, len(suspects)) from None
+                emit(error_row(job.base, "worker process died while running this episode "
+                                         f"({_one_line(exc)})"))
+    finally:
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            with contextlib.suppress(Exception):
+                client.cancel(pending)
+        if own:
+            with contextlib.suppress(Exception):
+                client.close(timeout=2)
+
+
+def _lost(exc: BaseException, unrun: int) -> ClusterError:
+    return ClusterError(f"cluster lost: {unrun} episode(s) not run and not recorded "
+                        f"({_one_line(exc)}); rerun to run them")

@@ -1,0 +1,361 @@
+"""Results files of sweeps: JSON Lines rows, the one writer, and :class:`ResultSet`.
+
+Row layout (plain JSON, one row a line)::
+
+    {"type": "episode", "key": str, "status": "ok" | "error", "spec": {...},
+     "shape_spec": str, "robot_count": int, "controller": "virtual" | "leader",
+     "period": float, "noise": float, "seed": int, "label": str, "grid": str,
+     "plan_key": str | None, "result": {...} | None, "error": str | None,
+     "wall_seconds": float, "versions": {"package", "planner", "scenario"}}
+    {"type": "plan", "key": str, "status": "ok", "shape_spec": str,
+     "request": "least" | int, "robot_count": int, "plan": {...}, "planar_mode": str,
+     "plan_seconds": float, "versions": {...}}
+    {"type": "meta", "config": {...}, "started": ISO time, "versions": {...}}
+
+Rules, chosen so that a results file is data that can be trusted:
+
+* **First final row wins.** An ``ok`` row is final. A later row with the key of a final
+  row (a forged or repeated row) is ignored and counted in ``duplicate_rows`` with a
+  warning; it never replaces the real row. An ``error`` row may be superseded by a later
+  row of the same key (``retry_errors``).
+* **Unreadable lines are counted**, never silently dropped: ``skipped_lines``.
+* **Versions.** Rows carry :func:`robocage.versions.versions`; rows written before
+  versions existed read as ``None`` versions. Rows without ``controller`` read as
+  ``"virtual"``, older names (``k``, ``object``) as ``robot_count`` and ``shape_spec``.
+* **Writability first.** :class:`ResultsWriter` refuses directories, devices, read-only files
+  and read-only folders with a :class:`~robocage.errors.ResultsFileError` before anything
+  runs; a failed write (disk full) stops the sweep with every earlier row intact.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import stat
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .._json import SCHEMA_VERSION, dumps, plain
+from .._result import ResultMixin
+from ..errors import ConfigError, ResultsFileError
+
+__all__ = ["read_results", "ResultsWriter", "ResultSet", "load_results", "row_signature",
+           "check_results_path", "version_key",
+           "normalize_row", "VOLATILE_FIELDS", "final_rows"]
+
+#: fields that depend on the machine and load, not on the episode (excluded by
+#: :func:`row_signature` when comparing runs)
+VOLATILE_FIELDS = frozenset({"wall_seconds", "realtime_factor", "plan_seconds", "worker"})
+
+#: older row field names and the vocabulary names they read as
+_LEGACY = {"k": "robot_count", "object": "shape_spec"}
+
+
+class _Row(dict):
+    """A loaded row; reading an old name (``k``, ``object``) warns and gives the new one."""
+
+    def __missing__(self, name: str) -> Any:
+        if name in _LEGACY:
+            warnings.warn(f"row field {name!r} is deprecated; use {_LEGACY[name]!r}",
+                          DeprecationWarning, stacklevel=2)
+            return self[_LEGACY[name]]
+        raise KeyError(name)
+
+    def get(self, name: str, default: Any = None) -> Any:
+        if name not in self and name in _LEGACY:
+            return self.__missing__(name) if _LEGACY[name] in self else default
+        return super().get(name, default)
+
+
+def normalize_row(row: Mapping[str, Any]) -> dict[str, Any]:
+    """Return a row in today's vocabulary (older names renamed, ``controller`` defaulted)."""
+    d = _Row(row)
+    for old, new in _LEGACY.items():
+        if old in d and new not in d:
+            d[new] = dict.pop(d, old)
+    if d.get("type") == "episode":
+        spec = d.get("spec") if isinstance(d.get("spec"), Mapping) else {}
+        d.setdefault("controller", spec.get("controller", "virtual"))
+        d.setdefault("shape_spec", spec.get("object"))
+        d.setdefault("robot_count", spec.get("robots"))
+    d.setdefault("versions", None)
+    return d
+
+
+def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[dict], int]:
+    """Read the rows of a results file.
+
+    Parameters
+    ----------
+    path : path
+        JSON Lines file; a missing file has no rows.
+    repair : bool
+        Truncate the file after its last complete line (a killed run can leave half a line).
+
+    Returns
+    -------
+    rows : list of dict
+        In file order, normalised (:func:`normalize_row`).
+    skipped_lines : int
+        Lines that were not complete JSON row objects (counted, ignored).
+
+    Raises
+    ------
+    ResultsFileError
+        If the path cannot be read (a directory, no permission).
+    """
+    p = Path(path)
+    try:
+        if p.exists() and not p.is_file():
+            raise ResultsFileError(f"results file {p} is not a regular file")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        return [], 0
+    except OSError as exc:
+        raise ResultsFileError(f"cannot read results file {p}: {exc.strerror or exc}") from None
+    good_end = data.rfind(b"\n") + 1
+    skipped = 0
+    if good_end < len(data):
+        skipped += 1  # truncated last line
+        if repair:
+            with open(p, "r+b") as fh:
+                fh.truncate(good_end)
+                fh.flush()
+                os.fsync(fh.fileno())
+    rows = []
+    for line in data[:good_end].splitlines():
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
+            skipped += 1
+            continue
+        if isinstance(row, dict) and row.get("type") in ("episode", "plan", "meta") \
+                and (row["type"] == "meta" or isinstance(row.get("key"), str)):
+            rows.append(normalize_row(row))
+        else:
+            skipped += 1
+    return rows, skipped
+
+
+def final_rows(rows: Iterable[Mapping[str, Any]], kind: str) -> tuple[dict[str, dict], int]:
+    """Rows of type ``kind`` by key under the first-final-row rule; and the ignored count."""
+    out: dict[str, dict] = {}
+    ignored = 0
+    for row in rows:
+        if row.get("type") != kind:
+            continue
+        key = row["key"]
+        prev = out.get(key)
+        if prev is not None and prev.get("status") == "ok":
+            ignored += 1
+            continue
+        out[key] = dict(row) if not isinstance(row, _Row) else row
+    return out, ignored
+
+
+def check_results_path(path: Path) -> None:
+    """Raise :class:`ResultsFileError` unless ``path`` can be appended to as a results file."""
+    if path.is_dir():
+        raise ResultsFileError(f"results file {path} is a directory")
+    if path.exists():
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):
+            raise ResultsFileError(f"results file {path} is not a regular file")
+        if not os.access(path, os.W_OK):
+            raise ResultsFileError(f"results file {path} is not writable")
+        return
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ResultsFileError(f"cannot create the folder of results file {path}: "
+                               f"{exc.strerror or exc}") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ResultsFileError(f"results file {path}: folder {parent} is not writable")
+
+
+class ResultsWriter:
+    """The one writer of a results file: checks it, locks it, appends whole rows.
+
+    Each row is one line, flushed and fsync'ed. A write that fails (disk full, file size
+    limit) is cut back to the last complete row and raises :class:`ResultsFileError`.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        check_results_path(self.path)
+        try:
+            self.fh = open(self.path, "ab", buffering=0)
+        except OSError as exc:
+            raise ResultsFileError(f"cannot open results file {self.path}: "
+                                   f"{exc.strerror or exc}") from None
+        self.rows = 0
+        try:
+            import fcntl
+
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # pragma: no cover - not POSIX
+            pass
+        except OSError:
+            self.fh.close()
+            raise ResultsFileError(f"results file {self.path} is in use by another sweep") from None
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        """Append one row (plain JSON) as one line; all of it or nothing."""
+        data = (dumps(dict(row), sort_keys=True) + "\n").encode()
+        fd = self.fh.fileno()
+        start = os.fstat(fd).st_size
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(fd, start)
+            raise ResultsFileError(f"cannot write results file {self.path}: "
+                                   f"{exc.strerror or exc}; the {self.rows} row(s) written "
+                                   "before are intact, rerun to resume") from None
+        self.rows += 1
+
+    def close(self) -> None:
+        """Close the file (and its lock); a failed final flush is ignored."""
+        with contextlib.suppress(OSError):
+            self.fh.close()
+
+
+def row_signature(row: Mapping[str, Any]) -> str:
+    """Return the row as canonical JSON without machine-dependent fields (:data:`VOLATILE_FIELDS`)."""
+
+    def strip(v: Any) -> Any:
+        if isinstance(v, Mapping):
+            return {k: strip(x) for k, x in v.items() if k not in VOLATILE_FIELDS}
+        if isinstance(v, list):
+            return [strip(x) for x in v]
+        return v
+
+    return dumps(strip(plain(dict(row))), sort_keys=True)
+
+
+@dataclass(frozen=True)
+class ResultSet(ResultMixin):
+    """The rows of a results file under the first-final-row rule.
+
+    Attributes
+    ----------
+    path : str
+    episodes : tuple of dict
+        Episode rows sorted by key.
+    plans : tuple of dict
+        Plan rows sorted by key.
+    config : dict or None
+        The configuration of the latest run (its ``meta`` row), if any.
+    skipped_lines : int
+        Lines that could not be read (a truncated last line, garbage), ignored.
+    duplicate_rows : int
+        Rows ignored because their key already had a final row (forged or repeated).
+    """
+
+    path: str
+    episodes: tuple[dict, ...]
+    plans: tuple[dict, ...]
+    config: dict | None = None
+    skipped_lines: int = 0
+    duplicate_rows: int = 0
+    version_sets: tuple[tuple[tuple[str, str], ...] | None, ...] = field(default=())
+
+    @property
+    def dropped(self) -> int:
+        """Deprecated name of :attr:`skipped_lines`."""
+        warnings.warn("ResultSet.dropped is deprecated; use skipped_lines",
+                      DeprecationWarning, stacklevel=2)
+        return self.skipped_lines
+
+    @property
+    def plan_by_key(self) -> dict[str, dict]:
+        """Plan rows by key."""
+        return {p["key"]: p for p in self.plans}
+
+    @property
+    def versions(self) -> list[dict[str, str] | None]:
+        """The distinct ``versions`` of the rows (``None`` for rows without versions)."""
+        return [None if v is None else dict(v) for v in self.version_sets]
+
+    def sweep_config(self) -> Any:
+        """Return the :class:`~robocage.experiments.config.SweepConfig` of the latest run, or None."""
+        from .config import SweepConfig
+
+        return SweepConfig.from_json(self.config) if self.config else None
+
+    def counts(self) -> dict[str, int]:
+        """Numbers of episodes, ok and error episodes, plans, skipped lines, duplicates."""
+        ok = sum(1 for r in self.episodes if r.get("status") == "ok")
+        return {"episodes": len(self.episodes), "ok": ok, "errors": len(self.episodes) - ok,
+                "plans": len(self.plans), "skipped_lines": self.skipped_lines,
+                "duplicate_rows": self.duplicate_rows,
+                "dropped": self.skipped_lines}  # older name, read by the report
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON: path, counts, versions, configuration and every row."""
+        counts = self.counts()
+        counts.pop("dropped")
+        return {"schema_version": SCHEMA_VERSION, "path": self.path, "counts": counts,
+                "versions": self.versions, "config": self.config,
+                "episodes": [dict(r) for r in self.episodes],
+                "plans": [dict(r) for r in self.plans]}
+
+    def plot(self, ax: Any = None, **kwargs: Any) -> Any:
+        """Success rate per (object, robots, period) (:func:`robocage.viz.report.plot_success`)."""
+        from ..viz.report import plot_success
+
+        fig = plot_success(self, ax=ax, **kwargs)
+        return getattr(fig, "figure", fig)
+
+
+def version_key(v: Any) -> tuple[tuple[str, str], ...] | None:
+    """Return a hashable form of a row's ``versions`` (``None`` stays ``None``)."""
+    if not isinstance(v, Mapping):
+        return None
+    return tuple(sorted((str(k), str(x)) for k, x in v.items()))
+
+
+def load_results(path: str | os.PathLike) -> ResultSet:
+    """Read a results file into a :class:`ResultSet`.
+
+    Warns (``UserWarning``) when rows were ignored as duplicates of final rows.
+
+    Raises
+    ------
+    ConfigError
+        If the file does not exist or holds no row.
+    ResultsFileError
+        If it cannot be read.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"results file not found: {p}")
+    rows, skipped = read_results(p)
+    episodes, dup_e = final_rows(rows, "episode")
+    plans, dup_p = final_rows(rows, "plan")
+    config = None
+    for row in rows:
+        if row.get("type") == "meta" and isinstance(row.get("config"), Mapping):
+            config = dict(row["config"])
+    if not episodes and not plans:
+        raise ConfigError(f"results file {p} holds no episode or plan row")
+    if dup_e + dup_p:
+        warnings.warn(f"results file {p}: {dup_e + dup_p} row(s) repeat the key of an earlier "
+                      "final row and were ignored (the first row wins)", UserWarning,
+                      stacklevel=2)
+    vs = list(dict.fromkeys(version_key(r.get("versions"))
+                            for r in [*episodes.values(), *plans.values()]))
+    return ResultSet(path=os.fspath(p), episodes=tuple(episodes[k] for k in sorted(episodes)),
+                     plans=tuple(plans[k] for k in sorted(plans)), config=config,
+                     skipped_lines=skipped, duplicate_rows=dup_e + dup_p,
+                     version_sets=tuple(vs))
