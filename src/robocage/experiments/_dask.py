@@ -54,7 +54,13 @@ def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
     except TimeoutError:
         raise ClusterError(f"no Dask scheduler answered at {address} within {timeout:g} s") \
             from None
-    except (OSError, ValueError, TypeError) as exc:
+    except OSError as exc:
+        if "timed out" in str(exc).lower():
+            raise ClusterError(f"no Dask scheduler answered at {address} within {timeout:g} s") \
+                from None
+        raise ClusterError(f"cannot connect to Dask scheduler {address}: {_one_line(exc)}") \
+            from None
+    except (ValueError, TypeError) as exc:
         raise ClusterError(f"cannot connect to Dask scheduler {address}: {_one_line(exc)}") \
             from None
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":

@@ -1,0 +1,431 @@
+"""Sweep faults: configuration code, grid validation, results files, versions, clusters, orphans.
+
+Every test here reproduces a hole found by trying the sweep as a hostile user would.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from robocage import versions as versions_mod
+from robocage.errors import ClusterError, ConfigError, LimitExceededError, ResultsFileError
+from robocage.experiments.config import MAX_EPISODES, SweepConfig, load_config
+from robocage.experiments.results import load_results, read_results
+from robocage.experiments.runner import run_sweep
+from robocage.experiments.tasks import expand_tasks
+
+FIXTURES = Path(__file__).parent / "fixtures"
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(FIXTURES))  # toy episode functions, importable by spawned workers
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(FIXTURES), str(ROOT / "src")])}
+
+
+def toy(seeds=2, **grid) -> SweepConfig:
+    data = {"name": "toy", "objects": ["paper:b"], "robots": [3], "periods": [0.064, 0.256],
+            "noises": [0.01], "seeds": seeds, "episode": "toy_episodes:toy_episode",
+            "planner": "toy_episodes:toy_plan"}
+    data.update(grid)
+    return SweepConfig.from_dict(data)
+
+
+def episodes(path) -> list[dict]:
+    return [r for r in read_results(path)[0] if r["type"] == "episode"]
+
+
+# --------------------------------------------------------------------------- code in configs
+
+
+EXEC_TOML = """name = "evil"
+results = "r.jsonl"
+planner = "builtins:exec"
+episode = "builtins:exec"
+objects = ["open('PWNED','w').write('x')"]
+robots = ["least"]
+periods = [0.064]
+noises = [0.0]
+seeds = 1
+"""
+
+
+def test_a_config_cannot_run_code(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "evil.toml").write_text(EXEC_TOML)
+    cfg = load_config(tmp_path / "evil.toml")
+    with pytest.raises(ConfigError, match=r"'builtins:exec' is neither a built-in name"):
+        run_sweep(cfg, progress=False)
+    with pytest.raises(ConfigError, match="allow_code"):
+        expand_tasks(cfg)
+    # the command line refuses it too, with one line and exit 2
+    res = subprocess.run([sys.executable, "-m", "robocage", "sweep", "evil.toml"], cwd=tmp_path,
+                         env=ENV, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr and "neither a built-in name" in res.stderr
+    assert not (tmp_path / "PWNED").exists()
+    assert episodes(tmp_path / "r.jsonl") == []
+
+
+def test_builtin_names_and_old_module_paths_are_allowed():
+    for episode in ("simulate", "robocage.experiments.sweep:simulate",
+                    "robocage.experiments.tasks:simulate"):
+        cfg = SweepConfig.from_dict({"objects": ["paper:b"], "robots": [3], "periods": [0.064],
+                                     "noises": [0.01], "seeds": 1, "episode": episode,
+                                     "planner": ""})
+        (task,) = expand_tasks(cfg)
+        assert task.spec_dict["controller"] == "virtual"
+
+
+def test_registered_entry_points_are_allowed(tmp_path, monkeypatch):
+    dist = tmp_path / "toyplugin-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: toyplugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(
+        "[robocage.episodes]\ntoy = toy_episodes:toy_episode\ntoyplan = toy_episodes:toy_plan\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cfg = toy(seeds=1, episode="toy", planner="toyplan")
+    s = run_sweep(cfg, tmp_path / "r.jsonl", workers=1, progress=False)  # no allow_code
+    assert s.complete and s.ok == 2
+    # by value too; anything else still needs allow_code
+    assert len(expand_tasks(toy(seeds=1, episode="toy_episodes:toy_episode",
+                                planner="toy_episodes:toy_plan"))) == 2
+    with pytest.raises(ConfigError, match="neither a built-in"):
+        expand_tasks(toy(seeds=1, episode="toy_episodes:slow_episode", planner="toyplan"))
+
+
+# --------------------------------------------------------------------------- grid validation
+
+
+@pytest.mark.parametrize("obj", ["paper:z", "blob"])
+def test_unknown_shapes_stop_the_sweep_before_anything_runs(tmp_path, obj):
+    cfg = SweepConfig.from_dict({"objects": ["paper:b", obj], "robots": [3], "periods": [0.064],
+                                 "noises": [0.01], "seeds": 1})
+    with pytest.raises(ConfigError, match=rf"grid 'main': object '{obj}'"):
+        run_sweep(cfg, tmp_path / "r.jsonl", progress=False)
+    assert read_results(tmp_path / "r.jsonl")[0] == []
+
+
+def test_huge_grids_are_a_limit_error_not_a_memory_error():
+    t0 = time.perf_counter()
+    with pytest.raises(LimitExceededError, match=rf"limit of {MAX_EPISODES} .*MAX_EPISODES"):
+        toy(seeds=100_000_000)
+    with pytest.raises(LimitExceededError, match="MAX_EPISODES"):
+        toy(seeds=MAX_EPISODES // 2, periods=[0.1, 0.2, 0.3])
+    with pytest.raises(LimitExceededError, match="MAX_EPISODES"):
+        toy(seeds=1).replace_grid("main", seeds=100_000_000)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_empty_lists_are_errors():
+    for field in ("periods", "noises", "objects", "robots", "controllers"):
+        with pytest.raises(ConfigError, match=field):
+            toy(**{field: []})
+
+
+# --------------------------------------------------------------------------- controllers
+
+
+def test_controller_axis_doubles_the_episodes_and_rows_record_it(tmp_path):
+    one = expand_tasks(toy(seeds=2), allow_code=True)
+    both = expand_tasks(toy(seeds=2, controllers=["virtual", "leader"]), allow_code=True)
+    assert len(both) == 2 * len(one) == len({t.key for t in both})
+    virtual = {t.key for t in both if t.spec_dict["controller"] == "virtual"}
+    assert virtual == {t.key for t in one}  # the virtual keys are those of older files
+    path = tmp_path / "r.jsonl"
+    run_sweep(toy(seeds=2, controllers=["virtual", "leader"]), path, workers=1,
+              progress=False, allow_code=True)
+    rows = load_results(path).episodes
+    assert sorted(r["controller"] for r in rows) == ["leader"] * 4 + ["virtual"] * 4
+    assert all(r["spec"]["controller"] == r["controller"] for r in rows)
+
+
+def test_old_rows_load_as_virtual_with_the_new_names(tmp_path):
+    old = {"type": "episode", "key": "k1", "status": "ok", "label": "least", "plan_key": "p",
+           "spec": {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01,
+                    "seed": 0}, "result": {"outcome": "delivered"}, "error": None}
+    plan = {"type": "plan", "key": "p", "status": "ok", "object": "paper:b", "k": 3,
+            "request": "least", "plan": {}, "error": None}
+    path = tmp_path / "old.jsonl"
+    path.write_text(json.dumps(old) + "\n" + json.dumps(plan) + "\n")
+    rs = load_results(path)
+    (row,) = rs.episodes
+    assert row["controller"] == "virtual" and row["shape_spec"] == "paper:b"
+    assert row["robot_count"] == 3 and row["versions"] is None
+    (p,) = rs.plans
+    assert p["robot_count"] == 3 and "k" not in dict(p)
+    with pytest.warns(DeprecationWarning, match="robot_count"):
+        assert p["k"] == 3  # older readers keep working until they move to the new name
+    assert rs.versions == [None]
+    assert '"k"' not in json.dumps(rs.to_json()["plans"][0])
+
+
+# --------------------------------------------------------------------------- results files
+
+
+def test_unusable_results_paths_fail_before_any_episode(tmp_path):
+    cfg = toy(seeds=1)
+    for bad, message in [("/dev/full", "not a regular file"), (tmp_path, "is a directory")]:
+        t0 = time.perf_counter()
+        with pytest.raises(ResultsFileError, match=message):
+            run_sweep(cfg, bad, progress=False, allow_code=True)
+        assert time.perf_counter() - t0 < 10
+
+
+READONLY_SCRIPT = """
+import sys
+from robocage.errors import ResultsFileError
+from robocage.experiments.results import ResultsWriter
+for path in sys.argv[1:]:
+    try:
+        ResultsWriter(path)
+    except ResultsFileError as exc:
+        print("refused", exc)
+    else:
+        print("accepted", path)
+"""
+
+
+def test_read_only_file_and_folder_are_refused():
+    # root may write anywhere, so the check runs as an unprivileged user when we are root
+    d = Path(tempfile.mkdtemp(prefix="robocage-ro-"))
+    try:
+        d.chmod(0o755)
+        ro_file = d / "ro.jsonl"
+        ro_file.write_text("")
+        ro_file.chmod(0o444)
+        ro_dir = d / "ro_dir"
+        ro_dir.mkdir(mode=0o555)
+        ro_dir.chmod(0o555)
+        kw = {"user": 65534} if os.geteuid() == 0 else {}
+        try:
+            res = subprocess.run([sys.executable, "-c", READONLY_SCRIPT, str(ro_file),
+                                  str(ro_dir / "new.jsonl")], env=ENV, capture_output=True,
+                                 text=True, timeout=120, **kw)
+        except PermissionError:
+            pytest.skip("root, and this Python cannot be run by an unprivileged user")
+        lines = res.stdout.splitlines()
+        assert len(lines) == 2, res.stderr
+        assert lines[0].startswith("refused") and "not writable" in lines[0]
+        assert lines[1].startswith("refused") and "not writable" in lines[1]
+    finally:
+        for p in sorted(d.rglob("*"), reverse=True):
+            p.chmod(0o755)
+        subprocess.run(["rm", "-rf", str(d)], check=False)
+
+
+FSIZE_SCRIPT = """
+import resource, signal, sys
+sys.path.insert(0, sys.argv[2])
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+from robocage.errors import ResultsFileError
+from robocage.experiments.config import SweepConfig
+from robocage.experiments.runner import run_sweep
+cfg = SweepConfig.from_dict({"objects": ["paper:a", "paper:b"], "robots": ["least"],
+                             "periods": [0.064, 0.128, 0.256], "noises": [0.0, 0.01],
+                             "seeds": 20, "episode": "toy_episodes:toy_episode",
+                             "planner": "toy_episodes:toy_plan"})
+resource.setrlimit(resource.RLIMIT_FSIZE, (20000, 20000))
+try:
+    run_sweep(cfg, sys.argv[1], workers=1, progress=False, allow_code=True)
+except ResultsFileError as exc:
+    print("stopped:", exc)
+"""
+
+
+def test_disk_full_mid_run_stops_cleanly_with_rows_intact(tmp_path):
+    path = tmp_path / "r.jsonl"
+    res = subprocess.run([sys.executable, "-c", FSIZE_SCRIPT, str(path), str(FIXTURES)],
+                         env=ENV, capture_output=True, text=True, timeout=300)
+    assert res.stdout.startswith("stopped: cannot write results file"), res.stdout + res.stderr
+    assert "rerun to resume" in res.stdout and "Traceback" not in res.stderr
+    data = path.read_bytes()
+    assert data.endswith(b"\n") and len(data) <= 20000
+    rows, skipped = read_results(path)
+    n = len([r for r in rows if r["type"] == "episode"])
+    assert skipped == 0 and 0 < n < 240
+    # with room again, the rerun finishes exactly the rest
+    s = run_sweep(SweepConfig.from_dict({
+        "objects": ["paper:a", "paper:b"], "robots": ["least"], "periods": [0.064, 0.128, 0.256],
+        "noises": [0.0, 0.01], "seeds": 20, "episode": "toy_episodes:toy_episode",
+        "planner": "toy_episodes:toy_plan"}), path, workers=1, progress=False, allow_code=True)
+    assert s.skipped == n and s.ran == 240 - n
+
+
+def test_a_forged_row_never_replaces_the_real_one(tmp_path):
+    path = tmp_path / "r.jsonl"
+    run_sweep(toy(seeds=2), path, workers=1, progress=False, allow_code=True)
+    real = load_results(path).episodes[0]
+    forged = {**real, "result": {**real["result"], "outcome": "escaped", "success": False}}
+    with open(path, "a") as fh:
+        fh.write(json.dumps(forged) + "\n")
+        fh.write("{not json\n")
+        fh.write(json.dumps([1, 2]) + "\n")
+    with pytest.warns(UserWarning, match="1 row.*first row wins"):
+        rs = load_results(path)
+    assert rs.duplicate_rows == 1 and rs.skipped_lines == 2
+    assert rs.episodes[0]["result"] == real["result"]
+    s = run_sweep(toy(seeds=2), path, workers=1, progress=False, allow_code=True)
+    assert s.ran == 0 and s.duplicate_rows == 1 and s.skipped_lines == 2
+
+
+def test_rows_carry_versions_and_other_versions_are_refused(tmp_path, monkeypatch):
+    path = tmp_path / "r.jsonl"
+    run_sweep(toy(seeds=1), path, workers=1, progress=False, allow_code=True)
+    rs = load_results(path)
+    assert rs.versions == [versions_mod.versions()]
+    assert all(r["versions"]["planner"] == versions_mod.PLANNER_VERSION
+               for r in (*rs.episodes, *rs.plans))
+    monkeypatch.setattr(versions_mod, "PLANNER_VERSION", "999")
+    with pytest.raises(ResultsFileError, match="other versions.*--allow-mixed"):
+        run_sweep(toy(seeds=2), path, workers=1, progress=False, allow_code=True)
+    s = run_sweep(toy(seeds=2), path, workers=1, progress=False, allow_code=True,
+                  allow_mixed=True)
+    assert s.plans_computed == 1 and s.ran == 2 and s.skipped == 2  # plans follow the version
+    assert len(load_results(path).versions) == 2
+
+
+# --------------------------------------------------------------------------- Dask
+
+
+def test_bad_scheduler_addresses_are_clear_cluster_errors(tmp_path):
+    pytest.importorskip("distributed")
+    cfg = toy(seeds=1)
+    with pytest.raises(ClusterError, match="not an address like tcp://HOST:PORT"):
+        run_sweep(cfg, tmp_path / "r.jsonl", scheduler="notaurl", progress=False,
+                  allow_code=True)
+    t0 = time.perf_counter()
+    with pytest.raises(ClusterError, match="no Dask scheduler answered"):
+        run_sweep(cfg, tmp_path / "r.jsonl", scheduler="tcp://127.0.0.1:1", progress=False,
+                  allow_code=True, timeout=1.5)
+    assert time.perf_counter() - t0 < 15
+    assert episodes(tmp_path / "r.jsonl") == []
+
+
+def _http_server():
+    import http.server
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    return srv
+
+
+def test_http_server_as_scheduler_times_out_and_obeys_sigterm(tmp_path):
+    pytest.importorskip("distributed")
+    srv = _http_server()
+    try:
+        addr = f"tcp://127.0.0.1:{srv.server_address[1]}"
+        t0 = time.perf_counter()
+        with pytest.raises(ClusterError, match="no Dask scheduler answered"):
+            run_sweep(toy(seeds=1), tmp_path / "a.jsonl", scheduler=addr, progress=False,
+                      allow_code=True, timeout=1.5)
+        assert time.perf_counter() - t0 < 15
+        cfg = tmp_path / "s.toml"
+        cfg.write_text('results = "b.jsonl"\nepisode = "toy_episodes:toy_episode"\n'
+                       'planner = "toy_episodes:toy_plan"\nobjects = ["paper:b"]\n'
+                       'robots = [3]\nperiods = [0.064]\nnoises = [0.01]\nseeds = 1\n')
+        proc = subprocess.Popen([sys.executable, "-m", "toy_episodes", str(cfg), "--scheduler",
+                                 addr, "--timeout", "120"], env=ENV, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)
+        time.sleep(4.0)  # imports, then the handshake that never ends
+        assert proc.poll() is None
+        t1 = time.perf_counter()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+        assert time.perf_counter() - t1 < 10
+        assert proc.returncode == 130, err.decode()
+    finally:
+        srv.shutdown()
+
+
+def test_scheduler_without_workers_says_so_and_times_out(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp",
+                                  dashboard_address=None) as cluster:
+        t0 = time.perf_counter()
+        with pytest.raises(ClusterError, match="no Dask worker joined the scheduler within 2 s"):
+            run_sweep(toy(seeds=1), tmp_path / "r.jsonl", scheduler=cluster.scheduler_address,
+                      progress=False, allow_code=True, timeout=2)
+        assert time.perf_counter() - t0 < 20
+    assert "waiting for workers" in capsys.readouterr().err
+    assert episodes(tmp_path / "r.jsonl") == []
+
+
+def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setenv("TOY_SLEEP", "0.2")
+    cfg = toy(seeds=10, episode="toy_episodes:slow_episode")  # 20 episodes
+    path = tmp_path / "r.jsonl"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        seen = []
+
+        def on_row(row):
+            seen.append(row)
+            if len(seen) == 3:  # the scheduler goes away mid-sweep
+                cluster.loop.add_callback(cluster.scheduler.close)
+
+        with pytest.raises(ClusterError, match="cluster lost"):
+            run_sweep(cfg, path, scheduler=cluster.scheduler_address, progress=False,
+                      allow_code=True, on_row=on_row, timeout=5)
+    rows = episodes(path)
+    assert 3 <= len(rows) < 20
+    assert all(r["status"] == "ok" for r in rows)  # no error row for the unrun episodes
+    s = run_sweep(cfg, path, workers=2, progress=False, allow_code=True)
+    assert s.skipped == len(rows) and s.ran == 20 - len(rows) and s.errors == 0
+    assert len({r["key"] for r in episodes(path)}) == 20 == len(episodes(path))
+
+
+# --------------------------------------------------------------------------- orphans
+
+
+def _children(pid: int) -> set[int]:
+    out: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        text = (task / "children").read_text() if (task / "children").exists() else ""
+        out.update(int(c) for c in text.split())
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_workers_die_with_a_killed_parent(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('results = "r.jsonl"\nepisode = "toy_episodes:slow_episode"\n'
+                   'planner = "toy_episodes:toy_plan"\nobjects = ["paper:b"]\nrobots = [3]\n'
+                   'periods = [0.064, 0.128]\nnoises = [0.01]\nseeds = 50\n')
+    proc = subprocess.Popen([sys.executable, "-m", "toy_episodes", str(cfg), "--workers", "2"],
+                            env={**ENV, "TOY_SLEEP": "0.3"}, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 120 and len(episodes(tmp_path / "r.jsonl")) < 2:
+            assert proc.poll() is None, "sweep exited early"
+            time.sleep(0.1)
+        kids = _children(proc.pid)
+        workers = {k for k in kids if _alive(k)}
+        assert len(workers) >= 2, kids  # two pool workers (and the resource tracker)
+    finally:
+        proc.kill()  # SIGKILL to the parent only: no handler, no cleanup
+        proc.wait(timeout=10)
+    t1 = time.monotonic()
+    while time.monotonic() - t1 < 5 and any(_alive(k) for k in workers):
+        time.sleep(0.1)
+    left = [k for k in workers if _alive(k)]
+    for k in left:
+        os.kill(k, signal.SIGKILL)
+    assert not left, f"orphaned workers still alive 5 s after the parent died: {left}"
