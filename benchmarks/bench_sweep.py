@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from robocage.experiments.sweep import SweepConfig, read_results, row_signature, run_sweep
+from robocage.experiments.sweep import SweepConfig, expand_tasks, read_results, row_signature, run_sweep
 
 __all__ = ["main", "cpu_episode"]
 
@@ -45,7 +45,8 @@ def cpu_episode(spec, plan=None, series=False):
 def _timed(cfg: SweepConfig, path: Path, workers: int) -> dict:
     stamps: list[float] = []
     t0 = time.perf_counter()
-    s = run_sweep(cfg, path, workers=workers, progress=False,
+    # the toy configuration names this module's own function: trusted code (allow_code)
+    s = run_sweep(cfg, path, workers=workers, progress=False, allow_code=True,
                   on_row=lambda row: stamps.append(time.perf_counter()))
     n = len(stamps)
     steady = (n - 1) / (stamps[-1] - stamps[0]) if n > 1 and stamps[-1] > stamps[0] else 0.0
@@ -112,8 +113,6 @@ def main() -> dict:
                                      "robots": ["least"], "periods": [0.064],
                                      "noises": [0.01], "seeds": 12, "series_seeds": 0})
         t0 = time.perf_counter()
-        from robocage.experiments.sweep import expand_tasks
-
         expand_tasks(sim)  # plan once (timed apart)
         out["sim_plan_seconds"] = round(time.perf_counter() - t0, 3)
         out["sim"] = _pair(sim, "sim", tmp)

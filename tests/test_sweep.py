@@ -17,9 +17,16 @@ import pytest
 
 from robocage.errors import ConfigError, InvalidParameterError, ResultsFileError
 from robocage.experiments.results import ResultsWriter
-from robocage.experiments.sweep import (Grid, SweepConfig, canonical_key, expand_tasks,
-                                        load_config, load_results, read_results,
-                                        row_signature)
+from robocage.experiments.sweep import (
+    Grid,
+    SweepConfig,
+    canonical_key,
+    expand_tasks,
+    load_config,
+    load_results,
+    read_results,
+    row_signature,
+)
 from robocage.experiments.sweep import run_sweep as _run_sweep
 
 FIXTURES = Path(__file__).parent / "fixtures"

@@ -81,7 +81,7 @@ def test_builtin_names_and_old_module_paths_are_allowed():
                                      "noises": [0.01], "seeds": 1, "episode": episode,
                                      "planner": ""})
         (task,) = expand_tasks(cfg)
-        assert task.spec_dict["controller"] == "virtual"
+        assert "controller" not in task.spec_dict  # virtual, the default
 
 
 def test_registered_entry_points_are_allowed(tmp_path, monkeypatch):
@@ -137,14 +137,31 @@ def test_controller_axis_doubles_the_episodes_and_rows_record_it(tmp_path):
     one = expand_tasks(toy(seeds=2), allow_code=True)
     both = expand_tasks(toy(seeds=2, controllers=["virtual", "leader"]), allow_code=True)
     assert len(both) == 2 * len(one) == len({t.key for t in both})
-    virtual = {t.key for t in both if t.spec_dict["controller"] == "virtual"}
+    virtual = {t.key for t in both if t.spec_dict.get("controller", "virtual") == "virtual"}
     assert virtual == {t.key for t in one}  # the virtual keys are those of older files
     path = tmp_path / "r.jsonl"
     run_sweep(toy(seeds=2, controllers=["virtual", "leader"]), path, workers=1,
               progress=False, allow_code=True)
     rows = load_results(path).episodes
     assert sorted(r["controller"] for r in rows) == ["leader"] * 4 + ["virtual"] * 4
-    assert all(r["spec"]["controller"] == r["controller"] for r in rows)
+    assert all(r["spec"].get("controller", "virtual") == r["controller"] for r in rows)
+    assert all(r["result"]["controller"] == r["controller"] for r in rows)  # the episode saw it
+
+
+def test_leader_mode_of_the_simulation_is_checked_before_running():
+    from dataclasses import fields
+
+    from robocage.sim.control import ControlConfig
+
+    cfg = SweepConfig.from_dict({"objects": ["paper:b"], "robots": [3], "periods": [0.064],
+                                 "noises": [0.01], "seeds": 1, "planner": "",
+                                 "controllers": ["virtual", "leader"]})
+    if "mode" in {f.name for f in fields(ControlConfig)}:
+        keys = sorted(t.key for t in expand_tasks(cfg))
+        assert len(keys) == 2 and keys[1] == keys[0] + "-leader"
+    else:  # the simulation has no leader mode yet: a config error, nothing runs
+        with pytest.raises(ConfigError, match="controller 'leader' is not available"):
+            expand_tasks(cfg)
 
 
 def test_old_rows_load_as_virtual_with_the_new_names(tmp_path):

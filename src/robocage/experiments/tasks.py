@@ -90,7 +90,7 @@ def _episode_inputs(spec: Mapping[str, Any]) -> tuple[Any, Any, str]:
         if "mode" in {f.name for f in fields(ControlConfig)}:
             from ..sim.episode import EpisodeConfig
 
-            config = EpisodeConfig(control=ControlConfig(mode=controller))  # type: ignore[call-arg]
+            config = EpisodeConfig(control=ControlConfig(**{"mode": controller}))
         elif controller != "virtual":
             raise ConfigError(f"controller {controller!r} is not available in this build of "
                               "the simulation (only 'virtual')")
@@ -372,9 +372,12 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
 
 
 def _specs(grid: Any, defaults: Mapping[str, Any], obj: str, k: int):
+    # the default controller ("virtual") is left out of the spec: specs, and so keys, of
+    # virtual episodes are those of files written before the controller axis
     for controller in grid.controllers:
+        extra = {} if controller == "virtual" else {"controller": controller}
         for period in grid.periods:
             for noise in grid.noises:
                 for seed in grid.seeds:
-                    yield {**defaults, "object": obj, "robots": k, "controller": controller,
+                    yield {**defaults, "object": obj, "robots": k, **extra,
                            "period": period, "noise": noise, "seed": seed}
