@@ -446,3 +446,47 @@ def test_workers_die_with_a_killed_parent(tmp_path):
     for k in left:
         os.kill(k, signal.SIGKILL)
     assert not left, f"orphaned workers still alive 5 s after the parent died: {left}"
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+def test_rows_validate_against_the_published_schema(tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((ROOT / "docs" / "schema" / "sweep_row.json").read_text())
+    path = tmp_path / "r.jsonl"
+    run_sweep(toy(seeds=2, controllers=["virtual", "leader"]), path, workers=1,
+              progress=False, allow_code=True)
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert {r["type"] for r in lines} == {"episode", "plan", "meta"}
+    for row in lines:
+        jsonschema.validate(row, schema)
+    bad = {**lines[-1], "k": 3}
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, schema)  # the old names are not in the vocabulary
+
+
+def test_result_set_follows_the_result_protocol(tmp_path):
+    pytest.importorskip("matplotlib")
+    path = tmp_path / "r.jsonl"
+    s = run_sweep(toy(seeds=2, objects=["paper:a", "paper:b"]), path, workers=1,
+                  progress=False, allow_code=True)
+    rs = load_results(path)
+    data = rs.to_json()
+    assert data["schema_version"] and data["counts"]["episodes"] == 8
+    assert "dropped" not in data["counts"]
+    out = rs.save(tmp_path / "rs.json")
+    assert json.loads(out.read_text())["counts"] == data["counts"]
+    png = rs.save(tmp_path / "rs.png")
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    import matplotlib.figure
+
+    assert isinstance(rs.plot(), matplotlib.figure.Figure)
+    assert isinstance(s.plot(), matplotlib.figure.Figure)
+    assert json.loads(json.dumps(s.to_json()))["complete"] is True
+    from robocage.errors import OutputError
+
+    with pytest.raises(OutputError, match="unsupported extension"):
+        rs.save(tmp_path / "rs.xyz")
+    with pytest.warns(DeprecationWarning, match="skipped_lines"):
+        assert rs.dropped == 0
