@@ -299,13 +299,14 @@ def test_killed_sweep_resumes_without_duplicates_or_gaps(tmp_path):
     assert {k.key for k in expand(load_config(cfg))} == set(keys)
 
 
-def test_ctrl_c_stops_cleanly_and_keeps_rows(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_and_sigterm_stop_cleanly_and_keep_rows(tmp_path, sig):
     cfg = _write_cli_config(tmp_path, seeds=10)
     path = tmp_path / "r.jsonl"
     proc = _start_cli(cfg, "0.1")
     try:
         _wait_rows(path, 4, proc)
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, sig)
         out, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
