@@ -490,3 +490,58 @@ def test_result_set_follows_the_result_protocol(tmp_path):
         rs.save(tmp_path / "rs.xyz")
     with pytest.warns(DeprecationWarning, match="skipped_lines"):
         assert rs.dropped == 0
+
+
+# --------------------------------------------------------------------------- fuzz
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from robocage.errors import RobocageError  # noqa: E402
+
+_SCALARS = st.one_of(st.none(), st.booleans(), st.integers(-10**12, 10**12),
+                     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12))
+_VALUES = st.recursive(_SCALARS, lambda inner: st.one_of(
+    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)),
+    max_leaves=12)
+_FIELDS = st.sampled_from(["name", "objects", "robots", "periods", "noises", "seeds",
+                           "series_seeds", "controllers", "defaults", "episode", "planner",
+                           "results", "grid", "bogus"])
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.dictionaries(_FIELDS, _VALUES, max_size=8))
+def test_garbage_configurations_only_give_typed_errors(data):
+    base = {"objects": ["paper:b"], "periods": [0.064], "noises": [0.0], "seeds": 1}
+    for candidate in (data, {**base, **data}):
+        try:
+            cfg = SweepConfig.from_dict(candidate)
+        except RobocageError:
+            continue
+        assert cfg.size <= MAX_EPISODES
+        assert SweepConfig.from_json(cfg.to_json()).grids == cfg.grids
+
+
+_LINES = st.one_of(st.binary(max_size=40), _VALUES.map(lambda v: json.dumps(v).encode()),
+                   st.fixed_dictionaries({"type": st.sampled_from(["episode", "plan", "meta"]),
+                                          "key": _VALUES, "status": _VALUES, "spec": _VALUES,
+                                          "versions": _VALUES, "k": _VALUES})
+                   .map(lambda d: json.dumps(d).encode()))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(_LINES, max_size=8))
+def test_garbage_results_files_are_counted_not_fatal(lines):
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "r.jsonl"
+        data = b"\n".join(lines)
+        path.write_bytes(data)
+        rows, skipped = read_results(path)
+        assert len(rows) + skipped <= len(data.split(b"\n"))
+        try:
+            rs = load_results(path)
+        except ConfigError as exc:
+            assert "holds no episode or plan row" in str(exc)
+        else:
+            json.dumps(rs.to_json())
+            rs.counts()

@@ -20,10 +20,10 @@ from __future__ import annotations
 __all__ = ["PLANNER_VERSION", "SCENARIO_VERSION", "versions"]
 
 #: version of the planner and certifier's results (bump on any change of a plan)
-PLANNER_VERSION = "2"
+PLANNER_VERSION = "1"
 
 #: version of the simulated scenario (scene, controllers, monitor; bump on any change)
-SCENARIO_VERSION = "ridge-v1.2"
+SCENARIO_VERSION = "ridge-v1.1"
 
 
 def versions() -> dict[str, str]:
