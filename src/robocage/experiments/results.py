@@ -127,7 +127,7 @@ def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[di
                 fh.flush()
                 os.fsync(fh.fileno())
     rows = []
-    for line in data[:good_end].splitlines():
+    for line in data[:good_end].split(b"\n"):
         if not line.strip():
             continue
         try:
