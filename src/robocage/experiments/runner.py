@@ -33,7 +33,7 @@ from typing import Any
 from .._result import ResultMixin
 from ..errors import InvalidParameterError, ResultsFileError
 from ..versions import versions
-from ._dask import DASK_TIMEOUT, run_dask
+from ._dask import DASK_TIMEOUT, probe_scheduler, run_dask
 from ._pool import Job, run_local
 from .config import SweepConfig
 from .registry import resolve_target
@@ -258,6 +258,15 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
     _check_args(workers, timeout)
     path = Path(results) if results is not None else config.results_path
     target = resolve_target(config.episode, "episode", allow_code=allow_code)
+    sched = scheduler if isinstance(scheduler, str) or scheduler is None else repr(scheduler)
+    if isinstance(scheduler, str):  # before any planning: a wrong address fails fast
+        try:
+            with _sigterm_as_interrupt():
+                probe_scheduler(scheduler, timeout)
+        except KeyboardInterrupt:
+            return SweepSummary(results_path=os.fspath(path), total=0, skipped=0, ran=0, ok=0,
+                                errors=0, plans_computed=0, interrupted=True, wall_seconds=0.0,
+                                plan_seconds=0.0, workers=0, scheduler=sched)
     writer = ResultsWriter(path)  # check and lock first: no other sweep may append
     vers = versions()
     bar = None
@@ -314,7 +323,6 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
         if bar is not None:
             bar.close()
         writer.close()
-    sched = scheduler if isinstance(scheduler, str) or scheduler is None else repr(scheduler)
     return SweepSummary(results_path=os.fspath(path), total=len(tasks), skipped=skipped,
                         ran=counts["ok"] + counts["error"], ok=counts["ok"],
                         errors=counts["error"], plans_computed=len(new_plans),
