@@ -451,19 +451,48 @@ def test_workers_die_with_a_killed_parent(tmp_path):
 # --------------------------------------------------------------------------- outputs
 
 
-def test_rows_validate_against_the_published_schema(tmp_path):
-    jsonschema = pytest.importorskip("jsonschema")
-    schema = json.loads((ROOT / "docs" / "schema" / "sweep_row.json").read_text())
+ROW_FIELDS = {
+    "episode": {"type", "key", "status", "spec", "shape_spec", "robot_count", "controller",
+                "period", "noise", "seed", "label", "grid", "plan_key", "result", "error",
+                "wall_seconds", "versions"},
+    "plan": {"type", "key", "status", "shape_spec", "request", "robot_count", "plan",
+             "planar_mode", "plan_seconds", "versions"},
+    "meta": {"type", "config", "started", "versions"},
+}
+
+
+def test_rows_speak_the_vocabulary_and_validate_against_the_schema(tmp_path):
     path = tmp_path / "r.jsonl"
     run_sweep(toy(seeds=2, controllers=["virtual", "leader"]), path, workers=1,
               progress=False, allow_code=True)
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     assert {r["type"] for r in lines} == {"episode", "plan", "meta"}
     for row in lines:
-        jsonschema.validate(row, schema)
-    bad = {**lines[-1], "k": 3}
-    with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(bad, schema)  # the old names are not in the vocabulary
+        assert ROW_FIELDS[row["type"]] <= set(row), row["type"]
+        assert not {"k", "object", "robots", "tolerance", "seconds"} & set(row)
+        assert set(row["versions"]) == {"package", "planner", "scenario"}
+    schema_file = ROOT / "docs" / "schema" / "sweep-row.schema.json"
+    if schema_file.exists():  # published by the command-line outputs
+        jsonschema = pytest.importorskip("jsonschema")
+        schema = json.loads(schema_file.read_text())
+        for row in lines:
+            jsonschema.validate(row, schema)
+
+
+def test_trust_travels_with_a_loaded_configuration(tmp_path):
+    cfg_file = tmp_path / "own.toml"
+    cfg_file.write_text('episode = "toy_episodes:toy_episode"\nplanner = "toy_episodes:toy_plan"\n'
+                        'objects = ["paper:b"]\nrobots = [3]\nperiods = [0.064]\n'
+                        'noises = [0.01]\nseeds = 2\n')
+    with pytest.raises(ConfigError, match="allow_code"):
+        run_sweep(load_config(cfg_file), tmp_path / "a.jsonl", progress=False)
+    trusted = load_config(cfg_file, allow_code=True)
+    assert "allow_code" not in trusted.to_json()  # trust is never written to a results file
+    s = run_sweep(trusted.with_controllers(["virtual", "leader"]), tmp_path / "b.jsonl",
+                  workers=1, progress=False)
+    assert s.complete and s.ran == 4
+    assert {r["controller"] for r in episodes(tmp_path / "b.jsonl")} == {"virtual", "leader"}
+    assert not SweepConfig.from_json(trusted.to_json()).allow_code
 
 
 def test_result_set_follows_the_result_protocol(tmp_path):

@@ -262,6 +262,10 @@ class SweepConfig:
         Results file (JSON Lines); relative paths are relative to :attr:`base_dir`.
     base_dir : str
         Folder of the configuration file (``"."`` for in-memory configurations).
+    allow_code : bool
+        The configuration is trusted as code (:func:`load_config` ``allow_code=True``, CLI
+        ``--allow-code``): its ``episode`` / ``planner`` may name any ``module:function``.
+        Never written to results files.
     """
 
     name: str
@@ -271,10 +275,15 @@ class SweepConfig:
     planner: str = DEFAULT_PLANNER
     results: str = "results.jsonl"
     base_dir: str = "."
+    allow_code: bool = False
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], base_dir: str | os.PathLike = ".") -> SweepConfig:
-        """Build from the TOML structure (see the module docstring and ``data/paper.toml``)."""
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | os.PathLike = ".", *,
+                  allow_code: bool = False) -> SweepConfig:
+        """Build from the TOML structure (see the module docstring and ``data/paper.toml``).
+
+        ``allow_code=True`` trusts the configuration as code (see :attr:`allow_code`).
+        """
         if not isinstance(data, Mapping):
             raise ConfigError("sweep configuration must be a table")
         data = dict(data)
@@ -320,7 +329,7 @@ class SweepConfig:
         return cls(name=name, grids=tuple(grids),
                    defaults=tuple(sorted((str(k), v) for k, v in defaults.items())),
                    episode=episode.strip(), planner=planner.strip(), results=results,
-                   base_dir=os.fspath(base_dir))
+                   base_dir=os.fspath(base_dir), allow_code=bool(allow_code))
 
     @property
     def defaults_dict(self) -> dict[str, Any]:
@@ -365,6 +374,14 @@ class SweepConfig:
             g.check_size()
         return dataclasses.replace(self, grids=grids)
 
+    def with_controllers(self, controllers: Any) -> SweepConfig:
+        """Return a copy whose every grid has the controller axis ``controllers``."""
+        modes = _controllers(controllers)
+        grids = tuple(dataclasses.replace(g, controllers=modes) for g in self.grids)
+        for g in grids:
+            g.check_size()
+        return dataclasses.replace(self, grids=grids)
+
     def to_json(self) -> dict[str, Any]:
         """Return the configuration as plain JSON (the ``meta`` row of a results file)."""
         return {"name": self.name, "grids": [g.to_json() for g in self.grids],
@@ -379,8 +396,12 @@ class SweepConfig:
         return cls.from_dict(d)
 
 
-def load_config(path: str | os.PathLike) -> SweepConfig:
+def load_config(path: str | os.PathLike, *, allow_code: bool = False) -> SweepConfig:
     """Read a sweep configuration from a TOML file.
+
+    ``allow_code=True`` (CLI ``--allow-code``) trusts the file as code: its ``episode`` and
+    ``planner`` may then name any ``module:function``. Without it they may only name
+    built-ins and ``robocage.episodes`` entry points.
 
     Raises
     ------
@@ -395,4 +416,4 @@ def load_config(path: str | os.PathLike) -> SweepConfig:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"configuration {p} is not valid TOML: {exc}") from None
-    return SweepConfig.from_dict(data, base_dir=p.resolve().parent)
+    return SweepConfig.from_dict(data, base_dir=p.resolve().parent, allow_code=allow_code)

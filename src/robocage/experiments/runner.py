@@ -235,6 +235,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
     allow_code : bool
         Trust the configuration as code: its ``episode`` / ``planner`` may name any
         ``module:function`` (otherwise only built-ins and ``robocage.episodes`` entry points).
+        A configuration loaded with ``load_config(..., allow_code=True)`` is trusted too.
     allow_mixed : bool
         Add rows to a results file written by other versions.
     timeout : float
@@ -256,6 +257,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
         not recorded; rerun to run them).
     """
     _check_args(workers, timeout)
+    allow_code = bool(allow_code or config.allow_code)
     path = Path(results) if results is not None else config.results_path
     target = resolve_target(config.episode, "episode", allow_code=allow_code)
     sched = scheduler if isinstance(scheduler, str) or scheduler is None else repr(scheduler)

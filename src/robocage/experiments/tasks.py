@@ -314,7 +314,8 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     write_plan : callable, optional
         Called with each newly computed plan row.
     allow_code : bool
-        Let the configuration name any ``module:function`` (it is trusted as code).
+        Let the configuration name any ``module:function`` (it is trusted as code; also
+        when ``cfg.allow_code``).
 
     Returns
     -------
@@ -328,6 +329,7 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
         If a function is not allowed, a shape does not parse, a spec is invalid, or a plan
         fails (all failing entries are named).
     """
+    allow_code = bool(allow_code or cfg.allow_code)
     episode = resolve_target(cfg.episode, "episode", allow_code=allow_code)
     planner_target = (resolve_target(cfg.planner, "planner", allow_code=allow_code)
                       if cfg.planner else "")
