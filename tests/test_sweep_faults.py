@@ -196,6 +196,18 @@ def test_unusable_results_paths_fail_before_any_episode(tmp_path):
         assert time.perf_counter() - t0 < 10
 
 
+def test_a_sweep_never_appends_to_a_file_that_is_not_a_results_file(tmp_path):
+    other = tmp_path / "notes.txt"
+    other.write_text("echo hello\nmore text\n")
+    with pytest.raises(ResultsFileError, match="is not a robocage results file"):
+        run_sweep(toy(seeds=1), other, progress=False, allow_code=True)
+    assert other.read_text() == "echo hello\nmore text\n"
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text('{"type": "epi')  # a run killed while writing its very first row
+    s = run_sweep(toy(seeds=1), cut, workers=1, progress=False, allow_code=True)
+    assert s.complete and s.ran == 2
+
+
 READONLY_SCRIPT = """
 import sys
 from robocage.errors import ResultsFileError

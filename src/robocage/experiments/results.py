@@ -24,7 +24,9 @@ Rules, chosen so that a results file is data that can be trusted:
   ``"virtual"``, older names (``k``, ``object``) as ``robot_count`` and ``shape_spec``.
 * **Writability first.** :class:`ResultsWriter` refuses directories, devices, read-only files
   and read-only folders with a :class:`~robocage.errors.ResultsFileError` before anything
-  runs; a failed write (disk full) stops the sweep with every earlier row intact.
+  runs, and never appends to a file that is not a results file (one whose first line is not
+  a sweep row: a configuration cannot make a sweep write into ``~/.bashrc``); a failed write
+  (disk full) stops the sweep with every earlier row intact.
 """
 
 from __future__ import annotations
@@ -159,6 +161,25 @@ def final_rows(rows: Iterable[Mapping[str, Any]], kind: str) -> tuple[dict[str, 
     return out, ignored
 
 
+def _looks_like_results(path: Path) -> bool:
+    """Whether ``path`` is empty or starts with a sweep row (never append to other files)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(1 << 20)
+    except OSError as exc:
+        raise ResultsFileError(f"cannot read results file {path}: {exc.strerror or exc}") from None
+    if not head.strip():
+        return True
+    first = head.split(b"\n", 1)[0]
+    if b"\n" not in head and len(head) == 1 << 20:
+        return False
+    try:
+        row = json.loads(first)
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
+        return b"\n" not in head  # a cut first line left by a killed run is repaired
+    return isinstance(row, dict) and row.get("type") in ("episode", "plan", "meta")
+
+
 def check_results_path(path: Path) -> None:
     """Raise :class:`ResultsFileError` unless ``path`` can be appended to as a results file."""
     if path.is_dir():
@@ -169,6 +190,9 @@ def check_results_path(path: Path) -> None:
             raise ResultsFileError(f"results file {path} is not a regular file")
         if not os.access(path, os.W_OK):
             raise ResultsFileError(f"results file {path} is not writable")
+        if not _looks_like_results(path):
+            raise ResultsFileError(f"{path} is not a robocage results file (its first line is "
+                                   "not a sweep row); choose another results path")
         return
     parent = path.parent
     try:
