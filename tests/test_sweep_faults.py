@@ -5,6 +5,7 @@ Every test here reproduces a hole found by trying the sweep as a hostile user wo
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -392,18 +393,24 @@ def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch)
     monkeypatch.setenv("TOY_SLEEP", "0.2")
     cfg = toy(seeds=10, episode="toy_episodes:slow_episode")  # 20 episodes
     path = tmp_path / "r.jsonl"
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  protocol="tcp", dashboard_address=None) as cluster:
-        seen = []
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                       protocol="tcp", dashboard_address=None)
+    seen = []
 
-        def on_row(row):
-            seen.append(row)
-            if len(seen) == 3:  # the scheduler goes away mid-sweep
-                cluster.loop.add_callback(cluster.scheduler.close)
+    def on_row(row):
+        seen.append(row)
+        if len(seen) == 3:  # the scheduler goes away mid-sweep
+            cluster.loop.add_callback(cluster.scheduler.close)
 
-        with pytest.raises(ClusterError, match="cluster lost"):
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(ClusterError, match="cluster lost: .* not run and not recorded"):
             run_sweep(cfg, path, scheduler=cluster.scheduler_address, progress=False,
                       allow_code=True, on_row=on_row, timeout=5)
+        assert time.perf_counter() - t0 < 30
+    finally:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=2)  # its scheduler is gone: do not wait for it
     rows = episodes(path)
     assert 3 <= len(rows) < 20
     assert all(r["status"] == "ok" for r in rows)  # no error row for the unrun episodes
