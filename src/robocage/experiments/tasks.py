@@ -18,7 +18,7 @@ import hashlib
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from .._json import dumps, plain
 from ..errors import ConfigError, RobocageError
@@ -69,8 +69,19 @@ def canonical_key(spec: Mapping[str, Any]) -> str:
 # --------------------------------------------------------------------------- built-ins
 
 
-def _episode_inputs(spec: Mapping[str, Any]) -> tuple[Any, Any, str]:
-    """(EpisodeSpec, EpisodeConfig or None, controller) of a sweep spec."""
+class _EpisodeInputs(NamedTuple):
+    spec: Any  # robocage.sim.EpisodeSpec
+    config: Any  # robocage.sim.episode.EpisodeConfig or None (the default)
+    controller: str
+
+
+class _Resolved(NamedTuple):
+    robot_count: int
+    plan_key: str | None
+
+
+def _episode_inputs(spec: Mapping[str, Any]) -> _EpisodeInputs:
+    """Return the simulation's inputs for a sweep spec (``controller`` mapped to the sim's mode)."""
     from dataclasses import fields
 
     from ..sim import EpisodeSpec
@@ -94,13 +105,13 @@ def _episode_inputs(spec: Mapping[str, Any]) -> tuple[Any, Any, str]:
         elif controller != "virtual":
             raise ConfigError(f"controller {controller!r} is not available in this build of "
                               "the simulation (only 'virtual')")
-    return es, config, controller
+    return _EpisodeInputs(spec=es, config=config, controller=controller)
 
 
 def _sim_key(spec: Mapping[str, Any]) -> str:
-    es, _, controller = _episode_inputs(spec)
-    key = es.key()
-    return key if controller == "virtual" else f"{key}-{controller}"
+    inputs = _episode_inputs(spec)
+    key = inputs.spec.key()
+    return key if inputs.controller == "virtual" else f"{key}-{inputs.controller}"
 
 
 def simulate(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
@@ -118,15 +129,15 @@ def simulate(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
     """
     from ..sim import run_episode
 
-    es, config, controller = _episode_inputs(spec)
+    inputs = _episode_inputs(spec)
     p = None
     if plan is not None:
         from ..planner import Plan
 
         p = Plan.from_json(dict(plan))
-    kwargs = {"config": config} if config is not None else {}
-    out = run_episode(es, plan=p, **kwargs).to_json(series=series)
-    out.setdefault("controller", controller)
+    kwargs = {"config": inputs.config} if inputs.config is not None else {}
+    out = run_episode(inputs.spec, plan=p, **kwargs).to_json(series=series)
+    out.setdefault("controller", inputs.controller)
     if isinstance(out.get("series"), dict):
         out["series"] = {k: v for k, v in out["series"].items() if k in SERIES_FIELDS}
     return out
@@ -266,12 +277,12 @@ def _paper_least(obj: str) -> int:
 
 
 def _resolve_robots(planner: _Planner | None, obj: str, label: str | int,
-                    defaults: Mapping[str, Any]) -> tuple[int, str | None]:
-    """(robot count, plan key) of one robot-count label of one object."""
+                    defaults: Mapping[str, Any]) -> _Resolved:
+    """Return the robot count and plan key of one robot-count label of one object."""
     if planner is None:
         if not isinstance(label, int):
             raise ConfigError(f"robots {label!r} needs a planner (planner is empty)")
-        return label, None
+        return _Resolved(robot_count=label, plan_key=None)
     if isinstance(label, int):
         k = label
     else:
@@ -280,12 +291,12 @@ def _resolve_robots(planner: _Planner | None, obj: str, label: str | int,
         if base == "least":
             row = planner.get(obj, "least", defaults)
             if extra == 0:
-                return row["robot_count"], row["key"]
+                return _Resolved(robot_count=row["robot_count"], plan_key=row["key"])
             k = row["robot_count"] + extra
         else:
             k = _paper_least(obj) + extra
     row = planner.get(obj, k, defaults)
-    return k, row["key"]
+    return _Resolved(robot_count=k, plan_key=row["key"])
 
 
 def _check_shapes(cfg: SweepConfig) -> None:
