@@ -419,6 +419,30 @@ def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch)
     assert len({r["key"] for r in episodes(path)}) == 20 == len(episodes(path))
 
 
+def test_all_workers_gone_mid_sweep_is_a_lost_cluster(tmp_path, monkeypatch, capsys):
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setenv("TOY_SLEEP", "0.2")
+    cfg = toy(seeds=10, episode="toy_episodes:slow_episode")  # 20 episodes
+    path = tmp_path / "r.jsonl"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", dashboard_address=None) as cluster:
+        seen = []
+
+        def on_row(row):
+            seen.append(row)
+            if len(seen) == 3:  # every worker leaves; the scheduler stays
+                cluster.scale(0)
+
+        t0 = time.perf_counter()
+        with pytest.raises(ClusterError, match="cluster lost: no Dask worker for 2 s"):
+            run_sweep(cfg, path, scheduler=cluster.scheduler_address, progress=False,
+                      allow_code=True, on_row=on_row, timeout=2)
+        assert time.perf_counter() - t0 < 30
+    assert "waiting for workers" in capsys.readouterr().err
+    rows = episodes(path)
+    assert 3 <= len(rows) < 20 and all(r["status"] == "ok" for r in rows)
+
+
 # --------------------------------------------------------------------------- orphans
 
 

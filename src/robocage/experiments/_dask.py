@@ -3,7 +3,8 @@
 * The address is checked, then probed with a bounded handshake (an HTTP server or a silent
   port gives a :class:`~robocage.errors.ClusterError` within the timeout, and SIGTERM still
   interrupts the wait).
-* With no worker, the sweep reports "waiting for workers" and gives up after the timeout.
+* With no worker (at the start, or when all have left mid-sweep), the sweep reports
+  "waiting for workers" and gives up after the timeout.
 * A worker that dies makes its episodes suspects; each is rerun alone, and the one that
   kills a worker again is recorded as an error row (the local pool does the same).
 * Any other failure (the scheduler lost, the connection closed) stops the sweep with
@@ -121,17 +122,15 @@ def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[d
         If the scheduler cannot be reached, has no worker within ``timeout``, or is lost
         during the sweep (no row is written for the episodes that did not run).
     """
-    from distributed import as_completed
-
     client, own = _client(scheduler, timeout)
     futures: dict[Any, Job] = {}
     try:
         _wait_for_workers(client, timeout, status)
         for job in jobs:
             futures[client.submit(execute, target, *job, pure=False)] = job
-        suspects = []
+        suspects: list[Job] = []
         finished = 0
-        for fut in as_completed(list(futures), loop=client.loop):
+        for fut in _completed(client, list(futures), timeout, status):
             try:
                 row = fut.result()
             except Exception as exc:  # noqa: BLE001 - classified below
@@ -160,6 +159,48 @@ def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[d
         if own:
             with contextlib.suppress(Exception):
                 client.close(timeout=2)
+
+
+def _worker_count(client: Any) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler went away: the futures will say so
+        return 1
+
+
+def _completed(client: Any, futures: list, timeout: float, status: Callable[[str], None]):
+    """Yield ``futures`` as they finish; stop with ClusterError when no worker is left.
+
+    With no worker for ``timeout`` s (all of them gone mid-sweep), the remaining episodes
+    would wait forever: that is a lost cluster, reported as such.
+    """
+    from distributed import as_completed
+
+    ac = as_completed(futures, loop=client.loop)
+    alone_since: float | None = None
+    next_check = 0.0
+    left = len(futures)
+    while not ac.is_empty():
+        if ac.has_ready():
+            for fut in ac.next_batch(block=False):
+                left -= 1
+                yield fut
+            continue
+        now = time.monotonic()
+        if now >= next_check:
+            next_check = now + 0.5
+            if _worker_count(client) == 0:
+                if alone_since is None:
+                    alone_since = now
+                    status("waiting for workers")
+                elif now - alone_since > timeout:
+                    raise ClusterError(f"cluster lost: no Dask worker for {timeout:g} s; "
+                                       f"{left} episode(s) not run and not recorded, rerun "
+                                       "to run them")
+            elif alone_since is not None:
+                alone_since = None
+                status("")
+        time.sleep(0.02)
 
 
 def _lost(exc: BaseException, unrun: int) -> ClusterError:
