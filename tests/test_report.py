@@ -1,39 +1,54 @@
-"""Report: analysis of a hand-designed results fixture, claims' verdicts, HTML / Markdown."""
+"""Report: analysis of a hand-designed results fixture, both controllers, HTML / Markdown / CSV."""
 
 from __future__ import annotations
 
 import base64
+import csv
+import html
 import json
 import re
+import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
 from robocage.errors import ConfigError
-from robocage.experiments.claims import (PAPER_CLAIMS, Cell, Claim, Expectation,
-                                         evaluate_claim, least_robots_verdict,
-                                         tau_rule_verdict, wilson_interval)
-from robocage.experiments.report import (_best_split, analyze, build_report, eps_analysis,
-                                         success_cells)
+from robocage.experiments.analysis import (analyze, best_split, eps_analysis, fit_slope,
+                                           formation_error_stats, success_cells)
+from robocage.experiments.report import CSV_COLUMNS, build_report
 from robocage.experiments.sweep import load_results
 
 FIXTURE = Path(__file__).parent / "fixtures" / "results_small.jsonl"
+sys.path.insert(0, str(FIXTURE.parent))
+import make_results_fixture as mk  # noqa: E402
 
-# Verdicts designed into the fixture (see tests/fixtures/make_results_fixture.py, DESIGN)
+# Verdicts designed into the fixture, (claim, controller) -> verdict (see DESIGN there)
 EXPECTED = {
-    "box-all-periods": "confirmed",       # 4/4 at every period
-    "prism-all-periods": "partly",        # 0/4 at 256 ms
-    "ball-3-only-64": "partly",           # succeeds at 128 ms too
-    "ball-4-256": "refuted",              # 0/4 at 256 ms
-    "cylinder-3-64-128": "confirmed",     # 4/4, 4/4
-    "cylinder-3-not-256": "confirmed",    # 0/4
-    "cylinder-4-256": "uncertain",        # 3/4: mixed
-    "tolerates-256ms-1cm": "partly",      # the ball fails with 3 and 4
-    "least-robots": "partly",             # ball: certified 4, paper 3
-    "tau-max-rule": "partly",             # ball: tau_max rule 3, certified 4
-    # the ball planned on its ground projection (grid "ball-projection")
-    "ball-3-only-64@projection": "partly",  # 2/4 (mixed) at 64 ms, 0/4 at 128 and 256 ms
-    "ball-4-256@projection": "confirmed",   # 4/4
+    ("box-all-periods", "virtual"): "confirmed",
+    ("box-all-periods", "leader"): "consistent",          # 6/10 at 256 ms
+    ("prism-all-periods", "virtual"): "refuted",          # 0/10 at 256 ms
+    ("prism-all-periods", "leader"): "confirmed",
+    ("ball-3-only-64", "virtual"): "refuted",             # 10/10 at 128 ms
+    ("ball-3-only-64", "leader"): "confirmed",
+    ("ball-4-256", "virtual"): "consistent",              # 9/10: lower bound 60% - a hair
+    ("ball-4-256", "leader"): "confirmed",
+    ("cylinder-3-64-128", "virtual"): "confirmed",
+    ("cylinder-3-64-128", "leader"): "confirmed",
+    ("cylinder-3-not-256", "virtual"): "confirmed",
+    ("cylinder-3-not-256", "leader"): "not enough data",  # 5/10
+    ("cylinder-4-256", "virtual"): "consistent",          # 7/10
+    ("cylinder-4-256", "leader"): "confirmed",
+    ("tolerates-256ms-1cm", "virtual"): "consistent",
+    ("tolerates-256ms-1cm", "leader"): "confirmed",
+    ("ball-3-only-64@projection", "virtual"): "consistent",  # 5/10 at 64 ms
+    ("ball-3-only-64@projection", "leader"): "untested",
+    ("ball-4-256@projection", "virtual"): "confirmed",
+    ("ball-4-256@projection", "leader"): "untested",
+    ("error-grows-with-period", "virtual"): "refuted",    # flat error
+    ("error-grows-with-period", "leader"): "confirmed",   # followers lag: error grows
+    ("least-robots", None): "refuted",                    # ball: certified 4, paper 3
+    ("tau-max-rule", None): "refuted",                    # ball: tau_max rule 3, certified 4
 }
 
 
@@ -42,149 +57,204 @@ def analysis():
     return analyze(FIXTURE)
 
 
-def test_fixture_loads_and_skips_the_truncated_line():
-    rs = load_results(FIXTURE)
-    assert rs.dropped == 1
-    assert rs.counts()["errors"] == 1
-    assert rs.config["name"] == "fixture"
+def test_fixture_file_is_up_to_date():
+    assert FIXTURE.read_text() == mk.text()
 
 
-def test_claim_verdicts_from_the_fixture(analysis):
-    got = {v.claim.id: v.verdict for v in analysis.verdicts}
+def test_claim_verdicts_per_controller(analysis):
+    got = {(v.claim.id, v.controller): str(v.verdict) for v in analysis.verdicts}
     assert got == EXPECTED
+    assert analysis.controllers == ("virtual", "leader")
+    assert analysis.verdict("ball-3-only-64", "leader") == "confirmed"
 
 
-def test_success_table_counts(analysis):
-    by = {(c.object, c.robots, c.period): c for c in analysis.table}
-    assert (by[("paper:b", 3, 0.256)].successes, by[("paper:b", 3, 0.256)].n) == (0, 4)
-    assert by[("paper:d", 4, 0.256)].rate == 0.75
-    assert by[("paper:d", 4, 0.256)].observed() == "mixed"
-    # 8 designed (object, k) x 3 periods, plus the ball with least+1 = 5 robots at 64 and
-    # 256 ms (heatmap episodes that are also main-grid points); the 2 cm error row is outside
-    # + the ball [projection] grid: 2 robot counts x 3 periods
-    assert len(analysis.table) == 32
-    assert sum("projection" in c.object for c in analysis.table) == 6
-    assert {c.period for c in analysis.table if (c.object, c.robots) == ("paper:c", 5)} == {
-        0.064, 0.256}
+def test_two_seed_fixture_never_confirms(tmp_path):
+    path = tmp_path / "two.jsonl"
+    path.write_text(mk.text(seeds=2))
+    a = analyze(path)
+    episode_claims = [v for v in a.verdicts if v.controller is not None]
+    assert episode_claims
+    assert not [v for v in episode_claims if v.verdict in ("confirmed", "refuted")]
+    assert "consistent" in {str(v.verdict) for v in episode_claims}
+
+
+def test_skipped_lines_and_malformed_rows_are_counted(analysis):
+    c = analysis.counts
+    assert (c["skipped_lines"], c["skipped_rows"], c["errors"]) == (2, 2, 1)
+    reasons = {s["key"].rsplit("|", 1)[1] for s in analysis.skipped}
+    assert reasons == {"bad-outcome", "bad-spec"}
+    assert analysis.versions == {"package=0.2.0, planner=fixture-1, scenario=ridge-v1": 573,
+                                 "unrecorded": 1}
+
+
+def _set(path, value):
+    def apply(row):
+        target = row
+        for name in path[:-1]:
+            target = target[name]
+        target[path[-1]] = value
+    return apply
+
+
+@pytest.mark.parametrize("mutate", [
+    _set(("result", "outcome"), 5), _set(("spec",), "paper:a"), _set(("spec", "object"), 3),
+    _set(("result",), "delivered"), _set(("status",), None), _set(("spec", "robots"), True),
+    _set(("result", "max_formation_error"), "big"), _set(("spec", "period"), [1]),
+])
+def test_bad_rows_are_skipped_not_fatal(tmp_path, mutate):
+    good = mk.episode_row("paper:b", 3, "least", 0.064, 0.01, 0, True, False)
+    row = mk.episode_row("paper:b", 3, "least", 0.064, 0.01, 1, True, False)
+    row["key"] += "|bad"
+    mutate(row)
+    path = tmp_path / "bad.jsonl"
+    path.write_text("\n".join(json.dumps(r) for r in (good, row)) + "\n")
+    rep = build_report(path, tmp_path / "out", figures=False)
+    assert rep.analysis.counts["skipped_rows"] == 1
+    assert sum(c.n for c in rep.analysis.table) == 1
+    assert "1 malformed row(s)" in Path(rep.markdown_path).read_text()
+
+
+def test_success_table_counts_and_escape_kinds(analysis):
+    by = {(c.shape_spec, c.controller, c.robot_count, c.period): c for c in analysis.table}
+    c = by[("paper:b", "virtual", 3, 0.256)]
+    assert (c.successes, c.n) == (0, 10)
+    assert dict(c.outcomes) == {"escaped": 5, "jammed": 5}
+    assert dict(c.escape_kinds) == {"planar": 3, "vertical": 2}  # seeds 1, 5, 9 / 3, 7
+    assert by[("paper:d", "virtual", 4, 0.256)].rate == 0.7
+    assert by[("paper:d", "leader", 4, 0.256)].rate == 1.0
     assert all(c.errors == 0 for c in analysis.table)
     assert len(analysis.errors) == 1 and "simulated failure" in analysis.errors[0]["error"]
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        assert c.robots == 3
+    assert w and issubclass(w[0].category, DeprecationWarning)
 
 
-def test_eps_analysis_against_designed_errors(analysis):
-    rows = {(e.object, e.robots): e for e in analysis.eps}
-    # the fixture puts delivered errors at 0.6 eps* (x 1..1.15) and failures at 1.6 eps*
+def test_eps_analysis_and_capped_eps(analysis):
+    rows = {(e.shape_spec, e.controller, e.robot_count): e for e in analysis.eps}
     for e in analysis.eps:
         assert e.failed_within_eps == 0 and e.delivered_beyond_eps == 0
         if e.delivered and e.failed:
-            assert e.eps_accuracy == 1.0 and e.best_accuracy == 1.0
             assert e.delivered_max_error < e.best_threshold < e.failed_min_error
-    b3 = rows[("paper:b", 3)]
-    assert (b3.delivered, b3.failed, b3.tolerance) == (8, 4, 0.02)
-    assert b3.escaped == 2  # odd seeds escape, even seeds jam
+    b3 = rows[("paper:b", "virtual", 3)]
+    assert (b3.delivered, b3.failed, b3.eps_star, b3.escaped, b3.escaped_planar) == (
+        20, 10, 0.02, 5, 3)
+    # eps* at the robot radius: flagged by the plan, or by the fallback
+    assert rows[("paper:b", "virtual", 4)].eps_star_capped
+    assert rows[("paper:a", "virtual", 5)].eps_star_capped
+    assert not rows[("paper:a", "virtual", 4)].eps_star_capped
+    plans = {(p["shape_spec"], p["robot_count"]): p for p in analysis.plans}
+    assert plans[("paper:b", 4)]["eps_star_capped"] and plans[("paper:a", 5)]["eps_star_capped"]
+
+
+def test_fig12_stats_and_slope_against_scipy(analysis):
+    from scipy import stats
+
+    rows = {(r["shape_spec"], r["controller"], r["robot_count"]): r for r in analysis.fig12}
+    lead = rows[("paper:b", "leader", 3)]
+    assert [p["period"] for p in lead["periods"]] == [0.064, 0.128, 0.256]
+    assert lead["slope"] == pytest.approx(0.04)
+    assert lead["periods"][0]["mean_error_mean"] == pytest.approx(
+        lead["periods"][0]["max_error_mean"] / 2, abs=1e-6)
+    x = [0.064, 0.064, 0.128, 0.256, 0.256, 0.3]
+    y = [0.01, 0.013, 0.02, 0.035, 0.04, 0.041]
+    b, (lo, hi) = fit_slope(x, y)
+    ref = stats.linregress(x, y)
+    t = stats.t.ppf(0.975, len(x) - 2)
+    assert b == pytest.approx(ref.slope) and hi - b == pytest.approx(t * ref.stderr)
+    assert fit_slope([0.1, 0.1, 0.1], [1, 2, 3]) is None
+    # rigid-transform check: shifting every error by a constant keeps the slope
+    rows2 = [{"type": "episode", "key": str(i), "status": "ok",
+              "spec": {"object": "o", "robots": 3, "period": p, "noise": 0.01, "seed": i},
+              "result": {"outcome": "delivered", "success": True,
+                         "max_formation_error": e + 0.5}} for i, (p, e) in enumerate(zip(x, y, strict=True))]
+    (r,) = formation_error_stats(rows2)
+    assert r["slope"] == pytest.approx(b) and r["controller"] == "virtual"
 
 
 def test_best_split_brute_force():
     errs = [0.1, 0.2, 0.3, 0.4, 0.5]
     succ = [True, True, False, True, False]
-    t, acc = _best_split(errs, succ)
-    # brute force over thresholds
+    t, acc = best_split(errs, succ)
     cands = [0.0, 0.15, 0.25, 0.35, 0.45, 0.6]
-    best = max(sum((e <= c) == s for e, s in zip(errs, succ)) / 5 for c in cands)
+    best = max(sum((e <= c) == s for e, s in zip(errs, succ, strict=True)) / 5 for c in cands)
     assert acc == pytest.approx(best) == 0.8
-    assert sum((e <= t) == s for e, s in zip(errs, succ)) / 5 == pytest.approx(acc)
-    assert _best_split([0.1, 0.2], [True, True]) == (None, None)
+    assert sum((e <= t) == s for e, s in zip(errs, succ, strict=True)) / 5 == pytest.approx(acc)
+    assert best_split([0.1, 0.2], [True, True]) == (None, None)
 
 
-def test_wilson_interval_known_values():
-    lo, hi = wilson_interval(5, 10)
-    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
-    assert wilson_interval(0, 0) == (0.0, 1.0)
-    lo, hi = wilson_interval(10, 10)
-    assert hi == 1.0 and lo == pytest.approx(0.7225, abs=1e-4)
-
-
-def test_claim_logic_on_synthetic_cells():
-    claim = Claim("x", "t", "s", (Expectation("paper:c", (3,), 0.064, "success"),
-                                  Expectation("paper:c", (3,), 0.256, "failure")))
-    cells = {("paper:c", 3, 0.064, 0.01): Cell("paper:c", 3, 0.064, 0.01, 10, 10),
-             ("paper:c", 3, 0.256, 0.01): Cell("paper:c", 3, 0.256, 0.01, 10, 0)}
-    assert evaluate_claim(claim, cells).verdict == "confirmed"
-    flipped = {k: Cell(*k, 10, 10 - c.successes) for k, c in cells.items()}
-    assert evaluate_claim(claim, flipped).verdict == "refuted"
-    assert evaluate_claim(claim, {}).verdict == "untested"
-    one = {k: v for k, v in cells.items() if k[2] == 0.064}
-    assert evaluate_claim(claim, one).verdict == "partly"  # half untested: not confirmed
-    # thresholds are parameters
-    mid = {k: Cell(*k, 10, 5) for k in cells}
-    assert evaluate_claim(claim, mid).verdict == "uncertain"  # only mixed cells
-    mid = {k: Cell(*k, 10, 7) for k in cells}
-    assert evaluate_claim(claim, mid, success_rate=0.7, failure_rate=0.0).verdict == "partly"
-    assert len(PAPER_CLAIMS) == 8
-    from robocage.experiments.claims import claim_variant
-
-    v = claim_variant(PAPER_CLAIMS[2], "paper:c [projection]")
-    assert v.id == "ball-3-only-64@projection"
-    assert {e.object for e in v.expectations} == {"paper:c [projection]"}
-    assert claim_variant(PAPER_CLAIMS[0], "paper:c [projection]") is None
-
-
-def test_plan_claims():
-    v = least_robots_verdict({"paper:a": 4, "paper:b": 3, "paper:c": 3, "paper:d": 3})
-    assert v.verdict == "confirmed"
-    assert least_robots_verdict({"paper:a": 5, "paper:b": 4, "paper:c": 4,
-                                 "paper:d": 4}).verdict == "refuted"
-    v = least_robots_verdict({"paper:a": 4, "paper:b": 3, "paper:c": 4, "paper:d": 3,
-                              "paper:c [projection]": 3})
-    assert [e["status"] for e in v.evidence] == ["matched", "matched", "contradicted",
-                                                 "matched", "matched"]
-    plan = {"robots": 3, "tried": [{"k": 3, "paper_rule": False, "accepted": True}]}
-    v = tau_rule_verdict({"paper:b": plan})
-    assert v.evidence[0]["status"] == "contradicted"  # paper rule would need more robots
-    plan = {"robots": 4, "tried": [{"k": 3, "paper_rule": True, "accepted": False},
-                                   {"k": 4, "paper_rule": True, "accepted": True}]}
-    ev = tau_rule_verdict({"paper:a": plan}).evidence[0]
-    assert (ev["paper_rule_k"], ev["certified_k"], ev["status"]) == (3, 4, "contradicted")
-
-
-def test_success_cells_group_by_rounded_period():
+def test_success_cells_group_by_rounded_period_and_default_controller():
     rows = [{"type": "episode", "key": str(i), "status": "ok",
              "spec": {"object": "o", "robots": 3, "period": 0.064 + 1e-12 * i, "noise": 0.01,
-                      "seed": i}, "result": {"success": i % 2 == 0, "outcome": "delivered"}}
+                      "seed": i}, "result": {"success": i % 2 == 0, "outcome": "delivered"
+                                             if i % 2 == 0 else "escaped"}}
             for i in range(4)]
     cells = success_cells(rows)
-    assert list(cells) == [("o", 3, 0.064, 0.01)]
-    assert cells[("o", 3, 0.064, 0.01)].successes == 2
+    assert list(cells) == [("o", "virtual", 3, 0.064, 0.01)]
+    c = cells[("o", "virtual", 3, 0.064, 0.01)]
+    assert c.successes == 2 and dict(c.escape_kinds) == {"unclassified": 2}
 
 
-def test_build_report_writes_html_markdown_and_raw(tmp_path):
+def test_build_report_shows_both_modes_for_every_claim(tmp_path):
     rep = build_report(FIXTURE, tmp_path)
     page = Path(rep.html_path).read_text()
-    # self-contained: every image is embedded, no external resource
     imgs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", page)
     assert len(imgs) == len(rep.figures) >= 10
     assert base64.b64decode(imgs[0])[:8] == b"\x89PNG\r\n\x1a\n"
     assert "http://" not in page and "https://" not in page
-    for claim_id, verdict in EXPECTED.items():
-        claim = next(v.claim for v in rep.analysis.verdicts if v.claim.id == claim_id)
-        row = page.split(html_escape(claim.text), 1)[1].split("</tr>", 1)[0]
-        assert f">{verdict}</span>" in row, claim_id
+    assert "<th>virtual</th><th>leader</th>" in page
+    for (claim_id, ctl), verdict in EXPECTED.items():
+        row = page.split(f"<td id='{html.escape(claim_id)}'>", 1)[1].split("</tr>", 1)[0]
+        cells = row.split("<td>")[2:] if ctl else row.split("colspan")[1:]
+        idx = 0 if ctl in (None, "virtual") else 1
+        assert f">{verdict}</span>" in cells[idx], (claim_id, ctl)
+    assert "2 unreadable line(s)" in page and "2 malformed row(s)" in page
+    assert "&gt;= 0.15 (cap of the test)" in page
+    assert "Fig. 12" in page and (tmp_path / "figures" / "fig12.png").exists()
     md = Path(rep.markdown_path).read_text()
-    assert "| **refuted** |" in md and "## Success rate" in md
-    assert "figures/heatmap.png" in md and (tmp_path / "figures" / "heatmap.png").exists()
-    # raw results: the JSONL copy and a CSV with one line per episode
+    assert "| claim | virtual | leader | evidence |" in md
+    assert ">= 0.15 (cap of the test)" in md and "Versions in the file" in md
+    assert "escapes 3 planar, 2 vertical" in md
     assert Path(rep.results_path).read_bytes() == FIXTURE.read_bytes()
-    assert len(Path(rep.csv_path).read_text().strip().splitlines()) == 1 + len(
-        load_results(FIXTURE).episodes)
+    with open(rep.csv_path, newline="") as fh:
+        lines = list(csv.DictReader(fh))
+    assert list(lines[0]) == list(CSV_COLUMNS)
+    assert len(lines) == load_results(FIXTURE).counts()["episodes"] - 2  # malformed rows out
+    assert {r["controller"] for r in lines} == {"virtual", "leader"}
     data = json.loads((tmp_path / "analysis.json").read_text())
-    assert {v["claim"]["id"]: v["verdict"] for v in data["verdicts"]} == EXPECTED
-    assert data["heatmap"]["object"] == "paper:c"
-    assert [p["robots"] for p in data["heatmap"]["panels"]] == [4, 5]
+    assert data["schema_version"]
+    assert {(v["claim"]["id"], v["controller"]): v["verdict"] for v in data["verdicts"]} \
+        == EXPECTED
+    assert data["heatmap"]["shape_spec"] == "paper:c"
+    assert [p["robot_count"] for p in data["heatmap"]["panels"]] == [4, 5]
+    assert {"robot_count", "shape_spec", "controller"} <= set(data["table"][0])
+    assert "robots" not in data["table"][0] and "k" not in data["plans"][0]
 
 
-def html_escape(text: str) -> str:
-    import html
+def test_report_result_protocol(tmp_path, analysis):
+    rep = build_report(FIXTURE, tmp_path / "r", figures=False)
+    assert rep.to_json()["schema_version"]
+    fig = rep.plot()
+    assert hasattr(fig, "savefig")
+    out = analysis.save(tmp_path / "analysis.json")
+    assert json.loads(out.read_text())["counts"]["skipped_rows"] == 2
+    from robocage.errors import OutputError
 
-    return html.escape(text)
+    with pytest.raises(OutputError):
+        analysis.save(tmp_path / "x.xyz")
+
+
+def test_viz_report_never_imports_experiments():
+    import ast
+
+    import robocage.viz.report as vr
+
+    tree = ast.parse(Path(vr.__file__).read_text())
+    mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    assert not [m for m in mods if "experiments" in m]
+    with pytest.raises(TypeError, match="precomputed"):
+        vr.plot_success(load_results(FIXTURE))
 
 
 def test_report_cli_rebuilds_from_results(tmp_path, capsys):
@@ -206,10 +276,10 @@ def test_missing_results_is_config_error(tmp_path):
         analyze(tmp_path / "empty.jsonl")
 
 
-def test_eps_analysis_prefers_plan_tolerance():
+def test_eps_analysis_prefers_plan_eps_star():
     rows = [{"type": "episode", "key": "a", "status": "ok",
              "spec": {"object": "o", "robots": 3, "period": 0.1, "noise": 0.0, "seed": 0},
              "result": {"success": False, "outcome": "escaped", "max_formation_error": 0.01,
                         "tolerance": 0.5}}]
     (e,) = eps_analysis(rows, {("o", 3): 0.02})
-    assert e.tolerance == 0.02 and e.failed_within_eps == 1
+    assert e.eps_star == 0.02 and e.failed_within_eps == 1 and not e.eps_star_capped

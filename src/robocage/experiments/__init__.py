@@ -6,15 +6,19 @@ never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazi
 * :mod:`.sweep`: :class:`SweepConfig` (TOML), :func:`run_sweep` (resumable JSONL results,
   local process pool or Dask), :func:`load_results`.
 * :mod:`.paper`: :func:`paper_config`, :func:`run_paper_experiment`.
-* :mod:`.claims`: the paper's claims and their verdicts.
-* :mod:`.report`: :func:`analyze`, :func:`build_report` (HTML + Markdown + raw results).
+* :mod:`.claims`: the paper's claims and their verdicts (Wilson intervals, per controller).
+* :mod:`.analysis`: :func:`analyze` (the report's numbers, an :class:`Analysis`).
+* :mod:`.report`: :func:`build_report` (HTML + Markdown + CSV + raw results).
+* :mod:`.breaking`: :func:`run_breaking_experiment` (what breaks a cage).
 """
 
 from __future__ import annotations
 
-from .claims import PAPER_CLAIMS, ClaimVerdict
+from .analysis import Analysis, analyze
+from .breaking import BreakingResult, run_breaking_experiment
+from .claims import PAPER_CLAIMS, ClaimVerdict, Verdict
 from .paper import paper_config, run_paper_experiment
-from .report import Analysis, Report, analyze, build_report
+from .report import Report, build_report
 from .sweep import (Grid, ResultSet, SweepConfig, SweepSummary, Task, expand_tasks,
                     load_config, load_results, read_results, row_signature, run_sweep)
 
@@ -34,6 +38,9 @@ __all__ = [
     "run_paper_experiment",
     "PAPER_CLAIMS",
     "ClaimVerdict",
+    "Verdict",
+    "BreakingResult",
+    "run_breaking_experiment",
     "Analysis",
     "Report",
     "analyze",

@@ -1,9 +1,9 @@
 """Figures of the experiment report (success rates, inter-robot distances, eps*, heatmaps).
 
 Every function returns a matplotlib ``Figure`` (or draws on ``ax`` when given) and takes
-plain data (lists, dicts, the dataclasses of :mod:`robocage.experiments`), so the report
-module decides what to plot and this module only how. Lengths in metres, times in seconds
-(periods are labelled in ms).
+precomputed statistics (lists, dicts, cells), so the experiments package decides what to
+plot and this module only how; it never imports :mod:`robocage.experiments`. Lengths in metres,
+times in seconds (periods are labelled in ms).
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ __all__ = [
     "figure_png",
     "png_base64",
     "plot_success",
+    "plot_formation_error",
+    "plot_breaking",
     "plot_distances",
     "plot_plan",
     "plot_eps",
@@ -48,47 +50,118 @@ def _ms(period: float) -> str:
     return f"{period * 1000:.0f} ms"
 
 
-def plot_success(data, ax=None, noise: float | None = None):
-    """Success rate per (object, robots) row and control period column.
+def plot_success(cells: Sequence[Any], ax: Any = None, noise: float | None = None) -> Any:
+    """Success rate per (object, robot count, controller) row and control period column.
 
     Parameters
     ----------
-    data : ResultSet or sequence of Cell
-        Results (cells are computed with :func:`robocage.experiments.report.success_cells`)
-        or the cells themselves.
+    cells : sequence of Cell
+        Precomputed cells (:func:`robocage.experiments.analysis.success_cells`): objects with
+        ``shape_spec``, ``controller``, ``robot_count``, ``period`` (s), ``noise`` (m),
+        ``n``, ``successes`` and ``rate``.
     noise : float, optional
         Only cells with this control noise (m); default: the most common noise.
     """
-    cells = data
-    if hasattr(data, "episodes"):
-        from ..experiments.report import success_cells
-
-        cells = list(success_cells(data.episodes).values())
+    if hasattr(cells, "episodes"):
+        raise TypeError("plot_success takes precomputed cells, not a results set: "
+                        "use robocage.experiments.analysis.success_cells first")
     cells = [c for c in cells if c.n > 0]
     if noise is None and cells:
         noises = [c.noise for c in cells]
         noise = max(set(noises), key=noises.count)
-    cells = [c for c in cells if noise is None or abs(c.noise - noise) < 1e-9]
-    rows = sorted({(c.object, c.robots) for c in cells})
+    cells = [c for c in cells if noise is None or abs(c.noise - noise) <= 0.5e-6]
+    rows = sorted({(c.shape_spec, c.robot_count, c.controller) for c in cells})
     cols = sorted({c.period for c in cells})
     plt = pyplot()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1.3 * max(len(cols), 1) + 2.5, 0.45 * max(len(rows), 1) + 1.2),
-                               layout="constrained")
+        fig, ax = plt.subplots(figsize=(1.3 * max(len(cols), 1) + 3.2,
+                                        0.45 * max(len(rows), 1) + 1.2), layout="constrained")
     else:
         fig = ax.figure
     grid = np.full((len(rows), len(cols)), np.nan)
     for c in cells:
-        grid[rows.index((c.object, c.robots)), cols.index(c.period)] = c.rate
+        grid[rows.index((c.shape_spec, c.robot_count, c.controller)), cols.index(c.period)] = c.rate
     im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
     for c in cells:
-        i, j = rows.index((c.object, c.robots)), cols.index(c.period)
+        i, j = rows.index((c.shape_spec, c.robot_count, c.controller)), cols.index(c.period)
         ax.text(j, i, f"{c.successes}/{c.n}", ha="center", va="center", fontsize=9)
     ax.set_xticks(range(len(cols)), [_ms(p) for p in cols])
-    ax.set_yticks(range(len(rows)), [f"{o}  k={k}" for o, k in rows])
+    ax.set_yticks(range(len(rows)), [f"{o}  k={k}  {m}" for o, k, m in rows])
     ax.set_xlabel("control period")
     ax.set_title(f"success rate (noise {noise if noise is not None else '-'} m)")
     fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02)
+    return fig
+
+
+def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
+    """Formation error against the control period, per object and controller (Fig. 12).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :func:`robocage.experiments.analysis.formation_error_stats` rows: ``shape_spec``,
+        ``controller``, ``robot_count`` and ``periods``, a list of dicts with ``period`` (s),
+        ``max_error_mean`` and ``mean_error_mean`` (m, or None).
+    """
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+    else:
+        fig = ax.figure
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    objs = sorted({(r["shape_spec"], r["robot_count"]) for r in rows})
+    for r in rows:
+        col = colors[objs.index((r["shape_spec"], r["robot_count"])) % len(colors)]
+        marker = "o" if r["controller"] == "virtual" else "s"
+        ps = [p["period"] * 1000 for p in r["periods"]]
+        ax.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-", marker=marker,
+                color=col, label=f"{r['shape_spec']} k={r['robot_count']} {r['controller']}")
+        mean = [(q, p["mean_error_mean"] * 100) for q, p in zip(ps, r["periods"])
+                if p["mean_error_mean"] is not None]
+        if mean:
+            ax.plot(*zip(*mean), "--", marker=marker, color=col, alpha=0.6)
+    ax.set_xlabel("control period (ms)")
+    ax.set_ylabel("formation error (cm)")
+    ax.set_title("max (solid) and mean (dashed) formation error; o virtual, s leader",
+                 fontsize=10)
+    if rows:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+def plot_breaking(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
+    """What breaks a cage: certified eps* next to the breaking point, per search.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :class:`robocage.experiments.breaking.BreakingRow` JSON: ``label`` (str),
+        ``eps_star`` (m or None), ``axis`` (``"noise"`` or ``"leader_speed"``),
+        ``breaking_value`` (m or m/s, None when it never broke) and
+        ``error_at_breaking`` (m or None).
+    """
+    plt = pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(max(5.0, 0.9 * len(rows) + 2.0), 4.0),
+                               layout="constrained")
+    else:
+        fig = ax.figure
+    x = np.arange(len(rows))
+    w = 0.27
+
+    def vals(name: str) -> list[float]:
+        return [np.nan if r.get(name) is None else float(r[name]) * 100 for r in rows]
+
+    ax.bar(x - w, vals("eps_star"), w, color="#1f4e79", label="certified eps*")
+    sig = [np.nan if r.get("axis") != "noise" or r.get("breaking_value") is None
+           else float(r["breaking_value"]) * 100 for r in rows]
+    ax.bar(x, sig, w, color="#e9a23b", label="breaking sigma")
+    ax.bar(x + w, vals("error_at_breaking"), w, color="#d62728",
+           label="max formation error at breaking")
+    ax.set_xticks(x, [r["label"] for r in rows], rotation=30, ha="right", fontsize=8)
+    ax.set_ylabel("cm")
+    ax.set_title("what breaks a cage (success < 50%)", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 

@@ -1,0 +1,682 @@
+"""The experiment's statistics: success cells, claim verdicts, eps*, Fig. 12, escape kinds.
+
+:func:`analyze` turns a results file (:class:`~robocage.experiments.sweep.ResultSet`) into an
+:class:`Analysis`: plain numbers, no figures and no files (see
+:mod:`robocage.experiments.report` for those, and :mod:`robocage.viz.report` for the
+drawings, which receive these numbers).
+
+What the numbers are:
+
+* a success rate is delivered / finished episodes of a cell (object x controller x robot
+  count x period x noise); error rows are counted apart, never as failures, and every rate
+  carries its 95 % Wilson interval;
+* ``eps_star`` is the plan's certified tolerance (m): the cage provably holds with every
+  robot radius shrunk by eps. When it reached the robot radius it is the cap of that test,
+  not a measured limit (``eps_star_capped``), and is printed ``>= r (cap of the test)``;
+* the formation error is the episode's ``max_formation_error`` (m; and
+  ``mean_formation_error`` when the rows carry it): the residual of each robot against the
+  best rigid placement of the planned formation;
+* rows that cannot be read (a truncated or garbage line) and rows whose fields have the wrong
+  types (an ``outcome`` that is not a string, a ``spec`` that is not an object, ...) are
+  skipped and counted; they never stop the report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections import Counter, defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .._json import SCHEMA_VERSION, plain
+from .._result import ResultMixin
+from .claims import (CONTROLLERS, FAILURE_RATE, PAPER_LEAST_ROBOTS, PAPER_OBJECT_NAMES,
+                     SUCCESS_RATE, Cell, ClaimVerdict, evaluate_claims)
+from .sweep import ResultSet, load_results
+
+__all__ = [
+    "EpsRow",
+    "Analysis",
+    "success_cells",
+    "eps_analysis",
+    "formation_error_stats",
+    "fit_slope",
+    "episode_fields",
+    "object_label",
+    "is_capped",
+    "analyze",
+]
+
+OUTCOMES = ("delivered", "escaped", "jammed", "timeout", "unstable")
+FAILED = OUTCOMES[1:]
+#: eps* within this of the robot radius (m) counts as the cap of the test when the plan
+#: does not say ``eps_star_capped`` (rounding of the bisection, not a tolerance)
+EPS_CAP_MARGIN = 1e-12
+#: growth of the formation error (m) over the periods tested below which "error grows with
+#: the time step" is refuted
+FIG12_MIN_GROWTH = 0.001
+
+
+def _r6(x: float) -> float:
+    return round(float(x), 6)
+
+
+def object_label(obj: str, planar_mode: str | None = None) -> str:
+    """``obj``, or ``"obj [projection]"`` when the planar mode is not the default band."""
+    return obj if planar_mode in (None, "", "band") else f"{obj} [{planar_mode}]"
+
+
+def _base(label: str) -> str:
+    return label.split(" [", 1)[0]
+
+
+def display_name(label: str) -> str:
+    """Readable object name: ``"ball (c) [projection]"``."""
+    base = _base(label)
+    return PAPER_OBJECT_NAMES.get(base, base) + label[len(base):]
+
+
+def is_capped(eps_star: float | None, robot_radius: float, flag: Any = None) -> bool:
+    """Whether eps* is the cap of the shrunk-radius test (it reached the robot radius)."""
+    if isinstance(flag, bool):
+        return flag
+    return eps_star is not None and eps_star >= robot_radius - EPS_CAP_MARGIN
+
+
+def _num(v: Any) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TypeError
+    return float(v) if math.isfinite(v) else None
+
+
+def _opt_num(v: Any) -> float | None:
+    return None if v is None else _num(v)
+
+
+def _first(d: Mapping[str, Any], *names: str) -> Any:
+    for n in names:
+        if d.get(n) is not None:
+            return d[n]
+    return None
+
+
+def episode_fields(row: Mapping[str, Any]) -> dict[str, Any] | None:
+    """One flat, type-checked dict per episode row (no time series); ``None`` if malformed.
+
+    Names follow the project vocabulary (``shape_spec`` is the object label with its planar
+    mode, ``robot_count``, ``eps_star``, ``controller`` ...). Rows without a controller
+    ran the ``virtual`` mode. Error rows give ``outcome = "error"``.
+    """
+    try:
+        return _fields(row)
+    except (TypeError, ValueError, KeyError):
+        return None
+
+
+def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
+    if not isinstance(row, Mapping):
+        raise TypeError
+    spec, res = row.get("spec"), row.get("result")
+    status = row.get("status")
+    if not isinstance(spec, Mapping) or status not in ("ok", "error"):
+        raise TypeError
+    if status == "ok" and not isinstance(res, Mapping):
+        raise TypeError
+    res = res if isinstance(res, Mapping) else {}
+    obj, k = _first(spec, "shape_spec", "object"), _first(spec, "robot_count", "robots")
+    mode = spec.get("planar_mode", "band")
+    controller = _first(spec, "controller") or _first(res, "controller") or "virtual"
+    seed = spec.get("seed")
+    if not (isinstance(obj, str) and isinstance(mode, str) and isinstance(controller, str)):
+        raise TypeError
+    for v in (k, seed):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise TypeError
+    period, noise = _num(spec.get("period")), _num(spec.get("noise"))
+    if period is None or noise is None:
+        raise ValueError
+    out = {"key": row.get("key"), "status": status, "label": row.get("label"),
+           "shape_spec": object_label(obj, mode), "object": obj, "planar_mode": mode,
+           "controller": controller, "robot_count": k, "period": period, "noise": noise,
+           "seed": seed}
+    outcome = res.get("outcome")
+    if status == "ok":
+        if outcome not in OUTCOMES:
+            raise ValueError
+        success = res.get("success", outcome == "delivered")
+        if not isinstance(success, bool):
+            raise TypeError
+    else:
+        outcome, success = "error", None
+    kind = res.get("escape_kind")
+    if kind is not None and not isinstance(kind, str):
+        raise TypeError
+    out.update(outcome=outcome, success=success,
+               escape_kind=(kind or "unclassified") if outcome == "escaped" else kind,
+               max_formation_error=_opt_num(res.get("max_formation_error")),
+               mean_formation_error=_opt_num(res.get("mean_formation_error")),
+               eps_star=_opt_num(_first(res, "eps_star", "tolerance")),
+               sim_seconds=_opt_num(res.get("sim_seconds")),
+               wall_seconds=_opt_num(_first(res, "wall_seconds")),
+               error=row.get("error") if isinstance(row.get("error"), str) else None)
+    return out
+
+
+def valid_episodes(episodes: Iterable[Mapping[str, Any]]) -> tuple[list[dict], list[dict]]:
+    """(flat fields of the well-formed rows, ``{"key", "reason"}`` of the skipped ones)."""
+    good, bad = [], []
+    for row in episodes:
+        f = episode_fields(row)
+        if f is None:
+            key = row.get("key") if isinstance(row, Mapping) else None
+            bad.append({"key": key if isinstance(key, str) else None,
+                        "reason": "malformed episode row (wrong or missing field types)"})
+        else:
+            good.append(f)
+    return good, bad
+
+
+def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
+    """Group episode rows (or their :func:`episode_fields`) into :class:`Cell` s.
+
+    Keys are ``(shape_spec, controller, robot_count, period, noise)`` with periods and noises
+    rounded to 6 decimals. Error rows count in :attr:`Cell.errors`, not in ``n``; malformed
+    rows are ignored.
+    """
+    acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
+                                                  "x": Counter()})
+    for row in episodes:
+        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        if f is None:
+            continue
+        key = (f["shape_spec"], f["controller"], f["robot_count"], _r6(f["period"]),
+               _r6(f["noise"]))
+        a = acc[key]
+        if f["status"] != "ok":
+            a["e"] += 1
+            continue
+        a["n"] += 1
+        a["s"] += bool(f["success"])
+        a["o"][f["outcome"]] += 1
+        if f["outcome"] == "escaped":
+            a["x"][f["escape_kind"]] += 1
+    return {k: Cell(k[0], k[1], k[2], k[3], k[4], n=a["n"], successes=a["s"], errors=a["e"],
+                    outcomes=tuple(sorted(a["o"].items())),
+                    escape_kinds=tuple(sorted(a["x"].items())))
+            for k, a in sorted(acc.items())}
+
+
+@dataclass(frozen=True)
+class EpsRow:
+    """Certified eps* against the measured max formation error, per (object, controller, k).
+
+    Attributes
+    ----------
+    shape_spec, controller : str
+    robot_count : int
+    eps_star : float or None
+        eps* of the plan (m).
+    eps_star_capped : bool
+        eps* reached the robot radius: the cap of the test (printed ``>= r``).
+    delivered, failed : int
+        Finished episodes by outcome (failed = escaped, jammed, timeout or unstable).
+    escaped, escaped_planar : int
+        Escapes, and those through a gap between robots (the kind eps* is about).
+    delivered_max_error, failed_min_error : float or None
+        Largest error (m) among deliveries, smallest among failures.
+    failed_within_eps : int
+        Failures whose error stayed within eps*.
+    delivered_beyond_eps : int
+        Deliveries whose error exceeded eps* (eps* is sufficient, not necessary).
+    eps_accuracy : float or None
+        Fraction of episodes for which "error <= eps*" equals "delivered".
+    best_threshold, best_accuracy : float or None
+        The error threshold (m) that best separates deliveries from failures, and its
+        accuracy (``None`` without both outcomes).
+    failed_within_eps_keys : tuple of str
+    """
+
+    shape_spec: str
+    controller: str
+    robot_count: int
+    eps_star: float | None
+    eps_star_capped: bool
+    delivered: int
+    failed: int
+    escaped: int
+    escaped_planar: int
+    delivered_max_error: float | None
+    failed_min_error: float | None
+    failed_within_eps: int
+    delivered_beyond_eps: int
+    eps_accuracy: float | None
+    best_threshold: float | None
+    best_accuracy: float | None
+    failed_within_eps_keys: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON (vocabulary names)."""
+        d = dataclasses.asdict(self)
+        d["failed_within_eps_keys"] = list(self.failed_within_eps_keys)
+        return d
+
+
+def best_split(errors: Sequence[float], success: Sequence[bool]) -> tuple[float | None, float | None]:
+    """Threshold t maximizing the accuracy of (error <= t) == success (ties: smallest t)."""
+    if not errors or all(success) or not any(success):
+        return None, None
+    order = np.argsort(errors, kind="stable")
+    e = np.asarray(errors, dtype=float)[order]
+    s = np.asarray(success, dtype=bool)[order]
+    n = len(e)
+    cum_s = np.concatenate([[0], np.cumsum(s)])
+    cum_f = np.concatenate([[0], np.cumsum(~s)])
+    total_f = int((~s).sum())
+    best_acc, best_t = -1, 0.0
+    for i in range(n + 1):
+        if 0 < i < n and e[i] == e[i - 1]:
+            continue
+        hits = int(cum_s[i] + (total_f - cum_f[i]))
+        if hits > best_acc:
+            best_acc = hits
+            best_t = (float(e[0]) / 2 if i == 0 else float(e[-1]) if i == n
+                      else float(e[i - 1] + e[i]) / 2)
+    return best_t, best_acc / n
+
+
+def eps_analysis(episodes: Iterable[Mapping[str, Any]],
+                 eps_stars: Mapping[tuple[str, int], float | None] | None = None,
+                 robot_radius: float = 0.15,
+                 capped: Mapping[tuple[str, int], bool] | None = None) -> tuple[EpsRow, ...]:
+    """Compare each plan's eps* with the measured max formation error of its episodes.
+
+    Parameters
+    ----------
+    episodes : iterable of dict
+        Episode rows or their :func:`episode_fields` (error and malformed rows are ignored).
+    eps_stars : dict, optional
+        ``(shape_spec, robot_count) -> eps*`` (m); default: the eps* the episodes report.
+    robot_radius : float
+        Robot radius (m): eps* at the radius is the cap of the test.
+    capped : dict, optional
+        ``(shape_spec, robot_count) -> eps_star_capped`` from the plans.
+    """
+    groups: dict[tuple[str, str, int], list[dict]] = defaultdict(list)
+    for row in episodes:
+        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        if f is not None and f["status"] == "ok":
+            groups[(f["shape_spec"], f["controller"], f["robot_count"])].append(f)
+    out = []
+    for key in sorted(groups):
+        fs = groups[key]
+        tol = (eps_stars or {}).get((key[0], key[2]))
+        if tol is None:
+            tols = [f["eps_star"] for f in fs if f["eps_star"] is not None]
+            tol = tols[0] if tols else None
+        errs = [(f["max_formation_error"], bool(f["success"])) for f in fs
+                if f["max_formation_error"] is not None]
+        d_err = [e for e, s in errs if s]
+        f_err = [e for e, s in errs if not s]
+        within = tuple(f["key"] for f in fs if not f["success"] and tol is not None
+                       and f["max_formation_error"] is not None
+                       and f["max_formation_error"] <= tol)
+        acc = (None if tol is None or not errs else
+               sum(1 for e, s in errs if (e <= tol) == s) / len(errs))
+        bt, ba = best_split([e for e, _ in errs], [s for _, s in errs])
+        out.append(EpsRow(
+            shape_spec=key[0], controller=key[1], robot_count=key[2], eps_star=tol,
+            eps_star_capped=is_capped(tol, robot_radius, (capped or {}).get((key[0], key[2]))),
+            delivered=sum(1 for f in fs if f["success"]),
+            failed=sum(1 for f in fs if not f["success"]),
+            escaped=sum(1 for f in fs if f["outcome"] == "escaped"),
+            escaped_planar=sum(1 for f in fs if f["escape_kind"] == "planar"),
+            delivered_max_error=max(d_err) if d_err else None,
+            failed_min_error=min(f_err) if f_err else None,
+            failed_within_eps=len(within),
+            delivered_beyond_eps=sum(1 for e in d_err if tol is not None and e > tol),
+            eps_accuracy=acc, best_threshold=bt, best_accuracy=ba,
+            failed_within_eps_keys=within))
+    return tuple(out)
+
+
+def fit_slope(x: Sequence[float], y: Sequence[float]) -> tuple[float, tuple[float, float]] | None:
+    """Least-squares slope of ``y`` on ``x`` and its 95 % interval (Student t, n - 2 dof).
+
+    ``None`` with fewer than 3 points or fewer than 2 distinct ``x``.
+
+    Examples
+    --------
+    >>> b, (lo, hi) = fit_slope([0.064, 0.128, 0.256], [0.01, 0.02, 0.04])
+    >>> round(b, 6), round(lo, 6), round(hi, 6)
+    (0.15625, 0.15625, 0.15625)
+    """
+    from scipy import stats
+
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    n = len(xa)
+    if n < 3 or len(set(xa.tolist())) < 2:
+        return None
+    xm = xa.mean()
+    sxx = float(((xa - xm) ** 2).sum())
+    b = float(((xa - xm) * (ya - ya.mean())).sum() / sxx)
+    resid = ya - (ya.mean() + b * (xa - xm))
+    se = math.sqrt(float((resid ** 2).sum()) / (n - 2) / sxx)
+    t = float(stats.t.ppf(0.975, n - 2))
+    return b, (b - t * se, b + t * se)
+
+
+def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The Fig. 12 analogue: formation error against the control period.
+
+    One row per (object, controller, robot count, noise) over its delivered episodes: per
+    period the episode count and the mean of ``max_formation_error`` and of
+    ``mean_formation_error`` (m), plus the fitted slope (m/s) of the max error against the
+    period with its 95 % interval. Escaped episodes are left out (their error is the
+    escape, not the control).
+    """
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for row in episodes:
+        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        if f is not None and f["success"] and f["max_formation_error"] is not None:
+            groups[(f["shape_spec"], f["controller"], f["robot_count"], _r6(f["noise"]))
+                   ].append(f)
+    out = []
+    for key in sorted(groups):
+        fs = groups[key]
+        periods = sorted({_r6(f["period"]) for f in fs})
+        per = []
+        for p in periods:
+            at = [f for f in fs if _r6(f["period"]) == p]
+            means = [f["mean_formation_error"] for f in at if f["mean_formation_error"] is not None]
+            per.append({"period": p, "n": len(at),
+                        "max_error_mean": float(np.mean([f["max_formation_error"] for f in at])),
+                        "max_error_max": float(max(f["max_formation_error"] for f in at)),
+                        "mean_error_mean": float(np.mean(means)) if means else None})
+        fit = fit_slope([f["period"] for f in fs], [f["max_formation_error"] for f in fs])
+        out.append({"shape_spec": key[0], "controller": key[1], "robot_count": key[2],
+                    "noise": key[3], "n": len(fs), "periods": per,
+                    "slope": None if fit is None else fit[0],
+                    "slope_ci95": None if fit is None else list(fit[1]),
+                    "period_range": (periods[-1] - periods[0]) if periods else 0.0,
+                    "min_growth": FIG12_MIN_GROWTH})
+    return out
+
+
+def _versions(rs: ResultSet) -> dict[str, int]:
+    """How many rows carry each version record (``"unrecorded"``: rows without one)."""
+    c: Counter = Counter()
+    for row in (*rs.episodes, *rs.plans):
+        v = row.get("versions") if isinstance(row, Mapping) else None
+        if isinstance(v, Mapping) and v:
+            c[", ".join(f"{k}={v[k]}" for k in sorted(v))] += 1
+        else:
+            c["unrecorded"] += 1
+    return dict(sorted(c.items()))
+
+
+@dataclass(frozen=True)
+class Analysis(ResultMixin):
+    """Everything the report states, as numbers (no figures, no files).
+
+    Attributes
+    ----------
+    title : str
+    counts : dict
+        episodes, ok, errors, plans, ``skipped_lines`` (unreadable: truncated or not JSON)
+        and ``skipped_rows`` (well-formed JSON with wrong field types).
+    table : tuple of Cell
+        Cells of every grid but the heatmap.
+    verdicts : tuple of ClaimVerdict
+        Claim by claim, one verdict per controller mode.
+    eps : tuple of EpsRow
+    least_k : dict
+        Object label -> the planner's least certified k (None if planning failed).
+    plans : tuple of dict
+        Summary per plan row (vocabulary names).
+    heatmap : dict or None
+        ``shape_spec``, ``periods``, ``noises`` and panels of success rates.
+    errors : tuple of dict
+        Error rows (key, message).
+    fig12 : tuple of dict
+        :func:`formation_error_stats` rows.
+    controllers : tuple of str
+        Controller modes present in the results (at least ``virtual``).
+    skipped : tuple of dict
+        Skipped malformed rows (key, reason), the first 50.
+    versions : dict
+        Version record -> number of rows carrying it.
+    thresholds : tuple of float
+        (success rate, failure rate) the Wilson bounds must clear.
+    robot_radius : float
+        Robot radius (m) of the sweep (eps* cannot exceed it).
+    """
+
+    title: str
+    counts: dict
+    table: tuple[Cell, ...]
+    verdicts: tuple[ClaimVerdict, ...]
+    eps: tuple[EpsRow, ...]
+    least_k: dict
+    plans: tuple[dict, ...]
+    heatmap: dict | None
+    errors: tuple[dict, ...]
+    fig12: tuple[dict, ...] = ()
+    controllers: tuple[str, ...] = ("virtual",)
+    skipped: tuple[dict, ...] = ()
+    versions: dict = dataclasses.field(default_factory=dict)
+    thresholds: tuple[float, float] = (SUCCESS_RATE, FAILURE_RATE)
+    robot_radius: float = 0.15
+
+    def verdict(self, claim_id: str, controller: str | None = "virtual") -> str:
+        """The verdict string of a claim under a controller (``None`` for plan claims)."""
+        for v in self.verdicts:
+            if v.claim.id == claim_id and (v.controller is None or v.controller == controller):
+                return str(v.verdict)
+        raise KeyError(claim_id)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON (vocabulary names) with ``schema_version``."""
+        return plain({"schema_version": SCHEMA_VERSION, "title": self.title,
+                      "counts": self.counts, "controllers": list(self.controllers),
+                      "table": [c.to_json() for c in self.table],
+                      "verdicts": [v.to_json() for v in self.verdicts],
+                      "eps": [e.to_json() for e in self.eps], "least_k": self.least_k,
+                      "plans": list(self.plans), "heatmap": self.heatmap,
+                      "fig12": list(self.fig12), "errors": list(self.errors),
+                      "skipped": list(self.skipped), "versions": self.versions,
+                      "thresholds": list(self.thresholds), "robot_radius": self.robot_radius})
+
+    def plot(self, ax: Any = None, **kw: Any) -> Any:
+        """The success-rate table as a figure (:func:`robocage.viz.report.plot_success`)."""
+        from ..viz.report import plot_success
+
+        return plot_success(list(self.table), ax=ax, **kw)
+
+
+def _plan_label(row: Mapping[str, Any], mode: str = "band") -> str:
+    return object_label(str(_first(row, "shape_spec", "object")), row.get("planar_mode", mode))
+
+
+def _plan_ok(row: Any) -> bool:
+    if not isinstance(row, Mapping) or row.get("status") != "ok":
+        return False
+    k = _first(row, "robot_count", "k")
+    return (isinstance(row.get("plan"), Mapping) and isinstance(k, int)
+            and not isinstance(k, bool) and isinstance(_first(row, "shape_spec", "object"), str))
+
+
+def plan_summary(row: Mapping[str, Any], mode: str, robot_radius: float) -> dict[str, Any]:
+    """One plan row in vocabulary names (``eps_star``, ``eps_star_capped``, ``robot_count``)."""
+    plan = row.get("plan") if isinstance(row.get("plan"), Mapping) else {}
+    eps = plan.get("eps_star", plan.get("tolerance"))
+    eps = eps if isinstance(eps, (int, float)) and not isinstance(eps, bool) else None
+    obj = _first(row, "shape_spec", "object")
+    return {"key": row.get("key"), "shape_spec": _plan_label(row, mode) if isinstance(obj, str)
+            else None, "request": row.get("request"),
+            "robot_count": _first(row, "robot_count", "k"), "status": row.get("status"),
+            "error": row.get("error"), "eps_star": eps,
+            "eps_star_capped": is_capped(eps, robot_radius, plan.get("eps_star_capped")),
+            "tau_max": plan.get("tau_max"), "e_t": plan.get("e_t"),
+            "verdict": plan.get("verdict"), "plan_seconds": row.get("plan_seconds")}
+
+
+def _grid_controllers(grid: Mapping[str, Any]) -> set[str]:
+    """Controller modes a grid ran: its ``controllers`` axis, its defaults' ``controller``,
+    else the configuration's (``_controllers`` / ``_controller``, set by :func:`analyze`),
+    else ``virtual`` (what every file before the leader mode ran)."""
+    ctl = (grid.get("controllers") or (grid.get("defaults") or {}).get("controller")
+           or grid.get("_controllers") or grid.get("_controller") or "virtual")
+    return {ctl} if isinstance(ctl, str) else {str(c) for c in ctl}
+
+
+def _in_grid(f: Mapping[str, Any], grid: Mapping[str, Any],
+             least_k: Mapping[str, int | None], mode: str = "band") -> bool:
+    mode = (grid.get("defaults") or {}).get("planar_mode", mode)
+    try:
+        if f["shape_spec"] not in {object_label(o, mode) for o in grid["objects"]}:
+            return False
+        if f["controller"] not in _grid_controllers(grid):
+            return False
+        if "robots" in grid:
+            ks = {resolve_label(lab, f["shape_spec"], least_k) for lab in grid["robots"]}
+            if f["robot_count"] not in ks:
+                return False
+        return (_r6(f["period"]) in {_r6(p) for p in grid["periods"]}
+                and _r6(f["noise"]) in {_r6(p) for p in grid["noises"]}
+                and f["seed"] in set(grid["seeds"]))
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def resolve_label(label: Any, obj: str, least_k: Mapping[str, int | None]) -> int | None:
+    """Robot count of a grid label (``"least+1"``, ``"paper"``, ``4``) for ``obj``."""
+    if isinstance(label, int):
+        return label
+    base, _, plus = str(label).partition("+")
+    extra = int(plus) if plus.isdigit() else 0
+    k = least_k.get(obj) if base == "least" else PAPER_LEAST_ROBOTS.get(_base(obj))
+    return None if k is None else k + extra
+
+
+def _heatmap(fields: Sequence[Mapping[str, Any]], grid: Mapping[str, Any],
+             least_k: Mapping[str, int | None], mode: str = "band") -> dict | None:
+    try:
+        obj = object_label(grid["objects"][0], (grid.get("defaults") or {}).get("planar_mode",
+                                                                                  mode))
+        sub = {**grid, "objects": [grid["objects"][0]]}
+        periods = sorted({_r6(p) for p in grid["periods"]})
+        noises = sorted({_r6(p) for p in grid["noises"]})
+    except (KeyError, TypeError, IndexError, ValueError):
+        return None
+    cells = success_cells([f for f in fields if _in_grid(f, sub, least_k, mode)])
+    if not cells:
+        return None
+    wanted = {resolve_label(lab, obj, least_k) for lab in grid.get("robots", [])}
+    ks = sorted({c.robot_count for c in cells.values()} & wanted) or sorted(
+        {c.robot_count for c in cells.values()})
+    panels = []
+    for ctl in sorted({c.controller for c in cells.values()}, key=_ctl_order):
+        for k in ks:
+            rates: list[list[float | None]] = [[None] * len(periods) for _ in noises]
+            counts = [[""] * len(periods) for _ in noises]
+            for i, nz in enumerate(noises):
+                for j, p in enumerate(periods):
+                    c = cells.get((obj, ctl, k, p, nz))
+                    if c is not None and c.n:
+                        rates[i][j] = c.rate
+                        counts[i][j] = f"{c.successes}/{c.n}"
+            panels.append({"robot_count": k, "controller": ctl, "rates": rates,
+                           "counts": counts})
+    return {"shape_spec": obj, "periods": periods, "noises": noises, "panels": panels}
+
+
+def _ctl_order(c: str) -> tuple[int, str]:
+    return (CONTROLLERS.index(c) if c in CONTROLLERS else len(CONTROLLERS), c)
+
+
+def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCESS_RATE,
+            failure_rate: float = FAILURE_RATE) -> Analysis:
+    """Compute the report's numbers from a results file or :class:`ResultSet`."""
+    rs = results if isinstance(results, ResultSet) else load_results(results)
+    cfg = rs.config if isinstance(rs.config, Mapping) else {}
+    defaults = cfg.get("defaults") if isinstance(cfg.get("defaults"), Mapping) else {}
+    mode = defaults.get("planar_mode", "band")
+    radius = float(defaults.get("robot_radius", 0.15))
+    top = {"_controllers": cfg.get("controllers"), "_controller": defaults.get("controller")}
+    grids = {g["name"]: {**top, **g} for g in cfg.get("grids", [])
+             if isinstance(g, Mapping) and "name" in g}
+    table_grids = [g for name, g in grids.items() if name != "heatmap"]
+    fields, skipped = valid_episodes(rs.episodes)
+    good_plans = [p for p in rs.plans if _plan_ok(p)]
+    skipped += [{"key": p.get("key") if isinstance(p, Mapping) else None,
+                 "reason": "malformed plan row"} for p in rs.plans
+                if isinstance(p, Mapping) and p.get("status") == "ok" and not _plan_ok(p)]
+    least_k: dict[str, int | None] = {}
+    least_plans: dict[str, dict | None] = {}
+    for p in rs.plans:
+        if isinstance(p, Mapping) and p.get("request") == "least" and isinstance(
+                _first(p, "shape_spec", "object"), str):
+            lab = _plan_label(p, mode)
+            least_k[lab] = _first(p, "robot_count", "k") if _plan_ok(p) else None
+            least_plans[lab] = p["plan"] if _plan_ok(p) else None
+    main = ([f for f in fields if any(_in_grid(f, g, least_k, mode) for g in table_grids)]
+            if table_grids else fields)
+    table = tuple(success_cells(main).values())
+    all_cells = success_cells(fields)
+    controllers = tuple(sorted({"virtual", *(f["controller"] for f in fields)}, key=_ctl_order))
+    fig12 = formation_error_stats(main)
+    paper_least = {o: k for o, k in least_k.items() if _base(o) in PAPER_LEAST_ROBOTS}
+    paper_plans = {o: p for o, p in least_plans.items() if _base(o) in PAPER_LEAST_ROBOTS}
+    verdicts = evaluate_claims(
+        all_cells, paper_least or None, paper_plans or None, success_rate=success_rate,
+        failure_rate=failure_rate, controllers=controllers,
+        variants=sorted({c.shape_spec for c in all_cells.values()
+                         if c.shape_spec != _base(c.shape_spec)}),
+        fig12=[r for r in fig12 if (r["shape_spec"], r["robot_count"]) in
+               {(o, k) for o, k in least_k.items()}] or fig12)
+    eps_stars, capped = {}, {}
+    for p in good_plans:
+        s = plan_summary(p, mode, radius)
+        eps_stars[(s["shape_spec"], s["robot_count"])] = s["eps_star"]
+        capped[(s["shape_spec"], s["robot_count"])] = s["eps_star_capped"]
+    eps = eps_analysis(fields, eps_stars, radius, capped)
+    heat = _heatmap(fields, grids["heatmap"], least_k, mode) if "heatmap" in grids else None
+    errors = tuple({"key": f["key"], "error": f["error"]} for f in fields if f["status"] != "ok")
+    counts = {"episodes": len(rs.episodes), "ok": sum(f["status"] == "ok" for f in fields),
+              "errors": len(errors), "plans": len(rs.plans), "skipped_lines": rs.dropped,
+              "skipped_rows": len(skipped)}
+    name = cfg.get("name") if isinstance(cfg.get("name"), str) else Path(rs.path).stem
+    return Analysis(title=f"robocage report: {name}", counts=counts, table=table,
+                    verdicts=verdicts, eps=eps, least_k=least_k,
+                    plans=tuple(plan_summary(p, mode, radius) for p in rs.plans
+                                if isinstance(p, Mapping)),
+                    heatmap=heat, errors=errors, fig12=tuple(fig12), controllers=controllers,
+                    skipped=tuple(skipped[:50]), versions=_versions(rs),
+                    thresholds=(success_rate, failure_rate), robot_radius=radius)
+
+
+def fmt(v: Any, digits: int = 4) -> str:
+    """A number for tables: ``"-"`` for None or non-finite, else ``digits`` significant."""
+    if v is None or isinstance(v, bool):
+        return "-" if v is None else str(v)
+    if isinstance(v, float):
+        return f"{v:.{digits}g}" if math.isfinite(v) else "-"
+    return str(v)
+
+
+def eps_text(eps_star: float | None, capped: bool, robot_radius: float) -> str:
+    """eps* as printed: ``"0.0321"``, or ``">= 0.15 (cap of the test)"`` when capped.
+
+    Examples
+    --------
+    >>> eps_text(0.15, True, 0.15), eps_text(0.03214, False, 0.15)
+    ('>= 0.15 (cap of the test)', '0.03214')
+    """
+    if eps_star is None:
+        return "-"
+    return f">= {robot_radius:g} (cap of the test)" if capped else fmt(eps_star)

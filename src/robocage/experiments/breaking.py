@@ -1,0 +1,552 @@
+"""What breaks a cage: push the control error (or the leader's speed) until transport fails.
+
+For each paper object at its least robot count ``k`` and at ``k + 1``, the control error
+sigma (``noise``, m) is increased, and separately the leader speed (``leader_speed``, m/s)
+at 256 ms, until the success rate falls below 50 %. Each search evaluates a coarse
+geometric grid, then bisects (geometric midpoints) the bracket between the last value that
+still succeeds and the first that fails, every point with >= 10 seeds.
+
+Every round of every search runs through the sweep machinery
+(:func:`robocage.experiments.run_sweep`) into one results file, ``breaking/results.jsonl``:
+episodes already there are skipped, so an interrupted run resumes where it stopped and
+gives the same answer.
+
+At the breaking point (the smallest value whose success rate is below 50 %) the result
+records the measured max formation error (median over its finished episodes) and its ratio
+to the plan's certified eps*. eps* is a sufficient tolerance: an escape through a gap
+between the robots (``escape_kind = "planar"``) whose formation error stayed below eps*
+would contradict the certificate and is reported as a finding. Only planar escapes enter
+that comparison; vertical escapes, tunnelling, jams and timeouts are listed by kind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from .._json import SCHEMA_VERSION, dumps, plain
+from .._result import ResultMixin
+from ..config import PAPER
+from ..errors import InvalidParameterError
+from .analysis import _r6, episode_fields, eps_text, fmt, is_capped
+
+__all__ = [
+    "AXES",
+    "BREAK_RATE",
+    "PointStats",
+    "BreakingRow",
+    "BreakingResult",
+    "next_values",
+    "breaking_point",
+    "breaking_search",
+    "run_breaking_experiment",
+    "simulate_controlled",
+    "controller_supported",
+]
+
+#: success rate below which a point counts as broken
+BREAK_RATE = 0.5
+#: coarse grids of the two searched quantities: sigma (m) and the leader speed (m/s)
+AXES = {"noise": (0.01, 0.03, 0.09, 0.27), "leader_speed": (0.25, 0.5, 1.0, 2.0)}
+#: the episode function of the breaking sweeps (controller and leader speed as spec fields)
+EPISODE = "robocage.experiments.breaking:simulate_controlled"
+_CONTROL_FIELDS = ("controller", "leader_speed")
+
+
+# --------------------------------------------------------------------------- episodes
+
+
+def _split_spec(spec: Mapping[str, Any]) -> tuple[dict, dict]:
+    from ..sim import EpisodeSpec
+
+    names = {f.name for f in dataclasses.fields(EpisodeSpec)}
+    extra = {k: v for k, v in spec.items() if k not in names}
+    unknown = set(extra) - set(_CONTROL_FIELDS)
+    if unknown:
+        raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(unknown))}")
+    return {k: v for k, v in spec.items() if k in names}, extra
+
+
+def controller_supported(mode: str) -> bool:
+    """Whether the simulation offers the controller ``mode`` (``virtual`` always)."""
+    from ..sim import ControlConfig, EpisodeSpec
+
+    if mode == "virtual":
+        return True
+    fields = {f.name for f in dataclasses.fields(EpisodeSpec)} | {
+        f.name for f in dataclasses.fields(ControlConfig)}
+    return bool(fields & {"controller", "mode"})
+
+
+def _control_config(extra: Mapping[str, Any]) -> Any:
+    from ..sim import ControlConfig
+
+    names = {f.name for f in dataclasses.fields(ControlConfig)}
+    changes: dict[str, Any] = {}
+    if "leader_speed" in extra:
+        changes["leader_speed"] = float(extra["leader_speed"])
+    mode = extra.get("controller")
+    if mode is not None and mode != "virtual":
+        field = next((n for n in ("mode", "controller") if n in names), None)
+        if field is None:
+            raise InvalidParameterError(f"controller {mode!r} is not available in this "
+                                        "version of the simulation")
+        changes[field] = mode
+    return ControlConfig(**changes)
+
+
+def simulate_controlled(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
+                        series: bool = False) -> dict[str, Any]:
+    """Episode function: one MuJoCo episode whose spec may also set the controller mode and
+    the leader speed (m/s), which go to the episode's control configuration when the
+    episode spec itself has no such field.
+    """
+    from ..planner import Plan
+    from ..sim import EpisodeConfig, EpisodeSpec, run_episode
+
+    base, extra = _split_spec(spec)
+    cfg = EpisodeConfig(control=_control_config(extra)) if extra else None
+    es = EpisodeSpec.from_json(base)
+    p = Plan.from_json(dict(plan)) if plan is not None else None
+    out = run_episode(es, plan=p, config=cfg).to_json(series=series)
+    out.setdefault("controller", extra.get("controller", "virtual"))
+    if "leader_speed" in extra:
+        out["leader_speed"] = float(extra["leader_speed"])
+    return out
+
+
+def _episode_key(spec: Mapping[str, Any]) -> str:
+    from ..sim import EpisodeSpec
+
+    base, extra = _split_spec(spec)
+    key = EpisodeSpec.from_json(base).key()
+    if not extra:
+        return key
+    return key + "-" + hashlib.sha256(dumps(extra, sort_keys=True).encode()).hexdigest()[:8]
+
+
+simulate_controlled.episode_key = _episode_key  # type: ignore[attr-defined]
+
+
+# --------------------------------------------------------------------------- the search
+
+
+@dataclass(frozen=True)
+class PointStats:
+    """Finished episodes at one value of the searched quantity.
+
+    Attributes
+    ----------
+    value : float
+        sigma (m) or leader speed (m/s).
+    n, successes : int
+    outcomes, escape_kinds : dict
+        Counts by outcome and by escape kind.
+    max_errors : tuple of float
+        Max formation error (m) of every finished episode.
+    planar_errors : tuple of float
+        Max formation error (m) of the planar escapes.
+    """
+
+    value: float
+    n: int
+    successes: int
+    outcomes: Mapping[str, int] = dataclasses.field(default_factory=dict)
+    escape_kinds: Mapping[str, int] = dataclasses.field(default_factory=dict)
+    max_errors: tuple[float, ...] = ()
+    planar_errors: tuple[float, ...] = ()
+
+    @property
+    def rate(self) -> float | None:
+        return self.successes / self.n if self.n else None
+
+    def broken(self, threshold: float = BREAK_RATE) -> bool:
+        """Success rate below ``threshold`` (no data is not broken)."""
+        return self.n > 0 and self.successes < threshold * self.n
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return plain(dataclasses.asdict(self) | {"rate": self.rate})
+
+
+def breaking_point(points: Mapping[float, PointStats],
+                   threshold: float = BREAK_RATE) -> tuple[float | None, float | None]:
+    """``(last value that holds, first value that breaks)`` below the first break.
+
+    The first is ``None`` when the smallest value already breaks, the second when nothing
+    breaks.
+    """
+    vals = sorted(v for v, p in points.items() if p.n > 0)
+    fail = next((v for v in vals if points[v].broken(threshold)), None)
+    below = [v for v in vals if fail is None or v < fail]
+    return (below[-1] if below else None), fail
+
+
+def next_values(points: Mapping[float, PointStats], grid: Sequence[float], steps: int,
+                threshold: float = BREAK_RATE) -> list[float]:
+    """The values a search evaluates next: the grid first, then bisection midpoints.
+
+    ``steps`` bisections at most (geometric midpoints); ``[]`` when the search is done.
+    """
+    missing = [float(v) for v in grid if float(v) not in points]
+    if missing:
+        return missing
+    lo, hi = breaking_point(points, threshold)
+    done = len(points) - len(set(map(float, grid)))
+    if lo is None or hi is None or done >= steps:
+        return []
+    mid = math.sqrt(lo * hi) if lo > 0 else (lo + hi) / 2
+    return [] if mid in points else [round(mid, 9)]
+
+
+def breaking_search(evaluate: Callable[[list[tuple[Any, float]]], Mapping[tuple[Any, float], PointStats]],
+                    searches: Mapping[Any, Sequence[float]], steps: int = 3,
+                    threshold: float = BREAK_RATE) -> dict[Any, dict[float, PointStats]]:
+    """Run several breaking searches in rounds, each round evaluated as one batch.
+
+    Parameters
+    ----------
+    evaluate : callable
+        Called with the round's ``[(search id, value), ...]``; returns a
+        :class:`PointStats` for each.
+    searches : dict
+        Search id -> its coarse grid of values (ascending).
+    steps : int
+        Bisection steps after the grid.
+
+    Returns
+    -------
+    dict
+        Search id -> value -> :class:`PointStats`.
+    """
+    points: dict[Any, dict[float, PointStats]] = {s: {} for s in searches}
+    while True:
+        batch = [(s, v) for s, grid in searches.items()
+                 for v in next_values(points[s], grid, steps, threshold)]
+        if not batch:
+            return points
+        got = evaluate(batch)
+        for s, v in batch:
+            points[s][v] = got.get((s, v)) or PointStats(v, 0, 0)
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class BreakingRow:
+    """One search: where the cage of one (object, robot count, axis) broke.
+
+    Attributes
+    ----------
+    label, shape_spec, controller, axis : str
+    robot_label : str
+        ``"least"`` or ``"least+1"``.
+    robot_count : int or None
+    period : float
+        Control period (s) of the search.
+    eps_star : float or None
+        Certified eps* (m) of the plan; ``eps_star_capped`` when it is the cap of the test.
+    holds_at, breaking_value : float or None
+        Last value that held and first that broke (m for sigma, m/s for speed).
+    error_at_breaking : float or None
+        Median max formation error (m) of the episodes at the breaking value.
+    ratio : float or None
+        ``error_at_breaking / eps_star``.
+    planar_below_eps : int
+        Planar escapes whose max formation error stayed below eps* (a finding).
+    failures : dict
+        Failures over the whole search by kind (planar, vertical, tunnelling, jammed, ...).
+    verdict : str
+    points : tuple of PointStats
+    """
+
+    label: str
+    shape_spec: str
+    controller: str
+    axis: str
+    robot_label: str
+    robot_count: int | None
+    period: float
+    eps_star: float | None
+    eps_star_capped: bool
+    holds_at: float | None
+    breaking_value: float | None
+    error_at_breaking: float | None
+    ratio: float | None
+    planar_below_eps: int
+    failures: Mapping[str, int]
+    verdict: str
+    points: tuple[PointStats, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON (vocabulary names)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["points"] = [p.to_json() for p in self.points]
+        return plain(d)
+
+
+def _verdict(eps: float | None, broke: float | None, planar: Sequence[float],
+             failures: Mapping[str, int], axis: str, hi: float) -> tuple[str, int]:
+    if eps is None:
+        return "no certified eps*: not compared", 0
+    below = sum(1 for e in planar if e < eps)
+    if below:
+        return (f"finding: {below} planar escape(s) with formation error below eps* "
+                "(eps* should be sufficient; investigate)"), below
+    if broke is None:
+        return f"did not break up to {axis} = {hi:g}", 0
+    if planar:
+        return (f"eps* held: every planar escape had formation error >= eps* "
+                f"(smallest {min(planar) / eps:.2g} x eps*)"), 0
+    other = ", ".join(f"{n} {k}" for k, n in sorted(failures.items())) or "none"
+    return f"no planar escape (failures: {other}): eps* not compared", 0
+
+
+def _row(search: Mapping[str, Any], pts: Mapping[float, PointStats], plan: Mapping[str, Any],
+         radius: float) -> BreakingRow:
+    lo, hi = breaking_point(pts)
+    eps = plan.get("eps_star", plan.get("tolerance"))
+    eps = float(eps) if isinstance(eps, (int, float)) and not isinstance(eps, bool) else None
+    at = pts.get(hi) if hi is not None else None
+    err = float(np.median(at.max_errors)) if at is not None and at.max_errors else None
+    planar = [e for p in pts.values() for e in p.planar_errors]
+    failures: Counter = Counter()
+    for p in pts.values():
+        for k, n in p.outcomes.items():
+            if k not in ("delivered", "escaped"):
+                failures[k] += n
+        for k, n in p.escape_kinds.items():
+            failures[k] += n
+    verdict, below = _verdict(eps, hi, planar, failures, search["axis"], max(pts) if pts else 0)
+    k = plan.get("robot_count", plan.get("k", plan.get("robots")))
+    return BreakingRow(
+        label=f"{search['shape_spec']} {search['robots']} {search['axis']}",
+        shape_spec=search["shape_spec"], controller=search["controller"], axis=search["axis"],
+        robot_label=search["robots"], robot_count=k if isinstance(k, int) else None,
+        period=search["period"], eps_star=eps,
+        eps_star_capped=is_capped(eps, radius, plan.get("eps_star_capped")), holds_at=lo,
+        breaking_value=hi, error_at_breaking=err,
+        ratio=None if err is None or not eps else err / eps, planar_below_eps=below,
+        failures=dict(sorted(failures.items())), verdict=verdict,
+        points=tuple(pts[v] for v in sorted(pts)))
+
+
+@dataclass(frozen=True)
+class BreakingResult(ResultMixin):
+    """The breaking analysis: one :class:`BreakingRow` per search, a verdict per object.
+
+    Attributes
+    ----------
+    rows : tuple of BreakingRow
+    objects : dict
+        Object -> verdict on whether eps* predicts where its cage breaks.
+    seeds : int
+        Seeds per evaluated point.
+    results_path : str
+        The sweep results file (resumable).
+    robot_radius : float
+        Robot radius (m).
+    """
+
+    rows: tuple[BreakingRow, ...]
+    objects: Mapping[str, str]
+    seeds: int
+    results_path: str
+    robot_radius: float = PAPER.robot_radius
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON with ``schema_version``."""
+        return plain({"schema_version": SCHEMA_VERSION, "seeds": self.seeds,
+                      "break_rate": BREAK_RATE, "results_path": self.results_path,
+                      "robot_radius": self.robot_radius, "objects": dict(self.objects),
+                      "rows": [r.to_json() for r in self.rows]})
+
+    def plot(self, ax: Any = None, **kw: Any) -> Any:
+        """eps*, breaking sigma and the error at breaking (:func:`robocage.viz.report.plot_breaking`)."""
+        from ..viz.report import plot_breaking
+
+        return plot_breaking([r.to_json() for r in self.rows], ax=ax, **kw)
+
+    def table(self) -> str:
+        """The result as a Markdown table plus the per-object verdicts."""
+        head = ("object", "k", "axis", "controller", "eps* (m)", "holds at", "breaks at",
+                "max formation error at breaking (m)", "error / eps*", "failures", "verdict")
+        lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+        for r in self.rows:
+            fails = ", ".join(f"{n} {k}" for k, n in r.failures.items()) or "-"
+            lines.append("| " + " | ".join([
+                r.shape_spec, f"{fmt(r.robot_count)} ({r.robot_label})", r.axis, r.controller,
+                eps_text(r.eps_star, r.eps_star_capped, self.robot_radius), fmt(r.holds_at),
+                fmt(r.breaking_value), fmt(r.error_at_breaking), fmt(r.ratio, 3), fails,
+                r.verdict]) + " |")
+        lines += [""] + [f"- {o}: {v}" for o, v in self.objects.items()]
+        return "\n".join(lines) + "\n"
+
+
+def _object_verdict(rows: Sequence[BreakingRow]) -> str:
+    if any(r.planar_below_eps for r in rows):
+        return "eps* did NOT predict breaking: planar escape(s) below eps* (a finding)"
+    held = [r for r in rows if r.verdict.startswith("eps* held")]
+    if held:
+        ratios = [r.ratio for r in held if r.ratio is not None]
+        span = f" (broke at {min(ratios):.2g}-{max(ratios):.2g} x eps*)" if ratios else ""
+        return "eps* is a safe, sufficient predictor: no planar escape below it" + span
+    return "not compared: no planar escape in the searched range"
+
+
+# --------------------------------------------------------------------------- the experiment
+
+
+def _stats(value: float, fields: Sequence[Mapping[str, Any]]) -> PointStats:
+    ok = [f for f in fields if f["status"] == "ok"]
+    return PointStats(
+        value=value, n=len(ok), successes=sum(bool(f["success"]) for f in ok),
+        outcomes=dict(Counter(f["outcome"] for f in ok)),
+        escape_kinds=dict(Counter(f["escape_kind"] for f in ok if f["outcome"] == "escaped")),
+        max_errors=tuple(f["max_formation_error"] for f in ok
+                         if f["max_formation_error"] is not None),
+        planar_errors=tuple(f["max_formation_error"] for f in ok
+                            if f["escape_kind"] == "planar"
+                            and f["max_formation_error"] is not None))
+
+
+def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: int = 10,
+                            reduced: bool = False, *, objects: Sequence[str] | None = None,
+                            robots: Sequence[str] = ("least", "least+1"),
+                            axes: Sequence[str] | None = None, controller: str | None = None,
+                            steps: int | None = None, workers: int | None = None,
+                            scheduler: Any = None, progress: bool = True,
+                            figures: bool = True, episode: str = EPISODE,
+                            planner: str | None = None,
+                            grids: Mapping[str, Sequence[float]] | None = None,
+                            ) -> BreakingResult:
+    """Run (or resume) the breaking analysis and write ``breaking.json``, ``breaking.md``
+    and ``breaking.png`` to ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Results (``results.jsonl``, resumable) and the outputs go here.
+    seeds : int
+        Seeds per evaluated point (>= 10).
+    reduced : bool
+        Demo version: the prism only, its least k, sigma only, a 3-point grid and one
+        bisection step.
+    objects, robots, axes : sequences, optional
+        Paper objects, robot-count labels and searched quantities (``"noise"``,
+        ``"leader_speed"``).
+    controller : str, optional
+        ``"leader"`` (default when the simulation has it) or ``"virtual"``.
+    steps : int, optional
+        Bisection steps after the grid (default 3; 1 when ``reduced``).
+    episode, planner : str, optional
+        ``"module:function"`` of the sweep (tests pass cheap synthetic functions).
+    grids : dict, optional
+        Coarse grid per axis (default :data:`AXES`).
+    """
+    from .sweep import SweepConfig, load_results, run_sweep
+
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 10:
+        raise InvalidParameterError(f"seeds must be an integer >= 10 (a point needs 10 "
+                                    f"seeds), got {seeds!r}")
+    objs = tuple(objects or (("paper:b",) if reduced else ("paper:a", "paper:b", "paper:c",
+                                                           "paper:d")))
+    rob = tuple(robots) if not reduced else ("least",)
+    ax_names = tuple(axes or (("noise",) if reduced else ("noise", "leader_speed")))
+    if any(a not in AXES for a in ax_names):
+        raise InvalidParameterError(f"axes must be among {', '.join(AXES)}, got {ax_names!r}")
+    grid_of = {a: tuple((grids or {}).get(a, AXES[a]))[: 3 if reduced else None]
+               for a in ax_names}
+    if controller is None:
+        controller = "leader" if episode != EPISODE or controller_supported("leader") \
+            else "virtual"
+    n_steps = (1 if reduced else 3) if steps is None else int(steps)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.jsonl"
+    searches = {(o, r, a): {"shape_spec": o, "robots": r, "axis": a, "controller": controller,
+                            "period": PAPER.periods[0] if a == "noise" else PAPER.periods[2]}
+                for o in objs for r in rob for a in ax_names}
+    radius = PAPER.robot_radius
+
+    def evaluate(batch: list[tuple[Any, float]]) -> dict[tuple[Any, float], PointStats]:
+        grids_cfg = []
+        for i, (sid, v) in enumerate(batch):
+            s = searches[sid]
+            noise = v if s["axis"] == "noise" else PAPER.control_noise
+            d: dict[str, Any] = {"controller": controller}
+            if s["axis"] == "leader_speed":
+                d["leader_speed"] = v
+            grids_cfg.append({"name": f"b{i}", "objects": [s["shape_spec"]],
+                              "robots": [s["robots"]], "periods": [s["period"]],
+                              "noises": [noise], "seeds": seeds, "series_seeds": 0,
+                              "defaults": d})
+        cfg_d: dict[str, Any] = {"name": "breaking", "episode": episode, "grid": grids_cfg,
+                                 "defaults": {"robot_radius": radius,
+                                              "robot_height": PAPER.robot_height}}
+        if planner is not None:
+            cfg_d["planner"] = planner
+        summary = run_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
+                            scheduler=scheduler, progress=progress)
+        if getattr(summary, "interrupted", False):
+            raise KeyboardInterrupt
+        rs = load_results(results)
+        speeds = {r.get("key"): _speed(r) for r in rs.episodes}
+        got = {}
+        for sid, v in batch:
+            s = searches[sid]
+            noise = v if s["axis"] == "noise" else PAPER.control_noise
+            speed = v if s["axis"] == "leader_speed" else None
+            fs = [f for f in map(episode_fields, rs.episodes) if f is not None
+                  and f["label"] == s["robots"] and f["object"] == s["shape_spec"]
+                  and _r6(f["period"]) == _r6(s["period"]) and _r6(f["noise"]) == _r6(noise)
+                  and f["controller"] == controller]
+            fs = [f for f in fs if speeds.get(f["key"]) == (None if speed is None
+                                                            else _r6(speed))]
+            got[(sid, v)] = _stats(v, fs)
+        plans.update(_plans_for(rs, searches))
+        return got
+
+    plans: dict[Any, Mapping[str, Any]] = {}
+    pts = breaking_search(evaluate, {sid: grid_of[s["axis"]] for sid, s in searches.items()},
+                          n_steps)
+    rows = tuple(_row(searches[sid], pts[sid], plans.get(sid, {}), radius) for sid in searches)
+    verdicts = {o: _object_verdict([r for r in rows if r.shape_spec == o]) for o in objs}
+    res = BreakingResult(rows=rows, objects=verdicts, seeds=seeds,
+                         results_path=os.fspath(results), robot_radius=radius)
+    (out / "breaking.json").write_text(dumps(res.to_json(), indent=1) + "\n", encoding="utf-8")
+    (out / "breaking.md").write_text("# What breaks a cage\n\n" + res.table(), encoding="utf-8")
+    if figures:
+        res.save(out / "breaking.png")
+    return res
+
+
+def _speed(row: Mapping[str, Any]) -> float | None:
+    spec = row.get("spec")
+    v = spec.get("leader_speed") if isinstance(spec, Mapping) else None
+    return _r6(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def _plans_for(rs: Any, searches: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str, Any]]:
+    """The plan JSON each search's episodes used (from their ``plan_key``)."""
+    by_key = rs.plan_by_key
+    out = {}
+    for sid, s in searches.items():
+        for r in rs.episodes:
+            f = episode_fields(r)
+            if f is None or f["label"] != s["robots"] or f["object"] != s["shape_spec"]:
+                continue
+            p = by_key.get(r.get("plan_key"))
+            if p and isinstance(p.get("plan"), Mapping):
+                out[sid] = {**p["plan"], "robot_count": p.get("robot_count", p.get("k"))}
+                break
+    return out
