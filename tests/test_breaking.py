@@ -9,8 +9,13 @@ from pathlib import Path
 import pytest
 
 from robocage.errors import InvalidParameterError
-from robocage.experiments.breaking import (PointStats, breaking_point, breaking_search,
-                                           next_values, run_breaking_experiment)
+from robocage.experiments.breaking import (
+    PointStats,
+    breaking_point,
+    breaking_search,
+    next_values,
+    run_breaking_experiment,
+)
 from robocage.experiments.sweep import read_results
 
 FIXTURES = Path(__file__).parent / "fixtures"

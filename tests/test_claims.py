@@ -6,11 +6,23 @@ import math
 
 import pytest
 
-from robocage.experiments.claims import (FAILURE_RATE, PAPER_CLAIMS, SUCCESS_RATE, Cell, Claim,
-                                         Expectation, Verdict, claim_variant, combine,
-                                         evaluate_claim, evaluate_claims, fig12_verdict,
-                                         least_robots_verdict, tau_rule_verdict,
-                                         wilson_interval)
+from robocage.experiments.claims import (
+    FAILURE_RATE,
+    PAPER_CLAIMS,
+    SUCCESS_RATE,
+    Cell,
+    Claim,
+    Expectation,
+    Verdict,
+    claim_variant,
+    combine,
+    evaluate_claim,
+    evaluate_claims,
+    fig12_verdict,
+    least_robots_verdict,
+    tau_rule_verdict,
+    wilson_interval,
+)
 
 
 def _cells(spec, controller="virtual"):

@@ -8,9 +8,8 @@ import pytest
 
 from robocage.config import PAPER
 from robocage.errors import ConfigError, InvalidParameterError
-from robocage.experiments.paper import REDUCED_HEATMAP, paper_config
-from robocage.experiments.sweep import (load_config, load_results, read_results,
-                                        row_signature, run_sweep)
+from robocage.experiments.paper import REDUCED_HEATMAP, _with_controllers, paper_config
+from robocage.experiments.sweep import load_config, load_results, read_results, row_signature, run_sweep
 
 
 def test_packaged_config_is_the_papers_experiment():
@@ -46,6 +45,37 @@ def test_reduced_and_overrides():
         paper_config(periods=[-1.0])
     with pytest.raises(ConfigError, match="not found"):
         paper_config(config="/nonexistent/paper.toml")
+    with pytest.raises(InvalidParameterError, match="controllers"):
+        paper_config(controllers=["telepathy"])
+    with pytest.raises(InvalidParameterError, match="controllers"):
+        paper_config(controllers=[])
+    with pytest.raises(InvalidParameterError, match="periods"):
+        paper_config(periods=[])
+
+
+def test_every_cell_runs_under_both_controllers():
+    base = paper_config(controllers=["virtual"])
+    assert [g.name for g in base.grids] == ["main", "ball-projection", "heatmap"]
+    cfg = _with_controllers(base, ("virtual", "leader"))
+    names = [g.name for g in cfg.grids]
+    assert names == ["main", "main@leader", "ball-projection", "ball-projection@leader",
+                     "heatmap"]
+    lead = cfg.grid("main@leader")
+    assert dict(lead.defaults)["controller"] == "leader"
+    assert (lead.objects, lead.robots, lead.periods, lead.seeds) == (
+        cfg.grid("main").objects, cfg.grid("main").robots, cfg.grid("main").periods,
+        cfg.grid("main").seeds)
+    assert "controller" not in dict(cfg.grid("main").defaults)  # virtual keys unchanged
+    assert cfg.episode == "robocage.experiments.breaking:simulate_controlled"
+    # the controlled episode keys: virtual specs keep the simulation's key
+    from robocage.experiments.breaking import _episode_key
+    from robocage.sim import EpisodeSpec
+
+    spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0}
+    assert _episode_key(spec) == EpisodeSpec.from_json(spec).key()
+    assert _episode_key({**spec, "controller": "leader"}) != _episode_key(spec)
+    with pytest.raises(InvalidParameterError, match="unknown episode spec"):
+        _episode_key({**spec, "gravity": 0})
 
 
 TINY = """
@@ -94,7 +124,8 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
         res = row["result"]
         assert res["outcome"] in ("delivered", "escaped", "jammed", "timeout", "unstable")
         assert res["success"] == (res["outcome"] == "delivered")
-        assert res["tolerance"] is not None and res["tolerance"] > 0
+        eps = res.get("eps_star", res.get("tolerance"))
+        assert eps is not None and eps > 0
     # seed 0 of the main grid keeps its time series for the distance figures
     series = [r for r in rs.episodes if "series" in r["result"]]
     assert [r["spec"]["seed"] for r in series] == [0]
@@ -103,7 +134,8 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
     analysis = json.loads((out / "analysis.json").read_text())
     verdicts = {v["claim"]["id"]: v["verdict"] for v in analysis["verdicts"]}
     assert verdicts["ball-4-256"] == "untested"  # no ball in this tiny sweep
-    assert verdicts["prism-all-periods"] in ("partly", "refuted")  # only 64 ms was run
+    # only 64 ms was run, with 2 seeds: never confirmed
+    assert verdicts["prism-all-periods"] in ("not enough data", "consistent")
     # rerun: nothing repeated
     cfg = load_config(cfg_file)
     s = run_sweep(cfg, out / "results.jsonl", workers=1, progress=False)

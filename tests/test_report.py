@@ -14,8 +14,14 @@ from pathlib import Path
 import pytest
 
 from robocage.errors import ConfigError
-from robocage.experiments.analysis import (analyze, best_split, eps_analysis, fit_slope,
-                                           formation_error_stats, success_cells)
+from robocage.experiments.analysis import (
+    analyze,
+    best_split,
+    eps_analysis,
+    fit_slope,
+    formation_error_stats,
+    success_cells,
+)
 from robocage.experiments.report import CSV_COLUMNS, build_report
 from robocage.experiments.sweep import load_results
 

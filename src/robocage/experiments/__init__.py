@@ -19,8 +19,19 @@ from .breaking import BreakingResult, run_breaking_experiment
 from .claims import PAPER_CLAIMS, ClaimVerdict, Verdict
 from .paper import paper_config, run_paper_experiment
 from .report import Report, build_report
-from .sweep import (Grid, ResultSet, SweepConfig, SweepSummary, Task, expand_tasks,
-                    load_config, load_results, read_results, row_signature, run_sweep)
+from .sweep import (
+                    Grid,
+                    ResultSet,
+                    SweepConfig,
+                    SweepSummary,
+                    Task,
+                    expand_tasks,
+                    load_config,
+                    load_results,
+                    read_results,
+                    row_signature,
+                    run_sweep,
+)
 
 __all__ = [
     "Grid",

@@ -27,19 +27,48 @@ import dataclasses
 import math
 import os
 from collections import Counter, defaultdict
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .._json import SCHEMA_VERSION, plain
 from .._result import ResultMixin
-from .claims import (CONTROLLERS, FAILURE_RATE, PAPER_LEAST_ROBOTS, PAPER_OBJECT_NAMES,
-                     SUCCESS_RATE, Cell, ClaimVerdict, evaluate_claims)
+from .claims import (
+    CONTROLLERS,
+    FAILURE_RATE,
+    PAPER_LEAST_ROBOTS,
+    SUCCESS_RATE,
+    Cell,
+    ClaimVerdict,
+    evaluate_claims,
+)
+from .rows import (
+    _base,
+    _first,
+    _plan_label,
+    _plan_ok,
+    _r6,
+    as_mapping,
+    display_name,
+    episode_fields,
+    eps_text,
+    fmt,
+    is_capped,
+    object_label,
+    plan_summary,
+    valid_episodes,
+)
 from .sweep import ResultSet, load_results
 
 __all__ = [
+    "display_name",
+    "eps_text",
+    "fmt",
+    "plan_summary",
+    "valid_episodes",
     "EpsRow",
     "Analysis",
     "success_cells",
@@ -52,134 +81,9 @@ __all__ = [
     "analyze",
 ]
 
-OUTCOMES = ("delivered", "escaped", "jammed", "timeout", "unstable")
-FAILED = OUTCOMES[1:]
-#: eps* within this of the robot radius (m) counts as the cap of the test when the plan
-#: does not say ``eps_star_capped`` (rounding of the bisection, not a tolerance)
-EPS_CAP_MARGIN = 1e-12
 #: growth of the formation error (m) over the periods tested below which "error grows with
 #: the time step" is refuted
 FIG12_MIN_GROWTH = 0.001
-
-
-def _r6(x: float) -> float:
-    return round(float(x), 6)
-
-
-def object_label(obj: str, planar_mode: str | None = None) -> str:
-    """``obj``, or ``"obj [projection]"`` when the planar mode is not the default band."""
-    return obj if planar_mode in (None, "", "band") else f"{obj} [{planar_mode}]"
-
-
-def _base(label: str) -> str:
-    return label.split(" [", 1)[0]
-
-
-def display_name(label: str) -> str:
-    """Readable object name: ``"ball (c) [projection]"``."""
-    base = _base(label)
-    return PAPER_OBJECT_NAMES.get(base, base) + label[len(base):]
-
-
-def is_capped(eps_star: float | None, robot_radius: float, flag: Any = None) -> bool:
-    """Whether eps* is the cap of the shrunk-radius test (it reached the robot radius)."""
-    if isinstance(flag, bool):
-        return flag
-    return eps_star is not None and eps_star >= robot_radius - EPS_CAP_MARGIN
-
-
-def _num(v: Any) -> float | None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise TypeError
-    return float(v) if math.isfinite(v) else None
-
-
-def _opt_num(v: Any) -> float | None:
-    return None if v is None else _num(v)
-
-
-def _first(d: Mapping[str, Any], *names: str) -> Any:
-    for n in names:
-        if d.get(n) is not None:
-            return d[n]
-    return None
-
-
-def episode_fields(row: Mapping[str, Any]) -> dict[str, Any] | None:
-    """One flat, type-checked dict per episode row (no time series); ``None`` if malformed.
-
-    Names follow the project vocabulary (``shape_spec`` is the object label with its planar
-    mode, ``robot_count``, ``eps_star``, ``controller`` ...). Rows without a controller
-    ran the ``virtual`` mode. Error rows give ``outcome = "error"``.
-    """
-    try:
-        return _fields(row)
-    except (TypeError, ValueError, KeyError):
-        return None
-
-
-def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
-    if not isinstance(row, Mapping):
-        raise TypeError
-    spec, res = row.get("spec"), row.get("result")
-    status = row.get("status")
-    if not isinstance(spec, Mapping) or status not in ("ok", "error"):
-        raise TypeError
-    if status == "ok" and not isinstance(res, Mapping):
-        raise TypeError
-    res = res if isinstance(res, Mapping) else {}
-    obj, k = _first(spec, "shape_spec", "object"), _first(spec, "robot_count", "robots")
-    mode = spec.get("planar_mode", "band")
-    controller = _first(spec, "controller") or _first(res, "controller") or "virtual"
-    seed = spec.get("seed")
-    if not (isinstance(obj, str) and isinstance(mode, str) and isinstance(controller, str)):
-        raise TypeError
-    for v in (k, seed):
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise TypeError
-    period, noise = _num(spec.get("period")), _num(spec.get("noise"))
-    if period is None or noise is None:
-        raise ValueError
-    out = {"key": row.get("key"), "status": status, "label": row.get("label"),
-           "shape_spec": object_label(obj, mode), "object": obj, "planar_mode": mode,
-           "controller": controller, "robot_count": k, "period": period, "noise": noise,
-           "seed": seed}
-    outcome = res.get("outcome")
-    if status == "ok":
-        if outcome not in OUTCOMES:
-            raise ValueError
-        success = res.get("success", outcome == "delivered")
-        if not isinstance(success, bool):
-            raise TypeError
-    else:
-        outcome, success = "error", None
-    kind = res.get("escape_kind")
-    if kind is not None and not isinstance(kind, str):
-        raise TypeError
-    out.update(outcome=outcome, success=success,
-               escape_kind=(kind or "unclassified") if outcome == "escaped" else kind,
-               max_formation_error=_opt_num(res.get("max_formation_error")),
-               mean_formation_error=_opt_num(res.get("mean_formation_error")),
-               eps_star=_opt_num(_first(res, "eps_star", "tolerance")),
-               sim_seconds=_opt_num(res.get("sim_seconds")),
-               wall_seconds=_opt_num(_first(res, "wall_seconds")),
-               error=row.get("error") if isinstance(row.get("error"), str) else None)
-    return out
-
-
-def valid_episodes(episodes: Iterable[Mapping[str, Any]]) -> tuple[list[dict], list[dict]]:
-    """(flat fields of the well-formed rows, ``{"key", "reason"}`` of the skipped ones)."""
-    good, bad = [], []
-    for row in episodes:
-        f = episode_fields(row)
-        if f is None:
-            key = row.get("key") if isinstance(row, Mapping) else None
-            bad.append({"key": key if isinstance(key, str) else None,
-                        "reason": "malformed episode row (wrong or missing field types)"})
-        else:
-            good.append(f)
-    return good, bad
-
 
 def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
     """Group episode rows (or their :func:`episode_fields`) into :class:`Cell` s.
@@ -191,7 +95,7 @@ def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
     acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
                                                   "x": Counter()})
     for row in episodes:
-        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
         if f is None:
             continue
         key = (f["shape_spec"], f["controller"], f["robot_count"], _r6(f["period"]),
@@ -308,7 +212,7 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
     """
     groups: dict[tuple[str, str, int], list[dict]] = defaultdict(list)
     for row in episodes:
-        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
         if f is not None and f["status"] == "ok":
             groups[(f["shape_spec"], f["controller"], f["robot_count"])].append(f)
     out = []
@@ -371,7 +275,7 @@ def fit_slope(x: Sequence[float], y: Sequence[float]) -> tuple[float, tuple[floa
 
 
 def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The Fig. 12 analogue: formation error against the control period.
+    """Tabulate the Fig. 12 analogue: formation error against the control period.
 
     One row per (object, controller, robot count, noise) over its delivered episodes: per
     period the episode count and the mean of ``max_formation_error`` and of
@@ -381,7 +285,7 @@ def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[st
     """
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for row in episodes:
-        f = row if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
         if f is not None and f["success"] and f["max_formation_error"] is not None:
             groups[(f["shape_spec"], f["controller"], f["robot_count"], _r6(f["noise"]))
                    ].append(f)
@@ -473,7 +377,7 @@ class Analysis(ResultMixin):
     robot_radius: float = 0.15
 
     def verdict(self, claim_id: str, controller: str | None = "virtual") -> str:
-        """The verdict string of a claim under a controller (``None`` for plan claims)."""
+        """Return the verdict string of a claim under a controller (``None``: plan claims)."""
         for v in self.verdicts:
             if v.claim.id == claim_id and (v.controller is None or v.controller == controller):
                 return str(v.verdict)
@@ -492,43 +396,19 @@ class Analysis(ResultMixin):
                       "thresholds": list(self.thresholds), "robot_radius": self.robot_radius})
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """The success-rate table as a figure (:func:`robocage.viz.report.plot_success`)."""
+        """Draw the success-rate table (:func:`robocage.viz.report.plot_success`)."""
         from ..viz.report import plot_success
 
         return plot_success(list(self.table), ax=ax, **kw)
 
 
-def _plan_label(row: Mapping[str, Any], mode: str = "band") -> str:
-    return object_label(str(_first(row, "shape_spec", "object")), row.get("planar_mode", mode))
-
-
-def _plan_ok(row: Any) -> bool:
-    if not isinstance(row, Mapping) or row.get("status") != "ok":
-        return False
-    k = _first(row, "robot_count", "k")
-    return (isinstance(row.get("plan"), Mapping) and isinstance(k, int)
-            and not isinstance(k, bool) and isinstance(_first(row, "shape_spec", "object"), str))
-
-
-def plan_summary(row: Mapping[str, Any], mode: str, robot_radius: float) -> dict[str, Any]:
-    """One plan row in vocabulary names (``eps_star``, ``eps_star_capped``, ``robot_count``)."""
-    plan = row.get("plan") if isinstance(row.get("plan"), Mapping) else {}
-    eps = plan.get("eps_star", plan.get("tolerance"))
-    eps = eps if isinstance(eps, (int, float)) and not isinstance(eps, bool) else None
-    obj = _first(row, "shape_spec", "object")
-    return {"key": row.get("key"), "shape_spec": _plan_label(row, mode) if isinstance(obj, str)
-            else None, "request": row.get("request"),
-            "robot_count": _first(row, "robot_count", "k"), "status": row.get("status"),
-            "error": row.get("error"), "eps_star": eps,
-            "eps_star_capped": is_capped(eps, robot_radius, plan.get("eps_star_capped")),
-            "tau_max": plan.get("tau_max"), "e_t": plan.get("e_t"),
-            "verdict": plan.get("verdict"), "plan_seconds": row.get("plan_seconds")}
-
-
 def _grid_controllers(grid: Mapping[str, Any]) -> set[str]:
-    """Controller modes a grid ran: its ``controllers`` axis, its defaults' ``controller``,
-    else the configuration's (``_controllers`` / ``_controller``, set by :func:`analyze`),
-    else ``virtual`` (what every file before the leader mode ran)."""
+    """Return the controller modes a grid ran.
+
+    Its ``controllers`` axis, its defaults' ``controller``, else the configuration's
+    (``_controllers`` / ``_controller``, set by :func:`analyze`), else ``virtual`` (what
+    every file before the leader mode ran).
+    """
     ctl = (grid.get("controllers") or (grid.get("defaults") or {}).get("controller")
            or grid.get("_controllers") or grid.get("_controller") or "virtual")
     return {ctl} if isinstance(ctl, str) else {str(c) for c in ctl}
@@ -603,8 +483,8 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
             failure_rate: float = FAILURE_RATE) -> Analysis:
     """Compute the report's numbers from a results file or :class:`ResultSet`."""
     rs = results if isinstance(results, ResultSet) else load_results(results)
-    cfg = rs.config if isinstance(rs.config, Mapping) else {}
-    defaults = cfg.get("defaults") if isinstance(cfg.get("defaults"), Mapping) else {}
+    cfg = as_mapping(rs.config)
+    defaults = as_mapping(cfg.get("defaults"))
     mode = defaults.get("planar_mode", "band")
     radius = float(defaults.get("robot_radius", 0.15))
     top = {"_controllers": cfg.get("controllers"), "_controller": defaults.get("controller")}
@@ -658,25 +538,3 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
                     heatmap=heat, errors=errors, fig12=tuple(fig12), controllers=controllers,
                     skipped=tuple(skipped[:50]), versions=_versions(rs),
                     thresholds=(success_rate, failure_rate), robot_radius=radius)
-
-
-def fmt(v: Any, digits: int = 4) -> str:
-    """A number for tables: ``"-"`` for None or non-finite, else ``digits`` significant."""
-    if v is None or isinstance(v, bool):
-        return "-" if v is None else str(v)
-    if isinstance(v, float):
-        return f"{v:.{digits}g}" if math.isfinite(v) else "-"
-    return str(v)
-
-
-def eps_text(eps_star: float | None, capped: bool, robot_radius: float) -> str:
-    """eps* as printed: ``"0.0321"``, or ``">= 0.15 (cap of the test)"`` when capped.
-
-    Examples
-    --------
-    >>> eps_text(0.15, True, 0.15), eps_text(0.03214, False, 0.15)
-    ('>= 0.15 (cap of the test)', '0.03214')
-    """
-    if eps_star is None:
-        return "-"
-    return f">= {robot_radius:g} (cap of the test)" if capped else fmt(eps_star)

@@ -26,9 +26,10 @@ import hashlib
 import math
 import os
 from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -36,7 +37,7 @@ from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
 from ..config import PAPER
 from ..errors import InvalidParameterError
-from .analysis import _r6, episode_fields, eps_text, fmt, is_capped
+from .rows import _r6, episode_fields, eps_text, fmt, is_capped
 
 __all__ = [
     "AXES",
@@ -44,6 +45,7 @@ __all__ = [
     "PointStats",
     "BreakingRow",
     "BreakingResult",
+    "BreakingOptions",
     "next_values",
     "breaking_point",
     "breaking_search",
@@ -105,9 +107,10 @@ def _control_config(extra: Mapping[str, Any]) -> Any:
 
 def simulate_controlled(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
                         series: bool = False) -> dict[str, Any]:
-    """Episode function: one MuJoCo episode whose spec may also set the controller mode and
-    the leader speed (m/s), which go to the episode's control configuration when the
-    episode spec itself has no such field.
+    """Run one MuJoCo episode whose spec may also set the controller mode and leader speed.
+
+    ``controller`` and ``leader_speed`` (m/s) go to the episode's control configuration
+    when the episode spec itself has no such field.
     """
     from ..planner import Plan
     from ..sim import EpisodeConfig, EpisodeSpec, run_episode
@@ -166,6 +169,7 @@ class PointStats:
 
     @property
     def rate(self) -> float | None:
+        """Success rate, ``None`` without finished episodes."""
         return self.successes / self.n if self.n else None
 
     def broken(self, threshold: float = BREAK_RATE) -> bool:
@@ -192,7 +196,7 @@ def breaking_point(points: Mapping[float, PointStats],
 
 def next_values(points: Mapping[float, PointStats], grid: Sequence[float], steps: int,
                 threshold: float = BREAK_RATE) -> list[float]:
-    """The values a search evaluates next: the grid first, then bisection midpoints.
+    """List the values a search evaluates next: the grid first, then bisection midpoints.
 
     ``steps`` bisections at most (geometric midpoints); ``[]`` when the search is done.
     """
@@ -377,7 +381,7 @@ class BreakingResult(ResultMixin):
         return plot_breaking([r.to_json() for r in self.rows], ax=ax, **kw)
 
     def table(self) -> str:
-        """The result as a Markdown table plus the per-object verdicts."""
+        """Format the result as a Markdown table plus the per-object verdicts."""
         head = ("object", "k", "axis", "controller", "eps* (m)", "holds at", "breaks at",
                 "max formation error at breaking (m)", "error / eps*", "failures", "verdict")
         lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
@@ -419,18 +423,42 @@ def _stats(value: float, fields: Sequence[Mapping[str, Any]]) -> PointStats:
                             and f["max_formation_error"] is not None))
 
 
+@dataclass(frozen=True)
+class BreakingOptions:
+    """What the breaking analysis searches (see :func:`run_breaking_experiment`).
+
+    Attributes
+    ----------
+    objects, robots, axes : tuple of str or None
+        Paper objects, robot-count labels (``"least"``, ``"least+1"``) and searched
+        quantities (``"noise"``, ``"leader_speed"``); ``None``: the defaults.
+    controller : str or None
+        ``"leader"`` (default when the simulation has it) or ``"virtual"``.
+    steps : int or None
+        Bisection steps after the grid (default 3; 1 when reduced).
+    episode, planner : str or None
+        ``"module:function"`` of the sweep (tests pass cheap synthetic functions).
+    grids : dict or None
+        Coarse grid per axis (default :data:`AXES`).
+    """
+
+    objects: Sequence[str] | None = None
+    robots: Sequence[str] = ("least", "least+1")
+    axes: Sequence[str] | None = None
+    controller: str | None = None
+    steps: int | None = None
+    episode: str = "robocage.experiments.breaking:simulate_controlled"
+    planner: str | None = None
+    grids: Mapping[str, Sequence[float]] | None = None
+
+
 def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: int = 10,
-                            reduced: bool = False, *, objects: Sequence[str] | None = None,
-                            robots: Sequence[str] = ("least", "least+1"),
-                            axes: Sequence[str] | None = None, controller: str | None = None,
-                            steps: int | None = None, workers: int | None = None,
+                            reduced: bool = False, *, workers: int | None = None,
                             scheduler: Any = None, progress: bool = True,
-                            figures: bool = True, episode: str = EPISODE,
-                            planner: str | None = None,
-                            grids: Mapping[str, Sequence[float]] | None = None,
-                            ) -> BreakingResult:
-    """Run (or resume) the breaking analysis and write ``breaking.json``, ``breaking.md``
-    and ``breaking.png`` to ``out_dir``.
+                            figures: bool = True, **options: Any) -> BreakingResult:
+    """Run (or resume) the breaking analysis.
+
+    Writes ``breaking.json``, ``breaking.md`` and ``breaking.png`` to ``out_dir``.
 
     Parameters
     ----------
@@ -441,18 +469,20 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
     reduced : bool
         Demo version: the prism only, its least k, sigma only, a 3-point grid and one
         bisection step.
-    objects, robots, axes : sequences, optional
-        Paper objects, robot-count labels and searched quantities (``"noise"``,
-        ``"leader_speed"``).
-    controller : str, optional
-        ``"leader"`` (default when the simulation has it) or ``"virtual"``.
-    steps : int, optional
-        Bisection steps after the grid (default 3; 1 when ``reduced``).
-    episode, planner : str, optional
-        ``"module:function"`` of the sweep (tests pass cheap synthetic functions).
-    grids : dict, optional
-        Coarse grid per axis (default :data:`AXES`).
+    workers, scheduler, progress :
+        As for :func:`robocage.experiments.run_sweep`.
+    figures : bool
+        Write ``breaking.png``.
+    **options
+        :class:`BreakingOptions` fields.
     """
+    try:
+        opt = BreakingOptions(**options)
+    except TypeError:
+        raise InvalidParameterError(f"unknown breaking option(s): {', '.join(sorted(options))}"
+                                    ) from None
+    objects, robots, axes, controller = opt.objects, opt.robots, opt.axes, opt.controller
+    steps, episode, planner, grids = opt.steps, opt.episode, opt.planner, opt.grids
     from .sweep import SweepConfig, load_results, run_sweep
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 10:
@@ -473,9 +503,10 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
-    searches = {(o, r, a): {"shape_spec": o, "robots": r, "axis": a, "controller": controller,
-                            "period": PAPER.periods[0] if a == "noise" else PAPER.periods[2]}
-                for o in objs for r in rob for a in ax_names}
+    searches: dict[tuple[str, str, str], dict[str, Any]] = {
+        (o, r, a): {"shape_spec": o, "robots": r, "axis": a, "controller": controller,
+                    "period": PAPER.periods[0] if a == "noise" else PAPER.periods[2]}
+        for o in objs for r in rob for a in ax_names}
     radius = PAPER.robot_radius
 
     def evaluate(batch: list[tuple[Any, float]]) -> dict[tuple[Any, float], PointStats]:
@@ -537,9 +568,9 @@ def _speed(row: Mapping[str, Any]) -> float | None:
 
 
 def _plans_for(rs: Any, searches: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str, Any]]:
-    """The plan JSON each search's episodes used (from their ``plan_key``)."""
+    """Find the plan JSON each search's episodes used (from their ``plan_key``)."""
     by_key = rs.plan_by_key
-    out = {}
+    out: dict[Any, Mapping[str, Any]] = {}
     for sid, s in searches.items():
         for r in rs.episodes:
             f = episode_fields(r)

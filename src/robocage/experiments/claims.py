@@ -39,8 +39,9 @@ import dataclasses
 import enum
 import math
 import warnings
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 from ..config import PAPER
 
@@ -359,7 +360,7 @@ def _status(expect: str, found: Sequence[Cell], success_rate: float,
 
 
 def combine(statuses: Sequence[str]) -> Verdict:
-    """Claim verdict from its expectations' statuses (see the module docstring).
+    """Combine a claim's expectation statuses into its verdict' statuses (see the module docstring).
 
     Examples
     --------
@@ -380,7 +381,7 @@ def combine(statuses: Sequence[str]) -> Verdict:
 def evaluate_claim(claim: Claim, cells: Mapping[tuple, Cell], controller: str = "virtual",
                    success_rate: float = SUCCESS_RATE,
                    failure_rate: float = FAILURE_RATE) -> ClaimVerdict:
-    """Verdict of an episode claim under one controller mode.
+    """Judge an episode claim under one controller mode.
 
     ``cells`` are keyed ``(shape_spec, controller, robot_count, period, noise)`` with periods
     and noises rounded to 6 decimals (see
@@ -427,7 +428,7 @@ def least_robots_verdict(least_k: Mapping[str, int | None]) -> ClaimVerdict:
         Object label (``"paper:c"`` or ``"paper:c [projection]"``) -> the planner's least
         certified ``k`` (``None`` if planning failed).
     """
-    evidence = []
+    evidence: list[dict[str, Any]] = []
     labels = list(PAPER_LEAST_ROBOTS) + sorted(
         o for o in least_k if o not in PAPER_LEAST_ROBOTS and _base(o) in PAPER_LEAST_ROBOTS)
     for obj in labels:
@@ -487,7 +488,7 @@ def tau_rule_verdict(least_plans: Mapping[str, Mapping[str, Any] | None]) -> Cla
     least_plans : dict
         Object label -> plan JSON of the least-robot plan (with its ``tried`` log).
     """
-    evidence = []
+    evidence: list[dict[str, Any]] = []
     for obj, plan in least_plans.items():
         if not plan:
             evidence.append({"shape_spec": obj, "paper_rule_k": None, "certified_k": None,
@@ -510,7 +511,7 @@ def tau_rule_verdict(least_plans: Mapping[str, Mapping[str, Any] | None]) -> Cla
 
 
 def claim_variant(claim: Claim, label: str) -> Claim | None:
-    """The claim for another label of its object (e.g. ``"paper:c [projection]"``).
+    """Derive the claim for another label of its object (e.g. ``"paper:c [projection]"``).
 
     ``None`` unless every expectation of ``claim`` is about the base object of ``label``.
     """
@@ -523,7 +524,7 @@ def claim_variant(claim: Claim, label: str) -> Claim | None:
 
 
 def fig12_verdict(rows: Sequence[Mapping[str, Any]], controller: str) -> ClaimVerdict:
-    """Verdict of :data:`FIG12_CLAIM` from per-object slope fits under one controller.
+    """Judge :data:`FIG12_CLAIM` from per-object slope fits under one controller.
 
     Each row (from :func:`robocage.experiments.analysis.formation_error_stats`) gives the
     slope of the max formation error against the period and its 95 % interval. An object
@@ -569,8 +570,9 @@ def evaluate_claims(cells: Mapping[tuple, Cell], least_k: Mapping[str, int | Non
                     controllers: Sequence[str] = CONTROLLERS,
                     fig12: Sequence[Mapping[str, Any]] | None = None,
                     ) -> tuple[ClaimVerdict, ...]:
-    """Verdicts of :data:`PAPER_CLAIMS` under every controller, the Fig. 12 claim, and the
-    two plan claims (when plans are given).
+    """Evaluate every claim: the paper's under each controller, Fig. 12, the plan claims.
+
+    The plan claims are evaluated when plans are given.
 
     ``variants`` are object labels such as ``"paper:c [projection]"``: each single-object
     claim about their base object is also evaluated on them (id ``"<id>@projection"``).

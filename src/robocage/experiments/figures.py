@@ -7,13 +7,14 @@ geometry are read from the results here.
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .analysis import (Analysis, _plan_label, _plan_ok, _r6, display_name, episode_fields,
-                       eps_text)
+from .analysis import Analysis
 from .claims import PAPER_LEAST_ROBOTS
+from .rows import _plan_label, _plan_ok, _r6, as_mapping, display_name, episode_fields, eps_text
 from .sweep import ResultSet
 
 __all__ = ["draw_figures", "label_for", "slug", "normalise_series"]
@@ -47,7 +48,7 @@ def _as_array(values: Any) -> np.ndarray:
 
 
 def normalise_series(series: Mapping[str, Any]) -> dict | None:
-    """The simulation's series with distances as (T, k) and the deviation as (T,)."""
+    """Normalise the simulation's series: distances (T, k), deviation (T,)."""
     try:
         t = series.get("t") or series.get("time")
         d = next((series[n] for n in ("distances", "inter_robot_distances", "pair_distances")
@@ -95,7 +96,7 @@ def _series_panels(rs: ResultSet, obj: str, controller: str, k: int,
         s = normalise_series(r["result"]["series"])
         if s is None:
             continue
-        plan = (plans.get(r.get("plan_key")) or {}).get("plan") or {}
+        plan = as_mapping(as_mapping(plans.get(str(r.get("plan_key")))).get("plan"))
         planned, pairs = s.get("planned"), s.get("pairs")
         pos = (r["result"].get("robot_positions") or r["result"].get("plan_positions")
                or plan.get("robot_positions") or plan.get("positions"))
@@ -142,8 +143,14 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
 def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
                  height: float) -> list[Figure]:
     """Every figure of the report, as PNG bytes (see the module docstring)."""
-    from ..viz.report import (figure_png, plot_distances, plot_eps, plot_formation_error,
-                              plot_heatmap, plot_success)
+    from ..viz.report import (
+        figure_png,
+        plot_distances,
+        plot_eps,
+        plot_formation_error,
+        plot_heatmap,
+        plot_success,
+    )
 
     figs: list[Figure] = []
     if a.table:

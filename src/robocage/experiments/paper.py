@@ -1,30 +1,41 @@
-"""The paper's experiment (Section VI): objects a-d, least k and k + 1, three control
-periods, 1 cm noise, N seeds; the ball again planned on its ground projection (what the
-paper did); plus a period x noise heatmap for the ball.
+"""The paper's experiment (Section VI), under both formation controllers.
+
+Objects a-d, least k and k + 1, three control periods, 1 cm noise, N seeds, under both
+formation controllers (``virtual`` and the paper's ``leader``); the ball again planned on
+its ground projection (what the paper did); plus a period x noise heatmap for the ball
+(virtual controller only, to keep the run short).
 
 The default configuration ships as package data (``robocage/data/paper.toml``);
-:func:`paper_config` loads and adjusts it and :func:`run_paper_experiment` runs the sweep
-(resumable) and writes the report.
+:func:`paper_config` loads and adjusts it: every grid but the heatmap is run once per
+controller (a copy named ``"<grid>@leader"`` sets ``controller = "leader"`` in its episode
+defaults; the virtual grids keep their episode keys, so older results files resume).
+:func:`run_paper_experiment` runs the sweep (resumable) and writes the report.
 
 Examples
 --------
->>> cfg = paper_config(seeds=2, reduced=True)
+>>> cfg = paper_config(seeds=2, reduced=True, controllers=["virtual"])
 >>> cfg.grid("main").seeds, len(cfg.grid("heatmap").periods)
 ((0, 1), 3)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from ..config import PAPER
+from .._json import dumps
 from ..errors import InvalidParameterError
-from .sweep import SweepConfig, SweepSummary, load_config, run_sweep
+from .breaking import EPISODE as CONTROLLED_EPISODE
+from .breaking import controller_supported
+from .claims import CONTROLLERS
+from .sweep import DEFAULT_EPISODE, SweepConfig, SweepSummary, load_config, run_sweep
 
-__all__ = ["paper_config", "run_paper_experiment", "PAPER_CONFIG", "REDUCED_HEATMAP"]
+__all__ = ["paper_config", "run_paper_experiment", "default_controllers", "PAPER_CONFIG",
+           "REDUCED_HEATMAP"]
 
 #: resource name of the default configuration
 PAPER_CONFIG = "data/paper.toml"
@@ -40,10 +51,53 @@ def _default_config() -> SweepConfig:
         return load_config(path)
 
 
+def default_controllers() -> tuple[str, ...]:
+    """Both controller modes, or ``("virtual",)`` if the simulation has no leader mode."""
+    return tuple(c for c in CONTROLLERS if controller_supported(c))
+
+
+def _check_controllers(controllers: Sequence[str] | None) -> tuple[str, ...]:
+    if controllers is None:
+        return default_controllers()
+    if isinstance(controllers, str):
+        controllers = [controllers]
+    ctl = tuple(dict.fromkeys(controllers))
+    if not ctl or any(c not in CONTROLLERS for c in ctl):
+        raise InvalidParameterError(f"controllers must be among {', '.join(CONTROLLERS)}, "
+                                    f"got {list(controllers)!r}")
+    missing = [c for c in ctl if not controller_supported(c)]
+    if missing:
+        raise InvalidParameterError(f"controller {missing[0]!r} is not available in this "
+                                    "version of the simulation")
+    return ctl
+
+
+def _with_controllers(cfg: SweepConfig, controllers: Sequence[str]) -> SweepConfig:
+    """Every grid but the heatmap once per controller (see the module docstring)."""
+    grids = []
+    for g in cfg.grids:
+        d = dict(g.defaults)
+        if g.name == "heatmap" or "controller" in d:
+            grids.append(g)
+            continue
+        if "virtual" in controllers:
+            grids.append(g)
+        for c in controllers:
+            if c != "virtual":
+                grids.append(dataclasses.replace(
+                    g, name=f"{g.name}@{c}",
+                    defaults=tuple(sorted({**d, "controller": c}.items()))))
+    episode = cfg.episode
+    if any(c != "virtual" for c in controllers) and episode == DEFAULT_EPISODE:
+        episode = CONTROLLED_EPISODE
+    return cfg.replace(grids=tuple(grids), episode=episode)
+
+
 def paper_config(seeds: int | None = None, periods: Sequence[float] | None = None,
                  reduced: bool = False, planar_mode: str | None = None,
-                 config: str | os.PathLike | None = None) -> SweepConfig:
-    """The paper experiment's :class:`SweepConfig`.
+                 config: str | os.PathLike | None = None,
+                 controllers: Sequence[str] | None = None) -> SweepConfig:
+    """Build the paper experiment's :class:`SweepConfig`.
 
     Parameters
     ----------
@@ -57,7 +111,11 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
         Planar shape of the ball (default ``band``; the paper used ``projection``).
     config : path, optional
         Another TOML configuration to start from.
+    controllers : sequence of {"virtual", "leader"}, optional
+        Controller modes every cell runs under (default: both, when the simulation has
+        the leader mode).
     """
+    ctl = _check_controllers(controllers)
     cfg = load_config(config) if config is not None else _default_config()
     if seeds is None:
         seeds = 2 if reduced else None
@@ -82,15 +140,14 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
         d = cfg.defaults_dict
         d["planar_mode"] = planar_mode
         cfg = cfg.replace(defaults=tuple(sorted(d.items())))
-    return cfg
+    return _with_controllers(cfg, ctl)
 
 
 def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = "out/paper",
-                         workers: int | None = None, scheduler: Any = None,
-                         periods: Sequence[float] = PAPER.periods, reduced: bool = False, *,
-                         planar_mode: str | None = None, progress: bool = True,
-                         figures: bool = True, config: str | os.PathLike | None = None,
-                         ) -> Path:
+                         workers: int | None = None, scheduler: Any = None, *,
+                         progress: bool = True, figures: bool = True,
+                         sweep_config: SweepConfig | None = None,
+                         **config_options: Any) -> Path:
     """Run (or resume) the paper experiment and write its report.
 
     Parameters
@@ -104,10 +161,13 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
         Local worker processes (default: all CPUs).
     scheduler : str, optional
         ``tcp://host:port`` of a Dask scheduler to run on instead.
-    periods : sequence of float
-        Main-grid control periods (s).
-    reduced : bool
-        Cheap demo version (2 seeds, coarse heatmap with one seed).
+    progress, figures : bool
+        Progress bar; figures in the report.
+    sweep_config : SweepConfig, optional
+        Run this configuration instead of :func:`paper_config`'s.
+    **config_options
+        :func:`paper_config` options: ``periods``, ``reduced``, ``planar_mode``,
+        ``config``, ``controllers``.
 
     Returns
     -------
@@ -116,8 +176,12 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
     """
     from .report import build_report
 
-    cfg = paper_config(seeds=seeds, periods=periods, reduced=reduced, planar_mode=planar_mode,
-                       config=config)
+    unknown = set(config_options) - {"periods", "reduced", "planar_mode", "config",
+                                     "controllers"}
+    if unknown:
+        raise InvalidParameterError(f"unknown paper experiment option(s): "
+                                    f"{', '.join(sorted(unknown))}")
+    cfg = sweep_config or paper_config(seeds=seeds, **config_options)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = run_sweep(cfg, out / "results.jsonl", workers=workers, scheduler=scheduler,
@@ -130,6 +194,4 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
 
 
 def _write_summary(out: Path, summary: SweepSummary) -> None:
-    import json
-
-    (out / "summary.json").write_text(json.dumps(summary.to_json(), indent=1) + "\n")
+    (out / "summary.json").write_text(dumps(summary.to_json(), indent=1) + "\n")

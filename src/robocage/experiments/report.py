@@ -21,15 +21,17 @@ import datetime as _dt
 import html
 import os
 import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
-from .analysis import (Analysis, EpsRow, analyze, display_name, eps_text, fmt, valid_episodes)
+from .analysis import Analysis, EpsRow, analyze
 from .claims import FAILURE_RATE, SUCCESS_RATE, Cell, ClaimVerdict
 from .figures import draw_figures, label_for
+from .rows import as_mapping, display_name, eps_text, fmt, valid_episodes
 from .sweep import ResultSet, load_results
 
 __all__ = ["Report", "build_report", "analyze", "CSV_COLUMNS"]
@@ -63,7 +65,7 @@ class Report(ResultMixin):
                 "analysis": self.analysis.to_json()}
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """The success-rate figure of the analysis."""
+        """Draw the success-rate figure of the analysis."""
         return self.analysis.plot(ax=ax, **kw)
 
 
@@ -90,8 +92,8 @@ def build_report(results: ResultSet | str | os.PathLike, out_dir: str | os.PathL
     out = Path(out_dir) if out_dir is not None else Path(rs.path).parent
     out.mkdir(parents=True, exist_ok=True)
     a = analyze(rs, success_rate, failure_rate)
-    cfg = rs.config if isinstance(rs.config, Mapping) else {}
-    defaults = cfg.get("defaults") if isinstance(cfg.get("defaults"), Mapping) else {}
+    cfg = as_mapping(rs.config)
+    defaults = as_mapping(cfg.get("defaults"))
     mode = defaults.get("planar_mode", "band")
     height = float(defaults.get("robot_height", 0.28))
 
@@ -144,7 +146,7 @@ def success_text(c: Cell | None) -> str:
 
 
 def counts_text(a: Analysis, source: str) -> str:
-    """The first sentence of the report: what the file holds and what was skipped."""
+    """Write the first sentence of the report: what the file holds, what was skipped."""
     c = a.counts
     text = (f"From {source}: {c['episodes']} episodes ({c['ok']} finished, {c['errors']} "
             f"error rows), {c['plans']} plans. Skipped: {c['skipped_lines']} unreadable "
@@ -265,7 +267,7 @@ def _badge(v: ClaimVerdict | None) -> str:
 
 def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -> str:
     ctls = list(a.controllers)
-    now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{_esc(a.title)}</title>",
              "<style>body{font-family:sans-serif;max-width:1250px;margin:auto;padding:1em;}"
              "table{border-collapse:collapse;margin:0.6em 0;}td,th{border:1px solid #bbb;"

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import base64
 import io
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,7 @@ def figure_png(fig, dpi: int = 100) -> bytes:
 
 
 def png_base64(png: bytes) -> str:
+    """Encode PNG bytes as base64 text (for HTML ``data:`` URLs)."""
     return base64.b64encode(png).decode("ascii")
 
 
@@ -94,7 +96,7 @@ def plot_success(cells: Sequence[Any], ax: Any = None, noise: float | None = Non
 
 
 def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
-    """Formation error against the control period, per object and controller (Fig. 12).
+    """Plot the formation error against the control period (Fig. 12), per object and mode.
 
     Parameters
     ----------
@@ -116,10 +118,10 @@ def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> A
         ps = [p["period"] * 1000 for p in r["periods"]]
         ax.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-", marker=marker,
                 color=col, label=f"{r['shape_spec']} k={r['robot_count']} {r['controller']}")
-        mean = [(q, p["mean_error_mean"] * 100) for q, p in zip(ps, r["periods"])
+        mean = [(q, p["mean_error_mean"] * 100) for q, p in zip(ps, r["periods"], strict=True)
                 if p["mean_error_mean"] is not None]
         if mean:
-            ax.plot(*zip(*mean), "--", marker=marker, color=col, alpha=0.6)
+            ax.plot(*zip(*mean, strict=True), "--", marker=marker, color=col, alpha=0.6)
     ax.set_xlabel("control period (ms)")
     ax.set_ylabel("formation error (cm)")
     ax.set_title("max (solid) and mean (dashed) formation error; o virtual, s leader",
@@ -130,7 +132,7 @@ def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> A
 
 
 def plot_breaking(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
-    """What breaks a cage: certified eps* next to the breaking point, per search.
+    """Plot what breaks a cage: certified eps* next to the breaking point, per search.
 
     Parameters
     ----------
@@ -225,7 +227,7 @@ def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
 
 def plot_plan(shape, positions: Any, robot_radius: float, title: str = "",
               tolerance: float | None = None, ax=None):
-    """The object (object frame) and the planned robot discs, numbered in boundary order.
+    """Draw the object (object frame) and the planned robot discs, in boundary order.
 
     Parameters
     ----------
@@ -318,7 +320,7 @@ def plot_heatmap(panels: Sequence[Mapping[str, Any]], title: str = ""):
     fig, axes = plt.subplots(1, n, figsize=(4.3 * n, 3.6), squeeze=False,
                                  layout="constrained")
     im = None
-    for ax, p in zip(axes[0], panels):
+    for ax, p in zip(axes[0], panels, strict=False):
         rates = np.asarray(p["rates"], dtype=float)
         im = ax.imshow(rates, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
         for i in range(rates.shape[0]):
