@@ -54,9 +54,16 @@ def test_reduced_and_overrides():
 
 
 def test_every_cell_runs_under_both_controllers():
+    from robocage.experiments.breaking import has_controller_axis
+
     base = paper_config(controllers=["virtual"])
     assert [g.name for g in base.grids] == ["main", "ball-projection", "heatmap"]
     cfg = _with_controllers(base, ("virtual", "leader"))
+    if has_controller_axis():  # the sweep engine's controllers axis
+        assert [g.name for g in cfg.grids] == ["main", "ball-projection", "heatmap"]
+        assert cfg.grid("main").controllers == ("virtual", "leader")
+        assert cfg.grid("heatmap").controllers == ("virtual",)
+        return
     names = [g.name for g in cfg.grids]
     assert names == ["main", "main@leader", "ball-projection", "ball-projection@leader",
                      "heatmap"]

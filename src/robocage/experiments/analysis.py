@@ -311,6 +311,12 @@ def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[st
     return out
 
 
+def _skipped_lines(rs: ResultSet) -> int:
+    """Unreadable lines of the file (``skipped_lines``; ``dropped`` in older result sets)."""
+    n = getattr(rs, "skipped_lines", None)
+    return int(n if n is not None else getattr(rs, "dropped", 0))
+
+
 def _versions(rs: ResultSet) -> dict[str, int]:
     """How many rows carry each version record (``"unrecorded"``: rows without one)."""
     c: Counter = Counter()
@@ -331,8 +337,9 @@ class Analysis(ResultMixin):
     ----------
     title : str
     counts : dict
-        episodes, ok, errors, plans, ``skipped_lines`` (unreadable: truncated or not JSON)
-        and ``skipped_rows`` (well-formed JSON with wrong field types).
+        episodes, ok, errors, plans, ``skipped_lines`` (unreadable: truncated or not JSON),
+        ``skipped_rows`` (well-formed JSON with wrong field types) and ``duplicate_rows``
+        (rows repeating the key of an earlier final row, ignored by the results reader).
     table : tuple of Cell
         Cells of every grid but the heatmap.
     verdicts : tuple of ClaimVerdict
@@ -528,7 +535,9 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     heat = _heatmap(fields, grids["heatmap"], least_k, mode) if "heatmap" in grids else None
     errors = tuple({"key": f["key"], "error": f["error"]} for f in fields if f["status"] != "ok")
     counts = {"episodes": len(rs.episodes), "ok": sum(f["status"] == "ok" for f in fields),
-              "errors": len(errors), "plans": len(rs.plans), "skipped_lines": rs.dropped,
+              "errors": len(errors), "plans": len(rs.plans),
+              "skipped_lines": _skipped_lines(rs),
+              "duplicate_rows": int(getattr(rs, "duplicate_rows", 0)),
               "skipped_rows": len(skipped)}
     name = cfg.get("name") if isinstance(cfg.get("name"), str) else Path(rs.path).stem
     return Analysis(title=f"robocage report: {name}", counts=counts, table=table,

@@ -37,7 +37,7 @@ from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
 from ..config import PAPER
 from ..errors import InvalidParameterError
-from .rows import _r6, episode_fields, eps_text, fmt, is_capped
+from .rows import _first, _r6, episode_fields, eps_text, fmt, is_capped
 
 __all__ = [
     "AXES",
@@ -137,6 +137,24 @@ def _episode_key(spec: Mapping[str, Any]) -> str:
 
 
 simulate_controlled.episode_key = _episode_key  # type: ignore[attr-defined]
+
+
+def has_controller_axis() -> bool:
+    """Whether sweep grids have a ``controllers`` axis (else the mode is an episode default)."""
+    from .sweep import Grid
+
+    return "controllers" in {f.name for f in dataclasses.fields(Grid)}
+
+
+def _run_sweep(cfg: Any, results: Path, **kw: Any) -> Any:
+    """:func:`run_sweep` of a configuration built here in code (trusted: ``allow_code``)."""
+    import inspect
+
+    from .sweep import run_sweep
+
+    if "allow_code" in inspect.signature(run_sweep).parameters:
+        kw["allow_code"] = True
+    return run_sweep(cfg, results, **kw)
 
 
 # --------------------------------------------------------------------------- the search
@@ -331,7 +349,7 @@ def _row(search: Mapping[str, Any], pts: Mapping[float, PointStats], plan: Mappi
         for k, n in p.escape_kinds.items():
             failures[k] += n
     verdict, below = _verdict(eps, hi, planar, failures, search["axis"], max(pts) if pts else 0)
-    k = plan.get("robot_count", plan.get("k", plan.get("robots")))
+    k = _first(plan, "robot_count", "k", "robots")
     return BreakingRow(
         label=f"{search['shape_spec']} {search['robots']} {search['axis']}",
         shape_spec=search["shape_spec"], controller=search["controller"], axis=search["axis"],
@@ -483,7 +501,9 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
                                     ) from None
     objects, robots, axes, controller = opt.objects, opt.robots, opt.axes, opt.controller
     steps, episode, planner, grids = opt.steps, opt.episode, opt.planner, opt.grids
-    from .sweep import SweepConfig, load_results, run_sweep
+    from .sweep import SweepConfig, load_results
+
+    axis_ok = has_controller_axis()
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 10:
         raise InvalidParameterError(f"seeds must be an integer >= 10 (a point needs 10 "
@@ -514,20 +534,26 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
         for i, (sid, v) in enumerate(batch):
             s = searches[sid]
             noise = v if s["axis"] == "noise" else PAPER.control_noise
-            d: dict[str, Any] = {"controller": controller}
+            d: dict[str, Any] = {}
             if s["axis"] == "leader_speed":
                 d["leader_speed"] = v
-            grids_cfg.append({"name": f"b{i}", "objects": [s["shape_spec"]],
-                              "robots": [s["robots"]], "periods": [s["period"]],
-                              "noises": [noise], "seeds": seeds, "series_seeds": 0,
-                              "defaults": d})
+            g: dict[str, Any] = {"name": f"b{i}", "objects": [s["shape_spec"]],
+                                 "robots": [s["robots"]], "periods": [s["period"]],
+                                 "noises": [noise], "seeds": seeds, "series_seeds": 0}
+            if axis_ok:
+                g["controllers"] = [controller]
+            elif controller != "virtual":
+                d["controller"] = controller
+            if d:
+                g["defaults"] = d
+            grids_cfg.append(g)
         cfg_d: dict[str, Any] = {"name": "breaking", "episode": episode, "grid": grids_cfg,
                                  "defaults": {"robot_radius": radius,
                                               "robot_height": PAPER.robot_height}}
         if planner is not None:
             cfg_d["planner"] = planner
-        summary = run_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
-                            scheduler=scheduler, progress=progress)
+        summary = _run_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
+                             scheduler=scheduler, progress=progress)
         if getattr(summary, "interrupted", False):
             raise KeyboardInterrupt
         rs = load_results(results)
@@ -578,6 +604,6 @@ def _plans_for(rs: Any, searches: Mapping[Any, Mapping[str, Any]]) -> dict[Any, 
                 continue
             p = by_key.get(r.get("plan_key"))
             if p and isinstance(p.get("plan"), Mapping):
-                out[sid] = {**p["plan"], "robot_count": p.get("robot_count", p.get("k"))}
+                out[sid] = {**p["plan"], "robot_count": _first(p, "robot_count", "k")}
                 break
     return out

@@ -14,7 +14,16 @@ import numpy as np
 
 from .analysis import Analysis
 from .claims import PAPER_LEAST_ROBOTS
-from .rows import _plan_label, _plan_ok, _r6, as_mapping, display_name, episode_fields, eps_text
+from .rows import (
+    _first,
+    _plan_label,
+    _plan_ok,
+    _r6,
+    as_mapping,
+    display_name,
+    episode_fields,
+    eps_text,
+)
 from .sweep import ResultSet
 
 __all__ = ["draw_figures", "label_for", "slug", "normalise_series"]
@@ -118,7 +127,7 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
                  robot_height: float, eps_label: str) -> tuple[Any, str]:
     plan = row["plan"]
     planar_mode = row.get("planar_mode", planar_mode)
-    k = row.get("robot_count", row.get("k"))
+    k = _first(row, "robot_count", "k")
     title = f"{_plan_label(row, planar_mode)}  k={k}  eps*={eps_label} m  {plan.get('verdict', '')}"
     try:
         from ..planner import Plan
@@ -133,7 +142,7 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
     from ..shapes import parse_shape
     from ..viz.report import plot_plan
 
-    shape = parse_shape(str(row.get("shape_spec", row.get("object"))), mode=planar_mode,
+    shape = parse_shape(str(_first(row, "shape_spec", "object")), mode=planar_mode,
                         robot_height=robot_height)
     pos = plan.get("robot_positions", plan.get("positions", []))
     return plot_plan(shape, pos, robot_radius, title=title,

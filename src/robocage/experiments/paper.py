@@ -30,7 +30,7 @@ from typing import Any
 from .._json import dumps
 from ..errors import InvalidParameterError
 from .breaking import EPISODE as CONTROLLED_EPISODE
-from .breaking import controller_supported
+from .breaking import controller_supported, has_controller_axis
 from .claims import CONTROLLERS
 from .sweep import DEFAULT_EPISODE, SweepConfig, SweepSummary, load_config, run_sweep
 
@@ -73,7 +73,16 @@ def _check_controllers(controllers: Sequence[str] | None) -> tuple[str, ...]:
 
 
 def _with_controllers(cfg: SweepConfig, controllers: Sequence[str]) -> SweepConfig:
-    """Every grid but the heatmap once per controller (see the module docstring)."""
+    """Every grid but the heatmap once per controller (see the module docstring).
+
+    With a sweep engine whose grids have a ``controllers`` axis, that axis is set; otherwise
+    each grid gets a copy per non-virtual controller with the mode in its defaults.
+    """
+    if has_controller_axis():
+        for g in cfg.grids:
+            if g.name != "heatmap":
+                cfg = cfg.replace_grid(g.name, controllers=tuple(controllers))
+        return cfg
     grids = []
     for g in cfg.grids:
         d = dict(g.defaults)

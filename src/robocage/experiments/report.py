@@ -150,7 +150,9 @@ def counts_text(a: Analysis, source: str) -> str:
     c = a.counts
     text = (f"From {source}: {c['episodes']} episodes ({c['ok']} finished, {c['errors']} "
             f"error rows), {c['plans']} plans. Skipped: {c['skipped_lines']} unreadable "
-            f"line(s) (truncated or not JSON) and {c['skipped_rows']} malformed row(s).")
+            f"line(s) (truncated or not JSON), {c['skipped_rows']} malformed row(s)"
+            + (f" and {c['duplicate_rows']} duplicate row(s)" if c.get("duplicate_rows")
+               else "") + ".")
     versions = "; ".join(f"{v} ({n} rows)" for v, n in a.versions.items())
     return text + (f" Versions in the file: {versions}." if versions else "")
 
