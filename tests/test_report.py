@@ -235,6 +235,20 @@ def test_build_report_shows_both_modes_for_every_claim(tmp_path):
     assert [p["robot_count"] for p in data["heatmap"]["panels"]] == [4, 5]
     assert {"robot_count", "shape_spec", "controller"} <= set(data["table"][0])
     assert "robots" not in data["table"][0] and "k" not in data["plans"][0]
+    # no output name of another vocabulary anywhere in the analysis (docs/vocabulary.md)
+    banned = {"k", "robots", "positions", "plan_positions", "contacts", "tolerance", "seconds",
+              "object"}
+
+    def keys(x):
+        if isinstance(x, dict):
+            yield from x
+            for v in x.values():
+                yield from keys(v)
+        elif isinstance(x, list):
+            for v in x:
+                yield from keys(v)
+
+    assert not banned & set(keys(data))
 
 
 def test_report_result_protocol(tmp_path, analysis):

@@ -462,7 +462,7 @@ def _tried_decisions(plan: Mapping[str, Any]) -> tuple[int | None, int | None, l
         k = entry["k"]
         paper_ok = _first_bool(entry, ("paper_rule", "paper_ok"))
         cert_ok = _first_bool(entry, ("accepted", "certified_ok"))
-        log.append({"k": k, "tau_max": entry.get("tau_max"),
+        log.append({"robot_count": k, "tau_max": entry.get("tau_max"),
                     "eps_star": entry.get("eps_star", entry.get("tolerance")),
                     "verdict": entry.get("verdict"), "paper_ok": paper_ok,
                     "certified_ok": cert_ok})
@@ -501,7 +501,7 @@ def tau_rule_verdict(least_plans: Mapping[str, Mapping[str, Any] | None]) -> Cla
             if cert_k is not None and log and all(e["paper_ok"] is False for e in log):
                 # the search stopped at the certified k while the paper's rule still said no
                 status = "contradicted"
-                note = f"the paper's rule rejects every k up to {log[-1]['k']}"
+                note = f"the paper's rule rejects every k up to {log[-1]['robot_count']}"
         else:
             status = "matched" if paper_k == cert_k else "contradicted"
         evidence.append({"shape_spec": obj, "paper_rule_k": paper_k, "certified_k": cert_k,
