@@ -108,3 +108,31 @@ def test_breaking_parameters_are_checked(tmp_path):
         run_breaking_experiment(tmp_path, seeds=2)
     with pytest.raises(InvalidParameterError, match="axes"):
         run_breaking_experiment(tmp_path, seeds=10, axes=["gravity"])
+
+
+def test_controlled_episode_keys_and_fields():
+    from robocage.experiments.breaking import _episode_key
+    from robocage.sim import EpisodeSpec
+
+    spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0}
+    assert _episode_key(spec) == EpisodeSpec.from_json(spec).key()  # virtual: unchanged
+    assert _episode_key({**spec, "controller": "leader"}) != _episode_key(spec)
+    assert _episode_key({**spec, "leader_speed": 0.5}) != _episode_key(
+        {**spec, "leader_speed": 0.6})
+    with pytest.raises(InvalidParameterError, match="unknown episode spec"):
+        _episode_key({**spec, "gravity": 0})
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_controlled_episode_runs_with_a_leader_speed():
+    pytest.importorskip("mujoco")
+    from robocage.experiments.breaking import simulate_controlled
+
+    spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0,
+            "max_time": 2.0}
+    slow = simulate_controlled({**spec, "leader_speed": 0.1})
+    fast = simulate_controlled({**spec, "leader_speed": 0.5})
+    assert (slow["leader_speed"], fast["leader_speed"]) == (0.1, 0.5)
+    assert slow["controller"] == "virtual"
+    assert slow["outcome"] == fast["outcome"] == "timeout"

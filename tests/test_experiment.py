@@ -74,15 +74,6 @@ def test_every_cell_runs_under_both_controllers():
         cfg.grid("main").seeds)
     assert "controller" not in dict(cfg.grid("main").defaults)  # virtual keys unchanged
     assert cfg.episode == "robocage.experiments.breaking:simulate_controlled"
-    # the controlled episode keys: virtual specs keep the simulation's key
-    from robocage.experiments.breaking import _episode_key
-    from robocage.sim import EpisodeSpec
-
-    spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0}
-    assert _episode_key(spec) == EpisodeSpec.from_json(spec).key()
-    assert _episode_key({**spec, "controller": "leader"}) != _episode_key(spec)
-    with pytest.raises(InvalidParameterError, match="unknown episode spec"):
-        _episode_key({**spec, "gravity": 0})
 
 
 TINY = """
