@@ -251,6 +251,16 @@ def test_build_report_shows_both_modes_for_every_claim(tmp_path):
     assert not banned & set(keys(data))
 
 
+def test_verdict_lines_put_both_modes_on_one_line(analysis):
+    from robocage.experiments.report import verdict_lines
+
+    lines = verdict_lines(analysis)
+    assert len(lines) == len({v.claim.id for v in analysis.verdicts})
+    box = next(line for line in lines if line.startswith("box-all-periods:"))
+    assert "virtual confirmed | leader consistent" in box
+    assert any(line.startswith("least-robots: plans refuted") for line in lines)
+
+
 def test_report_result_protocol(tmp_path, analysis):
     rep = build_report(FIXTURE, tmp_path / "r", figures=False)
     assert rep.to_json()["schema_version"]

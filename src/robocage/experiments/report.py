@@ -34,7 +34,8 @@ from .figures import draw_figures, label_for
 from .rows import as_mapping, display_name, eps_text, fmt, valid_episodes
 from .sweep import ResultSet, load_results
 
-__all__ = ["Report", "build_report", "analyze", "CSV_COLUMNS"]
+__all__ = ["Report", "build_report", "analyze", "verdict_lines", "counts_text", "success_text",
+           "CSV_COLUMNS"]
 
 #: columns of ``results.csv`` (project vocabulary)
 CSV_COLUMNS = ("key", "status", "label", "shape_spec", "planar_mode", "controller",
@@ -155,6 +156,21 @@ def counts_text(a: Analysis, source: str) -> str:
                else "") + ".")
     versions = "; ".join(f"{v} ({n} rows)" for v, n in a.versions.items())
     return text + (f" Versions in the file: {versions}." if versions else "")
+
+
+def verdict_lines(a: Analysis) -> list[str]:
+    """One text line per claim: its verdict under each controller side by side.
+
+    Examples
+    --------
+    ``"box-all-periods: virtual confirmed | leader consistent -- The box (a) ..."``
+    """
+    lines = []
+    for cid, by in _by_claim(a):
+        v0 = next(iter(by.values()))
+        modes = " | ".join(f"{c or 'plans'} {v.verdict}" for c, v in by.items())
+        lines.append(f"{cid}: {modes} -- {v0.claim.text}")
+    return lines
 
 
 def _by_claim(a: Analysis) -> list[tuple[str, dict[str | None, ClaimVerdict]]]:
