@@ -67,14 +67,16 @@ _CONTROL_FIELDS = ("controller", "leader_speed")
 
 
 def _split_spec(spec: Mapping[str, Any]) -> tuple[dict, dict]:
+    """(episode-spec fields, control fields the episode spec does not have).
+
+    Anything else is left to :meth:`robocage.sim.EpisodeSpec.from_json` to accept (older
+    field names) or reject (unknown fields).
+    """
     from ..sim import EpisodeSpec
 
     names = {f.name for f in dataclasses.fields(EpisodeSpec)}
-    extra = {k: v for k, v in spec.items() if k not in names}
-    unknown = set(extra) - set(_CONTROL_FIELDS)
-    if unknown:
-        raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(unknown))}")
-    return {k: v for k, v in spec.items() if k in names}, extra
+    extra = {k: spec[k] for k in _CONTROL_FIELDS if k in spec and k not in names}
+    return {k: v for k, v in spec.items() if k not in extra}, extra
 
 
 def controller_supported(mode: str) -> bool:
