@@ -111,7 +111,7 @@ def test_breaking_parameters_are_checked(tmp_path):
 
 
 def test_controlled_episode_keys_and_fields():
-    from robocage.experiments.breaking import _episode_key
+    from robocage.experiments.controlled import _episode_key
     from robocage.sim import EpisodeSpec
 
     spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0}
@@ -127,7 +127,7 @@ def test_controlled_episode_keys_and_fields():
 @pytest.mark.sim
 def test_controlled_episode_runs_with_a_leader_speed():
     pytest.importorskip("mujoco")
-    from robocage.experiments.breaking import simulate_controlled
+    from robocage.experiments.controlled import simulate_controlled
 
     spec = {"object": "paper:b", "robots": 3, "period": 0.064, "noise": 0.01, "seed": 0,
             "max_time": 2.0}

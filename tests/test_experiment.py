@@ -73,7 +73,7 @@ def test_every_cell_runs_under_both_controllers():
         cfg.grid("main").objects, cfg.grid("main").robots, cfg.grid("main").periods,
         cfg.grid("main").seeds)
     assert "controller" not in dict(cfg.grid("main").defaults)  # virtual keys unchanged
-    assert cfg.episode == "robocage.experiments.breaking:simulate_controlled"
+    assert cfg.episode == "robocage.experiments.controlled:simulate_controlled"
 
 
 TINY = """

@@ -22,7 +22,6 @@ that comparison; vertical escapes, tunnelling, jams and timeouts are listed by k
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import os
 from collections import Counter
@@ -37,10 +36,12 @@ from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
 from ..config import PAPER
 from ..errors import InvalidParameterError
+from .controlled import EPISODE, _run_sweep, controller_supported, has_controller_axis, simulate_controlled
 from .rows import _first, _r6, episode_fields, eps_text, fmt, is_capped
 
 __all__ = [
     "AXES",
+    "REDUCED_AXES",
     "BREAK_RATE",
     "PointStats",
     "BreakingRow",
@@ -57,106 +58,9 @@ __all__ = [
 #: success rate below which a point counts as broken
 BREAK_RATE = 0.5
 #: coarse grids of the two searched quantities: sigma (m) and the leader speed (m/s)
-AXES = {"noise": (0.01, 0.03, 0.09, 0.27), "leader_speed": (0.25, 0.5, 1.0, 2.0)}
-#: the episode function of the breaking sweeps (controller and leader speed as spec fields)
-EPISODE = "robocage.experiments.breaking:simulate_controlled"
-_CONTROL_FIELDS = ("controller", "leader_speed")
-
-
-# --------------------------------------------------------------------------- episodes
-
-
-def _split_spec(spec: Mapping[str, Any]) -> tuple[dict, dict]:
-    """(episode-spec fields, control fields the episode spec does not have).
-
-    Anything else is left to :meth:`robocage.sim.EpisodeSpec.from_json` to accept (older
-    field names) or reject (unknown fields).
-    """
-    from ..sim import EpisodeSpec
-
-    names = {f.name for f in dataclasses.fields(EpisodeSpec)}
-    extra = {k: spec[k] for k in _CONTROL_FIELDS if k in spec and k not in names}
-    return {k: v for k, v in spec.items() if k not in extra}, extra
-
-
-def controller_supported(mode: str) -> bool:
-    """Whether the simulation offers the controller ``mode`` (``virtual`` always)."""
-    from ..sim import ControlConfig, EpisodeSpec
-
-    if mode == "virtual":
-        return True
-    fields = {f.name for f in dataclasses.fields(EpisodeSpec)} | {
-        f.name for f in dataclasses.fields(ControlConfig)}
-    return bool(fields & {"controller", "mode"})
-
-
-def _control_config(extra: Mapping[str, Any]) -> Any:
-    from ..sim import ControlConfig
-
-    names = {f.name for f in dataclasses.fields(ControlConfig)}
-    changes: dict[str, Any] = {}
-    if "leader_speed" in extra:
-        changes["leader_speed"] = float(extra["leader_speed"])
-    mode = extra.get("controller")
-    if mode is not None and mode != "virtual":
-        field = next((n for n in ("mode", "controller") if n in names), None)
-        if field is None:
-            raise InvalidParameterError(f"controller {mode!r} is not available in this "
-                                        "version of the simulation")
-        changes[field] = mode
-    return ControlConfig(**changes)
-
-
-def simulate_controlled(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
-                        series: bool = False) -> dict[str, Any]:
-    """Run one MuJoCo episode whose spec may also set the controller mode and leader speed.
-
-    ``controller`` and ``leader_speed`` (m/s) go to the episode's control configuration
-    when the episode spec itself has no such field.
-    """
-    from ..planner import Plan
-    from ..sim import EpisodeConfig, EpisodeSpec, run_episode
-
-    base, extra = _split_spec(spec)
-    cfg = EpisodeConfig(control=_control_config(extra)) if extra else None
-    es = EpisodeSpec.from_json(base)
-    p = Plan.from_json(dict(plan)) if plan is not None else None
-    out = run_episode(es, plan=p, config=cfg).to_json(series=series)
-    out.setdefault("controller", extra.get("controller", "virtual"))
-    if "leader_speed" in extra:
-        out["leader_speed"] = float(extra["leader_speed"])
-    return out
-
-
-def _episode_key(spec: Mapping[str, Any]) -> str:
-    from ..sim import EpisodeSpec
-
-    base, extra = _split_spec(spec)
-    key = EpisodeSpec.from_json(base).key()
-    if not extra:
-        return key
-    return key + "-" + hashlib.sha256(dumps(extra, sort_keys=True).encode()).hexdigest()[:8]
-
-
-simulate_controlled.episode_key = _episode_key  # type: ignore[attr-defined]
-
-
-def has_controller_axis() -> bool:
-    """Whether sweep grids have a ``controllers`` axis (else the mode is an episode default)."""
-    from .sweep import Grid
-
-    return "controllers" in {f.name for f in dataclasses.fields(Grid)}
-
-
-def _run_sweep(cfg: Any, results: Path, **kw: Any) -> Any:
-    """:func:`run_sweep` of a configuration built here in code (trusted: ``allow_code``)."""
-    import inspect
-
-    from .sweep import run_sweep
-
-    if "allow_code" in inspect.signature(run_sweep).parameters:
-        kw["allow_code"] = True
-    return run_sweep(cfg, results, **kw)
+AXES = {"noise": (0.01, 0.03, 0.09, 0.27, 0.81), "leader_speed": (0.25, 0.5, 1.0, 2.0, 4.0)}
+#: the grid of the reduced (demo) run
+REDUCED_AXES = {"noise": (0.05, 0.2, 0.8), "leader_speed": (0.25, 1.0, 4.0)}
 
 
 # --------------------------------------------------------------------------- the search
@@ -467,7 +371,7 @@ class BreakingOptions:
     axes: Sequence[str] | None = None
     controller: str | None = None
     steps: int | None = None
-    episode: str = "robocage.experiments.breaking:simulate_controlled"
+    episode: str = EPISODE
     planner: str | None = None
     grids: Mapping[str, Sequence[float]] | None = None
 
@@ -487,8 +391,8 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
     seeds : int
         Seeds per evaluated point (>= 10).
     reduced : bool
-        Demo version: the prism only, its least k, sigma only, a 3-point grid and one
-        bisection step.
+        Demo version: the prism only, its least k, sigma only, a 3-point grid
+        (:data:`REDUCED_AXES`) and one bisection step.
     workers, scheduler, progress :
         As for :func:`robocage.experiments.run_sweep`.
     figures : bool
@@ -516,7 +420,7 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
     ax_names = tuple(axes or (("noise",) if reduced else ("noise", "leader_speed")))
     if any(a not in AXES for a in ax_names):
         raise InvalidParameterError(f"axes must be among {', '.join(AXES)}, got {ax_names!r}")
-    grid_of = {a: tuple((grids or {}).get(a, AXES[a]))[: 3 if reduced else None]
+    grid_of = {a: tuple((grids or {}).get(a, (REDUCED_AXES if reduced else AXES)[a]))
                for a in ax_names}
     if controller is None:
         controller = "leader" if episode != EPISODE or controller_supported("leader") \

@@ -29,9 +29,9 @@ from typing import Any
 
 from .._json import dumps
 from ..errors import InvalidParameterError
-from .breaking import EPISODE as CONTROLLED_EPISODE
-from .breaking import controller_supported, has_controller_axis
 from .claims import CONTROLLERS
+from .controlled import EPISODE as CONTROLLED_EPISODE
+from .controlled import controller_supported, has_controller_axis
 from .sweep import DEFAULT_EPISODE, SweepConfig, SweepSummary, load_config, run_sweep
 
 __all__ = ["paper_config", "run_paper_experiment", "default_controllers", "PAPER_CONFIG",
