@@ -160,6 +160,10 @@ def plot_breaking(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
     ax.bar(x, sig, w, color="#e9a23b", label="breaking sigma")
     ax.bar(x + w, vals("error_at_breaking"), w, color="#d62728",
            label="max formation error at breaking")
+    for i, r in enumerate(rows):
+        if r.get("breaking_value") is None:
+            ax.text(i, 0.0, "not broken\nin range", ha="center", va="bottom", fontsize=7,
+                    rotation=90)
     ax.set_xticks(x, [r["label"] for r in rows], rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("cm")
     ax.set_title("what breaks a cage (success < 50%)", fontsize=10)
