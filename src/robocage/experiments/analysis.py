@@ -95,7 +95,7 @@ def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
     acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
                                                   "x": Counter()})
     for row in episodes:
-        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
         if f is None:
             continue
         key = (f["shape_spec"], f["controller"], f["robot_count"], _r6(f["period"]),
@@ -212,7 +212,7 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
     """
     groups: dict[tuple[str, str, int], list[dict]] = defaultdict(list)
     for row in episodes:
-        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
         if f is not None and f["status"] == "ok":
             groups[(f["shape_spec"], f["controller"], f["robot_count"])].append(f)
     out = []
@@ -285,7 +285,7 @@ def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[st
     """
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for row in episodes:
-        f = dict(row) if "shape_spec" in row and "outcome" in row else episode_fields(row)
+        f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
         if f is not None and f["success"] and f["max_formation_error"] is not None:
             groups[(f["shape_spec"], f["controller"], f["robot_count"], _r6(f["noise"]))
                    ].append(f)
