@@ -139,7 +139,7 @@ def test_success_table_counts_and_escape_kinds(analysis):
 def test_eps_analysis_and_capped_eps(analysis):
     rows = {(e.shape_spec, e.controller, e.robot_count): e for e in analysis.eps}
     for e in analysis.eps:
-        assert e.failed_within_eps == 0 and e.delivered_beyond_eps == 0
+        assert e.failed_within_eps == e.planar_within_eps == e.delivered_beyond_eps == 0
         if e.delivered and e.failed:
             assert e.delivered_max_error < e.best_threshold < e.failed_min_error
     b3 = rows[("paper:b", "virtual", 3)]
@@ -313,3 +313,7 @@ def test_eps_analysis_prefers_plan_eps_star():
                         "tolerance": 0.5}}]
     (e,) = eps_analysis(rows, {("o", 3): 0.02})
     assert e.eps_star == 0.02 and e.failed_within_eps == 1 and not e.eps_star_capped
+    assert e.planar_within_eps == 0  # an unclassified escape is not counted as planar
+    rows[0]["result"]["escape_kind"] = "planar"
+    (e,) = eps_analysis(rows, {("o", 3): 0.02})
+    assert e.planar_within_eps == 1 and e.escaped_planar == 1

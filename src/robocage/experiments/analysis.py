@@ -135,6 +135,9 @@ class EpsRow:
         Largest error (m) among deliveries, smallest among failures.
     failed_within_eps : int
         Failures whose error stayed within eps*.
+    planar_within_eps : int
+        Planar escapes (through a gap between robots) whose error stayed within eps*: the
+        failures eps* is about (a finding to investigate).
     delivered_beyond_eps : int
         Deliveries whose error exceeded eps* (eps* is sufficient, not necessary).
     eps_accuracy : float or None
@@ -157,6 +160,7 @@ class EpsRow:
     delivered_max_error: float | None
     failed_min_error: float | None
     failed_within_eps: int
+    planar_within_eps: int
     delivered_beyond_eps: int
     eps_accuracy: float | None
     best_threshold: float | None
@@ -242,6 +246,9 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
             delivered_max_error=max(d_err) if d_err else None,
             failed_min_error=min(f_err) if f_err else None,
             failed_within_eps=len(within),
+            planar_within_eps=sum(1 for f in fs if f["escape_kind"] == "planar"
+                                  and tol is not None and f["max_formation_error"] is not None
+                                  and f["max_formation_error"] <= tol),
             delivered_beyond_eps=sum(1 for e in d_err if tol is not None and e > tol),
             eps_accuracy=acc, best_threshold=bt, best_accuracy=ba,
             failed_within_eps_keys=within))

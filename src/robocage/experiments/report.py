@@ -219,13 +219,16 @@ def _eps_conclusion(a: Analysis) -> str:
     if not rows:
         return "No plan tolerance in the results."
     within = sum(e.failed_within_eps for e in rows)
+    planar = sum(e.planar_within_eps for e in rows)
     keys = [k for e in rows for k in e.failed_within_eps_keys]
     text = (f"{within} of {sum(e.failed for e in rows)} failed episode(s) stayed within eps*"
             f"{' (' + ', '.join(keys[:10]) + ')' if keys else ''}; "
             f"{sum(e.delivered_beyond_eps for e in rows)} of {sum(e.delivered for e in rows)} "
             "delivered episode(s) exceeded eps* (eps* is a sufficient bound: exceeding it need "
             "not break the cage). Only planar escapes (through a gap between robots) are what "
-            "eps* is about; other failures are listed by kind in the success table.")
+            f"eps* is about: {planar} of them stayed within eps*"
+            + (" (a finding to investigate: eps* is meant to be sufficient)" if planar else "")
+            + "; other failures are listed by kind in the success table.")
     capped = sorted({f"{e.shape_spec} k={e.robot_count}" for e in rows if e.eps_star_capped})
     if capped:
         text += (f" eps* is >= {a.robot_radius:g} m (cap of the test) for {', '.join(capped)}: "
@@ -236,10 +239,11 @@ def _eps_conclusion(a: Analysis) -> str:
 
 _EPS_COLS = ("shape_spec", "controller", "robot_count", "eps_star", "delivered", "failed",
              "escaped", "escaped_planar", "delivered_max_error", "failed_min_error",
-             "failed_within_eps", "delivered_beyond_eps", "best_threshold")
+             "failed_within_eps", "planar_within_eps", "delivered_beyond_eps", "best_threshold")
 _EPS_HEAD = ("object", "controller", "k", "eps* (m)", "delivered", "failed", "escaped",
              "planar escapes", "max err delivered (m)", "min err failed (m)",
-             "failed within eps*", "delivered beyond eps*", "measured breaking point (m)")
+             "failed within eps*", "planar escapes within eps*", "delivered beyond eps*",
+             "measured breaking point (m)")
 
 
 def _eps_cells(e: EpsRow, radius: float) -> list[str]:
