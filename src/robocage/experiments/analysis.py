@@ -518,7 +518,9 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
             lab = _plan_label(p, mode)
             least_k[lab] = _first(p, "robot_count", "k") if _plan_ok(p) else None
             least_plans[lab] = p["plan"] if _plan_ok(p) else None
-    main = ([f for f in fields if any(_in_grid(f, g, least_k, mode) for g in table_grids)]
+    table_names = {g["name"] for g in table_grids}
+    main = ([f for f in fields if f["grid"] in table_names
+             or any(_in_grid(f, g, least_k, mode) for g in table_grids)]
             if table_grids else fields)
     table = tuple(success_cells(main).values())
     all_cells = success_cells(fields)

@@ -117,7 +117,9 @@ def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
     period, noise = _num(spec.get("period")), _num(spec.get("noise"))
     if period is None or noise is None:
         raise ValueError
+    grid = row.get("grid")
     out = {"key": row.get("key"), "status": status, "label": row.get("label"),
+           "grid": grid if isinstance(grid, str) else None,
            "shape_spec": object_label(obj, mode), "object": obj, "planar_mode": mode,
            "controller": controller, "robot_count": k, "period": period, "noise": noise,
            "seed": seed}
