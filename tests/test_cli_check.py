@@ -27,12 +27,13 @@ def test_json_caged_with_tolerance(capsys):
                              "--json")
     assert code == 0, err
     data = json.loads(out)
-    for key in ("verdict", "band", "tolerance", "escape_path", "seconds"):
+    for key in ("verdict", "band", "eps_star", "eps_star_capped", "escape_path",
+                "certify_seconds", "robot_positions", "planar_mode", "schema_version"):
         assert key in data
     assert data["verdict"] == "caged"
     assert data["escape_path"] is None
-    assert 0 < data["tolerance"] < 0.15
-    assert data["tolerance_detail"]["resolution"] <= 0.004
+    assert 0 < data["eps_star"] < 0.15 and data["eps_star_capped"] is False
+    assert data["eps_star_detail"]["resolution"] <= 0.004
 
 
 def test_json_escape_path_is_collision_free(capsys):
@@ -40,7 +41,7 @@ def test_json_escape_path_is_collision_free(capsys):
                            "--pose", "0,0,0", "--json")
     assert code == 0
     data = json.loads(out)
-    assert data["verdict"] == "escapes" and data["tolerance"] is None
+    assert data["verdict"] == "escapes" and data["eps_star"] is None
     path = np.array(data["escape_path"])
     assert path.shape[1] == 3 and np.allclose(path[0], 0.0)
     robots = np.array(json.loads(OPEN))
@@ -64,7 +65,8 @@ def test_text_summary_and_plot(capsys, tmp_path):
                            "--tolerance", "--plot", str(fig))
     assert code == 0
     assert "verdict:" in out and "escapes" in out
-    assert "tolerance:" in out and "approximation:" in out and "time:" in out
+    assert "eps*:" in out and "approximation:" in out and "time:" in out
+    assert "planar mode" in out
     assert fig.exists() and fig.stat().st_size > 1000
 
 
@@ -95,3 +97,21 @@ def test_unreadable_shape_file(capsys, tmp_path):
     bad.write_text('{"type": "polygon", "vertices": [[0, 0], [1')
     code, _, err = run_cli(capsys, "check", "--shape", str(bad), "--robots", CAGED)
     assert code == 2 and "not valid JSON" in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_plot_path_is_an_error_before_work(capsys, tmp_path):
+    code, out, err = run_cli(capsys, "check", "--shape", "paper:a", "--robots", CAGED,
+                             "--plot", str(tmp_path / "x.txt"))
+    assert code == 2 and out == "" and "unsupported extension" in err
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        code, out, err = run_cli(capsys, "check", "--shape", "paper:a", "--robots", CAGED,
+                                 "--plot", str(ro / "x.png"))
+        import os
+        if os.access(ro, os.W_OK):  # running as root: permissions do not apply
+            pytest.skip("directory permissions do not apply to this user")
+        assert code == 2 and "not writable" in err and err.count("\n") == 1
+    finally:
+        ro.chmod(0o700)

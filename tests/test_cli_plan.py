@@ -13,13 +13,14 @@ def test_plan_json_fields(capsys):
     rc = main(["plan", "--shape", "paper:b", "--samples", "120", "--json"])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
-    for key in ("robots", "contacts", "positions", "normals", "e_t", "tau_max", "tau",
-                "scatter", "verdict", "tolerance", "tried", "seconds"):
+    for key in ("robot_count", "contact_points", "robot_positions", "normals", "e_t", "tau_max",
+                "tau", "scatter", "verdict", "eps_star", "eps_star_capped", "tried",
+                "plan_seconds", "planar_mode", "schema_version", "centroid"):
         assert key in data, key
-    assert data["robots"] == 3 and data["verdict"] == "caged"
-    assert len(data["positions"]) == 3 and data["tolerance"] >= 0.01
+    assert data["robot_count"] == 3 and data["verdict"] == "caged"
+    assert len(data["robot_positions"]) == 3 and data["eps_star"] >= 0.01
     t = data["tried"][0]
-    assert {"k", "tau_max", "verdict", "tolerance", "paper_rule", "accepted",
+    assert {"robot_count", "tau_max", "verdict", "eps_star", "paper_rule", "accepted",
             "reason"} <= set(t)
 
 
@@ -30,6 +31,7 @@ def test_plan_human_table_and_plot(tmp_path, capsys):
     assert rc == 0
     text = capsys.readouterr().out
     assert "tau_max" in text and "chosen: k = 3" in text
+    assert "planar mode" in text and "units m" in text
     assert out.exists() and out.stat().st_size > 10_000
 
 
@@ -73,5 +75,55 @@ def test_plan_fixed_robots_nonconvex(capsys):
                "4", "--samples", "160", "--json"])
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["robots"] == 4 and data["tried"][0]["samples"] == 160
+    assert data["robot_count"] == 4 and data["tried"][0]["samples"] == 160
     assert data["params"]["monotone_normals"] is False
+
+
+@pytest.mark.parametrize("name, needle", [
+    ("out.xyz", "unsupported extension"),
+    ("missing/dir/x.png", "does not exist"),
+    ("adir", "is a directory"),
+])
+def test_plan_bad_plot_path_fails_before_work(tmp_path, capsys, monkeypatch, name, needle):
+    import robocage.planner as planner_mod
+
+    def never(*args, **kwargs):
+        raise AssertionError("planned before validating the output")
+
+    monkeypatch.setattr(planner_mod, "plan", never)
+    (tmp_path / "adir.png").mkdir()
+    target = tmp_path / (name + ".png" if name == "adir" else name)
+    rc = main(["plan", "--shape", "paper:b", "--plot", str(target)])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and err.count("\n") == 1
+    assert not (tmp_path / "missing").exists()
+
+
+def test_plan_json_out_falls_back_when_write_fails(tmp_path, capsys, monkeypatch):
+    from pathlib import Path
+
+    out = tmp_path / "plan.json"
+    real = Path.write_text
+
+    def fail_once(self, *args, **kwargs):
+        if self == out:
+            raise PermissionError(13, "Permission denied")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", fail_once)
+    rc = main(["plan", "--shape", "paper:b", "--samples", "120", "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 0 and not out.exists()
+    fallback = cap.err.split("wrote it to ")[1].split(" instead")[0]
+    data = json.loads(Path(fallback).read_text())
+    assert data["robot_count"] == 3 and f"json: {fallback}" in cap.out
+    Path(fallback).unlink()
+
+
+def test_eps_star_cap_is_printed_as_cap(capsys):
+    # the square robots of radius 0.15 around paper:b: eps* reaches the robot radius
+    rc = main(["plan", "--shape", "rect:0.3,0.3", "--robot-radius", "0.05", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    capped = data["eps_star"] is not None and data["eps_star"] >= 0.05 - 1e-9
+    assert data["eps_star_capped"] is capped

@@ -13,7 +13,8 @@ import argparse
 import importlib
 import os
 import sys
-from typing import Sequence
+from collections.abc import Sequence
+from typing import NoReturn
 
 from ..errors import RobocageError
 
@@ -24,7 +25,7 @@ _COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
         self.exit(2, f"robocage: error: {message}\n")
 
 

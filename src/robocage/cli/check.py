@@ -1,4 +1,4 @@
-"""``robocage check``: certified caging verdict (and tolerance) of a given formation.
+"""``robocage check``: certified caging verdict (and tolerance eps*) of a given formation.
 
 Example::
 
@@ -9,26 +9,43 @@ Example::
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ..config import PAPER
 from ..shapes import check_nonnegative, check_positive
-from .common import add_shape_argument, parse_floats, parse_points, print_json, shape_from_args
+from .common import (
+    add_shape_argument,
+    check_figure_path,
+    format_eps,
+    parse_floats,
+    parse_points,
+    print_json,
+    shape_from_args,
+    shape_label,
+    write_or_fallback,
+)
+from .outputs import check_document
 
 __all__ = ["register", "run"]
 
 
-def register(subparsers) -> None:
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "check", help="certified caging test of a robot formation (caged/escapes/uncertain)",
         description="Certified caging test: 'caged' is proven, 'escapes' comes with a "
-                    "re-checked escape path, otherwise 'uncertain' with the unresolved band.")
+                    "re-checked escape path, otherwise 'uncertain' with the unresolved band. "
+                    "Robots that overlap each other are invalid input.")
     add_shape_argument(p)
     p.add_argument("--robots", required=True, metavar="JSON",
-                   help="robot centres as a JSON list '[[x, y], ...]' (m, world frame)")
+                   help="robot centres as a JSON list '[[x, y], ...]' (m, the shape's frame)")
     p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="R",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
+    p.add_argument("--robot-height", type=float, default=None, metavar="M",
+                   help=f"robot height in m: the band of a 3-D object (default "
+                        f"{PAPER.robot_height})")
     p.add_argument("--pose", default="0,0,0", metavar="X,Y,THETA",
-                   help="object pose x,y (m), theta (rad) (default 0,0,0)")
+                   help="object pose x,y (m), theta (rad): rotation about the frame origin, "
+                        "then translation (default 0,0,0 = the shape as given)")
     p.add_argument("--band", type=float, default=0.01, metavar="M",
                    help="target resolution of the proof in m (default 0.01)")
     p.add_argument("--max-slabs", type=int, default=2048, metavar="N",
@@ -42,34 +59,20 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from ..cspace import cage_tolerance, check_cage
+def _save_plot(result: Any, path: Any) -> None:
+    from ..viz import save_figure
 
-    shape = shape_from_args(args)
-    robots = parse_points(args.robots, "--robots")
-    r = check_nonnegative("--robot-radius", args.robot_radius)
-    pose = parse_floats(args.pose, 3, "--pose")
-    band = check_positive("--band", args.band)
-    result = check_cage(shape, robots, r, pose, band=band, max_slabs=args.max_slabs)
-    tol = None
-    if args.tolerance:
-        res = check_positive("--resolution", args.resolution)
-        tol = cage_tolerance(shape, robots, r, pose, resolution=res, band=band,
-                             max_slabs=args.max_slabs)
-    if args.plot:
-        from ..viz import save_figure
+    fig = result.plot()
+    save_figure(getattr(fig, "figure", fig), path)
 
-        ax = result.plot()
-        save_figure(ax.figure, args.plot)
-    if args.json:
-        out = result.to_json()
-        out["tolerance"] = None if tol is None or tol.verdict_at_zero != "caged" else tol.eps
-        out["tolerance_detail"] = None if tol is None else tol.to_json()
-        if args.plot:
-            out["plot"] = args.plot
-        print_json(out)
-        return 0
+
+def format_check(result: Any, doc: dict, band: float) -> list[str]:
+    """Text lines of a check (lengths in cm where marked)."""
+    source = doc.get("source") or (doc.get("shape") or {}).get("source") or {}
+    units = source.get("units", "m") if isinstance(source, dict) else "m"
     lines = [
+        f"shape:         {shape_label(result.shape)} (planar mode {doc['planar_mode']}, "
+        f"units {units})",
         f"verdict:       {result.verdict}",
         f"band:          {result.band * 100:.3g} cm (requested {band * 100:.3g} cm)",
         f"start clear.:  {result.start_clearance * 100:.3g} cm",
@@ -78,18 +81,48 @@ def run(args: argparse.Namespace) -> int:
         pc = result.path_check
         lines.append(f"escape path:   {len(result.escape_path)} poses, re-checked on "
                      f"{pc.samples} samples, min clearance {pc.min_clearance * 100:.3g} cm")
-    if tol is not None:
-        if tol.verdict_at_zero != "caged":
-            lines.append(f"tolerance:     none (formation is {tol.verdict_at_zero})")
-        elif tol.capped:
-            lines.append(f"tolerance:     >= {tol.eps * 100:.3g} cm (capped at the robot radius)")
+    detail = doc.get("eps_star_detail")
+    if detail is not None:
+        if detail.get("verdict_at_zero") != "caged":
+            lines.append(f"eps*:          none (formation is {detail.get('verdict_at_zero')})")
+        elif doc.get("eps_star_capped"):
+            lines.append(f"eps*:          {format_eps(doc['eps_star'], True)}")
         else:
-            lines.append(f"tolerance:     {tol.eps * 100:.3g} cm proven (resolution "
-                         f"{tol.resolution * 100:.2g} cm; {tol.upper * 100:.3g} cm is "
-                         f"{tol.upper_verdict}), {tol.checks} checks in {tol.seconds:.2f} s")
+            lines.append(f"eps*:          {format_eps(doc['eps_star'])} proven (resolution "
+                         f"{detail['resolution'] * 100:.2g} cm; {detail['upper'] * 100:.3g} cm "
+                         f"is {detail['upper_verdict']}), {detail['checks']} checks in "
+                         f"{detail.get('certify_seconds', 0.0):.2f} s")
     lines.append(f"approximation: {result.approximation}")
-    lines.append(f"time:          {result.seconds * 1000:.1f} ms")
-    if args.plot:
-        lines.append(f"figure:        {args.plot}")
+    lines.append(f"time:          {doc.get('certify_seconds', 0.0) * 1000:.1f} ms")
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cspace import cage_tolerance, check_cage
+
+    plot = check_figure_path(args.plot)
+    shape = shape_from_args(args)
+    robots = parse_points(args.robots, "--robots")
+    r = check_nonnegative("--robot-radius", args.robot_radius)
+    pose = parse_floats(args.pose, 3, "--pose")
+    band = check_positive("--band", args.band)
+    res = check_positive("--resolution", args.resolution) if args.tolerance else None
+    result = check_cage(shape, robots, r, pose, band=band, max_slabs=args.max_slabs)
+    tol = None
+    if res is not None:
+        tol = cage_tolerance(shape, robots, r, pose, resolution=res, band=band,
+                             max_slabs=args.max_slabs)
+    doc = check_document(result, tol)
+    written = None
+    if plot is not None:
+        written = write_or_fallback(lambda path: _save_plot(result, path), plot,
+                                    "the check figure")
+        doc["plot"] = str(written)
+    if args.json:
+        print_json(doc)
+        return 0
+    lines = format_check(result, doc, band)
+    if written is not None:
+        lines.append(f"figure:        {written}")
     print("\n".join(lines))
     return 0

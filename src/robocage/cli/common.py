@@ -1,44 +1,174 @@
-"""Argument helpers shared by the subcommands (shape syntax, JSON lists, output)."""
+"""Argument helpers shared by the subcommands: shapes, points, options, outputs.
+
+Every subcommand takes its object with ``--shape`` (built-in syntax, a JSON shape file or
+a mesh file) and validates every output path *before* it starts work
+(:func:`robocage._result.check_output_path`). A result that was computed is never lost
+because writing it failed: :func:`write_or_fallback` writes it to a temporary path instead
+and says where.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import inspect
 import json
 import math
+import os
 import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInputError, InvalidParameterError
-from ..shapes import parse_shape
+from .. import _json
+from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
+from ..errors import InvalidInputError, InvalidParameterError, MeshError, OutputError
 
-__all__ = ["add_shape_argument", "shape_from_args", "parse_points", "parse_floats",
-           "print_json", "json_default"]
+__all__ = ["MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument", "shape_from_args",
+           "parse_points", "parse_floats", "parse_size", "print_json", "dumps",
+           "check_figure_path", "check_json_path", "check_output_dir", "write_or_fallback",
+           "supported_kwargs", "format_eps", "shape_label", "warn"]
+
+#: file suffixes read as 3-D meshes (with trimesh)
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 
 SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2,y2;... | "
-              "paper:a..d | FILE.json")
+              "paper:a..d | FILE.json | mesh FILE (.stl .obj .ply .glb .gltf .off); "
+              "lengths in m, coordinates kept as given (object frame)")
+
+#: largest accepted object height, mass and density given on the command line
+MAX_HEIGHT_M = 100.0
+MAX_MASS_KG = 1e6
+MAX_DENSITY = 1e5
 
 
-def add_shape_argument(parser: argparse.ArgumentParser, flag: str = "--shape",
-                       required: bool = True) -> None:
-    """Add ``flag`` (shape syntax) and ``--planar-mode {band,projection}``."""
-    parser.add_argument(flag, required=required, metavar="SHAPE", help=SHAPE_HELP)
-    parser.add_argument("--planar-mode", choices=("band", "projection"), default="band",
-                        help="planar shape of the ball paper:c (default band)")
+def warn(message: str) -> None:
+    """One ``robocage: warning: ...`` line on stderr."""
+    print(f"robocage: warning: {message}", file=sys.stderr)
 
 
-def shape_from_args(args: argparse.Namespace, attr: str = "shape"):
-    return parse_shape(getattr(args, attr), mode=getattr(args, "planar_mode", "band"))
+def _finite_positive(name: str, value: Any, upper: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0 or v > upper:
+        raise InvalidParameterError(f"{name} must be in (0, {upper:g}], got {value!r}")
+    return v
+
+
+def add_shape_argument(parser: argparse.ArgumentParser, *, required: bool = True,
+                       height: bool = True) -> None:
+    """Add ``--shape`` and the options that say how a shape is read.
+
+    ``--planar-mode`` (band / projection / footprint), ``--units`` and ``--up`` (mesh files
+    only) and, with ``height``, ``--height`` (object height in m).
+    """
+    parser.add_argument("--shape", required=required, metavar="SHAPE", help=SHAPE_HELP)
+    parser.add_argument("--planar-mode", choices=("band", "projection", "footprint"),
+                        default="band",
+                        help="planar caging shape of a 3-D object: band = what robots of "
+                             "robot height can touch (default), projection = whole ground "
+                             "projection, footprint = the contact face")
+    parser.add_argument("--units", choices=("m", "cm", "mm"), default=None,
+                        help="length units of a mesh file (default m; CAD files are often mm)")
+    parser.add_argument("--up", choices=("z", "y"), default=None,
+                        help="up axis of a mesh file (default z)")
+    if height:
+        parser.add_argument("--height", type=float, default=None, metavar="M",
+                            help="object height in m (default: the shape's own, 0.4 m for "
+                                 "built-in shapes)")
+
+
+def supported_kwargs(fn: Callable[..., Any], wanted: dict[str, Any],
+                     explicit: dict[str, str] | None = None) -> dict[str, Any]:
+    """The items of ``wanted`` that ``fn`` accepts as keywords.
+
+    ``explicit`` maps keyword -> command-line flag for options the user set on purpose:
+    if ``fn`` does not take one of them, that is an error naming the flag rather than a
+    silently ignored option.
+    """
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # pragma: no cover - builtins
+        return dict(wanted)
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return dict(wanted)
+    out = {k: v for k, v in wanted.items() if k in params}
+    for key, flag in (explicit or {}).items():
+        if key not in params:
+            raise InvalidParameterError(f"{flag} is not supported by this version of robocage")
+    return out
+
+
+def _is_mesh(spec: str) -> bool:
+    return spec.lower().endswith(MESH_SUFFIXES)
+
+
+def shape_from_args(args: argparse.Namespace, attr: str = "shape") -> Any:
+    """Parse ``args.<attr>`` with the planar mode, units, up axis and height options."""
+    from .. import shapes
+
+    spec = getattr(args, attr)
+    mode = getattr(args, "planar_mode", "band") or "band"
+    units, up = getattr(args, "units", None), getattr(args, "up", None)
+    robot_height = getattr(args, "robot_height", None)
+    is_mesh = isinstance(spec, str) and _is_mesh(spec.strip())
+    if not is_mesh and (units is not None or up is not None):
+        flag = "--units" if units is not None else "--up"
+        raise InvalidParameterError(f"{flag} applies to mesh files only "
+                                    f"({', '.join(MESH_SUFFIXES)}), not to {spec!r}")
+    wanted: dict[str, Any] = {"mode": mode}
+    if robot_height is not None:
+        wanted["robot_height"] = robot_height
+    if is_mesh:
+        wanted.update(units=units or "m", up=up or "z")
+        explicit = {k: f"--{k}" for k, v in (("units", units), ("up", up)) if v is not None}
+        fn = getattr(shapes, "from_mesh", None)
+        accepts_mesh = "units" in inspect.signature(shapes.parse_shape).parameters
+        if accepts_mesh:
+            shape = shapes.parse_shape(spec, **supported_kwargs(shapes.parse_shape, wanted))
+        elif fn is not None:
+            shape = fn(spec.strip(), **supported_kwargs(fn, wanted, explicit))
+        else:
+            raise MeshError(f"shape {spec!r}: mesh files are not supported by this version "
+                            "of robocage")
+    else:
+        shape = shapes.parse_shape(spec, **supported_kwargs(shapes.parse_shape, wanted))
+    height = getattr(args, "height", None)
+    if height is not None:
+        h = _finite_positive("--height", height, MAX_HEIGHT_M)
+        try:
+            shape = dataclasses.replace(shape, height=h)
+        except (TypeError, ValueError) as exc:
+            raise InvalidParameterError(f"--height cannot be set on this shape: {exc}") from None
+    return shape
+
+
+def shape_label(shape: Any) -> str:
+    """A short name: the shape's name, or ``polygon, N vertices`` for a long raw spec."""
+    name = str(getattr(shape, "name", "") or "")
+    if name and len(name) <= 32:
+        return name
+    verts = getattr(shape, "vertices", None)
+    if verts is not None:
+        return f"polygon, {len(verts)} vertices"
+    return type(shape).__name__.lower()
 
 
 def parse_points(text: str, name: str = "--robots") -> np.ndarray:
-    """Parse ``'[[x, y], ...]'`` (JSON) into an ``(N, 2)`` float array."""
+    """Parse ``'[[x, y], ...]'`` (JSON) into an ``(N, 2)`` float array (m)."""
+    if len(text) > 1_000_000:
+        raise InvalidInputError(f"{name} is longer than 1,000,000 characters")
     try:
         data = json.loads(text)
         arr = np.asarray(data, dtype=float)
-    except (json.JSONDecodeError, TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be a JSON list of [x, y] pairs, got {text!r}") from None
+    except (json.JSONDecodeError, TypeError, ValueError, RecursionError, OverflowError):
+        raise InvalidInputError(f"{name} must be a JSON list of [x, y] pairs, got "
+                                f"{text[:60]!r}") from None
     if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0:
         raise InvalidInputError(f"{name} must be a non-empty list of [x, y] pairs")
     if not np.all(np.isfinite(arr)):
@@ -51,22 +181,108 @@ def parse_floats(text: str, count: int, name: str) -> tuple[float, ...]:
     try:
         vals = tuple(float(t) for t in text.split(","))
     except ValueError:
-        raise InvalidParameterError(f"{name} must be {count} comma-separated numbers, got {text!r}") from None
+        raise InvalidParameterError(f"{name} must be {count} comma-separated numbers, "
+                                    f"got {text[:60]!r}") from None
     if len(vals) != count or not all(math.isfinite(v) for v in vals):
-        raise InvalidParameterError(f"{name} must be {count} finite comma-separated numbers, got {text!r}")
+        raise InvalidParameterError(f"{name} must be {count} finite comma-separated numbers, "
+                                    f"got {text[:60]!r}")
     return vals
 
 
-def json_default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if hasattr(obj, "to_json"):
-        return obj.to_json()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+def parse_size(text: str, name: str = "--size") -> tuple[int, int]:
+    """Parse ``WxH`` pixels (each 16..4096)."""
+    w, sep, h = text.lower().partition("x")
+    try:
+        size = (int(w), int(h))
+    except ValueError:
+        size = (0, 0)
+    if not sep or not all(16 <= v <= 4096 for v in size):
+        raise InvalidParameterError(f"{name} must be WxH pixels, each 16..4096, got {text[:40]!r}")
+    return size
+
+
+def dumps(data: Any) -> str:
+    """The one JSON encoding (:func:`robocage._json.dumps`)."""
+    return _json.dumps(data)
 
 
 def print_json(data: Any) -> None:
-    json.dump(data, sys.stdout, default=json_default, allow_nan=False)
-    sys.stdout.write("\n")
+    """Print one JSON object on stdout."""
+    sys.stdout.write(_json.dumps(data) + "\n")
+
+
+def check_figure_path(path: str | None, flag: str = "--plot") -> Path | None:
+    """Validate a figure output path (``.png``, ``.pdf``, ``.svg``) before any work."""
+    return None if path is None else check_output_path(path, FIGURE_SUFFIXES, what=flag)
+
+
+def check_json_path(path: str | None, flag: str) -> Path | None:
+    """Validate a JSON output path before any work."""
+    return None if path is None else check_output_path(path, JSON_SUFFIXES, what=flag)
+
+
+def check_output_dir(path: str | None, flag: str = "--out") -> Path | None:
+    """Validate an output folder before any work.
+
+    The folder may exist (it must then be a writable directory) or not (its parent must
+    then exist and be writable; only the last component is created, when writing).
+    """
+    if path is None:
+        return None
+    p = Path(path)
+    if not str(path).strip():
+        raise OutputError(f"{flag}: empty path")
+    if p.exists():
+        if not p.is_dir():
+            raise OutputError(f"{flag} {p} exists and is not a directory")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise OutputError(f"{flag} {p}: directory is not writable")
+        return p
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputError(f"{flag} {p}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{flag} {p}: directory {parent} is not writable")
+    return p
+
+
+def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str) -> Path:
+    """Call ``write(path)``; if that fails with an OS error, write to a temporary path.
+
+    The result is never lost: on failure a warning line names the fallback path, which is
+    returned. A second failure raises :class:`OutputError`.
+    """
+    p = Path(path)
+    try:
+        write(p)
+        return p
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+    fd, tmp = tempfile.mkstemp(prefix=f"robocage-{p.stem}-", suffix=p.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+    except OSError as exc:
+        raise OutputError(f"could not write {what} to {p} ({reason}) nor to {tmp} "
+                          f"({exc.strerror})") from None
+    warn(f"could not write {what} to {p} ({reason}); wrote it to {tmp} instead")
+    return Path(tmp)
+
+
+def format_eps(eps: float | None, capped: bool = False, unit: str = "m") -> str:
+    """eps* for text output: ``0.0360 m``, ``>= 0.15 m (cap of the test)`` or ``none``.
+
+    Examples
+    --------
+    >>> format_eps(0.15, capped=True)
+    '>= 0.15 m (cap of the test)'
+    >>> format_eps(0.036)
+    '0.0360 m'
+    >>> format_eps(None)
+    'none'
+    """
+    if eps is None or not math.isfinite(eps):
+        return "none"
+    if capped:
+        return f">= {eps:g} {unit} (cap of the test)"
+    return f"{eps:.4f} {unit}"

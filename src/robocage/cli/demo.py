@@ -1,6 +1,6 @@
 """``robocage demo``: the main job on the embedded default (what ``make demo`` runs).
 
-For each of the paper's four objects (DESIGN.md sizes, robot radius 0.15 m) it
+For each of the paper's four objects (the sizes of ``docs/design.md``, robot radius 0.15 m) it
 
 1. plans the least number of robots and the robust formation (``robocage plan``),
 2. certifies the formation in the full configuration space and computes its tolerance eps*,
@@ -15,18 +15,21 @@ its report under ``OUT/report`` (``report.html``, ``report.md``, raw results).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
+from typing import Any
 
+from .._json import dumps
 from ..config import PAPER
+from .common import check_output_dir, format_eps
+from .outputs import check_document, is_capped, plan_document
 
 __all__ = ["register", "run", "plan_paper_objects"]
 
 PAPER_LEAST = {"a": 4, "b": 3, "c": 3, "d": 3}
 
 
-def register(subparsers) -> None:
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "demo", help="plan, certify and simulate the paper's objects; write figures and a report",
         description="The main job: plans the four paper objects, certifies each formation, "
@@ -41,12 +44,10 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _write_json(path: str, data) -> None:
-    from .common import json_default
-
+def _write_json(path: str, data: Any) -> None:
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, default=json_default)
+        fh.write(dumps(data, indent=2) + "\n")
 
 
 def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
@@ -63,36 +64,39 @@ def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
         t0 = time.perf_counter()
         p = plan(shape, robot_radius)
         name = f"paper-{letter}"
-        _write_json(os.path.join(out_dir, "plans", f"{name}.json"), p.to_json())
+        doc = plan_document(p)
+        _write_json(os.path.join(out_dir, "plans", f"{name}.json"), doc)
         fig = p.plot()
         save_figure(getattr(fig, "figure", fig), os.path.join(out_dir, "plans", f"{name}.png"))
         # the certified formation, and the same robots pushed out radially beyond eps*
-        world = p.world_positions()
+        world = p.world_positions()  # the shape as given: pose (0, 0, 0)
         caged = check_cage(shape, world, robot_radius)
         ax = caged.plot()
         save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-plan.png"))
-        push = 2.0 * (p.tolerance or 0.0) + 0.05
+        push = 2.0 * (doc["eps_star"] or 0.0) + 0.05
         spread = world + push * p.normals
         loose = check_cage(shape, spread, robot_radius)
         ax = loose.plot()
         save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-spread.png"))
         _write_json(os.path.join(out_dir, "cage", f"{name}.json"),
-                    {"plan": caged.to_json(), "spread_by": push, "spread": loose.to_json()})
+                    {"plan": check_document(caged), "spread_by": push,
+                     "spread": check_document(loose)})
         paper_rule_k = next((t.k for t in p.tried if getattr(t, "paper_rule", False)), None)
         row = {
-            "object": shape.name, "paper_k": PAPER_LEAST[letter], "k": p.k,
-            "paper_rule_k": paper_rule_k, "tau_max": p.tau_max, "e_t": p.e_t,
-            "tolerance": p.tolerance, "verdict": caged.verdict,
-            "spread_by": push, "spread_verdict": loose.verdict,
-            "seconds": time.perf_counter() - t0,
+            "shape_spec": f"paper:{letter}", "paper_robot_count": PAPER_LEAST[letter],
+            "robot_count": doc["robot_count"], "paper_rule_robot_count": paper_rule_k,
+            "tau_max": p.tau_max, "e_t": p.e_t, "eps_star": doc["eps_star"],
+            "eps_star_capped": is_capped(doc["eps_star"], robot_radius),
+            "verdict": caged.verdict, "spread_by": push, "spread_verdict": loose.verdict,
+            "planar_mode": doc["planar_mode"], "wall_seconds": time.perf_counter() - t0,
         }
         rows.append(row)
         if verbose:
-            tol = "-" if p.tolerance is None else f"{p.tolerance * 100:.1f} cm"
-            print(f"  {shape.name}: {p.k} robots (paper {PAPER_LEAST[letter]}, tau_max rule "
-                  f"{paper_rule_k}), tau_max {p.tau_max * 100:.1f} cm, verdict {caged.verdict}, "
-                  f"eps* {tol}; pushed out {push * 100:.1f} cm -> {loose.verdict} "
-                  f"[{row['seconds']:.1f} s]", flush=True)
+            eps = format_eps(row["eps_star"], row["eps_star_capped"])
+            print(f"  {shape.name} (planar mode {row['planar_mode']}): {row['robot_count']} "
+                  f"robots (paper {PAPER_LEAST[letter]}, tau_max rule {paper_rule_k}), tau_max "
+                  f"{p.tau_max:.3f} m, verdict {caged.verdict}, eps* {eps}; pushed out "
+                  f"{push:.3f} m -> {loose.verdict} [{row['wall_seconds']:.1f} s]", flush=True)
     _write_json(os.path.join(out_dir, "plans", "summary.json"), rows)
     return rows
 
@@ -102,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = args.out
     seeds = int(check_positive("--seeds", args.seeds))
+    check_output_dir(out)
     os.makedirs(out, exist_ok=True)
     t0 = time.perf_counter()
     print(f"robocage demo -> {os.path.abspath(out)}")

@@ -1,27 +1,42 @@
-"""``robocage experiment paper``: the paper's experiment and its report."""
+"""``robocage experiment paper|breaking``: the paper's experiment, what breaks a cage."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import math
 import sys
+from typing import Any
 
+from ..errors import InvalidParameterError
+from .common import check_output_dir, supported_kwargs
 from .sweep import add_execution_arguments
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "parse_periods"]
+
+#: where each experiment's entry point lives (module, function)
+EXPERIMENTS = {
+    "paper": ("robocage.experiments.paper", "run_paper_experiment"),
+    "breaking": ("robocage.experiments.breaking", "run_breaking_experiment"),
+}
 
 
-def register(subparsers) -> None:
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
-        "experiment", help="run the paper's experiment and write its report",
-        description="Objects a-d, the planner's least robot count and one more, control "
-                    "periods 64/128/256 ms, 1 cm noise, N seeds, plus a period x noise "
-                    "heatmap for the ball. Resumable: rerun with the same --out.")
-    p.add_argument("name", choices=["paper"], help="experiment")
+        "experiment", help="run the paper's experiment (or 'breaking') and write its report",
+        description="paper: objects a-d, the planner's least robot count and one more, control "
+                    "periods 64/128/256 ms, 1 cm noise, N seeds, under both controllers, plus a "
+                    "period x noise heatmap for the ball. breaking: raise the control error "
+                    "(and the leader speed) until cages break, against eps*. Resumable: rerun "
+                    "with the same --out.")
+    p.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment")
     p.add_argument("--seeds", type=int, default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
-    p.add_argument("--out", default="out/paper", metavar="DIR", help="output folder")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/NAME)")
     p.add_argument("--periods", default=None, metavar="T1,T2,...",
                    help="control periods in seconds (default 0.064,0.128,0.256)")
+    p.add_argument("--controller", choices=("virtual", "leader"), action="append", default=None,
+                   help="controller mode(s) to run (repeatable; default both)")
     p.add_argument("--reduced", action="store_true",
                    help="cheap version: 2 seeds, coarse heatmap with one seed")
     p.add_argument("--planar-mode", choices=("band", "projection"), default=None,
@@ -33,30 +48,58 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def parse_periods(text: str | None) -> tuple[float, ...] | None:
+    """``'0.064,0.128'`` -> periods in s; None keeps the default; '' is an error.
+
+    Examples
+    --------
+    >>> parse_periods("0.064, 0.128")
+    (0.064, 0.128)
+    """
+    if text is None:
+        return None
+    try:
+        periods = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise InvalidParameterError(f"--periods must be comma-separated seconds, "
+                                    f"got {text[:60]!r}") from None
+    if not periods or not all(math.isfinite(v) and 0 < v <= 10 for v in periods):
+        raise InvalidParameterError(f"--periods must be seconds in (0, 10], got {text[:60]!r}")
+    return periods
+
+
 def run(args: argparse.Namespace) -> int:
     from ..config import PAPER
-    from ..errors import InvalidParameterError
-    from ..experiments.paper import run_paper_experiment
     from ..experiments.report import analyze
     from .report import print_verdicts
 
-    periods = PAPER.periods
-    if args.periods:
-        try:
-            periods = tuple(float(v) for v in args.periods.split(","))
-        except ValueError:
-            raise InvalidParameterError(f"--periods must be comma-separated seconds, "
-                                        f"got {args.periods!r}") from None
+    periods = parse_periods(args.periods)
+    if args.seeds is not None and not 1 <= args.seeds <= 10_000:
+        raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
+    out = args.out or f"out/{args.name}"
+    check_output_dir(out)
+    module, name = EXPERIMENTS[args.name]
     try:
-        path = run_paper_experiment(args.seeds, args.out, workers=args.workers,
-                                    scheduler=args.scheduler, periods=periods,
-                                    reduced=args.reduced, planar_mode=args.planar_mode,
-                                    progress=not args.no_progress and sys.stderr.isatty(),
-                                    figures=not args.no_figures, config=args.config)
+        fn = getattr(importlib.import_module(module), name)
+    except (ModuleNotFoundError, AttributeError):
+        raise InvalidParameterError(f"experiment {args.name!r} is not available in this "
+                                    "version of robocage") from None
+    wanted = dict(seeds=args.seeds, out_dir=out, workers=args.workers, scheduler=args.scheduler,
+                  periods=periods or PAPER.periods, reduced=args.reduced,
+                  planar_mode=args.planar_mode, figures=not args.no_figures, config=args.config,
+                  progress=not args.no_progress and sys.stderr.isatty())
+    explicit = {}
+    if args.controller:
+        wanted["controllers"] = tuple(dict.fromkeys(args.controller))
+        explicit["controllers"] = "--controller"
+    try:
+        path = fn(**supported_kwargs(fn, wanted, explicit))
     except KeyboardInterrupt:
-        print(f"robocage: interrupted; rows so far are kept in {args.out}/results.jsonl, "
-              "rerun the same command to resume", file=sys.stderr)
+        print(f"robocage: interrupted; rows so far are kept in {out}, rerun the same command "
+              "to resume", file=sys.stderr)
         return 130
     print(f"report: {path}")
-    print_verdicts(analyze(path.parent / "results.jsonl"))
+    results = getattr(path, "parent", None)
+    if results is not None and (results / "results.jsonl").exists():
+        print_verdicts(analyze(results / "results.jsonl"))
     return 0

@@ -4,27 +4,44 @@ Example::
 
     robocage plan --shape paper:a --robot-radius 0.15 --require 0.01 --json
     robocage plan --shape paper:c --robots 3 --plot out/plan_ball.png
+    robocage plan --shape part.stl --units mm --plot out/part.png
 """
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from ..config import PAPER
-from .common import add_shape_argument, print_json, shape_from_args
+from .common import (
+    add_shape_argument,
+    check_figure_path,
+    check_json_path,
+    format_eps,
+    print_json,
+    shape_from_args,
+    shape_label,
+    supported_kwargs,
+    write_or_fallback,
+)
+from .outputs import plan_document
 
 __all__ = ["register", "run", "format_plan"]
 
 
-def register(subparsers) -> None:
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "plan", help="plan a certified robust cage with the least number of robots",
-        description="Robust caging planner (paper Sections IV-V): from the least k with an "
-                    "immobilizing formation up to --max-robots, accept k when the fine-tuned "
-                    "formation is certified caged with tolerance eps* >= --require.")
+        description="Robust caging planner: from the least k with an immobilizing feasible "
+                    "formation up to --max-robots, accept k when the fine-tuned formation is "
+                    "certified caged with tolerance eps* >= --require. Positions are in the "
+                    "shape's own frame (m).")
     add_shape_argument(p)
     p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="R",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
+    p.add_argument("--robot-height", type=float, default=None, metavar="M",
+                   help=f"robot height in m: the band of a 3-D object (default "
+                        f"{PAPER.robot_height})")
     p.add_argument("--require", type=float, default=PAPER.require, metavar="EPS",
                    help=f"required tolerance eps* in m (default {PAPER.require})")
     p.add_argument("--alpha", type=float, default=PAPER.alpha, metavar="A",
@@ -43,49 +60,72 @@ def register(subparsers) -> None:
                    help="candidates of T_tau certified per k before k + 1 (default 4)")
     p.add_argument("--band", type=float, default=0.01, metavar="M",
                    help="resolution of the caging proofs in m (default 0.01)")
+    p.add_argument("--terrain", choices=("flat", "ridge"), default="flat",
+                   help="flat (default) or ridge: also require eps* on the ridge's 0.2 rad "
+                        "slopes")
     p.add_argument("--no-certify", action="store_true",
                    help="skip certification (paper rule tau_max >= require; verdict "
                         "'uncertain')")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="FILE.json", help="also write the JSON to this file")
     p.add_argument("--plot", metavar="FILE", help="write a figure (PNG, PDF, SVG)")
     p.set_defaults(func=run)
 
 
-def _f(x, nd=4):
+def _f(x: Any, nd: int = 4) -> str:
     return "-" if x is None else f"{x:.{nd}f}"
 
 
-def format_plan(plan) -> str:
-    """Short human-readable table of the k tried and the chosen formation."""
-    n, n0 = plan.params["samples"], plan.params.get("samples_default", plan.params["samples"])
-    lines = [f"shape {plan.shape.name or type(plan.shape).__name__}, robot radius "
-             f"{plan.robot_radius:g} m, {n} samples"
-             + ("" if n == n0 else f" (default {n0}; see sampling below)")
-             + f", require {plan.params['require']:g} m",
-             "",
+def _get(obj: Any, *names: str, default: Any = None) -> Any:
+    """The first attribute of ``names`` that ``obj`` has (old and new API names)."""
+    for n in names:
+        if hasattr(obj, n):
+            return getattr(obj, n)
+    return default
+
+
+def format_plan(plan: Any, doc: dict | None = None) -> str:
+    """Human-readable table of the k tried and the chosen formation (lengths in m)."""
+    doc = doc if doc is not None else plan_document(plan)
+    params = dict(plan.params)
+    n = params.get("samples")
+    n0 = params.get("samples_default", n)
+    source = doc.get("source") or (doc.get("shape") or {}).get("source") or {}
+    units = source.get("units", "m") if isinstance(source, dict) else "m"
+    head = (f"shape {shape_label(plan.shape)}, planar mode {doc['planar_mode']}, units {units} "
+            f"(lengths below in m), robot radius {plan.robot_radius:g} m, {n} samples"
+            + ("" if n == n0 else f" (default {n0}; see sampling below)")
+            + f", require {params.get('require', PAPER.require):g} m")
+    lines = [head, "",
              f"{'k':>2}  {'tau_max':>8}  {'|T_tau|':>10}  {'paper rule':>10}  "
              f"{'verdict':>9}  {'eps*':>7}  decision"]
     for t in plan.tried:
         verdict = t.candidates[0].verdict if t.candidates else "-"
         paper = "accept" if t.paper_rule else "reject"
-        lines.append(f"{t.k:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
-                     f"{verdict:>9}  {_f(t.best_tolerance):>7}  "
+        k = _get(t, "robot_count", "k")
+        eps = _get(t, "best_eps_star", "best_tolerance")
+        lines.append(f"{k:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
+                     f"{verdict:>9}  {_f(eps):>7}  "
                      f"{'ACCEPT' if t.accepted else 'reject'}: {t.reason}")
-    coarse = [t for t in plan.tried if getattr(t, "sampling", "default") != "default"]
+    coarse = [t for t in plan.tried if getattr(t, "sampling", "default") not in ("default", "")]
     if coarse:
         lines.append("")
         lines.append("sampling (search budget): " + "; ".join(
-            f"k={t.k} " + (f"on {t.samples} samples" if t.samples is not None
-                           else "not searched") + f" ({t.sampling})" for t in coarse))
+            f"k={_get(t, 'robot_count', 'k')} " + (f"on {t.samples} samples" if t.samples
+                                                   is not None else "not searched")
+            + f" ({t.sampling})" for t in coarse))
     lines.append("")
     status = "accepted" if plan.accepted else "NOT meeting the requirement"
-    lines.append(f"chosen: k = {plan.k} ({status}), verdict {plan.verdict}, eps* "
-                 f"{_f(plan.tolerance)} m, e_t {plan.e_t:.4f} m, tau_max {plan.tau_max:.4f} m, "
+    eps = format_eps(doc.get("eps_star"), bool(doc.get("eps_star_capped")))
+    lines.append(f"chosen: k = {doc['robot_count']} ({status}), verdict {plan.verdict}, eps* "
+                 f"{eps}, e_t {plan.e_t:.4f} m, tau_max {plan.tau_max:.4f} m, "
                  f"tau {plan.tau:.4f} m, scatter {plan.scatter:.3g} m^3, "
-                 f"{plan.seconds:.2f} s")
-    lines.append(f"{'robot':>5}  {'x':>8}  {'y':>8}   (object frame, after fine tuning "
-                 f"beta {plan.params['beta']:g})")
-    for i, (x, y) in enumerate(plan.positions):
+                 f"{doc.get('plan_seconds', 0.0):.2f} s")
+    for name, value in (doc.get("eps_star_terrain") or {}).items():
+        lines.append(f"  eps* on {name}: {format_eps(value)}")
+    lines.append(f"{'robot':>5}  {'x':>8}  {'y':>8}   (m, object frame, after fine tuning "
+                 f"beta {params.get('beta', PAPER.beta):g})")
+    for i, (x, y) in enumerate(doc["robot_positions"]):
         lines.append(f"{i:>5}  {x:>8.4f}  {y:>8.4f}")
     return "\n".join(lines)
 
@@ -93,17 +133,38 @@ def format_plan(plan) -> str:
 def run(args: argparse.Namespace) -> int:
     from ..planner import plan as make_plan
 
+    plot = check_figure_path(args.plot)
+    out = check_json_path(args.out, "--out")
     shape = shape_from_args(args)
-    p = make_plan(shape, args.robot_radius, require=args.require, alpha=args.alpha,
-                  beta=args.beta, samples=args.samples, robots=args.robots,
-                  max_robots=args.max_robots, candidates=args.candidates, band=args.band,
-                  certify=not args.no_certify)
-    if args.plot:
-        p.plot(args.plot)
+    wanted = dict(require=args.require, alpha=args.alpha, beta=args.beta, samples=args.samples,
+                  robots=args.robots, max_robots=args.max_robots, candidates=args.candidates,
+                  band=args.band, certify=not args.no_certify)
+    explicit = {}
+    if args.terrain != "flat":
+        wanted["terrain"] = args.terrain
+        explicit["terrain"] = "--terrain"
+    p = make_plan(shape, args.robot_radius, **supported_kwargs(make_plan, wanted, explicit))
+    doc = plan_document(p)
+    written = []
+    if out is not None:
+        from .._json import dumps
+
+        written.append(("json", write_or_fallback(
+            lambda path: path.write_text(dumps(doc, indent=2) + "\n"), out, "the plan JSON")))
+    if plot is not None:
+        written.append(("figure", write_or_fallback(lambda path: _save_plot(p, path), plot,
+                                                    "the plan figure")))
     if args.json:
-        print_json(p.to_json())
+        print_json(doc)
     else:
-        print(format_plan(p))
-        if args.plot:
-            print(f"figure: {args.plot}")
+        print(format_plan(p, doc))
+        for name, path in written:
+            print(f"{name}: {path}")
     return 0
+
+
+def _save_plot(plan: Any, path: Any) -> None:
+    from ..viz import save_figure
+
+    fig = plan.plot()
+    save_figure(getattr(fig, "figure", fig), path)

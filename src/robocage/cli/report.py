@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
 
-from .common import print_json
+from .._json import SCHEMA_VERSION
+from .common import check_output_dir, print_json
 
 __all__ = ["register", "run", "print_verdicts"]
 
 
-def register(subparsers) -> None:
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "report", help="build the report (HTML + Markdown) from a results file",
         description="Rebuild the self-contained HTML report, the Markdown summary and the raw "
@@ -22,20 +25,30 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def print_verdicts(analysis) -> None:
+def print_verdicts(analysis: Any) -> None:
+    """One line per claim: verdict, id, text (and the controller mode when scored per mode)."""
     for v in analysis.verdicts:
-        print(f"  {v.verdict:<9} {v.claim.id}: {v.claim.text}")
+        mode = getattr(v, "controller", None)
+        tag = f" [{mode}]" if mode else ""
+        print(f"  {v.verdict:<9} {v.claim.id}{tag}: {v.claim.text}")
 
 
 def run(args: argparse.Namespace) -> int:
     from ..experiments.report import build_report
 
+    out = args.out if args.out is not None else str(Path(args.results).parent)
+    check_output_dir(out)
     rep = build_report(args.results, args.out, figures=not args.no_figures)
     if args.json:
-        print_json(rep.to_json())
+        doc = rep.to_json()
+        if isinstance(doc, dict):
+            doc.setdefault("schema_version", SCHEMA_VERSION)
+        print_json(doc)
         return 0
     c = rep.analysis.counts
+    skipped = c.get("dropped", c.get("skipped_lines", 0))
     print(f"report: {rep.html_path} (+ {rep.markdown_path}); {c['episodes']} episodes, "
-          f"{c['errors']} error rows, {len(rep.figures)} figures")
+          f"{c['errors']} error rows, {skipped} unreadable line(s) skipped, "
+          f"{len(rep.figures)} figures")
     print_verdicts(rep.analysis)
     return 0

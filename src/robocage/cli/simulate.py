@@ -2,40 +2,96 @@
 
 Example::
 
-    robocage simulate --object paper:b --robots 3 --period 0.064 --noise 0.01 --seed 0 \\
-        --out out/sim_b --animate --json
+    robocage simulate --shape paper:b --robots 3 --period 0.064 --noise 0.01 --seed 0 \\
+        --controller leader --out out/sim_b --animate --json
 
 With ``--out DIR``: ``trajectory.npz``, ``metrics.json``, ``scene.xml`` (opens in MuJoCo's
 viewer), ``distances.png``, ``paths.png``; with ``--animate`` also ``topview.gif`` (or
 ``.mp4``) and, where offscreen OpenGL works (``MUJOCO_GL=egl``), ``render.gif``/``.mp4``.
+``--object`` is a deprecated alias of ``--shape``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
 
 from .._io import read_text
 from ..config import PAPER
-from ..errors import InvalidParameterError, RobocageError, ShapeFileError
-from .common import SHAPE_HELP, parse_floats, print_json
+from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
+from .common import (
+    MAX_DENSITY,
+    MAX_MASS_KG,
+    SHAPE_HELP,
+    _finite_positive,
+    check_output_dir,
+    dumps,
+    format_eps,
+    parse_floats,
+    parse_size,
+    print_json,
+    supported_kwargs,
+    warn,
+)
+from .outputs import episode_document
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "load_plan"]
+
+# plan JSON of robocage 0.2 -> the names older Plan.from_json versions read
+_LEGACY_PLAN = {"robot_count": "robots", "robot_positions": "positions",
+                "contact_points": "contacts", "eps_star": "tolerance",
+                "plan_seconds": "seconds"}
+_LEGACY_TRIAL = {"robot_count": "k", "eps_star": "tolerance"}
+_LEGACY_CANDIDATE = {"eps_star": "tolerance", "certify_seconds": "seconds"}
 
 
-def register(subparsers) -> None:
+def _legacy_plan(data: dict) -> dict:
+    """A 0.2 plan document with the field names of 0.1 (for older ``Plan.from_json``)."""
+    out = {_LEGACY_PLAN.get(k, k): v for k, v in data.items()}
+    tried = []
+    for t in out.get("tried") or []:
+        if isinstance(t, dict):
+            t = {_LEGACY_TRIAL.get(k, k): v for k, v in t.items()}
+            t["candidates"] = [{_LEGACY_CANDIDATE.get(k, k): v for k, v in c.items()}
+                               if isinstance(c, dict) else c for c in t.get("candidates") or []]
+        tried.append(t)
+    out["tried"] = tried
+    return out
+
+
+def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "simulate", help="simulate a caging transport over the ridge in MuJoCo",
         description="Plan the least-robot robust cage (or use --robots K), then transport the "
                     "frictionless object over a ridge (0.2 rad slopes) to the goal region with "
                     "per-robot sampled formation control. Outcome: delivered, escaped, jammed, "
                     "timeout or unstable.")
-    p.add_argument("--object", required=True, metavar="SHAPE", help=SHAPE_HELP)
-    p.add_argument("--planar-mode", choices=("band", "projection"), default="band",
-                   help="planar shape of the ball paper:c (default band)")
+    p.add_argument("--shape", default=None, metavar="SHAPE", help=SHAPE_HELP)
+    p.add_argument("--object", default=None, metavar="SHAPE", help=argparse.SUPPRESS)
+    p.add_argument("--planar-mode", choices=("band", "projection", "footprint"), default="band",
+                   help="planar caging shape of a 3-D object (default band)")
+    p.add_argument("--units", choices=("m", "cm", "mm"), default=None,
+                   help="length units of a mesh file (default m)")
+    p.add_argument("--up", choices=("z", "y"), default=None,
+                   help="up axis of a mesh file (default z)")
+    p.add_argument("--height", type=float, default=None, metavar="M",
+                   help="object height in m (default: the shape's own)")
+    mass = p.add_mutually_exclusive_group()
+    mass.add_argument("--mass", type=float, default=None, metavar="KG",
+                      help="object mass in kg (default 5)")
+    mass.add_argument("--density", type=float, default=None, metavar="KG/M3",
+                      help="object density in kg/m^3 (mass from the volume)")
     p.add_argument("--robots", type=int, default=None, metavar="K",
                    help="number of robots (default: the planner's least number)")
+    p.add_argument("--controller", choices=("virtual", "leader"), default=None,
+                   help="formation controller: virtual leader (default) or the paper's "
+                        "leader robot with followers")
     p.add_argument("--period", type=float, default=0.064, metavar="S",
                    help="control period of every robot in s (default 0.064)")
     p.add_argument("--noise", type=float, default=PAPER.control_noise, metavar="M",
@@ -59,78 +115,173 @@ def register(subparsers) -> None:
                    help="animation format (default gif; mp4 needs imageio-ffmpeg)")
     p.add_argument("--frames", type=int, default=150, metavar="N",
                    help="frames per animation, evenly spaced in time (default 150)")
+    p.add_argument("--speed", type=float, default=None, metavar="X",
+                   help="animation playback speed (default 1 = real time)")
+    p.add_argument("--size", default=None, metavar="WxH", help="animation size in pixels")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def _load_plan(path: str):
+def load_plan(path: str) -> Any:
+    """Read a plan JSON written by ``robocage plan --json`` / ``--out`` (or the API)."""
     from ..planner import Plan
 
     text = read_text(path, "plan file", ShapeFileError)
     try:
         data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ShapeFileError(f"plan file {path} is not valid JSON: {exc.msg}") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        msg = getattr(exc, "msg", "nested too deeply")
+        raise ShapeFileError(f"plan file {path} is not valid JSON: {msg}") from None
     if isinstance(data, dict) and "plan" in data and isinstance(data["plan"], dict):
         data = data["plan"]
-    try:
-        return Plan.from_json(data)
-    except RobocageError:
-        raise
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InvalidParameterError(f"plan file {path} is not a plan: {exc}") from None
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f"plan file {path} is not a plan (not a JSON object)")
+    attempts = [data, _legacy_plan(data)]
+    last: Exception | None = None
+    for attempt in attempts:
+        try:
+            return Plan.from_json(attempt)
+        except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
+            last = exc
+    raise InvalidParameterError(f"plan file {path} is not a plan: {last}") from None
+
+
+def _spec_kwargs(args: argparse.Namespace, spec_cls: Any) -> dict[str, Any]:
+    names = {f.name for f in dataclasses.fields(spec_cls)}
+    shape_field = next((n for n in ("shape", "shape_spec", "object") if n in names), "object")
+    kw: dict[str, Any] = {shape_field: args.shape, "robots": args.robots,
+                          "period": args.period, "noise": args.noise, "seed": args.seed,
+                          "robot_radius": args.robot_radius, "robot_height": args.robot_height,
+                          "planar_mode": args.planar_mode, "speed_noise": args.speed_noise,
+                          "max_time": args.max_time}
+    optional = {"units": args.units, "up": args.up, "height": args.height,
+                "mass": args.mass, "density": args.density}
+    if args.controller is not None and "controller" in names:
+        optional["controller"] = args.controller
+    for key, value in optional.items():
+        if value is None:
+            continue
+        if key not in names:
+            raise InvalidParameterError(f"--{key} is not supported by this version of "
+                                        "robocage's simulation")
+        kw[key] = value
+    return kw
+
+
+def _episode_config(args: argparse.Namespace, spec_names: set[str]) -> Any:
+    from ..sim import EpisodeConfig
+
+    changes: dict[str, Any] = {}
+    if args.obstacle:
+        from ..sim import SceneConfig
+
+        obs = tuple(parse_floats(o, 3, "--obstacle") for o in args.obstacle)
+        changes["scene"] = SceneConfig(obstacles=obs)
+    if args.controller is not None and "controller" not in spec_names:
+        from ..sim import ControlConfig
+
+        if "mode" in {f.name for f in dataclasses.fields(ControlConfig)}:
+            changes["control"] = ControlConfig(**{"mode": args.controller})
+        elif args.controller != "virtual":
+            raise InvalidParameterError("--controller leader is not supported by this version "
+                                        "of robocage's simulation")
+    return EpisodeConfig(**changes) if changes else None
+
+
+def _validate(args: argparse.Namespace) -> Path | None:
+    if args.object is not None:
+        warnings.warn("--object is deprecated, use --shape", DeprecationWarning, stacklevel=2)
+        warn("--object is deprecated, use --shape")
+        if args.shape is not None and args.shape != args.object:
+            raise InvalidParameterError("give the shape once: --shape (--object is its "
+                                        "deprecated alias)")
+        args.shape = args.object
+    if args.shape is None:
+        raise InvalidParameterError("the following arguments are required: --shape")
+    if args.animate and not args.out:
+        raise InvalidParameterError("--animate needs --out DIR")
+    if not 1 <= args.frames <= 10_000:
+        raise InvalidParameterError(f"--frames must be in 1..10000, got {args.frames}")
+    if args.mass is not None:
+        _finite_positive("--mass", args.mass, MAX_MASS_KG)
+    if args.density is not None:
+        _finite_positive("--density", args.density, MAX_DENSITY)
+    if args.speed is not None:
+        _finite_positive("--speed", args.speed, 1000.0)
+    if args.size is not None:
+        parse_size(args.size)
+    return check_output_dir(args.out)
+
+
+def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
+                   notes: list[str]) -> dict[str, str]:
+    """Write the episode's files to ``out`` (created here); return name -> path."""
+    out.mkdir(exist_ok=True)
+    files = {k: str(v) for k, v in result.save(str(out)).items()}
+    metrics = out / "metrics.json"
+    metrics.write_text(dumps(doc) + "\n")  # the documented vocabulary, with schema_version
+    files["metrics"] = str(metrics)
+    if args.animate:
+        ext = args.video_format
+        anim_kw = {"max_frames": args.frames, "speed": args.speed,
+                   "size": None if args.size is None else parse_size(args.size)}
+        anim_kw = {k: v for k, v in anim_kw.items() if v is not None}
+        explicit: dict[str, str] = {k: f"--{k}" for k in ("speed", "size") if k in anim_kw}
+        files["topview"] = str(result.animate(
+            str(out / f"topview.{ext}"), **supported_kwargs(result.animate, anim_kw, explicit)))
+        try:
+            from ..sim.render import render_video
+
+            files["render"] = str(render_video(
+                result, str(out / f"render.{ext}"),
+                **supported_kwargs(render_video, anim_kw)))
+        except RobocageError as exc:
+            notes.append(f"MuJoCo render skipped: {exc}")
+    return files
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.animate and not args.out:
-        raise InvalidParameterError("--animate needs --out DIR")
-    if args.frames < 1:
-        raise InvalidParameterError(f"--frames must be >= 1, got {args.frames}")
+    out = _validate(args)
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
     from ..sim import EpisodeSpec, run_episode
 
-    spec = EpisodeSpec(object=args.object, robots=args.robots, period=args.period,
-                       noise=args.noise, seed=args.seed, robot_radius=args.robot_radius,
-                       robot_height=args.robot_height, planar_mode=args.planar_mode,
-                       speed_noise=args.speed_noise, max_time=args.max_time)
-    plan = _load_plan(args.plan) if args.plan else None
-    config = None
-    if args.obstacle:
-        from ..sim import EpisodeConfig, SceneConfig
-
-        obs = tuple(parse_floats(o, 3, "--obstacle") for o in args.obstacle)
-        config = EpisodeConfig(scene=SceneConfig(obstacles=obs))
+    kw = _spec_kwargs(args, EpisodeSpec)
+    spec = EpisodeSpec(**kw)
+    config = _episode_config(args, {f.name for f in dataclasses.fields(EpisodeSpec)})
+    plan = load_plan(args.plan) if args.plan else None
     result = run_episode(spec, plan, config=config)
+    doc = episode_document(result)
     files: dict[str, str] = {}
     notes: list[str] = []
-    if args.out:
-        files.update(result.save(args.out))
-        if args.animate:
-            ext = args.video_format
-            files["topview"] = result.animate(os.path.join(args.out, f"topview.{ext}"),
-                                              max_frames=args.frames)
-            try:
-                from ..sim.render import render_video
-
-                files["render"] = render_video(result, os.path.join(args.out, f"render.{ext}"),
-                                               max_frames=args.frames)
-            except RobocageError as exc:
-                notes.append(f"MuJoCo render skipped: {exc}")
+    if out is not None:
+        try:
+            files = _write_outputs(result, out, args, doc, notes)
+        except OSError as exc:
+            fallback = Path(tempfile.mkdtemp(prefix="robocage-simulate-"))
+            warn(f"could not write the episode to {out} ({exc.strerror or exc}); "
+                 f"writing it to {fallback} instead")
+            files = _write_outputs(result, fallback, args, doc, notes)
     if args.json:
-        out = result.to_json()
-        out["files"] = files
-        out["notes"] = notes
-        print_json(out)
+        print_json({**doc, "files": files, "notes": notes})
         return 0
-    tol = "none" if result.tolerance is None else f"{result.tolerance * 100:.2f} cm"
-    ttg = "-" if result.time_to_goal is None else f"{result.time_to_goal:.2f} s"
+    print("\n".join(format_episode(result, doc, files, notes)))
+    return 0
+
+
+def format_episode(result: Any, doc: dict, files: dict[str, str], notes: list[str]) -> list[str]:
+    """Text lines of an episode (formation errors in cm)."""
+    spec = result.spec
+    eps = format_eps(doc.get("eps_star"), bool(doc.get("eps_star_capped")))
+    ttg = "-" if doc.get("time_to_goal") is None else f"{doc['time_to_goal']:.2f} s"
     lines = [
         f"outcome:          {result.outcome} ({result.reason})",
-        f"robots:           {result.robots}, period {spec.period * 1000:g} ms, noise "
+        f"shape:            {doc.get('shape_spec')} (planar mode {doc['planar_mode']}, units "
+        f"{doc.get('units') or 'm'}), controller {doc['controller']}",
+        f"robots:           {doc['robot_count']}, period {spec.period * 1000:g} ms, noise "
         f"{spec.noise * 100:g} cm, seed {spec.seed}",
         f"formation error:  max {result.max_formation_error * 100:.2f} cm (rigid fit) vs plan "
-        f"tolerance eps* {tol}; tracking max {result.max_tracking_error * 100:.2f} cm",
+        f"eps* {eps}; tracking max {result.max_tracking_error * 100:.2f} cm",
         f"time to goal:     {ttg}",
         f"simulated:        {result.sim_seconds:.2f} s in {result.wall_seconds:.2f} s wall "
         f"(real-time factor {result.realtime_factor:.0f}x; planning {result.plan_seconds:.2f} s)",
@@ -139,5 +290,4 @@ def run(args: argparse.Namespace) -> int:
     for name, path in files.items():
         lines.append(f"{name + ':':<18}{path}")
     lines.extend(notes)
-    print("\n".join(lines))
-    return 0
+    return lines
