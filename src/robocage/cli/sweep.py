@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .._json import SCHEMA_VERSION, plain
 from ..errors import OutputError
 from .common import print_json, supported_kwargs
+from .outputs import vocabulary
 
 __all__ = ["register", "run", "add_execution_arguments", "summary_line", "check_results_path"]
 
@@ -98,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
     summary = run_sweep(cfg, args.results, **supported_kwargs(
         run_sweep, run_kw, {k: f for k, f in explicit.items() if k == "allow_mixed"}))
     if args.json:
-        print_json(summary.to_json())
+        doc = vocabulary(plain(summary.to_json()), "wall_seconds")
+        doc["schema_version"] = SCHEMA_VERSION
+        print_json(doc)
     else:
         print(summary_line(summary))
     if summary.interrupted:
