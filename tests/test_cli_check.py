@@ -48,7 +48,7 @@ def test_json_escape_path_is_collision_free(capsys):
     shape = parse_shape("paper:a")
     # independent re-check: dense samples (<= 1 mm of motion) with the numpy-only clearance
     pts = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in zip(path[:-1], path[1:], strict=True):
         mot = np.hypot(*(b[:2] - a[:2])) + shape.rho * abs(b[2] - a[2])
         t = np.linspace(0, 1, int(np.ceil(mot / 1e-3)) + 1)[1:, None]
         pts.append(a + t * (b - a))
