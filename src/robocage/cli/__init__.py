@@ -52,7 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = os.environ.get("ROBOCAGE_DEBUG", "") not in ("", "0")
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage errors (exit 2), --help and --version (exit 0)
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
         if not getattr(args, "func", None):
             parser.print_help()
             return 2

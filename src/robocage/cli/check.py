@@ -13,6 +13,7 @@ from typing import Any
 
 from ..config import PAPER
 from ..shapes import check_nonnegative, check_positive
+from ._types import float_in, int_in
 from .common import (
     add_shape_argument,
     check_figure_path,
@@ -40,19 +41,19 @@ def register(subparsers: Any) -> None:
                    help="robot centres as a JSON list '[[x, y], ...]' (m, the shape's frame)")
     p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="R",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
-    p.add_argument("--robot-height", type=float, default=None, metavar="M",
+    p.add_argument("--robot-height", type=float_in(0, 10, open_lo=True), default=None, metavar="M",
                    help=f"robot height in m: the band of a 3-D object (default "
                         f"{PAPER.robot_height})")
     p.add_argument("--pose", default="0,0,0", metavar="X,Y,THETA",
                    help="object pose x,y (m), theta (rad): rotation about the frame origin, "
                         "then translation (default 0,0,0 = the shape as given)")
-    p.add_argument("--band", type=float, default=0.01, metavar="M",
+    p.add_argument("--band", type=float_in(0, 1, open_lo=True), default=0.01, metavar="M",
                    help="target resolution of the proof in m (default 0.01)")
-    p.add_argument("--max-slabs", type=int, default=2048, metavar="N",
+    p.add_argument("--max-slabs", type=int_in(1, 1_000_000), default=2048, metavar="N",
                    help="budget of theta slabs (default 2048)")
     p.add_argument("--tolerance", action="store_true",
                    help="also compute the tolerance eps* (largest robot displacement kept caged)")
-    p.add_argument("--resolution", type=float, default=1e-3, metavar="M",
+    p.add_argument("--resolution", type=float_in(0, 1, open_lo=True), default=1e-3, metavar="M",
                    help="resolution of eps* in m (default 0.001)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a figure (PNG, PDF, SVG)")

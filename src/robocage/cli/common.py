@@ -27,7 +27,7 @@ from .. import _json
 from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
 from ..errors import InvalidInputError, InvalidParameterError, MeshError, OutputError
 
-__all__ = ["MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument", "shape_from_args",
+__all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument", "shape_from_args",
            "parse_points", "parse_floats", "parse_size", "print_json", "dumps",
            "check_figure_path", "check_json_path", "check_output_dir", "write_or_fallback",
            "supported_kwargs", "format_eps", "shape_label", "warn"]
@@ -38,6 +38,9 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2,y2;... | "
               "paper:a..d | FILE.json | mesh FILE (.stl .obj .ply .glb .gltf .off); "
               "lengths in m, coordinates kept as given (object frame)")
+
+#: most boundary samples ``plan --samples`` accepts (the planner may refuse fewer)
+MAX_SAMPLES = 20_000
 
 #: largest accepted object height, mass and density given on the command line
 MAX_HEIGHT_M = 100.0

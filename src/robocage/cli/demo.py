@@ -21,6 +21,7 @@ from typing import Any
 
 from .._json import dumps
 from ..config import PAPER
+from ._types import int_in
 from .common import check_output_dir, format_eps
 from .outputs import check_document, is_capped, plan_document
 
@@ -35,9 +36,9 @@ def register(subparsers: Any) -> None:
         description="The main job: plans the four paper objects, certifies each formation, "
                     "runs a reduced paper experiment and writes everything under --out.")
     p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
-    p.add_argument("--seeds", type=int, default=2, metavar="N",
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=2, metavar="N",
                    help="seeds per experiment cell (default 2; the full experiment uses 10)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+    p.add_argument("--workers", type=int_in(1, 1024), default=None, metavar="N",
                    help="local worker processes for the experiment (default: all cores)")
     p.add_argument("--no-experiment", action="store_true",
                    help="only plan and certify (no physics simulation)")

@@ -9,6 +9,7 @@ import sys
 from typing import Any
 
 from ..errors import InvalidParameterError
+from ._types import int_in
 from .common import check_output_dir, supported_kwargs
 from .sweep import add_execution_arguments
 
@@ -30,7 +31,7 @@ def register(subparsers: Any) -> None:
                     "(and the leader speed) until cages break, against eps*. Resumable: rerun "
                     "with the same --out.")
     p.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment")
-    p.add_argument("--seeds", type=int, default=None, metavar="N",
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/NAME)")
     p.add_argument("--periods", default=None, metavar="T1,T2,...",

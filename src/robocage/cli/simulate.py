@@ -25,6 +25,7 @@ from typing import Any
 from .._io import read_text
 from ..config import PAPER
 from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
+from ._types import float_in, int_in
 from .common import (
     MAX_DENSITY,
     MAX_MASS_KG,
@@ -87,23 +88,24 @@ def register(subparsers: Any) -> None:
                       help="object mass in kg (default 5)")
     mass.add_argument("--density", type=float, default=None, metavar="KG/M3",
                       help="object density in kg/m^3 (mass from the volume)")
-    p.add_argument("--robots", type=int, default=None, metavar="K",
+    p.add_argument("--robots", type=int_in(1, 64), default=None, metavar="K",
                    help="number of robots (default: the planner's least number)")
     p.add_argument("--controller", choices=("virtual", "leader"), default=None,
                    help="formation controller: virtual leader (default) or the paper's "
                         "leader robot with followers")
-    p.add_argument("--period", type=float, default=0.064, metavar="S",
+    p.add_argument("--period", type=float_in(0, 10, open_lo=True), default=0.064, metavar="S",
                    help="control period of every robot in s (default 0.064)")
-    p.add_argument("--noise", type=float, default=PAPER.control_noise, metavar="M",
+    p.add_argument("--noise", type=float_in(0, 1), default=PAPER.control_noise, metavar="M",
                    help=f"Gaussian position error sigma in m (default {PAPER.control_noise})")
-    p.add_argument("--speed-noise", type=float, default=0.0, metavar="M/S",
+    p.add_argument("--speed-noise", type=float_in(0, 10), default=0.0, metavar="M/S",
                    help="Gaussian speed noise sigma in m/s (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--max-time", type=float, default=120.0, metavar="S",
+    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, help="random seed (default 0)")
+    p.add_argument("--max-time", type=float_in(0, 3600, open_lo=True), default=120.0, metavar="S",
                    help="simulated time limit in s (default 120)")
     p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="M",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
-    p.add_argument("--robot-height", type=float, default=PAPER.robot_height, metavar="M",
+    p.add_argument("--robot-height", type=float_in(0, 10, open_lo=True),
+                   default=PAPER.robot_height, metavar="M",
                    help=f"robot height in m (default {PAPER.robot_height})")
     p.add_argument("--plan", metavar="FILE", help="reuse a plan JSON written by 'robocage plan'")
     p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
@@ -113,7 +115,7 @@ def register(subparsers: Any) -> None:
                    help="also write animations (top view; MuJoCo render where EGL works)")
     p.add_argument("--video-format", choices=("gif", "mp4"), default="gif",
                    help="animation format (default gif; mp4 needs imageio-ffmpeg)")
-    p.add_argument("--frames", type=int, default=150, metavar="N",
+    p.add_argument("--frames", type=int_in(1, 10_000), default=150, metavar="N",
                    help="frames per animation, evenly spaced in time (default 150)")
     p.add_argument("--speed", type=float, default=None, metavar="X",
                    help="animation playback speed (default 1 = real time)")

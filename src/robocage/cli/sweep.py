@@ -10,6 +10,7 @@ from typing import Any
 
 from .._json import SCHEMA_VERSION, plain
 from ..errors import OutputError
+from ._types import int_in
 from .common import print_json, supported_kwargs
 from .outputs import vocabulary
 
@@ -18,7 +19,7 @@ __all__ = ["register", "run", "add_execution_arguments", "summary_line", "check_
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
     """``--workers``, ``--scheduler``, ``--no-progress`` (shared with ``experiment``)."""
-    parser.add_argument("--workers", type=int, default=None, metavar="N",
+    parser.add_argument("--workers", type=int_in(1, 1024), default=None, metavar="N",
                         help="local worker processes (default: number of CPUs)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on an existing Dask distributed cluster instead")
