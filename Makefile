@@ -1,13 +1,14 @@
 # robocage: the two commands a newcomer needs.
 #   make demo   set up .venv (if needed) and run the main job on the embedded default -> out/
 #   make test   set up or update .venv and run the test suite (every test, as CI does)
-# Development: make test-fast (skips @slow), make lint (ruff + mypy), make docs, make bench.
+# Development: make test-fast (skips @slow), make lint (ruff + mypy), make docs (API reference,
+# strict), make wheel-check (wheel in a clean venv), make bench.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint docs wheel bench clean venv
+.PHONY: demo test test-fast lint docs schemas wheel wheel-check bench clean venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -31,10 +32,18 @@ lint: $(STAMP)
 	$(PY) -m mypy
 
 docs: $(STAMP)
-	$(PY) -m mkdocs build --strict --site-dir out/site
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --site-dir out/site
+
+# the published copies of the output schemas (the package's copy is the source)
+schemas:
+	cp src/robocage/schema/*.schema.json docs/schema/
 
 wheel: $(STAMP)
 	rm -rf dist && $(PY) -m build --wheel --outdir dist >/dev/null
+
+# build the wheel, install it into a clean venv and run `robocage plan --shape paper:b`
+wheel-check: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider tests/test_wheel.py
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
