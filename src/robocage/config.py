@@ -1,4 +1,4 @@
-"""Defaults and tolerances in one place (DESIGN.md: the paper's parameters).
+"""Defaults and tolerances in one place (the paper's parameters: see docs/design.md).
 
 Lengths are metres, angles radians, times seconds.
 """
@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
-           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL", "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
+           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
+           "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ SIM_TOL = SimTolerances()
 
 @dataclass(frozen=True)
 class PaperParameters:
-    """The parameters of the paper's Section VI, as fixed in DESIGN.md."""
+    """The parameters of the paper's Section VI, with the sizes of docs/design.md."""
 
     robot_radius: float = 0.15
     robot_height: float = 0.28
