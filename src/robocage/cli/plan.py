@@ -13,6 +13,7 @@ import argparse
 from typing import Any
 
 from ..config import PAPER
+from ..errors import InvalidParameterError
 from ._types import float_in, int_in
 from .common import (
     MAX_SAMPLES,
@@ -123,8 +124,11 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
                  f"{eps}, e_t {plan.e_t:.4f} m, tau_max {plan.tau_max:.4f} m, "
                  f"tau {plan.tau:.4f} m, scatter {plan.scatter:.3g} m^3, "
                  f"{doc.get('plan_seconds', 0.0):.2f} s")
-    for name, value in (doc.get("eps_star_terrain") or {}).items():
-        lines.append(f"  eps* on {name}: {format_eps(value)}")
+    if doc.get("eps_star_terrain"):
+        lines.append("terrain ridge: eps* " + ", ".join(
+            f"{name} {format_eps(value)}" for name, value in doc["eps_star_terrain"].items())
+            + f"; the plan's eps* on the ridge is {format_eps(doc['eps_star_ridge'])}"
+            + ("" if doc["accepted"] else " (NOT meeting --require)"))
     lines.append(f"{'robot':>5}  {'x':>8}  {'y':>8}   (m, object frame, after fine tuning "
                  f"beta {params.get('beta', PAPER.beta):g})")
     for i, (x, y) in enumerate(doc["robot_positions"]):
@@ -141,12 +145,10 @@ def run(args: argparse.Namespace) -> int:
     wanted = dict(require=args.require, alpha=args.alpha, beta=args.beta, samples=args.samples,
                   robots=args.robots, max_robots=args.max_robots, candidates=args.candidates,
                   band=args.band, certify=not args.no_certify)
-    explicit = {}
-    if args.terrain != "flat":
-        wanted["terrain"] = args.terrain
-        explicit["terrain"] = "--terrain"
-    p = make_plan(shape, args.robot_radius, **supported_kwargs(make_plan, wanted, explicit))
+    p = make_plan(shape, args.robot_radius, **supported_kwargs(make_plan, wanted))
     doc = plan_document(p)
+    if args.terrain == "ridge":
+        p, doc = _require_on_ridge(make_plan, shape, args, wanted, p, doc)
     written = []
     if out is not None:
         from .._json import dumps
@@ -163,6 +165,33 @@ def run(args: argparse.Namespace) -> int:
         for name, path in written:
             print(f"{name}: {path}")
     return 0
+
+
+def _require_on_ridge(make_plan: Any, shape: Any, args: argparse.Namespace, wanted: dict,
+                      p: Any, doc: dict) -> tuple[Any, dict]:
+    """Certify the plan on the flat and both slopes of the ridge; add robots until the least
+    eps* of the three meets ``--require`` (unless ``--robots`` fixes the count)."""
+    try:
+        from ..terrain import ridge_tolerance
+    except ImportError:
+        raise InvalidParameterError("--terrain ridge is not supported by this version of "
+                                    "robocage") from None
+    height = args.robot_height if args.robot_height is not None else PAPER.robot_height
+    while True:
+        ridge = ridge_tolerance(shape, doc["robot_positions"], args.robot_radius,
+                                robot_height=height)
+        meets = ridge.eps_star >= args.require
+        if meets or args.robots is not None or doc["robot_count"] >= args.max_robots:
+            break
+        p = make_plan(shape, args.robot_radius, **supported_kwargs(
+            make_plan, {**wanted, "robots": doc["robot_count"] + 1}))
+        doc = plan_document(p)
+    rj = ridge.to_json()
+    doc["terrain"] = "ridge"
+    doc["eps_star_terrain"] = {name: rj[name]["eps_star"] for name in ("flat", "up", "down")}
+    doc["eps_star_ridge"] = ridge.eps_star
+    doc["accepted"] = bool(doc.get("accepted")) and meets
+    return p, doc
 
 
 def _save_plot(plan: Any, path: Any) -> None:

@@ -151,7 +151,8 @@ def load_plan(path: str) -> Any:
 def _spec_kwargs(args: argparse.Namespace, spec_cls: Any) -> dict[str, Any]:
     names = {f.name for f in dataclasses.fields(spec_cls)}
     shape_field = next((n for n in ("shape", "shape_spec", "object") if n in names), "object")
-    kw: dict[str, Any] = {shape_field: args.shape, "robots": args.robots,
+    count_field = "robot_count" if "robot_count" in names else "robots"
+    kw: dict[str, Any] = {shape_field: args.shape, count_field: args.robots,
                           "period": args.period, "noise": args.noise, "seed": args.seed,
                           "robot_radius": args.robot_radius, "robot_height": args.robot_height,
                           "planar_mode": args.planar_mode, "speed_noise": args.speed_noise,
