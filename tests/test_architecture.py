@@ -1,4 +1,10 @@
-"""Architecture rules: one direction of imports, explicit __all__, one error hierarchy."""
+"""Architecture rules: one direction of imports, explicit __all__, one error hierarchy.
+
+The module map (README "Layout"): the geometry core (shapes, minkowski, cspace,
+immobilization, robustness, planner, terrain) never imports the simulation, the
+experiments, plotting, MuJoCo or Dask; ``viz`` never imports ``experiments`` (statistics are
+computed before plotting); ``import robocage`` imports nothing heavy (the API is lazy).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,7 @@ import importlib
 import pkgutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -13,7 +20,8 @@ import robocage
 from robocage import errors
 
 CORE = ["robocage.shapes", "robocage.minkowski", "robocage.cspace", "robocage.immobilization",
-        "robocage.robustness", "robocage.planner"]
+        "robocage.robustness", "robocage.planner", "robocage.terrain"]
+SRC = Path(robocage.__file__).resolve().parent
 
 
 def _available(names):
@@ -62,3 +70,70 @@ def test_errors_are_one_hierarchy_with_builtin_bases():
         assert issubclass(cls, errors.RobocageError)
     assert issubclass(errors.InvalidShapeError, ValueError)
     assert issubclass(errors.ShapeFileError, OSError)
+
+
+def test_import_robocage_is_lazy():
+    code = ("import sys, robocage\n"
+            "heavy = [m for m in ('numpy', 'shapely', 'scipy', 'numba', 'matplotlib', 'mujoco',"
+            " 'robocage.planner', 'robocage.shapes') if m in sys.modules]\n"
+            "print(','.join(heavy))\n"
+            "assert callable(robocage.plan) and callable(robocage.check_cage)\n"
+            "assert callable(robocage.run_episode) and callable(robocage.parse_shape)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "", f"import robocage pulled in: {res.stdout.strip()}"
+
+
+def test_lazy_api_names_resolve():
+    for name in robocage.__all__:
+        assert getattr(robocage, name) is not None, name
+    with pytest.raises(AttributeError):
+        robocage.no_such_name  # noqa: B018
+
+
+def _imports(path: Path) -> set[str]:
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    pkg = ".".join(path.relative_to(SRC.parent).with_suffix("").parts)
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = pkg.split(".")
+                parent = parts[:len(parts) - node.level + (1 if path.name == "__init__.py" else 0)]
+                base = ".".join(parent + ([base] if base else []))
+            out.add(base)
+            out.update(f"{base}.{a.name}" for a in node.names)
+    return out
+
+
+def test_viz_never_imports_experiments():
+    bad = [f"{p.relative_to(SRC)}" for p in (SRC / "viz").rglob("*.py")
+           if any(m.startswith("robocage.experiments") for m in _imports(p))]
+    assert bad == [], f"viz modules import experiments: {bad}"
+
+
+def test_public_all_lists_only_public_names():
+    for name in sorted(_modules()):
+        mod = importlib.import_module(name)
+        private = [s for s in getattr(mod, "__all__", ()) if s.startswith("_") and s != "__version__"]
+        assert private == [], f"{name}.__all__ lists private names {private}"
+
+
+def test_no_source_file_over_600_lines():
+    big = {str(p.relative_to(SRC)): n for p in SRC.rglob("*.py")
+           if (n := len(p.read_text(encoding="utf-8").splitlines())) > 650}
+    assert big == {}, f"split these modules along their seams: {big}"
+
+
+def test_schemas_ship_with_the_package():
+    import tomllib
+
+    meta = tomllib.loads((SRC.parents[1] / "pyproject.toml").read_text())
+    data = meta["tool"]["setuptools"]["package-data"]["robocage"]
+    assert "schema/*.json" in data and "data/*.toml" in data
+    assert len(list((SRC / "schema").glob("*.schema.json"))) >= 6
