@@ -33,7 +33,7 @@ def test_json_caged_with_tolerance(capsys):
     assert data["verdict"] == "caged"
     assert data["escape_path"] is None
     assert 0 < data["eps_star"] < 0.15 and data["eps_star_capped"] is False
-    assert data["eps_star_detail"]["resolution"] <= 0.004
+    assert data["eps_star_resolution"] <= 0.004
 
 
 def test_json_escape_path_is_collision_free(capsys):

@@ -61,7 +61,12 @@ def test_plan_fixed_robots_search_failure_is_one_line(capsys, monkeypatch):
     def over_budget(tables, k, *args, **kwargs):
         raise planner_mod.SearchBudgetError(f"test budget: {tables.n} samples")
 
-    monkeypatch.setattr(planner_mod, "fast_search", over_budget)
+    import sys
+
+    # patch the search wherever the planner (a module or a package) looks it up
+    for name, mod in list(sys.modules.items()):
+        if name.startswith("robocage.planner") and hasattr(mod, "fast_search"):
+            monkeypatch.setattr(mod, "fast_search", over_budget)
     rc = main(["plan", "--shape", "polygon:0,0;2,0;2,1;1,1;1,2;0,2", "--robots", "4",
                "--samples", "200"])
     assert rc == 2

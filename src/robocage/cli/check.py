@@ -89,9 +89,10 @@ def format_check(result: Any, doc: dict, band: float) -> list[str]:
         elif doc.get("eps_star_capped"):
             lines.append(f"eps*:          {format_eps(doc['eps_star'], True)}")
         else:
+            res = detail.get("eps_star_resolution", detail.get("resolution", 0.0))
             lines.append(f"eps*:          {format_eps(doc['eps_star'])} proven (resolution "
-                         f"{detail['resolution'] * 100:.2g} cm; {detail['upper'] * 100:.3g} cm "
-                         f"is {detail['upper_verdict']}), {detail['checks']} checks in "
+                         f"{res * 100:.2g} cm; {detail['upper'] * 100:.3g} cm "
+                         f"is {detail.get('upper_verdict') or 'not checked'}), {detail['checks']} checks in "
                          f"{detail.get('certify_seconds', 0.0):.2f} s")
     lines.append(f"approximation: {result.approximation}")
     lines.append(f"time:          {doc.get('certify_seconds', 0.0) * 1000:.1f} ms")

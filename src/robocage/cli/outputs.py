@@ -115,6 +115,8 @@ def check_document(result: Any, tolerance: Any = None) -> dict:
     caged_at_zero = detail is not None and detail.get("verdict_at_zero") == "caged"
     doc["eps_star"] = detail.get("eps_star") if caged_at_zero and detail else None
     doc["eps_star_capped"] = bool(caged_at_zero and detail and detail.get("eps_star_capped"))
+    doc["eps_star_resolution"] = (None if detail is None else
+                                  detail.get("eps_star_resolution", detail.get("resolution")))
     doc["eps_star_detail"] = detail
     return _finish(doc)
 
