@@ -85,7 +85,7 @@ def test_simulate_reuses_a_plan_file(capsys, tmp_path):
     path.write_text(json.dumps(pl.to_json()))
     data = _json(capsys, ["simulate", "--shape", "paper:b", "--plan", str(path), "--max-time", "1",
                           "--json"])
-    assert data["robot_count"] == len(pl.contacts)
+    assert data["robot_count"] == len(pl.to_json()["normals"])
     assert np.allclose(data["robot_positions"], pl.world_positions())
     assert data["plan_seconds"] == 0.0
     rc = main(["simulate", "--shape", "paper:a", "--plan", str(path), "--max-time", "1"])
