@@ -19,6 +19,8 @@ import os
 import time
 from typing import Any
 
+import numpy as np
+
 from .._json import dumps
 from ..config import PAPER
 from ._types import int_in
@@ -75,14 +77,15 @@ def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
         ax = caged.plot()
         save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-plan.png"))
         push = 2.0 * (doc["eps_star"] or 0.0) + 0.05
-        spread = world + push * p.normals
+        spread = world + push * np.asarray(doc["normals"])
         loose = check_cage(shape, spread, robot_radius)
         ax = loose.plot()
         save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-spread.png"))
         _write_json(os.path.join(out_dir, "cage", f"{name}.json"),
                     {"plan": check_document(caged), "spread_by": push,
                      "spread": check_document(loose)})
-        paper_rule_k = next((t.k for t in p.tried if getattr(t, "paper_rule", False)), None)
+        paper_rule_k = next((t["robot_count"] for t in doc["tried"] if t.get("paper_rule")),
+                            None)
         row = {
             "shape_spec": f"paper:{letter}", "paper_robot_count": PAPER_LEAST[letter],
             "robot_count": doc["robot_count"], "paper_rule_robot_count": paper_rule_k,

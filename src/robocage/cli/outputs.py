@@ -111,7 +111,7 @@ def check_document(result: Any, tolerance: Any = None) -> dict:
     if tolerance is not None:
         detail = vocabulary(plain(tolerance.to_json()), "certify_seconds")
         detail.pop("schema_version", None)
-        detail.setdefault("eps_star_capped", bool(getattr(tolerance, "capped", False)))
+        detail.setdefault("eps_star_capped", False)
     caged_at_zero = detail is not None and detail.get("verdict_at_zero") == "caged"
     doc["eps_star"] = detail.get("eps_star") if caged_at_zero and detail else None
     doc["eps_star_capped"] = bool(caged_at_zero and detail and detail.get("eps_star_capped"))
