@@ -25,7 +25,7 @@ from .._json import dumps
 from ..config import PAPER
 from ._types import int_in
 from .common import check_output_dir, format_eps
-from .outputs import check_document, is_capped, plan_document
+from .outputs import check_document, plan_document
 
 __all__ = ["register", "run", "plan_paper_objects"]
 
@@ -90,7 +90,7 @@ def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
             "shape_spec": f"paper:{letter}", "paper_robot_count": PAPER_LEAST[letter],
             "robot_count": doc["robot_count"], "paper_rule_robot_count": paper_rule_k,
             "tau_max": p.tau_max, "e_t": p.e_t, "eps_star": doc["eps_star"],
-            "eps_star_capped": is_capped(doc["eps_star"], robot_radius),
+            "eps_star_capped": bool(doc.get("eps_star_capped")),
             "verdict": caged.verdict, "spread_by": push, "spread_verdict": loose.verdict,
             "planar_mode": doc["planar_mode"], "wall_seconds": time.perf_counter() - t0,
         }
