@@ -125,10 +125,31 @@ def test_plan_json_out_falls_back_when_write_fails(tmp_path, capsys, monkeypatch
     Path(fallback).unlink()
 
 
-def test_eps_star_cap_is_printed_as_cap(capsys):
-    # the square robots of radius 0.15 around paper:b: eps* reaches the robot radius
-    rc = main(["plan", "--shape", "rect:0.3,0.3", "--robot-radius", "0.05", "--json"])
+def test_eps_star_cap_is_reported_as_the_cap(capsys):
+    # paper:b: with the feasible-formation planner its eps* reaches the robot radius 0.15 m,
+    # the cap of the sufficient test; whatever the planner gives, JSON and text agree
+    rc = main(["plan", "--shape", "paper:b", "--json"])
     data = json.loads(capsys.readouterr().out)
     assert rc == 0
-    capped = data["eps_star"] is not None and data["eps_star"] >= 0.05 - 1e-9
-    assert data["eps_star_capped"] is capped
+    res = data["params"]["resolution"]
+    assert data["eps_star_capped"] is (data["eps_star"] >= data["robot_radius"] - res)
+    assert main(["plan", "--shape", "paper:b"]) == 0
+    text = capsys.readouterr().out
+    assert ("(cap of the test)" in text) is data["eps_star_capped"]
+
+
+def test_plan_document_marks_the_cap():
+    from types import SimpleNamespace
+
+    from robocage.cli.outputs import plan_document
+    from robocage.shapes import rectangle
+
+    def fake(eps):
+        shape = rectangle(1, 1)
+        return SimpleNamespace(shape=shape, to_json=lambda: {
+            "robot_count": 3, "eps_star": eps, "robot_radius": 0.15,
+            "params": {"resolution": 1e-3}, "shape": shape.to_json()})
+
+    assert plan_document(fake(0.1499999989))["eps_star_capped"] is True
+    assert plan_document(fake(0.148))["eps_star_capped"] is False
+    assert plan_document(fake(None))["eps_star_capped"] is False

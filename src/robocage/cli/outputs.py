@@ -69,13 +69,23 @@ def vocabulary(doc: Any, seconds_as: str = "wall_seconds",
     return out
 
 
-def is_capped(eps: Any, robot_radius: Any) -> bool:
-    """True when eps* reached the robot radius, the cap of the sufficient test."""
+def is_capped(eps: Any, robot_radius: Any, resolution: Any = 0.0) -> bool:
+    """True when eps* reached the robot radius, the cap of the sufficient test.
+
+    Within the bisection's ``resolution`` of the radius the test cannot tell eps* from the
+    cap, so that counts as reaching it.
+
+    Examples
+    --------
+    >>> is_capped(0.1499999989, 0.15, 1e-3), is_capped(0.12, 0.15, 1e-3)
+    (True, False)
+    """
     try:
         e, r = float(eps), float(robot_radius)
+        res = float(resolution or 0.0)
     except (TypeError, ValueError):
         return False
-    return math.isfinite(e) and e >= r - CAP_TOLERANCE
+    return math.isfinite(e) and e >= r - max(res, CAP_TOLERANCE)
 
 
 def _planar_mode(doc: dict) -> str:
@@ -96,8 +106,10 @@ def plan_document(plan: Any) -> dict:
     doc = vocabulary(plain(plan.to_json()), "plan_seconds",
                      {"tried": "certify_seconds", "candidates": "certify_seconds"})
     doc.pop("schema_version", None)
-    if "eps_star_capped" not in doc:
-        doc["eps_star_capped"] = is_capped(doc.get("eps_star"), doc.get("robot_radius"))
+    params = doc.get("params") or {}
+    resolution = doc.get("eps_star_resolution", params.get("resolution", 0.0))
+    doc["eps_star_capped"] = bool(doc.get("eps_star_capped")) or is_capped(
+        doc.get("eps_star"), doc.get("robot_radius"), resolution)
     if "centroid" not in doc and hasattr(plan.shape, "centroid"):
         doc["centroid"] = plain(plan.shape.centroid)
     return _finish(doc)
