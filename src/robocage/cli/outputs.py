@@ -146,6 +146,6 @@ def episode_document(result: Any) -> dict:
     if "controller" not in doc:
         control = (doc.get("config") or {}).get("control") or {}
         doc["controller"] = str(control.get("mode") or "virtual")
-    if "eps_star_capped" not in doc:
-        doc["eps_star_capped"] = is_capped(doc.get("eps_star"), doc.get("robot_radius"))
+    doc["eps_star_capped"] = bool(doc.get("eps_star_capped")) or is_capped(
+        doc.get("eps_star"), doc.get("robot_radius"), doc.get("eps_star_resolution", 1e-3))
     return _finish(doc)
