@@ -226,18 +226,23 @@ def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
     files["metrics"] = str(metrics)
     if args.animate:
         ext = args.video_format
-        anim_kw = {"max_frames": args.frames, "speed": args.speed,
-                   "size": None if args.size is None else parse_size(args.size)}
-        anim_kw = {k: v for k, v in anim_kw.items() if v is not None}
-        explicit: dict[str, str] = {k: f"--{k}" for k in ("speed", "size") if k in anim_kw}
-        files["topview"] = str(result.animate(
-            str(out / f"topview.{ext}"), **supported_kwargs(result.animate, anim_kw, explicit)))
+        size = None if args.size is None else parse_size(args.size)
+        anim_kw: dict[str, Any] = {"max_frames": args.frames}
+        if args.speed is not None:
+            anim_kw["speed"] = args.speed
+        from ..viz.sim import animate_topview
+
+        top_kw = dict(anim_kw, **({"size": size} if size else {}))
+        explicit: dict[str, str] = {k: f"--{k}" for k in ("speed", "size") if k in top_kw}
+        files["topview"] = str(animate_topview(
+            result, str(out / f"topview.{ext}"),
+            **supported_kwargs(animate_topview, top_kw, explicit)))
         try:
             from ..sim.render import render_video
 
-            files["render"] = str(render_video(
-                result, str(out / f"render.{ext}"),
-                **supported_kwargs(render_video, anim_kw)))
+            render_kw = dict(anim_kw, **({"width": size[0], "height": size[1]} if size else {}))
+            files["render"] = str(render_video(result, str(out / f"render.{ext}"),
+                                               **supported_kwargs(render_video, render_kw)))
         except RobocageError as exc:
             notes.append(f"MuJoCo render skipped: {exc}")
     return files
