@@ -8,8 +8,9 @@ For each of the paper's four objects (the sizes of ``docs/design.md``, robot rad
    (an escape path, or ``uncertain``),
 3. writes the figures and JSON under ``OUT/plans`` and ``OUT/cage``,
 
-then runs a reduced paper experiment (MuJoCo transport over the ridge, few seeds) and writes
-its report under ``OUT/report`` (``report.html``, ``report.md``, raw results).
+then runs a reduced paper experiment (MuJoCo transport over the ridge, few seeds, both
+controllers) and writes its report under ``OUT/report`` (``report.html``, ``report.md``, raw
+results), and a reduced "what breaks a cage" analysis under ``OUT/breaking``.
 """
 
 from __future__ import annotations
@@ -123,5 +124,17 @@ def run(args: argparse.Namespace) -> int:
         report = run_paper_experiment(seeds=seeds, out_dir=os.path.join(out, "report"),
                                       workers=args.workers, reduced=True)
         print(f"   report: {report}")
+        import importlib.util
+
+        if importlib.util.find_spec("robocage.experiments.breaking") is not None:
+            from ..experiments.breaking import run_breaking_experiment
+
+            print("3) what breaks a cage (reduced): raise the control error until the prism's "
+                  "cage breaks, against eps*")
+            res = run_breaking_experiment(out_dir=os.path.join(out, "breaking"), reduced=True,
+                                          workers=args.workers)
+            for obj, verdict in dict(getattr(res, "objects", {}) or {}).items():
+                print(f"   {obj}: {verdict}")
+            print(f"   table: {os.path.join(out, 'breaking', 'breaking.md')}")
     print(f"done in {time.perf_counter() - t0:.0f} s; figures in {out}/plans and {out}/cage")
     return 0

@@ -69,8 +69,36 @@ def parse_periods(text: str | None) -> tuple[float, ...] | None:
     return periods
 
 
-def run(args: argparse.Namespace) -> int:
+def _options(args: argparse.Namespace, out: str,
+             periods: tuple[float, ...] | None) -> tuple[dict[str, Any], dict[str, str]]:
+    """Keyword arguments of the experiment's entry point, and the flags set on purpose."""
     from ..config import PAPER
+
+    common: dict[str, Any] = dict(out_dir=out, workers=args.workers, scheduler=args.scheduler,
+                                  reduced=args.reduced, figures=not args.no_figures,
+                                  progress=not args.no_progress and sys.stderr.isatty())
+    if args.seeds is not None:
+        common["seeds"] = args.seeds
+    explicit: dict[str, str] = {}
+    modes = tuple(dict.fromkeys(args.controller or ()))
+    if args.name == "paper":
+        common.update(periods=periods or PAPER.periods, planar_mode=args.planar_mode,
+                      config=args.config)
+        if modes:
+            common["controllers"], explicit["controllers"] = modes, "--controller"
+        return common, explicit
+    for flag, value in (("--periods", periods), ("--planar-mode", args.planar_mode),
+                        ("--config", args.config)):
+        if value is not None:
+            raise InvalidParameterError(f"{flag} is not an option of the {args.name} experiment")
+    if len(modes) > 1:
+        raise InvalidParameterError(f"the {args.name} experiment runs one --controller at a time")
+    if modes:
+        common["controller"], explicit["controller"] = modes[0], "--controller"
+    return common, explicit
+
+
+def run(args: argparse.Namespace) -> int:
     from ..experiments.report import analyze
     from .report import print_verdicts
 
@@ -85,22 +113,20 @@ def run(args: argparse.Namespace) -> int:
     except (ModuleNotFoundError, AttributeError):
         raise InvalidParameterError(f"experiment {args.name!r} is not available in this "
                                     "version of robocage") from None
-    wanted = dict(seeds=args.seeds, out_dir=out, workers=args.workers, scheduler=args.scheduler,
-                  periods=periods or PAPER.periods, reduced=args.reduced,
-                  planar_mode=args.planar_mode, figures=not args.no_figures, config=args.config,
-                  progress=not args.no_progress and sys.stderr.isatty())
-    explicit = {}
-    if args.controller:
-        wanted["controllers"] = tuple(dict.fromkeys(args.controller))
-        explicit["controllers"] = "--controller"
+    wanted, explicit = _options(args, out, periods)
     try:
-        path = fn(**supported_kwargs(fn, wanted, explicit))
+        result = fn(**supported_kwargs(fn, wanted, explicit))
     except KeyboardInterrupt:
         print(f"robocage: interrupted; rows so far are kept in {out}, rerun the same command "
               "to resume", file=sys.stderr)
         return 130
-    print(f"report: {path}")
-    results = getattr(path, "parent", None)
+    if args.name == "breaking":
+        print(f"breaking analysis: {out}/breaking.md (+ breaking.json, breaking.png)")
+        for obj, verdict in dict(getattr(result, "objects", {}) or {}).items():
+            print(f"  {obj}: {verdict}")
+        return 0
+    print(f"report: {result}")
+    results = getattr(result, "parent", None)
     if results is not None and (results / "results.jsonl").exists():
         print_verdicts(analyze(results / "results.jsonl"))
     return 0
