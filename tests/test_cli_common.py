@@ -144,3 +144,13 @@ def test_check_output_dir(tmp_path):
     (tmp_path / "f").write_text("")
     with pytest.raises(OutputError, match="not a directory"):
         check_output_dir(str(tmp_path / "f"))
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--periods", "0.1"], "--periods is not an option"),
+    (["--planar-mode", "band"], "--planar-mode is not an option"),
+    (["--controller", "leader", "--controller", "virtual"], "one --controller"),
+])
+def test_breaking_experiment_options(capsys, tmp_path, argv, needle):
+    rc, _, err = _err(capsys, ["experiment", "breaking", "--out", str(tmp_path / "b"), *argv])
+    _one_line_error(rc, err, needle)

@@ -107,13 +107,13 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
     out = args.out or f"out/{args.name}"
     check_output_dir(out)
+    wanted, explicit = _options(args, out, periods)
     module, name = EXPERIMENTS[args.name]
     try:
         fn = getattr(importlib.import_module(module), name)
     except (ModuleNotFoundError, AttributeError):
         raise InvalidParameterError(f"experiment {args.name!r} is not available in this "
                                     "version of robocage") from None
-    wanted, explicit = _options(args, out, periods)
     try:
         result = fn(**supported_kwargs(fn, wanted, explicit))
     except KeyboardInterrupt:
