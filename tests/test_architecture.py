@@ -57,8 +57,8 @@ def _modules():
 @pytest.mark.parametrize("name", sorted(_modules()))
 def test_every_public_module_declares_all(name):
     mod = importlib.import_module(name)
-    if name.rsplit(".", 1)[-1].startswith("_"):
-        return
+    if any(part.startswith("_") for part in name.split(".")):
+        return  # private modules and everything inside private packages
     assert hasattr(mod, "__all__"), f"{name} has no __all__"
     for sym in mod.__all__:
         assert hasattr(mod, sym), f"{name}.__all__ names missing {sym}"
