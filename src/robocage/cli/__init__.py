@@ -13,6 +13,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -50,6 +51,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``robocage`` console script; returns the exit code."""
     debug = os.environ.get("ROBOCAGE_DEBUG", "") not in ("", "0")
+    with warnings.catch_warnings():
+        if not debug:  # numeric warnings of numpy/shapely are not messages for users
+            warnings.simplefilter("ignore", RuntimeWarning)
+        return _main(argv, debug)
+
+
+def _main(argv: Sequence[str] | None, debug: bool) -> int:
     try:
         parser = build_parser()
         try:
