@@ -175,6 +175,8 @@ def _check(res: dict, case) -> None:
     errors = [ln for ln in res["stderr"].splitlines() if ln.startswith("robocage: error")]
     assert len(errors) <= 1, f"{case!r}: {res['stderr']!r}"
     assert "internal error" not in res["stderr"], f"{case!r}: {res['stderr']!r}"
+    stray = [ln for ln in res["stderr"].splitlines() if ln and not ln.startswith("robocage: ")]
+    assert stray == [], f"{case!r} printed {stray!r}"
 
 
 @settings(max_examples=60, deadline=None, derandomize=True,
