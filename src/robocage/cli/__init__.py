@@ -25,9 +25,19 @@ __all__ = ["main", "build_parser"]
 _COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report")
 
 
+def one_line(text: object) -> str:
+    r"""``text`` on one printable line: line breaks and control characters escaped.
+
+    >>> one_line("a\nb\x1ec")
+    'a\\nb\\x1ec'
+    """
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+                   for ch in str(text))
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # one line, exit 2
-        self.exit(2, f"robocage: error: {message}\n")
+        self.exit(2, f"robocage: error: {one_line(message)}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,7 +81,7 @@ def _main(argv: Sequence[str] | None, debug: bool) -> int:
     except RobocageError as exc:
         if debug:
             raise
-        print(f"robocage: error: {exc}", file=sys.stderr)
+        print(f"robocage: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("robocage: interrupted", file=sys.stderr)
@@ -81,7 +91,7 @@ def _main(argv: Sequence[str] | None, debug: bool) -> int:
     except Exception as exc:  # noqa: BLE001 - last line of defence: no traceback for users
         if debug:
             raise
-        print(f"robocage: internal error: {type(exc).__name__}: {exc} "
+        print(f"robocage: internal error: {type(exc).__name__}: {one_line(exc)} "
               "(set ROBOCAGE_DEBUG=1 for a traceback)", file=sys.stderr)
         return 1
 
