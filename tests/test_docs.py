@@ -77,7 +77,7 @@ def test_readme_bad_input_paragraph_names_the_limits():
     from robocage.cli.common import MAX_SAMPLES
 
     assert f"{MAX_SAMPLES:,}" in para
-    for word in ("robot counts", "periods", "seeds", "polygon", "object size", "grid"):
+    for word in ("robot counts", "periods", "seeds", "2,000 vertices", "object sizes", "200,000"):
         assert word in para, word
 
 

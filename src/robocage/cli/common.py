@@ -39,8 +39,8 @@ SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2
               "paper:a..d | FILE.json | mesh FILE (.stl .obj .ply .glb .gltf .off); "
               "lengths in m, coordinates kept as given (object frame)")
 
-#: most boundary samples ``plan --samples`` accepts (the planner may refuse fewer)
-MAX_SAMPLES = 20_000
+#: most boundary samples ``plan --samples`` accepts (the planner's own limit)
+MAX_SAMPLES = 4_000
 
 #: largest accepted object height, mass and density given on the command line
 MAX_HEIGHT_M = 100.0
