@@ -127,6 +127,9 @@ def shape_from_args(args: argparse.Namespace, attr: str = "shape") -> Any:
     wanted: dict[str, Any] = {"mode": mode}
     if robot_height is not None:
         wanted["robot_height"] = robot_height
+    robot_radius = getattr(args, "robot_radius", None)
+    if robot_radius is not None and is_mesh:  # holes no robot fits into are filled
+        wanted["robot_radius"] = robot_radius
     if is_mesh:
         wanted.update(units=units or "m", up=up or "z")
         explicit = {k: f"--{k}" for k, v in (("units", units), ("up", up)) if v is not None}
