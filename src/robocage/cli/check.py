@@ -23,6 +23,7 @@ from .common import (
     print_json,
     shape_from_args,
     shape_label,
+    source_line,
     write_or_fallback,
 )
 from .outputs import check_document
@@ -74,6 +75,7 @@ def format_check(result: Any, doc: dict, band: float) -> list[str]:
     lines = [
         f"shape:         {shape_label(result.shape)} (planar mode {doc['planar_mode']}, "
         f"units {units})",
+        *([f"source:        {m}"] if (m := source_line(doc)) else []),
         f"verdict:       {result.verdict}",
         f"band:          {result.band * 100:.3g} cm (requested {band * 100:.3g} cm)",
         f"start clear.:  {result.start_clearance * 100:.3g} cm",

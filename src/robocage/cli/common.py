@@ -30,7 +30,7 @@ from ..errors import InvalidInputError, InvalidParameterError, MeshError, Output
 __all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument", "shape_from_args",
            "parse_points", "parse_floats", "parse_size", "print_json", "dumps",
            "check_figure_path", "check_json_path", "check_output_dir", "write_or_fallback",
-           "supported_kwargs", "format_eps", "shape_label", "warn"]
+           "supported_kwargs", "format_eps", "shape_label", "source_line", "warn"]
 
 #: file suffixes read as 3-D meshes (with trimesh)
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -163,6 +163,23 @@ def shape_label(shape: Any) -> str:
     if verts is not None:
         return f"polygon, {len(verts)} vertices"
     return type(shape).__name__.lower()
+
+
+def source_line(doc: dict) -> str | None:
+    """One text line about a mesh source (file, units, faces, section, holes, repairs)."""
+    shape = doc.get("shape")
+    src = doc.get("source") or (shape.get("source") if isinstance(shape, dict) else None)
+    if not isinstance(src, dict):
+        return None
+    parts = [f"mesh {src.get('file')}", f"sha256 {str(src.get('sha256', ''))[:12]}",
+             f"units {src.get('units')}", f"up {src.get('up')}", f"{src.get('faces')} faces"]
+    if src.get("section_area") is not None:
+        parts.append(f"section area {float(src['section_area']):.4g} m^2")
+    holes = src.get("holes_filled") or []
+    parts.append(f"{len(holes)} hole(s) no robot fits into filled" if holes else "no holes filled")
+    if src.get("repairs"):
+        parts.append("repaired: " + ", ".join(map(str, src["repairs"])))
+    return "; ".join(parts)
 
 
 def parse_points(text: str, name: str = "--robots") -> np.ndarray:

@@ -24,6 +24,7 @@ from .common import (
     print_json,
     shape_from_args,
     shape_label,
+    source_line,
     supported_kwargs,
     write_or_fallback,
 )
@@ -99,7 +100,8 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
             f"(lengths below in m), robot radius {plan.robot_radius:g} m, {n} samples"
             + ("" if n == n0 else f" (default {n0}; see sampling below)")
             + f", require {params.get('require', PAPER.require):g} m")
-    lines = [head, "",
+    mesh = source_line(doc)
+    lines = [head, *([mesh] if mesh else []), "",
              f"{'k':>2}  {'tau_max':>8}  {'|T_tau|':>10}  {'paper rule':>10}  "
              f"{'verdict':>9}  {'eps*':>7}  decision"]
     for t in plan.tried:
