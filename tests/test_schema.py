@@ -87,7 +87,17 @@ def test_sweep_rows_summary_and_report_validate(capsys, tmp_path):
     rows = [json.loads(line) for line in (tmp_path / "results.jsonl").read_text().splitlines()
             if line.strip()]
     assert {r["type"] for r in rows} >= {"plan", "episode"}
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_vocabulary import forbidden
+
     for row in rows:
         schema.validate(row, "sweep-row")
+        # ``spec`` is the episode's input record, hashed into its key: its field names stay
+        # those of the configuration file so that old results files resume
+        assert forbidden({k: v for k, v in row.items() if k != "spec"}) == [], row["type"]
+    assert forbidden(summary) == []
     report = _run(capsys, "report", str(tmp_path / "results.jsonl"), "--no-figures", "--json")
     schema.validate(report, "report-summary")
+    assert forbidden(report) == []
