@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     run_kw = dict(workers=args.workers, scheduler=args.scheduler,
                   progress=not args.no_progress and sys.stderr.isatty(),
                   retry_errors=args.retry_errors)
-    run_kw.update({k: v for k, v in wanted.items() if k == "allow_mixed"})
+    run_kw.update(wanted)  # allow_mixed (and allow_code where run_sweep takes it too)
     summary = run_sweep(cfg, args.results, **supported_kwargs(
         run_sweep, run_kw, {k: f for k, f in explicit.items() if k == "allow_mixed"}))
     if args.json:
