@@ -1,4 +1,4 @@
-"""Defaults and tolerances in one place (DESIGN.md: the paper's parameters).
+"""Defaults and tolerances in one place (the paper's parameters: see docs/design.md).
 
 Lengths are metres, angles radians, times seconds.
 """
@@ -199,7 +199,7 @@ SIM_TOL = SimTolerances()
 
 @dataclass(frozen=True)
 class PaperParameters:
-    """The parameters of the paper's Section VI, as fixed in DESIGN.md."""
+    """The parameters of the paper's Section VI, with the sizes of docs/design.md."""
 
     robot_radius: float = 0.15
     robot_height: float = 0.28
