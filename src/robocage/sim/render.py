@@ -1,13 +1,30 @@
-"""MuJoCo offscreen rendering of a recorded episode (replay of the stored ``qpos``).
+"""MuJoCo offscreen rendering: recorded episodes, replays and environment frames.
 
 Needs an OpenGL context: set ``MUJOCO_GL=egl`` (or ``osmesa``) on a headless machine
-before importing mujoco. About 12-15 frames/s at 320x240 on a CPU-only machine. The
-renderer is always closed, also on error.
+before importing mujoco. About 10-15 frames/s at 960 x 540 on a CPU-only machine. Every
+renderer is closed, also on error.
+
+Cameras (:class:`FrameRenderer`):
+
+``follow``
+    From above at an angle (55 degrees down, from the -y side, the goal to the right),
+    centred on the formation and distanced so that every robot and the object are in the
+    picture.
+``top``
+    The same view angle, fixed for the whole clip, framed on a given region (the whole
+    run for a replay).
+any other name
+    A camera of the model (the scenes carry ``overview`` and ``follow``).
+
+Overlays (:class:`Overlays`): the planned slots, the certified eps* disk around each slot
+and the goal region, drawn as flat translucent markers.
 """
 
 from __future__ import annotations
 
+import math
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -15,22 +32,189 @@ import numpy as np
 from ..errors import InvalidParameterError, SimulationError
 from ._mj import mujoco
 
-__all__ = ["render_frames", "render_video"]
+__all__ = ["Overlays", "FrameRenderer", "render_frames", "render_video", "frame_camera"]
+
+_ELEVATION = -55.0  # degrees: camera looks down at this angle
+_AZIMUTH = 90.0  # degrees: looking along +y, so +x (towards the goal) is to the right
+_FOVY = 45.0  # degrees: MuJoCo's default vertical field of view
 
 
-def render_frames(result: Any, width: int = 320, height: int = 240, camera: str = "follow",
-                  max_frames: int = 150) -> list[np.ndarray]:
-    """Render frames of an :class:`~robocage.sim.EpisodeResult` from its stored states.
+@dataclass(frozen=True)
+class Overlays:
+    """Markers drawn over a frame (world frame, metres).
+
+    Attributes
+    ----------
+    slots : ndarray, shape (k, 2) or None
+        Planned robot positions at this instant.
+    eps_star : float or None
+        Radius of the certified tolerance disk around each slot.
+    goal_box : (xmin, xmax, ymin, ymax) or None
+        The goal region.
+    ground : callable or None
+        Ground height (m) at abscissae x (the ridge), for placing the markers.
+    """
+
+    slots: np.ndarray | None = None
+    eps_star: float | None = None
+    goal_box: tuple[float, float, float, float] | None = None
+    ground: Any = None
+
+
+def frame_camera(points_xy: np.ndarray, aspect: float, z: float = 0.2,
+                 margin: float = 0.7) -> dict:
+    """Free-camera parameters framing ``points_xy`` (m, shape (N, 2)) from above at an angle.
+
+    Returns ``lookat`` (3,), ``distance`` (m), ``azimuth`` and ``elevation`` (degrees).
+    The distance keeps every point, padded by ``margin`` metres, inside the vertical and
+    horizontal field of view (``aspect`` = width / height).
+
+    Examples
+    --------
+    >>> cam = frame_camera(np.array([[-1.0, 0.0], [1.0, 0.0]]), aspect=16 / 9)
+    >>> cam["lookat"].tolist(), cam["elevation"]
+    ([0.0, 0.0, 0.2], -55.0)
+    """
+    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) == 0:
+        p = np.zeros((1, 2))
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    c = 0.5 * (lo + hi)
+    half_x = 0.5 * float(hi[0] - lo[0]) + margin
+    half_y = 0.5 * float(hi[1] - lo[1]) + margin
+    tv = math.tan(math.radians(_FOVY) / 2)
+    th = tv * max(aspect, 1e-3)
+    # the ground depth (y) is foreshortened by sin(elevation)
+    se = math.sin(math.radians(-_ELEVATION))
+    dist = max(half_x / th, half_y * se / tv, 1.0) * 1.15
+    return {"lookat": np.array([c[0], c[1], z]), "distance": dist, "azimuth": _AZIMUTH,
+            "elevation": _ELEVATION}
+
+
+def _gl_error(exc: BaseException) -> SimulationError:
+    return SimulationError(f"MuJoCo offscreen rendering unavailable ({type(exc).__name__}: "
+                           f"{exc}); set MUJOCO_GL=egl or osmesa")
+
+
+class FrameRenderer:
+    """An offscreen MuJoCo renderer with the cameras and overlays above.
 
     Parameters
     ----------
-    result : EpisodeResult
+    model : mujoco.MjModel
+        Its offscreen buffer is enlarged to ``width x height`` if needed.
     width, height : int
-        Image size (pixels), at most 640 x 480 (the scene's offscreen buffer).
-    camera : str
-        ``"follow"`` (tracks the object) or ``"overview"`` (fixed, whole course).
-    max_frames : int
-        Frames evenly spaced in simulated time.
+        Frame size (pixels), 16 .. 4096.
+
+    Raises
+    ------
+    SimulationError
+        No OpenGL context.
+    """
+
+    def __init__(self, model: Any, width: int, height: int) -> None:
+        w, h = int(width), int(height)
+        if not (16 <= w <= 4096 and 16 <= h <= 4096):
+            raise InvalidParameterError(f"frame size must be within 16..4096 pixels, got {w}x{h}")
+        self.model, self.width, self.height = model, w, h
+        g = model.vis.global_
+        g.offwidth = max(int(g.offwidth), w)
+        g.offheight = max(int(g.offheight), h)
+        try:
+            with warnings.catch_warnings():  # GLFW warns before failing without a display
+                warnings.simplefilter("ignore")
+                self._r = mujoco.Renderer(model, h, w)
+        except Exception as exc:  # noqa: BLE001 - any GL failure
+            raise _gl_error(exc) from None
+        self._cam = mujoco.MjvCamera()
+        self._cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+
+    def render(self, data: Any, camera: str = "follow", robots_xy: Any = None,
+               frame_on: Any = None, overlays: Overlays | None = None) -> np.ndarray:
+        """One RGB frame, shape ``(height, width, 3)`` uint8.
+
+        ``robots_xy`` (k, 2) frames the ``follow`` camera (with the object position);
+        ``frame_on`` (N, 2) frames the ``top`` camera.
+        """
+        if camera in ("follow", "top"):
+            if camera == "top" and frame_on is not None:
+                pts = np.asarray(frame_on, dtype=float).reshape(-1, 2)
+            else:
+                obj = np.asarray(data.xpos[self._object_body()][:2]).reshape(1, 2)
+                rob = np.zeros((0, 2)) if robots_xy is None else np.asarray(robots_xy).reshape(-1, 2)
+                pts = np.vstack([rob, obj])
+            p = frame_camera(pts, self.width / self.height)
+            cam = self._cam
+            cam.lookat[:] = p["lookat"]
+            cam.distance, cam.azimuth, cam.elevation = p["distance"], p["azimuth"], p["elevation"]
+            self._r.update_scene(data, camera=cam)
+        else:
+            try:
+                cid = self.model.camera(camera).id
+            except KeyError:
+                raise InvalidParameterError(f"unknown camera {camera!r} (use top, follow or a "
+                                            "camera of the scene)") from None
+            self._r.update_scene(data, camera=cid)
+        if overlays is not None:
+            _draw_overlays(self._r.scene, overlays)
+        return self._r.render().copy()
+
+    def _object_body(self) -> int:
+        try:
+            return int(self.model.body("object").id)
+        except KeyError:
+            return 0
+
+    def close(self) -> None:
+        """Release the GL context."""
+        r = getattr(self, "_r", None)
+        if r is not None:
+            r.close()
+            self._r = None
+
+    def __enter__(self) -> "FrameRenderer":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def _add_geom(scn: Any, gtype: Any, size: list, pos: list, rgba: list) -> None:
+    if scn.ngeom >= scn.maxgeom:
+        return
+    mujoco.mjv_initGeom(scn.geoms[scn.ngeom], gtype, np.asarray(size, dtype=float),
+                        np.asarray(pos, dtype=float), np.eye(3).ravel(),
+                        np.asarray(rgba, dtype=np.float32))
+    scn.ngeom += 1
+
+
+def _draw_overlays(scn: Any, ov: Overlays) -> None:
+    ground = ov.ground or (lambda x: 0.0)
+    if ov.goal_box is not None:
+        x0, x1, y0, y1 = ov.goal_box
+        _add_geom(scn, mujoco.mjtGeom.mjGEOM_BOX, [(x1 - x0) / 2, (y1 - y0) / 2, 0.003],
+                  [(x0 + x1) / 2, (y0 + y1) / 2, 0.004], [0.1, 0.8, 0.2, 0.35])
+    if ov.slots is not None:
+        for x, y in np.asarray(ov.slots, dtype=float).reshape(-1, 2):
+            if not (math.isfinite(x) and math.isfinite(y)):
+                continue
+            z = float(ground(x)) + 0.01
+            if ov.eps_star:
+                _add_geom(scn, mujoco.mjtGeom.mjGEOM_CYLINDER, [float(ov.eps_star), 0.004, 0],
+                          [x, y, z + 0.3], [1.0, 0.9, 0.1, 0.45])
+            _add_geom(scn, mujoco.mjtGeom.mjGEOM_SPHERE, [0.02, 0, 0], [x, y, z + 0.3],
+                      [0.1, 0.1, 0.1, 0.9])
+
+
+def render_frames(result: Any, width: int = 960, height: int = 540, camera: str = "follow",
+                  max_frames: int | None = 150, fps: float = 10.0, speed: float = 1.0,
+                  overlays: bool = False) -> list[np.ndarray]:
+    """Render frames of an :class:`~robocage.sim.EpisodeResult` from its stored states.
+
+    Frames are at the playback times of :func:`robocage.sim.replay.playback_times` (real
+    time at ``fps`` divided by ``speed``, at most ``max_frames``), the same times the
+    top-view animation uses.
 
     Returns
     -------
@@ -41,44 +225,19 @@ def render_frames(result: Any, width: int = 320, height: int = 240, camera: str 
     SimulationError
         No OpenGL context (e.g. ``MUJOCO_GL`` unset on a headless machine).
     """
-    if not (0 < int(width) <= 640 and 0 < int(height) <= 480):
-        raise InvalidParameterError(f"render size must be within 640x480, got {width}x{height}")
-    qpos = np.asarray(result.qpos)
-    if len(qpos) == 0:
-        raise InvalidParameterError("the episode has no recorded states to render")
-    model = mujoco.MjModel.from_xml_string(result.mjcf)
-    if model.nq != qpos.shape[1]:
-        raise InvalidParameterError("recorded states do not match the episode's scene")
-    try:
-        cam = model.camera(camera).id
-    except KeyError:
-        raise InvalidParameterError(f"unknown camera {camera!r} (use follow or overview)") from None
-    data = mujoco.MjData(model)
-    idx = np.unique(np.linspace(0, len(qpos) - 1, min(int(max_frames), len(qpos))).round().astype(int))
-    try:
-        with warnings.catch_warnings():  # GLFW warns before failing without a display
-            warnings.simplefilter("ignore")
-            renderer = mujoco.Renderer(model, int(height), int(width))
-    except Exception as exc:  # noqa: BLE001 - any GL failure
-        raise SimulationError(f"MuJoCo offscreen rendering unavailable ({type(exc).__name__}: "
-                              f"{exc}); set MUJOCO_GL=egl or osmesa") from None
-    frames = []
-    try:
-        for n in idx:
-            q = qpos[n]
-            if not np.all(np.isfinite(q)):
-                break
-            data.qpos[:] = q
-            mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera=cam)
-            frames.append(renderer.render().copy())
-    finally:
-        renderer.close()
+    from .replay import Run, render_run_frames
+
+    run = Run.from_result(result)
+    frames, _ = render_run_frames(run, width=width, height=height, camera=camera, fps=fps,
+                                  speed=speed, max_frames=max_frames, overlays=overlays)
     return frames
 
 
-def render_video(result: Any, path, fps: int = 10, **kwargs: Any) -> str:
+def render_video(result: Any, path: Any, fps: float = 10.0, **kwargs: Any) -> str:
     """Render with :func:`render_frames` and write a GIF or MP4 to ``path``."""
     from ..viz.sim import write_frames
+    from .replay import Run, render_run_frames
 
-    return write_frames(render_frames(result, **kwargs), path, fps=fps)
+    run = Run.from_result(result)
+    frames, rate = render_run_frames(run, fps=fps, **kwargs)
+    return write_frames(frames, path, fps=rate)

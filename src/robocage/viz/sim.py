@@ -22,7 +22,8 @@ import numpy as np
 from ..errors import InvalidParameterError, MissingDependencyError
 from . import pyplot, save_figure
 
-__all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames"]
+__all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames",
+           "check_video_path"]
 
 _COLOURS = ["#2671d9", "#33b34d", "#e6b31a", "#994dcc", "#1ab3b3", "#cc3380", "#777777",
             "#d9662b"]
@@ -171,7 +172,8 @@ def plot_episode(result, path=None):
     return save_figure(fig, path)
 
 
-def _check_video_path(path) -> str:
+def check_video_path(path) -> str:
+    """Check that ``path`` ends in ``.gif`` or ``.mp4`` and create its directory."""
     p = os.fspath(path)
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".gif", ".mp4"):
@@ -182,17 +184,22 @@ def _check_video_path(path) -> str:
     return p
 
 
-def write_frames(frames: Sequence[np.ndarray], path, fps: int = 15) -> str:
-    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg)."""
-    p = _check_video_path(path)
+def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
+    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg).
+
+    ``fps`` (frames/s) may be fractional; a GIF stores whole milliseconds per frame.
+    """
+    p = check_video_path(path)
     if not frames:
         raise InvalidParameterError("no frames to write")
-    fps = max(1, int(fps))
+    fps = float(fps)
+    if not fps > 0:
+        raise InvalidParameterError(f"fps must be > 0, got {fps!r}")
     if p.lower().endswith(".gif"):
         from PIL import Image
 
         imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0,
+        imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=max(1, int(round(1000 / fps))), loop=0,
                      optimize=False)
         return p
     try:
@@ -213,23 +220,45 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: int = 15) -> str:
     return p
 
 
-def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
-                    size: tuple[float, float] = (8.0, 3.6), dpi: int = 72) -> str:
+def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
+                    size: tuple[int, int] = (1152, 480), speed: float = 1.0,
+                    t_from: float | None = None, t_to: float | None = None) -> str:
     """Top-view animation of an episode (GIF or MP4, by the extension of ``path``).
 
-    Frames are evenly spaced in simulated time; at most ``max_frames``.
+    Parameters
+    ----------
+    result : EpisodeResult
+    path : path
+        ``.gif`` or ``.mp4``.
+    fps : float
+        Frame rate (frames/s) before the ``max_frames`` cap.
+    max_frames : int or None
+        At most this many frames; the frame rate drops so the playback speed stays.
+    size : (int, int)
+        ``(width, height)`` in pixels (width at least 960 by default).
+    speed : float
+        Playback speed: 1 = real time (the MuJoCo render uses the same frame times, see
+        :func:`robocage.sim.replay.playback_times`).
+    t_from, t_to : float, optional
+        Time window (s).
     """
-    _check_video_path(path)
+    from ..sim.replay import playback_times
+
+    check_video_path(path)
     plt = pyplot()
     t = np.asarray(result.t)
     if len(t) == 0:
         raise InvalidParameterError("the episode has no recorded samples to animate")
-    idx = np.unique(np.linspace(0, len(t) - 1, min(max_frames, len(t))).round().astype(int))
+    times, idx, rate = playback_times(t, fps, speed, t_from, t_to, max_frames)
+    w_px, h_px = (int(v) for v in size)
+    if not (16 <= w_px <= 4096 and 16 <= h_px <= 4096):
+        raise InvalidParameterError(f"animation size must be within 16..4096 pixels, got {size}")
     shape = result.spec.shape()
     rob = np.asarray(result.robot_xy)
     obj = np.asarray(result.object_pose)
     r = result.spec.robot_radius
-    fig, ax = plt.subplots(figsize=size, dpi=dpi)
+    dpi = 96
+    fig, ax = plt.subplots(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
     _course_patches(ax, result.course)
     _obstacle_patches(ax, result)
     lead = np.asarray(result.leader_xy)
@@ -240,25 +269,36 @@ def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
     pad = 0.5 + r
     ax.set_xlim(float(xs[ok].min()) - pad, float(max(xs[ok].max(), result.course["goal_box"][1])) + pad)
     ax.set_ylim(float(ys[ok].min()) - pad - 0.5, float(ys[ok].max()) + pad + 0.5)
-    ax.set_aspect("equal")
+    ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
     (trail,) = ax.plot([], [], color="#d9402b", lw=1)
     (body,) = ax.fill([], [], color="#d9402b", alpha=0.6, lw=0)
     circles = [plt.Circle((0, 0), r, color=_COLOURS[i % len(_COLOURS)]) for i in range(rob.shape[1])]
     for c in circles:
         ax.add_patch(c)
-    title = ax.set_title("", fontsize=9)
+    name = _short_name(result.spec.object)
+    title = ax.set_title(f"{name}  t = {times[-1]:6.2f} s  ({result.outcome} at the end)",
+                         fontsize=10)
+    fig.tight_layout()  # once, with the longest title: later titles fit as well
     frames = []
-    for n in idx:
+    for tt, n in zip(times, idx):
         o = _outline(shape, obj[n]) if np.all(np.isfinite(obj[n])) else np.zeros((0, 2))
         body.set_xy(o if len(o) else np.zeros((1, 2)))
         trail.set_data(obj[: n + 1, 0], obj[: n + 1, 1])
         for i, c in enumerate(circles):
             c.center = tuple(rob[n, i])
-        title.set_text(f"{result.spec.object}  t = {t[n]:5.2f} s  ({result.outcome} at the end)")
+        title.set_text(f"{name}  t = {tt:6.2f} s  ({result.outcome} at the end)")
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
-    step = float(t[idx[1]] - t[idx[0]]) if len(idx) > 1 else 1.0 / fps
-    return write_frames(frames, path, fps=min(fps, max(1, int(round(1.0 / max(step, 1e-3))))))
+    return write_frames(frames, path, fps=rate)
+
+
+def _short_name(spec: str, limit: int = 40) -> str:
+    """A title-sized name: a long spec (a polygon's vertex list) is cut with an ellipsis."""
+    s = str(spec)
+    if s.startswith("polygon:"):
+        return f"polygon, {s.count(';') + 1} vertices"
+    return s if len(s) <= limit else s[: limit - 3] + "..."

@@ -1,0 +1,44 @@
+"""Gymnasium environments of the caging transport (needs the ``rl`` extra: gymnasium).
+
+* :class:`RidgeTransportEnv`, registered as ``robocage/RidgeTransport-v0``: k robots carry
+  a caged object over the ridge; the agent gives one planar velocity command per robot and
+  control period; the episode ends by the same monitor as :func:`robocage.sim.run_episode`.
+* :class:`FormationPolicy`: the virtual-leader formation controller as a scripted policy.
+* :func:`register_envs`: the ``gymnasium.envs`` entry point (called by gymnasium itself).
+
+Examples
+--------
+>>> import gymnasium as gym                                          # doctest: +SKIP
+>>> from robocage.envs import FormationPolicy
+>>> env = gym.make("robocage/RidgeTransport-v0", object="paper:b", robot_count=3)  # doctest: +SKIP
+>>> policy = FormationPolicy.from_env(env)                           # doctest: +SKIP
+>>> obs, info = env.reset(seed=0)                                    # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .policy import FormationPolicy
+
+__all__ = ["ENV_ID", "RidgeTransportEnv", "RewardWeights", "FormationPolicy", "register_envs"]
+
+#: the registered environment id
+ENV_ID = "robocage/RidgeTransport-v0"
+
+
+def register_envs() -> None:
+    """Register ``robocage/RidgeTransport-v0`` with gymnasium (idempotent)."""
+    import gymnasium as gym
+
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="robocage.envs.env:RidgeTransportEnv",
+                     disable_env_checker=False)
+
+
+def __getattr__(name: str) -> Any:  # the env module imports gymnasium: load it lazily
+    if name in ("RidgeTransportEnv", "RewardWeights"):
+        from . import env
+
+        return getattr(env, name)
+    raise AttributeError(f"module 'robocage.envs' has no attribute {name!r}")

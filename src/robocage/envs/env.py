@@ -1,0 +1,308 @@
+"""``RidgeTransportEnv``: the caging transport over the ridge as a Gymnasium environment.
+
+The scene, the virtual leader's path and the outcome monitor are those of
+:func:`robocage.sim.run_episode` (scenario ``ridge-v1``); the agent replaces the robots'
+formation controllers. One :meth:`~RidgeTransportEnv.step` applies one planar velocity
+command per robot for one control period (``period`` seconds, all robots together).
+
+Observation (``Dict``; with ``flat=True`` the same values concatenated in this order into
+one ``Box`` of length ``9 + 6 k``), world frame, metres, radians, seconds:
+
+=====================  =========  ==========================================================
+key                    shape      meaning
+=====================  =========  ==========================================================
+``object_pose``        (3,)       ``x, y, theta`` of the object reference point
+``object_velocity``    (3,)       ``vx, vy, omega``
+``robot_positions``    (k, 2)     robot centres
+``robot_velocities``   (k, 2)     planar robot velocities
+``slots``              (k, 2)     formation slots at the END of this control period: the
+                                  virtual leader one period ahead plus the certified plan's
+                                  robot positions (the target the built-in controller aims at)
+``goal``               (2,)       centre of the goal region
+``time``               (1,)       simulated time
+=====================  =========  ==========================================================
+
+Action: ``Box(-max_speed, max_speed, (k, 2))``, velocity commands (m/s). Each command is
+bounded like the built-in controller's: its norm is clipped to ``max_speed`` and its change
+from the previous command to ``max_accel * period``. With ``noise > 0`` each command gets
+Gaussian noise of standard deviation ``noise / period`` (m/s) per component: a position error
+of ``noise`` metres after one period, the controllers' control error.
+
+Reward per step (:class:`RewardWeights`)::
+
+    progress * (d_goal_before - d_goal_after)                   # metres towards the goal
+  - formation * (formation_error / eps_star) ** 2 * period      # deviation, in units of eps*
+  + delivered        if the outcome is delivered
+  + failure          if the outcome is escaped, jammed or unstable (failure < 0)
+
+``d_goal`` is the distance (m) from the object reference point to the goal centre;
+``formation_error`` is the largest rigid-fit residual (m) of a robot against the planned
+formation (:func:`robocage.sim.rigid_fit_residuals`).
+
+Termination: the monitor's outcome ``delivered``, ``escaped``, ``jammed`` or ``unstable``.
+Truncation: ``max_time`` reached (outcome ``timeout``). ``info``: ``outcome`` (``None`` while
+running), ``reason``, ``formation_error`` (m), ``eps_star`` (m), ``time`` (s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import PAPER
+from ..errors import InvalidParameterError, SimulationError
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError as exc:  # pragma: no cover - the rl extra
+    from ..errors import MissingDependencyError
+
+    raise MissingDependencyError("robocage.envs needs gymnasium: pip install 'robocage[rl]'") from exc
+
+__all__ = ["RewardWeights", "RidgeTransportEnv", "OBSERVATION_KEYS"]
+
+#: keys of the Dict observation, in the order of the flat layout
+OBSERVATION_KEYS = ("object_pose", "object_velocity", "robot_positions", "robot_velocities",
+                    "slots", "goal", "time")
+
+_FAILURES = ("escaped", "jammed", "unstable")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see the module docstring).
+
+    Attributes
+    ----------
+    progress : float
+        Per metre of progress towards the goal centre.
+    formation : float
+        Per second spent at a formation error equal to eps* (quadratic in the error).
+    delivered : float
+        Terminal bonus on delivery.
+    failure : float
+        Terminal term on escaped, jammed or unstable (negative).
+    """
+
+    progress: float = 1.0
+    formation: float = 0.1
+    delivered: float = 10.0
+    failure: float = -10.0
+
+
+class RidgeTransportEnv(gym.Env):
+    """Cooperative caging transport of an object over a ridge by k robots.
+
+    Parameters
+    ----------
+    object : str or Shape
+        Anything :func:`robocage.shapes.parse_shape` takes (``"paper:b"``,
+        ``"rect:1,0.6"``, a polygon spec, a shape file); default ``"paper:b"``.
+    robot_count : int, optional
+        Number of robots; default the planner's least certified number.
+    period : float
+        Control period (s): the duration of one step.
+    noise : float
+        Control error (m, 1 sigma) added to every command (see the module docstring).
+    robot_radius : float
+        Robot radius (m).
+    max_time : float
+        Simulated time limit (s); reaching it truncates the episode.
+    render_mode : {None, "rgb_array", "human"}
+    render_size : (int, int)
+        ``(width, height)`` of ``rgb_array`` frames (pixels).
+    flat : bool
+        One flat ``Box`` observation instead of the ``Dict``.
+    reward_weights : RewardWeights, optional
+    plan : robocage.planner.Plan, optional
+        A plan to use instead of planning (must match the object and robot size).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 16}
+
+    def __init__(self, object: Any = "paper:b", robot_count: int | None = None,
+                 period: float = 0.064, noise: float = 0.0,
+                 robot_radius: float = PAPER.robot_radius, max_time: float = 60.0,
+                 render_mode: str | None = None, render_size: tuple[int, int] = (960, 540),
+                 flat: bool = False, reward_weights: RewardWeights | None = None,
+                 plan: Any = None) -> None:
+        from ..sim.episode import EpisodeSpec
+        from ._episode import SteppedEpisode
+
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise InvalidParameterError(f"render_mode must be None, 'rgb_array' or 'human', "
+                                        f"got {render_mode!r}")
+        from ..shapes import parse_shape
+
+        shape = parse_shape(object)
+        self.spec_episode = EpisodeSpec(object=object if isinstance(object, str) else shape.name, robots=robot_count, period=period,
+                                        noise=noise, robot_radius=robot_radius,
+                                        max_time=max_time)
+        self.sim = SteppedEpisode(self.spec_episode, plan=plan, shape=shape)
+        self.k = k = self.sim.k
+        self.period = self.sim.period
+        self.noise = float(noise)
+        self.max_time = float(max_time)
+        self.eps_star = self.sim.eps_star
+        self.weights = reward_weights or RewardWeights()
+        self.render_mode = render_mode
+        self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.flat = bool(flat)
+        ctl = self.sim.control
+        self.max_speed = float(ctl.max_speed)
+        self.max_accel = float(ctl.max_accel)
+        self.goal = np.array(self.sim.scene.course.goal, dtype=float)
+        self.goal_box = tuple(float(v) for v in self.sim.scene.course.goal_box)
+        self.robot_positions_planned = self.sim.offsets.copy()
+        inf = np.inf
+        box = lambda *shape: spaces.Box(-inf, inf, shape=shape, dtype=np.float64)  # noqa: E731
+        self._dict_space = spaces.Dict({
+            "object_pose": box(3), "object_velocity": box(3), "robot_positions": box(k, 2),
+            "robot_velocities": box(k, 2), "slots": box(k, 2), "goal": box(2),
+            "time": spaces.Box(0.0, inf, shape=(1,), dtype=np.float64)})
+        self.observation_space = box(9 + 6 * k) if self.flat else self._dict_space
+        self.action_space = spaces.Box(-self.max_speed, self.max_speed, shape=(k, 2),
+                                       dtype=np.float32)
+        self._v = np.zeros((k, 2))
+        self._d_goal = 0.0
+        self._renderer: Any = None
+        self._viewer: Any = None
+        self._started = False
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Robots on the certified plan around the object at pose (0, 0, 0), at rest."""
+        super().reset(seed=seed)
+        self.sim.reset()
+        self._v = np.zeros((self.k, 2))
+        st = self.sim.state()
+        self._d_goal = float(math.hypot(st.object_pose[0] - self.goal[0],
+                                        st.object_pose[1] - self.goal[1]))
+        self._started = True
+        obs = self._observe(st)
+        info = self._info(st)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action: Any):
+        """Apply the velocity commands ``action`` (m/s, shape (k, 2)) for one period."""
+        if not self._started:
+            raise InvalidParameterError("call reset() before step()")
+        if self.sim.outcome is not None:
+            raise InvalidParameterError("the episode has ended: call reset()")
+        a = np.asarray(action, dtype=float).reshape(self.k, 2)
+        if not np.all(np.isfinite(a)):
+            raise InvalidParameterError("action contains NaN or infinite values")
+        v = self._bound(a)
+        self._v = v
+        if self.noise > 0:
+            v = v + self.np_random.normal(0.0, self.noise / self.period, size=v.shape)
+        self.sim.step(v)
+        st = self.sim.state()
+        outcome = self.sim.outcome
+        d_goal = float(math.hypot(st.object_pose[0] - self.goal[0],
+                                  st.object_pose[1] - self.goal[1]))
+        if not math.isfinite(d_goal):
+            d_goal = self._d_goal
+        w = self.weights
+        err = self._formation_error(st.robot_positions)
+        reward = w.progress * (self._d_goal - d_goal)
+        if self.eps_star and math.isfinite(err):
+            reward -= w.formation * (err / self.eps_star) ** 2 * self.period
+        self._d_goal = d_goal
+        truncated = outcome == "timeout" or (outcome is None and st.t >= self.max_time - 1e-12)
+        terminated = outcome is not None and outcome != "timeout"
+        if outcome == "delivered":
+            reward += w.delivered
+        elif outcome in _FAILURES:
+            reward += w.failure
+        obs = self._observe(st)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), bool(terminated), bool(truncated), self._info(st, err)
+
+    def render(self):
+        """An RGB frame (``rgb_array``) or an update of the passive viewer (``human``)."""
+        if self.render_mode is None:
+            return None
+        if not self._started:
+            raise InvalidParameterError("call reset() before render()")
+        if self.render_mode == "human":
+            return self._render_human()
+        from ..sim.render import FrameRenderer
+
+        if self._renderer is None:
+            w, h = self.render_size
+            self._renderer = FrameRenderer(self.sim.model, w, h)
+        return self._renderer.render(self.sim.data, camera="follow",
+                                     robots_xy=self.sim.state().robot_positions)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def outcome(self) -> str | None:
+        """The monitor's outcome of the current episode (``None`` while it runs)."""
+        return self.sim.outcome
+
+    def _bound(self, a: np.ndarray) -> np.ndarray:
+        sp = np.hypot(a[:, 0], a[:, 1])
+        scale = np.minimum(1.0, self.max_speed / np.maximum(sp, 1e-300))
+        a = a * scale[:, None]
+        dv = a - self._v
+        n = np.hypot(dv[:, 0], dv[:, 1])
+        lim = self.max_accel * self.period
+        scale = np.minimum(1.0, lim / np.maximum(n, 1e-300))
+        return self._v + dv * scale[:, None]
+
+    def _formation_error(self, rob: np.ndarray) -> float:
+        from ..sim.episode import rigid_fit_residuals
+
+        with np.errstate(invalid="ignore"):
+            res = rigid_fit_residuals(self.sim.offsets, rob)
+        return float(np.max(res))
+
+    def _observe(self, st: Any):
+        obs = {
+            "object_pose": st.object_pose,
+            "object_velocity": st.object_velocity,
+            "robot_positions": st.robot_positions,
+            "robot_velocities": st.robot_velocities,
+            "slots": self.sim.slots(st.t + self.period),
+            "goal": self.goal.copy(),
+            "time": np.array([st.t]),
+        }
+        for key, val in obs.items():  # the monitor ends on NaN; keep the last obs finite
+            if not np.all(np.isfinite(val)):
+                obs[key] = np.nan_to_num(val, nan=0.0, posinf=1e6, neginf=-1e6)
+        if self.flat:
+            return np.concatenate([obs[key].ravel() for key in OBSERVATION_KEYS])
+        return obs
+
+    def _info(self, st: Any, err: float | None = None) -> dict:
+        if err is None:
+            err = self._formation_error(st.robot_positions)
+        return {"outcome": self.sim.outcome, "reason": self.sim.reason,
+                "formation_error": err, "eps_star": self.eps_star, "time": st.t}
+
+    def _render_human(self) -> None:
+        if self._viewer is None:
+            from ..sim.replay import open_viewer
+
+            self._viewer = open_viewer(self.sim.model, self.sim.data)
+        if not self._viewer.is_running():
+            raise SimulationError("the MuJoCo viewer window was closed")
+        self._viewer.sync()
+        return None
+
