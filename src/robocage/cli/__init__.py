@@ -20,7 +20,7 @@ from ..errors import RobocageError
 __all__ = ["main", "build_parser"]
 
 #: subcommand modules, in the order they are listed in ``robocage --help``
-_COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report")
+_COMMANDS = ("demo", "check", "plan", "simulate", "replay", "sweep", "experiment", "report")
 
 
 class _Parser(argparse.ArgumentParser):

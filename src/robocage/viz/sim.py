@@ -269,7 +269,7 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
     pad = 0.5 + r
     ax.set_xlim(float(xs[ok].min()) - pad, float(max(xs[ok].max(), result.course["goal_box"][1])) + pad)
     ax.set_ylim(float(ys[ok].min()) - pad - 0.5, float(ys[ok].max()) + pad + 0.5)
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)

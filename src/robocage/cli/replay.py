@@ -1,0 +1,130 @@
+"""``robocage replay``: play a recorded episode in MuJoCo's viewer or render it to a video.
+
+Examples::
+
+    robocage simulate --shape paper:b --robots 3 --out out/sim_b
+    robocage replay out/sim_b --video out/sim_b/replay.mp4 --size 1280x720 --speed 2
+    robocage replay out/sim_b --viewer
+    robocage replay results.jsonl --row 0 --video ep0.gif --from 5 --to 15
+
+``SOURCE`` is a run directory written by ``simulate --out`` or a sweep results file
+(JSON Lines); an episode row is simulated again from its spec, seed and plan (sweeps keep
+no MuJoCo states). Offscreen rendering uses EGL, falling back to OSMesa.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+
+from .._json import SCHEMA_VERSION
+from ..errors import InvalidParameterError, SimulationError
+from .common import print_json
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "replay", help="replay a recorded episode (viewer or video)",
+        description="Play a run directory written by 'simulate --out' (or an episode row of a "
+                    "sweep results file, simulated again from its spec and seed) in MuJoCo's "
+                    "viewer, or render it offscreen to MP4/GIF with the planned slots, the "
+                    "certified eps* disk around each slot and the goal region overlaid.")
+    p.add_argument("source", metavar="SOURCE", help="run directory, or a sweep results .jsonl file")
+    sel = p.add_mutually_exclusive_group()
+    sel.add_argument("--key", help="episode key in a results file")
+    sel.add_argument("--row", type=int, metavar="N", help="episode row (0-based) in a results file")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--viewer", action="store_true",
+                     help="play in MuJoCo's passive viewer (space pauses, +/- change speed)")
+    out.add_argument("--video", metavar="OUT", help="render offscreen to OUT.mp4 or OUT.gif")
+    p.add_argument("--size", default="960x540", metavar="WxH", help="video size (default 960x540)")
+    p.add_argument("--camera", default="follow", metavar="CAM",
+                   help="top (fixed, whole run), follow (framed on the formation; default) or "
+                        "a camera of the scene (overview)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1 = real time)")
+    p.add_argument("--fps", type=float, default=20.0, help="video frame rate (default 20)")
+    p.add_argument("--from", dest="t_from", type=float, default=None, metavar="S",
+                   help="start time in s")
+    p.add_argument("--to", dest="t_to", type=float, default=None, metavar="S", help="end time in s")
+    p.add_argument("--no-overlays", action="store_true", help="no slot, eps* or goal markers")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _probe(backend: str) -> bool:
+    code = "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free()"
+    try:
+        proc = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, MUJOCO_GL=backend),
+                              capture_output=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return proc.returncode == 0
+
+
+def choose_gl() -> None:
+    """Pick the offscreen GL backend before mujoco is imported: EGL, else OSMesa."""
+    if os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or "mujoco" in sys.modules:
+        return
+    for backend in ("egl", "osmesa"):
+        if _probe(backend):
+            os.environ["MUJOCO_GL"] = backend
+            return
+    raise SimulationError("no offscreen OpenGL: neither EGL nor OSMesa works here (install "
+                          "libegl1 or libosmesa6, or run with a display)")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.video:
+        choose_gl()  # before anything imports mujoco
+    from ..sim.replay import parse_size
+
+    size = parse_size(args.size)
+    for name in ("speed", "fps"):
+        v = getattr(args, name)
+        if not v > 0:
+            raise InvalidParameterError(f"--{name} must be > 0, got {v}")
+    if args.video:
+        from ..viz.sim import check_video_path
+
+        check_video_path(args.video)
+    from ..sim.replay import load_run, render_run, run_from_results, view_run
+
+    src = args.source
+    if os.path.isdir(src) or not os.path.exists(src):
+        if args.key is not None or args.row is not None:
+            raise InvalidParameterError("--key/--row select a row of a results file, not a run directory")
+        run_ = load_run(src)
+    else:
+        run_ = run_from_results(src, key=args.key, index=args.row)
+    out = {"schema_version": SCHEMA_VERSION, "source": src, "label": run_.label,
+           "sim_seconds": float(run_.t[-1]), "samples": len(run_.t),
+           "robot_count": len(run_.robot_positions), "eps_star": run_.eps_star}
+    if args.viewer:
+        view_run(run_, speed=args.speed, t_from=args.t_from, t_to=args.t_to)
+        out["viewer"] = True
+    elif args.video:
+        info = render_run(run_, args.video, width=size[0], height=size[1], camera=args.camera,
+                          fps=args.fps, speed=args.speed, t_from=args.t_from, t_to=args.t_to,
+                          overlays=not args.no_overlays)
+        out.update({"video": info["path"], "frames": info["frames"], "width": info["width"],
+                    "height": info["height"], "fps": info["fps"], "speed": args.speed,
+                    "camera": args.camera})
+    if args.json:
+        print_json(out)
+        return 0
+    lines = [f"run:      {run_.label}",
+             f"recorded: {out['sim_seconds']:.2f} s in {out['samples']} samples, "
+             f"{out['robot_count']} robots, eps* "
+             f"{'none' if run_.eps_star is None else f'{run_.eps_star * 100:.2f} cm'}"]
+    if "video" in out:
+        lines.append(f"video:    {out['video']} ({out['frames']} frames, {out['width']}x"
+                     f"{out['height']}, {out['fps']:.3g} frames/s, speed {args.speed:g}x, "
+                     f"camera {args.camera})")
+    elif not args.viewer:
+        lines.append("(give --video OUT.mp4 to render it, or --viewer to play it)")
+    print("\n".join(lines))
+    return 0

@@ -1,0 +1,174 @@
+"""The Gymnasium environment ``robocage/RidgeTransport-v0`` and the scripted policy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+gym = pytest.importorskip("gymnasium")
+
+from robocage.envs import ENV_ID, FormationPolicy, register_envs  # noqa: E402
+from robocage.envs.env import OBSERVATION_KEYS, RidgeTransportEnv  # noqa: E402
+from robocage.errors import InvalidParameterError  # noqa: E402
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def plan_b():
+    from robocage.planner import plan
+    from robocage.shapes import parse_shape
+
+    return plan(parse_shape("paper:b"), 0.15, robots=3)
+
+
+def _drive(env, policy, seed=0):
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    steps = 0
+    while True:
+        obs, reward, term, trunc, info = env.step(policy(obs))
+        steps += 1
+        if term or trunc:
+            return info, term, trunc, steps
+
+
+def test_registered_through_the_entry_point():
+    register_envs()
+    register_envs()  # idempotent
+    assert ENV_ID in gym.registry
+    env = gym.make(ENV_ID, object="paper:b", robot_count=3, max_time=1.0)
+    try:
+        obs, info = env.reset(seed=0)
+        assert set(obs) == set(OBSERVATION_KEYS)
+        assert info["outcome"] is None
+    finally:
+        env.close()
+
+
+def test_check_env_passes(plan_b):
+    from gymnasium.utils.env_checker import check_env
+
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    check_env(env, skip_render_check=True)
+    flat = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b, flat=True)
+    check_env(flat, skip_render_check=True)
+
+
+def test_observation_layout_and_reset_on_the_plan(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    obs, info = env.reset(seed=3)
+    k = 3
+    assert obs["robot_positions"].shape == (k, 2) and obs["slots"].shape == (k, 2)
+    # the robots start exactly on the certified plan around the object at pose 0
+    np.testing.assert_allclose(obs["robot_positions"], np.asarray(plan_b.positions), atol=1e-9)
+    np.testing.assert_allclose(obs["object_pose"][:2], [0.0, 0.0], atol=1e-6)
+    assert info["eps_star"] == pytest.approx(float(plan_b.tolerance))
+    assert obs["time"][0] == 0.0
+    flat = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b, flat=True)
+    fobs, _ = flat.reset(seed=3)
+    assert fobs.shape == (9 + 6 * k,)
+    np.testing.assert_array_equal(fobs, np.concatenate([obs[key].ravel() for key in OBSERVATION_KEYS]))
+    # the flat policy reads the same positions and slots as the Dict one
+    a = FormationPolicy.from_env(flat)(fobs)
+    b = FormationPolicy.from_env(env)(obs)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_same_seed_same_observations_over_100_steps(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, noise=0.01, max_time=30.0, plan=plan_b)
+
+    def trace(seed):
+        obs, _ = env.reset(seed=seed)
+        pol = FormationPolicy.from_env(env)
+        act_rng = np.random.default_rng(7)
+        out = []
+        for _ in range(100):
+            action = pol(obs) + act_rng.uniform(-0.05, 0.05, size=(3, 2))
+            obs, r, term, trunc, _ = env.step(action)
+            out.append(np.concatenate([obs[key].ravel() for key in OBSERVATION_KEYS] + [[r]]))
+            if term or trunc:
+                break
+        return np.array(out)
+
+    a, b, c = trace(5), trace(5), trace(6)
+    assert len(a) == 100
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)  # the noise depends on the seed
+
+
+def test_scripted_policy_delivers_paper_b_with_3(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, period=0.064, max_time=60.0, plan=plan_b)
+    info, term, trunc, steps = _drive(env, FormationPolicy.from_env(env))
+    assert info["outcome"] == "delivered" and term and not trunc, info
+    assert info["formation_error"] < info["eps_star"]
+    # the monitor ends the episode at its recording tick, inside the last control period
+    assert (steps - 1) * env.period < info["time"] <= steps * env.period + 1e-9
+
+
+def test_scripted_policy_delivers_paper_a_with_4_at_64ms():
+    env = RidgeTransportEnv("paper:a", robot_count=4, period=0.064, noise=0.01, max_time=60.0)
+    info, term, trunc, _ = _drive(env, FormationPolicy.from_env(env), seed=1)
+    assert info["outcome"] == "delivered" and term, info
+
+
+def test_reward_terms(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=60.0, plan=plan_b)
+    pol = FormationPolicy.from_env(env)
+    obs, _ = env.reset(seed=0)
+    total = 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(pol(obs))
+        total += r
+        if term or trunc:
+            break
+    # progress telescopes to the start-to-final distance change; plus the delivery bonus,
+    # minus a formation penalty that is tiny for the scripted policy
+    d0 = math.hypot(*env.goal)
+    d1 = math.hypot(obs["object_pose"][0] - env.goal[0], obs["object_pose"][1] - env.goal[1])
+    expected = (d0 - d1) + env.weights.delivered
+    assert total == pytest.approx(expected, abs=0.05)
+    assert total < expected  # the deviation penalty is never a bonus
+
+
+def test_random_actions_end_defined(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=3.0, plan=plan_b)
+    env.action_space.seed(0)
+    ends = set()
+    for seed in range(3):
+        env.reset(seed=seed)
+        while True:
+            _, r, term, trunc, info = env.step(env.action_space.sample())
+            assert math.isfinite(r)
+            if term or trunc:
+                break
+        assert term != trunc
+        assert info["outcome"] in ("escaped", "jammed", "unstable", "delivered", "timeout", None)
+        if trunc:
+            assert info["time"] >= 3.0 - 1e-9
+        ends.add(info["outcome"])
+    with pytest.raises(InvalidParameterError):
+        env.step(env.action_space.sample())  # the episode has ended
+
+
+def test_actions_are_bounded_like_the_controllers(plan_b):
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    env.reset(seed=0)
+    v = env._bound(np.array([[10.0, 0.0], [0.0, 0.0], [-3.0, 4.0]]))
+    lim = env.max_accel * env.period
+    assert np.all(np.hypot(v[:, 0], v[:, 1]) <= min(env.max_speed, lim) + 1e-12)
+    with pytest.raises(InvalidParameterError):
+        env.step(np.full((3, 2), np.nan))
+
+
+def test_bad_arguments():
+    with pytest.raises(InvalidParameterError):
+        RidgeTransportEnv("paper:b", robot_count=3, render_mode="video")
+    with pytest.raises(InvalidParameterError):
+        RidgeTransportEnv("paper:b", robot_count=3, period=-1.0)
+    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=1.0)
+    with pytest.raises(InvalidParameterError):
+        env.step(np.zeros((3, 2)))  # before reset
