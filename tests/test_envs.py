@@ -11,7 +11,7 @@ pytest.importorskip("mujoco")
 gym = pytest.importorskip("gymnasium")
 
 from robocage.envs import ENV_ID, FormationPolicy, register_envs  # noqa: E402
-from robocage.envs.env import OBSERVATION_KEYS, RidgeTransportEnv  # noqa: E402
+from robocage.envs.env import OBSERVATION_KEYS, EnvOptions, RidgeTransportEnv  # noqa: E402
 from robocage.errors import InvalidParameterError  # noqa: E402
 
 pytestmark = pytest.mark.sim
@@ -23,6 +23,12 @@ def plan_b():
     from robocage.shapes import parse_shape
 
     return plan(parse_shape("paper:b"), 0.15, robots=3)
+
+
+def _b(plan, flat=False, **kwargs):
+    """paper:b with 3 robots on a shared plan (planning once per module)."""
+    return RidgeTransportEnv("paper:b", robot_count=3, options=EnvOptions(plan=plan, flat=flat),
+                             **kwargs)
 
 
 def _drive(env, policy, seed=0):
@@ -52,14 +58,14 @@ def test_registered_through_the_entry_point():
 def test_check_env_passes(plan_b):
     from gymnasium.utils.env_checker import check_env
 
-    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    env = _b(plan_b, max_time=2.0)
     check_env(env, skip_render_check=True)
-    flat = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b, flat=True)
+    flat = _b(plan_b, max_time=2.0, flat=True)
     check_env(flat, skip_render_check=True)
 
 
 def test_observation_layout_and_reset_on_the_plan(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    env = _b(plan_b, max_time=2.0)
     obs, info = env.reset(seed=3)
     k = 3
     assert obs["robot_positions"].shape == (k, 2) and obs["slots"].shape == (k, 2)
@@ -68,7 +74,7 @@ def test_observation_layout_and_reset_on_the_plan(plan_b):
     np.testing.assert_allclose(obs["object_pose"][:2], [0.0, 0.0], atol=1e-6)
     assert info["eps_star"] == pytest.approx(float(plan_b.tolerance))
     assert obs["time"][0] == 0.0
-    flat = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b, flat=True)
+    flat = _b(plan_b, max_time=2.0, flat=True)
     fobs, _ = flat.reset(seed=3)
     assert fobs.shape == (9 + 6 * k,)
     np.testing.assert_array_equal(fobs, np.concatenate([obs[key].ravel() for key in OBSERVATION_KEYS]))
@@ -79,7 +85,7 @@ def test_observation_layout_and_reset_on_the_plan(plan_b):
 
 
 def test_same_seed_same_observations_over_100_steps(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, noise=0.01, max_time=30.0, plan=plan_b)
+    env = _b(plan_b, noise=0.01, max_time=30.0)
 
     def trace(seed):
         obs, _ = env.reset(seed=seed)
@@ -101,7 +107,7 @@ def test_same_seed_same_observations_over_100_steps(plan_b):
 
 
 def test_scripted_policy_delivers_paper_b_with_3(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, period=0.064, max_time=60.0, plan=plan_b)
+    env = _b(plan_b, period=0.064, max_time=60.0)
     info, term, trunc, steps = _drive(env, FormationPolicy.from_env(env))
     assert info["outcome"] == "delivered" and term and not trunc, info
     assert info["formation_error"] < info["eps_star"]
@@ -116,7 +122,7 @@ def test_scripted_policy_delivers_paper_a_with_4_at_64ms():
 
 
 def test_reward_terms(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=60.0, plan=plan_b)
+    env = _b(plan_b, max_time=60.0)
     pol = FormationPolicy.from_env(env)
     obs, _ = env.reset(seed=0)
     total = 0.0
@@ -135,7 +141,7 @@ def test_reward_terms(plan_b):
 
 
 def test_random_actions_end_defined(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=3.0, plan=plan_b)
+    env = _b(plan_b, max_time=3.0)
     env.action_space.seed(0)
     ends = set()
     for seed in range(3):
@@ -155,7 +161,7 @@ def test_random_actions_end_defined(plan_b):
 
 
 def test_actions_are_bounded_like_the_controllers(plan_b):
-    env = RidgeTransportEnv("paper:b", robot_count=3, max_time=2.0, plan=plan_b)
+    env = _b(plan_b, max_time=2.0)
     env.reset(seed=0)
     v = env._bound(np.array([[10.0, 0.0], [0.0, 0.0], [-3.0, 4.0]]))
     lim = env.max_accel * env.period

@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         from ..viz.sim import check_video_path
 
         check_video_path(args.video)
-    from ..sim.replay import load_run, render_run, run_from_results, view_run
+    from ..sim.replay import Clip, load_run, render_run, run_from_results, view_run
 
     src = args.source
     if os.path.isdir(src) or not os.path.exists(src):
@@ -107,9 +107,9 @@ def run(args: argparse.Namespace) -> int:
         view_run(run_, speed=args.speed, t_from=args.t_from, t_to=args.t_to)
         out["viewer"] = True
     elif args.video:
+        clip = Clip(fps=args.fps, speed=args.speed, t_from=args.t_from, t_to=args.t_to)
         info = render_run(run_, args.video, width=size[0], height=size[1], camera=args.camera,
-                          fps=args.fps, speed=args.speed, t_from=args.t_from, t_to=args.t_to,
-                          overlays=not args.no_overlays)
+                          clip=clip, overlays=not args.no_overlays)
         out.update({"video": info["path"], "frames": info["frames"], "width": info["width"],
                     "height": info["height"], "fps": info["fps"], "speed": args.speed,
                     "camera": args.camera})

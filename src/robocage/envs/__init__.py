@@ -21,7 +21,8 @@ from typing import Any
 
 from .policy import FormationPolicy
 
-__all__ = ["ENV_ID", "RidgeTransportEnv", "RewardWeights", "FormationPolicy", "register_envs"]
+__all__ = ["ENV_ID", "RidgeTransportEnv", "RewardWeights", "EnvOptions", "FormationPolicy",
+           "register_envs"]
 
 #: the registered environment id
 ENV_ID = "robocage/RidgeTransport-v0"
@@ -37,7 +38,7 @@ def register_envs() -> None:
 
 
 def __getattr__(name: str) -> Any:  # the env module imports gymnasium: load it lazily
-    if name in ("RidgeTransportEnv", "RewardWeights"):
+    if name in ("RidgeTransportEnv", "RewardWeights", "EnvOptions"):
         from . import env
 
         return getattr(env, name)

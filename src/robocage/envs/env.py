@@ -47,7 +47,7 @@ running), ``reason``, ``formation_error`` (m), ``eps_star`` (m), ``time`` (s).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -63,7 +63,7 @@ except ImportError as exc:  # pragma: no cover - the rl extra
 
     raise MissingDependencyError("robocage.envs needs gymnasium: pip install 'robocage[rl]'") from exc
 
-__all__ = ["RewardWeights", "RidgeTransportEnv", "OBSERVATION_KEYS"]
+__all__ = ["RewardWeights", "EnvOptions", "RidgeTransportEnv", "OBSERVATION_KEYS"]
 
 #: keys of the Dict observation, in the order of the flat layout
 OBSERVATION_KEYS = ("object_pose", "object_velocity", "robot_positions", "robot_velocities",
@@ -94,6 +94,27 @@ class RewardWeights:
     failure: float = -10.0
 
 
+@dataclass(frozen=True)
+class EnvOptions:
+    """Less common settings of :class:`RidgeTransportEnv`.
+
+    Attributes
+    ----------
+    render_size : (int, int)
+        ``(width, height)`` of ``rgb_array`` frames (pixels).
+    flat : bool
+        One flat ``Box`` observation instead of the ``Dict``.
+    reward_weights : RewardWeights
+    plan : robocage.planner.Plan or None
+        A plan to use instead of planning (must match the object and robot size).
+    """
+
+    render_size: tuple[int, int] = (960, 540)
+    flat: bool = False
+    reward_weights: RewardWeights = field(default_factory=RewardWeights)
+    plan: Any = None
+
+
 class RidgeTransportEnv(gym.Env):
     """Cooperative caging transport of an object over a ridge by k robots.
 
@@ -113,13 +134,8 @@ class RidgeTransportEnv(gym.Env):
     max_time : float
         Simulated time limit (s); reaching it truncates the episode.
     render_mode : {None, "rgb_array", "human"}
-    render_size : (int, int)
-        ``(width, height)`` of ``rgb_array`` frames (pixels).
-    flat : bool
-        One flat ``Box`` observation instead of the ``Dict``.
-    reward_weights : RewardWeights, optional
-    plan : robocage.planner.Plan, optional
-        A plan to use instead of planning (must match the object and robot size).
+    options : EnvOptions, optional
+        Frame size, flat observation, reward weights, a precomputed plan.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 16}
@@ -127,9 +143,7 @@ class RidgeTransportEnv(gym.Env):
     def __init__(self, object: Any = "paper:b", robot_count: int | None = None,
                  period: float = 0.064, noise: float = 0.0,
                  robot_radius: float = PAPER.robot_radius, max_time: float = 60.0,
-                 render_mode: str | None = None, render_size: tuple[int, int] = (960, 540),
-                 flat: bool = False, reward_weights: RewardWeights | None = None,
-                 plan: Any = None) -> None:
+                 render_mode: str | None = None, options: EnvOptions | None = None) -> None:
         from ..sim.episode import EpisodeSpec
         from ._episode import SteppedEpisode
 
@@ -138,20 +152,24 @@ class RidgeTransportEnv(gym.Env):
                                         f"got {render_mode!r}")
         from ..shapes import parse_shape
 
+        opt = options or EnvOptions()
+        if not isinstance(opt, EnvOptions):
+            raise InvalidParameterError(f"options must be an EnvOptions, got {type(opt).__name__}")
         shape = parse_shape(object)
-        self.spec_episode = EpisodeSpec(object=object if isinstance(object, str) else shape.name, robots=robot_count, period=period,
+        label = object if isinstance(object, str) else shape.name
+        self.spec_episode = EpisodeSpec(object=label, robots=robot_count, period=period,
                                         noise=noise, robot_radius=robot_radius,
                                         max_time=max_time)
-        self.sim = SteppedEpisode(self.spec_episode, plan=plan, shape=shape)
+        self.sim = SteppedEpisode(self.spec_episode, plan=opt.plan, shape=shape)
         self.k = k = self.sim.k
         self.period = self.sim.period
         self.noise = float(noise)
         self.max_time = float(max_time)
         self.eps_star = self.sim.eps_star
-        self.weights = reward_weights or RewardWeights()
+        self.weights = opt.reward_weights
         self.render_mode = render_mode
-        self.render_size = (int(render_size[0]), int(render_size[1]))
-        self.flat = bool(flat)
+        self.render_size = (int(opt.render_size[0]), int(opt.render_size[1]))
+        self.flat = bool(opt.flat)
         ctl = self.sim.control
         self.max_speed = float(ctl.max_speed)
         self.max_accel = float(ctl.max_accel)
@@ -175,8 +193,14 @@ class RidgeTransportEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Robots on the certified plan around the object at pose (0, 0, 0), at rest."""
+        """Place the robots on the certified plan around the object at pose (0, 0, 0).
+
+        ``seed`` seeds the control noise; ``options`` is accepted for the Gymnasium API and
+        must be empty.
+        """
         super().reset(seed=seed)
+        if options:
+            raise InvalidParameterError(f"reset takes no options, got {sorted(options)}")
         self.sim.reset()
         self._v = np.zeros((self.k, 2))
         st = self.sim.state()
@@ -227,7 +251,7 @@ class RidgeTransportEnv(gym.Env):
         return obs, float(reward), bool(terminated), bool(truncated), self._info(st, err)
 
     def render(self):
-        """An RGB frame (``rgb_array``) or an update of the passive viewer (``human``)."""
+        """Return an RGB frame (``rgb_array``) or update the passive viewer (``human``)."""
         if self.render_mode is None:
             return None
         if not self._started:
@@ -243,6 +267,7 @@ class RidgeTransportEnv(gym.Env):
                                      robots_xy=self.sim.state().robot_positions)
 
     def close(self) -> None:
+        """Release the renderer and close the viewer."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

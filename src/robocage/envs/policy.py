@@ -51,8 +51,8 @@ class FormationPolicy:
         self._v: np.ndarray | None = None
 
     @classmethod
-    def from_env(cls, env: Any) -> "FormationPolicy":
-        """The policy matching an environment's period and command limits."""
+    def from_env(cls, env: Any) -> FormationPolicy:
+        """Make the policy matching an environment's period and command limits."""
         base = getattr(env, "unwrapped", env)
         return cls(base.period, base.max_speed, base.max_accel,
                    flat_robot_count=base.k if getattr(base, "flat", False) else None)
@@ -76,7 +76,7 @@ class FormationPolicy:
         return rob, slots
 
     def __call__(self, obs: Any) -> np.ndarray:
-        """The velocity commands (m/s), shape ``(k, 2)``, for observation ``obs``."""
+        """Return the velocity commands (m/s), shape ``(k, 2)``, for observation ``obs``."""
         rob, slots = self._split(obs)
         v = (slots - rob) / self.period
         sp = np.hypot(v[:, 0], v[:, 1])

@@ -131,11 +131,14 @@ class FrameRenderer:
         self._cam.type = mujoco.mjtCamera.mjCAMERA_FREE
 
     def render(self, data: Any, camera: str = "follow", robots_xy: Any = None,
-               frame_on: Any = None, overlays: Overlays | None = None) -> np.ndarray:
+               frame_on: Any = None, overlays: Overlays | None = None,
+               segmentation: bool = False) -> np.ndarray:
         """One RGB frame, shape ``(height, width, 3)`` uint8.
 
         ``robots_xy`` (k, 2) frames the ``follow`` camera (with the object position);
-        ``frame_on`` (N, 2) frames the ``top`` camera.
+        ``frame_on`` (N, 2) frames the ``top`` camera. With ``segmentation`` the result is
+        instead the id of the model geom seen at each pixel, shape ``(height, width)``
+        (-1: background or an overlay).
         """
         if camera in ("follow", "top"):
             if camera == "top" and frame_on is not None:
@@ -158,7 +161,15 @@ class FrameRenderer:
             self._r.update_scene(data, camera=cid)
         if overlays is not None:
             _draw_overlays(self._r.scene, overlays)
-        return self._r.render().copy()
+        if not segmentation:
+            return self._r.render().copy()
+        self._r.enable_segmentation_rendering()
+        try:
+            seg = self._r.render().copy()
+        finally:
+            self._r.disable_segmentation_rendering()
+        ids = np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
+        return ids
 
     def _object_body(self) -> int:
         try:
@@ -173,7 +184,7 @@ class FrameRenderer:
             r.close()
             self._r = None
 
-    def __enter__(self) -> "FrameRenderer":
+    def __enter__(self) -> FrameRenderer:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -190,7 +201,7 @@ def _add_geom(scn: Any, gtype: Any, size: list, pos: list, rgba: list) -> None:
 
 
 def _draw_overlays(scn: Any, ov: Overlays) -> None:
-    ground = ov.ground or (lambda x: 0.0)
+    ground = ov.ground or (lambda _x: 0.0)
     if ov.goal_box is not None:
         x0, x1, y0, y1 = ov.goal_box
         _add_geom(scn, mujoco.mjtGeom.mjGEOM_BOX, [(x1 - x0) / 2, (y1 - y0) / 2, 0.003],
@@ -225,19 +236,27 @@ def render_frames(result: Any, width: int = 960, height: int = 540, camera: str 
     SimulationError
         No OpenGL context (e.g. ``MUJOCO_GL`` unset on a headless machine).
     """
-    from .replay import Run, render_run_frames
+    from .replay import Clip, Run, render_run_frames
 
     run = Run.from_result(result)
-    frames, _ = render_run_frames(run, width=width, height=height, camera=camera, fps=fps,
-                                  speed=speed, max_frames=max_frames, overlays=overlays)
+    frames, _ = render_run_frames(run, width=width, height=height, camera=camera,
+                                  clip=Clip(fps=fps, speed=speed, max_frames=max_frames),
+                                  overlays=overlays)
     return frames
 
 
-def render_video(result: Any, path: Any, fps: float = 10.0, **kwargs: Any) -> str:
-    """Render with :func:`render_frames` and write a GIF or MP4 to ``path``."""
-    from ..viz.sim import write_frames
-    from .replay import Run, render_run_frames
+def render_video(result: Any, path: Any, fps: float = 10.0, max_frames: int | None = 150,
+                 speed: float = 1.0, **kwargs: Any) -> str:
+    """Render like :func:`render_frames` and write a GIF or MP4 to ``path``.
 
+    The clip plays at the same speed as :func:`robocage.viz.sim.animate_topview` with the
+    same ``fps``, ``max_frames`` and ``speed``.
+    """
+    from ..viz.sim import check_video_path, write_frames
+    from .replay import Clip, Run, render_run_frames
+
+    check_video_path(path)
     run = Run.from_result(result)
-    frames, rate = render_run_frames(run, fps=fps, **kwargs)
+    frames, rate = render_run_frames(run, clip=Clip(fps=fps, speed=speed, max_frames=max_frames),
+                                     **kwargs)
     return write_frames(frames, path, fps=rate)

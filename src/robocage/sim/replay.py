@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import InvalidParameterError, ResultsFileError, SimulationError
 from ._mj import mujoco
 
-__all__ = ["Run", "load_run", "run_from_results", "playback_times", "render_run_frames",
+__all__ = ["Run", "Clip", "load_run", "run_from_results", "playback_times", "render_run_frames",
            "render_run", "view_run", "open_viewer", "parse_size"]
 
 _NEEDED = ("t", "qpos")
@@ -68,8 +68,8 @@ class Run:
     label: str = ""
 
     @classmethod
-    def from_result(cls, result: Any) -> "Run":
-        """The run of an in-memory :class:`~robocage.sim.EpisodeResult`."""
+    def from_result(cls, result: Any) -> Run:
+        """Make the run of an in-memory :class:`~robocage.sim.EpisodeResult`."""
         pos = _first(result, ("robot_positions", "plan_positions"))
         tol = _first(result, ("eps_star", "tolerance"))
         spec = result.spec
@@ -82,14 +82,14 @@ class Run:
                    course=dict(result.course or {}), label=label)
 
     def model(self) -> Any:
-        """The compiled MuJoCo model of the scene."""
+        """Compile the scene into a MuJoCo model."""
         try:
             return mujoco.MjModel.from_xml_string(self.mjcf)
         except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError on bad MJCF
             raise ResultsFileError(f"scene.xml does not load in MuJoCo: {_line(exc)}") from None
 
     def slots(self, n: int) -> np.ndarray | None:
-        """Formation slots (m), shape (k, 2), at recording tick ``n``."""
+        """Return the formation slots (m), shape (k, 2), at recording tick ``n``."""
         if self.leader_xy is None or len(self.leader_xy) <= n:
             return None
         return self.leader_xy[n][None, :] + self.robot_positions
@@ -322,17 +322,43 @@ def playback_times(t: Any, fps: float = 20.0, speed: float = 1.0, t_from: float 
     return times, idx, fps
 
 
+@dataclass(frozen=True)
+class Clip:
+    """Which part of a run to play and how fast (see :func:`playback_times`).
+
+    Attributes
+    ----------
+    fps : float
+        Frame rate (frames/s) before the ``max_frames`` cap.
+    speed : float
+        Playback speed (1 = real time).
+    t_from, t_to : float or None
+        Time window (s); ``None`` = the whole run.
+    max_frames : int or None
+        Frame cap (the frame rate drops so the speed stays).
+    """
+
+    fps: float = 20.0
+    speed: float = 1.0
+    t_from: float | None = None
+    t_to: float | None = None
+    max_frames: int | None = None
+
+    def times(self, t: Any) -> tuple[np.ndarray, np.ndarray, float]:
+        """Apply :func:`playback_times` to the recording times ``t`` (s)."""
+        return playback_times(t, self.fps, self.speed, self.t_from, self.t_to, self.max_frames)
+
+
 def render_run_frames(run: Run, width: int = 960, height: int = 540, camera: str = "follow",
-                      fps: float = 20.0, speed: float = 1.0, t_from: float | None = None,
-                      t_to: float | None = None, max_frames: int | None = None,
-                      overlays: bool = True) -> tuple[list[np.ndarray], float]:
-    """Render the frames of a clip of ``run`` (see :func:`playback_times`).
+                      clip: Clip | None = None, overlays: bool = True
+                      ) -> tuple[list[np.ndarray], float]:
+    """Render the frames of a clip of ``run``.
 
     Returns the frames, each ``(height, width, 3)`` uint8, and the clip's frame rate.
     """
     from .render import FrameRenderer, Overlays
 
-    times, idx, rate = playback_times(run.t, fps, speed, t_from, t_to, max_frames)
+    times, idx, rate = (clip or Clip()).times(run.t)
     model = run.model()
     check_matches(run, model)
     data = mujoco.MjData(model)

@@ -15,7 +15,7 @@ matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -199,8 +199,8 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
         from PIL import Image
 
         imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=max(1, int(round(1000 / fps))), loop=0,
-                     optimize=False)
+        imgs[0].save(p, save_all=True, append_images=imgs[1:],
+                     duration=max(1, int(round(1000 / fps))), loop=0, optimize=False)
         return p
     try:
         import imageio_ffmpeg
@@ -283,7 +283,7 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
                          fontsize=10)
     fig.tight_layout()  # once, with the longest title: later titles fit as well
     frames = []
-    for tt, n in zip(times, idx):
+    for tt, n in zip(times, idx, strict=True):
         o = _outline(shape, obj[n]) if np.all(np.isfinite(obj[n])) else np.zeros((0, 2))
         body.set_xy(o if len(o) else np.zeros((1, 2)))
         trail.set_data(obj[: n + 1, 0], obj[: n + 1, 1])
@@ -297,7 +297,7 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
 
 
 def _short_name(spec: str, limit: int = 40) -> str:
-    """A title-sized name: a long spec (a polygon's vertex list) is cut with an ellipsis."""
+    """Shorten a spec for a title (a polygon's vertex list becomes its vertex count)."""
     s = str(spec)
     if s.startswith("polygon:"):
         return f"polygon, {s.count(';') + 1} vertices"

@@ -1,0 +1,176 @@
+"""``robocage replay`` and :mod:`robocage.sim.replay`: loading, checks, playback, video."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from robocage.cli import main  # noqa: E402
+from robocage.errors import InvalidParameterError, ResultsFileError  # noqa: E402
+from robocage.sim import EpisodeSpec, run_episode  # noqa: E402
+from robocage.sim.replay import Run, load_run, playback_times, run_from_results  # noqa: E402
+
+pytestmark = pytest.mark.sim
+
+SPEC_B = dict(object="paper:b", robots=3, max_time=1.5, seed=4)
+
+
+@pytest.fixture(scope="module")
+def result_b():
+    return run_episode(EpisodeSpec(**SPEC_B))
+
+
+@pytest.fixture()
+def run_dir(result_b, tmp_path):
+    d = tmp_path / "run"
+    result_b.save(d, figures=False)
+    return d
+
+
+def _err(capsys, argv):
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("robocage: error: "), err
+    return lines[0]
+
+
+def test_load_run_matches_the_result(run_dir, result_b):
+    run = load_run(run_dir)
+    np.testing.assert_array_equal(run.qpos, result_b.qpos)
+    np.testing.assert_array_equal(run.t, result_b.t)
+    assert len(run.robot_positions) == 3
+    assert run.eps_star == pytest.approx(result_b.tolerance)
+    # the slots at tick 0 are the planned positions around the formation centre
+    np.testing.assert_allclose(run.slots(0), result_b.leader_xy[0] + run.robot_positions)
+
+
+def test_playback_times_are_real_time():
+    t = np.arange(0, 10.0001, 0.016)
+    times, idx, fps = playback_times(t, fps=20, speed=1.0, t_from=2.0, t_to=4.0)
+    assert len(times) == 41 and fps == 20
+    np.testing.assert_allclose(np.diff(times), 0.05)
+    assert np.all(t[idx] <= times + 1e-9) and np.all(times - t[idx] < 0.016 + 1e-9)
+    times2, _, _ = playback_times(t, fps=20, speed=2.0, t_from=2.0, t_to=4.0)
+    assert len(times2) == 21  # twice the speed, half the frames
+    # a frame cap keeps the playback speed: duration / fps stays (to - from) / speed
+    capped, _, fps3 = playback_times(t, fps=20, speed=1.0, max_frames=11)
+    assert len(capped) == 11
+    assert (len(capped) - 1) / fps3 == pytest.approx(10.0, rel=1e-3)
+    with pytest.raises(InvalidParameterError):
+        playback_times(t, fps=20, t_from=5.0, t_to=4.0)
+    with pytest.raises(InvalidParameterError):
+        playback_times(t, fps=0)
+
+
+def test_missing_run_dir(capsys, tmp_path):
+    line = _err(capsys, ["replay", str(tmp_path / "nope")])
+    assert "does not exist" in line
+
+
+def test_corrupted_trajectory(capsys, run_dir):
+    p = run_dir / "trajectory.npz"
+    p.write_bytes(p.read_bytes()[: 200])
+    line = _err(capsys, ["replay", str(run_dir)])
+    assert "corrupted" in line and "trajectory.npz" in line
+    p.write_bytes(b"not a zip file at all")
+    assert "corrupted" in _err(capsys, ["replay", str(run_dir)])
+
+
+def test_trajectory_not_matching_the_scene(capsys, run_dir, tmp_path):
+    other = run_episode(EpisodeSpec(object="paper:a", robots=4, max_time=0.1))
+    od = tmp_path / "other"
+    other.save(od, figures=False)
+    shutil.copy(od / "trajectory.npz", run_dir / "trajectory.npz")
+    line = _err(capsys, ["replay", str(run_dir)])
+    assert "scene" in line
+    with pytest.raises(ResultsFileError):
+        load_run(run_dir)
+
+
+def test_missing_file_and_bad_options(capsys, run_dir, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if sys.platform in ("darwin", "win32"):
+        pytest.skip("a display is always assumed here")
+    assert "--video" in _err(capsys, ["replay", str(run_dir), "--viewer"])
+    assert "WxH" in _err(capsys, ["replay", str(run_dir), "--video", "x.mp4", "--size", "big"])
+    assert ".gif or .mp4" in _err(capsys, ["replay", str(run_dir), "--video", "x.avi"])
+    os.remove(run_dir / "scene.xml")
+    assert "scene.xml" in _err(capsys, ["replay", str(run_dir)])
+
+
+def test_summary_without_output(capsys, run_dir):
+    assert main(["replay", str(run_dir), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["robot_count"] == 3 and data["samples"] > 10
+
+
+def test_sweep_row_is_rerun_deterministically(tmp_path, result_b):
+    spec = EpisodeSpec(**SPEC_B)
+    row = {"type": "episode", "key": spec.key(), "status": "ok", "spec": spec.to_json(),
+           "label": "3", "plan_key": None, "result": {"outcome": result_b.outcome}}
+    p = tmp_path / "results.jsonl"
+    p.write_text(json.dumps(row) + "\n")
+    run = run_from_results(p, key=spec.key())
+    np.testing.assert_array_equal(run.qpos, result_b.qpos)
+    run0 = run_from_results(p, index=0)
+    np.testing.assert_array_equal(run0.qpos, result_b.qpos)
+    with pytest.raises(InvalidParameterError):
+        run_from_results(p, key="nope")
+    with pytest.raises(InvalidParameterError):
+        run_from_results(p, index=3)
+
+
+_VIDEO = r"""
+import json, sys
+from robocage.cli import main
+sys.exit(main(["replay", sys.argv[1], "--video", sys.argv[2], "--size", "320x176",
+               "--fps", "10", "--from", "0.2", "--to", "1.0", "--camera", sys.argv[3], "--json"]))
+"""
+
+
+@pytest.mark.parametrize("ext,camera", [("mp4", "follow"), ("gif", "top")])
+def test_replay_writes_video_with_requested_frames_and_size(run_dir, tmp_path, ext, camera):
+    if ext == "mp4":
+        imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    out = tmp_path / f"clip.{ext}"
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    proc = subprocess.run([sys.executable, "-c", _VIDEO, str(run_dir), str(out), camera],
+                          capture_output=True, text=True, env=env, timeout=300)
+    if proc.returncode == 2 and "no offscreen OpenGL" in proc.stderr:
+        pytest.skip(f"no offscreen OpenGL (neither EGL nor OSMesa): {proc.stderr.strip()}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads(proc.stdout)
+    n = 9  # (1.0 - 0.2) s * 10 frames/s + 1, real time
+    assert (data["frames"], data["width"], data["height"]) == (n, 320, 176)
+    if ext == "gif":
+        from PIL import Image
+
+        with Image.open(out) as im:
+            assert im.n_frames == n and im.size == (320, 176)
+            assert im.info["duration"] == 100  # 10 frames/s
+            frames = []
+            for i in range(n):
+                im.seek(i)
+                frames.append(np.asarray(im.convert("RGB"), dtype=float))
+        assert frames[0].std() > 5  # not blank
+    else:
+        reader = imageio_ffmpeg.read_frames(str(out))
+        meta = next(reader)
+        assert tuple(meta["size"]) == (320, 176) and meta["fps"] == pytest.approx(10)
+        assert sum(1 for _ in reader) == n
+
+
+def test_run_from_result_roundtrip(result_b):
+    run = Run.from_result(result_b)
+    assert run.model().nq == run.qpos.shape[1]
