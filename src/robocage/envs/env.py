@@ -176,6 +176,8 @@ class RidgeTransportEnv(gym.Env):
         self.goal = np.array(self.sim.scene.course.goal, dtype=float)
         self.goal_box = tuple(float(v) for v in self.sim.scene.course.goal_box)
         self.robot_positions_planned = self.sim.offsets.copy()
+        pc = self.sim.offsets - self.sim.offsets.mean(axis=0)
+        self._pcx, self._pcy = pc[:, 0].tolist(), pc[:, 1].tolist()
         inf = np.inf
         box = lambda *shape: spaces.Box(-inf, inf, shape=shape, dtype=np.float64)  # noqa: E731
         self._dict_space = spaces.Dict({
@@ -282,21 +284,41 @@ class RidgeTransportEnv(gym.Env):
         return self.sim.outcome
 
     def _bound(self, a: np.ndarray) -> np.ndarray:
-        sp = np.hypot(a[:, 0], a[:, 1])
-        scale = np.minimum(1.0, self.max_speed / np.maximum(sp, 1e-300))
-        a = a * scale[:, None]
-        dv = a - self._v
-        n = np.hypot(dv[:, 0], dv[:, 1])
-        lim = self.max_accel * self.period
-        scale = np.minimum(1.0, lim / np.maximum(n, 1e-300))
-        return self._v + dv * scale[:, None]
+        """Clip each command's norm to max_speed and its change to max_accel * period."""
+        vmax, lim = self.max_speed, self.max_accel * self.period
+        out = np.empty((self.k, 2))
+        prev = self._v.tolist()
+        for i, (vx, vy) in enumerate(a.tolist()):  # k is small: plain floats are faster
+            sp = math.hypot(vx, vy)
+            if sp > vmax:
+                vx, vy = vx * vmax / sp, vy * vmax / sp
+            px, py = prev[i]
+            dx, dy = vx - px, vy - py
+            dv = math.hypot(dx, dy)
+            if dv > lim:
+                vx, vy = px + dx * lim / dv, py + dy * lim / dv
+            out[i, 0], out[i, 1] = vx, vy
+        return out
 
     def _formation_error(self, rob: np.ndarray) -> float:
-        from ..sim.episode import rigid_fit_residuals
-
-        with np.errstate(invalid="ignore"):
-            res = rigid_fit_residuals(self.sim.offsets, rob)
-        return float(np.max(res))
+        """Largest rigid-fit residual (m), as :func:`robocage.sim.rigid_fit_residuals`."""
+        pcx, pcy = self._pcx, self._pcy
+        rx, ry = rob[:, 0].tolist(), rob[:, 1].tolist()
+        k = self.k
+        mx, my = sum(rx) / k, sum(ry) / k
+        a_ = b_ = 0.0
+        for i in range(k):
+            qx, qy = rx[i] - mx, ry[i] - my
+            a_ += pcx[i] * qx + pcy[i] * qy
+            b_ += pcx[i] * qy - pcy[i] * qx
+        nrm = math.hypot(a_, b_)
+        c, s = (a_ / nrm, b_ / nrm) if nrm > 0 else (1.0, 0.0)
+        err = 0.0
+        for i in range(k):
+            fx = c * pcx[i] - s * pcy[i]
+            fy = s * pcx[i] + c * pcy[i]
+            err = max(err, math.hypot(rx[i] - mx - fx, ry[i] - my - fy))
+        return err if math.isfinite(mx + my) else math.nan
 
     def _observe(self, st: Any):
         obs = {
@@ -308,8 +330,10 @@ class RidgeTransportEnv(gym.Env):
             "goal": self.goal.copy(),
             "time": np.array([st.t]),
         }
-        for key, val in obs.items():  # the monitor ends on NaN; keep the last obs finite
-            if not np.all(np.isfinite(val)):
+        d = self.sim.data
+        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):  # keep the obs finite
+            # (NaN also ends the episode as unstable at the next monitor tick)
+            for key, val in obs.items():
                 obs[key] = np.nan_to_num(val, nan=0.0, posinf=1e6, neginf=-1e6)
         if self.flat:
             return np.concatenate([obs[key].ravel() for key in OBSERVATION_KEYS])
