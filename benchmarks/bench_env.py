@@ -78,10 +78,12 @@ def _env_cpu(obj: str, k: int, pl) -> dict:
 def _physics_cpu(pl, steps: int) -> float:
     import mujoco
 
+    from robocage.envs._episode import plan_attr
     from robocage.shapes import transform_points
     from robocage.sim import build_scene
 
-    scene = build_scene(pl.shape, transform_points(pl.positions, (0, 0, 0)))
+    scene = build_scene(pl.shape, transform_points(plan_attr(pl, "robot_positions", "positions"),
+                                                   (0, 0, 0)))
     m, d = scene.model, scene.make_data()
     for i in range(scene.k):
         d.ctrl[m.actuator(f"robot{i}_vx").id] = 0.25
@@ -91,13 +93,13 @@ def _physics_cpu(pl, steps: int) -> float:
 
 
 def main() -> dict:
+    from robocage.envs._episode import make_spec
     from robocage.planner import plan
-    from robocage.sim import EpisodeSpec
 
     out: dict = {"goal_env_only_overhead": 0.2, "cases": {}, "note": "CPU times on a loaded "
                  "machine; ratios are the result"}
     for obj, k in (("paper:b", 3), ("paper:a", 4)):
-        spec = EpisodeSpec(object=obj, robots=k, period=PERIOD, noise=0.0)
+        spec = make_spec(obj, k, period=PERIOD, noise=0.0)
         pl = plan(spec.shape(), robot_radius=spec.robot_radius, robots=k)
         ep_cpu, ep_sim = _episode_cpu(spec, pl)
         env = _env_cpu(obj, k, pl)

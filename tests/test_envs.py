@@ -11,6 +11,7 @@ pytest.importorskip("mujoco")
 gym = pytest.importorskip("gymnasium")
 
 from robocage.envs import ENV_ID, FormationPolicy, register_envs  # noqa: E402
+from robocage.envs._episode import plan_attr  # noqa: E402
 from robocage.envs.env import OBSERVATION_KEYS, EnvOptions, RidgeTransportEnv  # noqa: E402
 from robocage.errors import InvalidParameterError  # noqa: E402
 
@@ -70,9 +71,10 @@ def test_observation_layout_and_reset_on_the_plan(plan_b):
     k = 3
     assert obs["robot_positions"].shape == (k, 2) and obs["slots"].shape == (k, 2)
     # the robots start exactly on the certified plan around the object at pose 0
-    np.testing.assert_allclose(obs["robot_positions"], np.asarray(plan_b.positions), atol=1e-9)
+    planned = np.asarray(plan_attr(plan_b, "robot_positions", "positions"))
+    np.testing.assert_allclose(obs["robot_positions"], planned, atol=1e-9)
     np.testing.assert_allclose(obs["object_pose"][:2], [0.0, 0.0], atol=1e-6)
-    assert info["eps_star"] == pytest.approx(float(plan_b.tolerance))
+    assert info["eps_star"] == pytest.approx(float(plan_attr(plan_b, "eps_star", "tolerance")))
     assert obs["time"][0] == 0.0
     flat = _b(plan_b, max_time=2.0, flat=True)
     fobs, _ = flat.reset(seed=3)

@@ -14,18 +14,23 @@ import pytest
 pytest.importorskip("mujoco")
 
 from robocage.cli import main  # noqa: E402
+from robocage.envs._episode import make_spec, plan_attr  # noqa: E402
 from robocage.errors import InvalidParameterError, ResultsFileError  # noqa: E402
-from robocage.sim import EpisodeSpec, run_episode  # noqa: E402
+from robocage.sim import run_episode  # noqa: E402
 from robocage.sim.replay import Run, load_run, playback_times, run_from_results  # noqa: E402
 
 pytestmark = pytest.mark.sim
 
-SPEC_B = dict(object="paper:b", robots=3, max_time=1.5, seed=4)
+SPEC_B = dict(shape_spec="paper:b", robot_count=3, max_time=1.5, seed=4)
+
+
+def _spec(shape_spec, robot_count, **kw):
+    return make_spec(shape_spec, robot_count, **kw)
 
 
 @pytest.fixture(scope="module")
 def result_b():
-    return run_episode(EpisodeSpec(**SPEC_B))
+    return run_episode(_spec(**SPEC_B))
 
 
 @pytest.fixture()
@@ -49,7 +54,7 @@ def test_load_run_matches_the_result(run_dir, result_b):
     np.testing.assert_array_equal(run.qpos, result_b.qpos)
     np.testing.assert_array_equal(run.t, result_b.t)
     assert len(run.robot_positions) == 3
-    assert run.eps_star == pytest.approx(result_b.tolerance)
+    assert run.eps_star == pytest.approx(plan_attr(result_b, "eps_star", "tolerance"))
     # the slots at tick 0 are the planned positions around the formation centre
     np.testing.assert_allclose(run.slots(0), result_b.leader_xy[0] + run.robot_positions)
 
@@ -87,7 +92,7 @@ def test_corrupted_trajectory(capsys, run_dir):
 
 
 def test_trajectory_not_matching_the_scene(capsys, run_dir, tmp_path):
-    other = run_episode(EpisodeSpec(object="paper:a", robots=4, max_time=0.1))
+    other = run_episode(_spec("paper:a", 4, max_time=0.1))
     od = tmp_path / "other"
     other.save(od, figures=False)
     shutil.copy(od / "trajectory.npz", run_dir / "trajectory.npz")
@@ -116,7 +121,7 @@ def test_summary_without_output(capsys, run_dir):
 
 
 def test_sweep_row_is_rerun_deterministically(tmp_path, result_b):
-    spec = EpisodeSpec(**SPEC_B)
+    spec = _spec(**SPEC_B)
     row = {"type": "episode", "key": spec.key(), "status": "ok", "spec": spec.to_json(),
            "label": "3", "plan_key": None, "result": {"outcome": result_b.outcome}}
     p = tmp_path / "results.jsonl"

@@ -16,10 +16,11 @@ pytestmark = pytest.mark.sim
 _SCRIPT = r"""
 import json, sys
 import numpy as np
-from robocage.sim import EpisodeSpec, run_episode
+from robocage.envs._episode import make_spec
+from robocage.sim import run_episode
 from robocage.sim.render import render_frames, render_video
 from robocage.errors import SimulationError
-res = run_episode(EpisodeSpec(object="paper:b", robots=3, max_time=0.5))
+res = run_episode(make_spec("paper:b", 3, max_time=0.5))
 try:
     frames = render_frames(res, width=160, height=120, max_frames=4)
 except SimulationError as exc:
@@ -138,10 +139,10 @@ def test_follow_camera_shows_every_robot_and_env_frames_are_wide():
 def test_topview_animation_is_wide_with_the_title_inside(tmp_path):
     from PIL import Image
 
-    from robocage.sim import EpisodeSpec, run_episode
+    from robocage.envs._episode import make_spec
+    from robocage.sim import run_episode
 
-    res = run_episode(EpisodeSpec(object="polygon:0,0;1,0;1,0.5;0.5,0.8;0,0.5", robots=4,
-                                  max_time=0.6))
+    res = run_episode(make_spec("polygon:0,0;1,0;1,0.5;0.5,0.8;0,0.5", 4, max_time=0.6))
     path = res.animate(tmp_path / "top.gif", fps=10)
     with Image.open(path) as im:
         assert im.size[0] >= 960

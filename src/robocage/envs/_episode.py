@@ -9,12 +9,19 @@ batch episode does.
 
 The compiled MuJoCo model and the plan are built once per :class:`SteppedEpisode` and
 reused by every :meth:`SteppedEpisode.reset`.
+
+Two back ends, chosen once: the simulator's public steppable
+:class:`robocage.sim.Episode` where it exists, else the batch episode's own stepping loop
+driven period by period. Both run the same monitor at the same ticks.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import os
+import tempfile
+import warnings
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -22,7 +29,36 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..shapes import Shape, transform_points
 
-__all__ = ["EpisodeState", "SteppedEpisode"]
+__all__ = ["EpisodeState", "SteppedEpisode", "stepped_episode", "make_spec", "plan_attr"]
+
+
+def _steppable() -> Any:
+    """The simulator's public steppable episode class, or None (older simulator)."""
+    from .. import sim
+
+    return getattr(sim, "Episode", None)
+
+
+def make_spec(shape_spec: str, robot_count: int | None = None, **kwargs: Any) -> Any:
+    """An :class:`robocage.sim.EpisodeSpec` in the simulator's own field names."""
+    from .. import sim
+
+    EpisodeSpec: Any = sim.EpisodeSpec
+    names = {f.name for f in fields(EpisodeSpec)}
+    if "shape_spec" in names:
+        return EpisodeSpec(shape_spec=shape_spec, robot_count=robot_count, **kwargs)
+    return EpisodeSpec(object=shape_spec, robots=robot_count, **kwargs)
+
+
+def plan_attr(obj: Any, *names: str) -> Any:
+    """The first attribute of ``obj`` among ``names`` that is set (new names first)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for n in names:
+            v = getattr(obj, n, None)
+            if v is not None:
+                return v
+    return None
 
 
 @dataclass(frozen=True)
@@ -85,11 +121,9 @@ class SteppedEpisode:
         if (scfg.robot_radius, scfg.robot_height) != (spec.robot_radius, spec.robot_height):
             scfg = replace(scfg, robot_radius=spec.robot_radius, robot_height=spec.robot_height)
         self.plan, self.plan_seconds = _plan_for(spec, self.shape, plan)
-        self.offsets = np.asarray(self.plan.positions, dtype=float)
+        self.offsets = np.asarray(plan_attr(self.plan, "robot_positions", "positions"), dtype=float)
         self.k = len(self.offsets)
-        tol = getattr(self.plan, "eps_star", None)
-        if tol is None:
-            tol = getattr(self.plan, "tolerance", None)
+        tol = plan_attr(self.plan, "eps_star", "tolerance")
         self.eps_star: float | None = None if tol is None else float(tol)
         self.scene = build_scene(self.shape, transform_points(self.offsets, (0.0, 0.0, 0.0)),
                                  scfg)
@@ -212,3 +246,107 @@ class SteppedEpisode:
         """Formation slots (m) at time ``t`` (s): the leader plus the planned offsets."""
         lx, ly = self.leader.position_xy(t)
         return self.slot_offsets + np.array([lx, ly])
+
+
+class _ApiEpisode(SteppedEpisode):
+    """:class:`SteppedEpisode` on the simulator's public :class:`robocage.sim.Episode`."""
+
+    def __init__(self, spec: Any, plan: Any = None, config: Any = None,
+                 shape: Shape | None = None) -> None:
+        from dataclasses import replace
+
+        episode_cls = _steppable()
+        self._tmpdir: str | None = None
+        if shape is not None:
+            # the simulator takes shapes by specification: hand it the shape as a JSON file
+            from .._json import dumps
+
+            self._tmpdir = tempfile.mkdtemp(prefix="robocage-env-")
+            path = os.path.join(self._tmpdir, "shape.json")
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(dumps(shape.to_json()))
+            spec = replace(spec, shape_spec=path)
+        self.spec = spec
+        self.ep = ep = episode_cls(spec, plan, config)
+        self.config = ep.config
+        self.shape = ep.shape
+        self.plan, self.plan_seconds = ep.plan, ep.plan_seconds
+        self.offsets = np.asarray(ep.offsets, dtype=float)
+        self.k = int(ep.k)
+        self.eps_star = None if ep.eps_star is None else float(ep.eps_star)
+        self.scene = ep.scene
+        self.model = ep.scene.model
+        self.dt = float(ep.dt)
+        self.control = ep.config.control
+        self.leader = ep.path
+        self.period_steps = int(ep.period_steps)
+        self.period = self.period_steps * self.dt
+        c, s = math.cos(self.leader.heading), math.sin(self.leader.heading)
+        o = self.offsets
+        self.slot_offsets = np.column_stack([c * o[:, 0] - s * o[:, 1],
+                                             s * o[:, 0] + c * o[:, 1]])
+        self._obs: dict | None = None
+        self.loop = None
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo data of the current episode."""
+        return self.ep.d
+
+    @data.setter
+    def data(self, value: Any) -> None:
+        pass
+
+    def reset(self) -> None:
+        """A fresh episode: robots on the certified plan, object at pose (0, 0, 0)."""
+        self._obs = self.ep.reset()
+
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return float(self.ep.time)
+
+    @property
+    def outcome(self) -> str | None:
+        """The monitor's outcome (``None`` while the episode runs)."""
+        stop = self.ep.stop
+        return None if stop is None else str(stop.outcome)
+
+    @property
+    def reason(self) -> str:
+        """One line: why the episode ended (empty while it runs)."""
+        stop = self.ep.stop
+        return "" if stop is None else str(stop.reason)
+
+    def step(self, velocities: np.ndarray) -> None:
+        """Command planar velocities (m/s), shape ``(k, 2)``, for one control period."""
+        if self.ep.stop is not None:
+            return
+        self._obs = self.ep.step(np.asarray(velocities, dtype=float).reshape(self.k, 2))
+
+    def state(self) -> EpisodeState:
+        """The current state (world frame)."""
+        o = self._obs if self._obs is not None else self.ep.observe()
+        ov = np.asarray(o["object_velocity"], dtype=float)
+        t = float(o["t"])
+        return EpisodeState(t=t, object_pose=np.asarray(o["object_pose"], dtype=float),
+                            object_velocity=np.array([ov[0], ov[1], ov[-1]]),
+                            robot_positions=np.asarray(o["robot_xy"], dtype=float),
+                            robot_velocities=np.asarray(o["robot_velocity"], dtype=float),
+                            leader=np.asarray(o["reference_xy"], dtype=float))
+
+    def __del__(self) -> None:
+        d = getattr(self, "_tmpdir", None)
+        if d:
+            import shutil
+
+            shutil.rmtree(d, ignore_errors=True)
+
+
+
+def stepped_episode(spec: Any, plan: Any = None, config: Any = None,
+                    shape: Shape | None = None) -> SteppedEpisode:
+    """A :class:`SteppedEpisode` on the best available simulator back end."""
+    if _steppable() is not None:
+        return _ApiEpisode(spec, plan, config, shape)
+    return SteppedEpisode(spec, plan, config, shape)

@@ -144,8 +144,7 @@ class RidgeTransportEnv(gym.Env):
                  period: float = 0.064, noise: float = 0.0,
                  robot_radius: float = PAPER.robot_radius, max_time: float = 60.0,
                  render_mode: str | None = None, options: EnvOptions | None = None) -> None:
-        from ..sim.episode import EpisodeSpec
-        from ._episode import SteppedEpisode
+        from ._episode import make_spec, stepped_episode
 
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise InvalidParameterError(f"render_mode must be None, 'rgb_array' or 'human', "
@@ -157,10 +156,10 @@ class RidgeTransportEnv(gym.Env):
             raise InvalidParameterError(f"options must be an EnvOptions, got {type(opt).__name__}")
         shape = parse_shape(object)
         label = object if isinstance(object, str) else shape.name
-        self.spec_episode = EpisodeSpec(object=label, robots=robot_count, period=period,
-                                        noise=noise, robot_radius=robot_radius,
-                                        max_time=max_time)
-        self.sim = SteppedEpisode(self.spec_episode, plan=opt.plan, shape=shape)
+        self.spec_episode = make_spec(label, robot_count, period=period, noise=noise,
+                                      robot_radius=robot_radius, max_time=max_time)
+        self.sim = stepped_episode(self.spec_episode, plan=opt.plan,
+                                   shape=None if isinstance(object, str) else shape)
         self.k = k = self.sim.k
         self.period = self.sim.period
         self.noise = float(noise)

@@ -73,8 +73,9 @@ class Run:
         pos = _first(result, ("robot_positions", "plan_positions"))
         tol = _first(result, ("eps_star", "tolerance"))
         spec = result.spec
-        label = (f"{spec.object}, {len(np.asarray(pos))} robots, period {spec.period * 1000:g} "
-                 f"ms: {result.outcome}")
+        name = _first(spec, ("shape_spec", "object"))
+        label = (f"{name}, {len(np.asarray(pos))} robots, period {spec.period * 1000:g} ms: "
+                 f"{result.outcome}")
         return cls(t=np.asarray(result.t, dtype=float), qpos=np.asarray(result.qpos, dtype=float),
                    mjcf=result.mjcf, robot_positions=np.asarray(pos, dtype=float),
                    eps_star=None if tol is None else float(tol),

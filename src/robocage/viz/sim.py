@@ -65,9 +65,31 @@ def _outline(shape, pose) -> np.ndarray:
     return np.vstack([w, w[:1]])
 
 
+def _field(obj, *names):
+    """Return the first of ``names`` set on ``obj`` (new vocabulary first, then old names)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for n in names:
+            v = getattr(obj, n, None)
+            if v is not None:
+                return v
+    return None
+
+
+def _spec_name(result) -> str:
+    return _short_name(str(_field(result.spec, "shape_spec", "object")))
+
+
+def _eps_star(result):
+    return _field(result, "eps_star", "tolerance")
+
+
 def _episode_title(result) -> str:
     s = result.spec
-    return (f"{s.object}, k = {result.robots}, period {s.period * 1000:g} ms, noise "
+    k = len(_field(result, "robot_positions", "plan_positions"))
+    return (f"{_spec_name(result)}, k = {k}, period {s.period * 1000:g} ms, noise "
             f"{s.noise * 100:g} cm, seed {s.seed}: {result.outcome}")
 
 
@@ -96,9 +118,10 @@ def plot_distances(result, path=None, ax=None):
     dev = np.asarray(result.deviation)
     for i in range(dev.shape[1] if dev.ndim == 2 else 0):
         a2.plot(t, dev[:, i] * 100, lw=1, color=_COLOURS[i % len(_COLOURS)], label=f"robot {i}")
-    if result.tolerance is not None:
-        a2.axhline(result.tolerance * 100, color="k", ls="--", lw=1,
-                   label=f"plan tolerance eps* = {result.tolerance * 100:.1f} cm")
+    eps = _eps_star(result)
+    if eps is not None:
+        a2.axhline(eps * 100, color="k", ls="--", lw=1,
+                   label=f"plan tolerance eps* = {eps * 100:.1f} cm")
     a2.set_xlabel("time (s)")
     a2.set_ylabel("formation error (cm)")
     a2.legend(fontsize=7, ncol=3, loc="upper right")
@@ -278,7 +301,7 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
     circles = [plt.Circle((0, 0), r, color=_COLOURS[i % len(_COLOURS)]) for i in range(rob.shape[1])]
     for c in circles:
         ax.add_patch(c)
-    name = _short_name(result.spec.object)
+    name = _spec_name(result)
     title = ax.set_title(f"{name}  t = {times[-1]:6.2f} s  ({result.outcome} at the end)",
                          fontsize=10)
     fig.tight_layout()  # once, with the longest title: later titles fit as well
