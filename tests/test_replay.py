@@ -28,6 +28,12 @@ def _spec(shape_spec, robot_count, **kw):
     return make_spec(shape_spec, robot_count, **kw)
 
 
+def _save_run(result, directory):
+    """Write a run directory as ``simulate --out`` does (save_run where it exists)."""
+    save = getattr(result, "save_run", None) or result.save
+    return save(directory, figures=False)
+
+
 @pytest.fixture(scope="module")
 def result_b():
     return run_episode(_spec(**SPEC_B))
@@ -36,7 +42,7 @@ def result_b():
 @pytest.fixture()
 def run_dir(result_b, tmp_path):
     d = tmp_path / "run"
-    result_b.save(d, figures=False)
+    _save_run(result_b, d)
     return d
 
 
@@ -94,7 +100,7 @@ def test_corrupted_trajectory(capsys, run_dir):
 def test_trajectory_not_matching_the_scene(capsys, run_dir, tmp_path):
     other = run_episode(_spec("paper:a", 4, max_time=0.1))
     od = tmp_path / "other"
-    other.save(od, figures=False)
+    _save_run(other, od)
     shutil.copy(od / "trajectory.npz", run_dir / "trajectory.npz")
     line = _err(capsys, ["replay", str(run_dir)])
     assert "scene" in line

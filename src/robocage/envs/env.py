@@ -191,6 +191,7 @@ class RidgeTransportEnv(gym.Env):
         self._renderer: Any = None
         self._viewer: Any = None
         self._started = False
+        self._ended = False
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -208,6 +209,7 @@ class RidgeTransportEnv(gym.Env):
         self._d_goal = float(math.hypot(st.object_pose[0] - self.goal[0],
                                         st.object_pose[1] - self.goal[1]))
         self._started = True
+        self._ended = False
         obs = self._observe(st)
         info = self._info(st)
         if self.render_mode == "human":
@@ -218,7 +220,7 @@ class RidgeTransportEnv(gym.Env):
         """Apply the velocity commands ``action`` (m/s, shape (k, 2)) for one period."""
         if not self._started:
             raise InvalidParameterError("call reset() before step()")
-        if self.sim.outcome is not None:
+        if self._ended or self.sim.outcome is not None:
             raise InvalidParameterError("the episode has ended: call reset()")
         a = np.asarray(action, dtype=float).reshape(self.k, 2)
         if not np.all(np.isfinite(a)):
@@ -242,6 +244,7 @@ class RidgeTransportEnv(gym.Env):
         self._d_goal = d_goal
         truncated = outcome == "timeout" or (outcome is None and st.t >= self.max_time - 1e-12)
         terminated = outcome is not None and outcome != "timeout"
+        self._ended = terminated or truncated
         if outcome == "delivered":
             reward += w.delivered
         elif outcome in _FAILURES:
