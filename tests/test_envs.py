@@ -44,6 +44,14 @@ def _drive(env, policy, seed=0):
 
 
 def test_registered_through_the_entry_point():
+    import importlib
+    import tomllib
+    from pathlib import Path
+
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    eps = tomllib.loads(pyproject.read_text())["project"]["entry-points"]["gymnasium.envs"]
+    mod, _, fn = eps["robocage"].partition(":")
+    assert getattr(importlib.import_module(mod), fn) is register_envs
     register_envs()
     register_envs()  # idempotent
     assert ENV_ID in gym.registry
@@ -180,3 +188,31 @@ def test_bad_arguments():
     env = RidgeTransportEnv("paper:b", robot_count=3, max_time=1.0)
     with pytest.raises(InvalidParameterError):
         env.step(np.zeros((3, 2)))  # before reset
+
+
+def test_object_given_as_a_shape():
+    from robocage.shapes import rectangle
+
+    shape = rectangle(1.0, 0.6)
+    env = RidgeTransportEnv(shape, robot_count=4, max_time=0.5)
+    obs, info = env.reset(seed=0)
+    ref = RidgeTransportEnv("rect:1.0,0.6", robot_count=4, max_time=0.5)
+    obs2, _ = ref.reset(seed=0)
+    np.testing.assert_allclose(obs["robot_positions"], obs2["robot_positions"], atol=1e-9)
+    assert info["eps_star"] == pytest.approx(ref.eps_star)
+    env.close()
+    ref.close()
+
+
+def test_human_mode_without_display_is_a_typed_error(plan_b, monkeypatch):
+    import sys
+
+    from robocage.errors import SimulationError
+
+    if sys.platform in ("darwin", "win32"):
+        pytest.skip("a display is assumed here")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = _b(plan_b, render_mode="human", max_time=1.0)
+    with pytest.raises(SimulationError, match="no display"):
+        env.reset(seed=0)

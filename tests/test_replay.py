@@ -185,3 +185,16 @@ def test_replay_writes_video_with_requested_frames_and_size(run_dir, tmp_path, e
 def test_run_from_result_roundtrip(result_b):
     run = Run.from_result(result_b)
     assert run.model().nq == run.qpos.shape[1]
+
+
+def test_cli_replays_a_sweep_row(capsys, tmp_path, result_b):
+    spec = _spec(**SPEC_B)
+    row = {"type": "episode", "key": spec.key(), "status": "ok", "spec": spec.to_json(),
+           "label": "3", "plan_key": None, "result": {"outcome": result_b.outcome}}
+    p = tmp_path / "results.jsonl"
+    p.write_text(json.dumps(row) + "\n")
+    assert main(["replay", str(p), "--row", "0", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["samples"] == len(result_b.t) and data["robot_count"] == 3
+    assert "--key/--row" in _err(capsys, ["replay", str(tmp_path), "--row", "0"])
+    assert "out of range" in _err(capsys, ["replay", str(p), "--row", "5"])

@@ -27,9 +27,15 @@ except SimulationError as exc:
     print(json.dumps({"skip": str(exc)}))
     sys.exit(0)
 path = render_video(res, sys.argv[1], max_frames=3, width=160, height=120)
+top = res.animate(sys.argv[1].replace(".gif", "_top.gif"), max_frames=3)
+from PIL import Image
+speed = []
+for p in (path, top):
+    with Image.open(p) as im:
+        speed.append([im.n_frames, im.info["duration"]])
 f = np.asarray(frames)
 print(json.dumps({"n": len(frames), "shape": list(f.shape[1:]), "std": float(f.std()),
-                  "path": path}))
+                  "path": path, "speed": speed}))
 """
 
 
@@ -47,6 +53,10 @@ def test_offscreen_render_where_egl_works(tmp_path):
     assert data["n"] == 4 and data["shape"] == [120, 160, 3]
     assert data["std"] > 5  # not a blank image
     assert out.stat().st_size > 0
+    # the MuJoCo render and the top view: same frames, same frame duration, and together
+    # real time (0.5 s recorded in 3 frames: 2 intervals of 250 ms)
+    (n1, d1), (n2, d2) = data["speed"]
+    assert n1 == n2 == 3 and d1 == d2 == 250
 
 
 @pytest.mark.parametrize("ext", ["gif", "mp4"])

@@ -4,7 +4,8 @@
   a caged object over the ridge; the agent gives one planar velocity command per robot and
   control period; the episode ends by the same monitor as :func:`robocage.sim.run_episode`.
 * :class:`FormationPolicy`: the virtual-leader formation controller as a scripted policy.
-* :func:`register_envs`: the ``gymnasium.envs`` entry point (called by gymnasium itself).
+* :func:`register_envs`: the ``gymnasium.envs`` entry point (called by gymnasium itself
+  for an installed robocage; importing :mod:`robocage.envs` registers as well).
 
 Examples
 --------
@@ -30,11 +31,18 @@ ENV_ID = "robocage/RidgeTransport-v0"
 
 def register_envs() -> None:
     """Register ``robocage/RidgeTransport-v0`` with gymnasium (idempotent)."""
-    import gymnasium as gym
+    # the registration module, not the gymnasium package: this also runs while gymnasium
+    # itself is loading its plugins
+    from gymnasium.envs.registration import register, registry
 
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="robocage.envs.env:RidgeTransportEnv",
-                     disable_env_checker=False)
+    if ENV_ID not in registry:
+        register(id=ENV_ID, entry_point="robocage.envs.env:RidgeTransportEnv")
+
+
+try:
+    register_envs()
+except ImportError:  # pragma: no cover - without the rl extra only the policy is usable
+    pass
 
 
 def __getattr__(name: str) -> Any:  # the env module imports gymnasium: load it lazily
