@@ -216,3 +216,18 @@ def test_human_mode_without_display_is_a_typed_error(plan_b, monkeypatch):
     env = _b(plan_b, render_mode="human", max_time=1.0)
     with pytest.raises(SimulationError, match="no display"):
         env.reset(seed=0)
+
+
+def test_formation_error_equals_the_rigid_fit_reference(plan_b):
+    from robocage.sim import rigid_fit_residuals
+
+    env = _b(plan_b, max_time=1.0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(3)
+    planned = np.asarray(plan_attr(plan_b, "robot_positions", "positions"))
+    c, s = np.cos(0.9), np.sin(0.9)
+    for _ in range(20):
+        rob = planned @ np.array([[c, s], [-s, c]]) + [4.0, -2.0] + rng.normal(0, 0.02, (3, 2))
+        ref = float(np.max(rigid_fit_residuals(planned, rob)))
+        assert env._formation_error(rob) == pytest.approx(ref, abs=1e-12)
+    assert env._formation_error(planned + [1.0, 1.0]) == pytest.approx(0.0, abs=1e-12)

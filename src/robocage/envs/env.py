@@ -176,7 +176,7 @@ class RidgeTransportEnv(gym.Env):
         self.goal_box = tuple(float(v) for v in self.sim.scene.course.goal_box)
         self.robot_positions_planned = self.sim.offsets.copy()
         pc = self.sim.offsets - self.sim.offsets.mean(axis=0)
-        self._pcx, self._pcy = pc[:, 0].tolist(), pc[:, 1].tolist()
+        self._pc = [complex(x, y) for x, y in pc.tolist()]
         inf = np.inf
         box = lambda *shape: spaces.Box(-inf, inf, shape=shape, dtype=np.float64)  # noqa: E731
         self._dict_space = spaces.Dict({
@@ -303,24 +303,19 @@ class RidgeTransportEnv(gym.Env):
         return out
 
     def _formation_error(self, rob: np.ndarray) -> float:
-        """Largest rigid-fit residual (m), as :func:`robocage.sim.rigid_fit_residuals`."""
-        pcx, pcy = self._pcx, self._pcy
-        rx, ry = rob[:, 0].tolist(), rob[:, 1].tolist()
-        k = self.k
-        mx, my = sum(rx) / k, sum(ry) / k
-        a_ = b_ = 0.0
-        for i in range(k):
-            qx, qy = rx[i] - mx, ry[i] - my
-            a_ += pcx[i] * qx + pcy[i] * qy
-            b_ += pcx[i] * qy - pcy[i] * qx
-        nrm = math.hypot(a_, b_)
-        c, s = (a_ / nrm, b_ / nrm) if nrm > 0 else (1.0, 0.0)
-        err = 0.0
-        for i in range(k):
-            fx = c * pcx[i] - s * pcy[i]
-            fy = s * pcx[i] + c * pcy[i]
-            err = max(err, math.hypot(rx[i] - mx - fx, ry[i] - my - fy))
-        return err if math.isfinite(mx + my) else math.nan
+        """Largest rigid-fit residual (m) of a robot, as :func:`robocage.sim.rigid_fit_residuals`.
+
+        In complex numbers: with the centred plan ``p`` and centred positions ``q``, the best
+        rotation is ``z / |z|`` for ``z = sum(conj(p) q)``; the residuals are ``|q - rot p|``.
+        """
+        q = [complex(x, y) for x, y in rob.tolist()]  # k is small: Python complex is fastest
+        mean = sum(q) / len(q)
+        if not (math.isfinite(mean.real) and math.isfinite(mean.imag)):
+            return math.nan
+        q = [v - mean for v in q]
+        z = sum(p.conjugate() * v for p, v in zip(self._pc, q, strict=True))
+        rot = z / abs(z) if abs(z) > 0 else 1.0
+        return max(abs(v - rot * p) for p, v in zip(self._pc, q, strict=True))
 
     def _observe(self, st: Any):
         obs = {
