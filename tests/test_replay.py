@@ -198,3 +198,38 @@ def test_cli_replays_a_sweep_row(capsys, tmp_path, result_b):
     assert data["samples"] == len(result_b.t) and data["robot_count"] == 3
     assert "--key/--row" in _err(capsys, ["replay", str(tmp_path), "--row", "0"])
     assert "out of range" in _err(capsys, ["replay", str(p), "--row", "5"])
+
+
+def test_viewer_playback_loop_in_real_time(run_dir, monkeypatch):
+    """The passive-viewer loop with a stand-in viewer: real time x speed, states in order."""
+    import contextlib
+    import time
+
+    from robocage.sim import replay
+
+    shown = []
+
+    class FakeViewer:
+        def __init__(self, model, data):
+            self.data = data
+
+        def is_running(self):
+            return True
+
+        def lock(self):
+            return contextlib.nullcontext()
+
+        def sync(self):
+            shown.append(self.data.qpos.copy())
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(replay, "open_viewer", lambda m, d, key_callback=None: FakeViewer(m, d))
+    run = load_run(run_dir)
+    t0 = time.perf_counter()
+    replay.view_run(run, speed=10.0)
+    wall = time.perf_counter() - t0
+    assert run.t[-1] / 10.0 * 0.9 <= wall < 5.0  # 1.5 s at 10x: about 0.15 s
+    assert len(shown) >= 3
+    np.testing.assert_array_equal(shown[-1], run.qpos[-1])  # played to the end

@@ -478,16 +478,18 @@ def view_run(run: Run, speed: float = 1.0, t_from: float | None = None,
     try:
         sim_t, wall = float(times[0]), time.perf_counter()
         t_end = float(times[-1])
-        while viewer.is_running() and sim_t <= t_end:
-            now = time.perf_counter()
-            if not state["paused"]:
-                sim_t += (now - wall) * state["speed"]
-            wall = now
+        while viewer.is_running():
             n = int(np.clip(np.searchsorted(run.t, sim_t, side="right") - 1, 0, len(run.t) - 1))
             with viewer.lock():
                 data.qpos[:] = run.qpos[n]
                 mujoco.mj_forward(model, data)
             viewer.sync()
+            if sim_t >= t_end:
+                break  # the last state has been shown
             time.sleep(1 / 60)
+            now = time.perf_counter()
+            if not state["paused"]:
+                sim_t = min(t_end, sim_t + (now - wall) * state["speed"])
+            wall = now
     finally:
         viewer.close()
