@@ -477,7 +477,7 @@ def view_run(run: Run, speed: float = 1.0, t_from: float | None = None,
     viewer = open_viewer(model, data, key_callback=keys)
     try:
         sim_t, wall = float(times[0]), time.perf_counter()
-        t_end = float(times[-1])
+        t_end = float(run.t[-1]) if t_to is None else min(float(t_to), float(run.t[-1]))
         while viewer.is_running():
             n = int(np.clip(np.searchsorted(run.t, sim_t, side="right") - 1, 0, len(run.t) - 1))
             with viewer.lock():
