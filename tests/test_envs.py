@@ -190,6 +190,7 @@ def test_bad_arguments():
         env.step(np.zeros((3, 2)))  # before reset
 
 
+@pytest.mark.slow
 def test_object_given_as_a_shape():
     from robocage.shapes import rectangle
 

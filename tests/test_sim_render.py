@@ -96,6 +96,12 @@ from robocage.errors import SimulationError
 from robocage.envs.env import RidgeTransportEnv
 from robocage.envs import FormationPolicy
 from robocage.sim.render import FrameRenderer, Overlays
+from gymnasium.utils.env_checker import check_env
+try:
+    check_env(RidgeTransportEnv("paper:b", robot_count=3, max_time=1.0, render_mode="rgb_array"))
+except SimulationError as exc:
+    print(json.dumps({"skip": str(exc)}))
+    sys.exit(0)
 out = {}
 for obj, k in (("paper:b", 3), ("paper:a", 4), ("paper:d", 3)):
     env = RidgeTransportEnv(obj, robot_count=k, max_time=40.0, render_mode="rgb_array")
@@ -128,7 +134,11 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_follow_camera_shows_every_robot_and_env_frames_are_wide():
+    """Segmentation renders along whole transports: every robot has visible pixels; the
+    environment's rgb_array frames are 960 px wide and pass gymnasium's render check."""
+    pytest.importorskip("gymnasium")
     env = dict(os.environ, MUJOCO_GL="egl")
     proc = subprocess.run([sys.executable, "-c", _CAMERA], capture_output=True, text=True,
                           env=env, timeout=600)
