@@ -196,6 +196,10 @@ def test_cli_replays_a_sweep_row(capsys, tmp_path, result_b):
     assert main(["replay", str(p), "--row", "0", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["samples"] == len(result_b.t) and data["robot_count"] == 3
+    assert "simulated again" in data["notes"][0] and "says" not in data["notes"][0]
+    row["result"]["outcome"] = "escaped"  # a row the re-run disagrees with is reported
+    p.write_text(json.dumps(row) + "\n")
+    assert "results file says escaped" in run_from_results(p, index=0).notes[0]
     assert "--key/--row" in _err(capsys, ["replay", str(tmp_path), "--row", "0"])
     assert "out of range" in _err(capsys, ["replay", str(p), "--row", "5"])
 

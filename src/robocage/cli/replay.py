@@ -102,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
         run_ = run_from_results(src, key=args.key, index=args.row)
     out = {"schema_version": SCHEMA_VERSION, "source": src, "label": run_.label,
            "sim_seconds": float(run_.t[-1]), "samples": len(run_.t),
-           "robot_count": len(run_.robot_positions), "eps_star": run_.eps_star}
+           "robot_count": len(run_.robot_positions), "eps_star": run_.eps_star,
+           "notes": list(run_.notes)}
     if args.viewer:
         view_run(run_, speed=args.speed, t_from=args.t_from, t_to=args.t_to)
         out["viewer"] = True
@@ -126,5 +127,6 @@ def run(args: argparse.Namespace) -> int:
                      f"camera {args.camera})")
     elif not args.viewer:
         lines.append("(give --video OUT.mp4 to render it, or --viewer to play it)")
+    lines.extend(f"note:     {n}" for n in run_.notes)
     print("\n".join(lines))
     return 0

@@ -20,7 +20,7 @@ import math
 import os
 import time
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -56,6 +56,8 @@ class Run:
         Course geometry (``goal_box``, ``x0`` .. ``x3``, ``ridge_height``).
     label : str
         What the run shows (object, robots, period, outcome).
+    notes : tuple of str
+        Remarks for the user (e.g. how a sweep row was reproduced).
     """
 
     t: np.ndarray
@@ -66,6 +68,7 @@ class Run:
     leader_xy: np.ndarray | None = None
     course: dict = field(default_factory=dict)
     label: str = ""
+    notes: tuple[str, ...] = ()
 
     @classmethod
     def from_result(cls, result: Any) -> Run:
@@ -248,7 +251,14 @@ def run_from_results(path: Any, key: str | None = None, index: int | None = None
         spec = EpisodeSpec.from_json(dict(row["spec"]))
     except (TypeError, ValueError) as exc:
         raise ResultsFileError(f"episode row {row.get('key')!r} has a bad spec: {_line(exc)}") from None
-    return Run.from_result(run_episode(spec, plan))
+    res = run_episode(spec, plan)
+    run = Run.from_result(res)
+    stored = (row.get("result") or {}).get("outcome")
+    note = f"episode {row.get('key')} simulated again from its spec and seed"
+    if stored is not None and str(stored) != str(res.outcome):
+        note += (f"; its outcome now is {res.outcome} but the results file says {stored} "
+                 "(written by another version?)")
+    return replace(run, notes=(note,))
 
 
 # ------------------------------------------------------------------------------- playback
