@@ -232,3 +232,42 @@ def test_formation_error_equals_the_rigid_fit_reference(plan_b):
         ref = float(np.max(rigid_fit_residuals(planned, rob)))
         assert env._formation_error(rob) == pytest.approx(ref, abs=1e-12)
     assert env._formation_error(planned + [1.0, 1.0]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_human_mode_paces_a_viewer_in_real_time(plan_b, monkeypatch):
+    import contextlib
+    import time
+
+    from robocage.sim import replay
+
+    synced = []
+
+    class FakeViewer:
+        def __init__(self, data):
+            self.data = data
+
+        def is_running(self):
+            return True
+
+        def lock(self):
+            return contextlib.nullcontext()
+
+        def sync(self):
+            synced.append(self.data.qpos.copy())
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(replay, "open_viewer", lambda m, d, key_callback=None: FakeViewer(d))
+    env = _b(plan_b, render_mode="human", max_time=5.0)
+    assert env.metadata["render_fps"] == 16  # one frame per 64 ms period
+    obs, _ = env.reset(seed=0)
+    pol = FormationPolicy.from_env(env)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        obs, *_ = env.step(pol(obs))
+    wall = time.perf_counter() - t0
+    assert len(synced) == 6
+    np.testing.assert_array_equal(synced[-1], env.sim.data.qpos)
+    assert wall >= 5 * env.period * 0.95  # not faster than real time
+    env.close()

@@ -47,6 +47,7 @@ running), ``reason``, ``formation_error`` (m), ``eps_star`` (m), ``time`` (s).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -190,6 +191,10 @@ class RidgeTransportEnv(gym.Env):
         self._d_goal = 0.0
         self._renderer: Any = None
         self._viewer: Any = None
+        self._vdata: Any = None
+        self._wall0: float | None = None
+        # rendering plays in real time: one frame per control period
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.period))}
         self._started = False
         self._ended = False
 
@@ -343,12 +348,28 @@ class RidgeTransportEnv(gym.Env):
                 "formation_error": err, "eps_star": self.eps_star, "time": st.t}
 
     def _render_human(self) -> None:
+        """Show the state in the passive viewer, paced to real time."""
+        from ..sim._mj import mujoco
+
         if self._viewer is None:
             from ..sim.replay import open_viewer
 
-            self._viewer = open_viewer(self.sim.model, self.sim.data)
+            # the viewer keeps its own data: the simulator's is replaced on every reset
+            self._vdata = mujoco.MjData(self.sim.model)
+            self._viewer = open_viewer(self.sim.model, self._vdata)
         if not self._viewer.is_running():
             raise SimulationError("the MuJoCo viewer window was closed")
+        t = self.sim.t
+        if t == 0.0 or self._wall0 is None:
+            self._wall0 = time.perf_counter()
+        else:
+            lag = t - (time.perf_counter() - self._wall0)
+            if lag > 0:
+                time.sleep(lag)
+        with self._viewer.lock():
+            self._vdata.qpos[:] = self.sim.data.qpos
+            self._vdata.qvel[:] = self.sim.data.qvel
+            mujoco.mj_forward(self.sim.model, self._vdata)
         self._viewer.sync()
         return None
 
