@@ -121,6 +121,14 @@ def test_scripted_policy_delivers_paper_b_with_3(plan_b):
     info, term, trunc, steps = _drive(env, FormationPolicy.from_env(env))
     assert info["outcome"] == "delivered" and term and not trunc, info
     assert info["formation_error"] < info["eps_star"]
+    # the built-in controller (own clock phases, same limits, no noise) delivers at about
+    # the same time: the policy reproduces it from the observations alone
+    from robocage.envs._episode import make_spec
+    from robocage.sim import run_episode
+
+    res = run_episode(make_spec("paper:b", 3, noise=0.0, max_time=60.0), plan_b)
+    assert res.outcome == "delivered"
+    assert info["time"] == pytest.approx(res.sim_seconds, abs=0.5)
     # the monitor ends the episode at its recording tick, inside the last control period
     assert (steps - 1) * env.period < info["time"] <= steps * env.period + 1e-9
 

@@ -58,6 +58,8 @@ class Run:
         What the run shows (object, robots, period, outcome).
     notes : tuple of str
         Remarks for the user (e.g. how a sweep row was reproduced).
+    scene_path : str or None
+        The ``scene.xml`` file it was read from (mesh assets resolve next to it).
     """
 
     t: np.ndarray
@@ -69,6 +71,7 @@ class Run:
     course: dict = field(default_factory=dict)
     label: str = ""
     notes: tuple[str, ...] = ()
+    scene_path: str | None = None
 
     @classmethod
     def from_result(cls, result: Any) -> Run:
@@ -88,6 +91,8 @@ class Run:
     def model(self) -> Any:
         """Compile the scene into a MuJoCo model."""
         try:
+            if self.scene_path is not None:  # relative mesh files resolve next to it
+                return mujoco.MjModel.from_xml_path(self.scene_path)
             return mujoco.MjModel.from_xml_string(self.mjcf)
         except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError on bad MJCF
             raise ResultsFileError(f"scene.xml does not load in MuJoCo: {_line(exc)}") from None
@@ -183,7 +188,8 @@ def load_run(run_dir: Any) -> Run:
               leader_xy=arrays.get("leader_xy"), course=dict(metrics.get("course") or {}),
               label=(f"{_first(spec, ('shape_spec', 'object')) or '?'}, {len(pos)} robots, "
                      f"period {float(spec.get('period', 0)) * 1000:g} ms: "
-                     f"{metrics.get('outcome', '?')}"))
+                     f"{metrics.get('outcome', '?')}"),
+              scene_path=os.path.abspath(paths["scene.xml"]))
     check_matches(run, run.model(), where=d)
     return run
 
