@@ -227,7 +227,7 @@ def run_from_results(path: Any, key: str | None = None, index: int | None = None
     key : str, optional
         Episode key; or ``index``: position among the episode rows (0-based).
     """
-    from ..experiments.sweep import load_results
+    from ..experiments import load_results
     from .episode import EpisodeSpec, run_episode
 
     p = os.fspath(path)
