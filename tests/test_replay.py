@@ -14,10 +14,11 @@ import pytest
 pytest.importorskip("mujoco")
 
 from robocage.cli import main  # noqa: E402
+from robocage.cli.replay import run_from_results  # noqa: E402
 from robocage.envs._episode import make_spec, plan_attr  # noqa: E402
 from robocage.errors import InvalidParameterError, ResultsFileError  # noqa: E402
 from robocage.sim import run_episode  # noqa: E402
-from robocage.sim.replay import Run, load_run, playback_times, run_from_results  # noqa: E402
+from robocage.sim.replay import Run, load_run, playback_times  # noqa: E402
 
 pytestmark = pytest.mark.sim
 

@@ -18,12 +18,14 @@ import argparse
 import os
 import subprocess
 import sys
+from dataclasses import replace
+from typing import Any
 
 from .._json import SCHEMA_VERSION
-from ..errors import InvalidParameterError, SimulationError
+from ..errors import InvalidParameterError, ResultsFileError, SimulationError
 from .common import print_json
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "run_from_results"]
 
 
 def register(subparsers) -> None:
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         from ..viz.sim import check_video_path
 
         check_video_path(args.video)
-    from ..sim.replay import Clip, load_run, render_run, run_from_results, view_run
+    from ..sim.replay import Clip, load_run, render_run, view_run
 
     src = args.source
     if os.path.isdir(src) or not os.path.exists(src):
@@ -130,3 +132,58 @@ def run(args: argparse.Namespace) -> int:
     lines.extend(f"note:     {n}" for n in run_.notes)
     print("\n".join(lines))
     return 0
+
+
+def run_from_results(path: Any, key: str | None = None, index: int | None = None) -> Any:
+    """Re-run one episode row of a sweep results file and return its run.
+
+    The episode is simulated again from the row's spec (seeded, so deterministic) with the
+    plan the sweep stored, because results files keep no MuJoCo states.
+
+    Parameters
+    ----------
+    path : path
+        JSON Lines results file of ``robocage sweep``.
+    key : str, optional
+        Episode key; or ``index``: position among the episode rows (0-based).
+    """
+    from ..experiments import load_results
+    from ..sim import EpisodeSpec, run_episode
+    from ..sim.replay import Run
+
+    p = os.fspath(path)
+    if not os.path.isfile(p):
+        raise ResultsFileError(f"results file {p} does not exist")
+    rs = load_results(p)
+    eps = [r for r in rs.episodes if r.get("status") == "ok" and isinstance(r.get("spec"), dict)]
+    if not eps:
+        raise ResultsFileError(f"results file {p} has no finished episode rows")
+    if key is not None:
+        match = [r for r in eps if r.get("key") == key]
+        if not match:
+            raise InvalidParameterError(f"no episode row with key {key!r} in {p}")
+        row = match[0]
+    else:
+        i = 0 if index is None else int(index)
+        if not 0 <= i < len(eps):
+            raise InvalidParameterError(f"episode row {i} out of range: {p} has {len(eps)}")
+        row = eps[i]
+    plan = None
+    prow = rs.plan_by_key.get(row.get("plan_key") or "")
+    if prow and isinstance(prow.get("plan"), dict):
+        from ..planner import Plan
+
+        plan = Plan.from_json(prow["plan"])
+    try:
+        spec = EpisodeSpec.from_json(dict(row["spec"]))
+    except (TypeError, ValueError) as exc:
+        why = " ".join(str(exc).split())[:200]
+        raise ResultsFileError(f"episode row {row.get('key')!r} has a bad spec: {why}") from None
+    res = run_episode(spec, plan)
+    run = Run.from_result(res)
+    stored = (row.get("result") or {}).get("outcome")
+    note = f"episode {row.get('key')} simulated again from its spec and seed"
+    if stored is not None and str(stored) != str(res.outcome):
+        note += (f"; its outcome now is {res.outcome} but the results file says {stored} "
+                 "(written by another version?)")
+    return replace(run, notes=(note,))

@@ -20,7 +20,7 @@ import math
 import os
 import time
 import zipfile
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import InvalidParameterError, ResultsFileError, SimulationError
 from ._mj import mujoco
 
-__all__ = ["Run", "Clip", "load_run", "run_from_results", "playback_times", "render_run_frames",
+__all__ = ["Run", "Clip", "load_run", "playback_times", "render_run_frames",
            "render_run", "view_run", "open_viewer", "parse_size"]
 
 _NEEDED = ("t", "qpos")
@@ -212,59 +212,6 @@ def check_matches(run: Run, model: Any, where: str = "the run") -> None:
     if k and k != len(run.robot_positions):
         raise ResultsFileError(f"{where}: the plan has {len(run.robot_positions)} robots but the "
                                f"scene has {k}")
-
-
-def run_from_results(path: Any, key: str | None = None, index: int | None = None) -> Run:
-    """Re-run one episode row of a sweep results file and return its run.
-
-    The episode is simulated again from the row's spec (seeded, so deterministic) with the
-    plan the sweep stored, because results files keep no MuJoCo states.
-
-    Parameters
-    ----------
-    path : path
-        JSON Lines results file of ``robocage sweep``.
-    key : str, optional
-        Episode key; or ``index``: position among the episode rows (0-based).
-    """
-    from ..experiments import load_results
-    from .episode import EpisodeSpec, run_episode
-
-    p = os.fspath(path)
-    if not os.path.isfile(p):
-        raise ResultsFileError(f"results file {p} does not exist")
-    rs = load_results(p)
-    eps = [r for r in rs.episodes if r.get("status") == "ok" and isinstance(r.get("spec"), dict)]
-    if not eps:
-        raise ResultsFileError(f"results file {p} has no finished episode rows")
-    if key is not None:
-        match = [r for r in eps if r.get("key") == key]
-        if not match:
-            raise InvalidParameterError(f"no episode row with key {key!r} in {p}")
-        row = match[0]
-    else:
-        i = 0 if index is None else int(index)
-        if not 0 <= i < len(eps):
-            raise InvalidParameterError(f"episode row {i} out of range: {p} has {len(eps)}")
-        row = eps[i]
-    plan = None
-    prow = rs.plan_by_key.get(row.get("plan_key") or "")
-    if prow and isinstance(prow.get("plan"), dict):
-        from ..planner import Plan
-
-        plan = Plan.from_json(prow["plan"])
-    try:
-        spec = EpisodeSpec.from_json(dict(row["spec"]))
-    except (TypeError, ValueError) as exc:
-        raise ResultsFileError(f"episode row {row.get('key')!r} has a bad spec: {_line(exc)}") from None
-    res = run_episode(spec, plan)
-    run = Run.from_result(res)
-    stored = (row.get("result") or {}).get("outcome")
-    note = f"episode {row.get('key')} simulated again from its spec and seed"
-    if stored is not None and str(stored) != str(res.outcome):
-        note += (f"; its outcome now is {res.outcome} but the results file says {stored} "
-                 "(written by another version?)")
-    return replace(run, notes=(note,))
 
 
 # ------------------------------------------------------------------------------- playback
