@@ -1,11 +1,11 @@
 """Replay of recorded transport episodes: load, check, render to video, view.
 
 A run directory written by ``robocage simulate --out DIR`` (or
-:meth:`robocage.sim.EpisodeResult.save`) holds ``trajectory.npz`` (the MuJoCo ``qpos`` of
+:meth:`robocage.sim.EpisodeResult.save_run`) holds ``trajectory.npz`` (the MuJoCo ``qpos`` of
 every recording tick and the planar series), ``scene.xml`` (the MJCF scene) and
 ``metrics.json`` (spec, plan positions, eps*, course). :func:`load_run` reads and checks
-it; :func:`run_from_results` re-runs one episode row of a sweep results file
-deterministically from its spec, seed and plan. :func:`render_run` writes a video,
+it (:func:`robocage.cli.replay.run_from_results` re-runs one episode row of a sweep
+results file deterministically instead). :func:`render_run` writes a video,
 :func:`view_run` plays it in MuJoCo's passive viewer.
 
 Playback speed is one rule everywhere (:func:`playback_times`): frame ``i`` shows simulated
