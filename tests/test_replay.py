@@ -238,3 +238,22 @@ def test_viewer_playback_loop_in_real_time(run_dir, monkeypatch):
     assert run.t[-1] / 10.0 * 0.9 <= wall < 5.0  # 1.5 s at 10x: about 0.15 s
     assert len(shown) >= 3
     np.testing.assert_array_equal(shown[-1], run.qpos[-1])  # played to the end
+
+
+_NO_GL = r"""
+import sys
+import robocage.cli.replay as rp
+rp._probe = lambda backend: False  # neither EGL nor OSMesa works
+from robocage.cli import main
+assert "mujoco" not in sys.modules
+sys.exit(main(["replay", sys.argv[1], "--video", sys.argv[2]]))
+"""
+
+
+def test_no_offscreen_gl_is_a_one_line_error(run_dir, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    proc = subprocess.run([sys.executable, "-c", _NO_GL, str(run_dir), str(tmp_path / "a.mp4")],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "neither EGL nor OSMesa" in lines[0]
