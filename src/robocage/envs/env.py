@@ -24,9 +24,9 @@ key                    shape      meaning
 
 Action: ``Box(-max_speed, max_speed, (k, 2))``, velocity commands (m/s). Each command is
 bounded like the built-in controller's: its norm is clipped to ``max_speed`` and its change
-from the previous command to ``max_accel * period``. With ``noise > 0`` each command gets
-Gaussian noise of standard deviation ``noise / period`` (m/s) per component: a position error
-of ``noise`` metres after one period, the controllers' control error.
+from the previous command to ``max_accel * period``. With ``noise > 0`` each command first gets
+Gaussian noise of standard deviation ``noise / period`` (m/s) per component (a position error
+of ``noise`` metres after one period: the controllers' control error), then the bounds.
 
 Reward per step (:class:`RewardWeights`)::
 
@@ -230,10 +230,9 @@ class RidgeTransportEnv(gym.Env):
         a = np.asarray(action, dtype=float).reshape(self.k, 2)
         if not np.all(np.isfinite(a)):
             raise InvalidParameterError("action contains NaN or infinite values")
-        v = self._bound(a)
-        self._v = v
-        if self.noise > 0:
-            v = v + self.np_random.normal(0.0, self.noise / self.period, size=v.shape)
+        if self.noise > 0:  # the control error, before the bounds (as the controllers do)
+            a = a + self.np_random.normal(0.0, self.noise / self.period, size=a.shape)
+        v = self._v = self._bound(a)
         self.sim.step(v)
         st = self.sim.state()
         outcome = self.sim.outcome
