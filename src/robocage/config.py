@@ -1,4 +1,4 @@
-"""Defaults and tolerances in one place (DESIGN.md: the paper's parameters).
+"""Defaults and tolerances in one place (the paper's parameters: see docs/design.md).
 
 Lengths are metres, angles radians, times seconds.
 """
@@ -42,9 +42,47 @@ class Tolerances:
 
 @dataclass(frozen=True)
 class GeometryTolerances:
-    """Tolerances of shapes, Minkowski sums and boundary samples (m, m^2, rad)."""
+    """Tolerances and size limits of shapes, mesh sections and boundary samples.
+
+    Attributes
+    ----------
+    length : float
+        Points closer than this (m) are the same vertex.
+    area : float
+        Polygons with area below ``area * scale**2`` (m^2, ``scale`` = the largest coordinate,
+        at least 1 m) are degenerate.
+    centre_snap : float
+        A centroid closer to the origin than ``centre_snap * max(1, rho)`` (m) counts as the
+        origin (the shape is already centred).
+    max_coordinate : float
+        Largest accepted coordinate or size (m) of a shape: 1000 km. Beyond this the
+        geometry overflows or loses all precision, so it is an input error.
+    section_area_rel : float
+        Relative area mismatch under which a fast coverage union of projected mesh triangles
+        is accepted as exact (else the exact overlay union is used).
+    degenerate_area_rel : float
+        Projected triangles with area below ``degenerate_area_rel * bbox_area`` are dropped
+        (vertical faces project to segments).
+    zero_volume_rel : float
+        A mesh whose volume is below ``zero_volume_rel * extent**3`` is flat (no volume).
+    max_mesh_bytes : int
+        Largest mesh file read (bytes): 256 MiB (a binary STL of about 5 million faces).
+    max_mesh_faces : int
+        Largest mesh (triangles) sectioned: 5 million.
+    max_shape_file_bytes : int
+        Largest shape JSON file read (bytes): 64 MiB.
+    """
 
     length: float = 1e-9
+    area: float = 1e-12
+    centre_snap: float = 1e-14
+    max_coordinate: float = 1e6
+    section_area_rel: float = 1e-9
+    degenerate_area_rel: float = 1e-15
+    zero_volume_rel: float = 1e-9
+    max_mesh_bytes: int = 256 * 1024**2
+    max_mesh_faces: int = 5_000_000
+    max_shape_file_bytes: int = 64 * 1024**2
 
 
 @dataclass(frozen=True)
@@ -98,16 +136,58 @@ class CertifierTolerances:
 
 @dataclass(frozen=True)
 class PlannerTolerances:
-    """Tolerances of the formation search (angles in rad, lengths in m)."""
+    """Tolerances of the formation search (angles in rad, lengths in m).
+
+    Attributes
+    ----------
+    angle : float
+        Margin (rad) of the angle-class tests of the non-convex search.
+    scatter_bound : float
+        Relative margin of the branch-and-bound cut on the scatter (covers rounding of the
+        bound); the absolute margin is ``scatter_abs * lmax**3`` (m^3).
+    scatter_abs : float
+        See ``scatter_bound``; also the relative widening of the mean-distance range.
+    edge_tie : float
+        Relative tolerance under which two edge lengths tie when choosing the canonical
+        frame's reference edge.
+    symmetry : float
+        Relative tolerance (of the shape's size) of the symmetry tests that skip congruent
+        candidates.
+    canonical_grid : float
+        Grid (m) the canonical-frame vertices are rounded to, so that one polygon given in
+        two frames yields bit-identical canonical coordinates.
+    """
 
     angle: float = 1e-10
+    scatter_bound: float = 1e-9
+    scatter_abs: float = 1e-12
+    edge_tie: float = 1e-9
+    canonical_grid: float = 1e-12
+    symmetry: float = 1e-9
 
 
 @dataclass(frozen=True)
 class SimTolerances:
-    """Tolerances of the simulation monitor and metrics."""
+    """Tolerances of the simulation monitor, metrics and slope sections (m).
+
+    Attributes
+    ----------
+    length : float
+        Coordinates closer than this (m) are the same point.
+    contact_overlap_margin : float
+        Extra radius shrink (m) of the simulation's certified check beyond the measured
+        soft-contact overlap of a robot pushing the object.
+    plan_radius_match : float
+        Largest difference (m) between a given plan's robot radius and the spec's.
+    section_simplify : float
+        Vertex-removal tolerance (m) of slope sections (the section is then shrunk by
+        this much so that it stays inside the exact one).
+    """
 
     length: float = 1e-9
+    contact_overlap_margin: float = 1e-4
+    plan_radius_match: float = 1e-9
+    section_simplify: float = 1e-4
 
 
 TOL = Tolerances()
@@ -119,7 +199,7 @@ SIM_TOL = SimTolerances()
 
 @dataclass(frozen=True)
 class PaperParameters:
-    """The parameters of the paper's Section VI, as fixed in DESIGN.md."""
+    """The parameters of the paper's Section VI, with the sizes of docs/design.md."""
 
     robot_radius: float = 0.15
     robot_height: float = 0.28

@@ -15,14 +15,15 @@ matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..errors import InvalidParameterError, MissingDependencyError
 from . import pyplot, save_figure
 
-__all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames"]
+__all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames",
+           "check_video_path"]
 
 _COLOURS = ["#2671d9", "#33b34d", "#e6b31a", "#994dcc", "#1ab3b3", "#cc3380", "#777777",
             "#d9662b"]
@@ -64,9 +65,31 @@ def _outline(shape, pose) -> np.ndarray:
     return np.vstack([w, w[:1]])
 
 
+def _field(obj, *names):
+    """Return the first of ``names`` set on ``obj`` (new vocabulary first, then old names)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for n in names:
+            v = getattr(obj, n, None)
+            if v is not None:
+                return v
+    return None
+
+
+def _spec_name(result) -> str:
+    return _short_name(str(_field(result.spec, "shape_spec", "object")))
+
+
+def _eps_star(result):
+    return _field(result, "eps_star", "tolerance")
+
+
 def _episode_title(result) -> str:
     s = result.spec
-    return (f"{s.object}, k = {result.robots}, period {s.period * 1000:g} ms, noise "
+    k = len(_field(result, "robot_positions", "plan_positions"))
+    return (f"{_spec_name(result)}, k = {k}, period {s.period * 1000:g} ms, noise "
             f"{s.noise * 100:g} cm, seed {s.seed}: {result.outcome}")
 
 
@@ -95,9 +118,10 @@ def plot_distances(result, path=None, ax=None):
     dev = np.asarray(result.deviation)
     for i in range(dev.shape[1] if dev.ndim == 2 else 0):
         a2.plot(t, dev[:, i] * 100, lw=1, color=_COLOURS[i % len(_COLOURS)], label=f"robot {i}")
-    if result.tolerance is not None:
-        a2.axhline(result.tolerance * 100, color="k", ls="--", lw=1,
-                   label=f"plan tolerance eps* = {result.tolerance * 100:.1f} cm")
+    eps = _eps_star(result)
+    if eps is not None:
+        a2.axhline(eps * 100, color="k", ls="--", lw=1,
+                   label=f"plan tolerance eps* = {eps * 100:.1f} cm")
     a2.set_xlabel("time (s)")
     a2.set_ylabel("formation error (cm)")
     a2.legend(fontsize=7, ncol=3, loc="upper right")
@@ -171,7 +195,8 @@ def plot_episode(result, path=None):
     return save_figure(fig, path)
 
 
-def _check_video_path(path) -> str:
+def check_video_path(path) -> str:
+    """Check that ``path`` ends in ``.gif`` or ``.mp4`` and create its directory."""
     p = os.fspath(path)
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".gif", ".mp4"):
@@ -182,18 +207,23 @@ def _check_video_path(path) -> str:
     return p
 
 
-def write_frames(frames: Sequence[np.ndarray], path, fps: int = 15) -> str:
-    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg)."""
-    p = _check_video_path(path)
+def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
+    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg).
+
+    ``fps`` (frames/s) may be fractional; a GIF stores whole milliseconds per frame.
+    """
+    p = check_video_path(path)
     if not frames:
         raise InvalidParameterError("no frames to write")
-    fps = max(1, int(fps))
+    fps = float(fps)
+    if not fps > 0:
+        raise InvalidParameterError(f"fps must be > 0, got {fps!r}")
     if p.lower().endswith(".gif"):
         from PIL import Image
 
         imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        imgs[0].save(p, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0,
-                     optimize=False)
+        imgs[0].save(p, save_all=True, append_images=imgs[1:],
+                     duration=max(1, int(round(1000 / fps))), loop=0, optimize=False)
         return p
     try:
         import imageio_ffmpeg
@@ -213,23 +243,45 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: int = 15) -> str:
     return p
 
 
-def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
-                    size: tuple[float, float] = (8.0, 3.6), dpi: int = 72) -> str:
+def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
+                    size: tuple[int, int] = (1152, 480), speed: float = 1.0,
+                    t_from: float | None = None, t_to: float | None = None) -> str:
     """Top-view animation of an episode (GIF or MP4, by the extension of ``path``).
 
-    Frames are evenly spaced in simulated time; at most ``max_frames``.
+    Parameters
+    ----------
+    result : EpisodeResult
+    path : path
+        ``.gif`` or ``.mp4``.
+    fps : float
+        Frame rate (frames/s) before the ``max_frames`` cap.
+    max_frames : int or None
+        At most this many frames; the frame rate drops so the playback speed stays.
+    size : (int, int)
+        ``(width, height)`` in pixels (width at least 960 by default).
+    speed : float
+        Playback speed: 1 = real time (the MuJoCo render uses the same frame times, see
+        :func:`robocage.sim.replay.playback_times`).
+    t_from, t_to : float, optional
+        Time window (s).
     """
-    _check_video_path(path)
+    from ..sim.replay import playback_times
+
+    check_video_path(path)
     plt = pyplot()
     t = np.asarray(result.t)
     if len(t) == 0:
         raise InvalidParameterError("the episode has no recorded samples to animate")
-    idx = np.unique(np.linspace(0, len(t) - 1, min(max_frames, len(t))).round().astype(int))
+    times, idx, rate = playback_times(t, fps, speed, t_from, t_to, max_frames)
+    w_px, h_px = (int(v) for v in size)
+    if not (16 <= w_px <= 4096 and 16 <= h_px <= 4096):
+        raise InvalidParameterError(f"animation size must be within 16..4096 pixels, got {size}")
     shape = result.spec.shape()
     rob = np.asarray(result.robot_xy)
     obj = np.asarray(result.object_pose)
     r = result.spec.robot_radius
-    fig, ax = plt.subplots(figsize=size, dpi=dpi)
+    dpi = 96
+    fig, ax = plt.subplots(figsize=(w_px / dpi, h_px / dpi), dpi=dpi)
     _course_patches(ax, result.course)
     _obstacle_patches(ax, result)
     lead = np.asarray(result.leader_xy)
@@ -242,23 +294,34 @@ def animate_topview(result, path, fps: int = 10, max_frames: int = 150,
     ax.set_ylim(float(ys[ok].min()) - pad - 0.5, float(ys[ok].max()) + pad + 0.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
     ax.grid(alpha=0.3)
     (trail,) = ax.plot([], [], color="#d9402b", lw=1)
     (body,) = ax.fill([], [], color="#d9402b", alpha=0.6, lw=0)
     circles = [plt.Circle((0, 0), r, color=_COLOURS[i % len(_COLOURS)]) for i in range(rob.shape[1])]
     for c in circles:
         ax.add_patch(c)
-    title = ax.set_title("", fontsize=9)
+    name = _spec_name(result)
+    title = ax.set_title(f"{name}  t = {times[-1]:6.2f} s  ({result.outcome} at the end)",
+                         fontsize=10)
+    fig.tight_layout()  # once, with the longest title: later titles fit as well
     frames = []
-    for n in idx:
+    for tt, n in zip(times, idx, strict=True):
         o = _outline(shape, obj[n]) if np.all(np.isfinite(obj[n])) else np.zeros((0, 2))
         body.set_xy(o if len(o) else np.zeros((1, 2)))
         trail.set_data(obj[: n + 1, 0], obj[: n + 1, 1])
         for i, c in enumerate(circles):
             c.center = tuple(rob[n, i])
-        title.set_text(f"{result.spec.object}  t = {t[n]:5.2f} s  ({result.outcome} at the end)")
+        title.set_text(f"{name}  t = {tt:6.2f} s  ({result.outcome} at the end)")
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
-    step = float(t[idx[1]] - t[idx[0]]) if len(idx) > 1 else 1.0 / fps
-    return write_frames(frames, path, fps=min(fps, max(1, int(round(1.0 / max(step, 1e-3))))))
+    return write_frames(frames, path, fps=rate)
+
+
+def _short_name(spec: str, limit: int = 40) -> str:
+    """Shorten a spec for a title (a polygon's vertex list becomes its vertex count)."""
+    s = str(spec)
+    if s.startswith("polygon:"):
+        return f"polygon, {s.count(';') + 1} vertices"
+    return s if len(s) <= limit else s[: limit - 3] + "..."
