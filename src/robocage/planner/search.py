@@ -10,7 +10,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from ..immobilization import ANGLE_TOL
 from ..shapes import check_nonnegative
 from .tables import SearchTables, _int_param
 
-__all__ = ["TIE_RULE", "FormationSearch", "fast_search", "brute_force_search"]
+__all__ = ["TIE_RULE", "Candidate", "FormationSearch", "fast_search", "brute_force_search"]
 
 #: The documented tie rule of the formation choice.
 TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest index "
@@ -35,7 +35,15 @@ _SPAN_MAX_SCANS = 120_000_000
 _NO_RANGE = np.zeros((1, 1, 1))
 _TINY = 1e-300  # guards divisions by a zero length
 
-@dataclass(frozen=True)
+class Candidate(NamedTuple):
+    """A member of T_tau: sample ``indices`` (increasing), ``e_t`` (m), ``scatter`` (m^3)."""
+
+    indices: tuple
+    e_t: float
+    scatter: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class FormationSearch:
     """Result of the formation search at one robot count k.
 
@@ -87,6 +95,13 @@ class FormationSearch:
                 else list(self.tau_max_indices),
                 "candidates": [{"indices": list(i), "e_t": e, "scatter": s}
                                for i, e, s in self.candidates]}
+
+
+def _none(k: int, a: float, t0: float, method: str) -> FormationSearch:
+    """Return the search result when no feasible immobilizing formation of k samples exists."""
+    return FormationSearch(k=k, tau_max=None, tau=None, alpha=a, count=0, candidates=(),
+                           tau_max_indices=None, seconds=time.perf_counter() - t0,
+                           method=method)
 
 
 def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
@@ -344,7 +359,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
                      budget=budget)
     if res[6][0] < 0:
-        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+        return _none(k, a, t0, "fast")
     tmax = float(res[5])
     tidx = tuple(int(i) for i in res[6])
     tau = a * tmax
@@ -367,10 +382,12 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
         raise RuntimeError("formation search inconsistent: T_tau is empty")
-    cands = tuple((tuple(int(i) for i in res[3][q]), float(res[2][q]), float(res[1][q]))
-                  for q in range(nfill))
-    return FormationSearch(k, tmax, tau, a, count, cands, tidx, time.perf_counter() - t0,
-                           "fast", (not prune) and count < 2**53)
+    cands = tuple(Candidate(tuple(int(i) for i in res[3][q]), float(res[2][q]),
+                            float(res[1][q])) for q in range(nfill))
+    return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=count,
+                           candidates=cands, tau_max_indices=tidx,
+                           seconds=time.perf_counter() - t0, method="fast",
+                           count_exact=(not prune) and count < 2**53)
 
 
 def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
@@ -413,7 +430,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     t0 = time.perf_counter()
     n = tables.n
     if k > n:
-        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+        return _none(k, a, t0, "fast")
     if not tables.monotone:
         return _span_search(tables, k, a, top_m,
                             _SPAN_MAX_SCANS if max_scans is None else int(max_scans), t0,
@@ -424,7 +441,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     # may still be closer than 2r for k >= 4)
     ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
     if not np.isfinite(ub):
-        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0, "fast")
+        return _none(k, a, t0, "fast")
     # the lexicographically first feasible formation attaining the bound, if any
     res = _enumerate(tables, k, float(ub), 1, max_formations=max_formations, stop_after=1,
                      max_scans=scans)
@@ -433,8 +450,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     else:  # non-adjacent pairs too close at the bound: branch and bound on e_t
         found = _max_feasible_et(tables, k, scans)
         if found is None:
-            return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0,
-                                   "fast")
+            return _none(k, a, t0, "fast")
         tmax, best_idx = found
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
@@ -455,11 +471,12 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
             count_exact = False
     if count == 0 or nfill == 0:  # pragma: no cover - consistency
         raise RuntimeError(f"formation search inconsistent: T_tau empty at tau_max {tmax}")
-    cands = tuple((tuple(int(i) for i in top_idx[q]), float(top_et[q]), float(top_sc[q]))
-                  for q in range(nfill))
-    return FormationSearch(k, tmax, tau, a, int(count), cands,
-                           tuple(int(i) for i in best_idx), time.perf_counter() - t0, "fast",
-                           count_exact and count < 2**53)
+    cands = tuple(Candidate(tuple(int(i) for i in top_idx[q]), float(top_et[q]),
+                            float(top_sc[q])) for q in range(nfill))
+    return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=int(count),
+                           candidates=cands, tau_max_indices=tuple(int(i) for i in best_idx),
+                           seconds=time.perf_counter() - t0, method="fast",
+                           count_exact=count_exact and count < 2**53)
 
 
 def _max_feasible_et(t: SearchTables, k: int, scans: int):
@@ -563,8 +580,7 @@ def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha,
             tmax = float(et[j])
             tmax_idx = tuple(int(i) for i in c[j])
     if not np.isfinite(tmax):
-        return FormationSearch(k, None, None, a, 0, (), None, time.perf_counter() - t0,
-                               "brute-force")
+        return _none(k, a, t0, "brute-force")
     tau = a * tmax
     if tau > tmax:
         tau = tmax
@@ -588,7 +604,9 @@ def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha,
     et = np.concatenate(keep_e)
     sc = np.concatenate(keep_s)
     order = np.lexsort(tuple(c[:, q] for q in range(k - 1, -1, -1)) + (-et, sc))[:top_m]
-    cands = tuple((tuple(int(i) for i in c[q]), float(et[q]), float(sc[q])) for q in order)
-    return FormationSearch(k, tmax, tau, a, count, cands, tmax_idx,
-                           time.perf_counter() - t0, "brute-force")
+    cands = tuple(Candidate(tuple(int(i) for i in c[q]), float(et[q]), float(sc[q]))
+                  for q in order)
+    return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=count,
+                           candidates=cands, tau_max_indices=tmax_idx,
+                           seconds=time.perf_counter() - t0, method="brute-force")
 
