@@ -149,3 +149,16 @@ def test_huge_polygon_fails_at_once_naming_the_limit():
     with pytest.raises(LimitExceededError, match="max_vertices"):
         plan(big)
     assert time.perf_counter() - t0 < 5
+
+
+def test_large_nonconvex_polygon_fails_at_once_naming_the_limit():
+    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    rad = 0.5 + 0.05 * np.sin(7 * a)
+    wavy = Polygon(np.column_stack([rad * np.cos(a), rad * np.sin(a)]))
+    assert not wavy.is_convex
+    t0 = time.perf_counter()
+    with pytest.raises(LimitExceededError, match="max_nonconvex_vertices"):
+        plan(wavy)
+    with pytest.raises(LimitExceededError, match="max_nonconvex_vertices"):
+        plan(L_SMALL, max_nonconvex_vertices=5)
+    assert time.perf_counter() - t0 < 5

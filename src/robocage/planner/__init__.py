@@ -80,7 +80,7 @@ Examples
 from __future__ import annotations
 
 from ..errors import SearchBudgetError
-from .planning import MAX_VERTICES, _congruent, _symmetries, canonical_frame, plan
+from .planning import MAX_NONCONVEX_VERTICES, MAX_VERTICES, _congruent, _symmetries, canonical_frame, plan
 from .profile import tau_profile
 from .records import CandidateTrial, CertState, KTrial, Plan
 from .search import TIE_RULE, FormationSearch, brute_force_search, fast_search
@@ -90,6 +90,7 @@ __all__ = [
     "TIE_RULE",
     "MAX_SAMPLES",
     "MAX_VERTICES",
+    "MAX_NONCONVEX_VERTICES",
     "SearchBudgetError",
     "SearchTables",
     "FormationSearch",

@@ -24,11 +24,15 @@ from .records import CandidateTrial, CertState, KTrial, Plan
 from .search import _MAX_SCANS, _SPAN_MAX_SCANS, TIE_RULE, FormationSearch, _alpha, fast_search
 from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
 
-__all__ = ["MAX_VERTICES", "plan"]
+__all__ = ["MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
 
 #: Largest polygon (vertex count) the planner accepts; simplify larger sections first
 #: (the certifier offers a certified simplification).
 MAX_VERTICES = 2000
+#: Largest non-convex polygon: its difference body is a union over pairs of triangles
+#: (quadratic in the vertex count; about 1 s at 64 vertices, 6 s at 128 on a loaded
+#: machine).
+MAX_NONCONVEX_VERTICES = 160
 
 
 class _Frame(NamedTuple):
@@ -165,7 +169,8 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
          beta: float | None = None, samples: int | None = None, robots: int | None = None,
          max_robots: int = PAPER.max_robots, candidates: int = 4, band: float = 0.01,
          resolution: float = 1e-3, certify: bool = True, max_samples: int = MAX_SAMPLES,
-         max_vertices: int = MAX_VERTICES) -> Plan:
+         max_vertices: int = MAX_VERTICES,
+         max_nonconvex_vertices: int = MAX_NONCONVEX_VERTICES) -> Plan:
     """Plan a certified robust cage with the least number of robots.
 
     Parameters
@@ -196,8 +201,9 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     certify : bool
         If False (or if :mod:`robocage.cspace` is unavailable), no certification: verdict
         ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
-    max_samples, max_vertices : int
-        Limits checked before any work: boundary samples of the search and polygon vertices.
+    max_samples, max_vertices, max_nonconvex_vertices : int
+        Limits checked before any work: boundary samples of the search, polygon vertices
+        and vertices of a non-convex polygon.
 
     Returns
     -------
@@ -232,6 +238,11 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         raise LimitExceededError(
             f"polygon has {len(user.vertices)} vertices, over the planner's limit of {vmax} "
             "(max_vertices): simplify it first")
+    vnc = _int_param("max_nonconvex_vertices", max_nonconvex_vertices, 3)
+    if isinstance(user, Polygon) and not user.is_convex and len(user.vertices) > vnc:
+        raise LimitExceededError(
+            f"non-convex polygon has {len(user.vertices)} vertices, over the planner's limit "
+            f"of {vnc} (max_nonconvex_vertices): simplify it first")
     frame = canonical_frame(user)
     shp = frame.shape
     tables = build_tables(shp, r, samples=samples, max_samples=max_samples)
