@@ -73,6 +73,15 @@ class PlannerTolerances:
     symmetry : float
         Relative tolerance (of the shape's size) of the symmetry tests that skip congruent
         candidates.
+    immobilization_angle : float
+        Margin (rad) below pi that every angular gap of an immobilizing formation respects.
+    unwrap_angle : float
+        Largest backward step (rad) of the normal angle along the boundary still taken as
+        monotone (convex O+).
+    angle_class : float
+        Angles (rad) closer than this fall into one heavy bucket of the non-convex search.
+    sliver_area : float
+        Holes of the difference body's kernel smaller than this (m^2) are rounding slivers.
     canonical_grid : float
         Grid (m) the canonical-frame vertices are rounded to, so that one polygon given in
         two frames yields bit-identical canonical coordinates.
@@ -84,6 +93,10 @@ class PlannerTolerances:
     edge_tie: float = 1e-9
     canonical_grid: float = 1e-12
     symmetry: float = 1e-9
+    immobilization_angle: float = 1e-9
+    unwrap_angle: float = 1e-12
+    angle_class: float = 1e-9
+    sliver_area: float = 1e-12
 
 
 @dataclass(frozen=True)

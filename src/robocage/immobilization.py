@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .config import PLANNER_TOL
 from .errors import InvalidInputError
 
 __all__ = [
@@ -45,7 +46,7 @@ __all__ = [
 ]
 
 #: Margin (rad) below pi that every angular gap must respect to count as immobilizing.
-ANGLE_TOL = 1e-9
+ANGLE_TOL = PLANNER_TOL.immobilization_angle
 
 
 def _normals(normals: Any) -> np.ndarray:
@@ -102,7 +103,8 @@ def is_immobilizing(normals: Any, tol: float = ANGLE_TOL) -> bool:
     return positively_spans(normals, tol)
 
 
-def unwrapped_angles(normals: Any, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray] | None:
+def unwrapped_angles(normals: Any, tol: float = PLANNER_TOL.unwrap_angle
+                     ) -> tuple[np.ndarray, np.ndarray] | None:
     """Return the normal angles with their wrap counts along the boundary (None if not monotone).
 
     Parameters

@@ -44,7 +44,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint
 
-from .config import TOL
+from .config import PLANNER_TOL, TOL
 from .errors import InvalidInputError, InvalidShapeError
 from .minkowski import quad_segs_for
 from .shapes import Disk, Polygon, Shape, check_nonnegative
@@ -179,7 +179,7 @@ def _nonconvex_kernel(shape: Polygon):
         k = max(parts, key=lambda g: g.area)
     # K is connected and contains the origin; drop sliver holes from rounding
     k = shapely.Polygon(k.exterior.coords, [h.coords for h in k.interiors
-                                            if shapely.Polygon(h).area > 1e-12])
+                                            if shapely.Polygon(h).area > PLANNER_TOL.sliver_area])
     return k
 
 

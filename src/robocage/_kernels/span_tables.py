@@ -33,6 +33,9 @@ __all__ = ["angle_classes", "span_masks", "span_pairs"]
 # (:func:`_max_gap`), so a cut never removes a formation that the leaf test accepts.
 
 _SPAN_DELTA = PLANNER_TOL.angle
+_CLASS_TOL = PLANNER_TOL.angle_class
+_REL = PLANNER_TOL.scatter_bound  # relative margin of the distance window
+_PAD = PLANNER_TOL.scatter_abs  # absolute pad (per metre) of the distance window
 
 
 @njit(cache=True)
@@ -47,7 +50,7 @@ def _group_classes(val, ptr, n):
     (larger runs if the groups would exceed 63).
     """
     C = val.shape[0]
-    tol = 1e-9
+    tol = _CLASS_TOL
     bucket = np.zeros(C, np.int64)
     bcount = np.zeros(C, np.int64)
     nb = 0
@@ -254,7 +257,7 @@ def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
     [dmx - 2 delta, dmn + 2 delta]. Margins cover rounding. Returns (ok, dlo, dhi); ok is
     False when no lower bound of mu is available.
     """
-    sig = sigma * (1.0 + 1e-9) + abs_margin
+    sig = sigma * (1.0 + _REL) + abs_margin
     mu = ssum / k
     if lmin > mu:
         mu = lmin
@@ -264,8 +267,8 @@ def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
     if dmx - delta > mu:
         mu = dmx - delta
         delta = math.sqrt(k * sig / mu)
-    delta = delta * (1.0 + 1e-9)
-    pad = 1e-12 * (dmx + 1.0)
+    delta = delta * (1.0 + _REL)
+    pad = _PAD * (dmx + 1.0)
     return True, dmx - 2.0 * delta - pad, dmn + 2.0 * delta + pad
 
 
