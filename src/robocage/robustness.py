@@ -44,6 +44,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint
 
+from ._kernels.distance import boundary_distance
 from .config import PLANNER_TOL, TOL
 from .errors import InvalidInputError, InvalidShapeError
 from .minkowski import quad_segs_for
@@ -131,15 +132,15 @@ class DifferenceBody:
             return (self.kernel_radius + two_r) - np.hypot(v[:, 0], v[:, 1])
         if self.convex:
             return two_r - convex_signed_distance(self._kernel_vertices, v)
+        v = np.ascontiguousarray(v)
         inside = shapely.contains_xy(self.kernel, v[:, 0], v[:, 1])
-        pts = shapely.points(v)  # built once for both distances
-        dist = shapely.distance(self.kernel.boundary, pts)
+        dist = boundary_distance(v, *_segments(self.kernel))
         lb1 = two_r - np.where(inside, -dist, dist)
         if self._buffer_in is None:
             return lb1
         b = self._buffer_in
         ins = shapely.contains_xy(b, v[:, 0], v[:, 1])
-        db = shapely.distance(b.boundary, pts)
+        db = boundary_distance(v, *_segments(b))
         lb2 = np.where(ins, db, -db)
         return np.maximum(lb1, lb2)
 
@@ -160,6 +161,17 @@ class DifferenceBody:
                 np.asarray(self.kernel.exterior.coords).tolist()
                 if self.kernel.geom_type == "Polygon" else None,
                 "kernel_radius": self.kernel_radius}
+
+
+def _segments(poly: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points ``(S, 2)`` of every boundary segment of a shapely polygon."""
+    starts, ends = [], []
+    for ring in (poly.exterior, *poly.interiors):
+        c = np.asarray(ring.coords, dtype=float)
+        starts.append(c[:-1])
+        ends.append(c[1:])
+    return (np.ascontiguousarray(np.concatenate(starts)),
+            np.ascontiguousarray(np.concatenate(ends)))
 
 
 def _nonconvex_kernel(shape: Polygon):

@@ -19,6 +19,7 @@ objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches
 from __future__ import annotations
 
 from .convex import enumerate_cycles
+from .distance import boundary_distance
 from .params import Bound, Cell, Pairs, Scratch, Search, SpanTabs, TopInit
 from .span import span_cycles
 from .span_tables import angle_classes, span_masks, span_pairs
@@ -35,7 +36,7 @@ from .tables import (
 from .toplist import scatter_of
 
 __all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
-           "angle_classes", "bottleneck_cycle", "completion_ranges", "enumerate_cycles",
+           "angle_classes", "bottleneck_cycle", "boundary_distance", "completion_ranges", "enumerate_cycles",
            "equal_spacing_bound", "guided_seeds", "perimeter_range", "polish_et",
            "reach_tables", "scatter_of", "separation_conflict", "span_cycles", "span_masks",
            "span_pairs"]
