@@ -41,10 +41,11 @@ def test_paper_plans_are_the_golden_formations(name, plans):
     assert p.verdict == old["verdict"] == old["check"]["verdict"] == "caged"
     assert p.accepted == old["accepted"]
     assert p.t_tau_size == old["t_tau_size"]
-    # eps* is the certifier's bisection: the same bracket, within its resolution
+    # eps* is the certifier's proven lower bound: a faster or finer certifier may prove
+    # more, never less than 0.1.0 did (within its bracket), and never beyond the radius
     res = old["cage_tolerance"]["resolution"]
-    assert p.eps_star == pytest.approx(old["tolerance"], abs=res)
-    assert p.eps_star_capped == old["cage_tolerance"]["capped"]
+    assert old["tolerance"] - res <= p.eps_star <= p.robot_radius
+    assert p.eps_star_capped or not old["cage_tolerance"]["capped"]
     assert [t.robot_count for t in p.tried] == [t["k"] for t in old["tried"]]
     for t, o in zip(p.tried, old["tried"], strict=True):
         assert t.tau_max == pytest.approx(o["tau_max"], rel=1e-9)

@@ -121,13 +121,14 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
     if str(tol.verdict_at_zero) != "caged":  # pragma: no cover - contradicts step 1
         return _Cert("uncertain", None, False, "cage_tolerance disagrees with check_cage",
                      time.perf_counter() - t0, CertState.CERTIFIED)
-    eps = float(tol.eps)
+    eps = float(tol.eps_star)
+    capped = bool(tol.eps_star_capped)
     if 0.0 < require < r:
         eps = max(eps, require)  # proven by step 2
     note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
-            f"eps* in [{tol.eps:.4f}, {tol.upper:.4f}] m"
-            + (" (capped at the robot radius)" if tol.capped else ""))
-    return _Cert("caged", eps, bool(tol.capped), note, time.perf_counter() - t0,
+            f"eps* in [{tol.eps_star:.4f}, {tol.upper:.4f}] m"
+            + (" (capped at the robot radius)" if capped else ""))
+    return _Cert("caged", eps, capped, note, time.perf_counter() - t0,
                  CertState.CERTIFIED)
 
 
