@@ -305,12 +305,12 @@ def test_overlapping_layers_are_united_exactly():
                                  transform=trimesh.transformations.translation_matrix([0, 0, 0.2]))
     slot = trimesh.creation.box((0.8, 1.0, 0.1),
                                 transform=trimesh.transformations.translation_matrix([0.2, 0, 0.15]))
-    m = block.difference(slot)
+    m = block.difference(slot)  # the boolean engine works in float32: 0.3 is 0.30000001
     geom, method = project_union(down_pieces(m.vertices, m.faces, H))
     assert method in ("patches", "overlay")
-    _same_polygon(geom, shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    _same_polygon(geom, shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-7)
     s = from_mesh(m)
-    _same_polygon(s.to_shapely(), shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    _same_polygon(s.to_shapely(), shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-7)
     # robots lower than the slot's floor see the same; a section just inside the slot
     # (z = 0.1..0.15) is still the whole footprint, the bottom slab being under it
     _same_polygon(from_mesh(m, robot_height=0.15).to_shapely(), s.to_shapely(), 1e-9)
