@@ -88,7 +88,7 @@ def test_decomposition_is_cached_by_hash_and_options():
     assert not other.cached and len(list(cache_dir().glob("*.npz"))) == 2
 
 
-def test_mjcf_carries_the_meshes_and_reloads(tmp_path):
+def test_mjcf_carries_the_meshes_and_reloads(tmp_path, monkeypatch):
     shape = _l_prism()
     s, info = _scene(shape)
     m0 = s.compile()
@@ -99,8 +99,10 @@ def test_mjcf_carries_the_meshes_and_reloads(tmp_path):
     s2, info2 = _scene(shape, asset_dir=out)
     s2.compile()
     (out / "scene.xml").write_text(s2.to_xml())
+    monkeypatch.chdir(tmp_path)  # anywhere else
     assert sorted(p.name for p in out.glob("*.stl")) == sorted(f"{n}.stl" for n in info2.mesh_names)
-    back = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    assert "meshdir" not in s2.to_xml() and 'file="object0.stl"' in s2.to_xml()
+    back = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))  # resolved next to the XML
     assert back.nmesh == info2.parts
     def verts(model):  # the set of vertices (STL files order and repeat them differently)
         return np.unique(np.round(model.mesh_vert, 5), axis=0)

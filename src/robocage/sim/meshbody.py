@@ -248,8 +248,8 @@ def add_mesh_object(spec: Any, body: Any, shape: Any, *, mass: float | None = No
         Extra geom attributes (``contype``, ``conaffinity``, ``rgba``, ``group``, ...).
         ``condim=1`` and zero friction are always set.
     asset_dir : str or PathLike, optional
-        Write the parts as STL files there and reference them by file name (the directory
-        becomes the spec's ``meshdir``); default: inline vertex data in the MJCF.
+        Write the parts as STL files there (next to ``scene.xml``) and reference them by
+        file name relative to the MJCF; default: inline vertex data in the MJCF.
 
     The geoms and meshes are named after the body (``object0``, ``object1``, ...).
 
@@ -288,13 +288,17 @@ def add_mesh_object(spec: Any, body: Any, shape: Any, *, mass: float | None = No
     if asset_dir is not None:
         adir = Path(os.fspath(asset_dir))
         adir.mkdir(parents=True, exist_ok=True)
-        spec.meshdir = str(adir.resolve())
     geoms, meshes = [], []
     for j, (pv, pf) in enumerate(parts):
         mname = f"{name}{j}"
         if adir is not None:
+            # the file next to scene.xml, and the same bytes in the spec's assets, so the
+            # spec compiles from anywhere and the written MJCF names the file relatively
             fname = f"{mname}.stl"
-            trimesh.Trimesh(vertices=pv, faces=pf, process=False).export(adir / fname)
+            data = bytes(trimesh.Trimesh(vertices=pv, faces=pf, process=False)
+                         .export(file_type="stl"))  # binary STL
+            (adir / fname).write_bytes(data)
+            spec.assets = {**dict(spec.assets or {}), fname: data}
             spec.add_mesh(name=mname, file=fname)
         else:
             spec.add_mesh(name=mname, uservert=pv.ravel().tolist(), userface=pf.ravel().tolist())
