@@ -295,8 +295,9 @@ def add_mesh_object(spec: Any, body: Any, shape: Any, *, mass: float | None = No
             # the file next to scene.xml, and the same bytes in the spec's assets, so the
             # spec compiles from anywhere and the written MJCF names the file relatively
             fname = f"{mname}.stl"
-            data = bytes(trimesh.Trimesh(vertices=pv, faces=pf, process=False)
-                         .export(file_type="stl"))  # binary STL
+            data = trimesh.Trimesh(vertices=pv, faces=pf, process=False).export(file_type="stl")
+            if not isinstance(data, bytes):  # pragma: no cover - binary STL is bytes
+                raise SimulationError("trimesh did not write a binary STL")
             (adir / fname).write_bytes(data)
             spec.assets = {**dict(spec.assets or {}), fname: data}
             spec.add_mesh(name=mname, file=fname)
