@@ -314,3 +314,16 @@ def test_overlapping_layers_are_united_exactly():
     # robots lower than the slot's floor see the same; a section just inside the slot
     # (z = 0.1..0.15) is still the whole footprint, the bottom slab being under it
     _same_polygon(from_mesh(m, robot_height=0.15).to_shapely(), s.to_shapely(), 1e-9)
+
+
+def test_json_shape_file_naming_a_mesh(tmp_path):
+    (tmp_path / "parts").mkdir()
+    _box((1000.0, 600.0, 400.0)).export(tmp_path / "parts" / "box.stl")
+    doc = tmp_path / "parts" / "box.json"
+    doc.write_text(json.dumps({"type": "mesh", "file": "box.stl", "units": "mm", "mass": 4.0}))
+    s = parse_shape(str(doc))
+    assert np.allclose(s.vertices, rectangle(1.0, 0.6).vertices, atol=1e-9)
+    assert s.mass == 4.0 and s.source.units == "mm"
+    doc.write_text(json.dumps({"type": "mesh", "file": "box.stl", "scale": 2}))
+    with pytest.raises(InvalidShapeError, match="unknown key"):
+        parse_shape(str(doc))

@@ -3,8 +3,10 @@
 Shape JSON keys (lengths in metres, mass in kg):
 
 ``type``
-    ``"polygon"`` (with ``vertices``: ``[[x, y], ...]``) or ``"circle"`` (with ``radius`` and
-    optional ``center``: ``[x, y]``).
+    ``"polygon"`` (with ``vertices``: ``[[x, y], ...]``), ``"circle"`` (with ``radius`` and
+    optional ``center``: ``[x, y]``) or ``"mesh"`` (with ``file``, relative to the JSON
+    file, and optional ``units``, ``up``, ``planar_mode``, ``robot_height``,
+    ``robot_radius``, ``mass``: read by :func:`~robocage.shapes.from_mesh`).
 ``name``
     A label for output.
 ``height``
@@ -177,13 +179,42 @@ def load_shape_file(path: Any) -> AnyShape:
         raise ShapeFileError(f"shape file {p} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
     except RecursionError:
         raise ShapeFileError(f"shape file {p} is nested too deeply to be a shape") from None
-    return shape_from_json(data, default_name=os.path.basename(p))
+    return shape_from_json(data, default_name=os.path.basename(p),
+                           base_dir=os.path.dirname(os.path.abspath(p)))
 
 
-def shape_from_json(data: Any, default_name: str = "shape") -> AnyShape:
-    """Build a shape from its JSON form (keys: see the module docstring)."""
+_MESH_KEYS = {"type", "file", "units", "up", "planar_mode", "robot_height", "robot_radius",
+              "name", "mass", "schema_version"}
+
+
+def _mesh_from_json(data: dict, base_dir: str | None) -> Polygon:
+    extra = sorted(str(k) for k in data if k not in _MESH_KEYS)
+    if extra:
+        raise InvalidShapeError(f"mesh shape JSON has unknown key(s) {', '.join(extra)[:80]} "
+                                f"(known: {', '.join(sorted(_MESH_KEYS))})")
+    f = data.get("file")
+    if not isinstance(f, str) or not f.strip():
+        raise InvalidShapeError('mesh shape JSON needs "file": "part.stl"')
+    path = f if os.path.isabs(f) or base_dir is None else os.path.join(base_dir, f)
+    from .mesh import from_mesh
+
+    return from_mesh(path, units=data.get("units", "m"), up=data.get("up", "z"),
+                     planar_mode=data.get("planar_mode", "band"),
+                     robot_height=data.get("robot_height", PAPER.robot_height),
+                     robot_radius=data.get("robot_radius", PAPER.robot_radius),
+                     name=data.get("name"), mass=data.get("mass"))
+
+
+def shape_from_json(data: Any, default_name: str = "shape", base_dir: str | None = None) -> AnyShape:
+    """Build a shape from its JSON form (keys: see the module docstring).
+
+    ``{"type": "mesh", "file": ..., "units": ..., "up": ..., "planar_mode": ...}`` reads a
+    mesh file (relative to ``base_dir``, the JSON file's directory, when given).
+    """
     if not isinstance(data, dict) or "type" not in data:
         raise InvalidShapeError('shape JSON must be an object with a "type" field')
+    if str(data["type"]).lower() == "mesh":
+        return _mesh_from_json(data, base_dir)
     extra = sorted(str(k) for k in data if k not in _JSON_KEYS)
     if extra:
         raise InvalidShapeError(f"shape JSON has unknown key(s) {', '.join(extra)[:80]} "
@@ -216,4 +247,5 @@ def shape_from_json(data: Any, default_name: str = "shape") -> AnyShape:
         if not isinstance(center, (list, tuple)):
             raise InvalidShapeError(f"circle center must be [x, y], got {center!r}"[:200])
         return Disk(r, center=tuple(center), height=height, solid=solid, **meta)
-    raise InvalidShapeError(f'unknown shape type {str(data["type"])[:40]!r} (use "polygon" or "circle")')
+    raise InvalidShapeError(f'unknown shape type {str(data["type"])[:40]!r} '
+                            '(use "polygon", "circle" or "mesh")')
