@@ -109,3 +109,25 @@ def test_mjcf_carries_the_meshes_and_reloads(tmp_path, monkeypatch):
 
     assert np.allclose(verts(back), verts(m0), atol=2e-5)  # STL is float32
     assert back.body_mass[1] == pytest.approx(m0.body_mass[1])
+
+
+def test_l_prism_mesh_is_planned_certified_and_delivered(tmp_path):
+    """End to end: an L-prism STL is planned, certified and carried over the ridge."""
+    from robocage.planner import plan
+    from robocage.sim.scene import build_scene
+
+    stl = tmp_path / "l_prism.stl"
+    trimesh.creation.extrude_polygon(shapely.Polygon(L_FOOT), 0.3).export(stl)
+    shape = from_mesh(stl)
+    p = plan(shape, robots=4)
+    pos = np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+    assert str(getattr(p.verdict, "value", p.verdict)) == "caged"
+    scene = build_scene(shape, pos)
+    if scene.solid != "mesh":
+        pytest.skip("this simulation builds mesh shapes as extruded prisms (mesh support "
+                    "lands with the sim package)")
+    assert scene.model.nmesh >= 2  # CoACD parts of the L
+    from robocage.sim import EpisodeSpec, run_episode
+
+    res = run_episode(EpisodeSpec(shape_spec=str(stl), robot_count=4, max_time=60.0), p)
+    assert str(getattr(res.outcome, "value", res.outcome)) == "delivered"
