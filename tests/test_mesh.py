@@ -234,6 +234,8 @@ def test_mesh_height_comes_from_the_mesh_and_mass_can_be_set():
     with pytest.raises(InvalidShapeError, match="height of a mesh"):
         s.with_height(1.0)
     assert s.with_mass(7.0).mass == 7.0 and s.with_mass(7.0).source is s.source
+    moved = from_mesh(_box().apply_translation([3.0, 1.0, 0.0]))
+    assert moved.source is not None and moved.centred().source is None  # never a shifted mesh
 
 
 def test_repairable_hole_is_repaired():

@@ -246,12 +246,13 @@ class Polygon(Shape):
         """Return the same polygon translated so that its centroid is the origin.
 
         The internal reference frame of the certifier: rotations about the centroid keep the
-        motion bound ``rho`` small. Map results back with ``+ self.centroid``.
+        motion bound ``rho`` small. Map results back with ``+ self.centroid``. A mesh
+        shape's ``source`` is not carried over (its 3-D mesh stays in the user's frame).
         """
         c = self.centroid
         if float(np.hypot(c[0], c[1])) <= GEOMETRY_TOL.centre_snap * max(1.0, self.rho):
             return self
-        return Polygon(self.vertices - c, **self._meta())
+        return Polygon(self.vertices - c, **self._meta(source=None))  # the mesh is not moved
 
     @property
     def edges(self) -> np.ndarray:
