@@ -1,7 +1,8 @@
 """Figure of a shape: the planar caging shape in its object frame (lengths in metres).
 
 Drawn: the shape, its centroid and the object-frame origin, optionally ``O+`` for a robot
-radius; for a mesh, the filled holes and the source file in the title.
+radius; for a mesh in ``band`` mode also the whole ground projection (dotted), and the face
+count and filled holes in the title.
 """
 
 from __future__ import annotations
@@ -41,6 +42,14 @@ def plot_shape(shape: Any, ax: Any = None, *, robot_radius: float | None = None,
     geom = shape.to_shapely(quad_segs=quad_segs)
     fill_geometry(ax, geom, color="#c9c9c9", lw=0, label="planar caging shape")
     _line(ax, geom, color="#333333", lw=1.0)
+    src = getattr(shape, "source", None)
+    if src is not None and getattr(shape, "planar_mode", "") == "band":
+        from ..shapes._section import down_pieces, project_union
+
+        v, f = src.mesh()
+        whole, _ = project_union(down_pieces(v, f, None))
+        _line(ax, whole, color="#8c564b", ls=":", lw=1.2,
+              label="whole ground projection (above the robots)")
     if robot_radius:
         _line(ax, geom.buffer(float(robot_radius), quad_segs=quad_segs), color="#555555",
               ls="--", lw=1, label=f"O+ (robot radius {robot_radius:g} m)")
@@ -52,7 +61,6 @@ def plot_shape(shape: Any, ax: Any = None, *, robot_radius: float | None = None,
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     extra = ""
-    src = getattr(shape, "source", None)
     if src is not None:
         holes = len(getattr(src, "holes_filled", ()) or ())
         extra = f"\n{src.faces:,} faces" + (f", {holes} hole(s) filled" if holes else "")
