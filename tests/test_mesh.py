@@ -329,3 +329,24 @@ def test_json_shape_file_naming_a_mesh(tmp_path):
     doc.write_text(json.dumps({"type": "mesh", "file": "box.stl", "scale": 2}))
     with pytest.raises(InvalidShapeError, match="unknown key"):
         parse_shape(str(doc))
+
+
+def test_random_prisms_section_to_their_footprint():
+    """Seeded random star-shaped prisms, rotated and moved: the band is the footprint."""
+    rng = np.random.default_rng(12)
+    for _ in range(8):
+        n = int(rng.integers(5, 14))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+        rad = rng.uniform(0.3, 1.0, n)
+        foot = shapely.Polygon(np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]))
+        if not foot.is_valid:
+            continue
+        m = trimesh.creation.extrude_polygon(foot, float(rng.uniform(0.05, 1.0)))
+        th, dx, dy, dz = rng.uniform(0, 6), *rng.uniform(-5, 5, 2), rng.uniform(-2, 2)
+        T = trimesh.transformations.rotation_matrix(th, [0, 0, 1])
+        T[:3, 3] = [dx, dy, dz]
+        m.apply_transform(T)
+        ref = shapely.affinity.translate(
+            shapely.affinity.rotate(foot, th, origin=(0, 0), use_radians=True), dx, dy)
+        for mode in ("band", "projection"):
+            _same_polygon(from_mesh(m, planar_mode=mode).to_shapely(), ref, 1e-9)
