@@ -1,4 +1,4 @@
-"""Defaults and tolerances in one place (DESIGN.md: the paper's parameters).
+"""Defaults and tolerances in one place (the paper's parameters: see docs/design.md).
 
 Lengths are metres, angles radians, times seconds.
 """
@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
-           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL", "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
+           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
+           "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
 
 @dataclass(frozen=True)
@@ -86,23 +87,107 @@ class GeometryTolerances:
 
 @dataclass(frozen=True)
 class CertifierTolerances:
-    """Tolerances of the certified caging test and the tolerance bisection."""
+    """Tolerances and size limits of the certified caging test and the tolerance bisection.
+
+    Attributes
+    ----------
+    numeric_margin : float
+        Margin (relative to the scene size, m/m) added on the conservative side of every
+        certified predicate, to absorb floating-point rounding in GEOS.
+    path_rounding : float
+        Relative rounding (m/m of the coordinates' magnitude) allowed in the exact clearance
+        of the escape-path re-check; a clearance below it is not counted as free.
+    area_fraction : float
+        Relative area (m^2 / scene size^2) below which an overlap of two certainly-free
+        components is treated as empty (no escape is built through it).
+    max_vertices : int
+        Largest polygon (vertices) the caging test accepts.
+    max_robots : int
+        Largest number of robots the caging test accepts.
+    max_scene_size : float
+        Largest scene extent (m): robot spread plus object diameter.
+    max_coordinate : float
+        Largest coordinate magnitude (m) of robots and shape centroid.
+    min_band_fraction : float
+        Smallest ``band`` relative to the scene size (below it the rounding margin would
+        swamp the requested resolution).
+    simplify_vertices : int
+        Largest vertex count of the convex piece of the combinatorial proof and (times 4)
+        of the simplified approximations.
+    exact_vertices : int
+        Polygons with more vertices are certified by the slab engine on a simplified inner
+        approximation (for ``caged``) and outer approximation (for ``escapes``).
+    max_slabs : int
+        Largest ``max_slabs`` budget a caller may ask for.
+    """
 
     numeric_margin: float = 1e-9
+    path_rounding: float = 1e-12
+    area_fraction: float = 1e-14
+    max_vertices: int = 200_000
+    max_robots: int = 256
+    max_scene_size: float = 1e4
+    max_coordinate: float = 1e8
+    min_band_fraction: float = 1e-7
+    simplify_vertices: int = 32
+    exact_vertices: int = 256
+    max_slabs: int = 65536
 
 
 @dataclass(frozen=True)
 class PlannerTolerances:
-    """Tolerances of the formation search (angles in rad, lengths in m)."""
+    """Tolerances of the formation search (angles in rad, lengths in m).
+
+    Attributes
+    ----------
+    angle : float
+        Margin (rad) of the angle-class tests of the non-convex search.
+    scatter_bound : float
+        Relative margin of the branch-and-bound cut on the scatter (covers rounding of the
+        bound); the absolute margin is ``scatter_abs * lmax**3`` (m^3).
+    scatter_abs : float
+        See ``scatter_bound``; also the relative widening of the mean-distance range.
+    edge_tie : float
+        Relative tolerance under which two edge lengths tie when choosing the canonical
+        frame's reference edge.
+    symmetry : float
+        Relative tolerance (of the shape's size) of the symmetry tests that skip congruent
+        candidates.
+    canonical_grid : float
+        Grid (m) the canonical-frame vertices are rounded to, so that one polygon given in
+        two frames yields bit-identical canonical coordinates.
+    """
 
     angle: float = 1e-10
+    scatter_bound: float = 1e-9
+    scatter_abs: float = 1e-12
+    edge_tie: float = 1e-9
+    canonical_grid: float = 1e-12
+    symmetry: float = 1e-9
 
 
 @dataclass(frozen=True)
 class SimTolerances:
-    """Tolerances of the simulation monitor and metrics."""
+    """Tolerances of the simulation monitor, metrics and slope sections (m).
+
+    Attributes
+    ----------
+    length : float
+        Coordinates closer than this (m) are the same point.
+    contact_overlap_margin : float
+        Extra radius shrink (m) of the simulation's certified check beyond the measured
+        soft-contact overlap of a robot pushing the object.
+    plan_radius_match : float
+        Largest difference (m) between a given plan's robot radius and the spec's.
+    section_simplify : float
+        Vertex-removal tolerance (m) of slope sections (the section is then shrunk by
+        this much so that it stays inside the exact one).
+    """
 
     length: float = 1e-9
+    contact_overlap_margin: float = 1e-4
+    plan_radius_match: float = 1e-9
+    section_simplify: float = 1e-4
 
 
 TOL = Tolerances()
@@ -114,7 +199,7 @@ SIM_TOL = SimTolerances()
 
 @dataclass(frozen=True)
 class PaperParameters:
-    """The parameters of the paper's Section VI, as fixed in DESIGN.md."""
+    """The parameters of the paper's Section VI, with the sizes of docs/design.md."""
 
     robot_radius: float = 0.15
     robot_height: float = 0.28

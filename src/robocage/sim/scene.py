@@ -37,8 +37,9 @@ import numpy as np
 
 from ..config import PAPER
 from ..errors import InvalidParameterError, SimulationError
-from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
+from ..shapes import Shape, check_nonnegative, check_positive
 from ._mj import mujoco
+from .solids import _OBJECT, _ROBOT, _TERRAIN, _WHEEL, add_object, ball_radius, solid_of
 
 __all__ = [
     "SceneConfig",
@@ -68,6 +69,9 @@ class SceneConfig:
         Force limit (N) of each planar actuator.
     object_mass : float
         Mass of the object (kg); friction is always 0.
+    object_density : float or None
+        Density (kg/m^3) of the object; when given it sets the mass from the solid's
+        volume instead of ``object_mass``.
     slope : float
         Inclination of both ridge slopes (rad). Paper: 0.2.
     ridge_height, ridge_top : float
@@ -91,6 +95,7 @@ class SceneConfig:
     robot_kv: float = 3000.0
     robot_force: float = 200.0
     object_mass: float = 5.0
+    object_density: float | None = None
     slope: float = PAPER.slope
     ridge_height: float = 0.25
     ridge_top: float = 0.6
@@ -113,6 +118,8 @@ class SceneConfig:
             raise InvalidParameterError(f"timestep must be <= 0.002 s, got {self.timestep!r}")
         if self.goal_size is not None:
             check_positive("goal_size", self.goal_size)
+        if self.object_density is not None:
+            check_positive("object_density", self.object_density)
         obs = []
         for ob in self.obstacles:
             try:
@@ -125,12 +132,14 @@ class SceneConfig:
         object.__setattr__(self, "obstacles", tuple(obs))
 
     def to_json(self) -> dict:
+        """Return the parameters as plain JSON."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["obstacles"] = [list(o) for o in self.obstacles]
         return out
 
     @classmethod
-    def from_json(cls, data: dict) -> "SceneConfig":
+    def from_json(cls, data: dict) -> SceneConfig:
+        """Inverse of :meth:`to_json`."""
         d = dict(data)
         d["obstacles"] = tuple(tuple(o) for o in d.get("obstacles", ()))
         return cls(**d)
@@ -182,6 +191,7 @@ class Course:
         return gx0 <= x <= gx1 and gy0 <= y <= gy1
 
     def to_json(self) -> dict:
+        """Return the course as plain JSON."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
@@ -199,60 +209,6 @@ def make_course(config: SceneConfig, formation_radius: float) -> Course:
     return Course(start=(0.0, 0.0), x0=x0, x1=x1, x2=x2, x3=x3, slope=config.slope,
                   ridge_height=config.ridge_height, goal_box=box, goal=(gx0 + size / 2, 0.0),
                   formation_radius=fr, half_width=config.half_width)
-
-
-def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
-    """3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
-
-    The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
-    planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
-    in ``band`` mode ``rho`` is the section at ``z = h`` of a ball of radius ``R`` resting on
-    the ground, ``rho^2 = R^2 - (R - h)^2`` so ``R = (rho^2 + h^2) / (2 h)`` when
-    ``rho >= h``, and ``R = rho`` (the ball lies entirely inside the band) otherwise.
-    """
-    if not isinstance(shape, Disk):
-        raise InvalidParameterError("ball_radius needs a circular planar shape")
-    if shape.name == "paper:c":
-        return 0.5
-    rho = shape.radius
-    h = check_positive("robot height", robot_height)
-    if shape.planar_mode == "band" and rho >= h:
-        return (rho * rho + h * h) / (2 * h)
-    return rho
-
-
-# collision bits: terrain-object, terrain-wheel, object-robot, robot-robot collide;
-# robot bodies do not touch the terrain (their wheel does), wheels touch nothing else
-_TERRAIN, _ROBOT, _WHEEL, _OBJECT = 1, 2, 4, 8
-
-
-def _quat_z(theta: float) -> list[float]:
-    return [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
-
-
-def _prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
-    out: list[float] = []
-    for z in (-height / 2, height / 2):
-        for x, y in poly2d:
-            out += [float(x), float(y), z]
-    return out
-
-
-def _convex_pieces(shape: Polygon) -> list[np.ndarray]:
-    """The polygon itself if convex, else its constrained Delaunay triangles."""
-    if shape.is_convex:
-        return [np.asarray(shape.vertices)]
-    import shapely
-
-    tris = shapely.constrained_delaunay_triangles(shape.to_shapely())
-    pieces = []
-    for g in shapely.get_parts(tris):
-        c = np.asarray(g.exterior.coords)[:-1]
-        if abs(g.area) > 1e-12:
-            pieces.append(c)
-    if not pieces:  # pragma: no cover - a valid polygon always triangulates
-        raise SimulationError(f"cannot triangulate polygon {shape.name!r}")
-    return pieces
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,6 +229,12 @@ class Scene:
         Prism/cylinder height, or ball diameter (m).
     object_radius3d : float or None
         Ball radius (m) for a ball, else None.
+    object_mass : float
+        Mass of the object (kg).
+    object_rest_z : float
+        Height (m) of the object body origin above flat ground at rest. The body origin
+        is the object frame's origin (lifted to the solid's mid-height for prisms and
+        cylinders, to the centre for a ball, at the ground for a mesh).
     course : Course
     config : SceneConfig
     k : int
@@ -290,6 +252,8 @@ class Scene:
     solid: str
     object_height: float
     object_radius3d: float | None
+    object_mass: float
+    object_rest_z: float
     course: Course
     config: SceneConfig
     k: int
@@ -306,7 +270,7 @@ class Scene:
 
     # state access ---------------------------------------------------------------
     def make_data(self):
-        """A fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
+        """Return a fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
         d = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, d)
         return d
@@ -328,8 +292,10 @@ class Scene:
         return data.qpos[self.object_qadr:self.object_qadr + 3].copy()
 
     def object_pose(self, data) -> tuple[float, float, float]:
-        """Planar pose ``(x, y, theta)`` of the object: position of the reference point and
-        heading of the body x axis projected on the ground (rad)."""
+        """Return the planar pose ``(x, y, theta)`` of the object frame.
+
+        Position of the body origin and heading of the body x axis projected on the ground.
+        """
         q = data.qpos[self.object_qadr:self.object_qadr + 7]
         w, x, y, z = q[3], q[4], q[5], q[6]
         r00 = 1 - 2 * (y * y + z * z)
@@ -345,12 +311,13 @@ class Scene:
         return math.acos(max(-1.0, min(1.0, r22 / n if n > 0 else 1.0)))
 
     def object_points_world(self, data) -> np.ndarray:
-        """The object's hull points in world coordinates, shape ``(M, 3)``."""
+        """Return the object's hull points in world coordinates, shape ``(M, 3)``."""
         b = self.object_body
         rot = data.xmat[b].reshape(3, 3)
         return self.object_points @ rot.T + data.xpos[b]
 
     def to_xml(self) -> str:
+        """Return the MJCF text."""
         return self.xml
 
     def write_mjcf(self, path) -> str:
@@ -364,13 +331,6 @@ class Scene:
         with open(p, "w", encoding="utf-8") as fh:
             fh.write(self.xml)
         return p
-
-
-def _solid_of(shape: Shape) -> str:
-    solid = getattr(shape, "solid", "prism")
-    if isinstance(shape, Disk):
-        return "ball" if solid == "ball" else "cylinder"
-    return "prism"
 
 
 def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = None,
@@ -411,7 +371,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     if course is None:
         fr = float(np.max(np.hypot(pts[:, 0] - sx, pts[:, 1] - sy))) + r
         course = make_course(cfg, max(fr, shape.rho + 2 * r))
-    solid = _solid_of(shape)
+    solid = solid_of(shape)
 
     s = mujoco.MjSpec()
     s.modelname = "robocage_transport"
@@ -439,8 +399,6 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
                 material="grid", contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
     wb.add_light(name="sun", pos=[course.goal[0] / 2, 0, 8], dir=[0, 0, -1],
                  diffuse=[0.8, 0.8, 0.8], castshadow=False)
-    W = course.half_width
-    H = course.ridge_height
     _add_ridge(wb, course, dict(contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless))
     gx0, gx1, gy0, gy1 = course.goal_box
     wb.add_geom(name="goal_region", type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -460,53 +418,9 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
                   quat=_look_quat(elev=0.55), mode=mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
 
     # object ------------------------------------------------------------------------
-    m_obj = cfg.object_mass
     obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
-    if solid == "ball":
-        R = ball_radius(shape, h)
-        z0, height = R, 2 * R
-        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
-        ob.add_freejoint(name="object")
-        ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[R, 0, 0],
-                    mass=m_obj, rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-        obj_pts = np.zeros((1, 3))
-        r3d: float | None = R
-    else:
-        height = float(shape.height) if shape.height else 0.4
-        check_positive("object height", height)
-        z0 = height / 2
-        ob = wb.add_body(name="object", pos=[sx, sy, z0], quat=_quat_z(sth))
-        ob.add_freejoint(name="object")
-        r3d = None
-        if solid == "cylinder":
-            rad = shape.radius  # type: ignore[attr-defined]
-            ob.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                        size=[rad, height / 2, 0], mass=m_obj, rgba=[0.85, 0.35, 0.2, 1],
-                        **obj_bits)
-            a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
-            ring = np.column_stack([rad * np.cos(a), rad * np.sin(a)])
-            obj_pts = np.vstack([np.column_stack([ring, np.full(48, z)]) for z in
-                                 (-height / 2, height / 2)])
-        elif _rectangle_of(shape) is not None:
-            # a rectangle is a box geom: MuJoCo's box colliders are exact and cheaper
-            hx, hy, ang = _rectangle_of(shape)  # type: ignore[misc]
-            ob.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX,
-                        size=[hx, hy, height / 2], quat=_quat_z(ang), mass=m_obj,
-                        rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
-            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
-                                 (-height / 2, height / 2)])
-        else:
-            pieces = _convex_pieces(shape)  # type: ignore[arg-type]
-            areas = np.array([abs(_area(p)) for p in pieces])
-            for j, piece in enumerate(pieces):
-                s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))
-                ob.add_geom(name=f"object{j}", type=mujoco.mjtGeom.mjGEOM_MESH,
-                            meshname=f"object{j}", mass=m_obj * areas[j] / areas.sum(),
-                            rgba=[0.85, 0.35, 0.2, 1], **obj_bits)
-            v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
-            obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
-                                 (-height / 2, height / 2)])
+    ob, obj_pts, height, z0, r3d, m_obj = add_object(s, wb, shape, solid, cfg, (sx, sy, sth),
+                                                       obj_bits)
 
     dist = max(3.0, 3.0 * course.formation_radius)
     ob.add_camera(name="follow", pos=[0.0, -dist, 0.6 * dist], quat=_look_quat(elev=0.54),
@@ -540,7 +454,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     try:
         model = s.compile()
         xml = s.to_xml()
-    except Exception as exc:  # mujoco raises ValueError with the compiler message
+    except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError with the compiler message
         raise SimulationError(f"MuJoCo could not compile the scene: {exc}") from None
 
     jid = lambda name: model.joint(name).id  # noqa: E731
@@ -554,7 +468,8 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     origin = pts.copy()
     origin.setflags(write=False)
     return Scene(model=model, xml=xml, shape=shape, solid=solid, object_height=height,
-                 object_radius3d=r3d, course=course, config=cfg, k=k, robot_origin=origin,
+                 object_radius3d=r3d, object_mass=m_obj, object_rest_z=z0, course=course,
+                 config=cfg, k=k, robot_origin=origin,
                  object_points=obj_pts, start_pose=(sx, sy, sth), robot_qadr=qadr,
                  robot_vadr=vadr, object_qadr=int(model.jnt_qposadr[oj]),
                  object_vadr=int(model.jnt_dofadr[oj]), object_body=int(obody),
@@ -562,10 +477,12 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
 
 
 def _add_ridge(body, course: Course, bits: dict) -> None:
-    """The ridge as three static boxes whose top faces are the two slopes and the flat
-    top (box collisions are cheaper than a mesh). Each slope box is tilted about y by the
+    """Add the ridge: three static boxes whose top faces are the two slopes and the top.
+
+    Box collisions are cheaper than a mesh. Each slope box is tilted about y by the
     slope; its top face runs exactly from the foot (z = 0) to the top edge (z = H) and the
-    box extends below the ground, so the surface has no steps."""
+    box extends below the ground, so the surface has no steps.
+    """
     W, H, sl = course.half_width, course.ridge_height, course.slope
     thick = 0.1
     rgba = [0.62, 0.55, 0.45, 1]
@@ -587,30 +504,6 @@ def _add_ridge(body, course: Course, bits: dict) -> None:
     body.add_geom(name="ridge_top", type=mujoco.mjtGeom.mjGEOM_BOX,
                   pos=[0.5 * (course.x1 + course.x2), 0.0, H - thick],
                   size=[0.5 * top, W, thick], rgba=rgba, **bits)
-
-
-def _rectangle_of(shape: Shape) -> tuple[float, float, float] | None:
-    """``(half_x, half_y, angle)`` if ``shape`` is a rectangle centred at the origin."""
-    if not isinstance(shape, Polygon) or len(shape.vertices) != 4:
-        return None
-    v = np.asarray(shape.vertices)
-    e = np.roll(v, -1, axis=0) - v
-    lens = np.hypot(e[:, 0], e[:, 1])
-    tol = 1e-9 * max(1.0, float(lens.max()))
-    for i in range(4):
-        j = (i + 1) % 4
-        if abs(float(e[i] @ e[j])) > tol * lens.max():
-            return None
-    if abs(lens[0] - lens[2]) > tol or abs(lens[1] - lens[3]) > tol:
-        return None
-    if float(np.abs(v.mean(axis=0)).max()) > tol:
-        return None
-    return float(lens[0] / 2), float(lens[1] / 2), math.atan2(float(e[0, 1]), float(e[0, 0]))
-
-
-def _area(p: np.ndarray) -> float:
-    x, y = p[:, 0], p[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 def _look_quat(elev: float) -> list[float]:
