@@ -234,6 +234,8 @@ def test_mesh_height_comes_from_the_mesh_and_mass_can_be_set():
     with pytest.raises(InvalidShapeError, match="height of a mesh"):
         s.with_height(1.0)
     assert s.with_mass(7.0).mass == 7.0 and s.with_mass(7.0).source is s.source
+    moved = from_mesh(_box().apply_translation([3.0, 1.0, 0.0]))
+    assert moved.source is not None and moved.centred().source is None  # never a shifted mesh
 
 
 def test_repairable_hole_is_repaired():
@@ -305,12 +307,46 @@ def test_overlapping_layers_are_united_exactly():
                                  transform=trimesh.transformations.translation_matrix([0, 0, 0.2]))
     slot = trimesh.creation.box((0.8, 1.0, 0.1),
                                 transform=trimesh.transformations.translation_matrix([0.2, 0, 0.15]))
-    m = block.difference(slot)
+    m = block.difference(slot)  # the boolean engine works in float32: 0.3 is 0.30000001
     geom, method = project_union(down_pieces(m.vertices, m.faces, H))
     assert method in ("patches", "overlay")
-    _same_polygon(geom, shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    _same_polygon(geom, shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-7)
     s = from_mesh(m)
-    _same_polygon(s.to_shapely(), shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-9)
+    _same_polygon(s.to_shapely(), shapely.box(-0.5, -0.3, 0.5, 0.3), 1e-7)
     # robots lower than the slot's floor see the same; a section just inside the slot
     # (z = 0.1..0.15) is still the whole footprint, the bottom slab being under it
     _same_polygon(from_mesh(m, robot_height=0.15).to_shapely(), s.to_shapely(), 1e-9)
+
+
+def test_json_shape_file_naming_a_mesh(tmp_path):
+    (tmp_path / "parts").mkdir()
+    _box((1000.0, 600.0, 400.0)).export(tmp_path / "parts" / "box.stl")
+    doc = tmp_path / "parts" / "box.json"
+    doc.write_text(json.dumps({"type": "mesh", "file": "box.stl", "units": "mm", "mass": 4.0}))
+    s = parse_shape(str(doc))
+    assert np.allclose(s.vertices, rectangle(1.0, 0.6).vertices, atol=1e-9)
+    assert s.mass == 4.0 and s.source.units == "mm"
+    doc.write_text(json.dumps({"type": "mesh", "file": "box.stl", "scale": 2}))
+    with pytest.raises(InvalidShapeError, match="unknown key"):
+        parse_shape(str(doc))
+
+
+def test_random_prisms_section_to_their_footprint():
+    """Seeded random star-shaped prisms, rotated and moved: the band is the footprint."""
+    rng = np.random.default_rng(12)
+    for _ in range(8):
+        n = int(rng.integers(5, 14))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+        rad = rng.uniform(0.3, 1.0, n)
+        foot = shapely.Polygon(np.column_stack([rad * np.cos(ang), rad * np.sin(ang)]))
+        if not foot.is_valid:
+            continue
+        m = trimesh.creation.extrude_polygon(foot, float(rng.uniform(0.05, 1.0)))
+        th, dx, dy, dz = rng.uniform(0, 6), *rng.uniform(-5, 5, 2), rng.uniform(-2, 2)
+        T = trimesh.transformations.rotation_matrix(th, [0, 0, 1])
+        T[:3, 3] = [dx, dy, dz]
+        m.apply_transform(T)
+        ref = shapely.affinity.translate(
+            shapely.affinity.rotate(foot, th, origin=(0, 0), use_radians=True), dx, dy)
+        for mode in ("band", "projection"):
+            _same_polygon(from_mesh(m, planar_mode=mode).to_shapely(), ref, 1e-9)
