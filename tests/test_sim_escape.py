@@ -13,6 +13,11 @@ from robocage.sim import Episode, EpisodeSpec, EscapeKind  # noqa: E402
 pytestmark = pytest.mark.sim
 
 
+def _pos(p):
+    """Planned robot positions under either the 0.2 or the 0.1 attribute name."""
+    return np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+
+
 @pytest.fixture(scope="module")
 def ball_plan():
     return make_plan(EpisodeSpec("paper:c", robot_count=3).shape(), robot_radius=0.15, robots=3)
@@ -20,7 +25,8 @@ def ball_plan():
 
 def _pushed_ball(plan, force):
     """Robots hold still; a horizontal force pushes the ball against robot 0."""
-    u = np.asarray(plan.positions[0]) / np.linalg.norm(plan.positions[0])
+    p0 = _pos(plan)[0]
+    u = p0 / np.linalg.norm(p0)
 
     def push(t, model, data):
         data.xfrc_applied[model.body("object").id, :3] = [force * u[0], force * u[1], 0.0]
@@ -46,7 +52,7 @@ def test_ball_pushed_against_a_robot_rides_over_its_rim(ball_plan):
 def test_kind_from_synthetic_evidence(ball_plan):
     ep = Episode(EpisodeSpec("paper:c", robot_count=3, max_time=1.0), ball_plan)
     mon = ep.monitor
-    rob = np.asarray(ball_plan.positions)[None].repeat(5, axis=0)
+    rob = np.asarray(_pos(ball_plan))[None].repeat(5, axis=0)
     poses = np.zeros((5, 3))
     calm = np.full(5, 0.002)
     mon.history = lambda t0: (rob, poses, calm)

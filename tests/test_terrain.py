@@ -14,6 +14,11 @@ from robocage.terrain import ridge_tolerance, slope_band, slope_section
 R, H = 0.15, 0.28
 
 
+def _pos(p):
+    """Planned robot positions under either the 0.2 or the 0.1 attribute name."""
+    return np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+
+
 def _box_range(L, alpha, height=0.4, r=R, h=H):
     """Closed form of docs/slope-section.md: the section's x range on an up slope."""
     a = r * math.tan(alpha)
@@ -105,8 +110,8 @@ def test_ridge_tolerance_of_the_box_plan():
 
     box = parse_shape("paper:a")
     pl = plan(box, robot_radius=R)
-    rt = ridge_tolerance(box, pl.positions, R)
-    flat = cage_tolerance(box, pl.positions, R)
+    rt = ridge_tolerance(box, _pos(pl), R)
+    flat = cage_tolerance(box, _pos(pl), R)
     flat_eps = flat.eps_star if hasattr(flat, "eps_star") else flat.eps
     assert rt.flat.eps_star == pytest.approx(flat_eps)
     assert rt.eps_star == min(rt.flat.eps_star, rt.up.eps_star, rt.down.eps_star)
