@@ -13,7 +13,10 @@ rendering. Reported:
 * ``leader_over_virtual`` - CPU time per episode of the leader controller over the
   virtual one (``paper:b``, 3 robots, 64 and 256 ms, same seeds, interleaved, best of
   ``REPEATS``); issue 10's target is at most 1.10. Simulated times are equal (both
-  deliver), so the ratio is the cost per simulated second.
+  deliver), so the ratio is the cost per simulated second;
+* ``step_over_run`` - CPU time of the same episode driven period by period through
+  :meth:`robocage.sim.Episode.step` (an observation built every period, as an environment
+  does) over :meth:`robocage.sim.Episode.run`, best of ``REPEATS``.
 """
 
 from __future__ import annotations
@@ -86,6 +89,27 @@ def _leader_cost() -> dict:
     return out
 
 
+def _step_overhead() -> dict:
+    from robocage.planner import plan
+    from robocage.sim import Episode, EpisodeSpec
+
+    spec = EpisodeSpec("paper:b", robot_count=3, max_time=20.0)
+    ep = Episode(spec, plan(spec.shape(), robot_radius=0.15, robots=3))
+    best = {"run": np.inf, "step": np.inf}
+    for _ in range(REPEATS):
+        for name in best:
+            ep.reset()
+            c0 = time.process_time()
+            if name == "run":
+                ep.run()
+            else:
+                while not ep.done:
+                    ep.step()
+            best[name] = min(best[name], time.process_time() - c0)
+    return {"run_cpu_seconds": round(best["run"], 4), "step_cpu_seconds": round(best["step"], 4),
+            "step_over_run": round(best["step"] / best["run"], 3)}
+
+
 def main() -> dict:
     out: dict = {"target_realtime_factor": 100.0, "cases": {}}
     for obj, k in (("paper:a", 4), ("paper:b", 3), ("paper:c", 3), ("paper:d", 3)):
@@ -113,6 +137,8 @@ def main() -> dict:
     out["leader_cost"] = lead = _leader_cost()
     for name, row in lead.items():
         print(f"leader / virtual CPU per episode at {name}: {row['leader_over_virtual']}", flush=True)
+    out["step_api"] = st = _step_overhead()
+    print(f"Episode.step loop / Episode.run CPU: {st['step_over_run']}", flush=True)
     out["leader_within_10_percent"] = all(r["leader_over_virtual"] <= 1.10 for r in lead.values())
     a = out["cases"]["paper:a"]
     out["meets_target_wall"] = a["realtime_factor_wall"] >= 100
