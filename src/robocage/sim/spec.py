@@ -76,6 +76,7 @@ class EpisodeSpec:
         ``ControlConfig.mode`` of the episode's configuration.
     height : float or None
         Object height (m) of a prism or cylinder; ``None`` = the shape's own (0.4 m default).
+        A ball's size comes from its radius and a mesh keeps its own height.
     mass, density : float or None
         Object mass (kg) or density (kg/m^3); at most one; ``None`` = the scene's 5 kg.
 
@@ -204,7 +205,8 @@ class EpisodeSpec:
     def shape(self) -> Shape:
         """Return the planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
         shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height)
-        if self.height is not None and getattr(shp, "solid", None) != "ball":
+        if (self.height is not None and getattr(shp, "solid", None) != "ball"
+                and getattr(shp, "source", None) is None):  # a mesh keeps its own height
             shp = replace(shp, height=self.height)
         return shp
 
