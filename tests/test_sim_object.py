@@ -84,7 +84,13 @@ def test_mesh_object_is_simulated_as_the_mesh(tmp_path):
     shp = shapes.from_mesh(str(path))
     pl = make_plan("paper:a", robot_radius=0.15)  # the same 1.0 x 0.6 footprint
     spec = EpisodeSpec(str(path), robot_count=4, max_time=2.0, density=50.0)
-    res = run_episode(spec, pl)
+    from robocage.sim import Episode
+
+    ep = Episode(spec, pl)
+    res = ep.run()
+    # the escape evidence uses the whole mesh's projection: the robots are outside it
+    under = ep.monitor.under_object(res.robot_xy, res.object_pose)
+    assert np.all(under < -0.1)
     assert res.approximations["solid"] == "mesh"
     assert res.object_mass == pytest.approx(50.0 * 0.24, rel=1e-3)
     assert res.object_height == pytest.approx(0.4, abs=1e-6)

@@ -272,6 +272,7 @@ class Monitor:
         #: samples recorded since time ``t0``; set by the episode
         self.history: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         self.last_overlap = 0.0
+        self._mesh_projection: Any = None
 
     # the escape kind -------------------------------------------------------------------
     def under_object(self, robots: np.ndarray, poses: np.ndarray) -> np.ndarray:
@@ -295,8 +296,28 @@ class Monitor:
             sd = np.hypot(lx - cen[0], ly - cen[1]) - sc.object_radius3d
         else:
             pts = np.column_stack([lx.reshape(-1), ly.reshape(-1)])
-            sd = np.asarray(sc.shape.signed_distance(pts), dtype=float).reshape(n, k)
+            sd = self._projection_distance(pts).reshape(n, k)
         return -sd.min(axis=1)
+
+    def _projection_distance(self, pts: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of object-frame points to the object's ground projection."""
+        import shapely
+
+        sc = self.scene
+        if sc.solid != "mesh":  # prisms and cylinders: the footprint is the planar shape
+            return np.asarray(sc.shape.signed_distance(pts), dtype=float)
+        if self._mesh_projection is None:  # the whole solid's projection (overhangs too)
+            v, f = sc.shape.source.mesh()  # type: ignore[attr-defined]
+            tri = np.asarray(v)[np.asarray(f)][:, :, :2]
+            area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
+                     - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
+            tri = tri[np.abs(area2) > 1e-14]
+            rings = np.concatenate([tri, tri[:, :1]], axis=1)
+            self._mesh_projection = shapely.union_all(shapely.polygons(rings))
+        geom = self._mesh_projection
+        p = shapely.points(pts)
+        d = shapely.distance(geom.boundary, p)
+        return np.where(shapely.contains(geom, p), -d, d)
 
     def escape_kind(self, t: float, lifted: bool = False) -> EscapeKind:
         """Classify an escape at time ``t`` (s) from the samples of the last ``rim_window``."""
