@@ -37,8 +37,8 @@ from .config import PAPER, SIM_TOL
 from .errors import CollisionError, InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_positive
 
-__all__ = ["solid_mesh", "slope_band", "slope_section", "SlopeTolerance", "RidgeTolerance",
-           "ridge_tolerance"]
+__all__ = ["solid_mesh", "ground_projection", "slope_band", "slope_section", "SlopeTolerance",
+           "RidgeTolerance", "ridge_tolerance"]
 
 #: Icosphere subdivisions of a ball (vertices on the sphere: the mesh is inscribed).
 _BALL_SUBDIVISIONS = 4
@@ -125,6 +125,23 @@ def slope_band(slope: float, robot_radius: float = PAPER.robot_radius,
     return lo, hi
 
 
+def ground_projection(vertices: np.ndarray, faces: np.ndarray) -> Any:
+    """Return the horizontal projection of a closed triangle mesh as a shapely geometry.
+
+    ``vertices`` (V, 3) in m, ``faces`` (F, 3) vertex indices; the union of the projected
+    triangles (vertical ones, of zero area, are dropped).
+    """
+    import shapely
+
+    tri = np.asarray(vertices, dtype=float)[np.asarray(faces)][:, :, :2]
+    area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
+             - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
+    tri = tri[np.abs(area2) > SIM_TOL.length ** 2]
+    if len(tri) == 0:
+        return shapely.Polygon()
+    return shapely.union_all(shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1)))
+
+
 def _tilt(v: np.ndarray, slope: float, heading: float) -> np.ndarray:
     """Turn the solid by ``heading`` about z, tilt it onto the slope, drop it onto it."""
     c, s = math.cos(heading), math.sin(heading)
@@ -182,13 +199,9 @@ def slope_section(shape: Shape, slope: float, *, robot_radius: float = PAPER.rob
         raise InvalidShapeError(f"{shape.name}: nothing of the object lies in the robots' band "
                                 f"on a {slope:g} rad slope")
     m = m.slice_plane([0.0, 0.0, hi], -n, cap=True)
-    tri = np.asarray(m.vertices)[np.asarray(m.faces)][:, :, :2]
-    area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
-             - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
-    tri = tri[np.abs(area2) > 1e-14]
-    if len(tri) == 0:
+    geom = ground_projection(np.asarray(m.vertices), np.asarray(m.faces))
+    if geom.is_empty:
         raise InvalidShapeError(f"{shape.name}: empty section on a {slope:g} rad slope")
-    geom = shapely.union_all(shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1)))
     tol = SIM_TOL.section_simplify
     geom = geom.buffer(0)
     parts = [g for g in shapely.get_parts(geom) if g.area > tol * tol]

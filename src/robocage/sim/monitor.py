@@ -307,13 +307,10 @@ class Monitor:
         if sc.solid != "mesh":  # prisms and cylinders: the footprint is the planar shape
             return np.asarray(sc.shape.signed_distance(pts), dtype=float)
         if self._mesh_projection is None:  # the whole solid's projection (overhangs too)
+            from ..terrain import ground_projection
+
             v, f = sc.shape.source.mesh()  # type: ignore[attr-defined]
-            tri = np.asarray(v)[np.asarray(f)][:, :, :2]
-            area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
-                     - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
-            tri = tri[np.abs(area2) > 1e-14]
-            rings = np.concatenate([tri, tri[:, :1]], axis=1)
-            self._mesh_projection = shapely.union_all(shapely.polygons(rings))
+            self._mesh_projection = ground_projection(v, f)
         geom = self._mesh_projection
         p = shapely.points(pts)
         d = shapely.distance(geom.boundary, p)
