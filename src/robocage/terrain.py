@@ -37,7 +37,7 @@ from .config import PAPER, SIM_TOL
 from .errors import CollisionError, InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_positive
 
-__all__ = ["solid_mesh", "ground_projection", "slope_band", "slope_section", "SlopeTolerance",
+__all__ = ["ball_radius", "solid_mesh", "ground_projection", "slope_band", "slope_section", "SlopeTolerance",
            "RidgeTolerance", "ridge_tolerance"]
 
 #: Icosphere subdivisions of a ball (vertices on the sphere: the mesh is inscribed).
@@ -46,11 +46,21 @@ _BALL_SUBDIVISIONS = 4
 _CYLINDER_SECTIONS = 128
 
 
-def _ball_radius(shape: Disk, robot_height: float) -> float:
-    # the ball whose planar shape is ``shape`` (same inversion as robocage.sim.scene)
+def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
+    """Return the 3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
+
+    The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
+    planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
+    in ``band`` mode ``rho`` is the section at ``z = h`` of a ball of radius ``R`` resting on
+    the ground, ``rho^2 = R^2 - (R - h)^2`` so ``R = (rho^2 + h^2) / (2 h)`` when
+    ``rho >= h``, and ``R = rho`` (the ball lies entirely inside the band) otherwise.
+    """
+    if not isinstance(shape, Disk):
+        raise InvalidParameterError("ball_radius needs a circular planar shape")
     if shape.name == "paper:c":
         return 0.5
-    rho, h = shape.radius, robot_height
+    rho = shape.radius
+    h = check_positive("robot height", robot_height)
     if shape.planar_mode == "band" and rho >= h:
         return (rho * rho + h * h) / (2 * h)
     return rho
@@ -84,7 +94,7 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
     if isinstance(shape, Disk):
         cx, cy = (float(c) for c in np.asarray(shape.center, dtype=float))
         if getattr(shape, "solid", None) == "ball":
-            R = _ball_radius(shape, robot_height)
+            R = ball_radius(shape, robot_height)
             m = trimesh.creation.icosphere(subdivisions=_BALL_SUBDIVISIONS, radius=R)
             m.apply_translation([cx, cy, R])
         else:

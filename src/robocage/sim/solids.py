@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ..config import PAPER
-from ..errors import InvalidParameterError, SimulationError
+from ..errors import SimulationError
 from ..shapes import Disk, Polygon, Shape, check_positive
+from ..terrain import ball_radius
 from ._mj import mujoco
 
 __all__ = ["ball_radius", "solid_of", "add_object", "quat_z"]
@@ -34,26 +34,6 @@ _TERRAIN, _ROBOT, _WHEEL, _OBJECT = 1, 2, 4, 8
 def quat_z(theta: float) -> list[float]:
     """Return the quaternion ``(w, x, y, z)`` of a rotation by ``theta`` (rad) about z."""
     return [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
-
-
-def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
-    """3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
-
-    The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
-    planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
-    in ``band`` mode ``rho`` is the section at ``z = h`` of a ball of radius ``R`` resting on
-    the ground, ``rho^2 = R^2 - (R - h)^2`` so ``R = (rho^2 + h^2) / (2 h)`` when
-    ``rho >= h``, and ``R = rho`` (the ball lies entirely inside the band) otherwise.
-    """
-    if not isinstance(shape, Disk):
-        raise InvalidParameterError("ball_radius needs a circular planar shape")
-    if shape.name == "paper:c":
-        return 0.5
-    rho = shape.radius
-    h = check_positive("robot height", robot_height)
-    if shape.planar_mode == "band" and rho >= h:
-        return (rho * rho + h * h) / (2 * h)
-    return rho
 
 
 def _prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
