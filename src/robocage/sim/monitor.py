@@ -309,7 +309,7 @@ class Monitor:
         if self._mesh_projection is None:  # the whole solid's projection (overhangs too)
             from ..terrain import ground_projection
 
-            v, f = sc.shape.source.mesh()  # type: ignore[attr-defined]
+            v, f = sc.shape.source.mesh()
             self._mesh_projection = ground_projection(v, f)
         geom = self._mesh_projection
         p = shapely.points(pts)

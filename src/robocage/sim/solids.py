@@ -7,9 +7,8 @@ contact is frictionless (``condim=1``). A prism is the planar polygon extruded b
 ``shape.height``: a rectangle is a box geom; any other polygon is split into convex
 pieces (itself if convex, else constrained Delaunay triangles), each a convex mesh,
 because MuJoCo collides meshes by their convex hulls. A mesh object is added by
-:func:`robocage.sim.meshbody.add_mesh_object` (convex decomposition of the real solid);
-without that module it falls back to the extruded band section (stated by
-:attr:`robocage.sim.Scene.solid` = ``"prism"``).
+:func:`robocage.sim.meshbody.add_mesh_object` (the real solid, in convex parts), with the
+body origin on the ground.
 """
 
 from __future__ import annotations
@@ -67,10 +66,6 @@ def solid_of(shape: Shape) -> str:
     solid = getattr(shape, "solid", "prism")
     src = getattr(shape, "source", None)
     if src is not None and hasattr(src, "mesh"):
-        try:
-            from . import meshbody  # noqa: F401
-        except ImportError:
-            return "prism"  # extruded band section until the mesh body module exists
         return "mesh"
     if isinstance(shape, Disk):
         return "ball" if solid == "ball" else "cylinder"
@@ -111,23 +106,20 @@ def add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: Any,
     cxy = np.asarray(getattr(shape, "center", (0.0, 0.0)), dtype=float)
     centre = (float(cxy[0]), float(cxy[1]))
     if solid == "mesh":
-        try:
-            from .meshbody import add_mesh_object
-        except ImportError:  # the extruded band section stands in (solid_of says "prism")
-            add_mesh_object = None
-        if add_mesh_object is not None:
-            verts, _ = shape.source.mesh()  # type: ignore[attr-defined]
-            height = float(np.max(verts[:, 2]))
-            ob = wb.add_body(name="object", pos=[sx, sy, 0.0], quat=quat_z(sth))
-            ob.add_freejoint(name="object")
-            gk = dict(rgba=rgba, **bits)
-            if cfg.object_density is not None:
-                info = add_mesh_object(s, ob, shape, density=cfg.object_density, geom_kwargs=gk)
-            else:
-                info = add_mesh_object(s, ob, shape, mass=cfg.object_mass, geom_kwargs=gk)
-            obj_pts = np.asarray(getattr(info, "points", verts), dtype=float)
-            m_obj = float(getattr(info, "mass", cfg.object_mass))
-            return ob, obj_pts, height, 0.0, None, m_obj
+        from .meshbody import add_mesh_object  # the real mesh, in convex parts
+
+        verts, _ = shape.source.mesh()
+        height = float(np.max(verts[:, 2]))
+        ob = wb.add_body(name="object", pos=[sx, sy, 0.0], quat=quat_z(sth))
+        ob.add_freejoint(name="object")
+        gk = dict(rgba=rgba, **bits)
+        if cfg.object_density is not None:
+            info = add_mesh_object(s, ob, shape, density=cfg.object_density, geom_kwargs=gk)
+        else:
+            info = add_mesh_object(s, ob, shape, mass=cfg.object_mass, geom_kwargs=gk)
+        obj_pts = np.asarray(info.points, dtype=float)
+        m_obj = float(info.mass)
+        return ob, obj_pts, height, 0.0, None, m_obj
     if solid == "ball":
         R = ball_radius(shape, h)
         m_obj = _object_mass(cfg, 4.0 / 3.0 * math.pi * R ** 3)
