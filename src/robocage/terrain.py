@@ -37,8 +37,8 @@ from .config import PAPER, SIM_TOL
 from .errors import CollisionError, InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_positive
 
-__all__ = ["solid_mesh", "slope_band", "slope_section", "SlopeTolerance", "RidgeTolerance",
-           "ridge_tolerance"]
+__all__ = ["ball_radius", "solid_mesh", "ground_projection", "slope_band", "slope_section", "SlopeTolerance",
+           "RidgeTolerance", "ridge_tolerance"]
 
 #: Icosphere subdivisions of a ball (vertices on the sphere: the mesh is inscribed).
 _BALL_SUBDIVISIONS = 4
@@ -46,11 +46,21 @@ _BALL_SUBDIVISIONS = 4
 _CYLINDER_SECTIONS = 128
 
 
-def _ball_radius(shape: Disk, robot_height: float) -> float:
-    # the ball whose planar shape is ``shape`` (same inversion as robocage.sim.scene)
+def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
+    """Return the 3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
+
+    The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
+    planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
+    in ``band`` mode ``rho`` is the section at ``z = h`` of a ball of radius ``R`` resting on
+    the ground, ``rho^2 = R^2 - (R - h)^2`` so ``R = (rho^2 + h^2) / (2 h)`` when
+    ``rho >= h``, and ``R = rho`` (the ball lies entirely inside the band) otherwise.
+    """
+    if not isinstance(shape, Disk):
+        raise InvalidParameterError("ball_radius needs a circular planar shape")
     if shape.name == "paper:c":
         return 0.5
-    rho, h = shape.radius, robot_height
+    rho = shape.radius
+    h = check_positive("robot height", robot_height)
     if shape.planar_mode == "band" and rho >= h:
         return (rho * rho + h * h) / (2 * h)
     return rho
@@ -84,7 +94,7 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
     if isinstance(shape, Disk):
         cx, cy = (float(c) for c in np.asarray(shape.center, dtype=float))
         if getattr(shape, "solid", None) == "ball":
-            R = _ball_radius(shape, robot_height)
+            R = ball_radius(shape, robot_height)
             m = trimesh.creation.icosphere(subdivisions=_BALL_SUBDIVISIONS, radius=R)
             m.apply_translation([cx, cy, R])
         else:
@@ -123,6 +133,23 @@ def slope_band(slope: float, robot_radius: float = PAPER.robot_radius,
         raise InvalidParameterError(f"robots of height {h:g} m and radius {r:g} m cover no band "
                                     f"on a {a:g} rad slope")
     return lo, hi
+
+
+def ground_projection(vertices: np.ndarray, faces: np.ndarray) -> Any:
+    """Return the horizontal projection of a closed triangle mesh as a shapely geometry.
+
+    ``vertices`` (V, 3) in m, ``faces`` (F, 3) vertex indices; the union of the projected
+    triangles (vertical ones, of zero area, are dropped).
+    """
+    import shapely
+
+    tri = np.asarray(vertices, dtype=float)[np.asarray(faces)][:, :, :2]
+    area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
+             - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
+    tri = tri[np.abs(area2) > SIM_TOL.length ** 2]
+    if len(tri) == 0:
+        return shapely.Polygon()
+    return shapely.union_all(shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1)))
 
 
 def _tilt(v: np.ndarray, slope: float, heading: float) -> np.ndarray:
@@ -182,13 +209,9 @@ def slope_section(shape: Shape, slope: float, *, robot_radius: float = PAPER.rob
         raise InvalidShapeError(f"{shape.name}: nothing of the object lies in the robots' band "
                                 f"on a {slope:g} rad slope")
     m = m.slice_plane([0.0, 0.0, hi], -n, cap=True)
-    tri = np.asarray(m.vertices)[np.asarray(m.faces)][:, :, :2]
-    area2 = ((tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1])
-             - (tri[:, 2, 0] - tri[:, 0, 0]) * (tri[:, 1, 1] - tri[:, 0, 1]))
-    tri = tri[np.abs(area2) > 1e-14]
-    if len(tri) == 0:
+    geom = ground_projection(np.asarray(m.vertices), np.asarray(m.faces))
+    if geom.is_empty:
         raise InvalidShapeError(f"{shape.name}: empty section on a {slope:g} rad slope")
-    geom = shapely.union_all(shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1)))
     tol = SIM_TOL.section_simplify
     geom = geom.buffer(0)
     parts = [g for g in shapely.get_parts(geom) if g.area > tol * tol]
