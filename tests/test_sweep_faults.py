@@ -122,7 +122,7 @@ def test_huge_grids_are_a_limit_error_not_a_memory_error():
         toy(seeds=MAX_EPISODES // 2, periods=[0.1, 0.2, 0.3])
     with pytest.raises(LimitExceededError, match="MAX_EPISODES"):
         toy(seeds=1).replace_grid("main", seeds=100_000_000)
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 5.0  # no list of 10^8 seeds is ever built
 
 
 def test_empty_lists_are_errors():

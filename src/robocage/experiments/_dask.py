@@ -23,7 +23,7 @@ from typing import Any
 
 from ..errors import ClusterError, MissingDependencyError
 from ._pool import Job, error_row
-from ._worker import execute
+from ._worker import execute, one_line
 
 #: seconds to wait for a scheduler to answer, and for a first worker
 DASK_TIMEOUT = 10.0
@@ -32,7 +32,7 @@ _ADDRESS_RE = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://[^\s/:]+(:\d{1,5})?$|^
 
 
 def _one_line(exc: BaseException) -> str:
-    return " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+    return one_line(exc, 300)
 
 
 async def _identity(address: str, timeout: float) -> Any:

@@ -19,8 +19,9 @@ from .registry import load_target
 PARENT_POLL_SECONDS = 0.25
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(f"{type(exc).__name__}: {exc}".split())[:500]
+def one_line(exc: BaseException, limit: int = 500) -> str:
+    """``Type: message`` of an exception on one line, at most ``limit`` characters."""
+    return " ".join(f"{type(exc).__name__}: {exc}".split())[:limit]
 
 
 def _die_with_parent(parent_pid: int) -> None:
@@ -67,6 +68,6 @@ def execute(target: str, base: Mapping[str, Any], plan: dict | None, series: boo
     except Exception as exc:  # noqa: BLE001 - an episode error becomes an error row
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
-        row.update(status="error", result=None, error=_one_line(exc) + where)
+        row.update(status="error", result=None, error=one_line(exc) + where)
     row["wall_seconds"] = round(time.perf_counter() - t0, 4)
     return row

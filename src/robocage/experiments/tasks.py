@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 from .._json import dumps, plain
 from ..errors import ConfigError, RobocageError
 from ..versions import versions
+from ._worker import one_line
 from .config import SweepConfig
 from .registry import BUILTIN_EPISODES, BUILTIN_PLANNERS, load_target, resolve_target
 
@@ -31,11 +32,6 @@ __all__ = ["Task", "simulate", "plan_object", "canonical_key", "expand_tasks",
 
 #: time series kept in the results file by :func:`simulate` (the report's figures use them)
 SERIES_FIELDS = ("t", "pairs", "distances", "deviation", "tracking", "object_pose")
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(f"{type(exc).__name__}: {exc}".split())
-    return text[:500]
 
 
 def _spec_for_key(spec: Mapping[str, Any]) -> dict[str, Any]:
@@ -254,7 +250,7 @@ class _Planner:
             plan = plain(self.fn(obj, count, **kwargs))
         except Exception as exc:  # noqa: BLE001 - any planner failure is reported as config
             what = "the least robot count" if count is None else f"{count} robots"
-            raise ConfigError(f"{obj} with {what}: {_one_line(exc)}") from None
+            raise ConfigError(f"{obj} with {what}: {one_line(exc)}") from None
         k = plan_count(plan)
         if k is None:
             raise ConfigError(f"planner {self.cfg.planner!r} returned no integer 'robot_count'")
