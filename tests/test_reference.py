@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robocage.cspace import check_cage
-from robocage.errors import InvalidInputError, InvalidParameterError, InvalidShapeError
+from robocage.errors import InvalidInputError, InvalidParameterError, InvalidShapeError, LimitExceededError
 from robocage.minkowski import boundary_samples
 from robocage.reference import clearance, grid_for_band, reference_cage
 from robocage.shapes import Disk, Polygon, circle, equilateral_triangle, polygon, rectangle
@@ -39,7 +39,7 @@ def test_clearance_against_shapely():
     poses = np.column_stack([rng.uniform(-1, 1, (60, 2)), rng.uniform(-3, 3, 60)])
     for shape in SHAPES:
         g = clearance(shape, robots, 0.05, poses)
-        for p, gi in zip(poses, g):
+        for p, gi in zip(poses, g, strict=False):
             geo = shape.to_shapely(p, quad_segs=512)
             pts = [shapely.Point(c) for c in robots]
             if any(geo.contains(q) for q in pts):
@@ -85,8 +85,10 @@ def test_reference_bad_input():
         reference_cage(circle(0.3), ring(3, 1.0), -0.1, band=0.05)
     with pytest.raises(InvalidInputError):
         reference_cage(circle(0.3), [[1.0, np.inf]], 0.1, band=0.05)
-    with pytest.raises(InvalidParameterError):
+    with pytest.raises(LimitExceededError, match="max_cells"):
         reference_cage(circle(0.3), ring(3, 1.0), 0.1, band=1e-4, max_cells=1000)
+    with pytest.raises(LimitExceededError, match="max_cells"):  # 1 km: fails at once
+        reference_cage(rectangle(1000.0, 1000.0), ring(4, 800.0), 0.15, band=0.01)
 
 
 def _scene(si, kind, r, gap, frac, jitter, theta0, shift):
@@ -137,6 +139,8 @@ def test_fast_test_agrees_with_reference_on_random_scenes():
     @given(scene_args)
     def run(args):
         shape, robots, pose = _scene(*args)
+        gaps = np.hypot(*(robots[:, None] - robots[None]).transpose(2, 0, 1))
+        assume(gaps[np.triu_indices(len(robots), 1)].min() >= 2 * args[2])  # solid robots
         fast = check_cage(shape, robots, args[2], pose)
         ref = reference_cage(shape, robots, args[2], pose, band=REF_BAND)
         outcomes.append((args[0], args[1], fast.verdict, ref.verdict))

@@ -13,19 +13,31 @@ import argparse
 import importlib
 import os
 import sys
-from typing import Sequence
+import warnings
+from collections.abc import Sequence
+from typing import NoReturn
 
 from ..errors import RobocageError
 
 __all__ = ["main", "build_parser"]
 
 #: subcommand modules, in the order they are listed in ``robocage --help``
-_COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report")
+_COMMANDS = ("demo", "check", "plan", "simulate", "replay", "sweep", "experiment", "report")
+
+
+def one_line(text: object) -> str:
+    r"""``text`` on one printable line: line breaks and control characters escaped.
+
+    >>> one_line("a\nb\x1ec")
+    'a\\nb\\x1ec'
+    """
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+                   for ch in str(text))
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(2, f"robocage: error: {message}\n")
+    def error(self, message: str) -> NoReturn:  # one line, exit 2
+        self.exit(2, f"robocage: error: {one_line(message)}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,9 +61,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``robocage`` console script; returns the exit code."""
     debug = os.environ.get("ROBOCAGE_DEBUG", "") not in ("", "0")
+    with warnings.catch_warnings():
+        if not debug:  # numeric warnings of numpy/shapely are not messages for users
+            warnings.simplefilter("ignore", RuntimeWarning)
+        return _main(argv, debug)
+
+
+def _main(argv: Sequence[str] | None, debug: bool) -> int:
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage errors (exit 2), --help and --version (exit 0)
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
         if not getattr(args, "func", None):
             parser.print_help()
             return 2
@@ -59,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RobocageError as exc:
         if debug:
             raise
-        print(f"robocage: error: {exc}", file=sys.stderr)
+        print(f"robocage: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("robocage: interrupted", file=sys.stderr)
@@ -69,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - last line of defence: no traceback for users
         if debug:
             raise
-        print(f"robocage: internal error: {type(exc).__name__}: {exc} "
+        print(f"robocage: internal error: {type(exc).__name__}: {one_line(exc)} "
               "(set ROBOCAGE_DEBUG=1 for a traceback)", file=sys.stderr)
         return 1
 
