@@ -158,8 +158,11 @@ def test_leader_mode_of_the_simulation_is_checked_before_running():
                                  "noises": [0.01], "seeds": 1, "planner": "",
                                  "controllers": ["virtual", "leader"]})
     if "mode" in {f.name for f in fields(ControlConfig)}:
-        keys = sorted(t.key for t in expand_tasks(cfg))
-        assert len(keys) == 2 and keys[1] == keys[0] + "-leader"
+        tasks = expand_tasks(cfg)
+        assert len({t.key for t in tasks}) == 2
+        assert sorted(t.key.endswith("-leader") for t in tasks) == [False, True]
+        leader = next(t for t in tasks if t.key.endswith("-leader"))
+        assert leader.spec_dict["controller"] == "leader"
     else:  # the simulation has no leader mode yet: a config error, nothing runs
         with pytest.raises(ConfigError, match="controller 'leader' is not available"):
             expand_tasks(cfg)

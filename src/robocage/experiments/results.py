@@ -335,10 +335,15 @@ class ResultSet(ResultMixin):
                 "plans": [dict(r) for r in self.plans]}
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Success rate per (object, robots, period) (:func:`robocage.viz.report.plot_success`)."""
-        from ..viz.report import plot_success
+        """Success rate per (object, controller, robots) and period (a matplotlib Figure).
 
-        fig = plot_success(self, ax=ax, **kwargs)
+        The statistics are computed first (:func:`robocage.experiments.analysis.success_cells`)
+        and drawn by :func:`robocage.viz.report.plot_success`.
+        """
+        from ..viz.report import plot_success
+        from .analysis import success_cells
+
+        fig = plot_success(list(success_cells(self.episodes).values()), ax=ax, **kwargs)
         return getattr(fig, "figure", fig)
 
 
