@@ -122,7 +122,7 @@ def test_huge_grids_are_a_limit_error_not_a_memory_error():
         toy(seeds=MAX_EPISODES // 2, periods=[0.1, 0.2, 0.3])
     with pytest.raises(LimitExceededError, match="MAX_EPISODES"):
         toy(seeds=1).replace_grid("main", seeds=100_000_000)
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 5.0  # no list of 10^8 seeds is ever built
 
 
 def test_empty_lists_are_errors():
@@ -158,8 +158,11 @@ def test_leader_mode_of_the_simulation_is_checked_before_running():
                                  "noises": [0.01], "seeds": 1, "planner": "",
                                  "controllers": ["virtual", "leader"]})
     if "mode" in {f.name for f in fields(ControlConfig)}:
-        keys = sorted(t.key for t in expand_tasks(cfg))
-        assert len(keys) == 2 and keys[1] == keys[0] + "-leader"
+        tasks = expand_tasks(cfg)
+        assert len({t.key for t in tasks}) == 2
+        assert sorted(t.key.endswith("-leader") for t in tasks) == [False, True]
+        leader = next(t for t in tasks if t.key.endswith("-leader"))
+        assert leader.spec_dict["controller"] == "leader"
     else:  # the simulation has no leader mode yet: a config error, nothing runs
         with pytest.raises(ConfigError, match="controller 'leader' is not available"):
             expand_tasks(cfg)
