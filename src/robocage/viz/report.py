@@ -96,7 +96,7 @@ def plot_success(cells: Sequence[Any], ax: Any = None, noise: float | None = Non
 
 
 def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
-    """Plot the formation error against the control period (Fig. 12), per object and mode.
+    """Plot the formation error against the control period (Fig. 12), one panel per mode.
 
     Parameters
     ----------
@@ -104,30 +104,37 @@ def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> A
         :func:`robocage.experiments.analysis.formation_error_stats` rows: ``shape_spec``,
         ``controller``, ``robot_count`` and ``periods``, a list of dicts with ``period`` (s),
         ``max_error_mean`` and ``mean_error_mean`` (m, or None).
+    ax : matplotlib Axes, optional
+        Draw every mode into this one axes instead of one panel per mode.
     """
     plt = pyplot()
+    modes = sorted({r["controller"] for r in rows}, key=lambda m: (m != "virtual", m)) or [""]
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+        fig, axes = plt.subplots(1, len(modes), figsize=(4.4 * len(modes) + 2.2, 4.0),
+                                 squeeze=False, sharey=True, layout="constrained")
+        panel = {m: axes[0, i] for i, m in enumerate(modes)}
     else:
         fig = ax.figure
+        panel = {m: ax for m in modes}
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     objs = sorted({(r["shape_spec"], r["robot_count"]) for r in rows})
     for r in rows:
+        a = panel[r["controller"]]
         col = colors[objs.index((r["shape_spec"], r["robot_count"])) % len(colors)]
-        marker = "o" if r["controller"] == "virtual" else "s"
         ps = [p["period"] * 1000 for p in r["periods"]]
-        ax.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-", marker=marker,
-                color=col, label=f"{r['shape_spec']} k={r['robot_count']} {r['controller']}")
-        mean = [(q, p["mean_error_mean"] * 100) for q, p in zip(ps, r["periods"], strict=True)
-                if p["mean_error_mean"] is not None]
+        a.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-o", color=col,
+               label=f"{r['shape_spec']} k={r['robot_count']}")
+        mean = [(q, p["mean_error_mean"] * 100)
+                for q, p in zip(ps, r["periods"], strict=True) if p["mean_error_mean"] is not None]
         if mean:
-            ax.plot(*zip(*mean, strict=True), "--", marker=marker, color=col, alpha=0.6)
-    ax.set_xlabel("control period (ms)")
-    ax.set_ylabel("formation error (cm)")
-    ax.set_title("max (solid) and mean (dashed) formation error; o virtual, s leader",
-                 fontsize=10)
+            a.plot(*zip(*mean, strict=True), "--", color=col, alpha=0.6)
+    for m, a in panel.items():
+        a.set_xlabel("control period (ms)")
+        a.set_title(f"{m} controller: max (solid), mean (dashed)", fontsize=10)
+    first = panel[modes[0]]
+    first.set_ylabel("formation error (cm)")
     if rows:
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        panel[modes[-1]].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
 
