@@ -15,7 +15,7 @@ never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazi
 from __future__ import annotations
 
 from .analysis import Analysis, analyze
-from .breaking import BreakingResult, run_breaking_experiment
+from .breaking import BreakingOptions, BreakingResult, run_breaking_experiment
 from .claims import PAPER_CLAIMS, ClaimVerdict, Verdict
 from .paper import paper_config, run_paper_experiment
 from .report import Report, build_report
@@ -51,6 +51,7 @@ __all__ = [
     "ClaimVerdict",
     "Verdict",
     "BreakingResult",
+    "BreakingOptions",
     "run_breaking_experiment",
     "Analysis",
     "Report",
