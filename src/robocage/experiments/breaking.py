@@ -1,8 +1,9 @@
 """What breaks a cage: push the control error (or the leader's speed) until transport fails.
 
 For each paper object at its least robot count ``k`` and at ``k + 1``, the control error
-sigma (``noise``, m) is increased, and separately the leader speed (``leader_speed``, m/s)
-at 256 ms, until the success rate falls below 50 %. Each search evaluates a coarse
+sigma (``noise``, m; at the paper's shortest period, 64 ms) is increased, and separately the
+leader speed (``leader_speed``, m/s; at 256 ms and 1 cm noise), until the success rate falls
+below 50 %. Each search evaluates a coarse
 geometric grid, then bisects (geometric midpoints) the bracket between the last value that
 still succeeds and the first that fails, every point with >= 10 seeds.
 
