@@ -317,3 +317,23 @@ def test_eps_analysis_prefers_plan_eps_star():
     rows[0]["result"]["escape_kind"] = "planar"
     (e,) = eps_analysis(rows, {("o", 3): 0.02})
     assert e.planar_within_eps == 1 and e.escaped_planar == 1
+
+
+def test_rows_of_the_split_sweep_engine(tmp_path):
+    """Rows that carry top-level vocabulary fields and their grid name are read the same."""
+    cfg = {"name": "s", "grids": [{"name": "main", "objects": ["paper:b"], "robots": [3],
+                                   "controllers": ["virtual", "leader"], "periods": [0.064],
+                                   "noises": [0.01], "seeds": [0, 1]}]}
+    rows = [{"type": "meta", "config": cfg}]
+    for ctl in ("virtual", "leader"):
+        for seed in (0, 1):
+            r = mk.episode_row("paper:b", 3, "3", 0.064, 0.01, seed, seed == 0, False,
+                               controller=ctl)
+            r.update(shape_spec="paper:b", robot_count=3, controller=ctl, grid="main")
+            rows.append(r)
+    path = tmp_path / "split.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    a = analyze(path)
+    assert {(c.controller, c.successes, c.n) for c in a.table} == {("virtual", 1, 2),
+                                                                   ("leader", 1, 2)}
+    assert a.controllers == ("virtual", "leader")
