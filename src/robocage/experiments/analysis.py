@@ -489,6 +489,17 @@ def _heatmap(fields: Sequence[Mapping[str, Any]], grid: Mapping[str, Any],
     return {"shape_spec": obj, "periods": periods, "noises": noises, "panels": panels}
 
 
+def _fig12_claim_rows(fig12: Sequence[dict], least_k: Mapping[str, int | None]) -> list[dict]:
+    """Select the rows the Fig. 12 claim is judged on.
+
+    Each object's least k, band-mode labels only (a planar-mode variant such as
+    ``paper:c [projection]`` is another experiment).
+    """
+    rows = [r for r in fig12 if r["shape_spec"] == _base(r["shape_spec"])]
+    least = [r for r in rows if least_k.get(r["shape_spec"]) == r["robot_count"]]
+    return least or rows
+
+
 def _ctl_order(c: str) -> tuple[int, str]:
     return (CONTROLLERS.index(c) if c in CONTROLLERS else len(CONTROLLERS), c)
 
@@ -533,8 +544,7 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
         failure_rate=failure_rate, controllers=controllers,
         variants=sorted({c.shape_spec for c in all_cells.values()
                          if c.shape_spec != _base(c.shape_spec)}),
-        fig12=[r for r in fig12 if (r["shape_spec"], r["robot_count"]) in
-               {(o, k) for o, k in least_k.items()}] or fig12)
+        fig12=_fig12_claim_rows(fig12, least_k))
     eps_stars, capped = {}, {}
     for p in good_plans:
         s = plan_summary(p, mode, radius)
