@@ -29,7 +29,7 @@ FIXTURE = Path(__file__).parent / "fixtures" / "results_small.jsonl"
 sys.path.insert(0, str(FIXTURE.parent))
 import make_results_fixture as mk  # noqa: E402
 
-# Verdicts designed into the fixture, (claim, controller) -> verdict (see DESIGN there)
+# Verdicts designed into the fixture, (claim, controller) -> verdict (see CELLS there)
 EXPECTED = {
     ("box-all-periods", "virtual"): "confirmed",
     ("box-all-periods", "leader"): "consistent",          # 6/10 at 256 ms
