@@ -59,27 +59,28 @@ def main() -> dict:
           f"ratio {t_brute / t_fast:.0f}x, same answer {same}")
     for letter in "abcd":
         shape = paper_object(letter)
-        t_plan, p = _best(lambda: plan(shape), 2)
-        rec = {"seconds": t_plan, "k": p.k, "verdict": p.verdict, "tolerance": p.tolerance,
+        t_plan, p = _best(lambda shape=shape: plan(shape), 2)
+        rec = {"plan_seconds": t_plan, "robot_count": p.robot_count, "verdict": p.verdict,
+               "eps_star": p.eps_star,
                "samples": p.params["samples"],
-               "tried": [{"k": t.k, "tau_max": t.tau_max, "paper_rule": t.paper_rule,
+               "tried": [{"robot_count": t.robot_count, "tau_max": t.tau_max, "paper_rule": t.paper_rule,
                           "accepted": t.accepted, "t_tau_size": t.t_tau_size,
                           "search_seconds": t.search_seconds,
                           "certify_seconds": t.certify_seconds,
                           "verdict": t.candidates[0].verdict if t.candidates else None,
-                          "tolerance": t.best_tolerance} for t in p.tried]}
+                          "eps_star": t.best_eps_star} for t in p.tried]}
         out["plans"][f"paper:{letter}"] = rec
-        print(f"plan paper:{letter}: {t_plan:.2f} s, k={p.k}, {p.verdict}, eps* "
-              f"{p.tolerance:.4f} m; per k: "
-              + ", ".join(f"k={t['k']} tau_max {t['tau_max']:.4f} paper "
+        print(f"plan paper:{letter}: {t_plan:.2f} s, k={p.robot_count}, {p.verdict}, eps* "
+              f"{p.eps_star:.4f} m; per k: "
+              + ", ".join(f"k={t['robot_count']} tau_max {t['tau_max']:.4f} paper "
                           f"{'acc' if t['paper_rule'] else 'rej'} cert "
                           f"{'acc' if t['accepted'] else 'rej'} ({t['verdict']}, eps* "
-                          f"{t['tolerance'] if t['tolerance'] is None else round(t['tolerance'], 4)})"
+                          f"{t['eps_star'] if t['eps_star'] is None else round(t['eps_star'], 4)})"
                           for t in rec["tried"]))
         full = build_tables(shape, 0.15)
         per_k = {}
         for k in (3, 4, 5, 6, 8):
-            ts, fs = _best(lambda: fast_search(full, k), 1)
+            ts, fs = _best(lambda full=full, k=k: fast_search(full, k), 1)
             per_k[str(k)] = {"seconds": ts, "tau_max": fs.tau_max, "t_tau_size": fs.count}
         out["search_default_sampling"][f"paper:{letter}"] = {"samples": full.n, **per_k}
         print(f"  search at N={full.n}: " + ", ".join(
@@ -93,14 +94,15 @@ def main() -> dict:
                        ("U 1.5 m", "polygon:0,0;1.5,0;1.5,1;1,1;1,0.4;0.5,0.4;0.5,1;0,1"),
                        ("L 1.2 m", "polygon:0,0;1.2,0;1.2,0.6;0.6,0.6;0.6,1.2;0,1.2")):
         shape = parse_shape(spec)
-        t_l, pl = _best(lambda: plan(shape), 1)
+        t_l, pl = _best(lambda shape=shape: plan(shape), 1)
         out["plans_nonconvex"][name] = {
-            "seconds": t_l, "k": pl.k, "verdict": pl.verdict, "tolerance": pl.tolerance,
+            "plan_seconds": t_l, "robot_count": pl.robot_count, "verdict": pl.verdict,
+            "eps_star": pl.eps_star,
             "samples": pl.params["samples"], "sampling": pl.params["sampling"],
             "search_seconds": [t.search_seconds for t in pl.tried],
             "certify_seconds": [t.certify_seconds for t in pl.tried], "target_seconds": 15}
-        print(f"plan non-convex {name} (N={pl.params['samples']}): {t_l:.2f} s, k={pl.k}, "
-              f"{pl.verdict}, eps* {pl.tolerance:.4f} m; search per k "
+        print(f"plan non-convex {name} (N={pl.params['samples']}): {t_l:.2f} s, "
+              f"k={pl.robot_count}, {pl.verdict}, eps* {pl.eps_star:.4f} m; search per k "
               + ", ".join(f"{t.search_seconds:.2f}" for t in pl.tried) + " s")
     return out
 

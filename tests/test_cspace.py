@@ -11,10 +11,22 @@ import pytest
 import shapely
 
 from robocage import reference
-from robocage.cspace import (CageResult, CageTolerance, cage_tolerance, c_obstacle, check_cage,
-                             pose_clearance, verify_path)
-from robocage.errors import (CollisionError, InvalidInputError, InvalidParameterError,
-                             InvalidShapeError, ShapeFileError)
+from robocage.cspace import (
+    CageResult,
+    CageTolerance,
+    c_obstacle,
+    cage_tolerance,
+    check_cage,
+    pose_clearance,
+    verify_path,
+)
+from robocage.errors import (
+    CollisionError,
+    InvalidInputError,
+    InvalidParameterError,
+    InvalidShapeError,
+    ShapeFileError,
+)
 from robocage.shapes import circle, equilateral_triangle, paper_object, polygon, rotation
 
 BOX = paper_object("a")
@@ -52,7 +64,7 @@ def independent_path_check(shape, robots, r, path, step=1e-3):
     path = np.asarray(path)
     rho = 0.0 if not hasattr(shape, "vertices") else shape.rho
     pts = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in zip(path[:-1], path[1:], strict=False):
         mot = math.hypot(*(b[:2] - a[:2])) + rho * abs(b[2] - a[2])
         n = max(1, int(math.ceil(mot / step)))
         t = np.linspace(0, 1, n + 1)[1:, None]
@@ -122,7 +134,9 @@ def test_exactly_at_threshold_is_not_certified():
 def test_box_cross_caged_and_escapes():
     caged = check_cage(BOX, box_cross(0.18), 0.15)
     assert caged.verdict == "caged" and caged.escape_path is None
-    assert caged.slabs >= 32
+    assert caged.slabs == 0 and "combinatorial" in caged.approximation  # no slabs needed
+    slab = check_cage(BOX, box_cross(0.18), 0.15, combinatorial=False)
+    assert slab.verdict == "caged" and slab.slabs >= 32
     esc = check_cage(BOX, box_cross(0.5), 0.15)
     assert_escape_ok(esc)
 
@@ -144,7 +158,7 @@ def test_triangle_three_robots():
 
 
 def test_nonconvex_polygon_caged_and_escapes():
-    robots = hull_ring(L_SHAPE, 0.1, 0.012, 11)
+    robots = hull_ring(L_SHAPE, 0.1, 0.012, 10)  # 11 would overlap each other
     assert check_cage(L_SHAPE, robots, 0.1).verdict == "caged"
     assert_escape_ok(check_cage(L_SHAPE, robots[::3], 0.1))
 
@@ -251,7 +265,7 @@ def test_clearance_matches_reference_and_shapely():
     for shape in (BOX, L_SHAPE, circle(0.3)):
         g = pose_clearance(shape, robots, 0.1, poses)
         assert np.allclose(g, reference.clearance(shape, robots, 0.1, poses), atol=1e-12)
-        for p, gi in zip(poses[:20], g[:20]):
+        for p, gi in zip(poses[:20], g[:20], strict=False):
             geo = shape.to_shapely(p, quad_segs=256)
             d = min(geo.exterior.distance(shapely.Point(c)) for c in robots)
             inside = any(geo.contains(shapely.Point(c)) for c in robots)
@@ -325,13 +339,13 @@ def test_bad_input_raises_typed_errors(tmp_path):
 
 
 def test_tight_proof_meets_requested_band():
-    coarse = check_cage(BOX, box_cross(0.18), 0.15, band=0.01)
-    tight = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, tight=True)
+    coarse = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, combinatorial=False)
+    tight = check_cage(BOX, box_cross(0.18), 0.15, band=0.01, tight=True, combinatorial=False)
     assert coarse.verdict == tight.verdict == "caged"
     assert coarse.band > 0.01 >= tight.band  # a coarse proof reports its larger margin
     assert tight.slabs > coarse.slabs
     # an unresolved verdict reports a band no larger than requested
-    unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05)
+    unres = check_cage(BOX, box_cross(0.25), 0.15, band=0.05, combinatorial=False)
     assert unres.verdict == "uncertain" and unres.band <= 0.05
     assert "requested band reached" in unres.approximation
     # ... and the same scene is resolved at the default band

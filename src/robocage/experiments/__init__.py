@@ -3,8 +3,11 @@
 This package sits above :mod:`robocage.sim` and :mod:`robocage.planner`; the geometry core
 never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazily).
 
-* :mod:`.sweep`: :class:`SweepConfig` (TOML), :func:`run_sweep` (resumable JSONL results,
-  local process pool or Dask), :func:`load_results`.
+* :mod:`.config`: :class:`SweepConfig` (TOML, every grid entry validated);
+  :mod:`.tasks`: grid expansion and planning; :mod:`.results`: the results file and
+  :class:`ResultSet`; :mod:`.runner`: :func:`run_sweep` (resumable, local process pool or
+  Dask); :mod:`.registry`: which functions a configuration may name; :mod:`.sweep` gathers
+  their public names.
 * :mod:`.paper`: :func:`paper_config`, :func:`run_paper_experiment`.
 * :mod:`.claims`: the paper's claims and their verdicts (Wilson intervals, per controller).
 * :mod:`.analysis`: :func:`analyze` (the report's numbers, an :class:`Analysis`).
@@ -17,21 +20,12 @@ from __future__ import annotations
 from .analysis import Analysis, analyze
 from .breaking import BreakingOptions, BreakingResult, run_breaking_experiment
 from .claims import PAPER_CLAIMS, ClaimVerdict, Verdict
+from .config import Grid, SweepConfig, load_config
 from .paper import paper_config, run_paper_experiment
 from .report import Report, build_report
-from .sweep import (
-                    Grid,
-                    ResultSet,
-                    SweepConfig,
-                    SweepSummary,
-                    Task,
-                    expand_tasks,
-                    load_config,
-                    load_results,
-                    read_results,
-                    row_signature,
-                    run_sweep,
-)
+from .results import ResultSet, load_results, read_results, row_signature
+from .runner import SweepSummary, run_sweep
+from .tasks import Task, expand_tasks
 
 __all__ = [
     "Grid",
