@@ -111,7 +111,8 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
     cfg_file.write_text(TINY)
     out = tmp_path / "out"
     code = main(["experiment", "paper", "--config", str(cfg_file), "--out", str(out),
-                 "--workers", "2", "--seeds", "2", "--periods", "0.064", "--no-progress"])
+                 "--workers", "2", "--seeds", "2", "--periods", "0.064", "--no-progress",
+                 "--controller", "virtual"])  # both modes: test_every_cell_runs_under_both
     assert code == 0, capsys.readouterr().err
     printed = capsys.readouterr().out
     assert "report.html" in printed and "prism-all-periods" in printed
@@ -130,6 +131,7 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
     page = (out / "report.html").read_text()
     assert "data:image/png;base64," in page
     analysis = json.loads((out / "analysis.json").read_text())
+    assert analysis["controllers"] == ["virtual"]
     verdicts = {v["claim"]["id"]: v["verdict"] for v in analysis["verdicts"]}
     assert verdicts["ball-4-256"] == "untested"  # no ball in this tiny sweep
     # only 64 ms was run, with 2 seeds: never confirmed
