@@ -62,7 +62,7 @@ CHILD = textwrap.dedent(r"""
             result["other"] = type(exc).__name__ + ": " + str(exc)[:200]
         finally:
             signal.alarm(0)
-        result["stderr"] = err.getvalue()[-2000:]
+        result["stderr"] = err.getvalue()[:4000]
         print(json.dumps(result), flush=True)
 """).format(mem=MEMORY_BYTES, secs=CASE_SECONDS)
 

@@ -25,14 +25,22 @@ __all__ = ["main", "build_parser"]
 _COMMANDS = ("demo", "check", "plan", "simulate", "sweep", "experiment", "report")
 
 
-def one_line(text: object) -> str:
-    r"""``text`` on one printable line: line breaks and control characters escaped.
+def one_line(text: object, limit: int = 500) -> str:
+    r"""``text`` on one printable line of at most about ``limit`` characters.
+
+    Line breaks and control characters are escaped; a longer text is cut in the middle.
 
     >>> one_line("a\nb\x1ec")
     'a\\nb\\x1ec'
+    >>> len(one_line("x" * 10_000)) < 520
+    True
     """
-    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+    line = "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
                    for ch in str(text))
+    if len(line) > limit:
+        half = limit // 2
+        line = f"{line[:half]} ... {line[-half:]}"
+    return line
 
 
 class _Parser(argparse.ArgumentParser):
