@@ -46,9 +46,13 @@ def run(args: argparse.Namespace) -> int:
         print_json(doc)
         return 0
     c = rep.analysis.counts
-    skipped = c.get("dropped", c.get("skipped_lines", 0))
+    lines = c.get("skipped_lines", c.get("dropped", 0))
+    skipped = f"{lines} unreadable line(s)"
+    if c.get("skipped_rows"):
+        skipped += f", {c['skipped_rows']} malformed row(s)"
+    if c.get("duplicate_rows"):
+        skipped += f", {c['duplicate_rows']} duplicate row(s)"
     print(f"report: {rep.html_path} (+ {rep.markdown_path}); {c['episodes']} episodes, "
-          f"{c['errors']} error rows, {skipped} unreadable line(s) skipped, "
-          f"{len(rep.figures)} figures")
+          f"{c['errors']} error rows, {skipped} skipped, {len(rep.figures)} figures")
     print_verdicts(rep.analysis)
     return 0
