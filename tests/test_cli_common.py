@@ -154,3 +154,12 @@ def test_check_output_dir(tmp_path):
 def test_breaking_experiment_options(capsys, tmp_path, argv, needle):
     rc, _, err = _err(capsys, ["experiment", "breaking", "--out", str(tmp_path / "b"), *argv])
     _one_line_error(rc, err, needle)
+
+
+def test_report_says_what_it_skipped(capsys, tmp_path):
+    fixture = Path(__file__).parent / "fixtures" / "results_small.jsonl"
+    rc, out, err = _err(capsys, ["report", str(fixture), "--out", str(tmp_path), "--no-figures"])
+    assert rc == 0, err
+    head = out.splitlines()[0]
+    assert "unreadable line(s)" in head and "skipped" in head
+    assert (tmp_path / "report.html").exists()
