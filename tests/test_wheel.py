@@ -38,7 +38,9 @@ def wheel(tmp_path_factory) -> Path:
         ".git", ".venv", "out", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache"))
     res = _run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(src)],
                env=CLEAN_ENV)
-    if res.returncode != 0 and "Could not find a version" in res.stdout + res.stderr:
+    offline = ("Could not find a version", "No matching distribution", "NewConnectionError",
+               "Failed to establish a new connection", "Temporary failure in name resolution")
+    if res.returncode != 0 and any(m in res.stdout + res.stderr for m in offline):
         pytest.skip("the build backend cannot be fetched (no package index)")
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     wheels = list(out.glob("robocage-*.whl"))
