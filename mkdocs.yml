@@ -9,11 +9,18 @@ nav:
   - Design: design.md
   - Vocabulary: vocabulary.md
   - Output schemas: schemas.md
+  - Guides:
+      - Shapes and meshes: shapes.md
+      - Sweeps and clusters: sweeps.md
+      - Gymnasium environment: envs.md
+      - The section on a slope: slope-section.md
   - API reference:
       - Shapes: api/shapes.md
       - Planner: api/planner.md
       - Caging test: api/cspace.md
+      - Terrain: api/terrain.md
       - Simulation: api/sim.md
+      - Environment: api/envs.md
       - Experiments: api/experiments.md
       - Results, JSON and errors: api/core.md
   - Changelog: changelog.md
@@ -44,8 +51,6 @@ markdown_extensions:
       check_paths: true
 exclude_docs: |
   schema/
-not_in_nav: |
-  slope-section.md
 validation:
   links:
     not_found: warn

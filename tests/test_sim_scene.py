@@ -45,7 +45,7 @@ def test_mjcf_round_trip_and_frictionless(spec):
     assert 'angle="radian"' in scene.xml
     colliding = (m.geom_contype | m.geom_conaffinity) != 0
     assert colliding.sum() >= 4 + 2 * scene.k
-    # every contact is frictionless (DESIGN.md gotcha: friction 0 needs condim 1)
+    # every contact is frictionless (friction 0 needs condim 1, see docs/design.md)
     assert np.all(m.geom_condim[colliding] == 1)
     assert np.all(m.geom_friction[colliding] == 0)
     assert m.opt.timestep <= 0.002

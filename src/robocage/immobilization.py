@@ -3,7 +3,7 @@
 A robot touching ``O+ = O (+) disk(r)`` at a boundary point acts, to first order, as a
 frictionless point contact whose outward normal is the normal of ``O+`` there. A set of
 contacts **translationally immobilizes** the object iff the outward normals positively span
-the plane, i.e. sorted by angle every cyclic gap is strictly less than pi (DESIGN.md). This
+the plane, i.e. sorted by angle every cyclic gap is strictly less than pi (``docs/design.md``). This
 holds for any shape, convex or not.
 
 For a convex ``O+`` the normal angle is monotone along the boundary, so for contacts taken

@@ -1,6 +1,6 @@
 """Translational breaking robustness e_t and the scatter of a formation.
 
-Definitions (DESIGN.md):
+Definitions (``docs/design.md``):
 
 * Difference body ``D = O+ (+) (-O+) = K (+) disk(2 r)`` with ``K = O (+) (-O)``. Two
   C-obstacles at the same orientation intersect iff ``c_i - c_j`` is in ``D``.

@@ -8,8 +8,8 @@ Layout (world frame, metres, x towards the goal, z up)::
 * The ground is a plane; the ridge is three static boxes (up slope, flat top, down
   slope) whose top faces meet edge to edge, so the surface has no steps.
 * The object is a free body (one free joint) with every contact frictionless
-  (``condim=1``: DESIGN.md's gotcha, friction 0 with ``condim=3`` lets a box sink into a
-  slope). Prisms are the planar polygon extruded by ``shape.height`` (a non-convex
+  (``condim=1``: friction 0 with ``condim=3`` lets a box sink into a slope; see
+  ``docs/design.md``). Prisms are the planar polygon extruded by ``shape.height`` (a non-convex
   polygon is split into triangles, each a convex mesh, because MuJoCo collides meshes by
   their convex hulls); an upright cylinder is a cylinder geom; the ball is a sphere.
 * Robots are upright cylinders on three slide joints (x, y actuated by velocity servos,
