@@ -7,12 +7,19 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robocage.errors import InvalidInputError
-from robocage.immobilization import (angular_gaps, gap_tables, is_immobilizing,
-                                     max_angular_gap, normal_angles, positively_spans,
-                                     unwrapped_angles)
+from robocage.immobilization import (
+    angular_gaps,
+    gap_tables,
+    is_immobilizing,
+    max_angular_gap,
+    normal_angles,
+    positively_spans,
+    unwrapped_angles,
+)
 from robocage.minkowski import boundary_samples
 from robocage.shapes import Disk, polygon, rectangle, regular_polygon
 

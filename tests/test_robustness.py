@@ -7,12 +7,19 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robocage.errors import InvalidInputError
-from robocage.robustness import (adjacent_distances, convex_signed_distance, difference_body,
-                                 pair_tables, scatter, translational_robustness)
 from robocage.minkowski import boundary_samples
+from robocage.robustness import (
+    adjacent_distances,
+    convex_signed_distance,
+    difference_body,
+    pair_tables,
+    scatter,
+    translational_robustness,
+)
 from robocage.shapes import Disk, Polygon, polygon, rectangle, regular_polygon, rotation
 
 L_SHAPE = polygon([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], name="L")
