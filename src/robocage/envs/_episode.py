@@ -39,6 +39,17 @@ def _steppable() -> Any:
     return getattr(sim, "Episode", None)
 
 
+def _batch_module() -> Any:
+    """The batch episode module, whose stepping loop the older back end drives.
+
+    Looked up at run time (typed ``Any``): its private names exist only in simulators
+    without the public steppable episode, where this back end is used.
+    """
+    import importlib
+
+    return importlib.import_module("robocage.sim.episode")
+
+
 def make_spec(shape_spec: str, robot_count: int | None = None, **kwargs: Any) -> Any:
     """An :class:`robocage.sim.EpisodeSpec` in the simulator's own field names."""
     from .. import sim
@@ -111,8 +122,10 @@ class SteppedEpisode:
         from dataclasses import replace
 
         from ..sim.control import LeaderPath, potential_field_path
-        from ..sim.episode import EpisodeConfig, _plan_for
         from ..sim.scene import build_scene
+
+        batch = _batch_module()
+        EpisodeConfig, _plan_for = batch.EpisodeConfig, batch._plan_for
 
         self.spec = spec
         self.config = cfg = config or EpisodeConfig()
@@ -158,7 +171,8 @@ class SteppedEpisode:
     def reset(self) -> None:
         """A fresh episode: robots on the certified plan, object at pose (0, 0, 0)."""
         from ..sim.control import RobotControllers
-        from ..sim.episode import _Certifier, _Loop
+        batch = _batch_module()
+        _Certifier, _Loop = batch._Certifier, batch._Loop
 
         spec, cfg = self.spec, self.config
         self.data = self.scene.make_data()
