@@ -1,4 +1,4 @@
-"""Defaults and tolerances in one place (DESIGN.md: the paper's parameters).
+"""Defaults and tolerances in one place (the paper's parameters: see docs/design.md).
 
 Lengths are metres, angles radians, times seconds.
 """
@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
-           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL", "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
+           "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
+           "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
 
 @dataclass(frozen=True)
@@ -41,30 +42,152 @@ class Tolerances:
 
 @dataclass(frozen=True)
 class GeometryTolerances:
-    """Tolerances of shapes, Minkowski sums and boundary samples (m, m^2, rad)."""
+    """Tolerances and size limits of shapes, mesh sections and boundary samples.
+
+    Attributes
+    ----------
+    length : float
+        Points closer than this (m) are the same vertex.
+    area : float
+        Polygons with area below ``area * scale**2`` (m^2, ``scale`` = the largest coordinate,
+        at least 1 m) are degenerate.
+    centre_snap : float
+        A centroid closer to the origin than ``centre_snap * max(1, rho)`` (m) counts as the
+        origin (the shape is already centred).
+    max_coordinate : float
+        Largest accepted coordinate or size (m) of a shape: 1000 km. Beyond this the
+        geometry overflows or loses all precision, so it is an input error.
+    section_area_rel : float
+        Relative area mismatch under which a fast coverage union of projected mesh triangles
+        is accepted as exact (else the exact overlay union is used).
+    degenerate_area_rel : float
+        Projected triangles with area below ``degenerate_area_rel * bbox_area`` are dropped
+        (vertical faces project to segments).
+    zero_volume_rel : float
+        A mesh whose volume is below ``zero_volume_rel * extent**3`` is flat (no volume).
+    max_mesh_bytes : int
+        Largest mesh file read (bytes): 256 MiB (a binary STL of about 5 million faces).
+    max_mesh_faces : int
+        Largest mesh (triangles) sectioned: 5 million.
+    max_shape_file_bytes : int
+        Largest shape JSON file read (bytes): 64 MiB.
+    """
 
     length: float = 1e-9
+    area: float = 1e-12
+    centre_snap: float = 1e-14
+    max_coordinate: float = 1e6
+    section_area_rel: float = 1e-9
+    degenerate_area_rel: float = 1e-15
+    zero_volume_rel: float = 1e-9
+    max_mesh_bytes: int = 256 * 1024**2
+    max_mesh_faces: int = 5_000_000
+    max_shape_file_bytes: int = 64 * 1024**2
 
 
 @dataclass(frozen=True)
 class CertifierTolerances:
-    """Tolerances of the certified caging test and the tolerance bisection."""
+    """Tolerances and size limits of the certified caging test and the tolerance bisection.
+
+    Attributes
+    ----------
+    numeric_margin : float
+        Margin (relative to the scene size, m/m) added on the conservative side of every
+        certified predicate, to absorb floating-point rounding in GEOS.
+    path_rounding : float
+        Relative rounding (m/m of the coordinates' magnitude) allowed in the exact clearance
+        of the escape-path re-check; a clearance below it is not counted as free.
+    area_fraction : float
+        Relative area (m^2 / scene size^2) below which an overlap of two certainly-free
+        components is treated as empty (no escape is built through it).
+    max_vertices : int
+        Largest polygon (vertices) the caging test accepts.
+    max_robots : int
+        Largest number of robots the caging test accepts.
+    max_scene_size : float
+        Largest scene extent (m): robot spread plus object diameter.
+    max_coordinate : float
+        Largest coordinate magnitude (m) of robots and shape centroid.
+    min_band_fraction : float
+        Smallest ``band`` relative to the scene size (below it the rounding margin would
+        swamp the requested resolution).
+    simplify_vertices : int
+        Largest vertex count of the convex piece of the combinatorial proof and (times 4)
+        of the simplified approximations.
+    exact_vertices : int
+        Polygons with more vertices are certified by the slab engine on a simplified inner
+        approximation (for ``caged``) and outer approximation (for ``escapes``).
+    max_slabs : int
+        Largest ``max_slabs`` budget a caller may ask for.
+    """
 
     numeric_margin: float = 1e-9
+    path_rounding: float = 1e-12
+    area_fraction: float = 1e-14
+    max_vertices: int = 200_000
+    max_robots: int = 256
+    max_scene_size: float = 1e4
+    max_coordinate: float = 1e8
+    min_band_fraction: float = 1e-7
+    simplify_vertices: int = 32
+    exact_vertices: int = 256
+    max_slabs: int = 65536
 
 
 @dataclass(frozen=True)
 class PlannerTolerances:
-    """Tolerances of the formation search (angles in rad, lengths in m)."""
+    """Tolerances of the formation search (angles in rad, lengths in m).
+
+    Attributes
+    ----------
+    angle : float
+        Margin (rad) of the angle-class tests of the non-convex search.
+    scatter_bound : float
+        Relative margin of the branch-and-bound cut on the scatter (covers rounding of the
+        bound); the absolute margin is ``scatter_abs * lmax**3`` (m^3).
+    scatter_abs : float
+        See ``scatter_bound``; also the relative widening of the mean-distance range.
+    edge_tie : float
+        Relative tolerance under which two edge lengths tie when choosing the canonical
+        frame's reference edge.
+    symmetry : float
+        Relative tolerance (of the shape's size) of the symmetry tests that skip congruent
+        candidates.
+    canonical_grid : float
+        Grid (m) the canonical-frame vertices are rounded to, so that one polygon given in
+        two frames yields bit-identical canonical coordinates.
+    """
 
     angle: float = 1e-10
+    scatter_bound: float = 1e-9
+    scatter_abs: float = 1e-12
+    edge_tie: float = 1e-9
+    canonical_grid: float = 1e-12
+    symmetry: float = 1e-9
 
 
 @dataclass(frozen=True)
 class SimTolerances:
-    """Tolerances of the simulation monitor and metrics."""
+    """Tolerances of the simulation monitor, metrics and slope sections (m).
+
+    Attributes
+    ----------
+    length : float
+        Coordinates closer than this (m) are the same point.
+    contact_overlap_margin : float
+        Extra radius shrink (m) of the simulation's certified check beyond the measured
+        soft-contact overlap of a robot pushing the object.
+    plan_radius_match : float
+        Largest difference (m) between a given plan's robot radius and the spec's.
+    section_simplify : float
+        Vertex-removal tolerance (m) of slope sections (the section is then shrunk by
+        this much so that it stays inside the exact one).
+    """
 
     length: float = 1e-9
+    contact_overlap_margin: float = 1e-4
+    plan_radius_match: float = 1e-9
+    section_simplify: float = 1e-4
 
 
 TOL = Tolerances()
@@ -76,7 +199,7 @@ SIM_TOL = SimTolerances()
 
 @dataclass(frozen=True)
 class PaperParameters:
-    """The parameters of the paper's Section VI, as fixed in DESIGN.md."""
+    """The parameters of the paper's Section VI, with the sizes of docs/design.md."""
 
     robot_radius: float = 0.15
     robot_height: float = 0.28
