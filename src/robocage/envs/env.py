@@ -123,7 +123,9 @@ class RidgeTransportEnv(gym.Env):
     ----------
     object : str or Shape
         Anything :func:`robocage.shapes.parse_shape` takes (``"paper:b"``,
-        ``"rect:1,0.6"``, a polygon spec, a shape file); default ``"paper:b"``.
+        ``"rect:1,0.6"``, a polygon spec, a shape or mesh file, a shapely polygon, a
+        :class:`~robocage.shapes.Shape`); default ``"paper:b"``. A mesh given by its file is
+        simulated as the real mesh; a shape object as its planar shape extruded.
     robot_count : int, optional
         Number of robots; default the planner's least certified number.
     period : float
@@ -145,7 +147,7 @@ class RidgeTransportEnv(gym.Env):
                  period: float = 0.064, noise: float = 0.0,
                  robot_radius: float = PAPER.robot_radius, max_time: float = 60.0,
                  render_mode: str | None = None, options: EnvOptions | None = None) -> None:
-        from ._episode import make_spec, stepped_episode
+        from ._episode import SteppedEpisode, make_spec
 
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise InvalidParameterError(f"render_mode must be None, 'rgb_array' or 'human', "
@@ -159,8 +161,8 @@ class RidgeTransportEnv(gym.Env):
         label = object if isinstance(object, str) else shape.name
         self.spec_episode = make_spec(label, robot_count, period=period, noise=noise,
                                       robot_radius=robot_radius, max_time=max_time)
-        self.sim = stepped_episode(self.spec_episode, plan=opt.plan,
-                                   shape=None if isinstance(object, str) else shape)
+        self.sim = SteppedEpisode(self.spec_episode, plan=opt.plan,
+                                  shape=None if isinstance(object, str) else shape)
         self.k = k = self.sim.k
         self.period = self.sim.period
         self.noise = float(noise)
