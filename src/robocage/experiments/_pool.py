@@ -61,7 +61,7 @@ def _run_alone(target: str, job: Job, emit: Callable[[dict], None]) -> None:
             emit(fut.result())
         except BrokenProcessPool:
             for proc in procs:
-                proc.join(timeout=5)
+                proc.join(timeout=10)  # it is dead: this only collects its exit code
             codes = [proc.exitcode for proc in procs if proc.exitcode not in (None, 0)]
             code = f" (exit code {codes[0]})" if codes else ""
             emit(error_row(job.base, f"worker process died while running this episode{code}"))
