@@ -82,6 +82,10 @@ def test_playback_times_are_real_time():
         playback_times(t, fps=20, t_from=5.0, t_to=4.0)
     with pytest.raises(InvalidParameterError):
         playback_times(t, fps=0)
+    from robocage.errors import LimitExceededError
+
+    with pytest.raises(LimitExceededError):  # a garbage speed must not allocate 1e300 frames
+        playback_times(t, fps=20, speed=1e-300)
 
 
 def test_missing_run_dir(capsys, tmp_path):
@@ -117,6 +121,10 @@ def test_missing_file_and_bad_options(capsys, run_dir, monkeypatch):
     assert "--video" in _err(capsys, ["replay", str(run_dir), "--viewer"])
     assert "WxH" in _err(capsys, ["replay", str(run_dir), "--video", "x.mp4", "--size", "big"])
     assert ".gif or .mp4" in _err(capsys, ["replay", str(run_dir), "--video", "x.avi"])
+    assert "finite" in _err(capsys, ["replay", str(run_dir), "--video", "x.gif", "--fps", "inf"])
+    (run_dir / "taken.gif").mkdir()  # an output path that is a directory
+    assert "is a directory" in _err(capsys, ["replay", str(run_dir), "--video",
+                                             str(run_dir / "taken.gif")])
     os.remove(run_dir / "scene.xml")
     assert "scene.xml" in _err(capsys, ["replay", str(run_dir)])
 

@@ -15,6 +15,7 @@ no MuJoCo states). Offscreen rendering uses EGL, falling back to OSMesa.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -87,8 +88,8 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     for name in ("speed", "fps"):
         v = getattr(args, name)
-        if not v > 0:
-            raise InvalidParameterError(f"--{name} must be > 0, got {v}")
+        if not (math.isfinite(v) and v > 0):
+            raise InvalidParameterError(f"--{name} must be a finite number > 0, got {v}")
     if args.video:
         from ..viz.sim import check_video_path
 

@@ -25,13 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidParameterError, ResultsFileError, SimulationError
+from ..errors import InvalidParameterError, LimitExceededError, ResultsFileError, SimulationError
 from ._mj import mujoco
 
 __all__ = ["Run", "Clip", "load_run", "playback_times", "render_run_frames",
            "render_run", "view_run", "open_viewer", "parse_size"]
 
 _NEEDED = ("t", "qpos")
+
+#: most frames one clip may have (20 minutes at 20 frames/s)
+MAX_FRAMES = 24_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -275,7 +278,11 @@ def playback_times(t: Any, fps: float = 20.0, speed: float = 1.0, t_from: float 
         raise InvalidParameterError(f"empty time window: from {a:g} s to {b:g} s (the run lasts "
                                     f"{float(ts[0]):g} .. {float(ts[-1]):g} s)")
     dt = speed / fps
-    n = int(math.floor((b - a) / dt + 1e-9)) + 1
+    n_float = (b - a) / dt
+    if n_float > MAX_FRAMES:
+        raise LimitExceededError(f"the clip would have {n_float:.3g} frames (limit {MAX_FRAMES}): "
+                                 "lower --fps, raise --speed or narrow --from/--to")
+    n = int(math.floor(n_float + 1e-9)) + 1
     times = a + dt * np.arange(n)
     if max_frames is not None and n > int(max_frames) >= 1:
         m = int(max_frames)
@@ -423,7 +430,9 @@ def view_run(run: Run, speed: float = 1.0, t_from: float | None = None,
 
     Keys: space pauses, ``+``/``-`` double or halve the speed; closing the window ends.
     """
-    times, idx, _ = playback_times(run.t, 60.0, speed, t_from, t_to)
+    times, _, _ = playback_times(run.t, 1.0, 1.0, t_from, t_to)  # checks the window
+    if not (math.isfinite(float(speed)) and speed > 0):
+        raise InvalidParameterError(f"speed must be > 0, got {speed!r}")
     model = run.model()
     check_matches(run, model)
     data = mujoco.MjData(model)

@@ -14,12 +14,13 @@ matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 
 import numpy as np
 
-from ..errors import InvalidParameterError, MissingDependencyError
+from ..errors import InvalidParameterError, MissingDependencyError, OutputError
 from . import pyplot, save_figure
 
 __all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames",
@@ -196,14 +197,25 @@ def plot_episode(result, path=None):
 
 
 def check_video_path(path) -> str:
-    """Check that ``path`` ends in ``.gif`` or ``.mp4`` and create its directory."""
+    """Check a video path: ``.gif`` or ``.mp4``, its directory created, writable.
+
+    Raises :class:`~robocage.errors.InvalidParameterError` for another extension and
+    :class:`~robocage.errors.OutputError` for a path that cannot be written.
+    """
+    from .._result import check_output_path
+
     p = os.fspath(path)
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".gif", ".mp4"):
         raise InvalidParameterError(f"animation path must end in .gif or .mp4, got {p!r}")
     parent = os.path.dirname(p)
     if parent:
-        os.makedirs(parent, exist_ok=True)
+        try:
+            os.makedirs(parent, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"video {p}: cannot create directory {parent} "
+                              f"({exc.strerror or exc})") from None
+    check_output_path(p, (".gif", ".mp4"), what="video")
     return p
 
 
@@ -216,15 +228,28 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
     if not frames:
         raise InvalidParameterError("no frames to write")
     fps = float(fps)
-    if not fps > 0:
-        raise InvalidParameterError(f"fps must be > 0, got {fps!r}")
-    if p.lower().endswith(".gif"):
-        from PIL import Image
+    if not (math.isfinite(fps) and fps > 0):
+        raise InvalidParameterError(f"fps must be a finite number > 0, got {fps!r}")
+    try:
+        if p.lower().endswith(".gif"):
+            _write_gif(frames, p, fps)
+        else:
+            _write_mp4(frames, p, fps)
+    except OSError as exc:  # disk full, path vanished, ffmpeg could not open it
+        why = " ".join(str(exc).strip().splitlines()[0].split())[:160] if str(exc).strip() else ""
+        raise OutputError(f"cannot write video {p}: {why or type(exc).__name__}") from None
+    return p
 
-        imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        imgs[0].save(p, save_all=True, append_images=imgs[1:],
-                     duration=max(1, int(round(1000 / fps))), loop=0, optimize=False)
-        return p
+
+def _write_gif(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
+    from PIL import Image
+
+    imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    imgs[0].save(p, save_all=True, append_images=imgs[1:],
+                 duration=max(1, int(round(1000 / fps))), loop=0, optimize=False)
+
+
+def _write_mp4(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
     try:
         import imageio_ffmpeg
     except ImportError as exc:
@@ -233,14 +258,13 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
     h, w = np.asarray(frames[0]).shape[:2]
     h2, w2 = h - h % 2, w - w % 2
     writer = imageio_ffmpeg.write_frames(p, (w2, h2), fps=fps, macro_block_size=1,
-                                         ffmpeg_log_level="error")
+                                         ffmpeg_log_level="quiet")
     writer.send(None)
     try:
         for f in frames:
             writer.send(np.ascontiguousarray(np.asarray(f, dtype=np.uint8)[:h2, :w2]))
     finally:
         writer.close()
-    return p
 
 
 def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
