@@ -193,9 +193,15 @@ def test_bad_arguments():
         RidgeTransportEnv("paper:b", robot_count=3, render_mode="video")
     with pytest.raises(InvalidParameterError):
         RidgeTransportEnv("paper:b", robot_count=3, period=-1.0)
+    with pytest.raises(InvalidParameterError):
+        EnvOptions(render_size=(10, 10**6))
+    with pytest.raises(InvalidParameterError):
+        EnvOptions(render_size="big")
     env = RidgeTransportEnv("paper:b", robot_count=3, max_time=1.0)
     with pytest.raises(InvalidParameterError):
         env.step(np.zeros((3, 2)))  # before reset
+    with pytest.raises(InvalidParameterError):
+        env.reset(seed=0, options={"anything": 1})
 
 
 @pytest.mark.slow

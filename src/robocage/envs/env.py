@@ -115,6 +115,18 @@ class EnvOptions:
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
     plan: Any = None
 
+    def __post_init__(self) -> None:
+        try:
+            w, h = (int(v) for v in self.render_size)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"render_size must be (width, height), got "
+                                        f"{self.render_size!r}") from None
+        if not (16 <= w <= 4096 and 16 <= h <= 4096):
+            raise InvalidParameterError(f"render_size must be within 16..4096 pixels, got {w}x{h}")
+        object.__setattr__(self, "render_size", (w, h))
+        if not isinstance(self.reward_weights, RewardWeights):
+            raise InvalidParameterError("reward_weights must be a RewardWeights")
+
 
 class RidgeTransportEnv(gym.Env):
     """Cooperative caging transport of an object over a ridge by k robots.
