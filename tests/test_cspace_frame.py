@@ -174,3 +174,51 @@ def test_capped_tolerance_says_cap_of_the_test():
     assert tol.to_json()["summary"] == tol.describe()
     open_ = cage_tolerance(circle(0.1), ring, 0.05)
     assert open_.to_json()["eps_star"] is None and open_.verdict_at_zero == "escapes"
+
+
+def test_rotation_limited_proof_blocks_rotation_independently():
+    # at the blocking orientations every position enclosed by the robots' ring collides
+    # (checked with the numpy reference clearance on a dense grid, no shared code)
+    import shapely
+
+    from robocage.cspace._cycle import ring_curve
+    from robocage.cspace.api import _Scene
+
+    box = rectangle(1.0, 0.6)
+    d = 0.25
+    robots = np.array([[0.5 + d, 0], [-0.5 - d, 0], [0, 0.3 + d], [0, -0.3 - d]])
+    res = check_cage(box, robots, 0.15)
+    assert res.verdict == "caged" and "rotation-limited" in res.approximation
+    scene = _Scene(box, robots, (0.0, 0.0, 0.0), 0.01, 2048)
+    proof = scene.blocked(0.15)
+    assert proof is not None and proof.alpha < 0.0 < proof.beta
+    piece = scene._piece[0]
+    order = np.argsort(np.arctan2(robots[:, 1], robots[:, 0]))
+    for th in (proof.alpha, proof.beta):
+        curve = ring_curve(piece, robots, order, 0.15, th, 1e-9)
+        region = shapely.Polygon(curve)
+        xs = np.linspace(*region.bounds[::2], 80)
+        ys = np.linspace(*region.bounds[1::2], 80)
+        pts = np.array([(x, y) for x in xs for y in ys])
+        pts = pts[shapely.contains_xy(region, pts[:, 0], pts[:, 1])]
+        g = reference.clearance(box, robots, 0.15, np.column_stack([pts, np.full(len(pts), th)]))
+        assert len(pts) > 100 and g.max() < 0.0
+
+
+def test_point_robots_closer_than_the_least_width_cage_at_every_radius():
+    from robocage.shapes import equilateral_triangle
+
+    tri = equilateral_triangle(1.0)  # least width sqrt(3) / 2 = 0.866 m
+    c = np.asarray(tri.centroid)
+    close = ring_of(3, 0.49, c)  # gaps 0.849 m < 0.866 m
+    res = check_cage(tri, close, 0.0)
+    assert res.verdict == "caged" and "combinatorial" in res.approximation
+    tol = cage_tolerance(tri, close, 0.15)
+    assert tol.eps_star_capped and "(cap of the test)" in tol.describe()
+    wide = ring_of(3, 0.53, c)  # gaps 0.918 m: the triangle passes a gap edge first
+    assert check_cage(tri, wide, 0.0).verdict != "caged"
+
+
+def ring_of(k, a, centre):
+    ang = 0.3 + np.arange(k) * 2 * np.pi / k
+    return np.asarray(centre) + a * np.column_stack([np.cos(ang), np.sin(ang)])

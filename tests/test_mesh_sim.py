@@ -88,7 +88,7 @@ def test_decomposition_is_cached_by_hash_and_options():
     assert not other.cached and len(list(cache_dir().glob("*.npz"))) == 2
 
 
-def test_mjcf_carries_the_meshes_and_reloads(tmp_path):
+def test_mjcf_carries_the_meshes_and_reloads(tmp_path, monkeypatch):
     shape = _l_prism()
     s, info = _scene(shape)
     m0 = s.compile()
@@ -99,11 +99,35 @@ def test_mjcf_carries_the_meshes_and_reloads(tmp_path):
     s2, info2 = _scene(shape, asset_dir=out)
     s2.compile()
     (out / "scene.xml").write_text(s2.to_xml())
+    monkeypatch.chdir(tmp_path)  # anywhere else
     assert sorted(p.name for p in out.glob("*.stl")) == sorted(f"{n}.stl" for n in info2.mesh_names)
-    back = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))
+    assert "meshdir" not in s2.to_xml() and 'file="object0.stl"' in s2.to_xml()
+    back = mujoco.MjModel.from_xml_path(str(out / "scene.xml"))  # resolved next to the XML
     assert back.nmesh == info2.parts
     def verts(model):  # the set of vertices (STL files order and repeat them differently)
         return np.unique(np.round(model.mesh_vert, 5), axis=0)
 
     assert np.allclose(verts(back), verts(m0), atol=2e-5)  # STL is float32
     assert back.body_mass[1] == pytest.approx(m0.body_mass[1])
+
+
+def test_l_prism_mesh_is_planned_certified_and_delivered(tmp_path):
+    """End to end: an L-prism STL is planned, certified and carried over the ridge."""
+    from robocage.planner import plan
+    from robocage.sim.scene import build_scene
+
+    stl = tmp_path / "l_prism.stl"
+    trimesh.creation.extrude_polygon(shapely.Polygon(L_FOOT), 0.3).export(stl)
+    shape = from_mesh(stl)
+    p = plan(shape, robots=4)
+    pos = np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
+    assert str(getattr(p.verdict, "value", p.verdict)) == "caged"
+    scene = build_scene(shape, pos)
+    if scene.solid != "mesh":
+        pytest.skip("this simulation builds mesh shapes as extruded prisms (mesh support "
+                    "lands with the sim package)")
+    assert scene.model.nmesh >= 2  # CoACD parts of the L
+    from robocage.sim import EpisodeSpec, run_episode
+
+    res = run_episode(EpisodeSpec(shape_spec=str(stl), robot_count=4, max_time=60.0), p)
+    assert str(getattr(res.outcome, "value", res.outcome)) == "delivered"

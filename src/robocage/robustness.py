@@ -1,6 +1,6 @@
 """Translational breaking robustness e_t and the scatter of a formation.
 
-Definitions (DESIGN.md):
+Definitions (see docs/design.md):
 
 * Difference body ``D = O+ (+) (-O+) = K (+) disk(2 r)`` with ``K = O (+) (-O)``. Two
   C-obstacles at the same orientation intersect iff ``c_i - c_j`` is in ``D``.
@@ -44,7 +44,8 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint
 
-from .config import TOL
+from ._kernels.distance import boundary_distance
+from .config import PLANNER_TOL, TOL
 from .errors import InvalidInputError, InvalidShapeError
 from .minkowski import quad_segs_for
 from .shapes import Disk, Polygon, Shape, check_nonnegative
@@ -131,15 +132,15 @@ class DifferenceBody:
             return (self.kernel_radius + two_r) - np.hypot(v[:, 0], v[:, 1])
         if self.convex:
             return two_r - convex_signed_distance(self._kernel_vertices, v)
+        v = np.ascontiguousarray(v)
         inside = shapely.contains_xy(self.kernel, v[:, 0], v[:, 1])
-        pts = shapely.points(v)  # built once for both distances
-        dist = shapely.distance(self.kernel.boundary, pts)
+        dist = boundary_distance(v, *_segments(self.kernel))
         lb1 = two_r - np.where(inside, -dist, dist)
         if self._buffer_in is None:
             return lb1
         b = self._buffer_in
         ins = shapely.contains_xy(b, v[:, 0], v[:, 1])
-        db = shapely.distance(b.boundary, pts)
+        db = boundary_distance(v, *_segments(b))
         lb2 = np.where(ins, db, -db)
         return np.maximum(lb1, lb2)
 
@@ -162,6 +163,17 @@ class DifferenceBody:
                 "kernel_radius": self.kernel_radius}
 
 
+def _segments(poly: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points ``(S, 2)`` of every boundary segment of a shapely polygon."""
+    starts, ends = [], []
+    for ring in (poly.exterior, *poly.interiors):
+        c = np.asarray(ring.coords, dtype=float)
+        starts.append(c[:-1])
+        ends.append(c[1:])
+    return (np.ascontiguousarray(np.concatenate(starts)),
+            np.ascontiguousarray(np.concatenate(ends)))
+
+
 def _nonconvex_kernel(shape: Polygon):
     tris = shapely.constrained_delaunay_triangles(shape.to_shapely())
     tri = [np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(tris)]
@@ -179,7 +191,7 @@ def _nonconvex_kernel(shape: Polygon):
         k = max(parts, key=lambda g: g.area)
     # K is connected and contains the origin; drop sliver holes from rounding
     k = shapely.Polygon(k.exterior.coords, [h.coords for h in k.interiors
-                                            if shapely.Polygon(h).area > 1e-12])
+                                            if shapely.Polygon(h).area > PLANNER_TOL.sliver_area])
     return k
 
 
