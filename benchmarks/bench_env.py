@@ -100,7 +100,7 @@ def main() -> dict:
                  "machine; ratios are the result"}
     for obj, k in (("paper:b", 3), ("paper:a", 4)):
         spec = make_spec(obj, k, period=PERIOD, noise=0.0)
-        pl = plan(spec.shape(), robot_radius=spec.robot_radius, robots=k)
+        pl = plan(spec.shape(), robot_radius=spec.robot_radius, robot_count=k)
         ep_cpu, ep_sim = _episode_cpu(spec, pl)
         env = _env_cpu(obj, k, pl)
         ep_periods = ep_sim / PERIOD

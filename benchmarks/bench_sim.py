@@ -33,7 +33,7 @@ def _episode(obj: str, k: int | None, period: float = 0.064):
     from robocage.sim import EpisodeSpec, run_episode
 
     spec0 = EpisodeSpec(obj, robot_count=k, period=period)
-    pl = plan(spec0.shape(), robot_radius=spec0.robot_radius, robots=k)
+    pl = plan(spec0.shape(), robot_radius=spec0.robot_radius, robot_count=k)
     spec = EpisodeSpec(obj, robot_count=pl.k, period=period)
     best_wall, best_cpu, res = np.inf, np.inf, None
     for _ in range(REPEATS):
@@ -64,7 +64,7 @@ def _leader_cost() -> dict:
     from robocage.planner import plan
     from robocage.sim import EpisodeSpec, run_episode
 
-    pl = plan(EpisodeSpec("paper:b", robot_count=3).shape(), robot_radius=0.15, robots=3)
+    pl = plan(EpisodeSpec("paper:b", robot_count=3).shape(), robot_radius=0.15, robot_count=3)
     out = {}
     for period in (0.064, 0.256):
         best = {"virtual": np.inf, "leader": np.inf}
@@ -94,7 +94,7 @@ def _step_overhead() -> dict:
     from robocage.sim import Episode, EpisodeSpec
 
     spec = EpisodeSpec("paper:b", robot_count=3, max_time=20.0)
-    ep = Episode(spec, plan(spec.shape(), robot_radius=0.15, robots=3))
+    ep = Episode(spec, plan(spec.shape(), robot_radius=0.15, robot_count=3))
     best = {"run": np.inf, "step": np.inf}
     for _ in range(REPEATS):
         for name in best:

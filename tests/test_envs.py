@@ -23,7 +23,7 @@ def plan_b():
     from robocage.planner import plan
     from robocage.shapes import parse_shape
 
-    return plan(parse_shape("paper:b"), 0.15, robots=3)
+    return plan(parse_shape("paper:b"), 0.15, robot_count=3)
 
 
 def _b(plan, flat=False, **kwargs):

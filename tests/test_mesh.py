@@ -279,11 +279,11 @@ def test_overhang_band_and_projection_plans_are_the_plans_of_their_sections():
         return np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
 
     m = _overhang()
-    band = plan(from_mesh(m), robots=4)
-    ref = plan(rectangle(1.0, 0.6), robots=4)
+    band = plan(from_mesh(m), robot_count=4)
+    ref = plan(rectangle(1.0, 0.6), robot_count=4)
     assert np.abs(pos(band) - [0.5, -0.3] - pos(ref)).max() <= 1e-3
-    proj = plan(from_mesh(m, planar_mode="projection"), robots=5, samples=200)
-    ref5 = plan(rectangle(1.6, 0.6), robots=5, samples=200)
+    proj = plan(from_mesh(m, planar_mode="projection"), robot_count=5, samples=200)
+    ref5 = plan(rectangle(1.6, 0.6), robot_count=5, samples=200)
     assert np.abs(pos(proj) - [0.8, -0.3] - pos(ref5)).max() <= 1e-3
     assert pos(proj)[:, 0].max() > 1.6 > pos(band)[:, 0].max()  # robots go round the overhang
 

@@ -119,7 +119,7 @@ def test_l_prism_mesh_is_planned_certified_and_delivered(tmp_path):
     stl = tmp_path / "l_prism.stl"
     trimesh.creation.extrude_polygon(shapely.Polygon(L_FOOT), 0.3).export(stl)
     shape = from_mesh(stl)
-    p = plan(shape, robots=4)
+    p = plan(shape, robot_count=4)
     pos = np.asarray(p.robot_positions if hasattr(p, "robot_positions") else p.positions)
     assert str(getattr(p.verdict, "value", p.verdict)) == "caged"
     scene = build_scene(shape, pos)

@@ -211,7 +211,7 @@ def test_nonconvex_plan_works():
 
 
 def test_fixed_robot_count_and_not_cageable():
-    p = plan(paper_object("a"), robots=3, samples=150, candidates=1)
+    p = plan(paper_object("a"), robot_count=3, samples=150, candidates=1)
     assert p.robot_count == 3 and len(p.tried) == 1
     assert p.accepted == (p.verdict == "caged" and p.eps_star >= 0.01)
     with pytest.raises(NotCageableError, match="best found"):
@@ -228,7 +228,7 @@ def test_bad_parameters():
     with pytest.raises(InvalidParameterError):
         plan(paper_object("b"), alpha=1.5)
     with pytest.raises(InvalidParameterError):
-        plan(paper_object("b"), robots=2)
+        plan(paper_object("b"), robot_count=2)
     with pytest.raises(InvalidParameterError):
         plan(paper_object("b"), robot_radius=-0.1)
     with pytest.raises(InvalidParameterError):

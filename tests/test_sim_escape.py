@@ -20,7 +20,7 @@ def _pos(p):
 
 @pytest.fixture(scope="module")
 def ball_plan():
-    return make_plan(EpisodeSpec("paper:c", robot_count=3).shape(), robot_radius=0.15, robots=3)
+    return make_plan(EpisodeSpec("paper:c", robot_count=3).shape(), robot_radius=0.15, robot_count=3)
 
 
 def _pushed_ball(plan, force):

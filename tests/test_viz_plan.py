@@ -18,8 +18,8 @@ from robocage.viz.plan import _get, plot_plan, shape_label  # noqa: E402
 
 @pytest.fixture(scope="module")
 def plans():
-    return {"box": plan("paper:a", robots=4),
-            "bar": plan("rect:2.0,0.1", robots=6, samples=200)}
+    return {"box": plan("paper:a", robot_count=4),
+            "bar": plan("rect:2.0,0.1", robot_count=6, samples=200)}
 
 
 def _robot_boxes(fig, renderer):

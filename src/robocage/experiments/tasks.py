@@ -160,7 +160,7 @@ def plan_object(shape_spec: str, robot_count: int | None, *, robot_radius: float
     from ..shapes import parse_shape
 
     shape = parse_shape(shape_spec, mode=planar_mode, robot_height=robot_height)
-    return plan(shape, robot_radius, robots=robot_count).to_json()
+    return plan(shape, robot_radius, robot_count=robot_count).to_json()
 
 
 # --------------------------------------------------------------------------- tasks

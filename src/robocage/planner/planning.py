@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from ..config import PAPER, PLANNER_TOL
-from ..errors import LimitExceededError, NotCageableError, SearchBudgetError
+from ..errors import InvalidParameterError, LimitExceededError, NotCageableError, SearchBudgetError
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
 from .records import CandidateTrial, CertState, KTrial, Plan
@@ -167,11 +168,13 @@ class _Options:
 
 def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noqa: PLR0913
          require: float = PAPER.require, alpha: float = PAPER.alpha,
-         beta: float | None = None, samples: int | None = None, robots: int | None = None,
-         max_robots: int = PAPER.max_robots, candidates: int = 4, band: float = 0.01,
+         beta: float | None = None, samples: int | None = None,
+         robot_count: int | None = None, max_robots: int = PAPER.max_robots,
+         candidates: int = 4, band: float = 0.01,
          resolution: float = 1e-3, certify: bool = True, max_samples: int = MAX_SAMPLES,
          max_vertices: int = MAX_VERTICES,
-         max_nonconvex_vertices: int = MAX_NONCONVEX_VERTICES) -> Plan:
+         max_nonconvex_vertices: int = MAX_NONCONVEX_VERTICES,
+         robots: int | None = None) -> Plan:
     """Plan a certified robust cage with the least number of robots.
 
     Parameters
@@ -189,8 +192,10 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         Fine tuning ``beta * tau_max`` (default 0.1, or 0.01 when ``shape.solid == "ball"``).
     samples : int, optional
         Boundary samples (default: spacing <= 1 cm and at least 360).
-    robots : int, optional
+    robot_count : int, optional
         Fix k (the plan is returned even if it does not meet ``require``; see ``accepted``).
+    robots : int, optional
+        Deprecated alias of ``robot_count``.
     max_robots : int
         Largest k tried (default 8).
     candidates : int
@@ -232,8 +237,15 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
                    candidates=_int_param("candidates", candidates, 1),
                    band=check_positive("band", band),
                    resolution=check_positive("resolution", resolution))
+    if robots is not None:
+        warnings.warn("plan(robots=) is deprecated, use robot_count=", DeprecationWarning,
+                      stacklevel=2)
+        if robot_count is not None and robot_count != robots:
+            raise InvalidParameterError("give robot_count or robots, not both")
+        robot_count = robots
+    robots = robot_count
     kmax = _int_param("max_robots", max_robots, 3)
-    ks = [_int_param("robots", robots, 3)] if robots is not None else list(range(3, kmax + 1))
+    ks = [_int_param("robot_count", robots, 3)] if robots is not None else list(range(3, kmax + 1))
     vmax = _int_param("max_vertices", max_vertices, 3)
     if isinstance(user, Polygon) and len(user.vertices) > vmax:
         raise LimitExceededError(
@@ -388,7 +400,7 @@ def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTable
                                                if t.samples is not None else "not searched")
                      + ("" if t.sampling == "default" else f" ({t.sampling})")
                      for t in tried],
-        "robots": robots, "max_robots": kmax, "candidates": opt.candidates,
+        "robot_count": robots, "max_robots": kmax, "candidates": opt.candidates,
         "band": opt.band, "resolution": opt.resolution,
         "certified": state is CertState.CERTIFIED, "certification": str(state),
         "angle_tol": ANGLE_TOL, "monotone_normals": tables.monotone,

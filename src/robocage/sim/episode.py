@@ -39,7 +39,7 @@ def _plan_for(spec: EpisodeSpec, shape: Shape, plan: Any) -> tuple[Any, float]:
         from ..planner import plan as make_plan
 
         t0 = time.perf_counter()
-        pl = make_plan(shape, robot_radius=spec.robot_radius, robots=spec.robot_count)
+        pl = make_plan(shape, robot_radius=spec.robot_radius, robot_count=spec.robot_count)
         return pl, time.perf_counter() - t0
     pos_attr = "robot_positions" if hasattr(plan, "robot_positions") else "positions"
     for attr in (pos_attr, "robot_radius"):

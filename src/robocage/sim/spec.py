@@ -26,7 +26,7 @@ __all__ = ["EpisodeSpec", "MonitorConfig", "EpisodeConfig"]
 #: old result files stay valid.
 _LEGACY_NAMES = {"shape_spec": "object", "robot_count": "robots"}
 #: Fields added in 0.2; they enter the key only when they differ from their defaults.
-_NEW_FIELDS = ("controller", "height", "mass", "density")
+_NEW_FIELDS = ("controller", "height", "mass", "density", "units", "up")
 
 
 def _deprecated(old: str, new: str) -> None:
@@ -79,6 +79,9 @@ class EpisodeSpec:
         A ball's size comes from its radius and a mesh keeps its own height.
     mass, density : float or None
         Object mass (kg) or density (kg/m^3); at most one; ``None`` = the scene's 5 kg.
+    units, up : str or None
+        Length units (``"m"``, ``"cm"``, ``"mm"``) and up axis (``"z"``, ``"y"``) of a mesh
+        file named by ``shape_spec``; ``None`` = metres, z up. Ignored for other shapes.
 
     Notes
     -----
@@ -99,6 +102,8 @@ class EpisodeSpec:
     height: float | None = None
     mass: float | None = None
     density: float | None = None
+    units: str | None = None
+    up: str | None = None
 
     def __init__(  # noqa: PLR0913 - a flat JSON record
             self, shape_spec: str | None = None, robot_count: int | None = None,
@@ -108,6 +113,7 @@ class EpisodeSpec:
                  speed_noise: float = 0.0, max_time: float = 120.0, *,
                  controller: str = "virtual", height: float | None = None,
                  mass: float | None = None, density: float | None = None,
+                 units: str | None = None, up: str | None = None,
                  **legacy: Any) -> None:  # noqa: PLR0913 - a flat JSON record
         if "object" in legacy:
             _deprecated("object", "shape_spec")
@@ -135,6 +141,10 @@ class EpisodeSpec:
                                         f"got {controller!r}")
         if mass is not None and density is not None:
             raise InvalidParameterError("give the object's mass or its density, not both")
+        if units not in (None, "m", "cm", "mm"):
+            raise InvalidParameterError(f"units must be m, cm or mm, got {units!r}")
+        if up not in (None, "z", "y"):
+            raise InvalidParameterError(f"up must be z or y, got {up!r}")
         values = dict(
             shape_spec=shape_spec, robot_count=_check_count(robot_count), period=p,
             noise=check_nonnegative("noise", noise), seed=int(seed),
@@ -143,7 +153,7 @@ class EpisodeSpec:
             speed_noise=check_nonnegative("speed_noise", speed_noise),
             max_time=check_positive("max_time", max_time), controller=str(controller),
             height=_opt_positive("height", height), mass=_opt_positive("mass", mass),
-            density=_opt_positive("density", density))
+            density=_opt_positive("density", density), units=units, up=up)
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
@@ -204,7 +214,8 @@ class EpisodeSpec:
 
     def shape(self) -> Shape:
         """Return the planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
-        shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height)
+        shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height,
+                          units=self.units, up=self.up, robot_radius=self.robot_radius)
         if (self.height is not None and getattr(shp, "solid", None) != "ball"
                 and getattr(shp, "source", None) is None):  # a mesh keeps its own height
             shp = replace(shp, height=self.height)
