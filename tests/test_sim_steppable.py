@@ -34,13 +34,17 @@ def pinned_plan():
     (0.256, 1, 0.03136687923666235, [7.040544628815672, -0.05521963781499996, -0.03626655352987941]),
 ])
 def test_run_episode_reproduces_the_0_1_loop(pinned_plan, period, seed, mfe, pose):
-    """Golden values recorded with the 0.1 monolithic loop (same plan, same seed)."""
+    """Golden values recorded with the 0.1 monolithic loop (same plan, same seed).
+
+    Recorded with MuJoCo 4.0.1, where the match is bit-for-bit; other MuJoCo releases differ
+    in the last digits (4.1.0: 4e-8 relative), hence the tolerance.
+    """
     res = run_episode(EpisodeSpec("paper:b", robot_count=3, period=period, seed=seed,
                                   max_time=30.0), pinned_plan)
     assert res.outcome == "delivered"
     assert len(res.t) == 1851
-    assert res.max_formation_error == pytest.approx(mfe, rel=1e-9)
-    np.testing.assert_allclose(res.object_pose[-1], pose, rtol=1e-9, atol=1e-12)
+    assert res.max_formation_error == pytest.approx(mfe, rel=1e-6)
+    np.testing.assert_allclose(res.object_pose[-1], pose, rtol=1e-6, atol=1e-8)
 
 
 def test_manual_stepping_equals_run_episode(pinned_plan):
