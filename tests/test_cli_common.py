@@ -163,3 +163,40 @@ def test_report_says_what_it_skipped(capsys, tmp_path):
     head = out.splitlines()[0]
     assert "unreadable line(s)" in head and "skipped" in head
     assert (tmp_path / "report.html").exists()
+
+
+def test_sweep_passes_its_options_to_the_library(capsys, monkeypatch, tmp_path):
+    # the command calls load_config / run_sweep with exact keywords (no version probing)
+    from types import SimpleNamespace
+
+    import robocage.experiments.sweep as sweep_mod
+
+    calls: dict = {}
+
+    class Cfg:
+        def with_controllers(self, modes):
+            calls["controllers"] = modes
+            return self
+
+    def load_config(path, *, allow_code=False):
+        calls["load"] = (path, allow_code)
+        return Cfg()
+
+    def run_sweep(cfg, results, **kw):
+        calls["run"] = kw
+        return SimpleNamespace(interrupted=False, complete=True, ran=0, ok=0, errors=0,
+                               skipped=0, total=0, plans_computed=0, wall_seconds=0.0,
+                               episodes_per_second=0.0, results_path=results,
+                               to_json=lambda: {"schema_version": "x"})
+
+    monkeypatch.setattr(sweep_mod, "load_config", load_config)
+    monkeypatch.setattr(sweep_mod, "run_sweep", run_sweep)
+    cfg = tmp_path / "s.toml"
+    rc, out, _ = _err(capsys, ["sweep", str(cfg), "--timeout", "2.5", "--allow-mixed",
+                               "--controller", "leader", "--no-progress"])
+    assert rc == 0 and "sweep complete" in out
+    assert calls["load"] == (str(cfg), False) and calls["controllers"] == ("leader",)
+    assert calls["run"]["timeout"] == 2.5 and calls["run"]["allow_mixed"] is True
+    assert calls["run"]["allow_code"] is False
+    rc, _, err = _err(capsys, ["sweep", str(cfg), "--timeout", "0"])
+    _one_line_error(rc, err, "--timeout")

@@ -138,18 +138,22 @@ def test_eps_star_cap_is_reported_as_the_cap(capsys):
     assert ("(cap of the test)" in text) is data["eps_star_capped"]
 
 
-def test_plan_document_marks_the_cap():
+def test_plan_document_keeps_the_plans_cap_flag():
+    # the cap flag is the producer's own (Plan.to_json); the document adds only
+    # planar_mode and schema_version
     from types import SimpleNamespace
 
+    from robocage._json import SCHEMA_VERSION
     from robocage.cli.outputs import plan_document
     from robocage.shapes import rectangle
 
-    def fake(eps):
+    def fake(eps, capped):
         shape = rectangle(1, 1)
         return SimpleNamespace(shape=shape, to_json=lambda: {
-            "robot_count": 3, "eps_star": eps, "robot_radius": 0.15,
-            "params": {"resolution": 1e-3}, "shape": shape.to_json()})
+            "robot_count": 3, "eps_star": eps, "eps_star_capped": capped,
+            "robot_radius": 0.15, "params": {"resolution": 1e-3}, "shape": shape.to_json()})
 
-    assert plan_document(fake(0.1499999989))["eps_star_capped"] is True
-    assert plan_document(fake(0.148))["eps_star_capped"] is False
-    assert plan_document(fake(None))["eps_star_capped"] is False
+    for eps, capped in ((0.15, True), (0.148, False), (None, False)):
+        doc = plan_document(fake(eps, capped))
+        assert doc["eps_star_capped"] is capped and doc["eps_star"] == eps
+        assert doc["schema_version"] == SCHEMA_VERSION and "planar_mode" in doc

@@ -16,7 +16,6 @@ import pytest
 
 from robocage import schema
 from robocage.cli import main
-from robocage.cli.outputs import vocabulary
 
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = set(schema.FORBIDDEN_KEYS)
@@ -46,7 +45,6 @@ def _run(capsys, *argv):
 
 def test_the_walker_finds_old_names():
     assert forbidden({"a": [{"robots": 3}], "seconds": 1}) == ["/a/0/robots", "/seconds"]
-    assert forbidden(vocabulary({"a": [{"robots": 3}], "seconds": 1, "k": 2})) == []
 
 
 def test_plan_and_check_use_one_vocabulary(capsys):

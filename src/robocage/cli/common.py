@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import json
 import math
 import os
@@ -25,12 +24,13 @@ import numpy as np
 
 from .. import _json
 from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
-from ..errors import InvalidInputError, InvalidParameterError, MeshError, OutputError
+from ..errors import InvalidInputError, InvalidParameterError, OutputError
 
-__all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument", "shape_from_args",
-           "parse_points", "parse_floats", "parse_size", "print_json", "dumps",
-           "check_figure_path", "check_json_path", "check_output_dir", "write_or_fallback",
-           "supported_kwargs", "format_eps", "shape_label", "source_line", "warn"]
+__all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument",
+           "check_mesh_options", "shape_from_args", "parse_points", "parse_floats",
+           "parse_size", "print_json", "dumps", "check_figure_path", "check_json_path",
+           "check_output_dir", "write_or_fallback", "format_eps", "shape_label",
+           "source_line", "warn"]
 
 #: file suffixes read as 3-D meshes (with trimesh)
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -86,29 +86,18 @@ def add_shape_argument(parser: argparse.ArgumentParser, *, required: bool = True
                                  "built-in shapes)")
 
 
-def supported_kwargs(fn: Callable[..., Any], wanted: dict[str, Any],
-                     explicit: dict[str, str] | None = None) -> dict[str, Any]:
-    """The items of ``wanted`` that ``fn`` accepts as keywords.
-
-    ``explicit`` maps keyword -> command-line flag for options the user set on purpose:
-    if ``fn`` does not take one of them, that is an error naming the flag rather than a
-    silently ignored option.
-    """
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):  # pragma: no cover - builtins
-        return dict(wanted)
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        return dict(wanted)
-    out = {k: v for k, v in wanted.items() if k in params}
-    for key, flag in (explicit or {}).items():
-        if key not in params:
-            raise InvalidParameterError(f"{flag} is not supported by this version of robocage")
-    return out
-
-
 def _is_mesh(spec: str) -> bool:
     return spec.lower().endswith(MESH_SUFFIXES)
+
+
+def check_mesh_options(spec: Any, units: str | None, up: str | None) -> bool:
+    """Whether ``spec`` names a mesh file; ``--units`` or ``--up`` on another shape is an error."""
+    is_mesh = isinstance(spec, str) and _is_mesh(spec.strip())
+    if not is_mesh and (units is not None or up is not None):
+        flag = "--units" if units is not None else "--up"
+        raise InvalidParameterError(f"{flag} applies to mesh files only "
+                                    f"({', '.join(MESH_SUFFIXES)}), not to {spec!r}")
+    return is_mesh
 
 
 def shape_from_args(args: argparse.Namespace, attr: str = "shape") -> Any:
@@ -119,31 +108,16 @@ def shape_from_args(args: argparse.Namespace, attr: str = "shape") -> Any:
     mode = getattr(args, "planar_mode", "band") or "band"
     units, up = getattr(args, "units", None), getattr(args, "up", None)
     robot_height = getattr(args, "robot_height", None)
-    is_mesh = isinstance(spec, str) and _is_mesh(spec.strip())
-    if not is_mesh and (units is not None or up is not None):
-        flag = "--units" if units is not None else "--up"
-        raise InvalidParameterError(f"{flag} applies to mesh files only "
-                                    f"({', '.join(MESH_SUFFIXES)}), not to {spec!r}")
-    wanted: dict[str, Any] = {"mode": mode}
+    is_mesh = check_mesh_options(spec, units, up)
+    kw: dict[str, Any] = {}
     if robot_height is not None:
-        wanted["robot_height"] = robot_height
+        kw["robot_height"] = robot_height
     robot_radius = getattr(args, "robot_radius", None)
-    if robot_radius is not None and is_mesh:  # holes no robot fits into are filled
-        wanted["robot_radius"] = robot_radius
     if is_mesh:
-        wanted.update(units=units or "m", up=up or "z")
-        explicit = {k: f"--{k}" for k, v in (("units", units), ("up", up)) if v is not None}
-        fn = getattr(shapes, "from_mesh", None)
-        accepts_mesh = "units" in inspect.signature(shapes.parse_shape).parameters
-        if accepts_mesh:
-            shape = shapes.parse_shape(spec, **supported_kwargs(shapes.parse_shape, wanted))
-        elif fn is not None:
-            shape = fn(spec.strip(), **supported_kwargs(fn, wanted, explicit))
-        else:
-            raise MeshError(f"shape {spec!r}: mesh files are not supported by this version "
-                            "of robocage")
-    else:
-        shape = shapes.parse_shape(spec, **supported_kwargs(shapes.parse_shape, wanted))
+        kw.update(units=units or "m", up=up or "z")
+        if robot_radius is not None:  # holes no robot fits into are filled
+            kw["robot_radius"] = robot_radius
+    shape = shapes.parse_shape(spec, mode, **kw)
     height = getattr(args, "height", None)
     if height is not None:
         h = _finite_positive("--height", height, MAX_HEIGHT_M)

@@ -3,23 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import sys
 from typing import Any
 
 from ..errors import InvalidParameterError
 from ._types import int_in
-from .common import check_output_dir, supported_kwargs
+from .common import check_output_dir
 from .sweep import add_execution_arguments
 
 __all__ = ["register", "run", "parse_periods"]
 
-#: where each experiment's entry point lives (module, function)
-EXPERIMENTS = {
-    "paper": ("robocage.experiments.paper", "run_paper_experiment"),
-    "breaking": ("robocage.experiments.breaking", "run_breaking_experiment"),
-}
+#: the experiments
+EXPERIMENTS = ("breaking", "paper")
 
 
 def register(subparsers: Any) -> None:
@@ -30,7 +26,7 @@ def register(subparsers: Any) -> None:
                     "period x noise heatmap for the ball. breaking: raise the control error "
                     "(and the leader speed) until cages break, against eps*. Resumable: rerun "
                     "with the same --out.")
-    p.add_argument("name", choices=sorted(EXPERIMENTS), help="experiment")
+    p.add_argument("name", choices=EXPERIMENTS, help="experiment")
     p.add_argument("--seeds", type=int_in(1, 10_000), default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/NAME)")
@@ -69,33 +65,34 @@ def parse_periods(text: str | None) -> tuple[float, ...] | None:
     return periods
 
 
-def _options(args: argparse.Namespace, out: str,
-             periods: tuple[float, ...] | None) -> tuple[dict[str, Any], dict[str, str]]:
-    """Keyword arguments of the experiment's entry point, and the flags set on purpose."""
+def _run_experiment(args: argparse.Namespace, out: str,
+                    periods: tuple[float, ...] | None) -> Any:
+    """Call the experiment's entry point with the command's options."""
     from ..config import PAPER
 
-    common: dict[str, Any] = dict(out_dir=out, workers=args.workers, scheduler=args.scheduler,
-                                  reduced=args.reduced, figures=not args.no_figures,
-                                  progress=not args.no_progress and sys.stderr.isatty())
-    if args.seeds is not None:
-        common["seeds"] = args.seeds
-    explicit: dict[str, str] = {}
     modes = tuple(dict.fromkeys(args.controller or ()))
+    progress = not args.no_progress and sys.stderr.isatty()
     if args.name == "paper":
-        common.update(periods=periods or PAPER.periods, planar_mode=args.planar_mode,
-                      config=args.config)
-        if modes:
-            common["controllers"], explicit["controllers"] = modes, "--controller"
-        return common, explicit
+        from ..experiments.paper import run_paper_experiment
+
+        return run_paper_experiment(
+            seeds=args.seeds, out_dir=out, workers=args.workers, scheduler=args.scheduler,
+            progress=progress, figures=not args.no_figures, reduced=args.reduced,
+            periods=periods or PAPER.periods, planar_mode=args.planar_mode,
+            config=args.config, controllers=modes or None)
     for flag, value in (("--periods", periods), ("--planar-mode", args.planar_mode),
                         ("--config", args.config)):
         if value is not None:
             raise InvalidParameterError(f"{flag} is not an option of the {args.name} experiment")
     if len(modes) > 1:
         raise InvalidParameterError(f"the {args.name} experiment runs one --controller at a time")
-    if modes:
-        common["controller"], explicit["controller"] = modes[0], "--controller"
-    return common, explicit
+    from ..experiments.breaking import run_breaking_experiment
+
+    seeds: dict[str, int] = {} if args.seeds is None else {"seeds": args.seeds}
+    return run_breaking_experiment(
+        out_dir=out, reduced=args.reduced, workers=args.workers, scheduler=args.scheduler,
+        progress=progress, figures=not args.no_figures,
+        controller=modes[0] if modes else None, **seeds)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -107,26 +104,19 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
     out = args.out or f"out/{args.name}"
     check_output_dir(out)
-    wanted, explicit = _options(args, out, periods)
-    module, name = EXPERIMENTS[args.name]
     try:
-        fn = getattr(importlib.import_module(module), name)
-    except (ModuleNotFoundError, AttributeError):
-        raise InvalidParameterError(f"experiment {args.name!r} is not available in this "
-                                    "version of robocage") from None
-    try:
-        result = fn(**supported_kwargs(fn, wanted, explicit))
+        result = _run_experiment(args, out, periods)
     except KeyboardInterrupt:
         print(f"robocage: interrupted; rows so far are kept in {out}, rerun the same command "
               "to resume", file=sys.stderr)
         return 130
     if args.name == "breaking":
         print(f"breaking analysis: {out}/breaking.md (+ breaking.json, breaking.png)")
-        for obj, verdict in dict(getattr(result, "objects", {}) or {}).items():
+        for obj, verdict in result.objects.items():
             print(f"  {obj}: {verdict}")
         return 0
     print(f"report: {result}")
-    results = getattr(result, "parent", None)
-    if results is not None and (results / "results.jsonl").exists():
+    results = result.parent
+    if (results / "results.jsonl").exists():
         print_verdicts(analyze(results / "results.jsonl"))
     return 0

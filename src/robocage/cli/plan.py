@@ -13,7 +13,6 @@ import argparse
 from typing import Any
 
 from ..config import PAPER
-from ..errors import InvalidParameterError
 from ._types import float_in, int_in
 from .common import (
     MAX_SAMPLES,
@@ -25,7 +24,6 @@ from .common import (
     shape_from_args,
     shape_label,
     source_line,
-    supported_kwargs,
     write_or_fallback,
 )
 from .outputs import plan_document
@@ -55,7 +53,7 @@ def register(subparsers: Any) -> None:
                         f"{PAPER.beta_ball} for the ball)")
     p.add_argument("--samples", type=int_in(3, MAX_SAMPLES), default=None, metavar="N",
                    help="boundary samples of O+ (default: spacing <= 1 cm, at least 360)")
-    p.add_argument("--robots", type=int_in(1, 64), default=None, metavar="K",
+    p.add_argument("--robots", type=int_in(3, 64), default=None, metavar="K",
                    help="fix the number of robots (the plan is shown even if it fails "
                         "--require)")
     p.add_argument("--max-robots", type=int_in(1, 64), default=PAPER.max_robots, metavar="K",
@@ -80,14 +78,6 @@ def _f(x: Any, nd: int = 4) -> str:
     return "-" if x is None else f"{x:.{nd}f}"
 
 
-def _get(obj: Any, *names: str, default: Any = None) -> Any:
-    """The first attribute of ``names`` that ``obj`` has (old and new API names)."""
-    for n in names:
-        if hasattr(obj, n):
-            return getattr(obj, n)
-    return default
-
-
 def format_plan(plan: Any, doc: dict | None = None) -> str:
     """Human-readable table of the k tried and the chosen formation (lengths in m)."""
     doc = doc if doc is not None else plan_document(plan)
@@ -107,17 +97,15 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
     for t in plan.tried:
         verdict = t.candidates[0].verdict if t.candidates else "-"
         paper = "accept" if t.paper_rule else "reject"
-        k = _get(t, "robot_count", "k")
-        eps = _get(t, "best_eps_star", "best_tolerance")
-        lines.append(f"{k:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
-                     f"{verdict:>9}  {_f(eps):>7}  "
+        lines.append(f"{t.robot_count:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
+                     f"{verdict:>9}  {_f(t.best_eps_star):>7}  "
                      f"{'ACCEPT' if t.accepted else 'reject'}: {t.reason}")
-    coarse = [t for t in plan.tried if getattr(t, "sampling", "default") not in ("default", "")]
+    coarse = [t for t in plan.tried if t.sampling not in ("default", "")]
     if coarse:
         lines.append("")
         lines.append("sampling (search budget): " + "; ".join(
-            f"k={_get(t, 'robot_count', 'k')} " + (f"on {t.samples} samples" if t.samples
-                                                   is not None else "not searched")
+            f"k={t.robot_count} " + (f"on {t.samples} samples" if t.samples is not None
+                                     else "not searched")
             + f" ({t.sampling})" for t in coarse))
     lines.append("")
     status = "accepted" if plan.accepted else "NOT meeting the requirement"
@@ -139,18 +127,13 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..planner import plan as make_plan
-
     plot = check_figure_path(args.plot)
     out = check_json_path(args.out, "--out")
     shape = shape_from_args(args)
-    wanted = dict(require=args.require, alpha=args.alpha, beta=args.beta, samples=args.samples,
-                  robots=args.robots, max_robots=args.max_robots, candidates=args.candidates,
-                  band=args.band, certify=not args.no_certify)
-    p = make_plan(shape, args.robot_radius, **supported_kwargs(make_plan, wanted))
+    p = _make_plan(shape, args, args.robots)
     doc = plan_document(p)
     if args.terrain == "ridge":
-        p, doc = _require_on_ridge(make_plan, shape, args, wanted, p, doc)
+        p, doc = _require_on_ridge(shape, args, p, doc)
     written = []
     if out is not None:
         from .._json import dumps
@@ -169,15 +152,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _require_on_ridge(make_plan: Any, shape: Any, args: argparse.Namespace, wanted: dict,
-                      p: Any, doc: dict) -> tuple[Any, dict]:
+def _make_plan(shape: Any, args: argparse.Namespace, robot_count: int | None) -> Any:
+    from ..planner import plan as make_plan
+
+    return make_plan(shape, args.robot_radius, require=args.require, alpha=args.alpha,
+                     beta=args.beta, samples=args.samples, robot_count=robot_count,
+                     max_robots=args.max_robots, candidates=args.candidates, band=args.band,
+                     certify=not args.no_certify)
+
+
+def _require_on_ridge(shape: Any, args: argparse.Namespace, p: Any,
+                      doc: dict) -> tuple[Any, dict]:
     """Certify the plan on the flat and both slopes of the ridge; add robots until the least
     eps* of the three meets ``--require`` (unless ``--robots`` fixes the count)."""
-    try:
-        from ..terrain import ridge_tolerance
-    except ImportError:
-        raise InvalidParameterError("--terrain ridge is not supported by this version of "
-                                    "robocage") from None
+    from ..terrain import ridge_tolerance
+
     height = args.robot_height if args.robot_height is not None else PAPER.robot_height
     while True:
         ridge = ridge_tolerance(shape, doc["robot_positions"], args.robot_radius,
@@ -185,8 +174,7 @@ def _require_on_ridge(make_plan: Any, shape: Any, args: argparse.Namespace, want
         meets = ridge.eps_star >= args.require
         if meets or args.robots is not None or doc["robot_count"] >= args.max_robots:
             break
-        p = make_plan(shape, args.robot_radius, **supported_kwargs(
-            make_plan, {**wanted, "robots": doc["robot_count"] + 1}))
+        p = _make_plan(shape, args, doc["robot_count"] + 1)
         doc = plan_document(p)
     rj = ridge.to_json()
     doc["terrain"] = "ridge"

@@ -14,7 +14,6 @@ viewer), ``distances.png``, ``paths.png``; with ``--animate`` also ``topview.gif
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import tempfile
@@ -31,40 +30,18 @@ from .common import (
     MAX_MASS_KG,
     SHAPE_HELP,
     _finite_positive,
+    check_mesh_options,
     check_output_dir,
     dumps,
     format_eps,
     parse_floats,
     parse_size,
     print_json,
-    supported_kwargs,
     warn,
 )
 from .outputs import episode_document
 
 __all__ = ["register", "run", "load_plan"]
-
-# plan JSON of robocage 0.2 -> the names older Plan.from_json versions read
-_LEGACY_PLAN = {"robot_count": "robots", "robot_positions": "positions",
-                "contact_points": "contacts", "eps_star": "tolerance",
-                "plan_seconds": "seconds"}
-_LEGACY_TRIAL = {"robot_count": "k", "eps_star": "tolerance"}
-_LEGACY_CANDIDATE = {"eps_star": "tolerance", "certify_seconds": "seconds"}
-
-
-def _legacy_plan(data: dict) -> dict:
-    """A 0.2 plan document with the field names of 0.1 (for older ``Plan.from_json``)."""
-    out = {_LEGACY_PLAN.get(k, k): v for k, v in data.items()}
-    tried = []
-    for t in out.get("tried") or []:
-        if isinstance(t, dict):
-            t = {_LEGACY_TRIAL.get(k, k): v for k, v in t.items()}
-            t["candidates"] = [{_LEGACY_CANDIDATE.get(k, k): v for k, v in c.items()}
-                               if isinstance(c, dict) else c for c in t.get("candidates") or []]
-        tried.append(t)
-    out["tried"] = tried
-    return out
-
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -138,57 +115,30 @@ def load_plan(path: str) -> Any:
         data = data["plan"]
     if not isinstance(data, dict):
         raise InvalidParameterError(f"plan file {path} is not a plan (not a JSON object)")
-    attempts = [data, _legacy_plan(data)]
-    last: Exception | None = None
-    for attempt in attempts:
-        try:
-            return Plan.from_json(attempt)
-        except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
-            last = exc
-    raise InvalidParameterError(f"plan file {path} is not a plan: {last}") from None
+    try:
+        return Plan.from_json(data)  # also reads the plan JSON of robocage 0.1
+    except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
+        raise InvalidParameterError(f"plan file {path} is not a plan: {exc}") from None
 
 
-def _spec_kwargs(args: argparse.Namespace, spec_cls: Any) -> dict[str, Any]:
-    names = {f.name for f in dataclasses.fields(spec_cls)}
-    shape_field = next((n for n in ("shape", "shape_spec", "object") if n in names), "object")
-    count_field = "robot_count" if "robot_count" in names else "robots"
-    kw: dict[str, Any] = {shape_field: args.shape, count_field: args.robots,
-                          "period": args.period, "noise": args.noise, "seed": args.seed,
-                          "robot_radius": args.robot_radius, "robot_height": args.robot_height,
-                          "planar_mode": args.planar_mode, "speed_noise": args.speed_noise,
-                          "max_time": args.max_time}
-    optional = {"units": args.units, "up": args.up, "height": args.height,
-                "mass": args.mass, "density": args.density}
-    if args.controller is not None and "controller" in names:
-        optional["controller"] = args.controller
-    for key, value in optional.items():
-        if value is None:
-            continue
-        if key not in names:
-            raise InvalidParameterError(f"--{key} is not supported by this version of "
-                                        "robocage's simulation")
-        kw[key] = value
-    return kw
+def _spec(args: argparse.Namespace) -> Any:
+    from ..sim import EpisodeSpec
+
+    return EpisodeSpec(shape_spec=args.shape, robot_count=args.robots, period=args.period,
+                       noise=args.noise, seed=args.seed, robot_radius=args.robot_radius,
+                       robot_height=args.robot_height, planar_mode=args.planar_mode,
+                       speed_noise=args.speed_noise, max_time=args.max_time,
+                       controller=args.controller or "virtual", height=args.height,
+                       mass=args.mass, density=args.density, units=args.units, up=args.up)
 
 
-def _episode_config(args: argparse.Namespace, spec_names: set[str]) -> Any:
-    from ..sim import EpisodeConfig
+def _episode_config(args: argparse.Namespace) -> Any:
+    if not args.obstacle:
+        return None
+    from ..sim import EpisodeConfig, SceneConfig
 
-    changes: dict[str, Any] = {}
-    if args.obstacle:
-        from ..sim import SceneConfig
-
-        obs = tuple(parse_floats(o, 3, "--obstacle") for o in args.obstacle)
-        changes["scene"] = SceneConfig(obstacles=obs)
-    if args.controller is not None and "controller" not in spec_names:
-        from ..sim import ControlConfig
-
-        if "mode" in {f.name for f in dataclasses.fields(ControlConfig)}:
-            changes["control"] = ControlConfig(**{"mode": args.controller})
-        elif args.controller != "virtual":
-            raise InvalidParameterError("--controller leader is not supported by this version "
-                                        "of robocage's simulation")
-    return EpisodeConfig(**changes) if changes else None
+    obs = tuple(parse_floats(o, 3, "--obstacle") for o in args.obstacle)
+    return EpisodeConfig(scene=SceneConfig(obstacles=obs))
 
 
 def _validate(args: argparse.Namespace) -> Path | None:
@@ -201,6 +151,7 @@ def _validate(args: argparse.Namespace) -> Path | None:
         args.shape = args.object
     if args.shape is None:
         raise InvalidParameterError("the following arguments are required: --shape")
+    check_mesh_options(args.shape, args.units, args.up)
     if args.animate and not args.out:
         raise InvalidParameterError("--animate needs --out DIR")
     if not 1 <= args.frames <= 10_000:
@@ -227,22 +178,19 @@ def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
     if args.animate:
         ext = args.video_format
         size = None if args.size is None else parse_size(args.size)
-        anim_kw: dict[str, Any] = {"max_frames": args.frames}
-        if args.speed is not None:
-            anim_kw["speed"] = args.speed
+        speed = 1.0 if args.speed is None else args.speed
         from ..viz.sim import animate_topview
 
-        top_kw = dict(anim_kw, **({"size": size} if size else {}))
-        explicit: dict[str, str] = {k: f"--{k}" for k in ("speed", "size") if k in top_kw}
-        files["topview"] = str(animate_topview(
-            result, str(out / f"topview.{ext}"),
-            **supported_kwargs(animate_topview, top_kw, explicit)))
+        top_kw: dict[str, Any] = {} if size is None else {"size": size}
+        files["topview"] = str(animate_topview(result, str(out / f"topview.{ext}"),
+                                               max_frames=args.frames, speed=speed, **top_kw))
         try:
             from ..sim.render import render_video
 
-            render_kw = dict(anim_kw, **({"width": size[0], "height": size[1]} if size else {}))
+            render_kw: dict[str, Any] = ({} if size is None
+                                         else {"width": size[0], "height": size[1]})
             files["render"] = str(render_video(result, str(out / f"render.{ext}"),
-                                               **supported_kwargs(render_video, render_kw)))
+                                               max_frames=args.frames, speed=speed, **render_kw))
         except RobocageError as exc:
             notes.append(f"MuJoCo render skipped: {exc}")
     return files
@@ -252,11 +200,10 @@ def run(args: argparse.Namespace) -> int:
     out = _validate(args)
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported
-    from ..sim import EpisodeSpec, run_episode
+    from ..sim import run_episode
 
-    kw = _spec_kwargs(args, EpisodeSpec)
-    spec = EpisodeSpec(**kw)
-    config = _episode_config(args, {f.name for f in dataclasses.fields(EpisodeSpec)})
+    spec = _spec(args)
+    config = _episode_config(args)
     plan = load_plan(args.plan) if args.plan else None
     result = run_episode(spec, plan, config=config)
     doc = episode_document(result)

@@ -8,11 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .._json import SCHEMA_VERSION, plain
+from .._json import plain
 from ..errors import OutputError
-from ._types import int_in
-from .common import print_json, supported_kwargs
-from .outputs import vocabulary
+from ._types import float_in, int_in
+from .common import print_json
 
 __all__ = ["register", "run", "add_execution_arguments", "summary_line", "check_results_path"]
 
@@ -45,6 +44,10 @@ def register(subparsers: Any) -> None:
                    help="resume a results file written by another robocage version")
     p.add_argument("--allow-code", action="store_true",
                    help="TRUST the configuration: let it name any importable Python callable")
+    p.add_argument("--timeout", type=float_in(0, 86_400, open_lo=True), default=None,
+                   metavar="SECONDS",
+                   help="with --scheduler: seconds to wait for the Dask scheduler to answer "
+                        "and for its first worker (default 10)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_execution_arguments(p)
     p.set_defaults(func=run)
@@ -75,35 +78,21 @@ def summary_line(summary: Any) -> str:
             f"{s.wall_seconds:.1f} s, {s.episodes_per_second:.2f} episodes/s -> {s.results_path}")
 
 
-def _flags(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, str]]:
-    wanted: dict[str, Any] = {}
-    explicit: dict[str, str] = {}
-    for key, flag in (("allow_mixed", "--allow-mixed"), ("allow_code", "--allow-code")):
-        if getattr(args, key, False):
-            wanted[key], explicit[key] = True, flag
-    return wanted, explicit
-
-
 def run(args: argparse.Namespace) -> int:
+    from ..experiments._dask import DASK_TIMEOUT
     from ..experiments.sweep import load_config, run_sweep
 
     check_results_path(args.results)
-    wanted, explicit = _flags(args)
-    load_kw = {k: v for k, v in wanted.items() if k == "allow_code"}
-    cfg = load_config(args.config, **supported_kwargs(
-        load_config, load_kw, {k: f for k, f in explicit.items() if k == "allow_code"}))
+    cfg = load_config(args.config, allow_code=args.allow_code)
     if args.controller:
-        cfg = _with_controllers(cfg, tuple(dict.fromkeys(args.controller)))
-    run_kw = dict(workers=args.workers, scheduler=args.scheduler,
-                  progress=not args.no_progress and sys.stderr.isatty(),
-                  retry_errors=args.retry_errors)
-    run_kw.update(wanted)  # allow_mixed (and allow_code where run_sweep takes it too)
-    summary = run_sweep(cfg, args.results, **supported_kwargs(
-        run_sweep, run_kw, {k: f for k, f in explicit.items() if k == "allow_mixed"}))
+        cfg = cfg.with_controllers(tuple(dict.fromkeys(args.controller)))
+    summary = run_sweep(cfg, args.results, workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.no_progress and sys.stderr.isatty(),
+                        retry_errors=args.retry_errors, allow_code=args.allow_code,
+                        allow_mixed=args.allow_mixed,
+                        timeout=DASK_TIMEOUT if args.timeout is None else args.timeout)
     if args.json:
-        doc = vocabulary(plain(summary.to_json()), "wall_seconds")
-        doc["schema_version"] = SCHEMA_VERSION
-        print_json(doc)
+        print_json(plain(summary.to_json()))
     else:
         print(summary_line(summary))
     if summary.interrupted:
@@ -111,14 +100,3 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     return 0
-
-
-def _with_controllers(cfg: Any, modes: tuple[str, ...]) -> Any:
-    """The configuration with its controller axis replaced by ``modes``."""
-    from ..errors import InvalidParameterError
-
-    method = getattr(cfg, "with_controllers", None)
-    if method is None:
-        raise InvalidParameterError("--controller is not supported by this version of "
-                                    "robocage's sweep (set the controller axis in the TOML)")
-    return method(modes)
