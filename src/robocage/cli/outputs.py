@@ -62,6 +62,4 @@ def episode_document(result: Any) -> dict:
     doc = plain(result.to_json())
     doc["spec"] = plain(result.spec.to_json())
     doc["config"] = plain(result.config)
-    # EpisodeResult.to_json() gives null without eps*; the schema's field is a boolean
-    doc["eps_star_capped"] = bool(doc["eps_star_capped"])
     return vocabulary(doc)

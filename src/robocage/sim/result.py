@@ -248,7 +248,7 @@ class EpisodeResult(ResultMixin):
             "mean_formation_error": self.mean_formation_error,
             "max_tracking_error": self.max_tracking_error,
             "eps_star": eps,
-            "eps_star_capped": (None if eps is None else bool(eps >= s.robot_radius - 1e-12)),
+            "eps_star_capped": bool(eps is not None and eps >= s.robot_radius - 1e-12),
             "within_tolerance": (None if eps is None or not math.isfinite(self.max_formation_error)
                                  else bool(self.max_formation_error <= eps)),
             "sim_seconds": float(self.sim_seconds),
