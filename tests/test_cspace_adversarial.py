@@ -373,10 +373,17 @@ def disk_enclosed(robots, p0, reach) -> bool:
        spread=st.floats(0.6, 1.6), seed=st.integers(0, 2**16))
 def test_disk_among_random_robots_matches_analytic_enclosure(n, R, r, spread, seed):
     rng = np.random.default_rng(seed)
-    robots = rng.uniform(-1, 1, (n, 2)) * spread * (R + r) * 1.5
     p0 = rng.uniform(-0.2, 0.2, 2) * (R + r)
-    if np.hypot(*(robots - p0).T).min() < R + r:
-        return
+    # n robots clear of the start disk and of each other (overlapping robots are invalid input)
+    placed: list = []
+    for _ in range(50 * n):
+        if len(placed) == n:
+            break
+        c = rng.uniform(-1, 1, 2) * spread * (R + r) * 1.5
+        if math.hypot(*(c - p0)) >= R + r and all(math.hypot(*(c - q)) > 2 * r for q in placed):
+            placed.append(c)
+    assume(len(placed) >= 2)
+    robots = np.array(placed)
     v = verdict(circle(R), robots, r, (p0[0], p0[1], 0.3))
     enclosed = disk_enclosed(robots, p0, R + r)
     if enclosed:
@@ -469,8 +476,7 @@ def test_one_robot_never_cages_a_convex_object(shape, angle, gap, r, theta0):
     # a separating line exists: translating away from the robot is free forever
     size = shape.rho if isinstance(shape, Polygon) else shape.radius
     robot = (size + r + gap) * np.array([[math.cos(angle), math.sin(angle)]])
-    if shapely_clearance(shape, robot, r, [(0.0, 0.0, theta0)])[0] < 0:
-        return
+    assume(shapely_clearance(shape, robot, r, [(0.0, 0.0, theta0)])[0] >= 0)
     assert verdict(shape, robot, r, (0.0, 0.0, theta0)) != "caged"
 
 
@@ -678,8 +684,7 @@ def _one_robot_case(si, r, u, v, theta0, pocket):
     # object-frame robot position: random, or the middle of the C's pocket
     x = np.array([0.1 * u, 0.1 * v]) - np.zeros(2) if pocket and si in (1, 2) \
         else np.array([u, v]) * shape.rho
-    if exact_sd(shape, x[None, :])[0] < r + 1e-3:
-        return
+    assume(exact_sd(shape, x[None, :])[0] >= r + 1e-3)
     truth = one_robot_truth(shape, x, r)
     robot = (rotation(theta0) @ x)[None, :]
     got = verdict(shape, robot, r, (0.0, 0.0, theta0))

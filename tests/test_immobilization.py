@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from robocage.errors import InvalidInputError
@@ -59,8 +59,7 @@ def test_positive_span_matches_halfplane_probe(angles):
     n = _unit(angles)
     gaps = angular_gaps(angles)
     assert gaps.sum() == pytest.approx(2 * math.pi)
-    if abs(gaps.max() - math.pi) < 1e-3:  # too close to call for the probe
-        return
+    assume(abs(gaps.max() - math.pi) >= 1e-3)  # too close to call for the probe
     assert positively_spans(n) == _lp_positively_spans(n)
 
 

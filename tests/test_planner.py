@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from robocage import cspace
@@ -55,8 +55,7 @@ def convex_polygons(draw):
 @given(shape=convex_polygons(), n=st.integers(12, 22), r=st.sampled_from([0.0, 0.1]),
        alpha=st.sampled_from([0.0, 0.5, 0.7, 1.0]))
 def test_fast_equals_brute_force_convex_polygons(k, shape, n, r, alpha):
-    if shape is None:
-        return
+    assume(shape is not None)
     t = build_tables(shape, r, samples=n)
     assert t.monotone
     _same(fast_search(t, k, alpha), brute_force_search(t, k, alpha))
