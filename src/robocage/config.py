@@ -7,33 +7,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Tolerances", "TOL", "PaperParameters", "PAPER", "GeometryTolerances",
+__all__ = ["PaperParameters", "PAPER", "GeometryTolerances",
            "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
            "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
-
-
-@dataclass(frozen=True)
-class Tolerances:
-    """Numerical tolerances used across the geometry core.
-
-    Attributes
-    ----------
-    length : float
-        Coordinates closer than this (m) are the same point.
-    area : float
-        Polygons with area below this (m^2) are degenerate.
-    arc_error : float
-        Default largest allowed distance (m) between a true circular arc and its polygonal
-        approximation (chord sagitta) when arcs have to be polygonised.
-    numeric_margin : float
-        Extra margin (m) added on the conservative side of every certified predicate, to
-        absorb floating-point rounding in GEOS.
-    """
-
-    length: float = 1e-9
-    area: float = 1e-12
-    arc_error: float = 1e-4
-    numeric_margin: float = 1e-9
 
 
 # Purpose-named tolerances, one dataclass per layer (trimesh's ``tol`` is the model).
@@ -69,12 +45,16 @@ class GeometryTolerances:
         Largest mesh file read (bytes): 256 MiB (a binary STL of about 5 million faces).
     max_mesh_faces : int
         Largest mesh (triangles) sectioned: 5 million.
+    arc_error : float
+        Largest allowed distance (m) between a true circular arc and its polygonal
+        approximation (chord sagitta) when arcs have to be polygonised.
     max_shape_file_bytes : int
         Largest shape JSON file read (bytes): 64 MiB.
     """
 
     length: float = 1e-9
     area: float = 1e-12
+    arc_error: float = 1e-4
     centre_snap: float = 1e-14
     max_coordinate: float = 1e6
     section_area_rel: float = 1e-9
@@ -203,7 +183,6 @@ class SimTolerances:
     section_simplify: float = 1e-4
 
 
-TOL = Tolerances()
 GEOMETRY_TOL = GeometryTolerances()
 CERTIFIER_TOL = CertifierTolerances()
 PLANNER_TOL = PlannerTolerances()

@@ -32,7 +32,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon as _ShapelyPolygon
 
-from .config import TOL
+from .config import GEOMETRY_TOL
 from .errors import InvalidParameterError
 from .shapes import Disk, Polygon, Shape, check_nonnegative
 
@@ -51,7 +51,7 @@ def arc_error(radius: float, quad_segs: int) -> float:
     return float(radius) * (1.0 - math.cos(math.pi / (4.0 * quad_segs)))
 
 
-def quad_segs_for(radius: float, max_error: float = TOL.arc_error) -> int:
+def quad_segs_for(radius: float, max_error: float = GEOMETRY_TOL.arc_error) -> int:
     """Smallest segments-per-quarter-circle such that :func:`arc_error` <= ``max_error``."""
     if radius <= 0.0:
         return 1
@@ -150,7 +150,7 @@ def _drop_slivers(geom: Any, tiny: float, inscribed: bool) -> Any:
 
 
 def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
-           max_error: float = TOL.arc_error, quad_segs: int | None = None) -> Dilation:
+           max_error: float = GEOMETRY_TOL.arc_error, quad_segs: int | None = None) -> Dilation:
     """Polygonal ``shape (+) disk(radius)`` (``radius`` may be negative: erosion).
 
     Parameters

@@ -45,7 +45,7 @@ import shapely
 from shapely.geometry import MultiPoint
 
 from ._kernels.distance import boundary_distance
-from .config import PLANNER_TOL, TOL
+from .config import GEOMETRY_TOL, PLANNER_TOL
 from .errors import InvalidInputError, InvalidShapeError
 from .minkowski import quad_segs_for
 from .shapes import Disk, Polygon, Shape, check_nonnegative
@@ -196,7 +196,7 @@ def _nonconvex_kernel(shape: Polygon):
 
 
 def difference_body(shape: Shape, robot_radius: float, *,
-                    max_error: float = TOL.arc_error) -> DifferenceBody:
+                    max_error: float = GEOMETRY_TOL.arc_error) -> DifferenceBody:
     """Build the difference body of ``O+ = shape (+) disk(robot_radius)``.
 
     Parameters

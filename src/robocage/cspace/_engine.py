@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from ..config import CERTIFIER_TOL, TOL
+from ..config import CERTIFIER_TOL, GEOMETRY_TOL
 from ..errors import CollisionError
 from ..minkowski import dilate, quad_segs_for
 from ..shapes import Disk, Shape
@@ -138,7 +138,7 @@ class _Engine:
 
     def arc_error(self, level: int) -> float:
         """Arc polygonisation error (m) used at a slab level: a fraction of its delta."""
-        return min(max(self.delta(level) / 8.0, TOL.arc_error), self.band / 4.0)
+        return min(max(self.delta(level) / 8.0, GEOMETRY_TOL.arc_error), self.band / 4.0)
 
     def margin_of(self, level: int) -> float:
         """Conservative margin (m) of the inner (caging) sets of a level: delta + arc error."""

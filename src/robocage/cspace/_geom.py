@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from ..config import TOL
+from ..config import GEOMETRY_TOL
 from ..minkowski import dilate
 from ..shapes import Shape, check_nonnegative
 from ._validate import as_robots, as_shape
@@ -44,7 +44,7 @@ def mirror_place(geom: Any, robots: np.ndarray, angles: np.ndarray) -> np.ndarra
 
 
 def c_obstacle(shape: Shape, robots: Any, robot_radius: float, theta: float, *,
-               inscribed: bool = True, max_error: float = TOL.arc_error) -> Any:
+               inscribed: bool = True, max_error: float = GEOMETRY_TOL.arc_error) -> Any:
     """Polygonal union of the C-obstacles ``CO_i(theta)`` (world frame).
 
     Parameters
