@@ -10,7 +10,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "SpanTabs", "Scratch"]
+__all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "SpanTabs", "Scratch", "SpanTest",
+           "SplitWork"]
 
 
 class Pairs(NamedTuple):
@@ -110,6 +111,39 @@ class Scratch(NamedTuple):
     mark: np.ndarray
     stamp: np.ndarray
     gaps: np.ndarray
+    needs: np.ndarray
+    wins: np.ndarray
+    tmp: np.ndarray
+    gw: np.ndarray
+    gc: np.ndarray
+    gn: np.ndarray
+
+
+class SpanTest(NamedTuple):
+    """What the per-candidate span test reads of the span tables: span limit ``L`` (rad)
+    and the :class:`SpanTabs` fields ``C, up, dn, sparse, lg, group, use_pairs, g16c,
+    ext`` (a small bundle: numba flattens tuple arguments into every call)."""
+
+    L: float
+    C: int
+    up: np.ndarray
+    dn: np.ndarray
+    sparse: np.ndarray
+    lg: np.ndarray
+    group: np.ndarray
+    use_pairs: bool
+    g16c: np.ndarray
+    ext: np.ndarray
+
+
+class SplitWork(NamedTuple):
+    """The prefix of one search level as the span test reads it: sorted angles ``sv`` /
+    classes ``sc`` (rows of :class:`Scratch`), gap needs ``needs`` and windows ``wins``
+    (:func:`~.span_tables._prefix_gaps`), and the :class:`Scratch` buffers ``tmp``,
+    ``gw``, ``gc``, ``gn``."""
+
+    sv: np.ndarray
+    sc: np.ndarray
     needs: np.ndarray
     wins: np.ndarray
     tmp: np.ndarray

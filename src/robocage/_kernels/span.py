@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .params import Scratch
+from .params import Scratch, SpanTest, SplitWork
 from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
 from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
 
@@ -43,6 +43,10 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     svr = sv[m - 1]
     scr = sc[m - 1]
     need = _prefix_gaps(svr, scr, m, L, C, up, dn, gaps, needs, wins)
+    # small per-level bundles of what the per-candidate span test reads (the full
+    # SpanTabs / Scratch would be flattened into every call)
+    tt = SpanTest(L, C, up, dn, sparse, lg, group, use_pairs, g16c, ext)
+    wk = SplitWork(svr, scr, needs, wins, tmp, gw, gc, gn)
     if need > r:
         return 0, 0
     c = 0
@@ -109,9 +113,8 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
         if maximize and not (w > best_et):
             continue
         if m < k - 1:
-            if not _split_ok(angles[nx], cls[nx], m, svr, scr, needs, need, wins,
-                             r - 1, nx + 1, L, C, up, dn, sparse, lg, group, M[r - 1, s, nx],
-                             tmp, use_pairs, J[s, nx], g16c, ext, gw, gc, gn):
+            if not _split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, M[r - 1, s, nx],
+                             J[s, nx], tt, wk):
                 continue
         cand[m, u] = nx
         u += 1

@@ -504,11 +504,14 @@ def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
 
 
 @njit(cache=True)
-def _split_ok(x, cx, m, sv, sc, needs, need0, wins, r, q0, L, C, up, dn, sparse,
-              lg, group, pm, tmp, use_pairs, Jrow, g16c, ext, gw, gc, gn):
-    """Span test of the prefix plus one sample (angle x, class cx) with r more samples
-    of index >= q0 from the path mask pm. Equivalent to the prefix test on the merged
-    sorted angles; uses the prefix's gaps / windows."""
+def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
+    """Span test of the prefix (m samples, total need need0) plus one sample (angle x,
+    class cx) with r more samples of index >= q0 from the path mask pm (``Jrow``: row of
+    the pair table ``J``). ``tt`` are the span-test tables (:class:`~.params.SpanTest`),
+    ``wk`` the prefix's gaps / windows and work buffers (:class:`~.params.SplitWork`).
+    Equivalent to the prefix test on the merged sorted angles."""
+    L, C, up, dn, sparse, lg, group, use_pairs, g16c, ext = tt
+    sv, sc, needs, wins, tmp, gw, gc, gn = wk
     two_pi = 2.0 * math.pi
     t = m - 1
     for u in range(m):
