@@ -295,15 +295,16 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
 
 
 @njit(cache=True)
-def polish_et(seeds, W1, Wc, dist, angles, span_limit, k, min_sep):
+def polish_et(seeds, pr, span_limit, k, min_sep):
     """Best e_t over immobilizing seed formations after a local search on e_t.
 
     Each seed (increasing indices) that is immobilizing is improved by moving one index by
     up to 16 samples while e_t grows (strictly) and the formation stays immobilizing; only
-    real formations are ever evaluated, so the result is a lower bound of tau_max.
-    Returns (best e_t, indices (k,)); (-inf, -1s) if no seed is immobilizing.
+    real formations are ever evaluated, so the result is a lower bound of tau_max. ``pr``
+    are the pair tables (:class:`Pairs`). Returns (best e_t, indices (k,)); (-inf, -1s) if
+    no seed is immobilizing.
     """
-    n = W1.shape[0]
+    n = pr.W1.shape[0]
     best = _NEG
     best_idx = np.full(k, -1, np.int64)
     cur = np.empty(k, np.int64)
@@ -316,8 +317,7 @@ def polish_et(seeds, W1, Wc, dist, angles, span_limit, k, min_sep):
             continue
         for t in range(k):
             cur[t] = seeds[q, t]
-        ok, et, _ = _evaluate(cur, W1, Wc, dist, _NEG, k, True, angles, span_limit, d, ang,
-                              buf, min_sep)
+        ok, et, _ = _evaluate(cur, pr, _NEG, k, True, span_limit, min_sep, d, ang, buf)
         if not ok:
             continue
         improved = True
@@ -332,8 +332,8 @@ def polish_et(seeds, W1, Wc, dist, angles, span_limit, k, min_sep):
                     tr[t] = cur[t] + step
                     if tr[t] < 0 or tr[t] >= n:
                         continue
-                    ok2, et2, _ = _evaluate(tr, W1, Wc, dist, _NEG, k, True, angles,
-                                            span_limit, d, ang, buf, min_sep)
+                    ok2, et2, _ = _evaluate(tr, pr, _NEG, k, True, span_limit, min_sep, d,
+                                            ang, buf)
                     if ok2 and et2 > et:
                         for u in range(k):
                             cur[u] = tr[u]

@@ -153,10 +153,11 @@ def _separated(idx, m, nx, dist, min_sep):
 
 
 @njit(cache=True)
-def _evaluate(idx, W1, Wc, dist, tau, k, check_span, angles, span_limit, d, ang, buf,
-              min_sep):
+def _evaluate(idx, pr, tau, k, check_span, span_limit, min_sep, d, ang, buf):
     """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
-    every pair of samples at least ``min_sep`` (m) apart (feasible formations)."""
+    every pair of samples at least ``min_sep`` (m) apart (feasible formations). ``pr`` are
+    the pair tables (:class:`Pairs`); ``d``, ``ang``, ``buf`` ``(k,)`` are scratch."""
+    W1, Wc, dist, angles = pr.W1, pr.Wc, pr.dist, pr.angles
     et = np.inf
     for t in range(1, k):
         if not _separated(idx, t, idx[t], dist, min_sep):
@@ -250,8 +251,8 @@ def polish_seeds(seeds, pr, sp, st):
             continue
         for t in range(k):
             cur[t] = seeds[q, t]
-        ok, et, sc = _evaluate(cur, pr.W1, pr.Wc, pr.dist, sp.tau, k, sp.check_span,
-                               pr.angles, sp.span_limit, d, ang, buf, sp.min_sep)
+        ok, et, sc = _evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
+                               d, ang, buf)
         if not ok:
             continue
         improved = True
@@ -266,9 +267,8 @@ def polish_seeds(seeds, pr, sp, st):
                     idx[t] = cur[t] + step
                     if idx[t] < 0 or idx[t] >= n:
                         continue
-                    ok2, et2, sc2 = _evaluate(idx, pr.W1, pr.Wc, pr.dist, sp.tau, k,
-                                              sp.check_span, pr.angles, sp.span_limit, d,
-                                              ang, buf, sp.min_sep)
+                    ok2, et2, sc2 = _evaluate(idx, pr, sp.tau, k, sp.check_span,
+                                              sp.span_limit, sp.min_sep, d, ang, buf)
                     if ok2 and sc2 < sc:
                         for u in range(k):
                             cur[u] = idx[u]

@@ -350,7 +350,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     sp = _SpanTables.of(t)
     lim = math.pi - ANGLE_TOL
     budget = [int(max_scans)]
-    lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles, lim, k,
+    lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
                         float(t.min_sep))
     if np.isfinite(lb):
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
@@ -485,7 +485,7 @@ def _max_feasible_et(t: SearchTables, k: int, scans: int):
     None when no feasible immobilizing formation exists; the maximiser is the
     lexicographically first.
     """
-    lb, _ = K.polish_et(_seeds(t.n, k), t.W1, t.Wc, t.dist, t.angles,
+    lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles),
                         math.pi - ANGLE_TOL, k, float(t.min_sep))
     floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
     reach, _ = _reach_tables(t, k, floor)
