@@ -36,15 +36,19 @@ def pinned_plan():
 def test_run_episode_reproduces_the_0_1_loop(pinned_plan, period, seed, mfe, pose):
     """Golden values recorded with the 0.1 monolithic loop (same plan, same seed).
 
-    Recorded with MuJoCo 4.0.1, where the match is bit-for-bit; other MuJoCo releases differ
-    in the last digits (4.1.0: 4e-8 relative), hence the tolerance.
+    Recorded with MuJoCo 4.0.1, where the match is bit-for-bit. Other MuJoCo releases
+    integrate contacts differently in the last digits, and the free object's final pose
+    drifts far from these values (4.1.0: 0.5 rad), so the numbers are compared only on the
+    release they were recorded with; the stepping-equals-run test below is release-free.
     """
     res = run_episode(EpisodeSpec("paper:b", robot_count=3, period=period, seed=seed,
                                   max_time=30.0), pinned_plan)
     assert res.outcome == "delivered"
     assert len(res.t) == 1851
-    assert res.max_formation_error == pytest.approx(mfe, rel=1e-6)
-    np.testing.assert_allclose(res.object_pose[-1], pose, rtol=1e-6, atol=1e-8)
+    if mujoco.__version__ != "4.0.1":
+        pytest.skip(f"golden values recorded with MuJoCo 4.0.1, this is {mujoco.__version__}")
+    assert res.max_formation_error == pytest.approx(mfe, rel=1e-9)
+    np.testing.assert_allclose(res.object_pose[-1], pose, rtol=1e-9, atol=1e-12)
 
 
 def test_manual_stepping_equals_run_episode(pinned_plan):
