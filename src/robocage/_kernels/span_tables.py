@@ -551,37 +551,34 @@ def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
         if not _gap_ok(wins[u], needs[u], forced, q0, C, sparse, lg, group, pm):
             return False
         if pairs:
-            for v in range(3):
-                gw[ng, v] = _mask16(wins[u, v, 0], wins[u, v, 1], C, g16c)
-                gc[ng, v, 0] = wins[u, v, 0]
-                gc[ng, v, 1] = wins[u, v, 1]
-            gn[ng] = needs[u]
-            ng += 1
+            ng = _record_gap(wins[u], needs[u], ng, C, g16c, gw, gc, gn)
     if n1 > 0:
         _windows(ca, cx, C, up, dn, tmp)
         if not _gap_ok(tmp, n1, forced, q0, C, sparse, lg, group, pm):
             return False
         if pairs:
-            for v in range(3):
-                gw[ng, v] = _mask16(tmp[v, 0], tmp[v, 1], C, g16c)
-                gc[ng, v, 0] = tmp[v, 0]
-                gc[ng, v, 1] = tmp[v, 1]
-            gn[ng] = n1
-            ng += 1
+            ng = _record_gap(tmp, n1, ng, C, g16c, gw, gc, gn)
     if n2 > 0:
         _windows(cx, cb, C, up, dn, tmp)
         if not _gap_ok(tmp, n2, forced, q0, C, sparse, lg, group, pm):
             return False
         if pairs:
-            for v in range(3):
-                gw[ng, v] = _mask16(tmp[v, 0], tmp[v, 1], C, g16c)
-                gc[ng, v, 0] = tmp[v, 0]
-                gc[ng, v, 1] = tmp[v, 1]
-            gn[ng] = n2
-            ng += 1
+            ng = _record_gap(tmp, n2, ng, C, g16c, gw, gc, gn)
     if pairs and not _pair_ok(Jrow, gw, gc, gn, ng, ext, up, C):
         return False
     return True
+
+
+@njit(cache=True)
+def _record_gap(w, nd, ng, C, g16c, gw, gc, gn):
+    """Store gap ``ng`` (windows ``w`` (3, 2), need ``nd``) for the joint pair test: its
+    16-bit class masks in ``gw``, windows in ``gc``, need in ``gn``; return ``ng + 1``."""
+    for v in range(3):
+        gw[ng, v] = _mask16(w[v, 0], w[v, 1], C, g16c)
+        gc[ng, v, 0] = w[v, 0]
+        gc[ng, v, 1] = w[v, 1]
+    gn[ng] = nd
+    return ng + 1
 
 
 @njit(cache=True)
