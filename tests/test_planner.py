@@ -78,6 +78,49 @@ def test_fast_equals_brute_force_paper_objects(letter, k, top_m):
     _same(fast_search(t, k, top_m=top_m), brute_force_search(t, k, top_m=top_m), top_m)
 
 
+@pytest.mark.parametrize("spec,k,n,top_m", [("rect:0.8,0.3", 4, 60, 8),
+                                             ("rect:0.8,0.3", 5, 40, 6),
+                                             ("paper:a", 5, 44, 16), ("paper:b", 4, 48, 12),
+                                             ("regular:6,0.5", 4, 48, 6)])
+def test_aspiration_rounds_keep_the_top_list(monkeypatch, spec, k, n, top_m):
+    """The aspiration cut (sentinel-padded top list, widened round by round) gives the
+    brute-force top list exactly, and the sentinel rounds really run."""
+    from robocage.planner import search as S
+    from robocage.shapes import parse_shape
+
+    rounds = []
+    real = S._with_sentinels
+
+    def spy(init, cut, n_, *a):
+        rounds.append(cut)
+        return real(init, cut, n_, *a)
+
+    monkeypatch.setattr(S, "_with_sentinels", spy)
+    monkeypatch.setattr(S, "_ASPIRATION_MIN_GAIN", 0.0)
+    monkeypatch.setattr(S, "_ASPIRATION_MIN_COUNT", 1)
+    t = build_tables(parse_shape(spec), 0.15, samples=n)
+    _same(fast_search(t, k, top_m=top_m), brute_force_search(t, k, top_m=top_m), top_m)
+    assert rounds and all(b > a for a, b in zip(rounds, rounds[1:]))
+
+
+def test_aspiration_sentinels_and_growth():
+    from robocage.planner.search import _aspiration_growth, _with_sentinels
+
+    sc = np.array([1.0, 2.0, 5.0, np.inf])
+    et = np.array([0.3, 0.2, 0.1, -np.inf])
+    idx = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 4], [-1, -1, -1]])
+    s2, e2, i2, fill = _with_sentinels((sc, et, idx, 3), 2.5, 9)
+    assert fill == 4 and list(s2) == [1.0, 2.0, 2.5, 2.5]
+    assert list(e2[2:]) == [-np.inf, -np.inf] and (i2[2:] == 9).all()
+    assert (i2[:2] == idx[:2]).all() and (idx[2] == [0, 2, 4]).all()  # input untouched
+    # a sentinel of an earlier round is replaced even below the new cut
+    s3, _, i3, _ = _with_sentinels((s2, e2, i2, 4), 3.0, 9)
+    assert list(s3) == [1.0, 2.0, 3.0, 3.0] and (i3[2:] == 9).all()
+    # members grow like cut^((k-1)/2): 8 of 64 found at k = 3 asks for 8x more cut (x1.5)
+    assert _aspiration_growth(8, 64, 3) == pytest.approx(12.0)
+    assert _aspiration_growth(0, 64, 3) == 64.0 and _aspiration_growth(60, 64, 7) == 4.0
+
+
 U_SHAPE = polygon([[0, 0], [1.2, 0], [1.2, 1.0], [0.8, 1.0], [0.8, 0.4], [0.4, 0.4],
                    [0.4, 1.0], [0, 1.0]], name="U")
 

@@ -205,6 +205,13 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     needs the edges in a narrow length window, with its own reachability tables (strong
     pruning of paths that cannot close). Each formation belongs to exactly one cell, so
     the top list is the same as without the split.
+
+    Before that, when T_tau is large, the cells are searched under an *aspiration cut*
+    just above the best seed's scatter: the top list is padded with sentinels of scatter
+    ``cut`` (:func:`_with_sentinels`), so the windows are as narrow as that cut allows.
+    A round that ends with no sentinel held has found top_m members below the cut and
+    is the exact answer; otherwise the cut grows (:func:`_aspiration_growth`) until it
+    reaches the seeds' own worst scatter.
     """
     reach, count = _reach_tables(t, k, tau)
     if count > max_formations and not prune and stop_after == 0:
@@ -226,16 +233,84 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
         base, only_start=t.n, prune=True, seeds=seeds))
     init = (res[1], res[2], res[3], res[4])
     sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
+    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    mu_rng = (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
+              min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
+    cut = float(res[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
+    if (lmax > 0.0 and res[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
+            and sigma > _ASPIRATION_MIN_GAIN * cut):
+        # 2. mu-cells under an aspiration cut just above the best seed's scatter (narrow
+        #    edge windows, strong pruning), widened until top_m members lie below it;
+        #    every round is exact for the formations under its cut
+        got_init = init
+        while cut < min(sigma, lmax ** 3):
+            got = _cells(t, k, tau, base, mu_rng,
+                         _with_sentinels(got_init, cut, t.n), cut, only_start)
+            if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
+                return got + (np.empty(0), np.empty(0), count)
+            got_init = got[1:5]
+            cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
     if not np.isfinite(sigma) or lmax <= 0.0:
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
         res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
             init=init, ranges=ranges))
         return res + (count,)
-    # 2. mu-cells over the exact range of the mean distance of the members of T_tau
-    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
-    mu_min = max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs))
-    mu_max = min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs))
+    # 3. mu-cells under the seeds' worst scatter
+    got = _cells(t, k, tau, base, mu_rng, init, sigma, only_start)
+    return got + (np.empty(0), np.empty(0), count)
+
+
+#: The aspiration cut of the pruned top-list search starts at this multiple of the best
+#: seed's scatter (plus ``_ASPIRATION_FLOOR * lmax**3`` m^3, so that a zero-scatter seed,
+#: robots exactly evenly spread, gives a positive cut) and grows while fewer than top_m
+#: members lie below it (:func:`_aspiration_growth`).
+_ASPIRATION_START = 1.25
+_ASPIRATION_FLOOR = 1e-10
+#: Aspiration only pays when the matrix count of T_tau exceeds this multiple of top_m.
+_ASPIRATION_MIN_COUNT = 16
+#: ... and when the seeds' worst scatter is more than this multiple of the first cut
+#: (seeds already that tight leave a round under the cut little to gain).
+_ASPIRATION_MIN_GAIN = 2.0
+
+
+def _aspiration_growth(found: int, top_m: int, k: int) -> float:
+    """Factor for the next aspiration cut after a round that found ``found`` < top_m members.
+
+    The members within scatter c are the formations whose k - 1 free distance deviations
+    lie in a ball of radius ~sqrt(c), so their number grows like c^((k-1)/2): the factor
+    aims at top_m members with 50% to spare, between 4 and 64.
+    """
+    want = (top_m / max(found, 1)) ** (2.0 / max(k - 1, 1))
+    return float(min(64.0, max(4.0, 1.5 * want)))
+
+
+def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
+    """Replace every entry of the top list ``init`` above ``cut`` (or a sentinel) by a sentinel.
+
+    A sentinel has scatter ``cut``, e_t -inf and indices ``n`` (no real sample), so it
+    ranks after every real formation of scatter <= cut; while the list is full the
+    pruned search then cuts every branch that cannot reach scatter ``cut``. A sentinel
+    still held at the end means fewer than top_m members have scatter <= cut.
+    """
+    sc, et, idx, fill = (np.array(init[0]), np.array(init[1]), np.array(init[2]),
+                         int(init[3]))
+    over = (np.arange(len(sc)) >= fill) | (sc > cut) | (idx[:, 0] >= n)
+    sc[over], et[over], idx[over] = cut, -np.inf, n
+    return sc, et, idx, len(sc)
+
+
+def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
+           init: tuple, sigma: float, only_start: int) -> tuple:
+    """Search the mu-cells of ``mu_rng`` for the top list under the scatter bound sigma.
+
+    Every formation with scatter <= sigma has all its adjacent distances within
+    ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
+    edges in that window, with its own reachability tables. Returns the kernel's first
+    seven outputs (visited, top_sc, top_et, top_idx, nfill, best_et, best_idx).
+    """
+    mu_min, mu_max = mu_rng
+    lmin, lmax = base.lmin, base.lmax
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
@@ -254,8 +329,8 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
         if cw > 0:
             ranges = K.completion_ranges(W1w, t.dist, rw, k, float(tau))
             res = _kernel_call(t, W1w, Wcw, rw, _Run(
-                k=k, tau=tau, top_m=top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
-                max_scans=max_scans, only_start=only_start, prune=True, init=init,
+                k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
+                max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
                 mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges))
             init = (res[1], res[2], res[3], res[4])
@@ -263,8 +338,7 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
             if res[5] > best_et:
                 best_et, best_idx = res[5], res[6]
         mu_a = mu_b
-    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx,
-            np.empty(0), np.empty(0), count)
+    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 
 
 def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
