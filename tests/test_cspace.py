@@ -233,6 +233,38 @@ def test_box_tolerance_scales_and_is_sound():
     assert big.eps_star == pytest.approx(s * tol.eps_star, abs=s * 2.5e-3)
 
 
+@pytest.mark.parametrize("combinatorial", [True, False])
+def test_tolerance_require_stops_early_and_agrees_with_analytic(combinatorial):
+    """``require`` decides the requirement with one check and is consistent with the
+    analytic disk threshold on both sides (slab engine and combinatorial proofs)."""
+    R, r, n, a = 0.3, 0.12, 4, 0.5
+    truth = r - (a * math.sin(math.pi / n) - R)  # about 0.066 m
+    full = cage_tolerance(circle(R), ring(n, a), r, resolution=1e-3,
+                          combinatorial=combinatorial)
+    above = cage_tolerance(circle(R), ring(n, a), r, resolution=1e-3, require=truth + 0.01,
+                           combinatorial=combinatorial)
+    assert above.eps_star < truth + 0.01 and above.upper == truth + 0.01
+    assert above.upper_verdict != "caged"
+    # one check past the combinatorial bound, or far fewer slab checks than the full search
+    assert above.checks <= full.checks + 1 if combinatorial else above.checks < full.checks
+    below = cage_tolerance(circle(R), ring(n, a), r, resolution=1e-3, require=0.02,
+                           combinatorial=combinatorial)
+    assert 0.02 <= below.eps_star <= truth + 1e-12
+    assert below.eps_star >= truth - below.eps_star_resolution - 2e-4
+    assert abs(below.eps_star - full.eps_star) <= 1e-3 + 2e-4
+    with pytest.raises(InvalidParameterError):
+        cage_tolerance(circle(R), ring(n, a), r, require=-0.01)
+
+
+def test_tolerance_bracket_for_large_and_small_eps():
+    """The doubling bracket finds eps* near the cap and near zero (analytic disk cages)."""
+    R, n = 0.3, 6
+    for a, r in ((0.62, 0.1), (0.78, 0.1)):  # eps* 0.09 and 0.01 m
+        truth = r - (a * math.sin(math.pi / n) - R)
+        tol = cage_tolerance(circle(R), ring(n, a), r, resolution=1e-3, combinatorial=False)
+        assert truth - 1.2e-3 <= tol.eps_star <= truth + 1e-12, (a, tol)
+
+
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
     assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"

@@ -409,7 +409,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                    pose: Any = (0.0, 0.0, 0.0), *, resolution: float = 1e-3,
                    band: float = 0.01, max_slabs: int = 2048,
                    combinatorial: bool = True, slabs: bool = False,
-                   upper_escape: bool = False) -> CageTolerance:
+                   upper_escape: bool = False, require: float = 0.0) -> CageTolerance:
     """Tolerance ``eps*`` (m): largest robot displacement under which the cage holds.
 
     Sound test: the cage is certified by :func:`check_cage` with every robot
@@ -419,11 +419,14 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     ``eps`` and returns the largest ``eps`` whose check was *proven* ``caged``. The result is
     therefore never larger than the truth (of the shrunk-radius test).
 
-    The bisection starts from the closed-form lower bound of the combinatorial proof
-    (``(w_min + 2r - g*) / 2``, see :mod:`robocage.cspace._cycle`), which needs no slabs, and
-    each slab check starts from the final slab partition of the last proven one (any
-    partition is valid for the proof). When ``eps`` reaches ``r`` it is the cap of the
-    sufficient test and reads ``>= r (cap of the test)``.
+    The search starts from the closed-form lower bound of the combinatorial proof
+    (``(w_min + 2r - g*) / 2``, see :mod:`robocage.cspace._cycle`), which needs no slabs.
+    Above it the slab engine first brackets ``eps*`` by doubling steps (from 8
+    resolutions), as tolerances are usually a small fraction of the robot radius and the
+    checks that are not proven, refined down to the band, are the expensive ones; the
+    bracket is then bisected. Each slab check starts from the final slab partition of the
+    last proven one (any partition is valid for the proof). When ``eps`` reaches ``r`` it
+    is the cap of the sufficient test and reads ``>= r (cap of the test)``.
 
     Parameters
     ----------
@@ -444,6 +447,11 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     upper_escape : bool
         Search a certified escape at ``upper`` so that ``upper_verdict`` can read
         ``escapes`` (one more check); otherwise it is ``uncertain`` (not proven caged).
+    require : float
+        A tolerance (m) the caller needs: when the cage is not proven with the radii
+        reduced by ``require``, stop there (``eps_star`` < ``require`` is then not
+        excluded, ``upper`` = ``require``); 0 (the default) always searches to the
+        resolution.
 
     Returns
     -------
@@ -492,14 +500,38 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         hi = fhi if fhi < r else r
     # phase 2: the slab engine above the combinatorial bound, where it can prove more
     use_slabs = bool(slabs) or lo == 0.0
+    need = check_nonnegative("require", require)
     if not use_slabs:
         upper_verdict = Verdict.UNCERTAIN
+    if lo < need < r:
+        # the caller's requirement first: one check decides whether it is met
+        checks += 1
+        if cyc is not None and scene.fast_proves(r - need):
+            lo = need
+        else:
+            got = attempt(need)
+            checks -= 1
+            if got.verdict != Verdict.CAGED:
+                return CageTolerance(lo, need - lo, need, got.verdict, v0, False, checks,
+                                     time.perf_counter() - t0, b, r)
+            lo, partition, use_slabs = need, got.partition or partition, True
+            if hi <= need:  # the combinatorial proofs' failure is no limit of the slabs
+                hi = r
     if use_slabs and hi < r:
         got = attempt(hi)
         if got.verdict == Verdict.CAGED:
             lo, partition, hi = hi, got.partition or partition, r
         else:
             upper_verdict = got.verdict
+    step = max(lo, 8.0 * res)
+    while use_slabs and hi == r and lo + step < r:
+        # bracket by doubling steps from the proven bound
+        got = attempt(lo + step)
+        if got.verdict == Verdict.CAGED:
+            lo, partition = lo + step, got.partition or partition
+            step *= 2.0
+        else:
+            hi, upper_verdict = lo + step, got.verdict
     while use_slabs and hi - lo > res:
         mid = 0.5 * (lo + hi)
         got = attempt(mid)

@@ -90,12 +90,10 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
              resolution: float, require: float) -> _Cert:
     """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
 
-    1. :func:`robocage.cspace.check_cage` of the formation: not caged -> that verdict.
-    2. ``check_cage`` with every robot radius reduced by ``require`` (the sound tolerance
-       test): not caged -> caged, but eps* < require is not excluded, so the candidate
-       does not qualify (two checks instead of a full bisection).
-    3. :func:`robocage.cspace.cage_tolerance` for the eps* of the candidate that does
-       qualify; its eps* is at least ``require``, which step 2 proved.
+    One :func:`robocage.cspace.cage_tolerance` run on one scene: the formation itself
+    (not caged -> that verdict), then the radii reduced by ``require`` (not proven ->
+    caged, but eps* < require is not excluded, so the candidate does not qualify), and
+    only for a candidate that qualifies the search of eps* above ``require``.
     """
     t0 = time.perf_counter()
     try:
@@ -105,27 +103,20 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
             return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
                          "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
         raise
-    pose0 = (0.0, 0.0, 0.0)
-    v0 = str(cspace.check_cage(shape, positions, r, pose0, band=band).verdict)
+    need = require if 0.0 < require < r else 0.0
+    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0), resolution=resolution,
+                                band=band, require=need)
+    v0 = str(tol.verdict_at_zero)
     if v0 != "caged":
         return _Cert(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
                      time.perf_counter() - t0, CertState.CERTIFIED)
-    if 0.0 < require < r:
-        vr = str(cspace.check_cage(shape, positions, r - require, pose0, band=band,
-                                   find_escape=False).verdict)
-        if vr != "caged":
-            return _Cert("caged", None, False,
-                         f"robocage.cspace.check_cage: caged, but {vr} with radii reduced "
-                         f"by require {require:g} m (eps* < require not excluded), band "
-                         f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
-    tol = cspace.cage_tolerance(shape, positions, r, pose0, resolution=resolution, band=band)
-    if str(tol.verdict_at_zero) != "caged":  # pragma: no cover - contradicts step 1
-        return _Cert("uncertain", None, False, "cage_tolerance disagrees with check_cage",
-                     time.perf_counter() - t0, CertState.CERTIFIED)
+    if need > 0.0 and tol.eps_star < need:
+        return _Cert("caged", None, False,
+                     f"robocage.cspace.check_cage: caged, but {tol.upper_verdict} with radii "
+                     f"reduced by require {require:g} m (eps* < require not excluded), band "
+                     f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
     eps = float(tol.eps_star)
     capped = bool(tol.eps_star_capped)
-    if 0.0 < require < r:
-        eps = max(eps, require)  # proven by step 2
     note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
             f"eps* in [{tol.eps_star:.4f}, {tol.upper:.4f}] m"
             + (" (capped at the robot radius)" if capped else ""))
