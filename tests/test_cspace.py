@@ -265,6 +265,32 @@ def test_tolerance_bracket_for_large_and_small_eps():
         assert truth - 1.2e-3 <= tol.eps_star <= truth + 1e-12, (a, tol)
 
 
+@pytest.mark.parametrize("d", [0.3, 0.35])
+def test_no_escape_search_stops_on_a_path_at_the_band(d):
+    """Without the escape search, a path to the unbounded component through slabs at the
+    band ends the run (``uncertain``); the escape search on the same scene proves that
+    no proof was lost: the box really escapes (path re-checked independently)."""
+    quick = check_cage(BOX, box_cross(d), 0.15, find_escape=False)
+    assert quick.verdict == "uncertain" and "path to the unbounded component" in quick.approximation
+    assert quick.band <= 0.01
+    full = check_cage(BOX, box_cross(d), 0.15)
+    assert full.verdict == "escapes"
+    independent_path_check(BOX, box_cross(d), 0.15, full.escape_path)
+
+
+def test_tolerance_require_on_formations_that_miss_it():
+    """A formation that escapes keeps its certified escape; one caged with eps* below
+    require stops at require with the proven combinatorial bound."""
+    esc = cage_tolerance(BOX, box_cross(0.35), 0.15, require=0.01)
+    assert esc.verdict_at_zero == "escapes" and esc.eps_star == 0.0
+    full = cage_tolerance(BOX, box_cross(0.18), 0.15, resolution=2e-3)
+    miss = cage_tolerance(BOX, box_cross(0.18), 0.15, require=full.upper + 0.01)
+    assert miss.verdict_at_zero == "caged" and miss.eps_star <= full.upper
+    assert miss.upper == pytest.approx(full.upper + 0.01) and miss.upper_verdict != "caged"
+    # its eps_star is proven: the cage holds with the radii reduced by it
+    assert check_cage(BOX, box_cross(0.18), 0.15 - miss.eps_star).verdict == "caged"
+
+
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
     assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"

@@ -33,6 +33,8 @@ class Stop(enum.StrEnum):
 
     BUDGET = "slab budget max_slabs reached"
     BAND = "requested band reached"
+    PATH = ("requested band reached on a path to the unbounded component (no escape "
+            "searched)")
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,15 @@ class _Slabs:
     parts: dict = field(default_factory=dict)  # slab key -> array of polygons
     outer: dict = field(default_factory=dict)  # slab key -> index of the unbounded part
     edges: dict = field(default_factory=dict)  # (key_a, key_b) -> list of (ia, ib)
+
+
+def _path_slabs(parent: dict, node: tuple | None) -> set[int]:
+    """Slab positions of the BFS path from a start to ``node``."""
+    out = set()
+    while node is not None:
+        out.add(node[0])
+        node = parent[node]
+    return out
 
 
 class _Engine:
@@ -326,6 +337,14 @@ class _Engine:
                 wref = [s for s in refine if s in wit]
                 if wref:
                     refine = wref
+                elif not find_escape:
+                    # the path to the unbounded component only uses slabs at the band,
+                    # which are never split again, so no refinement can prove the cage;
+                    # no escape is searched: stop
+                    lv = min(slabs[q][0] for q in _path_slabs(parent, hit))
+                    return EngineOutcome(verdict=Verdict.UNCERTAIN, slabs=slabs,
+                                         band=self.margin_of(lv), iterations=iterations,
+                                         stopped=Stop.PATH)
             lv = min(slabs[s][0] for s in reach)
             if not refine or len(slabs) + len(refine) > self.max_slabs or self.rotation_free:
                 stop = Stop.BUDGET if refine and not self.rotation_free else Stop.BAND

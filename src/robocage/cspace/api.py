@@ -35,6 +35,10 @@ from .results import CageResult, CageTolerance, Verdict
 
 __all__ = ["check_cage", "cage_tolerance"]
 
+#: Slab budget of the verdict at the full radius of a formation that misses the
+#: requirement of :func:`cage_tolerance` (only reported, never used for a proof).
+_QUICK_SLABS = 4 * N_SLABS0
+
 
 @dataclass(frozen=True)
 class _Certified:
@@ -151,12 +155,13 @@ class _Scene:
         return self._approx[kind]
 
     def _engine(self, shape: Shape, r: float, g_user: float, find_escape: bool, tight: bool,
-                partition: list | None) -> tuple[EngineOutcome, Frame, _Engine]:
+                partition: list | None, max_slabs: int | None = None,
+                ) -> tuple[EngineOutcome, Frame, _Engine]:
         centred, frame = internal_frame(shape, self.robots)
         c_int = frame.robots_in(self.robots)
         p_int = frame.pose_in(self.pose)
         g_int = float(clearance_of(centred, c_int, r, np.array([p_int]))[0])
-        eng = _Engine(centred, c_int, r, p_int, self.band, self.max_slabs,
+        eng = _Engine(centred, c_int, r, p_int, self.band, max_slabs or self.max_slabs,
                       g0=min(g_user, g_int), extra_reach=2.0 * float(np.hypot(*frame.c)))
         return eng.run(find_escape, tight=tight, slabs=partition), frame, eng
 
@@ -177,8 +182,11 @@ class _Scene:
 
     def certify(self, r: float, *, find_escape: bool = True, tight: bool = False,
                 partition: list | None = None, use_cycle: bool = True,
-                g_user: float | None = None) -> _Certified:
-        """Certify the scene with robot radius ``r`` (m); ``g_user``: start clearance (m)."""
+                g_user: float | None = None, max_slabs: int | None = None) -> _Certified:
+        """Certify the scene with robot radius ``r`` (m); ``g_user``: start clearance (m).
+
+        ``max_slabs`` overrides the scene's slab budget for this certification.
+        """
         if g_user is None:
             g_user = float(clearance_of(self.shape, self.robots, r, np.array([self.pose]))[0])
         check_start(g_user, self.margin)
@@ -189,7 +197,8 @@ class _Scene:
         big = (isinstance(self.shape, Polygon) and self.approximate
                and len(self.shape.vertices) > CERTIFIER_TOL.exact_vertices)
         if not big:
-            out, frame, eng = self._engine(self.shape, r, g_user, find_escape, tight, partition)
+            out, frame, eng = self._engine(self.shape, r, g_user, find_escape, tight, partition,
+                                           max_slabs)
             return self._from_engine(self.shape, None, r, out, frame, eng, find_escape)
         notes = []
         if find_escape:
@@ -197,7 +206,8 @@ class _Scene:
             if outer is not None:
                 g_o = float(clearance_of(outer.shape, self.robots, r, np.array([self.pose]))[0])
                 if g_o > 0:
-                    out, frame, eng = self._engine(outer.shape, r, g_o, True, False, None)
+                    out, frame, eng = self._engine(outer.shape, r, g_o, True, False, None,
+                                                   max_slabs)
                     res = self._from_engine(outer.shape, outer, r, out, frame, eng, True)
                     if res.verdict == Verdict.ESCAPES:
                         return res
@@ -207,7 +217,8 @@ class _Scene:
             return _Certified(Verdict.UNCERTAIN, math.inf, 0,
                               "polygon too large for the exact engine and no certified inner "
                               "approximation was found; " + "; ".join(notes))
-        out, frame, eng = self._engine(inner.shape, r, g_user, False, tight, partition)
+        out, frame, eng = self._engine(inner.shape, r, g_user, False, tight, partition,
+                                   max_slabs)
         res = self._from_engine(inner.shape, inner, r, out, frame, eng, False)
         if notes and res.verdict != Verdict.CAGED:
             return _Certified(res.verdict, res.band, res.slabs,
@@ -448,10 +459,12 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         Search a certified escape at ``upper`` so that ``upper_verdict`` can read
         ``escapes`` (one more check); otherwise it is ``uncertain`` (not proven caged).
     require : float
-        A tolerance (m) the caller needs: when the cage is not proven with the radii
-        reduced by ``require``, stop there (``eps_star`` < ``require`` is then not
-        excluded, ``upper`` = ``require``); 0 (the default) always searches to the
-        resolution.
+        A tolerance (m) the caller needs. The formation itself is then checked with at
+        most 128 slabs (``verdict_at_zero`` ``uncertain`` may mean that budget; ``caged``
+        and ``escapes`` are proven as always), then with the radii reduced by
+        ``require``, whose proof also proves ``caged``. When that is not proven the
+        search stops there (``eps_star`` < ``require`` is not excluded, ``upper`` =
+        ``require``). 0 (the default) always searches to the resolution.
 
     Returns
     -------
@@ -464,9 +477,22 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     shp, c, r, p, b, ms = _validated(shape, robots, robot_radius, pose, band, max_slabs)
     res = check_positive("resolution", resolution)
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial))
+    need = check_nonnegative("require", require)
+    need = need if need < r else 0.0
     checks = 1
-    first = scene.certify(r, find_escape=True)
+    first = scene.certify(r, find_escape=True,
+                          max_slabs=min(ms, _QUICK_SLABS) if need > 0.0 else None)
     v0 = first.verdict
+    pre: _Certified | None = None
+    if need > 0.0 and v0 != Verdict.ESCAPES:
+        # then the requirement; its proof also proves the cage at r (larger robots only
+        # shrink the free space)
+        checks += 1
+        pre = scene.certify(r - need, find_escape=False)
+        if pre.verdict == Verdict.CAGED:
+            v0 = Verdict.CAGED
+            if first.verdict != Verdict.CAGED:
+                first = pre
     if v0 != Verdict.CAGED:
         return CageTolerance(0.0, 0.0, 0.0, v0, v0, False, checks, time.perf_counter() - t0,
                              b, r)
@@ -477,6 +503,10 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         if lo >= r:  # even point robots: the cap of the sufficient test
             return CageTolerance(r, 0.0, r, None, v0, True, checks + 1,
                                  time.perf_counter() - t0, b, r)
+    if pre is not None and pre.verdict != Verdict.CAGED:
+        # caged, but not proven with the radii reduced by require: stop there
+        return CageTolerance(lo, need - lo, need, pre.verdict, v0, False, checks,
+                             time.perf_counter() - t0, b, r)
     partition = first.partition
     hi = r
     upper_verdict: Verdict | None = None
@@ -499,24 +529,13 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                 fhi = mid
         hi = fhi if fhi < r else r
     # phase 2: the slab engine above the combinatorial bound, where it can prove more
-    use_slabs = bool(slabs) or lo == 0.0
-    need = check_nonnegative("require", require)
+    use_slabs = bool(slabs) or lo == 0.0 or (pre is not None and pre.slabs > 0)
     if not use_slabs:
         upper_verdict = Verdict.UNCERTAIN
-    if lo < need < r:
-        # the caller's requirement first: one check decides whether it is met
-        checks += 1
-        if cyc is not None and scene.fast_proves(r - need):
-            lo = need
-        else:
-            got = attempt(need)
-            checks -= 1
-            if got.verdict != Verdict.CAGED:
-                return CageTolerance(lo, need - lo, need, got.verdict, v0, False, checks,
-                                     time.perf_counter() - t0, b, r)
-            lo, partition, use_slabs = need, got.partition or partition, True
-            if hi <= need:  # the combinatorial proofs' failure is no limit of the slabs
-                hi = r
+    if pre is not None and lo < need:  # proven above
+        lo = need
+        if hi <= need:  # the combinatorial proofs' failure is no limit of the slabs
+            hi = r
     if use_slabs and hi < r:
         got = attempt(hi)
         if got.verdict == Verdict.CAGED:
