@@ -14,6 +14,7 @@ from robocage.errors import InvalidInputError
 from robocage.minkowski import boundary_samples
 from robocage.robustness import (
     adjacent_distances,
+    convex_pieces,
     convex_signed_distance,
     difference_body,
     pair_tables,
@@ -87,6 +88,50 @@ def test_nonconvex_depth_sign_matches_intersection_and_is_lower_bound():
     assert np.all(meets[got > 1e-6])
     # a gap between the copies implies a non-positive depth
     assert np.all(got[~meets] <= 1e-9)
+
+
+@st.composite
+def star_polygons(draw):
+    """Random star-shaped (mostly non-convex) polygons of 5-40 vertices."""
+    n = draw(st.integers(5, 40))
+    rad = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
+    gaps = np.array(draw(st.lists(st.floats(0.2, 1.0), min_size=n, max_size=n)))
+    a = np.cumsum(gaps) * (2 * math.pi / gaps.sum())  # sorted angles: a simple polygon
+    pts = np.column_stack([rad * np.cos(a), rad * np.sin(a)])
+    return Polygon(pts)
+
+
+@settings(max_examples=25, derandomize=True, deadline=None)
+@given(star_polygons())
+def test_convex_pieces_tile_the_polygon_and_keep_the_kernel(shape):
+    """Convex pieces are convex, tile the polygon, and give the same K = O (+) (-O) as
+    the brute-force union over all pairs of triangles of its triangulation."""
+    from shapely.geometry import MultiPoint
+
+    from robocage.robustness import _nonconvex_kernel, _triangles
+
+    poly = shape.to_shapely()
+    pcs = convex_pieces(shape)
+    assert len(pcs) <= len(_triangles(shape))
+    for pc in pcs:
+        cross = [(b - a)[0] * (c - b)[1] - (b - a)[1] * (c - b)[0]
+                 for a, b, c in zip(pc, np.roll(pc, -1, 0), np.roll(pc, -2, 0))]
+        assert min(cross) >= 0.0  # convex as computed, counter-clockwise
+    assert sum(shapely.Polygon(pc).area for pc in pcs) == pytest.approx(poly.area, rel=1e-12)
+    assert shapely.union_all([shapely.Polygon(pc) for pc in pcs]).symmetric_difference(
+        poly).area <= 1e-12 * poly.area
+    tri = _triangles(shape)
+    brute = shapely.union_all([MultiPoint((a[:, None] - b[None]).reshape(-1, 2)).convex_hull
+                               for a in tri for b in tri])
+    k = _nonconvex_kernel(shape)
+    assert k.symmetric_difference(brute).area <= 1e-9 * brute.area
+
+
+def test_convex_pieces_of_an_l_and_a_comb():
+    assert len(convex_pieces(L_SHAPE)) == 2
+    comb = polygon([[0, 0], [5, 0], [5, 2], [4, 2], [4, 1], [3, 1], [3, 2], [2, 2], [2, 1],
+                    [1, 1], [1, 2], [0, 2]])
+    assert 4 <= len(convex_pieces(comb)) <= 2 * 4
 
 
 def test_convex_signed_distance_square():

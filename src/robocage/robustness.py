@@ -19,8 +19,9 @@ How depth is computed, and what is exact:
   ``depth(v) = 2 r - sd(v, K)`` with the exact signed distance to ``K`` (exact, because
   for a convex ``K`` the distance to the complement of ``K (+) disk(2r)`` is ``2r`` plus
   the distance to the complement of ``K``).
-* Non-convex polygon: ``K`` is the union of ``T_a (+) (-T_b)`` over all pairs of triangles
-  of a constrained Delaunay triangulation of O (exact polygon up to floating point). The
+* Non-convex polygon: ``K`` is the union of ``C_a (+) (-C_b)`` over all pairs of convex
+  pieces of O (:func:`convex_pieces`: a constrained Delaunay triangulation merged by
+  Hertel-Mehlhorn; exact polygon up to floating point). The
   depth is a **sound lower bound**: the larger of ``2 r - sd(v, K)`` (a lower bound for any
   K) and the depth in an inscribed polygonal buffer of K by 2r (a subset of D). The true
   depth exceeds the value by at most :attr:`DifferenceBody.error`.
@@ -54,6 +55,7 @@ __all__ = [
     "DifferenceBody",
     "difference_body",
     "convex_signed_distance",
+    "convex_pieces",
     "pair_tables",
     "translational_robustness",
     "adjacent_distances",
@@ -174,14 +176,75 @@ def _segments(poly: Any) -> tuple[np.ndarray, np.ndarray]:
             np.ascontiguousarray(np.concatenate(ends)))
 
 
-def _nonconvex_kernel(shape: Polygon):
+def _triangles(shape: Polygon) -> list[np.ndarray]:
+    """Constrained Delaunay triangles ``(3, 2)`` of the polygon (its own vertices only)."""
     tris = shapely.constrained_delaunay_triangles(shape.to_shapely())
     tri = [np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(tris)]
     if not tri:
         raise InvalidShapeError("cannot triangulate the polygon for its difference body")
+    return tri
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def convex_pieces(shape: Polygon) -> list[np.ndarray]:
+    """Split a polygon into convex pieces (Hertel-Mehlhorn on its constrained triangulation).
+
+    Triangles are merged across a shared diagonal while the merged piece stays convex
+    at both ends of the diagonal (turns ``>= 0`` in floating point, so every piece is
+    convex as computed: its convex hull is the piece itself). At most four times the
+    fewest convex pieces; the pieces tile the polygon. Returns CCW vertex arrays (m, 2).
+    """
+    pieces: list[list[tuple[float, float]] | None] = []
+    for t in _triangles(shape):
+        pts = [tuple(map(float, q)) for q in t]
+        if _cross(np.array(pts[0]), np.array(pts[1]), np.array(pts[2])) < 0:
+            pts.reverse()
+        pieces.append(pts)  # type: ignore[arg-type]
+    owner: dict = {}
+    for i, pc in enumerate(pieces):
+        assert pc is not None
+        for a, b in zip(pc, pc[1:] + pc[:1], strict=True):
+            owner[(a, b)] = i
+    changed = True
+    while changed:
+        changed = False
+        for (a, b), i in list(owner.items()):
+            j = owner.get((b, a))
+            if j is None or j == i or pieces[i] is None or pieces[j] is None:
+                continue
+            p, q = pieces[i], pieces[j]
+            assert p is not None and q is not None
+            ia, iq = p.index(a), q.index(b)
+            # merged cycle: p from b round to a, then q from a round to b (exclusive ends)
+            pp = p[ia + 1:] + p[:ia + 1]  # starts after a ... ends at a; b first
+            qq = q[iq + 1:] + q[:iq + 1]  # starts after b ... ends at b; a first
+            merged = pp + qq[1:-1]
+            m = len(merged)
+            ok = True
+            for v in (a, b):
+                k = merged.index(v)
+                if _cross(np.array(merged[k - 1]), np.array(merged[k]),
+                          np.array(merged[(k + 1) % m])) < 0.0:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            pieces[i], pieces[j] = merged, None
+            for key in [key for key, o in owner.items() if o == j]:
+                owner[key] = i
+            del owner[(a, b)], owner[(b, a)]
+            changed = True
+    return [np.array(pc) for pc in pieces if pc is not None]
+
+
+def _nonconvex_kernel(shape: Polygon):
+    pcs = convex_pieces(shape)
     hulls = []
-    for ta in tri:
-        for tb in tri:
+    for ta in pcs:
+        for tb in pcs:
             d = (ta[:, None, :] - tb[None, :, :]).reshape(-1, 2)
             hulls.append(MultiPoint(d).convex_hull)
     k = shapely.union_all(hulls)
@@ -238,7 +301,7 @@ def difference_body(shape: Shape, robot_radius: float, *,
         shapely.prepare(buf)
     shapely.prepare(k)
     return DifferenceBody(r, k, 0.0, False, float(err) if r > 0 else 0.0,
-                          "lower bound: non-convex K = union of triangle-pair sums, depth = "
+                          "lower bound: non-convex K = union of sums of convex-piece pairs, depth = "
                           "max(2r - sd(v, K), depth in inscribed buffer of K by 2r)",
                           _buffer_in=buf)
 

@@ -30,9 +30,9 @@ __all__ = ["MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
 #: Largest polygon (vertex count) the planner accepts; simplify larger sections first
 #: (the certifier offers a certified simplification).
 MAX_VERTICES = 2000
-#: Largest non-convex polygon: its difference body is a union over pairs of triangles
-#: (quadratic in the vertex count; about 1 s at 64 vertices, 6 s at 128 on a loaded
-#: machine).
+#: Largest non-convex polygon planned exactly: its difference body is a union over pairs
+#: of convex pieces (quadratic in their number; tables of a 160-vertex wavy polygon, 34
+#: pieces, take about 0.9 s).
 MAX_NONCONVEX_VERTICES = 160
 
 
