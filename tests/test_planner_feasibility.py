@@ -141,24 +141,52 @@ def test_huge_sampling_fails_at_once_naming_the_limit(kwargs):
     assert time.perf_counter() - t0 < 5
 
 
-def test_huge_polygon_fails_at_once_naming_the_limit():
-    a = np.linspace(0, 2 * np.pi, 20_000, endpoint=False)
-    rad = 0.5 + 0.05 * np.sin(7 * a)
-    big = Polygon(np.column_stack([rad * np.cos(a), rad * np.sin(a)]))
+def _wavy(n, waves=7, amp=0.05):
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    rad = 0.5 + amp * np.sin(waves * a)
+    return Polygon(np.column_stack([rad * np.cos(a), rad * np.sin(a)]))
+
+
+def test_polygons_over_the_limits_fail_at_once_without_simplify():
     t0 = time.perf_counter()
     with pytest.raises(LimitExceededError, match="max_vertices"):
-        plan(big)
+        plan(_wavy(20_000, waves=8, amp=0.025), simplify=False)
+    with pytest.raises(LimitExceededError, match="max_nonconvex_vertices"):
+        plan(_wavy(400), simplify=False)
+    with pytest.raises(LimitExceededError, match="max_input_vertices"):
+        plan(_wavy(400), max_input_vertices=399)
     assert time.perf_counter() - t0 < 5
 
 
-def test_large_nonconvex_polygon_fails_at_once_naming_the_limit():
-    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
-    rad = 0.5 + 0.05 * np.sin(7 * a)
-    wavy = Polygon(np.column_stack([rad * np.cos(a), rad * np.sin(a)]))
-    assert not wavy.is_convex
-    t0 = time.perf_counter()
+def test_large_polygon_is_planned_on_an_outer_approximation_and_certified_on_itself():
+    """A 2,000-vertex non-convex polygon: the search runs on a certified outer
+    approximation, the robots keep at least r from the polygon itself (robots never
+    overlap it), and the verdict is certified on the polygon itself: an independent
+    check_cage of the reported positions on the user's polygon agrees."""
+    import shapely
+
+    from robocage import cspace
+
+    big = _wavy(2_000)
+    assert not big.is_convex
+    p = plan(big)
+    assert p.params["planning_shape"].startswith("outer approximation (")
+    assert "certified on the object itself" in p.params["planning_shape"]
+    poly = big.to_shapely()
+    gaps = [poly.distance(shapely.Point(*q)) for q in p.robot_positions]
+    assert min(gaps) >= p.robot_radius - 1e-9
+    assert _pairwise_min(p.robot_positions) >= 2 * p.robot_radius - 1e-9
+    assert p.verdict == "caged" and p.eps_star >= p.params["require"]
+    again = cspace.check_cage(big, p.robot_positions, p.robot_radius - p.eps_star)
+    assert again.verdict == "caged"
+    # the same polygon rigidly moved gives the rigidly moved plan
+    phi, t = 0.7, np.array([3.0, -2.0])
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+    moved = plan(Polygon(big.vertices @ rot.T + t))
+    assert moved.robot_count == p.robot_count
+    assert np.allclose(moved.robot_positions, p.robot_positions @ rot.T + t, atol=1e-6)
+
+
+def test_small_nonconvex_limit_still_refuses_when_asked():
     with pytest.raises(LimitExceededError, match="max_nonconvex_vertices"):
-        plan(wavy)
-    with pytest.raises(LimitExceededError, match="max_nonconvex_vertices"):
-        plan(L_SMALL, max_nonconvex_vertices=5)
-    assert time.perf_counter() - t0 < 5
+        plan(L_SMALL, max_nonconvex_vertices=5, simplify=False)

@@ -91,7 +91,9 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
             + ("" if n == n0 else f" (default {n0}; see sampling below)")
             + f", require {params.get('require', PAPER.require):g} m")
     mesh = source_line(doc)
-    lines = [head, *([mesh] if mesh else []), "",
+    planned = params.get("planning_shape", "the object itself")
+    approx = [] if planned == "the object itself" else [f"planned on an {planned}"]
+    lines = [head, *([mesh] if mesh else []), *approx, "",
              f"{'k':>2}  {'tau_max':>8}  {'|T_tau|':>10}  {'paper rule':>10}  "
              f"{'verdict':>9}  {'eps*':>7}  decision"]
     for t in plan.tried:

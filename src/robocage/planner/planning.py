@@ -9,6 +9,7 @@ certification are then the same numbers in both frames.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
@@ -25,7 +26,7 @@ from .records import CandidateTrial, CertState, KTrial, Plan
 from .search import _MAX_SCANS, _SPAN_MAX_SCANS, TIE_RULE, FormationSearch, _alpha, fast_search
 from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
 
-__all__ = ["MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
+__all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
 
 #: Largest polygon (vertex count) the planner accepts; simplify larger sections first
 #: (the certifier offers a certified simplification).
@@ -34,6 +35,15 @@ MAX_VERTICES = 2000
 #: of convex pieces (quadratic in their number; tables of a 160-vertex wavy polygon, 34
 #: pieces, take about 0.9 s).
 MAX_NONCONVEX_VERTICES = 160
+
+
+#: Largest polygon accepted at all; above the exact limits the planner plans on a
+#: certified outer approximation (``simplify``) and certifies on the polygon itself.
+MAX_INPUT_VERTICES = 1_000_000
+#: First error (m, per metre of object radius, at least 1 m) asked of that approximation:
+#: the reported Hausdorff bound is 2.5x this, about 1 mm; it doubles (up to 8x) while
+#: the approximation has more vertices than the exact limit.
+_SIMPLIFY_ERROR = 4e-4
 
 
 class _Frame(NamedTuple):
@@ -155,6 +165,9 @@ class _Options:
     candidates: int
     band: float
     resolution: float
+    #: the user's shape (canonical frame) when the plan is made on an approximation of
+    #: it: the candidates are then certified on the shape itself
+    certify_on: Shape | None = None
 
 
 def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noqa: PLR0913
@@ -165,6 +178,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
          resolution: float = 1e-3, certify: bool = True, max_samples: int = MAX_SAMPLES,
          max_vertices: int = MAX_VERTICES,
          max_nonconvex_vertices: int = MAX_NONCONVEX_VERTICES,
+         simplify: bool = True, max_input_vertices: int = MAX_INPUT_VERTICES,
          robots: int | None = None) -> Plan:
     """Plan a certified robust cage with the least number of robots.
 
@@ -199,8 +213,16 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         If False (or if :mod:`robocage.cspace` is unavailable), no certification: verdict
         ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
     max_samples, max_vertices, max_nonconvex_vertices : int
-        Limits checked before any work: boundary samples of the search, polygon vertices
-        and vertices of a non-convex polygon.
+        Limits checked before any work: boundary samples of the search, and the vertices
+        of a polygon (convex, non-convex) planned exactly.
+    simplify : bool
+        A polygon over the vertex limits is planned on a certified outer approximation
+        (it contains the polygon, within a reported Hausdorff error of about 1 mm, and
+        has at most the limit's vertices), so the robots never overlap the object; every
+        candidate is then certified on the polygon itself. ``params["planning_shape"]``
+        says which. False: such a polygon raises LimitExceededError.
+    max_input_vertices : int
+        Largest polygon accepted at all (default 1,000,000 vertices).
 
     Returns
     -------
@@ -238,17 +260,18 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     kmax = _int_param("max_robots", max_robots, 3)
     ks = [_int_param("robot_count", robots, 3)] if robots is not None else list(range(3, kmax + 1))
     vmax = _int_param("max_vertices", max_vertices, 3)
-    if isinstance(user, Polygon) and len(user.vertices) > vmax:
-        raise LimitExceededError(
-            f"polygon has {len(user.vertices)} vertices, over the planner's limit of {vmax} "
-            "(max_vertices): simplify it first")
     vnc = _int_param("max_nonconvex_vertices", max_nonconvex_vertices, 3)
-    if isinstance(user, Polygon) and not user.is_convex and len(user.vertices) > vnc:
+    vin = _int_param("max_input_vertices", max_input_vertices, 3)
+    if isinstance(user, Polygon) and len(user.vertices) > vin:
         raise LimitExceededError(
-            f"non-convex polygon has {len(user.vertices)} vertices, over the planner's limit "
-            f"of {vnc} (max_nonconvex_vertices): simplify it first")
+            f"polygon has {len(user.vertices)} vertices, over the planner's input limit of "
+            f"{vin} (max_input_vertices): simplify it first")
     frame = canonical_frame(user)
-    shp = frame.shape
+    # an approximation is made in the canonical frame, so that it moves with the polygon
+    planned = _planning_shape(frame.shape, vmax, vnc, bool(simplify))
+    shp = planned.shape
+    if planned.kind != "exact":
+        opt = dataclasses.replace(opt, certify_on=frame.shape)
     tables = build_tables(shp, r, samples=samples, max_samples=max_samples)
     n_full = tables.n
     cache = {n_full: tables}
@@ -290,11 +313,53 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     final = chosen or fallback
     params = _params(opt, tried, tables, final.tables if final else tables, robots, kmax,
                      state, shp)
+    params["planning_shape"] = ("the object itself" if planned.kind == "exact" else
+                                planned.describe() + "; every candidate certified on the "
+                                "object itself")
     if chosen is None:
         if robots is not None and fallback is not None:
             return _make_plan(user, frame, fallback, False, tried, params, t_start)
         raise NotCageableError(_not_cageable_message(shp, tried, opt.require, n_full))
     return _make_plan(user, frame, chosen, True, tried, params, t_start)
+
+
+def _planning_shape(user: Shape, vmax: int, vnc: int, simplify: bool):
+    """Choose the shape the search runs on: ``user``, or a certified outer approximation.
+
+    Returns an :class:`robocage.cspace._approx.Approximation` (``kind`` "exact" for
+    ``user`` itself). Raises LimitExceededError naming the limit when the polygon is over
+    it and cannot (or may not) be simplified under it.
+    """
+    from ..cspace._approx import Approximation, outer_polygon
+
+    if not isinstance(user, Polygon):
+        return Approximation(user, "exact", 0.0)
+    nv = len(user.vertices)
+    convex = user.is_convex
+    lim, name = (vmax, "max_vertices") if convex else (min(vmax, vnc),
+                                                         "max_nonconvex_vertices")
+    if nv <= lim:
+        return Approximation(user, "exact", 0.0)
+    what = "polygon" if convex else "non-convex polygon"
+    if not simplify:
+        raise LimitExceededError(
+            f"{what} has {nv} vertices, over the planner's limit of {lim} ({name}): "
+            "simplify it first, or plan with simplify=True")
+    err = _SIMPLIFY_ERROR * max(1.0, float(user.rho))
+    # at most the non-convex limit: the approximation of a convex polygon need not be
+    # convex (the buffer is simplified)
+    got = outer_polygon(user, err, max(1, min(vmax, vnc) // 4))
+    out = got.shape if got is not None else None
+    if not isinstance(out, Polygon) or len(out.vertices) > lim or (
+            not out.is_convex and len(out.vertices) > min(vmax, vnc)):
+        raise LimitExceededError(
+            f"{what} has {nv} vertices, over the planner's limit of {lim} ({name}), and "
+            f"no certified outer approximation within {8 * 2.5 * err:.3g} m has fewer: "
+            "simplify it first")
+    keep = Polygon(out.vertices, name=user.name, height=user.height, solid=user.solid,
+                   planar_mode=user.planar_mode)
+    assert got is not None
+    return dataclasses.replace(got, shape=keep)
 
 
 def _empty_trial(k: int, reason: str, secs: float, samples: int | None,
@@ -334,7 +399,8 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
                      f"apart < 2r = {tb.min_sep:.4f} m"))
             continue
         if state is CertState.CERTIFIED:
-            cert = _certify(shp, pos, opt.r, opt.band, opt.resolution, opt.require)
+            cert = _certify(shp if opt.certify_on is None else opt.certify_on, pos, opt.r,
+                            opt.band, opt.resolution, opt.require)
             state = cert.state
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE
