@@ -291,6 +291,20 @@ def test_tolerance_require_on_formations_that_miss_it():
     assert check_cage(BOX, box_cross(0.18), 0.15 - miss.eps_star).verdict == "caged"
 
 
+@pytest.mark.parametrize("d,r", [(0.18, 0.12), (0.25, 0.15), (0.3, 0.12)])
+def test_lazy_slabs_give_the_result_of_all_slabs(monkeypatch, d, r):
+    """Slabs built lazily outward from the start give exactly the verdict, partition and
+    band of building every slab (a chunk larger than the circle builds all at once)."""
+    from robocage.cspace import _engine
+
+    args = (BOX, box_cross(d), r)
+    lazy = [check_cage(*args, combinatorial=False, find_escape=fe) for fe in (False, True)]
+    monkeypatch.setattr(_engine, "_LAZY_CHUNK", 10**6)
+    full = [check_cage(*args, combinatorial=False, find_escape=fe) for fe in (False, True)]
+    for a, b in zip(lazy, full, strict=True):
+        assert (a.verdict, a.slabs, a.band) == (b.verdict, b.slabs, b.band)
+
+
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
     assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"

@@ -26,6 +26,7 @@ from .results import Verdict
 __all__: list[str] = []
 
 N_SLABS0 = 32  # initial number of theta slabs for polygons
+_LAZY_CHUNK = 4  # slabs added on each open side of the reached set, doubling per round
 
 
 class Stop(enum.StrEnum):
@@ -237,13 +238,21 @@ class _Engine:
                 out.append(s)
         return out
 
-    def bfs(self, kind: str, slabs: list, starts: list[tuple[int, int]]):
-        """Breadth-first search over (slab position, component); returns parents and hit."""
+    def bfs(self, kind: str, slabs: list, starts: list[tuple[int, int]],
+            have: set[int] | None = None):
+        """Breadth-first search over (slab position, component).
+
+        Only the slab positions in ``have`` (all when None) are known: returns the parents,
+        the first node in an unbounded component (or None) and the *frontier*, the
+        reached positions with a neighbour outside ``have``. With an empty frontier the
+        result is the one of the search over all slabs (same order, same parents).
+        """
         store = self.inner if kind == "inner" else self.outer
         n = len(slabs)
         parent: dict = {s: None for s in starts}
         queue = deque(starts)
         hit = None
+        frontier: set[int] = set()
         while queue:
             node = queue.popleft()
             s, a = node
@@ -252,16 +261,57 @@ class _Engine:
             if n < 2:
                 continue
             nxt = (s + 1) % n
-            for ia, ib in store.edges[(slabs[s], slabs[nxt])]:
-                if ia == a and (nxt, ib) not in parent:
-                    parent[(nxt, ib)] = node
-                    queue.append((nxt, ib))
+            if have is None or nxt in have:
+                for ia, ib in store.edges[(slabs[s], slabs[nxt])]:
+                    if ia == a and (nxt, ib) not in parent:
+                        parent[(nxt, ib)] = node
+                        queue.append((nxt, ib))
+            else:
+                frontier.add(s)
             prv = (s - 1) % n
-            for ia, ib in store.edges[(slabs[prv], slabs[s])]:
-                if ib == a and (prv, ia) not in parent:
-                    parent[(prv, ia)] = node
-                    queue.append((prv, ia))
-        return parent, hit
+            if have is None or prv in have:
+                for ia, ib in store.edges[(slabs[prv], slabs[s])]:
+                    if ib == a and (prv, ia) not in parent:
+                        parent[(prv, ia)] = node
+                        queue.append((prv, ia))
+            else:
+                frontier.add(s)
+        return parent, hit, frontier
+
+    def reach(self, slabs: list) -> tuple[dict, Any]:
+        """Inner free components reachable from the start: (parents, hit) of :meth:`bfs`.
+
+        Slabs are computed lazily, outward from the start slabs in growing chunks, until
+        no reached component borders a slab not yet computed: the slabs the object cannot
+        reach are never built (a cage that limits rotation needs only part of the circle).
+        """
+        n = len(slabs)
+        have = set(self.start_slabs(slabs)) if n >= 2 else set(range(n))
+        self.ensure("inner", [slabs[q] for q in sorted(have)])
+        starts = []
+        for s in sorted(have):
+            parts = self.inner.parts[slabs[s]]
+            for a in np.flatnonzero(shapely.intersects_xy(parts, *self.p0)):
+                starts.append((s, int(a)))
+        if not starts:
+            raise CollisionError("the start pose overlaps a robot (start position is inside "
+                                 "a certain C-obstacle)")
+        chunk = _LAZY_CHUNK
+        while True:
+            self.ensure_edges("inner", [(slabs[q], slabs[(q + 1) % n]) for q in sorted(have)
+                                        if n >= 2 and (q + 1) % n in have])
+            parent, hit, frontier = self.bfs("inner", slabs, starts, have)
+            if not frontier:
+                return parent, hit
+            new: set[int] = set()
+            for s in frontier:
+                for step in (1, -1):
+                    if (s + step) % n not in have:
+                        new.update((s + step * d) % n for d in range(1, chunk + 1))
+            new -= have
+            self.ensure("inner", [slabs[q] for q in sorted(new)])
+            have |= new
+            chunk *= 2
 
     def pairs(self, slabs: list, positions: set[int] | None = None) -> list:
         n = len(slabs)
@@ -289,17 +339,7 @@ class _Engine:
         proven: EngineOutcome | None = None
         while True:
             iterations += 1
-            self.ensure("inner", slabs)
-            self.ensure_edges("inner", self.pairs(slabs))
-            starts = []
-            for s in self.start_slabs(slabs):
-                parts = self.inner.parts[slabs[s]]
-                for a in np.flatnonzero(shapely.intersects_xy(parts, *self.p0)):
-                    starts.append((s, int(a)))
-            if not starts:
-                raise CollisionError("the start pose overlaps a robot (start position is inside "
-                                     "a certain C-obstacle)")
-            parent, hit = self.bfs("inner", slabs, starts)
+            parent, hit = self.reach(slabs)
             reach = {s for s, _ in parent}
             if hit is None:
                 used = set(reach)
