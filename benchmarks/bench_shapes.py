@@ -8,6 +8,9 @@ brute-force reference of the search: exhaustive enumeration of every feasible fo
 (:func:`robocage.planner.brute_force_search`) against the fast search on the same samples,
 at the plan's k on ``REF_SAMPLES`` samples (exhaustive enumeration of the default sampling is
 out of reach beyond k = 3), and at the default sampling for k = 3 where it takes seconds.
+Three large polygons follow (2,048 and 20,000 vertices, and a dented 2,000-vertex one): the
+planner searches a certified outer approximation of them and certifies on the polygon
+itself.
 
 Absolute times depend on the machine's load; compare the ratios within one run.
 """
@@ -16,6 +19,8 @@ from __future__ import annotations
 
 import math
 import time
+
+import numpy as np
 
 __all__ = ["SHAPES", "main"]
 
@@ -44,6 +49,32 @@ SHAPES = {
 }
 
 
+def _big_shapes() -> dict:
+    """Large polygons (the speed issue's second table): planned on a certified outer
+    approximation and certified on the polygon itself."""
+    from robocage.shapes import Polygon
+
+    from .bench_cspace import wavy
+
+    a = np.linspace(0.0, 2.0 * math.pi, 2000, endpoint=False)
+    rad = 0.5 + 0.05 * np.sin(7 * a)  # clearly non-convex: 7 dents of 5 cm
+    dented = Polygon(np.column_stack([rad * np.cos(a), rad * np.sin(a)]), name="dented")
+    return {"wavy 2,048": wavy(2048), "wavy 20,000": wavy(20000), "dented 2,000": dented}
+
+
+def _planning_shape(shape):
+    """The shape the planner searches on (an outer approximation of a large polygon)."""
+    from robocage.planner.planning import (
+        MAX_NONCONVEX_VERTICES,
+        MAX_VERTICES,
+        _planning_shape,
+        canonical_frame,
+    )
+
+    return _planning_shape(canonical_frame(shape).shape, MAX_VERTICES,
+                           MAX_NONCONVEX_VERTICES, True).shape
+
+
 def _reference(shape, k: int, samples: int | None) -> dict:
     from robocage.planner import brute_force_search, build_tables, fast_search
 
@@ -66,19 +97,23 @@ def main() -> dict:
     from robocage.shapes import parse_shape
 
     t0 = time.perf_counter()
-    plan("paper:b", samples=60)
+    plan("paper:b", samples=60)  # compiles the convex kernels ...
+    plan("paper:c", samples=60)  # ... and the non-convex ones
     out: dict = {"warm_up_seconds_incl_compile": time.perf_counter() - t0, "rows": {}}
     head = (f"{'shape':14s} {'k':>2s} {'plan s':>7s} {'search':>7s} {'certify':>7s} "
             f"{'N':>4s} {'eps* m':>7s} {'certs':>5s} | reference: N k fast/brute (ratio) same")
     print(head)
-    for name, spec in SHAPES.items():
-        shape = parse_shape(spec)
+    shapes = {name: parse_shape(spec) for name, spec in SHAPES.items()}
+    shapes.update(_big_shapes())
+    for name, shape in shapes.items():
         t0 = time.perf_counter()
         p = plan(shape)
         t_plan = time.perf_counter() - t0
         certs = sum(len(t.candidates) for t in p.tried)
         fell_back = any(t.sampling != "default" for t in p.tried)
-        ref = _reference(shape, p.robot_count,
+        planned = shape if p.params["planning_shape"] == "the object itself" else \
+            _planning_shape(shape)
+        ref = _reference(planned, p.robot_count,
                          REF_SAMPLES if p.robot_count <= 5 else REF_SAMPLES_LARGE_K)
         row = {"robot_count": p.robot_count, "plan_seconds": t_plan,
                "search_seconds": p.search_seconds, "certify_seconds": p.certify_seconds,
@@ -86,8 +121,8 @@ def main() -> dict:
                "eps_star": p.eps_star, "certified_candidates": certs,
                "search_seconds_per_k": {str(t.robot_count): t.search_seconds
                                         for t in p.tried},
-               "reference": ref}
-        if p.params["samples"] <= 450:
+               "planning_shape": p.params["planning_shape"], "reference": ref}
+        if p.params["samples"] <= 450 and planned is shape:
             row["reference_k3_default"] = _reference(shape, 3, None)
         out["rows"][name] = row
         eps = "n/a" if p.eps_star is None else f"{p.eps_star:.4f}"
@@ -101,7 +136,9 @@ def main() -> dict:
             print(f"{'':14s} k=3 at N={r3['samples']}: fast {r3['fast_seconds'] * 1e3:.1f} ms, "
                   f"brute force {r3['brute_force_seconds']:.2f} s ({r3['ratio']:.0f}x), "
                   f"same {r3['same_answer']}", flush=True)
-    print("* = the search fell back to a coarser sampling")
+    print("* = the search fell back to a coarser sampling; the wavy and dented polygons are "
+          "planned on a certified outer approximation (the reference searches it too) and "
+          "certified on the polygon itself")
     return out
 
 
