@@ -80,10 +80,11 @@ Examples
 from __future__ import annotations
 
 from ..errors import SearchBudgetError
+from .brute_force import brute_force_search
 from .planning import MAX_NONCONVEX_VERTICES, MAX_VERTICES, _congruent, _symmetries, canonical_frame, plan
 from .profile import tau_profile
 from .records import CandidateTrial, CertState, KTrial, Plan
-from .search import TIE_RULE, FormationSearch, brute_force_search, fast_search
+from .search import TIE_RULE, FormationSearch, fast_search
 from .tables import MAX_SAMPLES, SearchTables, build_tables
 
 __all__ = [
