@@ -108,6 +108,10 @@ def _reference_agrees(shape, robots, r, pose):
     fast = check_cage(shape, robots, r, pose)
     ref = reference.reference_cage(shape, robots, r, pose, band=0.03)
     assert {fast.verdict, ref.verdict} != {"caged", "escapes"}, (fast.verdict, ref.verdict)
+    # the slab engine alone without escape search (lazy slabs, stop on a path at the band)
+    slab = check_cage(shape, robots, r, pose, combinatorial=False, find_escape=False)
+    assert slab.verdict in ("caged", "uncertain")
+    assert "escapes" not in (fast.verdict, ref.verdict) or slab.verdict != "caged"
     return fast.verdict, ref.verdict
 
 
