@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..config import PAPER, PLANNER_TOL
+from ..config import CERTIFIER_TOL, PAPER, PLANNER_TOL
 from ..errors import InvalidParameterError, LimitExceededError, NotCageableError, SearchBudgetError
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
@@ -37,9 +37,10 @@ MAX_VERTICES = 2000
 MAX_NONCONVEX_VERTICES = 160
 
 
-#: Largest polygon accepted at all; above the exact limits the planner plans on a
-#: certified outer approximation (``simplify``) and certifies on the polygon itself.
-MAX_INPUT_VERTICES = 1_000_000
+#: Largest polygon accepted at all (the caging test's own limit, as every candidate is
+#: certified on the polygon itself); above the exact limits the planner plans on a
+#: certified outer approximation (``simplify``).
+MAX_INPUT_VERTICES = CERTIFIER_TOL.max_vertices
 #: First error (m, per metre of object radius, at least 1 m) asked of that approximation:
 #: the reported Hausdorff bound is 2.5x this, about 1 mm; it doubles (up to 8x) while
 #: the approximation has more vertices than the exact limit.
@@ -222,7 +223,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         candidate is then certified on the polygon itself. ``params["planning_shape"]``
         says which. False: such a polygon raises LimitExceededError.
     max_input_vertices : int
-        Largest polygon accepted at all (default 1,000,000 vertices).
+        Largest polygon accepted at all (default 200,000 vertices, the caging test's limit).
 
     Returns
     -------
