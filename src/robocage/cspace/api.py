@@ -503,7 +503,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         if lo >= r:  # even point robots: the cap of the sufficient test
             return CageTolerance(r, 0.0, r, None, v0, True, checks + 1,
                                  time.perf_counter() - t0, b, r)
-    if pre is not None and pre.verdict != Verdict.CAGED:
+    if pre is not None and pre.verdict != Verdict.CAGED and lo < need:
         # caged, but not proven with the radii reduced by require: stop there
         return CageTolerance(lo, need - lo, need, pre.verdict, v0, False, checks,
                              time.perf_counter() - t0, b, r)
@@ -532,7 +532,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     use_slabs = bool(slabs) or lo == 0.0 or (pre is not None and pre.slabs > 0)
     if not use_slabs:
         upper_verdict = Verdict.UNCERTAIN
-    if pre is not None and lo < need:  # proven above
+    if pre is not None and pre.verdict == Verdict.CAGED and lo < need:  # proven above
         lo = need
         if hi <= need:  # the combinatorial proofs' failure is no limit of the slabs
             hi = r
