@@ -103,6 +103,65 @@ def test_aspiration_rounds_keep_the_top_list(monkeypatch, spec, k, n, top_m):
     assert rounds and all(b > a for a, b in zip(rounds, rounds[1:]))
 
 
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(known=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=6),
+       rest=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=6),
+       slack=st.floats(0.0, 0.5), qslack=st.floats(0.0, 1.0))
+def test_scatter_bounds_never_exceed_the_scatter(known, rest, slack, qslack):
+    """Both lower bounds of the pruned search (equal split of the remaining sum, and the
+    least sum of squares of the completions) stay below the true scatter of a formation
+    whose remaining distances have that sum and at least that sum of squares."""
+    from robocage._kernels.toplist import _scatter_bound, _scatter_bound_sq
+
+    d = np.array(known + rest)
+    k, m = len(d), len(known)
+    true = float(d.mean() * d.var())
+    S, Q = float(np.sum(known)), float(np.sum(np.square(known)))
+    R, Qr = float(np.sum(rest)), float(np.sum(np.square(rest)))
+    lo, hi = R - slack, R + slack
+    eps = 1e-9 * max(1.0, true)
+    assert _scatter_bound(S, Q, m, k, lo, hi) <= true + eps
+    assert _scatter_bound_sq(S, Q, k, lo, hi, Qr * (1.0 - qslack)) <= true + eps
+    # exact when everything is known: the squares bound is the scatter itself
+    assert _scatter_bound_sq(S, Q, k, R, R, Qr) == pytest.approx(true, rel=1e-9, abs=1e-12)
+
+
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_completion_tables_match_enumeration(k):
+    """completion_ranges against brute force: for every (h, nx, s), the least and largest
+    sum of the remaining distances and their least sum of squares over all completions
+    nx < i_1 < ... < i_h with forward edges >= tau that close back to s."""
+    from itertools import combinations
+
+    from robocage import _kernels as K
+    from robocage.planner.search import _reach_tables
+
+    t = build_tables(rectangle(0.8, 0.3), 0.15, samples=14)
+    tau = 0.5 * float(np.nanmax(np.where(np.isfinite(t.W1), t.W1, np.nan)))
+    reach, _ = _reach_tables(t, k, tau)
+    rng = K.completion_ranges(t.W1, t.dist, reach, k, tau)
+    assert reach.any() and not reach.all()
+    n = t.n
+    for h in range(k - 1):
+        for s in range(n):
+            for nx in range(s + 1, n):
+                sums, squares = [], []
+                for mid in combinations(range(nx + 1, n), h):
+                    path = (nx, *mid)
+                    if any(t.W1[a, b] < tau for a, b in zip(path, path[1:])):
+                        continue
+                    if t.Wc[path[-1], s] < tau:
+                        continue
+                    d = [t.dist[a, b] for a, b in zip(path, path[1:])] + [t.dist[path[-1], s]]
+                    sums.append(sum(d))
+                    squares.append(sum(x * x for x in d))
+                assert bool(reach[h, nx, s]) == bool(sums)
+                if sums:
+                    assert rng[0, h, nx, s] == pytest.approx(min(sums), rel=1e-12)
+                    assert rng[1, h, nx, s] == pytest.approx(max(sums), rel=1e-12)
+                    assert rng[2, h, nx, s] == pytest.approx(min(squares), rel=1e-12)
+
+
 def test_aspiration_sentinels_and_growth():
     from robocage.planner.search import _aspiration_growth, _with_sentinels
 

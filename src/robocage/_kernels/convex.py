@@ -20,7 +20,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     (:class:`~.params.Search`: k, tau, top_m, cap, prune, stop_after, max_scans,
     maximize, et_floor, min_sep, span_limit, check_span), ``bd`` the scatter bound's
     inputs (:class:`~.params.Bound`: lmin, lmax, abs_margin, arc, length, use_ranges,
-    rmin, rmax), ``init`` the top list to start from (:class:`~.params.TopInit`) and
+    ranges), ``init`` the top list to start from (:class:`~.params.TopInit`) and
     ``cell`` the restriction (:class:`~.params.Cell`: only_start, mu_lo, mu_hi).
 
     Parameters
@@ -64,7 +64,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
         Leaves count only when their mean adjacent distance is in ``[mu_lo, mu_hi)``
         (used by the windowed search; pass -inf, inf otherwise).
     use_ranges : bool
-        Use ``rmin``, ``rmax`` (:func:`completion_ranges`) as the exact range of the sum
+        Use ``ranges`` (:func:`completion_ranges`) as the exact range of the sum
         of the distances still to come in the scatter bound.
     maximize : bool
         Branch and bound for the largest e_t: only edges (and leaves) strictly above the

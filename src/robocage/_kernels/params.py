@@ -44,7 +44,8 @@ class Search(NamedTuple):
 class Bound(NamedTuple):
     """Inputs of the scatter bound: edge length range ``[lmin, lmax]``, absolute margin
     (m^3), arc-length parameter ``arc`` ``(N,)`` and perimeter ``length`` (m), optional
-    completion ranges ``rmin``/``rmax`` ``(k-1, N, N)``."""
+    completion tables ``ranges`` ``(3, k-1, N, N)`` of :func:`completion_ranges`: least
+    and largest sum of the distances to come, and least sum of their squares."""
 
     lmin: float
     lmax: float
@@ -52,8 +53,7 @@ class Bound(NamedTuple):
     arc: np.ndarray
     length: float
     use_ranges: bool
-    rmin: np.ndarray
-    rmax: np.ndarray
+    ranges: np.ndarray
 
 
 class TopInit(NamedTuple):

@@ -142,31 +142,43 @@ def completion_ranges(W1, dist, reach, k, tau):
 
     ``rmin[h, nx, s]`` / ``rmax[h, nx, s]`` (nx > s, ``reach[h, nx, s]``): over all ways to
     add h more samples after nx (forward edges >= tau) and close back to s, the smallest /
-    largest sum of the h + 1 distances still to come. Min-plus / max-plus programme.
+    largest sum of the h + 1 distances still to come; ``rsq[h, nx, s]`` the smallest sum
+    of their squares. Min-plus / max-plus programme. Returns one array ``(3, k-1, N, N)``:
+    ``rmin``, ``rmax``, ``rsq``.
     """
     n = W1.shape[0]
-    rmin = np.full((k - 1, n, n), np.inf)
-    rmax = np.full((k - 1, n, n), -np.inf)
+    out = np.empty((3, k - 1, n, n))
+    rmin = out[0]
+    rmax = out[1]
+    rsq = out[2]
+    rmin[:] = np.inf
+    rmax[:] = -np.inf
+    rsq[:] = np.inf
     for nx in range(n):
         for s in range(nx):
             if reach[0, nx, s]:
                 rmin[0, nx, s] = dist[nx, s]
                 rmax[0, nx, s] = dist[nx, s]
+                rsq[0, nx, s] = dist[nx, s] * dist[nx, s]
     for h in range(1, k - 1):
         for j in range(n):
             for nx in range(j + 1, n):
                 w = W1[j, nx]
                 if w >= tau and w > _NEG:
                     djl = dist[j, nx]
+                    d2 = djl * djl
                     for s in range(j):
                         if reach[h - 1, nx, s]:
                             a = djl + rmin[h - 1, nx, s]
                             b = djl + rmax[h - 1, nx, s]
+                            q = d2 + rsq[h - 1, nx, s]
                             if a < rmin[h, j, s]:
                                 rmin[h, j, s] = a
                             if b > rmax[h, j, s]:
                                 rmax[h, j, s] = b
-    return rmin, rmax
+                            if q < rsq[h, j, s]:
+                                rsq[h, j, s] = q
+    return out
 
 
 

@@ -98,6 +98,26 @@ def _scatter_bound(S, Q, m, k, rlo, rhi):
 
 
 @njit(cache=True)
+def _scatter_bound_sq(S, Q, k, rlo, rhi, qmin):
+    """Lower bound on mean * population variance when the unknown distances' sum of
+    squares is at least ``qmin`` (m^2) and their sum R lies in [rlo, rhi].
+
+    With mu = (S + R) / k: k * scatter = mu (Q + Qr - k mu^2) >= mu (Q + qmin - k mu^2),
+    a concave function of mu > 0, so its least value on the interval is at an end.
+    """
+    lo = (S + rlo) / k
+    hi = (S + rhi) / k
+    if hi < lo:
+        hi = lo
+    a = lo * (Q + qmin - k * lo * lo)
+    b = hi * (Q + qmin - k * hi * hi)
+    best = (a if a < b else b) / k
+    if best < 0.0:
+        best = 0.0
+    return best
+
+
+@njit(cache=True)
 def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
     """-1 if (sc, et, idx) ranks before entry q of the top list, 0 if equal, 1 if after."""
     if sc < top_sc[q]:
@@ -298,13 +318,22 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
     rhi = (bd.length - (bd.arc[nx] - bd.arc[s])) * (1.0 + _ARC_REL)
     if hh * bd.lmax < rhi:
         rhi = hh * bd.lmax
+    sq = 0.0
     if bd.use_ranges:
-        if bd.rmin[k - 1 - m, nx, s] > rlo:
-            rlo = bd.rmin[k - 1 - m, nx, s]
-        if bd.rmax[k - 1 - m, nx, s] < rhi:
-            rhi = bd.rmax[k - 1 - m, nx, s]
+        h = k - 1 - m
+        if bd.ranges[0, h, nx, s] > rlo:
+            rlo = bd.ranges[0, h, nx, s]
+        if bd.ranges[1, h, nx, s] < rhi:
+            rhi = bd.ranges[1, h, nx, s]
+        if hh >= 2:  # one distance to come: its square is fixed by the sum already
+            sq = bd.ranges[2, h, nx, s]
     sb = _scatter_bound(ssum + dl, qsum + dl * dl, m, k, rlo, rhi)
-    return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
+    if sb * (1.0 - _CUT_REL) - bd.abs_margin > worst:
+        return True
+    if sq > 0.0:  # the completions' least sum of squares (uneven completions)
+        sb = _scatter_bound_sq(ssum + dl, qsum + dl * dl, k, rlo, rhi, sq)
+        return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
+    return False
 
 
 @njit(cache=True)

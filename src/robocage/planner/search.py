@@ -32,7 +32,7 @@ _MAX_SCANS = 1_500_000_000
 _EXACT_COUNT_LIMIT = 20_000_000
 #: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
 _SPAN_MAX_SCANS = 120_000_000
-_NO_RANGE = np.zeros((1, 1, 1))
+_NO_RANGE = np.zeros((3, 1, 1, 1))
 _TINY = 1e-300  # guards divisions by a zero length
 
 class Candidate(NamedTuple):
@@ -149,7 +149,7 @@ class _Run:
     mu_hi: float = np.inf
     maximize: bool = False
     et_floor: float = -np.inf
-    ranges: tuple | None = None
+    ranges: np.ndarray | None = None
 
     def search(self, t: SearchTables, check_span: bool) -> K.Search:
         return K.Search(int(self.k), float(self.tau), int(self.top_m), int(self.cap),
@@ -164,9 +164,9 @@ class _Run:
             length = float(t.samples.length)
         else:  # no exact arc lengths: no arc bound on the remaining chords
             arc, length = np.zeros(t.n), 1e300
-        rmin, rmax = self.ranges if self.ranges is not None else (_NO_RANGE, _NO_RANGE)
+        rng = self.ranges if self.ranges is not None else _NO_RANGE
         return K.Bound(float(self.lmin), float(self.lmax), float(margin), arc, length,
-                       self.ranges is not None, rmin, rmax)
+                       self.ranges is not None, rng)
 
     def top(self) -> K.TopInit:
         if self.init is None:
