@@ -137,7 +137,8 @@ def test_completion_tables_match_enumeration(k):
     from robocage.planner.search import _reach_tables
 
     t = build_tables(rectangle(0.8, 0.3), 0.15, samples=14)
-    tau = 0.5 * float(np.nanmax(np.where(np.isfinite(t.W1), t.W1, np.nan)))
+    w = t.W1[np.isfinite(t.W1)]
+    tau = float(np.quantile(w, 0.3))  # some pairs allowed, some not
     reach, _ = _reach_tables(t, k, tau)
     rng = K.completion_ranges(t.W1, t.dist, reach, k, tau)
     assert reach.any() and not reach.all()
