@@ -450,7 +450,9 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         seeds = np.concatenate([_seeds(t.n, k),
                                 K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
                                 np.array([tidx], dtype=np.int64)])
-        res = _span_call(t, sp, _span_run(k, tau, top_m, prune=True, seeds=seeds),
+        ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+        res = _span_call(t, sp, _span_run(k, tau, top_m, prune=True, seeds=seeds,
+                                          ranges=ranges),
                          budget=budget, reach=reach)
         count = int(round(sup))
     nfill = int(res[4])
