@@ -516,7 +516,9 @@ def test_rows_speak_the_vocabulary_and_validate_against_the_schema(tmp_path):
     for row in lines:
         assert ROW_FIELDS[row["type"]] <= set(row), row["type"]
         assert not {"k", "object", "robots", "tolerance", "seconds"} & set(row)
-        assert set(row["versions"]) == {"package", "planner", "scenario"}
+        assert set(row["versions"]) == {"package", "planner", "scenario", "mujoco"}
+        import importlib.metadata as md
+        assert row["versions"]["mujoco"] == md.version("mujoco")
     schema_file = ROOT / "docs" / "schema" / "sweep-row.schema.json"
     if schema_file.exists():  # published by the command-line outputs
         jsonschema = pytest.importorskip("jsonschema")

@@ -11,7 +11,7 @@ results file and writes
 
 Every claim is scored under each controller mode side by side. The page says how many lines
 of the results file were unreadable and how many rows were malformed (both are skipped), and
-which versions of the package, planner and scenario wrote the rows.
+which versions of the package, planner, scenario and MuJoCo wrote the rows.
 """
 
 from __future__ import annotations

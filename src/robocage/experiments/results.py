@@ -6,7 +6,7 @@ Row layout (plain JSON, one row a line)::
      "shape_spec": str, "robot_count": int, "controller": "virtual" | "leader",
      "period": float, "noise": float, "seed": int, "label": str, "grid": str,
      "plan_key": str | None, "result": {...} | None, "error": str | None,
-     "wall_seconds": float, "versions": {"package", "planner", "scenario"}}
+     "wall_seconds": float, "versions": {"package", "planner", "scenario", "mujoco"}}
     {"type": "plan", "key": str, "status": "ok", "shape_spec": str,
      "request": "least" | int, "robot_count": int, "plan": {...}, "planar_mode": str,
      "plan_seconds": float, "versions": {...}}
