@@ -33,6 +33,8 @@ _EXACT_COUNT_LIMIT = 20_000_000
 #: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
 _SPAN_MAX_SCANS = 120_000_000
 _NO_RANGE = np.zeros((3, 1, 1, 1))
+#: Smallest k whose non-convex top-list search uses the completion tables.
+_SPAN_RANGES_FROM = 5
 _TINY = 1e-300  # guards divisions by a zero length
 
 class Candidate(NamedTuple):
@@ -450,7 +452,10 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         seeds = np.concatenate([_seeds(t.n, k),
                                 K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
                                 np.array([tidx], dtype=np.int64)])
-        ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+        # the completion tables pay for themselves from k = 5 on (k = 4 at 888 samples:
+        # 0.55 -> 0.69 s with them; k = 5 at 488 samples: 2.4 -> 0.85 s)
+        ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+                  if k >= _SPAN_RANGES_FROM else None)
         res = _span_call(t, sp, _span_run(k, tau, top_m, prune=True, seeds=seeds,
                                           ranges=ranges),
                          budget=budget, reach=reach)
