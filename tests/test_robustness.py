@@ -134,6 +134,31 @@ def test_convex_pieces_of_an_l_and_a_comb():
     assert 4 <= len(convex_pieces(comb)) <= 2 * 4
 
 
+@pytest.mark.parametrize("ns", [3, 31, 33, 284, 2000])
+def test_boundary_distance_grid_equals_the_scan_over_all_segments(ns):
+    """The grid-bucketed point-segment distance is bit-identical to the plain scan over
+    every segment (points inside, on and far outside the polygon; degenerate segments)."""
+    from robocage._kernels.distance import boundary_distance
+
+    rng = np.random.default_rng(ns)
+    ang = np.sort(rng.uniform(0, 2 * math.pi, ns))
+    rad = rng.uniform(0.3, 1.5, ns)
+    a = np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
+    a[ns // 2] = a[ns // 2 - 1]  # a zero-length segment
+    b = np.roll(a, -1, axis=0)
+    p = np.concatenate([rng.uniform(-1.6, 1.6, (3000, 2)), rng.uniform(-40, 40, (300, 2)),
+                        a[:50], 0.5 * (a[:50] + b[:50])])
+    got = boundary_distance(p, a, b)
+    # the plain scan: up to 32 segments at a time the kernel scans them all
+    scan = np.min([boundary_distance(p, a[i:i + 32], b[i:i + 32])
+                   for i in range(0, ns, 32)], axis=0)
+    assert np.array_equal(got, scan)
+    # and against GEOS (independent)
+    ring = shapely.LinearRing(a)
+    ref = shapely.distance(shapely.points(p[:500]), ring)
+    assert np.allclose(got[:500], ref, atol=1e-12)
+
+
 def test_convex_signed_distance_square():
     sq = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     p = np.array([[0.0, 0.0], [0.5, 0.0], [2.0, 0.0], [2.0, 2.0]])
