@@ -260,22 +260,19 @@ class _Engine:
                 hit = node  # keep going: the whole reachable set is needed for refinement
             if n < 2:
                 continue
-            nxt = (s + 1) % n
-            if have is None or nxt in have:
-                for ia, ib in store.edges[(slabs[s], slabs[nxt])]:
-                    if ia == a and (nxt, ib) not in parent:
-                        parent[(nxt, ib)] = node
-                        queue.append((nxt, ib))
-            else:
-                frontier.add(s)
-            prv = (s - 1) % n
-            if have is None or prv in have:
-                for ia, ib in store.edges[(slabs[prv], slabs[s])]:
-                    if ib == a and (prv, ia) not in parent:
-                        parent[(prv, ia)] = node
-                        queue.append((prv, ia))
-            else:
-                frontier.add(s)
+            nxt, prv = (s + 1) % n, (s - 1) % n
+            # edges (component here, component there) of the pair with the next slab, then
+            # (component there, component here) of the pair with the previous one
+            for nb, pair, here in ((nxt, (slabs[s], slabs[nxt]), 0),
+                                   (prv, (slabs[prv], slabs[s]), 1)):
+                if have is not None and nb not in have:
+                    frontier.add(s)
+                    continue
+                for edge in store.edges[pair]:
+                    there = (nb, edge[1 - here])
+                    if edge[here] == a and there not in parent:
+                        parent[there] = node
+                        queue.append(there)
         return parent, hit, frontier
 
     def reach(self, slabs: list) -> tuple[dict, Any]:
@@ -298,8 +295,7 @@ class _Engine:
                                  "a certain C-obstacle)")
         chunk = _LAZY_CHUNK
         while True:
-            self.ensure_edges("inner", [(slabs[q], slabs[(q + 1) % n]) for q in sorted(have)
-                                        if n >= 2 and (q + 1) % n in have])
+            self.ensure_edges("inner", self.pairs(slabs, have))
             parent, hit, frontier = self.bfs("inner", slabs, starts, have)
             if not frontier:
                 return parent, hit
