@@ -218,7 +218,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         of a polygon (convex, non-convex) planned exactly.
     simplify : bool
         A polygon over the vertex limits is planned on a certified outer approximation
-        (it contains the polygon, within a reported Hausdorff error of about 1 mm, and
+        (it contains the polygon, within a reported Hausdorff error of about 1-4 mm, and
         has at most the limit's vertices), so the robots never overlap the object; every
         candidate is then certified on the polygon itself. ``params["planning_shape"]``
         says which. False: such a polygon raises LimitExceededError.
