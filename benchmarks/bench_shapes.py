@@ -1,7 +1,8 @@
 """Certified plans of ordinary shapes: the first table of the speed issue.
 
 For each shape (robot radius 0.15 m, default 1 cm sampling, ``require`` 1 cm) it prints the
-full certified :func:`robocage.planner.plan` time in process after a warm-up, its search
+full certified :func:`robocage.planner.plan` time in process after a warm-up (the best of
+``REPEAT`` runs), its search
 and certification seconds, the samples used (and whether the search fell back to a coarser
 sampling), k, eps* and the number of certification calls. Beside each row stands the
 brute-force reference of the search: exhaustive enumeration of every feasible formation
@@ -28,6 +29,9 @@ __all__ = ["SHAPES", "main"]
 #: 50 million formations).
 REF_SAMPLES = 60
 REF_SAMPLES_LARGE_K = 40
+#: Plans per shape; the plan time printed is the least (search and certify columns are
+#: those of the last run).
+REPEAT = 2
 
 
 def _star(points: int = 5, outer: float = 0.5, inner: float = 0.2) -> str:
@@ -106,9 +110,11 @@ def main() -> dict:
     shapes = {name: parse_shape(spec) for name, spec in SHAPES.items()}
     shapes.update(_big_shapes())
     for name, shape in shapes.items():
-        t0 = time.perf_counter()
-        p = plan(shape)
-        t_plan = time.perf_counter() - t0
+        t_plan = math.inf
+        for _ in range(REPEAT):  # the best of REPEAT in-process runs: load noise only adds
+            t0 = time.perf_counter()
+            p = plan(shape)
+            t_plan = min(t_plan, time.perf_counter() - t0)
         certs = sum(len(t.candidates) for t in p.tried)
         fell_back = any(t.sampling != "default" for t in p.tried)
         planned = shape if p.params["planning_shape"] == "the object itself" else \
