@@ -185,7 +185,8 @@ def _triangles(shape: Polygon) -> list[np.ndarray]:
     return tri
 
 
-def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+def _cross(o, a, b) -> float:
+    """Turn o -> a -> b (z of the cross product; > 0 counter-clockwise); points (2,)."""
     return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
 
 
@@ -200,7 +201,7 @@ def convex_pieces(shape: Polygon) -> list[np.ndarray]:
     pieces: list[list[tuple[float, float]] | None] = []
     for t in _triangles(shape):
         pts = [tuple(map(float, q)) for q in t]
-        if _cross(np.array(pts[0]), np.array(pts[1]), np.array(pts[2])) < 0:
+        if _cross(pts[0], pts[1], pts[2]) < 0:
             pts.reverse()
         pieces.append(pts)  # type: ignore[arg-type]
     owner: dict = {}
@@ -226,8 +227,7 @@ def convex_pieces(shape: Polygon) -> list[np.ndarray]:
             ok = True
             for v in (a, b):
                 k = merged.index(v)
-                if _cross(np.array(merged[k - 1]), np.array(merged[k]),
-                          np.array(merged[(k + 1) % m])) < 0.0:
+                if _cross(merged[k - 1], merged[k], merged[(k + 1) % m]) < 0.0:
                     ok = False
                     break
             if not ok:

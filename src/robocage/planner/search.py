@@ -235,12 +235,14 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
         base, only_start=t.n, prune=True, seeds=seeds))
     init = (res[1], res[2], res[3], res[4])
     sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
-    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
-    mu_rng = (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
-              min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
     cut = float(res[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
-    if (lmax > 0.0 and res[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
-            and sigma > _ASPIRATION_MIN_GAIN * cut):
+    aspire = (lmax > 0.0 and res[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
+              and sigma > _ASPIRATION_MIN_GAIN * cut)
+    if aspire or (np.isfinite(sigma) and lmax > 0.0):  # the mu-cells are searched
+        pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+        mu_rng = (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
+                  min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
+    if aspire:
         # 2. mu-cells under an aspiration cut just above the best seed's scatter (narrow
         #    edge windows, strong pruning), widened until top_m members lie below it;
         #    every round is exact for the formations under its cut
