@@ -163,6 +163,39 @@ def test_completion_tables_match_enumeration(k):
                     assert rng[2, h, nx, s] == pytest.approx(min(squares), rel=1e-12)
 
 
+@pytest.mark.parametrize("k", [3, 4, 6])
+def test_window_tables_match_the_dense_tables(k):
+    """The sparse tables of an edge window equal the dense programmes on the windowed
+    weights, entry for entry, and the shared buffers are clean again after each window
+    (reused across three windows, as the mu-cells do)."""
+    from robocage import _kernels as K
+    from robocage.planner.search import _sorted_rows
+
+    t = build_tables(rectangle(0.8, 0.3), 0.15, samples=60)
+    tau = float(fast_search(t, k, alpha=0.8).tau)  # T_tau is not empty
+    dord, dsort = _sorted_rows(t)
+    reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
+    ranges = np.empty((3, k - 1, t.n, t.n))
+    ent = np.empty(4, dtype=np.int64)  # small: the entry list must grow
+    per = t.samples.length / k
+    seen = []
+    for lo, hi in [(0.6 * per, 1.1 * per), (0.2, 0.35), (0.0, 10.0)]:
+        inwin = (t.dist >= lo) & (t.dist <= hi)
+        W1w = np.where(inwin, t.W1, -np.inf)
+        Wcw = np.where(inwin, t.Wc, -np.inf)
+        ref, count = K.reach_tables(W1w, Wcw, k, tau)
+        ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
+        closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, k, tau, lo, hi,
+                                            reach, ranges, ent)
+        assert closes == (count > 0)
+        seen.append((closes, used))
+        assert (reach == ref).all() and used == int(ref.sum())
+        assert np.array_equal(ranges[:, ref], ref_rng[:, ref])
+        K.clear_window(reach, ent, used)
+        assert not reach.any()
+    assert seen[0][0] and seen[2][0] and seen[1][1] < seen[0][1] < seen[2][1], seen
+
+
 def test_aspiration_sentinels_and_growth():
     from robocage.planner.search import _aspiration_growth, _with_sentinels
 

@@ -34,9 +34,11 @@ from .tables import (
                      separation_conflict,
 )
 from .toplist import scatter_of
+from .window import clear_window, window_tables
 
 __all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
-           "angle_classes", "bottleneck_cycle", "boundary_distance", "completion_ranges", "enumerate_cycles",
+           "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window", "completion_ranges",
+           "enumerate_cycles",
            "equal_spacing_bound", "guided_seeds", "perimeter_range", "polish_et",
            "reach_tables", "scatter_of", "separation_conflict", "span_cycles", "span_masks",
-           "span_pairs"]
+           "span_pairs", "window_tables"]

@@ -21,7 +21,8 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     maximize, et_floor, min_sep, span_limit, check_span), ``bd`` the scatter bound's
     inputs (:class:`~.params.Bound`: lmin, lmax, abs_margin, arc, length, use_ranges,
     ranges), ``init`` the top list to start from (:class:`~.params.TopInit`) and
-    ``cell`` the restriction (:class:`~.params.Cell`: only_start, mu_lo, mu_hi).
+    ``cell`` the restriction (:class:`~.params.Cell`: only_start, mu_lo, mu_hi, win_lo,
+    win_hi).
 
     Parameters
     ----------
@@ -63,6 +64,9 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     mu_lo, mu_hi : float
         Leaves count only when their mean adjacent distance is in ``[mu_lo, mu_hi)``
         (used by the windowed search; pass -inf, inf otherwise).
+    win_lo, win_hi : float
+        Only edges whose length is in ``[win_lo, win_hi]`` are followed (the windowed
+        search; ``reach`` must then be the window's own tables).
     use_ranges : bool
         Use ``ranges`` (:func:`completion_ranges`) as the exact range of the sum
         of the distances still to come in the scatter bound.
@@ -189,6 +193,9 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
                 scans += 1
                 w = W1[j, nx]
                 if w >= tau and w > _NEG and reach[h, nx, s]:
+                    if not (cell.win_lo <= dist[j, nx] <= cell.win_hi):
+                        nx += 1
+                        continue
                     if maximize and not (w > st.best[0]):
                         nx += 1
                         continue

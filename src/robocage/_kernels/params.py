@@ -68,11 +68,14 @@ class TopInit(NamedTuple):
 
 class Cell(NamedTuple):
     """Restriction of the convex search: first index ``only_start`` (-1: any), mean
-    adjacent distance in ``[mu_lo, mu_hi)``."""
+    adjacent distance in ``[mu_lo, mu_hi)``, every adjacent distance in
+    ``[win_lo, win_hi]`` (m)."""
 
     only_start: int
     mu_lo: float
     mu_hi: float
+    win_lo: float = -np.inf
+    win_hi: float = np.inf
 
 
 class SpanTabs(NamedTuple):

@@ -254,15 +254,36 @@ def new_state(sp, init):
 
 
 @njit(cache=True)
+def _moved_edges(cur, t, x, pr, tau, k):
+    """The two edges of formation ``cur`` (k,) touching position t when its sample moves
+    to x: ``(ok, d_in, d_out, w_in, w_out)``; ok False when the order i_1 < ... < i_k
+    breaks or an edge is below tau."""
+    n = pr.W1.shape[0]
+    a = cur[t - 1] if t > 0 else cur[k - 1]
+    b = cur[t + 1] if t < k - 1 else cur[0]
+    if x < 0 or x >= n or (t > 0 and x <= a) or (t < k - 1 and x >= b):
+        return False, 0.0, 0.0, 0.0, 0.0
+    w_in = pr.W1[a, x] if t > 0 else pr.Wc[a, x]
+    w_out = pr.W1[x, b] if t < k - 1 else pr.Wc[x, b]
+    if not (w_in >= tau and w_in > _NEG and w_out >= tau and w_out > _NEG):
+        return False, 0.0, 0.0, 0.0, 0.0
+    return True, pr.dist[a, x], pr.dist[x, b], w_in, w_out
+
+
+@njit(cache=True)
 def polish_seeds(seeds, pr, sp, st):
     """Evaluate the seed formations ``(S, k)`` (rows starting with -1 are skipped), each
     polished by a local search (move one index by up to 3 while the scatter drops), and
-    insert them into the top list; every formation inserted is a real member of T_tau.
-    Seeds only speed up the pruning: they are not counted."""
+    insert them into the top list; every formation inserted is a real member of T_tau,
+    evaluated in full (:func:`_evaluate`). Seeds only speed up the pruning: they are not
+    counted.
+
+    A move changes two distances, so the local search updates the distance sums (O(1)
+    per move, O(k) for the separation of the moved sample and the span test).
+    """
     k = sp.k
-    n = pr.W1.shape[0]
     cur = np.empty(k, np.int64)
-    idx = np.empty(k, np.int64)
+    dd = np.empty(k)  # dd[t]: distance from sample t to sample t + 1 (cyclically)
     d = np.empty(k)
     ang = np.empty(k)
     buf = np.empty(k)
@@ -275,28 +296,63 @@ def polish_seeds(seeds, pr, sp, st):
                                d, ang, buf)
         if not ok:
             continue
+        ssum = 0.0
+        qsum = 0.0
+        for t in range(k):
+            dd[t] = d[t]
+            ssum += d[t]
+            qsum += d[t] * d[t]
+        mu = ssum / k
+        cur_sc = mu * (qsum / k - mu * mu)
         improved = True
         rounds = 0
         while improved and rounds < 50:
             improved = False
             rounds += 1
             for t in range(k):
+                tp = t - 1 if t > 0 else k - 1
                 for step in (-3, -2, -1, 1, 2, 3):
-                    for u in range(k):
-                        idx[u] = cur[u]
-                    idx[t] = cur[t] + step
-                    if idx[t] < 0 or idx[t] >= n:
+                    x = cur[t] + step
+                    ok2, din, dout, _, _ = _moved_edges(cur, t, x, pr, sp.tau, k)
+                    if not ok2:
                         continue
-                    ok2, et2, sc2 = _evaluate(idx, pr, sp.tau, k, sp.check_span,
-                                              sp.span_limit, sp.min_sep, d, ang, buf)
-                    if ok2 and sc2 < sc:
+                    s2 = ssum - dd[tp] - dd[t] + din + dout
+                    q2 = qsum - dd[tp] * dd[tp] - dd[t] * dd[t] + din * din + dout * dout
+                    mu2 = s2 / k
+                    sc2 = mu2 * (q2 / k - mu2 * mu2)
+                    if not (sc2 < cur_sc):
+                        continue
+                    old = cur[t]
+                    cur[t] = x
+                    good = _separated_all(cur, t, k, pr.dist, sp.min_sep)
+                    if good and sp.check_span:
                         for u in range(k):
-                            cur[u] = idx[u]
-                        sc = sc2
-                        et = et2
-                        improved = True
-        st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et, cur, k,
-                             sp.top_m)
+                            ang[u] = pr.angles[cur[u]]
+                        good = _max_gap(ang, k, buf) < sp.span_limit
+                    if not good:
+                        cur[t] = old
+                        continue
+                    dd[tp] = din
+                    dd[t] = dout
+                    ssum = s2
+                    qsum = q2
+                    cur_sc = sc2
+                    improved = True
+        ok, et, sc = _evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
+                               d, ang, buf)
+        if ok:  # always true: every accepted move keeps a member of T_tau
+            st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et,
+                                 cur, k, sp.top_m)
+
+
+@njit(cache=True)
+def _separated_all(idx, t, k, dist, min_sep):
+    """True if sample ``idx[t]`` is at least ``min_sep`` (m) from every other of ``idx``."""
+    x = idx[t]
+    for u in range(k):
+        if u != t and dist[idx[u], x] < min_sep:
+            return False
+    return True
 
 
 @njit(cache=True)

@@ -152,6 +152,8 @@ class _Run:
     maximize: bool = False
     et_floor: float = -np.inf
     ranges: np.ndarray | None = None
+    win_lo: float = -np.inf
+    win_hi: float = np.inf
 
     def search(self, t: SearchTables, check_span: bool) -> K.Search:
         return K.Search(int(self.k), float(self.tau), int(self.top_m), int(self.cap),
@@ -187,7 +189,8 @@ def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndar
     pr = K.Pairs(W1, Wc, t.dist, t.angles)
     res = K.enumerate_cycles(pr, reach, run.search(t, not t.monotone), run.bound(t),
                              run.seed_rows(), run.top(),
-                             K.Cell(int(run.only_start), float(run.mu_lo), float(run.mu_hi)))
+                             K.Cell(int(run.only_start), float(run.mu_lo), float(run.mu_hi),
+                                    float(run.win_lo), float(run.win_hi)))
     if not res[-1] and run.stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={run.k} exceeded its budget of "
@@ -318,6 +321,11 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
+    dord, dsort = _sorted_rows(t)
+    # dense buffers shared by the cells: each cell sets and then clears its own entries
+    reach = np.zeros((k - 1, t.n, t.n), dtype=np.bool_)
+    ranges = np.empty((3, k - 1, t.n, t.n))
+    ent = np.empty(1 << 16, dtype=np.int64)
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
@@ -325,29 +333,34 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         width = max(2.0 * delta, (mu_max - mu_min) / 48.0, PLANNER_TOL.scatter_abs)
         mu_b = mu_a + width
         lo, hi = mu_a - delta, mu_b + delta
-        inwin = (t.dist >= lo) & (t.dist <= hi)
-        W1w = np.where(inwin, t.W1, -np.inf)
-        Wcw = np.where(inwin, t.Wc, -np.inf)
-        rw, cw = _reach_tables_w(W1w, Wcw, k, tau)
+        closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, int(k),
+                                            float(tau), float(lo), float(hi), reach, ranges,
+                                            ent)
         cells += 1
-        if cw > 0:
-            ranges = K.completion_ranges(W1w, t.dist, rw, k, float(tau))
-            res = _kernel_call(t, W1w, Wcw, rw, _Run(
+        if closes:
+            res = _kernel_call(t, t.W1, t.Wc, reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
                 max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
-                mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges))
+                mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
+                win_hi=hi))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
                 best_et, best_idx = res[5], res[6]
+        K.clear_window(reach, ent, used)
         mu_a = mu_b
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 
 
-def _reach_tables_w(W1: np.ndarray, Wc: np.ndarray, k: int, tau: float):
-    return K.reach_tables(np.ascontiguousarray(W1), np.ascontiguousarray(Wc), int(k),
-                          float(tau))
+def _sorted_rows(t: SearchTables) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's samples sorted by distance ``(N, N)`` and those distances (cached)."""
+    got = t._cache.get("dsorted")
+    if got is None:
+        dord = np.ascontiguousarray(np.argsort(t.dist, axis=1, kind="stable"))
+        dsort = np.ascontiguousarray(np.take_along_axis(t.dist, dord, axis=1))
+        got = t._cache["dsorted"] = (dord, dsort)
+    return got
 
 
 class _SpanTables:
@@ -360,8 +373,7 @@ class _SpanTables:
     def __init__(self, t: SearchTables):
         (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
          self.group, self.bits) = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
-        self.dord = np.ascontiguousarray(np.argsort(t.dist, axis=1, kind="stable"))
-        self.dsort = np.ascontiguousarray(np.take_along_axis(t.dist, self.dord, axis=1))
+        self.dord, self.dsort = _sorted_rows(t)
 
     @classmethod
     def of(cls, t: SearchTables) -> _SpanTables:
