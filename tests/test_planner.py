@@ -126,6 +126,34 @@ def test_scatter_bounds_never_exceed_the_scatter(known, rest, slack, qslack):
     assert _scatter_bound_sq(S, Q, k, R, R, Qr) == pytest.approx(true, rel=1e-9, abs=1e-12)
 
 
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(known=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=6),
+       rest=st.lists(st.floats(0.05, 2.0), min_size=2, max_size=6),
+       below=st.floats(0.0, 0.3), above=st.floats(0.0, 0.3),
+       inner=st.floats(0.0, 1.0), qslack=st.floats(0.0, 1.0))
+def test_centred_bound_never_exceeds_the_scatter(known, rest, below, above, inner, qslack):
+    """The centred bound of the mu-cells stays below the true scatter of a formation
+    whose mean lies in the cell and whose completion has, at each grid length c, a sum of
+    squared deviations from c at least the tabulated one."""
+    from robocage._kernels.toplist import _centred_bound
+
+    d = np.array(known + rest)
+    k, m = len(d), len(known)
+    true = float(d.mean() * d.var())
+    mu = float(d.mean())
+    lo, hi = mu - below, mu + above
+    grid = np.array([lo, lo + inner * (hi - lo), hi])
+    r = np.array(rest)
+    cent = np.array([np.sum((r - c) ** 2) for c in grid]) * (1.0 - qslack)
+    table = cent.reshape(1, 1, 1, 3)
+    S, Q = float(np.sum(known)), float(np.sum(np.square(known)))
+    R = float(np.sum(rest))
+    got = _centred_bound(S, Q, m, k, R, R, grid, table, 0, 0, 0, lo, hi)
+    assert got <= true + 1e-9 * max(1.0, true)
+    if qslack == 0.0 and below == above == 0.0:  # everything known: exact
+        assert got == pytest.approx(true, rel=1e-6, abs=1e-12)
+
+
 @pytest.mark.parametrize("k", [3, 4, 5])
 def test_completion_tables_match_enumeration(k):
     """completion_ranges against brute force: for every (h, nx, s), the least and largest
@@ -176,6 +204,8 @@ def test_window_tables_match_the_dense_tables(k):
     dord, dsort = _sorted_rows(t)
     reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
     ranges = np.empty((3, k - 1, t.n, t.n))
+    cgrid = np.array([0.5, 0.7, 0.9]) * t.samples.length / k
+    cent = np.empty((k - 1, t.n, t.n, 3))
     ent = np.empty(4, dtype=np.int64)  # small: the entry list must grow
     per = t.samples.length / k
     seen = []
@@ -186,7 +216,7 @@ def test_window_tables_match_the_dense_tables(k):
         ref, count = K.reach_tables(W1w, Wcw, k, tau)
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
         closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, k, tau, lo, hi,
-                                            reach, ranges, ent)
+                                            cgrid, reach, ranges, cent, ent)
         assert closes == (count > 0)
         seen.append((closes, used))
         assert (reach == ref).all() and used == int(ref.sum())

@@ -45,7 +45,10 @@ class Bound(NamedTuple):
     """Inputs of the scatter bound: edge length range ``[lmin, lmax]``, absolute margin
     (m^3), arc-length parameter ``arc`` ``(N,)`` and perimeter ``length`` (m), optional
     completion tables ``ranges`` ``(3, k-1, N, N)`` of :func:`completion_ranges`: least
-    and largest sum of the distances to come, and least sum of their squares."""
+    and largest sum of the distances to come, and least sum of their squares; optional
+    centred tables ``cent`` ``(k-1, N, N, G)`` of :func:`window_tables`: least sum of
+    squared deviations of the distances to come from each length of ``cgrid`` ``(G,)``
+    (increasing, m), valid for the formations whose mean distance is in ``[mu_lo, mu_hi]``."""
 
     lmin: float
     lmax: float
@@ -54,6 +57,11 @@ class Bound(NamedTuple):
     length: float
     use_ranges: bool
     ranges: np.ndarray
+    use_cent: bool
+    cgrid: np.ndarray
+    cent: np.ndarray
+    mu_lo: float
+    mu_hi: float
 
 
 class TopInit(NamedTuple):

@@ -388,8 +388,80 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
         return True
     if sq > 0.0:  # the completions' least sum of squares (uneven completions)
         sb = _scatter_bound_sq(ssum + dl, qsum + dl * dl, k, rlo, rhi, sq)
+        if sb * (1.0 - _CUT_REL) - bd.abs_margin > worst:
+            return True
+    if bd.use_cent and hh >= 2:  # how evenly the completions can be spread
+        sb = _centred_bound(ssum + dl, qsum + dl * dl, m, k, rlo, rhi, bd.cgrid,
+                            bd.cent, k - 1 - m, nx, s, bd.mu_lo, bd.mu_hi)
         return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
     return False
+
+
+@njit(cache=True)
+def _cubic_min(a1, a2, a3, lo, hi):
+    """Least value of ``mu (a1 + a2 mu + a3 mu^2)`` over ``mu`` in [lo, hi]."""
+    best = _cubic(lo, a1, a2, a3)
+    g = _cubic(hi, a1, a2, a3)
+    if g < best:
+        best = g
+    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1  # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
+    if disc >= 0.0 and a3 > 0.0:
+        sq = math.sqrt(disc)
+        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
+            if lo <= mu <= hi:
+                g = _cubic(mu, a1, a2, a3)
+                if g < best:
+                    best = g
+    return best
+
+
+@njit(cache=True)
+def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, h, nx, s, mu_lo, mu_hi):  # noqa: PLR0913
+    """Lower bound on mean * population variance of k distances, m of them known (sum S,
+    sum of squares Q), from the centred completion tables (:func:`.window.window_tables`).
+
+    The h + 1 = k - m distances to come, from sample nx back to s, sum to R in [rlo, rhi],
+    and for every length c their sum of squared deviations from c is at least
+    ``C(c)``, tabulated at ``cgrid``. ``C(c) - (k - m) c^2`` is a minimum of functions
+    linear in c, so concave: between two grid lengths it is at least the chord. With the
+    mean mu = (S + R) / k in [mu_lo, mu_hi] (the cell), the k deviations from mu sum to at
+    least ``Q - 2 mu S + m mu^2 + C(mu)``, so k * scatter is at least mu times that: a cubic
+    in mu on each grid interval, minimised exactly. Returns +inf when no mean in the cell
+    is possible.
+    """
+    hh = k - m
+    lo = (S + rlo) / k
+    hi = (S + rhi) / k
+    lo = lo * (1.0 - 1e-12)  # the leaves' own sums round differently
+    hi = hi * (1.0 + 1e-12)
+    if mu_lo > lo:
+        lo = mu_lo
+    if mu_hi < hi:
+        hi = mu_hi
+    if hi < lo:
+        return np.inf
+    G = cgrid.shape[0]
+    best = np.inf
+    for g in range(G - 1):
+        c0 = cgrid[g]
+        c1 = cgrid[g + 1]
+        a = lo if lo > c0 else c0
+        b = hi if hi < c1 else c1
+        if b < a:
+            continue
+        g0 = cent[h, nx, s, g] - hh * c0 * c0
+        g1 = cent[h, nx, s, g + 1] - hh * c1 * c1
+        if c1 > c0:
+            slope = (g1 - g0) / (c1 - c0)
+            v = _cubic_min(Q + g0 - slope * c0, slope - 2.0 * S, float(k), a, b)
+        else:  # a zero-width interval: both values belong to the one length c0
+            v = _cubic(c0, Q + max(g0, g1), -2.0 * S, float(k))
+        if v < best:
+            best = v
+    best = best / k
+    if best < 0.0:
+        best = 0.0
+    return best
 
 
 @njit(cache=True)

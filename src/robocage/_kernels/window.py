@@ -31,15 +31,20 @@ def _grow(ent, need):
 
 
 @njit(cache=True)
-def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, reach, ranges, ent):
+def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, cgrid, reach, ranges,  # noqa: PLR0913
+                  cent, ent):
     """Fill ``reach`` / ``ranges`` for the edges of weight >= tau and length in [lo, hi].
 
     Parameters
     ----------
     W1, Wc, dist : (N, N) edge weights and distances (see :mod:`robocage._kernels`).
     dord, dsort : (N, N) each row's sample indices sorted by distance, and those distances.
+    cgrid : float (G,) lengths c (m) of the centred tables.
     reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer).
     ranges : float (3, k-1, N, N) buffer; only the entries set in ``reach`` are written.
+    cent : float (k-1, N, N, G) buffer: ``cent[h, nx, s, g]`` = least sum of
+        ``(d - cgrid[g])**2`` over the h + 1 distances d still to come (min-plus, like
+        ``ranges``); only the entries set in ``reach`` are written.
     ent : int64 (E,) work buffer for the entry list (grown when needed).
 
     Returns
@@ -56,6 +61,7 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, reach, ranges, ent)
     """
     n = W1.shape[0]
     nn = n * n
+    G = cgrid.shape[0]
     cnt = 0
     # level 0: closing edges nx -> s (s < nx)
     for s in range(n):
@@ -75,6 +81,9 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, reach, ranges, ent)
                 ranges[0, 0, nx, s] = d
                 ranges[1, 0, nx, s] = d
                 ranges[2, 0, nx, s] = d * d
+                for g in range(G):
+                    y = d - cgrid[g]
+                    cent[0, nx, s, g] = y * y
     start = 0
     stop = cnt
     for h in range(1, k - 1):
@@ -106,6 +115,9 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, reach, ranges, ent)
                     ranges[0, h, j, s] = x0
                     ranges[1, h, j, s] = x1
                     ranges[2, h, j, s] = x2
+                    for g in range(G):
+                        y = d - cgrid[g]
+                        cent[h, j, s, g] = y * y + cent[h - 1, nx, s, g]
                 else:
                     if x0 < ranges[0, h, j, s]:
                         ranges[0, h, j, s] = x0
@@ -113,6 +125,11 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, reach, ranges, ent)
                         ranges[1, h, j, s] = x1
                     if x2 < ranges[2, h, j, s]:
                         ranges[2, h, j, s] = x2
+                    for g in range(G):
+                        y = d - cgrid[g]
+                        v = y * y + cent[h - 1, nx, s, g]
+                        if v < cent[h, j, s, g]:
+                            cent[h, j, s, g] = v
         start = stop
         stop = cnt
     closes = False

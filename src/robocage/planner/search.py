@@ -33,6 +33,10 @@ _EXACT_COUNT_LIMIT = 20_000_000
 #: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
 _SPAN_MAX_SCANS = 120_000_000
 _NO_RANGE = np.zeros((3, 1, 1, 1))
+_NO_GRID = np.zeros(2)
+_NO_CENT = np.zeros((1, 1, 1, 2))
+#: Lengths of the centred completion tables of a mu-cell (its ends and evenly between).
+_CENT_GRID = 3
 #: Smallest k whose non-convex top-list search uses the completion tables.
 _SPAN_RANGES_FROM = 5
 _TINY = 1e-300  # guards divisions by a zero length
@@ -154,6 +158,10 @@ class _Run:
     ranges: np.ndarray | None = None
     win_lo: float = -np.inf
     win_hi: float = np.inf
+    cent: np.ndarray | None = None
+    cgrid: np.ndarray | None = None
+    cent_lo: float = -np.inf
+    cent_hi: float = np.inf
 
     def search(self, t: SearchTables, check_span: bool) -> K.Search:
         return K.Search(int(self.k), float(self.tau), int(self.top_m), int(self.cap),
@@ -169,8 +177,12 @@ class _Run:
         else:  # no exact arc lengths: no arc bound on the remaining chords
             arc, length = np.zeros(t.n), 1e300
         rng = self.ranges if self.ranges is not None else _NO_RANGE
+        cgrid, cent = _NO_GRID, _NO_CENT
+        if self.cent is not None and self.cgrid is not None:
+            cgrid, cent = self.cgrid, self.cent
         return K.Bound(float(self.lmin), float(self.lmax), float(margin), arc, length,
-                       self.ranges is not None, rng)
+                       self.ranges is not None, rng, cent is not _NO_CENT, cgrid, cent,
+                       float(self.cent_lo), float(self.cent_hi))
 
     def top(self) -> K.TopInit:
         if self.init is None:
@@ -325,6 +337,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     # dense buffers shared by the cells: each cell sets and then clears its own entries
     reach = np.zeros((k - 1, t.n, t.n), dtype=np.bool_)
     ranges = np.empty((3, k - 1, t.n, t.n))
+    cent = np.empty((k - 1, t.n, t.n, _CENT_GRID))
     ent = np.empty(1 << 16, dtype=np.int64)
     mu_a = mu_min
     cells = 0
@@ -333,9 +346,11 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         width = max(2.0 * delta, (mu_max - mu_min) / 48.0, PLANNER_TOL.scatter_abs)
         mu_b = mu_a + width
         lo, hi = mu_a - delta, mu_b + delta
+        # every formation of the cell has its mean in [mu_a, mu_b]: mu_rng bounds them all
+        cgrid = np.linspace(mu_a, mu_b, _CENT_GRID)
         closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, int(k),
-                                            float(tau), float(lo), float(hi), reach, ranges,
-                                            ent)
+                                            float(tau), float(lo), float(hi), cgrid, reach,
+                                            ranges, cent, ent)
         cells += 1
         if closes:
             res = _kernel_call(t, t.W1, t.Wc, reach, _Run(
@@ -343,7 +358,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
                 max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
                 mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
-                win_hi=hi))
+                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=mu_a, cent_hi=mu_b))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
