@@ -521,3 +521,24 @@ def test_not_cageable_message_names_k_tried_and_why():
     msg = str(info.value)
     assert "3..4 robots" in msg and "k=3 tau_max" in msg and "k=4 tau_max" in msg
     assert "caged x" in msg and "best found: k=" in msg and "\n" not in msg
+
+
+def test_kernel_caches_are_dropped_when_any_kernel_source_changes(tmp_path):
+    """numba only watches a cached kernel's own file; the package drops every cached
+    kernel when any kernel source changes, and keeps them otherwise."""
+    from robocage._kernels.cache import drop_stale_caches
+
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "b.py").write_text("y = 2\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    (cache / "a.f-1.py311.nbi").write_text("old")
+    (cache / "a.cpython-311.pyc").write_text("bytecode")
+    drop_stale_caches(tmp_path)  # no stamp yet: unknown caches go
+    assert not (cache / "a.f-1.py311.nbi").exists() and (cache / "a.cpython-311.pyc").exists()
+    (cache / "a.f-1.py311.nbc").write_text("new")
+    drop_stale_caches(tmp_path)  # same sources: kept
+    assert (cache / "a.f-1.py311.nbc").exists()
+    (tmp_path / "b.py").write_text("y = 3\n")  # another module changed
+    drop_stale_caches(tmp_path)
+    assert not (cache / "a.f-1.py311.nbc").exists()

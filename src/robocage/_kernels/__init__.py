@@ -18,6 +18,7 @@ objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches
 
 from __future__ import annotations
 
+from .cache import drop_stale_caches
 from .convex import enumerate_cycles
 from .distance import boundary_distance
 from .params import Bound, Cell, Pairs, Scratch, Search, SpanTabs, TopInit
@@ -35,6 +36,9 @@ from .tables import (
 )
 from .toplist import scatter_of
 from .window import clear_window, window_tables
+
+# numba reads its cache at a kernel's first call, so this may follow the imports
+drop_stale_caches()
 
 __all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window", "completion_ranges",
