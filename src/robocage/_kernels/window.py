@@ -84,6 +84,7 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, cgrid, reach, range
                 for g in range(G):
                     y = d - cgrid[g]
                     cent[0, nx, s, g] = y * y
+    ptr, pj, pd = _predecessors(W1, dord, dsort, tau, lo, hi)
     start = 0
     stop = cnt
     for h in range(1, k - 1):
@@ -94,16 +95,11 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, cgrid, reach, range
             r0 = ranges[0, h - 1, nx, s]
             r1 = ranges[1, h - 1, nx, s]
             r2 = ranges[2, h - 1, nx, s]
-            a = np.searchsorted(dsort[nx], lo, "left")
-            b = np.searchsorted(dsort[nx], hi, "right")
-            for q in range(a, b):
-                j = dord[nx, q]
-                if j <= s or j >= nx:
-                    continue
-                w = W1[j, nx]
-                if not (w >= tau and w > _NEG):
-                    continue
-                d = dsort[nx, q]
+            p0 = ptr[nx]
+            p1 = ptr[nx + 1]
+            for q in range(p0 + np.searchsorted(pj[p0:p1], s, "right"), p1):
+                j = pj[q]
+                d = pd[q]
                 x0 = d + r0
                 x1 = d + r1
                 x2 = d * d + r2
@@ -144,6 +140,43 @@ def window_tables(W1, Wc, dist, dord, dsort, k, tau, lo, hi, cgrid, reach, range
         if closes:
             break
     return closes, ent, cnt
+
+
+@njit(cache=True)
+def _predecessors(W1, dord, dsort, tau, lo, hi):
+    """The window's forward edges j -> nx (j < nx, weight >= tau, length in [lo, hi]) by
+    head: ``pj[ptr[nx]:ptr[nx+1]]`` (increasing j) and their lengths ``pd``."""
+    n = W1.shape[0]
+    ptr = np.zeros(n + 1, np.int64)
+    for nx in range(n):
+        a = np.searchsorted(dsort[nx], lo, "left")
+        b = np.searchsorted(dsort[nx], hi, "right")
+        c = 0
+        for q in range(a, b):
+            j = dord[nx, q]
+            if j < nx:
+                w = W1[j, nx]
+                if w >= tau and w > _NEG:
+                    c += 1
+        ptr[nx + 1] = ptr[nx] + c
+    pj = np.empty(ptr[n], np.int64)
+    pd = np.empty(ptr[n])
+    for nx in range(n):
+        a = np.searchsorted(dsort[nx], lo, "left")
+        b = np.searchsorted(dsort[nx], hi, "right")
+        p = ptr[nx]
+        for q in range(a, b):
+            j = dord[nx, q]
+            if j < nx:
+                w = W1[j, nx]
+                if w >= tau and w > _NEG:
+                    pj[p] = j
+                    pd[p] = dsort[nx, q]
+                    p += 1
+        order = np.argsort(pj[ptr[nx]:p], kind="mergesort")
+        pj[ptr[nx]:p] = pj[ptr[nx]:p][order]
+        pd[ptr[nx]:p] = pd[ptr[nx]:p][order]
+    return ptr, pj, pd
 
 
 @njit(cache=True)
