@@ -207,6 +207,8 @@ def test_window_tables_match_the_dense_tables(k):
     cgrid = np.array([0.5, 0.7, 0.9]) * t.samples.length / k
     cent = np.empty((k - 1, t.n, t.n, 3))
     ent = np.empty(4, dtype=np.int64)  # small: the entry list must grow
+    starts = np.empty(t.n, dtype=bool)
+    el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
     per = t.samples.length / k
     seen = []
     for lo, hi in [(0.6 * per, 1.1 * per), (0.2, 0.35), (0.0, 10.0)]:
@@ -215,13 +217,24 @@ def test_window_tables_match_the_dense_tables(k):
         Wcw = np.where(inwin, t.Wc, -np.inf)
         ref, count = K.reach_tables(W1w, Wcw, k, tau)
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
-        closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, k, tau, lo, hi,
-                                            cgrid, reach, ranges, cent, ent)
+        closes, ent, used = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid, reach,
+                                            False, ranges, cent, ent, starts)
         assert closes == (count > 0)
+        # the first indices of the window's cycles: some forward edge s -> nx in the
+        # window closes through nx
+        first = [any(W1w[s_, nx] >= tau and ref[k - 2, nx, s_] for nx in range(s_ + 1, t.n))
+                 for s_ in range(t.n)]
+        assert list(starts) == first
         seen.append((closes, used))
         assert (reach == ref).all() and used == int(ref.sum())
         assert np.array_equal(ranges[:, ref], ref_rng[:, ref])
-        K.clear_window(reach, ent, used)
+        K.clear_window(reach, False, ent, used)
+        assert not reach.any()
+        # the span-aware search's layout, reach[h, s, nx]
+        _, ent, used_t = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid, reach,
+                                         True, ranges, cent, ent, starts)
+        assert used_t == used and (reach == ref.transpose(0, 2, 1)).all()
+        K.clear_window(reach, True, ent, used_t)
         assert not reach.any()
     assert seen[0][0] and seen[2][0] and seen[1][1] < seen[0][1] < seen[2][1], seen
 

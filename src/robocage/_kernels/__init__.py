@@ -21,7 +21,7 @@ from __future__ import annotations
 from .cache import drop_stale_caches
 from .convex import enumerate_cycles
 from .distance import boundary_distance
-from .params import Bound, Cell, Pairs, Scratch, Search, SpanTabs, TopInit
+from .params import Bound, Cell, EdgeLists, Pairs, Scratch, Search, SpanTabs, TopInit
 from .span import span_cycles
 from .span_tables import angle_classes, span_masks, span_pairs
 from .tables import (
@@ -35,14 +35,13 @@ from .tables import (
                      separation_conflict,
 )
 from .toplist import scatter_of
-from .window import clear_window, window_tables
+from .window import clear_window, edge_lists, window_tables
 
 # numba reads its cache at a kernel's first call, so this may follow the imports
 drop_stale_caches()
 
-__all__ = ["Bound", "Cell", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
-           "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window", "completion_ranges",
-           "enumerate_cycles",
-           "equal_spacing_bound", "guided_seeds", "perimeter_range", "polish_et",
-           "reach_tables", "scatter_of", "separation_conflict", "span_cycles", "span_masks",
-           "span_pairs", "window_tables"]
+__all__ = ["Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
+           "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
+           "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
+           "guided_seeds", "perimeter_range", "polish_et", "reach_tables", "scatter_of",
+           "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_tables"]

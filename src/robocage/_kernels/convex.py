@@ -111,9 +111,12 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     bin_scale = nbins / (2.0 * math.pi)
     scans = 0
     complete = True
+    any_start = cell.starts.shape[0] == 0
     for s in range(s0, s1):
         if not complete:
             break
+        if not any_start and not cell.starts[s]:
+            continue
         idx[0] = s
         emin[0] = np.inf
         m = 1

@@ -10,8 +10,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "SpanTabs", "Scratch", "SpanTest",
-           "SplitWork"]
+__all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "EdgeLists", "SpanTabs", "Scratch",
+           "SpanTest", "SplitWork"]
 
 
 class Pairs(NamedTuple):
@@ -75,15 +75,29 @@ class TopInit(NamedTuple):
 
 
 class Cell(NamedTuple):
-    """Restriction of the convex search: first index ``only_start`` (-1: any), mean
-    adjacent distance in ``[mu_lo, mu_hi)``, every adjacent distance in
-    ``[win_lo, win_hi]`` (m)."""
+    """Restriction of a search: first index ``only_start`` (-1: any), mean adjacent
+    distance in ``[mu_lo, mu_hi)``, every adjacent distance in ``[win_lo, win_hi]`` (m),
+    first index among ``starts`` (bool ``(N,)``; empty: any)."""
 
     only_start: int
     mu_lo: float
     mu_hi: float
-    win_lo: float = -np.inf
-    win_hi: float = np.inf
+    win_lo: float
+    win_hi: float
+    starts: np.ndarray
+
+
+class EdgeLists(NamedTuple):
+    """The edges of weight >= tau by distance (:func:`~.window.edge_lists`): forward
+    edges by head (``pptr``, tails ``pj``, lengths ``pd``), closing edges by start
+    (``cptr``, ``cj``, ``cd``)."""
+
+    pptr: np.ndarray
+    pj: np.ndarray
+    pd: np.ndarray
+    cptr: np.ndarray
+    cj: np.ndarray
+    cd: np.ndarray
 
 
 class SpanTabs(NamedTuple):

@@ -122,7 +122,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
 
 
 @njit(cache=True)
-def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
+def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
 
     Same contract as :func:`enumerate_cycles` with ``check_span`` (the leaf test is the
@@ -131,8 +131,9 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
 
     Parameters
     ----------
-    pr, sp, bd, seeds, init
-        As in :func:`~.convex.enumerate_cycles` (no ``only_start`` / ``mu`` cells).
+    pr, sp, bd, seeds, init, cell
+        As in :func:`~.convex.enumerate_cycles`; with a finite ``cell`` window, every edge
+        (the first one too) is gathered from that distance window.
     reach_t : bool array (k-1, N, N)
         ``reach_t[h, s, nx] = reach[h, nx, s]`` of :func:`reach_tables` (scan-friendly).
     tb : SpanTabs
@@ -189,16 +190,25 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
     level_scans = np.zeros(k, np.int64)
     level_nodes = np.zeros(k, np.int64)
     complete = True
-    for s in range(n):
+    s0 = 0
+    s1 = n
+    if cell.only_start >= 0:
+        s0 = cell.only_start
+        s1 = min(cell.only_start + 1, n)
+    use_w = cell.win_lo > -np.inf or cell.win_hi < np.inf
+    any_start = cell.starts.shape[0] == 0
+    for s in range(s0, s1):
         if not complete:
             break
+        if not any_start and not cell.starts[s]:
+            continue
         idx[0] = s
         emin[0] = np.inf
         sv[0, 0] = angles[s]
         scl[0, 0] = cls[s]
         m = 1
         c, sc_ = _build_level(1, idx, s, pr, reach_t, tb, sp, st.best[0], scratch,
-                              (False, 0.0, 0.0))
+                              (use_w, cell.win_lo, cell.win_hi))
         scans += sc_
         level_scans[1] += sc_
         level_nodes[1] += 1
@@ -241,6 +251,12 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
                 for t in range(k - 1):
                     d[t] = dist[idx[t], idx[t + 1]]
                 d[k - 1] = dist[nx, s]
+                tot = 0.0
+                for t in range(k):
+                    tot += d[t]
+                mu = tot / k
+                if not (mu >= cell.mu_lo and mu < cell.mu_hi):
+                    continue
                 if record_leaf(st, sp, idx, et, scatter_of(d)):
                     complete = False
                     break
@@ -261,6 +277,12 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init):
                 use_d, dlo, dhi = _dist_window(k, ssum[m - 1], dmn[m - 1], dmx[m - 1],
                                                bd.lmin, st.top_sc[top_m - 1],
                                                bd.abs_margin)
+            if use_w:  # the cell's window
+                if not use_d:
+                    use_d, dlo, dhi = True, cell.win_lo, cell.win_hi
+                else:
+                    dlo = max(dlo, cell.win_lo)
+                    dhi = min(dhi, cell.win_hi)
             c, sc_ = _build_level(m, idx, s, pr, reach_t, tb, sp, st.best[0], scratch,
                                   (use_d, dlo, dhi))
             scans += sc_

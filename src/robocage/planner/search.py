@@ -9,7 +9,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -34,6 +36,7 @@ _EXACT_COUNT_LIMIT = 20_000_000
 _SPAN_MAX_SCANS = 120_000_000
 _NO_RANGE = np.zeros((3, 1, 1, 1))
 _NO_GRID = np.zeros(2)
+_ALL_STARTS = np.zeros(0, dtype=np.bool_)
 _NO_CENT = np.zeros((1, 1, 1, 2))
 #: Lengths of the centred completion tables of a mu-cell (its ends and evenly between).
 _CENT_GRID = 3
@@ -162,6 +165,12 @@ class _Run:
     cgrid: np.ndarray | None = None
     cent_lo: float = -np.inf
     cent_hi: float = np.inf
+    starts: np.ndarray | None = None
+
+    def cell(self) -> K.Cell:
+        return K.Cell(int(self.only_start), float(self.mu_lo), float(self.mu_hi),
+                      float(self.win_lo), float(self.win_hi),
+                      _ALL_STARTS if self.starts is None else self.starts)
 
     def search(self, t: SearchTables, check_span: bool) -> K.Search:
         return K.Search(int(self.k), float(self.tau), int(self.top_m), int(self.cap),
@@ -201,8 +210,7 @@ def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndar
     pr = K.Pairs(W1, Wc, t.dist, t.angles)
     res = K.enumerate_cycles(pr, reach, run.search(t, not t.monotone), run.bound(t),
                              run.seed_rows(), run.top(),
-                             K.Cell(int(run.only_start), float(run.mu_lo), float(run.mu_hi),
-                                    float(run.win_lo), float(run.win_hi)))
+                             run.cell())
     if not res[-1] and run.stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={run.k} exceeded its budget of "
@@ -248,36 +256,52 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
                             K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)])
     res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
         base, only_start=t.n, prune=True, seeds=seeds))
-    init = (res[1], res[2], res[3], res[4])
-    sigma = float(res[1][top_m - 1]) if res[4] == top_m else np.inf
-    cut = float(res[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
-    aspire = (lmax > 0.0 and res[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
-              and sigma > _ASPIRATION_MIN_GAIN * cut)
-    if aspire or (np.isfinite(sigma) and lmax > 0.0):  # the mu-cells are searched
-        pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
-        mu_rng = (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
-                  min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
-    if aspire:
-        # 2. mu-cells under an aspiration cut just above the best seed's scatter (narrow
-        #    edge windows, strong pruning), widened until top_m members lie below it;
-        #    every round is exact for the formations under its cut
-        got_init = init
-        while cut < min(sigma, lmax ** 3):
-            got = _cells(t, k, tau, base, mu_rng,
-                         _with_sentinels(got_init, cut, t.n), cut, only_start)
-            if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
-                return got + (np.empty(0), np.empty(0), count)
-            got_init = got[1:5]
-            cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
-    if not np.isfinite(sigma) or lmax <= 0.0:
+    got = _top_by_cells(t, k, tau, base, reach, count, res, only_start)
+    if got is None:
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
         res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
-            init=init, ranges=ranges))
+            init=(res[1], res[2], res[3], res[4]), ranges=ranges))
         return res + (count,)
-    # 3. mu-cells under the seeds' worst scatter
-    got = _cells(t, k, tau, base, mu_rng, init, sigma, only_start)
     return got + (np.empty(0), np.empty(0), count)
+
+
+def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
+                  reach: np.ndarray, count: float, seeded: tuple, only_start: int,
+                  span: Callable | None = None) -> tuple | None:
+    """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
+
+    ``seeded`` holds the top list of the seeds in positions 1-4 (kernel outputs), whose
+    worst scatter is sigma when it is full. When T_tau (``count`` cycles of the pair
+    tables) is large, the cells are first searched under an aspiration cut just above the
+    best seed's scatter, growing; then under sigma. None when the top list is not full
+    and no aspiration round found it: the caller then searches without cells.
+    """
+    top_m, lmin, lmax = base.top_m, base.lmin, base.lmax
+    init = (seeded[1], seeded[2], seeded[3], seeded[4])
+    sigma = float(seeded[1][top_m - 1]) if seeded[4] == top_m else np.inf
+    cut = float(seeded[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
+    aspire = (lmax > 0.0 and seeded[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
+              and sigma > _ASPIRATION_MIN_GAIN * cut)
+    if not aspire and not (np.isfinite(sigma) and lmax > 0.0):
+        return None
+    mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
+    if aspire:
+        # mu-cells under an aspiration cut just above the best seed's scatter (narrow
+        # edge windows, strong pruning), widened until top_m members lie below it;
+        # every round is exact for the formations under its cut
+        got_init = init
+        while cut < min(sigma, lmax ** 3):
+            got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
+                         only_start, span)
+            if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
+                return got
+            got_init = got[1:5]
+            cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
+    if not np.isfinite(sigma):
+        return None
+    # mu-cells under the seeds' worst scatter
+    return _cells(t, k, tau, base, mu_rng, init, sigma, only_start, span)
 
 
 #: The aspiration cut of the pruned top-list search starts at this multiple of the best
@@ -320,13 +344,16 @@ def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
-           init: tuple, sigma: float, only_start: int) -> tuple:
+           init: tuple, sigma: float, only_start: int, span: Callable | None = None) -> tuple:
     """Search the mu-cells of ``mu_rng`` for the top list under the scatter bound sigma.
 
     Every formation with scatter <= sigma has all its adjacent distances within
     ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
     edges in that window, with its own reachability tables. Returns the kernel's first
     seven outputs (visited, top_sc, top_et, top_idx, nfill, best_et, best_idx).
+
+    ``span(reach_t, run)`` runs the span-aware search of a cell instead of the convex
+    one (with the window's reachability laid out by start, ``reach_t[h, s, nx]``).
     """
     mu_min, mu_max = mu_rng
     lmin, lmax = base.lmin, base.lmax
@@ -339,6 +366,8 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     ranges = np.empty((3, k - 1, t.n, t.n))
     cent = np.empty((k - 1, t.n, t.n, _CENT_GRID))
     ent = np.empty(1 << 16, dtype=np.int64)
+    starts = np.empty(t.n, dtype=np.bool_)
+    el = K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau))
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
@@ -348,22 +377,22 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         lo, hi = mu_a - delta, mu_b + delta
         # every formation of the cell has its mean in [mu_a, mu_b]: mu_rng bounds them all
         cgrid = np.linspace(mu_a, mu_b, _CENT_GRID)
-        closes, ent, used = K.window_tables(t.W1, t.Wc, t.dist, dord, dsort, int(k),
-                                            float(tau), float(lo), float(hi), cgrid, reach,
-                                            ranges, cent, ent)
+        closes, ent, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau), float(lo),
+                                            float(hi), cgrid, reach, span is not None,
+                                            ranges, cent, ent, starts)
         cells += 1
         if closes:
-            res = _kernel_call(t, t.W1, t.Wc, reach, _Run(
+            res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
                 max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
                 mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
-                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=mu_a, cent_hi=mu_b))
+                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=mu_a, cent_hi=mu_b, starts=starts))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
                 best_et, best_idx = res[5], res[6]
-        K.clear_window(reach, ent, used)
+        K.clear_window(reach, span is not None, ent, used)
         mu_a = mu_b
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 
@@ -402,16 +431,12 @@ class _SpanTables:
         return len(self.val)
 
 
-def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,
-               reach: np.ndarray | None = None) -> tuple:
-    """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
+def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
+               reach: np.ndarray) -> K.SpanTabs:
+    """Build the span tables of :func:`robocage._kernels.span_cycles` at threshold tau.
 
-    ``budget`` is a one-element list of the candidate checks still allowed; it is
-    decreased, and SearchBudgetError raised when a search does not finish within it.
+    Path masks and the joint table of the last two samples, from ``reach``.
     """
-    k, tau = run.k, float(run.tau)
-    if reach is None:
-        reach, _ = _reach_tables(t, k, tau)
     M = K.span_masks(t.W1, reach, k, tau, sp.bits)
     use_pairs = k >= 4
     if use_pairs:
@@ -419,13 +444,33 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,
     else:
         J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
         ext = np.full((16, 2), -1, dtype=np.int64)
-    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
-    lmin, lmax = _edge_range(t, tau)
+    return K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up,
+                      sp.dn, sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext)
+
+
+def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
+               reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
+               reach_t: np.ndarray | None = None, lengths: tuple | None = None) -> tuple:
+    """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
+
+    ``budget`` is a one-element list of the candidate checks still allowed; it is
+    decreased, and SearchBudgetError raised when a search does not finish within it.
+    ``tabs`` (:func:`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
+    ``lengths`` ``(lmin, lmax)`` may be given (the mu-cells: the span tables of all the
+    edges at tau are a sound relaxation of a window's); else they are built from
+    ``reach``.
+    """
+    k, tau = run.k, float(run.tau)
+    if tabs is None or reach_t is None:
+        if reach is None:
+            reach, _ = _reach_tables(t, k, tau)
+        tabs = _span_tabs(t, sp, k, tau, reach)
+        reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
     run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
-    tb = K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up, sp.dn,
-                    sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext)
     res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
-                        run.search(t, True), run.bound(t), tb, run.seed_rows(), run.top())
+                        run.search(t, True), run.bound(t), tabs, run.seed_rows(), run.top(),
+                        run.cell())
     budget[0] -= int(res[10])
     if not res[9] and run.stop_after == 0:
         raise SearchBudgetError(
@@ -481,13 +526,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         seeds = np.concatenate([_seeds(t.n, k),
                                 K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
                                 np.array([tidx], dtype=np.int64)])
-        # the completion tables pay for themselves from k = 5 on (k = 4 at 888 samples:
-        # 0.55 -> 0.69 s with them; k = 5 at 488 samples: 2.4 -> 0.85 s)
-        ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
-                  if k >= _SPAN_RANGES_FROM else None)
-        res = _span_call(t, sp, _span_run(k, tau, top_m, prune=True, seeds=seeds,
-                                          ranges=ranges),
-                         budget=budget, reach=reach)
+        res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
         count = int(round(sup))
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
@@ -498,6 +537,50 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                            candidates=cands, tau_max_indices=tidx,
                            seconds=time.perf_counter() - t0, method="fast",
                            count_exact=(not prune) and count < 2**53)
+
+
+def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
+              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list) -> tuple:
+    """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
+
+    The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
+    then searched by the span-aware search, each with its window's reachability and
+    completion tables and the span tables of all the edges
+    at tau (a superset of a window's paths, so their pruning stays sound). When the cells
+    cannot be used, one search with the completion tables. Returns the kernel's outputs
+    (top list in positions 1-4).
+    """
+    tabs = _span_tabs(t, sp, k, tau, reach)
+    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau)
+    base = _span_run(k, tau, top_m, prune=True)
+    res = _span_call(t, sp, dataclasses.replace(base, seeds=seeds, only_start=t.n),
+                     budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+    def run_cell(reach_w: np.ndarray, run: _Run) -> tuple:
+        return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_w,
+                          lengths=(run.lmin, run.lmax))
+
+    got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), reach,
+                        count, res, -1, span=run_cell)
+    if got is not None:
+        return got
+    # the completion tables pay for themselves from k = 5 on (k = 4 at 888 samples:
+    # 0.55 -> 0.69 s with them; k = 5 at 488 samples: 2.4 -> 0.85 s)
+    ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+              if k >= _SPAN_RANGES_FROM else None)
+    return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
+                      budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+
+
+def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: float,
+              lmax: float) -> tuple[float, float]:
+    """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
+
+    Every member of T_tau is such a cycle; the range is slightly widened for rounding.
+    """
+    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
+            min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
 
 
 def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
