@@ -40,6 +40,8 @@ _ALL_STARTS = np.zeros(0, dtype=np.bool_)
 _NO_CENT = np.zeros((1, 1, 1, 2))
 #: Lengths of the centred completion tables of a mu-cell (its ends and evenly between).
 _CENT_GRID = 3
+#: At most about this many mu-cells per round (each builds its window's tables).
+_MAX_CELLS = 48.0
 #: Smallest k whose non-convex top-list search uses the completion tables.
 _SPAN_RANGES_FROM = 5
 _TINY = 1e-300  # guards divisions by a zero length
@@ -372,7 +374,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     cells = 0
     while mu_a <= mu_max:
         delta = math.sqrt(k * sig / max(mu_a, _TINY))
-        width = max(2.0 * delta, (mu_max - mu_min) / 48.0, PLANNER_TOL.scatter_abs)
+        width = max(2.0 * delta, (mu_max - mu_min) / _MAX_CELLS, PLANNER_TOL.scatter_abs)
         mu_b = mu_a + width
         lo, hi = mu_a - delta, mu_b + delta
         # every formation of the cell has its mean in [mu_a, mu_b]: mu_rng bounds them all
@@ -479,6 +481,37 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     return res
 
 
+#: Thresholds of the guided lower bound of tau_max: ``lb + f (ub - lb)`` for each f (ub
+#: the pair tables' bottleneck bound; ``f ub`` without a finite lb).
+_GUIDED_LEVELS = (0.6, 0.3)
+
+
+def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
+    """Raise the lower bound lb of tau_max with greedy formations above thresholds.
+
+    At each threshold between lb and the pair tables' upper bound, the greedy formations
+    of :func:`robocage._kernels.guided_seeds` (edges >= the threshold) are polished on
+    e_t; the best immobilizing one is a real formation, so its e_t is a lower bound of
+    tau_max. The branch and bound then only follows edges above it (for the 5-point
+    star at k = 4 the bound rises from 0.353 to tau_max = 0.435 m).
+    """
+    ub = float(K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf))  # ignores the span
+    if not np.isfinite(ub):
+        return lb
+    pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
+    targets = np.array([f * t.samples.length / k for f in (0.7, 0.8, 0.9, 1.0)])
+    for f in _GUIDED_LEVELS:
+        level = lb + f * (ub - lb) if np.isfinite(lb) else f * ub
+        if not level > lb:
+            break
+        reach, _ = _reach_tables(t, k, level)
+        seeds = K.guided_seeds(t.W1, t.dist, reach, k, float(level), targets)
+        got, _ = K.polish_et(seeds, pr, math.pi - ANGLE_TOL, k, float(t.min_sep))
+        if got > lb:
+            return float(got)
+    return lb
+
+
 def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
     """Build a :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
     return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
@@ -502,6 +535,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     budget = [int(max_scans)]
     lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
                         float(t.min_sep))
+    lb = _guided_lower_bound(t, k, float(lb))
     if np.isfinite(lb):
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
