@@ -11,7 +11,8 @@ at the plan's k on ``REF_SAMPLES`` samples (exhaustive enumeration of the defaul
 out of reach beyond k = 3), and at the default sampling for k = 3 where it takes seconds.
 Three large polygons follow (2,048 and 20,000 vertices, and a dented 2,000-vertex one): the
 planner searches a certified outer approximation of them and certifies on the polygon
-itself.
+itself. Last, the exact search alone at the default sampling for every k from 3 to 8
+(``SEARCH_KS``; the best of ``SEARCH_REPEAT`` runs), the part of a plan that grows with k.
 
 Absolute times depend on the machine's load; compare the ratios within one run.
 """
@@ -32,6 +33,12 @@ REF_SAMPLES_LARGE_K = 40
 #: Plans per shape; the plan time printed is the least (search and certify columns are
 #: those of the last run).
 REPEAT = 2
+#: Robot counts and runs of the per-k search table.
+SEARCH_KS = (3, 4, 5, 6, 7, 8)
+SEARCH_REPEAT = 3
+#: Shapes of the per-k search table (the larger ones sample more than ~400 points).
+SEARCH_SHAPES = ("paper:a", "paper:b", "paper:c", "rect:0.8,0.3", "regular:6,0.5",
+                 "5-point star", "1 m L", "rect:2.0,0.1")
 
 
 def _star(points: int = 5, outer: float = 0.5, inner: float = 0.2) -> str:
@@ -145,7 +152,33 @@ def main() -> dict:
     print("* = the search fell back to a coarser sampling; the wavy and dented polygons are "
           "planned on a certified outer approximation (the reference searches it too) and "
           "certified on the polygon itself")
+    out["search_per_k"] = _search_table(shapes)
     return out
+
+
+def _search_table(shapes: dict) -> dict:
+    """Exact search time (ms, best of SEARCH_REPEAT) per k at the default sampling."""
+    from robocage.planner import build_tables, fast_search
+    from robocage.planner.planning import canonical_frame
+
+    print(f"exact search, ms (best of {SEARCH_REPEAT}), default sampling: "
+          + " ".join(f"{'k=' + str(k):>7s}" for k in SEARCH_KS))
+    table: dict = {}
+    for name in SEARCH_SHAPES:
+        t = build_tables(canonical_frame(shapes[name]).shape, 0.15)
+        row: dict = {"samples": t.n, "convex": bool(t.monotone), "seconds": {}}
+        for k in SEARCH_KS:
+            best = math.inf
+            for _ in range(SEARCH_REPEAT):
+                t0 = time.perf_counter()
+                fast_search(t, k)
+                best = min(best, time.perf_counter() - t0)
+            row["seconds"][str(k)] = best
+        table[name] = row
+        print(f"  {name:14s} N={t.n:4d} {'convex' if t.monotone else 'non-convex':10s} "
+              + " ".join(f"{row['seconds'][str(k)] * 1e3:7.1f}" for k in SEARCH_KS),
+              flush=True)
+    return table
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -215,7 +215,8 @@ def perimeter_range(W1, Wc, dist, reach, k, tau):
     """Smallest and largest sum of adjacent distances over k-cycles with edges >= tau.
 
     Min-plus / max-plus dynamic programme over the first index (O(N^3 k / 6)); entries
-    from which the cycle cannot be closed (``reach``) are skipped.
+    from which the cycle cannot be closed (``reach``) are skipped, and each level only
+    scans the span of samples that can still close back to s.
     """
     n = W1.shape[0]
     pmin = np.inf
@@ -224,6 +225,17 @@ def perimeter_range(W1, Wc, dist, reach, k, tau):
     B = np.empty(n)
     A2 = np.empty(n)
     B2 = np.empty(n)
+    # the samples j with reach[h, j, s] lie in [jlo[h, s], jhi[h, s]]: only those are scanned
+    jlo = np.full((k - 1, n), n, np.int64)
+    jhi = np.full((k - 1, n), -1, np.int64)
+    for h in range(k - 1):
+        for j in range(n):
+            for s in range(j):
+                if reach[h, j, s]:
+                    if j < jlo[h, s]:
+                        jlo[h, s] = j
+                    if j > jhi[h, s]:
+                        jhi[h, s] = j
     for s in range(n):
         for i in range(n):
             A[i] = np.inf
@@ -238,12 +250,14 @@ def perimeter_range(W1, Wc, dist, reach, k, tau):
             for j in range(n):
                 A2[j] = np.inf
                 B2[j] = -np.inf
+            j0 = jlo[h, s]
+            j1 = jhi[h, s]
             for i in range(s + 1, n):
                 if A[i] == np.inf:
                     continue
                 a = A[i]
                 b = B[i]
-                for j in range(i + 1, n):
+                for j in range(max(i + 1, j0), j1 + 1):
                     w = W1[i, j]
                     if w >= tau and w > _NEG and reach[h, j, s]:
                         dj = dist[i, j]
