@@ -288,6 +288,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     if not aspire and not (np.isfinite(sigma) and lmax > 0.0):
         return None
     mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
+    work = _cell_work(t, k, tau)
     if aspire:
         # mu-cells under an aspiration cut just above the best seed's scatter (narrow
         # edge windows, strong pruning), widened until top_m members lie below it;
@@ -295,7 +296,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         got_init = init
         while cut < min(sigma, lmax ** 3):
             got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
-                         only_start, span)
+                         only_start, work, span)
             if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
                 return got
             got_init = got[1:5]
@@ -303,7 +304,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     if not np.isfinite(sigma):
         return None
     # mu-cells under the seeds' worst scatter
-    return _cells(t, k, tau, base, mu_rng, init, sigma, only_start, span)
+    return _cells(t, k, tau, base, mu_rng, init, sigma, only_start, work, span)
 
 
 #: The aspiration cut of the pruned top-list search starts at this multiple of the best
@@ -345,8 +346,21 @@ def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
     return sc, et, idx, len(sc)
 
 
+def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
+    """Build what the mu-cells of one search share.
+
+    The edge lists at tau and the dense buffers of the window tables (each cell sets and
+    then clears its own entries).
+    """
+    dord, dsort = _sorted_rows(t)
+    return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
+            np.zeros((k - 1, t.n, t.n), dtype=np.bool_), np.empty((3, k - 1, t.n, t.n)),
+            np.empty((k - 1, t.n, t.n, _CENT_GRID)), np.empty(t.n, dtype=np.bool_))
+
+
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
-           init: tuple, sigma: float, only_start: int, span: Callable | None = None) -> tuple:
+           init: tuple, sigma: float, only_start: int, work: tuple,
+           span: Callable | None = None) -> tuple:
     """Search the mu-cells of ``mu_rng`` for the top list under the scatter bound sigma.
 
     Every formation with scatter <= sigma has all its adjacent distances within
@@ -354,22 +368,17 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     edges in that window, with its own reachability tables. Returns the kernel's first
     seven outputs (visited, top_sc, top_et, top_idx, nfill, best_et, best_idx).
 
-    ``span(reach_t, run)`` runs the span-aware search of a cell instead of the convex
-    one (with the window's reachability laid out by start, ``reach_t[h, s, nx]``).
+    ``work`` is :func:`_cell_work`. ``span(reach_t, run)`` runs the span-aware search of a
+    cell instead of the convex one (with the window's reachability laid out by start,
+    ``reach_t[h, s, nx]``).
     """
     mu_min, mu_max = mu_rng
     lmin, lmax = base.lmin, base.lmax
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
-    dord, dsort = _sorted_rows(t)
-    # dense buffers shared by the cells: each cell sets and then clears its own entries
-    reach = np.zeros((k - 1, t.n, t.n), dtype=np.bool_)
-    ranges = np.empty((3, k - 1, t.n, t.n))
-    cent = np.empty((k - 1, t.n, t.n, _CENT_GRID))
+    el, reach, ranges, cent, starts = work
     ent = np.empty(1 << 16, dtype=np.int64)
-    starts = np.empty(t.n, dtype=np.bool_)
-    el = K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau))
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
