@@ -277,7 +277,8 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     worst scatter is sigma when it is full. When T_tau (``count`` cycles of the pair
     tables) is large, the cells are first searched under an aspiration cut just above the
     best seed's scatter, growing; then under sigma. None when the top list is not full
-    and no aspiration round found it: the caller then searches without cells.
+    and no aspiration round found it, or when the windows would span most edge lengths:
+    the caller then searches without cells.
     """
     top_m, lmin, lmax = base.top_m, base.lmin, base.lmax
     init = (seeded[1], seeded[2], seeded[3], seeded[4])
@@ -285,7 +286,22 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     cut = float(seeded[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
     aspire = (lmax > 0.0 and seeded[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
               and sigma > _ASPIRATION_MIN_GAIN * cut)
-    if not aspire and not (np.isfinite(sigma) and lmax > 0.0):
+    # non-convex: a window of half-width delta = sqrt(k c / mu) around a cell of means
+    # (scatter cut c) that spans much of the edge lengths prunes little, and its sparse
+    # tables cost more than the one span-aware search without cells; such rounds are
+    # left to that search (judged at the best seed's mean). The convex search without
+    # cells is slower still: its cells always run.
+    mu_ref = 1.0
+    if span is not None and seeded[4] > 0:
+        i = seeded[3][0]
+        mu_ref = float(np.mean(t.dist[i, np.roll(i, -1)]))
+
+    def narrow(c: float) -> bool:  # a cell's window is 4 delta wide
+        return span is None or (4.0 * math.sqrt(k * c / max(mu_ref, _TINY))
+                                < _WIDE_WINDOW * (lmax - lmin))
+
+    aspire = aspire and narrow(cut)
+    if not aspire and not (np.isfinite(sigma) and lmax > 0.0 and narrow(sigma)):
         return None
     mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
     work = _cell_work(t, k, tau)
@@ -294,17 +310,23 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         # edge windows, strong pruning), widened until top_m members lie below it;
         # every round is exact for the formations under its cut
         got_init = init
-        while cut < min(sigma, lmax ** 3):
+        while cut < min(sigma, lmax ** 3) and narrow(cut):
             got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
                          only_start, work, span)
             if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
                 return got
             got_init = got[1:5]
             cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
-    if not np.isfinite(sigma):
+    if not (np.isfinite(sigma) and narrow(sigma)):
         return None
     # mu-cells under the seeds' worst scatter
     return _cells(t, k, tau, base, mu_rng, init, sigma, only_start, work, span)
+
+
+#: A non-convex round of mu-cells runs only while its edge windows are narrower than
+#: this fraction of the range of edge lengths (measured: 0.3-6% where the cells pay, 49%
+#: for the 2 m L at k = 3 where they do not).
+_WIDE_WINDOW = 0.25
 
 
 #: The aspiration cut of the pruned top-list search starts at this multiple of the best
