@@ -41,10 +41,14 @@ counted exactly by a counting programme over the same pair tables. The smallest 
 ``T_tau`` is found by a depth-first search that only follows edges from which the cycle
 can still be closed (reachability tables), with branch and bound on the scatter: the top
 list is seeded by polished equally spaced / greedy formations, the search is split into
-windows of the mean adjacent distance (a formation with scatter <= sigma has all its
-distances within ``sqrt(k sigma / mean)`` of the mean), and the bound uses the exact range
-of the length still to come (min/max-plus tables). Pruning never drops a formation of the
-top list (floating-point margins included), so the choice equals brute force.
+cells of the mean adjacent distance mu (a formation with scatter <= sigma has all its
+distances within ``delta = sqrt(k sigma / mu)`` of mu), first under an aspiration cut just
+above the best seed's scatter. Each cell builds sparse tables of its own edge window
+(:func:`robocage._kernels.window_tables`: reachability, the range of the length still to
+come, and the least squared deviation of the distances still to come from three lengths
+spanning the cell, whose concavity in the length bounds how evenly the rest of the
+formation can be spread). Pruning never drops a formation of the top list
+(floating-point margins included), so the choice equals brute force.
 
 **Non-convex O+** (normal angle not monotone): the immobilization test does not
 decompose into pairs, but it only depends on the *set* of normal angles. The search
@@ -55,12 +59,16 @@ both ends), and that sample must be one that can still follow (later in boundary
 reachable through edges >= tau that close the cycle: path masks, and a joint table for the
 last two samples). Angles are handled as classes of equal value, so these tests are exact
 class ranges up to a 1e-10 rad margin; the exact positive-span test decides at the leaves.
-``tau_max`` is a branch and bound on e_t from a polished lower bound; ``T_tau`` is counted
-exactly when its superset (boundary-order cycles with e_t >= tau) is small, otherwise the
-top list is found by branch and bound on the scatter (candidates gathered from the narrow
-window of adjacent distances the worst kept scatter allows) and ``|T_tau|`` is reported as
-that upper bound (``count_exact``). Depth there is a sound lower bound (see
-:mod:`robocage.robustness`). At 1 cm sampling, k = 3 and 4 take about 1 s on a 2 m L.
+``tau_max`` is a branch and bound on e_t from a lower bound: polished equally spaced
+formations, raised by polished greedy formations above a threshold halfway between it and the
+pair tables' bottleneck bound. ``T_tau`` is counted exactly when its superset
+(boundary-order cycles with e_t >= tau) is small, otherwise the top list is found by
+branch and bound on the scatter (candidates gathered from the narrow window of adjacent
+distances the worst kept scatter allows; the mu-cells above while their windows are narrow,
+with the span tables of all the edges as a sound relaxation of a window's) and ``|T_tau|``
+is reported as that upper bound (``count_exact``). Depth there is a sound lower bound (see
+:mod:`robocage.robustness`). At 1 cm sampling, k = 3 to 8 take 0.08-0.2 s on a 1 m L or a
+5-point star, and 0.3-0.7 s for k = 3 and 4 on a 2 m L.
 
 **Budget.** Every depth-first search has a budget of candidate checks (``_MAX_SCANS``
 convex, ``_SPAN_MAX_SCANS`` non-convex). When the search for a k exceeds it,

@@ -42,6 +42,8 @@ _NO_CENT = np.zeros((1, 1, 1, 2))
 _CENT_GRID = 3
 #: At most about this many mu-cells per round (each builds its window's tables).
 _MAX_CELLS = 48.0
+#: Relative widening of the mean range of the first and last cell's centred bound.
+_EDGE_REL = 1e-9
 #: Smallest k whose non-convex top-list search uses the completion tables.
 _SPAN_RANGES_FROM = 5
 _TINY = 1e-300  # guards divisions by a zero length
@@ -408,8 +410,11 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         width = max(2.0 * delta, (mu_max - mu_min) / _MAX_CELLS, PLANNER_TOL.scatter_abs)
         mu_b = mu_a + width
         lo, hi = mu_a - delta, mu_b + delta
-        # every formation of the cell has its mean in [mu_a, mu_b]: mu_rng bounds them all
-        cgrid = np.linspace(mu_a, mu_b, _CENT_GRID)
+        # every formation of the cell has its mean in [mu_a, mu_b] (mu_rng bounds them all;
+        # the outer cells widened for the leaves' own rounding)
+        c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
+        c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
+        cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
         closes, ent, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau), float(lo),
                                             float(hi), cgrid, reach, span is not None,
                                             ranges, cent, ent, starts)
@@ -420,7 +425,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
                 max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
                 mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
-                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=mu_a, cent_hi=mu_b, starts=starts))
+                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi, starts=starts))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
@@ -514,7 +519,7 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
 
 #: Thresholds of the guided lower bound of tau_max: ``lb + f (ub - lb)`` for each f (ub
 #: the pair tables' bottleneck bound; ``f ub`` without a finite lb).
-_GUIDED_LEVELS = (0.6, 0.3)
+_GUIDED_LEVELS = (0.5,)
 
 
 def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
