@@ -85,7 +85,7 @@ def test_fast_equals_brute_force_paper_objects(letter, k, top_m):
 def test_aspiration_rounds_keep_the_top_list(monkeypatch, spec, k, n, top_m):
     """The aspiration cut (sentinel-padded top list, widened round by round) gives the
     brute-force top list exactly, and the sentinel rounds really run."""
-    from robocage.planner import search as S
+    from robocage.planner import cells as S
     from robocage.shapes import parse_shape
 
     rounds = []
@@ -162,7 +162,7 @@ def test_completion_tables_match_enumeration(k):
     from itertools import combinations
 
     from robocage import _kernels as K
-    from robocage.planner.search import _reach_tables
+    from robocage.planner.runs import _reach_tables
 
     t = build_tables(rectangle(0.8, 0.3), 0.15, samples=14)
     w = t.W1[np.isfinite(t.W1)]
@@ -197,7 +197,7 @@ def test_window_tables_match_the_dense_tables(k):
     weights, entry for entry, and the shared buffers are clean again after each window
     (reused across three windows, as the mu-cells do)."""
     from robocage import _kernels as K
-    from robocage.planner.search import _sorted_rows
+    from robocage.planner.runs import _sorted_rows
 
     t = build_tables(rectangle(0.8, 0.3), 0.15, samples=60)
     tau = float(fast_search(t, k, alpha=0.8).tau)  # T_tau is not empty
@@ -240,7 +240,7 @@ def test_window_tables_match_the_dense_tables(k):
 
 
 def test_aspiration_sentinels_and_growth():
-    from robocage.planner.search import _aspiration_growth, _with_sentinels
+    from robocage.planner.cells import _aspiration_growth, _with_sentinels
 
     sc = np.array([1.0, 2.0, 5.0, np.inf])
     et = np.array([0.3, 0.2, 0.1, -np.inf])

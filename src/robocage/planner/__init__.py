@@ -1,7 +1,10 @@
 """The robust caging planner (paper Sections IV-V, Fig. 7) with certified robot count.
 
 Modules: :mod:`~robocage.planner.tables` (samples and pair tables),
-:mod:`~robocage.planner.search` (exact search and brute force),
+:mod:`~robocage.planner.search` (the exact search; its runs in
+:mod:`~robocage.planner.runs`, mean-distance cells in :mod:`~robocage.planner.cells`, the
+non-convex search in :mod:`~robocage.planner.span_search`),
+:mod:`~robocage.planner.brute_force` (the exhaustive reference),
 :mod:`~robocage.planner.records` (:class:`Plan` and the per-k log),
 :mod:`~robocage.planner.planning` (:func:`plan`), :mod:`~robocage.planner.profile`.
 

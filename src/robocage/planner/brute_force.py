@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import PAPER
 from ..immobilization import ANGLE_TOL
-from .search import Candidate, FormationSearch, _alpha, _none
+from .runs import Candidate, FormationSearch, _alpha, _none
 from .tables import SearchTables, _int_param
 
 __all__ = ["brute_force_search"]

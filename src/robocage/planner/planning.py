@@ -23,7 +23,9 @@ from ..errors import InvalidParameterError, LimitExceededError, NotCageableError
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
 from .records import CandidateTrial, CertState, KTrial, Plan
-from .search import _MAX_SCANS, _SPAN_MAX_SCANS, TIE_RULE, FormationSearch, _alpha, fast_search
+from .runs import _MAX_SCANS, TIE_RULE, FormationSearch, _alpha
+from .search import fast_search
+from .span_search import _SPAN_MAX_SCANS
 from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
 
 __all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]

@@ -6,7 +6,8 @@ import numpy as np
 
 from ..minkowski import boundary_samples
 from ..shapes import Shape
-from .search import _enumerate, _reach_tables
+from .runs import _reach_tables
+from .search import _enumerate
 from .tables import _int_param, build_tables
 
 __all__ = ["tau_profile"]

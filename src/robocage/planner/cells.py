@@ -1,0 +1,204 @@
+"""The mean-distance cells of the pruned top-list searches (convex and non-convex).
+
+See :func:`_top_by_cells` and the "formation search" section of the design notes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from functools import partial
+
+import numpy as np
+
+from .. import _kernels as K
+from ..config import PLANNER_TOL
+from .runs import _TINY, _kernel_call, _Run, _sorted_rows
+from .tables import SearchTables
+
+__all__: list[str] = []
+
+#: Lengths of the centred completion tables of a mu-cell (its ends and evenly between).
+_CENT_GRID = 3
+#: At most about this many mu-cells per round (each builds its window's tables).
+_MAX_CELLS = 48.0
+#: Relative widening of the mean range of the first and last cell's centred bound.
+_EDGE_REL = 1e-9
+
+
+def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
+                  reach: np.ndarray, count: float, seeded: tuple, only_start: int,
+                  span: Callable | None = None) -> tuple | None:
+    """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
+
+    ``seeded`` holds the top list of the seeds in positions 1-4 (kernel outputs), whose
+    worst scatter is sigma when it is full. When T_tau (``count`` cycles of the pair
+    tables) is large, the cells are first searched under an aspiration cut just above the
+    best seed's scatter, growing; then under sigma. None when the top list is not full
+    and no aspiration round found it, or when the windows would span most edge lengths:
+    the caller then searches without cells.
+    """
+    top_m, lmin, lmax = base.top_m, base.lmin, base.lmax
+    init = (seeded[1], seeded[2], seeded[3], seeded[4])
+    sigma = float(seeded[1][top_m - 1]) if seeded[4] == top_m else np.inf
+    cut = float(seeded[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
+    aspire = (lmax > 0.0 and seeded[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
+              and sigma > _ASPIRATION_MIN_GAIN * cut)
+    # non-convex: a window of half-width delta = sqrt(k c / mu) around a cell of means
+    # (scatter cut c) that spans much of the edge lengths prunes little, and its sparse
+    # tables cost more than the one span-aware search without cells; such rounds are
+    # left to that search (judged at the best seed's mean). The convex search without
+    # cells is slower still: its cells always run.
+    mu_ref = 1.0
+    if span is not None and seeded[4] > 0:
+        i = seeded[3][0]
+        mu_ref = float(np.mean(t.dist[i, np.roll(i, -1)]))
+
+    def narrow(c: float) -> bool:  # a cell's window is 4 delta wide
+        return span is None or (4.0 * math.sqrt(k * c / max(mu_ref, _TINY))
+                                < _WIDE_WINDOW * (lmax - lmin))
+
+    aspire = aspire and narrow(cut)
+    if not aspire and not (np.isfinite(sigma) and lmax > 0.0 and narrow(sigma)):
+        return None
+    mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
+    work = _cell_work(t, k, tau)
+    if aspire:
+        # mu-cells under an aspiration cut just above the best seed's scatter (narrow
+        # edge windows, strong pruning), widened until top_m members lie below it;
+        # every round is exact for the formations under its cut
+        got_init = init
+        while cut < min(sigma, lmax ** 3) and narrow(cut):
+            got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
+                         only_start, work, span)
+            if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
+                return got
+            got_init = got[1:5]
+            cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
+    if not (np.isfinite(sigma) and narrow(sigma)):
+        return None
+    # mu-cells under the seeds' worst scatter
+    return _cells(t, k, tau, base, mu_rng, init, sigma, only_start, work, span)
+
+
+#: A non-convex round of mu-cells runs only while its edge windows are narrower than
+#: this fraction of the range of edge lengths (measured: 0.3-6% where the cells pay, 49%
+#: for the 2 m L at k = 3 where they do not).
+_WIDE_WINDOW = 0.25
+
+
+#: The aspiration cut of the pruned top-list search starts at this multiple of the best
+#: seed's scatter (plus ``_ASPIRATION_FLOOR * lmax**3`` m^3, so that a zero-scatter seed,
+#: robots exactly evenly spread, gives a positive cut) and grows while fewer than top_m
+#: members lie below it (:func:`_aspiration_growth`).
+_ASPIRATION_START = 1.25
+_ASPIRATION_FLOOR = 1e-10
+#: Aspiration only pays when the matrix count of T_tau exceeds this multiple of top_m.
+_ASPIRATION_MIN_COUNT = 16
+#: ... and when the seeds' worst scatter is more than this multiple of the first cut
+#: (seeds already that tight leave a round under the cut little to gain).
+_ASPIRATION_MIN_GAIN = 2.0
+
+
+def _aspiration_growth(found: int, top_m: int, k: int) -> float:
+    """Factor for the next aspiration cut after a round that found ``found`` < top_m members.
+
+    The members within scatter c are the formations whose k - 1 free distance deviations
+    lie in a ball of radius ~sqrt(c), so their number grows like c^((k-1)/2): the factor
+    aims at top_m members with 50% to spare, between 4 and 64.
+    """
+    want = (top_m / max(found, 1)) ** (2.0 / max(k - 1, 1))
+    return float(min(64.0, max(4.0, 1.5 * want)))
+
+
+def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
+    """Replace every entry of the top list ``init`` above ``cut`` (or a sentinel) by a sentinel.
+
+    A sentinel has scatter ``cut``, e_t -inf and indices ``n`` (no real sample), so it
+    ranks after every real formation of scatter <= cut; while the list is full the
+    pruned search then cuts every branch that cannot reach scatter ``cut``. A sentinel
+    still held at the end means fewer than top_m members have scatter <= cut.
+    """
+    sc, et, idx, fill = (np.array(init[0]), np.array(init[1]), np.array(init[2]),
+                         int(init[3]))
+    over = (np.arange(len(sc)) >= fill) | (sc > cut) | (idx[:, 0] >= n)
+    sc[over], et[over], idx[over] = cut, -np.inf, n
+    return sc, et, idx, len(sc)
+
+
+def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
+    """Build what the mu-cells of one search share.
+
+    The edge lists at tau and the dense buffers of the window tables (each cell sets and
+    then clears its own entries).
+    """
+    dord, dsort = _sorted_rows(t)
+    return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
+            np.zeros((k - 1, t.n, t.n), dtype=np.bool_), np.empty((3, k - 1, t.n, t.n)),
+            np.empty((k - 1, t.n, t.n, _CENT_GRID)), np.empty(t.n, dtype=np.bool_))
+
+
+def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
+           init: tuple, sigma: float, only_start: int, work: tuple,
+           span: Callable | None = None) -> tuple:
+    """Search the mu-cells of ``mu_rng`` for the top list under the scatter bound sigma.
+
+    Every formation with scatter <= sigma has all its adjacent distances within
+    ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
+    edges in that window, with its own reachability tables. Returns the kernel's first
+    seven outputs (visited, top_sc, top_et, top_idx, nfill, best_et, best_idx).
+
+    ``work`` is :func:`_cell_work`. ``span(reach_t, run)`` runs the span-aware search of a
+    cell instead of the convex one (with the window's reachability laid out by start,
+    ``reach_t[h, s, nx]``).
+    """
+    mu_min, mu_max = mu_rng
+    lmin, lmax = base.lmin, base.lmax
+    sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
+    visited = 0
+    best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
+    el, reach, ranges, cent, starts = work
+    ent = np.empty(1 << 16, dtype=np.int64)
+    mu_a = mu_min
+    cells = 0
+    while mu_a <= mu_max:
+        delta = math.sqrt(k * sig / max(mu_a, _TINY))
+        width = max(2.0 * delta, (mu_max - mu_min) / _MAX_CELLS, PLANNER_TOL.scatter_abs)
+        mu_b = mu_a + width
+        lo, hi = mu_a - delta, mu_b + delta
+        # every formation of the cell has its mean in [mu_a, mu_b] (mu_rng bounds them all;
+        # the outer cells widened for the leaves' own rounding)
+        c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
+        c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
+        cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
+        closes, ent, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau), float(lo),
+                                            float(hi), cgrid, reach, span is not None,
+                                            ranges, cent, ent, starts)
+        cells += 1
+        if closes:
+            res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
+                k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
+                max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
+                mu_lo=mu_a if cells > 1 else -np.inf,
+                mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
+                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi, starts=starts))
+            init = (res[1], res[2], res[3], res[4])
+            visited += int(res[0])
+            if res[5] > best_et:
+                best_et, best_idx = res[5], res[6]
+        K.clear_window(reach, span is not None, ent, used)
+        mu_a = mu_b
+    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
+
+
+def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: float,
+              lmax: float) -> tuple[float, float]:
+    """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
+
+    Every member of T_tau is such a cycle; the range is slightly widened for rounding.
+    """
+    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
+            min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
+
+

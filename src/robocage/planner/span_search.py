@@ -1,0 +1,235 @@
+"""The exact formation search for non-monotone normals (non-convex O+).
+
+See :func:`_span_search` and :mod:`robocage.planner`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from .. import _kernels as K
+from ..errors import SearchBudgetError
+from ..immobilization import ANGLE_TOL
+from .cells import _top_by_cells
+from .runs import (
+    Candidate,
+    FormationSearch,
+    _edge_range,
+    _none,
+    _reach_tables,
+    _Run,
+    _seeds,
+    _sorted_rows,
+)
+from .tables import SearchTables
+
+__all__: list[str] = []
+
+#: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
+_SPAN_MAX_SCANS = 120_000_000
+#: Smallest k whose non-convex top-list search uses the completion tables.
+_SPAN_RANGES_FROM = 5
+
+
+class _SpanTables:
+    """Angle classes of the samples and the distance-sorted rows.
+
+    For the span-aware search (non-convex O+); built once per :class:`SearchTables` (see
+    :meth:`of`).
+    """
+
+    def __init__(self, t: SearchTables):
+        (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
+         self.group, self.bits) = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
+        self.dord, self.dsort = _sorted_rows(t)
+
+    @classmethod
+    def of(cls, t: SearchTables) -> _SpanTables:
+        sp = t._cache.get("span")
+        if sp is None:
+            sp = t._cache["span"] = cls(t)
+        return sp
+
+    @property
+    def classes(self) -> int:
+        return len(self.val)
+
+
+def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
+               reach: np.ndarray) -> K.SpanTabs:
+    """Build the span tables of :func:`robocage._kernels.span_cycles` at threshold tau.
+
+    Path masks and the joint table of the last two samples, from ``reach``.
+    """
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits)
+    use_pairs = k >= 4
+    if use_pairs:
+        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls)
+    else:
+        J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
+        ext = np.full((16, 2), -1, dtype=np.int64)
+    return K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up,
+                      sp.dn, sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext)
+
+
+def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
+               reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
+               reach_t: np.ndarray | None = None, lengths: tuple | None = None) -> tuple:
+    """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
+
+    ``budget`` is a one-element list of the candidate checks still allowed; it is
+    decreased, and SearchBudgetError raised when a search does not finish within it.
+    ``tabs`` (:func:`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
+    ``lengths`` ``(lmin, lmax)`` may be given (the mu-cells: the span tables of all the
+    edges at tau are a sound relaxation of a window's); else they are built from
+    ``reach``.
+    """
+    k, tau = run.k, float(run.tau)
+    if tabs is None or reach_t is None:
+        if reach is None:
+            reach, _ = _reach_tables(t, k, tau)
+        tabs = _span_tabs(t, sp, k, tau, reach)
+        reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
+    run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
+    res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
+                        run.search(t, True), run.bound(t), tabs, run.seed_rows(), run.top(),
+                        run.cell())
+    budget[0] -= int(res[10])
+    if not res[9] and run.stop_after == 0:
+        raise SearchBudgetError(
+            f"exact formation search for k={k} exceeded its budget of candidate checks on "
+            f"{t.n} samples")
+    return res
+
+
+#: Thresholds of the guided lower bound of tau_max: ``lb + f (ub - lb)`` for each f (ub
+#: the pair tables' bottleneck bound; ``f ub`` without a finite lb).
+_GUIDED_LEVELS = (0.5,)
+
+
+def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
+    """Raise the lower bound lb of tau_max with greedy formations above thresholds.
+
+    At each threshold between lb and the pair tables' upper bound, the greedy formations
+    of :func:`robocage._kernels.guided_seeds` (edges >= the threshold) are polished on
+    e_t; the best immobilizing one is a real formation, so its e_t is a lower bound of
+    tau_max. The branch and bound then only follows edges above it (for the 5-point
+    star at k = 4 the bound rises from 0.353 to tau_max = 0.435 m).
+    """
+    ub = float(K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf))  # ignores the span
+    if not np.isfinite(ub):
+        return lb
+    pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
+    targets = np.array([f * t.samples.length / k for f in (0.7, 0.8, 0.9, 1.0)])
+    for f in _GUIDED_LEVELS:
+        level = lb + f * (ub - lb) if np.isfinite(lb) else f * ub
+        if not level > lb:
+            break
+        reach, _ = _reach_tables(t, k, level)
+        seeds = K.guided_seeds(t.W1, t.dist, reach, k, float(level), targets)
+        got, _ = K.polish_et(seeds, pr, math.pi - ANGLE_TOL, k, float(t.min_sep))
+        if got > lb:
+            return float(got)
+    return lb
+
+
+def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
+    """Build a :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
+    return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
+
+
+def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
+                 t0: float, exact_limit: int) -> FormationSearch:
+    """Run the exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
+
+    1. Lower bound of tau_max: equally spaced formations polished by a local search on
+       e_t (immobilizing ones only).
+    2. tau_max: branch and bound on e_t (edges strictly above the incumbent, starting
+       just below the lower bound), with span pruning; exact, and its formation is the
+       lexicographically first attaining tau_max (lexicographic depth-first order).
+    3. T_tau: exact count and top list by the span-pruned search when the boundary-order
+       cycles with e_t >= tau are at most ``_EXACT_COUNT_LIMIT``; otherwise branch and
+       bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
+    """
+    sp = _SpanTables.of(t)
+    lim = math.pi - ANGLE_TOL
+    budget = [int(max_scans)]
+    lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
+                        float(t.min_sep))
+    lb = _guided_lower_bound(t, k, float(lb))
+    if np.isfinite(lb):
+        thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
+    else:
+        thr, floor = -np.inf, -np.inf
+    res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
+                     budget=budget)
+    if res[6][0] < 0:
+        return _none(k, a, t0, "fast")
+    tmax = float(res[5])
+    tidx = tuple(int(i) for i in res[6])
+    tau = a * tmax
+    if tau > tmax:  # rounding for alpha = 1
+        tau = tmax
+    reach, sup = _reach_tables(t, k, tau)
+    prune = sup > exact_limit
+    if not prune:
+        res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
+        count = int(res[0])
+    else:
+        targets = np.array([f * t.samples.length / k
+                            for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
+        seeds = np.concatenate([_seeds(t.n, k),
+                                K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
+                                np.array([tidx], dtype=np.int64)])
+        res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
+        count = int(round(sup))
+    nfill = int(res[4])
+    if nfill == 0:  # pragma: no cover - the tau_max formation is a member
+        raise RuntimeError("formation search inconsistent: T_tau is empty")
+    cands = tuple(Candidate(tuple(int(i) for i in res[3][q]), float(res[2][q]),
+                            float(res[1][q])) for q in range(nfill))
+    return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=count,
+                           candidates=cands, tau_max_indices=tidx,
+                           seconds=time.perf_counter() - t0, method="fast",
+                           count_exact=(not prune) and count < 2**53)
+
+
+def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
+              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list) -> tuple:
+    """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
+
+    The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
+    then searched by the span-aware search, each with its window's reachability and
+    completion tables and the span tables of all the edges
+    at tau (a superset of a window's paths, so their pruning stays sound). When the cells
+    cannot be used, one search with the completion tables. Returns the kernel's outputs
+    (top list in positions 1-4).
+    """
+    tabs = _span_tabs(t, sp, k, tau, reach)
+    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    lmin, lmax = _edge_range(t, tau)
+    base = _span_run(k, tau, top_m, prune=True)
+    res = _span_call(t, sp, dataclasses.replace(base, seeds=seeds, only_start=t.n),
+                     budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+    def run_cell(reach_w: np.ndarray, run: _Run) -> tuple:
+        return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_w,
+                          lengths=(run.lmin, run.lmax))
+
+    got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), reach,
+                        count, res, -1, span=run_cell)
+    if got is not None:
+        return got
+    # the completion tables pay for themselves from k = 5 on (k = 4 at 888 samples:
+    # 0.55 -> 0.69 s with them; k = 5 at 488 samples: 2.4 -> 0.85 s)
+    ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
+              if k >= _SPAN_RANGES_FROM else None)
+    return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
+                      budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+
+
