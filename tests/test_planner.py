@@ -145,10 +145,9 @@ def test_centred_bound_never_exceeds_the_scatter(known, rest, below, above, inne
     grid = np.array([lo, lo + inner * (hi - lo), hi])
     r = np.array(rest)
     cent = np.array([np.sum((r - c) ** 2) for c in grid]) * (1.0 - qslack)
-    table = cent.reshape(1, 1, 1, 3)
     S, Q = float(np.sum(known)), float(np.sum(np.square(known)))
     R = float(np.sum(rest))
-    got = _centred_bound(S, Q, m, k, R, R, grid, table, 0, 0, 0, lo, hi)
+    got = _centred_bound(S, Q, m, k, R, R, grid, cent, lo, hi)
     assert got <= true + 1e-9 * max(1.0, true)
     if qslack == 0.0 and below == above == 0.0:  # everything known: exact
         assert got == pytest.approx(true, rel=1e-6, abs=1e-12)
@@ -194,8 +193,9 @@ def test_completion_tables_match_enumeration(k):
 @pytest.mark.parametrize("k", [3, 4, 6])
 def test_window_tables_match_the_dense_tables(k):
     """The sparse tables of an edge window equal the dense programmes on the windowed
-    weights, entry for entry, and the shared buffers are clean again after each window
-    (reused across three windows, as the mu-cells do)."""
+    weights, entry for entry (the centred values too: the least-squares programme on the
+    distances' deviations from each grid length), and the shared maps are clean again
+    after each window (reused across three windows, as the mu-cells do)."""
     from robocage import _kernels as K
     from robocage.planner.runs import _sorted_rows
 
@@ -203,10 +203,10 @@ def test_window_tables_match_the_dense_tables(k):
     tau = float(fast_search(t, k, alpha=0.8).tau)  # T_tau is not empty
     dord, dsort = _sorted_rows(t)
     reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
-    ranges = np.empty((3, k - 1, t.n, t.n))
+    slot = np.zeros((k - 1, t.n, t.n), dtype=np.int32)
     cgrid = np.array([0.5, 0.7, 0.9]) * t.samples.length / k
-    cent = np.empty((k - 1, t.n, t.n, 3))
-    ent = np.empty(4, dtype=np.int64)  # small: the entry list must grow
+    vals = np.empty((2, 6))  # small: the value table and the entry list must grow
+    ent = np.empty(4, dtype=np.int64)
     starts = np.empty(t.n, dtype=bool)
     el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
     per = t.samples.length / k
@@ -217,8 +217,9 @@ def test_window_tables_match_the_dense_tables(k):
         Wcw = np.where(inwin, t.Wc, -np.inf)
         ref, count = K.reach_tables(W1w, Wcw, k, tau)
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
-        closes, ent, used = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid, reach,
-                                            False, ranges, cent, ent, starts)
+        ref_cent = [K.completion_ranges(W1w, np.abs(t.dist - c), ref, k, tau)[2] for c in cgrid]
+        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid,
+                                                  reach, False, slot, vals, ent, starts)
         assert closes == (count > 0)
         # the first indices of the window's cycles: some forward edge s -> nx in the
         # window closes through nx
@@ -227,15 +228,20 @@ def test_window_tables_match_the_dense_tables(k):
         assert list(starts) == first
         seen.append((closes, used))
         assert (reach == ref).all() and used == int(ref.sum())
-        assert np.array_equal(ranges[:, ref], ref_rng[:, ref])
-        K.clear_window(reach, False, ent, used)
-        assert not reach.any()
+        assert ((slot > 0) == ref).all()
+        rows = slot[ref] - 1
+        assert sorted(rows) == list(range(used))
+        assert np.array_equal(vals[rows, :3].T, ref_rng[:, ref])
+        for g in range(3):
+            assert np.allclose(vals[rows, 3 + g], ref_cent[g][ref], rtol=1e-12, atol=1e-15)
+        K.clear_window(reach, False, slot, ent, used)
+        assert not reach.any() and not slot.any()
         # the span-aware search's layout, reach[h, s, nx]
-        _, ent, used_t = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid, reach,
-                                         True, ranges, cent, ent, starts)
+        _, ent, vals, used_t = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid,
+                                               reach, True, slot, vals, ent, starts)
         assert used_t == used and (reach == ref.transpose(0, 2, 1)).all()
-        K.clear_window(reach, True, ent, used_t)
-        assert not reach.any()
+        K.clear_window(reach, True, slot, ent, used_t)
+        assert not reach.any() and not slot.any()
     assert seen[0][0] and seen[2][0] and seen[1][1] < seen[0][1] < seen[2][1], seen
 
 

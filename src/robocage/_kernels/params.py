@@ -45,10 +45,12 @@ class Bound(NamedTuple):
     """Inputs of the scatter bound: edge length range ``[lmin, lmax]``, absolute margin
     (m^3), arc-length parameter ``arc`` ``(N,)`` and perimeter ``length`` (m), optional
     completion tables ``ranges`` ``(3, k-1, N, N)`` of :func:`completion_ranges`: least
-    and largest sum of the distances to come, and least sum of their squares; optional
-    centred tables ``cent`` ``(k-1, N, N, G)`` of :func:`window_tables`: least sum of
-    squared deviations of the distances to come from each length of ``cgrid`` ``(G,)``
-    (increasing, m), valid for the formations whose mean distance is in ``[mu_lo, mu_hi]``."""
+    and largest sum of the distances to come, and least sum of their squares; or, with
+    ``use_slot``, the window tables of :func:`~.window.window_tables`: ``slot``
+    ``(k-1, N, N)`` (row + 1 of an entry in ``vals``) and ``vals`` ``(E, 3 + G)`` (the same
+    three values, then the least sum of squared deviations of the distances to come from
+    each length of ``cgrid`` ``(G,)``, increasing, m), valid for the formations whose mean
+    distance is in ``[mu_lo, mu_hi]``."""
 
     lmin: float
     lmax: float
@@ -57,9 +59,10 @@ class Bound(NamedTuple):
     length: float
     use_ranges: bool
     ranges: np.ndarray
-    use_cent: bool
+    use_slot: bool
     cgrid: np.ndarray
-    cent: np.ndarray
+    slot: np.ndarray
+    vals: np.ndarray
     mu_lo: float
     mu_hi: float
 

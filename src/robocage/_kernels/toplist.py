@@ -375,7 +375,16 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
     if hh * bd.lmax < rhi:
         rhi = hh * bd.lmax
     sq = 0.0
-    if bd.use_ranges:
+    row = -1
+    if bd.use_slot:  # a window's tables
+        row = bd.slot[k - 1 - m, nx, s] - 1
+        if bd.vals[row, 0] > rlo:
+            rlo = bd.vals[row, 0]
+        if bd.vals[row, 1] < rhi:
+            rhi = bd.vals[row, 1]
+        if hh >= 2:
+            sq = bd.vals[row, 2]
+    elif bd.use_ranges:
         h = k - 1 - m
         if bd.ranges[0, h, nx, s] > rlo:
             rlo = bd.ranges[0, h, nx, s]
@@ -390,9 +399,9 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
         sb = _scatter_bound_sq(ssum + dl, qsum + dl * dl, k, rlo, rhi, sq)
         if sb * (1.0 - _CUT_REL) - bd.abs_margin > worst:
             return True
-    if bd.use_cent and hh >= 2:  # how evenly the completions can be spread
+    if row >= 0 and hh >= 2:  # how evenly the completions can be spread
         sb = _centred_bound(ssum + dl, qsum + dl * dl, m, k, rlo, rhi, bd.cgrid,
-                            bd.cent, k - 1 - m, nx, s, bd.mu_lo, bd.mu_hi)
+                            bd.vals[row, 3:], bd.mu_lo, bd.mu_hi)
         return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
     return False
 
@@ -416,9 +425,10 @@ def _cubic_min(a1, a2, a3, lo, hi):
 
 
 @njit(cache=True)
-def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, h, nx, s, mu_lo, mu_hi):  # noqa: PLR0913
+def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PLR0913
     """Lower bound on mean * population variance of k distances, m of them known (sum S,
-    sum of squares Q), from the centred completion tables (:func:`.window.window_tables`).
+    sum of squares Q), from the centred completion values ``cent`` (G,) of one entry of
+    :func:`.window.window_tables`.
 
     The h + 1 = k - m distances to come, from sample nx back to s, sum to R in [rlo, rhi],
     and for every length c their sum of squared deviations from c is at least
@@ -449,8 +459,8 @@ def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, h, nx, s, mu_lo, mu_hi):  
         b = hi if hi < c1 else c1
         if b < a:
             continue
-        g0 = cent[h, nx, s, g] - hh * c0 * c0
-        g1 = cent[h, nx, s, g + 1] - hh * c1 * c1
+        g0 = cent[g] - hh * c0 * c0
+        g1 = cent[g + 1] - hh * c1 * c1
         if c1 > c0:
             slope = (g1 - g0) / (c1 - c0)
             v = _cubic_min(Q + g0 - slope * c0, slope - 2.0 * S, float(k), a, b)

@@ -4,8 +4,9 @@ The mu-cells of the convex top-list search (:func:`robocage.planner.search._cell
 allow the edges whose length lies in a narrow window ``[lo, hi]`` (m). Their tables
 (:func:`.tables.reach_tables`, :func:`.tables.completion_ranges`) are then nearly empty,
 so they are built here from the entries that are reached, in time proportional to those
-entries times the in-degree of the window, into dense buffers that are allocated once per
-search and cleared entry by entry (:func:`clear_window`).
+entries times the in-degree of the window: the values go to a table with one row per entry,
+and dense maps (allocated once per search, cleared entry by entry by :func:`clear_window`)
+say where each entry's row is.
 """
 
 from __future__ import annotations
@@ -32,23 +33,35 @@ def _grow(ent, need):
 
 
 @njit(cache=True)
-def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges,  # noqa: PLR0913
-                  cent, ent, starts):
-    """Fill ``reach`` / ``ranges`` for the edges of weight >= tau and length in [lo, hi].
+def _new_slot(vals, cnt, G):
+    """Room for entry ``cnt`` in the value table (grown by doubling)."""
+    if cnt < vals.shape[0]:
+        return vals
+    out = np.empty((max(2 * vals.shape[0], cnt + 1), 3 + G))
+    out[:vals.shape[0]] = vals
+    return out
+
+
+@njit(cache=True)
+def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  # noqa: PLR0913
+                  vals, ent, starts):
+    """Fill ``reach`` and the entry values for the edges of weight >= tau and length in [lo, hi].
 
     Parameters
     ----------
     W1, dist : (N, N) forward edge weights and distances (see :mod:`robocage._kernels`).
     el : :class:`~.params.EdgeLists` of :func:`edge_lists` at the same tau.
-    cgrid : float (G,) lengths c (m) of the centred tables.
+    cgrid : float (G,) lengths c (m) of the centred values.
     reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer).
     by_start : bool
         Lay ``reach`` out as ``[h, s, nx]`` (the span-aware search's ``reach_t``) instead
         of ``[h, nx, s]``.
-    ranges : float (3, k-1, N, N) buffer; only the entries set in ``reach`` are written.
-    cent : float (k-1, N, N, G) buffer: ``cent[h, nx, s, g]`` = least sum of
-        ``(d - cgrid[g])**2`` over the h + 1 distances d still to come (min-plus, like
-        ``ranges``); only the entries set in ``reach`` are written.
+    slot : int32 (k-1, N, N), all 0 on entry: ``slot[h, nx, s] - 1`` is the row of the
+        entry's values in ``vals``.
+    vals : float (E, 3 + G) value table (grown when needed): per entry the least and
+        largest sum of the h + 1 distances still to come, the least sum of their squares
+        (what :func:`.tables.completion_ranges` holds), and for each ``cgrid[g]`` the least
+        sum of ``(d - cgrid[g])**2`` over them (min-plus).
     ent : int64 (E,) work buffer for the entry list (grown when needed).
     starts : bool (N,) output: ``starts[s]`` True when some k-cycle of the window has s as
         its first index.
@@ -59,11 +72,14 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges, 
         True if some k-cycle has all its edges in the window.
     ent : int64 array
         Flat indices ``(h * N + j) * N + s`` of the entries set in ``reach`` (first
-        ``count``); pass them to :func:`clear_window` before the buffers are reused.
+        ``count``, in the order of their rows in ``vals``); pass them to
+        :func:`clear_window` before the buffers are reused.
+    vals : float array
+        The value table (a new one if it grew).
     count : int
 
-    The tables mean what :func:`.tables.reach_tables` and :func:`.tables.completion_ranges`
-    mean on the windowed weights; entries whose ``reach`` is False are not defined.
+    Memory and time grow with the entries reached, not with (k-1) N^2: the dense maps
+    ``reach`` and ``slot`` are only read and written at those entries.
     """
     n = W1.shape[0]
     nn = n * n
@@ -77,19 +93,21 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges, 
         for q in range(a, b):
             nx = el.cj[q]
             ent = _grow(ent, cnt + 1)
+            vals = _new_slot(vals, cnt, G)
             ent[cnt] = nx * n + s
-            cnt += 1
+            slot[0, nx, s] = cnt + 1
             if by_start:
                 reach[0, s, nx] = True
             else:
                 reach[0, nx, s] = True
             d = el.cd[q]
-            ranges[0, 0, nx, s] = d
-            ranges[1, 0, nx, s] = d
-            ranges[2, 0, nx, s] = d * d
+            vals[cnt, 0] = d
+            vals[cnt, 1] = d
+            vals[cnt, 2] = d * d
             for g in range(G):
                 y = d - cgrid[g]
-                cent[0, nx, s, g] = y * y
+                vals[cnt, 3 + g] = y * y
+            cnt += 1
     ptr, pj, pd = el.pptr, el.pj, el.pd
     start = 0
     stop = cnt
@@ -98,9 +116,6 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges, 
             rest = ent[e] - (h - 1) * nn
             nx = rest // n
             s = rest - nx * n
-            r0 = ranges[0, h - 1, nx, s]
-            r1 = ranges[1, h - 1, nx, s]
-            r2 = ranges[2, h - 1, nx, s]
             p0 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], lo, "left")
             p1 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], hi, "right")
             for q in range(p0, p1):
@@ -108,36 +123,38 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges, 
                 if j <= s:
                     continue
                 d = pd[q]
-                x0 = d + r0
-                x1 = d + r1
-                x2 = d * d + r2
-                seen = reach[h, s, j] if by_start else reach[h, j, s]
-                if not seen:
+                x0 = d + vals[e, 0]
+                x1 = d + vals[e, 1]
+                x2 = d * d + vals[e, 2]
+                row = slot[h, j, s] - 1
+                if row < 0:
                     if by_start:
                         reach[h, s, j] = True
                     else:
                         reach[h, j, s] = True
                     ent = _grow(ent, cnt + 1)
+                    vals = _new_slot(vals, cnt, G)
                     ent[cnt] = (h * n + j) * n + s
+                    slot[h, j, s] = cnt + 1
+                    vals[cnt, 0] = x0
+                    vals[cnt, 1] = x1
+                    vals[cnt, 2] = x2
+                    for g in range(G):
+                        y = d - cgrid[g]
+                        vals[cnt, 3 + g] = y * y + vals[e, 3 + g]
                     cnt += 1
-                    ranges[0, h, j, s] = x0
-                    ranges[1, h, j, s] = x1
-                    ranges[2, h, j, s] = x2
-                    for g in range(G):
-                        y = d - cgrid[g]
-                        cent[h, j, s, g] = y * y + cent[h - 1, nx, s, g]
                 else:
-                    if x0 < ranges[0, h, j, s]:
-                        ranges[0, h, j, s] = x0
-                    if x1 > ranges[1, h, j, s]:
-                        ranges[1, h, j, s] = x1
-                    if x2 < ranges[2, h, j, s]:
-                        ranges[2, h, j, s] = x2
+                    if x0 < vals[row, 0]:
+                        vals[row, 0] = x0
+                    if x1 > vals[row, 1]:
+                        vals[row, 1] = x1
+                    if x2 < vals[row, 2]:
+                        vals[row, 2] = x2
                     for g in range(G):
                         y = d - cgrid[g]
-                        v = y * y + cent[h - 1, nx, s, g]
-                        if v < cent[h, j, s, g]:
-                            cent[h, j, s, g] = v
+                        v = y * y + vals[e, 3 + g]
+                        if v < vals[row, 3 + g]:
+                            vals[row, 3 + g] = v
         start = stop
         stop = cnt
     closes = False
@@ -150,7 +167,7 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, ranges, 
         if w >= tau and w > _NEG and lo <= d <= hi:
             closes = True
             starts[s] = True
-    return closes, ent, cnt
+    return closes, ent, vals, cnt
 
 
 @njit(cache=True)
@@ -206,8 +223,8 @@ def edge_lists(W1, Wc, dord, dsort, tau):
 
 
 @njit(cache=True)
-def clear_window(reach, by_start, ent, count):
-    """Reset the ``count`` entries ``ent`` of ``reach`` (k-1, N, N) set by
+def clear_window(reach, by_start, slot, ent, count):
+    """Reset the ``count`` entries ``ent`` of ``reach`` and ``slot`` (k-1, N, N) set by
     :func:`window_tables` (with the same ``by_start``)."""
     n = reach.shape[1]
     nn = n * n
@@ -216,7 +233,9 @@ def clear_window(reach, by_start, ent, count):
         h = f // nn
         rest = f - h * nn
         j = rest // n
+        s = rest - j * n
+        slot[h, j, s] = 0
         if by_start:
-            reach[h, rest - j * n, j] = False
+            reach[h, s, j] = False
         else:
-            reach[h, j, rest - j * n] = False
+            reach[h, j, s] = False

@@ -129,13 +129,13 @@ def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
 def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     """Build what the mu-cells of one search share.
 
-    The edge lists at tau and the dense buffers of the window tables (each cell sets and
-    then clears its own entries).
+    The edge lists at tau and the dense maps of the window tables, ``reach`` (bool) and
+    ``slot`` (int32) (each cell sets and then clears its own entries).
     """
     dord, dsort = _sorted_rows(t)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
-            np.zeros((k - 1, t.n, t.n), dtype=np.bool_), np.empty((3, k - 1, t.n, t.n)),
-            np.empty((k - 1, t.n, t.n, _CENT_GRID)), np.empty(t.n, dtype=np.bool_))
+            np.zeros((k - 1, t.n, t.n), dtype=np.bool_),
+            np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_))
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
@@ -157,8 +157,9 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
-    el, reach, ranges, cent, starts = work
+    el, reach, slot, starts = work
     ent = np.empty(1 << 16, dtype=np.int64)
+    vals = np.empty((1 << 16, 3 + _CENT_GRID))
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
@@ -171,22 +172,22 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
         c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
         cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
-        closes, ent, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau), float(lo),
-                                            float(hi), cgrid, reach, span is not None,
-                                            ranges, cent, ent, starts)
+        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau),
+                                                  float(lo), float(hi), cgrid, reach,
+                                                  span is not None, slot, vals, ent, starts)
         cells += 1
         if closes:
             res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
                 max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                 mu_lo=mu_a if cells > 1 else -np.inf,
-                mu_hi=mu_b if mu_b <= mu_max else np.inf, ranges=ranges, win_lo=lo,
-                win_hi=hi, cent=cent, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi, starts=starts))
+                mu_hi=mu_b if mu_b <= mu_max else np.inf, win_lo=lo, win_hi=hi, slot=slot,
+                vals=vals, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi, starts=starts))
             init = (res[1], res[2], res[3], res[4])
             visited += int(res[0])
             if res[5] > best_et:
                 best_et, best_idx = res[5], res[6]
-        K.clear_window(reach, span is not None, ent, used)
+        K.clear_window(reach, span is not None, slot, ent, used)
         mu_a = mu_b
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 

@@ -31,7 +31,8 @@ _MAX_SCANS = 1_500_000_000
 _NO_RANGE = np.zeros((3, 1, 1, 1))
 _NO_GRID = np.zeros(2)
 _ALL_STARTS = np.zeros(0, dtype=np.bool_)
-_NO_CENT = np.zeros((1, 1, 1, 2))
+_NO_SLOT = np.zeros((1, 1, 1), dtype=np.int32)
+_NO_VALS = np.zeros((1, 5))
 _TINY = 1e-300  # guards divisions by a zero length
 
 
@@ -152,7 +153,8 @@ class _Run:
     ranges: np.ndarray | None = None
     win_lo: float = -np.inf
     win_hi: float = np.inf
-    cent: np.ndarray | None = None
+    slot: np.ndarray | None = None
+    vals: np.ndarray | None = None
     cgrid: np.ndarray | None = None
     cent_lo: float = -np.inf
     cent_hi: float = np.inf
@@ -177,11 +179,11 @@ class _Run:
         else:  # no exact arc lengths: no arc bound on the remaining chords
             arc, length = np.zeros(t.n), 1e300
         rng = self.ranges if self.ranges is not None else _NO_RANGE
-        cgrid, cent = _NO_GRID, _NO_CENT
-        if self.cent is not None and self.cgrid is not None:
-            cgrid, cent = self.cgrid, self.cent
+        cgrid, slot, vals = _NO_GRID, _NO_SLOT, _NO_VALS
+        if self.slot is not None and self.vals is not None and self.cgrid is not None:
+            cgrid, slot, vals = self.cgrid, self.slot, self.vals
         return K.Bound(float(self.lmin), float(self.lmax), float(margin), arc, length,
-                       self.ranges is not None, rng, cent is not _NO_CENT, cgrid, cent,
+                       self.ranges is not None, rng, slot is not _NO_SLOT, cgrid, slot, vals,
                        float(self.cent_lo), float(self.cent_hi))
 
     def top(self) -> K.TopInit:
