@@ -19,10 +19,11 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     ``pr`` holds the pair tables (:class:`~.params.Pairs`), ``sp`` what to search
     (:class:`~.params.Search`: k, tau, top_m, cap, prune, stop_after, max_scans,
     maximize, et_floor, min_sep, span_limit, check_span), ``bd`` the scatter bound's
-    inputs (:class:`~.params.Bound`: lmin, lmax, abs_margin, arc, length, use_ranges,
-    ranges), ``init`` the top list to start from (:class:`~.params.TopInit`) and
+    inputs (:class:`~.params.Bound`: lmin, lmax, abs_margin, arc, length, the dense
+    completion tables or a window's tables), ``init`` the top list to start from
+    (:class:`~.params.TopInit`) and
     ``cell`` the restriction (:class:`~.params.Cell`: only_start, mu_lo, mu_hi, win_lo,
-    win_hi).
+    win_hi, starts).
 
     Parameters
     ----------
@@ -69,7 +70,10 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
         search; ``reach`` must then be the window's own tables).
     use_ranges : bool
         Use ``ranges`` (:func:`completion_ranges`) as the exact range of the sum
-        of the distances still to come in the scatter bound.
+        of the distances still to come in the scatter bound; with ``use_slot``, a
+        window's tables (:func:`~.window.window_tables`) give it, and the centred bound.
+    starts : bool array (N,)
+        If not empty, only formations whose first index s has ``starts[s]``.
     maximize : bool
         Branch and bound for the largest e_t: only edges (and leaves) strictly above the
         best e_t found so far (initially ``et_floor``) are followed; ``best_et`` /

@@ -61,6 +61,24 @@ def _cubic(mu, a1, a2, a3):
 
 
 @njit(cache=True)
+def _cubic_min(a1, a2, a3, lo, hi):
+    """Least value of ``mu (a1 + a2 mu + a3 mu^2)`` over ``mu`` in [lo, hi]."""
+    best = _cubic(lo, a1, a2, a3)
+    g = _cubic(hi, a1, a2, a3)
+    if g < best:
+        best = g
+    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1  # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
+    if disc >= 0.0 and a3 > 0.0:
+        sq = math.sqrt(disc)
+        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
+            if lo <= mu <= hi:
+                g = _cubic(mu, a1, a2, a3)
+                if g < best:
+                    best = g
+    return best
+
+
+@njit(cache=True)
 def _scatter_bound(S, Q, m, k, rlo, rhi):
     """Lower bound on mean * population variance of k distances, m of them known.
 
@@ -78,20 +96,7 @@ def _scatter_bound(S, Q, m, k, rlo, rhi):
     hi = (S + rhi) / k
     if hi < lo:
         hi = lo
-    best = _cubic(lo, a1, a2, a3)
-    g = _cubic(hi, a1, a2, a3)
-    if g < best:
-        best = g
-    # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
-    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1
-    if disc >= 0.0 and a3 > 0.0:
-        sq = math.sqrt(disc)
-        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
-            if lo <= mu <= hi:
-                g = _cubic(mu, a1, a2, a3)
-                if g < best:
-                    best = g
-    best = best / k
+    best = _cubic_min(a1, a2, a3, lo, hi) / k
     if best < 0.0:
         best = 0.0
     return best
@@ -404,24 +409,6 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
                             bd.vals[row, 3:], bd.mu_lo, bd.mu_hi)
         return sb * (1.0 - _CUT_REL) - bd.abs_margin > worst
     return False
-
-
-@njit(cache=True)
-def _cubic_min(a1, a2, a3, lo, hi):
-    """Least value of ``mu (a1 + a2 mu + a3 mu^2)`` over ``mu`` in [lo, hi]."""
-    best = _cubic(lo, a1, a2, a3)
-    g = _cubic(hi, a1, a2, a3)
-    if g < best:
-        best = g
-    disc = 4.0 * a2 * a2 - 12.0 * a3 * a1  # stationary points: a1 + 2 a2 mu + 3 a3 mu^2 = 0
-    if disc >= 0.0 and a3 > 0.0:
-        sq = math.sqrt(disc)
-        for mu in ((-2.0 * a2 - sq) / (6.0 * a3), (-2.0 * a2 + sq) / (6.0 * a3)):
-            if lo <= mu <= hi:
-                g = _cubic(mu, a1, a2, a3)
-                if g < best:
-                    best = g
-    return best
 
 
 @njit(cache=True)

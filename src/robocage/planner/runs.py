@@ -117,11 +117,10 @@ def _seeds(n: int, k: int) -> np.ndarray:
     return np.ascontiguousarray(np.unique(f, axis=0).astype(np.int64))
 
 
-def _edge_range(t: SearchTables, tau: float, W1=None, Wc=None) -> tuple[float, float]:
-    W1 = t.W1 if W1 is None else W1
-    Wc = t.Wc if Wc is None else Wc
-    allowed = np.concatenate([t.dist[(W1 >= tau) & np.isfinite(W1)],
-                              t.dist[(Wc >= tau) & np.isfinite(Wc)]])
+def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
+    """Shortest and longest edge (m) of weight >= tau; (0, 0) when there is none."""
+    allowed = np.concatenate([t.dist[(t.W1 >= tau) & np.isfinite(t.W1)],
+                              t.dist[(t.Wc >= tau) & np.isfinite(t.Wc)]])
     if allowed.size == 0:
         return 0.0, 0.0
     return float(allowed.min()), float(allowed.max())
