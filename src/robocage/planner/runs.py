@@ -117,6 +117,26 @@ def _seeds(n: int, k: int) -> np.ndarray:
     return np.ascontiguousarray(np.unique(f, axis=0).astype(np.int64))
 
 
+#: Target adjacent distances of the greedy seeds, as fractions of perimeter / k.
+_GUIDE_FRACTIONS = (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
+
+
+def _guided(t: SearchTables, k: int, tau: float, reach: np.ndarray,
+            fractions: tuple = _GUIDE_FRACTIONS) -> np.ndarray:
+    """Build greedy members of T_tau (:func:`robocage._kernels.guided_seeds`).
+
+    One per start and target distance ``f * perimeter / k`` for f in ``fractions``; rows of
+    -1 where there is none.
+    """
+    targets = np.array([f * t.samples.length / k for f in fractions])
+    return K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)
+
+
+def _start_seeds(t: SearchTables, k: int, tau: float, reach: np.ndarray) -> np.ndarray:
+    """Build the seeds of the pruned top-list searches: equally spaced and greedy ones."""
+    return np.concatenate([_seeds(t.n, k), _guided(t, k, tau, reach)])
+
+
 def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
     """Shortest and longest edge (m) of weight >= tau; (0, 0) when there is none."""
     allowed = np.concatenate([t.dist[(t.W1 >= tau) & np.isfinite(t.W1)],

@@ -29,6 +29,7 @@ from .runs import (
     _reach_tables,
     _Run,
     _seeds,
+    _start_seeds,
 )
 from .span_search import _SPAN_MAX_SCANS, _span_search
 from .tables import SearchTables, _int_param
@@ -71,10 +72,7 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
             base, cap=cap, only_start=only_start, stop_after=stop_after))
         return res + (count,)
     # 1. seeds only (a start s beyond the last sample: no DFS)
-    targets = np.array([f * t.samples.length / k
-                        for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
-    seeds = np.concatenate([_seeds(t.n, k),
-                            K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)])
+    seeds = _start_seeds(t, k, tau, reach)
     res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
         base, only_start=t.n, prune=True, seeds=seeds))
     got = _top_by_cells(t, k, tau, base, reach, count, res, only_start)

@@ -20,11 +20,13 @@ from .runs import (
     Candidate,
     FormationSearch,
     _edge_range,
+    _guided,
     _none,
     _reach_tables,
     _Run,
     _seeds,
     _sorted_rows,
+    _start_seeds,
 )
 from .tables import SearchTables
 
@@ -126,13 +128,12 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     if not np.isfinite(ub):
         return lb
     pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
-    targets = np.array([f * t.samples.length / k for f in (0.7, 0.8, 0.9, 1.0)])
     for f in _GUIDED_LEVELS:
         level = lb + f * (ub - lb) if np.isfinite(lb) else f * ub
         if not level > lb:
             break
         reach, _ = _reach_tables(t, k, level)
-        seeds = K.guided_seeds(t.W1, t.dist, reach, k, float(level), targets)
+        seeds = _guided(t, k, level, reach, (0.7, 0.8, 0.9, 1.0))
         got, _ = K.polish_et(seeds, pr, math.pi - ANGLE_TOL, k, float(t.min_sep))
         if got > lb:
             return float(got)
@@ -182,10 +183,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
         count = int(res[0])
     else:
-        targets = np.array([f * t.samples.length / k
-                            for f in (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)])
-        seeds = np.concatenate([_seeds(t.n, k),
-                                K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets),
+        seeds = np.concatenate([_start_seeds(t, k, tau, reach),
                                 np.array([tidx], dtype=np.int64)])
         res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
         count = int(round(sup))
