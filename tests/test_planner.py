@@ -261,6 +261,8 @@ def test_aspiration_sentinels_and_growth():
     # members grow like cut^((k-1)/2): 8 of 64 found at k = 3 asks for 8x more cut (x1.5)
     assert _aspiration_growth(8, 64, 3) == pytest.approx(12.0)
     assert _aspiration_growth(0, 64, 3) == 64.0 and _aspiration_growth(60, 64, 7) == 4.0
+    # a round that found nothing new: the largest step
+    assert _aspiration_growth(39, 64, 5, stalled=True) == 64.0
 
 
 U_SHAPE = polygon([[0, 0], [1.2, 0], [1.2, 1.0], [0.8, 1.0], [0.8, 0.4], [0.4, 0.4],

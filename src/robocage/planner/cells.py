@@ -68,13 +68,16 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         # edge windows, strong pruning), widened until top_m members lie below it;
         # every round is exact for the formations under its cut
         got_init = init
+        found_before = -1
         while cut < min(sigma, lmax ** 3) and narrow(cut):
             got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
                          only_start, work, span)
             if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
                 return got
             got_init = got[1:5]
-            cut *= _aspiration_growth(int(np.sum(got[3][:, 0] < t.n)), top_m, k)
+            found = int(np.sum(got[3][:, 0] < t.n))
+            cut *= _aspiration_growth(found, top_m, k, stalled=found == found_before)
+            found_before = found
     if not (np.isfinite(sigma) and narrow(sigma)):
         return None
     # mu-cells under the seeds' worst scatter
@@ -100,13 +103,19 @@ _ASPIRATION_MIN_COUNT = 16
 _ASPIRATION_MIN_GAIN = 2.0
 
 
-def _aspiration_growth(found: int, top_m: int, k: int) -> float:
+def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) -> float:
     """Factor for the next aspiration cut after a round that found ``found`` < top_m members.
 
     The members within scatter c are the formations whose k - 1 free distance deviations
     lie in a ball of radius ~sqrt(c), so their number grows like c^((k-1)/2): the factor
-    aims at top_m members with 50% to spare, between 4 and 64.
+    aims at top_m members with 50% to spare, between 4 and 64. ``stalled`` (the round
+    found no member the one before had not) says that model does not hold here: the
+    members found sit far below the cut (a symmetric shape has many formations of nearly
+    zero scatter) and the next ones lie an unknown way above it, so the cut grows by the
+    largest factor (the 5-point star at k = 5: 11 rounds -> 5).
     """
+    if stalled:
+        return 64.0
     want = (top_m / max(found, 1)) ** (2.0 / max(k - 1, 1))
     return float(min(64.0, max(4.0, 1.5 * want)))
 
