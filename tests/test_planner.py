@@ -23,7 +23,16 @@ from robocage.planner import (
     plan,
     tau_profile,
 )
-from robocage.shapes import Disk, Polygon, paper_object, polygon, rectangle, regular_polygon, rotation
+from robocage.shapes import (
+    Disk,
+    Polygon,
+    paper_object,
+    parse_shape,
+    polygon,
+    rectangle,
+    regular_polygon,
+    rotation,
+)
 
 L_SHAPE = polygon([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], name="L")
 
@@ -188,6 +197,31 @@ def test_completion_tables_match_enumeration(k):
                     assert rng[0, h, nx, s] == pytest.approx(min(sums), rel=1e-12)
                     assert rng[1, h, nx, s] == pytest.approx(max(sums), rel=1e-12)
                     assert rng[2, h, nx, s] == pytest.approx(min(squares), rel=1e-12)
+
+
+@pytest.mark.parametrize(("spec", "k", "q"), [
+    ("rect:0.8,0.3", 3, 0.0), ("rect:0.8,0.3", 5, 0.3),
+    ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 4, 0.3)])
+def test_perimeter_range_matches_enumeration(spec, k, q):
+    """perimeter_range against every k-cycle i_1 < ... < i_k with forward edges and the
+    closing edge >= tau: the least and the largest sum of adjacent distances."""
+    from itertools import combinations
+
+    from robocage import _kernels as K
+
+    t = build_tables(parse_shape(spec), 0.15, samples=16)
+    w = t.W1[np.isfinite(t.W1)]
+    tau = float(np.quantile(w, q))
+    per = []
+    for c in combinations(range(t.n), k):
+        if all(t.W1[a, b] >= tau for a, b in zip(c, c[1:])) and t.Wc[c[-1], c[0]] >= tau:
+            per.append(sum(t.dist[a, b] for a, b in zip(c, c[1:])) + t.dist[c[-1], c[0]])
+    assert per
+    lo, hi = K.perimeter_range(t.W1, t.Wc, t.dist, k, tau)
+    assert lo == pytest.approx(min(per), rel=1e-12) and hi == pytest.approx(max(per), rel=1e-12)
+    # no cycle at all above the largest weight
+    none = K.perimeter_range(t.W1, t.Wc, t.dist, k, float(w.max()) + 1.0)
+    assert none == (np.inf, -np.inf)
 
 
 @pytest.mark.parametrize("k", [3, 4, 6])

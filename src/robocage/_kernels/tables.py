@@ -211,72 +211,56 @@ def separation_conflict(dist, min_sep):
 
 
 @njit(cache=True)
-def perimeter_range(W1, Wc, dist, reach, k, tau):
-    """Smallest and largest sum of adjacent distances over k-cycles with edges >= tau.
+def perimeter_range(W1, Wc, dist, k, tau):
+    """Smallest and largest sum of adjacent distances (m) over k-cycles with edges >= tau.
 
-    Min-plus / max-plus dynamic programme over the first index (O(N^3 k / 6)); entries
-    from which the cycle cannot be closed (``reach``) are skipped, and each level only
-    scans the span of samples that can still close back to s.
+    Min-plus / max-plus programme backwards from the closing edge, like
+    :func:`reach_tables`: ``lo[j, s]`` / ``hi[j, s]`` (s < j) are the least / largest
+    total length of the ways to add h more samples after j and close back to s (inf /
+    -inf when there is none); the cycle then starts with the edge ``s -> i``. The inner
+    loops run over s along contiguous rows (vectorised); O(N^3 k / 6), two (N, N) planes
+    per bound. ``(inf, -inf)`` when no cycle exists.
     """
     n = W1.shape[0]
+    lo = np.full((n, n), np.inf)
+    hi = np.full((n, n), -np.inf)
+    lo2 = np.empty((n, n))
+    hi2 = np.empty((n, n))
+    for nx in range(n):
+        for s in range(nx):
+            w = Wc[nx, s]
+            if w >= tau and w > _NEG:
+                lo[nx, s] = dist[nx, s]
+                hi[nx, s] = dist[nx, s]
+    for _h in range(1, k - 1):
+        for j in range(n):
+            a = lo2[j]
+            b = hi2[j]
+            for s in range(j):
+                a[s] = np.inf
+                b[s] = -np.inf
+            for nx in range(j + 1, n):
+                w = W1[j, nx]
+                if w >= tau and w > _NEG:
+                    d = dist[j, nx]
+                    pa = lo[nx]
+                    pb = hi[nx]
+                    for s in range(j):
+                        a[s] = min(a[s], d + pa[s])
+                        b[s] = max(b[s], d + pb[s])
+        lo, lo2 = lo2, lo
+        hi, hi2 = hi2, hi
     pmin = np.inf
     pmax = -np.inf
-    A = np.empty(n)
-    B = np.empty(n)
-    A2 = np.empty(n)
-    B2 = np.empty(n)
-    # the samples j with reach[h, j, s] lie in [jlo[h, s], jhi[h, s]]: only those are scanned
-    jlo = np.full((k - 1, n), n, np.int64)
-    jhi = np.full((k - 1, n), -1, np.int64)
-    for h in range(k - 1):
-        for j in range(n):
-            for s in range(j):
-                if reach[h, j, s]:
-                    if j < jlo[h, s]:
-                        jlo[h, s] = j
-                    if j > jhi[h, s]:
-                        jhi[h, s] = j
     for s in range(n):
-        for i in range(n):
-            A[i] = np.inf
-            B[i] = -np.inf
         for i in range(s + 1, n):
             w = W1[s, i]
-            if w >= tau and w > _NEG and reach[k - 2, i, s]:
-                A[i] = dist[s, i]
-                B[i] = dist[s, i]
-        for m in range(2, k):
-            h = k - 1 - m
-            for j in range(n):
-                A2[j] = np.inf
-                B2[j] = -np.inf
-            j0 = jlo[h, s]
-            j1 = jhi[h, s]
-            for i in range(s + 1, n):
-                if A[i] == np.inf:
-                    continue
-                a = A[i]
-                b = B[i]
-                for j in range(max(i + 1, j0), j1 + 1):
-                    w = W1[i, j]
-                    if w >= tau and w > _NEG and reach[h, j, s]:
-                        dj = dist[i, j]
-                        if a + dj < A2[j]:
-                            A2[j] = a + dj
-                        if b + dj > B2[j]:
-                            B2[j] = b + dj
-            for j in range(n):
-                A[j] = A2[j]
-                B[j] = B2[j]
-        for j in range(s + 1, n):
-            if A[j] == np.inf:
-                continue
-            w = Wc[j, s]
             if w >= tau and w > _NEG:
-                if A[j] + dist[j, s] < pmin:
-                    pmin = A[j] + dist[j, s]
-                if B[j] + dist[j, s] > pmax:
-                    pmax = B[j] + dist[j, s]
+                d = dist[s, i]
+                if d + lo[i, s] < pmin:
+                    pmin = d + lo[i, s]
+                if d + hi[i, s] > pmax:
+                    pmax = d + hi[i, s]
     return pmin, pmax
 
 
