@@ -224,6 +224,45 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
     assert none == (np.inf, -np.inf)
 
 
+def test_span_tables_match_enumeration():
+    """span_masks and span_pairs (k = 4) against brute force over every completion
+    nx -> q1 -> q2 -> s (forward edges and the closing edge >= tau) of a non-convex shape:
+    M[h, s, nx] holds the groups of the h samples added, J[s, nx, a] bit b the coarse
+    groups (a, b) of (q1, q2)."""
+    from robocage import _kernels as K
+    from robocage.planner.runs import _reach_tables
+    from robocage.planner.span_search import _SpanTables
+
+    t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.15, samples=24)
+    assert not t.monotone
+    w = t.W1[np.isfinite(t.W1)]
+    tau = float(np.quantile(w, 0.3))
+    k = 4
+    sp = _SpanTables(t)
+    reach, _ = _reach_tables(t, k, tau)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits)
+    J, g16c, _ = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls)
+    n = t.n
+    g16 = g16c[sp.cls]
+    refM = np.zeros_like(M)
+    refJ = np.zeros_like(J)
+    ok = (t.W1 >= tau) & np.isfinite(t.W1)
+    close = (t.Wc >= tau) & np.isfinite(t.Wc)
+    for s in range(n):
+        for nx in range(s + 1, n):
+            for q1 in range(nx + 1, n):
+                if not ok[nx, q1]:
+                    continue
+                if close[q1, s]:
+                    refM[1, s, nx] |= sp.bits[q1]
+                for q2 in range(q1 + 1, n):
+                    if ok[q1, q2] and close[q2, s]:
+                        refM[2, s, nx] |= sp.bits[q1] | sp.bits[q2]
+                        refJ[s, nx, g16[q1]] |= np.uint16(1 << g16[q2])
+    assert refJ.any() and np.array_equal(J, refJ)
+    assert np.array_equal(M[1:], refM[1:]) and not M[0].any()
+
+
 @pytest.mark.parametrize("k", [3, 4, 6])
 def test_window_tables_match_the_dense_tables(k):
     """The sparse tables of an edge window equal the dense programmes on the windowed

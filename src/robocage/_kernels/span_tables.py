@@ -283,7 +283,8 @@ def span_pairs(W1, reach, tau, group, cls):
     ``J[s, nx, a]`` (nx > s) has bit b iff some completion ``nx -> q1 -> q2 -> s`` (forward
     edges >= tau, closing edge >= tau) has q1 in coarse group a and q2 in coarse group b.
     Returns ``(J (N, N, 16) uint16, g16 of each class (C,), ext (16, 2))`` with ``ext``
-    the first / last class of each coarse group (-1 if empty). O(N^3 / 3).
+    the first / last class of each coarse group (-1 if empty). O(N^3 / 3); the work
+    arrays take two (N, N) uint16 planes and a second (N, N, 16) one.
     """
     n = W1.shape[0]
     G = 0
@@ -302,27 +303,41 @@ def span_pairs(W1, reach, tau, group, cls):
     for i in range(n):
         g16[i] = g16c[cls[i]]
         b16[i] = np.uint16(1 << g16[i])
-    # last-sample groups: M1[s, q1] = groups of q2 > q1 with W1[q1, q2], Wc[q2, s] >= tau
-    M1 = np.zeros((n, n), np.uint16)
+    # every inner loop below runs over s along a contiguous row (vectorised); R holds
+    # the row of q's groups masked by q's reachability to s
+    R = np.zeros((n, n), np.uint16)
+    for q2 in range(n):
+        bb = b16[q2]
+        for s in range(q2):
+            R[q2, s] = bb if reach[0, q2, s] else np.uint16(0)
+    # last-sample groups: M1t[q1, s] = groups of q2 > q1 with W1[q1, q2], Wc[q2, s] >= tau
+    M1t = np.zeros((n, n), np.uint16)
     for q1 in range(n):
+        row = M1t[q1]
         for q2 in range(q1 + 1, n):
             w = W1[q1, q2]
-            if not (w >= tau and w > _NEG):
-                continue
-            bb = b16[q2]
-            for s_ in range(q1):
-                if reach[0, q2, s_]:
-                    M1[s_, q1] |= bb
-    J = np.zeros((n, n, _PAIR_GROUPS), np.uint16)
+            if w >= tau and w > _NEG:
+                r = R[q2]
+                for s in range(q1):
+                    row[s] |= r[s]
+    for q1 in range(n):
+        for s in range(q1):
+            R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)
+    # Jt[nx, a, s] = J[s, nx, a], then transposed to the layout the search reads
+    Jt = np.zeros((n, _PAIR_GROUPS, n), np.uint16)
     for nx in range(n):
         for q1 in range(nx + 1, n):
             w = W1[nx, q1]
-            if not (w >= tau and w > _NEG):
-                continue
-            a = g16[q1]
-            for s_ in range(nx):
-                if reach[1, q1, s_]:
-                    J[s_, nx, a] |= M1[s_, q1]
+            if w >= tau and w > _NEG:
+                row = Jt[nx, g16[q1]]
+                r = R[q1]
+                for s in range(nx):
+                    row[s] |= r[s]
+    J = np.zeros((n, n, _PAIR_GROUPS), np.uint16)
+    for s in range(n):
+        for nx in range(s + 1, n):
+            for a in range(_PAIR_GROUPS):
+                J[s, nx, a] = Jt[nx, a, s]
     return J, g16c, ext
 
 
