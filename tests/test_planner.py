@@ -224,6 +224,34 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
     assert none == (np.inf, -np.inf)
 
 
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_polish_et_is_a_local_optimum_below_tau_max(k):
+    """polish_et returns a real immobilizing feasible formation whose e_t it reports, no
+    single move of one sample by 1-16 samples raises that e_t (checked by full
+    evaluation), and it is at most tau_max of the brute-force search."""
+    from robocage import _kernels as K
+    from robocage.immobilization import ANGLE_TOL
+    from robocage.planner.runs import _seeds
+
+    t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.15, samples=40)
+    pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
+    lim = math.pi - ANGLE_TOL
+    et, idx = K.polish_et(_seeds(t.n, k), pr, lim, k, float(t.min_sep))
+    scratch = (np.empty(k), np.empty(k), np.empty(k))
+    ok, et0, _ = K.toplist._evaluate(idx, pr, -np.inf, k, True, lim, float(t.min_sep), *scratch)
+    assert ok and et0 == et
+    for u in range(k):
+        for step in (-16, -8, -4, -2, -1, 1, 2, 4, 8, 16):
+            tr = idx.copy()
+            tr[u] += step
+            if not 0 <= tr[u] < t.n:
+                continue
+            ok2, et2, _ = K.toplist._evaluate(tr, pr, -np.inf, k, True, lim, float(t.min_sep),
+                                             *scratch)
+            assert not (ok2 and et2 > et), (u, step)
+    assert et <= brute_force_search(t, k).tau_max
+
+
 def test_span_tables_match_enumeration():
     """span_masks and span_pairs (k = 4) against brute force over every completion
     nx -> q1 -> q2 -> s (forward edges and the closing edge >= tau) of a non-convex shape:

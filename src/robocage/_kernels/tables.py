@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .toplist import _NEG, _evaluate
+from .toplist import _NEG, _evaluate, _max_gap, _moved_edges, _separated_all
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
            "perimeter_range", "polish_et", "reach_tables", "separation_conflict"]
@@ -312,13 +312,13 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
     up to 16 samples while e_t grows (strictly) and the formation stays immobilizing; only
     real formations are ever evaluated, so the result is a lower bound of tau_max. ``pr``
     are the pair tables (:class:`Pairs`). Returns (best e_t, indices (k,)); (-inf, -1s) if
-    no seed is immobilizing.
+    no seed is immobilizing. A move is rejected in O(1) unless both its new edges beat
+    the current e_t.
     """
-    n = pr.W1.shape[0]
     best = _NEG
     best_idx = np.full(k, -1, np.int64)
     cur = np.empty(k, np.int64)
-    tr = np.empty(k, np.int64)
+    ew = np.empty(k)  # ew[t]: weight of the edge from sample t to the next (cyclic)
     d = np.empty(k)
     ang = np.empty(k)
     buf = np.empty(k)
@@ -330,25 +330,43 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
         ok, et, _ = _evaluate(cur, pr, _NEG, k, True, span_limit, min_sep, d, ang, buf)
         if not ok:
             continue
+        for t in range(k - 1):
+            ew[t] = pr.W1[cur[t], cur[t + 1]]
+        ew[k - 1] = pr.Wc[cur[k - 1], cur[0]]
         improved = True
         rounds = 0
         while improved and rounds < 200:
             improved = False
             rounds += 1
             for t in range(k):
+                tp = t - 1 if t > 0 else k - 1
                 for step in (-16, -8, -4, -2, -1, 1, 2, 4, 8, 16):
-                    for u in range(k):
-                        tr[u] = cur[u]
-                    tr[t] = cur[t] + step
-                    if tr[t] < 0 or tr[t] >= n:
+                    # a move changes the two edges at t: e_t can only grow if both do
+                    # (O(1) reject); the rest of the test is that of _evaluate
+                    x = cur[t] + step
+                    ok2, _, _, w_in, w_out = _moved_edges(cur, t, x, pr, _NEG, k)
+                    if not ok2 or not (w_in > et and w_out > et):
                         continue
-                    ok2, et2, _ = _evaluate(tr, pr, _NEG, k, True, span_limit, min_sep, d,
-                                            ang, buf)
-                    if ok2 and et2 > et:
+                    et2 = min(w_in, w_out)
+                    for u in range(k):
+                        if u != t and u != tp and ew[u] < et2:
+                            et2 = ew[u]
+                    if not (et2 > et):
+                        continue
+                    old = cur[t]
+                    cur[t] = x
+                    good = _separated_all(cur, t, k, pr.dist, min_sep)
+                    if good:
                         for u in range(k):
-                            cur[u] = tr[u]
-                        et = et2
-                        improved = True
+                            ang[u] = pr.angles[cur[u]]
+                        good = _max_gap(ang, k, buf) < span_limit
+                    if not good:
+                        cur[t] = old
+                        continue
+                    ew[tp] = w_in
+                    ew[t] = w_out
+                    et = et2
+                    improved = True
         if et > best:
             best = et
             for t in range(k):

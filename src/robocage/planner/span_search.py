@@ -124,7 +124,9 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     tau_max. The branch and bound then only follows edges above it (for the 5-point
     star at k = 4 the bound rises from 0.353 to tau_max = 0.435 m).
     """
-    ub = float(K.bottleneck_cycle(t.W1, t.Wc, k, -np.inf))  # ignores the span
+    # ignores the span; lb is a real formation's e_t, so the rows it prunes cannot hold
+    # the bottleneck cycle
+    ub = float(K.bottleneck_cycle(t.W1, t.Wc, k, lb if np.isfinite(lb) else -np.inf))
     if not np.isfinite(ub):
         return lb
     pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
