@@ -305,6 +305,38 @@ def test_lazy_slabs_give_the_result_of_all_slabs(monkeypatch, d, r):
         assert (a.verdict, a.slabs, a.band) == (b.verdict, b.slabs, b.band)
 
 
+#: A 2 m x 0.1 m bar among six robots (the plan of rect:2.0,0.1; eps* = 0.0225 m).
+BAR_ROBOTS = [[-0.3968, -0.2195], [0.382, -0.2195], [1.1695, -0.0349], [0.4018, 0.2195],
+              [-0.387, 0.2195], [-1.1695, 0.0199]]
+
+
+@pytest.mark.parametrize("r", [0.15, 0.14, 0.12, 0.1])
+def test_settled_path_gives_the_verdict_of_the_whole_reachable_set(monkeypatch, r):
+    """Without the escape search, a run stops as soon as the slabs built hold a path to
+    the unbounded component through slabs at the band; building the whole reachable set
+    first gives the same verdict (such slabs are never split), at more cost."""
+    from robocage.cspace import _engine
+    from robocage.shapes import rectangle
+
+    bar = rectangle(2.0, 0.1)
+    built = {}
+    runs = {}
+    orig_reach = _engine._Engine.reach
+    for settle in (True, False):
+        def reach(self, slabs, settle=False, _on=settle):
+            got = orig_reach(self, slabs, settle=settle and _on)
+            built[_on] = len(self.inner.parts)
+            return got
+
+        monkeypatch.setattr(_engine._Engine, "reach", reach)
+        runs[settle] = check_cage(bar, BAR_ROBOTS, r, find_escape=False, combinatorial=False)
+    assert runs[True].verdict == runs[False].verdict
+    if runs[True].verdict == "uncertain":
+        assert built[True] <= built[False]
+    if r == 0.1:  # well below the cage: the path is found among the first slabs
+        assert runs[True].verdict == "uncertain" and built[True] < built[False]
+
+
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
     assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"

@@ -275,12 +275,18 @@ class _Engine:
                         queue.append(there)
         return parent, hit, frontier
 
-    def reach(self, slabs: list) -> tuple[dict, Any]:
+    def reach(self, slabs: list, settle: bool = False) -> tuple[dict, Any, bool]:
         """Inner free components reachable from the start: (parents, hit) of :meth:`bfs`.
 
         Slabs are computed lazily, outward from the start slabs in growing chunks, until
         no reached component borders a slab not yet computed: the slabs the object cannot
         reach are never built (a cage that limits rotation needs only part of the circle).
+
+        With ``settle``, the search also stops (third value True) as soon as the slabs
+        computed so far hold a path to the unbounded component whose slabs are all at the
+        band: such slabs are never split, so that path stays in every later partition and
+        no refinement can prove the cage (the verdict is ``uncertain`` whatever the rest of
+        the reachable set is).
         """
         n = len(slabs)
         have = set(self.start_slabs(slabs)) if n >= 2 else set(range(n))
@@ -298,7 +304,10 @@ class _Engine:
             self.ensure_edges("inner", self.pairs(slabs, have))
             parent, hit, frontier = self.bfs("inner", slabs, starts, have)
             if not frontier:
-                return parent, hit
+                return parent, hit, False
+            if settle and hit is not None and all(
+                    self.margin_of(slabs[q][0]) <= self.band for q in _path_slabs(parent, hit)):
+                return parent, hit, True
             new: set[int] = set()
             for s in frontier:
                 for step in (1, -1):
@@ -335,7 +344,14 @@ class _Engine:
         proven: EngineOutcome | None = None
         while True:
             iterations += 1
-            parent, hit = self.reach(slabs)
+            parent, hit, settled = self.reach(slabs, settle=not find_escape and not tight)
+            if settled:
+                # a path to the unbounded component through slabs at the band: as below
+                # (no escape searched), but found before the whole reachable set is built
+                lv = min(slabs[q][0] for q in _path_slabs(parent, hit))
+                return EngineOutcome(verdict=Verdict.UNCERTAIN, slabs=slabs,
+                                     band=self.margin_of(lv), iterations=iterations,
+                                     stopped=Stop.PATH)
             reach = {s for s, _ in parent}
             if hit is None:
                 used = set(reach)
