@@ -252,6 +252,21 @@ def test_polish_et_is_a_local_optimum_below_tau_max(k):
     assert et <= brute_force_search(t, k).tau_max
 
 
+@pytest.mark.parametrize("k", [3, 4])
+def test_coarse_lower_bound_is_the_coarse_tau_max(k):
+    """The coarse bound of tau_max (non-convex) is the brute-force tau_max on every 4th
+    sample, which is at most the brute-force tau_max on all of them; a known lower bound
+    above it is kept."""
+    from robocage.planner.span_search import _coarse_lower_bound, _coarse_tables
+
+    t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.15, samples=72)
+    coarse = brute_force_search(_coarse_tables(t), k).tau_max
+    full = brute_force_search(t, k).tau_max
+    got = _coarse_lower_bound(t, k, -np.inf)
+    assert coarse is not None and got == coarse <= full
+    assert _coarse_lower_bound(t, k, full) == full
+
+
 def test_span_tables_match_enumeration():
     """span_masks and span_pairs (k = 4) against brute force over every completion
     nx -> q1 -> q2 -> s (forward edges and the closing edge >= tau) of a non-convex shape:

@@ -15,6 +15,7 @@ import numpy as np
 from .. import _kernels as K
 from ..errors import SearchBudgetError
 from ..immobilization import ANGLE_TOL
+from ..minkowski import BoundarySamples
 from .cells import _top_by_cells
 from .runs import (
     Candidate,
@@ -142,6 +143,52 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     return lb
 
 
+#: Every this many samples form the coarse tables of :func:`_coarse_lower_bound`.
+_COARSE_STEP = 4
+#: Candidate checks allowed to the coarse search (it only improves a bound: on running out
+#: the bound stays as it was).
+_COARSE_SCANS = 2_000_000
+
+
+def _coarse_tables(t: SearchTables) -> SearchTables:
+    """Build (once, cached) the pair tables of every ``_COARSE_STEP``-th sample."""
+    sub = t._cache.get("coarse")
+    if sub is None:
+        ii = np.arange(0, t.n, _COARSE_STEP)
+        ix = np.ix_(ii, ii)
+        bs = t.samples
+        samples = BoundarySamples(bs.points[ii], bs.normals[ii], np.ascontiguousarray(bs.s[ii]),
+                                  bs.length, bs.robot_radius, bs.exact)
+        sub = SearchTables(samples, t.body, t.depth[ix], np.ascontiguousarray(t.dist[ix]),
+                           np.ascontiguousarray(t.angles[ii]), t.monotone,
+                           np.ascontiguousarray(t.W1[ix]), np.ascontiguousarray(t.Wc[ix]),
+                           t.min_sep)
+        t._cache["coarse"] = sub
+    return sub
+
+
+def _coarse_lower_bound(t: SearchTables, k: int, lb: float) -> float:
+    """Raise the lower bound lb of tau_max by the exact search on every 4th sample.
+
+    A formation of the coarse samples is one of all the samples with the same edge
+    weights, so the coarse tau_max (above lb) is a lower bound; the coarse search costs
+    about 1/64 of the full one at k = 3 (1.5 m U: no bound -> 0.458 m, tau_max 0.510 m;
+    2 m L: 0.057 -> 0.149 m, tau_max 0.150 m). Returns lb when the coarse search finds
+    nothing above it or runs out of its budget.
+    """
+    if t.n < 16 * _COARSE_STEP:
+        return lb
+    sub = _coarse_tables(t)
+    floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
+    try:
+        res = _span_call(sub, _SpanTables.of(sub),
+                         _span_run(k, lb if np.isfinite(lb) else -np.inf, 1, maximize=True,
+                                   et_floor=floor), budget=[_COARSE_SCANS])
+    except SearchBudgetError:
+        return lb
+    return max(lb, float(res[5])) if res[6][0] >= 0 else lb
+
+
 def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
     """Build a :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
     return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
@@ -166,6 +213,8 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
                         float(t.min_sep))
     lb = _guided_lower_bound(t, k, float(lb))
+    if k == 3 or not np.isfinite(lb):  # where the polished bounds were measured weak
+        lb = _coarse_lower_bound(t, k, lb)
     if np.isfinite(lb):
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
