@@ -310,8 +310,9 @@ def test_span_tables_match_enumeration():
 def test_window_tables_match_the_dense_tables(k):
     """The sparse tables of an edge window equal the dense programmes on the windowed
     weights, entry for entry (the centred values too: the least-squares programme on the
-    distances' deviations from each grid length), and the shared maps are clean again
-    after each window (reused across three windows, as the mu-cells do)."""
+    distances' deviations from each grid length; the last level only where the first
+    edge is allowed), and the shared maps are clean again after each window (reused
+    across three windows, as the mu-cells do)."""
     from robocage import _kernels as K
     from robocage.planner.runs import _sorted_rows
 
@@ -332,6 +333,8 @@ def test_window_tables_match_the_dense_tables(k):
         W1w = np.where(inwin, t.W1, -np.inf)
         Wcw = np.where(inwin, t.Wc, -np.inf)
         ref, count = K.reach_tables(W1w, Wcw, k, tau)
+        # the last level only keeps the second samples j whose first edge s -> j is allowed
+        ref[k - 2] &= (W1w >= tau).T
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
         ref_cent = [K.completion_ranges(W1w, np.abs(t.dist - c), ref, k, tau)[2] for c in cgrid]
         closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid,

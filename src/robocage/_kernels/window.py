@@ -52,7 +52,10 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
     W1, dist : (N, N) forward edge weights and distances (see :mod:`robocage._kernels`).
     el : :class:`~.params.EdgeLists` of :func:`edge_lists` at the same tau.
     cgrid : float (G,) lengths c (m) of the centred values.
-    reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer).
+    reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer). The last
+        level ``h = k - 2`` only holds the entries ``(j, s)`` whose first edge ``s -> j``
+        is allowed (weight >= tau, length in the window): the search reads that level only
+        for such a second sample, and most entries of the level fail it.
     by_start : bool
         Lay ``reach`` out as ``[h, s, nx]`` (the span-aware search's ``reach_t``) instead
         of ``[h, nx, s]``.
@@ -112,6 +115,7 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
     start = 0
     stop = cnt
     for h in range(1, k - 1):
+        last = h == k - 2
         for e in range(start, stop):
             rest = ent[e] - (h - 1) * nn
             nx = rest // n
@@ -122,6 +126,13 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
                 j = pj[q]
                 if j <= s:
                     continue
+                if last:
+                    # j is the second sample: only read after the first edge s -> j
+                    # passed (weight >= tau, length in the window)
+                    w = W1[s, j]
+                    ds = dist[s, j]
+                    if not (w >= tau and w > _NEG and lo <= ds <= hi):
+                        continue
                 d = pd[q]
                 x0 = d + vals[e, 0]
                 x1 = d + vals[e, 1]
@@ -157,17 +168,10 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
                             vals[row, 3 + g] = v
         start = stop
         stop = cnt
-    closes = False
+    # every entry of the last level has its first edge allowed: each is a cycle's start
     for e in range(start, stop):
-        rest = ent[e] - (k - 2) * nn
-        nx = rest // n
-        s = rest - nx * n
-        w = W1[s, nx]
-        d = dist[s, nx]
-        if w >= tau and w > _NEG and lo <= d <= hi:
-            closes = True
-            starts[s] = True
-    return closes, ent, vals, cnt
+        starts[(ent[e] - (k - 2) * nn) % n] = True
+    return stop > start, ent, vals, cnt
 
 
 @njit(cache=True)
