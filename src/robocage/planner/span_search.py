@@ -212,9 +212,13 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     budget = [int(max_scans)]
     lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
                         float(t.min_sep))
-    lb = _guided_lower_bound(t, k, float(lb))
-    if k == 3 or not np.isfinite(lb):  # where the polished bounds were measured weak
+    lb = float(lb)
+    if k == 3:  # the polished and guided bounds were measured weak here
         lb = _coarse_lower_bound(t, k, lb)
+    if k > 3 or not np.isfinite(lb):
+        lb = _guided_lower_bound(t, k, lb)
+        if not np.isfinite(lb):
+            lb = _coarse_lower_bound(t, k, lb)
     if np.isfinite(lb):
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
