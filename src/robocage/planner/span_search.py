@@ -119,15 +119,17 @@ _GUIDED_LEVELS = (0.5,)
 def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     """Raise the lower bound lb of tau_max with greedy formations above thresholds.
 
-    At each threshold between lb and the pair tables' upper bound, the greedy formations
+    At each threshold between lb and the bottleneck estimate, the greedy formations
     of :func:`robocage._kernels.guided_seeds` (edges >= the threshold) are polished on
     e_t; the best immobilizing one is a real formation, so its e_t is a lower bound of
     tau_max. The branch and bound then only follows edges above it (for the 5-point
     star at k = 4 the bound rises from 0.353 to tau_max = 0.435 m).
     """
-    # ignores the span; lb is a real formation's e_t, so the rows it prunes cannot hold
-    # the bottleneck cycle
-    ub = float(K.bottleneck_cycle(t.W1, t.Wc, k, lb if np.isfinite(lb) else -np.inf))
+    # the threshold only steers the greedy formations (any value keeps the bound sound):
+    # the bottleneck of the coarse samples' cycles (ignoring the span) estimates the full
+    # one at about 1/64 of its cost
+    sub = _coarse_tables(t) if t.n >= 16 * _COARSE_STEP else t
+    ub = float(K.bottleneck_cycle(sub.W1, sub.Wc, k, lb if np.isfinite(lb) else -np.inf))
     if not np.isfinite(ub):
         return lb
     pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
