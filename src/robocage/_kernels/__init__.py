@@ -30,6 +30,7 @@ from .tables import (
                      equal_spacing_bound,
                      guided_seeds,
                      perimeter_range,
+                     perimeter_range_banded,
                      polish_et,
                      reach_tables,
                      separation_conflict,
@@ -43,5 +44,6 @@ drop_stale_caches()
 __all__ = ["Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
-           "guided_seeds", "perimeter_range", "polish_et", "reach_tables", "scatter_of",
+           "guided_seeds", "perimeter_range", "perimeter_range_banded", "polish_et",
+           "reach_tables", "scatter_of",
            "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_tables"]

@@ -27,7 +27,7 @@ _EDGE_REL = 1e-9
 
 
 def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
-                  count: float, seeded: tuple, only_start: int,
+                  reach: np.ndarray, count: float, seeded: tuple, only_start: int,
                   span: Callable | None = None) -> tuple | None:
     """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
 
@@ -61,7 +61,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     aspire = aspire and narrow(cut)
     if not aspire and not (np.isfinite(sigma) and lmax > 0.0 and narrow(sigma)):
         return None
-    mu_rng = _mu_range(t, k, tau, lmin, lmax)
+    mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
     work = _cell_work(t, k, tau)
     if aspire:
         # mu-cells under an aspiration cut just above the best seed's scatter (narrow
@@ -201,13 +201,17 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 
 
-def _mu_range(t: SearchTables, k: int, tau: float, lmin: float,
+def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: float,
               lmax: float) -> tuple[float, float]:
     """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
 
     Every member of T_tau is such a cycle; the range is slightly widened for rounding.
+    Convex O+ (banded reachability ``reach``) takes the banded programme.
     """
-    pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, k, float(tau))
+    if t.monotone:
+        pmin, pmax = K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, float(tau))
+    else:
+        pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, k, float(tau))
     return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
             min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
 
