@@ -7,7 +7,17 @@ from numba import njit
 
 from .params import Scratch, SpanTest, SplitWork
 from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
-from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
+from .toplist import (
+    _NEG,
+    _lex_less,
+    _max_gap,
+    _separated,
+    new_state,
+    polish_seeds,
+    record_leaf,
+    scatter_cut,
+    scatter_of,
+)
 
 __all__ = ["span_cycles"]
 
@@ -80,7 +90,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
                             mark[it] = st
                             cand[m, c] = it
                             c += 1
-        if c > 1:
+        if c > 1 and not (m == k - 1 and sp.stop_after == 0 and sp.cap == 0):
             cand[m, :c] = np.sort(cand[m, :c])
         ncheck = c
         listed = True
@@ -92,7 +102,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
             if it > j:
                 cand[m, c] = it
                 c += 1
-        if c > 1:
+        if c > 1 and not (m == k - 1 and sp.stop_after == 0 and sp.cap == 0):
             cand[m, :c] = np.sort(cand[m, :c])
         ncheck = c
         listed = True
@@ -110,8 +120,8 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
         w = W1[j, nx]
         if not (w >= tau and w > _NEG and reach_t[h, s, nx]):
             continue
-        if maximize and not (w > best_et):
-            continue
+        if maximize and not (w > best_et or (m == k - 1 and w == best_et)):
+            continue  # a leaf may tie the best (lists of leaves are not sorted)
         if m < k - 1:
             if not _split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, M[r - 1, s, nx],
                              J[s, nx], tt, wk):
@@ -147,7 +157,10 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     Candidates of a level are visited in increasing index order, so the depth-first order
     is lexicographic: with ``stop_after`` 1 the result is the lexicographically first
     member, and in ``maximize`` mode ``best_et_idx`` is the lexicographically first
-    formation attaining the maximum.
+    formation attaining the maximum. The leaves of a prefix are not sorted when that order
+    cannot matter (no ``stop_after``, no profile ``cap``: the top list orders by the full
+    tie rule, and a tie of the best e_t is settled by comparing the index tuples); sorting
+    them cost the 1.5 m U at k = 4 about half of its tau_max search.
 
     Returns
     -------
@@ -225,7 +238,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             ptrs[m] += 1
             j = idx[m - 1]
             w = W1[j, nx]
-            if maximize and not (w > st.best[0]):
+            if maximize and not (w > st.best[0] or (m == k - 1 and w == st.best[0])):
                 continue
             if not _separated(idx, m, nx, dist, sp.min_sep):
                 continue
@@ -241,9 +254,10 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
                 wc = Wc[nx, s]
                 if wc < et:
                     et = wc
-                if maximize and not (et > st.best[0]):
-                    continue
                 idx[k - 1] = nx
+                if maximize and not (et > st.best[0] or (
+                        et == st.best[0] and _lex_less(idx, st.best_idx, k))):
+                    continue
                 for t in range(k):
                     ang[t] = angles[idx[t]]
                 if _max_gap(ang, k, buf) >= L:

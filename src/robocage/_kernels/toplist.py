@@ -462,16 +462,28 @@ def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PL
 
 
 @njit(cache=True)
+def _lex_less(a, b, k):
+    """True if the index tuple ``a`` (k,) is lexicographically before ``b`` (k,); a tuple
+    of -1s (no formation) comes before none."""
+    if b[0] < 0:
+        return False
+    for t in range(k):
+        if a[t] != b[t]:
+            return a[t] < b[t]
+    return False
+
+
+@njit(cache=True)
 def record_leaf(st, sp, idx, et, sc):
     """Count a member ``idx`` (k,) of T_tau with its e_t and scatter: profile arrays, best
-    e_t (lexicographically first maximiser) and the top list. True when ``stop_after``
-    leaves have been found."""
+    e_t (lexicographically first maximiser, whatever the order the leaves come in) and the
+    top list. True when ``stop_after`` leaves have been found."""
     count = st.ints[0]
     if count < sp.cap:
         st.out_et[count] = et
         st.out_sc[count] = sc
     st.ints[0] = count + 1
-    if et > st.best[0]:
+    if et > st.best[0] or (et == st.best[0] and _lex_less(idx, st.best_idx, sp.k)):
         st.best[0] = et
         for t in range(sp.k):
             st.best_idx[t] = idx[t]
