@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .toplist import _NEG, _evaluate, _max_gap, _moved_edges, _separated_all
+from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
            "perimeter_range", "perimeter_range_banded", "polish_et", "reach_tables",
@@ -425,15 +425,7 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
                             et2 = ew[u]
                     if not (et2 > et):
                         continue
-                    old = cur[t]
-                    cur[t] = x
-                    good = _separated_all(cur, t, k, pr.dist, min_sep)
-                    if good:
-                        for u in range(k):
-                            ang[u] = pr.angles[cur[u]]
-                        good = _max_gap(ang, k, buf) < span_limit
-                    if not good:
-                        cur[t] = old
+                    if not _try_move(cur, t, x, pr, k, min_sep, True, span_limit, ang, buf):
                         continue
                     ew[tp] = w_in
                     ew[t] = w_out

@@ -327,15 +327,8 @@ def polish_seeds(seeds, pr, sp, st):
                     sc2 = mu2 * (q2 / k - mu2 * mu2)
                     if not (sc2 < cur_sc):
                         continue
-                    old = cur[t]
-                    cur[t] = x
-                    good = _separated_all(cur, t, k, pr.dist, sp.min_sep)
-                    if good and sp.check_span:
-                        for u in range(k):
-                            ang[u] = pr.angles[cur[u]]
-                        good = _max_gap(ang, k, buf) < sp.span_limit
-                    if not good:
-                        cur[t] = old
+                    if not _try_move(cur, t, x, pr, k, sp.min_sep, sp.check_span,
+                                     sp.span_limit, ang, buf):
                         continue
                     dd[tp] = din
                     dd[t] = dout
@@ -348,6 +341,24 @@ def polish_seeds(seeds, pr, sp, st):
         if ok:  # always true: every accepted move keeps a member of T_tau
             st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et,
                                  cur, k, sp.top_m)
+
+
+@njit(cache=True)
+def _try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
+    """Move sample t of formation ``cur`` (k,) to x if it stays feasible (x at least
+    ``min_sep`` from the others) and, with ``check_span``, immobilizing; True if moved
+    (``cur`` is left as it was otherwise). The order and the two new edges are the
+    caller's (:func:`_moved_edges`)."""
+    old = cur[t]
+    cur[t] = x
+    good = _separated_all(cur, t, k, pr.dist, min_sep)
+    if good and check_span:
+        for u in range(k):
+            ang[u] = pr.angles[cur[u]]
+        good = _max_gap(ang, k, buf) < span_limit
+    if not good:
+        cur[t] = old
+    return good
 
 
 @njit(cache=True)
