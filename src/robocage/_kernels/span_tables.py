@@ -273,6 +273,8 @@ def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
 
 
 _PAIR_GROUPS = 16
+#: Rows of the pair table built at a time by :func:`span_pairs` before their transposition.
+_PAIR_BLOCK = 64
 
 
 @njit(cache=True)
@@ -284,7 +286,7 @@ def span_pairs(W1, reach, tau, group, cls):
     edges >= tau, closing edge >= tau) has q1 in coarse group a and q2 in coarse group b.
     Returns ``(J (N, N, 16) uint16, g16 of each class (C,), ext (16, 2))`` with ``ext``
     the first / last class of each coarse group (-1 if empty). O(N^3 / 3); the work
-    arrays take two (N, N) uint16 planes and a second (N, N, 16) one.
+    arrays take two (N, N) uint16 planes and a (64, 16, N) block.
     """
     n = W1.shape[0]
     G = 0
@@ -323,21 +325,25 @@ def span_pairs(W1, reach, tau, group, cls):
     for q1 in range(n):
         for s in range(q1):
             R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)
-    # Jt[nx, a, s] = J[s, nx, a], then transposed to the layout the search reads
-    Jt = np.zeros((n, _PAIR_GROUPS, n), np.uint16)
-    for nx in range(n):
-        for q1 in range(nx + 1, n):
-            w = W1[nx, q1]
-            if w >= tau and w > _NEG:
-                row = Jt[nx, g16[q1]]
-                r = R[q1]
-                for s in range(nx):
-                    row[s] |= r[s]
+    # Jt[nx - b0, a, s] = J[s, nx, a] for a block of rows nx in [b0, b1), then transposed
+    # into the layout the search reads (the block stays in cache; memory O(block N))
     J = np.zeros((n, n, _PAIR_GROUPS), np.uint16)
-    for s in range(n):
-        for nx in range(s + 1, n):
-            for a in range(_PAIR_GROUPS):
-                J[s, nx, a] = Jt[nx, a, s]
+    Jt = np.empty((_PAIR_BLOCK, _PAIR_GROUPS, n), np.uint16)
+    for b0 in range(0, n, _PAIR_BLOCK):
+        b1 = min(n, b0 + _PAIR_BLOCK)
+        Jt[:] = 0
+        for nx in range(b0, b1):
+            for q1 in range(nx + 1, n):
+                w = W1[nx, q1]
+                if w >= tau and w > _NEG:
+                    row = Jt[nx - b0, g16[q1]]
+                    r = R[q1]
+                    for s in range(nx):
+                        row[s] |= r[s]
+        for s in range(b1 - 1):
+            for nx in range(max(b0, s + 1), b1):
+                for a in range(_PAIR_GROUPS):
+                    J[s, nx, a] = Jt[nx - b0, a, s]
     return J, g16c, ext
 
 
