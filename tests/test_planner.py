@@ -289,8 +289,9 @@ def test_span_tables_match_enumeration():
     k = 4
     sp = _SpanTables(t)
     reach, _ = _reach_tables(t, k, tau)
-    M = K.span_masks(t.W1, reach, k, tau, sp.bits)
-    J, g16c, _ = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits, np.empty((k - 1, t.n, t.n), np.uint64))
+    J, g16c, _ = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls,
+                              np.zeros((t.n, t.n, 16), np.uint16))
     n = t.n
     g16 = g16c[sp.cls]
     refM = np.zeros_like(M)
@@ -310,6 +311,16 @@ def test_span_tables_match_enumeration():
                         refJ[s, nx, g16[q1]] |= np.uint16(1 << g16[q2])
     assert refJ.any() and np.array_equal(J, refJ)
     assert np.array_equal(M[1:], refM[1:]) and not M[0].any()
+    # an earlier output as the buffer (the search reuses the tau_max tables') gives the
+    # tables of fresh buffers at another threshold
+    tau2 = float(np.quantile(w, 0.6))
+    reach2, _ = _reach_tables(t, k, tau2)
+    fresh = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, np.empty_like(M)),
+             K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, np.zeros_like(J))[0])
+    reused = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, M),
+              K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, J)[0])
+    assert not np.array_equal(fresh[1], refJ)  # the threshold changed the table
+    assert all(np.array_equal(a, b) for a, b in zip(fresh, reused, strict=True))
 
 
 @pytest.mark.parametrize("k", [3, 4, 6])

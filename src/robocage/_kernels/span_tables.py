@@ -192,13 +192,15 @@ def angle_classes(angles, span_limit):
 
 
 @njit(cache=True)
-def span_masks(W1, reach, k, tau, bits):
+def span_masks(W1, reach, k, tau, bits, M):
     """Angle groups (bits, :func:`angle_classes`) of the samples that can complete a
     partial formation.
 
     ``M[h, s, nx]`` (nx > s) = union, over every way to add h more samples after nx (forward
     edges >= tau, closing back to s as in ``reach``), of the groups of those h samples;
-    ``M[0] = 0``. O(k N^3 / 6). (Layout ``[h, s, nx]``: the search scans nx.)
+    ``M[0] = 0``. O(k N^3 / 6). (Layout ``[h, s, nx]``: the search scans nx.) ``M`` is the
+    output buffer ``(k-1, N, N)`` uint64, overwritten (a fresh array or an earlier
+    output); it is returned.
     """
     n = W1.shape[0]
     Mt = np.zeros((k - 1, n, n), np.uint64)
@@ -212,7 +214,6 @@ def span_masks(W1, reach, k, tau, bits):
                 for s in range(nx):
                     if reach[h - 1, q, s]:
                         Mt[h, nx, s] |= bq | Mt[h - 1, q, s]
-    M = np.empty((k - 1, n, n), np.uint64)
     for h in range(k - 1):
         for nx in range(n):
             for s in range(n):
@@ -278,7 +279,7 @@ _PAIR_BLOCK = 64
 
 
 @njit(cache=True)
-def span_pairs(W1, reach, tau, group, cls):
+def span_pairs(W1, reach, tau, group, cls, J):
     """Joint groups of the last two samples of the completions (for r = 2 remaining).
 
     Coarse groups ``g16 = group * 16 // G`` (G = number of groups, consecutive classes).
@@ -286,7 +287,9 @@ def span_pairs(W1, reach, tau, group, cls):
     edges >= tau, closing edge >= tau) has q1 in coarse group a and q2 in coarse group b.
     Returns ``(J (N, N, 16) uint16, g16 of each class (C,), ext (16, 2))`` with ``ext``
     the first / last class of each coarse group (-1 if empty). O(N^3 / 3); the work
-    arrays take two (N, N) uint16 planes and a (64, 16, N) block.
+    arrays take two (N, N) uint16 planes and a (64, 16, N) block. ``J`` is the output
+    buffer (N, N, 16) uint16, zero wherever nx <= s (a fresh zero array or an earlier
+    output: the entries nx > s are all overwritten); it is returned.
     """
     n = W1.shape[0]
     G = 0
@@ -327,7 +330,6 @@ def span_pairs(W1, reach, tau, group, cls):
             R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)
     # Jt[nx - b0, a, s] = J[s, nx, a] for a block of rows nx in [b0, b1), then transposed
     # into the layout the search reads (the block stays in cache; memory O(block N))
-    J = np.zeros((n, n, _PAIR_GROUPS), np.uint16)
     Jt = np.empty((_PAIR_BLOCK, _PAIR_GROUPS, n), np.uint16)
     for b0 in range(0, n, _PAIR_BLOCK):
         b1 = min(n, b0 + _PAIR_BLOCK)

@@ -64,15 +64,26 @@ class _SpanTables:
 
 
 def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
-               reach: np.ndarray) -> K.SpanTabs:
+               reach: np.ndarray, spare: K.SpanTabs | None = None) -> K.SpanTabs:
     """Build the span tables of :func:`robocage._kernels.span_cycles` at threshold tau.
 
-    Path masks and the joint table of the last two samples, from ``reach``.
+    Path masks and the joint table of the last two samples, from ``reach``. ``spare``:
+    tables of the same search no longer needed, whose arrays are overwritten (the tau_max
+    search's, for T_tau: no new pages to fault in, 2 x 19 MB at 888 samples and k = 4).
     """
-    M = K.span_masks(t.W1, reach, k, tau, sp.bits)
+    n = t.n
     use_pairs = k >= 4
+    if spare is not None and spare.M.shape == (k - 1, n, n):
+        M = spare.M
+    else:
+        M = np.empty((k - 1, n, n), dtype=np.uint64)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits, M)
     if use_pairs:
-        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls)
+        if spare is not None and spare.use_pairs and spare.J.shape == (n, n, 16):
+            J = spare.J
+        else:
+            J = np.zeros((n, n, 16), dtype=np.uint16)
+        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls, J)
     else:
         J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
         ext = np.full((16, 2), -1, dtype=np.int64)
@@ -82,7 +93,8 @@ def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
 
 def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
                reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
-               reach_t: np.ndarray | None = None, lengths: tuple | None = None) -> tuple:
+               reach_t: np.ndarray | None = None, lengths: tuple | None = None,
+               spare: K.SpanTabs | None = None) -> tuple:
     """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
 
     ``budget`` is a one-element list of the candidate checks still allowed; it is
@@ -90,13 +102,13 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     ``tabs`` (:func:`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
     ``lengths`` ``(lmin, lmax)`` may be given (the mu-cells: the span tables of all the
     edges at tau are a sound relaxation of a window's); else they are built from
-    ``reach``.
+    ``reach`` (over the arrays of ``spare``, see :func:`_span_tabs`).
     """
     k, tau = run.k, float(run.tau)
     if tabs is None or reach_t is None:
         if reach is None:
             reach, _ = _reach_tables(t, k, tau)
-        tabs = _span_tabs(t, sp, k, tau, reach)
+        tabs = _span_tabs(t, sp, k, tau, reach, spare)
         reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
     run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
@@ -225,8 +237,12 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
         thr, floor = -np.inf, -np.inf
+    reach_m, _ = _reach_tables(t, k, thr)
+    spare = _span_tabs(t, sp, k, thr, reach_m)  # the T_tau tables reuse its arrays
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
-                     budget=budget)
+                     budget=budget, tabs=spare,
+                     reach_t=np.ascontiguousarray(reach_m.transpose(0, 2, 1)))
+    del reach_m
     if res[6][0] < 0:
         return _none(k, a, t0, "fast")
     tmax = float(res[5])
@@ -237,12 +253,13 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     reach, sup = _reach_tables(t, k, tau)
     prune = sup > exact_limit
     if not prune:
-        res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
+        res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach,
+                         spare=spare)
         count = int(res[0])
     else:
         seeds = np.concatenate([_start_seeds(t, k, tau, reach),
                                 np.array([tidx], dtype=np.int64)])
-        res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
+        res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget, spare)
         count = int(round(sup))
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
@@ -256,7 +273,8 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
 
 
 def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
-              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list) -> tuple:
+              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list,
+              spare: K.SpanTabs | None = None) -> tuple:
     """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
 
     The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
@@ -266,7 +284,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     cannot be used, one search with the completion tables. Returns the kernel's outputs
     (top list in positions 1-4).
     """
-    tabs = _span_tabs(t, sp, k, tau, reach)
+    tabs = _span_tabs(t, sp, k, tau, reach, spare)
     reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     lmin, lmax = _edge_range(t, tau)
     base = _span_run(k, tau, top_m, prune=True)
