@@ -474,8 +474,8 @@ def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PL
 
 @njit(cache=True)
 def _lex_less(a, b, k):
-    """True if the index tuple ``a`` (k,) is lexicographically before ``b`` (k,); a tuple
-    of -1s (no formation) comes before none."""
+    """True if the index tuple ``a`` (k,) is lexicographically before ``b`` (k,); False
+    when ``b`` is unset (-1s: no formation yet)."""
     if b[0] < 0:
         return False
     for t in range(k):

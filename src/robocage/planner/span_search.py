@@ -140,7 +140,7 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     # the threshold only steers the greedy formations (any value keeps the bound sound):
     # the bottleneck of the coarse samples' cycles (ignoring the span) estimates the full
     # one at about 1/64 of its cost
-    sub = _coarse_tables(t) if t.n >= 16 * _COARSE_STEP else t
+    sub = _coarse_tables(t) if t.n >= _COARSE_MIN_SAMPLES else t
     ub = float(K.bottleneck_cycle(sub.W1, sub.Wc, k, lb if np.isfinite(lb) else -np.inf))
     if not np.isfinite(ub):
         return lb
@@ -157,8 +157,10 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     return lb
 
 
-#: Every this many samples form the coarse tables of :func:`_coarse_lower_bound`.
+#: Every this many samples form the coarse tables of :func:`_coarse_lower_bound`, used
+#: from this many samples on (below, the full tables are cheap enough).
 _COARSE_STEP = 4
+_COARSE_MIN_SAMPLES = 16 * _COARSE_STEP
 #: Candidate checks allowed to the coarse search (it only improves a bound: on running out
 #: the bound stays as it was).
 _COARSE_SCANS = 2_000_000
@@ -190,7 +192,7 @@ def _coarse_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     2 m L: 0.057 -> 0.149 m, tau_max 0.150 m). Returns lb when the coarse search finds
     nothing above it or runs out of its budget.
     """
-    if t.n < 16 * _COARSE_STEP:
+    if t.n < _COARSE_MIN_SAMPLES:
         return lb
     sub = _coarse_tables(t)
     floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
@@ -213,10 +215,13 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     """Run the exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
 
     1. Lower bound of tau_max: equally spaced formations polished by a local search on
-       e_t (immobilizing ones only).
+       e_t (immobilizing ones only), raised at k = 3 by the exact search on the coarse
+       samples (:func:`_coarse_lower_bound`), from k = 4 by greedy formations
+       (:func:`_guided_lower_bound`; the coarse search when both find nothing).
     2. tau_max: branch and bound on e_t (edges strictly above the incumbent, starting
        just below the lower bound), with span pruning; exact, and its formation is the
-       lexicographically first attaining tau_max (lexicographic depth-first order).
+       lexicographically first attaining tau_max (lexicographic depth-first order; ties
+       among the leaves of one prefix are settled by the index tuples).
     3. T_tau: exact count and top list by the span-pruned search when the boundary-order
        cycles with e_t >= tau are at most ``_EXACT_COUNT_LIMIT``; otherwise branch and
        bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
