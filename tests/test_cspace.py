@@ -323,8 +323,8 @@ def test_settled_path_gives_the_verdict_of_the_whole_reachable_set(monkeypatch, 
     runs = {}
     orig_reach = _engine._Engine.reach
     for settle in (True, False):
-        def reach(self, slabs, settle=False, _on=settle):
-            got = orig_reach(self, slabs, settle=settle and _on)
+        def reach(self, slabs, settle=False, hint=None, _on=settle):
+            got = orig_reach(self, slabs, settle=settle and _on, hint=hint)
             built[_on] = len(self.inner.parts)
             return got
 
@@ -335,6 +335,42 @@ def test_settled_path_gives_the_verdict_of_the_whole_reachable_set(monkeypatch, 
         assert built[True] <= built[False]
     if r == 0.1:  # well below the cage: the path is found among the first slabs
         assert runs[True].verdict == "uncertain" and built[True] < built[False]
+
+
+#: The 1.5 m U among four robots (about its plan at robot radius 0.15 m): the checks that
+#: fail turn the object nearly half around before it gets out.
+U_ROBOTS = [[-0.2398, 0.1415], [0.7282, 0.6398], [1.7398, 0.2551], [0.7718, -0.2398]]
+
+
+@pytest.mark.slow
+def test_escape_route_hints_change_only_the_work(monkeypatch):
+    """cage_tolerance hands each check the escape route of the last failed one (before any
+    failure, the last route a refinement closed), whose slabs a check without escape search
+    builds first. That only orders the work: every check gets the same verdict (and a
+    proof the same partition and band) as without hints, and the U's checks build a
+    quarter fewer slabs."""
+    from robocage.cspace import _engine
+
+    u = polygon([(0, 0), (1.5, 0), (1.5, 1), (1, 1), (1, 0.4), (0.5, 0.4), (0.5, 1), (0, 1)])
+    orig_run = _engine._Engine.run
+    logs: dict = {}
+    for use in (True, False):
+        log = logs[use] = []
+
+        def run(self, find_escape, tight=False, slabs=None, hint=None, _use=use, _log=log):
+            out = orig_run(self, find_escape, tight, slabs, hint if _use else None)
+            proof = (tuple(out.slabs), out.band) if out.verdict == "caged" else None
+            _log.append((self.r, out.verdict, proof, len(self.inner.parts)))
+            return out
+
+        monkeypatch.setattr(_engine._Engine, "run", run)
+        logs[use].append(cage_tolerance(u, U_ROBOTS, 0.15, require=0.01))
+    with_hints, without = logs[True], logs[False]
+    same = [dataclasses.replace(t[-1], certify_seconds=0.0) for t in (with_hints, without)]
+    assert same[0] == same[1]  # the same tolerance result
+    assert [e[:3] for e in with_hints[:-1]] == [e[:3] for e in without[:-1]]
+    assert sum(e[1] != "caged" for e in without[:-1]) >= 3  # failed checks to learn from
+    assert sum(e[3] for e in with_hints[:-1]) < 0.85 * sum(e[3] for e in without[:-1])
 
 
 def test_tolerance_not_caged_and_capped():

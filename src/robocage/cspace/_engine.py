@@ -50,6 +50,8 @@ class EngineOutcome:
     check: PathCheck | None = None
     kappa_start: float = 0.0
     stopped: Stop | None = None
+    #: slab keys of a path from the start to the unbounded component (when not caged)
+    witness: frozenset = frozenset()
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,19 @@ def _path_slabs(parent: dict, node: tuple | None) -> set[int]:
     while node is not None:
         out.add(node[0])
         node = parent[node]
+    return out
+
+
+def _hinted(slabs: list, hint: frozenset) -> set[int]:
+    """Positions of the slabs that overlap a hinted slab (keys ``(level, index)``)."""
+    cover = set(hint)
+    for lvl, i in hint:  # the ancestors of a hinted slab overlap it
+        for d in range(1, lvl + 1):
+            cover.add((lvl - d, i >> d))
+    out = set()
+    for s, (lvl, i) in enumerate(slabs):
+        if (lvl, i) in cover or any((lvl - d, i >> d) in hint for d in range(1, lvl + 1)):
+            out.add(s)
     return out
 
 
@@ -275,7 +290,8 @@ class _Engine:
                         queue.append(there)
         return parent, hit, frontier
 
-    def reach(self, slabs: list, settle: bool = False) -> tuple[dict, Any, bool]:
+    def reach(self, slabs: list, settle: bool = False,
+              hint: frozenset | None = None) -> tuple[dict, Any, bool]:
         """Inner free components reachable from the start: (parents, hit) of :meth:`bfs`.
 
         Slabs are computed lazily, outward from the start slabs in growing chunks, until
@@ -287,9 +303,17 @@ class _Engine:
         band: such slabs are never split, so that path stays in every later partition and
         no refinement can prove the cage (the verdict is ``uncertain`` whatever the rest of
         the reachable set is).
+
+        ``hint`` (slab keys, e.g. the witness of a failed check at another radius) steers a
+        ``settle`` search: while a reached slab borders a hinted slab not built yet, only
+        the hinted runs are extended (in growing chunks), so an escape route that is still
+        open is found without building the rest of the circle, and one that is now blocked
+        costs at most the last chunk beyond the block. Only the order of the building
+        changes: without a settled stop the result is the same.
         """
         n = len(slabs)
         have = set(self.start_slabs(slabs)) if n >= 2 else set(range(n))
+        hinted = _hinted(slabs, hint) if settle and hint and n >= 2 else set()
         self.ensure("inner", [slabs[q] for q in sorted(have)])
         starts = []
         for s in sorted(have):
@@ -299,7 +323,7 @@ class _Engine:
         if not starts:
             raise CollisionError("the start pose overlaps a robot (start position is inside "
                                  "a certain C-obstacle)")
-        chunk = _LAZY_CHUNK
+        chunk = hchunk = _LAZY_CHUNK
         while True:
             self.ensure_edges("inner", self.pairs(slabs, have))
             parent, hit, frontier = self.bfs("inner", slabs, starts, have)
@@ -308,15 +332,33 @@ class _Engine:
             if settle and hit is not None and all(
                     self.margin_of(slabs[q][0]) <= self.band for q in _path_slabs(parent, hit)):
                 return parent, hit, True
-            new: set[int] = set()
-            for s in frontier:
-                for step in (1, -1):
-                    if (s + step) % n not in have:
-                        new.update((s + step * d) % n for d in range(1, chunk + 1))
-            new -= have
+            new = self._along(frontier, have, hinted, hchunk, n) if hinted else set()
+            if new:
+                hchunk *= 2
+            else:
+                for s in frontier:
+                    for step in (1, -1):
+                        if (s + step) % n not in have:
+                            new.update((s + step * d) % n for d in range(1, chunk + 1))
+                new -= have
+                chunk *= 2
             self.ensure("inner", [slabs[q] for q in sorted(new)])
             have |= new
-            chunk *= 2
+
+    @staticmethod
+    def _along(frontier: set[int], have: set[int], hinted: set[int], chunk: int,
+               n: int) -> set[int]:
+        """Up to ``chunk`` hinted positions beyond each frontier slab, along their runs."""
+        new: set[int] = set()
+        for s in frontier:
+            for step in (1, -1):
+                q = (s + step) % n
+                d = 0
+                while d < chunk and q in hinted and q not in have:
+                    new.add(q)
+                    q = (q + step) % n
+                    d += 1
+        return new
 
     def pairs(self, slabs: list, positions: set[int] | None = None) -> list:
         n = len(slabs)
@@ -332,26 +374,34 @@ class _Engine:
         return [(0, 0)] if self.rotation_free else [(0, i) for i in range(N_SLABS0)]
 
     def run(self, find_escape: bool, tight: bool = False,
-            slabs: list | None = None) -> EngineOutcome:
+            slabs: list | None = None, hint: frozenset | None = None) -> EngineOutcome:
         """Refine theta slabs until a verdict is proven or the band/budget is reached.
 
         ``slabs`` may give a starting partition (e.g. the final one of a previous run on
         the same scene): any partition of ``S^1`` into closed slabs is valid for the proof.
+        ``hint``: slab keys to build first (see :meth:`reach`); the verdict does not depend
+        on it. The outcome carries the slab keys of a path to the unbounded component
+        (``witness``), a hint for the next run: the path of the final partition when the
+        cage is not proven, else the last one a refinement closed (empty if none).
         """
         if slabs is None or self.rotation_free:
             slabs = self.initial_slabs()
         iterations = 0
         proven: EngineOutcome | None = None
+        witness: frozenset = frozenset()
         while True:
             iterations += 1
-            parent, hit, settled = self.reach(slabs, settle=not find_escape and not tight)
+            parent, hit, settled = self.reach(slabs, settle=not find_escape and not tight,
+                                              hint=hint)
+            if hit is not None:
+                witness = frozenset(slabs[q] for q in _path_slabs(parent, hit))
             if settled:
                 # a path to the unbounded component through slabs at the band: as below
                 # (no escape searched), but found before the whole reachable set is built
                 lv = min(slabs[q][0] for q in _path_slabs(parent, hit))
                 return EngineOutcome(verdict=Verdict.UNCERTAIN, slabs=slabs,
                                      band=self.margin_of(lv), iterations=iterations,
-                                     stopped=Stop.PATH)
+                                     stopped=Stop.PATH, witness=witness)
             reach = {s for s, _ in parent}
             if hit is None:
                 used = set(reach)
@@ -360,7 +410,8 @@ class _Engine:
                         used.update({(s - 1) % len(slabs), (s + 1) % len(slabs)})
                 lv = min(slabs[s][0] for s in used)  # the coarsest slab the proof relies on
                 proven = EngineOutcome(verdict=Verdict.CAGED, slabs=slabs,
-                                       band=self.margin_of(lv), iterations=iterations)
+                                       band=self.margin_of(lv), iterations=iterations,
+                                       witness=witness)
                 coarse = [s for s in used if self.margin_of(slabs[s][0]) > self.band]
                 if not tight or not coarse or len(slabs) + len(coarse) > self.max_slabs:
                     return proven
@@ -375,7 +426,7 @@ class _Engine:
                 if esc is not None:
                     return EngineOutcome(verdict=Verdict.ESCAPES, slabs=slabs, band=esc.band,
                                          iterations=iterations, path=esc.path, check=esc.check,
-                                         kappa_start=esc.kappa_start)
+                                         kappa_start=esc.kappa_start, witness=witness)
             refine = [s for s in reach if self.margin_of(slabs[s][0]) > self.band]
             if refine:
                 # counterexample-guided: refine the slabs of one path to the unbounded
@@ -396,13 +447,13 @@ class _Engine:
                     lv = min(slabs[q][0] for q in _path_slabs(parent, hit))
                     return EngineOutcome(verdict=Verdict.UNCERTAIN, slabs=slabs,
                                          band=self.margin_of(lv), iterations=iterations,
-                                         stopped=Stop.PATH)
+                                         stopped=Stop.PATH, witness=witness)
             lv = min(slabs[s][0] for s in reach)
             if not refine or len(slabs) + len(refine) > self.max_slabs or self.rotation_free:
                 stop = Stop.BUDGET if refine and not self.rotation_free else Stop.BAND
                 return EngineOutcome(verdict=Verdict.UNCERTAIN, slabs=slabs,
                                      band=self.margin_of(lv), iterations=iterations,
-                                     stopped=stop)
+                                     stopped=stop, witness=witness)
             slabs = self.split(slabs, set(refine))
 
     @staticmethod

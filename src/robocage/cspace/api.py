@@ -51,6 +51,7 @@ class _Certified:
     path: np.ndarray | None = None
     check: PathCheck | None = None
     partition: list | None = None  # final slab partition of the exact engine, for reuse
+    witness: frozenset = frozenset()  # slab keys of a path out (not caged), a hint for reuse
 
 
 @dataclass
@@ -156,14 +157,14 @@ class _Scene:
 
     def _engine(self, shape: Shape, r: float, g_user: float, find_escape: bool, tight: bool,
                 partition: list | None, max_slabs: int | None = None,
-                ) -> tuple[EngineOutcome, Frame, _Engine]:
+                hint: frozenset | None = None) -> tuple[EngineOutcome, Frame, _Engine]:
         centred, frame = internal_frame(shape, self.robots)
         c_int = frame.robots_in(self.robots)
         p_int = frame.pose_in(self.pose)
         g_int = float(clearance_of(centred, c_int, r, np.array([p_int]))[0])
         eng = _Engine(centred, c_int, r, p_int, self.band, max_slabs or self.max_slabs,
                       g0=min(g_user, g_int), extra_reach=2.0 * float(np.hypot(*frame.c)))
-        return eng.run(find_escape, tight=tight, slabs=partition), frame, eng
+        return eng.run(find_escape, tight=tight, slabs=partition, hint=hint), frame, eng
 
     def _escape_path(self, shape: Shape, r: float, out: EngineOutcome, frame: Frame,
                      eng: _Engine) -> tuple[np.ndarray, PathCheck, str] | None:
@@ -182,10 +183,12 @@ class _Scene:
 
     def certify(self, r: float, *, find_escape: bool = True, tight: bool = False,
                 partition: list | None = None, use_cycle: bool = True,
-                g_user: float | None = None, max_slabs: int | None = None) -> _Certified:
+                g_user: float | None = None, max_slabs: int | None = None,
+                hint: frozenset | None = None) -> _Certified:
         """Certify the scene with robot radius ``r`` (m); ``g_user``: start clearance (m).
 
-        ``max_slabs`` overrides the scene's slab budget for this certification.
+        ``max_slabs`` overrides the scene's slab budget for this certification; ``hint``
+        (the ``witness`` of an earlier result) says which slabs to build first.
         """
         if g_user is None:
             g_user = float(clearance_of(self.shape, self.robots, r, np.array([self.pose]))[0])
@@ -198,7 +201,7 @@ class _Scene:
                and len(self.shape.vertices) > CERTIFIER_TOL.exact_vertices)
         if not big:
             out, frame, eng = self._engine(self.shape, r, g_user, find_escape, tight, partition,
-                                           max_slabs)
+                                           max_slabs, hint)
             return self._from_engine(self.shape, None, r, out, frame, eng, find_escape)
         notes = []
         if find_escape:
@@ -218,7 +221,7 @@ class _Scene:
                               "polygon too large for the exact engine and no certified inner "
                               "approximation was found; " + "; ".join(notes))
         out, frame, eng = self._engine(inner.shape, r, g_user, False, tight, partition,
-                                   max_slabs)
+                                       max_slabs, hint)
         res = self._from_engine(inner.shape, inner, r, out, frame, eng, False)
         if notes and res.verdict != Verdict.CAGED:
             return _Certified(res.verdict, res.band, res.slabs,
@@ -251,12 +254,13 @@ class _Scene:
             text += (f"; escape path kept clearance >= {out.kappa_start:.2g} m at the start and "
                      f"{eng.kappa:.2g} m in the slabs, re-checked on {check.samples} exact "
                      f"samples (min clearance {check.min_clearance:.3g} m){note}")
-            return _Certified(Verdict.ESCAPES, band, n, text, path, check, out.slabs)
+            return _Certified(Verdict.ESCAPES, band, n, text, path, check, out.slabs,
+                              out.witness)
         if out.verdict == Verdict.UNCERTAIN:
             text += f"; stopped: {out.stopped.value if out.stopped else 'unknown'}"
             if find_escape and eng.g0 <= 8 * eng.margin:
                 text += "; the start pose touches a robot, so no escape path can be certified"
-        return _Certified(out.verdict, band, n, text, None, None, out.slabs)
+        return _Certified(out.verdict, band, n, text, None, None, out.slabs, out.witness)
 
 
 def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
@@ -511,11 +515,19 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     hi = r
     upper_verdict: Verdict | None = None
 
+    # where to look for an escape route first: the path of the last check that failed,
+    # else the last one a refinement closed (see _Engine.reach; it only orders the work)
+    witness, failed = (pre.witness if pre is not None and pre.witness else first.witness), False
+
     def attempt(eps: float, escape: bool = False) -> _Certified:
-        nonlocal checks
+        nonlocal checks, witness, failed
         checks += 1
-        return scene.certify(max(0.0, r - eps), find_escape=escape, partition=partition,
-                             use_cycle=False)
+        got = scene.certify(max(0.0, r - eps), find_escape=escape, partition=partition,
+                            use_cycle=False, hint=witness)
+        lost = got.verdict != Verdict.CAGED
+        if got.witness and (lost or not failed):
+            witness, failed = got.witness, failed or lost
+        return got
 
     # phase 1: the combinatorial proofs alone (cheap), bisected to the resolution
     if cyc is not None and scene.fast_proves(r):
