@@ -699,3 +699,34 @@ def test_kernel_caches_are_dropped_when_any_kernel_source_changes(tmp_path):
     (tmp_path / "b.py").write_text("y = 3\n")  # another module changed
     drop_stale_caches(tmp_path)
     assert not (cache / "a.f-1.py311.nbc").exists()
+
+
+@pytest.mark.parametrize("n", [9, 64, 65, 130])
+def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
+    """The bit-row reachability equals the reach table of the counting programme (random
+    weights with forbidden -inf edges, sizes on both sides of a 64-bit word), and for a
+    small table the definition by enumerating the chains of samples."""
+    import itertools
+
+    from robocage import _kernels as K
+
+    rng = np.random.default_rng(n)
+    for k in (3, 4, 5):
+        W1 = rng.uniform(0.0, 1.0, (n, n))
+        Wc = rng.uniform(0.0, 1.0, (n, n))
+        W1[rng.uniform(size=(n, n)) < 0.2] = -np.inf
+        Wc[rng.uniform(size=(n, n)) < 0.2] = -np.inf
+        for tau in (0.3, 0.7, 0.95, -np.inf):
+            bits = K.reach_bits(W1, Wc, k, tau)
+            ref, _ = K.reach_tables(W1, Wc, k, tau)
+            assert bits.dtype == np.bool_ and np.array_equal(bits, ref)
+            if n == 9:
+                for h, j, s in itertools.product(range(k - 1), range(n), range(n)):
+                    # some chain j = a_0 < ... < a_h over allowed forward edges (>= tau,
+                    # never -inf) closes to s
+                    want = s < j and any(
+                        all(W1[a, b] >= tau and W1[a, b] > -np.inf
+                            for a, b in itertools.pairwise((j, *mid)))
+                        and Wc[(j, *mid)[-1], s] >= tau and Wc[(j, *mid)[-1], s] > -np.inf
+                        for mid in itertools.combinations(range(j + 1, n), h))
+                    assert bits[h, j, s] == want

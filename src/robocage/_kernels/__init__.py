@@ -32,6 +32,7 @@ from .tables import (
                      perimeter_range,
                      perimeter_range_banded,
                      polish_et,
+                     reach_bits,
                      reach_tables,
                      separation_conflict,
 )
@@ -45,5 +46,5 @@ __all__ = ["Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search", "SpanTabs
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_range", "perimeter_range_banded", "polish_et",
-           "reach_tables", "scatter_of",
+           "reach_bits", "reach_tables", "scatter_of",
            "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_tables"]

@@ -8,8 +8,8 @@ from numba import njit
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
-           "perimeter_range", "perimeter_range_banded", "polish_et", "reach_tables",
-           "separation_conflict"]
+           "perimeter_range", "perimeter_range_banded", "polish_et", "reach_bits",
+           "reach_tables", "separation_conflict"]
 
 
 @njit(cache=True)
@@ -135,6 +135,47 @@ def reach_tables(W1, Wc, k, tau):
             if w >= tau and w > _NEG:
                 count += prev[nx, s]
     return reach, count
+
+
+@njit(cache=True)
+def reach_bits(W1, Wc, k, tau):
+    """The ``reach`` table of :func:`reach_tables` alone, without the count of k-cycles.
+
+    ``reach[h, nx, s]`` (nx > s): some h more samples after nx (forward edges >= tau)
+    close back to s (``Wc >= tau``). The sets of starts s are kept as bit rows (64 per
+    word), so a level costs an OR of words where :func:`reach_tables` adds counts.
+    """
+    n = W1.shape[0]
+    nw = (n + 63) >> 6
+    one = np.uint64(1)
+    reach = np.zeros((k - 1, n, n), dtype=np.bool_)
+    prev = np.zeros((n, nw), dtype=np.uint64)
+    cur = np.zeros((n, nw), dtype=np.uint64)
+    for nx in range(n):
+        for s in range(nx):
+            w = Wc[nx, s]
+            if w >= tau and w > _NEG:
+                prev[nx, s >> 6] |= one << np.uint64(s & 63)
+                reach[0, nx, s] = True
+    for h in range(1, k - 1):
+        for j in range(n):
+            wj = (j + 63) >> 6  # the words of the starts s < j
+            row = cur[j]
+            for q in range(nw):
+                row[q] = 0
+            for nx in range(j + 1, n):
+                w = W1[j, nx]
+                if w >= tau and w > _NEG:
+                    src = prev[nx]
+                    for q in range(wj):
+                        row[q] |= src[q]
+            if j & 63:  # drop the starts s >= j of the last word
+                row[wj - 1] &= (one << np.uint64(j & 63)) - one
+            for s in range(j):
+                if (row[s >> 6] >> np.uint64(s & 63)) & one:
+                    reach[h, j, s] = True
+        prev, cur = cur, prev
+    return reach
 
 
 @njit(cache=True)

@@ -110,6 +110,14 @@ def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, floa
     return K.reach_tables(t.W1, t.Wc, int(k), float(tau))
 
 
+def _reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
+    """Build the reachability tables of :func:`_reach_tables` alone.
+
+    Bit rows: several times faster where the count of k-cycles is not needed.
+    """
+    return K.reach_bits(t.W1, t.Wc, int(k), float(tau))
+
+
 def _seeds(n: int, k: int) -> np.ndarray:
     """Equally spaced formations (one per start), sorted, to seed the scatter pruning."""
     s = np.arange(n)[:, None]

@@ -27,6 +27,7 @@ from .runs import (
     _kernel_call,
     _none,
     _reach_tables,
+    _reachable,
     _Run,
     _seeds,
     _start_seeds,
@@ -183,7 +184,7 @@ def _max_feasible_et(t: SearchTables, k: int, scans: int):
     lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles),
                         math.pi - ANGLE_TOL, k, float(t.min_sep))
     floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
-    reach, _ = _reach_tables(t, k, floor)
+    reach = _reachable(t, k, floor)
     lmin, lmax = _edge_range(t, floor)
     res = _kernel_call(t, t.W1, t.Wc, reach, _Run(k=k, tau=floor, top_m=1, lmin=lmin,
                                                    lmax=lmax, max_scans=scans, maximize=True,

@@ -24,6 +24,7 @@ from .runs import (
     _guided,
     _none,
     _reach_tables,
+    _reachable,
     _Run,
     _seeds,
     _sorted_rows,
@@ -107,7 +108,7 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     k, tau = run.k, float(run.tau)
     if tabs is None or reach_t is None:
         if reach is None:
-            reach, _ = _reach_tables(t, k, tau)
+            reach = _reachable(t, k, tau)
         tabs = _span_tabs(t, sp, k, tau, reach, spare)
         reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
@@ -149,7 +150,7 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
         level = lb + f * (ub - lb) if np.isfinite(lb) else f * ub
         if not level > lb:
             break
-        reach, _ = _reach_tables(t, k, level)
+        reach = _reachable(t, k, level)
         seeds = _guided(t, k, level, reach, (0.7, 0.8, 0.9, 1.0))
         got, _ = K.polish_et(seeds, pr, math.pi - ANGLE_TOL, k, float(t.min_sep))
         if got > lb:
@@ -242,7 +243,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
         thr, floor = -np.inf, -np.inf
-    reach_m, _ = _reach_tables(t, k, thr)
+    reach_m = _reachable(t, k, thr)
     spare = _span_tabs(t, sp, k, thr, reach_m)  # the T_tau tables reuse its arrays
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
                      budget=budget, tabs=spare,
