@@ -376,9 +376,13 @@ def test_escape_route_hints_change_only_the_work(monkeypatch):
 def test_tolerance_not_caged_and_capped():
     open_ = cage_tolerance(circle(0.3), ring(3, 0.9), 0.1)
     assert open_.eps_star == 0.0 and open_.verdict_at_zero == "escapes"
+    # the escape found at zero comes with it, re-checkable (and kept out of the JSON)
+    assert verify_path(circle(0.3), ring(3, 0.9), 0.1, open_.escape_path).ok
+    assert "escape_path" not in open_.to_json()
     # even point robots cage it: eps* capped at r
     capped = cage_tolerance(circle(0.3), ring(6, 0.42), 0.1)
     assert capped.eps_star_capped and capped.eps_star == 0.1
+    assert capped.escape_path is None
     json.dumps(capped.to_json(), allow_nan=False)
 
 

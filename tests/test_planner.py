@@ -730,3 +730,28 @@ def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
                         and Wc[(j, *mid)[-1], s] >= tau and Wc[(j, *mid)[-1], s] > -np.inf
                         for mid in itertools.combinations(range(j + 1, n), h))
                     assert bits[h, j, s] == want
+
+
+def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
+    """A candidate near an earlier one that escapes is proven to escape by re-checking
+    that certified path (the engine agrees, independently); a formation that cages the
+    object rejects the path and gets its own certification; only engine paths are kept."""
+    from robocage.planner.certify import _certify
+
+    box = rectangle(0.8, 0.3)
+    a = np.array([[0.0, 0.45], [-0.55, -0.3], [0.55, -0.3]])  # three robots: escapes
+    b = a + np.array([0.004, -0.003])
+    caged = np.array([[0.0, 0.33], [0.0, -0.33], [0.57, 0.0], [-0.57, 0.0]])
+    assert cspace.check_cage(box, a, 0.15).verdict == "escapes"
+    assert cspace.check_cage(box, b, 0.15).verdict == "escapes"  # the engine's own verdict
+    escapes: list = []
+    first = _certify(box, a, 0.15, 0.01, 1e-3, 0.01, escapes)
+    assert first.verdict == "escapes" and "check_cage" in first.note and len(escapes) == 1
+    path = escapes[0]
+    assert path.shape[1] == 3 and np.allclose(path[0], 0.0)
+    assert cspace.verify_path(box, b, 0.15, path).ok
+    again = _certify(box, b, 0.15, 0.01, 1e-3, 0.01, escapes)
+    assert again.verdict == "escapes" and "verify_path" in again.note and len(escapes) == 1
+    own = _certify(box, caged, 0.15, 0.01, 1e-3, 0.01, escapes)
+    assert not cspace.verify_path(box, caged, 0.15, path).ok
+    assert own.verdict == "caged" and own.eps_star is not None and len(escapes) == 1

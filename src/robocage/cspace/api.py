@@ -499,7 +499,8 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                 first = pre
     if v0 != Verdict.CAGED:
         return CageTolerance(0.0, 0.0, 0.0, v0, v0, False, checks, time.perf_counter() - t0,
-                             b, r)
+                             b, r, escape_path=None if first.path is None
+                             else readonly(first.path))
     lo = 0.0
     cyc = scene.cycle(r)
     if cyc is not None and cyc[0].proves(r, scene.margin):

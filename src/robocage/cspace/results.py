@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -182,6 +182,11 @@ class CageTolerance(ResultMixin):
         ``band`` passed to each check (m).
     robot_radius : float
         The full robot radius (m).
+    escape_path : ndarray (M, 3) or None
+        When ``verdict_at_zero`` is ``escapes``: its certified escape path (object poses
+        ``x, y, theta`` in m and rad, user frame, re-checked by
+        :func:`~robocage.cspace.verify_path`), as :attr:`CageResult.escape_path`; else
+        None. Not in :meth:`to_json` (a check's own output carries the path).
     """
 
     eps_star: float
@@ -194,6 +199,7 @@ class CageTolerance(ResultMixin):
     certify_seconds: float
     band: float
     robot_radius: float
+    escape_path: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     # deprecated names -------------------------------------------------------------
     @property

@@ -22,6 +22,7 @@ from ..config import CERTIFIER_TOL, PAPER, PLANNER_TOL
 from ..errors import InvalidParameterError, LimitExceededError, NotCageableError, SearchBudgetError
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
+from .certify import _Cert, _certify
 from .records import CandidateTrial, CertState, KTrial, Plan
 from .runs import _MAX_SCANS, TIE_RULE, FormationSearch, _alpha
 from .search import fast_search
@@ -88,53 +89,6 @@ def canonical_frame(shape: Shape) -> _Frame:
     canon = Polygon(q, name=shape.name, height=shape.height, solid=shape.solid,
                     planar_mode=shape.planar_mode)
     return _Frame(canon, rot, c)
-
-
-class _Cert(NamedTuple):
-    verdict: str
-    eps_star: float | None
-    capped: bool
-    note: str
-    seconds: float
-    state: CertState
-
-
-def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,
-             resolution: float, require: float) -> _Cert:
-    """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
-
-    One :func:`robocage.cspace.cage_tolerance` run on one scene: the formation itself
-    (not caged -> that verdict), then the radii reduced by ``require`` (not proven ->
-    caged, but eps* < require is not excluded, so the candidate does not qualify), and
-    only for a candidate that qualifies the search of eps* above ``require``.
-    """
-    t0 = time.perf_counter()
-    try:
-        from .. import cspace
-    except ModuleNotFoundError as exc:
-        if exc.name == "robocage.cspace":
-            return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
-                         "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
-        raise
-    need = require if 0.0 < require < r else 0.0
-    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0), resolution=resolution,
-                                band=band, require=need)
-    v0 = str(tol.verdict_at_zero)
-    if v0 != "caged":
-        return _Cert(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
-                     time.perf_counter() - t0, CertState.CERTIFIED)
-    if need > 0.0 and tol.eps_star < need:
-        return _Cert("caged", None, False,
-                     f"robocage.cspace.check_cage: caged, but {tol.upper_verdict} with radii "
-                     f"reduced by require {require:g} m (eps* < require not excluded), band "
-                     f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
-    eps = float(tol.eps_star)
-    capped = bool(tol.eps_star_capped)
-    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
-            f"eps* in [{tol.eps_star:.4f}, {tol.upper:.4f}] m"
-            + (" (capped at the robot radius)" if capped else ""))
-    return _Cert("caged", eps, capped, note, time.perf_counter() - t0,
-                 CertState.CERTIFIED)
 
 
 def _closest_pair(pos: np.ndarray) -> tuple[int, int, float]:
@@ -285,6 +239,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     chosen: _Choice | None = None
     fallback: _Choice | None = None
     n_start = n_full
+    escapes: list[np.ndarray] = []  # certified escape paths of the candidates so far
     for k in ks:
         t_k = time.perf_counter()
         fs, tb, note = _search_k(shp, r, k, a, top_m, cache, n_start)
@@ -298,7 +253,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
                 k, f"no feasible immobilizing formation of {k} samples (robots >= 2r apart)",
                 time.perf_counter() - t_k, tb.n, note))
             continue
-        trials, accepted, state = _try_candidates(shp, syms, fs, tb, opt, state)
+        trials, accepted, state = _try_candidates(shp, syms, fs, tb, opt, state, escapes)
         kt = _k_trial(fs, tb, trials, accepted is not None, state, opt, note, n_full)
         tried.append(kt)
         if fallback is None and trials:
@@ -372,9 +327,12 @@ def _empty_trial(k: int, reason: str, secs: float, samples: int | None,
                   search_seconds=secs, certify_seconds=0.0, samples=samples, sampling=note)
 
 
-def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTables,
-                    opt: _Options, state: CertState):
+def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTables,  # noqa: PLR0913
+                    opt: _Options, state: CertState, escapes: list):
     """Certify the candidates of T_tau best first; stop at the first that qualifies.
+
+    ``escapes`` collects the certified escape paths of the plan's candidates (all k),
+    re-checked first on each new one (:func:`_certify`).
 
     Returns (trials, (accepted trial, positions) or None, certification state).
     """
@@ -403,7 +361,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
             continue
         if state is CertState.CERTIFIED:
             cert = _certify(shp if opt.certify_on is None else opt.certify_on, pos, opt.r,
-                            opt.band, opt.resolution, opt.require)
+                            opt.band, opt.resolution, opt.require, escapes)
             state = cert.state
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE

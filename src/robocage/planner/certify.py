@@ -1,0 +1,85 @@
+"""Certification of one candidate formation for the planner (the calls into cspace).
+
+The certifier is imported lazily: without :mod:`robocage.cspace` the planner still runs,
+and every candidate reads ``not certified``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from ..shapes import Shape
+from .records import CertState
+
+__all__: list[str] = []
+
+
+class _Cert(NamedTuple):
+    verdict: str
+    eps_star: float | None
+    capped: bool
+    note: str
+    seconds: float
+    state: CertState
+
+
+#: Escape paths of earlier candidates re-checked on a new one before its certification
+#: (the most recent first).
+_REUSED_PATHS = 4
+
+
+def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa: PLR0913
+             resolution: float, require: float, escapes: list | None = None) -> _Cert:
+    """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
+
+    First the certified escape paths of earlier candidates (``escapes``, a list this
+    appends the new ones to): candidates of one search are often near-copies of each
+    other, and one such path that :func:`robocage.cspace.verify_path` re-checks (exact
+    clearance on Lipschitz-dense samples, ending beyond the robots' reach) is a proof of
+    ``escapes`` for these robots too, at a few ms. Else one
+    :func:`robocage.cspace.cage_tolerance` run on one scene: the formation itself
+    (not caged -> that verdict), then the radii reduced by ``require`` (not proven ->
+    caged, but eps* < require is not excluded, so the candidate does not qualify), and
+    only for a candidate that qualifies the search of eps* above ``require``.
+    """
+    t0 = time.perf_counter()
+    try:
+        from .. import cspace
+    except ModuleNotFoundError as exc:
+        if exc.name == "robocage.cspace":
+            return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
+                         "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
+        raise
+    for n, path in enumerate(reversed((escapes or [])[-_REUSED_PATHS:])):
+        chk = cspace.verify_path(shape, positions, r, path)
+        if chk.ok:
+            return _Cert("escapes", None, False,
+                         f"robocage.cspace.verify_path: escapes along the certified escape "
+                         f"path of an earlier candidate ({n + 1} back), re-checked here on "
+                         f"{chk.samples} exact samples (min clearance "
+                         f"{chk.min_clearance:.3g} m)", time.perf_counter() - t0,
+                         CertState.CERTIFIED)
+    need = require if 0.0 < require < r else 0.0
+    tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0), resolution=resolution,
+                                band=band, require=need)
+    v0 = str(tol.verdict_at_zero)
+    if v0 != "caged":
+        if tol.escape_path is not None and escapes is not None:
+            escapes.append(tol.escape_path)
+        return _Cert(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
+                     time.perf_counter() - t0, CertState.CERTIFIED)
+    if need > 0.0 and tol.eps_star < need:
+        return _Cert("caged", None, False,
+                     f"robocage.cspace.check_cage: caged, but {tol.upper_verdict} with radii "
+                     f"reduced by require {require:g} m (eps* < require not excluded), band "
+                     f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
+    eps = float(tol.eps_star)
+    capped = bool(tol.eps_star_capped)
+    note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
+            f"eps* in [{tol.eps_star:.4f}, {tol.upper:.4f}] m"
+            + (" (capped at the robot radius)" if capped else ""))
+    return _Cert("caged", eps, capped, note, time.perf_counter() - t0,
+                 CertState.CERTIFIED)
