@@ -176,9 +176,13 @@ def _coarse_tables(t: SearchTables) -> SearchTables:
         bs = t.samples
         samples = BoundarySamples(bs.points[ii], bs.normals[ii], np.ascontiguousarray(bs.s[ii]),
                                   bs.length, bs.robot_radius, bs.exact)
-        sub = SearchTables(samples, t.body, t.depth[ix], np.ascontiguousarray(t.dist[ix]),
-                           np.ascontiguousarray(t.angles[ii]), t.monotone,
-                           np.ascontiguousarray(t.W1[ix]), np.ascontiguousarray(t.Wc[ix]),
+        arrays = (t.depth[ix], np.ascontiguousarray(t.dist[ix]),
+                  np.ascontiguousarray(t.angles[ii]), np.ascontiguousarray(t.W1[ix]),
+                  np.ascontiguousarray(t.Wc[ix]))
+        for a in arrays:  # read-only like the full tables: the kernels compile once
+            a.setflags(write=False)
+        depth, dist, angles, W1, Wc = arrays
+        sub = SearchTables(samples, t.body, depth, dist, angles, t.monotone, W1, Wc,
                            t.min_sep)
         t._cache["coarse"] = sub
     return sub
