@@ -526,7 +526,7 @@ def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
     return need
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
     """Span test of the prefix (m samples, total need need0) plus one sample (angle x,
     class cx) with r more samples of index >= q0 from the path mask pm (``Jrow``: row of
