@@ -305,6 +305,37 @@ def test_lazy_slabs_give_the_result_of_all_slabs(monkeypatch, d, r):
         assert (a.verdict, a.slabs, a.band) == (b.verdict, b.slabs, b.band)
 
 
+@pytest.mark.parametrize("d,r", [(0.25, 0.15), (0.3, 0.12), (0.34, 0.12)])
+def test_lazy_escape_sets_give_the_result_of_all_sets(monkeypatch, d, r):
+    """The escape search builds the certainly-free sets of a slab only when its search
+    gets next to it: the verdict, partition, band and escape path are exactly those of
+    building the sets of every reachable slab first, from fewer sets."""
+    from robocage.cspace import _engine
+
+    args = (BOX, box_cross(d), r)
+    built = {}
+    runs = {}
+    orig_escape = _engine._Engine.escape
+    for eager in (False, True):
+        def escape(self, slabs, reach, _eager=eager):
+            if _eager:
+                self.ensure("outer", [slabs[q] for q in sorted(reach)])
+                self.ensure_edges("outer", self.pairs(slabs, reach))
+            got = orig_escape(self, slabs, reach)
+            built[_eager] = len(self.outer.parts)
+            return got
+
+        monkeypatch.setattr(_engine._Engine, "escape", escape)
+        runs[eager] = check_cage(*args, combinatorial=False)
+    lazy, full = runs[False], runs[True]
+    assert (lazy.verdict, lazy.slabs, lazy.band) == (full.verdict, full.slabs, full.band)
+    if full.escape_path is None:
+        assert lazy.escape_path is None
+    else:
+        assert np.array_equal(lazy.escape_path, full.escape_path)
+    assert built[False] <= built[True]
+
+
 #: A 2 m x 0.1 m bar among six robots (the plan of rect:2.0,0.1; eps* = 0.0225 m).
 BAR_ROBOTS = [[-0.3968, -0.2195], [0.382, -0.2195], [1.1695, -0.0349], [0.4018, 0.2195],
               [-0.387, 0.2195], [-1.1695, 0.0199]]

@@ -494,13 +494,10 @@ class _Engine:
         if not start_outer:
             if self.rotation_free:
                 return None
-            keys = [slabs[s] for s in sorted(reach)]
-            self.ensure("outer", keys)
-            self.ensure_edges("outer", self.pairs(slabs, reach))
+            first = [s for s in self.start_slabs(slabs) if s in reach]
+            self.ensure("outer", [slabs[s] for s in first])
             starts = []
-            for s in self.start_slabs(slabs):
-                if s not in reach:
-                    continue
+            for s in first:
                 parts = self.outer.parts[slabs[s]]
                 area = shapely.area(shapely.intersection(parts, start))
                 for a in np.flatnonzero(area > CERTIFIER_TOL.area_fraction * self.scale**2):
@@ -531,6 +528,12 @@ class _Engine:
         return _Escape(path=path, check=check, band=margin + self.margin, kappa_start=ks)
 
     def _bfs_restricted(self, slabs: list, starts: list, reach: set[int]):
+        """Breadth-first search of the certainly-free graph over the slabs in ``reach``.
+
+        The certainly-free sets of a slab (and the edges of a pair) are built when the
+        search first needs them, so slabs it never gets next to are never built; the
+        order, parents and result are those of the search over all of them built first.
+        """
         store = self.outer
         n = len(slabs)
         parent: dict = {s: None for s in starts}
@@ -541,6 +544,10 @@ class _Engine:
             if a == store.outer[slabs[s]]:
                 return parent, node
             nxt, prv = (s + 1) % n, (s - 1) % n
+            pairs = ([(slabs[s], slabs[nxt])] if nxt in reach else []) + (
+                [(slabs[prv], slabs[s])] if prv in reach else [])
+            self.ensure("outer", [key for pr in pairs for key in pr])
+            self.ensure_edges("outer", pairs)
             if nxt in reach:
                 for ia, ib in store.edges[(slabs[s], slabs[nxt])]:
                     if ia == a and (nxt, ib) not in parent:
