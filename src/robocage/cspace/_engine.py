@@ -27,6 +27,9 @@ __all__: list[str] = []
 
 N_SLABS0 = 32  # initial number of theta slabs for polygons
 _LAZY_CHUNK = 4  # slabs added on each open side of the reached set, doubling per round
+#: ... up to this many: a larger last chunk builds slabs past the end of the reach (the
+#: 1.5 m U's proofs reach 140 of 328 slabs; uncapped chunks built 250, capped 154)
+_LAZY_MAX = 16
 
 
 class Stop(enum.StrEnum):
@@ -294,7 +297,8 @@ class _Engine:
               hint: frozenset | None = None) -> tuple[dict, Any, bool]:
         """Inner free components reachable from the start: (parents, hit) of :meth:`bfs`.
 
-        Slabs are computed lazily, outward from the start slabs in growing chunks, until
+        Slabs are computed lazily, outward from the start slabs in growing chunks (4, 8,
+        16, 16, ... per side: :data:`_LAZY_CHUNK`, :data:`_LAZY_MAX`), until
         no reached component borders a slab not yet computed: the slabs the object cannot
         reach are never built (a cage that limits rotation needs only part of the circle).
 
@@ -334,14 +338,14 @@ class _Engine:
                 return parent, hit, True
             new = self._along(frontier, have, hinted, hchunk, n) if hinted else set()
             if new:
-                hchunk *= 2
+                hchunk = min(2 * hchunk, _LAZY_MAX)
             else:
                 for s in frontier:
                     for step in (1, -1):
                         if (s + step) % n not in have:
                             new.update((s + step * d) % n for d in range(1, chunk + 1))
                 new -= have
-                chunk *= 2
+                chunk = min(2 * chunk, _LAZY_MAX)
             self.ensure("inner", [slabs[q] for q in sorted(new)])
             have |= new
 
