@@ -53,7 +53,8 @@ class EngineOutcome:
     check: PathCheck | None = None
     kappa_start: float = 0.0
     stopped: Stop | None = None
-    #: slab keys of a path from the start to the unbounded component (when not caged)
+    #: slab keys of a path from the start to the unbounded component: of the final
+    #: partition when not caged, else the last one a refinement closed (empty if none)
     witness: frozenset = frozenset()
 
 

@@ -51,7 +51,7 @@ class _Certified:
     path: np.ndarray | None = None
     check: PathCheck | None = None
     partition: list | None = None  # final slab partition of the exact engine, for reuse
-    witness: frozenset = frozenset()  # slab keys of a path out (not caged), a hint for reuse
+    witness: frozenset = frozenset()  # EngineOutcome.witness: a hint for the next check
 
 
 @dataclass

@@ -53,13 +53,14 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
             return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
                          "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
         raise
-    for n, path in enumerate(reversed((escapes or [])[-_REUSED_PATHS:])):
-        chk = cspace.verify_path(shape, positions, r, path)
+    known = escapes or []
+    for n in range(len(known) - 1, max(len(known) - _REUSED_PATHS, 0) - 1, -1):
+        chk = cspace.verify_path(shape, positions, r, known[n])
         if chk.ok:
             return _Cert("escapes", None, False,
-                         f"robocage.cspace.verify_path: escapes along the certified escape "
-                         f"path of an earlier candidate ({n + 1} back), re-checked here on "
-                         f"{chk.samples} exact samples (min clearance "
+                         f"robocage.cspace.verify_path: escapes along escape path {n + 1} of "
+                         f"this plan (certified for an earlier candidate), re-checked here "
+                         f"on {chk.samples} exact samples (min clearance "
                          f"{chk.min_clearance:.3g} m)", time.perf_counter() - t0,
                          CertState.CERTIFIED)
     need = require if 0.0 < require < r else 0.0
