@@ -205,6 +205,52 @@ def test_rotation_limited_proof_blocks_rotation_independently():
         assert len(pts) > 100 and g.max() < 0.0
 
 
+@pytest.mark.parametrize("d", [0.25, 0.35])
+def test_free_point_rejection_agrees_with_the_covering_test(d):
+    """The covering test of the rotation-limited proof first looks for a point of the ring's
+    region that clears every robot (exact distance to the piece): wherever it finds one,
+    the union of the inscribed obstacles (GEOS) does not cover the region, and the
+    reference clearance says that point is free; on the escaping formation it rejects
+    most angles."""
+    import shapely
+
+    from robocage.cspace._blocked import _free_inside, _inscribed_dilation, _piece_shape
+    from robocage.cspace._cycle import ring_curve
+    from robocage.cspace._geom import mirror_place
+    from robocage.cspace.api import _Scene
+
+    box = rectangle(1.0, 0.6)
+    robots = np.array([[0.5 + d, 0], [-0.5 - d, 0], [0, 0.3 + d], [0, -0.3 - d]])
+    scene = _Scene(box, robots, (0.0, 0.0, 0.0), 0.01, 2048)
+    scene.cycle(0.15)
+    piece = scene._piece[0]
+    order = np.argsort(np.arctan2(robots[:, 1], robots[:, 0]))
+    geom = _inscribed_dilation(piece, _piece_shape(piece), 0.15 - 1e-9)
+    rejected = tested = 0
+    for th in np.linspace(-1.2, 1.2, 49):
+        curve = ring_curve(piece, robots, order, 0.15, th, 1e-9)
+        if curve is None:
+            continue
+        region = shapely.Polygon(curve)
+        if not region.is_valid or region.area <= 0:
+            continue
+        tested += 1
+        if _free_inside(piece, robots, 0.15, th, region):
+            rejected += 1
+            union = shapely.union_all(mirror_place(geom, robots, np.array([th]))[0])
+            assert not union.covers(region)
+            x = np.array(region.representative_point().coords[0])
+            g = reference.clearance(box, robots, 0.15, np.array([[x[0], x[1], th]]))
+            cen = region.centroid
+            if g[0] <= 0.0 and region.contains(cen):
+                g = reference.clearance(box, robots, 0.15,
+                                        np.array([[cen.x, cen.y, th]]))
+            assert g[0] > 0.0
+    assert tested >= 10
+    if d == 0.35:
+        assert rejected > tested // 2
+
+
 def test_point_robots_closer_than_the_least_width_cage_at_every_radius():
     from robocage.shapes import equilateral_triangle
 

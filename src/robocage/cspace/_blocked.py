@@ -37,7 +37,7 @@ from shapely.geometry import Polygon as _SPolygon
 
 from ..minkowski import dilate
 from ..shapes import Disk, Polygon, Shape
-from ._cycle import ConvexPiece, ring_curve, ring_walk, winding_number
+from ._cycle import ConvexPiece, dist_to_polygon, ring_curve, ring_walk, winding_number
 from ._geom import mirror_place
 
 __all__: list[str] = []
@@ -91,6 +91,8 @@ def _covered(piece: ConvexPiece, kshape: Shape, robots: np.ndarray, order: np.nd
     region = _SPolygon(curve)
     if not region.is_valid or region.area <= 0:
         return False
+    if _free_inside(piece, robots, r, theta, region):
+        return False
     key = round(r, 15)
     if key not in cache:
         cache[key] = _inscribed_dilation(piece, kshape, r - margin)
@@ -99,6 +101,31 @@ def _covered(piece: ConvexPiece, kshape: Shape, robots: np.ndarray, order: np.nd
         return False
     union = shapely.union_all(mirror_place(geom, robots, np.array([theta]))[0])
     return bool(union.covers(region))
+
+
+def _free_inside(piece: ConvexPiece, robots: np.ndarray, r: float, theta: float,
+                 region: _SPolygon) -> bool:
+    """Is a point of ``region`` certainly outside every C-obstacle at ``theta``?
+
+    The region's representative point and centroid (when inside): ``x`` lies in
+    ``CO_i(theta)`` iff ``dist(Rot(-theta) (c_i - x), K) < r``, so a point farther than
+    ``r`` from ``K`` in every robot's frame is in none of the inscribed obstacles, and the
+    covering test fails there without a union (a check on an escaping formation tries up
+    to 16 angles per side).
+    """
+    if piece.vertices is None:  # pragma: no cover - a disk piece is never blocked
+        return False
+    pts = [np.array(region.representative_point().coords[0])]
+    cen = region.centroid
+    if region.contains(cen):
+        pts.append(np.array(cen.coords[0]))
+    x = np.array(pts)
+    cs, sn = np.cos(theta), np.sin(theta)
+    rel = robots[None, :, :] - x[:, None, :]  # (P, k, 2): c_i - x
+    loc = np.stack([cs * rel[..., 0] + sn * rel[..., 1], -sn * rel[..., 0] + cs * rel[..., 1]],
+                   axis=-1)  # Rot(-theta) (c_i - x)
+    d = dist_to_polygon(piece.vertices, loc.reshape(-1, 2)).reshape(len(x), len(robots))
+    return bool(np.any(d.min(axis=1) > r))
 
 
 def blocked_proof(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarray,  # noqa: PLR0913

@@ -287,7 +287,11 @@ def _dist_to_convex(piece: ConvexPiece, db: tuple | None, pts: np.ndarray) -> np
     """Distance (m) of points (N, 2) to ``DB`` (0 inside)."""
     if piece.vertices is None:
         return np.maximum(np.hypot(pts[:, 0], pts[:, 1]) - 2.0 * piece.disk_radius, 0.0)
-    v = db[0]  # type: ignore[index]
+    return dist_to_polygon(db[0], pts)  # type: ignore[index]
+
+
+def dist_to_polygon(v: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Distance (m) of points (N, 2) to the convex polygon with CCW vertices ``v`` (0 inside)."""
     w = np.roll(v, -1, axis=0)
     e = w - v
     ee = np.einsum("ij,ij->i", e, e)
