@@ -755,3 +755,36 @@ def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
     own = _certify(box, caged, 0.15, 0.01, 1e-3, 0.01, escapes)
     assert not cspace.verify_path(box, caged, 0.15, path).ok
     assert own.verdict == "caged" and own.eps_star is not None and len(escapes) == 1
+
+
+@pytest.mark.parametrize("spec,k", [("rect:0.8,0.3", 3), ("rect:0.8,0.3", 5),
+                                    ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 4),
+                                    ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 6)])
+def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
+    """The bit-row test of whether a window holds a k-cycle answers as the window tables do,
+    on random windows of convex and non-convex tables (both outcomes occur)."""
+    from robocage import _kernels as K
+    from robocage.planner.runs import _sorted_rows
+    from robocage.shapes import parse_shape
+
+    t = build_tables(parse_shape(spec), 0.15, samples=90)
+    tau = float(fast_search(t, k, alpha=0.8).tau)
+    dord, dsort = _sorted_rows(t)
+    el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
+    reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
+    slot = np.zeros((k - 1, t.n, t.n), dtype=np.int32)
+    vals, ent = np.empty((16, 6)), np.empty(16, dtype=np.int64)
+    starts = np.empty(t.n, dtype=bool)
+    bits = np.empty((2, t.n, (t.n + 63) // 64), dtype=np.uint64)
+    rng = np.random.default_rng(k)
+    seen = set()
+    for _ in range(80):
+        c, w = rng.uniform(0.05, 1.0), rng.uniform(0.005, 0.3)
+        got = K.window_closes(t.W1, t.dist, el, k, tau, c - w, c + w, bits)
+        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, k, tau, c - w, c + w,
+                                                  np.full(3, c), reach, False, slot, vals,
+                                                  ent, starts)
+        K.clear_window(reach, False, slot, ent, used)
+        assert got == closes
+        seen.add(bool(closes))
+    assert seen == {True, False}

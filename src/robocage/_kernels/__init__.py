@@ -37,7 +37,7 @@ from .tables import (
                      separation_conflict,
 )
 from .toplist import scatter_of
-from .window import clear_window, edge_lists, window_tables
+from .window import clear_window, edge_lists, window_closes, window_tables
 
 # numba reads its cache at a kernel's first call, so this may follow the imports
 drop_stale_caches()
@@ -47,4 +47,5 @@ __all__ = ["Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search", "SpanTabs
            "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_range", "perimeter_range_banded", "polish_et",
            "reach_bits", "reach_tables", "scatter_of",
-           "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_tables"]
+           "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_closes",
+           "window_tables"]

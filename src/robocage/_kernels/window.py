@@ -17,7 +17,7 @@ from numba import njit
 from .params import EdgeLists
 from .toplist import _NEG
 
-__all__ = ["clear_window", "edge_lists", "window_tables"]
+__all__ = ["clear_window", "edge_lists", "window_closes", "window_tables"]
 
 
 @njit(cache=True)
@@ -172,6 +172,74 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
     for e in range(start, stop):
         starts[(ent[e] - (k - 2) * nn) % n] = True
     return stop > start, ent, vals, cnt
+
+
+@njit(cache=True)
+def window_closes(W1, dist, el, k, tau, lo, hi, bits):
+    """Does some k-cycle have all its edges in the window (the ``closes`` of
+    :func:`window_tables`), without its value tables?
+
+    The same programme over the same edge lists, but each entry set ``(h, nx, *)`` is a
+    bit row over the starts s (64 per word), so a window costs its edges times N / 64 words
+    instead of its entries times the in-degree: most windows of a search hold partial
+    paths and no cycle, and skip the tables. ``bits`` is a work buffer uint64
+    ``(2, N, (N + 63) // 64)``, overwritten.
+    """
+    n = W1.shape[0]
+    nw = (n + 63) >> 6
+    one = np.uint64(1)
+    prev = bits[0]
+    cur = bits[1]
+    prev[:, :] = 0
+    for s in range(n):
+        a = el.cptr[s] + np.searchsorted(el.cd[el.cptr[s]:el.cptr[s + 1]], lo, "left")
+        b = el.cptr[s] + np.searchsorted(el.cd[el.cptr[s]:el.cptr[s + 1]], hi, "right")
+        for q in range(a, b):
+            prev[el.cj[q], s >> 6] |= one << np.uint64(s & 63)
+    ptr, pj, pd = el.pptr, el.pj, el.pd
+    for _h in range(1, k - 1):
+        cur[:, :] = 0
+        for nx in range(n):
+            src = prev[nx]
+            top = (nx + 63) >> 6  # starts s < nx
+            empty = True
+            for w in range(top):
+                if src[w]:
+                    empty = False
+                    break
+            if empty:
+                continue
+            p0 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], lo, "left")
+            p1 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], hi, "right")
+            for q in range(p0, p1):
+                j = pj[q]
+                row = cur[j]
+                wj = (j + 63) >> 6  # the starts s < j
+                for w in range(wj - 1):
+                    row[w] |= src[w]
+                if wj > 0:
+                    last = src[wj - 1]
+                    if j & 63:
+                        last &= (one << np.uint64(j & 63)) - one
+                    row[wj - 1] |= last
+        prev, cur = cur, prev
+    # the last level: some start s whose first edge s -> j is allowed
+    for j in range(n):
+        row = prev[j]
+        for w in range(nw):
+            word = row[w]
+            while word:
+                low = word & (~word + one)
+                b = 0
+                while (low >> np.uint64(b)) != one:
+                    b += 1
+                s = (w << 6) + b
+                ws = W1[s, j]
+                ds = dist[s, j]
+                if ws >= tau and ws > _NEG and lo <= ds <= hi:
+                    return True
+                word ^= low
+    return False
 
 
 @njit(cache=True)

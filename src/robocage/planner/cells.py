@@ -138,13 +138,15 @@ def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
 def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     """Build what the mu-cells of one search share.
 
-    The edge lists at tau and the dense maps of the window tables, ``reach`` (bool) and
-    ``slot`` (int32) (each cell sets and then clears its own entries).
+    The edge lists at tau, the dense maps of the window tables, ``reach`` (bool) and
+    ``slot`` (int32) (each cell sets and then clears its own entries), the first indices
+    of a window's cycles and the bit rows of :func:`robocage._kernels.window_closes`.
     """
     dord, dsort = _sorted_rows(t)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
             np.zeros((k - 1, t.n, t.n), dtype=np.bool_),
-            np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_))
+            np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_),
+            np.empty((2, t.n, (t.n + 63) // 64), dtype=np.uint64))
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
@@ -166,7 +168,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
-    el, reach, slot, starts = work
+    el, reach, slot, starts, bits = work
     ent = np.empty(1 << 16, dtype=np.int64)
     vals = np.empty((1 << 16, 3 + _CENT_GRID))
     mu_a = mu_min
@@ -180,11 +182,16 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         # the outer cells widened for the leaves' own rounding)
         c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
         c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
+        cells += 1
+        if not K.window_closes(t.W1, t.dist, el, int(k), float(tau), float(lo), float(hi),
+                               bits):
+            # no cycle in the window: its tables would be built for nothing
+            mu_a = mu_b
+            continue
         cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
         closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau),
                                                   float(lo), float(hi), cgrid, reach,
                                                   span is not None, slot, vals, ent, starts)
-        cells += 1
         if closes:
             res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
