@@ -419,7 +419,10 @@ def test_nonconvex_pruned_search_keeps_the_top_list(k):
     t = build_tables(L_SHAPE, 0.1, samples=26)
     f = fast_search(t, k, top_m=4, exact_count_limit=0)
     b = brute_force_search(t, k, top_m=4)
-    assert not f.count_exact and f.count >= b.count
+    if k == 3:  # counted by bit rows whatever the limit; only the top list is pruned
+        assert f.count_exact and f.count == b.count
+    else:
+        assert not f.count_exact and f.count >= b.count
     assert f.tau_max == b.tau_max and f.candidates == b.candidates
 
 

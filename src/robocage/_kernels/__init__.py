@@ -37,15 +37,17 @@ from .tables import (
                      separation_conflict,
 )
 from .toplist import scatter_of
+from .triangles import BEST, COUNT, RANK, triangles
 from .window import clear_window, edge_lists, window_closes, window_tables
 
 # numba reads its cache at a kernel's first call, so this may follow the imports
 drop_stale_caches()
 
-__all__ = ["Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search", "SpanTabs", "TopInit",
+__all__ = ["BEST", "COUNT", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search",
+           "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_range", "perimeter_range_banded", "polish_et",
            "reach_bits", "reach_tables", "scatter_of",
-           "separation_conflict", "span_cycles", "span_masks", "span_pairs", "window_closes",
-           "window_tables"]
+           "separation_conflict", "span_cycles", "span_masks", "span_pairs", "triangles",
+           "window_closes", "window_tables"]

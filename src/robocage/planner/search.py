@@ -111,6 +111,8 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
         ``|T_tau|`` is counted exactly (leaf by leaf) when its superset (cycles of the
         pair tables) holds at most this many formations; otherwise it is reported as that
         upper bound (``count_exact`` False) and only the top list is searched exactly.
+        Non-convex O+ at k = 3: always counted exactly (by bit rows); the limit then
+        bounds the members ranked one by one for the top list.
 
     Returns
     -------

@@ -228,8 +228,13 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
        lexicographically first attaining tau_max (lexicographic depth-first order; ties
        among the leaves of one prefix are settled by the index tuples).
     3. T_tau: exact count and top list by the span-pruned search when the boundary-order
-       cycles with e_t >= tau are at most ``_EXACT_COUNT_LIMIT``; otherwise branch and
+       cycles with e_t >= tau are at most ``exact_limit``; otherwise branch and
        bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
+
+    At k = 3 every pair of robots is adjacent, and steps 2 and 3 run on bit rows instead
+    (:func:`robocage._kernels.triangles`): tau_max over the members at the lower bound,
+    the exact count of T_tau, and its top list from the members when they are at most
+    ``exact_limit`` (else by the branch and bound). The count is then always exact.
     """
     sp = _SpanTables.of(t)
     lim = math.pi - ANGLE_TOL
@@ -247,30 +252,43 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
         thr, floor = -np.inf, -np.inf
-    reach_m = _reachable(t, k, thr)
-    spare = _span_tabs(t, sp, k, thr, reach_m)  # the T_tau tables reuse its arrays
-    res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
-                     budget=budget, tabs=spare,
-                     reach_t=np.ascontiguousarray(reach_m.transpose(0, 2, 1)))
-    del reach_m
-    if res[6][0] < 0:
+    if k == 3:  # every pair is adjacent: the members by bit rows (:func:`K.triangles`)
+        spare = None
+        best = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST)[5:]
+    else:
+        reach_m = _reachable(t, k, thr)
+        spare = _span_tabs(t, sp, k, thr, reach_m)  # the T_tau tables reuse its arrays
+        res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
+                         budget=budget, tabs=spare,
+                         reach_t=np.ascontiguousarray(reach_m.transpose(0, 2, 1)))
+        del reach_m
+        best = res[5:7]
+    if best[1][0] < 0:
         return _none(k, a, t0, "fast")
-    tmax = float(res[5])
-    tidx = tuple(int(i) for i in res[6])
+    tmax = float(best[0])
+    tidx = tuple(int(i) for i in best[1])
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
-    reach, sup = _reach_tables(t, k, tau)
-    prune = sup > exact_limit
-    if not prune:
-        res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach,
-                         spare=spare)
-        count = int(res[0])
+    exact = True
+    if k == 3:
+        # the members are counted by bit rows, and ranked one by one when there are few
+        # enough (else by the branch and bound on the scatter)
+        count = int(K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m,
+                                K.COUNT)[0])
+        if count <= exact_limit:
+            res = K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m, K.RANK)
+        else:
+            res = _span_pruned(t, sp, k, tau, top_m, tidx, budget, spare)[0]
     else:
-        seeds = np.concatenate([_start_seeds(t, k, tau, reach),
-                                np.array([tidx], dtype=np.int64)])
-        res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget, spare)
-        count = int(round(sup))
+        reach, sup = _reach_tables(t, k, tau)
+        if sup <= exact_limit:
+            res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach,
+                             spare=spare)
+            count = int(res[0])
+        else:
+            res, count, exact = _span_pruned(t, sp, k, tau, top_m, tidx, budget, spare,
+                                             reach, sup)
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
         raise RuntimeError("formation search inconsistent: T_tau is empty")
@@ -279,7 +297,24 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=count,
                            candidates=cands, tau_max_indices=tidx,
                            seconds=time.perf_counter() - t0, method="fast",
-                           count_exact=(not prune) and count < 2**53)
+                           count_exact=exact and count < 2**53)
+
+
+def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
+                 tidx: tuple, budget: list, spare: K.SpanTabs | None,
+                 reach: np.ndarray | None = None, sup: float = 0.0) -> tuple:
+    """Find the top list of T_tau by :func:`_span_top`, seeded with the tau_max formation.
+
+    ``reach`` and ``sup`` (:func:`_reach_tables` at tau) are built when not given. Returns
+    the kernel's outputs, ``|T_tau|`` reported as the tables' cycle count ``sup`` (an
+    upper bound) and False (not exact).
+    """
+    if reach is None:
+        reach, sup = _reach_tables(t, k, tau)
+    seeds = np.concatenate([_start_seeds(t, k, tau, reach),
+                            np.array([tidx], dtype=np.int64)])
+    res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget, spare)
+    return res, int(round(sup)), False
 
 
 def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
