@@ -106,7 +106,9 @@ class EdgeLists(NamedTuple):
 class SpanTabs(NamedTuple):
     """Tables of the span-aware (non-convex) search: angle classes
     (:func:`angle_classes`), path masks ``M``, distance-sorted rows ``dord``/``dsort`` and
-    the joint table of the last two samples (``use_pairs``, ``J``, ``g16c``, ``ext``)."""
+    the joint table of the last two samples (``use_pairs``, ``J``, ``g16c``, ``ext``).
+    ``masks`` False: ``M`` and ``J`` were not built (placeholders); the search then
+    prunes a prefix by its own gaps only, without the masks of the completions."""
 
     cls: np.ndarray
     C: int
@@ -124,6 +126,7 @@ class SpanTabs(NamedTuple):
     J: np.ndarray
     g16c: np.ndarray
     ext: np.ndarray
+    masks: bool
 
 
 class Scratch(NamedTuple):

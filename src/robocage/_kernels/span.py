@@ -21,6 +21,9 @@ from .toplist import (
 
 __all__ = ["span_cycles"]
 
+#: The path mask that allows every group (searches without the tables of the masks).
+_ALL_GROUPS = np.uint64(0xFFFFFFFFFFFFFFFF)
+
 
 @njit(cache=True)
 def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
@@ -40,6 +43,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     cls, C, ptr, items, sparse = tb.cls, tb.C, tb.ptr, tb.items, tb.sparse
     lg, up, dn, group, M = tb.lg, tb.up, tb.dn, tb.group, tb.M
     dord, dsort, use_pairs, J, g16c, ext = tb.dord, tb.dsort, tb.use_pairs, tb.J, tb.g16c, tb.ext
+    masks = tb.masks
     sv, sc, cand, mark, stamp = (scratch.sv, scratch.sc, scratch.cand, scratch.mark,
                                  scratch.stamp)
     gaps, needs, wins, tmp = scratch.gaps, scratch.needs, scratch.wins, scratch.tmp
@@ -123,8 +127,11 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
         if maximize and not (w > best_et or (m == k - 1 and w == best_et)):
             continue  # a leaf may tie the best (lists of leaves are not sorted)
         if m < k - 1:
-            if not _split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, M[r - 1, s, nx],
-                             J[s, nx], tt, wk):
+            if masks:
+                pm, jrow = M[r - 1, s, nx], J[s, nx]
+            else:  # no tables: every group may complete the prefix
+                pm, jrow = _ALL_GROUPS, J[0, 0]
+            if not _split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, pm, jrow, tt, wk):
                 continue
         cand[m, u] = nx
         u += 1
@@ -152,7 +159,8 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
         same tau; ``dord``, ``dsort`` ``(N, N)``: each row's sample indices sorted by
         distance and the sorted distances (with ``prune``, candidates are gathered from
         the distance window of :func:`_dist_window`); ``use_pairs, J, g16c, ext``: joint
-        table of the last two samples (:func:`span_pairs`).
+        table of the last two samples (:func:`span_pairs`). With ``masks`` False, ``M``
+        and ``J`` are placeholders and not read (no mask or pair pruning).
 
     Candidates of a level are visited in increasing index order, so the depth-first order
     is lexicographic: with ``stop_after`` 1 the result is the lexicographically first

@@ -86,10 +86,29 @@ def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
             J = np.zeros((n, n, 16), dtype=np.uint16)
         J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls, J)
     else:
-        J, g16c = np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64)
-        ext = np.full((16, 2), -1, dtype=np.int64)
+        J, g16c, ext = _no_pairs()
     return K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up,
-                      sp.dn, sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext)
+                      sp.dn, sp.group, M, sp.dord, sp.dsort, bool(use_pairs), J, g16c, ext,
+                      True)
+
+
+def _no_pairs() -> tuple:
+    """Placeholders of the pair table ``(J, g16c, ext)`` (not read)."""
+    return (np.zeros((1, 1, 16), dtype=np.uint16), np.zeros(1, dtype=np.int64),
+            np.full((16, 2), -1, dtype=np.int64))
+
+
+def _bare_tabs(sp: _SpanTables, k: int) -> K.SpanTabs:
+    """Span tables without the path masks and the pair table (``masks`` False).
+
+    The search then prunes a prefix by its own angular gaps only. Where the masks prune
+    little (5-point star and 1 m L from k = 5: the same candidate checks with and
+    without them) this saves building them, 5-11 ms per threshold at ~450 samples.
+    """
+    J, g16c, ext = _no_pairs()
+    return K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up,
+                      sp.dn, sp.group, np.zeros((k - 1, 1, 1), dtype=np.uint64), sp.dord,
+                      sp.dsort, False, J, g16c, ext, False)
 
 
 def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
@@ -256,12 +275,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         spare = None
         best = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST)[5:]
     else:
-        reach_m = _reachable(t, k, thr)
-        spare = _span_tabs(t, sp, k, thr, reach_m)  # the T_tau tables reuse its arrays
-        res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
-                         budget=budget, tabs=spare,
-                         reach_t=np.ascontiguousarray(reach_m.transpose(0, 2, 1)))
-        del reach_m
+        res, spare = _maximize(t, sp, k, thr, floor, budget)
         best = res[5:7]
     if best[1][0] < 0:
         return _none(k, a, t0, "fast")
@@ -300,6 +314,55 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                            count_exact=exact and count < 2**53)
 
 
+#: From this k on, the tau_max search first runs without the span tables (see
+#: :func:`_maximize`).
+_BARE_FROM = 5
+#: Estimated cost of the span tables at a threshold: this many ns per edge >= it, per
+#: sample and per robot plus one (measured 0.07-0.38 at 440-888 samples, k = 4-8).
+_TABLE_NS = 0.2
+#: Candidate checks of the first run without them (then at least 2x more per run).
+_BARE_FIRST = 1 << 17
+
+
+def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
+              budget: list) -> tuple:
+    """Run the branch and bound on e_t above ``thr``; returns (kernel outputs, tables).
+
+    From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`):
+    near tau_max the bound on e_t prunes most branches, and there the tables often prune
+    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). Runs
+    without them are allowed ``_BARE_FIRST`` candidate checks, then (from scratch) as
+    many as the time left of the tables' estimated cost affords at the measured pace,
+    while that is 2x more; then the tables are built (returned, for reuse) and the search
+    runs with them (2 m L at k = 5: 54 M checks without them, 3 M with). Every run is
+    the exact search, so the result is the same whichever finishes: the clock only
+    decides the order of the work. The runs without tables do not count against
+    ``budget`` (their work is capped by that estimate).
+    """
+    reach = _reachable(t, k, thr)
+    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    run = _span_run(k, thr, 1, maximize=True, et_floor=floor)
+    if k >= _BARE_FROM:
+        bare = _bare_tabs(sp, k)
+        left = _TABLE_NS * 1e-9 * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
+        allowed = _BARE_FIRST
+        while True:
+            t1 = time.perf_counter()
+            try:
+                return _span_call(t, sp, run, budget=[allowed], tabs=bare,
+                                  reach_t=reach_t), None
+            except SearchBudgetError:
+                pass
+            took = time.perf_counter() - t1
+            left -= took
+            more = left / max(took, 1e-9) * allowed
+            if more < 2 * allowed:
+                break
+            allowed = int(more)
+    tabs = _span_tabs(t, sp, k, thr, reach)
+    return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_t), tabs
+
+
 def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
                  tidx: tuple, budget: list, spare: K.SpanTabs | None,
                  reach: np.ndarray | None = None, sup: float = 0.0) -> tuple:
@@ -324,19 +387,20 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
 
     The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
     then searched by the span-aware search, each with its window's reachability and
-    completion tables and the span tables of all the edges
-    at tau (a superset of a window's paths, so their pruning stays sound). When the cells
-    cannot be used, one search with the completion tables. Returns the kernel's outputs
-    (top list in positions 1-4).
+    completion tables, without span tables (:func:`_bare_tabs`: within the narrow
+    windows the masks of all the edges at tau, a sound relaxation, pruned little for
+    their cost). When the cells cannot be used, one search with the completion tables
+    and the span tables (built then, over the arrays of ``spare``). Returns the kernel's
+    outputs (top list in positions 1-4).
     """
-    tabs = _span_tabs(t, sp, k, tau, reach, spare)
-    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+    bare = _bare_tabs(sp, k)
     lmin, lmax = _edge_range(t, tau)
     base = _span_run(k, tau, top_m, prune=True)
     res = _span_call(t, sp, dataclasses.replace(base, seeds=seeds, only_start=t.n),
-                     budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+                     budget=budget, tabs=bare, reach_t=np.zeros((k - 1, 1, 1), dtype=np.bool_),
+                     lengths=(lmin, lmax))
     def run_cell(reach_w: np.ndarray, run: _Run) -> tuple:
-        return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_w,
+        return _span_call(t, sp, run, budget=budget, tabs=bare, reach_t=reach_w,
                           lengths=(run.lmin, run.lmax))
 
     got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), reach,
@@ -348,6 +412,8 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
               if k >= _SPAN_RANGES_FROM else None)
     return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
-                      budget=budget, tabs=tabs, reach_t=reach_t, lengths=(lmin, lmax))
+                      budget=budget, tabs=_span_tabs(t, sp, k, tau, reach, spare),
+                      reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)),
+                      lengths=(lmin, lmax))
 
 
