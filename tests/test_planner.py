@@ -199,6 +199,36 @@ def test_completion_tables_match_enumeration(k):
                     assert rng[2, h, nx, s] == pytest.approx(min(squares), rel=1e-12)
 
 
+@pytest.mark.parametrize("r", [0.0, 0.15])
+def test_perimeter_bounds_of_blocks_hold_every_cycle(r):
+    """The block bounds against every 4-cycle at 48 samples: below / above its least /
+    largest perimeter; the samples' own programme when an edge lies inside a block (robots
+    of no size, or blocks wider than 2 r)."""
+    from itertools import combinations
+
+    from robocage import _kernels as K
+    from robocage._kernels.tables import _block_tables
+
+    t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), r, samples=48)
+    tau = float(np.quantile(t.W1[np.isfinite(t.W1)], 0.3))
+    per = [sum(t.dist[a, b] for a, b in zip(c, c[1:])) + t.dist[c[-1], c[0]]
+           for c in combinations(range(t.n), 4)
+           if all(t.W1[a, b] >= tau for a, b in zip(c, c[1:])) and t.Wc[c[-1], c[0]] >= tau]
+    assert per
+    exact = K.perimeter_range(t.W1, t.Wc, t.dist, 4, tau)
+    used = set()
+    for B in (2, 3, 4, 8):
+        lo, hi = K.perimeter_bounds(t.W1, t.Wc, t.dist, 4, tau, B)
+        assert lo <= min(per) * (1 + 1e-12) and hi >= max(per) * (1 - 1e-12)
+        blocks = bool(_block_tables(t.W1, t.Wc, t.dist, tau, B)[0])
+        used.add(blocks)
+        if not blocks:
+            assert (lo, hi) == exact
+        else:
+            assert lo < exact[0] or hi > exact[1]
+    assert used == ({False} if r == 0.0 else {True, False})
+
+
 @pytest.mark.parametrize(("spec", "k", "q"), [
     ("rect:0.8,0.3", 3, 0.0), ("rect:0.8,0.3", 5, 0.3),
     ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 4, 0.3)])
@@ -220,9 +250,13 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
     assert per
     reach, _ = K.reach_tables(t.W1, t.Wc, k, tau)
     for lo, hi in (K.perimeter_range(t.W1, t.Wc, t.dist, k, tau),
-                   K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, tau)):
+                   K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, tau),
+                   K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 1)):
         assert lo == pytest.approx(min(per), rel=1e-12)
         assert hi == pytest.approx(max(per), rel=1e-12)
+    # the blocks' bounds hold every cycle (they may be wider)
+    lo, hi = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 2)
+    assert lo <= min(per) and hi >= max(per)
     # no cycle at all above the largest weight
     top = float(w.max()) + 1.0
     none, _ = K.reach_tables(t.W1, t.Wc, k, top)

@@ -29,6 +29,7 @@ from .tables import (
                      completion_ranges,
                      equal_spacing_bound,
                      guided_seeds,
+                     perimeter_bounds,
                      perimeter_range,
                      perimeter_range_banded,
                      polish_et,
@@ -47,7 +48,8 @@ __all__ = ["BEST", "COUNT", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scra
            "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
-           "guided_seeds", "perimeter_range", "perimeter_range_banded", "polish_et",
+           "guided_seeds", "perimeter_bounds", "perimeter_range", "perimeter_range_banded",
+           "polish_et",
            "reach_bits", "reach_tables", "scatter_of",
            "separation_conflict", "span_cycles", "span_masks", "span_pairs", "triangles",
            "window_closes", "window_tables"]

@@ -8,6 +8,7 @@ from numba import njit
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
+           "perimeter_bounds",
            "perimeter_range", "perimeter_range_banded", "polish_et", "reach_bits",
            "reach_tables", "separation_conflict"]
 
@@ -304,6 +305,60 @@ def perimeter_range(W1, Wc, dist, k, tau):
                 if d + hi[i, s] > pmax:
                     pmax = d + hi[i, s]
     return pmin, pmax
+
+
+@njit(cache=True)
+def _block_tables(W1, Wc, dist, tau, B):
+    """Edge tables of blocks of B consecutive samples (see :func:`perimeter_bounds`).
+
+    Returns ``(ok, W1b, Wcb, dlo, dhi)``: block a -> b has an edge when one of its pairs
+    has weight >= tau, ``dlo`` / ``dhi`` the least / largest distance of those pairs
+    (forward edges above the diagonal, closing edges below). ``ok`` False when a pair
+    inside one block has such an edge (two robots of a formation in one block).
+    """
+    n = W1.shape[0]
+    nb = (n + B - 1) // B
+    W1b = np.full((nb, nb), _NEG)
+    Wcb = np.full((nb, nb), _NEG)
+    dlo = np.full((nb, nb), np.inf)
+    dhi = np.full((nb, nb), -np.inf)
+    for i in range(n):
+        a = i // B
+        for j in range(i + 1, n):
+            b = j // B
+            d = dist[i, j]
+            w = W1[i, j]
+            if w >= tau and w > _NEG:
+                if a == b:
+                    return False, W1b, Wcb, dlo, dhi
+                W1b[a, b] = max(W1b[a, b], w)
+                dlo[a, b] = min(dlo[a, b], d)
+                dhi[a, b] = max(dhi[a, b], d)
+            w = Wc[j, i]
+            if w >= tau and w > _NEG:
+                if a == b:
+                    return False, W1b, Wcb, dlo, dhi
+                Wcb[b, a] = max(Wcb[b, a], w)
+                dlo[b, a] = min(dlo[b, a], dist[j, i])
+                dhi[b, a] = max(dhi[b, a], dist[j, i])
+    return True, W1b, Wcb, dlo, dhi
+
+
+@njit(cache=True)
+def perimeter_bounds(W1, Wc, dist, k, tau, B):
+    """Bounds ``(pmin, pmax)`` (m) of :func:`perimeter_range` from blocks of B samples.
+
+    Every k-cycle of the samples maps to a k-cycle of blocks of B consecutive samples
+    (strictly increasing: two of its robots in one block would need an edge inside it,
+    and then the samples' own programme runs), each edge between the least and the largest
+    distance of the block pair's edges >= tau. So the blocks' min-plus / max-plus
+    programmes bound the samples' perimeters from below / above, at about 2 / B^3 of the
+    cost; ``pmin <= perimeter_range()[0]``, ``pmax >= perimeter_range()[1]``.
+    """
+    ok, W1b, Wcb, dlo, dhi = _block_tables(W1, Wc, dist, tau, B)
+    if not ok or B <= 1:
+        return perimeter_range(W1, Wc, dist, k, tau)
+    return perimeter_range(W1b, Wcb, dlo, k, tau)[0], perimeter_range(W1b, Wcb, dhi, k, tau)[1]
 
 
 @njit(cache=True)

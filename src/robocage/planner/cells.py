@@ -24,6 +24,8 @@ _CENT_GRID = 3
 _MAX_CELLS = 48.0
 #: Relative widening of the mean range of the first and last cell's centred bound.
 _EDGE_REL = 1e-9
+#: Samples per block of the non-convex perimeter bounds (:func:`_mu_range`).
+_PERIMETER_BLOCK = 4
 
 
 def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
@@ -213,12 +215,14 @@ def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: floa
     """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
 
     Every member of T_tau is such a cycle; the range is slightly widened for rounding.
-    Convex O+ (banded reachability ``reach``) takes the banded programme.
+    Convex O+ (banded reachability ``reach``) takes the banded programme, non-convex O+
+    the bounds of blocks of ``_PERIMETER_BLOCK`` samples (wider by 0.1-2 cm at 1 cm
+    sampling, 3-8x cheaper: the cells out of range hold no cycle and cost one cheap test).
     """
     if t.monotone:
         pmin, pmax = K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, float(tau))
     else:
-        pmin, pmax = K.perimeter_range(t.W1, t.Wc, t.dist, k, float(tau))
+        pmin, pmax = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau), _PERIMETER_BLOCK)
     return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
             min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
 
