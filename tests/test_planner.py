@@ -211,21 +211,25 @@ def test_perimeter_bounds_of_blocks_hold_every_cycle(r):
 
     t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), r, samples=48)
     tau = float(np.quantile(t.W1[np.isfinite(t.W1)], 0.3))
-    per = [sum(t.dist[a, b] for a, b in zip(c, c[1:])) + t.dist[c[-1], c[0]]
-           for c in combinations(range(t.n), 4)
-           if all(t.W1[a, b] >= tau for a, b in zip(c, c[1:])) and t.Wc[c[-1], c[0]] >= tau]
-    assert per
+    edges = [[t.dist[a, b] for a, b in zip(c, c[1:])] + [t.dist[c[-1], c[0]]]
+             for c in combinations(range(t.n), 4)
+             if all(t.W1[a, b] >= tau for a, b in zip(c, c[1:])) and t.Wc[c[-1], c[0]] >= tau]
+    assert edges
+    per = [sum(e) for e in edges]
     exact = K.perimeter_range(t.W1, t.Wc, t.dist, 4, tau)
     used = set()
     for B in (2, 3, 4, 8):
-        lo, hi = K.perimeter_bounds(t.W1, t.Wc, t.dist, 4, tau, B)
+        lo, hi, xmax, ymin = K.perimeter_bounds(t.W1, t.Wc, t.dist, 4, tau, B)
         assert lo <= min(per) * (1 + 1e-12) and hi >= max(per) * (1 - 1e-12)
+        # no cycle's shortest edge above xmax, no cycle's longest edge below ymin
+        assert xmax >= max(min(e) for e in edges) and ymin <= min(max(e) for e in edges)
         blocks = bool(_block_tables(t.W1, t.Wc, t.dist, tau, B)[0])
         used.add(blocks)
         if not blocks:
-            assert (lo, hi) == exact
+            assert (lo, hi, xmax, ymin) == (*exact, np.inf, -np.inf)
         else:
             assert lo < exact[0] or hi > exact[1]
+            assert np.isfinite(xmax) and np.isfinite(ymin)
     assert used == ({False} if r == 0.0 else {True, False})
 
 
@@ -251,11 +255,11 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
     reach, _ = K.reach_tables(t.W1, t.Wc, k, tau)
     for lo, hi in (K.perimeter_range(t.W1, t.Wc, t.dist, k, tau),
                    K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, tau),
-                   K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 1)):
+                   K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 1)[:2]):
         assert lo == pytest.approx(min(per), rel=1e-12)
         assert hi == pytest.approx(max(per), rel=1e-12)
     # the blocks' bounds hold every cycle (they may be wider)
-    lo, hi = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 2)
+    lo, hi = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 2)[:2]
     assert lo <= min(per) and hi >= max(per)
     # no cycle at all above the largest weight
     top = float(w.max()) + 1.0

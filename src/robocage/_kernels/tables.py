@@ -346,19 +346,33 @@ def _block_tables(W1, Wc, dist, tau, B):
 
 @njit(cache=True)
 def perimeter_bounds(W1, Wc, dist, k, tau, B):
-    """Bounds ``(pmin, pmax)`` (m) of :func:`perimeter_range` from blocks of B samples.
+    """Bounds of the k-cycles with edges >= tau from blocks of B consecutive samples.
 
-    Every k-cycle of the samples maps to a k-cycle of blocks of B consecutive samples
-    (strictly increasing: two of its robots in one block would need an edge inside it,
-    and then the samples' own programme runs), each edge between the least and the largest
-    distance of the block pair's edges >= tau. So the blocks' min-plus / max-plus
-    programmes bound the samples' perimeters from below / above, at about 2 / B^3 of the
-    cost; ``pmin <= perimeter_range()[0]``, ``pmax >= perimeter_range()[1]``.
+    Every k-cycle of the samples maps to a k-cycle of blocks (strictly increasing: two of
+    its robots in one block would need an edge inside it, and then the samples' own
+    programme runs), each edge between the least and the largest distance (m) of the
+    block pair's edges >= tau. So the blocks' programmes, at about 2 / B^3 of the
+    samples' cost, bound:
+
+    * ``pmin`` / ``pmax``: the least / largest perimeter (below / above
+      :func:`perimeter_range`);
+    * ``xmax``: the largest shortest edge over the cycles (above it, no cycle has every
+      edge that long; ``inf`` when the samples' programme ran);
+    * ``ymin``: the least longest edge (below it, no cycle has every edge that short;
+      ``-inf`` when the samples' programme ran).
+
+    Returns ``(pmin, pmax, xmax, ymin)``.
     """
     ok, W1b, Wcb, dlo, dhi = _block_tables(W1, Wc, dist, tau, B)
     if not ok or B <= 1:
-        return perimeter_range(W1, Wc, dist, k, tau)
-    return perimeter_range(W1b, Wcb, dlo, k, tau)[0], perimeter_range(W1b, Wcb, dhi, k, tau)[1]
+        pmin, pmax = perimeter_range(W1, Wc, dist, k, tau)
+        return pmin, pmax, np.inf, -np.inf
+    pmin = perimeter_range(W1b, Wcb, dlo, k, tau)[0]
+    pmax = perimeter_range(W1b, Wcb, dhi, k, tau)[1]
+    # bottleneck programmes over the block edges' lengths (missing edges -inf)
+    xmax = bottleneck_cycle(dhi, dhi, k, _NEG)
+    ymin = -bottleneck_cycle(-dlo, -dlo, k, _NEG)
+    return pmin, pmax, xmax, ymin
 
 
 @njit(cache=True)

@@ -154,7 +154,7 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
            init: tuple, sigma: float, only_start: int, work: tuple,
            span: Callable | None = None) -> tuple:
-    """Search the mu-cells of ``mu_rng`` for the top list under the scatter bound sigma.
+    """Search the mu-cells of ``mu_rng`` (:func:`_mu_range`) for the top list under sigma.
 
     Every formation with scatter <= sigma has all its adjacent distances within
     ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
@@ -165,7 +165,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     cell instead of the convex one (with the window's reachability laid out by start,
     ``reach_t[h, s, nx]``).
     """
-    mu_min, mu_max = mu_rng
+    mu_min, mu_max, xmax, ymin = mu_rng
     lmin, lmax = base.lmin, base.lmax
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
@@ -185,9 +185,11 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
         c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
         cells += 1
-        if not K.window_closes(t.W1, t.dist, el, int(k), float(tau), float(lo), float(hi),
-                               bits):
-            # no cycle in the window: its tables would be built for nothing
+        if lo > xmax or hi < ymin or not K.window_closes(
+                t.W1, t.dist, el, int(k), float(tau), float(lo), float(hi), bits):
+            # no cycle in the window (every cycle has an edge shorter than lo or longer
+            # than hi, or the bit-row test finds none): its tables would be built for
+            # nothing
             mu_a = mu_b
             continue
         cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
@@ -211,19 +213,24 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
 
 
 def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: float,
-              lmax: float) -> tuple[float, float]:
+              lmax: float) -> tuple[float, float, float, float]:
     """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
 
     Every member of T_tau is such a cycle; the range is slightly widened for rounding.
     Convex O+ (banded reachability ``reach``) takes the banded programme, non-convex O+
     the bounds of blocks of ``_PERIMETER_BLOCK`` samples (wider by 0.1-2 cm at 1 cm
     sampling, 3-8x cheaper: the cells out of range hold no cycle and cost one cheap test).
+    Returns ``(mu_min, mu_max, xmax, ymin)``: no cycle has every edge longer than ``xmax``
+    or every edge shorter than ``ymin`` (:func:`robocage._kernels.perimeter_bounds`;
+    ``inf`` / ``-inf`` for convex O+).
     """
+    xmax, ymin = np.inf, -np.inf
     if t.monotone:
         pmin, pmax = K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, float(tau))
     else:
-        pmin, pmax = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau), _PERIMETER_BLOCK)
+        pmin, pmax, xmax, ymin = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau),
+                                                    _PERIMETER_BLOCK)
     return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
-            min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)))
-
-
+            min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)),
+            float(xmax) * (1.0 + PLANNER_TOL.scatter_abs),
+            float(ymin) * (1.0 - PLANNER_TOL.scatter_abs))
