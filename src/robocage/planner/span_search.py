@@ -319,9 +319,13 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
 _BARE_FROM = 5
 #: Estimated cost of the span tables at a threshold: this many ns per edge >= it, per
 #: sample and per robot plus one (measured 0.07-0.38 at 440-888 samples, k = 4-8).
-_TABLE_NS = 0.2
-#: Candidate checks of the first run without them (then at least 2x more per run).
-_BARE_FIRST = 1 << 17
+_TABLE_NS = 0.3
+#: The first run without them gets this share of that time, at an assumed
+#: ``_SCAN_NS`` ns per candidate check (measured 4-24), and at least ``_BARE_FIRST``
+#: checks; a next run at least 2x more.
+_BARE_SHARE = 0.125
+_SCAN_NS = 5.0
+_BARE_FIRST = 1 << 16
 
 
 def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
@@ -330,10 +334,10 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
 
     From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`):
     near tau_max the bound on e_t prunes most branches, and there the tables often prune
-    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). Runs
-    without them are allowed ``_BARE_FIRST`` candidate checks, then (from scratch) as
-    many as the time left of the tables' estimated cost affords at the measured pace,
-    while that is 2x more; then the tables are built (returned, for reuse) and the search
+    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). The
+    first run without them gets ``_BARE_SHARE`` of the tables' estimated cost, the next
+    (from scratch) as many checks as the time left affords at the measured pace, while
+    that is 2x more; then the tables are built (returned, for reuse) and the search
     runs with them (2 m L at k = 5: 54 M checks without them, 3 M with). Every run is
     the exact search, so the result is the same whichever finishes: the clock only
     decides the order of the work. The runs without tables do not count against
@@ -345,7 +349,7 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
     if k >= _BARE_FROM:
         bare = _bare_tabs(sp, k)
         left = _TABLE_NS * 1e-9 * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
-        allowed = _BARE_FIRST
+        allowed = max(_BARE_FIRST, int(_BARE_SHARE * left / (_SCAN_NS * 1e-9)))
         while True:
             t1 = time.perf_counter()
             try:
