@@ -71,6 +71,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         # every round is exact for the formations under its cut
         got_init = init
         found_before = -1
+        floor = _floor_cut(k, mu_rng)  # later rounds start at least there
         while cut < min(sigma, lmax ** 3) and narrow(cut):
             got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
                          only_start, work, span)
@@ -78,7 +79,8 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
                 return got
             got_init = got[1:5]
             found = int(np.sum(got[3][:, 0] < t.n))
-            cut *= _aspiration_growth(found, top_m, k, stalled=found == found_before)
+            cut = max(cut * _aspiration_growth(found, top_m, k, stalled=found == found_before),
+                      floor)
             found_before = found
     if not (np.isfinite(sigma) and narrow(sigma)):
         return None
@@ -103,6 +105,20 @@ _ASPIRATION_MIN_COUNT = 16
 #: ... and when the seeds' worst scatter is more than this multiple of the first cut
 #: (seeds already that tight leave a round under the cut little to gain).
 _ASPIRATION_MIN_GAIN = 2.0
+
+
+def _floor_cut(k: int, mu_rng: tuple) -> float:
+    """Find the scatter cut (m^3) below which the cells of :func:`_cells` keep their least width.
+
+    A cell is ``max(2 delta, (mu_max - mu_min) / _MAX_CELLS)`` wide, with ``delta =
+    sqrt(k c / mu)``: under this cut (at ``mu_min``) the cells and their windows are
+    nearly those of any smaller cut, so a round costs about the same and a second
+    aspiration round below it gains little (the 5-point star at k = 5 ran three such
+    rounds, each finding the same 39 members). The first round keeps its own cut (raised
+    to this one it was slower: 5-point star k = 5 58 -> 82 ms).
+    """
+    width = (mu_rng[1] - mu_rng[0]) / _MAX_CELLS
+    return float(max(mu_rng[0], 0.0) * (0.5 * width) ** 2 / k)
 
 
 def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) -> float:
