@@ -380,6 +380,7 @@ def test_window_tables_match_the_dense_tables(k):
     vals = np.empty((2, 6))  # small: the value table and the entry list must grow
     ent = np.empty(4, dtype=np.int64)
     starts = np.empty(t.n, dtype=bool)
+    bits = np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64)
     el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
     per = t.samples.length / k
     seen = []
@@ -388,12 +389,18 @@ def test_window_tables_match_the_dense_tables(k):
         W1w = np.where(inwin, t.W1, -np.inf)
         Wcw = np.where(inwin, t.Wc, -np.inf)
         ref, count = K.reach_tables(W1w, Wcw, k, tau)
-        # the last level only keeps the second samples j whose first edge s -> j is allowed
-        ref[k - 2] &= (W1w >= tau).T
+        # only the entries (h, nx, s) that k - 1 - h forward edges reach from s (at the
+        # last level: the first edge s -> nx is allowed)
+        step = (W1w >= tau).astype(np.int64)
+        fwd = step.copy()
+        for h in range(k - 2, -1, -1):
+            ref[h] &= fwd.T > 0
+            fwd = np.minimum(fwd @ step, 1)
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
         ref_cent = [K.completion_ranges(W1w, np.abs(t.dist - c), ref, k, tau)[2] for c in cgrid]
-        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid,
-                                                  reach, False, slot, vals, ent, starts)
+        assert K.window_closes(t.W1, el, k, lo, hi, bits) == (count > 0)
+        closes, ent, vals, used = K.window_tables(t.W1, el, k, lo, hi, cgrid, reach, False,
+                                                  slot, vals, ent, starts, bits)
         assert closes == (count > 0)
         # the first indices of the window's cycles: some forward edge s -> nx in the
         # window closes through nx
@@ -411,8 +418,8 @@ def test_window_tables_match_the_dense_tables(k):
         K.clear_window(reach, False, slot, ent, used)
         assert not reach.any() and not slot.any()
         # the span-aware search's layout, reach[h, s, nx]
-        _, ent, vals, used_t = K.window_tables(t.W1, t.dist, el, k, tau, lo, hi, cgrid,
-                                               reach, True, slot, vals, ent, starts)
+        _, ent, vals, used_t = K.window_tables(t.W1, el, k, lo, hi, cgrid, reach, True,
+                                               slot, vals, ent, starts, bits)
         assert used_t == used and (reach == ref.transpose(0, 2, 1)).all()
         K.clear_window(reach, True, slot, ent, used_t)
         assert not reach.any() and not slot.any()
@@ -802,8 +809,9 @@ def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
                                     ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 4),
                                     ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 6)])
 def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
-    """The bit-row test of whether a window holds a k-cycle answers as the window tables do,
-    on random windows of convex and non-convex tables (both outcomes occur)."""
+    """The bit-row test of whether a window holds a k-cycle answers as the dense programme
+    on the windowed weights does, and as the window tables built from its rows, on random
+    windows of convex and non-convex tables (both outcomes occur)."""
     from robocage import _kernels as K
     from robocage.planner.runs import _sorted_rows
     from robocage.shapes import parse_shape
@@ -816,16 +824,18 @@ def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
     slot = np.zeros((k - 1, t.n, t.n), dtype=np.int32)
     vals, ent = np.empty((16, 6)), np.empty(16, dtype=np.int64)
     starts = np.empty(t.n, dtype=bool)
-    bits = np.empty((2, t.n, (t.n + 63) // 64), dtype=np.uint64)
+    bits = np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64)
     rng = np.random.default_rng(k)
     seen = set()
     for _ in range(80):
         c, w = rng.uniform(0.05, 1.0), rng.uniform(0.005, 0.3)
-        got = K.window_closes(t.W1, t.dist, el, k, tau, c - w, c + w, bits)
-        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, k, tau, c - w, c + w,
-                                                  np.full(3, c), reach, False, slot, vals,
-                                                  ent, starts)
+        inwin = (t.dist >= c - w) & (t.dist <= c + w)
+        count = K.reach_tables(np.where(inwin, t.W1, -np.inf), np.where(inwin, t.Wc, -np.inf),
+                               k, tau)[1]
+        got = K.window_closes(t.W1, el, k, c - w, c + w, bits)
+        closes, ent, vals, used = K.window_tables(t.W1, el, k, c - w, c + w, np.full(3, c),
+                                                  reach, False, slot, vals, ent, starts, bits)
         K.clear_window(reach, False, slot, ent, used)
-        assert got == closes
+        assert got == closes == (count > 0)
         seen.add(bool(closes))
     assert seen == {True, False}

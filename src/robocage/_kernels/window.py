@@ -43,14 +43,14 @@ def _new_slot(vals, cnt, G):
 
 
 @njit(cache=True)
-def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  # noqa: PLR0913
-                  vals, ent, starts):
+def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  # noqa: PLR0913
+                  starts, fwd):
     """Fill ``reach`` and the entry values for the edges of weight >= tau and length in [lo, hi].
 
     Parameters
     ----------
-    W1, dist : (N, N) forward edge weights and distances (see :mod:`robocage._kernels`).
-    el : :class:`~.params.EdgeLists` of :func:`edge_lists` at the same tau.
+    W1 : (N, N) forward edge weights (its shape only).
+    el : :class:`~.params.EdgeLists` of :func:`edge_lists` at tau.
     cgrid : float (G,) lengths c (m) of the centred values.
     reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer). The last
         level ``h = k - 2`` only holds the entries ``(j, s)`` whose first edge ``s -> j``
@@ -68,6 +68,11 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
     ent : int64 (E,) work buffer for the entry list (grown when needed).
     starts : bool (N,) output: ``starts[s]`` True when some k-cycle of the window has s as
         its first index.
+    fwd : uint64 (k-1, N, ceil(N / 64)), the starts' bit rows that :func:`window_closes`
+        filled for the same window. Only the entries ``(h, nx, s)`` that k - 1 - h forward
+        edges of the window reach from s are built: the search only reads those (its
+        prefixes are such paths), and their completions are all such entries, so their
+        values are those of the full programme.
 
     Returns
     -------
@@ -95,6 +100,8 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
         b = el.cptr[s] + np.searchsorted(el.cd[el.cptr[s]:el.cptr[s + 1]], hi, "right")
         for q in range(a, b):
             nx = el.cj[q]
+            if not _from_start(fwd, k - 1, nx, s):
+                continue
             ent = _grow(ent, cnt + 1)
             vals = _new_slot(vals, cnt, G)
             ent[cnt] = nx * n + s
@@ -115,7 +122,6 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
     start = 0
     stop = cnt
     for h in range(1, k - 1):
-        last = h == k - 2
         for e in range(start, stop):
             rest = ent[e] - (h - 1) * nn
             nx = rest // n
@@ -126,13 +132,10 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
                 j = pj[q]
                 if j <= s:
                     continue
-                if last:
-                    # j is the second sample: only read after the first edge s -> j
-                    # passed (weight >= tau, length in the window)
-                    w = W1[s, j]
-                    ds = dist[s, j]
-                    if not (w >= tau and w > _NEG and lo <= ds <= hi):
-                        continue
+                # reached from s by k - 1 - h forward edges (at the last level: j is
+                # the second sample, its first edge s -> j in the window)
+                if not _from_start(fwd, k - 1 - h, j, s):
+                    continue
                 d = pd[q]
                 x0 = d + vals[e, 0]
                 x1 = d + vals[e, 1]
@@ -175,71 +178,60 @@ def window_tables(W1, dist, el, k, tau, lo, hi, cgrid, reach, by_start, slot,  #
 
 
 @njit(cache=True)
-def window_closes(W1, dist, el, k, tau, lo, hi, bits):
+def window_closes(W1, el, k, lo, hi, bits):
     """Does some k-cycle have all its edges in the window (the ``closes`` of
     :func:`window_tables`), without its value tables?
 
-    The same programme over the same edge lists, but each entry set ``(h, nx, *)`` is a
-    bit row over the starts s (64 per word), so a window costs its edges times N / 64 words
-    instead of its entries times the in-degree: most windows of a search hold partial
-    paths and no cycle, and skip the tables. ``bits`` is a work buffer uint64
-    ``(2, N, (N + 63) // 64)``, overwritten.
+    ``W1``: the forward weights (their shape only); ``el``: :func:`edge_lists` at tau. A
+    forward programme over the same edge lists whose entry sets are bit rows over the
+    starts s (64 per word): ``bits[m - 1, j]`` holds the starts s from which m forward
+    edges of the window reach j. A window costs its edges times N / 64 words instead of
+    its entries times the in-degree: most windows of a search hold partial paths and no
+    cycle, and skip the tables. The window closes when a closing edge ``nx -> s`` of the
+    window has s in ``bits[k - 2, nx]``. ``bits`` is a buffer uint64 ``(k - 1, N,
+    (N + 63) // 64)``, overwritten; :func:`window_tables` of the same window reads it.
     """
     n = W1.shape[0]
-    nw = (n + 63) >> 6
     one = np.uint64(1)
-    prev = bits[0]
-    cur = bits[1]
-    prev[:, :] = 0
+    ptr, pj, pd = el.pptr, el.pj, el.pd
+    bits[:, :, :] = 0
+    first = bits[0]
+    for j in range(n):
+        p0 = ptr[j] + np.searchsorted(pd[ptr[j]:ptr[j + 1]], lo, "left")
+        p1 = ptr[j] + np.searchsorted(pd[ptr[j]:ptr[j + 1]], hi, "right")
+        row = first[j]
+        for q in range(p0, p1):
+            s = pj[q]
+            row[s >> 6] |= one << np.uint64(s & 63)
+    for m in range(1, k - 1):
+        prev = bits[m - 1]
+        cur = bits[m]
+        for x in range(n):
+            p0 = ptr[x] + np.searchsorted(pd[ptr[x]:ptr[x + 1]], lo, "left")
+            p1 = ptr[x] + np.searchsorted(pd[ptr[x]:ptr[x + 1]], hi, "right")
+            row = cur[x]
+            for q in range(p0, p1):
+                src = prev[pj[q]]
+                for w in range((pj[q] + 63) >> 6):  # the starts s < j
+                    row[w] |= src[w]
+    # a closing edge nx -> s of the window with s a start of nx's paths
+    last = bits[k - 2]
     for s in range(n):
         a = el.cptr[s] + np.searchsorted(el.cd[el.cptr[s]:el.cptr[s + 1]], lo, "left")
         b = el.cptr[s] + np.searchsorted(el.cd[el.cptr[s]:el.cptr[s + 1]], hi, "right")
+        w = s >> 6
+        bit = one << np.uint64(s & 63)
         for q in range(a, b):
-            prev[el.cj[q], s >> 6] |= one << np.uint64(s & 63)
-    ptr, pj, pd = el.pptr, el.pj, el.pd
-    for _h in range(1, k - 1):
-        cur[:, :] = 0
-        for nx in range(n):
-            src = prev[nx]
-            top = (nx + 63) >> 6  # starts s < nx
-            empty = True
-            for w in range(top):
-                if src[w]:
-                    empty = False
-                    break
-            if empty:
-                continue
-            p0 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], lo, "left")
-            p1 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], hi, "right")
-            for q in range(p0, p1):
-                j = pj[q]
-                row = cur[j]
-                wj = (j + 63) >> 6  # the starts s < j
-                for w in range(wj - 1):
-                    row[w] |= src[w]
-                if wj > 0:
-                    last = src[wj - 1]
-                    if j & 63:
-                        last &= (one << np.uint64(j & 63)) - one
-                    row[wj - 1] |= last
-        prev, cur = cur, prev
-    # the last level: some start s whose first edge s -> j is allowed
-    for j in range(n):
-        row = prev[j]
-        for w in range(nw):
-            word = row[w]
-            while word:
-                low = word & (~word + one)
-                b = 0
-                while (low >> np.uint64(b)) != one:
-                    b += 1
-                s = (w << 6) + b
-                ws = W1[s, j]
-                ds = dist[s, j]
-                if ws >= tau and ws > _NEG and lo <= ds <= hi:
-                    return True
-                word ^= low
+            if last[el.cj[q], w] & bit:
+                return True
     return False
+
+
+@njit(cache=True, inline="always")
+def _from_start(fwd, m, j, s):
+    """True when m forward edges of the window reach j from s (``fwd`` of
+    :func:`window_closes`)."""
+    return (fwd[m - 1, j, s >> 6] >> np.uint64(s & 63)) & np.uint64(1) != np.uint64(0)
 
 
 @njit(cache=True)

@@ -164,7 +164,7 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
             np.zeros((k - 1, t.n, t.n), dtype=np.bool_),
             np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_),
-            np.empty((2, t.n, (t.n + 63) // 64), dtype=np.uint64))
+            np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64))
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
@@ -201,17 +201,18 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         c_lo = mu_a * (1.0 - _EDGE_REL) if cells == 0 else mu_a
         c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
         cells += 1
-        if lo > xmax or hi < ymin or not K.window_closes(
-                t.W1, t.dist, el, int(k), float(tau), float(lo), float(hi), bits):
+        if lo > xmax or hi < ymin or not K.window_closes(t.W1, el, int(k), float(lo),
+                                                         float(hi), bits):
             # no cycle in the window (every cycle has an edge shorter than lo or longer
             # than hi, or the bit-row test finds none): its tables would be built for
             # nothing
             mu_a = mu_b
             continue
         cgrid = np.linspace(c_lo, c_hi, _CENT_GRID)
-        closes, ent, vals, used = K.window_tables(t.W1, t.dist, el, int(k), float(tau),
-                                                  float(lo), float(hi), cgrid, reach,
-                                                  span is not None, slot, vals, ent, starts)
+        # only the entries that the window's paths reach from their start (``bits``)
+        closes, ent, vals, used = K.window_tables(t.W1, el, int(k), float(lo), float(hi),
+                                                  cgrid, reach, span is not None, slot, vals,
+                                                  ent, starts, bits)
         if closes:
             res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
