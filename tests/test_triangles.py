@@ -84,13 +84,12 @@ def test_three_robot_search_equals_brute_force(spec):
 @pytest.mark.parametrize("k", [5, 6])
 @pytest.mark.parametrize("schedule", ["tables-after-one-check", "never-tables"])
 def test_span_tables_schedule_never_changes_the_search(monkeypatch, k, schedule):
-    """The tau_max search without span tables gives up after one candidate check (and then
-    builds them), or never needs them: the answers are the brute force's either way."""
+    """The tau_max search without span tables gives up at once (and then builds them), or
+    never needs them: the answers are the brute force's either way."""
     from robocage.planner import span_search
 
     if schedule == "tables-after-one-check":
-        monkeypatch.setattr(span_search, "_BARE_FIRST", 1)
-        monkeypatch.setattr(span_search, "_TABLE_NS", 0.0)
+        monkeypatch.setattr(span_search, "_TABLE_NS", 1e-9)
     else:
         monkeypatch.setattr(span_search, "_TABLE_NS", 1e9)
     t = build_tables(parse_shape("polygon:1,0;0.3,0.3;0,1;-0.3,0.3;-1,0;-0.3,-0.3;0,-1;"

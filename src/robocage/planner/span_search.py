@@ -320,12 +320,11 @@ _BARE_FROM = 5
 #: Estimated cost of the span tables at a threshold: this many ns per edge >= it, per
 #: sample and per robot plus one (measured 0.07-0.38 at 440-888 samples, k = 4-8).
 _TABLE_NS = 0.3
-#: The first run without them gets this share of that time, at an assumed
-#: ``_SCAN_NS`` ns per candidate check (measured 4-24), and at least ``_BARE_FIRST``
-#: checks; a next run at least 2x more.
-_BARE_SHARE = 0.125
+#: Estimated cost of a candidate check: this many ns at ``_SCAN_REF_N`` samples, growing
+#: with the square of the samples (the pair tables fall out of cache; measured 3.7-6 ns at
+#: 440-488 samples, 24 ns at 888).
 _SCAN_NS = 5.0
-_BARE_FIRST = 1 << 16
+_SCAN_REF_N = 440
 
 
 def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
@@ -334,35 +333,25 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
 
     From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`):
     near tau_max the bound on e_t prunes most branches, and there the tables often prune
-    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). The
-    first run without them gets ``_BARE_SHARE`` of the tables' estimated cost, the next
-    (from scratch) as many checks as the time left affords at the measured pace, while
-    that is 2x more; then the tables are built (returned, for reuse) and the search
-    runs with them (2 m L at k = 5: 54 M checks without them, 3 M with). Every run is
-    the exact search, so the result is the same whichever finishes: the clock only
-    decides the order of the work. The runs without tables do not count against
-    ``budget`` (their work is capped by that estimate).
+    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). That run
+    is allowed the candidate checks that the tables' estimated cost would pay for
+    (``_TABLE_NS``, ``_SCAN_NS``); when it does not finish within them, the tables are
+    built (returned, for reuse) and the search runs with them (2 m L at k = 5: 54 M checks
+    without them, 3 M with). Either run is the exact search, so the result is the same;
+    the choice depends on the tables' sizes only (no clock). The run without tables does
+    not count against ``budget`` (its work is capped by that estimate).
     """
     reach = _reachable(t, k, thr)
     reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     run = _span_run(k, thr, 1, maximize=True, et_floor=floor)
     if k >= _BARE_FROM:
-        bare = _bare_tabs(sp, k)
-        left = _TABLE_NS * 1e-9 * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
-        allowed = max(_BARE_FIRST, int(_BARE_SHARE * left / (_SCAN_NS * 1e-9)))
-        while True:
-            t1 = time.perf_counter()
-            try:
-                return _span_call(t, sp, run, budget=[allowed], tabs=bare,
-                                  reach_t=reach_t), None
-            except SearchBudgetError:
-                pass
-            took = time.perf_counter() - t1
-            left -= took
-            more = left / max(took, 1e-9) * allowed
-            if more < 2 * allowed:
-                break
-            allowed = int(more)
+        tables_ns = _TABLE_NS * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
+        scan_ns = _SCAN_NS * (t.n / _SCAN_REF_N) ** 2
+        try:
+            return _span_call(t, sp, run, budget=[int(tables_ns / scan_ns)],
+                              tabs=_bare_tabs(sp, k), reach_t=reach_t), None
+        except SearchBudgetError:
+            pass
     tabs = _span_tabs(t, sp, k, thr, reach)
     return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_t), tabs
 
