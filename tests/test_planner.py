@@ -237,7 +237,7 @@ def test_perimeter_bounds_of_blocks_hold_every_cycle(r):
     ("rect:0.8,0.3", 3, 0.0), ("rect:0.8,0.3", 5, 0.3),
     ("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1", 4, 0.3)])
 def test_perimeter_range_matches_enumeration(spec, k, q):
-    """perimeter_range and its banded form against every k-cycle i_1 < ... < i_k with
+    """perimeter_range and the block bounds against every k-cycle i_1 < ... < i_k with
     forward edges and the closing edge >= tau: the least and the largest sum of adjacent
     distances."""
     from itertools import combinations
@@ -252,9 +252,7 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
         if all(t.W1[a, b] >= tau for a, b in zip(c, c[1:])) and t.Wc[c[-1], c[0]] >= tau:
             per.append(sum(t.dist[a, b] for a, b in zip(c, c[1:])) + t.dist[c[-1], c[0]])
     assert per
-    reach, _ = K.reach_tables(t.W1, t.Wc, k, tau)
     for lo, hi in (K.perimeter_range(t.W1, t.Wc, t.dist, k, tau),
-                   K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, tau),
                    K.perimeter_bounds(t.W1, t.Wc, t.dist, k, tau, 1)[:2]):
         assert lo == pytest.approx(min(per), rel=1e-12)
         assert hi == pytest.approx(max(per), rel=1e-12)
@@ -263,9 +261,7 @@ def test_perimeter_range_matches_enumeration(spec, k, q):
     assert lo <= min(per) and hi >= max(per)
     # no cycle at all above the largest weight
     top = float(w.max()) + 1.0
-    none, _ = K.reach_tables(t.W1, t.Wc, k, top)
     assert K.perimeter_range(t.W1, t.Wc, t.dist, k, top) == (np.inf, -np.inf)
-    assert K.perimeter_range_banded(t.W1, t.Wc, t.dist, none, k, top) == (np.inf, -np.inf)
 
 
 @pytest.mark.parametrize("k", [3, 4, 5])

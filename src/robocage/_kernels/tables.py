@@ -9,7 +9,7 @@ from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
            "perimeter_bounds",
-           "perimeter_range", "perimeter_range_banded", "polish_et", "reach_bits",
+           "perimeter_range", "polish_et", "reach_bits",
            "reach_tables", "separation_conflict"]
 
 
@@ -373,77 +373,6 @@ def perimeter_bounds(W1, Wc, dist, k, tau, B):
     xmax = bottleneck_cycle(dhi, dhi, k, _NEG)
     ymin = -bottleneck_cycle(-dlo, -dlo, k, _NEG)
     return pmin, pmax, xmax, ymin
-
-
-@njit(cache=True)
-def perimeter_range_banded(W1, Wc, dist, reach, k, tau):
-    """:func:`perimeter_range` by a forward programme over the first index s.
-
-    Entries from which the cycle cannot be closed (``reach``) are skipped, and each level
-    only scans the span of samples that can still close back to s: faster where that
-    span is narrow (convex O+, whose reach tables are banded: paper:d k=3 at 723 samples,
-    6 vs 28 ms), slower on dense tables (2 m L k=4 at 888 samples, 150 vs 67 ms).
-    """
-    n = W1.shape[0]
-    pmin = np.inf
-    pmax = -np.inf
-    A = np.empty(n)
-    B = np.empty(n)
-    A2 = np.empty(n)
-    B2 = np.empty(n)
-    # the samples j with reach[h, j, s] lie in [jlo[h, s], jhi[h, s]]: only those are scanned
-    jlo = np.full((k - 1, n), n, np.int64)
-    jhi = np.full((k - 1, n), -1, np.int64)
-    for h in range(k - 1):
-        for j in range(n):
-            for s in range(j):
-                if reach[h, j, s]:
-                    if j < jlo[h, s]:
-                        jlo[h, s] = j
-                    if j > jhi[h, s]:
-                        jhi[h, s] = j
-    for s in range(n):
-        for i in range(n):
-            A[i] = np.inf
-            B[i] = -np.inf
-        for i in range(s + 1, n):
-            w = W1[s, i]
-            if w >= tau and w > _NEG and reach[k - 2, i, s]:
-                A[i] = dist[s, i]
-                B[i] = dist[s, i]
-        for m in range(2, k):
-            h = k - 1 - m
-            for j in range(n):
-                A2[j] = np.inf
-                B2[j] = -np.inf
-            j0 = jlo[h, s]
-            j1 = jhi[h, s]
-            for i in range(s + 1, n):
-                if A[i] == np.inf:
-                    continue
-                a = A[i]
-                b = B[i]
-                for j in range(max(i + 1, j0), j1 + 1):
-                    w = W1[i, j]
-                    if w >= tau and w > _NEG and reach[h, j, s]:
-                        dj = dist[i, j]
-                        if a + dj < A2[j]:
-                            A2[j] = a + dj
-                        if b + dj > B2[j]:
-                            B2[j] = b + dj
-            for j in range(n):
-                A[j] = A2[j]
-                B[j] = B2[j]
-        for j in range(s + 1, n):
-            if A[j] == np.inf:
-                continue
-            w = Wc[j, s]
-            if w >= tau and w > _NEG:
-                if A[j] + dist[j, s] < pmin:
-                    pmin = A[j] + dist[j, s]
-                if B[j] + dist[j, s] > pmax:
-                    pmax = B[j] + dist[j, s]
-    return pmin, pmax
 
 
 @njit(cache=True)

@@ -24,12 +24,12 @@ _CENT_GRID = 3
 _MAX_CELLS = 48.0
 #: Relative widening of the mean range of the first and last cell's centred bound.
 _EDGE_REL = 1e-9
-#: Samples per block of the non-convex perimeter bounds (:func:`_mu_range`).
+#: Samples per block of the perimeter bounds (:func:`_mu_range`).
 _PERIMETER_BLOCK = 4
 
 
 def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
-                  reach: np.ndarray, count: float, seeded: tuple, only_start: int,
+                  count: float, seeded: tuple, only_start: int,
                   span: Callable | None = None) -> tuple | None:
     """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
 
@@ -63,7 +63,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     aspire = aspire and narrow(cut)
     if not aspire and not (np.isfinite(sigma) and lmax > 0.0 and narrow(sigma)):
         return None
-    mu_rng = _mu_range(t, k, tau, reach, lmin, lmax)
+    mu_rng = _mu_range(t, k, tau, lmin, lmax)
     work = _cell_work(t, k, tau)
     if aspire:
         # mu-cells under an aspiration cut just above the best seed's scatter (narrow
@@ -229,24 +229,19 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 
 
-def _mu_range(t: SearchTables, k: int, tau: float, reach: np.ndarray, lmin: float,
+def _mu_range(t: SearchTables, k: int, tau: float, lmin: float,
               lmax: float) -> tuple[float, float, float, float]:
     """Bound the mean adjacent distance (m) of the k-cycles with every edge >= tau.
 
     Every member of T_tau is such a cycle; the range is slightly widened for rounding.
-    Convex O+ (banded reachability ``reach``) takes the banded programme, non-convex O+
-    the bounds of blocks of ``_PERIMETER_BLOCK`` samples (wider by 0.1-2 cm at 1 cm
-    sampling, 3-8x cheaper: the cells out of range hold no cycle and cost one cheap test).
-    Returns ``(mu_min, mu_max, xmax, ymin)``: no cycle has every edge longer than ``xmax``
-    or every edge shorter than ``ymin`` (:func:`robocage._kernels.perimeter_bounds`;
-    ``inf`` / ``-inf`` for convex O+).
+    It comes from the bounds of blocks of ``_PERIMETER_BLOCK`` samples (wider by 0.1-2 cm
+    at 1 cm sampling, 3-10x cheaper than the samples' own programmes, convex or not: the
+    cells out of range hold no cycle and cost one cheap test). Returns ``(mu_min, mu_max,
+    xmax, ymin)``: no cycle has every edge longer than ``xmax`` or every edge shorter than
+    ``ymin`` (:func:`robocage._kernels.perimeter_bounds`).
     """
-    xmax, ymin = np.inf, -np.inf
-    if t.monotone:
-        pmin, pmax = K.perimeter_range_banded(t.W1, t.Wc, t.dist, reach, k, float(tau))
-    else:
-        pmin, pmax, xmax, ymin = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau),
-                                                    _PERIMETER_BLOCK)
+    pmin, pmax, xmax, ymin = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau),
+                                                _PERIMETER_BLOCK)
     return (max(lmin, pmin / k * (1.0 - PLANNER_TOL.scatter_abs)),
             min(lmax, pmax / k * (1.0 + PLANNER_TOL.scatter_abs)),
             float(xmax) * (1.0 + PLANNER_TOL.scatter_abs),

@@ -76,7 +76,7 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     seeds = _start_seeds(t, k, tau, reach)
     res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
         base, only_start=t.n, prune=True, seeds=seeds))
-    got = _top_by_cells(t, k, tau, base, reach, count, res, only_start)
+    got = _top_by_cells(t, k, tau, base, count, res, only_start)
     if got is None:
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
         res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(

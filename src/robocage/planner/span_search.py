@@ -396,8 +396,8 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
         return _span_call(t, sp, run, budget=budget, tabs=bare, reach_t=reach_w,
                           lengths=(run.lmin, run.lmax))
 
-    got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), reach,
-                        count, res, -1, span=run_cell)
+    got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), count,
+                        res, -1, span=run_cell)
     if got is not None:
         return got
     # the completion tables pay for themselves from k = 5 on (k = 4 at 888 samples:
