@@ -18,6 +18,8 @@ __all__ = ["State", "new_state", "polish_seeds", "record_leaf", "scatter_cut", "
 _NEG = -np.inf
 _CUT_REL = PLANNER_TOL.scatter_bound  # relative margin of the scatter cut
 _ARC_REL = PLANNER_TOL.scatter_abs  # relative margin of the arc-length bound
+#: A seed whose scatter is above this multiple of a full top list's worst is not polished.
+_POLISH_SKIP = 4.0
 
 
 @njit(cache=True)
@@ -281,7 +283,8 @@ def polish_seeds(seeds, pr, sp, st):
     polished by a local search (move one index by up to 3 while the scatter drops), and
     insert them into the top list; every formation inserted is a real member of T_tau,
     evaluated in full (:func:`_evaluate`). Seeds only speed up the pruning: they are not
-    counted.
+    counted. In a pruned search, a seed more than ``_POLISH_SKIP`` times the worst scatter
+    of a full top list is not polished (3,900 seeds at k = 8 took 10 ms).
 
     A move changes two distances, so the local search updates the distance sums (O(1)
     per move, O(k) for the separation of the moved sample and the span test).
@@ -301,6 +304,9 @@ def polish_seeds(seeds, pr, sp, st):
                                d, ang, buf)
         if not ok:
             continue
+        if (sp.prune and st.ints[1] == sp.top_m
+                and sc > _POLISH_SKIP * st.top_sc[sp.top_m - 1]):
+            continue  # far above a full top list: its local search would not reach it
         ssum = 0.0
         qsum = 0.0
         for t in range(k):
