@@ -13,7 +13,9 @@ formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
 below (Wc) the diagonal are read. Modules: :mod:`.params` (the NamedTuple parameter
 objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
 :mod:`.tables` (pair-table programmes), :mod:`.convex` (the pair-decomposed search),
-:mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search).
+:mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search), :mod:`.window`
+(the tables of one edge window, for the mu-cells) and :mod:`.triangles` (three robots
+by bit rows, non-convex).
 """
 
 from __future__ import annotations
