@@ -377,6 +377,7 @@ def test_window_tables_match_the_dense_tables(k):
     ent = np.empty(4, dtype=np.int64)
     starts = np.empty(t.n, dtype=bool)
     bits = np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64)
+    heads = np.empty((2, t.n), dtype=np.int64)
     el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
     per = t.samples.length / k
     seen = []
@@ -394,9 +395,9 @@ def test_window_tables_match_the_dense_tables(k):
             fwd = np.minimum(fwd @ step, 1)
         ref_rng = K.completion_ranges(W1w, t.dist, ref, k, tau)
         ref_cent = [K.completion_ranges(W1w, np.abs(t.dist - c), ref, k, tau)[2] for c in cgrid]
-        assert K.window_closes(t.W1, el, k, lo, hi, bits) == (count > 0)
+        assert K.window_closes(t.W1, el, k, lo, hi, bits, heads) == (count > 0)
         closes, ent, vals, used = K.window_tables(t.W1, el, k, lo, hi, cgrid, reach, False,
-                                                  slot, vals, ent, starts, bits)
+                                                  slot, vals, ent, starts, bits, heads)
         assert closes == (count > 0)
         # the first indices of the window's cycles: some forward edge s -> nx in the
         # window closes through nx
@@ -415,7 +416,7 @@ def test_window_tables_match_the_dense_tables(k):
         assert not reach.any() and not slot.any()
         # the span-aware search's layout, reach[h, s, nx]
         _, ent, vals, used_t = K.window_tables(t.W1, el, k, lo, hi, cgrid, reach, True,
-                                               slot, vals, ent, starts, bits)
+                                               slot, vals, ent, starts, bits, heads)
         assert used_t == used and (reach == ref.transpose(0, 2, 1)).all()
         K.clear_window(reach, True, slot, ent, used_t)
         assert not reach.any() and not slot.any()
@@ -821,6 +822,7 @@ def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
     vals, ent = np.empty((16, 6)), np.empty(16, dtype=np.int64)
     starts = np.empty(t.n, dtype=bool)
     bits = np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64)
+    heads = np.empty((2, t.n), dtype=np.int64)
     rng = np.random.default_rng(k)
     seen = set()
     for _ in range(80):
@@ -828,9 +830,10 @@ def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
         inwin = (t.dist >= c - w) & (t.dist <= c + w)
         count = K.reach_tables(np.where(inwin, t.W1, -np.inf), np.where(inwin, t.Wc, -np.inf),
                                k, tau)[1]
-        got = K.window_closes(t.W1, el, k, c - w, c + w, bits)
+        got = K.window_closes(t.W1, el, k, c - w, c + w, bits, heads)
         closes, ent, vals, used = K.window_tables(t.W1, el, k, c - w, c + w, np.full(3, c),
-                                                  reach, False, slot, vals, ent, starts, bits)
+                                                  reach, False, slot, vals, ent, starts, bits,
+                                                  heads)
         K.clear_window(reach, False, slot, ent, used)
         assert got == closes == (count > 0)
         seen.add(bool(closes))

@@ -44,7 +44,7 @@ def _new_slot(vals, cnt, G):
 
 @njit(cache=True)
 def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  # noqa: PLR0913
-                  starts, fwd):
+                  starts, fwd, heads):
     """Fill ``reach`` and the entry values for the edges of weight >= tau and length in [lo, hi].
 
     Parameters
@@ -72,7 +72,8 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
         filled for the same window. Only the entries ``(h, nx, s)`` that k - 1 - h forward
         edges of the window reach from s are built: the search only reads those (its
         prefixes are such paths), and their completions are all such entries, so their
-        values are those of the full programme.
+        values are those of the full programme. ``heads`` (2, N): each head's forward
+        edges in the window, from the same call.
 
     Returns
     -------
@@ -118,7 +119,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
                 y = d - cgrid[g]
                 vals[cnt, 3 + g] = y * y
             cnt += 1
-    ptr, pj, pd = el.pptr, el.pj, el.pd
+    pj, pd = el.pj, el.pd
     start = 0
     stop = cnt
     for h in range(1, k - 1):
@@ -126,9 +127,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
             rest = ent[e] - (h - 1) * nn
             nx = rest // n
             s = rest - nx * n
-            p0 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], lo, "left")
-            p1 = ptr[nx] + np.searchsorted(pd[ptr[nx]:ptr[nx + 1]], hi, "right")
-            for q in range(p0, p1):
+            for q in range(heads[0, nx], heads[1, nx]):
                 j = pj[q]
                 if j <= s:
                     continue
@@ -178,7 +177,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
 
 
 @njit(cache=True)
-def window_closes(W1, el, k, lo, hi, bits):
+def window_closes(W1, el, k, lo, hi, bits, heads):
     """Does some k-cycle have all its edges in the window (the ``closes`` of
     :func:`window_tables`), without its value tables?
 
@@ -189,7 +188,9 @@ def window_closes(W1, el, k, lo, hi, bits):
     its entries times the in-degree: most windows of a search hold partial paths and no
     cycle, and skip the tables. The window closes when a closing edge ``nx -> s`` of the
     window has s in ``bits[k - 2, nx]``. ``bits`` is a buffer uint64 ``(k - 1, N,
-    (N + 63) // 64)``, overwritten; :func:`window_tables` of the same window reads it.
+    (N + 63) // 64)`` and ``heads`` int64 ``(2, N)`` (each head's forward edges in the
+    window: ``pj[heads[0, x]:heads[1, x]]``), both overwritten; :func:`window_tables` of
+    the same window reads them.
     """
     n = W1.shape[0]
     one = np.uint64(1)
@@ -199,6 +200,8 @@ def window_closes(W1, el, k, lo, hi, bits):
     for j in range(n):
         p0 = ptr[j] + np.searchsorted(pd[ptr[j]:ptr[j + 1]], lo, "left")
         p1 = ptr[j] + np.searchsorted(pd[ptr[j]:ptr[j + 1]], hi, "right")
+        heads[0, j] = p0
+        heads[1, j] = p1
         row = first[j]
         for q in range(p0, p1):
             s = pj[q]
@@ -207,10 +210,8 @@ def window_closes(W1, el, k, lo, hi, bits):
         prev = bits[m - 1]
         cur = bits[m]
         for x in range(n):
-            p0 = ptr[x] + np.searchsorted(pd[ptr[x]:ptr[x + 1]], lo, "left")
-            p1 = ptr[x] + np.searchsorted(pd[ptr[x]:ptr[x + 1]], hi, "right")
             row = cur[x]
-            for q in range(p0, p1):
+            for q in range(heads[0, x], heads[1, x]):
                 src = prev[pj[q]]
                 for w in range((pj[q] + 63) >> 6):  # the starts s < j
                     row[w] |= src[w]

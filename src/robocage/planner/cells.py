@@ -158,13 +158,15 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
 
     The edge lists at tau, the dense maps of the window tables, ``reach`` (bool) and
     ``slot`` (int32) (each cell sets and then clears its own entries), the first indices
-    of a window's cycles and the bit rows of :func:`robocage._kernels.window_closes`.
+    of a window's cycles, and the bit rows and head ranges of
+    :func:`robocage._kernels.window_closes`.
     """
     dord, dsort = _sorted_rows(t)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
             np.zeros((k - 1, t.n, t.n), dtype=np.bool_),
             np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_),
-            np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64))
+            np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64),
+            np.empty((2, t.n), dtype=np.int64))
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
@@ -186,7 +188,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     sig = sigma * (1.0 + PLANNER_TOL.scatter_bound) + PLANNER_TOL.scatter_abs * lmax ** 3
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
-    el, reach, slot, starts, bits = work
+    el, reach, slot, starts, bits, heads = work
     ent = np.empty(1 << 16, dtype=np.int64)
     vals = np.empty((1 << 16, 3 + _CENT_GRID))
     mu_a = mu_min
@@ -202,7 +204,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         c_hi = mu_b * (1.0 + _EDGE_REL) if mu_b > mu_max else mu_b
         cells += 1
         if lo > xmax or hi < ymin or not K.window_closes(t.W1, el, int(k), float(lo),
-                                                         float(hi), bits):
+                                                         float(hi), bits, heads):
             # no cycle in the window (every cycle has an edge shorter than lo or longer
             # than hi, or the bit-row test finds none): its tables would be built for
             # nothing
@@ -212,7 +214,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         # only the entries that the window's paths reach from their start (``bits``)
         closes, ent, vals, used = K.window_tables(t.W1, el, int(k), float(lo), float(hi),
                                                   cgrid, reach, span is not None, slot, vals,
-                                                  ent, starts, bits)
+                                                  ent, starts, bits, heads)
         if closes:
             res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
                 k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
