@@ -99,3 +99,13 @@ def test_span_tables_schedule_never_changes_the_search(monkeypatch, k, schedule)
         f = fast_search(t, k, top_m=8, exact_count_limit=limit)
         assert (f.tau_max, f.tau_max_indices) == (b.tau_max, b.tau_max_indices)
         assert f.candidates == b.candidates
+
+
+def test_triangles_rank_limit_keeps_the_count():
+    """Past ``rank_limit`` members the kernel only counts: the count is the same."""
+    t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.12, samples=72)
+    tau = float(fast_search(t, 3).tau)
+    lim = math.pi - ANGLE_TOL
+    full = K.triangles(t.W1, t.Wc, t.dist, t.angles, tau, lim, 8, K.RANK)
+    cut = K.triangles(t.W1, t.Wc, t.dist, t.angles, tau, lim, 8, K.RANK, 3)
+    assert full[0] == cut[0] > 3 and full[4] == 8 and cut[4] <= 8

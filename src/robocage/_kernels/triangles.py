@@ -111,7 +111,8 @@ COUNT, RANK, BEST = 0, 1, 2
 
 
 @njit(cache=True)
-def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode):  # noqa: PLR0912, PLR0915
+def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR0912, PLR0915
+              rank_limit=1 << 62):
     """Count, rank or maximize the three-robot members of T_tau.
 
     A member is ``i < j < l`` with ``W1[i, j]``, ``W1[j, l]``, ``Wc[l, i]`` >= tau and
@@ -133,6 +134,9 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode):  # noqa: PLR0
         :data:`COUNT` (count only), :data:`RANK` (also the top list: scatter, then e_t
         larger first, then indices) or :data:`BEST` (also the largest e_t and its
         lexicographically first member).
+    rank_limit : int
+        RANK: once more than this many members are counted, the rest are only counted
+        (the top list is then incomplete: the caller ranks them otherwise).
 
     Returns
     -------
@@ -218,7 +222,7 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode):  # noqa: PLR0
                     if m == 0:
                         continue
                     count += int(_popcount(m))
-                    if mode == COUNT:
+                    if mode == COUNT or (mode == RANK and count > rank_limit):
                         continue
                     dij = dist[i, j]
                     while m:

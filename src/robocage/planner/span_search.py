@@ -288,11 +288,10 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     if k == 3:
         # the members are counted by bit rows, and ranked one by one when there are few
         # enough (else by the branch and bound on the scatter)
-        count = int(K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m,
-                                K.COUNT)[0])
-        if count <= exact_limit:
-            res = K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m, K.RANK)
-        else:
+        res = K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m, K.RANK,
+                          int(exact_limit))
+        count = int(res[0])
+        if count > exact_limit:
             res = _span_pruned(t, sp, k, tau, top_m, tidx, budget, spare)[0]
     else:
         reach, sup = _reach_tables(t, k, tau)
