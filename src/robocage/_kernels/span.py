@@ -173,8 +173,10 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     Returns
     -------
     count, top_sc, top_et, top_idx, nfill, best_et, best_et_idx, out_et, out_sc,
-    complete, scans (int), level_nodes (k,), level_scans (k,)
-        The last two are diagnostics: nodes entered and candidates checked per level.
+    complete, scans (int), level_nodes (k,), level_scans (k,), stop (int)
+        ``level_nodes`` and ``level_scans`` are diagnostics: nodes entered and candidates
+        checked per level. ``stop``: the start being searched when the run ran out of
+        ``max_scans`` (starts before it are done), else the end of the starts.
     """
     W1 = pr.W1
     Wc = pr.Wc
@@ -218,6 +220,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
         s1 = min(cell.only_start + 1, n)
     use_w = cell.win_lo > -np.inf or cell.win_hi < np.inf
     any_start = cell.starts.shape[0] == 0
+    stop = s1
     for s in range(s0, s1):
         if not complete:
             break
@@ -239,8 +242,11 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             if ptrs[m] >= ncand[m]:
                 m -= 1
                 continue
-            if scans > sp.max_scans:
+            if ptrs[m] == 0 and scans > sp.max_scans:
+                # only before a list's first candidate: a list of leaves is always checked
+                # in full, so a stopped run has visited every formation before its stop
                 complete = False
+                stop = s
                 break
             nx = cand[m, ptrs[m]]
             ptrs[m] += 1
@@ -313,6 +319,6 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             ncand[m] = c
             ptrs[m] = 0
     return (st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
-            st.best_idx, st.out_et, st.out_sc, complete, scans, level_nodes, level_scans)
+            st.best_idx, st.out_et, st.out_sc, complete, scans, level_nodes, level_scans, stop)
 
 

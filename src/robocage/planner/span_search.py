@@ -275,8 +275,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         spare = None
         best = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST)[5:]
     else:
-        res, spare = _maximize(t, sp, k, thr, floor, budget)
-        best = res[5:7]
+        *best, spare = _maximize(t, sp, k, thr, floor, budget)
     if best[1][0] < 0:
         return _none(k, a, t0, "fast")
     tmax = float(best[0])
@@ -328,31 +327,103 @@ _SCAN_REF_N = 440
 
 def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
               budget: list) -> tuple:
-    """Run the branch and bound on e_t above ``thr``; returns (kernel outputs, tables).
+    """Run the branch and bound on e_t above ``thr``; returns (tau_max, formation, tables).
 
-    From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`):
-    near tau_max the bound on e_t prunes most branches, and there the tables often prune
-    nothing more (5-point star and 1 m L at k = 5-8: the same candidate checks). That run
-    is allowed the candidate checks that the tables' estimated cost would pay for
-    (``_TABLE_NS``, ``_SCAN_NS``); when it does not finish within them, the tables are
-    built (returned, for reuse) and the search runs with them (2 m L at k = 5: 54 M checks
-    without them, 3 M with). Either run is the exact search, so the result is the same;
-    the choice depends on the tables' sizes only (no clock). The run without tables does
-    not count against ``budget`` (its work is capped by that estimate).
+    The formation is an index array (k,), all -1 when no cycle has e_t > ``floor``; the
+    tables are the span tables built on the way (for reuse as ``spare``), or None.
+
+    From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`,
+    by :func:`_climb`): near tau_max the bound on e_t prunes most branches, and there the
+    tables often prune nothing more (5-point star and 1 m L at k = 5-8: the same
+    candidate checks). That run is allowed the candidate checks that the tables'
+    estimated cost would pay for (``_TABLE_NS``, ``_SCAN_NS``); when it does not finish
+    within them, the tables are built (returned, for reuse) and the search runs with them
+    (2 m L at k = 5: 54 M checks without them, 3 M with), above the best formation the
+    first run found. Either run is the exact search, so the result is the same; the
+    choice depends on the tables' sizes only (no clock). The run without tables does not
+    count against ``budget`` (its work is capped by that estimate).
     """
-    reach = _reachable(t, k, thr)
-    reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
-    run = _span_run(k, thr, 1, maximize=True, et_floor=floor)
+    inc_et, inc_idx = -np.inf, np.full(k, -1, dtype=np.int64)
     if k >= _BARE_FROM:
         tables_ns = _TABLE_NS * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
         scan_ns = _SCAN_NS * (t.n / _SCAN_REF_N) ** 2
-        try:
-            return _span_call(t, sp, run, budget=[int(tables_ns / scan_ns)],
-                              tabs=_bare_tabs(sp, k), reach_t=reach_t), None
-        except SearchBudgetError:
-            pass
+        climb = _climb(t, sp, k, thr, floor, int(tables_ns / scan_ns), scan_ns)
+        if climb[0]:
+            return climb[1], climb[2], None
+        inc_et, inc_idx = climb[1], climb[2]
+        if inc_idx[0] >= 0:  # only a formation above the one found can change the result
+            thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
+    reach = _reachable(t, k, thr)
     tabs = _span_tabs(t, sp, k, thr, reach)
-    return _span_call(t, sp, run, budget=budget, tabs=tabs, reach_t=reach_t), tabs
+    res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
+                     budget=budget, tabs=tabs,
+                     reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)))
+    if res[6][0] >= 0:
+        return float(res[5]), res[6], tabs
+    return inc_et, inc_idx, tabs
+
+
+#: Estimated cost of the reachability tables at a threshold: this many ns per robot
+#: minus one and per sample pair (measured 1.5-1.8 at 440-488 samples, k = 5-8).
+_REACH_NS = 1.7
+#: :func:`_climb` rebuilds the tables after this fraction of their estimated cost in
+#: candidate checks.
+_CLIMB_SHARE = 0.5
+
+
+def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
+           cap: int, scan_ns: float) -> tuple:
+    """Run the branch and bound on e_t without span tables, raising its threshold on the way.
+
+    The reachability tables prune by the threshold they are built at, not by the best e_t
+    found so far, which soon rises above it (1 m L at k = 8: 0.716 -> 0.720 m within the
+    first 0.23 M candidate checks). So the search runs in parts: after about half the
+    tables' estimated cost in candidate checks (``_REACH_NS``, ``_CLIMB_SHARE``) it stops
+    at a start; when it has found a formation since the tables were built, they are
+    rebuilt just above that formation's e_t and the search goes on from that start (else
+    it goes on with a part twice as long). The 1 m L at k = 8 then takes 0.43 M candidate
+    checks instead of 2.56 M, the 5-point star 0.31 M instead of 1.20 M.
+
+    A part stops only before a list of candidates (a list of leaves is checked in full),
+    so every formation before its stop in the lexicographic order has been seen. The rest
+    can change the result only with a larger e_t (a tie comes later in the order), hence
+    "just above": the star's tables at its tau_max still admit 0.95 M checks, just above
+    it 0.1 M. The result is the exact search's.
+
+    Returns ``(complete, e_t, formation)``: complete False when the ``cap`` candidate
+    checks ran out (the best formation found so far, or -1s with -inf).
+    """
+    pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
+    tabs = _bare_tabs(sp, k)
+    part = int(_CLIMB_SHARE * _REACH_NS * (k - 1) * t.n * t.n / scan_ns)
+    inc_et, inc_idx = -np.inf, np.full(k, -1, dtype=np.int64)
+    built_at, start, used, reach_t = -np.inf, 0, 0, None
+    while True:
+        if reach_t is None or inc_et > built_at:
+            reach_t = np.ascontiguousarray(_reachable(t, k, thr).transpose(0, 2, 1))
+            lmin, lmax = _edge_range(t, thr)
+            built_at, left = inc_et, part
+        else:  # nothing new since the last build: a part twice as long, same tables
+            left *= 2
+        starts = None
+        if start > 0:
+            starts = np.zeros(t.n, dtype=np.bool_)
+            starts[start:] = True
+        run = dataclasses.replace(
+            _span_run(k, thr, 1, maximize=True, et_floor=floor, starts=starts), lmin=lmin,
+            lmax=lmax, max_scans=int(min(left, cap - used)))
+        res = K.span_cycles(pr, reach_t, run.search(t, True), run.bound(t), tabs,
+                            run.seed_rows(), run.top(), run.cell())
+        used += int(res[10])
+        if res[6][0] >= 0:  # above floor, so above the incumbent
+            inc_et, inc_idx = float(res[5]), res[6].copy()
+        if res[9]:
+            return True, inc_et, inc_idx
+        if used >= cap:
+            return False, inc_et, inc_idx
+        start = int(res[13])
+        if inc_idx[0] >= 0:
+            thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
 
 
 def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
