@@ -777,6 +777,29 @@ def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
                     assert bits[h, j, s] == want
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_edge_range_is_the_masked_extremes(seed):
+    """The kernel's shortest and longest edge of weight >= tau (forward above the
+    diagonal, closing below it, finite weights only) are numpy's masked min and max; none
+    allowed gives ``(0, 0)``."""
+    from robocage import _kernels as K
+    from robocage.planner.runs import _edge_range
+
+    rng = np.random.default_rng(seed)
+    n = 37
+    W1, Wc = rng.uniform(0.0, 1.0, (2, n, n))
+    dist = rng.uniform(0.1, 2.0, (n, n))
+    for W, bad in ((W1, -np.inf), (W1, np.inf), (Wc, np.nan), (Wc, -np.inf)):
+        W[rng.uniform(size=(n, n)) < 0.1] = bad
+    for tau in (-np.inf, 0.2, 0.9, 0.999, 2.0):
+        ok = (np.triu((W1 >= tau) & np.isfinite(W1), 1)
+              | np.tril((Wc >= tau) & np.isfinite(Wc), -1))
+        want = (dist[ok].min(), dist[ok].max()) if ok.any() else (np.inf, -np.inf)
+        assert K.edge_range(W1, Wc, dist, tau) == want
+    t = build_tables(parse_shape("rect:0.8,0.3"), 0.15, samples=40)
+    assert _edge_range(t, np.inf) == (0.0, 0.0)
+
+
 def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
     """A candidate near an earlier one that escapes is proven to escape by re-checking
     that certified path (the engine agrees, independently); a formation that cages the

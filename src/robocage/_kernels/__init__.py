@@ -29,6 +29,7 @@ from .span_tables import angle_classes, span_masks, span_pairs
 from .tables import (
                      bottleneck_cycle,
                      completion_ranges,
+                     edge_range,
                      equal_spacing_bound,
                      guided_seeds,
                      perimeter_bounds,
@@ -48,7 +49,7 @@ drop_stale_caches()
 __all__ = ["BEST", "COUNT", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search",
            "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
-           "completion_ranges", "edge_lists", "enumerate_cycles", "equal_spacing_bound",
+           "completion_ranges", "edge_lists", "edge_range", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_bounds", "perimeter_range",
            "polish_et",
            "reach_bits", "reach_tables", "scatter_of",

@@ -7,9 +7,8 @@ from numba import njit
 
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
-__all__ = ["bottleneck_cycle", "completion_ranges", "equal_spacing_bound", "guided_seeds",
-           "perimeter_bounds",
-           "perimeter_range", "polish_et", "reach_bits",
+__all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing_bound",
+           "guided_seeds", "perimeter_bounds", "perimeter_range", "polish_et", "reach_bits",
            "reach_tables", "separation_conflict"]
 
 
@@ -94,6 +93,30 @@ def bottleneck_cycle(W1, Wc, k, lower):
             if c > best:
                 best = c
     return best
+
+
+@njit(cache=True)
+def edge_range(W1, Wc, dist, tau):
+    """Shortest and longest ``dist`` over the edges of finite weight >= tau, forward
+    (``W1`` above the diagonal) and closing (``Wc`` below it); ``(inf, -inf)`` when there
+    is none."""
+    n = W1.shape[0]
+    lo = np.inf
+    hi = -np.inf
+    for a in range(n):
+        for b in range(a + 1, n):
+            w = W1[a, b]
+            if w >= tau and np.isfinite(w):
+                d = dist[a, b]
+                lo = min(lo, d)
+                hi = max(hi, d)
+        for b in range(a):
+            w = Wc[a, b]
+            if w >= tau and np.isfinite(w):
+                d = dist[a, b]
+                lo = min(lo, d)
+                hi = max(hi, d)
+    return lo, hi
 
 
 @njit(cache=True)

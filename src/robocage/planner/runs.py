@@ -147,11 +147,10 @@ def _start_seeds(t: SearchTables, k: int, tau: float, reach: np.ndarray) -> np.n
 
 def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
     """Shortest and longest edge (m) of weight >= tau; (0, 0) when there is none."""
-    allowed = np.concatenate([t.dist[(t.W1 >= tau) & np.isfinite(t.W1)],
-                              t.dist[(t.Wc >= tau) & np.isfinite(t.Wc)]])
-    if allowed.size == 0:
+    lo, hi = K.edge_range(t.W1, t.Wc, t.dist, float(tau))
+    if lo > hi:
         return 0.0, 0.0
-    return float(allowed.min()), float(allowed.max())
+    return float(lo), float(hi)
 
 
 @dataclass(frozen=True, kw_only=True)
