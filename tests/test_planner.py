@@ -747,13 +747,15 @@ def test_kernel_caches_are_dropped_when_any_kernel_source_changes(tmp_path):
 
 
 @pytest.mark.parametrize("n", [9, 64, 65, 130])
-def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
-    """The bit-row reachability equals the reach table of the counting programme (random
-    weights with forbidden -inf edges, sizes on both sides of a 64-bit word), and for a
-    small table the definition by enumerating the chains of samples."""
+def test_reachability_is_the_reach_of_the_counted_tables(n):
+    """The reachability by 0/1 counts equals the reach table of the counting programme,
+    by runs and edge by edge (random weights with forbidden -inf edges: many short runs
+    per row), and for a small table the definition by enumerating the chains of
+    samples."""
     import itertools
 
     from robocage import _kernels as K
+    from robocage._kernels.tables import _reach_counts
 
     rng = np.random.default_rng(n)
     for k in (3, 4, 5):
@@ -762,9 +764,10 @@ def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
         W1[rng.uniform(size=(n, n)) < 0.2] = -np.inf
         Wc[rng.uniform(size=(n, n)) < 0.2] = -np.inf
         for tau in (0.3, 0.7, 0.95, -np.inf):
-            bits = K.reach_bits(W1, Wc, k, tau)
+            bits = K.reachability(W1, Wc, k, tau)
             ref, _ = K.reach_tables(W1, Wc, k, tau)
             assert bits.dtype == np.bool_ and np.array_equal(bits, ref)
+            assert np.array_equal(bits, _reach_counts(W1, Wc, k, tau, 0.0)[0])
             if n == 9:
                 for h, j, s in itertools.product(range(k - 1), range(n), range(n)):
                     # some chain j = a_0 < ... < a_h over allowed forward edges (>= tau,
@@ -775,6 +778,39 @@ def test_reach_bits_is_the_reachability_of_the_counted_tables(n):
                         and Wc[(j, *mid)[-1], s] >= tau and Wc[(j, *mid)[-1], s] > -np.inf
                         for mid in itertools.combinations(range(j + 1, n), h))
                     assert bits[h, j, s] == want
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_reach_counts_by_runs_are_the_edge_by_edge_counts(seed):
+    """The counting programme adding runs of allowed edges by suffix sums gives the tables
+    and the count of adding them one by one (forced by ``exact_below`` 0), bit for bit,
+    and for a small table the number of k-cycles by enumeration. Weights on a coarse grid
+    make runs of every length; one size leaves a single allowed edge in some rows."""
+    import itertools
+
+    from robocage._kernels.tables import _EXACT_SUMS, _reach_counts
+
+    rng = np.random.default_rng(seed)
+    n = (11, 64, 97, 140)[seed]
+    # smooth weights in |a - b| (runs, like the real tables) plus noise and forbidden edges
+    gap = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) / n
+    W1 = np.round(4.0 * np.sin(np.pi * gap) + rng.uniform(-0.6, 0.6, (n, n))) / 4.0
+    Wc = np.round(4.0 * np.sin(np.pi * gap) + rng.uniform(-0.6, 0.6, (n, n))) / 4.0
+    W1[rng.uniform(size=(n, n)) < 0.05] = -np.inf
+    for k in (3, 4, 6):
+        for tau in (0.25, 0.5, 0.75, -np.inf):
+            fast, cf = _reach_counts(W1, Wc, k, tau, _EXACT_SUMS)
+            slow, cs = _reach_counts(W1, Wc, k, tau, 0.0)
+            assert np.array_equal(fast, slow) and cf == cs
+            if n == 11:
+                ok = [[W1[a, b] >= tau and W1[a, b] > -np.inf for b in range(n)]
+                      for a in range(n)]
+                want = sum(
+                    all(ok[a][b] for a, b in itertools.pairwise(c))
+                    and Wc[c[-1], c[0]] >= tau and Wc[c[-1], c[0]] > -np.inf
+                    for c in itertools.combinations(range(n), k))
+                assert cf == want
+    assert n < 97 or cf > 1e8  # counts large enough that the differences must be exact
 
 
 @pytest.mark.parametrize("seed", range(3))

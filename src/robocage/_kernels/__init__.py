@@ -35,8 +35,8 @@ from .tables import (
                      perimeter_bounds,
                      perimeter_range,
                      polish_et,
-                     reach_bits,
                      reach_tables,
+                     reachability,
                      separation_conflict,
 )
 from .toplist import scatter_of
@@ -52,6 +52,6 @@ __all__ = ["BEST", "COUNT", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scra
            "completion_ranges", "edge_lists", "edge_range", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_bounds", "perimeter_range",
            "polish_et",
-           "reach_bits", "reach_tables", "scatter_of",
+           "reach_tables", "reachability", "scatter_of",
            "separation_conflict", "span_cycles", "span_masks", "span_pairs", "triangles",
            "window_closes", "window_tables"]

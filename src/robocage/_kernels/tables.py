@@ -8,7 +8,7 @@ from numba import njit
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing_bound",
-           "guided_seeds", "perimeter_bounds", "perimeter_range", "polish_et", "reach_bits",
+           "guided_seeds", "perimeter_bounds", "perimeter_range", "polish_et", "reachability",
            "reach_tables", "separation_conflict"]
 
 
@@ -119,6 +119,11 @@ def edge_range(W1, Wc, dist, tau):
     return lo, hi
 
 
+#: Suffix sums of path counts below this are exact integers in float64 (2^52, a margin
+#: under 2^53): then :func:`reach_tables` adds a row's runs of edges by differences.
+_EXACT_SUMS = 2.0 ** 52
+
+
 @njit(cache=True)
 def reach_tables(W1, Wc, k, tau):
     """Reachability tables and the number of k-cycles with every edge weight >= tau.
@@ -126,32 +131,121 @@ def reach_tables(W1, Wc, k, tau):
     ``cnt[h, nx, s]`` (for nx > s) = number of ways to add h more samples after nx (forward
     edges >= tau) and close back to s (``Wc >= tau``); ``reach = cnt > 0``. The number of
     k-cycles is ``sum_s sum_l [W1[s, nx] >= tau] cnt[k-2, nx, s]`` (float64: exact below
-    2^53).
+    2^53). See :func:`_reach_counts`.
+    """
+    return _reach_counts(W1, Wc, k, tau, _EXACT_SUMS)
+
+
+@njit(cache=True)
+def _edge_runs(W1, tau):
+    """Each row's runs of allowed forward edges (``W1[j, nx] >= tau``, finite, nx > j):
+    ``(lo, hi, ptr)``, row j's runs ``lo[p] .. hi[p]`` (inclusive) for p in
+    ``ptr[j] .. ptr[j + 1]``."""
+    n = W1.shape[0]
+    lo = np.empty(n * n // 2 + n, np.int64)
+    hi = np.empty(n * n // 2 + n, np.int64)
+    ptr = np.zeros(n + 1, np.int64)
+    p = 0
+    for j in range(n):
+        inside = False
+        for nx in range(j + 1, n):
+            w = W1[j, nx]
+            if w >= tau and w > _NEG:
+                if not inside:
+                    lo[p] = nx
+                    inside = True
+            elif inside:
+                hi[p] = nx - 1
+                p += 1
+                inside = False
+        if inside:
+            hi[p] = n - 1
+            p += 1
+        ptr[j + 1] = p
+    return lo, hi, ptr
+
+
+@njit(cache=True)
+def _suffix_sums(prev, suf):
+    """``suf[a, s] = sum_{nx >= a} prev[nx, s]`` for s < a (``suf[N]`` stays 0); returns
+    the largest, ``max_s suf[s + 1, s]``."""
+    n = prev.shape[0]
+    big = prev[0, 0] * 0
+    for a in range(n - 1, 0, -1):
+        pa = prev[a]
+        sa = suf[a]
+        sb = suf[a + 1]
+        for s in range(a):
+            sa[s] = pa[s] + sb[s]
+        if sa[a - 1] > big:
+            big = sa[a - 1]
+    return big
+
+
+@njit(cache=True)
+def _add_runs(row, j, suf, lo, hi, ptr):
+    """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j: the
+    sum of ``prev[nx, s]`` over the allowed nx (:func:`_suffix_sums`, :func:`_edge_runs`)."""
+    for s in range(j):
+        row[s] = 0
+    for p in range(ptr[j], ptr[j + 1]):
+        sa = suf[lo[p]]
+        sb = suf[hi[p] + 1]
+        for s in range(j):
+            row[s] += sa[s] - sb[s]
+
+
+@njit(cache=True)
+def _closing_level(Wc, tau, reach, prev):
+    """Level 0: ``prev[nx, s] = 1`` and ``reach[0, nx, s]`` where the closing edge nx -> s
+    is allowed."""
+    n = Wc.shape[0]
+    for nx in range(n):
+        for s in range(nx):
+            w = Wc[nx, s]
+            if w >= tau and w > _NEG:
+                prev[nx, s] = 1
+                reach[0, nx, s] = True
+
+
+@njit(cache=True)
+def _reach_counts(W1, Wc, k, tau, exact_below):
+    """:func:`reach_tables`, adding each row's runs of allowed edges by suffix sums.
+
+    A level's counts ``cur[j, s] = sum over allowed nx > j of prev[nx, s]``; the allowed
+    nx of a row form about one run (1.2 per row for the 1 m L, 488 samples), so with the
+    suffix sums ``suf[a, s] = sum_{nx >= a} prev[nx, s]`` a run a .. b adds
+    ``suf[a, s] - suf[b + 1, s]``: O(N^2) per level instead of O(edges x N), 5-14x faster
+    at 415-888 samples. When a level's suffix sums reach ``exact_below`` (float64 would
+    round them) that level adds the edges one by one instead, in the order the counts
+    were always computed in, so the tables and the count are the same either way, bit
+    for bit.
     """
     n = W1.shape[0]
     reach = np.zeros((k - 1, n, n), dtype=np.bool_)
     prev = np.zeros((n, n))
     cur = np.zeros((n, n))
-    for nx in range(n):
-        for s in range(nx):
-            w = Wc[nx, s]
-            if w >= tau and w > _NEG:
-                prev[nx, s] = 1.0
-                reach[0, nx, s] = True
+    suf = np.zeros((n + 1, n))
+    _closing_level(Wc, tau, reach, prev)
+    lo, hi, ptr = _edge_runs(W1, tau)
     for h in range(1, k - 1):
+        by_runs = _suffix_sums(prev, suf) < exact_below
         for j in range(n):
+            row = cur[j]
+            if by_runs:
+                _add_runs(row, j, suf, lo, hi, ptr)
+            else:
+                for s in range(j):
+                    row[s] = 0.0
+                for nx in range(j + 1, n):
+                    w = W1[j, nx]
+                    if w >= tau and w > _NEG:
+                        src = prev[nx]
+                        for s in range(j):
+                            row[s] += src[s]
             for s in range(j):
-                cur[j, s] = 0.0
-            for nx in range(j + 1, n):
-                w = W1[j, nx]
-                if w >= tau and w > _NEG:
-                    for s in range(j):
-                        cur[j, s] += prev[nx, s]
-            for s in range(j):
-                reach[h, j, s] = cur[j, s] > 0.0
-        for j in range(n):
-            for s in range(j):
-                prev[j, s] = cur[j, s]
+                reach[h, j, s] = row[s] > 0.0
+        prev, cur = cur, prev
     count = 0.0
     for s in range(n):
         for nx in range(s + 1, n):
@@ -162,42 +256,30 @@ def reach_tables(W1, Wc, k, tau):
 
 
 @njit(cache=True)
-def reach_bits(W1, Wc, k, tau):
+def reachability(W1, Wc, k, tau):
     """The ``reach`` table of :func:`reach_tables` alone, without the count of k-cycles.
 
     ``reach[h, nx, s]`` (nx > s): some h more samples after nx (forward edges >= tau)
-    close back to s (``Wc >= tau``). The sets of starts s are kept as bit rows (64 per
-    word), so a level costs an OR of words where :func:`reach_tables` adds counts.
+    close back to s (``Wc >= tau``). By the runs of :func:`_reach_counts`, each level
+    counting only the reachable samples (0 or 1 each, so every sum is below N and exact
+    in int32): 2-4.4x faster than OR-ing bit rows over the edges at 415-888 samples.
     """
     n = W1.shape[0]
-    nw = (n + 63) >> 6
-    one = np.uint64(1)
     reach = np.zeros((k - 1, n, n), dtype=np.bool_)
-    prev = np.zeros((n, nw), dtype=np.uint64)
-    cur = np.zeros((n, nw), dtype=np.uint64)
-    for nx in range(n):
-        for s in range(nx):
-            w = Wc[nx, s]
-            if w >= tau and w > _NEG:
-                prev[nx, s >> 6] |= one << np.uint64(s & 63)
-                reach[0, nx, s] = True
+    prev = np.zeros((n, n), np.int32)
+    cur = np.zeros((n, n), np.int32)
+    suf = np.zeros((n + 1, n), np.int32)
+    _closing_level(Wc, tau, reach, prev)
+    lo, hi, ptr = _edge_runs(W1, tau)
     for h in range(1, k - 1):
+        _suffix_sums(prev, suf)
         for j in range(n):
-            wj = (j + 63) >> 6  # the words of the starts s < j
             row = cur[j]
-            for q in range(nw):
-                row[q] = 0
-            for nx in range(j + 1, n):
-                w = W1[j, nx]
-                if w >= tau and w > _NEG:
-                    src = prev[nx]
-                    for q in range(wj):
-                        row[q] |= src[q]
-            if j & 63:  # drop the starts s >= j of the last word
-                row[wj - 1] &= (one << np.uint64(j & 63)) - one
+            _add_runs(row, j, suf, lo, hi, ptr)
             for s in range(j):
-                if (row[s >> 6] >> np.uint64(s & 63)) & one:
-                    reach[h, j, s] = True
+                r = row[s] > 0
+                reach[h, j, s] = r
+                row[s] = 1 if r else 0
         prev, cur = cur, prev
     return reach
 

@@ -113,9 +113,9 @@ def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, floa
 def _reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
     """Build the reachability tables of :func:`_reach_tables` alone.
 
-    Bit rows: several times faster where the count of k-cycles is not needed.
+    By 0/1 counts in int32: faster where the count of k-cycles is not needed.
     """
-    return K.reach_bits(t.W1, t.Wc, int(k), float(tau))
+    return K.reachability(t.W1, t.Wc, int(k), float(tau))
 
 
 def _seeds(n: int, k: int) -> np.ndarray:
