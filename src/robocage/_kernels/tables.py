@@ -166,33 +166,34 @@ def _edge_runs(W1, tau):
 
 
 @njit(cache=True)
-def _suffix_sums(prev, suf):
-    """``suf[a, s] = sum_{nx >= a} prev[nx, s]`` for s < a (``suf[N]`` stays 0); returns
-    the largest, ``max_s suf[s + 1, s]``."""
+def _suffix_sums(prev):
+    """Turn ``prev`` into its suffix sums in place: ``prev[a, s] = sum_{nx >= a} prev[nx, s]``
+    for s < a (the entries that the rows j < a read, s < j)."""
     n = prev.shape[0]
-    big = prev[0, 0] * 0
-    for a in range(n - 1, 0, -1):
+    for a in range(n - 2, 0, -1):
         pa = prev[a]
-        sa = suf[a]
-        sb = suf[a + 1]
+        pb = prev[a + 1]
         for s in range(a):
-            sa[s] = pa[s] + sb[s]
-        if sa[a - 1] > big:
-            big = sa[a - 1]
-    return big
+            pa[s] += pb[s]
 
 
 @njit(cache=True)
 def _add_runs(row, j, suf, lo, hi, ptr):
-    """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j: the
-    sum of ``prev[nx, s]`` over the allowed nx (:func:`_suffix_sums`, :func:`_edge_runs`)."""
+    """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j
+    (``suf[N] = 0``): the sum of the counts over the allowed nx, from the suffix sums of
+    :func:`_suffix_sums` and the runs of :func:`_edge_runs`."""
+    n = suf.shape[0]
     for s in range(j):
         row[s] = 0
     for p in range(ptr[j], ptr[j + 1]):
         sa = suf[lo[p]]
-        sb = suf[hi[p] + 1]
-        for s in range(j):
-            row[s] += sa[s] - sb[s]
+        if hi[p] + 1 < n:
+            sb = suf[hi[p] + 1]
+            for s in range(j):
+                row[s] += sa[s] - sb[s]
+        else:
+            for s in range(j):
+                row[s] += sa[s]
 
 
 @njit(cache=True)
@@ -225,15 +226,24 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
     reach = np.zeros((k - 1, n, n), dtype=np.bool_)
     prev = np.zeros((n, n))
     cur = np.zeros((n, n))
-    suf = np.zeros((n + 1, n))
+    col = np.empty(n)
     _closing_level(Wc, tau, reach, prev)
     lo, hi, ptr = _edge_runs(W1, tau)
     for h in range(1, k - 1):
-        by_runs = _suffix_sums(prev, suf) < exact_below
+        # the largest suffix sum, sum_{nx > s} prev[nx, s] (computed below 2^52: then
+        # every partial sum is an exact integer)
+        col[:] = 0.0
+        for nx in range(n):
+            pn = prev[nx]
+            for s in range(nx):
+                col[s] += pn[s]
+        by_runs = col.max() < exact_below
+        if by_runs:
+            _suffix_sums(prev)
         for j in range(n):
             row = cur[j]
             if by_runs:
-                _add_runs(row, j, suf, lo, hi, ptr)
+                _add_runs(row, j, prev, lo, hi, ptr)
             else:
                 for s in range(j):
                     row[s] = 0.0
@@ -268,14 +278,13 @@ def reachability(W1, Wc, k, tau):
     reach = np.zeros((k - 1, n, n), dtype=np.bool_)
     prev = np.zeros((n, n), np.int32)
     cur = np.zeros((n, n), np.int32)
-    suf = np.zeros((n + 1, n), np.int32)
     _closing_level(Wc, tau, reach, prev)
     lo, hi, ptr = _edge_runs(W1, tau)
     for h in range(1, k - 1):
-        _suffix_sums(prev, suf)
+        _suffix_sums(prev)
         for j in range(n):
             row = cur[j]
-            _add_runs(row, j, suf, lo, hi, ptr)
+            _add_runs(row, j, prev, lo, hi, ptr)
             for s in range(j):
                 r = row[s] > 0
                 reach[h, j, s] = r
