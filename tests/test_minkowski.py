@@ -112,3 +112,26 @@ def test_quad_segs_bound(radius, err):
     assert arc_error(radius, q) <= err * (1 + 1e-9) or q == 1
     if q > 1:
         assert arc_error(radius, q - 1) > err
+
+
+def test_dilation_survives_an_overlay_failure():
+    """A seven-vertex polygon whose ring of rectangles and fans has a degenerate hole (a
+    rounding leftover): GEOS's union of the shape with that ring gave an invalid
+    MultiPolygon (two overlapping parts, 0.34 + 0.63 m^2), and sampling its boundary
+    raised AttributeError. The dilation is one polygon, between the inner and outer
+    bounds of the true area, and its boundary samples lie at distance r."""
+    shape = polygon([[0.5491529379754014, 0.1964824330399281],
+                     [0.3214666687626922, 0.2951383082612042],
+                     [-0.11592678477701733, 0.43793866742155757],
+                     [-0.20390510891434652, 0.22632693934546025],
+                     [-0.3473289614276309, -0.30945539846149617],
+                     [-0.2246655927533976, -0.2752917511608677],
+                     [-0.24627378457538085, -0.36987165887515444]])
+    inner = dilate(shape, 0.1)
+    outer = dilate(shape, 0.1, inscribed=False)
+    true_area = shape.to_shapely().buffer(0.1, quad_segs=256).area
+    assert inner.polygon.geom_type == "Polygon" and inner.polygon.is_valid
+    assert inner.polygon.area <= true_area <= outer.polygon.area
+    assert outer.polygon.covers(inner.polygon)
+    pts = boundary_samples(shape, 0.1, count=51).points
+    assert np.allclose(_exact_dist(shape, pts), 0.1, atol=1e-9)

@@ -33,7 +33,7 @@ import shapely
 from shapely.geometry import Polygon as _ShapelyPolygon
 
 from .config import GEOMETRY_TOL
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_nonnegative
 
 __all__ = [
@@ -257,6 +257,15 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
             pieces.append(_fan(v[i], rad, a_prev + 0.5 * t - eps, 2.0 * eps, quantum, outside))
     ring = shapely.union_all(np.array(pieces, dtype=object))
     poly = shapely.union(base, ring) if r > 0.0 else shapely.difference(base, ring)
+    if r > 0.0 and poly.geom_type != "Polygon":
+        # a dilation of a polygon is connected: GEOS's overlay failed (seen on a ring with
+        # a degenerate hole, a rounding leftover: the result was an invalid MultiPolygon of
+        # the shape and the ring). One union of the shape with the pieces does not.
+        poly = shapely.union_all(np.array([base, *pieces], dtype=object))
+        if poly.geom_type != "Polygon":
+            raise InvalidShapeError(
+                f"the polygon overlay of this shape grown by {r:g} m failed "
+                f"({poly.geom_type}); try a slightly different robot radius or shape")
     poly = _drop_slivers(poly, 1e-9 * s * s, inscribed)
     err = arc_error(rad, q) if not outside else rad * (1.0 / math.cos(0.5 * quantum) - 1.0)
     err += slack
