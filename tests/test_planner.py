@@ -323,10 +323,13 @@ def test_span_tables_match_enumeration():
     k = 4
     sp = _SpanTables(t)
     reach, _ = _reach_tables(t, k, tau)
-    M = K.span_masks(t.W1, reach, k, tau, sp.bits, np.empty((k - 1, t.n, t.n), np.uint64))
-    J, g16c, _ = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls,
-                              np.zeros((t.n, t.n, 16), np.uint16))
     n = t.n
+    mwork = np.zeros((5, n, n), np.uint64)  # zero at first, then left to later calls
+    pwork = np.full((4, n, n), 0xFFFF, np.uint16)  # any contents
+    prow = np.full((K.PAIR_BLOCK, 16, n), 0xFFFF, np.uint16)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits, np.empty((k - 1, n, n), np.uint64), mwork)
+    J, g16c, _ = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls,
+                              np.zeros((n, n, 16), np.uint16), pwork, prow)
     g16 = g16c[sp.cls]
     refM = np.zeros_like(M)
     refJ = np.zeros_like(J)
@@ -345,16 +348,65 @@ def test_span_tables_match_enumeration():
                         refJ[s, nx, g16[q1]] |= np.uint16(1 << g16[q2])
     assert refJ.any() and np.array_equal(J, refJ)
     assert np.array_equal(M[1:], refM[1:]) and not M[0].any()
-    # an earlier output as the buffer (the search reuses the tau_max tables') gives the
-    # tables of fresh buffers at another threshold
+    # an earlier output as the buffer, and the work arrays of an earlier call (the search
+    # reuses both), give the tables of fresh arrays at another threshold
     tau2 = float(np.quantile(w, 0.6))
     reach2, _ = _reach_tables(t, k, tau2)
-    fresh = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, np.empty_like(M)),
-             K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, np.zeros_like(J))[0])
-    reused = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, M),
-              K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, J)[0])
+    fresh = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, np.empty_like(M),
+                          np.zeros_like(mwork)),
+             K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, np.zeros_like(J),
+                          np.zeros_like(pwork), np.zeros_like(prow))[0])
+    reused = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, M, mwork),
+              K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, J, pwork, prow)[0])
     assert not np.array_equal(fresh[1], refJ)  # the threshold changed the table
     assert all(np.array_equal(a, b) for a, b in zip(fresh, reused, strict=True))
+
+
+@pytest.mark.parametrize(("n", "k"), [(40, 4), (130, 4), (130, 6), (171, 5)])
+def test_span_tables_by_runs_match_the_edge_loops(n, k):
+    """span_masks and span_pairs OR whole runs of allowed edges by blocks of rows: on random
+    tables (weights smooth in the index gap plus noise: runs of every length, across
+    blocks; random reachability; groups in stretches along the samples) they equal the
+    unions over the allowed edges one by one."""
+    from robocage import _kernels as K
+
+    rng = np.random.default_rng(n + k)
+    gap = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) / n
+    W1 = np.sin(np.pi * gap) + rng.uniform(-0.3, 0.3, (n, n))
+    W1[rng.uniform(size=(n, n)) < 0.03] = -np.inf
+    tau = 0.5
+    reach = rng.uniform(size=(k - 1, n, n)) < 0.6
+    C = 37
+    cls = np.minimum((np.arange(n) * C) // n + rng.integers(0, 2, n), C - 1)
+    group = (np.arange(C) * 23) // C
+    bits = (np.uint64(1) << group[cls].astype(np.uint64)).astype(np.uint64)
+    ok = (W1 >= tau) & np.isfinite(W1)
+    # the masks, edge by edge
+    Mt = np.zeros((k - 1, n, n), np.uint64)
+    for h in range(1, k - 1):
+        for nx in range(n):
+            for q in np.flatnonzero(ok[nx, nx + 1:]) + nx + 1:
+                add = np.where(reach[h - 1, q, :nx], bits[q] | Mt[h - 1, q, :nx], 0)
+                Mt[h, nx, :nx] |= add.astype(np.uint64)
+    M = K.span_masks(W1, reach, k, tau, bits, np.full((k - 1, n, n), 7, np.uint64),
+                     np.zeros((5, n, n), np.uint64))
+    assert Mt[k - 2].any() and np.array_equal(M, Mt.transpose(0, 2, 1))
+    # the pair table, edge by edge
+    J, g16c, _ = K.span_pairs(W1, reach, tau, group, cls, np.zeros((n, n, 16), np.uint16),
+                              np.full((4, n, n), 9, np.uint16),
+                              np.full((K.PAIR_BLOCK, 16, n), 9, np.uint16))
+    g16 = g16c[cls]
+    R = np.where(reach[0], (1 << g16)[:, None], 0).astype(np.uint16)
+    M1 = np.zeros((n, n), np.uint16)
+    for q1 in range(n):
+        for q2 in np.flatnonzero(ok[q1, q1 + 1:]) + q1 + 1:
+            M1[q1, :q1] |= R[q2, :q1]
+    R2 = np.where(reach[1], M1, 0).astype(np.uint16)
+    ref = np.zeros((n, n, 16), np.uint16)
+    for nx in range(n):
+        for q1 in np.flatnonzero(ok[nx, nx + 1:]) + nx + 1:
+            ref[:nx, nx, g16[q1]] |= R2[q1, :nx]
+    assert len(set(g16)) > 8 and ref.any() and np.array_equal(J, ref)
 
 
 @pytest.mark.parametrize("k", [3, 4, 6])

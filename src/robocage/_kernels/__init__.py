@@ -12,7 +12,8 @@ formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
 ``e_t`` of a formation is the minimum weight over its k edges. Only entries above (W1) or
 below (Wc) the diagonal are read. Modules: :mod:`.params` (the NamedTuple parameter
 objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
-:mod:`.tables` (pair-table programmes), :mod:`.convex` (the pair-decomposed search),
+:mod:`.tables` (pair-table programmes), :mod:`.edge_runs` (the rows of allowed edges
+summed or OR-ed by runs), :mod:`.convex` (the pair-decomposed search),
 :mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search), :mod:`.window`
 (the tables of one edge window, for the mu-cells) and :mod:`.triangles` (three robots
 by bit rows, non-convex).
@@ -25,7 +26,7 @@ from .convex import enumerate_cycles
 from .distance import boundary_distance
 from .params import Bound, Cell, EdgeLists, Pairs, Scratch, Search, SpanTabs, TopInit
 from .span import span_cycles
-from .span_tables import angle_classes, span_masks, span_pairs
+from .span_tables import PAIR_BLOCK, angle_classes, span_masks, span_pairs
 from .tables import (
                      bottleneck_cycle,
                      completion_ranges,
@@ -46,7 +47,7 @@ from .window import clear_window, edge_lists, window_closes, window_tables
 # numba reads its cache at a kernel's first call, so this may follow the imports
 drop_stale_caches()
 
-__all__ = ["BEST", "COUNT", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search",
+__all__ = ["BEST", "COUNT", "PAIR_BLOCK", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search",
            "SpanTabs", "TopInit",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "edge_range", "enumerate_cycles", "equal_spacing_bound",

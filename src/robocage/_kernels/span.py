@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
+from ..config import PLANNER_TOL
 from .params import Scratch, SpanTest, SplitWork
-from .span_tables import _dist_window, _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
+from .span_tables import _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
 from .toplist import (
     _NEG,
     _lex_less,
@@ -23,6 +26,34 @@ __all__ = ["span_cycles"]
 
 #: The path mask that allows every group (searches without the tables of the masks).
 _ALL_GROUPS = np.uint64(0xFFFFFFFFFFFFFFFF)
+_REL = PLANNER_TOL.scatter_bound  # relative margin of the distance window
+_PAD = PLANNER_TOL.scatter_abs  # absolute pad (per metre) of the distance window
+
+
+@njit(cache=True)
+def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
+    """Range [dlo, dhi] of the next adjacent distance of a formation with scatter <= sigma
+    whose first m - 1 distances (sum ssum, min dmn, max dmx) are known (m >= 2).
+
+    scatter = mu * sum (d_i - mu)^2 / k <= sigma gives |d_i - mu| <= delta(mu) =
+    sqrt(k sigma / mu) for every distance, and delta decreases with mu, so with a lower
+    bound mu_lo of mu (mean >= ssum / k, >= lmin, >= dmx - delta) all distances lie in
+    [dmx - 2 delta, dmn + 2 delta]. Margins cover rounding. Returns (ok, dlo, dhi); ok is
+    False when no lower bound of mu is available.
+    """
+    sig = sigma * (1.0 + _REL) + abs_margin
+    mu = ssum / k
+    if lmin > mu:
+        mu = lmin
+    if not (mu > 0.0) or not (sig < np.inf):
+        return False, 0.0, 0.0
+    delta = math.sqrt(k * sig / mu)
+    if dmx - delta > mu:
+        mu = dmx - delta
+        delta = math.sqrt(k * sig / mu)
+    delta = delta * (1.0 + _REL)
+    pad = _PAD * (dmx + 1.0)
+    return True, dmx - 2.0 * delta - pad, dmn + 2.0 * delta + pad
 
 
 @njit(cache=True)

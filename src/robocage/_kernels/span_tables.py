@@ -8,9 +8,9 @@ import numpy as np
 from numba import njit
 
 from ..config import PLANNER_TOL
-from .toplist import _NEG
+from .edge_runs import _block_ors, _edge_runs, _or_run
 
-__all__ = ["angle_classes", "span_masks", "span_pairs"]
+__all__ = ["PAIR_BLOCK", "angle_classes", "span_masks", "span_pairs"]
 
 # --------------------------------------------------------------------------- non-convex
 #
@@ -34,8 +34,6 @@ __all__ = ["angle_classes", "span_masks", "span_pairs"]
 
 _SPAN_DELTA = PLANNER_TOL.angle
 _CLASS_TOL = PLANNER_TOL.angle_class
-_REL = PLANNER_TOL.scatter_bound  # relative margin of the distance window
-_PAD = PLANNER_TOL.scatter_abs  # absolute pad (per metre) of the distance window
 
 
 @njit(cache=True)
@@ -192,32 +190,51 @@ def angle_classes(angles, span_limit):
 
 
 @njit(cache=True)
-def span_masks(W1, reach, k, tau, bits, M):
+def span_masks(W1, reach, k, tau, bits, M, work):
     """Angle groups (bits, :func:`angle_classes`) of the samples that can complete a
     partial formation.
 
     ``M[h, s, nx]`` (nx > s) = union, over every way to add h more samples after nx (forward
     edges >= tau, closing back to s as in ``reach``), of the groups of those h samples;
-    ``M[0] = 0``. O(k N^3 / 6). (Layout ``[h, s, nx]``: the search scans nx.) ``M`` is the
-    output buffer ``(k-1, N, N)`` uint64, overwritten (a fresh array or an earlier
-    output); it is returned.
+    ``M[0] = 0``. O(k N^2) by the runs of allowed edges (:mod:`.edge_runs`). (Layout
+    ``[h, s, nx]``: the search scans nx.) ``M`` is the output buffer ``(k-1, N, N)``
+    uint64, overwritten (a fresh array or an earlier output); it is returned. ``work`` is
+    a ``(5, N, N)`` uint64 work array, zero at first and then left to later calls (each
+    search reuses one: fresh pages cost about 6 us each on a small virtual machine).
     """
     n = W1.shape[0]
-    Mt = np.zeros((k - 1, n, n), np.uint64)
+    # Mt[h % 2, nx, s]: the level being built and the one before, by rows nx (entries
+    # s >= nx are never written: 0)
+    Mt = work[:2]
+    lo, hi, ptr = _edge_runs(W1, tau)
+    # V[q, s]: what q brings to the prefixes that step to it (s < q); each row nx is the
+    # OR of V over the runs of its allowed edges (:func:`~.edge_runs._or_run`)
+    V, suf, pre = work[2], work[3], work[4]
+    zero = np.uint64(0)
+    M[0] = zero
+    Mt[0] = zero
     for h in range(1, k - 1):
+        rch = reach[h - 1]
+        last = Mt[(h - 1) % 2]
+        for q in range(n):
+            bq = bits[q]
+            v = V[q]
+            r = rch[q]
+            m = last[q]
+            for s in range(q):
+                v[s] = (bq | m[s]) if r[s] else zero
+        _block_ors(V, suf, pre)
+        out = Mt[h % 2]
         for nx in range(n):
-            for q in range(nx + 1, n):
-                w = W1[nx, q]
-                if not (w >= tau and w > _NEG):
-                    continue
-                bq = bits[q]
-                for s in range(nx):
-                    if reach[h - 1, q, s]:
-                        Mt[h, nx, s] |= bq | Mt[h - 1, q, s]
-    for h in range(k - 1):
+            row = out[nx]
+            for s in range(nx):
+                row[s] = zero
+            for p in range(ptr[nx], ptr[nx + 1]):
+                _or_run(row, V, suf, pre, lo[p], hi[p], nx)
+        dst = M[h]
         for nx in range(n):
             for s in range(n):
-                M[h, s, nx] = Mt[h, nx, s]
+                dst[s, nx] = out[nx, s]
     return M
 
 
@@ -247,49 +264,24 @@ def _first_at_least(v, x):
     return lo
 
 
-@njit(cache=True)
-def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
-    """Range [dlo, dhi] of the next adjacent distance of a formation with scatter <= sigma
-    whose first m - 1 distances (sum ssum, min dmn, max dmx) are known (m >= 2).
-
-    scatter = mu * sum (d_i - mu)^2 / k <= sigma gives |d_i - mu| <= delta(mu) =
-    sqrt(k sigma / mu) for every distance, and delta decreases with mu, so with a lower
-    bound mu_lo of mu (mean >= ssum / k, >= lmin, >= dmx - delta) all distances lie in
-    [dmx - 2 delta, dmn + 2 delta]. Margins cover rounding. Returns (ok, dlo, dhi); ok is
-    False when no lower bound of mu is available.
-    """
-    sig = sigma * (1.0 + _REL) + abs_margin
-    mu = ssum / k
-    if lmin > mu:
-        mu = lmin
-    if not (mu > 0.0) or not (sig < np.inf):
-        return False, 0.0, 0.0
-    delta = math.sqrt(k * sig / mu)
-    if dmx - delta > mu:
-        mu = dmx - delta
-        delta = math.sqrt(k * sig / mu)
-    delta = delta * (1.0 + _REL)
-    pad = _PAD * (dmx + 1.0)
-    return True, dmx - 2.0 * delta - pad, dmn + 2.0 * delta + pad
-
-
 _PAIR_GROUPS = 16
 #: Rows of the pair table built at a time by :func:`span_pairs` before their transposition.
-_PAIR_BLOCK = 64
+PAIR_BLOCK = 64
 
 
 @njit(cache=True)
-def span_pairs(W1, reach, tau, group, cls, J):
+def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
     """Joint groups of the last two samples of the completions (for r = 2 remaining).
 
     Coarse groups ``g16 = group * 16 // G`` (G = number of groups, consecutive classes).
     ``J[s, nx, a]`` (nx > s) has bit b iff some completion ``nx -> q1 -> q2 -> s`` (forward
     edges >= tau, closing edge >= tau) has q1 in coarse group a and q2 in coarse group b.
     Returns ``(J (N, N, 16) uint16, g16 of each class (C,), ext (16, 2))`` with ``ext``
-    the first / last class of each coarse group (-1 if empty). O(N^3 / 3); the work
-    arrays take two (N, N) uint16 planes and a (64, 16, N) block. ``J`` is the output
+    the first / last class of each coarse group (-1 if empty). O(N^2) by the runs of
+    allowed edges. ``J`` is the output
     buffer (N, N, 16) uint16, zero wherever nx <= s (a fresh zero array or an earlier
-    output: the entries nx > s are all overwritten); it is returned.
+    output: the entries nx > s are all overwritten); it is returned. ``work`` (4, N, N)
+    uint16 and ``Jt`` (``PAIR_BLOCK``, 16, N) uint16 are work arrays (any contents).
     """
     n = W1.shape[0]
     G = 0
@@ -309,39 +301,42 @@ def span_pairs(W1, reach, tau, group, cls, J):
         g16[i] = g16c[cls[i]]
         b16[i] = np.uint16(1 << g16[i])
     # every inner loop below runs over s along a contiguous row (vectorised); R holds
-    # the row of q's groups masked by q's reachability to s
-    R = np.zeros((n, n), np.uint16)
+    # the row of q's groups masked by q's reachability to s, and the rows of the allowed
+    # edges are OR-ed by runs (:mod:`.edge_runs`)
+    lo, hi, ptr = _edge_runs(W1, tau)
+    R, M1t, suf, pre = work[0], work[1], work[2], work[3]
     for q2 in range(n):
         bb = b16[q2]
         for s in range(q2):
             R[q2, s] = bb if reach[0, q2, s] else np.uint16(0)
     # last-sample groups: M1t[q1, s] = groups of q2 > q1 with W1[q1, q2], Wc[q2, s] >= tau
-    M1t = np.zeros((n, n), np.uint16)
+    _block_ors(R, suf, pre)
     for q1 in range(n):
         row = M1t[q1]
-        for q2 in range(q1 + 1, n):
-            w = W1[q1, q2]
-            if w >= tau and w > _NEG:
-                r = R[q2]
-                for s in range(q1):
-                    row[s] |= r[s]
+        for s in range(q1):
+            row[s] = 0
+        for p in range(ptr[q1], ptr[q1 + 1]):
+            _or_run(M1t[q1], R, suf, pre, lo[p], hi[p], q1)
     for q1 in range(n):
         for s in range(q1):
             R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)
+    _block_ors(R, suf, pre)
+    # the last sample of the stretch of equal coarse groups from each sample on
+    gend = np.empty(n, np.int64)
+    for q in range(n - 1, -1, -1):
+        gend[q] = gend[q + 1] if q + 1 < n and g16[q + 1] == g16[q] else q
     # Jt[nx - b0, a, s] = J[s, nx, a] for a block of rows nx in [b0, b1), then transposed
     # into the layout the search reads (the block stays in cache; memory O(block N))
-    Jt = np.empty((_PAIR_BLOCK, _PAIR_GROUPS, n), np.uint16)
-    for b0 in range(0, n, _PAIR_BLOCK):
-        b1 = min(n, b0 + _PAIR_BLOCK)
+    for b0 in range(0, n, PAIR_BLOCK):
+        b1 = min(n, b0 + PAIR_BLOCK)
         Jt[:] = 0
         for nx in range(b0, b1):
-            for q1 in range(nx + 1, n):
-                w = W1[nx, q1]
-                if w >= tau and w > _NEG:
-                    row = Jt[nx - b0, g16[q1]]
-                    r = R[q1]
-                    for s in range(nx):
-                        row[s] |= r[s]
+            for p in range(ptr[nx], ptr[nx + 1]):
+                a = lo[p]
+                while a <= hi[p]:  # the run's stretches of one coarse group each
+                    b = min(hi[p], gend[a])
+                    _or_run(Jt[nx - b0, g16[a]], R, suf, pre, a, b, nx)
+                    a = b + 1
         for s in range(b1 - 1):
             for nx in range(max(b0, s + 1), b1):
                 for a in range(_PAIR_GROUPS):

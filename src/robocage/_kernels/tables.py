@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .edge_runs import _add_runs, _edge_runs, _suffix_sums
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing_bound",
@@ -134,66 +135,6 @@ def reach_tables(W1, Wc, k, tau):
     2^53). See :func:`_reach_counts`.
     """
     return _reach_counts(W1, Wc, k, tau, _EXACT_SUMS)
-
-
-@njit(cache=True)
-def _edge_runs(W1, tau):
-    """Each row's runs of allowed forward edges (``W1[j, nx] >= tau``, finite, nx > j):
-    ``(lo, hi, ptr)``, row j's runs ``lo[p] .. hi[p]`` (inclusive) for p in
-    ``ptr[j] .. ptr[j + 1]``."""
-    n = W1.shape[0]
-    lo = np.empty(n * n // 2 + n, np.int64)
-    hi = np.empty(n * n // 2 + n, np.int64)
-    ptr = np.zeros(n + 1, np.int64)
-    p = 0
-    for j in range(n):
-        inside = False
-        for nx in range(j + 1, n):
-            w = W1[j, nx]
-            if w >= tau and w > _NEG:
-                if not inside:
-                    lo[p] = nx
-                    inside = True
-            elif inside:
-                hi[p] = nx - 1
-                p += 1
-                inside = False
-        if inside:
-            hi[p] = n - 1
-            p += 1
-        ptr[j + 1] = p
-    return lo, hi, ptr
-
-
-@njit(cache=True)
-def _suffix_sums(prev):
-    """Turn ``prev`` into its suffix sums in place: ``prev[a, s] = sum_{nx >= a} prev[nx, s]``
-    for s < a (the entries that the rows j < a read, s < j)."""
-    n = prev.shape[0]
-    for a in range(n - 2, 0, -1):
-        pa = prev[a]
-        pb = prev[a + 1]
-        for s in range(a):
-            pa[s] += pb[s]
-
-
-@njit(cache=True)
-def _add_runs(row, j, suf, lo, hi, ptr):
-    """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j
-    (``suf[N] = 0``): the sum of the counts over the allowed nx, from the suffix sums of
-    :func:`_suffix_sums` and the runs of :func:`_edge_runs`."""
-    n = suf.shape[0]
-    for s in range(j):
-        row[s] = 0
-    for p in range(ptr[j], ptr[j + 1]):
-        sa = suf[lo[p]]
-        if hi[p] + 1 < n:
-            sb = suf[hi[p] + 1]
-            for s in range(j):
-                row[s] += sa[s] - sb[s]
-        else:
-            for s in range(j):
-                row[s] += sa[s]
 
 
 @njit(cache=True)

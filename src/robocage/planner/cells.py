@@ -162,9 +162,10 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     :func:`robocage._kernels.window_closes`.
     """
     dord, dsort = _sorted_rows(t)
+    # reach and slot: t's work arrays, all clear again after each cell (:func:`_cells`)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
-            np.zeros((k - 1, t.n, t.n), dtype=np.bool_),
-            np.zeros((k - 1, t.n, t.n), dtype=np.int32), np.empty(t.n, dtype=np.bool_),
+            t.work("cell reach", (k - 1, t.n, t.n), np.bool_),
+            t.work("cell slot", (k - 1, t.n, t.n), np.int32), np.empty(t.n, dtype=np.bool_),
             np.empty((k - 1, t.n, (t.n + 63) // 64), dtype=np.uint64),
             np.empty((2, t.n), dtype=np.int64))
 
@@ -189,8 +190,8 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     visited = 0
     best_et, best_idx = -np.inf, np.full(k, -1, dtype=np.int64)
     el, reach, slot, starts, bits, heads = work
-    ent = np.empty(1 << 16, dtype=np.int64)
-    vals = np.empty((1 << 16, 3 + _CENT_GRID))
+    ent = t.work("cell entries", (1 << 16,), np.int64)
+    vals = t.work("cell values", (1 << 16, 3 + _CENT_GRID), np.float64)
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
@@ -215,18 +216,21 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
         closes, ent, vals, used = K.window_tables(t.W1, el, int(k), float(lo), float(hi),
                                                   cgrid, reach, span is not None, slot, vals,
                                                   ent, starts, bits, heads)
-        if closes:
-            res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
-                k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
-                max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
-                mu_lo=mu_a if cells > 1 else -np.inf,
-                mu_hi=mu_b if mu_b <= mu_max else np.inf, win_lo=lo, win_hi=hi, slot=slot,
-                vals=vals, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi, starts=starts))
-            init = (res[1], res[2], res[3], res[4])
-            visited += int(res[0])
-            if res[5] > best_et:
-                best_et, best_idx = res[5], res[6]
-        K.clear_window(reach, span is not None, slot, ent, used)
+        try:
+            if closes:
+                res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
+                    k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
+                    max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
+                    mu_lo=mu_a if cells > 1 else -np.inf,
+                    mu_hi=mu_b if mu_b <= mu_max else np.inf, win_lo=lo, win_hi=hi,
+                    slot=slot, vals=vals, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi,
+                    starts=starts))
+                init = (res[1], res[2], res[3], res[4])
+                visited += int(res[0])
+                if res[5] > best_et:
+                    best_et, best_idx = res[5], res[6]
+        finally:  # clear even when the search stops (budget): t keeps the arrays
+            K.clear_window(reach, span is not None, slot, ent, used)
         mu_a = mu_b
     return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
 

@@ -65,26 +65,22 @@ class _SpanTables:
 
 
 def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
-               reach: np.ndarray, spare: K.SpanTabs | None = None) -> K.SpanTabs:
+               reach: np.ndarray) -> K.SpanTabs:
     """Build the span tables of :func:`robocage._kernels.span_cycles` at threshold tau.
 
-    Path masks and the joint table of the last two samples, from ``reach``. ``spare``:
-    tables of the same search no longer needed, whose arrays are overwritten (the tau_max
-    search's, for T_tau: no new pages to fault in, 2 x 19 MB at 888 samples and k = 4).
+    Path masks and the joint table of the last two samples, from ``reach``, in the work
+    arrays of ``t`` (:meth:`SearchTables.work`): tables at one threshold overwrite those
+    at another, so tables are used only until the next ones are built.
     """
     n = t.n
     use_pairs = k >= 4
-    if spare is not None and spare.M.shape == (k - 1, n, n):
-        M = spare.M
-    else:
-        M = np.empty((k - 1, n, n), dtype=np.uint64)
-    M = K.span_masks(t.W1, reach, k, tau, sp.bits, M)
+    M = K.span_masks(t.W1, reach, k, tau, sp.bits, t.work("M", (k - 1, n, n), np.uint64),
+                     t.work("masks", (5, n, n), np.uint64))
     if use_pairs:
-        if spare is not None and spare.use_pairs and spare.J.shape == (n, n, 16):
-            J = spare.J
-        else:
-            J = np.zeros((n, n, 16), dtype=np.uint16)
-        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls, J)
+        J, g16c, ext = K.span_pairs(t.W1, reach, tau, sp.group, sp.cls,
+                                    t.work("J", (n, n, 16), np.uint16),
+                                    t.work("pairs", (4, n, n), np.uint16),
+                                    t.work("pair rows", (K.PAIR_BLOCK, 16, n), np.uint16))
     else:
         J, g16c, ext = _no_pairs()
     return K.SpanTabs(sp.cls, int(sp.classes), sp.ptr, sp.items, sp.sparse, sp.lg, sp.up,
@@ -113,8 +109,7 @@ def _bare_tabs(sp: _SpanTables, k: int) -> K.SpanTabs:
 
 def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
                reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
-               reach_t: np.ndarray | None = None, lengths: tuple | None = None,
-               spare: K.SpanTabs | None = None) -> tuple:
+               reach_t: np.ndarray | None = None, lengths: tuple | None = None) -> tuple:
     """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
 
     ``budget`` is a one-element list of the candidate checks still allowed; it is
@@ -122,13 +117,13 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     ``tabs`` (:func:`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
     ``lengths`` ``(lmin, lmax)`` may be given (the mu-cells: the span tables of all the
     edges at tau are a sound relaxation of a window's); else they are built from
-    ``reach`` (over the arrays of ``spare``, see :func:`_span_tabs`).
+    ``reach``.
     """
     k, tau = run.k, float(run.tau)
     if tabs is None or reach_t is None:
         if reach is None:
             reach = _reachable(t, k, tau)
-        tabs = _span_tabs(t, sp, k, tau, reach, spare)
+        tabs = _span_tabs(t, sp, k, tau, reach)
         reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
     lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
     run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
@@ -272,10 +267,9 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     else:
         thr, floor = -np.inf, -np.inf
     if k == 3:  # every pair is adjacent: the members by bit rows (:func:`K.triangles`)
-        spare = None
         best = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST)[5:]
     else:
-        *best, spare = _maximize(t, sp, k, thr, floor, budget)
+        best = _maximize(t, sp, k, thr, floor, budget)
     if best[1][0] < 0:
         return _none(k, a, t0, "fast")
     tmax = float(best[0])
@@ -291,16 +285,15 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                           int(exact_limit))
         count = int(res[0])
         if count > exact_limit:
-            res = _span_pruned(t, sp, k, tau, top_m, tidx, budget, spare)[0]
+            res = _span_pruned(t, sp, k, tau, top_m, tidx, budget)[0]
     else:
         reach, sup = _reach_tables(t, k, tau)
         if sup <= exact_limit:
-            res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach,
-                             spare=spare)
+            res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
             count = int(res[0])
         else:
-            res, count, exact = _span_pruned(t, sp, k, tau, top_m, tidx, budget, spare,
-                                             reach, sup)
+            res, count, exact = _span_pruned(t, sp, k, tau, top_m, tidx, budget, reach,
+                                             sup)
     nfill = int(res[4])
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
         raise RuntimeError("formation search inconsistent: T_tau is empty")
@@ -327,17 +320,16 @@ _SCAN_REF_N = 440
 
 def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
               budget: list) -> tuple:
-    """Run the branch and bound on e_t above ``thr``; returns (tau_max, formation, tables).
+    """Run the branch and bound on e_t above ``thr``; returns (tau_max, formation).
 
-    The formation is an index array (k,), all -1 when no cycle has e_t > ``floor``; the
-    tables are the span tables built on the way (for reuse as ``spare``), or None.
+    The formation is an index array (k,), all -1 when no cycle has e_t > ``floor``.
 
     From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`,
     by :func:`_climb`): near tau_max the bound on e_t prunes most branches, and there the
     tables often prune nothing more (5-point star and 1 m L at k = 5-8: the same
     candidate checks). That run is allowed the candidate checks that the tables'
     estimated cost would pay for (``_TABLE_NS``, ``_SCAN_NS``); when it does not finish
-    within them, the tables are built (returned, for reuse) and the search runs with them
+    within them, the tables are built and the search runs with them
     (2 m L at k = 5: 54 M checks without them, 3 M with), above the best formation the
     first run found. Either run is the exact search, so the result is the same; the
     choice depends on the tables' sizes only (no clock). The run without tables does not
@@ -349,7 +341,7 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
         scan_ns = _SCAN_NS * (t.n / _SCAN_REF_N) ** 2
         climb = _climb(t, sp, k, thr, floor, int(tables_ns / scan_ns), scan_ns)
         if climb[0]:
-            return climb[1], climb[2], None
+            return climb[1], climb[2]
         inc_et, inc_idx = climb[1], climb[2]
         if inc_idx[0] >= 0:  # only a formation above the one found can change the result
             thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
@@ -359,8 +351,8 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
                      budget=budget, tabs=tabs,
                      reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)))
     if res[6][0] >= 0:
-        return float(res[5]), res[6], tabs
-    return inc_et, inc_idx, tabs
+        return float(res[5]), res[6]
+    return inc_et, inc_idx
 
 
 #: Estimated cost of the reachability tables at a threshold: this many ns per robot
@@ -427,8 +419,8 @@ def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  
 
 
 def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
-                 tidx: tuple, budget: list, spare: K.SpanTabs | None,
-                 reach: np.ndarray | None = None, sup: float = 0.0) -> tuple:
+                 tidx: tuple, budget: list, reach: np.ndarray | None = None,
+                 sup: float = 0.0) -> tuple:
     """Find the top list of T_tau by :func:`_span_top`, seeded with the tau_max formation.
 
     ``reach`` and ``sup`` (:func:`_reach_tables` at tau) are built when not given. Returns
@@ -439,13 +431,12 @@ def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: in
         reach, sup = _reach_tables(t, k, tau)
     seeds = np.concatenate([_start_seeds(t, k, tau, reach),
                             np.array([tidx], dtype=np.int64)])
-    res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget, spare)
+    res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
     return res, int(round(sup)), False
 
 
 def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
-              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list,
-              spare: K.SpanTabs | None = None) -> tuple:
+              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list) -> tuple:
     """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
 
     The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
@@ -453,7 +444,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     completion tables, without span tables (:func:`_bare_tabs`: within the narrow
     windows the masks of all the edges at tau, a sound relaxation, pruned little for
     their cost). When the cells cannot be used, one search with the completion tables
-    and the span tables (built then, over the arrays of ``spare``). Returns the kernel's
+    and the span tables (built then). Returns the kernel's
     outputs (top list in positions 1-4).
     """
     bare = _bare_tabs(sp, k)
@@ -475,7 +466,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     ranges = (K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
               if k >= _SPAN_RANGES_FROM else None)
     return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
-                      budget=budget, tabs=_span_tabs(t, sp, k, tau, reach, spare),
+                      budget=budget, tabs=_span_tabs(t, sp, k, tau, reach),
                       reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)),
                       lengths=(lmin, lmax))
 

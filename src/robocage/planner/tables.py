@@ -6,6 +6,7 @@ Lengths are metres, angles radians. Arrays are ``(N,)`` over the N boundary samp
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -65,6 +66,21 @@ class SearchTables:
     def n(self) -> int:
         """Number of samples N."""
         return len(self.angles)
+
+    def work(self, name: str, shape: tuple, dtype: Any) -> np.ndarray:
+        """Return this thread's work array ``name``, kept for later calls of the same shape.
+
+        Zero when new; afterwards it holds what the last user left (the kernels that take
+        one say what they need of it). The searches' large temporaries (span tables,
+        window tables: up to 9 (N, N) planes of 8 bytes) live here: allocated afresh for
+        each search they were faulted in page by page, about 6 us a page on a small
+        virtual machine (up to 15 ms of a 35 ms search at 488 samples).
+        """
+        bufs = self._cache.setdefault(("work", threading.get_ident()), {})
+        a = bufs.get(name)
+        if a is None or a.shape != shape or a.dtype != dtype:
+            a = bufs[name] = np.zeros(shape, dtype=dtype)
+        return a
 
 
 def build_tables(shape: Shape, robot_radius: float, samples: int | None = None,
