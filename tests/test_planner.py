@@ -833,6 +833,30 @@ def test_reachability_is_the_reach_of_the_counted_tables(n):
 
 
 @pytest.mark.parametrize("seed", range(4))
+def test_bottleneck_cycle_is_the_best_cycle_by_enumeration(seed):
+    """The bottleneck programme (hops along the runs of edges above its lower bound) is
+    the largest min edge weight over every k-cycle i_1 < ... < i_k, from no bound and from
+    the value of a real cycle; weights on a grid (ties) with forbidden edges."""
+    import itertools
+
+    from robocage import _kernels as K
+
+    rng = np.random.default_rng(seed)
+    n = 13
+    W1 = np.round(rng.uniform(0.0, 1.0, (n, n)) * 8.0) / 8.0
+    Wc = np.round(rng.uniform(0.0, 1.0, (n, n)) * 8.0) / 8.0
+    W1[rng.uniform(size=(n, n)) < 0.25] = -np.inf
+    Wc[rng.uniform(size=(n, n)) < 0.25] = -np.inf
+    for k in (3, 4, 5):
+        vals = [min([W1[a, b] for a, b in itertools.pairwise(c)] + [Wc[c[-1], c[0]]])
+                for c in itertools.combinations(range(n), k)]
+        best = max(vals)
+        assert K.bottleneck_cycle(W1, Wc, k, -np.inf) == best
+        for lower in sorted(set(vals))[-4:]:  # values of real cycles, up to the best
+            assert K.bottleneck_cycle(W1, Wc, k, lower) == best
+
+
+@pytest.mark.parametrize("seed", range(4))
 def test_reach_counts_by_runs_are_the_edge_by_edge_counts(seed):
     """The counting programme adding runs of allowed edges by suffix sums gives the tables
     and the count of adding them one by one (forced by ``exact_below`` 0), bit for bit,

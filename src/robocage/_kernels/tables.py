@@ -55,12 +55,15 @@ def bottleneck_cycle(W1, Wc, k, lower):
     ``s -> ... -> j`` with m forward hops; the cycle closes with ``Wc[j, s]``. Rows whose
     value cannot beat the incumbent are skipped (sound: the bottleneck only decreases along
     a path). Returns ``max(lower, best)``; ``lower`` must be the value of a real formation
-    (or -inf). O(N^3 k / 6) in the worst case.
+    (or -inf). A hop i -> j only follows the runs of edges ``W1[i, j] >= lower``
+    (:func:`~.edge_runs._edge_runs`; any other cannot beat the incumbent): O(N^2 k) times
+    the allowed edges per row in the worst case.
     """
     n = W1.shape[0]
     best = lower
     P = np.empty(n)
     Q = np.empty(n)
+    lo, hi, ptr = _edge_runs(W1, lower)
     for s in range(n - k + 1):
         for i in range(n):
             P[i] = _NEG
@@ -78,12 +81,13 @@ def bottleneck_cycle(W1, Wc, k, lower):
                 v = P[i]
                 if v <= best:
                     continue
-                for j in range(i + 1, n):
-                    c = W1[i, j]
-                    if v < c:
-                        c = v
-                    if c > Q[j]:
-                        Q[j] = c
+                for p in range(ptr[i], ptr[i + 1]):
+                    for j in range(lo[p], hi[p] + 1):
+                        c = W1[i, j]
+                        if v < c:
+                            c = v
+                        if c > Q[j]:
+                            Q[j] = c
             for j in range(n):
                 P[j] = Q[j]
         for j in range(s + k - 1, n):
