@@ -832,6 +832,41 @@ def test_reachability_is_the_reach_of_the_counted_tables(n):
                     assert bits[h, j, s] == want
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_guided_seeds_are_the_greedy_members(seed):
+    """The greedy seeds (steps along the runs of allowed edges) are those of the
+    definition: from each start, the allowed next sample (edge >= tau, the cycle still
+    closable) nearest the target length, the smallest index on a tie (distances on a
+    grid), -1 rows where a step has no choice."""
+    from robocage import _kernels as K
+
+    rng = np.random.default_rng(seed)
+    n = 45
+    gap = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) / n
+    W1 = np.sin(np.pi * gap) + rng.uniform(-0.4, 0.4, (n, n))
+    Wc = np.sin(np.pi * gap) + rng.uniform(-0.4, 0.4, (n, n))
+    W1[rng.uniform(size=(n, n)) < 0.1] = -np.inf
+    dist = np.round(rng.uniform(0.0, 2.0, (n, n)) * 4.0) / 4.0
+    targets = np.array([0.3, 0.75, 1.2])
+    for k, tau in ((3, 0.5), (4, 0.6), (5, 0.4)):
+        reach = K.reachability(W1, Wc, k, tau)
+        got = K.guided_seeds(W1, dist, reach, k, tau, targets)
+        want = np.full_like(got, -1)
+        for s in range(n):
+            for q, L in enumerate(targets):
+                row, j = [s], s
+                for m in range(1, k):
+                    ok = [x for x in range(j + 1, n)
+                          if W1[j, x] >= tau and np.isfinite(W1[j, x]) and reach[k - 1 - m, x, s]]
+                    if not ok:
+                        break
+                    j = min(ok, key=lambda x: (abs(dist[j, x] - L), x))
+                    row.append(j)
+                if len(row) == k:
+                    want[s * len(targets) + q] = row
+        assert (want[:, 0] >= 0).sum() > 20 and np.array_equal(got, want)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_bottleneck_cycle_is_the_best_cycle_by_enumeration(seed):
     """The bottleneck programme (hops along the runs of edges above its lower bound) is

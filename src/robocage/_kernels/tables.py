@@ -444,6 +444,7 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
     n = W1.shape[0]
     nt = targets.shape[0]
     out = np.full((n * nt, k), -1, np.int64)
+    lo, hi, ptr = _edge_runs(W1, tau)  # the allowed steps, in increasing order
     for s in range(n):
         for q in range(nt):
             L = targets[q]
@@ -455,13 +456,13 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
                 h = k - 1 - m
                 best = -1
                 bd = np.inf
-                for nx in range(j + 1, n):
-                    w = W1[j, nx]
-                    if w >= tau and w > _NEG and reach[h, nx, s]:
-                        e = abs(dist[j, nx] - L)
-                        if e < bd:
-                            bd = e
-                            best = nx
+                for p in range(ptr[j], ptr[j + 1]):
+                    for nx in range(lo[p], hi[p] + 1):
+                        if reach[h, nx, s]:
+                            e = abs(dist[j, nx] - L)
+                            if e < bd:
+                                bd = e
+                                best = nx
                 if best < 0:
                     ok = False
                     break
