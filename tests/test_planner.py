@@ -112,6 +112,32 @@ def test_aspiration_rounds_keep_the_top_list(monkeypatch, spec, k, n, top_m):
     assert rounds and all(b > a for a, b in zip(rounds, rounds[1:]))
 
 
+@pytest.mark.parametrize("n", [40, 60])
+def test_aspiration_past_members_far_below_the_cut(monkeypatch, n):
+    """The 5-point star at k = 5: the first round's members are its symmetric formations
+    (zero scatter up to rounding), far below the cut, so the next cut grows by the
+    largest factor at once; the top list is still the brute force's."""
+    from robocage.planner import cells as S
+
+    stalls = []
+    real = S._aspiration_growth
+
+    def spy(found, top_m, k, stalled=False):
+        stalls.append(stalled)
+        return real(found, top_m, k, stalled)
+
+    monkeypatch.setattr(S, "_aspiration_growth", spy)
+    monkeypatch.setattr(S, "_ASPIRATION_MIN_GAIN", 0.0)
+    monkeypatch.setattr(S, "_ASPIRATION_MIN_COUNT", 1)
+    star = ("polygon:0,0.5;-0.117557,0.161803;-0.475528,0.154508;-0.190211,-0.061803;"
+            "-0.293893,-0.404508;0,-0.2;0.293893,-0.404508;0.190211,-0.061803;"
+            "0.475528,0.154508;0.117557,0.161803")
+    t = build_tables(parse_shape(star), 0.15, samples=n)
+    _same(fast_search(t, 5, top_m=16, exact_count_limit=0), brute_force_search(t, 5, top_m=16),
+          16)
+    assert stalls and stalls[0]  # the first round's members lay far below its cut
+
+
 @settings(max_examples=200, derandomize=True, deadline=None)
 @given(known=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=6),
        rest=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=6),

@@ -79,8 +79,13 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
                 return got
             got_init = got[1:5]
             found = int(np.sum(got[3][:, 0] < t.n))
-            cut = max(cut * _aspiration_growth(found, top_m, k, stalled=found == found_before),
-                      floor)
+            # the members found all lie far below the cut (the symmetric formations of a
+            # symmetric shape: zero scatter up to rounding), or no new one did: the count
+            # model of the growth does not hold there
+            stalled = found == found_before or (
+                found > 0 and float(got[1][found - 1]) * _FAR_BELOW < cut)
+            growth = _aspiration_growth(found, top_m, k, stalled=stalled)
+            cut = max(cut, floor) * growth if stalled else max(cut * growth, floor)
             found_before = found
     if not (np.isfinite(sigma) and narrow(sigma)):
         return None
@@ -121,6 +126,11 @@ def _floor_cut(k: int, mu_rng: tuple) -> float:
     return float(max(mu_rng[0], 0.0) * (0.5 * width) ** 2 / k)
 
 
+#: The largest growth of the aspiration cut; members below 1 / this of the cut lie "far
+#: below" it (:func:`_top_by_cells`).
+_FAR_BELOW = 64.0
+
+
 def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) -> float:
     """Factor for the next aspiration cut after a round that found ``found`` < top_m members.
 
@@ -130,12 +140,15 @@ def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) ->
     found no member the one before had not) says that model does not hold here: the
     members found sit far below the cut (a symmetric shape has many formations of nearly
     zero scatter) and the next ones lie an unknown way above it, so the cut grows by the
-    largest factor (the 5-point star at k = 5: 11 rounds -> 5).
+    largest factor (the 5-point star at k = 5: 11 rounds -> 5), from at least the floor
+    cut (:func:`_floor_cut`; a round found its 39 members of scatter 1e-13 m^3 under a
+    cut of 3e-11, the next one the same 39 at the floor 3e-7, the third all 64 at 64
+    times the floor: now the second).
     """
     if stalled:
-        return 64.0
+        return _FAR_BELOW
     want = (top_m / max(found, 1)) ** (2.0 / max(k - 1, 1))
-    return float(min(64.0, max(4.0, 1.5 * want)))
+    return float(min(_FAR_BELOW, max(4.0, 1.5 * want)))
 
 
 def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
