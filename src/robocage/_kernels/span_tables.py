@@ -316,7 +316,7 @@ def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
         for s in range(q1):
             row[s] = 0
         for p in range(ptr[q1], ptr[q1 + 1]):
-            _or_run(M1t[q1], R, suf, pre, lo[p], hi[p], q1)
+            _or_run(row, R, suf, pre, lo[p], hi[p], q1)
     for q1 in range(n):
         for s in range(q1):
             R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)

@@ -355,8 +355,10 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
     return inc_et, inc_idx
 
 
-#: Estimated cost of the reachability tables at a threshold: this many ns per robot
-#: minus one and per sample pair (measured 1.5-1.8 at 440-488 samples, k = 5-8).
+#: Estimated cost of the reachability tables at a threshold, laid out by start: this many
+#: ns per robot minus one and per sample pair (1.5-1.8 measured at 440-488 samples,
+#: k = 5-8, with the bit rows the parts were tuned with; 1.0-1.4 by the 0/1 counts since:
+#: the parts are now about two thirds of the tables' cost).
 _REACH_NS = 1.7
 #: :func:`_climb` rebuilds the tables after this fraction of their estimated cost in
 #: candidate checks.
