@@ -895,9 +895,10 @@ def test_guided_seeds_are_the_greedy_members(seed):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_bottleneck_cycle_is_the_best_cycle_by_enumeration(seed):
-    """The bottleneck programme (hops along the runs of edges above its lower bound) is
-    the largest min edge weight over every k-cycle i_1 < ... < i_k, from no bound and from
-    the value of a real cycle; weights on a grid (ties) with forbidden edges."""
+    """The bottleneck programme (hops along the runs of edges above its lower bound, with or
+    without the reachability there) is the largest min edge weight over every k-cycle
+    i_1 < ... < i_k, from no bound and from the value of a real cycle; weights on a grid
+    (ties) with forbidden edges."""
     import itertools
 
     from robocage import _kernels as K
@@ -912,9 +913,12 @@ def test_bottleneck_cycle_is_the_best_cycle_by_enumeration(seed):
         vals = [min([W1[a, b] for a, b in itertools.pairwise(c)] + [Wc[c[-1], c[0]]])
                 for c in itertools.combinations(range(n), k)]
         best = max(vals)
-        assert K.bottleneck_cycle(W1, Wc, k, -np.inf) == best
+        none = np.zeros((0, 0, 0), np.bool_)
+        assert K.bottleneck_cycle(W1, Wc, k, -np.inf, none) == best
         for lower in sorted(set(vals))[-4:]:  # values of real cycles, up to the best
-            assert K.bottleneck_cycle(W1, Wc, k, lower) == best
+            reach_t = np.ascontiguousarray(K.reachability(W1, Wc, k, lower).transpose(0, 2, 1))
+            assert K.bottleneck_cycle(W1, Wc, k, lower, none) == best
+            assert K.bottleneck_cycle(W1, Wc, k, lower, reach_t) == best
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -48,7 +48,7 @@ def equal_spacing_bound(W1, Wc, k):
 
 
 @njit(cache=True)
-def bottleneck_cycle(W1, Wc, k, lower):
+def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     """Largest bottleneck (min edge weight) over all k-cycles ``i_1 < ... < i_k``.
 
     Dynamic programme over the first index s: ``P_m[j]`` = best bottleneck of a path
@@ -57,18 +57,24 @@ def bottleneck_cycle(W1, Wc, k, lower):
     a path). Returns ``max(lower, best)``; ``lower`` must be the value of a real formation
     (or -inf). A hop i -> j only follows the runs of edges ``W1[i, j] >= lower``
     (:func:`~.edge_runs._edge_runs`; any other cannot beat the incumbent): O(N^2 k) times
-    the allowed edges per row in the worst case.
+    the allowed edges per row in the worst case. With ``reach_t`` (bool ``(k-1, N, N)``,
+    ``reach[h, s, j]`` of :func:`reachability` at ``lower``, laid out by start) a path only
+    reaches the samples from which its cycle can still close with every edge >= lower (the
+    others cannot beat the incumbent either); an array of another shape is not read.
     """
     n = W1.shape[0]
     best = lower
     P = np.empty(n)
     Q = np.empty(n)
     lo, hi, ptr = _edge_runs(W1, lower)
+    use_r = reach_t.shape[0] == k - 1 and reach_t.shape[1] == n and reach_t.shape[2] == n
     for s in range(n - k + 1):
         for i in range(n):
             P[i] = _NEG
         anyv = False
         for i in range(s + 1, n):
+            if use_r and not reach_t[k - 2, s, i]:
+                continue
             P[i] = W1[s, i]
             if P[i] > best:
                 anyv = True
@@ -88,8 +94,13 @@ def bottleneck_cycle(W1, Wc, k, lower):
                             c = v
                         if c > Q[j]:
                             Q[j] = c
-            for j in range(n):
-                P[j] = Q[j]
+            if use_r:
+                r = reach_t[k - 1 - m, s]
+                for j in range(n):
+                    P[j] = Q[j] if r[j] else _NEG
+            else:
+                for j in range(n):
+                    P[j] = Q[j]
         for j in range(s + k - 1, n):
             c = Wc[j, s]
             v = P[j]
@@ -429,8 +440,9 @@ def perimeter_bounds(W1, Wc, dist, k, tau, B):
     pmin = perimeter_range(W1b, Wcb, dlo, k, tau)[0]
     pmax = perimeter_range(W1b, Wcb, dhi, k, tau)[1]
     # bottleneck programmes over the block edges' lengths (missing edges -inf)
-    xmax = bottleneck_cycle(dhi, dhi, k, _NEG)
-    ymin = -bottleneck_cycle(-dlo, -dlo, k, _NEG)
+    none = np.zeros((0, 0, 0), np.bool_)
+    xmax = bottleneck_cycle(dhi, dhi, k, _NEG, none)
+    ymin = -bottleneck_cycle(-dlo, -dlo, k, _NEG, none)
     return pmin, pmax, xmax, ymin
 
 

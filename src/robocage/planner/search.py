@@ -137,7 +137,9 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
     # upper bound: the bottleneck k-cycle over feasible adjacent pairs (non-adjacent pairs
     # may still be closer than 2r for k >= 4)
-    ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb)
+    # (hops only to samples whose cycle can still close above lb: the reachability there)
+    reach_t = np.ascontiguousarray(_reachable(tables, k, float(lb)).transpose(0, 2, 1))
+    ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb, reach_t)
     if not np.isfinite(ub):
         return _none(k, a, t0, "fast")
     # the lexicographically first feasible formation attaining the bound, if any

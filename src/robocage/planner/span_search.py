@@ -143,6 +143,10 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
 _GUIDED_LEVELS = (0.5,)
 
 
+#: No reachability tables (:func:`robocage._kernels.bottleneck_cycle` then reads none).
+_NO_REACH = np.zeros((0, 0, 0), dtype=np.bool_)
+
+
 def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     """Raise the lower bound lb of tau_max with greedy formations above thresholds.
 
@@ -156,7 +160,8 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     # the bottleneck of the coarse samples' cycles (ignoring the span) estimates the full
     # one at about 1/64 of its cost
     sub = _coarse_tables(t) if t.n >= _COARSE_MIN_SAMPLES else t
-    ub = float(K.bottleneck_cycle(sub.W1, sub.Wc, k, lb if np.isfinite(lb) else -np.inf))
+    ub = float(K.bottleneck_cycle(sub.W1, sub.Wc, k, lb if np.isfinite(lb) else -np.inf,
+                                  _NO_REACH))
     if not np.isfinite(ub):
         return lb
     pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
