@@ -118,6 +118,14 @@ def _reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
     return K.reachability(t.W1, t.Wc, int(k), float(tau))
 
 
+def _by_start(reach: np.ndarray) -> np.ndarray:
+    """Lay the reachability tables out by start: ``reach_t[h, s, nx] = reach[h, nx, s]``.
+
+    Contiguous in nx, which the searches scan.
+    """
+    return np.ascontiguousarray(reach.transpose(0, 2, 1))
+
+
 def _seeds(n: int, k: int) -> np.ndarray:
     """Equally spaced formations (one per start), sorted, to seed the scatter pruning."""
     s = np.arange(n)[:, None]

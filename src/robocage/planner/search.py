@@ -23,6 +23,7 @@ from .runs import (
     Candidate,
     FormationSearch,
     _alpha,
+    _by_start,
     _edge_range,
     _kernel_call,
     _none,
@@ -138,7 +139,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     # upper bound: the bottleneck k-cycle over feasible adjacent pairs (non-adjacent pairs
     # may still be closer than 2r for k >= 4)
     # (hops only to samples whose cycle can still close above lb: the reachability there)
-    reach_t = np.ascontiguousarray(_reachable(tables, k, float(lb)).transpose(0, 2, 1))
+    reach_t = _by_start(_reachable(tables, k, float(lb)))
     ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb, reach_t)
     if not np.isfinite(ub):
         return _none(k, a, t0, "fast")

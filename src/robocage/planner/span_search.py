@@ -20,6 +20,7 @@ from .cells import _top_by_cells
 from .runs import (
     Candidate,
     FormationSearch,
+    _by_start,
     _edge_range,
     _guided,
     _none,
@@ -124,7 +125,7 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
         if reach is None:
             reach = _reachable(t, k, tau)
         tabs = _span_tabs(t, sp, k, tau, reach)
-        reach_t = np.ascontiguousarray(reach.transpose(0, 2, 1))
+        reach_t = _by_start(reach)
     lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
     run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
     res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
@@ -354,7 +355,7 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
     tabs = _span_tabs(t, sp, k, thr, reach)
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
                      budget=budget, tabs=tabs,
-                     reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)))
+                     reach_t=_by_start(reach))
     if res[6][0] >= 0:
         return float(res[5]), res[6]
     return inc_et, inc_idx
@@ -399,7 +400,7 @@ def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  
     built_at, start, used, reach_t = -np.inf, 0, 0, None
     while True:
         if reach_t is None or inc_et > built_at:
-            reach_t = np.ascontiguousarray(_reachable(t, k, thr).transpose(0, 2, 1))
+            reach_t = _by_start(_reachable(t, k, thr))
             lmin, lmax = _edge_range(t, thr)
             built_at, left = inc_et, part
         else:  # nothing new since the last build: a part twice as long, same tables
@@ -474,7 +475,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
               if k >= _SPAN_RANGES_FROM else None)
     return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
                       budget=budget, tabs=_span_tabs(t, sp, k, tau, reach),
-                      reach_t=np.ascontiguousarray(reach.transpose(0, 2, 1)),
+                      reach_t=_by_start(reach),
                       lengths=(lmin, lmax))
 
 
