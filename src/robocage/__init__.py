@@ -50,6 +50,12 @@ _LAZY: dict[str, str] = {
 
 __all__ = ["__version__", *_LAZY, *_errors_all]
 
+# gymnasium.make("robocage/RidgeTransport-v0") after import robocage, in either import order
+# (without importing gymnasium or MuJoCo here)
+from . import _gym  # noqa: E402
+
+_gym.install()
+
 
 def __getattr__(name: str) -> Any:
     """Import the module behind a public name on first use (PEP 562)."""

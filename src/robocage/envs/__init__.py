@@ -4,8 +4,9 @@
   a caged object over the ridge; the agent gives one planar velocity command per robot and
   control period; the episode ends by the same monitor as :func:`robocage.sim.run_episode`.
 * :class:`FormationPolicy`: the virtual-leader formation controller as a scripted policy.
-* :func:`register_envs`: the ``gymnasium.envs`` entry point (called by gymnasium itself
-  for an installed robocage; importing :mod:`robocage.envs` registers as well).
+* :func:`register_envs`: registers the environment. ``import robocage`` already arranges it
+  (at once if gymnasium is loaded, else right after ``import gymnasium``), because
+  gymnasium 1.x does not load the ``gymnasium.envs`` plugin entry point.
 
 Examples
 --------
@@ -20,23 +21,19 @@ from __future__ import annotations
 
 from typing import Any
 
+from .. import _gym
 from .policy import FormationPolicy
 
 __all__ = ["ENV_ID", "RidgeTransportEnv", "RewardWeights", "EnvOptions", "FormationPolicy",
            "register_envs"]
 
 #: the registered environment id
-ENV_ID = "robocage/RidgeTransport-v0"
+ENV_ID = _gym.ENV_ID
 
 
 def register_envs() -> None:
     """Register ``robocage/RidgeTransport-v0`` with gymnasium (idempotent)."""
-    # the registration module, not the gymnasium package: this also runs while gymnasium
-    # itself is loading its plugins
-    from gymnasium.envs.registration import register, registry
-
-    if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="robocage.envs.env:RidgeTransportEnv")
+    _gym.register()
 
 
 try:

@@ -128,6 +128,16 @@ class EnvOptions:
             raise InvalidParameterError("reward_weights must be a RewardWeights")
 
 
+def available_render_modes() -> list[str]:
+    """``["rgb_array", "human"]``, without ``human`` on a Linux machine with no display."""
+    import os
+    import sys
+
+    headless = sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return ["rgb_array"] if headless else ["rgb_array", "human"]
+
+
 class RidgeTransportEnv(gym.Env):
     """Cooperative caging transport of an object over a ridge by k robots.
 
@@ -208,7 +218,9 @@ class RidgeTransportEnv(gym.Env):
         self._vdata: Any = None
         self._wall0: float | None = None
         # rendering plays in real time: one frame per control period
-        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.period))}
+        # and ``human`` is offered only where a viewer window can open (what check_env tries)
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.period)),
+                         "render_modes": available_render_modes()}
         self._started = False
         self._ended = False
 

@@ -457,9 +457,12 @@ def _tried_decisions(plan: Mapping[str, Any]) -> tuple[int | None, int | None, l
     log = []
     paper_k = cert_k = None
     for entry in tried if isinstance(tried, list) else []:
-        if not isinstance(entry, Mapping) or not isinstance(entry.get("k"), int):
+        if not isinstance(entry, Mapping):
             continue
-        k = entry["k"]
+        # ``robot_count`` since 0.2; ``k`` in plans written by 0.1
+        k = entry.get("robot_count", entry.get("k"))
+        if not isinstance(k, int) or isinstance(k, bool):
+            continue
         paper_ok = _first_bool(entry, ("paper_rule", "paper_ok"))
         cert_ok = _first_bool(entry, ("accepted", "certified_ok"))
         log.append({"robot_count": k, "tau_max": entry.get("tau_max"),

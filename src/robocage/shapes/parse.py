@@ -87,7 +87,8 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
     ----------
     spec : str, PathLike, Shape, shapely.Polygon, dict or trimesh.Trimesh
         ``rect:W,H`` | ``triangle:S`` | ``regular:N,R`` | ``circle:R`` |
-        ``polygon:x1,y1;x2,y2;...`` | ``paper:a`` ... ``paper:d`` | a JSON shape file (see the
+        ``polygon:x1,y1;x2,y2;...`` | ``paper:a`` ... ``paper:d`` | ``sample:bracket`` (a
+        sample mesh shipped with robocage, see `robocage.data`) | a JSON shape file (see the
         module docstring) | a mesh file (``.stl .obj .ply .glb .gltf .off``, read by
         :func:`~robocage.shapes.from_mesh`). A :class:`Shape` is returned unchanged; a
         shapely ``Polygon`` (without holes) becomes a :class:`Polygon` in its coordinates; a
@@ -98,7 +99,7 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
         Robot cylinder size (m): the height band of ``band`` sections, and which holes of a
         mesh section a robot fits into.
     units : {"m", "cm", "mm"}, optional
-        Length unit of a mesh file (default m). Only for meshes.
+        Length unit of a mesh file (default m; a sample mesh: its own unit). Only for meshes.
     up : {"z", "y"}, optional
         Up axis of a mesh file (default z). Only for meshes.
 
@@ -128,11 +129,17 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
         raise InvalidShapeError("empty shape specification")
     if is_mesh_path(text):
         return _mesh(text, mode, robot_height, robot_radius, mesh_opts)
+    head, sep, body = text.partition(":")
+    head_l = head.strip().lower()
+    if sep and head_l == "sample":
+        from ..data import SAMPLES, sample_mesh
+
+        path = sample_mesh(body.strip())
+        opts = {"units": units or SAMPLES[body.strip()][1], "up": up}
+        return _mesh(str(path), mode, robot_height, robot_radius, opts)
     for key, val in mesh_opts.items():
         if val is not None:
             raise InvalidParameterError(f"{key} applies to mesh files only, not to {text[:60]!r}")
-    head, sep, body = text.partition(":")
-    head_l = head.strip().lower()
     known = {"rect", "triangle", "regular", "circle", "polygon", "paper"}
     if sep and head_l in known:
         body = body.strip()
@@ -156,7 +163,7 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
         return load_shape_file(text)
     raise InvalidShapeError(
         f"unknown shape {text[:80]!r}: use rect:W,H, triangle:S, regular:N,R, circle:R, "
-        "polygon:x1,y1;x2,y2;..., paper:a..d, a JSON file or a mesh file "
+        "polygon:x1,y1;x2,y2;..., paper:a..d, sample:bracket, a JSON file or a mesh file "
         f"({' '.join(MESH_SUFFIXES)})"
     )
 

@@ -1,0 +1,166 @@
+"""A newcomer's first hour: the sample mesh, the Gymnasium registration, every claim tested.
+
+The documented snippets themselves run in ``tests/test_docs.py``.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+def _fresh(code: str, tmp_path: Path, **env: str) -> subprocess.CompletedProcess:
+    base = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY",
+                                                             "WAYLAND_DISPLAY")}
+    base["PYTHONPATH"] = str(ROOT / "src")
+    return subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=600, env={**base, **env})
+
+
+# --------------------------------------------------------------------------- sample mesh
+
+
+def test_the_sample_bracket_is_the_generated_mesh():
+    trimesh = pytest.importorskip("trimesh")
+    from robocage.data import SAMPLES, sample_mesh
+    from robocage.data._make_samples import bracket
+
+    path = sample_mesh("bracket")
+    assert path.is_file() and path.parent.name == "data"
+    shipped = trimesh.load(path, force="mesh")
+    fresh = bracket()
+    assert 200 <= len(shipped.faces) <= 1000
+    assert len(shipped.faces) == len(fresh.faces)
+    assert shipped.is_watertight
+    # an L of 800 x 600 mm with arms 250 mm wide, 300 mm tall, minus two 40 mm bolt holes
+    # (48-gons inscribed in the circle): the volume in closed form
+    import math
+
+    hole = 0.5 * 48 * 40**2 * math.sin(2 * math.pi / 48)
+    l_area = 800 * 600 - 550 * 350
+    assert shipped.volume == pytest.approx((l_area - 2 * hole) * 300, rel=1e-6)
+    assert fresh.volume == pytest.approx(shipped.volume, rel=1e-6)
+    assert SAMPLES["bracket"][1] == "mm"
+
+
+def test_sample_shape_name_reads_the_bracket_in_millimetres():
+    pytest.importorskip("trimesh")
+    from robocage.errors import InvalidShapeError
+    from robocage.shapes import parse_shape
+
+    s = parse_shape("sample:bracket")
+    # the band section is the L (0.2875 m^2); the bolt holes are filled (no robot fits)
+    assert s.area == pytest.approx(0.8 * 0.6 - 0.55 * 0.35, rel=1e-6)
+    assert s.source.units == "mm" and len(s.source.holes_filled) == 2
+    assert not any(h["robot_fits"] for h in s.source.holes_filled)
+    with pytest.raises(InvalidShapeError, match="unknown sample mesh"):
+        parse_shape("sample:nope")
+
+
+# --------------------------------------------------------------------------- gymnasium
+
+
+@pytest.mark.parametrize("order", ["import robocage, gymnasium", "import gymnasium, robocage"])
+def test_gymnasium_knows_the_env_after_import_robocage(order, tmp_path):
+    pytest.importorskip("gymnasium")
+    res = _fresh(f"{order}, sys\n"
+                 "print('robocage/RidgeTransport-v0' in gymnasium.registry, "
+                 "'mujoco' in sys.modules)", tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["True", "False"]
+
+
+def test_import_robocage_imports_neither_gymnasium_nor_mujoco(tmp_path):
+    res = _fresh("import robocage, sys; print(sorted(m for m in ('gymnasium', 'mujoco', "
+                 "'numba', 'matplotlib') if m in sys.modules))", tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip() == "[]"
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_check_env_passes_headless_with_rendering(tmp_path):
+    """gymnasium's own checker, render modes included, without MUJOCO_GL or a display."""
+    pytest.importorskip("gymnasium")
+    pytest.importorskip("mujoco")
+    res = _fresh(
+        "import gymnasium, robocage, os\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "env = gymnasium.make('robocage/RidgeTransport-v0', object='paper:b', robot_count=3,"
+        " max_time=1.0, render_mode='rgb_array')\n"
+        "check_env(env.unwrapped)\n"
+        "env.reset(seed=0)\n"
+        "f = env.render()\n"
+        "print(f.shape, f.dtype, int(f.std() > 5), os.environ['MUJOCO_GL'],"
+        " env.unwrapped.metadata['render_modes'])\n"
+        "env.close()\n", tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert res.stdout.split() == ["(540,", "960,", "3)", "uint8", "1", "egl", "['rgb_array']"]
+
+
+# --------------------------------------------------------------------------- claims
+
+
+@pytest.fixture(scope="module")
+def demo_results(tmp_path_factory) -> Path:
+    """The results of a real ``robocage demo`` (2 seeds), time series stripped."""
+    out = tmp_path_factory.mktemp("demo") / "results.jsonl"
+    with gzip.open(FIXTURES / "demo-results.jsonl.gz", "rb") as src, open(out, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    return out
+
+
+def test_no_claim_stays_untested_on_the_demo_output(demo_results):
+    from robocage.experiments.analysis import analyze
+
+    a = analyze(demo_results)
+    ids = {v.claim.id for v in a.verdicts}
+    assert {"least-robots", "tau-max-rule", "error-grows-with-period"} <= ids
+    untested = [f"{v.claim.id} [{v.controller}]" for v in a.verdicts if v.verdict == "untested"]
+    assert untested == []
+    tau = next(v for v in a.verdicts if v.claim.id == "tau-max-rule")
+    # paper:a: the tau_max rule accepts 3 robots, the certified rule needs 4 (the README's
+    # main disagreement with the paper)
+    by = {e["shape_spec"]: (e["paper_rule_k"], e["certified_k"]) for e in tau.evidence}
+    assert by["paper:a"] == (3, 4) and by["paper:b"] == (3, 3)
+
+
+def test_the_reduced_experiment_covers_every_episode_claim():
+    """Every expectation of every paper claim has a cell in the demo's grid, per controller."""
+    from robocage.experiments.claims import PAPER_CLAIMS, PAPER_LEAST_ROBOTS
+    from robocage.experiments.paper import paper_config
+
+    cfg = paper_config(seeds=2, reduced=True, controllers=["virtual", "leader"])
+    grids = [g for g in cfg.grids if g.name != "heatmap"]
+    assert grids
+    for claim in PAPER_CLAIMS:
+        for e in claim.expectations:
+            ok = False
+            for g in grids:
+                robots = [r if isinstance(r, int) else PAPER_LEAST_ROBOTS[e.shape_spec]
+                          + (r.count("+1") if isinstance(r, str) else 0) for r in g.robots]
+                if (e.shape_spec in g.objects and any(k in robots for k in e.robots)
+                        and any(abs(p - e.period) < 1e-9 for p in g.periods)
+                        and any(abs(n - e.noise) < 1e-9 for n in g.noises)):
+                    ok = True
+            assert ok, f"{claim.id}: {e.describe()} is not in the reduced experiment"
+
+
+def test_tried_log_reads_robot_count_and_the_old_k():
+    from robocage.experiments.claims import tau_rule_verdict
+
+    new = {"tried": [{"robot_count": 3, "paper_rule": True, "accepted": False},
+                     {"robot_count": 4, "paper_rule": True, "accepted": True}]}
+    old = {"tried": [{"k": 3, "paper_ok": True, "certified_ok": True}]}
+    v = tau_rule_verdict({"paper:a": new, "paper:b": old})
+    st = {e["shape_spec"]: (e["paper_rule_k"], e["certified_k"], e["status"]) for e in v.evidence}
+    assert st == {"paper:a": (3, 4, "contradicted"), "paper:b": (3, 3, "matched")}
