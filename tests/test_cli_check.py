@@ -39,7 +39,7 @@ def test_json_caged_with_tolerance(capsys):
 def test_json_escape_path_is_collision_free(capsys):
     code, out, _ = run_cli(capsys, "check", "--shape", "paper:a", "--robots", OPEN,
                            "--pose", "0,0,0", "--json")
-    assert code == 0
+    assert code == 3  # escapes
     data = json.loads(out)
     assert data["verdict"] == "escapes" and data["eps_star"] is None
     path = np.array(data["escape_path"])
@@ -63,11 +63,35 @@ def test_text_summary_and_plot(capsys, tmp_path):
     code, out, _ = run_cli(capsys, "check", "--shape", "circle:0.3", "--robots",
                            "[[0.8, 0], [-0.4, 0.69], [-0.4, -0.69]]", "--robot-radius", "0.1",
                            "--tolerance", "--plot", str(fig))
-    assert code == 0
+    assert code == 3
     assert "verdict:" in out and "escapes" in out
     assert "eps*:" in out and "approximation:" in out and "time:" in out
     assert "planar mode" in out
     assert fig.exists() and fig.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("robots, extra, verdict, code", [
+    (CAGED, [], "caged", 0),
+    (OPEN, [], "escapes", 3),
+    ("[[0.8, 0], [-0.8, 0], [0, 0.6], [0, -0.6]]", ["--max-slabs", "32"], "uncertain", 4),
+])
+def test_exit_status_follows_the_verdict(capsys, robots, extra, verdict, code):
+    got, out, _ = run_cli(capsys, "check", "--shape", "paper:a", "--robots", robots, *extra,
+                          "--json")
+    assert json.loads(out)["verdict"] == verdict and got == code
+    got, out, _ = run_cli(capsys, "check", "--shape", "paper:a", "--robots", robots, *extra,
+                          "--exit-zero")
+    assert f"verdict:       {verdict}" in out and got == 0
+
+
+def test_exit_codes_are_in_the_help(capsys):
+    from robocage.cli.check import EXIT_CODES
+
+    assert main(["check", "--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    for verdict, code in EXIT_CODES.items():
+        assert f"{code} {verdict}" in out
+    assert "--exit-zero" in out
 
 
 @pytest.mark.parametrize("argv, needle", [

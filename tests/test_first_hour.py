@@ -164,3 +164,27 @@ def test_tried_log_reads_robot_count_and_the_old_k():
     v = tau_rule_verdict({"paper:a": new, "paper:b": old})
     st = {e["shape_spec"]: (e["paper_rule_k"], e["certified_k"], e["status"]) for e in v.evidence}
     assert st == {"paper:a": (3, 4, "contradicted"), "paper:b": (3, 3, "matched")}
+
+
+# --------------------------------------------------------------------------- wording
+
+
+def test_text_output_speaks_metres_and_no_doubled_words(capsys):
+    from robocage.cli import main
+    from robocage.experiments.breaking import _object_verdict
+
+    assert main(["check", "--shape", "paper:a", "--robots",
+                 "[[0.68, 0], [-0.68, 0], [0, 0.48], [0, -0.48]]", "--tolerance",
+                 "--resolution", "0.004"]) == 0
+    assert main(["plan", "--shape", "paper:a", "--samples", "200"]) == 0
+    out = capsys.readouterr().out
+    assert " cm" not in out and "band:          " in out and " m (requested 0.01 m)" in out
+    assert "reject: rejected" not in out and "ACCEPT: accepted" not in out
+    assert "rejected: " in out and "ACCEPTED: " in out
+
+    class Row:
+        planar_below_eps = False
+        verdict = "eps* held"
+        ratio = 1.6
+
+    assert "(broke at 1.6 x eps*)" in _object_verdict([Row(), Row()])

@@ -59,7 +59,7 @@ def test_plan_output_validates(capsys, tmp_path):
 @pytest.mark.parametrize("robots, tolerance", [(CAGED, True), ("[[1,0],[-1,0],[0,0.8],[0,-0.8]]",
                                                                 False)])
 def test_check_output_validates(capsys, robots, tolerance):
-    argv = ["check", "--shape", "paper:a", "--robots", robots, "--json"]
+    argv = ["check", "--shape", "paper:a", "--robots", robots, "--json", "--exit-zero"]
     data = _run(capsys, *argv, *(["--tolerance", "--resolution", "0.004"] if tolerance else []))
     schema.validate(data, "check")
     assert (data["eps_star"] is not None) == tolerance

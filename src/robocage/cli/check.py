@@ -4,6 +4,9 @@ Example::
 
     robocage check --shape paper:a --robots '[[0.68,0],[-0.68,0],[0,0.48],[0,-0.48]]' \\
         --robot-radius 0.15 --tolerance --json
+
+Exit status: 0 ``caged``, 3 ``escapes``, 4 ``uncertain``, 2 bad input, 1 internal error;
+``--exit-zero`` exits 0 for every verdict.
 """
 
 from __future__ import annotations
@@ -28,7 +31,14 @@ from .common import (
 )
 from .outputs import check_document
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "EXIT_CODES"]
+
+#: exit status of ``robocage check`` by verdict (2: bad input, 1: internal error)
+EXIT_CODES = {"caged": 0, "escapes": 3, "uncertain": 4}
+
+_EPILOG = ("exit status: 0 caged, 3 escapes, 4 uncertain (the verdict of the check at the "
+           "given positions), 2 bad input, 1 internal error; --exit-zero exits 0 for every "
+           "verdict (the behaviour before 1.0)")
 
 
 def register(subparsers: Any) -> None:
@@ -36,7 +46,8 @@ def register(subparsers: Any) -> None:
         "check", help="certified caging test of a robot formation (caged/escapes/uncertain)",
         description="Certified caging test: 'caged' is proven, 'escapes' comes with a "
                     "re-checked escape path, otherwise 'uncertain' with the unresolved band. "
-                    "Robots that overlap each other are invalid input.")
+                    "Robots that overlap each other are invalid input.",
+        epilog=_EPILOG)
     add_shape_argument(p)
     p.add_argument("--robots", required=True, metavar="JSON",
                    help="robot centres as a JSON list '[[x, y], ...]' (m, the shape's frame)")
@@ -58,6 +69,8 @@ def register(subparsers: Any) -> None:
                    help="resolution of eps* in m (default 0.001)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a figure (PNG, PDF, SVG)")
+    p.add_argument("--exit-zero", action="store_true",
+                   help="exit 0 whatever the verdict (default: 0 caged, 3 escapes, 4 uncertain)")
     p.set_defaults(func=run)
 
 
@@ -69,7 +82,7 @@ def _save_plot(result: Any, path: Any) -> None:
 
 
 def format_check(result: Any, doc: dict, band: float) -> list[str]:
-    """Text lines of a check (lengths in cm where marked)."""
+    """Text lines of a check (every length in metres)."""
     source = doc.get("source") or (doc.get("shape") or {}).get("source") or {}
     units = source.get("units", "m") if isinstance(source, dict) else "m"
     lines = [
@@ -77,13 +90,13 @@ def format_check(result: Any, doc: dict, band: float) -> list[str]:
         f"units {units})",
         *([f"source:        {m}"] if (m := source_line(doc)) else []),
         f"verdict:       {result.verdict}",
-        f"band:          {result.band * 100:.3g} cm (requested {band * 100:.3g} cm)",
-        f"start clear.:  {result.start_clearance * 100:.3g} cm",
+        f"band:          {result.band:.3g} m (requested {band:.3g} m)",
+        f"start clear.:  {result.start_clearance:.4f} m",
     ]
     if result.escape_path is not None:
         pc = result.path_check
         lines.append(f"escape path:   {len(result.escape_path)} poses, re-checked on "
-                     f"{pc.samples} samples, min clearance {pc.min_clearance * 100:.3g} cm")
+                     f"{pc.samples} samples, min clearance {pc.min_clearance:.3g} m")
     detail = doc.get("eps_star_detail")
     if detail is not None:
         if detail.get("verdict_at_zero") != "caged":
@@ -93,7 +106,7 @@ def format_check(result: Any, doc: dict, band: float) -> list[str]:
         else:
             res = detail.get("eps_star_resolution", detail.get("resolution", 0.0))
             lines.append(f"eps*:          {format_eps(doc['eps_star'])} proven (resolution "
-                         f"{res * 100:.2g} cm; {detail['upper'] * 100:.3g} cm "
+                         f"{res:.2g} m; {detail['upper']:.4f} m "
                          f"is {detail.get('upper_verdict') or 'not checked'}), {detail['checks']} checks in "
                          f"{detail.get('certify_seconds', 0.0):.2f} s")
     lines.append(f"approximation: {result.approximation}")
@@ -122,11 +135,12 @@ def run(args: argparse.Namespace) -> int:
         written = write_or_fallback(lambda path: _save_plot(result, path), plot,
                                     "the check figure")
         doc["plot"] = str(written)
+    status = 0 if args.exit_zero else EXIT_CODES.get(str(result.verdict), 4)
     if args.json:
         print_json(doc)
-        return 0
+        return status
     lines = format_check(result, doc, band)
     if written is not None:
         lines.append(f"figure:        {written}")
     print("\n".join(lines))
-    return 0
+    return status

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from typing import Any
 
@@ -29,7 +30,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("name", choices=EXPERIMENTS, help="experiment")
     p.add_argument("--seeds", type=int_in(1, 10_000), default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/NAME)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (default out/NAME; out/ is created in the working folder)")
     p.add_argument("--periods", default=None, metavar="T1,T2,...",
                    help="control periods in seconds (default 0.064,0.128,0.256)")
     p.add_argument("--controller", choices=("virtual", "leader"), action="append", default=None,
@@ -102,7 +104,13 @@ def run(args: argparse.Namespace) -> int:
     periods = parse_periods(args.periods)
     if args.seeds is not None and not 1 <= args.seeds <= 10_000:
         raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
-    out = args.out or f"out/{args.name}"
+    if args.out is None:
+        # the default out/NAME: its parent out/ is created too (from any working folder)
+        out = os.path.join("out", args.name)
+        check_output_dir("out")
+        os.makedirs("out", exist_ok=True)
+    else:
+        out = args.out
     check_output_dir(out)
     try:
         result = _run_experiment(args, out, periods)

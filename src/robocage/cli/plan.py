@@ -101,7 +101,7 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
         paper = "accept" if t.paper_rule else "reject"
         lines.append(f"{t.robot_count:>2}  {_f(t.tau_max):>8}  {t.t_tau_size:>10}  {paper:>10}  "
                      f"{verdict:>9}  {_f(t.best_eps_star):>7}  "
-                     f"{'ACCEPT' if t.accepted else 'reject'}: {t.reason}")
+                     f"{t.reason.replace('accepted:', 'ACCEPTED:', 1) if t.accepted else t.reason}")
     coarse = [t for t in plan.tried if t.sampling not in ("default", "")]
     if coarse:
         lines.append("")

@@ -112,8 +112,11 @@ def run(args: argparse.Namespace) -> int:
         out["viewer"] = True
     elif args.video:
         clip = Clip(fps=args.fps, speed=args.speed, t_from=args.t_from, t_to=args.t_to)
+        from ._progress import FrameProgress
+
         info = render_run(run_, args.video, width=size[0], height=size[1], camera=args.camera,
-                          clip=clip, overlays=not args.no_overlays)
+                          clip=clip, overlays=not args.no_overlays,
+                          progress=FrameProgress(os.path.basename(str(args.video))))
         out.update({"video": info["path"], "frames": info["frames"], "width": info["width"],
                     "height": info["height"], "fps": info["fps"], "speed": args.speed,
                     "camera": args.camera})
@@ -123,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     lines = [f"run:      {run_.label}",
              f"recorded: {out['sim_seconds']:.2f} s in {out['samples']} samples, "
              f"{out['robot_count']} robots, eps* "
-             f"{'none' if run_.eps_star is None else f'{run_.eps_star * 100:.2f} cm'}"]
+             f"{'none' if run_.eps_star is None else f'{run_.eps_star:.4f} m'}"]
     if "video" in out:
         lines.append(f"video:    {out['video']} ({out['frames']} frames, {out['width']}x"
                      f"{out['height']}, {out['fps']:.3g} frames/s, speed {args.speed:g}x, "

@@ -52,8 +52,10 @@ def register(subparsers: Any) -> None:
                     "timeout or unstable.")
     p.add_argument("--shape", default=None, metavar="SHAPE", help=SHAPE_HELP)
     p.add_argument("--object", default=None, metavar="SHAPE", help=argparse.SUPPRESS)
-    p.add_argument("--planar-mode", choices=("band", "projection", "footprint"), default="band",
-                   help="planar caging shape of a 3-D object (default band)")
+    p.add_argument("--planar-mode", choices=("band", "projection"), default="band",
+                   help="planar caging shape of a ball or a mesh: band = what robots of robot "
+                        "height can touch (default), projection = whole ground projection; "
+                        "prisms and cylinders always use their footprint")
     p.add_argument("--units", choices=("m", "cm", "mm"), default=None,
                    help="length units of a mesh file (default m)")
     p.add_argument("--up", choices=("z", "y"), default=None,
@@ -182,15 +184,21 @@ def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
         from ..viz.sim import animate_topview
 
         top_kw: dict[str, Any] = {} if size is None else {"size": size}
+        from ._progress import FrameProgress
+
         files["topview"] = str(animate_topview(result, str(out / f"topview.{ext}"),
-                                               max_frames=args.frames, speed=speed, **top_kw))
+                                               max_frames=args.frames, speed=speed,
+                                               progress=FrameProgress(f"topview.{ext}"),
+                                               **top_kw))
         try:
             from ..sim.render import render_video
 
             render_kw: dict[str, Any] = ({} if size is None
                                          else {"width": size[0], "height": size[1]})
             files["render"] = str(render_video(result, str(out / f"render.{ext}"),
-                                               max_frames=args.frames, speed=speed, **render_kw))
+                                               max_frames=args.frames, speed=speed,
+                                               progress=FrameProgress(f"render.{ext}"),
+                                               **render_kw))
         except RobocageError as exc:
             notes.append(f"MuJoCo render skipped: {exc}")
     return files
@@ -225,7 +233,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def format_episode(result: Any, doc: dict, files: dict[str, str], notes: list[str]) -> list[str]:
-    """Text lines of an episode (formation errors in cm)."""
+    """Text lines of an episode (every length in metres)."""
     spec = result.spec
     eps = format_eps(doc.get("eps_star"), bool(doc.get("eps_star_capped")))
     ttg = "-" if doc.get("time_to_goal") is None else f"{doc['time_to_goal']:.2f} s"
@@ -234,13 +242,14 @@ def format_episode(result: Any, doc: dict, files: dict[str, str], notes: list[st
         f"shape:            {doc.get('shape_spec')} (planar mode {doc['planar_mode']}, units "
         f"{doc.get('units') or 'm'}), controller {doc['controller']}",
         f"robots:           {doc['robot_count']}, period {spec.period * 1000:g} ms, noise "
-        f"{spec.noise * 100:g} cm, seed {spec.seed}",
-        f"formation error:  max {result.max_formation_error * 100:.2f} cm (rigid fit) vs plan "
-        f"eps* {eps}; tracking max {result.max_tracking_error * 100:.2f} cm",
+        f"{spec.noise:g} m, seed {spec.seed}",
+        f"formation error:  max {result.max_formation_error:.4f} m (rigid fit) vs plan "
+        f"eps* {eps}; tracking max {result.max_tracking_error:.4f} m",
         f"time to goal:     {ttg}",
         f"simulated:        {result.sim_seconds:.2f} s in {result.wall_seconds:.2f} s wall "
         f"(real-time factor {result.realtime_factor:.0f}x; planning {result.plan_seconds:.2f} s)",
-        f"certified test:   {result.cage_verdict or 'not run'} ({result.cage_checks} calls)",
+        f"certified test:   {result.cage_verdict or 'not run'} ({result.cage_checks} "
+        f"check{'' if result.cage_checks == 1 else 's'})",
     ]
     for name, path in files.items():
         lines.append(f"{name + ':':<18}{path}")

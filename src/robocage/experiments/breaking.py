@@ -327,7 +327,9 @@ def _object_verdict(rows: Sequence[BreakingRow]) -> str:
     held = [r for r in rows if r.verdict.startswith("eps* held")]
     if held:
         ratios = [r.ratio for r in held if r.ratio is not None]
-        span = f" (broke at {min(ratios):.2g}-{max(ratios):.2g} x eps*)" if ratios else ""
+        lo, hi = (f"{min(ratios):.2g}", f"{max(ratios):.2g}") if ratios else ("", "")
+        span = (f" (broke at {lo} x eps*)" if lo == hi else f" (broke at {lo}-{hi} x eps*)"
+                ) if ratios else ""
         return "eps* is a safe, sufficient predictor: no planar escape below it" + span
     return "not compared: no planar escape in the searched range"
 

@@ -321,11 +321,12 @@ class Clip:
 
 
 def render_run_frames(run: Run, width: int = 960, height: int = 540, camera: str = "follow",
-                      clip: Clip | None = None, overlays: bool = True
+                      clip: Clip | None = None, overlays: bool = True, progress: Any = None
                       ) -> tuple[list[np.ndarray], float]:
     """Render the frames of a clip of ``run``.
 
     Returns the frames, each ``(height, width, 3)`` uint8, and the clip's frame rate.
+    ``progress``, if given, is called as ``progress(done, total)`` after each frame.
     """
     from .render import FrameRenderer, Overlays
 
@@ -354,6 +355,8 @@ def render_run_frames(run: Run, width: int = 960, height: int = 540, camera: str
                   if overlays else None)
             frames.append(fr.render(data, camera=camera, robots_xy=rob, frame_on=frame_on,
                                     overlays=ov))
+            if progress is not None:
+                progress(len(frames), len(idx))
     if not frames:
         raise SimulationError("the run has no finite state to render")
     return frames, rate

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -267,9 +268,10 @@ def _write_mp4(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
         writer.close()
 
 
-def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
+def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,  # noqa: PLR0913
                     size: tuple[int, int] = (1152, 480), speed: float = 1.0,
-                    t_from: float | None = None, t_to: float | None = None) -> str:
+                    t_from: float | None = None, t_to: float | None = None,
+                    *, progress: Any = None) -> str:
     """Top-view animation of an episode (GIF or MP4, by the extension of ``path``).
 
     Parameters
@@ -288,6 +290,8 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
         :func:`robocage.sim.replay.playback_times`).
     t_from, t_to : float, optional
         Time window (s).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each frame (the CLI prints it).
     """
     from ..sim.replay import playback_times
 
@@ -339,6 +343,8 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
         title.set_text(f"{name}  t = {tt:6.2f} s  ({result.outcome} at the end)")
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        if progress is not None:
+            progress(len(frames), len(times))
     plt.close(fig)
     return write_frames(frames, path, fps=rate)
 
