@@ -151,10 +151,10 @@ def test_result_protocol_and_vocabulary(tmp_path):
     assert json.loads(out.read_text())["verdict"] == "caged"
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)
-        fig = res.plot()
-    from matplotlib.figure import Figure
+        ax = res.plot()
+    from matplotlib.axes import Axes
 
-    assert isinstance(fig, Figure)
+    assert isinstance(ax, Axes)
     tol = cage_tolerance(SQUARE, SQUARE_ROBOTS, 0.15)
     assert isinstance(tol, CageTolerance)
     tj = tol.to_json()
@@ -162,7 +162,7 @@ def test_result_protocol_and_vocabulary(tmp_path):
     assert {"eps_star_resolution", "eps_star_capped", "certify_seconds"} <= set(tj)
     with pytest.warns(DeprecationWarning):
         assert tol.eps == tol.eps_star
-    assert isinstance(tol.plot(), Figure)
+    assert isinstance(tol.plot(), Axes)
     tol.save(tmp_path / "tol.png")
 
 

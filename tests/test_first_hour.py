@@ -188,3 +188,52 @@ def test_text_output_speaks_metres_and_no_doubled_words(capsys):
         ratio = 1.6
 
     assert "(broke at 1.6 x eps*)" in _object_verdict([Row(), Row()])
+
+
+# --------------------------------------------------------------------------- result values
+
+
+def test_short_reprs_plot_returns_the_axes_and_png_for_jupyter():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    import robocage
+
+    box = robocage.paper_object("a")
+    p = robocage.plan(box, robot_radius=0.15)
+    res = robocage.check_cage(box, p.world_positions(), 0.15)
+    tol = robocage.cage_tolerance(box, p.world_positions(), 0.15, resolution=0.004)
+    for value in (box, robocage.circle(0.5), p, res, tol):
+        text = repr(value)
+        assert len(text) < 200 and "array(" not in text and "\n" not in text, text
+    assert repr(p).startswith("Plan('paper:a', robot_count=4, verdict='caged'")
+    assert "4 robots" in repr(res)
+    fig, axes = plt.subplots(1, 3)
+    for value, ax in zip((p, res, tol), axes):
+        assert value.plot(ax=ax) is ax
+    assert all(hasattr(v.plot(), "get_xlim") for v in (box, p, res, tol))
+    for value in (box, p, res):
+        png = value._repr_png_()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    plt.close("all")
+    assert np.asarray(p.robot_positions).shape == (4, 2)
+
+
+def test_every_demo_json_carries_a_schema_version(tmp_path):
+    """``plans/summary.json`` and ``cage/paper-X.json`` of ``robocage demo`` (step 1)."""
+    import json
+
+    from robocage.cli.demo import plan_paper_objects
+
+    rows = plan_paper_objects(str(tmp_path), verbose=False)
+    assert [r["robot_count"] for r in rows] == [4, 3, 3, 3]
+    files = sorted(tmp_path.rglob("*.json"))
+    assert len(files) == 9
+    for f in files:
+        data = json.loads(f.read_text())
+        assert isinstance(data, dict) and data.get("schema_version"), f
+    summary = json.loads((tmp_path / "plans" / "summary.json").read_text())
+    assert [r["shape_spec"] for r in summary["rows"]] == [f"paper:{c}" for c in "abcd"]

@@ -264,8 +264,8 @@ def test_verdict_lines_put_both_modes_on_one_line(analysis):
 def test_report_result_protocol(tmp_path, analysis):
     rep = build_report(FIXTURE, tmp_path / "r", figures=False)
     assert rep.to_json()["schema_version"]
-    fig = rep.plot()
-    assert hasattr(fig, "savefig")
+    ax = rep.plot()
+    assert hasattr(ax.figure, "savefig")
     out = analysis.save(tmp_path / "analysis.json")
     assert json.loads(out.read_text())["counts"]["skipped_rows"] == 2
     from robocage.errors import OutputError

@@ -331,8 +331,7 @@ def test_shape_is_a_result_value(tmp_path):
     out = p.save(tmp_path / "l.json")
     back = shape_from_json(json.loads(out.read_text()))
     assert np.array_equal(back.vertices, p.vertices)
-    fig = p.plot(robot_radius=0.15)
-    ax = fig.axes[0]
+    ax = p.plot(robot_radius=0.15)
     assert ax.get_xlabel() == "x (m)" and "planar mode: footprint" in ax.get_title()
     assert p.save(tmp_path / "l.png").stat().st_size > 5000
     with pytest.raises(OutputError):

@@ -556,10 +556,10 @@ def test_result_set_follows_the_result_protocol(tmp_path):
     assert json.loads(out.read_text())["counts"] == data["counts"]
     png = rs.save(tmp_path / "rs.png")
     assert png.read_bytes()[:4] == b"\x89PNG"
-    import matplotlib.figure
+    import matplotlib.axes
 
-    assert isinstance(rs.plot(), matplotlib.figure.Figure)
-    assert isinstance(s.plot(), matplotlib.figure.Figure)
+    assert isinstance(rs.plot(), matplotlib.axes.Axes)
+    assert isinstance(s.plot(), matplotlib.axes.Axes)
     assert json.loads(json.dumps(s.to_json()))["complete"] is True
     from robocage.errors import OutputError
 

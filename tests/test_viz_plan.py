@@ -113,8 +113,7 @@ def test_cage_figure(plans):
     caged = check_cage(p.shape, pos, p.robot_radius)
     loose = check_cage(p.shape, pos * 1.6, p.robot_radius)
     for res in (caged, loose):
-        fig = res.plot()
-        fig = getattr(fig, "figure", fig)
+        fig = res.plot().figure
         fig.canvas.draw()
         rend = fig.canvas.get_renderer()
         ax = fig.axes[0]

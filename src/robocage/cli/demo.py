@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._json import dumps
+from .._json import SCHEMA_VERSION, dumps
 from ..config import PAPER
 from ._types import int_in
 from .common import check_output_dir, format_eps
@@ -56,7 +56,11 @@ def _write_json(path: str, data: Any) -> None:
 
 def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
                        verbose: bool = True) -> list[dict]:
-    """Plan and certify the four paper objects; write figures and JSON; return summary rows."""
+    """Plan and certify the four paper objects; write figures and JSON; return summary rows.
+
+    ``plans/summary.json`` holds ``{"schema_version": ..., "rows": [...]}``, one row per
+    object; ``cage/paper-X.json`` the check of the plan and of the spread formation.
+    """
     from ..cspace import check_cage
     from ..planner import plan
     from ..shapes import paper_object
@@ -83,7 +87,8 @@ def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
         ax = loose.plot()
         save_figure(ax.figure, os.path.join(out_dir, "cage", f"{name}-spread.png"))
         _write_json(os.path.join(out_dir, "cage", f"{name}.json"),
-                    {"plan": check_document(caged), "spread_by": push,
+                    {"schema_version": SCHEMA_VERSION, "plan": check_document(caged),
+                     "spread_by": push,
                      "spread": check_document(loose)})
         paper_rule_k = next((t["robot_count"] for t in doc["tried"] if t.get("paper_rule")),
                             None)
@@ -102,7 +107,8 @@ def plan_paper_objects(out_dir: str, robot_radius: float = PAPER.robot_radius,
                   f"robots (paper {PAPER_LEAST[letter]}, tau_max rule {paper_rule_k}), tau_max "
                   f"{p.tau_max:.3f} m, verdict {caged.verdict}, eps* {eps}; pushed out "
                   f"{push:.3f} m -> {loose.verdict} [{row['wall_seconds']:.1f} s]", flush=True)
-    _write_json(os.path.join(out_dir, "plans", "summary.json"), rows)
+    _write_json(os.path.join(out_dir, "plans", "summary.json"),
+                {"schema_version": SCHEMA_VERSION, "rows": rows})
     return rows
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .._json import SCHEMA_VERSION, plain
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes, short_repr
 from ..shapes import Shape
 from .clearance import PathCheck
 
@@ -95,6 +95,10 @@ class CageResult(ResultMixin):
     start_clearance: float = float("nan")
     path_check: PathCheck | None = None
 
+    def __repr__(self) -> str:
+        return short_repr(self, "verdict", "band", "robot_radius", "slabs", "certify_seconds",
+                          head=f"{len(self.robot_positions)} robots")
+
     @property
     def caged(self) -> bool:
         """True iff the verdict is a proven ``caged``."""
@@ -141,14 +145,14 @@ class CageResult(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Draw the scene, the C-obstacle slice at the start angle and any escape path.
 
-        Delegates to :func:`robocage.viz.cage.plot_cage`; returns the matplotlib Figure.
+        Delegates to :func:`robocage.viz.cage.plot_cage`; returns the matplotlib Axes.
         """
         from ..viz.cage import plot_cage
 
         with warnings.catch_warnings():  # the plot may still read the deprecated names
             warnings.simplefilter("ignore", DeprecationWarning)
             out = plot_cage(self, ax=ax, **kwargs)
-        return getattr(out, "figure", out)
+        return ax if ax is not None else as_axes(out)
 
 
 @dataclass(frozen=True)
@@ -202,6 +206,10 @@ class CageTolerance(ResultMixin):
     escape_path: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     # deprecated names -------------------------------------------------------------
+    def __repr__(self) -> str:
+        return short_repr(self, "eps_star", "eps_star_resolution", "eps_star_capped",
+                          "verdict_at_zero", "checks")
+
     @property
     def eps(self) -> float:
         """Deprecated alias of :attr:`eps_star`."""
@@ -266,10 +274,11 @@ class CageTolerance(ResultMixin):
         }
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Bar of the proven and unresolved ``eps*`` against the robot radius (a Figure).
+        """Bar of the proven and unresolved ``eps*`` against the robot radius; returns the Axes.
 
         Delegates to :func:`robocage.viz.tolerance.plot_tolerance`.
         """
         from ..viz.tolerance import plot_tolerance
 
-        return plot_tolerance(self, ax=ax, **kwargs)
+        out = plot_tolerance(self, ax=ax, **kwargs)
+        return ax if ax is not None else as_axes(out)

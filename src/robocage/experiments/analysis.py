@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from .._json import SCHEMA_VERSION, plain
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes
 from .claims import (
     CONTROLLERS,
     FAILURE_RATE,
@@ -390,6 +390,11 @@ class Analysis(ResultMixin):
     thresholds: tuple[float, float] = (SUCCESS_RATE, FAILURE_RATE)
     robot_radius: float = 0.15
 
+    def __repr__(self) -> str:
+        c = self.counts
+        return (f"Analysis({self.title!r}, {c.get('episodes')} episodes, {len(self.table)} "
+                f"cells, {len(self.verdicts)} verdicts)")
+
     def verdict(self, claim_id: str, controller: str | None = "virtual") -> str:
         """Return the verdict string of a claim under a controller (``None``: plan claims)."""
         for v in self.verdicts:
@@ -413,7 +418,8 @@ class Analysis(ResultMixin):
         """Draw the success-rate table (:func:`robocage.viz.report.plot_success`)."""
         from ..viz.report import plot_success
 
-        return plot_success(list(self.table), ax=ax, **kw)
+        out = plot_success(list(self.table), ax=ax, **kw)
+        return ax if ax is not None else as_axes(out)
 
 
 def _grid_controllers(grid: Mapping[str, Any]) -> set[str]:

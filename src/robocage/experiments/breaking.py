@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from .._json import SCHEMA_VERSION, dumps, plain
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes
 from ..config import PAPER
 from ..errors import InvalidParameterError
 from .controlled import EPISODE, _run_sweep, controller_supported, has_controller_axis, simulate_controlled
@@ -292,6 +292,10 @@ class BreakingResult(ResultMixin):
     results_path: str
     robot_radius: float = PAPER.robot_radius
 
+    def __repr__(self) -> str:
+        return (f"BreakingResult({len(self.rows)} rows, objects={dict(self.objects)!r}, "
+                f"seeds={self.seeds})")
+
     def to_json(self) -> dict[str, Any]:
         """Plain JSON with ``schema_version``."""
         return plain({"schema_version": SCHEMA_VERSION, "seeds": self.seeds,
@@ -303,7 +307,8 @@ class BreakingResult(ResultMixin):
         """eps*, breaking sigma and the error at breaking (:func:`robocage.viz.report.plot_breaking`)."""
         from ..viz.report import plot_breaking
 
-        return plot_breaking([r.to_json() for r in self.rows], ax=ax, **kw)
+        out = plot_breaking([r.to_json() for r in self.rows], ax=ax, **kw)
+        return ax if ax is not None else as_axes(out)
 
     def table(self) -> str:
         """Format the result as a Markdown table plus the per-object verdicts."""

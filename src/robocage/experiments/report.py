@@ -58,6 +58,9 @@ class Report(ResultMixin):
     figures: tuple[str, ...]
     analysis: Analysis
 
+    def __repr__(self) -> str:
+        return f"Report({self.html_path!r}, {len(self.figures)} figures)"
+
     def to_json(self) -> dict[str, Any]:
         """Paths and the analysis, with ``schema_version``."""
         return {"schema_version": SCHEMA_VERSION, "html": self.html_path,

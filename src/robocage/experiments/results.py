@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from .._json import SCHEMA_VERSION, dumps, plain
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes
 from ..errors import ConfigError, ResultsFileError
 
 __all__ = ["read_results", "ResultsWriter", "ResultSet", "load_results", "row_signature",
@@ -294,6 +294,10 @@ class ResultSet(ResultMixin):
     duplicate_rows: int = 0
     version_sets: tuple[tuple[tuple[str, str], ...] | None, ...] = field(default=())
 
+    def __repr__(self) -> str:
+        return (f"ResultSet({self.path!r}, {len(self.episodes)} episodes, {len(self.plans)} "
+                f"plans, skipped_lines={self.skipped_lines})")
+
     @property
     def dropped(self) -> int:
         """Deprecated name of :attr:`skipped_lines`."""
@@ -335,7 +339,7 @@ class ResultSet(ResultMixin):
                 "plans": [dict(r) for r in self.plans]}
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Success rate per (object, controller, robots) and period (a matplotlib Figure).
+        """Success rate per (object, controller, robots) and period; returns the Axes.
 
         The statistics are computed first (:func:`robocage.experiments.analysis.success_cells`)
         and drawn by :func:`robocage.viz.report.plot_success`.
@@ -344,7 +348,7 @@ class ResultSet(ResultMixin):
         from .analysis import success_cells
 
         fig = plot_success(list(success_cells(self.episodes).values()), ax=ax, **kwargs)
-        return getattr(fig, "figure", fig)
+        return ax if ax is not None else as_axes(fig)
 
 
 def version_key(v: Any) -> tuple[tuple[str, str], ...] | None:

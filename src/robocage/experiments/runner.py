@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes
 from ..errors import InvalidParameterError, ResultsFileError
 from ..versions import versions
 from ._dask import DASK_TIMEOUT, probe_scheduler, run_dask
@@ -113,7 +113,7 @@ class SweepSummary(ResultMixin):
         from ..viz.report import plot_summary
 
         out = plot_summary(self, ax=ax, **kwargs)
-        return getattr(out, "figure", out)
+        return ax if ax is not None else as_axes(out)
 
 
 class _Progress:

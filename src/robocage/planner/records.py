@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .._json import SCHEMA_VERSION, plain, readonly
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes, short_repr
 from ..errors import InvalidInputError
 from ..shapes import Shape, as_pose, shape_from_json, transform_points
 
@@ -396,8 +396,12 @@ class Plan(ResultMixin):
 
         return tau_profile(self.shape, self.robot_radius, self.robot_count, **kwargs)
 
+    def __repr__(self) -> str:
+        return short_repr(self, "robot_count", "verdict", "eps_star", "eps_star_capped",
+                          "tau_max", "e_t", "accepted", head=repr(self.shape.name))
+
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Draw the plan; returns a matplotlib ``Figure``.
+        """Draw the plan; returns the matplotlib ``Axes`` of the plan panel.
 
         Shape, O+, robots, adjacent C-obstacle intersections (paper Fig. 5) and |T_tau| /
         best scatter versus tau (Fig. 6), drawn by :func:`robocage.viz.plan.plot_plan`.
@@ -408,5 +412,6 @@ class Plan(ResultMixin):
             _deprecated("Plan.plot(path)", "Plan.save(path) or plot(ax=...)")
             return plot_plan(self, path=ax, **kwargs)
         if ax is not None:
-            kwargs["ax"] = ax
-        return plot_plan(self, **kwargs)
+            plot_plan(self, ax=ax, **kwargs)
+            return ax
+        return as_axes(plot_plan(self, **kwargs))

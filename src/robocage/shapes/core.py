@@ -26,7 +26,7 @@ from shapely.geometry import Polygon as _ShapelyPolygon
 from shapely.geometry.base import BaseGeometry
 
 from .._json import SCHEMA_VERSION
-from .._result import ResultMixin
+from .._result import ResultMixin, as_axes, short_repr
 from ..config import GEOMETRY_TOL
 from ..errors import InvalidParameterError, InvalidShapeError
 from ._common import (
@@ -151,11 +151,12 @@ class Shape(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Draw the shape (object frame, m); see :func:`robocage.viz.shape.plot_shape`.
 
-        Returns the matplotlib ``Figure``.
+        Returns the matplotlib ``Axes``.
         """
         from ..viz.shape import plot_shape
 
-        return plot_shape(self, ax=ax, **kwargs)
+        out = plot_shape(self, ax=ax, **kwargs)
+        return ax if ax is not None else as_axes(out)
 
     def _meta_json(self) -> dict:
         out = {
@@ -200,6 +201,10 @@ class Polygon(Shape):
     vertices: Any = field(default_factory=lambda: np.zeros((0, 2)))
 
     kind: str = field(default="polygon", init=False, repr=False)
+
+    def __repr__(self) -> str:
+        return short_repr(self, "name", "solid", "planar_mode", "area",
+                          head=f"{len(self.vertices)} vertices")
 
     def __post_init__(self) -> None:
         self._check_meta()
@@ -338,6 +343,9 @@ class Disk(Shape):
     radius: float = 1.0
     center: tuple[float, float] = field(default=(0.0, 0.0), kw_only=True)
     kind: str = field(default="disk", init=False, repr=False)
+
+    def __repr__(self) -> str:
+        return short_repr(self, "radius", "name", "solid", "planar_mode")
 
     def __post_init__(self) -> None:
         if self.solid == "prism":  # a disk's extrusion is an upright cylinder

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .._json import SCHEMA_VERSION, dumps, plain
-from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, ResultMixin
+from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, ResultMixin, as_axes, short_repr
 from ..errors import OutputError
 from .monitor import EscapeKind, Outcome
 from .spec import EpisodeSpec
@@ -189,6 +189,10 @@ class EpisodeResult(ResultMixin):
     object_mass: float | None = None
     shape: Any = field(repr=False, default=None)
 
+    def __repr__(self) -> str:
+        return short_repr(self, "outcome", "robot_count", "controller", "max_formation_error",
+                          "eps_star", "sim_seconds", head=repr(self.spec.shape_spec))
+
     @property
     def robot_count(self) -> int:
         """Number of robots."""
@@ -278,7 +282,7 @@ class EpisodeResult(ResultMixin):
 
     # plots -----------------------------------------------------------------------------
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Plot the top view and the inter-robot distances; return the matplotlib Figure.
+        """Plot the top view and the inter-robot distances; return the top view's ``Axes``.
 
         With ``ax``, only the top view is drawn into it (:mod:`robocage.viz.sim`).
         """
@@ -286,8 +290,8 @@ class EpisodeResult(ResultMixin):
 
         if ax is not None:
             plot_paths(self, ax=ax, **kwargs)
-            return ax.figure
-        return plot_episode(self, **kwargs)
+            return ax
+        return as_axes(plot_episode(self, **kwargs))
 
     def plot_distances(self, path: Any = None, ax: Any = None) -> Any:
         """Inter-robot distances over time against their initial values (paper Figs. 10-13)."""

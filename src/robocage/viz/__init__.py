@@ -7,7 +7,7 @@ that delegates to a function of this package. Modules here import matplotlib laz
 
 from __future__ import annotations
 
-__all__ = ["pyplot", "save_figure", "fill_geometry"]
+__all__ = ["pyplot", "save_figure", "figure_png", "fill_geometry"]
 
 
 def pyplot():
@@ -39,6 +39,19 @@ def save_figure(fig, path, dpi: int = 120) -> str:
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     pyplot().close(fig)
     return path
+
+
+def figure_png(drawn, dpi: int = 100) -> bytes:
+    """PNG bytes of a ``Figure`` (or of the figure of an ``Axes``); the figure is closed."""
+    import io
+
+    fig = drawn if hasattr(drawn, "savefig") else drawn.figure
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    finally:
+        pyplot().close(fig)
+    return buf.getvalue()
 
 
 def fill_geometry(ax, geom, **kw) -> None:
