@@ -13,7 +13,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test,video,rl,dev,docs]"
+	$(PY) -m pip install --quiet -e ".[all,test,dev,docs]"
 	@touch $(STAMP)
 
 venv: $(STAMP)

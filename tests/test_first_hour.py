@@ -237,3 +237,42 @@ def test_every_demo_json_carries_a_schema_version(tmp_path):
         assert isinstance(data, dict) and data.get("schema_version"), f
     summary = json.loads((tmp_path / "plans" / "summary.json").read_text())
     assert [r["shape_spec"] for r in summary["rows"]] == [f"paper:{c}" for c in "abcd"]
+
+
+# --------------------------------------------------------------------------- extras
+
+
+@pytest.mark.parametrize("module, argv, extra", [
+    ("trimesh", ["plan", "--shape", "sample:bracket"], "mesh"),
+    ("mujoco", ["simulate", "--shape", "paper:b", "--max-time", "1"], "sim"),
+])
+def test_a_missing_extra_is_one_line_naming_it(capsys, monkeypatch, module, argv, extra):
+    from robocage.cli import main
+
+    for name in list(sys.modules):
+        if name == module or name.startswith(module + ".") or name.startswith("robocage.sim"):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # import fails: ModuleNotFoundError
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"pip install 'robocage[{extra}]'" in err, err
+
+
+def test_the_core_requirements_are_the_core():
+    import tomllib
+
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    core = {r.split(">")[0].split("[")[0] for r in meta["dependencies"]}
+    assert core == {"numpy", "scipy", "shapely", "numba", "matplotlib", "rich", "jsonschema"}
+    extras = meta["optional-dependencies"]
+    assert {"sim", "mesh", "dask", "rl", "video", "all"} <= set(extras)
+    for extra in ("sim", "mesh", "dask", "rl", "video"):
+        assert extra in extras["all"][0]
+    make = (ROOT / "Makefile").read_text()
+    assert '".[all,test,dev,docs]"' in make
+    # every optional module robocage imports has an extra that installs it
+    from robocage._optional import EXTRAS, package_of
+
+    for module, extra in EXTRAS.items():
+        names = " ".join(extras[extra])
+        assert package_of(module).split("[")[0] in names, (module, extra)

@@ -1,9 +1,12 @@
 """The wheel installs into a clean virtual environment and runs ``robocage plan``.
 
 The wheel is built from this checkout with ``python -m build`` and installed (without its
-dependencies) into a fresh venv. The dependencies are borrowed read-only from the running
-interpreter's site-packages through a ``.pth`` file, so the test needs no network beyond the
-build backend; robocage itself must come from the wheel, with its data files and schemas.
+dependencies) into a fresh venv. Only its **core** dependencies are then made visible: the
+distributions its ``Requires-Dist`` (without extras) names, and theirs, are linked from the
+running interpreter's site-packages into one folder that a ``.pth`` file adds. So the test
+needs no network beyond the build backend, robocage itself comes from the wheel with its data
+files and schemas, and MuJoCo, trimesh, Dask and gymnasium are absent, as after
+``pip install robocage``.
 """
 
 from __future__ import annotations
@@ -13,7 +16,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 import pytest
@@ -48,6 +50,51 @@ def wheel(tmp_path_factory) -> Path:
     return wheels[0]
 
 
+def _core_closure(wheel: Path) -> list:
+    """The installed distributions the wheel's core requirements need, recursively."""
+    import zipfile
+    from email.parser import Parser
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    with zipfile.ZipFile(wheel) as zf:
+        meta = next(n for n in zf.namelist() if n.endswith(".dist-info/METADATA"))
+        reqs = Parser().parsestr(zf.read(meta).decode()).get_all("Requires-Dist") or []
+    seen: dict = {}
+    stack = list(reqs)
+    while stack:
+        req = Requirement(stack.pop())
+        if req.marker is not None and not req.marker.evaluate({"extra": ""}):
+            continue  # an extra's requirement, or not for this platform
+        name = canonicalize_name(req.name)
+        if name in seen:
+            continue
+        try:
+            dist = distribution(req.name)
+        except PackageNotFoundError:
+            pytest.fail(f"core dependency {req.name} is not installed here")
+        seen[name] = dist
+        stack += dist.requires or []
+    return list(seen.values())
+
+
+def _link_core(wheel: Path, target: Path) -> list[str]:
+    """Link the top-level files of every core distribution into ``target``; return names."""
+    target.mkdir()
+    names = []
+    for dist in _core_closure(wheel):
+        names.append(dist.metadata["Name"].lower())
+        base = Path(dist.locate_file(""))
+        for top in {Path(f).parts[0] for f in dist.files or []}:
+            src = base / top
+            if top in ("..", "__pycache__") or not src.exists() or (target / top).exists():
+                continue
+            (target / top).symlink_to(src)
+    return names
+
+
 def test_wheel_installs_and_plans_in_a_clean_venv(wheel, tmp_path):
     venv = tmp_path / "venv"
     assert _run([sys.executable, "-m", "venv", "--without-pip", str(venv)]).returncode == 0
@@ -57,7 +104,11 @@ def test_wheel_installs_and_plans_in_a_clean_venv(wheel, tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     site = Path(_run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
                 .stdout.strip())
-    (site / "zz_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    core = _link_core(wheel, tmp_path / "core-deps")
+    for heavy in ("mujoco", "trimesh", "dask", "gymnasium", "coacd", "manifold3d"):
+        assert heavy not in core, f"{heavy} is a core dependency"
+    assert {"numpy", "scipy", "shapely", "numba", "jsonschema"} <= set(core)
+    (site / "zz_deps.pth").write_text(str(tmp_path / "core-deps") + "\n")
     env = CLEAN_ENV
     where = _run([str(py), "-c", "import robocage, robocage.schema as s; "
                   "print(robocage.__file__); print(robocage.__version__); "
@@ -71,3 +122,12 @@ def test_wheel_installs_and_plans_in_a_clean_venv(wheel, tmp_path):
     data = json.loads(res.stdout)
     assert data["robot_count"] == 3 and data["verdict"] == "caged"
     assert data["schema_version"]
+    # the extras are absent, and asking for them says which one to install, in one line
+    for argv, extra in ((["simulate", "--shape", "paper:b", "--max-time", "1"], "sim"),
+                        (["plan", "--shape", "sample:bracket"], "mesh")):
+        res = _run([str(venv / "bin" / "robocage"), *argv], cwd=tmp_path, env=env)
+        assert res.returncode == 2, res.stderr[-2000:]
+        assert res.stderr.count("\n") == 1 and f"pip install 'robocage[{extra}]'" in res.stderr
+    res = _run([str(py), "-c", "import robocage, sys; from robocage.schema import validate, load;"
+                " import json; validate({'x': 1}, 'plan')"], cwd=tmp_path, env=env)
+    assert "does not match its schema" in res.stderr  # jsonschema is core

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 from .errors import *  # noqa: F401,F403
 from .errors import __all__ as _errors_all
 
-__version__ = "0.2.0"
+__version__ = "1.0.0"
 
 #: public name -> module that defines it (imported on first use)
 _LAZY: dict[str, str] = {

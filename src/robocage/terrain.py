@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ._optional import require
 from .config import PAPER, SIM_TOL
 from .errors import CollisionError, InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_positive
@@ -85,7 +86,7 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
     faces : ndarray, shape (F, 3)
         Triangles (vertex indices). Curved solids are inscribed polyhedra.
     """
-    import trimesh
+    trimesh = require("trimesh", "the section on a slope")
 
     src = getattr(shape, "source", None)
     if src is not None and hasattr(src, "mesh"):
@@ -197,8 +198,8 @@ def slope_section(shape: Shape, slope: float, *, robot_radius: float = PAPER.rob
         The section is empty, in several pieces, or has a hole a robot fits into.
     """
     import shapely
-    import trimesh
 
+    trimesh = require("trimesh", "the section on a slope")
     lo, hi = slope_band(slope, robot_radius, robot_height)
     v, f = solid_mesh(shape, robot_height)
     vt = _tilt(v, float(slope), float(heading))

@@ -91,6 +91,14 @@ def _main(argv: Sequence[str] | None, debug: bool) -> int:
             raise
         print(f"robocage: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:  # an optional dependency: name the extra
+        from .._optional import missing_dependency
+
+        hint = missing_dependency(exc)
+        if hint is None or debug:
+            raise
+        print(f"robocage: error: {hint}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("robocage: interrupted", file=sys.stderr)
         return 130

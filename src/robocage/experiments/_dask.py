@@ -71,9 +71,9 @@ def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
 def _client(scheduler: Any, timeout: float) -> tuple[Any, bool]:
     try:
         from distributed import Client
-    except ImportError as exc:  # pragma: no cover - dask is a dependency
-        raise MissingDependencyError("--scheduler needs dask.distributed: "
-                                     "pip install 'dask[distributed]'") from exc
+    except ImportError as exc:  # pragma: no cover - the dask extra
+        raise MissingDependencyError("a Dask scheduler needs dask.distributed: "
+                                     "pip install 'robocage[dask]'") from exc
     if isinstance(scheduler, str):
         probe_scheduler(scheduler, timeout)
         try:

@@ -55,13 +55,13 @@ def validate(document: Any, name: str) -> None:
     InvalidInputError
         One line naming the first violation and where it is.
     MissingDependencyError
-        If the ``jsonschema`` package is not installed (``pip install robocage[test]``).
+        If the ``jsonschema`` package is missing (a core dependency since 1.0).
     """
     try:
         import jsonschema
-    except ImportError:  # pragma: no cover - jsonschema is in the test extra
-        raise MissingDependencyError("validating outputs needs jsonschema "
-                                     "(pip install 'robocage[test]')") from None
+    except ImportError:  # pragma: no cover - jsonschema is a core dependency
+        raise MissingDependencyError("validating outputs needs jsonschema: "
+                                     "pip install jsonschema") from None
     validator = jsonschema.Draft202012Validator(load(name))
     error = jsonschema.exceptions.best_match(validator.iter_errors(document))
     if error is not None:

@@ -170,7 +170,10 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
 
 def _mesh(spec: Any, mode: str, robot_height: float, robot_radius: float,
           opts: dict) -> Polygon:
+    from .._optional import require
     from .mesh import from_mesh
+
+    require("trimesh", "reading a mesh")
 
     return from_mesh(spec, units=opts["units"] or "m", up=opts["up"] or "z", planar_mode=mode,
                      robot_height=robot_height, robot_radius=robot_radius)

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .._optional import require
 from ..errors import InvalidParameterError, MeshError, SimulationError
 from ..shapes import check_positive
 from ._mj import mujoco
@@ -143,7 +144,7 @@ def mass_properties(vertices: Any, faces: Any, mass: float) -> tuple[float, np.n
     Volume in m^3, centre of mass ``(3,)`` in m, inertia ``(3, 3)`` in kg m^2 about the
     centre of mass, for a total ``mass`` (kg).
     """
-    import trimesh
+    trimesh = require("trimesh", "simulating a mesh")
 
     tm = trimesh.Trimesh(vertices=np.asarray(vertices, float), faces=np.asarray(faces),
                          process=False)
@@ -179,7 +180,7 @@ def convex_parts(vertices: Any, faces: Any, *, threshold: float = 0.05, max_part
     t = check_positive("CoACD threshold", threshold)
     v = np.ascontiguousarray(vertices, dtype=np.float64)
     f = np.ascontiguousarray(faces, dtype=np.int64)
-    import coacd
+    coacd = require("coacd", "simulating a non-convex mesh (convex decomposition)")
 
     opts = {"threshold": t, "max_convex_hull": int(max_parts), "seed": int(seed),
             "coacd": str(getattr(coacd, "__version__", "1"))}
@@ -216,7 +217,7 @@ def convex_parts(vertices: Any, faces: Any, *, threshold: float = 0.05, max_part
 
 
 def _hull(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
+    trimesh = require("trimesh", "simulating a mesh")
 
     h = trimesh.Trimesh(vertices=v, process=False).convex_hull
     return np.asarray(h.vertices, float), np.asarray(h.faces, np.int64)
@@ -263,7 +264,7 @@ def add_mesh_object(spec: Any, body: Any, shape: Any, *, mass: float | None = No
     if mass is not None and density is not None:
         raise InvalidParameterError("give the object's mass or its density, not both")
     v, f = _mesh_of(shape)
-    import trimesh
+    trimesh = require("trimesh", "simulating a mesh")
 
     tm = trimesh.Trimesh(vertices=v, faces=f, process=False)
     volume = float(tm.volume)

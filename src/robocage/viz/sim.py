@@ -254,8 +254,8 @@ def _write_mp4(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
     try:
         import imageio_ffmpeg
     except ImportError as exc:
-        raise MissingDependencyError("MP4 output needs imageio-ffmpeg: pip install imageio-ffmpeg "
-                                     "(or write a .gif)") from exc
+        raise MissingDependencyError("MP4 output needs imageio-ffmpeg: pip install "
+                                     "'robocage[video]' (or write a .gif)") from exc
     h, w = np.asarray(frames[0]).shape[:2]
     h2, w2 = h - h % 2, w - w % 2
     writer = imageio_ffmpeg.write_frames(p, (w2, h2), fps=fps, macro_block_size=1,
