@@ -276,3 +276,43 @@ def test_the_core_requirements_are_the_core():
     for module, extra in EXTRAS.items():
         names = " ".join(extras[extra])
         assert package_of(module).split("[")[0] in names, (module, extra)
+
+
+# --------------------------------------------------------------------------- the report
+
+
+def test_demo_report_banner_projection_note_and_files(demo_results, tmp_path):
+    from robocage.experiments.report import build_report, reduced_text, seeds_needed
+
+    rep = build_report(demo_results, tmp_path / "r", figures=False)
+    a = rep.analysis
+    assert seeds_needed(0.6) == 6  # wilson(6, 6) lower bound 0.61; (5, 5) 0.57
+    banner = reduced_text(a)
+    assert banner.startswith("Reduced run: at most 2 episode(s) per cell")
+    page = Path(rep.html_path).read_text()
+    assert "class='banner'" in page and "Reduced run" in Path(rep.markdown_path).read_text()
+    # the ball planned in projection mode: its failures within eps* are explained, not flagged
+    assert "plans made in projection mode (paper:c [projection])" in page
+    assert "0.449 m" in page
+    assert "a finding to investigate" not in page
+    assert (tmp_path / "r" / "report.css").exists()
+
+
+def test_a_custom_sweep_lists_only_the_claims_it_tests(demo_results, tmp_path):
+    import json
+
+    from robocage.experiments.report import build_report, untested_text
+
+    rows = [json.loads(line) for line in demo_results.read_text().splitlines()]
+    keep = [r for r in rows if r.get("type") == "meta"
+            or str(r.get("shape_spec", "")).startswith("paper:b")]
+    sub = tmp_path / "results.jsonl"
+    sub.write_text("".join(json.dumps(r) + "\n" for r in keep))
+    rep = build_report(sub, tmp_path, figures=False)
+    text = untested_text(rep.analysis)
+    assert "box-all-periods" in text and "cylinder-3-64-128" in text
+    assert "prism-all-periods" not in text
+    page = Path(rep.html_path).read_text()
+    assert "<td id='prism-all-periods'>" in page and "<td id='box-all-periods'>" not in page
+    assert ">untested</span>" not in page.split("<h2>Success rate")[0].split(
+        "<td id='prism-all-periods'>")[1].split("</tr>")[0]

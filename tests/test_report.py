@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import csv
 import html
 import json
@@ -204,9 +203,14 @@ def test_success_cells_group_by_rounded_period_and_default_controller():
 def test_build_report_shows_both_modes_for_every_claim(tmp_path):
     rep = build_report(FIXTURE, tmp_path)
     page = Path(rep.html_path).read_text()
-    imgs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", page)
+    # figures are files next to the page, styled by one stylesheet; nothing is inlined
+    imgs = re.findall(r"src='figures/([A-Za-z0-9_.]+)'", page)
     assert len(imgs) == len(rep.figures) >= 10
-    assert base64.b64decode(imgs[0])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "figures" / imgs[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "base64" not in page and "style=" not in page and "<style" not in page
+    assert "<link rel='stylesheet' href='report.css'>" in page
+    assert ".v-refuted" in (tmp_path / "report.css").read_text()
+    assert len(page) < 200_000
     assert "http://" not in page and "https://" not in page
     assert "<th>virtual</th><th>leader</th>" in page
     for (claim_id, ctl), verdict in EXPECTED.items():

@@ -15,8 +15,8 @@ __all__ = ["register", "run", "print_verdicts"]
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "report", help="build the report (HTML + Markdown) from a results file",
-        description="Rebuild the self-contained HTML report, the Markdown summary and the raw "
-                    "results (JSONL + CSV) from a sweep's results file.")
+        description="Rebuild the HTML report (with report.css and figures/), the Markdown "
+                    "summary and the raw results (JSONL + CSV) from a sweep's results file.")
     p.add_argument("results", metavar="RESULTS", help="results file (JSON Lines)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output folder (default: the folder of RESULTS)")
@@ -26,11 +26,19 @@ def register(subparsers: Any) -> None:
 
 
 def print_verdicts(analysis: Any) -> None:
-    """One line per claim: verdict, id, text (and the controller mode when scored per mode)."""
+    """One line per claim the results test (verdict, id, text, controller), then the rest."""
+    from ..experiments.report import reduced_text, untested_text
+
+    tested = {v.claim.id for v in analysis.verdicts if str(v.verdict) != "untested"}
     for v in analysis.verdicts:
+        if v.claim.id not in tested:
+            continue
         mode = getattr(v, "controller", None)
         tag = f" [{mode}]" if mode else ""
         print(f"  {v.verdict:<9} {v.claim.id}{tag}: {v.claim.text}")
+    for text in (untested_text(analysis), reduced_text(analysis)):
+        if text:
+            print(f"  {text}")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -128,7 +128,9 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
     plan = row["plan"]
     planar_mode = row.get("planar_mode", planar_mode)
     k = _first(row, "robot_count", "k")
-    title = f"{_plan_label(row, planar_mode)}  k={k}  eps*={eps_label} m  {plan.get('verdict', '')}"
+    eps = (f"eps* {eps_label.replace(' (cap', ' m (cap')}" if eps_label.startswith(">=")
+           else f"eps* = {eps_label} m")
+    title = f"{_plan_label(row, planar_mode)}  k={k}  {eps}  {plan.get('verdict', '')}"
     try:
         from ..planner import Plan
 
@@ -181,7 +183,7 @@ def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
             continue
         title = f"{display_name(obj)}, {k} robots, {ctl} controller"
         figs.append(("distances", f"Inter-robot distances (top; dashed: planned) and "
-                     f"formation deviation (bottom; red: eps*) of {title}.",
+                     f"formation deviation (bottom; dashed: eps*) of {title}.",
                      figure_png(plot_distances(panels, title=title, tolerance=tol.get((obj, k)))),
                      f"distances_{slug(obj)}_{ctl}_k{k}.png"))
     summaries = {p["key"]: p for p in a.plans}
@@ -203,11 +205,14 @@ def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
                if f is not None and f["status"] == "ok"
                and (f["shape_spec"], f["controller"], f["robot_count"])
                == (e.shape_spec, e.controller, e.robot_count)]
-        groups.append({"label": f"{e.shape_spec} k={e.robot_count} {e.controller}",
-                       "tolerance": e.eps_star, "points": pts})
+        groups.append({"label": f"{e.shape_spec} k={e.robot_count}", "controller": e.controller,
+                       "tolerance": e.eps_star, "capped": bool(e.eps_star_capped),
+                       "points": pts})
     if groups:
         figs.append(("eps", "Measured max formation error per episode of every grid "
-                     "(colour: outcome) against the plan's certified eps* (black bar).",
+                     "(colour and marker: outcome) against the plan's certified eps* (black "
+                     "bar; dashed with an arrow where eps* reached the robot radius, the cap of "
+                     "the test: a lower bound, not a measured limit), one panel per controller.",
                      figure_png(plot_eps(groups)), "eps.png"))
     if a.heatmap:
         h = a.heatmap

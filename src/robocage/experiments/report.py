@@ -3,14 +3,18 @@
 :func:`build_report` computes the :class:`~robocage.experiments.analysis.Analysis` of a
 results file and writes
 
-* ``report.html``: one self-contained page (figures embedded as base64 PNG),
+* ``report.html``: the page, styled by ``report.css`` and showing the PNG files of
+  ``figures/`` (all three next to each other: keep the folder together),
 * ``report.md``: a Markdown summary (figures linked from ``figures/``),
 * ``results.jsonl`` (the raw rows, copied if they live elsewhere) and ``results.csv``
   (one flat line per well-formed episode, vocabulary column names, no time series),
 * ``analysis.json``: the analysis as JSON (with ``schema_version``).
 
-Every claim is scored under each controller mode side by side. The page says how many lines
-of the results file were unreadable and how many rows were malformed (both are skipped), and
+Every claim the results can test is scored under each controller mode side by side; the
+claims without any matching cell (a custom sweep of other objects) are named in one line, not
+tabulated as ``untested``. A run too small to decide any cell (fewer episodes per cell than a
+cell needs to clear the 95 % bounds) gets a banner saying so. The page says how many lines of
+the results file were unreadable and how many rows were malformed (both are skipped), and
 which versions of the package, planner, scenario and MuJoCo wrote the rows.
 """
 
@@ -29,7 +33,7 @@ from typing import Any
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
 from .analysis import Analysis, EpsRow, analyze
-from .claims import FAILURE_RATE, SUCCESS_RATE, Cell, ClaimVerdict
+from .claims import FAILURE_RATE, SUCCESS_RATE, Cell, ClaimVerdict, Verdict, wilson_interval
 from .figures import draw_figures, label_for
 from .rows import as_mapping, display_name, eps_text, fmt, valid_episodes
 from .sweep import ResultSet, load_results
@@ -43,8 +47,29 @@ CSV_COLUMNS = ("key", "status", "label", "shape_spec", "planar_mode", "controlle
                "max_formation_error", "mean_formation_error", "eps_star", "sim_seconds",
                "wall_seconds", "error")
 
-_VERDICT_COLOR = {"confirmed": "#2a9d4b", "refuted": "#d62728", "consistent": "#7fb77e",
-                  "not enough data": "#5b7fa6", "untested": "#7f7f7f"}
+#: the page's one stylesheet (written as ``report.css``); verdict colours are Okabe-Ito
+#: (colour-blind safe) and every badge also says its verdict in words
+STYLESHEET = """\
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 1150px;
+       margin: auto; padding: 1em 1.5em; line-height: 1.45; color: #1a1a1a; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.8em;
+     border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
+table { border-collapse: collapse; margin: 0.6em 0; }
+td, th { border: 1px solid #bbb; padding: 3px 7px; font-size: 13px; vertical-align: top; }
+th { background: #eee; }
+small { color: #333; }
+.v { font-weight: bold; padding: 2px 6px; border-radius: 3px; white-space: nowrap; }
+.v-confirmed { background: #0072B2; color: white; }
+.v-refuted { background: #D55E00; color: white; }
+.v-consistent { background: #56B4E9; color: black; }
+.v-not-enough-data { background: #F0E442; color: black; }
+.v-untested { background: #7F7F7F; color: white; }
+.banner { background: #FFF4D6; border-left: 6px solid #E69F00; padding: 0.6em 1em;
+          margin: 1em 0; }
+.note { background: #EAF4FB; border-left: 6px solid #56B4E9; padding: 0.6em 1em; }
+figure { margin: 1em 0; } img { max-width: 100%; height: auto; }
+figcaption { font-size: 13px; color: #444; }
+"""
 
 
 @dataclass(frozen=True)
@@ -119,6 +144,7 @@ def build_report(results: ResultSet | str | os.PathLike, out_dir: str | os.PathL
         for _, _, png, name in figs:
             (out / "figures" / name).write_bytes(png)
             fig_paths.append(os.fspath(out / "figures" / name))
+    (out / "report.css").write_text(STYLESHEET, encoding="utf-8")
     html_path = out / "report.html"
     html_path.write_text(_html(a, rs, figs, defaults), encoding="utf-8")
     md_path = out / "report.md"
@@ -176,12 +202,57 @@ def verdict_lines(a: Analysis) -> list[str]:
     return lines
 
 
-def _by_claim(a: Analysis) -> list[tuple[str, dict[str | None, ClaimVerdict]]]:
-    """Claims in order, each with its verdict per controller (``None``: plan claims)."""
+def _by_claim(a: Analysis, tested: bool | None = True
+              ) -> list[tuple[str, dict[str | None, ClaimVerdict]]]:
+    """Claims in order, each with its verdict per controller (``None``: plan claims).
+
+    ``tested=True``: only the claims with data under some controller; ``False``: only those
+    without any; ``None``: all.
+    """
     order: dict[str, dict[str | None, ClaimVerdict]] = {}
     for v in a.verdicts:
         order.setdefault(v.claim.id, {})[v.controller] = v
-    return list(order.items())
+    if tested is None:
+        return list(order.items())
+    return [(cid, by) for cid, by in order.items()
+            if any(v.verdict != Verdict.UNTESTED for v in by.values()) == tested]
+
+
+def untested_text(a: Analysis) -> str:
+    """One sentence naming the claims the results have no cell for ("" if none)."""
+    ids = [cid for cid, _ in _by_claim(a, tested=False)]
+    if not ids:
+        return ""
+    return (f"Not tested by these results (no matching object, robot count, period and noise): "
+            f"{len(ids)} claim(s), {', '.join(ids)}.")
+
+
+def seeds_needed(success_rate: float = SUCCESS_RATE) -> int:
+    """Least episodes a cell needs, all delivered, for its 95% Wilson bound to clear ``success_rate``.
+
+    Examples
+    --------
+    >>> seeds_needed(0.6)
+    6
+    """
+    n = 1
+    while wilson_interval(n, n)[0] < success_rate and n < 10_000:
+        n += 1
+    return n
+
+
+def reduced_text(a: Analysis) -> str:
+    """Return the banner of a run too small to decide any cell ("" for a run that can)."""
+    if not a.table:
+        return ""
+    most = max(c.n for c in a.table)
+    need = seeds_needed(a.thresholds[0])
+    if most >= need:
+        return ""
+    return (f"Reduced run: at most {most} episode(s) per cell. A cell needs {need} delivered "
+            f"out of {need} for its 95% Wilson lower bound to reach {a.thresholds[0]:g}, so no "
+            "episode claim of this run can be confirmed or refuted: the verdicts only say which "
+            "way the data lean. The full experiment is `robocage experiment paper --seeds 10`.")
 
 
 def _evidence_text(e: Mapping[str, Any]) -> str:
@@ -222,14 +293,21 @@ def _eps_conclusion(a: Analysis) -> str:
     if not rows:
         return "No plan tolerance in the results."
     within = sum(e.failed_within_eps for e in rows)
-    planar = sum(e.planar_within_eps for e in rows)
-    keys = [k for e in rows for k in e.failed_within_eps_keys]
+    proj = [e for e in rows if _is_projection(e.shape_spec)]
+    own = [e for e in rows if not _is_projection(e.shape_spec)]
+    planar = sum(e.planar_within_eps for e in own)
+    keys = [k for e in own for k in e.failed_within_eps_keys]
     text = (f"{within} of {sum(e.failed for e in rows)} failed episode(s) stayed within eps*"
-            f"{' (' + ', '.join(keys[:10]) + ')' if keys else ''}; "
-            f"{sum(e.delivered_beyond_eps for e in rows)} of {sum(e.delivered for e in rows)} "
-            "delivered episode(s) exceeded eps* (eps* is a sufficient bound: exceeding it need "
-            "not break the cage). Only planar escapes (through a gap between robots) are what "
-            f"eps* is about: {planar} of them stayed within eps*"
+            + _projection_text(proj, within) +
+            (f" Of the other failures, {sum(e.failed_within_eps for e in own)} stayed within "
+             f"eps*{' (' + ', '.join(keys[:10]) + ')' if keys else ''}." if proj else
+             (f" ({', '.join(keys[:10])})." if keys else "."))
+            + f" {sum(e.delivered_beyond_eps for e in rows)} of "
+            f"{sum(e.delivered for e in rows)} delivered episode(s) exceeded eps* (eps* is a "
+            "sufficient bound: exceeding it need not break the cage). Only planar escapes "
+            "(through a gap between robots) are what eps* is about: "
+            f"{planar} of them stayed within eps*"
+            + (" in the plans of the shape the robots touch" if proj else "")
             + (" (a finding to investigate: eps* is meant to be sufficient)" if planar else "")
             + "; other failures are listed by kind in the success table.")
     capped = sorted({f"{e.shape_spec} k={e.robot_count}" for e in rows if e.eps_star_capped})
@@ -238,6 +316,30 @@ def _eps_conclusion(a: Analysis) -> str:
                  "the shrunk-radius test cannot go beyond the robot radius; it is not a "
                  "measured limit.")
     return text
+
+
+def _is_projection(label: str) -> bool:
+    return label.rstrip().endswith("[projection]")
+
+
+def _projection_text(proj: Sequence[EpsRow], within: int) -> str:
+    """Why the failures of plans made in projection mode do not test eps*."""
+    n = sum(e.failed_within_eps for e in proj)
+    if not proj or not n:
+        return ""
+    objs = sorted({e.shape_spec for e in proj})
+    ball = any(o.startswith("paper:c") for o in objs)
+    why = (" For the ball (radius 0.5 m) the projection is a 0.5 m disk, while robots 0.28 m "
+           "tall touch it at their top rim, where its section has radius "
+           "sqrt(0.5^2 - 0.22^2) = 0.449 m: the plan's robots stand up to 5 cm too far out "
+           "from what they can touch, by design of the paper's method. This is why the paper "
+           "found the ball hardest; the band plans of the same ball are the test of eps*."
+           if ball else "")
+    share = f"all {n}" if n == within else f"{n} of these {within}"
+    return (f"; {share} are plans made in projection mode ({', '.join(objs)}):"
+            " their eps* certifies the cage of the whole ground projection, which is larger "
+            "than the section the robots can touch, so eps* does not bound those episodes and "
+            "their failures are expected, not a finding." + why)
 
 
 _EPS_COLS = ("shape_spec", "controller", "robot_count", "eps_star", "delivered", "failed",
@@ -286,20 +388,22 @@ def _badge(v: ClaimVerdict | None) -> str:
     if v is None:
         return "-"
     items = "<br>".join(_esc(_evidence_text(e)) for e in v.evidence)
-    return (f"<span class='v' style='background:{_VERDICT_COLOR[str(v.verdict)]}'>{v.verdict}"
-            f"</span><br><small>{items}<br>{_esc(v.note)}</small>")
+    cls = "v-" + str(v.verdict).replace(" ", "-")
+    return (f"<span class='v {cls}'>{v.verdict}</span><br><small>{items}<br>{_esc(v.note)}"
+            "</small>")
 
 
 def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -> str:
     ctls = list(a.controllers)
     now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{_esc(a.title)}</title>",
-             "<style>body{font-family:sans-serif;max-width:1250px;margin:auto;padding:1em;}"
-             "table{border-collapse:collapse;margin:0.6em 0;}td,th{border:1px solid #bbb;"
-             "padding:3px 7px;font-size:13px;vertical-align:top;}th{background:#eee;}"
-             ".v{font-weight:bold;color:white;padding:2px 6px;border-radius:3px;}"
-             "img{max-width:100%;}figcaption{font-size:13px;color:#444;}</style></head><body>",
+    banner = reduced_text(a)
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+             "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+             f"<title>{_esc(a.title)}</title><link rel='stylesheet' href='report.css'>"
+             "</head><body>",
              f"<h1>{_esc(a.title)}</h1>",
+             *([f"<p class='banner'><b>{_esc(banner.split(':', 1)[0])}:</b>"
+                f"{_code(_esc(banner.split(':', 1)[1]))}</p>"] if banner else []),
              f"<p>Generated {now}. {_esc(counts_text(a, os.path.basename(rs.path)))}</p>",
              f"<p>Robots: radius {_esc(a.robot_radius)} m, height "
              f"{_esc(defaults.get('robot_height', 0.28))} m; planar mode "
@@ -321,6 +425,8 @@ def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -
         parts.append(f"<tr><td id='{_esc(cid)}'>{_esc(v0.claim.text)}</td>"
                      f"<td>{_esc(v0.claim.source)}</td>{cols}</tr>")
     parts.append("</table>")
+    if untested_text(a):
+        parts.append(f"<p>{_esc(untested_text(a))}</p>")
     periods, keys, by_cell = _table_keys(a)
     parts.append("<h2>Success rate (object x robots x controller x control period)</h2>")
     parts.append(_html_table(
@@ -345,7 +451,7 @@ def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -
     parts += _fig_html(figs, "plans")
     parts.append("<h2>Does eps* predict the breaking point?</h2>"
                  + _html_table(_EPS_HEAD, [_eps_cells(e, a.robot_radius) for e in a.eps])
-                 + f"<p>{_esc(_eps_conclusion(a))}</p>")
+                 + f"<p class='note'>{_esc(_eps_conclusion(a))}</p>")
     parts += _fig_html(figs, "eps")
     parts.append("<h2>Inter-robot distances (like the paper's Figs. 10-14)</h2>")
     parts += _fig_html(figs, "distances") or ["<p>No time series in the results.</p>"]
@@ -365,12 +471,18 @@ def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -
     return "\n".join(parts)
 
 
-def _fig_html(figs: list, section: str) -> list[str]:
-    from ..viz.report import png_base64
+def _code(escaped: str) -> str:
+    """`` `text` `` -> ``<code>text</code>`` in already escaped HTML."""
+    import re
 
-    return [f"<figure><img alt='{_esc(name)}' src='data:image/png;base64,{png_base64(png)}'>"
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", escaped)
+
+
+def _fig_html(figs: list, section: str) -> list[str]:
+    """``<figure>`` elements showing ``figures/NAME`` (written next to the page)."""
+    return [f"<figure><img alt='{_esc(cap)}' src='figures/{_esc(name)}' loading='lazy'>"
             f"<figcaption>{_esc(cap)}</figcaption></figure>"
-            for sec, cap, png, name in figs if sec == section]
+            for sec, cap, _png, name in figs if sec == section]
 
 
 # --------------------------------------------------------------------------- Markdown
@@ -386,7 +498,10 @@ def _md_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
 
 def _markdown(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -> str:
     ctls = list(a.controllers)
-    lines = [f"# {a.title}", "", counts_text(a, f"`{os.path.basename(rs.path)}`"), "",
+    banner = reduced_text(a)
+    lines = [f"# {a.title}", "", *([f"> **{banner.split(':', 1)[0]}:**{banner.split(':', 1)[1]}",
+                                    ""] if banner else []),
+             counts_text(a, f"`{os.path.basename(rs.path)}`"), "",
              f"Planar mode: {defaults.get('planar_mode', 'band')}. Controller modes: "
              f"{', '.join(ctls)}. A cell succeeds when the 95% Wilson lower bound of its "
              f"success rate is >= {a.thresholds[0]:g} and fails when the upper bound is <= "
@@ -403,6 +518,8 @@ def _markdown(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any
             _evidence_text(e) for e in v.evidence) for v in by.values())
         rows.append([f"{v0.claim.text} ({v0.claim.source})", *cols, ev])
     lines += _md_table(["claim", *ctls, "evidence"], rows)
+    if untested_text(a):
+        lines += ["", untested_text(a)]
     periods, keys, by_cell = _table_keys(a)
     lines += ["", "## Success rate", ""]
     lines += _md_table(["object", "robots", "noise (m)", "controller", "eps* (m)"]

@@ -7,7 +7,27 @@ that delegates to a function of this package. Modules here import matplotlib laz
 
 from __future__ import annotations
 
-__all__ = ["pyplot", "save_figure", "figure_png", "fill_geometry"]
+__all__ = ["pyplot", "save_figure", "figure_png", "fill_geometry", "OKABE_ITO", "SEQUENTIAL_CMAP",
+           "OUTCOME_COLORS", "OUTCOME_MARKERS", "VERDICT_COLORS"]
+
+#: the Okabe-Ito palette: told apart with every common form of colour blindness
+OKABE_ITO = {"blue": "#0072B2", "vermillion": "#D55E00", "orange": "#E69F00",
+             "sky": "#56B4E9", "green": "#009E73", "yellow": "#F0E442", "purple": "#CC79A7",
+             "black": "#000000", "grey": "#7F7F7F"}
+
+#: colour map of rates in [0, 1] (perceptually uniform, colour-blind safe; no red-green)
+SEQUENTIAL_CMAP = "cividis"
+
+#: episode outcomes: colour and marker (never colour alone)
+OUTCOME_COLORS = {"delivered": OKABE_ITO["blue"], "escaped": OKABE_ITO["vermillion"],
+                  "jammed": OKABE_ITO["purple"], "timeout": OKABE_ITO["orange"],
+                  "unstable": OKABE_ITO["sky"], "error": OKABE_ITO["grey"]}
+OUTCOME_MARKERS = {"delivered": "o", "escaped": "X", "jammed": "s", "timeout": "^",
+                   "unstable": "D", "error": "."}
+
+#: certified verdicts
+VERDICT_COLORS = {"caged": OKABE_ITO["blue"], "escapes": OKABE_ITO["vermillion"],
+                  "uncertain": OKABE_ITO["orange"]}
 
 
 def pyplot():

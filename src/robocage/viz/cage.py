@@ -12,12 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from . import fill_geometry, pyplot
+from . import VERDICT_COLORS, fill_geometry, pyplot
 from .plan import _get, _halo, _legend_below, mode_note, shape_label
 
 __all__ = ["plot_cage", "VERDICT_COLORS"]
-
-VERDICT_COLORS = {"caged": "#2a9d4b", "escapes": "#d62728", "uncertain": "#ff7f0e"}
 
 
 def _outline(shape: Any, pose: Any) -> np.ndarray:

@@ -278,8 +278,14 @@ def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = Tr
     else:
         axes[0].set_title("object, O+ and robots (object frame)", fontsize=9)
         fig.suptitle(title, fontsize=11)
-        fig.text(0.5, 0.005, note, ha="center", va="bottom", fontsize=8, color="#444444")
         fig.tight_layout(rect=(0, 0.03, 1, 0.97))
+        # the note goes under the lowest legend (a saved figure grows to show it)
+        fig.canvas.draw()
+        rend = fig.canvas.get_renderer()
+        low = [leg.get_window_extent(rend).y0 / fig.bbox.height
+               for a in axes if (leg := a.get_legend()) is not None]
+        y = min([0.005, *[v - 0.01 for v in low]])
+        fig.text(0.5, y, note, ha="center", va="top", fontsize=8, color="#444444")
     if target is not None:
         fig.savefig(target, dpi=130, bbox_inches="tight")
     return fig

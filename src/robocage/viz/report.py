@@ -4,18 +4,22 @@ Every function returns a matplotlib ``Figure`` (or draws on ``ax`` when given) a
 precomputed statistics (lists, dicts, cells), so the experiments package decides what to
 plot and this module only how; it never imports :mod:`robocage.experiments`. Lengths in metres,
 times in seconds (periods are labelled in ms).
+
+Colours are colour-blind safe: rates use the ``cividis`` map (dark blue to yellow, no
+red-green), outcomes the Okabe-Ito palette with one marker shape each. Figures are at most
+11 inches (1100 px at the report's 100 dpi) wide, with text of at least 9 points.
 """
 
 from __future__ import annotations
 
 import base64
-import io
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from . import pyplot
+from . import OUTCOME_COLORS, OUTCOME_MARKERS, SEQUENTIAL_CMAP, pyplot
+from . import figure_png as _figure_png
 
 __all__ = [
     "figure_png",
@@ -31,16 +35,23 @@ __all__ = [
     "OUTCOME_COLORS",
 ]
 
-OUTCOME_COLORS = {"delivered": "#2a9d4b", "escaped": "#d62728", "jammed": "#9467bd",
-                  "timeout": "#ff7f0e", "unstable": "#8c564b", "error": "#7f7f7f"}
+#: widest report figure (inches; 1100 px at 100 dpi)
+MAX_WIDTH = 11.0
 
 
 def figure_png(fig, dpi: int = 100) -> bytes:
     """Render ``fig`` to PNG bytes and close it."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    pyplot().close(fig)
-    return buf.getvalue()
+    return _figure_png(fig, dpi=dpi)
+
+
+#: line colours (Okabe-Ito order)
+LINE_COLORS = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#56B4E9", "#CC79A7", "#000000",
+               "#F0E442"]
+
+
+def _text_colour(rate: float) -> str:
+    """Black on the light (high) end of cividis, white on the dark end."""
+    return "black" if rate >= 0.45 else "white"
 
 
 def png_base64(png: bytes) -> str:
@@ -76,22 +87,23 @@ def plot_success(cells: Sequence[Any], ax: Any = None, noise: float | None = Non
     cols = sorted({c.period for c in cells})
     plt = pyplot()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1.3 * max(len(cols), 1) + 3.2,
-                                        0.45 * max(len(rows), 1) + 1.2), layout="constrained")
+        fig, ax = plt.subplots(figsize=(min(MAX_WIDTH, 1.3 * max(len(cols), 1) + 4.2),
+                                        0.36 * max(len(rows), 1) + 1.3), layout="constrained")
     else:
         fig = ax.figure
     grid = np.full((len(rows), len(cols)), np.nan)
     for c in cells:
         grid[rows.index((c.shape_spec, c.robot_count, c.controller)), cols.index(c.period)] = c.rate
-    im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+    im = ax.imshow(grid, vmin=0, vmax=1, cmap=SEQUENTIAL_CMAP, aspect="auto")
     for c in cells:
         i, j = rows.index((c.shape_spec, c.robot_count, c.controller)), cols.index(c.period)
-        ax.text(j, i, f"{c.successes}/{c.n}", ha="center", va="center", fontsize=9)
+        ax.text(j, i, f"{c.successes}/{c.n}", ha="center", va="center", fontsize=9,
+                color=_text_colour(c.rate or 0.0))
     ax.set_xticks(range(len(cols)), [_ms(p) for p in cols])
     ax.set_yticks(range(len(rows)), [f"{o}  k={k}  {m}" for o, k, m in rows])
     ax.set_xlabel("control period")
     ax.set_title(f"success rate (noise {noise if noise is not None else '-'} m)")
-    fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02)
+    fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02, label="delivered / finished")
     return fig
 
 
@@ -116,13 +128,15 @@ def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> A
     else:
         fig = ax.figure
         panel = {m: ax for m in modes}
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = LINE_COLORS
     objs = sorted({(r["shape_spec"], r["robot_count"]) for r in rows})
     for r in rows:
         a = panel[r["controller"]]
         col = colors[objs.index((r["shape_spec"], r["robot_count"])) % len(colors)]
         ps = [p["period"] * 1000 for p in r["periods"]]
-        a.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-o", color=col,
+        idx = objs.index((r["shape_spec"], r["robot_count"]))
+        a.plot(ps, [p["max_error_mean"] * 100 for p in r["periods"]], "-",
+               marker="osD^vPX*"[(idx // len(colors)) % 8], color=col,
                label=f"{r['shape_spec']} k={r['robot_count']}")
         mean = [(q, p["mean_error_mean"] * 100)
                 for q, p in zip(ps, r["periods"], strict=True) if p["mean_error_mean"] is not None]
@@ -161,11 +175,11 @@ def plot_breaking(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
     def vals(name: str) -> list[float]:
         return [np.nan if r.get(name) is None else float(r[name]) * 100 for r in rows]
 
-    ax.bar(x - w, vals("eps_star"), w, color="#1f4e79", label="certified eps*")
+    ax.bar(x - w, vals("eps_star"), w, color="#0072B2", label="certified eps*")
     sig = [np.nan if r.get("axis") != "noise" or r.get("breaking_value") is None
            else float(r["breaking_value"]) * 100 for r in rows]
-    ax.bar(x, sig, w, color="#e9a23b", label="breaking sigma")
-    ax.bar(x + w, vals("error_at_breaking"), w, color="#d62728",
+    ax.bar(x, sig, w, color="#E69F00", hatch="//", label="breaking sigma")
+    ax.bar(x + w, vals("error_at_breaking"), w, color="#D55E00",
            label="max formation error at breaking")
     for i, r in enumerate(rows):
         if r.get("breaking_value") is None:
@@ -197,15 +211,15 @@ def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
     n = max(len(panels), 1)
     has_dev = any(p.get("deviation") is not None for p in panels)
     nrows = 2 if has_dev else 1
-    fig, axes = plt.subplots(nrows, n, figsize=(4.2 * n, 2.8 * nrows), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(nrows, n, figsize=(min(MAX_WIDTH, 3.6 * n + 0.4), 2.8 * nrows),
+                             squeeze=False, layout="constrained")
     for j, p in enumerate(panels):
         ax = axes[0, j]
         t = np.asarray(p["t"], dtype=float)
         d = np.asarray(p["distances"], dtype=float)
         if d.ndim == 1:
             d = d[:, None]
-        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        colors = LINE_COLORS
         pairs = p.get("pairs") or [(i, (i + 1) % d.shape[1]) for i in range(d.shape[1])]
         for i in range(d.shape[1]):
             a, b = pairs[i]
@@ -224,7 +238,7 @@ def plot_distances(panels: Sequence[Mapping[str, Any]], title: str = "",
             if dev is not None:
                 ax2.plot(t[: len(dev)], np.asarray(dev, dtype=float), lw=1.0, color="#444")
             if tolerance is not None:
-                ax2.axhline(tolerance, color="#d62728", ls="--", lw=1.0, label="eps*")
+                ax2.axhline(tolerance, color="#D55E00", ls="--", lw=1.0, label="eps*")
                 ax2.legend(loc="upper right", fontsize=8)
             ax2.set_xlabel("t (s)")
             if j == 0:
@@ -265,7 +279,7 @@ def plot_plan(shape, positions: Any, robot_radius: float, title: str = "",
         ax.add_patch(plt.Circle((x, y), robot_radius, color="#f4a261", ec="#9c4a00", lw=1.0,
                                 alpha=0.85))
         if tolerance:
-            ax.add_patch(plt.Circle((x, y), tolerance, fill=False, ls="--", ec="#d62728", lw=0.8))
+            ax.add_patch(plt.Circle((x, y), tolerance, fill=False, ls="--", ec="#D55E00", lw=0.8))
         ax.text(x, y, str(i), ha="center", va="center", fontsize=8)
     if len(pos) > 1:
         loop = np.vstack([pos, pos[:1]])
@@ -281,39 +295,75 @@ def plot_plan(shape, positions: Any, robot_radius: float, title: str = "",
 def plot_eps(groups: Sequence[Mapping[str, Any]], ax=None):
     """Measured max formation error of each episode against the certified eps* of its plan.
 
+    One panel per controller (rows), the (object, robots) groups along x.
+
     Parameters
     ----------
     groups : sequence of dict
-        One per (object, robots): ``label`` (str), ``tolerance`` (eps*, m) and ``points``,
-        a list of ``(max_formation_error (m), outcome)`` pairs.
+        One per (object, robots, controller): ``label`` (str, the x tick), ``tolerance``
+        (eps*, m, or None), optional ``capped`` (bool: eps* reached the robot radius, the cap
+        of the test, so it is a lower bound, drawn dashed with an arrow), optional
+        ``controller`` (str, the panel) and ``points``, a list of
+        ``(max_formation_error (m), outcome)`` pairs.
+    ax : matplotlib Axes, optional
+        Draw every group into this one axes.
     """
     plt = pyplot()
+    modes = list(dict.fromkeys(g.get("controller", "") for g in groups)) or [""]
+    labels = list(dict.fromkeys(g["label"] for g in groups))
     if ax is None:
-        fig, ax = plt.subplots(figsize=(max(4.0, 1.1 * len(groups) + 1.5), 3.8),
-                               layout="constrained")
+        fig, axes = plt.subplots(len(modes), 1, figsize=(MAX_WIDTH, 2.9 * len(modes) + 1.2),
+                                 squeeze=False, sharex=True, sharey=True, layout="constrained")
+        panel = {m: axes[i, 0] for i, m in enumerate(modes)}
     else:
         fig = ax.figure
+        panel = {m: ax for m in modes}
     rng = np.random.default_rng(0)  # jitter only, fixed seed
-    seen = set()
-    for i, g in enumerate(groups):
+    seen: set = set()
+    capped_seen = False
+    for g in groups:
+        a = panel[g.get("controller", "")]
+        i = labels.index(g["label"])
         for err, outcome in g["points"]:
             if err is None:
                 continue
             lab = outcome if outcome not in seen else None
             seen.add(outcome)
-            ax.scatter(i + rng.uniform(-0.18, 0.18), err, s=14,
-                       color=OUTCOME_COLORS.get(outcome, "#333"), label=lab, zorder=3)
+            a.scatter(i + rng.uniform(-0.2, 0.2), err, s=22, marker=OUTCOME_MARKERS.get(outcome, "o"),
+                      color=OUTCOME_COLORS.get(outcome, "#333"), label=lab, zorder=3,
+                      edgecolors="white", linewidths=0.4)
         tol = g.get("tolerance")
-        if tol is not None:
-            ax.hlines(tol, i - 0.35, i + 0.35, color="black", lw=2.0,
-                      label="eps* (certified)" if i == 0 else None, zorder=4)
-    ax.set_xticks(range(len(groups)), [g["label"] for g in groups], rotation=30, ha="right")
-    ax.set_ylabel("max formation error (m)")
-    ax.set_title("certified eps* vs measured max formation error")
+        if tol is None:
+            continue
+        if g.get("capped"):
+            a.hlines(tol, i - 0.38, i + 0.38, color="black", lw=1.6, ls=(0, (3, 2)), zorder=4,
+                     label=None if capped_seen else "eps* >= this (cap of the test)")
+            a.annotate("", (i, tol * 1.6), (i, tol), zorder=4,
+                       arrowprops={"arrowstyle": "->", "lw": 1.2, "color": "black"})
+            capped_seen = True
+        else:
+            a.hlines(tol, i - 0.38, i + 0.38, color="black", lw=2.2, zorder=4,
+                     label="eps* (certified)" if "eps" not in seen else None)
+            seen.add("eps")
     errs = [e for g in groups for e, _ in g["points"] if e is not None and e > 0]
-    if errs and max(errs) / min(errs) > 30:
-        ax.set_yscale("log")
-    ax.legend(fontsize=8, loc="best")
+    log = bool(errs) and max(errs) / min(errs) > 30
+    for m, a in panel.items():
+        if log:
+            a.set_yscale("log")
+        a.set_ylabel("max formation error (m)", fontsize=9)
+        a.set_title(f"{m} controller" if m else "", fontsize=10, loc="left")
+        a.grid(axis="y", alpha=0.3)
+        a.tick_params(labelsize=9)
+    bottom = panel[modes[-1]]
+    bottom.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=9)
+    handles, names = [], []
+    for a in panel.values():
+        for h, n in zip(*a.get_legend_handles_labels(), strict=True):
+            if n not in names:
+                handles.append(h)
+                names.append(n)
+    if handles:
+        fig.legend(handles, names, fontsize=9, loc="outside upper center", ncols=min(len(names), 5))
     return fig
 
 
@@ -328,17 +378,19 @@ def plot_heatmap(panels: Sequence[Mapping[str, Any]], title: str = ""):
     """
     plt = pyplot()
     n = max(len(panels), 1)
-    fig, axes = plt.subplots(1, n, figsize=(4.3 * n, 3.6), squeeze=False,
-                                 layout="constrained")
+    fig, axes = plt.subplots(1, n, figsize=(min(MAX_WIDTH, 4.3 * n + 1.0), 3.8), squeeze=False,
+                             layout="constrained")
     im = None
     for ax, p in zip(axes[0], panels, strict=False):
         rates = np.asarray(p["rates"], dtype=float)
-        im = ax.imshow(rates, origin="lower", vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+        im = ax.imshow(rates, origin="lower", vmin=0, vmax=1, cmap=SEQUENTIAL_CMAP, aspect="auto")
         for i in range(rates.shape[0]):
             for j in range(rates.shape[1]):
-                ax.text(j, i, p["counts"][i][j], ha="center", va="center", fontsize=8)
+                r = rates[i, j]
+                ax.text(j, i, p["counts"][i][j], ha="center", va="center", fontsize=9,
+                        color=_text_colour(0.0 if not np.isfinite(r) else float(r)))
         ax.set_xticks(range(len(p["periods"])), [_ms(v) for v in p["periods"]], rotation=30)
-        ax.set_yticks(range(len(p["noises"])), [f"{v * 100:g} cm" for v in p["noises"]])
+        ax.set_yticks(range(len(p["noises"])), [f"{v:g} m" for v in p["noises"]])
         ax.set_xlabel("control period")
         ax.set_ylabel("control noise")
         ax.set_title(p["label"], fontsize=10)
@@ -358,7 +410,7 @@ def plot_summary(summary, ax=None):
         fig = ax.figure
     names = ["ok", "errors", "skipped"]
     vals = [summary.ok, summary.errors, summary.skipped]
-    ax.bar(names, vals, color=["#2a9d4b", "#d62728", "#7f7f7f"])
+    ax.bar(names, vals, color=["#0072B2", "#D55E00", "#7F7F7F"])
     ax.set_ylabel("episodes")
     ax.set_title(f"sweep: {summary.episodes_per_second:.2f} episodes/s")
     return fig

@@ -30,7 +30,7 @@ def plot_tolerance(tol: Any, ax: Any = None, *, title: bool = True) -> Any:
     r_cm = float(tol.robot_radius) * 100
     eps = float(tol.eps_star) * 100
     up = float(tol.upper) * 100
-    ax.barh([0], [eps], color="#2a9d4b", label="proven")
+    ax.barh([0], [eps], color="#0072B2", label="proven")
     if up > eps:
         ax.barh([0], [up - eps], left=[eps], color="#ff7f0e", label="unresolved")
     if r_cm > up:
