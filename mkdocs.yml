@@ -40,6 +40,8 @@ plugins:
             show_if_no_docstring: false
             docstring_options:
               warn_unknown_params: false
+            extensions:
+              - docs/_griffe_deprecated.py:HideDeprecated
 markdown_extensions:
   - admonition
   - tables
@@ -51,6 +53,7 @@ markdown_extensions:
       check_paths: true
 exclude_docs: |
   schema/
+  _griffe_deprecated.py
 validation:
   links:
     not_found: warn

@@ -3,10 +3,20 @@
 Nothing points outside the repository, the README's links resolve, the design document
 defines every name the outputs use, the release files agree on the version, and the API
 reference builds strictly (slow).
+
+**Every documented path works as written.** Each ```` ```python ```` block of the README and
+of ``docs/*.md`` runs as it is, in a fresh process from a fresh empty folder; each shell
+block (```` ```sh ````, ```` ```bash ````, ```` ```console ````) runs its ``robocage ...``
+lines in order, through ``bash``, in a fresh folder of its own (other lines, such as
+``make``, are not run). A ```` ```toml ```` block whose first line is ``# NAME.toml`` is
+written to ``NAME.toml`` in that folder first. Every command must exit 0, except one that
+asks for a viewer window, which must say in one line that there is no display. Blocks that
+simulate, sweep, render or read a mesh are marked slow.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -92,3 +102,98 @@ def test_api_reference_builds_strictly(tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     assert (tmp_path / "site" / "design" / "index.html").exists()
     assert "check_cage" in (tmp_path / "site" / "api" / "cspace" / "index.html").read_text()
+
+
+# --------------------------------------------------------------------------- snippets
+
+DOCS = ["README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))]
+_FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```", re.S | re.M)
+_SLOW = re.compile(r"simulate|run_episode|gym\.make|experiment |sweep |replay |report |--terrain"
+                   r"|sample:|sample_mesh|from_mesh")
+SNIPPET_SECONDS = 900
+
+
+def _blocks(name: str) -> list[tuple[str, str]]:
+    return [(m.group(1), m.group(2)) for m in _FENCE.finditer((ROOT / name).read_text())]
+
+
+def _commands(body: str) -> list[str]:
+    """The ``robocage`` lines of a shell block, continuation lines joined, prompts removed."""
+    out, cur = [], ""
+    for raw in body.splitlines():
+        line = raw[2:] if raw.startswith("$ ") else raw
+        cur = f"{cur} {line.strip()}" if cur else line.strip()
+        if cur.endswith("\\"):
+            cur = cur[:-1].rstrip()
+            continue
+        if cur.startswith("robocage "):
+            out.append(cur)
+        cur = ""
+    return out
+
+
+def _toml_files(name: str) -> dict[str, str]:
+    files = {}
+    for lang, body in _blocks(name):
+        first = body.splitlines()[0] if body.strip() else ""
+        m = re.fullmatch(r"#\s*([\w.-]+\.toml)\s*", first)
+        if lang == "toml" and m:
+            files[m.group(1)] = body
+    return files
+
+
+def _cases():
+    for name in DOCS:
+        n = 0
+        for lang, body in _blocks(name):
+            if lang == "python" or (lang in ("sh", "bash", "console") and _commands(body)):
+                n += 1
+                kind = "python" if lang == "python" else "shell"
+                marks = [pytest.mark.slow] if _SLOW.search(body) else []
+                yield pytest.param(name, kind, body, id=f"{name}:{kind}{n}", marks=marks)
+
+
+def _env(bin_dir: Path) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY",
+                                                            "WAYLAND_DISPLAY")}
+    env["PYTHONPATH"] = str(ROOT / "src")
+    env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+@pytest.fixture(scope="module")
+def robocage_bin(tmp_path_factory) -> Path:
+    """A ``robocage`` on PATH that runs this checkout with this interpreter."""
+    d = tmp_path_factory.mktemp("bin")
+    exe = d / "robocage"
+    exe.write_text(f"#!/bin/sh\nexec {sys.executable} -m robocage \"$@\"\n")
+    exe.chmod(0o755)
+    return d
+
+
+def test_the_docs_have_snippets_to_run():
+    kinds = {(p.values[0], p.values[1]) for p in _cases()}
+    assert ("README.md", "python") in kinds and ("README.md", "shell") in kinds
+    assert ("docs/index.md", "python") in kinds and ("docs/envs.md", "shell") in kinds
+
+
+@pytest.mark.parametrize("name, kind, body", list(_cases()))
+def test_documented_snippet_runs_as_written(name, kind, body, tmp_path, robocage_bin):
+    env = _env(robocage_bin)
+    if kind == "python":
+        res = subprocess.run([sys.executable, "-c", body], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=SNIPPET_SECONDS, env=env)
+        assert res.returncode == 0, f"{name}: python block failed\n{res.stderr[-3000:]}"
+        return
+    for fname, text in _toml_files(name).items():
+        (tmp_path / fname).write_text(text)
+    for cmd in _commands(body):
+        res = subprocess.run(["bash", "-c", cmd], cwd=tmp_path, capture_output=True, text=True,
+                             timeout=SNIPPET_SECONDS, env=env)
+        if "--viewer" in cmd:  # documented as needing a display
+            assert res.returncode == 2 and "display" in res.stderr, (cmd, res.stderr[-500:])
+            assert res.stderr.count("\n") == 1
+            continue
+        assert res.returncode == 0, f"{name}: {cmd}\nexit {res.returncode}\n{res.stderr[-3000:]}"
+        assert "Traceback" not in res.stderr
