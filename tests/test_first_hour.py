@@ -206,7 +206,7 @@ def test_short_reprs_plot_returns_the_axes_and_png_for_jupyter():
     p = robocage.plan(box, robot_radius=0.15)
     res = robocage.check_cage(box, p.world_positions(), 0.15)
     tol = robocage.cage_tolerance(box, p.world_positions(), 0.15, resolution=0.004)
-    for value in (box, robocage.circle(0.5), p, res, tol):
+    for value in (box, robocage.circle(0.5), p, res, tol, p.tried[0]):
         text = repr(value)
         assert len(text) < 200 and "array(" not in text and "\n" not in text, text
     assert repr(p).startswith("Plan('paper:a', robot_count=4, verdict='caged'")

@@ -159,6 +159,10 @@ class KTrial:
     samples: int | None = None
     sampling: str = ""
 
+    def __repr__(self) -> str:
+        return short_repr(self, "robot_count", "tau_max", "paper_rule", "accepted",
+                          head=f"{len(self.candidates)} candidates")
+
     @property
     def k(self) -> int:
         """Deprecated alias of :attr:`robot_count`."""
