@@ -28,7 +28,7 @@ def _one_line_error(rc, err, needle):
 
 def test_version_and_help_exit_0(capsys):
     rc, out, _ = _err(capsys, ["--version"])
-    assert rc == 0 and out.startswith("robocage 0.2")
+    assert rc == 0 and out.startswith("robocage 1.0")
     rc, out, _ = _err(capsys, ["plan", "--help"])
     assert rc == 0 and "--shape" in out and "--units" in out
 

@@ -129,7 +129,8 @@ def test_end_to_end_on_mujoco_cli_resume_and_worker_independence(tmp_path, capsy
     series = [r for r in rs.episodes if "series" in r["result"]]
     assert [r["spec"]["seed"] for r in series] == [0]
     page = (out / "report.html").read_text()
-    assert "data:image/png;base64," in page
+    assert "src='figures/" in page and (out / "report.css").exists()
+    assert "Not tested by these results" in page and "ball-4-256" in page  # named, not tabulated
     analysis = json.loads((out / "analysis.json").read_text())
     assert analysis["controllers"] == ["virtual"]
     verdicts = {v["claim"]["id"]: v["verdict"] for v in analysis["verdicts"]}
