@@ -219,7 +219,7 @@ def test_bad_meshes_are_one_line_mesh_errors(tmp_path):
     shell = trimesh.creation.icosphere(subdivisions=2)
     shell.update_faces(shell.triangles_center[:, 2] < 0.3)  # an open bowl
     cases = [(empty, "empty"), (garbage, "no triangles|not a readable"), (flat, "zero volume"),
-             (two, "2 separate bodies"), (shell, "not watertight"),
+             (two, "2 separate pieces"),
              (tmp_path / "missing.stl", "not found"), (tmp_path, "directory")]
     for src, word in cases:
         with pytest.raises(MeshError, match=word) as exc:

@@ -50,6 +50,10 @@ class GeometryTolerances:
         approximation (chord sagitta) when arcs have to be polygonised.
     max_shape_file_bytes : int
         Largest shape JSON file read (bytes): 64 MiB.
+    weld_rel : float
+        Largest gap weld of a mesh section, as a fraction of the robot radius (0.005: 0.75 mm
+        for the paper's robots). Convex decompositions leave hulls micrometres apart; a
+        section whose pieces are closer than twice this is welded into one.
     """
 
     length: float = 1e-9
@@ -63,6 +67,7 @@ class GeometryTolerances:
     max_mesh_bytes: int = 256 * 1024**2
     max_mesh_faces: int = 5_000_000
     max_shape_file_bytes: int = 64 * 1024**2
+    weld_rel: float = 0.005
 
 
 @dataclass(frozen=True)

@@ -322,7 +322,11 @@ def _convex_polygon_boundary(vertices: np.ndarray, r: float, s: np.ndarray) -> t
     en = np.column_stack([e[:, 1], -e[:, 0]]) / elen[:, None]  # outward for CCW
     ang = np.arctan2(en[:, 1], en[:, 0])
     prev = np.roll(ang, 1)
-    turn = np.mod(ang - prev, 2 * np.pi)  # exterior angle at vertex i
+    # exterior angle at vertex i, in [0, pi]: a vertex that turns slightly the wrong way
+    # (a near-flat reflex vertex within the convexity tolerance) has no arc. Wrapping
+    # its turn into [0, 2 pi) gave it an arc of almost a full circle around the vertex,
+    # whose samples lay inside the object.
+    turn = np.maximum(np.mod(ang - prev + np.pi, 2 * np.pi) - np.pi, 0.0)
     arc_len = r * turn
     seg = np.empty(2 * len(v))
     seg[0::2] = arc_len

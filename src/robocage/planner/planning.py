@@ -18,8 +18,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..config import CERTIFIER_TOL, PAPER, PLANNER_TOL
-from ..errors import InvalidParameterError, LimitExceededError, NotCageableError, SearchBudgetError
+from ..config import CERTIFIER_TOL, GEOMETRY_TOL, PAPER, PLANNER_TOL
+from ..errors import (
+    CollisionError,
+    InvalidParameterError,
+    LimitExceededError,
+    NotCageableError,
+    SearchBudgetError,
+)
 from ..immobilization import ANGLE_TOL, angular_gaps
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
 from .certify import _Cert, _certify
@@ -359,9 +365,26 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
                 note=f"infeasible after fine tuning: robots {i} and {j} are {dmin:.4f} m "
                      f"apart < 2r = {tb.min_sep:.4f} m"))
             continue
+        target = shp if opt.certify_on is None else opt.certify_on
+        gap = float(np.min(target.signed_distance(pos))) - opt.r
+        if gap < -GEOMETRY_TOL.length * max(1.0, target.rho):
+            # a sample off the grown outline: this candidate is wrong, not the user's input
+            trials.append(CandidateTrial(
+                indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
+                accepted=False, certify_seconds=0.0, state=state,
+                note=f"rejected: a robot of this candidate overlaps the object by "
+                     f"{-gap:.3g} m (a boundary sample off the grown outline)"))
+            continue
         if state is CertState.CERTIFIED:
-            cert = _certify(shp if opt.certify_on is None else opt.certify_on, pos, opt.r,
-                            opt.band, opt.resolution, opt.require, escapes)
+            try:
+                cert = _certify(target, pos, opt.r, opt.band, opt.resolution, opt.require,
+                                escapes)
+            except CollisionError as exc:
+                trials.append(CandidateTrial(
+                    indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
+                    accepted=False, certify_seconds=0.0, state=state,
+                    note=f"rejected by the certifier: {exc}"))
+                continue
             state = cert.state
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE

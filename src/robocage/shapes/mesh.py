@@ -42,6 +42,7 @@ import shapely
 from .._io import read_bytes
 from ..config import GEOMETRY_TOL, PAPER
 from ..errors import InvalidParameterError, LimitExceededError, MeshError
+from ._bodies import BodyReport, one_solid
 from ._common import check_positive
 from ._section import down_pieces, project_union
 from .core import Polygon
@@ -86,7 +87,15 @@ class MeshSource:
     holes_filled : tuple of dict
         Each filled hole: ``area`` (m^2), ``inscribed_radius`` (m), ``robot_fits`` (bool).
     repairs : tuple of str
-        What was repaired (e.g. ``"filled holes"``, ``"fixed winding"``).
+        What was repaired (e.g. ``"filled holes"``, ``"hulled open bodies"``).
+    bodies : BodyReport or None
+        How many bodies the file held and what was done to make them one rigid solid
+        (closed, hulled, fused; separate objects and their distance).
+    weld : float
+        Gaps (m) welded in the section: pieces closer than ``2 * weld`` were joined by a
+        closing of radius ``weld`` (0: none). The planar shape is then within ``weld`` of
+        the mesh's section; a tolerance eps* certified for it holds for the mesh itself
+        down to ``eps* - weld``.
     """
 
     file: str | None
@@ -103,6 +112,8 @@ class MeshSource:
     volume: float
     holes_filled: tuple = ()
     repairs: tuple = ()
+    bodies: BodyReport | None = None
+    weld: float = 0.0
     _mesh: list = field(default_factory=list, repr=False)
 
     def mesh(self) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +136,7 @@ class MeshSource:
                 raise MeshError(f"mesh file {self.file} changed since the shape was made "
                                 f"(sha256 {digest[:12]}..., expected {self.sha256[:12]}...)")
             tm = _load_bytes(data, where)
-            tm, _ = _prepare(tm, self.units, self.up, where, processed=True)
+            tm, _, _ = _prepare(tm, self.units, self.up, where)
             self._mesh.append((_frozen(tm.vertices, float), _frozen(tm.faces, np.int64)))
         return self._mesh[0]
 
@@ -144,7 +155,9 @@ class MeshSource:
                 "planar_mode": self.planar_mode, "robot_height": self.robot_height,
                 "robot_radius": self.robot_radius, "height": self.height,
                 "volume": self.volume, "holes_filled": [dict(h) for h in self.holes_filled],
-                "repairs": list(self.repairs)}
+                "repairs": list(self.repairs),
+                "bodies": None if self.bodies is None else self.bodies.to_json(),
+                "weld": self.weld}
 
     @classmethod
     def from_json(cls, data: Any) -> MeshSource:
@@ -163,10 +176,13 @@ class MeshSource:
                        height=float(data.get("height", 0.0)),
                        volume=float(data.get("volume", 0.0)),
                        holes_filled=tuple(dict(h) for h in data.get("holes_filled", ())),
-                       repairs=tuple(str(r) for r in data.get("repairs", ())))
+                       repairs=tuple(str(r) for r in data.get("repairs", ())),
+                       bodies=None if data.get("bodies") is None
+                       else BodyReport.from_json(data["bodies"]),
+                       weld=float(data.get("weld", 0.0)))
         except KeyError as exc:
             raise MeshError(f'shape "source" lacks the key {exc.args[0]!r}') from None
-        except (TypeError, ValueError, OverflowError) as exc:
+        except (TypeError, ValueError, OverflowError, AttributeError) as exc:
             raise MeshError(f'shape "source" is malformed: {exc}'[:200]) from None
 
 
@@ -197,9 +213,12 @@ def _load_bytes(data: bytes, name: str) -> Any:
     return loaded
 
 
-def _prepare(tm: Any, units: str, up: str, name: str, *,
-             processed: bool = False) -> tuple[Any, tuple[str, ...]]:
-    """Validate and repair ``tm``; return it in metres, z up, resting on z = 0."""
+def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, ...], BodyReport]:
+    """Validate ``tm`` and make its bodies one solid (:func:`one_solid`).
+
+    Returns the solid in metres, z up, resting on z = 0, the repairs made and the
+    :class:`BodyReport`.
+    """
     import trimesh
 
     v = np.asarray(tm.vertices, dtype=float)
@@ -218,39 +237,28 @@ def _prepare(tm: Any, units: str, up: str, name: str, *,
         raise MeshError(f"mesh {name} extends to {float(np.abs(v).max()):.3g} m, beyond the "
                         f"limit of {lim:.0e} m (wrong units?)")
     v[:, 2] -= v[:, 2].min()
-    if processed:  # merged on load: scaling and turning keep it merged
-        m = tm  # freshly loaded from a file: ours to change
-        m.vertices = v
-        m.update_faces(m.nondegenerate_faces())
-    else:
-        m = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=True, validate=True)
-    if len(m.faces) == 0:
-        raise MeshError(f"mesh {name} has only degenerate triangles (no volume)")
-    extent = float(np.ptp(m.vertices, axis=0).max())
+    extent = float(np.ptp(v, axis=0).max())
     if extent <= 0.0:
         raise MeshError(f"mesh {name} is a single point")
-    bodies = int(m.body_count)
-    if bodies > 1:
-        raise MeshError(f"mesh {name} has {bodies} separate bodies; give one solid object")
-    repairs: list[str] = []
-    if not m.is_watertight:
-        trimesh.repair.fill_holes(m)
-        if not m.is_watertight:
-            raise MeshError(f"mesh {name} is not watertight and cannot be repaired safely "
-                            "(open boundaries that are not simple holes)")
-        repairs.append("filled holes")
-    if not m.is_winding_consistent:
-        trimesh.repair.fix_winding(m)
-        if not m.is_winding_consistent:
-            raise MeshError(f"mesh {name} has an inconsistent winding that cannot be fixed")
-        repairs.append("fixed winding")
+    raw = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=False)
+    try:
+        m, bodies = one_solid(raw)
+    except ValueError:
+        raise MeshError(f"mesh {name} has zero volume (flat or degenerate)") from None
     vol = _signed_volume(m.vertices, m.faces)
     if abs(vol) <= GEOMETRY_TOL.zero_volume_rel * extent**3:
         raise MeshError(f"mesh {name} has zero volume (flat or degenerate)")
-    if vol < 0:
+    if vol < 0:  # pragma: no cover - one_solid winds every body outward
         m.invert()
-        repairs.append("inverted normals")
-    return m, tuple(repairs)
+    m.vertices[:, 2] -= m.vertices[:, 2].min()  # a hull or union keeps z = 0 up to rounding
+    repairs: list[str] = []
+    if bodies.closed:
+        repairs.append("filled holes")
+    if bodies.hulled:
+        repairs.append("hulled open bodies")
+    if bodies.dropped:
+        repairs.append("dropped flat bodies")
+    return m, tuple(repairs), bodies
 
 
 def _signed_volume(vertices: Any, faces: Any) -> float:
@@ -290,9 +298,97 @@ def _holes(geom: shapely.Polygon, robot_radius: float) -> tuple[shapely.Polygon,
     return shapely.Polygon(geom.exterior), tuple(filled)
 
 
+def _clean_ring(coords: Any, tiny: float) -> np.ndarray | None:
+    """Ring ``(N, 2)`` without repeated points (open), or None if it encloses no area."""
+    c = np.asarray(coords, dtype=float)[:, :2]
+    if len(c) > 1 and np.allclose(c[0], c[-1]):
+        c = c[:-1]
+    if len(c) > 1:
+        keep = np.concatenate([[True], np.hypot(*(c[1:] - c[:-1]).T) > GEOMETRY_TOL.length])
+        c = c[keep]
+    if len(c) > 2 and np.hypot(*(c[0] - c[-1])) <= GEOMETRY_TOL.length:
+        c = c[:-1]
+    if len(c) < 3:
+        return None
+    x, y = c[:, 0], c[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)))
+    return c if area > tiny else None
+
+
+def _clean_parts(geom: Any) -> list:
+    """Return the polygons of a section, rings without repeated points, slivers dropped.
+
+    The union of projected triangles can leave rings of area 1e-19 to 1e-34 m^2 (rounding
+    leftovers); removing their repeated points leaves 2 points, which GEOS refuses. Such a
+    ring is dropped here, ring by ring, before any polygon is rebuilt.
+    """
+    if not geom.is_valid:
+        geom = shapely.make_valid(geom)
+    parts = [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon"]
+    for g in shapely.get_parts(geom):  # make_valid may nest polygons in a collection
+        if g.geom_type in ("MultiPolygon", "GeometryCollection"):
+            parts.extend(p for p in shapely.get_parts(g) if p.geom_type == "Polygon")
+    if not parts:
+        return []
+    b = np.array(shapely.total_bounds(geom), dtype=float)
+    tiny = max(GEOMETRY_TOL.area * float(np.ptp(b.reshape(2, 2), axis=0).max()) ** 2, 1e-300)
+    out: list = []
+    for g in parts:
+        shell = _clean_ring(g.exterior.coords, tiny)
+        if shell is None:
+            continue
+        holes = [h for h in (_clean_ring(r.coords, tiny) for r in g.interiors) if h is not None]
+        poly = shapely.Polygon(shell, holes)
+        if not poly.is_valid:
+            poly = shapely.make_valid(poly)
+            cand = [p for p in shapely.get_parts(poly) if p.geom_type == "Polygon"]
+            out.extend(p for p in cand if p.area > tiny)
+        elif poly.area > tiny:
+            out.append(poly)
+    return out
+
+
+def _unnested(polys: list) -> list:
+    """Drop the pieces that lie in a hole of another piece (holes are filled anyway)."""
+    if len(polys) <= 1:
+        return polys
+    filled = [shapely.Polygon(p.exterior) for p in polys]
+    order = np.argsort([-f.area for f in filled], kind="stable")
+    keep: list[int] = []
+    for i in order.tolist():
+        if not any(filled[j].covers(polys[i]) for j in keep):
+            keep.append(i)
+    return [polys[i] for i in sorted(keep)]
+
+
+def _welded(polys: list, weld_max: float) -> tuple[list, float]:
+    """Pieces welded across gaps narrower than ``2 w``, the least ``w <= weld_max`` tried.
+
+    Convex decompositions leave hulls a few micrometres apart (the section of one object
+    then falls into pieces). A closing by ``w`` (grow by ``w``, shrink by ``w``, union with
+    the pieces) fills such gaps and changes nothing else by more than ``w`` (every added
+    point lies within ``w`` of the pieces). Returns the pieces unchanged and 0 when no
+    ``w <= weld_max`` joins them.
+    """
+    u = shapely.union_all(polys)
+    b = np.asarray(shapely.total_bounds(u), dtype=float)
+    ext = float(max(b[2] - b[0], b[3] - b[1]))
+    w = min(weld_max, max(1e-7 * ext, 1e-9))
+    while w <= weld_max * (1.0 + 1e-12):
+        closed = shapely.union(u, u.buffer(w, quad_segs=8, join_style="round")
+                               .buffer(-w, quad_segs=8, join_style="round"))
+        parts = _unnested(_clean_parts(closed))
+        if len(parts) == 1:
+            return parts, w
+        if w >= weld_max:
+            break
+        w = min(2.0 * w, weld_max)
+    return polys, 0.0
+
+
 def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
-                  zmax: float | None) -> MeshError:
-    parts = [g for g in shapely.get_parts(geom) if g.area > 0]
+                  zmax: float | None, weld_max: float) -> MeshError:
+    parts = sorted((g for g in shapely.get_parts(geom) if g.area > 0), key=lambda g: -g.area)
     desc = []
     for g in parts[:4]:
         on = shapely.intersects_xy(g.buffer(GEOMETRY_TOL.length), vertices[:, 0], vertices[:, 1])
@@ -300,10 +396,13 @@ def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
         lo = float(zs.min())
         top = float(zs.max()) if zmax is None else min(float(zs.max()), zmax)
         desc.append(f"z {lo:.3g}..{top:.3g} m, {g.area:.3g} m^2")
+    gap = min(float(a.distance(b)) for i, a in enumerate(parts) for b in parts[i + 1:])
     band = "whole ground projection" if zmax is None else f"section z = 0..{zmax:g} m"
     more = "" if len(parts) <= 4 else f" and {len(parts) - 4} more"
     return MeshError(f"mesh {name}: the {band} has {len(parts)} separate pieces "
-                     f"({'; '.join(desc)}{more}); robots cage one connected section")
+                     f"({'; '.join(desc)}{more}), {gap:.3g} m apart at the closest (over the "
+                     f"{weld_max:.2g} m that is welded); sections of several pieces (legs, separate "
+                     "objects) are not planned yet")
 
 
 def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str = "band",
@@ -350,19 +449,20 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     r = check_positive("robot radius", robot_radius)
     tm, path, digest = _source_of(source)
     label = name or (os.path.basename(path) if path else "mesh")
-    m, repairs = _prepare(tm, units, up, label, processed=path is not None)
+    m, repairs, bodies = _prepare(tm, units, up, label)
     verts = np.asarray(m.vertices, dtype=float)
     faces = np.asarray(m.faces, dtype=np.int64)
     zmax = h if planar_mode == "band" else None
     geom, _ = project_union(down_pieces(verts, faces, zmax))
     if geom.is_empty or geom.area <= 0.0:
         raise MeshError(f"mesh {label}: empty section in the band z = 0..{h:g} m")
-    if not geom.is_valid:
-        geom = shapely.make_valid(geom)
-    geom = shapely.remove_repeated_points(geom, GEOMETRY_TOL.length)
-    polys = [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon" and g.area > 0]
+    polys = _unnested(_clean_parts(geom))
+    weld = 0.0
+    if len(polys) > 1:
+        polys, weld = _welded(polys, GEOMETRY_TOL.weld_rel * r)
     if len(polys) != 1:
-        raise _pieces_error(label, geom, verts, zmax)
+        raise _pieces_error(label, shapely.MultiPolygon(polys), verts, zmax,
+                            weld_max=GEOMETRY_TOL.weld_rel * r)
     outer, holes = _holes(polys[0], r)
     ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
     start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, then y
@@ -372,6 +472,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
                      section_area=float(outer.area), planar_mode=planar_mode,
                      robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
                      volume=abs(_signed_volume(verts, faces)), holes_filled=holes, repairs=repairs,
+                     bodies=bodies, weld=weld,
                      _mesh=[(_frozen(verts, float), _frozen(faces, np.int64))])
     return Polygon(outer, name=label, height=src.height, mass=mass, solid="mesh",
                    planar_mode=planar_mode, source=src)
