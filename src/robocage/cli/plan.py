@@ -121,6 +121,9 @@ def format_plan(plan: Any, doc: dict | None = None) -> str:
             f"{name} {format_eps(value)}" for name, value in doc["eps_star_terrain"].items())
             + f"; the plan's eps* on the ridge is {format_eps(doc['eps_star_ridge'])}"
             + ("" if doc["accepted"] else " (NOT meeting --require)"))
+    tip = plan.tipping
+    if tip is not None:
+        lines.append(tip.describe())
     lines.append(f"{'robot':>5}  {'x':>8}  {'y':>8}   (m, object frame, after fine tuning "
                  f"beta {params.get('beta', PAPER.beta):g})")
     for i, (x, y) in enumerate(doc["robot_positions"]):

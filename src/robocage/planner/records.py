@@ -9,6 +9,7 @@ import enum
 import os
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from .._json import SCHEMA_VERSION, plain, readonly
 from .._result import ResultMixin
+from ..config import PAPER
 from ..errors import InvalidInputError
 from ..shapes import Shape, as_pose, shape_from_json, transform_points
 
@@ -323,6 +325,23 @@ class Plan(ResultMixin):
         """Area centroid ``(2,)`` (m) of the shape in the object frame (reported)."""
         return self.shape.centroid
 
+    @cached_property
+    def tipping(self) -> Any:
+        """Quasi-static tipping prediction on the paper's slope (:mod:`robocage.tipping`).
+
+        A :class:`~robocage.tipping.TippingPrediction` for the crossing along ``+x``, with
+        the robots' height of the mesh source (the paper's otherwise); ``None`` when it does
+        not apply (a mesh whose file can no longer be read).
+        """
+        from ..errors import RobocageError
+        from ..tipping import predict_tipping
+
+        h = getattr(self.shape.source, "robot_height", None) or PAPER.robot_height
+        try:
+            return predict_tipping(self.shape, robot_height=h)
+        except RobocageError:
+            return None
+
     def world_positions(self, pose: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Robot centres ``(k, 2)`` in the world for the object at ``pose`` (x, y, theta)."""
         return transform_points(self.robot_positions, as_pose(pose))
@@ -354,6 +373,7 @@ class Plan(ResultMixin):
             "shape": self.shape.to_json(),
             "robot_radius": self.robot_radius,
             "params": plain(self.params),
+            "tipping": None if self.tipping is None else self.tipping.to_json(),
         }
 
     @classmethod
