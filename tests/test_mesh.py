@@ -12,7 +12,7 @@ import shapely
 import trimesh
 
 from robocage.errors import InvalidParameterError, InvalidShapeError, MeshError, ShapeFileError
-from robocage.shapes import Polygon, circle, from_mesh, parse_shape, rectangle, shape_from_json
+from robocage.shapes import MultiPiece, Polygon, circle, from_mesh, parse_shape, rectangle, shape_from_json
 
 H = 0.28  # robot height (m)
 
@@ -215,11 +215,9 @@ def test_bad_meshes_are_one_line_mesh_errors(tmp_path):
     garbage.write_text("this is not a mesh at all\n")
     flat = _box((1.0, 1.0, 1.0))
     flat.vertices[:, 2] = 0.0  # top and bottom coincide
-    two = trimesh.util.concatenate([_box(), _box().apply_translation([3, 0, 0])])
     shell = trimesh.creation.icosphere(subdivisions=2)
     shell.update_faces(shell.triangles_center[:, 2] < 0.3)  # an open bowl
     cases = [(empty, "empty"), (garbage, "no triangles|not a readable"), (flat, "zero volume"),
-             (two, "2 separate pieces"),
              (tmp_path / "missing.stl", "not found"), (tmp_path, "directory")]
     for src, word in cases:
         with pytest.raises(MeshError, match=word) as exc:
@@ -246,16 +244,18 @@ def test_repairable_hole_is_repaired():
     assert np.allclose(s.vertices, rectangle(1.0, 0.6).vertices, atol=1e-9)
 
 
-def test_separate_pieces_name_the_heights():
+def test_a_table_section_is_its_legs():
     legs = [trimesh.creation.box((0.1, 0.1, 0.5),
                                  transform=trimesh.transformations.translation_matrix([x, y, 0.25]))
             for x in (0, 1) for y in (0, 1)]
     top = trimesh.creation.box((1.2, 1.2, 0.1),
                                transform=trimesh.transformations.translation_matrix([0.5, 0.5, 0.55]))
     table = trimesh.boolean.union(legs + [top])
-    with pytest.raises(MeshError, match=r"4 separate pieces.*z 0\.\.0\.28 m") as exc:
-        from_mesh(table)
-    _one_line(exc)
+    band = from_mesh(table)
+    assert isinstance(band, MultiPiece) and len(band.pieces) == 4
+    assert band.area == pytest.approx(0.04, rel=1e-6)
+    got = sorted(np.round([p.centroid for p in band.pieces], 5).tolist())
+    assert np.allclose(got, [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]], atol=1e-5)
     assert from_mesh(table, planar_mode="projection").area == pytest.approx(1.44, abs=1e-6)
 
 

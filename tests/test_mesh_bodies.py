@@ -13,9 +13,8 @@ import pytest
 import shapely
 import trimesh
 
-from robocage.errors import MeshError
 from robocage.minkowski import boundary_samples
-from robocage.shapes import from_mesh, parse_shape
+from robocage.shapes import MultiPiece, from_mesh, parse_shape
 from robocage.shapes._bodies import one_solid
 
 
@@ -71,20 +70,24 @@ def test_decomposition_gaps_are_welded_and_reported(gap):
     b = _box((0.4, 0.4, 0.3), (0.4 + gap, 0.0, 0.0))
     s = from_mesh(trimesh.util.concatenate([a, b]))
     src = s.source
-    assert src.bodies.objects == 2 and src.bodies.gap == pytest.approx(gap, rel=1e-3, abs=1e-7)
+    # a gap below the weld is a decomposition's gap: the bodies count as touching
+    assert src.bodies.objects == 1 and src.bodies.found == 2
     # welded by at least half the gap, at most the weld limit (0.005 r), and within it
     assert 0.5 * gap <= src.weld <= 0.005 * 0.15 + 1e-12
     true = shapely.union(a_sec := shapely.box(0, 0, 0.4, 0.4), shapely.box(0.4 + gap, 0, 0.8 + gap, 0.4))
     got = s.to_shapely()
     assert got.covers(a_sec) and got.hausdorff_distance(true) <= src.weld + 1e-9
-    assert "separate objects" in src.bodies.describe()
+    assert "separate objects" not in src.bodies.describe()
 
 
-def test_separate_objects_beyond_the_weld_say_how_far_apart():
+def test_separate_objects_beyond_the_weld_are_one_object_of_two_pieces():
     a = _box((0.4, 0.4, 0.3), (0.0, 0.0, 0.0))
     b = _box((0.4, 0.4, 0.3), (0.5, 0.0, 0.0))
-    with pytest.raises(MeshError, match=r"2 separate pieces .*0\.1 m apart"):
-        from_mesh(trimesh.util.concatenate([a, b]))
+    s = from_mesh(trimesh.util.concatenate([a, b]))
+    assert isinstance(s, MultiPiece) and len(s.pieces) == 2 and s.source.weld == 0.0
+    assert s.source.bodies.objects == 2 and s.source.bodies.gap == pytest.approx(0.1, rel=1e-9)
+    assert "0.1 m apart" in s.source.bodies.describe()
+    assert s.gaps()[0, 1] == pytest.approx(0.1, rel=1e-9)
 
 
 def test_open_shells_close_together_or_are_hulled():

@@ -34,7 +34,7 @@ from shapely.geometry import Polygon as _ShapelyPolygon
 
 from .config import GEOMETRY_TOL
 from .errors import InvalidParameterError, InvalidShapeError
-from .shapes import Disk, Polygon, Shape, check_nonnegative
+from .shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative
 
 __all__ = [
     "arc_error",
@@ -213,6 +213,8 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
         poly = _ShapelyPolygon(rr * np.column_stack([np.cos(ang), np.sin(ang)]))
         err = arc_error(total, q) if inscribed else rr - total
         return Dilation(poly, r, err, inscribed)
+    if isinstance(shape, MultiPiece):
+        return _dilate_pieces(shape, r, inscribed, max_error, quad_segs)
     if not isinstance(shape, Polygon):  # pragma: no cover - defensive
         raise InvalidParameterError(f"unsupported shape type {type(shape).__name__}")
     base = shape.to_shapely()
@@ -263,13 +265,51 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
         # the shape and the ring). One union of the shape with the pieces does not.
         poly = shapely.union_all(np.array([base, *pieces], dtype=object))
         if poly.geom_type != "Polygon":
-            raise InvalidShapeError(
-                f"the polygon overlay of this shape grown by {r:g} m failed "
-                f"({poly.geom_type}); try a slightly different robot radius or shape")
+            return _buffer_dilation(base, s, q, inscribed, shape.rho)
     poly = _drop_slivers(poly, 1e-9 * s * s, inscribed)
     err = arc_error(rad, q) if not outside else rad * (1.0 / math.cos(0.5 * quantum) - 1.0)
     err += slack
     return Dilation(poly, r, err, inscribed)
+
+
+def _buffer_dilation(base: Any, s: float, q: int, inscribed: bool, rho: float) -> Dilation:
+    """GEOS buffer in place of a failed overlay (seen on near-degenerate mesh sections).
+
+    A GEOS buffer's arc vertices lie on the circle and its fillets span at most 1.5 angle
+    quanta, so ``buffer(s)`` lies inside the true dilation and contains the dilation by
+    ``s cos(0.75 quantum)``: it is an inscribed approximation with that error, and
+    ``buffer(s / cos(0.75 quantum))`` (plus a relative slack) a circumscribed one.
+    """
+    half = 0.75 * math.pi / (2.0 * q)
+    if inscribed:
+        poly, err = base.buffer(s, quad_segs=q), s * (1.0 - math.cos(half))
+    else:
+        big = s / math.cos(half) * (1.0 + 1e-12) + 1e-12 * rho
+        poly, err = base.buffer(big, quad_segs=q), big - s
+    if poly.geom_type != "Polygon":
+        raise InvalidShapeError(f"the polygon of this shape grown by {s:g} m is not one "
+                                f"polygon ({poly.geom_type}) even by a GEOS buffer")
+    return Dilation(poly, s, err, inscribed)
+
+
+def _dilate_pieces(shape: MultiPiece, r: float, inscribed: bool, max_error: float,
+                   quad_segs: int | None) -> Dilation:
+    """Dilation (or erosion) of disjoint pieces: the union of the pieces' own.
+
+    A point is within ``r`` of the union iff it is within ``r`` of a piece; a disk lies in
+    the union of disjoint closed pieces iff it lies in one of them (it is connected). The
+    flavour (inscribed / circumscribed) of each part carries over to the union, and so does
+    the largest error bound. Every piece uses the same arc resolution.
+    """
+    if r == 0.0:
+        return Dilation(shape.to_shapely(), 0.0, 0.0, inscribed)
+    q = quad_segs if quad_segs is not None else _quad_segs_both(abs(r), max_error)
+    parts = [dilate(p, r, inscribed=inscribed, quad_segs=q) for p in shape.pieces]
+    geoms = np.array([d.polygon for d in parts if not d.polygon.is_empty], dtype=object)
+    union = shapely.union_all(geoms) if len(geoms) else _ShapelyPolygon()
+    if r > 0.0 and not union.is_valid:  # pragma: no cover - GEOS overlay failure
+        union = shapely.make_valid(union)
+    return Dilation(union, r, max(d.error for d in parts), inscribed)
 
 
 @dataclass(frozen=True)
@@ -382,6 +422,14 @@ def boundary_samples(shape: Shape, robot_radius: float, *, spacing: float | None
     r = check_nonnegative("robot radius", robot_radius)
     if isinstance(shape, Disk):
         length = 2 * math.pi * (shape.radius + r)
+    elif isinstance(shape, MultiPiece):
+        grown = dilate(shape, r).polygon if r > 0 else shape.to_shapely()
+        if grown.geom_type != "Polygon":
+            raise InvalidShapeError(
+                f"the grown pieces O+ fall into {len(shapely.get_parts(grown))} separate parts "
+                "(robots fit between them): O+ has no one boundary to sample; sample an "
+                "envelope of the pieces instead")
+        length = float(grown.exterior.length)
     elif isinstance(shape, Polygon):
         if shape.is_convex:
             length = shape.perimeter + 2 * math.pi * r
@@ -402,6 +450,14 @@ def boundary_samples(shape: Shape, robot_radius: float, *, spacing: float | None
         a = s / (shape.radius + r)
         nrm = np.column_stack([np.cos(a), np.sin(a)])
         return BoundarySamples(nrm * (shape.radius + r), nrm, s, length, r, True)
+    if isinstance(shape, MultiPiece):
+        if r == 0.0:
+            raise InvalidParameterError("boundary samples of several pieces need a robot radius > 0")
+        approx = shapely.get_coordinates(shapely.line_interpolate_point(grown.exterior, s))
+        q = shape.nearest_boundary_point(approx)
+        d = approx - q
+        nrm = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+        return BoundarySamples(q + r * nrm, nrm, s, length, r, False)
     assert isinstance(shape, Polygon)
     if shape.is_convex:
         if r == 0.0:

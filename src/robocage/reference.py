@@ -41,7 +41,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .errors import InvalidInputError, InvalidParameterError, InvalidShapeError, LimitExceededError
-from .shapes import Disk, Polygon, Shape, as_pose, check_nonnegative, check_positive
+from .shapes import Disk, MultiPiece, Polygon, Shape, as_pose, check_nonnegative, check_positive
 
 __all__ = ["ReferenceResult", "clearance", "reference_cage", "grid_for_band"]
 
@@ -59,8 +59,9 @@ def _robots(robots: Any) -> np.ndarray:
 
 
 def _check_shape(shape: Any) -> Shape:
-    if not isinstance(shape, (Polygon, Disk)):
-        raise InvalidShapeError(f"shape must be a Polygon or Disk, got {type(shape).__name__}")
+    if not isinstance(shape, (Polygon, Disk, MultiPiece)):
+        raise InvalidShapeError(f"shape must be a Polygon, Disk or MultiPiece, got "
+                                f"{type(shape).__name__}")
     return shape
 
 
@@ -122,6 +123,9 @@ def _clearance(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.ndarr
         if isinstance(shape, Disk):
             ox, oy = shape.center  # disk centre at the pose: Rot(theta) center
             g = np.hypot(dx - (cs * ox - sn * oy), dy - (sn * ox + cs * oy)) - shape.radius
+        elif isinstance(shape, MultiPiece):  # disjoint pieces: the least over the pieces
+            loc = np.column_stack([cs * dx + sn * dy, -sn * dx + cs * dy])
+            g = np.min([_polygon_signed_distance(p.vertices, loc) for p in shape.pieces], axis=0)
         else:
             loc = np.column_stack([cs * dx + sn * dy, -sn * dx + cs * dy])
             g = _polygon_signed_distance(shape.vertices, loc)  # type: ignore[attr-defined]

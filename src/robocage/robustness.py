@@ -49,7 +49,7 @@ from ._kernels.distance import boundary_distance
 from .config import GEOMETRY_TOL, PLANNER_TOL
 from .errors import InvalidInputError, InvalidShapeError
 from .minkowski import quad_segs_for
-from .shapes import Disk, Polygon, Shape, check_nonnegative
+from .shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative
 
 __all__ = [
     "DifferenceBody",
@@ -168,10 +168,11 @@ class DifferenceBody:
 def _segments(poly: Any) -> tuple[np.ndarray, np.ndarray]:
     """Start and end points ``(S, 2)`` of every boundary segment of a shapely polygon."""
     starts, ends = [], []
-    for ring in (poly.exterior, *poly.interiors):
-        c = np.asarray(ring.coords, dtype=float)
-        starts.append(c[:-1])
-        ends.append(c[1:])
+    for part in shapely.get_parts(poly):  # a MultiPolygon (several pieces) part by part
+        for ring in (part.exterior, *part.interiors):
+            c = np.asarray(ring.coords, dtype=float)
+            starts.append(c[:-1])
+            ends.append(c[1:])
     return (np.ascontiguousarray(np.concatenate(starts)),
             np.ascontiguousarray(np.concatenate(ends)))
 
@@ -240,14 +241,24 @@ def convex_pieces(shape: Polygon) -> list[np.ndarray]:
     return [np.array(pc) for pc in pieces if pc is not None]
 
 
-def _nonconvex_kernel(shape: Polygon):
-    pcs = convex_pieces(shape)
+def _nonconvex_kernel(shape: Polygon | MultiPiece):
+    if isinstance(shape, MultiPiece):
+        pcs = [q for p in shape.pieces for q in convex_pieces(p)]
+    else:
+        pcs = convex_pieces(shape)
     hulls = []
     for ta in pcs:
         for tb in pcs:
             d = (ta[:, None, :] - tb[None, :, :]).reshape(-1, 2)
             hulls.append(MultiPoint(d).convex_hull)
     k = shapely.union_all(hulls)
+    if isinstance(shape, MultiPiece):
+        # K u ... of several pieces may fall apart (far pieces): keep every part
+        k = shapely.make_valid(k) if not k.is_valid else k
+        parts = [shapely.Polygon(g.exterior.coords, [h.coords for h in g.interiors
+                                                    if shapely.Polygon(h).area > PLANNER_TOL.sliver_area])
+                 for g in shapely.get_parts(k) if g.geom_type == "Polygon"]
+        return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
     if k.geom_type != "Polygon":
         k = shapely.make_valid(k)
         parts = [g for g in shapely.get_parts(k) if g.geom_type == "Polygon"]
@@ -274,10 +285,10 @@ def difference_body(shape: Shape, robot_radius: float, *,
     if isinstance(shape, Disk):
         return DifferenceBody(r, None, 2.0 * shape.radius, True, 0.0,
                               "exact: disk, depth = 2(R + r) - |v|")
-    if not isinstance(shape, Polygon):
+    if not isinstance(shape, (Polygon, MultiPiece)):
         raise InvalidShapeError(f"unsupported shape type {type(shape).__name__}")
-    v = shape.vertices
-    if shape.is_convex:
+    if isinstance(shape, Polygon) and shape.is_convex:
+        v = shape.vertices
         d = (v[:, None, :] - v[None, :, :]).reshape(-1, 2)
         hull = MultiPoint(d).convex_hull
         hull = shapely.orient_polygons(hull) if hasattr(shapely, "orient_polygons") else hull

@@ -36,6 +36,7 @@ __all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument",
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 
 SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2,y2;... | "
+              "pieces:x1,y1;...|x1,y1;... (several rigid pieces) | "
               "paper:a..d | FILE.json | mesh FILE (.stl .obj .ply .glb .gltf .off); "
               "lengths in m, coordinates kept as given (object frame)")
 
@@ -153,6 +154,19 @@ def source_line(doc: dict) -> str | None:
     parts.append(f"{len(holes)} hole(s) no robot fits into filled" if holes else "no holes filled")
     if src.get("repairs"):
         parts.append("repaired: " + ", ".join(map(str, src["repairs"])))
+    bodies = src.get("bodies")
+    if isinstance(bodies, dict):
+        from ..shapes import BodyReport
+
+        try:
+            parts.append(BodyReport.from_json(bodies).describe())
+        except (KeyError, TypeError, ValueError):
+            parts.append("bodies: unreadable record")
+    if src.get("weld"):
+        parts.append(f"gaps up to {2 * float(src['weld']):.2g} m welded")
+    pieces = shape.get("pieces") if isinstance(shape, dict) else None
+    if isinstance(pieces, list) and len(pieces) > 1:
+        parts.append(f"section of {len(pieces)} pieces, moved as one rigid object")
     return "; ".join(parts)
 
 

@@ -22,7 +22,7 @@ import shapely
 from shapely.geometry import Polygon as _SPolygon
 
 from ..errors import InvalidShapeError
-from ..shapes import Disk, Polygon, Shape
+from ..shapes import Disk, MultiPiece, Polygon, Shape
 from ._cycle import ConvexPiece
 
 __all__: list[str] = []
@@ -38,13 +38,17 @@ class Approximation:
     """
 
     shape: Shape
-    kind: str  # "exact", "inner" or "outer"
+    kind: str  # "exact", "inner", "outer" or "envelope" (of several pieces)
     error: float
 
     def describe(self) -> str:
         """Short text for the result's ``approximation`` field."""
         if self.kind == "exact":
             return "the object itself"
+        if self.kind == "envelope":
+            n = len(self.shape.vertices) if isinstance(self.shape, Polygon) else 0
+            return (f"an envelope of the pieces ({n} vertices; closing radius {self.error:.3g} m: "
+                    "the gaps between them bridged)")
         n = len(self.shape.vertices) if isinstance(self.shape, Polygon) else 0
         return (f"{self.kind} approximation ({n} vertices, Hausdorff error <= "
                 f"{self.error:.2g} m, containment checked by GEOS covers)")
@@ -133,7 +137,18 @@ def convex_piece(shape: Shape, max_vertices: int) -> tuple[ConvexPiece, np.ndarr
     """
     if isinstance(shape, Disk):
         return ConvexPiece(None, float(shape.radius)), np.array(shape.centroid, float), 0.0
-    if not isinstance(shape, Polygon):  # pragma: no cover - only two shape types
+    if isinstance(shape, MultiPiece):
+        # a convex piece inside the largest piece lies inside the object: caging it cages
+        # the object (a larger object has fewer free placements)
+        big = max(shape.pieces, key=lambda p: p.area)
+        got = convex_piece(big, max_vertices)
+        if got is None:
+            return None
+        piece, c, _ = got
+        kp = _SPolygon(piece.vertices + c)
+        err = max(_directed_hausdorff(p.vertices, kp) for p in shape.pieces)
+        return piece, c, err
+    if not isinstance(shape, Polygon):  # pragma: no cover - only these shape types
         return None
     v = np.asarray(shape.vertices, dtype=float)
     if _strictly_convex_ccw(v) and len(v) <= max_vertices:

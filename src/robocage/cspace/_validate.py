@@ -24,14 +24,14 @@ import numpy as np
 
 from ..config import CERTIFIER_TOL
 from ..errors import CollisionError, InvalidInputError, InvalidShapeError, LimitExceededError
-from ..shapes import Disk, Polygon, Shape, parse_shape
+from ..shapes import Disk, MultiPiece, Polygon, Shape, parse_shape
 
 __all__: list[str] = []
 
 
 def as_shape(shape: Any) -> Shape:
-    """A :class:`Polygon` or :class:`Disk` from a shape or a shape spec; checks the limits."""
-    if isinstance(shape, (Polygon, Disk)):
+    """A :class:`Polygon`, :class:`Disk` or :class:`MultiPiece` from a shape or a spec; checks the limits."""
+    if isinstance(shape, (Polygon, Disk, MultiPiece)):
         shp: Shape = shape
     elif isinstance(shape, Shape):  # pragma: no cover - only the two concrete shapes exist
         raise InvalidShapeError(f"unsupported shape type {type(shape).__name__}")
@@ -40,6 +40,9 @@ def as_shape(shape: Any) -> Shape:
     lim = CERTIFIER_TOL
     if isinstance(shp, Polygon) and len(shp.vertices) > lim.max_vertices:
         raise LimitExceededError(f"polygon has {len(shp.vertices)} vertices, above the limit "
+                                 f"max_vertices={lim.max_vertices} of the caging test")
+    if isinstance(shp, MultiPiece) and shp.vertex_count > lim.max_vertices:
+        raise LimitExceededError(f"the pieces have {shp.vertex_count} vertices, above the limit "
                                  f"max_vertices={lim.max_vertices} of the caging test")
     return shp
 
@@ -93,6 +96,9 @@ def check_scene_size(shape: Shape, robots: np.ndarray, r: float, band: float) ->
     cbar = robots.mean(axis=0)
     if isinstance(shape, Polygon):  # radius about the centroid, without building a copy
         half = float(np.hypot(*(shape.vertices - shape.centroid).T).max())
+    elif isinstance(shape, MultiPiece):
+        c = shape.centroid
+        half = max(float(np.hypot(*(p.vertices - c).T).max()) for p in shape.pieces)
     else:
         half = float(shape.radius)  # type: ignore[attr-defined]
     size = float(np.hypot(*(robots - cbar).T).max()) + 2.0 * half + r

@@ -36,6 +36,7 @@ Examples
 
 from __future__ import annotations
 
+from ._bodies import BodyReport
 from ._common import Pose, as_pose, check_nonnegative, check_positive, rotation, transform_points
 from .constructors import (
                            PAPER_OBJECTS,
@@ -48,6 +49,7 @@ from .constructors import (
 )
 from .core import AnyShape, Disk, Polygon, Shape
 from .mesh import MeshSource, from_mesh
+from .multi import MultiPiece
 from .parse import MESH_SUFFIXES, is_mesh_path, load_shape_file, parse_shape, shape_from_json
 
 __all__ = [
@@ -55,8 +57,10 @@ __all__ = [
     "Shape",
     "Polygon",
     "Disk",
+    "MultiPiece",
     "AnyShape",
     "MeshSource",
+    "BodyReport",
     "polygon",
     "rectangle",
     "equilateral_triangle",

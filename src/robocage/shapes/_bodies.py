@@ -166,8 +166,8 @@ def _union(bodies: list) -> Any | None:
     return res
 
 
-def _groups(bodies: list, ext: float, may_overlap: bool = False) -> tuple[int, float | None]:
-    """Groups of bodies that touch (within ``_TOUCH_REL * ext``) and their least gap (m).
+def _groups(bodies: list, tol: float, may_overlap: bool = False) -> tuple[int, float | None]:
+    """Groups of bodies that touch (closer than ``tol``, m) and their least gap (m).
 
     ``bodies`` do not overlap each other (the shells of a union) unless ``may_overlap``
     (then a vertex of one inside the other counts as distance 0). Exact distances are
@@ -184,7 +184,6 @@ def _groups(bodies: list, ext: float, may_overlap: bool = False) -> tuple[int, f
     hi = np.array([b.bounds[1] for b in bodies])
     box = np.linalg.norm(np.maximum(0.0, np.maximum(lo[:, None] - hi[None], lo[None] - hi[:, None])),
                          axis=2)
-    tol = _TOUCH_REL * ext
     exact: dict = {}
     ii, jj = np.nonzero(np.triu(box <= tol, 1))
     for i, j in zip(ii.tolist(), jj.tolist()):
@@ -264,8 +263,11 @@ def _without_copies(parts: list, ext: float) -> list:
     return out
 
 
-def one_solid(tm: Any) -> tuple[Any, BodyReport]:
+def one_solid(tm: Any, touch: float = 0.0) -> tuple[Any, BodyReport]:
     """Make the bodies of ``tm`` (a trimesh, metres, z up) one closed rigid solid.
+
+    Bodies closer than ``touch`` (m; at least ``1e-6`` of the mesh's extent) count as
+    touching in the report (a decomposition's gap, welded in the section).
 
     Returns
     -------
@@ -327,8 +329,8 @@ def one_solid(tm: Any) -> tuple[Any, BodyReport]:
     fused = _union(solids)
     if fused is None:
         fused = trimesh.util.concatenate(solids)
-        objects, gap = _groups(solids, ext, may_overlap=True)
+        objects, gap = _groups(solids, max(touch, _TOUCH_REL * ext), may_overlap=True)
         return fused, BodyReport(found, closed_n, hulled, dropped, "concatenated", objects, gap)
     shells = fused.split(only_watertight=False)
-    objects, gap = _groups(list(shells), ext)
+    objects, gap = _groups(list(shells), max(touch, _TOUCH_REL * ext))
     return fused, BodyReport(found, closed_n, hulled, dropped, "union", objects, gap)

@@ -431,4 +431,4 @@ class Disk(Shape):
 
 
 
-AnyShape = Polygon | Disk
+AnyShape = Polygon | Disk  # or a MultiPiece (shapes.multi), see parse_shape

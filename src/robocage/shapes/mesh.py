@@ -46,8 +46,9 @@ from ._bodies import BodyReport, one_solid
 from ._common import check_positive
 from ._section import down_pieces, project_union
 from .core import Polygon
+from .multi import MAX_PIECES, MultiPiece
 
-__all__ = ["MeshSource", "from_mesh", "UNITS", "UP_AXES"]
+__all__ = ["MeshSource", "BodyReport", "from_mesh", "UNITS", "UP_AXES"]
 
 #: Length units of mesh files and their size in metres.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -213,7 +214,8 @@ def _load_bytes(data: bytes, name: str) -> Any:
     return loaded
 
 
-def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, ...], BodyReport]:
+def _prepare(tm: Any, units: str, up: str, name: str,
+             touch: float = 0.0) -> tuple[Any, tuple[str, ...], BodyReport]:
     """Validate ``tm`` and make its bodies one solid (:func:`one_solid`).
 
     Returns the solid in metres, z up, resting on z = 0, the repairs made and the
@@ -242,7 +244,7 @@ def _prepare(tm: Any, units: str, up: str, name: str) -> tuple[Any, tuple[str, .
         raise MeshError(f"mesh {name} is a single point")
     raw = trimesh.Trimesh(vertices=v, faces=np.asarray(tm.faces), process=False)
     try:
-        m, bodies = one_solid(raw)
+        m, bodies = one_solid(raw, touch)
     except ValueError:
         raise MeshError(f"mesh {name} has zero volume (flat or degenerate)") from None
     vol = _signed_volume(m.vertices, m.faces)
@@ -362,28 +364,39 @@ def _unnested(polys: list) -> list:
 
 
 def _welded(polys: list, weld_max: float) -> tuple[list, float]:
-    """Pieces welded across gaps narrower than ``2 w``, the least ``w <= weld_max`` tried.
+    """Weld the pieces closer than ``2 weld_max`` by the least closing radius that joins them.
 
     Convex decompositions leave hulls a few micrometres apart (the section of one object
     then falls into pieces). A closing by ``w`` (grow by ``w``, shrink by ``w``, union with
     the pieces) fills such gaps and changes nothing else by more than ``w`` (every added
-    point lies within ``w`` of the pieces). Returns the pieces unchanged and 0 when no
-    ``w <= weld_max`` joins them.
+    point lies within ``w`` of the pieces). Pieces farther apart stay separate pieces.
+    Returns the pieces unchanged and 0 when no pair is that close.
     """
+    g = [shapely.Polygon(p.exterior) for p in polys]
+    n = len(g)
+    near = [(float(g[i].distance(g[j])), i, j) for i in range(n) for j in range(i + 1, n)]
+    near = [t for t in near if t[0] < 2.0 * weld_max]
+    if not near:
+        return polys, 0.0
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    a = np.array([t[1] for t in near])
+    b = np.array([t[2] for t in near])
+    groups, _ = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)),
+                                     directed=False)
     u = shapely.union_all(polys)
-    b = np.asarray(shapely.total_bounds(u), dtype=float)
-    ext = float(max(b[2] - b[0], b[3] - b[1]))
-    w = min(weld_max, max(1e-7 * ext, 1e-9))
-    while w <= weld_max * (1.0 + 1e-12):
+    w = min(weld_max, max(0.51 * max(t[0] for t in near), 1e-9))
+    while True:
         closed = shapely.union(u, u.buffer(w, quad_segs=8, join_style="round")
                                .buffer(-w, quad_segs=8, join_style="round"))
         parts = _unnested(_clean_parts(closed))
-        if len(parts) == 1:
-            return parts, w
-        if w >= weld_max:
+        if len(parts) <= groups or w >= weld_max:
             break
         w = min(2.0 * w, weld_max)
-    return polys, 0.0
+    if len(parts) >= n:
+        return polys, 0.0
+    return parts, w
 
 
 def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
@@ -401,8 +414,8 @@ def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
     more = "" if len(parts) <= 4 else f" and {len(parts) - 4} more"
     return MeshError(f"mesh {name}: the {band} has {len(parts)} separate pieces "
                      f"({'; '.join(desc)}{more}), {gap:.3g} m apart at the closest (over the "
-                     f"{weld_max:.2g} m that is welded); sections of several pieces (legs, separate "
-                     "objects) are not planned yet")
+                     f"{weld_max:.2g} m that is welded); more than the {MAX_PIECES} pieces a "
+                     "multi-piece object may have")
 
 
 def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str = "band",
@@ -430,14 +443,16 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
 
     Returns
     -------
-    Polygon
-        With ``solid="mesh"``, ``height`` the solid's height (m) and ``source`` set.
+    Polygon or MultiPiece
+        With ``solid="mesh"``, ``height`` the solid's height (m) and ``source`` set. A
+        section of several pieces (a table's legs in the band) is a :class:`MultiPiece`:
+        the pieces move as one rigid body, joined above the band.
 
     Raises
     ------
     MeshError
-        Not a mesh, empty, zero volume, several bodies, not repairable, or a section in
-        several pieces (the message names the heights). One line.
+        Not a mesh, empty, zero volume (every body flat), or a section of more than 64
+        pieces (the message names their heights). One line.
     """
     if not isinstance(units, str) or units not in UNITS:
         raise InvalidParameterError(f"units must be m, cm or mm, got {units!r}"[:120])
@@ -449,7 +464,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     r = check_positive("robot radius", robot_radius)
     tm, path, digest = _source_of(source)
     label = name or (os.path.basename(path) if path else "mesh")
-    m, repairs, bodies = _prepare(tm, units, up, label)
+    m, repairs, bodies = _prepare(tm, units, up, label, touch=2.0 * GEOMETRY_TOL.weld_rel * r)
     verts = np.asarray(m.vertices, dtype=float)
     faces = np.asarray(m.faces, dtype=np.int64)
     zmax = h if planar_mode == "band" else None
@@ -460,19 +475,29 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     weld = 0.0
     if len(polys) > 1:
         polys, weld = _welded(polys, GEOMETRY_TOL.weld_rel * r)
-    if len(polys) != 1:
+    if len(polys) > MAX_PIECES:
         raise _pieces_error(label, shapely.MultiPolygon(polys), verts, zmax,
                             weld_max=GEOMETRY_TOL.weld_rel * r)
-    outer, holes = _holes(polys[0], r)
-    ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
-    start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, then y
-    outer = shapely.Polygon(np.roll(ring, -start, axis=0))
+    rings: list = []
+    holes: list = []
+    for poly in polys:
+        outer, filled = _holes(poly, r)
+        holes.extend(filled)
+        ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
+        start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, y
+        rings.append(np.roll(ring, -start, axis=0))
+    rings.sort(key=lambda g: (float(g[0, 0]), float(g[0, 1])))  # pieces in a canonical order
+    area = float(sum(shapely.Polygon(g).area for g in rings))
     src = MeshSource(file=path, path=None if path is None else os.path.abspath(path),
                      sha256=digest, units=units, up=up, faces=int(len(faces)),
-                     section_area=float(outer.area), planar_mode=planar_mode,
+                     section_area=area, planar_mode=planar_mode,
                      robot_height=h, robot_radius=r, height=float(verts[:, 2].max()),
-                     volume=abs(_signed_volume(verts, faces)), holes_filled=holes, repairs=repairs,
-                     bodies=bodies, weld=weld,
+                     volume=abs(_signed_volume(verts, faces)), holes_filled=tuple(holes),
+                     repairs=repairs, bodies=bodies, weld=weld,
                      _mesh=[(_frozen(verts, float), _frozen(faces, np.int64))])
+    if len(rings) > 1:
+        return MultiPiece(rings, name=label, height=src.height, mass=mass,  # type: ignore[return-value]
+                          solid="mesh", planar_mode=planar_mode, source=src)
+    outer = shapely.Polygon(rings[0])
     return Polygon(outer, name=label, height=src.height, mass=mass, solid="mesh",
                    planar_mode=planar_mode, source=src)

@@ -49,13 +49,14 @@ from ..config import GEOMETRY_TOL, PAPER
 from ..errors import InvalidParameterError, InvalidShapeError, ShapeFileError
 from .constructors import circle, equilateral_triangle, paper_object, polygon, rectangle, regular_polygon
 from .core import AnyShape, Disk, Polygon, Shape
+from .multi import MultiPiece
 
 __all__ = ["parse_shape", "load_shape_file", "shape_from_json", "MESH_SUFFIXES", "is_mesh_path"]
 
 #: File name endings read as meshes (with trimesh).
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 
-_JSON_KEYS = {"type", "vertices", "radius", "center", "name", "height", "mass", "solid",
+_JSON_KEYS = {"type", "vertices", "pieces", "radius", "center", "name", "height", "mass", "solid",
               "planar_mode", "centroid", "source", "schema_version"}
 
 
@@ -87,7 +88,8 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
     ----------
     spec : str, PathLike, Shape, shapely.Polygon, dict or trimesh.Trimesh
         ``rect:W,H`` | ``triangle:S`` | ``regular:N,R`` | ``circle:R`` |
-        ``polygon:x1,y1;x2,y2;...`` | ``paper:a`` ... ``paper:d`` | a JSON shape file (see the
+        ``polygon:x1,y1;x2,y2;...`` | ``pieces:x1,y1;...|x1,y1;...`` (a multi-piece object:
+        the polygons separated by ``|``) | ``paper:a`` ... ``paper:d`` | a JSON shape file (see the
         module docstring) | a mesh file (``.stl .obj .ply .glb .gltf .off``, read by
         :func:`~robocage.shapes.from_mesh`). A :class:`Shape` is returned unchanged; a
         shapely ``Polygon`` (without holes) becomes a :class:`Polygon` in its coordinates; a
@@ -133,7 +135,7 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
             raise InvalidParameterError(f"{key} applies to mesh files only, not to {text[:60]!r}")
     head, sep, body = text.partition(":")
     head_l = head.strip().lower()
-    known = {"rect", "triangle", "regular", "circle", "polygon", "paper"}
+    known = {"rect", "triangle", "regular", "circle", "polygon", "paper", "pieces"}
     if sep and head_l in known:
         body = body.strip()
         if head_l == "rect":
@@ -150,13 +152,17 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
             return circle(r, name=text)
         if head_l == "paper":
             return paper_object(body, mode=mode, robot_height=robot_height)
+        if head_l == "pieces":
+            rings = [[_numbers(text, chunk, 2) for chunk in part.split(";") if chunk.strip()]
+                     for part in body.split("|") if part.strip()]
+            return MultiPiece(rings, name=text, height=0.4)  # type: ignore[return-value]
         pts = [_numbers(text, chunk, 2) for chunk in body.split(";") if chunk.strip()]
         return polygon(pts, name=text)
     if text.lower().endswith(".json") or os.path.exists(text):
         return load_shape_file(text)
     raise InvalidShapeError(
         f"unknown shape {text[:80]!r}: use rect:W,H, triangle:S, regular:N,R, circle:R, "
-        "polygon:x1,y1;x2,y2;..., paper:a..d, a JSON file or a mesh file "
+        "polygon:x1,y1;x2,y2;..., pieces:...|..., paper:a..d, a JSON file or a mesh file "
         f"({' '.join(MESH_SUFFIXES)})"
     )
 
@@ -235,6 +241,12 @@ def shape_from_json(data: Any, default_name: str = "shape", base_dir: str | None
             raise InvalidShapeError('polygon JSON needs "vertices": [[x, y], ...]')
         return Polygon(data["vertices"], height=data.get("height", 0.4),
                        solid=data.get("solid", "prism"), **meta)
+    if kind == "pieces":
+        pieces = data.get("pieces")
+        if not isinstance(pieces, list):
+            raise InvalidShapeError('pieces JSON needs "pieces": [[[x, y], ...], ...]')
+        return MultiPiece(pieces, height=data.get("height", 0.4),  # type: ignore[return-value]
+                          solid=data.get("solid", "prism"), **meta)
     if kind in ("circle", "disk"):
         if "radius" not in data:
             raise InvalidShapeError('circle JSON needs "radius": R')
@@ -248,4 +260,4 @@ def shape_from_json(data: Any, default_name: str = "shape", base_dir: str | None
             raise InvalidShapeError(f"circle center must be [x, y], got {center!r}"[:200])
         return Disk(r, center=tuple(center), height=height, solid=solid, **meta)
     raise InvalidShapeError(f'unknown shape type {str(data["type"])[:40]!r} '
-                            '(use "polygon", "circle" or "mesh")')
+                            '(use "polygon", "pieces", "circle" or "mesh")')
