@@ -497,6 +497,14 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
             v0 = Verdict.CAGED
             if first.verdict != Verdict.CAGED:
                 first = pre
+        elif v0 == Verdict.UNCERTAIN and ms > _QUICK_SLABS:
+            # the formation misses the requirement; resolve its own verdict with the full
+            # budget (a thin L's escape needs ~370 slabs), so the caller learns why
+            checks += 1
+            full = scene.certify(r, find_escape=True, partition=first.partition,
+                                 hint=first.witness or None)
+            if full.verdict != Verdict.UNCERTAIN:
+                first, v0 = full, full.verdict
     if v0 != Verdict.CAGED:
         return CageTolerance(0.0, 0.0, 0.0, v0, v0, False, checks, time.perf_counter() - t0,
                              b, r, escape_path=None if first.path is None

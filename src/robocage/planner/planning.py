@@ -26,13 +26,15 @@ from ..errors import (
     NotCageableError,
     SearchBudgetError,
 )
-from ..immobilization import ANGLE_TOL, angular_gaps
-from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
+from ..immobilization import ANGLE_TOL
+from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative, check_positive
 from .certify import _Cert, _certify
+from .inside import InsideFormation, make_inside_plan, try_inside
 from .records import CandidateTrial, CertState, KTrial, Plan
 from .runs import _MAX_SCANS, TIE_RULE, FormationSearch, _alpha
 from .search import fast_search
 from .span_search import _SPAN_MAX_SCANS
+from .symmetry import _congruent, _symmetries
 from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
 
 __all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
@@ -82,16 +84,24 @@ def canonical_frame(shape: Shape) -> _Frame:
     c = np.array(shape.centroid, dtype=float)
     if isinstance(shape, Disk):
         return _Frame(shape.centred(), np.eye(2), c)
-    assert isinstance(shape, Polygon)
-    v = np.asarray(shape.vertices, dtype=float) - c
-    e = np.roll(v, -1, axis=0) - v
+    if isinstance(shape, MultiPiece):  # the first longest edge over the pieces, in order
+        rings = [np.asarray(p.vertices, dtype=float) - c for p in shape.pieces]
+        e = np.vstack([np.roll(v, -1, axis=0) - v for v in rings])
+    else:
+        assert isinstance(shape, Polygon)
+        rings = [np.asarray(shape.vertices, dtype=float) - c]
+        e = np.roll(rings[0], -1, axis=0) - rings[0]
     ln = np.hypot(e[:, 0], e[:, 1])
     i = int(np.flatnonzero(ln >= ln.max() * (1.0 - PLANNER_TOL.edge_tie))[0])
     phi = math.atan2(e[i, 1], e[i, 0])
     co, si = math.cos(phi), math.sin(phi)
     rot = np.array([[co, si], [-si, co]])  # row vectors: user = canonical @ rot
     g = PLANNER_TOL.canonical_grid
-    q = np.round((v @ rot.T) / g) * g
+    if isinstance(shape, MultiPiece):
+        pieces = [np.round((v @ rot.T) / g) * g for v in rings]
+        return _Frame(MultiPiece(pieces, name=shape.name, height=shape.height,
+                                 solid=shape.solid, planar_mode=shape.planar_mode), rot, c)
+    q = np.round((rings[0] @ rot.T) / g) * g
     canon = Polygon(q, name=shape.name, height=shape.height, solid=shape.solid,
                     planar_mode=shape.planar_mode)
     return _Frame(canon, rot, c)
@@ -238,7 +248,8 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     tables = build_tables(shp, r, samples=samples, max_samples=max_samples)
     n_full = tables.n
     cache = {n_full: tables}
-    syms = _symmetries(shp)
+    # the pieces' own symmetries (candidates are certified on them), not the envelope's
+    syms = _symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
     state = CertState.CERTIFIED if certify else CertState.NOT_REQUESTED
     top_m = max(64, 16 * opt.candidates)
     tried: list[KTrial] = []
@@ -246,45 +257,81 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     fallback: _Choice | None = None
     n_start = n_full
     escapes: list[np.ndarray] = []  # certified escape paths of the candidates so far
+    inside: tuple[KTrial, InsideFormation] | None = None
+    pieces = opt.certify_on if isinstance(opt.certify_on, MultiPiece) else None
+    fallback_box: list = [None]  # the first k's best candidate, kept if no k qualifies
+    state_box = [state]
     for k in ks:
-        t_k = time.perf_counter()
-        fs, tb, note = _search_k(shp, r, k, a, top_m, cache, n_start)
-        if fs is None or tb is None:
-            tried.append(_empty_trial(k, f"not searched: {note}", time.perf_counter() - t_k,
-                                      None, note))
-            continue
-        n_start = min(n_start, tb.n)  # larger k only get harder
-        if fs.tau_max is None:
-            tried.append(_empty_trial(
-                k, f"no feasible immobilizing formation of {k} samples (robots >= 2r apart)",
-                time.perf_counter() - t_k, tb.n, note))
-            continue
-        trials, accepted, state = _try_candidates(shp, syms, fs, tb, opt, state, escapes)
-        kt = _k_trial(fs, tb, trials, accepted is not None, state, opt, note, n_full)
-        tried.append(kt)
-        if fallback is None and trials:
-            first = trials[0]
-            ii = np.array(first.indices)
-            fallback = _Choice(trial=kt, indices=first.indices, e_t=first.e_t,
-                               scatter=first.scatter, search=fs, tables=tb, cert=first,
-                               positions=tb.samples.points[ii]
-                               + b * fs.tau_max * tb.samples.normals[ii])
-        if accepted is not None:
-            ct, pos = accepted
-            chosen = _Choice(trial=kt, indices=ct.indices, e_t=ct.e_t, scatter=ct.scatter,
-                             search=fs, tables=tb, cert=ct, positions=pos)
+        chosen = _search_and_certify(k, shp, r, a, top_m, cache, n_start, syms, opt, escapes,
+                                     tried, n_full, b, fallback_box, state_box)
+        fallback, state = fallback_box[0], state_box[0]
+        if tried[-1].samples is not None:
+            n_start = min(n_start, tried[-1].samples)  # larger k only get harder
+        if chosen is not None:
             break
+        if pieces is not None and k == len(pieces.pieces) and state is CertState.CERTIFIED:
+            got = try_inside(pieces, opt.r, opt.beta, opt.band, opt.resolution, opt.require,
+                             ks, escapes)
+            if got is not None:
+                tried.append(got[0])
+                if got[0].accepted:
+                    inside = got
+                    break
     final = chosen or fallback
     params = _params(opt, tried, tables, final.tables if final else tables, robots, kmax,
                      state, shp)
     params["planning_shape"] = ("the object itself" if planned.kind == "exact" else
                                 planned.describe() + "; every candidate certified on the "
                                 "object itself")
+    if inside is not None:
+        params["planning_shape"] = ("the pieces themselves: one robot inside each piece's "
+                                    "side facing the centroid (beyond the paper's method, "
+                                    "which found no certified formation of this count "
+                                    "around the envelope)")
+        params["formation"] = "inside"
+        return make_inside_plan(user, frame, inside[0], inside[1], tried, params, t_start)
     if chosen is None:
         if robots is not None and fallback is not None:
             return _make_plan(user, frame, fallback, False, tried, params, t_start)
         raise NotCageableError(_not_cageable_message(shp, tried, opt.require, n_full))
     return _make_plan(user, frame, chosen, True, tried, params, t_start)
+
+
+def _search_and_certify(k: int, shp: Shape, r: float, a: float, top_m: int,  # noqa: PLR0913
+                        cache: dict, n_start: int, syms: list, opt: _Options, escapes: list,
+                        tried: list, n_full: int, b: float, fallback_box: list,
+                        state_box: list) -> _Choice | None:
+    """Run the paper's search for ``k`` robots and certify its candidates.
+
+    Appends the k's trial to ``tried``; updates the fallback (``fallback_box[0]``) and the
+    certification state (``state_box[0]``); returns the accepted choice or None.
+    """
+    t_k = time.perf_counter()
+    fs, tb, note = _search_k(shp, r, k, a, top_m, cache, n_start)
+    if fs is None or tb is None:
+        tried.append(_empty_trial(k, f"not searched: {note}", time.perf_counter() - t_k,
+                                  None, note))
+        return None
+    if fs.tau_max is None:
+        tried.append(_empty_trial(
+            k, f"no feasible immobilizing formation of {k} samples (robots >= 2r apart)",
+            time.perf_counter() - t_k, tb.n, note))
+        return None
+    trials, accepted, state_box[0] = _try_candidates(shp, syms, fs, tb, opt, state_box[0], escapes)
+    kt = _k_trial(fs, tb, trials, accepted is not None, state_box[0], opt, note, n_full)
+    tried.append(kt)
+    if fallback_box[0] is None and trials:
+        first = trials[0]
+        ii = np.array(first.indices)
+        fallback_box[0] = _Choice(trial=kt, indices=first.indices, e_t=first.e_t,
+                                  scatter=first.scatter, search=fs, tables=tb, cert=first,
+                                  positions=tb.samples.points[ii]
+                                  + b * fs.tau_max * tb.samples.normals[ii])
+    if accepted is None:
+        return None
+    ct, pos = accepted
+    return _Choice(trial=kt, indices=ct.indices, e_t=ct.e_t, scatter=ct.scatter,
+                   search=fs, tables=tb, cert=ct, positions=pos)
 
 
 def _planning_shape(user: Shape, vmax: int, vnc: int, simplify: bool):
@@ -296,6 +343,12 @@ def _planning_shape(user: Shape, vmax: int, vnc: int, simplify: bool):
     """
     from ..cspace._approx import Approximation, outer_polygon
 
+    if isinstance(user, MultiPiece):
+        # formations are searched around an envelope of the pieces (the paper's method
+        # needs one boundary) and certified on the pieces themselves
+        env, rad = user.envelope()
+        inner = _planning_shape(env, vmax, vnc, simplify)
+        return Approximation(inner.shape, "envelope", rad)
     if not isinstance(user, Polygon):
         return Approximation(user, "exact", 0.0)
     nv = len(user.vertices)
@@ -488,61 +541,6 @@ def _make_plan(user: Shape, frame: _Frame, ch: _Choice, accepted: bool, tried: l
 
 
 
-def _symmetries(shape: Shape) -> list[np.ndarray]:
-    """Orthogonal 2x2 maps (about the centroid) that map a polygon onto itself."""
-    if not isinstance(shape, Polygon):
-        return [np.eye(2)]
-    v = shape.vertices
-    scale = max(1.0, float(np.abs(v).max()))
-    tol = PLANNER_TOL.symmetry * scale
-    out: list[np.ndarray] = []
-    r0 = math.hypot(*v[0])
-    th0 = math.atan2(v[0, 1], v[0, 0])
-    for j in range(len(v)):
-        if abs(math.hypot(*v[j]) - r0) > tol:
-            continue
-        thj = math.atan2(v[j, 1], v[j, 0])
-        phi = thj - th0
-        c, s = math.cos(phi), math.sin(phi)
-        rot = np.array([[c, -s], [s, c]])
-        psi = th0 + thj  # reflection across the line at angle psi / 2
-        c2, s2 = math.cos(psi), math.sin(psi)
-        ref = np.array([[c2, s2], [s2, -c2]])
-        for g in (rot, ref):
-            img = v @ g.T
-            dmin = np.hypot(*(img[:, None, :] - v[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-            if np.all(dmin <= tol) and not any(np.allclose(g, h) for h in out):
-                out.append(g)
-    return out or [np.eye(2)]
-
-
-def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
-               tol: float) -> bool:
-    """Tell whether some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
-    if len(a) != len(b):
-        return False
-    if isinstance(shape, Disk):
-        # a disk's symmetries are all rotations and reflections: compare the cyclic
-        # sequences of angular gaps up to shift and reversal
-        ga = angular_gaps(np.arctan2(a[:, 1], a[:, 0]))
-        gb = angular_gaps(np.arctan2(b[:, 1], b[:, 0]))
-        rad = float(np.hypot(*a[0]))
-        atol = tol / max(rad, PLANNER_TOL.symmetry)
-        k = len(ga)
-        for seq in (gb, gb[::-1]):
-            for sft in range(k):
-                if np.all(np.abs(np.roll(seq, sft) - ga) <= atol):
-                    return True
-        return False
-    for g in syms:
-        img = a @ g.T
-        dmin = np.hypot(*(img[:, None, :] - b[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-        if np.all(dmin <= tol):
-            return True
-    return False
-
-
-
 #: Coarsest sampling the budget fallback goes down to.
 _MIN_FALLBACK_SAMPLES = 64
 
@@ -598,10 +596,13 @@ def _verdicts(trials) -> str:
 def _not_cageable_message(shp: Shape, tried: list, req: float, n_full: int) -> str:
     """One line: the k tried and why each failed, then the best found."""
     name = shp.name or type(shp).__name__.lower()
-    ks = [t.robot_count for t in tried]
+    ks = sorted({t.robot_count for t in tried})
     krange = f"{ks[0]}" if len(ks) == 1 else f"{ks[0]}..{ks[-1]}"
     parts = []
     for t in tried:
+        if t.sampling == "inside":
+            parts.append(f"k={t.robot_count} inside the pieces: {_verdicts(t.candidates)}")
+            continue
         if t.samples is None:
             parts.append(f"k={t.robot_count} not searched ({t.sampling})")
             continue

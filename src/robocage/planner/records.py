@@ -410,11 +410,13 @@ class Plan(ResultMixin):
     def tau_profile(self, **kwargs: Any) -> dict:
         """Compute |T_tau| and the best scatter as functions of tau.
 
-        See :func:`robocage.planner.tau_profile`.
+        See :func:`robocage.planner.tau_profile`. For an object of several pieces, the
+        profile of the envelope the formations were searched around.
         """
         from .profile import tau_profile
 
-        return tau_profile(self.shape, self.robot_radius, self.robot_count, **kwargs)
+        shape = self.shape.envelope()[0] if hasattr(self.shape, "envelope") else self.shape
+        return tau_profile(shape, self.robot_radius, self.robot_count, **kwargs)
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Draw the plan; returns a matplotlib ``Figure``.
