@@ -206,7 +206,7 @@ def test_same_inputs_same_outcome_and_metrics(plan_b):
     for name in ("t", "robot_xy", "object_pose", "distances", "deviation", "contact_force", "qpos"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     ja, jb = a.to_json(), b.to_json()
-    for volatile in ("wall_seconds", "realtime_factor", "plan_seconds"):
+    for volatile in ("wall_seconds", "realtime_factor", "plan_seconds", "setup_seconds"):
         ja.pop(volatile), jb.pop(volatile)
     assert ja == jb
     c = run_episode(dataclasses.replace(spec, seed=4), plan_b)

@@ -239,7 +239,8 @@ def format_episode(result: Any, doc: dict, files: dict[str, str], notes: list[st
         f"eps* {eps}; tracking max {result.max_tracking_error * 100:.2f} cm",
         f"time to goal:     {ttg}",
         f"simulated:        {result.sim_seconds:.2f} s in {result.wall_seconds:.2f} s wall "
-        f"(real-time factor {result.realtime_factor:.0f}x; planning {result.plan_seconds:.2f} s)",
+        f"(real-time factor {result.realtime_factor:.0f}x; one-time set-up "
+        f"{result.setup_seconds:.2f} s and planning {result.plan_seconds:.2f} s not counted)",
         f"certified test:   {result.cage_verdict or 'not run'} ({result.cage_checks} calls)",
     ]
     for name, path in files.items():

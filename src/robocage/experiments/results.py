@@ -51,7 +51,8 @@ __all__ = ["read_results", "ResultsWriter", "ResultSet", "load_results", "row_si
 
 #: fields that depend on the machine and load, not on the episode (excluded by
 #: :func:`row_signature` when comparing runs)
-VOLATILE_FIELDS = frozenset({"wall_seconds", "realtime_factor", "plan_seconds", "worker"})
+VOLATILE_FIELDS = frozenset({"wall_seconds", "realtime_factor", "plan_seconds", "setup_seconds",
+                             "worker"})
 
 #: older row field names and the vocabulary names they read as
 _LEGACY = {"k": "robot_count", "object": "shape_spec"}

@@ -484,7 +484,7 @@ class Episode:
         }
         stop = self.stop or Stop(Outcome.TIMEOUT, "episode not finished")
         sim_t = self.step_index * self.dt
-        wall = self._wall
+        wall = max(0.0, self._wall - self._setup_seconds)  # physics and control only
         return EpisodeResult(
             spec=spec, outcome=stop.outcome, success=stop.outcome == Outcome.DELIVERED,
             reason=stop.reason, escape_kind=stop.escape_kind,
@@ -503,6 +503,7 @@ class Episode:
             contact_force=readonly(self.T_force[sl]), qpos=readonly(self.T_qpos[sl]),
             mjcf=sc.xml, approximations=approx, config=self.config.to_json(),
             object_height=sc.object_height, object_mass=sc.object_mass, shape=self.shape,
+            setup_seconds=self._setup_seconds,
         )
 
 

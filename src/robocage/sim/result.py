@@ -107,7 +107,11 @@ class EpisodeResult(ResultMixin):
     eps_star : float or None
         The plan's tolerance eps* (m).
     sim_seconds, wall_seconds, realtime_factor : float
-        Simulated time (s), wall time of the episode without planning (s), their ratio.
+        Simulated time (s), wall time of the episode's physics and control (s, without
+        planning and without the one-time set-up), their ratio.
+    setup_seconds : float
+        One-time preprocessing (s): building the scene, the convex decomposition of a mesh
+        (cached on disk after the first run). Not counted in ``realtime_factor``.
     time_to_goal : float or None
         First time (s) the object reference point entered the goal region.
     cage_verdict : str or None
@@ -188,6 +192,7 @@ class EpisodeResult(ResultMixin):
     object_height: float | None = None
     object_mass: float | None = None
     shape: Any = field(repr=False, default=None)
+    setup_seconds: float = 0.0
 
     @property
     def robot_count(self) -> int:
@@ -254,6 +259,7 @@ class EpisodeResult(ResultMixin):
             "sim_seconds": float(self.sim_seconds),
             "wall_seconds": float(self.wall_seconds),
             "realtime_factor": self.realtime_factor,
+            "setup_seconds": float(self.setup_seconds),
             "plan_seconds": float(self.plan_seconds),
             "time_to_goal": self.time_to_goal,
             "cage_verdict": self.cage_verdict,

@@ -140,17 +140,18 @@ def add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: Any,
                     rgba=rgba, **bits)
         return ob, _ring(rad, centre, (-height / 2, height / 2)), height, z0, None, m_obj
     m_obj = _object_mass(cfg, abs(float(shape.area)) * height)
-    v = np.asarray(shape.vertices)  # type: ignore[attr-defined]
+    polys = list(getattr(shape, "pieces", ())) or [shape]  # a multi-piece object: one body
+    v = np.vstack([np.asarray(p.vertices) for p in polys])
     obj_pts = np.vstack([np.column_stack([v, np.full(len(v), z)]) for z in
                          (-height / 2, height / 2)])
-    rect = _rectangle_of(shape)
+    rect = _rectangle_of(shape) if len(polys) == 1 else None
     if rect is not None:
         # a rectangle is a box geom: MuJoCo's box colliders are exact and cheaper
         hx, hy, ang, cx, cy = rect
         ob.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, height / 2],
                     pos=[cx, cy, 0.0], quat=quat_z(ang), mass=m_obj, rgba=rgba, **bits)
         return ob, obj_pts, height, z0, None, m_obj
-    pieces = _convex_pieces(shape)  # type: ignore[arg-type]
+    pieces = [c for p in polys for c in _convex_pieces(p)]
     areas = np.array([abs(_area(p)) for p in pieces])
     for j, piece in enumerate(pieces):
         s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))

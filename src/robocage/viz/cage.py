@@ -26,6 +26,9 @@ def _outline(shape: Any, pose: Any) -> np.ndarray:
     if isinstance(shape, Disk):
         a = np.linspace(0.0, 2 * np.pi, 97)
         pts = np.column_stack([np.cos(a), np.sin(a)]) * shape.radius + np.asarray(shape.center)
+    elif hasattr(shape, "pieces"):  # several pieces: closed rings separated by NaN rows
+        rings = [np.vstack([p.vertices, p.vertices[:1], [[np.nan, np.nan]]]) for p in shape.pieces]
+        pts = np.vstack(rings)[:-1]
     else:
         pts = np.vstack([shape.vertices, shape.vertices[:1]])
     return transform_points(pts, pose)

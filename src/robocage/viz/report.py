@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import shapely
 
 from . import pyplot
 
@@ -258,8 +259,9 @@ def plot_plan(shape, positions: Any, robot_radius: float, title: str = "",
     else:
         fig = ax.figure
     geom = shape.to_shapely((0.0, 0.0, 0.0))
-    xs, ys = geom.exterior.xy
-    ax.fill(xs, ys, color="#c9d6ea", ec="#1f4e79", lw=1.2)
+    for part in shapely.get_parts(geom):  # every piece of a multi-piece object
+        xs, ys = part.exterior.xy
+        ax.fill(xs, ys, color="#c9d6ea", ec="#1f4e79", lw=1.2)
     pos = np.asarray(positions, dtype=float).reshape(-1, 2)
     for i, (x, y) in enumerate(pos):
         ax.add_patch(plt.Circle((x, y), robot_radius, color="#f4a261", ec="#9c4a00", lw=1.0,

@@ -57,6 +57,12 @@ def _obstacle_patches(ax, result) -> None:
 def _outline(shape, pose) -> np.ndarray:
     from ..shapes import transform_points
 
+    if hasattr(shape, "pieces"):  # several pieces: closed rings separated by NaN rows
+        out = []
+        for p in shape.pieces:
+            w = transform_points(np.asarray(p.vertices), pose)
+            out.append(np.vstack([w, w[:1], [[np.nan, np.nan]]]))
+        return np.vstack(out)[:-1]
     if hasattr(shape, "vertices"):
         v = np.asarray(shape.vertices)
     else:
