@@ -38,7 +38,7 @@ def test_plan_human_table_and_plot(tmp_path, capsys):
 @pytest.mark.parametrize("argv,msg", [
     (["--alpha", "1.5"], "alpha"),
     (["--robots", "2"], "robots"),
-    (["--robot-radius", "-1"], "robot radius"),
+    (["--robot-radius", "-1"], "--robot-radius: must be in (0, 10] m"),
     (["--require", "2.0", "--max-robots", "3"], "best found"),
 ])
 def test_plan_errors_are_one_line(argv, msg, capsys):

@@ -101,3 +101,25 @@ def test_sweep_rows_summary_and_report_validate(capsys, tmp_path):
     report = _run(capsys, "report", str(tmp_path / "results.jsonl"), "--no-figures", "--json")
     schema.validate(report, "report-summary")
     assert forbidden(report) == []
+
+
+@pytest.mark.parametrize("name", schema.INPUTS)
+def test_input_schemas_are_valid_published_and_carry_the_cli_limits(name):
+    from robocage.limits import LIMITS
+
+    data = schema.load(name)
+    jsonschema.Draft202012Validator.check_schema(data)
+    published = ROOT / "docs" / "schema" / f"{name}.schema.json"
+    assert json.loads(published.read_text()) == data, f"docs/schema/{name} differs"
+    for key, lim in LIMITS.items():  # one table: the schema's bounds are the CLI's
+        assert data["$defs"][key] == lim.json_schema(), key
+
+
+def test_the_packaged_configuration_validates_against_the_sweep_config_schema():
+    import tomllib
+
+    text = (ROOT / "src" / "robocage" / "data" / "paper.toml").read_text()
+    schema.validate(tomllib.loads(text), "sweep-config")
+    with pytest.raises(InvalidInputError, match="sweep-config input"):
+        schema.validate({"objects": ["paper:a"], "periods": [11.0], "noises": [0.0],
+                         "seeds": 1}, "sweep-config")

@@ -100,16 +100,16 @@ def test_config_from_toml_file(tmp_path):
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"robots": ["most"]}, "robots entry"),
+    ({"robots": ["most"]}, r"robots\[0\]: must be a robot count"),
     ({"periods": [-0.1]}, "periods"),
     ({"seeds": 0}, "seeds"),
-    ({"bogus": 1}, "unknown configuration field"),
+    ({"bogus": 1}, "unknown field"),
     ({"objects": []}, "objects"),
     ({"episode": "no_colon"}, "module:function"),
-    ({"robots": [1]}, "robots entry must be >= 2"),
-    ({"periods": []}, "periods must be a non-empty list"),
-    ({"controllers": ["pid"]}, "controllers entry 'pid'"),
-    ({"controllers": []}, "controllers must be a non-empty list"),
+    ({"robots": [1]}, "robot_count must be at least 3"),
+    ({"periods": []}, "periods: must be a non-empty list"),
+    ({"controllers": ["pid"]}, r"controllers\[0\]: 'pid': use one of"),
+    ({"controllers": []}, "controllers: must be a non-empty list"),
 ])
 def test_config_errors(change, message):
     with pytest.raises(ConfigError, match=message):
@@ -206,12 +206,12 @@ def test_dying_worker_becomes_error_row_and_sweep_goes_on(tmp_path):
 
 
 def test_failed_plan_is_a_config_error_before_any_episode_runs(tmp_path):
-    # robots = [2]: the toy planner cannot cage with 2 robots. That is known without any
+    # robots = [13]: the toy planner cannot cage with 13 robots. That is known without any
     # infrastructure, so the sweep stops before running anything (no error rows).
-    cfg = toy_config(robots=[2, 3], objects=["paper:b"], seeds=1)
+    cfg = toy_config(robots=[13, 3], objects=["paper:b"], seeds=1)
     path = tmp_path / "r.jsonl"
     with pytest.raises(ConfigError, match=r"1 grid entry cannot be planned: grid 'main', "
-                                          r"robots 2: paper:b with 2 robots: ValueError"):
+                                          r"robots 13: paper:b with 13 robots: ValueError"):
         run_sweep(cfg, path, workers=1, progress=False)
     assert episode_rows(path) == []
     # the plan that worked is kept and reused once the grid is fixed

@@ -125,6 +125,49 @@ def test_huge_grids_are_a_limit_error_not_a_memory_error():
     assert time.perf_counter() - t0 < 5.0  # no list of 10^8 seeds is ever built
 
 
+@pytest.mark.parametrize("change, words", [
+    ({"periods": [11.0]}, r"grid 'main' periods\[0\]: period 11 s is above the limit of 10 s "
+                          r"\(the limit of --period\)"),
+    ({"defaults": {"max_time": 1e9}}, r"\[defaults\] max_time: max_time 1000000000 s is above "
+                                      r"the limit of 3600 s"),
+    ({"robots": [1000]}, r"robot_count 1000 is above the limit of 64 \(the limit of --robots\)"),
+    ({"robots": [2]}, r"robot_count must be at least 3, got 2"),
+    ({"grid": [{"name": "h", "objects": ["paper:b"], "periods": [0.064], "noises": [2.0],
+                "seeds": 1}]}, r"grid 'h' noises\[0\]: noise 2 m is above the limit of 1 m"),
+    ({"defaults": {"robot_radius": "0.15"}}, r"\[defaults\] robot_radius: robot_radius must be "
+                                             r"a number, got '0.15'"),
+])
+def test_config_values_obey_the_limits_of_their_cli_flags(change, words):
+    with pytest.raises(ConfigError, match=words):
+        toy(seeds=1, **change)
+
+
+def test_grids_are_counted_before_they_are_built_and_nesting_is_bounded(tmp_path):
+    t0 = time.perf_counter()
+    with pytest.raises(LimitExceededError, match=r"grid 'main' has 500000 episodes \(1 object x "
+                                                 r"1 robot count x 1 controller x 1000 periods "
+                                                 r"x 500 noises x 1 seed\)"):
+        toy(seeds=1, periods=[0.01 + i * 1e-4 for i in range(1000)],
+            noises=[i * 1e-4 for i in range(500)])
+    assert time.perf_counter() - t0 < 2.0
+    nested = "[" * 5000 + "0.1" + "]" * 5000
+    (tmp_path / "n.toml").write_text(f'objects = ["paper:b"]\nnoises = [0.0]\nseeds = 1\n'
+                                     f"periods = {nested}\n")
+    with pytest.raises(ConfigError, match="nest more than 32 deep"):
+        load_config(tmp_path / "n.toml")
+    deep: list = [0.1]
+    for _ in range(5000):
+        deep = [deep]
+    with pytest.raises(ConfigError, match="nest more than 32 deep"):
+        toy(periods=deep)
+
+
+def test_labels_that_resolve_beyond_the_robot_limit_are_config_errors():
+    with pytest.raises(ConfigError, match=r"robots 'least\+62': paper:b with 65 robots: "
+                                          r"robot_count 65 is above the limit of 64"):
+        expand_tasks(toy(seeds=1, robots=["least+62"]), allow_code=True)
+
+
 def test_empty_lists_are_errors():
     for field in ("periods", "noises", "objects", "robots", "controllers"):
         with pytest.raises(ConfigError, match=field):

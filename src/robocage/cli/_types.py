@@ -6,7 +6,7 @@ import argparse
 import math
 from collections.abc import Callable
 
-__all__ = ["int_in", "float_in"]
+__all__ = ["int_in", "float_in", "limited"]
 
 
 def int_in(lo: int, hi: int) -> Callable[[str], int]:
@@ -40,4 +40,30 @@ def float_in(lo: float, hi: float, *, open_lo: bool = False) -> Callable[[str], 
         return value
 
     parse.__name__ = "number"
+    return parse
+
+
+def limited(name: str) -> Callable[[str], float | int]:
+    """An argparse type for the value of :data:`robocage.limits.LIMITS` ``[name]``.
+
+    The flag and a sweep configuration's field of the same name obey one limit, in the
+    same words.
+    """
+    from ..limits import LIMITS
+
+    lim = LIMITS[name]
+
+    def parse(text: str) -> float | int:
+        try:
+            value: float | int = int(text) if lim.integer else float(text)
+        except ValueError:
+            kind = "an integer" if lim.integer else "a number"
+            raise argparse.ArgumentTypeError(f"must be {kind} in {lim.range_text}, "
+                                             f"got {text[:40]!r}") from None
+        found = lim.problem(value)
+        if found is not None:
+            raise argparse.ArgumentTypeError(f"must be in {lim.range_text}, got {text[:40]!r}")
+        return value
+
+    parse.__name__ = "integer" if lim.integer else "number"
     return parse

@@ -25,6 +25,8 @@ import numpy as np
 from .. import _json
 from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
 from ..errors import InvalidInputError, InvalidParameterError, OutputError
+from ..limits import LIMITS
+from ._types import limited
 
 __all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument",
            "check_mesh_options", "shape_from_args", "parse_points", "parse_floats",
@@ -40,12 +42,12 @@ SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2
               "lengths in m, coordinates kept as given (object frame)")
 
 #: most boundary samples ``plan --samples`` accepts (the planner's own limit)
-MAX_SAMPLES = 4_000
+MAX_SAMPLES = int(LIMITS["samples"].hi)
 
-#: largest accepted object height, mass and density given on the command line
-MAX_HEIGHT_M = 100.0
-MAX_MASS_KG = 1e6
-MAX_DENSITY = 1e5
+#: largest accepted object height, mass and density (:data:`robocage.limits.LIMITS`)
+MAX_HEIGHT_M = float(LIMITS["height"].hi)
+MAX_MASS_KG = float(LIMITS["mass"].hi)
+MAX_DENSITY = float(LIMITS["density"].hi)
 
 
 def warn(message: str) -> None:
@@ -81,7 +83,7 @@ def add_shape_argument(parser: argparse.ArgumentParser, *, required: bool = True
     parser.add_argument("--up", choices=("z", "y"), default=None,
                         help="up axis of a mesh file (default z)")
     if height:
-        parser.add_argument("--height", type=float, default=None, metavar="M",
+        parser.add_argument("--height", type=limited("height"), default=None, metavar="M",
                             help="object height in m (default: the shape's own, 0.4 m for "
                                  "built-in shapes)")
 

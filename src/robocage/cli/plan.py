@@ -13,9 +13,8 @@ import argparse
 from typing import Any
 
 from ..config import PAPER
-from ._types import float_in, int_in
+from ._types import float_in, limited
 from .common import (
-    MAX_SAMPLES,
     add_shape_argument,
     check_figure_path,
     check_json_path,
@@ -39,9 +38,9 @@ def register(subparsers: Any) -> None:
                     "certified caged with tolerance eps* >= --require. Positions are in the "
                     "shape's own frame (m).")
     add_shape_argument(p)
-    p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="R",
+    p.add_argument("--robot-radius", type=limited("robot_radius"), default=PAPER.robot_radius, metavar="R",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
-    p.add_argument("--robot-height", type=float_in(0, 10, open_lo=True), default=None, metavar="M",
+    p.add_argument("--robot-height", type=limited("robot_height"), default=None, metavar="M",
                    help=f"robot height in m: the band of a 3-D object (default "
                         f"{PAPER.robot_height})")
     p.add_argument("--require", type=float, default=PAPER.require, metavar="EPS",
@@ -51,14 +50,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--beta", type=float, default=None, metavar="B",
                    help=f"fine tuning beta * tau_max (default {PAPER.beta}; "
                         f"{PAPER.beta_ball} for the ball)")
-    p.add_argument("--samples", type=int_in(3, MAX_SAMPLES), default=None, metavar="N",
+    p.add_argument("--samples", type=limited("samples"), default=None, metavar="N",
                    help="boundary samples of O+ (default: spacing <= 1 cm, at least 360)")
-    p.add_argument("--robots", type=int_in(3, 64), default=None, metavar="K",
+    p.add_argument("--robots", type=limited("robot_count"), default=None, metavar="K",
                    help="fix the number of robots (the plan is shown even if it fails "
                         "--require)")
-    p.add_argument("--max-robots", type=int_in(1, 64), default=PAPER.max_robots, metavar="K",
+    p.add_argument("--max-robots", type=limited("max_robots"), default=PAPER.max_robots, metavar="K",
                    help=f"largest number of robots tried (default {PAPER.max_robots})")
-    p.add_argument("--candidates", type=int_in(1, 1000), default=4, metavar="M",
+    p.add_argument("--candidates", type=limited("candidates"), default=4, metavar="M",
                    help="candidates of T_tau certified per k before k + 1 (default 4)")
     p.add_argument("--band", type=float_in(0, 1, open_lo=True), default=0.01, metavar="M",
                    help="resolution of the caging proofs in m (default 0.01)")

@@ -24,10 +24,8 @@ from typing import Any
 from .._io import read_text
 from ..config import PAPER
 from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
-from ._types import float_in, int_in
+from ._types import int_in, limited
 from .common import (
-    MAX_DENSITY,
-    MAX_MASS_KG,
     SHAPE_HELP,
     _finite_positive,
     check_mesh_options,
@@ -58,30 +56,30 @@ def register(subparsers: Any) -> None:
                    help="length units of a mesh file (default m)")
     p.add_argument("--up", choices=("z", "y"), default=None,
                    help="up axis of a mesh file (default z)")
-    p.add_argument("--height", type=float, default=None, metavar="M",
+    p.add_argument("--height", type=limited("height"), default=None, metavar="M",
                    help="object height in m (default: the shape's own)")
     mass = p.add_mutually_exclusive_group()
-    mass.add_argument("--mass", type=float, default=None, metavar="KG",
+    mass.add_argument("--mass", type=limited("mass"), default=None, metavar="KG",
                       help="object mass in kg (default 5)")
-    mass.add_argument("--density", type=float, default=None, metavar="KG/M3",
+    mass.add_argument("--density", type=limited("density"), default=None, metavar="KG/M3",
                       help="object density in kg/m^3 (mass from the volume)")
-    p.add_argument("--robots", type=int_in(1, 64), default=None, metavar="K",
+    p.add_argument("--robots", type=limited("robot_count"), default=None, metavar="K",
                    help="number of robots (default: the planner's least number)")
     p.add_argument("--controller", choices=("virtual", "leader"), default=None,
                    help="formation controller: virtual leader (default) or the paper's "
                         "leader robot with followers")
-    p.add_argument("--period", type=float_in(0, 10, open_lo=True), default=0.064, metavar="S",
+    p.add_argument("--period", type=limited("period"), default=0.064, metavar="S",
                    help="control period of every robot in s (default 0.064)")
-    p.add_argument("--noise", type=float_in(0, 1), default=PAPER.control_noise, metavar="M",
+    p.add_argument("--noise", type=limited("noise"), default=PAPER.control_noise, metavar="M",
                    help=f"Gaussian position error sigma in m (default {PAPER.control_noise})")
-    p.add_argument("--speed-noise", type=float_in(0, 10), default=0.0, metavar="M/S",
+    p.add_argument("--speed-noise", type=limited("speed_noise"), default=0.0, metavar="M/S",
                    help="Gaussian speed noise sigma in m/s (default 0)")
-    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, help="random seed (default 0)")
-    p.add_argument("--max-time", type=float_in(0, 3600, open_lo=True), default=120.0, metavar="S",
+    p.add_argument("--seed", type=limited("seed"), default=0, help="random seed (default 0)")
+    p.add_argument("--max-time", type=limited("max_time"), default=120.0, metavar="S",
                    help="simulated time limit in s (default 120)")
-    p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="M",
+    p.add_argument("--robot-radius", type=limited("robot_radius"), default=PAPER.robot_radius, metavar="M",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
-    p.add_argument("--robot-height", type=float_in(0, 10, open_lo=True),
+    p.add_argument("--robot-height", type=limited("robot_height"),
                    default=PAPER.robot_height, metavar="M",
                    help=f"robot height in m (default {PAPER.robot_height})")
     p.add_argument("--plan", metavar="FILE", help="reuse a plan JSON written by 'robocage plan'")
@@ -156,10 +154,6 @@ def _validate(args: argparse.Namespace) -> Path | None:
         raise InvalidParameterError("--animate needs --out DIR")
     if not 1 <= args.frames <= 10_000:
         raise InvalidParameterError(f"--frames must be in 1..10000, got {args.frames}")
-    if args.mass is not None:
-        _finite_positive("--mass", args.mass, MAX_MASS_KG)
-    if args.density is not None:
-        _finite_positive("--density", args.density, MAX_DENSITY)
     if args.speed is not None:
         _finite_positive("--speed", args.speed, 1000.0)
     if args.size is not None:

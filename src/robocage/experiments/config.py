@@ -4,12 +4,16 @@ A sweep is described by a :class:`SweepConfig` (read from TOML with :func:`load_
 one or more :class:`Grid` blocks, each the product objects x robot counts x controllers x
 control periods x noise levels x seeds. The robot counts may be relative to the planner's
 least certified count (``"least"``, ``"least+1"``), to the paper's count (``"paper"``,
-``"paper+1"``) or explicit integers (at least 2).
+``"paper+1"``) or explicit integers (3..64, as ``--robots``).
 
 Everything that can be checked without running an episode is checked here, before anything
-runs: unknown fields, empty lists, non-finite numbers, controller names, and the size of
-the grid (at most :data:`MAX_EPISODES` episodes, :class:`~robocage.errors.LimitExceededError`
-otherwise). Shapes and plans are checked when the tasks are expanded
+runs, in this order: the nesting depth (at most :data:`~robocage.limits.MAX_NESTING`), the
+size of every grid counted from the lengths of its axes before anything is built (at most
+:data:`MAX_EPISODES` episodes, :class:`~robocage.errors.LimitExceededError` otherwise), the
+JSON Schema ``sweep-config`` (:mod:`robocage.schema`; unknown fields, empty lists, types,
+controller names, and every value within the limit of the CLI flag it mirrors,
+:data:`robocage.limits.LIMITS`), then the rules a schema cannot say (unique grid names,
+mass or density). Shapes and plans are checked when the tasks are expanded
 (:mod:`robocage.experiments.tasks`).
 
 Examples
@@ -29,11 +33,13 @@ import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 from .._io import read_text
 from ..errors import ConfigError, InvalidParameterError, LimitExceededError
+from ..limits import LIMITS, MAX_EPISODES, MAX_NESTING
 
 __all__ = ["Grid", "SweepConfig", "load_config", "CONTROLLERS", "MAX_EPISODES",
            "DEFAULT_EPISODE", "DEFAULT_PLANNER"]
@@ -46,68 +52,164 @@ DEFAULT_PLANNER = "robocage.experiments.sweep:plan_object"
 #: controller modes of the ``controllers`` grid axis (``virtual`` is the default)
 CONTROLLERS = ("virtual", "leader")
 
-#: most episodes one configuration may describe (all grids together)
-MAX_EPISODES = 200_000
-
 #: spec fields set by the grid axes (a ``[defaults]`` table cannot set them)
 GRID_FIELDS = frozenset({"object", "robots", "period", "noise", "seed", "controller"})
+
+#: the grid axes (and ``series_seeds``), in a ``[[grid]]`` table or at the top level
+_AXES = ("objects", "robots", "periods", "noises", "seeds", "series_seeds", "controllers")
 
 _ROBOTS_RE = re.compile(r"^(least|paper)(?:\s*\+\s*(\d+))?$")
 
 
-def _number_list(name: str, value: Any, *, positive: bool = False,
-                 integer: bool = False) -> tuple:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = [value]
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ConfigError(f"{name} must be a non-empty list of numbers, got {value!r}")
-    if len(value) > MAX_EPISODES:
-        raise LimitExceededError(f"{name} holds {len(value)} entries, more than the limit of "
-                                 f"{MAX_EPISODES} episodes per sweep (MAX_EPISODES)")
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f"{name} must hold finite numbers, got {v!r}")
-        if integer and int(v) != v:
-            raise ConfigError(f"{name} must hold integers, got {v!r}")
-        if positive and v <= 0:
-            raise ConfigError(f"{name} must hold positive numbers, got {v!r}")
-        if not positive and v < 0:
-            raise ConfigError(f"{name} must hold non-negative numbers, got {v!r}")
-        out.append(int(v) if integer else float(v))
-    return tuple(dict.fromkeys(out))  # keep order, drop duplicates
+def _depth_problem(data: Any) -> str | None:
+    """Where ``data`` nests lists and tables deeper than :data:`MAX_NESTING` (iteratively)."""
+    stack: list[tuple[Any, int]] = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, Mapping):
+            children: Any = value.values()
+        elif isinstance(value, (list, tuple)):
+            children = value
+        else:
+            continue
+        if depth > MAX_NESTING:
+            return f"lists and tables nest more than {MAX_NESTING} deep"
+        stack.extend((c, depth + 1) for c in children)
+    return None
 
 
-def _check_defaults(defaults: Any, where: str) -> tuple[tuple[str, Any], ...]:
-    if not isinstance(defaults, Mapping):
-        raise ConfigError(f"{where} must be a table")
-    reserved = GRID_FIELDS & set(defaults)
-    if reserved:
-        raise ConfigError(f"{where} cannot set grid field(s) {sorted(reserved)}")
-    for k, v in defaults.items():
-        if isinstance(v, bool) or not isinstance(v, (str, int, float)):
-            raise ConfigError(f"{where}: {k} must be a number or a string, got {v!r}")
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ConfigError(f"{where}: {k} must be finite, got {v!r}")
-    return tuple(sorted((str(k), v) for k, v in defaults.items()))
+def _axis_len(value: Any) -> int:
+    return max(len(value), 1) if isinstance(value, (list, tuple)) else 1
+
+
+def _grid_count(data: Mapping[str, Any]) -> tuple[int, str]:
+    """Episodes of one raw grid table, from the lengths of its axes (nothing is built)."""
+    seeds = data.get("seeds", 1)
+    n_seeds = (int(seeds) if isinstance(seeds, int) and not isinstance(seeds, bool)
+               and seeds > 0 else _axis_len(seeds))
+    parts = [(_axis_len(data.get("objects")), "object"),
+             (_axis_len(data.get("robots", 1)), "robot count"),
+             (_axis_len(data.get("controllers", 1)), "controller"),
+             (_axis_len(data.get("periods")), "period"), (_axis_len(data.get("noises")), "noise"),
+             (n_seeds, "seed")]
+    total = math.prod(n for n, _ in parts)
+    return total, " x ".join(f"{n} {w}{'' if n == 1 else 's'}" for n, w in parts)
+
+
+def _check_counts(grids: list[tuple[str, Mapping[str, Any]]]) -> None:
+    """Bound every grid, and all together, by :data:`MAX_EPISODES` before building any."""
+    total = 0
+    for name, raw in grids:
+        n, how = _grid_count(raw)
+        if n > MAX_EPISODES:
+            raise LimitExceededError(f"grid {name!r} has {n} episodes ({how}), more than the "
+                                     f"limit of {MAX_EPISODES} per sweep (MAX_EPISODES)")
+        total += n
+    if total > MAX_EPISODES:
+        raise LimitExceededError(f"the grids hold {total} episodes, more than the limit of "
+                                 f"{MAX_EPISODES} per sweep (MAX_EPISODES)")
+
+
+@cache
+def _validator(ref: str) -> Any:
+    from jsonschema import Draft202012Validator
+
+    from .. import schema
+
+    full = schema.load("sweep-config")
+    return Draft202012Validator(full if ref == "" else {"$defs": full["$defs"],
+                                                          "$ref": f"#/$defs/{ref}"})
+
+
+def _where(path: list[Any], data: Any, grid_name: str | None) -> str:
+    """Name the place of a violation in the user's terms: ``grid 'main' periods[0]``."""
+    words: list[str] = []
+    rest = list(path)
+    if grid_name is not None:
+        words.append(f"grid {grid_name!r}")
+    elif rest and rest[0] == "grid":
+        rest.pop(0)
+        grids = data.get("grid") if isinstance(data, Mapping) else None
+        if rest and isinstance(rest[0], int) and isinstance(grids, list):
+            i = rest.pop(0)
+            g = grids[i] if i < len(grids) else {}
+            name = g.get("name") if isinstance(g, Mapping) else None
+            words.append(f"grid {name if isinstance(name, str) else f'grid{i}'!r}")
+        else:
+            words.append("[[grid]]")
+    elif rest and rest[0] in _AXES:
+        words.append("grid 'main'")
+    field_text = ""
+    for p in rest:
+        if isinstance(p, int):
+            field_text += f"[{p}]"
+        elif p == "defaults" and not field_text:
+            field_text = "[defaults]" if not words else "defaults"
+        else:
+            field_text += f" {p}" if field_text else str(p)
+    if field_text:
+        words.append(field_text)
+    return " ".join(words) or "configuration"
+
+
+def _explain(error: Any) -> str:
+    """One line for one schema violation (a limit in the words of its CLI flag)."""
+    sch = error.schema if isinstance(error.schema, Mapping) else {}
+    title, inst, kind = sch.get("title"), error.instance, error.validator
+    lim = LIMITS.get(title) if isinstance(title, str) else None
+    if lim is not None:
+        found = lim.problem(inst)
+        if found is not None:
+            same = f" (the limit of {lim.flag})" if lim.flag and found[0] is LimitExceededError \
+                else ""
+            return found[1] + same
+    if kind == "additionalProperties":
+        known = set(sch.get("properties", {}))
+        extra = sorted(str(k) for k in inst if k not in known)
+        return f"unknown field(s): {', '.join(extra)}"
+    if kind == "required":
+        missing = [r for r in error.validator_value if r not in inst]
+        return f"lacks {missing[0]!r}" if missing else "lacks a field"
+    if kind in ("propertyNames", "not"):
+        return f"cannot set grid field {inst!r} (a grid axis sets it)"
+    if kind == "minItems":
+        return "must be a non-empty list"
+    show = repr(inst)
+    show = show if len(show) <= 60 else show[:57] + "..."
+    if kind == "enum":
+        return f"{show}: use one of {', '.join(map(str, error.validator_value))}"
+    err, what = error, None
+    while err is not None and what is None:  # the nearest description: the field's words
+        what = err.schema.get("description") if isinstance(err.schema, Mapping) else None
+        err = err.parent
+    return f"must be {what or 'a valid value'}, got {show}"
+
+
+def _validate(data: Any, ref: str = "", grid_name: str | None = None) -> None:
+    """Check ``data`` against the sweep-config schema (``ref``: one of its ``$defs``)."""
+    problem = _depth_problem(data)
+    if problem is not None:
+        raise ConfigError(f"configuration: {problem}")
+    from jsonschema.exceptions import best_match
+
+    error = best_match(_validator(ref).iter_errors(data))
+    if error is not None:
+        where = _where(list(error.absolute_path), data, grid_name)
+        raise ConfigError(f"{where}: {_explain(error)}")
+
+
+def _as_list(value: Any) -> list:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
 
 
 def _robot_labels(robots: Any) -> tuple[str | int, ...]:
-    if isinstance(robots, (str, int)):
-        robots = [robots]
-    if not isinstance(robots, (list, tuple)) or not robots:
-        raise ConfigError(f"robots must be a non-empty list, got {robots!r}")
     rob: list[str | int] = []
-    for r in robots:
-        if isinstance(r, bool):
-            raise ConfigError(f"robots entry {r!r} is not a count")
+    for r in _as_list(robots):
         if isinstance(r, int):
-            if r < 2:
-                raise ConfigError(f"robots entry must be >= 2, got {r}")
             rob.append(r)
             continue
-        m = _ROBOTS_RE.match(r.strip().lower()) if isinstance(r, str) else None
-        if m is None:
+        m = _ROBOTS_RE.match(r.strip().lower())
+        if m is None:  # pragma: no cover - the schema refused it
             raise ConfigError(f"robots entry {r!r}: use an integer, 'least', 'least+N', "
                               "'paper' or 'paper+N'")
         rob.append(m.group(1) if not m.group(2) or int(m.group(2)) == 0
@@ -116,14 +218,8 @@ def _robot_labels(robots: Any) -> tuple[str | int, ...]:
 
 
 def _controllers(value: Any) -> tuple[str, ...]:
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ConfigError(f"controllers must be a non-empty list of {CONTROLLERS}, got {value!r}")
-    for c in value:
-        if c not in CONTROLLERS:
-            raise ConfigError(f"controllers entry {c!r}: use one of {', '.join(CONTROLLERS)}")
-    return tuple(dict.fromkeys(value))
+    _validate(value, "controllers", None)
+    return tuple(dict.fromkeys(_as_list(value)))
 
 
 def _seeds(value: Any, count_others: int) -> tuple[int, ...]:
@@ -135,7 +231,13 @@ def _seeds(value: Any, count_others: int) -> tuple[int, ...]:
                 f"seeds = {value} gives {value * count_others} episodes, more than the limit "
                 f"of {MAX_EPISODES} episodes per sweep (MAX_EPISODES)")
         return tuple(range(value))
-    return _number_list("seeds", value, integer=True)
+    return tuple(dict.fromkeys(int(v) for v in _as_list(value)))
+
+
+def _check_defaults(defaults: Mapping[str, Any], where: str) -> tuple[tuple[str, Any], ...]:
+    if "mass" in defaults and "density" in defaults:
+        raise ConfigError(f"{where}: give the object's mass or its density, not both")
+    return tuple(sorted((str(k), v) for k, v in defaults.items()))
 
 
 @dataclass(frozen=True)
@@ -149,7 +251,7 @@ class Grid:
     objects : tuple of str
         Shape specifications (CLI syntax, e.g. ``"paper:a"``).
     robots : tuple of (str or int)
-        ``"least"``, ``"least+N"``, ``"paper"``, ``"paper+N"`` or explicit counts (>= 2).
+        ``"least"``, ``"least+N"``, ``"paper"``, ``"paper+N"`` or explicit counts (3..64).
     periods : tuple of float
         Control periods (s).
     noises : tuple of float
@@ -179,38 +281,28 @@ class Grid:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], default_name: str = "main") -> Grid:
-        """Build from one ``[[grid]]`` table (or the top-level grid fields)."""
+        """Build from one ``[[grid]]`` table (or the top-level grid fields).
+
+        The table is checked against the ``grid`` part of the sweep-config schema, after
+        its size is bounded from the lengths of its axes.
+        """
         if not isinstance(data, Mapping):
             raise ConfigError("a [[grid]] entry must be a table")
-        known = {"name", "objects", "robots", "periods", "noises", "seeds", "series_seeds",
-                 "defaults", "controllers"}
-        unknown = set(data) - known
-        if unknown:
-            raise ConfigError(f"unknown grid field(s): {', '.join(sorted(map(str, unknown)))}")
         name = data.get("name", default_name)
-        if not isinstance(name, str) or not name:
-            raise ConfigError(f"grid name must be a non-empty string, got {name!r}")
-        for req in ("objects", "periods", "noises", "seeds"):
-            if req not in data:
-                raise ConfigError(f"grid {name!r} lacks {req!r}")
-        objects = data["objects"]
-        if isinstance(objects, str):
-            objects = [objects]
-        if not isinstance(objects, (list, tuple)) or not objects or not all(
-                isinstance(o, str) and o.strip() for o in objects):
-            raise ConfigError(f"objects must be a non-empty list of shape strings, got {objects!r}")
-        objs = tuple(dict.fromkeys(o.strip() for o in objects))
+        label = name if isinstance(name, str) and name else default_name
+        if _depth_problem(data) is None:
+            _check_counts([(label, data)])
+        _validate(data, "grid", label)
+        objs = tuple(dict.fromkeys(o.strip() for o in _as_list(data["objects"])))
         robots = _robot_labels(data.get("robots", ["least"]))
-        controllers = _controllers(data.get("controllers", ["virtual"]))
-        periods = _number_list("periods", data["periods"], positive=True)
-        noises = _number_list("noises", data["noises"])
+        controllers = tuple(dict.fromkeys(_as_list(data.get("controllers", ["virtual"]))))
+        periods = tuple(dict.fromkeys(float(v) for v in _as_list(data["periods"])))
+        noises = tuple(dict.fromkeys(float(v) for v in _as_list(data["noises"])))
         others = len(objs) * len(robots) * len(controllers) * len(periods) * len(noises)
         seeds = _seeds(data["seeds"], others)
-        series = data.get("series_seeds", 1)
-        if isinstance(series, bool) or not isinstance(series, int) or series < 0:
-            raise ConfigError(f"series_seeds must be an integer >= 0, got {series!r}")
         grid = cls(name=name, objects=objs, robots=robots, periods=periods, noises=noises,
-                   seeds=seeds, series_seeds=series, controllers=controllers,
+                   seeds=seeds, series_seeds=int(data.get("series_seeds", 1)),
+                   controllers=controllers,
                    defaults=_check_defaults(data.get("defaults", {}), f"grid {name!r} defaults"))
         grid.check_size()
         return grid
@@ -287,20 +379,19 @@ class SweepConfig:
         if not isinstance(data, Mapping):
             raise ConfigError("sweep configuration must be a table")
         data = dict(data)
-        grid_fields = {"objects", "robots", "periods", "noises", "seeds", "series_seeds",
-                       "controllers"}
-        top = {"name", "grid", "defaults", "episode", "planner", "results", *grid_fields}
-        unknown = set(data) - top
-        if unknown:
-            raise ConfigError(f"unknown configuration field(s): "
-                              f"{', '.join(sorted(map(str, unknown)))}")
+        problem = _depth_problem(data)
+        if problem is not None:
+            raise ConfigError(f"configuration: {problem}")
         grids_raw = data.get("grid", [])
         if isinstance(grids_raw, Mapping):
             grids_raw = [grids_raw]
-        if not isinstance(grids_raw, list):
-            raise ConfigError("[[grid]] must be an array of tables")
+        inline = {k: data[k] for k in _AXES if k in data}
+        raw = [(g.get("name", f"grid{i}") if isinstance(g, Mapping) else f"grid{i}", g)
+               for i, g in enumerate(grids_raw if isinstance(grids_raw, list) else [])]
+        _check_counts([(str(n), g) for n, g in ([("main", inline)] if inline else []) + raw
+                       if isinstance(g, Mapping)])
+        _validate(data)
         grids = [Grid.from_dict(g, default_name=f"grid{i}") for i, g in enumerate(grids_raw)]
-        inline = {k: data[k] for k in grid_fields if k in data}
         if inline:
             grids.insert(0, Grid.from_dict(inline, default_name="main"))
         if not grids:
@@ -309,23 +400,11 @@ class SweepConfig:
         names = [g.name for g in grids]
         if len(set(names)) != len(names):
             raise ConfigError(f"grid names must be unique, got {names}")
-        total = sum(g.size for g in grids)
-        if total > MAX_EPISODES:
-            raise LimitExceededError(f"the grids hold {total} episodes, more than the limit of "
-                                     f"{MAX_EPISODES} per sweep (MAX_EPISODES)")
         defaults = dict(_check_defaults(data.get("defaults", {}), "[defaults]"))
         episode = data.get("episode", DEFAULT_EPISODE)
         planner = data.get("planner", DEFAULT_PLANNER)
-        if not isinstance(episode, str) or not episode.strip():
-            raise ConfigError("episode must be a non-empty string (a built-in name or an entry "
-                              "point)")
-        if not isinstance(planner, str):
-            raise ConfigError("planner must be a string (a built-in name, an entry point, or "
-                              "'' for none)")
         name = data.get("name", "sweep")
         results = data.get("results", "results.jsonl")
-        if not isinstance(name, str) or not isinstance(results, str) or not results:
-            raise ConfigError("name and results must be strings")
         return cls(name=name, grids=tuple(grids),
                    defaults=tuple(sorted((str(k), v) for k, v in defaults.items())),
                    episode=episode.strip(), planner=planner.strip(), results=results,
@@ -416,4 +495,10 @@ def load_config(path: str | os.PathLike, *, allow_code: bool = False) -> SweepCo
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"configuration {p} is not valid TOML: {exc}") from None
-    return SweepConfig.from_dict(data, base_dir=p.resolve().parent, allow_code=allow_code)
+    except RecursionError:
+        raise ConfigError(f"configuration {p}: lists and tables nest more than "
+                          f"{MAX_NESTING} deep") from None
+    try:
+        return SweepConfig.from_dict(data, base_dir=p.resolve().parent, allow_code=allow_code)
+    except (ConfigError, LimitExceededError) as exc:
+        raise type(exc)(f"configuration {p}: {exc}") from None

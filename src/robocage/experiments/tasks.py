@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 from .._json import dumps, plain
 from ..errors import ConfigError, RobocageError
+from ..limits import check_limit
 from ..versions import versions
 from ._worker import one_line
 from .config import SweepConfig
@@ -291,6 +292,10 @@ def _resolve_robots(planner: _Planner | None, obj: str, label: str | int,
             k = row["robot_count"] + extra
         else:
             k = _paper_least(obj) + extra
+    try:
+        check_limit("robot_count", k)
+    except RobocageError as exc:
+        raise ConfigError(f"{obj} with {k} robots: {exc}") from None
     row = planner.get(obj, k, defaults)
     return _Resolved(robot_count=k, plan_key=row["key"])
 

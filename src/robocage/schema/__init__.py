@@ -1,10 +1,12 @@
-"""JSON Schemas (draft 2020-12) of robocage's outputs, and a validator.
+"""JSON Schemas (draft 2020-12) of robocage's outputs and inputs, and a validator.
 
 One schema per output: ``plan`` (``robocage plan``), ``check``, ``simulate`` (also the
 episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``
 and ``report-summary``. Each output carries ``schema_version``
 (:data:`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
-The same files are published in ``docs/schema/``.
+One schema per input: ``sweep-config`` (a sweep configuration, TOML; its bounds are those
+of :data:`robocage.limits.LIMITS`, the command line's). The same files are published in
+``docs/schema/``.
 
 Examples
 --------
@@ -24,10 +26,13 @@ from typing import Any
 
 from ..errors import InvalidInputError, MissingDependencyError
 
-__all__ = ["NAMES", "FORBIDDEN_KEYS", "load", "validate"]
+__all__ = ["NAMES", "INPUTS", "FORBIDDEN_KEYS", "load", "validate"]
 
 #: the outputs that have a schema
 NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary")
+
+#: the inputs that have a schema
+INPUTS = ("sweep-config",)
 
 #: names that no output may use (each quantity has one name; see docs/vocabulary.md)
 FORBIDDEN_KEYS = ("k", "robots", "positions", "plan_positions", "contacts", "tolerance",
@@ -36,13 +41,14 @@ FORBIDDEN_KEYS = ("k", "robots", "positions", "plan_positions", "contacts", "tol
 
 @cache
 def _text(name: str) -> str:
-    if name not in NAMES:
-        raise InvalidInputError(f"unknown schema {name!r} (use one of {', '.join(NAMES)})")
+    if name not in NAMES + INPUTS:
+        raise InvalidInputError(f"unknown schema {name!r} (use one of "
+                                f"{', '.join(NAMES + INPUTS)})")
     return resources.files(__name__).joinpath(f"{name}.schema.json").read_text("utf-8")
 
 
 def load(name: str) -> dict[str, Any]:
-    """The JSON Schema of output ``name`` (a fresh dict)."""
+    """The JSON Schema of output or input ``name`` (a fresh dict)."""
     data: dict[str, Any] = json.loads(_text(name))
     return data
 
@@ -59,12 +65,13 @@ def validate(document: Any, name: str) -> None:
     """
     try:
         import jsonschema
-    except ImportError:  # pragma: no cover - jsonschema is in the test extra
-        raise MissingDependencyError("validating outputs needs jsonschema "
-                                     "(pip install 'robocage[test]')") from None
+    except ImportError:  # pragma: no cover - jsonschema is a dependency
+        raise MissingDependencyError("validating documents needs jsonschema "
+                                     "(pip install jsonschema)") from None
     validator = jsonschema.Draft202012Validator(load(name))
     error = jsonschema.exceptions.best_match(validator.iter_errors(document))
     if error is not None:
         where = "/".join(str(p) for p in error.absolute_path) or "(top level)"
-        raise InvalidInputError(f"{name} output does not match its schema at {where}: "
+        what = "input" if name in INPUTS else "output"
+        raise InvalidInputError(f"{name} {what} does not match its schema at {where}: "
                                 f"{error.message[:200]}")

@@ -12,11 +12,10 @@ import warnings
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-import numpy as np
-
 from ..config import PAPER
 from ..errors import InvalidParameterError
-from ..shapes import Shape, check_nonnegative, check_positive, parse_shape
+from ..limits import check_limit
+from ..shapes import Shape, check_positive, parse_shape
 from .control import CONTROLLERS, ControlConfig
 from .scene import SceneConfig
 
@@ -37,13 +36,13 @@ def _deprecated(old: str, new: str) -> None:
 def _check_count(value: Any) -> int | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < 2:
-        raise InvalidParameterError(f"robot_count must be an integer >= 2 or None, got {value!r}")
-    return int(value)
+    if isinstance(value, float):  # 3.0 from JSON is not a count
+        raise InvalidParameterError(f"robot_count must be an integer or None, got {value!r}")
+    return int(check_limit("robot_count", value))
 
 
 def _opt_positive(name: str, value: Any) -> float | None:
-    return None if value is None else check_positive(name, value)
+    return None if value is None else float(check_limit(name, value))
 
 
 @dataclass(frozen=True, init=False)
@@ -129,11 +128,10 @@ class EpisodeSpec:
             raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(legacy))}")
         if not isinstance(shape_spec, str) or not shape_spec.strip():
             raise InvalidParameterError("shape_spec must be a non-empty shape specification string")
-        p = check_positive("period", period)
-        if p < 0.002:
-            raise InvalidParameterError(f"period must be >= 0.002 s (one physics step), got {p!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        p = float(check_limit("period", period))  # at least one physics step (2 ms)
+        if isinstance(seed, float):
             raise InvalidParameterError(f"seed must be a non-negative integer, got {seed!r}")
+        seed = check_limit("seed", seed)
         if planar_mode not in ("band", "projection"):
             raise InvalidParameterError(f"planar_mode must be 'band' or 'projection', got {planar_mode!r}")
         if controller not in CONTROLLERS:
@@ -147,11 +145,12 @@ class EpisodeSpec:
             raise InvalidParameterError(f"up must be z or y, got {up!r}")
         values = dict(
             shape_spec=shape_spec, robot_count=_check_count(robot_count), period=p,
-            noise=check_nonnegative("noise", noise), seed=int(seed),
-            robot_radius=check_positive("robot_radius", robot_radius),
-            robot_height=check_positive("robot_height", robot_height), planar_mode=planar_mode,
-            speed_noise=check_nonnegative("speed_noise", speed_noise),
-            max_time=check_positive("max_time", max_time), controller=str(controller),
+            noise=float(check_limit("noise", noise)), seed=int(seed),
+            robot_radius=float(check_limit("robot_radius", robot_radius)),
+            robot_height=float(check_limit("robot_height", robot_height)),
+            planar_mode=planar_mode,
+            speed_noise=float(check_limit("speed_noise", speed_noise)),
+            max_time=float(check_limit("max_time", max_time)), controller=str(controller),
             height=_opt_positive("height", height), mass=_opt_positive("mass", mass),
             density=_opt_positive("density", density), units=units, up=up)
         for name, value in values.items():
