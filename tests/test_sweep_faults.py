@@ -665,3 +665,93 @@ def test_garbage_results_files_are_counted_not_fatal(lines):
         else:
             json.dumps(rs.to_json())
             rs.counts()
+
+
+# --------------------------------------------------------------------------- nothing stored is trusted
+
+
+def test_a_complete_last_row_without_its_newline_is_kept(tmp_path):
+    cfg = toy(seeds=1)
+    path = tmp_path / "r.jsonl"
+    run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    data = path.read_bytes()
+    path.write_bytes(data.rstrip(b"\n"))  # the last row lacks only its newline
+    s = run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    assert s.ran == 0 and s.skipped == 2  # nothing simulated again
+    assert path.read_bytes().startswith(data) and not (tmp_path / "r.jsonl.corrupt").exists()
+    assert read_results(path)[1] == 0
+
+
+def test_only_an_unparsable_last_line_is_cut_and_its_bytes_are_moved_aside(tmp_path):
+    cfg = toy(seeds=1)
+    path = tmp_path / "r.jsonl"
+    run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    lines = path.read_bytes().splitlines(keepends=True)
+    half = lines[-1][: len(lines[-1]) // 2]
+    path.write_bytes(b"".join(lines[:-1]) + half)
+    s = run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    assert s.ran == 1
+    corrupt = tmp_path / "r.jsonl.corrupt"
+    assert corrupt.read_bytes() == half + b"\n"  # never deleted
+    assert path.read_bytes().startswith(b"".join(lines[:-1]))  # every whole row kept
+
+
+def test_size_and_format_are_checked_before_any_repair(tmp_path):
+    path = tmp_path / "big.jsonl"
+    first = json.dumps({"type": "meta", "config": {}}).encode() + b"\n"
+    with open(path, "wb") as fh:
+        fh.write(first)
+        fh.truncate(300 * 2**20)  # 300 MiB (sparse), no newline after the first row
+    with pytest.raises(ResultsFileError, match=r"300 MiB, larger than the limit of 256 MiB"):
+        run_sweep(toy(seeds=1), path, workers=1, progress=False, allow_code=True)
+    assert path.stat().st_size == 300 * 2**20 and not (tmp_path / "big.jsonl.corrupt").exists()
+    other = tmp_path / "notes.jsonl"
+    other.write_bytes(b"my notes\n{\"type\": \"plan\", \"key\": \"x\"}\nhalf")
+    from robocage.experiments.results import repair_results
+    with pytest.raises(ResultsFileError, match="not a robocage results file"):
+        repair_results(other)
+    assert other.read_bytes().endswith(b"half")
+
+
+def _paper_b_plan_row(tmp_path):
+    cfg = SweepConfig.from_dict({"objects": ["paper:b"], "robots": [3], "periods": [0.064],
+                                 "noises": [0.0], "seeds": 1, "defaults": {"max_time": 0.2}})
+    rows: list[dict] = []
+    expand_tasks(cfg, {}, rows.append)
+    return cfg, rows[0]
+
+
+def test_stored_plan_rows_are_recertified_on_resume(tmp_path):
+    from robocage.errors import StoredPlanError
+    from robocage.experiments.results import final_rows
+
+    cfg, row = _paper_b_plan_row(tmp_path)
+    path = tmp_path / "r.jsonl"
+    path.write_text(json.dumps(row) + "\n")
+    known, _ = final_rows(read_results(path)[0], "plan")
+    computed: list[dict] = []
+    assert len(expand_tasks(cfg, known, computed.append)) == 1 and computed == []  # reused
+    # the robots all moved to (0, 0): an error naming the file and row, never an episode
+    bad = json.loads(json.dumps(row))
+    bad["plan"]["robot_positions"] = [[0.0, 0.0]] * 3
+    path.write_text(json.dumps(row | {"key": "other"}) + "\n" + json.dumps(bad) + "\n")
+    with pytest.raises(StoredPlanError, match=rf"results file {path} line 2 \(plan row "
+                                              r"'plan\|paper:b\|3\|.*robots 0 and 1 are 0 m apart"):
+        run_sweep(cfg, path, progress=False)
+    assert episodes(path) == []
+    # robots spread out (the cage is open): the verdict is certified again, and differs
+    bad["plan"]["robot_positions"] = [[1.6 * x, 1.6 * y] for x, y in
+                                      row["plan"]["robot_positions"]]
+    path.write_text(json.dumps(bad) + "\n")
+    with pytest.raises(StoredPlanError, match="stored verdict is caged, the certified test "
+                                              "now gives escapes"):
+        run_sweep(cfg, path, progress=False)
+    # a plan row of another shape under this key
+    _, other = _paper_b_plan_row(tmp_path)
+    other = json.loads(json.dumps(other))
+    other["plan"]["shape"]["vertices"] = [[x * 1.01, y] for x, y in
+                                          other["plan"]["shape"]["vertices"]]
+    path.write_text(json.dumps(other) + "\n")
+    with pytest.raises(StoredPlanError, match=r"it is for shape .*sha256"):
+        run_sweep(cfg, path, progress=False)
+    assert episodes(path) == []

@@ -26,6 +26,7 @@ __all__ = [
     "MeshError",
     "ClusterError",
     "ResultsFileError",
+    "StoredPlanError",
 ]
 
 
@@ -94,3 +95,7 @@ class ClusterError(RobocageError, RuntimeError):
 
 class ResultsFileError(RobocageError, OSError):
     """A results file is unusable (written by another version, not writable, corrupt)."""
+
+
+class StoredPlanError(InvalidInputError):
+    """A plan read from a file does not re-certify (shape, robots or verdict differ)."""

@@ -169,17 +169,26 @@ def run_from_results(path: Any, key: str | None = None, index: int | None = None
         if not 0 <= i < len(eps):
             raise InvalidParameterError(f"episode row {i} out of range: {p} has {len(eps)}")
         row = eps[i]
-    plan = None
-    prow = rs.plan_by_key.get(row.get("plan_key") or "")
-    if prow and isinstance(prow.get("plan"), dict):
-        from ..planner import Plan
-
-        plan = Plan.from_json(prow["plan"])
     try:
         spec = EpisodeSpec.from_json(dict(row["spec"]))
     except (TypeError, ValueError) as exc:
         why = " ".join(str(exc).split())[:200]
         raise ResultsFileError(f"episode row {row.get('key')!r} has a bad spec: {why}") from None
+    plan = None
+    prow = rs.plan_by_key.get(row.get("plan_key") or "")
+    if prow and isinstance(prow.get("plan"), dict):
+        from ..errors import InvalidInputError, StoredPlanError
+        from ..planner import Plan
+        from ..planner.verify import verify_plan
+
+        line = getattr(prow, "line", None)
+        where = f"results file {p}{f' line {line}' if line else ''} (plan row {prow['key']!r})"
+        try:
+            plan = Plan.from_json(dict(prow["plan"]))
+        except InvalidInputError as exc:
+            raise StoredPlanError(f"{where}: {exc}") from None
+        verify_plan(plan, where, shape=spec.shape(), robot_radius=spec.robot_radius,
+                    robot_count=spec.robot_count, hint="")
     res = run_episode(spec, plan)
     run = Run.from_result(res)
     stored = (row.get("result") or {}).get("outcome")

@@ -39,7 +39,7 @@ from .common import (
 )
 from .outputs import episode_document
 
-__all__ = ["register", "run", "load_plan"]
+__all__ = ["register", "run", "load_plan", "verify_plan_file"]
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -113,10 +113,24 @@ def load_plan(path: str) -> Any:
         data = data["plan"]
     if not isinstance(data, dict):
         raise InvalidParameterError(f"plan file {path} is not a plan (not a JSON object)")
+    if "type" in data and "robot_positions" not in data and "positions" not in data:
+        raise InvalidParameterError(f"plan file {path} holds a shape (JSON of type "
+                                    f"{str(data.get('type'))[:40]!r}), not a plan: give it as "
+                                    "--shape, or write a plan with 'robocage plan --out'")
     try:
         return Plan.from_json(data)  # also reads the plan JSON of robocage 0.1
     except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
-        raise InvalidParameterError(f"plan file {path} is not a plan: {exc}") from None
+        why = str(exc).removeprefix("not a robocage plan: ")
+        raise InvalidParameterError(f"plan file {path} is not a robocage plan: {why}") from None
+
+
+def verify_plan_file(plan: Any, path: str, spec: Any) -> None:
+    """Re-certify a ``--plan`` file for the episode ``spec`` (shape, robots, verdict)."""
+    from ..planner.verify import verify_plan
+
+    verify_plan(plan, f"plan file {path}", shape=spec.shape(), robot_radius=spec.robot_radius,
+                robot_count=spec.robot_count,
+                hint="write the plan again with 'robocage plan --out'")
 
 
 def _spec(args: argparse.Namespace) -> Any:
@@ -199,6 +213,8 @@ def run(args: argparse.Namespace) -> int:
     spec = _spec(args)
     config = _episode_config(args)
     plan = load_plan(args.plan) if args.plan else None
+    if plan is not None:
+        verify_plan_file(plan, args.plan, spec)
     result = run_episode(spec, plan, config=config)
     doc = episode_document(result)
     files: dict[str, str] = {}

@@ -19,6 +19,10 @@ Rules, chosen so that a results file is data that can be trusted:
   warning; it never replaces the real row. An ``error`` row may be superseded by a later
   row of the same key (``retry_errors``).
 * **Unreadable lines are counted**, never silently dropped: ``skipped_lines``.
+* **Nothing written is lost.** On resume (:func:`repair_results`) the size (at most
+  :data:`MAX_RESULTS_BYTES`) and the format (first line a sweep row) are checked before
+  any repair; a complete last row without its newline is kept (the newline is added); only
+  a last line that does not parse is cut, and its bytes go to ``RESULTS.corrupt``.
 * **Versions.** Rows carry :func:`robocage.versions.versions`; rows written before
   versions existed read as ``None`` versions. Rows without ``controller`` read as
   ``"virtual"``, older names (``k``, ``object``) as ``robot_count`` and ``shape_spec``.
@@ -41,11 +45,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._io import DEFAULT_MAX_BYTES, check_regular_file, read_bytes
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
 from ..errors import ConfigError, ResultsFileError
 
-__all__ = ["read_results", "ResultsWriter", "ResultSet", "load_results", "row_signature",
+__all__ = ["read_results", "repair_results", "Repair", "MAX_RESULTS_BYTES", "ResultsWriter",
+           "ResultSet", "load_results", "row_signature",
            "check_results_path", "version_key",
            "normalize_row", "VOLATILE_FIELDS", "final_rows"]
 
@@ -53,12 +59,20 @@ __all__ = ["read_results", "ResultsWriter", "ResultSet", "load_results", "row_si
 #: :func:`row_signature` when comparing runs)
 VOLATILE_FIELDS = frozenset({"wall_seconds", "realtime_factor", "plan_seconds", "worker"})
 
+#: largest results file read or repaired (bytes): 256 MiB
+MAX_RESULTS_BYTES = DEFAULT_MAX_BYTES
+
 #: older row field names and the vocabulary names they read as
 _LEGACY = {"k": "robot_count", "object": "shape_spec"}
 
 
 class _Row(dict):
-    """A loaded row; reading an old name (``k``, ``object``) warns and gives the new one."""
+    """A loaded row; reading an old name (``k``, ``object``) warns and gives the new one.
+
+    ``line`` is the row's line number (1-based) in its file, for messages.
+    """
+
+    line: int | None = None
 
     def __missing__(self, name: str) -> Any:
         if name in _LEGACY:
@@ -88,6 +102,104 @@ def normalize_row(row: Mapping[str, Any]) -> dict[str, Any]:
     return d
 
 
+def _parse_row(line: bytes, number: int) -> _Row | None:
+    """Return the row of one line, or ``None`` if it is not a complete JSON sweep row."""
+    if not line.strip():
+        return None
+    try:
+        row = json.loads(line)
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
+        return None
+    if isinstance(row, dict) and row.get("type") in ("episode", "plan", "meta") \
+            and (row["type"] == "meta" or isinstance(row.get("key"), str)):
+        d = normalize_row(row)
+        d.line = number
+        return d
+    return None
+
+
+@dataclass(frozen=True)
+class Repair:
+    """What :func:`repair_results` did to the end of a results file.
+
+    Attributes
+    ----------
+    newline_added : bool
+        The last row was complete but lacked its newline; the newline was added (the row kept).
+    moved_bytes : int
+        Bytes of an unparsable last line cut from the file (0: none).
+    corrupt_path : str or None
+        The file those bytes were appended to (``RESULTS.corrupt``), never deleted.
+    """
+
+    newline_added: bool = False
+    moved_bytes: int = 0
+    corrupt_path: str | None = None
+
+    def message(self, path: Any) -> str | None:
+        """One line for the user, or ``None`` if nothing was changed."""
+        if self.moved_bytes:
+            return (f"results file {path}: its last line ({self.moved_bytes} bytes) was not a "
+                    f"complete row; it was moved to {self.corrupt_path} and its episode will "
+                    "run again")
+        if self.newline_added:
+            return f"results file {path}: its complete last row lacked a newline; added it"
+        return None
+
+
+def _check_size(p: Path) -> None:
+    if p.exists() or p.is_symlink():
+        check_regular_file(p, "results file", ResultsFileError, MAX_RESULTS_BYTES)
+
+
+def repair_results(path: str | os.PathLike) -> Repair:
+    """Make the end of a results file whole, losing nothing.
+
+    Size and format are checked first (:data:`MAX_RESULTS_BYTES`, a regular file whose first
+    line is a sweep row; :class:`~robocage.errors.ResultsFileError` otherwise, and nothing is
+    changed). Then, if the file does not end with a newline:
+
+    * a last line that is a complete row is kept, and the newline is added;
+    * a last line that does not parse (a killed run's half row) is cut, and its bytes are
+      appended to ``RESULTS.corrupt`` next to the file (flushed before the cut).
+
+    Lines in the middle of the file are never changed (unreadable ones are counted by
+    :func:`read_results`).
+    """
+    p = Path(path)
+    if not (p.exists() or p.is_symlink()):
+        return Repair()
+    _check_size(p)
+    if not _looks_like_results(p):
+        raise ResultsFileError(f"{p} is not a robocage results file (its first line is not a "
+                               "sweep row); nothing was repaired")
+    data = read_bytes(p, "results file", ResultsFileError, MAX_RESULTS_BYTES)
+    end = data.rfind(b"\n") + 1
+    tail = data[end:]
+    if not tail:
+        return Repair()
+    try:
+        if _parse_row(tail, data.count(b"\n") + 1) is not None:
+            with open(p, "ab") as fh:
+                fh.write(b"\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+            return Repair(newline_added=True)
+        corrupt = p.with_name(p.name + ".corrupt")
+        with open(corrupt, "ab") as fh:
+            fh.write(tail + b"\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        with open(p, "r+b") as fh:
+            fh.truncate(end)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as exc:
+        raise ResultsFileError(f"cannot repair results file {p}: {exc.strerror or exc}; "
+                               "nothing was lost") from None
+    return Repair(moved_bytes=len(tail), corrupt_path=os.fspath(corrupt))
+
+
 def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[dict], int]:
     """Read the rows of a results file.
 
@@ -96,52 +208,39 @@ def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[di
     path : path
         JSON Lines file; a missing file has no rows.
     repair : bool
-        Truncate the file after its last complete line (a killed run can leave half a line).
+        First make the end of the file whole (:func:`repair_results`: a complete last row
+        gets its newline; an unparsable last line is moved to ``RESULTS.corrupt``).
 
     Returns
     -------
     rows : list of dict
-        In file order, normalised (:func:`normalize_row`).
+        In file order, normalised (:func:`normalize_row`); each knows its ``line``.
     skipped_lines : int
         Lines that were not complete JSON row objects (counted, ignored).
 
     Raises
     ------
     ResultsFileError
-        If the path cannot be read (a directory, no permission).
+        If the path cannot be read (a directory, no permission), or is larger than
+        :data:`MAX_RESULTS_BYTES`.
     """
     p = Path(path)
-    try:
-        if p.exists() and not p.is_file():
-            raise ResultsFileError(f"results file {p} is not a regular file")
-        data = p.read_bytes()
-    except FileNotFoundError:
+    if repair:
+        repair_results(p)
+    if not (p.exists() or p.is_symlink()):
         return [], 0
-    except OSError as exc:
-        raise ResultsFileError(f"cannot read results file {p}: {exc.strerror or exc}") from None
-    good_end = data.rfind(b"\n") + 1
-    skipped = 0
-    if good_end < len(data):
-        skipped += 1  # truncated last line
-        if repair:
-            with open(p, "r+b") as fh:
-                fh.truncate(good_end)
-                fh.flush()
-                os.fsync(fh.fileno())
+    _check_size(p)
+    data = read_bytes(p, "results file", ResultsFileError, MAX_RESULTS_BYTES)
     rows = []
-    for line in data[:good_end].split(b"\n"):
+    skipped = 0
+    for number, line in enumerate(data.split(b"\n"), start=1):
         if not line.strip():
             continue
-        try:
-            row = json.loads(line)
-        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
+        row = _parse_row(line, number)
+        if row is None:
             skipped += 1
-            continue
-        if isinstance(row, dict) and row.get("type") in ("episode", "plan", "meta") \
-                and (row["type"] == "meta" or isinstance(row.get("key"), str)):
-            rows.append(normalize_row(row))
         else:
-            skipped += 1
+            rows.append(row)
     return rows, skipped
 
 

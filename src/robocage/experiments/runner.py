@@ -5,9 +5,12 @@ be right:
 
 1. the results file is checked (writable regular file or new file in a writable folder)
    and locked (one writer);
-2. its rows are read (a cut last line is repaired, unreadable lines counted); rows written
-   by other :func:`~robocage.versions.versions` stop the sweep unless ``allow_mixed``;
+2. its end is made whole, losing nothing (:func:`~robocage.experiments.results.repair_results`:
+   size and format first; a complete last row gets its newline, a half row is moved to
+   ``RESULTS.corrupt``), its rows are read (unreadable lines counted); rows written by
+   other :func:`~robocage.versions.versions` stop the sweep unless ``allow_mixed``;
 3. every grid entry is checked and planned (:func:`~robocage.experiments.tasks.expand_tasks`);
+   every stored plan row of the built-in planner is re-certified before it is reused;
 4. the episodes not yet in the file run, each finished row appended at once (flushed and
    fsync'ed by the parent only).
 
@@ -23,6 +26,7 @@ import dataclasses
 import datetime as _dt
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -37,7 +41,7 @@ from ._dask import DASK_TIMEOUT, probe_scheduler, run_dask
 from ._pool import Job, run_local
 from .config import SweepConfig
 from .registry import resolve_target
-from .results import ResultsWriter, final_rows, read_results, version_key
+from .results import ResultsWriter, final_rows, read_results, repair_results, version_key
 from .tasks import Task, expand_tasks
 
 __all__ = ["SweepSummary", "run_sweep"]
@@ -273,7 +277,10 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
     vers = versions()
     bar = None
     try:
-        rows, skipped_lines = read_results(path, repair=True)
+        note = repair_results(path).message(path)
+        if note is not None:
+            print(f"robocage: warning: {note}", file=sys.stderr, flush=True)
+        rows, skipped_lines = read_results(path)
         _check_versions(path, rows, allow_mixed)
         done, dup_e = final_rows(rows, "episode")
         plans, dup_p = final_rows(rows, "plan")
@@ -284,7 +291,8 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
             writer.write(row)
             new_plans.append(row)
 
-        tasks = expand_tasks(config, plans, write_plan, allow_code=allow_code)
+        tasks = expand_tasks(config, plans, write_plan, allow_code=allow_code,
+                             plans_source=f"results file {path}")
         plan_seconds = time.perf_counter() - t_plan
         for row in new_plans:
             plans[row["key"]] = row

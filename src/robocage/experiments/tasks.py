@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from .._json import dumps, plain
-from ..errors import ConfigError, RobocageError
+from ..errors import ConfigError, RobocageError, StoredPlanError
 from ..limits import check_limit
 from ..versions import versions
 from ._worker import one_line
@@ -215,13 +215,46 @@ class _Planner:
     """Computes each (object, request) plan once, reusing plan rows already on disk."""
 
     def __init__(self, cfg: SweepConfig, target: str, known: Mapping[str, dict],
-                 write: Callable[[dict], None]):
+                 write: Callable[[dict], None], source: str = "results file"):
         self.cfg = cfg
         self.target = target
         self.known = dict(known)
         self.write = write
         self.fn = load_target(target)
         self.computed = 0
+        self.source = source
+        self.verified: set[str] = set()
+
+    def reuse(self, row: dict, obj: str, count: int | None,
+              defaults: Mapping[str, Any]) -> dict:
+        """Return a stored plan row after re-certifying it (built-in planner only).
+
+        Raises :class:`~robocage.errors.StoredPlanError` naming the file, line and key.
+        """
+        key = row.get("key")
+        if self.target not in BUILTIN_PLANNERS.values() or key in self.verified:
+            return row
+        from ..planner import Plan
+        from ..planner.verify import verify_plan
+        from ..shapes import parse_shape
+
+        line = getattr(row, "line", None)
+        where = (f"{self.source}{f' line {line}' if line else ''} (plan row {key!r})")
+        hint = "delete that row, or use a new results file"
+        try:
+            plan = Plan.from_json(dict(row.get("plan") or {}))
+        except RobocageError as exc:
+            raise StoredPlanError(f"{where}: {exc}; {hint}") from None
+        shape = parse_shape(obj, mode=defaults.get("planar_mode", "band"),
+                            robot_height=defaults.get("robot_height", 0.28))
+        verify_plan(plan, where, shape=shape, robot_radius=defaults.get("robot_radius", 0.15),
+                    robot_count=count if count is not None else row.get("robot_count"),
+                    hint=hint)
+        if plan_count(row.get("plan")) != row.get("robot_count"):
+            raise StoredPlanError(f"{where}: the row says {row.get('robot_count')} robots, "
+                                  f"its plan {plan.robot_count}; {hint}")
+        self.verified.add(str(key))
+        return row
 
     def key(self, obj: str, request: str | int, defaults: Mapping[str, Any]) -> str:
         ident = {"planner": self.target, "object": obj, "request": request,
@@ -237,12 +270,12 @@ class _Planner:
         key = self.key(obj, request, defaults)
         row = self.known.get(key)
         if row is not None and row.get("status") == "ok":
-            return row
+            return self.reuse(row, obj, None if request == "least" else int(request), defaults)
         if request != "least":  # the least plan already has this count: reuse it
             least = self.known.get(self.key(obj, "least", defaults))
             if least is not None and least.get("status") == "ok" \
                     and least.get("robot_count") == request:
-                return least
+                return self.reuse(least, obj, int(request), defaults)
         t0 = time.perf_counter()
         count = None if request == "least" else int(request)
         kwargs = {k: defaults[k] for k in ("robot_radius", "planar_mode", "robot_height")
@@ -315,7 +348,7 @@ def _check_shapes(cfg: SweepConfig) -> None:
 
 def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None,
                  write_plan: Callable[[dict], None] | None = None, *,
-                 allow_code: bool = False) -> list[Task]:
+                 allow_code: bool = False, plans_source: str = "results file") -> list[Task]:
     """List the episodes of ``cfg``, checking every grid entry and planning each once.
 
     Parameters
@@ -328,6 +361,10 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     allow_code : bool
         Let the configuration name any ``module:function`` (it is trusted as code; also
         when ``cfg.allow_code``).
+    plans_source : str
+        Where ``known_plans`` were read (``"results file r.jsonl"``), for messages. Each
+        stored plan of the built-in planner is re-certified before it is used
+        (:func:`robocage.planner.verify.verify_plan`).
 
     Returns
     -------
@@ -340,6 +377,8 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     ConfigError
         If a function is not allowed, a shape does not parse, a spec is invalid, or a plan
         fails (all failing entries are named).
+    StoredPlanError
+        If a stored plan does not re-certify (its file, line and key are named).
     """
     allow_code = bool(allow_code or cfg.allow_code)
     episode = resolve_target(cfg.episode, "episode", allow_code=allow_code)
@@ -347,8 +386,8 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
                       if cfg.planner else "")
     if episode in BUILTIN_EPISODES.values() or planner_target in BUILTIN_PLANNERS.values():
         _check_shapes(cfg)
-    planner = (_Planner(cfg, planner_target, known_plans or {}, write_plan or (lambda _: None))
-               if planner_target else None)
+    planner = (_Planner(cfg, planner_target, known_plans or {}, write_plan or (lambda _: None),
+                        plans_source) if planner_target else None)
     key_fn = getattr(load_target(episode), "episode_key", None) or canonical_key
     tasks: dict[str, Task] = {}
     failures: list[str] = []

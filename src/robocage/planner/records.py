@@ -206,6 +206,11 @@ class KTrial:
                    sampling=str(d.get("sampling", "")))
 
 
+#: the field a missing 0.1 name stands for (messages name today's field)
+_NEW_NAMES = {"robots": "robot_count", "positions": "robot_positions",
+              "contacts": "contact_points", "tolerance": "eps_star", "k": "robot_count"}
+
+
 def _freeze(v: Any) -> Any:
     if isinstance(v, dict):
         return MappingProxyType({k: _freeze(x) for k, x in v.items()})
@@ -384,8 +389,16 @@ class Plan(ResultMixin):
                 search_seconds=float(data.get("search_seconds", 0.0)),
                 certify_seconds=float(data.get("certify_seconds", 0.0)),
             )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InvalidInputError(f"invalid plan JSON: {exc}") from None
+        except InvalidInputError as exc:  # the shape's own message (file, field)
+            raise InvalidInputError(f"not a robocage plan: {exc}") from None
+        except KeyError as exc:
+            name = _NEW_NAMES.get(str(exc.args[0]), str(exc.args[0])) if exc.args else "?"
+            raise InvalidInputError(f"not a robocage plan: it lacks the field {name!r}") \
+                from None
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidInputError("not a robocage plan: its fields do not have the types "
+                                    "and shapes of a plan (docs/schema/plan.schema.json)") \
+                from None
 
     def tau_profile(self, **kwargs: Any) -> dict:
         """Compute |T_tau| and the best scatter as functions of tau.
