@@ -102,7 +102,7 @@ def normalize_row(row: Mapping[str, Any]) -> dict[str, Any]:
     return d
 
 
-def _parse_row(line: bytes, number: int) -> _Row | None:
+def _parse_row(line: bytes, number: int) -> dict[str, Any] | None:
     """Return the row of one line, or ``None`` if it is not a complete JSON sweep row."""
     if not line.strip():
         return None
@@ -113,7 +113,8 @@ def _parse_row(line: bytes, number: int) -> _Row | None:
     if isinstance(row, dict) and row.get("type") in ("episode", "plan", "meta") \
             and (row["type"] == "meta" or isinstance(row.get("key"), str)):
         d = normalize_row(row)
-        d.line = number
+        if isinstance(d, _Row):
+            d.line = number
         return d
     return None
 
@@ -231,7 +232,7 @@ def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[di
         return [], 0
     _check_size(p)
     data = read_bytes(p, "results file", ResultsFileError, MAX_RESULTS_BYTES)
-    rows = []
+    rows: list[dict] = []
     skipped = 0
     for number, line in enumerate(data.split(b"\n"), start=1):
         if not line.strip():
