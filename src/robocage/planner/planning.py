@@ -21,6 +21,7 @@ import numpy as np
 from ..config import CERTIFIER_TOL, PAPER, PLANNER_TOL
 from ..errors import InvalidParameterError, LimitExceededError, NotCageableError, SearchBudgetError
 from ..immobilization import ANGLE_TOL, angular_gaps
+from ..limits import check_limit
 from ..shapes import Disk, Polygon, Shape, check_nonnegative, check_positive
 from .certify import _Cert, _certify
 from .records import CandidateTrial, CertState, KTrial, Plan
@@ -198,6 +199,8 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
 
     user = parse_shape(shape)
     r = check_nonnegative("robot radius", robot_radius)
+    if r > 0.0:  # the limit of --robot-radius (0 = point robots)
+        check_limit("robot_radius", r, "robot radius")
     a = _alpha(alpha)
     if beta is None:
         b = PAPER.beta_ball if getattr(user, "solid", "") == "ball" else PAPER.beta

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..config import GEOMETRY_TOL
 from ..errors import InvalidParameterError, InvalidShapeError, LimitExceededError
+from ..limits import fmt
 
 __all__ = ["Pose", "check_positive", "check_nonnegative", "rotation", "as_pose",
            "transform_points"]
@@ -21,8 +22,8 @@ PLANAR_MODES = ("footprint", "band", "projection")
 
 def finite_float(name: str, value: Any) -> float:
     """``value`` as a finite float, or :class:`InvalidParameterError`."""
-    if isinstance(value, (bool, np.bool_)):
-        raise InvalidParameterError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, (bool, np.bool_, str, bytes)):  # '0.15' is text, not a length
+        raise InvalidParameterError(f"{name} must be a number, got {value!r}"[:200])
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
@@ -52,8 +53,8 @@ def check_size_limit(name: str, value: float) -> float:
     """Raise :class:`LimitExceededError` if ``|value|`` exceeds the coordinate limit."""
     lim = GEOMETRY_TOL.max_coordinate
     if abs(value) > lim:
-        raise LimitExceededError(f"{name} {value:.3g} m exceeds the limit of {lim:.0e} m "
-                                 "(1000 km)")
+        raise LimitExceededError(f"{name} {fmt(float(value), 'm')} exceeds the limit of "
+                                 f"{fmt(float(lim), 'm')} (1000 km)")
     return value
 
 
