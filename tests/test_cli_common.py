@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -92,8 +93,8 @@ def test_experiment_and_report_out_checked_before_work(capsys, tmp_path, monkeyp
     afile.write_text("x")
     rc, _, err = _err(capsys, ["experiment", "paper", "--out", str(afile)])
     _one_line_error(rc, err, "not a directory")
-    rc, _, err = _err(capsys, ["report", str(afile), "--out", str(tmp_path / "no" / "dir")])
-    _one_line_error(rc, err, "does not exist")
+    rc, _, err = _err(capsys, ["report", str(afile), "--out", str(afile / "dir")])
+    _one_line_error(rc, err, "is not a directory")
 
 
 def test_sweep_results_checked_before_work(capsys, tmp_path):
@@ -102,8 +103,8 @@ def test_sweep_results_checked_before_work(capsys, tmp_path):
                    'seeds = 1\n')
     rc, _, err = _err(capsys, ["sweep", str(cfg), "--results", str(tmp_path)])
     _one_line_error(rc, err, "is a directory")
-    rc, _, err = _err(capsys, ["sweep", str(cfg), "--results", str(tmp_path / "x" / "r.jsonl")])
-    _one_line_error(rc, err, "does not exist")
+    rc, _, err = _err(capsys, ["sweep", str(cfg), "--results", "/sys/r.jsonl"])
+    _one_line_error(rc, err, "special file system")
 
 
 def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
@@ -139,11 +140,36 @@ def test_write_or_fallback_keeps_the_result(tmp_path, capsys):
 def test_check_output_dir(tmp_path):
     assert check_output_dir(str(tmp_path / "new")) == tmp_path / "new"
     assert not (tmp_path / "new").exists()  # created only when writing
-    with pytest.raises(OutputError, match="does not exist"):
-        check_output_dir(str(tmp_path / "a" / "b"))
+    assert check_output_dir(str(tmp_path / "a" / "b")) == tmp_path / "a" / "b"  # parents too
+    assert not (tmp_path / "a").exists()
     (tmp_path / "f").write_text("")
     with pytest.raises(OutputError, match="not a directory"):
         check_output_dir(str(tmp_path / "f"))
+    with pytest.raises(OutputError, match=r"f is not a directory"):
+        check_output_dir(str(tmp_path / "f" / "sub"))
+
+
+@pytest.mark.parametrize("path, needle", [
+    ("/proc/x.png", "/proc is a special file system"),
+    ("/sys/x.png", "/sys is a special file system"),
+    ("link.png", "it leads to /dev/full: /dev is a special file system"),
+    ("fifo.png", "is not a regular file"),
+    ("ro/x.png", "not writable"),
+])
+def test_one_output_policy_refuses_special_and_read_only_places(tmp_path, monkeypatch, path,
+                                                                needle):
+    from robocage._result import check_output_path
+
+    monkeypatch.chdir(tmp_path)
+    os.symlink("/dev/full", "link.png")
+    os.mkfifo("fifo.png")
+    os.mkdir("ro")
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p).name == "ro"
+                        else real_access(p, mode, **kw))  # a read-only folder, even for root
+    with pytest.raises(OutputError, match=needle):
+        check_output_path(path)
+    assert sorted(os.listdir(".")) == ["fifo.png", "link.png", "ro"]  # no probe file left
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -86,7 +86,7 @@ def test_plan_fixed_robots_nonconvex(capsys):
 
 @pytest.mark.parametrize("name, needle", [
     ("out.xyz", "unsupported extension"),
-    ("missing/dir/x.png", "does not exist"),
+    ("/proc/x.png", "/proc is a special file system"),
     ("adir", "is a directory"),
 ])
 def test_plan_bad_plot_path_fails_before_work(tmp_path, capsys, monkeypatch, name, needle):

@@ -89,7 +89,7 @@ def test_simulate_reuses_a_plan_file(capsys, tmp_path):
     assert np.allclose(data["robot_positions"], pl.world_positions())
     assert data["plan_seconds"] == 0.0
     rc = main(["simulate", "--shape", "paper:a", "--plan", str(path), "--max-time", "1"])
-    assert rc == 2 and "plan is for shape" in capsys.readouterr().err
+    assert rc == 2 and "stored plan does not re-certify: it is for shape" in capsys.readouterr().err
 
 
 def test_simulate_with_obstacle(capsys, tmp_path):
@@ -118,7 +118,8 @@ def test_simulate_out_checked_before_the_episode(capsys, tmp_path, monkeypatch):
     monkeypatch.setattr(sim, "run_episode", never)
     existing = tmp_path / "file"
     existing.write_text("x")
-    for out, needle in ((existing, "not a directory"), (tmp_path / "a" / "b", "does not exist")):
+    for out, needle in ((existing, "not a directory"), (existing / "b", "is not a directory"),
+                        ("/proc/run", "special file system")):
         rc = main(["simulate", "--shape", "paper:b", "--out", str(out)])
         err = capsys.readouterr().err
         assert rc == 2 and needle in err and err.count("\n") == 1

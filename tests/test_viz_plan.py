@@ -90,9 +90,10 @@ def test_plan_figure_into_given_axes_and_bad_paths(plans, tmp_path):
     assert "planar mode" in ax.get_title()
     with pytest.raises(OutputError, match="extension"):
         plot_plan(plans["box"], tmp_path / "plan.xyz")
-    with pytest.raises(OutputError, match="does not exist"):
-        plot_plan(plans["box"], tmp_path / "missing" / "plan.png")
-    assert not (tmp_path / "missing").exists()
+    with pytest.raises(OutputError, match="special file system"):
+        plot_plan(plans["box"], "/proc/plan.png")
+    plot_plan(plans["box"], tmp_path / "missing" / "plan.png")  # missing folders are created
+    assert (tmp_path / "missing" / "plan.png").stat().st_size > 0
     plt.close("all")
 
 

@@ -6,7 +6,8 @@ A result (``Shape``, ``Plan``, ``CageResult``, ``CageTolerance``, ``EpisodeResul
 * ``to_json()`` -> dict of plain JSON types, carrying ``schema_version``;
 * ``plot(ax=None, **kw)`` -> a matplotlib ``Figure`` (drawing into ``ax`` when given);
 * ``save(path)``: a figure for ``.png/.pdf/.svg``, JSON for ``.json``; the extension and the
-  target directory are validated **before** any work is done.
+  target are validated **before** any work is done (:func:`check_output_place`, the one
+  output-path policy: missing folders are created, special and read-only places refused).
 
 The mixin keeps the protocol in one place; plotting stays in :mod:`robocage.viz`.
 """
@@ -19,18 +20,121 @@ from typing import Any
 
 from .errors import OutputError
 
-__all__ = ["FIGURE_SUFFIXES", "JSON_SUFFIXES", "ResultMixin", "check_output_path"]
+__all__ = ["FIGURE_SUFFIXES", "JSON_SUFFIXES", "ResultMixin", "check_output_path",
+           "check_output_place", "make_parents", "SPECIAL_ROOTS"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 JSON_SUFFIXES = (".json",)
+
+
+#: file systems that are never a place for outputs (their files are kernel interfaces)
+SPECIAL_ROOTS = ("/proc", "/sys", "/dev")
+#: ... except this ordinary memory file system
+_ORDINARY = ("/dev/shm",)
+
+
+def _under(path: Path, roots: tuple[str, ...]) -> str | None:
+    for root in roots:
+        r = Path(root)
+        if path == r or r in path.parents:
+            return root
+    return None
+
+
+def _nearest_existing(p: Path) -> Path:
+    q = Path(os.path.abspath(p)).parent
+    while not (q.exists() or q.is_symlink()) and q != q.parent:
+        q = q.parent
+    return q
+
+
+def check_output_place(path: Any, what: str = "output", *, directory: bool = False) -> Path:
+    """The one output-path policy of every command, checked before any work.
+
+    * Missing folders are created when the output is written (never here), so any path
+      whose nearest existing ancestor is a writable directory is accepted.
+    * Special file systems (``/proc``, ``/sys``, ``/dev`` except ``/dev/shm``), also through
+      a symbolic link, are refused.
+    * An existing output must be a regular file (``directory``: a directory); a device such
+      as a link to ``/dev/full``, a FIFO or a broken link is refused.
+    * Read-only places are refused: a file is created and removed in the folder that will
+      hold the output (permission bits alone say nothing for root or a read-only mount).
+
+    Raises
+    ------
+    OutputError
+        One line naming the path and the problem.
+    """
+    try:
+        p = Path(os.fspath(path))
+    except TypeError:
+        raise OutputError(f"{what} path must be a string or a path, got "
+                          f"{type(path).__name__}") from None
+    if not str(p).strip():
+        raise OutputError(f"{what}: empty path")
+    try:
+        real = Path(os.path.realpath(p))
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"{what} {p}: {exc}") from None
+    special = _under(real, SPECIAL_ROOTS)
+    if special is not None and _under(real, _ORDINARY) is None:
+        via = "" if real == Path(os.path.abspath(p)) else f"it leads to {real}: "
+        raise OutputError(f"{what} {p}: {via}{special} is a special file system, not a place "
+                          "for outputs")
+    if p.exists() or p.is_symlink():
+        if directory:
+            if not p.is_dir():
+                raise OutputError(f"{what} {p} exists and is not a directory")
+            folder = p
+        else:
+            if p.is_dir():
+                raise OutputError(f"{what} {p} is a directory")
+            if not p.is_file():
+                raise OutputError(f"{what} {p} is not a regular file (a device, a FIFO or a "
+                                  "broken link)")
+            if not os.access(p, os.W_OK):
+                raise OutputError(f"{what} {p}: not writable")
+            folder = p.parent if str(p.parent) else Path(".")
+    else:
+        folder = _nearest_existing(p)
+        if not folder.is_dir():
+            raise OutputError(f"{what} {p}: {folder} is not a directory")
+    _probe(folder, p, what)
+    return p
+
+
+def _probe(folder: Path, p: Path, what: str) -> None:
+    import tempfile
+
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{what} {p}: directory {folder} is not writable")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".robocage-write-test-", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{what} {p}: cannot write in {folder} "
+                          f"({exc.strerror or type(exc).__name__})") from None
+    os.close(fd)
+    try:
+        os.unlink(name)
+    except OSError:  # pragma: no cover - removed by someone else
+        pass
+
+
+def make_parents(path: Any) -> None:
+    """Create the missing folders of an output file (the policy of :func:`check_output_place`)."""
+    parent = Path(os.fspath(path)).parent
+    if str(parent) and not parent.is_dir():
+        parent.mkdir(parents=True, exist_ok=True)
 
 
 def check_output_path(path: Any, suffixes: tuple[str, ...] = FIGURE_SUFFIXES + JSON_SUFFIXES,
                       *, what: str = "output", overwrite: bool = True) -> Path:
     """Validate an output file path before any work; return it as a :class:`Path`.
 
-    The suffix must be one of ``suffixes``, the parent directory must exist and be writable,
-    and the path must not be a directory (nor an existing file when ``overwrite`` is False).
+    The suffix must be one of ``suffixes``; then the one policy of
+    :func:`check_output_place` (missing folders are created when writing; special file
+    systems, devices and read-only places are refused), and not an existing file when
+    ``overwrite`` is False.
 
     Raises
     ------
@@ -44,16 +148,9 @@ def check_output_path(path: Any, suffixes: tuple[str, ...] = FIGURE_SUFFIXES + J
     if p.suffix.lower() not in suffixes:
         raise OutputError(f"{what} {p}: unsupported extension {p.suffix or '(none)'!r} "
                           f"(use {', '.join(suffixes)})")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{what} {p}: directory {parent} does not exist")
-    if p.is_dir():
-        raise OutputError(f"{what} {p} is a directory")
-    if p.exists() and not overwrite:
+    if p.exists() and not p.is_dir() and not overwrite:
         raise OutputError(f"{what} {p} already exists")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise OutputError(f"{what} {p}: not writable")
-    return p
+    return check_output_place(p, what)
 
 
 class ResultMixin:
@@ -72,6 +169,7 @@ class ResultMixin:
         :meth:`plot`. Returns the path written.
         """
         p = check_output_path(path, what=f"{type(self).__name__} output")
+        make_parents(p)
         if p.suffix.lower() in JSON_SUFFIXES:
             from ._json import dumps
 

@@ -1,8 +1,10 @@
 """Argument helpers shared by the subcommands: shapes, points, options, outputs.
 
 Every subcommand takes its object with ``--shape`` (built-in syntax, a JSON shape file or
-a mesh file) and validates every output path *before* it starts work
-(:func:`robocage._result.check_output_path`). A result that was computed is never lost
+a mesh file) and validates every output path *before* it starts work, under one policy
+(:func:`robocage._result.check_output_place`): missing folders are created when writing;
+special file systems (``/proc``, ``/sys``, ``/dev``), devices and read-only places are
+refused. A result that was computed is never lost
 because writing it failed: :func:`write_or_fallback` writes it to a temporary path instead
 and says where.
 """
@@ -23,7 +25,13 @@ from typing import Any
 import numpy as np
 
 from .. import _json
-from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
+from .._result import (
+    FIGURE_SUFFIXES,
+    JSON_SUFFIXES,
+    check_output_path,
+    check_output_place,
+    make_parents,
+)
 from ..errors import InvalidInputError, InvalidParameterError, OutputError
 from ..limits import LIMITS
 from ._types import limited
@@ -221,28 +229,15 @@ def check_json_path(path: str | None, flag: str) -> Path | None:
 
 
 def check_output_dir(path: str | None, flag: str = "--out") -> Path | None:
-    """Validate an output folder before any work.
+    """Validate an output folder before any work (:func:`robocage._result.check_output_place`).
 
-    The folder may exist (it must then be a writable directory) or not (its parent must
-    then exist and be writable; only the last component is created, when writing).
+    The folder may exist (it must then be a writable directory) or not (it and its missing
+    parents are created when writing; the nearest existing ancestor must be a writable
+    directory). Special file systems (``/proc``, ``/sys``, ``/dev``) are refused.
     """
     if path is None:
         return None
-    p = Path(path)
-    if not str(path).strip():
-        raise OutputError(f"{flag}: empty path")
-    if p.exists():
-        if not p.is_dir():
-            raise OutputError(f"{flag} {p} exists and is not a directory")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise OutputError(f"{flag} {p}: directory is not writable")
-        return p
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{flag} {p}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {p}: directory {parent} is not writable")
-    return p
+    return check_output_place(path, flag, directory=True)
 
 
 def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str) -> Path:
@@ -253,6 +248,7 @@ def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str)
     """
     p = Path(path)
     try:
+        make_parents(p)  # the one policy: missing folders are created
         write(p)
         return p
     except OSError as exc:

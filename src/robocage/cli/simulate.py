@@ -178,7 +178,7 @@ def _validate(args: argparse.Namespace) -> Path | None:
 def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
                    notes: list[str]) -> dict[str, str]:
     """Write the episode's files to ``out`` (created here); return name -> path."""
-    out.mkdir(exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     files = {k: str(v) for k, v in result.save(str(out)).items()}
     metrics = out / "metrics.json"
     metrics.write_text(dumps(doc) + "\n")  # the documented vocabulary, with schema_version

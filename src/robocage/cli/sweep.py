@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
 from .._json import plain
-from ..errors import OutputError
+from .._result import check_output_place
 from ._types import float_in, int_in
 from .common import print_json
 
@@ -54,19 +53,10 @@ def register(subparsers: Any) -> None:
 
 
 def check_results_path(path: str | os.PathLike | None, flag: str = "--results") -> None:
-    """A results file must be a writable file in an existing, writable directory."""
+    """A results file: the one output policy (:func:`robocage._result.check_output_place`)."""
     if path is None:
         return
-    p = Path(path)
-    if p.is_dir():
-        raise OutputError(f"{flag} {p} is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{flag} {p}: directory {parent} does not exist")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise OutputError(f"{flag} {p}: file is not writable")
-    if not p.exists() and not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {p}: directory {parent} is not writable")
+    check_output_place(path, flag)
 
 
 def summary_line(summary: Any) -> str:

@@ -192,10 +192,20 @@ def _validate(data: Any, ref: str = "", grid_name: str | None = None) -> None:
         raise ConfigError(f"configuration: {problem}")
     from jsonschema.exceptions import best_match
 
+    data = _lists(data)  # tuples from Python callers are JSON arrays
     error = best_match(_validator(ref).iter_errors(data))
     if error is not None:
         where = _where(list(error.absolute_path), data, grid_name)
         raise ConfigError(f"{where}: {_explain(error)}")
+
+
+def _lists(value: Any) -> Any:
+    """``value`` with every tuple a list (the depth is already bounded)."""
+    if isinstance(value, Mapping):
+        return {k: _lists(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_lists(v) for v in value]
+    return value
 
 
 def _as_list(value: Any) -> list:

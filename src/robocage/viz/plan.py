@@ -281,5 +281,8 @@ def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = Tr
         fig.text(0.5, 0.005, note, ha="center", va="bottom", fontsize=8, color="#444444")
         fig.tight_layout(rect=(0, 0.03, 1, 0.97))
     if target is not None:
+        from .._result import make_parents
+
+        make_parents(target)  # the one output policy: missing folders are created
         fig.savefig(target, dpi=130, bbox_inches="tight")
     return fig
