@@ -378,6 +378,11 @@ def test_bad_scheduler_addresses_are_clear_cluster_errors(tmp_path):
         run_sweep(cfg, tmp_path / "r.jsonl", scheduler="notaurl", progress=False,
                   allow_code=True)
     t0 = time.perf_counter()
+    with pytest.raises(ClusterError, match=r"port 99999 is not a TCP port \(1\.\.65535\)"):
+        run_sweep(cfg, tmp_path / "r.jsonl", scheduler="tcp://127.0.0.1:99999", progress=False,
+                  allow_code=True, timeout=30)
+    assert time.perf_counter() - t0 < 1.0  # at once, not after the timeout
+    t0 = time.perf_counter()
     with pytest.raises(ClusterError, match="no Dask scheduler answered"):
         run_sweep(cfg, tmp_path / "r.jsonl", scheduler="tcp://127.0.0.1:1", progress=False,
                   allow_code=True, timeout=1.5)
@@ -434,7 +439,7 @@ def test_scheduler_without_workers_says_so_and_times_out(tmp_path, capsys):
     assert episodes(tmp_path / "r.jsonl") == []
 
 
-def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch):
+def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch, capfd):
     distributed = pytest.importorskip("distributed")
     monkeypatch.setenv("TOY_SLEEP", "0.2")
     cfg = toy(seeds=10, episode="toy_episodes:slow_episode")  # 20 episodes
@@ -454,6 +459,8 @@ def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch)
             run_sweep(cfg, path, scheduler=cluster.scheduler_address, progress=False,
                       allow_code=True, on_row=on_row, timeout=5)
         assert time.perf_counter() - t0 < 30
+        err = capfd.readouterr().err  # Dask's log (36 lines of tracebacks) stays off stderr
+        assert "distributed" not in err and "Traceback" not in err, err
     finally:
         with contextlib.suppress(Exception):
             cluster.close(timeout=2)  # its scheduler is gone: do not wait for it

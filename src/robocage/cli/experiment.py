@@ -78,6 +78,7 @@ def _run_experiment(args: argparse.Namespace, out: str,
         return run_paper_experiment(
             seeds=args.seeds, out_dir=out, workers=args.workers, scheduler=args.scheduler,
             progress=progress, figures=not args.no_figures, reduced=args.reduced,
+            verbose=args.verbose,
             periods=periods or PAPER.periods, planar_mode=args.planar_mode,
             config=args.config, controllers=modes or None)
     for flag, value in (("--periods", periods), ("--planar-mode", args.planar_mode),
@@ -91,7 +92,7 @@ def _run_experiment(args: argparse.Namespace, out: str,
     seeds: dict[str, int] = {} if args.seeds is None else {"seeds": args.seeds}
     return run_breaking_experiment(
         out_dir=out, reduced=args.reduced, workers=args.workers, scheduler=args.scheduler,
-        progress=progress, figures=not args.no_figures,
+        progress=progress, figures=not args.no_figures, verbose=args.verbose,
         controller=modes[0] if modes else None, **seeds)
 
 

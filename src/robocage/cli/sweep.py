@@ -16,12 +16,15 @@ __all__ = ["register", "run", "add_execution_arguments", "summary_line", "check_
 
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--workers``, ``--scheduler``, ``--no-progress`` (shared with ``experiment``)."""
+    """``--workers``, ``--scheduler``, ``--no-progress``, ``--verbose`` (shared with
+    ``experiment``)."""
     parser.add_argument("--workers", type=int_in(1, 1024), default=None, metavar="N",
                         help="local worker processes (default: number of CPUs)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on an existing Dask distributed cluster instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--verbose", action="store_true",
+                        help="with --scheduler: let Dask's own log lines through to stderr")
 
 
 def register(subparsers: Any) -> None:
@@ -80,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
                         progress=not args.no_progress and sys.stderr.isatty(),
                         retry_errors=args.retry_errors, allow_code=args.allow_code,
                         allow_mixed=args.allow_mixed,
-                        timeout=DASK_TIMEOUT if args.timeout is None else args.timeout)
+                        timeout=DASK_TIMEOUT if args.timeout is None else args.timeout,
+                        verbose=args.verbose)
     if args.json:
         print_json(plain(summary.to_json()))
     else:

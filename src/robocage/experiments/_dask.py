@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import re
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from ..errors import ClusterError, MissingDependencyError
@@ -27,6 +28,9 @@ from ._worker import execute, one_line
 
 #: seconds to wait for a scheduler to answer, and for a first worker
 DASK_TIMEOUT = 10.0
+
+#: loggers that write to stderr when a cluster goes away (silenced unless ``verbose``)
+_NOISY_LOGGERS = ("distributed", "tornado", "asyncio", "bokeh")
 
 _ADDRESS_RE = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://[^\s/:]+(:\d{1,5})?$|^inproc://.+$")
 
@@ -46,12 +50,57 @@ async def _identity(address: str, timeout: float) -> Any:
         comm.abort()
 
 
-def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
-    """Raise :class:`ClusterError` unless a Dask scheduler answers at ``address`` in time."""
+def check_address(address: Any) -> str:
+    """Return ``address`` stripped, or raise :class:`ClusterError` at once (no network).
+
+    The form must be ``tcp://HOST:PORT`` (or another Dask protocol) with a port in 1..65535.
+    """
     if not isinstance(address, str) or not _ADDRESS_RE.match(address.strip()):
         raise ClusterError(f"scheduler {address!r} is not an address like tcp://HOST:PORT")
+    address = address.strip()
+    port = address.rpartition(":")[2]
+    if not address.startswith("inproc://") and port.isdigit() \
+            and not 1 <= int(port) <= 65535:
+        raise ClusterError(f"scheduler {address}: port {int(port)} is not a TCP port "
+                           "(1..65535)")
+    return address
+
+
+@contextlib.contextmanager
+def quiet_dask_logging(verbose: bool = False) -> Iterator[None]:
+    """Keep Dask's (and its network stack's) log lines off stderr unless ``verbose``.
+
+    A lost scheduler makes ``distributed`` log tracebacks of 30+ lines; the sweep says the
+    same in one :class:`ClusterError` line. Each of their loggers (``distributed.client``
+    has its own stderr handler) gets a ``NullHandler`` and stops propagating for the
+    duration (so Python's last-resort handler prints nothing either).
+    """
+    if verbose:
+        yield
+        return
+    with contextlib.suppress(ImportError):
+        import distributed  # noqa: F401 - it configures its loggers on import
+    names = [n for n in list(logging.root.manager.loggerDict)
+             if any(n == p or n.startswith(p + ".") for p in _NOISY_LOGGERS)]
+    saved = []
+    for name in dict.fromkeys([*_NOISY_LOGGERS, *names]):
+        lg = logging.getLogger(name)
+        saved.append((lg, list(lg.handlers), lg.propagate))
+        lg.handlers = [logging.NullHandler()]
+        lg.propagate = False
     try:
-        reply = asyncio.run(_identity(address.strip(), timeout))
+        yield
+    finally:
+        for lg, handlers, propagate in saved:
+            lg.handlers = handlers
+            lg.propagate = propagate
+
+
+def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
+    """Raise :class:`ClusterError` unless a Dask scheduler answers at ``address`` in time."""
+    address = check_address(address)
+    try:
+        reply = asyncio.run(_identity(address, timeout))
     except TimeoutError:
         raise ClusterError(f"no Dask scheduler answered at {address} within {timeout:g} s") \
             from None
@@ -112,9 +161,11 @@ def _wait_for_workers(client: Any, timeout: float, status: Callable[[str], None]
 
 
 def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[dict], None],
-             *, timeout: float = DASK_TIMEOUT,
-             status: Callable[[str], None] = lambda _: None) -> None:
+             *, timeout: float = DASK_TIMEOUT, status: Callable[[str], None] = lambda _: None,
+             verbose: bool = False) -> None:
     """Run ``jobs`` on a Dask cluster, calling ``emit`` with each row.
+
+    Dask's own log lines stay off stderr unless ``verbose`` (:func:`quiet_dask_logging`).
 
     Raises
     ------
@@ -122,6 +173,12 @@ def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[d
         If the scheduler cannot be reached, has no worker within ``timeout``, or is lost
         during the sweep (no row is written for the episodes that did not run).
     """
+    with quiet_dask_logging(verbose):
+        _run_dask(target, jobs, scheduler, emit, timeout, status)
+
+
+def _run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[dict], None],
+              timeout: float, status: Callable[[str], None]) -> None:
     client, own = _client(scheduler, timeout)
     futures: dict[Any, Job] = {}
     try:
@@ -203,6 +260,16 @@ def _completed(client: Any, futures: list, timeout: float, status: Callable[[str
         time.sleep(0.02)
 
 
+#: exceptions of a connection to the scheduler that went away
+_CONNECTION_LOST = ("FutureCancelledError", "CancelledError", "CommClosedError",
+                    "ConnectionRefusedError", "ConnectionResetError", "StreamClosedError")
+
+
 def _lost(exc: BaseException, unrun: int) -> ClusterError:
-    return ClusterError(f"cluster lost: {unrun} episode(s) not run and not recorded "
-                        f"({_one_line(exc)}); rerun to run them")
+    name = type(exc).__name__
+    text = str(exc).lower()
+    why = ("the connection to the scheduler was lost"
+           if name in _CONNECTION_LOST or "connection" in text or isinstance(exc, OSError)
+           else f"{name} from the cluster")
+    return ClusterError(f"cluster lost: {why}; {unrun} episode(s) not run and not "
+                        "recorded, rerun to run them (--verbose shows Dask's log)")

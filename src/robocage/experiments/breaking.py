@@ -380,7 +380,8 @@ class BreakingOptions:
 def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: int = 10,
                             reduced: bool = False, *, workers: int | None = None,
                             scheduler: Any = None, progress: bool = True,
-                            figures: bool = True, **options: Any) -> BreakingResult:
+                            figures: bool = True, verbose: bool = False,
+                            **options: Any) -> BreakingResult:
     """Run (or resume) the breaking analysis.
 
     Writes ``breaking.json``, ``breaking.md`` and ``breaking.png`` to ``out_dir``.
@@ -394,7 +395,7 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
     reduced : bool
         Demo version: the prism only, its least k, sigma only, a 3-point grid
         (:data:`REDUCED_AXES`) and one bisection step.
-    workers, scheduler, progress :
+    workers, scheduler, progress, verbose :
         As for :func:`robocage.experiments.run_sweep`.
     figures : bool
         Write ``breaking.png``.
@@ -460,7 +461,7 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
         if planner is not None:
             cfg_d["planner"] = planner
         summary = _run_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
-                             scheduler=scheduler, progress=progress)
+                             scheduler=scheduler, progress=progress, verbose=verbose)
         if getattr(summary, "interrupted", False):
             raise KeyboardInterrupt
         rs = load_results(results)

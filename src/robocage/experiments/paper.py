@@ -155,7 +155,7 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
 def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = "out/paper",
                          workers: int | None = None, scheduler: Any = None, *,
                          progress: bool = True, figures: bool = True,
-                         sweep_config: SweepConfig | None = None,
+                         sweep_config: SweepConfig | None = None, verbose: bool = False,
                          **config_options: Any) -> Path:
     """Run (or resume) the paper experiment and write its report.
 
@@ -172,6 +172,8 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
         ``tcp://host:port`` of a Dask scheduler to run on instead.
     progress, figures : bool
         Progress bar; figures in the report.
+    verbose : bool
+        Let Dask's own log lines through to stderr (see :func:`run_sweep`).
     sweep_config : SweepConfig, optional
         Run this configuration instead of :func:`paper_config`'s.
     **config_options
@@ -194,7 +196,7 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = run_sweep(cfg, out / "results.jsonl", workers=workers, scheduler=scheduler,
-                        progress=progress)
+                        progress=progress, verbose=verbose)
     _write_summary(out, summary)
     if summary.interrupted:
         raise KeyboardInterrupt

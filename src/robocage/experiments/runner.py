@@ -37,7 +37,7 @@ from typing import Any
 from .._result import ResultMixin
 from ..errors import InvalidParameterError, ResultsFileError
 from ..versions import versions
-from ._dask import DASK_TIMEOUT, probe_scheduler, run_dask
+from ._dask import DASK_TIMEOUT, check_address, probe_scheduler, run_dask
 from ._pool import Job, run_local
 from .config import SweepConfig
 from .registry import resolve_target
@@ -217,7 +217,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
               workers: int | None = None, scheduler: Any = None, progress: bool = True,
               retry_errors: bool = False, on_row: Callable[[dict], None] | None = None,
               allow_code: bool = False, allow_mixed: bool = False,
-              timeout: float = DASK_TIMEOUT) -> SweepSummary:
+              timeout: float = DASK_TIMEOUT, verbose: bool = False) -> SweepSummary:
     """Run (or resume) a sweep, appending each finished episode to the results file.
 
     Parameters
@@ -244,6 +244,9 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
         Add rows to a results file written by other versions.
     timeout : float
         Seconds to wait for a Dask scheduler to answer, and for its first worker.
+    verbose : bool
+        Let Dask's own log lines through to stderr (off by default: a lost cluster is one
+        :class:`~robocage.errors.ClusterError` line).
 
     Returns
     -------
@@ -266,6 +269,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
     target = resolve_target(config.episode, "episode", allow_code=allow_code)
     sched = scheduler if isinstance(scheduler, str) or scheduler is None else repr(scheduler)
     if isinstance(scheduler, str):  # before any planning: a wrong address fails fast
+        check_address(scheduler)  # at once, without the network (port 99999)
         try:
             with _sigterm_as_interrupt():
                 probe_scheduler(scheduler, timeout)
@@ -325,7 +329,8 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
                 if jobs and scheduler is None:
                     run_local(target, jobs, n_workers, emit)
                 elif jobs:
-                    run_dask(target, jobs, scheduler, emit, timeout=timeout, status=bar.status)
+                    run_dask(target, jobs, scheduler, emit, timeout=timeout, status=bar.status,
+                             verbose=verbose)
         except KeyboardInterrupt:
             interrupted = True
         wall = time.perf_counter() - t0
