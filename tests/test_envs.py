@@ -186,6 +186,13 @@ def test_actions_are_bounded_like_the_controllers(plan_b):
     assert np.all(np.hypot(v[:, 0], v[:, 1]) <= min(env.max_speed, lim) + 1e-12)
     with pytest.raises(InvalidParameterError):
         env.step(np.full((3, 2), np.nan))
+    # a wrongly shaped action is a typed error naming the expected shape (not numpy's
+    # "cannot reshape array of size 35 into shape (3,2)")
+    for bad, got in ((np.zeros((5, 7)), r"\(5, 7\)"), (np.zeros(5), r"\(5,\)"),
+                     ([[1, 2], [3]], "list")):
+        with pytest.raises(InvalidParameterError, match=rf"action must .*shape \(3, 2\).*{got}"):
+            env.step(bad)
+    env.step(np.zeros(6))  # flat, robot after robot: accepted
 
 
 def test_bad_arguments():

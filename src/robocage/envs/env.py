@@ -73,6 +73,25 @@ OBSERVATION_KEYS = ("object_pose", "object_velocity", "robot_positions", "robot_
 _FAILURES = ("escaped", "jammed", "unstable")
 
 
+def _action_array(action: Any, k: int) -> np.ndarray:
+    """Return ``action`` as a ``(k, 2)`` float array (m/s), or a typed error naming that shape.
+
+    A flat ``(2k,)`` action (robot after robot) is accepted too.
+    """
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameterError(f"action must be a numeric array of shape ({k}, 2) (m/s, "
+                                    f"one [vx, vy] per robot), got {type(action).__name__}") \
+            from None
+    if a.shape == (2 * k,):
+        a = a.reshape(k, 2)
+    if a.shape != (k, 2):
+        raise InvalidParameterError(f"action must have shape ({k}, 2) (m/s, one [vx, vy] per "
+                                    f"robot), got shape {a.shape}")
+    return a
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward terms (see the module docstring).
@@ -241,7 +260,7 @@ class RidgeTransportEnv(gym.Env):
             raise InvalidParameterError("call reset() before step()")
         if self._ended or self.sim.outcome is not None:
             raise InvalidParameterError("the episode has ended: call reset()")
-        a = np.asarray(action, dtype=float).reshape(self.k, 2)
+        a = _action_array(action, self.k)
         if not np.all(np.isfinite(a)):
             raise InvalidParameterError("action contains NaN or infinite values")
         if self.noise > 0:  # the control error, before the bounds (as the controllers do)
