@@ -7,6 +7,12 @@ runaway input cannot take the machine down. Each case must exit 0 or 2, print no
 and at most one ``robocage: error:`` line; the shape parser must return a shape or raise a
 :class:`robocage.errors.RobocageError`. Every generated argument list holds at least one
 value that is invalid for its flag, so no case starts a long computation.
+
+Then every case of the "trust nothing stored" review, grouped by **input path** (the command
+line, sweep configurations, stored plans, results files, output paths, cluster addresses,
+the Python API and the environment): each must give its one clean line (or the right
+result). A test derives the file inputs of every subcommand from the parser and fails when
+one has no case here, so a new input path cannot skip validation unnoticed.
 """
 
 from __future__ import annotations
@@ -50,6 +56,13 @@ CHILD = textwrap.dedent(r"""
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
                 if case["kind"] == "argv":
                     result["code"] = main(case["argv"])
+                elif case["kind"] == "py":  # the Python API: a typed error, one line
+                    try:
+                        exec(case["code"], {{}})
+                        result["code"] = 0
+                    except RobocageError as exc:
+                        print(f"robocage: error: {{exc}}", file=sys.stderr)
+                        result["code"] = 2
                 else:
                     try:
                         parse_shape(case["spec"])
@@ -71,8 +84,8 @@ class Child:
     """One long-lived bounded child process that runs cases sent as JSON lines."""
 
     def __init__(self, cwd):
-        env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "MUJOCO_GL": "egl",
-               "ROBOCAGE_DEBUG": "0"}
+        env = {**os.environ, "MUJOCO_GL": "egl", "ROBOCAGE_DEBUG": "0", "TOY_SLEEP": "0",
+               "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), str(ROOT / "tests" / "fixtures")])}
         self.proc = subprocess.Popen([sys.executable, "-c", CHILD], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, text=True, env=env,
                                      cwd=str(cwd))  # garbage paths land in a scratch dir
@@ -117,7 +130,7 @@ BAD = {
     "float": ["nan", "inf", "x", "", "-1e400", "1e999"],
     "shape": ["blob:1", "rect:nan,1", "polygon:0,0;1,1;1,0;0,1", "", "paper:q", "circle:0",
               "/nonexistent/shape.json", "x.stl"],
-    "path": ["/nonexistent/dir/x.png", "/dev/null/x.json", "/proc/x/y.png"],
+    "path": ["/sys/x/y.png", "/dev/null/x.json", "/proc/x/y.png"],  # refused up front
 }
 
 
@@ -202,3 +215,229 @@ def test_shape_parser_survives_garbage(child, head, parts, seps):
     spec = head + "".join(p + s for p, s in zip(parts, seps[:len(parts)], strict=True))
     res = child.run({"kind": "shape", "spec": spec})
     _check(res, spec)
+
+
+# --------------------------------------------------------------------------- by input path
+
+#: (input path, case) -> (argv or Python code, expected exit code, regex on stderr)
+TOY = ('episode = "toy_episodes:toy_episode"\nplanner = "toy_episodes:toy_plan"\n'
+       'objects = ["paper:b"]\nrobots = [3]\nnoises = [0.0]\nseeds = 1\nperiods = [0.064]\n')
+SWEEP_HEAD = 'objects = ["paper:b"]\nrobots = [3]\nnoises = [0.0]\nseeds = 1\n'
+
+
+def _files(d: Path) -> None:
+    """Write every input file of the cases below into the child's scratch folder ``d``."""
+    from robocage._json import dumps
+    from robocage.experiments.config import SweepConfig
+    from robocage.experiments.registry import BUILTIN_PLANNERS
+    from robocage.experiments.tasks import _Planner
+    from robocage.planner import plan
+    from robocage.versions import versions
+
+    w = lambda name, text: (d / name).write_text(text)  # noqa: E731
+    w("p11.toml", SWEEP_HEAD + "periods = [11.0]\n")
+    w("maxtime.toml", SWEEP_HEAD + "periods = [0.064]\n[defaults]\nmax_time = 1e9\n")
+    w("r1000.toml", 'objects = ["paper:b"]\nrobots = [1000]\nnoises = [0.0]\nseeds = 1\n'
+      "periods = [0.064]\n")
+    w("big.toml", 'objects = ["paper:b"]\nrobots = [3]\nseeds = 1\nperiods = ['
+      + ",".join(f"{0.01 + i * 1e-4:.4f}" for i in range(1000)) + "]\nnoises = ["
+      + ",".join(f"{i * 1e-4:.4f}" for i in range(500)) + "]\n")
+    w("nest.toml", SWEEP_HEAD + "periods = " + "[" * 5000 + "0.1" + "]" * 5000 + "\n")
+    w("radius.toml", SWEEP_HEAD + 'periods = [0.064]\n[defaults]\nrobot_radius = "0.15"\n')
+    pl = plan("paper:b", 0.15)
+    doc = pl.to_json()
+    w("plan.json", dumps(doc))
+    spread = [[1.6 * x, 1.6 * y] for x, y in doc["robot_positions"]]
+    w("tampered.json", dumps({**doc, "robot_positions": spread}))
+    w("zero.json", dumps({**doc, "robot_positions": [[0.0, 0.0]] * 3}))
+    w("shape.json", '{"type": "polygon", "vertices": [[0, 0], [1, 0], [0, 1]]}')
+    w("garbage.json", '{"garbage": 1}')
+    # a results file whose plan row (under the key the sweep would use) was moved to (0, 0)
+    real = SweepConfig.from_dict({"objects": ["paper:b"], "robots": [3], "periods": [0.064],
+                                  "noises": [0.0], "seeds": 1,
+                                  "defaults": {"max_time": 0.2}})
+    key = _Planner(real, BUILTIN_PLANNERS["plan"], {}, lambda _: None).key("paper:b", 3, {
+        "max_time": 0.2})
+    row = {"type": "plan", "key": key, "status": "ok", "shape_spec": "paper:b", "request": 3,
+           "robot_count": 3, "plan": {**doc, "robot_positions": [[0.0, 0.0]] * 3},
+           "error": None, "planar_mode": "band", "plan_seconds": 0.1, "versions": versions()}
+    w("real.toml", 'objects = ["paper:b"]\nrobots = [3]\nnoises = [0.0]\nseeds = 1\n'
+      'periods = [0.064]\nresults = "moved.jsonl"\n[defaults]\nmax_time = 0.2\n')
+    w("moved.jsonl", dumps(row) + "\n")
+    episode = {"type": "episode", "key": "e0", "status": "ok", "plan_key": key,
+               "spec": {"shape_spec": "paper:b", "robot_count": 3, "max_time": 0.2},
+               "result": {"outcome": "delivered"}, "versions": versions()}
+    w("replay.jsonl", dumps(episode) + "\n" + dumps(row) + "\n")
+    with open(d / "huge.jsonl", "wb") as fh:  # 300 MiB (sparse), no newline after row 1
+        fh.write(dumps({"type": "meta", "config": {}}).encode() + b"\n")
+        fh.truncate(300 * 2**20)
+    w("toy.toml", TOY + 'results = "toy.jsonl"\n')
+    os.symlink("/dev/full", d / "full.png")
+
+
+CASES: dict[str, dict[str, tuple]] = {
+    "command line": {
+        "simulate --robots 1": (["simulate", "--shape", "paper:b", "--robots", "1"], 2,
+                                r"--robots: must be in 3\.\.64, got '1'"),
+        "simulate --robots 2": (["simulate", "--shape", "paper:b", "--robots", "2"], 2,
+                                r"--robots: must be in 3\.\.64, got '2'"),
+        "plan --robots 2": (["plan", "--shape", "paper:b", "--robots", "2"], 2,
+                            r"--robots: must be in 3\.\.64, got '2'"),
+        "simulate --period 11": (["simulate", "--shape", "paper:b", "--period", "11"], 2,
+                                 r"--period: must be in \[0\.002, 10\] s"),
+        "--robot-radius 1e308": (["plan", "--shape", "paper:b", "--robot-radius", "1e308"], 2,
+                                 r"--robot-radius: must be in \(0, 10\] m, got '1e308'"),
+        "rect 1,001,000 m": (["plan", "--shape", "rect:1001000,1"], 2,
+                             r"rectangle width 1001000 m exceeds the limit of 1000000 m"),
+    },
+    "sweep configuration": {
+        "periods = [11.0]": (["sweep", "p11.toml"], 2,
+                             r"periods\[0\]: period 11 s is above the limit of 10 s"),
+        "max_time = 1e9": (["sweep", "maxtime.toml"], 2, r"\[defaults\] max_time: max_time "
+                           r"1000000000 s is above the limit of 3600 s"),
+        "robots = [1000]": (["sweep", "r1000.toml"], 2, r"robot_count 1000 is above the "
+                            r"limit of 64 \(the limit of --robots\)"),
+        "1000 x 500 grid": (["sweep", "big.toml"], 2, r"grid 'main' has 500000 episodes \(.*"
+                            r"1000 periods x 500 noises x 1 seed\), more than the limit"),
+        "nested 5000 deep": (["sweep", "nest.toml"], 2, r"nest more than 32 deep"),
+        "robot_radius = '0.15'": (["sweep", "radius.toml"], 2,
+                                  r"robot_radius must be a number, got '0\.15'"),
+        "experiment --config": (["experiment", "paper", "--config", "p11.toml", "--out", "e"],
+                                2, r"period 11 s is above the limit of 10 s"),
+    },
+    "stored plan": {
+        "--plan tampered": (["simulate", "--shape", "paper:b", "--plan", "tampered.json"], 2,
+                            r"plan file tampered\.json: stored plan does not re-certify: the "
+                            r"stored verdict is caged, the certified test now gives escapes"),
+        "--plan robots at (0, 0)": (["simulate", "--shape", "paper:b", "--plan", "zero.json"],
+                                    2, r"robots 0 and 1 are 0 m apart"),
+        "--plan of another shape": (["simulate", "--shape", "paper:a", "--plan", "plan.json"],
+                                    2, r"it is for shape 'paper:b'"),
+        "--plan is a shape": (["simulate", "--shape", "paper:b", "--plan", "shape.json"], 2,
+                              r"holds a shape .*not a plan"),
+        "--plan garbage": (["simulate", "--shape", "paper:b", "--plan", "garbage.json"], 2,
+                           r"is not a robocage plan: it lacks the field 'robot_count'"),
+        "resume: plan row moved": (["sweep", "real.toml"], 2, r"results file .*moved\.jsonl "
+                                   r"line 1 \(plan row 'plan\|paper:b\|3\|.*\): stored plan "
+                                   r"does not re-certify: robots 0 and 1 are 0 m apart"),
+        "replay: plan row moved": (["replay", "replay.jsonl", "--row", "0"], 2,
+                                   r"replay\.jsonl line 2 \(plan row .*robots 0 and 1 are 0 m"),
+    },
+    "results file": {
+        "300 MiB": (["sweep", "toy.toml", "--allow-code", "--results", "huge.jsonl",
+                     "--workers", "1"], 2, r"huge\.jsonl is 300 MiB, larger than the limit "
+                                           r"of 256 MiB"),
+        "replay 300 MiB": (["replay", "huge.jsonl"], 2, r"300 MiB, larger than the limit"),
+    },
+    "output path": {
+        "demo --out /proc/x": (["demo", "--out", "/proc/x", "--no-experiment"], 2,
+                               r"/proc is a special file system"),
+        "--plot /proc/x.png": (["plan", "--shape", "paper:b", "--plot", "/proc/x.png"], 2,
+                               r"/proc is a special file system"),
+        "plan --out /proc/p.json": (["plan", "--shape", "paper:b", "--out", "/proc/p.json"], 2,
+                                    r"/proc is a special file system"),
+        "--plot /sys/x.png": (["plan", "--shape", "paper:b", "--plot", "/sys/x.png"], 2,
+                              r"/sys is a special file system"),
+        "--plot link to /dev/full": (["plan", "--shape", "paper:b", "--plot", "full.png"], 2,
+                                     r"it leads to /dev/full: /dev is a special file system"),
+        "simulate --out /sys/run": (["simulate", "--shape", "paper:b", "--out", "/sys/run"], 2,
+                                    r"/sys is a special file system"),
+        "replay --video /proc": (["replay", "replay.jsonl", "--video", "/proc/v.mp4"], 2,
+                                 r"video /proc/v.mp4: /proc is a special file system"),
+        "report --out /proc": (["report", "replay.jsonl", "--out", "/proc/r"], 2,
+                               r"/proc is a special file system"),
+        "sweep --results /sys": (["sweep", "toy.toml", "--results", "/sys/r.jsonl"], 2,
+                                 r"/sys is a special file system"),
+        "experiment --out /proc": (["experiment", "paper", "--out", "/proc/p"], 2,
+                                   r"/proc is a special file system"),
+        "check --plot /proc": (["check", "--shape", "paper:a", "--robots",
+                                "[[0.68,0],[-0.68,0],[0,0.48],[0,-0.48]]", "--plot",
+                                "/proc/c.png"], 2, r"/proc is a special file system"),
+    },
+    "cluster address": {
+        "port 99999": (["sweep", "toy.toml", "--allow-code", "--scheduler",
+                        "tcp://127.0.0.1:99999"], 2, r"port 99999 is not a TCP port"),
+        "experiment port 99999": (["experiment", "paper", "--out", "e", "--scheduler",
+                                   "tcp://127.0.0.1:99999"], 2, r"port 99999 is not a TCP port"),
+    },
+    "Python API": {
+        "plan(robot_radius='0.15')": (
+            "import robocage; robocage.plan('paper:b', robot_radius='0.15')", 2,
+            r"robot radius must be a number, got '0\.15'"),
+        "plan(robot_radius=1e308)": (
+            "import robocage; robocage.plan('paper:b', robot_radius=1e308)", 2,
+            r"robot radius 1e\+308 m is above the limit of 10 m"),
+        "EpisodeSpec(robot_count=2)": (
+            "from robocage.sim import EpisodeSpec; EpisodeSpec('paper:b', robot_count=2)", 2,
+            r"robot_count must be at least 3, got 2"),
+        "EpisodeSpec(max_time=1e9)": (
+            "from robocage.sim import EpisodeSpec; EpisodeSpec('paper:b', max_time=1e9)", 2,
+            r"max_time 1000000000 s is above the limit of 3600 s"),
+        "Plan.from_json(garbage)": (
+            "from robocage.planner import Plan; Plan.from_json({'robot_count': 3})", 2,
+            r"not a robocage plan: it lacks the field 'shape'"),
+    },
+    "environment": {
+        "step((5, 7)) with 3 robots": (
+            "import numpy as np; from robocage.envs import RidgeTransportEnv as E\n"
+            "env = E('paper:b', robot_count=3, max_time=1.0); env.reset(seed=0)\n"
+            "env.step(np.zeros((5, 7)))", 2,
+            r"action must have shape \(3, 2\) \(m/s, one \[vx, vy\] per robot\), got shape "
+            r"\(5, 7\)"),
+    },
+}
+
+#: file inputs of each subcommand, found in the parser (see test_every_input_path_has_cases)
+FILE_DESTS = {"shape", "object", "plan", "config", "results", "source", "out", "plot",
+              "video", "scheduler"}
+
+
+@pytest.fixture(scope="module")
+def path_child(tmp_path_factory):
+    d = tmp_path_factory.mktemp("paths")
+    _files(d)
+    c = Child(d)
+    yield c, d
+    c.close()
+
+
+@pytest.mark.parametrize("group, name", [(g, n) for g, cases in CASES.items() for n in cases])
+def test_each_case_by_input_path_gives_its_one_line(path_child, group, name):
+    import re
+
+    child, d = path_child
+    spec, code, pattern = CASES[group][name]
+    case = ({"kind": "py", "code": spec} if isinstance(spec, str)
+            else {"kind": "argv", "argv": spec})
+    res = child.run(case)
+    _check(res, f"{group}: {name}")
+    assert res["code"] == code, f"{group}: {name}: exit {res['code']}: {res['stderr']!r}"
+    lines = [ln for ln in res["stderr"].splitlines() if ln.startswith("robocage: error")]
+    assert len(lines) == 1 and re.search(pattern, lines[0]), f"{group}: {name}: {lines!r}"
+    assert not any(p.name.endswith(".corrupt") for p in d.iterdir())  # nothing was cut
+    assert (d / "huge.jsonl").stat().st_size == 300 * 2**20  # refused before any repair
+
+
+def test_every_input_path_has_cases():
+    """A subcommand's file or address input without a case above fails here."""
+    from robocage.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    covered = {(spec[0], tok) for cases in CASES.values() for spec, *_ in cases.values()
+               if isinstance(spec, list) for tok in spec[1:] if tok.startswith("--")}
+    positional_covered = {spec[0] for cases in CASES.values() for spec, *_ in cases.values()
+                          if isinstance(spec, list)}
+    missing = []
+    for name, p in sub.choices.items():
+        for a in p._actions:
+            if a.dest not in FILE_DESTS:
+                continue
+            if not a.option_strings:
+                if name not in positional_covered:
+                    missing.append(f"{name} {a.dest}")
+            elif a.dest not in ("shape", "object") and not any(
+                    (name, o) in covered for o in a.option_strings):
+                missing.append(f"{name} {a.option_strings[0]}")
+    # --shape is the shape parser's input: fuzzed by test_shape_parser_survives_garbage
+    assert missing == [], f"input paths without a case in CASES: {sorted(missing)}"
