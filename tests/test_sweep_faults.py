@@ -762,3 +762,31 @@ def test_stored_plan_rows_are_recertified_on_resume(tmp_path):
     with pytest.raises(StoredPlanError, match=r"it is for shape .*sha256"):
         run_sweep(cfg, path, progress=False)
     assert episodes(path) == []
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(_LINES, max_size=6), st.booleans(), st.binary(max_size=30))
+def test_repair_never_loses_or_changes_a_row(lines, meta_first, tail):
+    from robocage.errors import ResultsFileError
+    from robocage.experiments.results import repair_results
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "r.jsonl"
+        head = [json.dumps({"type": "meta", "config": {}}).encode()] if meta_first else []
+        data = b"\n".join(head + lines) + (b"\n" if head or lines else b"") + tail
+        path.write_bytes(data)
+        before = read_results(path)[0]
+        try:
+            rep = repair_results(path)
+        except ResultsFileError:
+            assert path.read_bytes() == data  # refused: nothing changed
+            return
+        after = path.read_bytes()
+        corrupt = Path(d) / "r.jsonl.corrupt"
+        moved = corrupt.read_bytes() if corrupt.exists() else b""
+        if rep.moved_bytes:  # only the unparsable last line went, and it is kept aside
+            assert after + moved == data + b"\n" and moved.rstrip(b"\n") == data[len(after):]
+        else:
+            assert after == data + (b"\n" if rep.newline_added else b"")
+        rows = read_results(path)[0]
+        assert [dict(r) for r in before] == [dict(r) for r in rows]  # no row lost or changed

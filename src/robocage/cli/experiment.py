@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from typing import Any
 
 from ..errors import InvalidParameterError
+from ..limits import LIMITS
 from ._types import int_in
 from .common import check_output_dir
 from .sweep import add_execution_arguments
@@ -60,8 +60,10 @@ def parse_periods(text: str | None) -> tuple[float, ...] | None:
     except ValueError:
         raise InvalidParameterError(f"--periods must be comma-separated seconds, "
                                     f"got {text[:60]!r}") from None
-    if not periods or not all(math.isfinite(v) and 0 < v <= 10 for v in periods):
-        raise InvalidParameterError(f"--periods must be seconds in (0, 10], got {text[:60]!r}")
+    lim = LIMITS["period"]  # the limit of simulate --period and of a config's periods
+    if not periods or any(lim.problem(v) is not None for v in periods):
+        raise InvalidParameterError(f"--periods must be seconds in {lim.range_text}, "
+                                    f"got {text[:60]!r}")
     return periods
 
 
