@@ -197,7 +197,10 @@ def plot_episode(result, path=None):
 
 
 def check_video_path(path) -> str:
-    """Check a video path: ``.gif`` or ``.mp4``, its directory created, writable.
+    """Check a video path: ``.gif`` or ``.mp4``, and the one output-path policy.
+
+    Missing folders are created when the video is written; special and read-only places
+    are refused.
 
     Raises :class:`~robocage.errors.InvalidParameterError` for another extension and
     :class:`~robocage.errors.OutputError` for a path that cannot be written.
@@ -208,13 +211,6 @@ def check_video_path(path) -> str:
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".gif", ".mp4"):
         raise InvalidParameterError(f"animation path must end in .gif or .mp4, got {p!r}")
-    parent = os.path.dirname(p)
-    if parent:
-        try:
-            os.makedirs(parent, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"video {p}: cannot create directory {parent} "
-                              f"({exc.strerror or exc})") from None
     check_output_path(p, (".gif", ".mp4"), what="video")
     return p
 
@@ -227,6 +223,13 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
     p = check_video_path(path)
     if not frames:
         raise InvalidParameterError("no frames to write")
+    from .._result import make_parents
+
+    try:
+        make_parents(p)
+    except OSError as exc:
+        raise OutputError(f"video {p}: cannot create its folder ({exc.strerror or exc})") \
+            from None
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise InvalidParameterError(f"fps must be a finite number > 0, got {fps!r}")
