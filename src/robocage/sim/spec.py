@@ -55,7 +55,7 @@ class EpisodeSpec:
         Shape specification (``paper:a``, ``rect:1,0.6``, a file, ...; see
         :func:`robocage.shapes.parse_shape`).
     robot_count : int or None
-        Number of robots; ``None`` = the planner's least number.
+        Number of robots (3..64, as ``--robots``); ``None`` = the planner's least number.
     period : float
         Control period (s) of every robot (each with its own random phase).
     noise : float
