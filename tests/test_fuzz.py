@@ -264,6 +264,7 @@ def _files(d: Path) -> None:
     w("real.toml", 'objects = ["paper:b"]\nrobots = [3]\nnoises = [0.0]\nseeds = 1\n'
       'periods = [0.064]\nresults = "moved.jsonl"\n[defaults]\nmax_time = 0.2\n')
     w("moved.jsonl", dumps(row) + "\n")
+    w("garbage.jsonl", dumps({**row, "plan": {"garbage": 1}}) + "\n")
     episode = {"type": "episode", "key": "e0", "status": "ok", "plan_key": key,
                "spec": {"shape_spec": "paper:b", "robot_count": 3, "max_time": 0.2},
                "result": {"outcome": "delivered"}, "versions": versions()}
@@ -320,6 +321,9 @@ CASES: dict[str, dict[str, tuple]] = {
         "resume: plan row moved": (["sweep", "real.toml"], 2, r"results file .*moved\.jsonl "
                                    r"line 1 \(plan row 'plan\|paper:b\|3\|.*\): stored plan "
                                    r"does not re-certify: robots 0 and 1 are 0 m apart"),
+        "resume: garbage plan row": (["sweep", "real.toml", "--results", "garbage.jsonl"], 2,
+                                     r"garbage\.jsonl line 1 \(plan row .*\): not a robocage "
+                                     r"plan: it lacks the field 'robot_count'"),
         "replay: plan row moved": (["replay", "replay.jsonl", "--row", "0"], 2,
                                    r"replay\.jsonl line 2 \(plan row .*robots 0 and 1 are 0 m"),
     },
