@@ -113,6 +113,9 @@ def test_input_schemas_are_valid_published_and_carry_the_cli_limits(name):
     assert json.loads(published.read_text()) == data, f"docs/schema/{name} differs"
     for key, lim in LIMITS.items():  # one table: the schema's bounds are the CLI's
         assert data["$defs"][key] == lim.json_schema(), key
+    from robocage.schema._sweep_config import build
+
+    assert data == build(), "write it again: python -m robocage.schema._sweep_config"
 
 
 def test_the_packaged_configuration_validates_against_the_sweep_config_schema():

@@ -4,8 +4,8 @@ Every number a user gives robocage (a CLI flag, a field of an
 :class:`~robocage.sim.EpisodeSpec`, an entry of a sweep configuration, a parameter of
 :func:`robocage.planner.plan`) is checked against the same :class:`Limit`, so a value refused
 on the command line is refused in a file too, with the same words. The sweep configuration
-schema (``robocage/schema/sweep-config.schema.json``) carries the same bounds (a test keeps
-the two equal).
+schema (``robocage/schema/sweep-config.schema.json``) is built from this table
+(``python -m robocage.schema._sweep_config``; a test keeps the file and the table equal).
 
 Examples
 --------
