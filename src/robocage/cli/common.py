@@ -1,8 +1,10 @@
 """Argument helpers shared by the subcommands: shapes, points, options, outputs.
 
 Every subcommand takes its object with ``--shape`` (built-in syntax, a JSON shape file or
-a mesh file) and validates every output path *before* it starts work
-(:func:`robocage._result.check_output_path`). A result that was computed is never lost
+a mesh file) and validates every output path *before* it starts work, under one policy
+(:func:`robocage._result.check_output_place`): missing folders are created when writing;
+special file systems (``/proc``, ``/sys``, ``/dev``), devices and read-only places are
+refused. A result that was computed is never lost
 because writing it failed: :func:`write_or_fallback` writes it to a temporary path instead
 and says where.
 """
@@ -23,8 +25,16 @@ from typing import Any
 import numpy as np
 
 from .. import _json
-from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, check_output_path
+from .._result import (
+    FIGURE_SUFFIXES,
+    JSON_SUFFIXES,
+    check_output_path,
+    check_output_place,
+    make_parents,
+)
 from ..errors import InvalidInputError, InvalidParameterError, OutputError
+from ..limits import LIMITS
+from ._types import limited
 
 __all__ = ["MAX_SAMPLES", "MESH_SUFFIXES", "SHAPE_HELP", "add_shape_argument",
            "check_mesh_options", "shape_from_args", "parse_points", "parse_floats",
@@ -41,12 +51,12 @@ SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2
               "lengths in m, coordinates kept as given (object frame)")
 
 #: most boundary samples ``plan --samples`` accepts (the planner's own limit)
-MAX_SAMPLES = 4_000
+MAX_SAMPLES = int(LIMITS["samples"].hi)
 
-#: largest accepted object height, mass and density given on the command line
-MAX_HEIGHT_M = 100.0
-MAX_MASS_KG = 1e6
-MAX_DENSITY = 1e5
+#: largest accepted object height, mass and density (:data:`robocage.limits.LIMITS`)
+MAX_HEIGHT_M = float(LIMITS["height"].hi)
+MAX_MASS_KG = float(LIMITS["mass"].hi)
+MAX_DENSITY = float(LIMITS["density"].hi)
 
 
 def warn(message: str) -> None:
@@ -82,7 +92,7 @@ def add_shape_argument(parser: argparse.ArgumentParser, *, required: bool = True
     parser.add_argument("--up", choices=("z", "y"), default=None,
                         help="up axis of a mesh file (default z)")
     if height:
-        parser.add_argument("--height", type=float, default=None, metavar="M",
+        parser.add_argument("--height", type=limited("height"), default=None, metavar="M",
                             help="object height in m (default: the shape's own, 0.4 m for "
                                  "built-in shapes)")
 
@@ -233,28 +243,15 @@ def check_json_path(path: str | None, flag: str) -> Path | None:
 
 
 def check_output_dir(path: str | None, flag: str = "--out") -> Path | None:
-    """Validate an output folder before any work.
+    """Validate an output folder before any work (:func:`robocage._result.check_output_place`).
 
-    The folder may exist (it must then be a writable directory) or not (its parent must
-    then exist and be writable; only the last component is created, when writing).
+    The folder may exist (it must then be a writable directory) or not (it and its missing
+    parents are created when writing; the nearest existing ancestor must be a writable
+    directory). Special file systems (``/proc``, ``/sys``, ``/dev``) are refused.
     """
     if path is None:
         return None
-    p = Path(path)
-    if not str(path).strip():
-        raise OutputError(f"{flag}: empty path")
-    if p.exists():
-        if not p.is_dir():
-            raise OutputError(f"{flag} {p} exists and is not a directory")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise OutputError(f"{flag} {p}: directory is not writable")
-        return p
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{flag} {p}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {p}: directory {parent} is not writable")
-    return p
+    return check_output_place(path, flag, directory=True)
 
 
 def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str) -> Path:
@@ -265,6 +262,7 @@ def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str)
     """
     p = Path(path)
     try:
+        make_parents(p)  # the one policy: missing folders are created
         write(p)
         return p
     except OSError as exc:

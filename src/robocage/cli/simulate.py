@@ -24,10 +24,8 @@ from typing import Any
 from .._io import read_text
 from ..config import PAPER
 from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
-from ._types import float_in, int_in
+from ._types import int_in, limited
 from .common import (
-    MAX_DENSITY,
-    MAX_MASS_KG,
     SHAPE_HELP,
     _finite_positive,
     check_mesh_options,
@@ -41,7 +39,7 @@ from .common import (
 )
 from .outputs import episode_document
 
-__all__ = ["register", "run", "load_plan"]
+__all__ = ["register", "run", "load_plan", "verify_plan_file"]
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -58,30 +56,30 @@ def register(subparsers: Any) -> None:
                    help="length units of a mesh file (default m)")
     p.add_argument("--up", choices=("z", "y"), default=None,
                    help="up axis of a mesh file (default z)")
-    p.add_argument("--height", type=float, default=None, metavar="M",
+    p.add_argument("--height", type=limited("height"), default=None, metavar="M",
                    help="object height in m (default: the shape's own)")
     mass = p.add_mutually_exclusive_group()
-    mass.add_argument("--mass", type=float, default=None, metavar="KG",
+    mass.add_argument("--mass", type=limited("mass"), default=None, metavar="KG",
                       help="object mass in kg (default 5)")
-    mass.add_argument("--density", type=float, default=None, metavar="KG/M3",
+    mass.add_argument("--density", type=limited("density"), default=None, metavar="KG/M3",
                       help="object density in kg/m^3 (mass from the volume)")
-    p.add_argument("--robots", type=int_in(1, 64), default=None, metavar="K",
+    p.add_argument("--robots", type=limited("robot_count"), default=None, metavar="K",
                    help="number of robots (default: the planner's least number)")
     p.add_argument("--controller", choices=("virtual", "leader"), default=None,
                    help="formation controller: virtual leader (default) or the paper's "
                         "leader robot with followers")
-    p.add_argument("--period", type=float_in(0, 10, open_lo=True), default=0.064, metavar="S",
+    p.add_argument("--period", type=limited("period"), default=0.064, metavar="S",
                    help="control period of every robot in s (default 0.064)")
-    p.add_argument("--noise", type=float_in(0, 1), default=PAPER.control_noise, metavar="M",
+    p.add_argument("--noise", type=limited("noise"), default=PAPER.control_noise, metavar="M",
                    help=f"Gaussian position error sigma in m (default {PAPER.control_noise})")
-    p.add_argument("--speed-noise", type=float_in(0, 10), default=0.0, metavar="M/S",
+    p.add_argument("--speed-noise", type=limited("speed_noise"), default=0.0, metavar="M/S",
                    help="Gaussian speed noise sigma in m/s (default 0)")
-    p.add_argument("--seed", type=int_in(0, 2**63 - 1), default=0, help="random seed (default 0)")
-    p.add_argument("--max-time", type=float_in(0, 3600, open_lo=True), default=120.0, metavar="S",
+    p.add_argument("--seed", type=limited("seed"), default=0, help="random seed (default 0)")
+    p.add_argument("--max-time", type=limited("max_time"), default=120.0, metavar="S",
                    help="simulated time limit in s (default 120)")
-    p.add_argument("--robot-radius", type=float, default=PAPER.robot_radius, metavar="M",
+    p.add_argument("--robot-radius", type=limited("robot_radius"), default=PAPER.robot_radius, metavar="M",
                    help=f"robot radius in m (default {PAPER.robot_radius})")
-    p.add_argument("--robot-height", type=float_in(0, 10, open_lo=True),
+    p.add_argument("--robot-height", type=limited("robot_height"),
                    default=PAPER.robot_height, metavar="M",
                    help=f"robot height in m (default {PAPER.robot_height})")
     p.add_argument("--plan", metavar="FILE", help="reuse a plan JSON written by 'robocage plan'")
@@ -115,10 +113,24 @@ def load_plan(path: str) -> Any:
         data = data["plan"]
     if not isinstance(data, dict):
         raise InvalidParameterError(f"plan file {path} is not a plan (not a JSON object)")
+    if "type" in data and "robot_positions" not in data and "positions" not in data:
+        raise InvalidParameterError(f"plan file {path} holds a shape (JSON of type "
+                                    f"{str(data.get('type'))[:40]!r}), not a plan: give it as "
+                                    "--shape, or write a plan with 'robocage plan --out'")
     try:
         return Plan.from_json(data)  # also reads the plan JSON of robocage 0.1
     except (InvalidInputError, KeyError, TypeError, ValueError) as exc:
-        raise InvalidParameterError(f"plan file {path} is not a plan: {exc}") from None
+        why = str(exc).removeprefix("not a robocage plan: ")
+        raise InvalidParameterError(f"plan file {path} is not a robocage plan: {why}") from None
+
+
+def verify_plan_file(plan: Any, path: str, spec: Any) -> None:
+    """Re-certify a ``--plan`` file for the episode ``spec`` (shape, robots, verdict)."""
+    from ..planner.verify import verify_plan
+
+    verify_plan(plan, f"plan file {path}", shape=spec.shape(), robot_radius=spec.robot_radius,
+                robot_count=spec.robot_count,
+                hint="write the plan again with 'robocage plan --out'")
 
 
 def _spec(args: argparse.Namespace) -> Any:
@@ -156,10 +168,6 @@ def _validate(args: argparse.Namespace) -> Path | None:
         raise InvalidParameterError("--animate needs --out DIR")
     if not 1 <= args.frames <= 10_000:
         raise InvalidParameterError(f"--frames must be in 1..10000, got {args.frames}")
-    if args.mass is not None:
-        _finite_positive("--mass", args.mass, MAX_MASS_KG)
-    if args.density is not None:
-        _finite_positive("--density", args.density, MAX_DENSITY)
     if args.speed is not None:
         _finite_positive("--speed", args.speed, 1000.0)
     if args.size is not None:
@@ -170,7 +178,7 @@ def _validate(args: argparse.Namespace) -> Path | None:
 def _write_outputs(result: Any, out: Path, args: argparse.Namespace, doc: dict,
                    notes: list[str]) -> dict[str, str]:
     """Write the episode's files to ``out`` (created here); return name -> path."""
-    out.mkdir(exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     files = {k: str(v) for k, v in result.save(str(out)).items()}
     metrics = out / "metrics.json"
     metrics.write_text(dumps(doc) + "\n")  # the documented vocabulary, with schema_version
@@ -205,6 +213,8 @@ def run(args: argparse.Namespace) -> int:
     spec = _spec(args)
     config = _episode_config(args)
     plan = load_plan(args.plan) if args.plan else None
+    if plan is not None:
+        verify_plan_file(plan, args.plan, spec)
     result = run_episode(spec, plan, config=config)
     doc = episode_document(result)
     files: dict[str, str] = {}

@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
 from .._json import plain
-from ..errors import OutputError
+from .._result import check_output_place
 from ._types import float_in, int_in
 from .common import print_json
 
@@ -17,12 +16,15 @@ __all__ = ["register", "run", "add_execution_arguments", "summary_line", "check_
 
 
 def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--workers``, ``--scheduler``, ``--no-progress`` (shared with ``experiment``)."""
+    """``--workers``, ``--scheduler``, ``--no-progress``, ``--verbose`` (shared with
+    ``experiment``)."""
     parser.add_argument("--workers", type=int_in(1, 1024), default=None, metavar="N",
                         help="local worker processes (default: number of CPUs)")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run on an existing Dask distributed cluster instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--verbose", action="store_true",
+                        help="with --scheduler: let Dask's own log lines through to stderr")
 
 
 def register(subparsers: Any) -> None:
@@ -54,19 +56,10 @@ def register(subparsers: Any) -> None:
 
 
 def check_results_path(path: str | os.PathLike | None, flag: str = "--results") -> None:
-    """A results file must be a writable file in an existing, writable directory."""
+    """A results file: the one output policy (:func:`robocage._result.check_output_place`)."""
     if path is None:
         return
-    p = Path(path)
-    if p.is_dir():
-        raise OutputError(f"{flag} {p} is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise OutputError(f"{flag} {p}: directory {parent} does not exist")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise OutputError(f"{flag} {p}: file is not writable")
-    if not p.exists() and not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{flag} {p}: directory {parent} is not writable")
+    check_output_place(path, flag)
 
 
 def summary_line(summary: Any) -> str:
@@ -90,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
                         progress=not args.no_progress and sys.stderr.isatty(),
                         retry_errors=args.retry_errors, allow_code=args.allow_code,
                         allow_mixed=args.allow_mixed,
-                        timeout=DASK_TIMEOUT if args.timeout is None else args.timeout)
+                        timeout=DASK_TIMEOUT if args.timeout is None else args.timeout,
+                        verbose=args.verbose)
     if args.json:
         print_json(plain(summary.to_json()))
     else:

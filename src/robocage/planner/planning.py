@@ -27,6 +27,7 @@ from ..errors import (
     SearchBudgetError,
 )
 from ..immobilization import ANGLE_TOL
+from ..limits import check_limit
 from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative, check_positive
 from .certify import _Cert, _certify
 from .inside import InsideFormation, make_inside_plan, try_inside
@@ -214,6 +215,8 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
 
     user = parse_shape(shape)
     r = check_nonnegative("robot radius", robot_radius)
+    if r > 0.0:  # the limit of --robot-radius (0 = point robots)
+        check_limit("robot_radius", r, "robot radius")
     a = _alpha(alpha)
     if beta is None:
         b = PAPER.beta_ball if getattr(user, "solid", "") == "ball" else PAPER.beta
