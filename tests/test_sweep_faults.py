@@ -125,6 +125,49 @@ def test_huge_grids_are_a_limit_error_not_a_memory_error():
     assert time.perf_counter() - t0 < 5.0  # no list of 10^8 seeds is ever built
 
 
+@pytest.mark.parametrize("change, words", [
+    ({"periods": [11.0]}, r"grid 'main' periods\[0\]: period 11 s is above the limit of 10 s "
+                          r"\(the limit of --period\)"),
+    ({"defaults": {"max_time": 1e9}}, r"\[defaults\] max_time: max_time 1000000000 s is above "
+                                      r"the limit of 3600 s"),
+    ({"robots": [1000]}, r"robot_count 1000 is above the limit of 64 \(the limit of --robots\)"),
+    ({"robots": [2]}, r"robot_count must be at least 3, got 2"),
+    ({"grid": [{"name": "h", "objects": ["paper:b"], "periods": [0.064], "noises": [2.0],
+                "seeds": 1}]}, r"grid 'h' noises\[0\]: noise 2 m is above the limit of 1 m"),
+    ({"defaults": {"robot_radius": "0.15"}}, r"\[defaults\] robot_radius: robot_radius must be "
+                                             r"a number, got '0.15'"),
+])
+def test_config_values_obey_the_limits_of_their_cli_flags(change, words):
+    with pytest.raises(ConfigError, match=words):
+        toy(seeds=1, **change)
+
+
+def test_grids_are_counted_before_they_are_built_and_nesting_is_bounded(tmp_path):
+    t0 = time.perf_counter()
+    with pytest.raises(LimitExceededError, match=r"grid 'main' has 500000 episodes \(1 object x "
+                                                 r"1 robot count x 1 controller x 1000 periods "
+                                                 r"x 500 noises x 1 seed\)"):
+        toy(seeds=1, periods=[0.01 + i * 1e-4 for i in range(1000)],
+            noises=[i * 1e-4 for i in range(500)])
+    assert time.perf_counter() - t0 < 2.0
+    nested = "[" * 5000 + "0.1" + "]" * 5000
+    (tmp_path / "n.toml").write_text(f'objects = ["paper:b"]\nnoises = [0.0]\nseeds = 1\n'
+                                     f"periods = {nested}\n")
+    with pytest.raises(ConfigError, match="nest more than 32 deep"):
+        load_config(tmp_path / "n.toml")
+    deep: list = [0.1]
+    for _ in range(5000):
+        deep = [deep]
+    with pytest.raises(ConfigError, match="nest more than 32 deep"):
+        toy(periods=deep)
+
+
+def test_labels_that_resolve_beyond_the_robot_limit_are_config_errors():
+    with pytest.raises(ConfigError, match=r"robots 'least\+62': paper:b with 65 robots: "
+                                          r"robot_count 65 is above the limit of 64"):
+        expand_tasks(toy(seeds=1, robots=["least+62"]), allow_code=True)
+
+
 def test_empty_lists_are_errors():
     for field in ("periods", "noises", "objects", "robots", "controllers"):
         with pytest.raises(ConfigError, match=field):
@@ -335,6 +378,11 @@ def test_bad_scheduler_addresses_are_clear_cluster_errors(tmp_path):
         run_sweep(cfg, tmp_path / "r.jsonl", scheduler="notaurl", progress=False,
                   allow_code=True)
     t0 = time.perf_counter()
+    with pytest.raises(ClusterError, match=r"port 99999 is not a TCP port \(1\.\.65535\)"):
+        run_sweep(cfg, tmp_path / "r.jsonl", scheduler="tcp://127.0.0.1:99999", progress=False,
+                  allow_code=True, timeout=30)
+    assert time.perf_counter() - t0 < 1.0  # at once, not after the timeout
+    t0 = time.perf_counter()
     with pytest.raises(ClusterError, match="no Dask scheduler answered"):
         run_sweep(cfg, tmp_path / "r.jsonl", scheduler="tcp://127.0.0.1:1", progress=False,
                   allow_code=True, timeout=1.5)
@@ -391,7 +439,7 @@ def test_scheduler_without_workers_says_so_and_times_out(tmp_path, capsys):
     assert episodes(tmp_path / "r.jsonl") == []
 
 
-def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch):
+def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch, capfd):
     distributed = pytest.importorskip("distributed")
     monkeypatch.setenv("TOY_SLEEP", "0.2")
     cfg = toy(seeds=10, episode="toy_episodes:slow_episode")  # 20 episodes
@@ -411,6 +459,8 @@ def test_lost_scheduler_writes_no_rows_for_unrun_episodes(tmp_path, monkeypatch)
             run_sweep(cfg, path, scheduler=cluster.scheduler_address, progress=False,
                       allow_code=True, on_row=on_row, timeout=5)
         assert time.perf_counter() - t0 < 30
+        err = capfd.readouterr().err  # Dask's log (36 lines of tracebacks) stays off stderr
+        assert "distributed" not in err and "Traceback" not in err, err
     finally:
         with contextlib.suppress(Exception):
             cluster.close(timeout=2)  # its scheduler is gone: do not wait for it
@@ -622,3 +672,121 @@ def test_garbage_results_files_are_counted_not_fatal(lines):
         else:
             json.dumps(rs.to_json())
             rs.counts()
+
+
+# --------------------------------------------------------------------------- nothing stored is trusted
+
+
+def test_a_complete_last_row_without_its_newline_is_kept(tmp_path):
+    cfg = toy(seeds=1)
+    path = tmp_path / "r.jsonl"
+    run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    data = path.read_bytes()
+    path.write_bytes(data.rstrip(b"\n"))  # the last row lacks only its newline
+    s = run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    assert s.ran == 0 and s.skipped == 2  # nothing simulated again
+    assert path.read_bytes().startswith(data) and not (tmp_path / "r.jsonl.corrupt").exists()
+    assert read_results(path)[1] == 0
+
+
+def test_only_an_unparsable_last_line_is_cut_and_its_bytes_are_moved_aside(tmp_path):
+    cfg = toy(seeds=1)
+    path = tmp_path / "r.jsonl"
+    run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    lines = path.read_bytes().splitlines(keepends=True)
+    half = lines[-1][: len(lines[-1]) // 2]
+    path.write_bytes(b"".join(lines[:-1]) + half)
+    s = run_sweep(cfg, path, workers=1, progress=False, allow_code=True)
+    assert s.ran == 1
+    corrupt = tmp_path / "r.jsonl.corrupt"
+    assert corrupt.read_bytes() == half + b"\n"  # never deleted
+    assert path.read_bytes().startswith(b"".join(lines[:-1]))  # every whole row kept
+
+
+def test_size_and_format_are_checked_before_any_repair(tmp_path):
+    path = tmp_path / "big.jsonl"
+    first = json.dumps({"type": "meta", "config": {}}).encode() + b"\n"
+    with open(path, "wb") as fh:
+        fh.write(first)
+        fh.truncate(300 * 2**20)  # 300 MiB (sparse), no newline after the first row
+    with pytest.raises(ResultsFileError, match=r"300 MiB, larger than the limit of 256 MiB"):
+        run_sweep(toy(seeds=1), path, workers=1, progress=False, allow_code=True)
+    assert path.stat().st_size == 300 * 2**20 and not (tmp_path / "big.jsonl.corrupt").exists()
+    other = tmp_path / "notes.jsonl"
+    other.write_bytes(b"my notes\n{\"type\": \"plan\", \"key\": \"x\"}\nhalf")
+    from robocage.experiments.results import repair_results
+    with pytest.raises(ResultsFileError, match="not a robocage results file"):
+        repair_results(other)
+    assert other.read_bytes().endswith(b"half")
+
+
+def _paper_b_plan_row(tmp_path):
+    cfg = SweepConfig.from_dict({"objects": ["paper:b"], "robots": [3], "periods": [0.064],
+                                 "noises": [0.0], "seeds": 1, "defaults": {"max_time": 0.2}})
+    rows: list[dict] = []
+    expand_tasks(cfg, {}, rows.append)
+    return cfg, rows[0]
+
+
+def test_stored_plan_rows_are_recertified_on_resume(tmp_path):
+    from robocage.errors import StoredPlanError
+    from robocage.experiments.results import final_rows
+
+    cfg, row = _paper_b_plan_row(tmp_path)
+    path = tmp_path / "r.jsonl"
+    path.write_text(json.dumps(row) + "\n")
+    known, _ = final_rows(read_results(path)[0], "plan")
+    computed: list[dict] = []
+    assert len(expand_tasks(cfg, known, computed.append)) == 1 and computed == []  # reused
+    # the robots all moved to (0, 0): an error naming the file and row, never an episode
+    bad = json.loads(json.dumps(row))
+    bad["plan"]["robot_positions"] = [[0.0, 0.0]] * 3
+    path.write_text(json.dumps(row | {"key": "other"}) + "\n" + json.dumps(bad) + "\n")
+    with pytest.raises(StoredPlanError, match=rf"results file {path} line 2 \(plan row "
+                                              r"'plan\|paper:b\|3\|.*robots 0 and 1 are 0 m apart"):
+        run_sweep(cfg, path, progress=False)
+    assert episodes(path) == []
+    # robots spread out (the cage is open): the verdict is certified again, and differs
+    bad["plan"]["robot_positions"] = [[1.6 * x, 1.6 * y] for x, y in
+                                      row["plan"]["robot_positions"]]
+    path.write_text(json.dumps(bad) + "\n")
+    with pytest.raises(StoredPlanError, match="stored verdict is caged, the certified test "
+                                              "now gives escapes"):
+        run_sweep(cfg, path, progress=False)
+    # a plan row of another shape under this key
+    _, other = _paper_b_plan_row(tmp_path)
+    other = json.loads(json.dumps(other))
+    other["plan"]["shape"]["vertices"] = [[x * 1.01, y] for x, y in
+                                          other["plan"]["shape"]["vertices"]]
+    path.write_text(json.dumps(other) + "\n")
+    with pytest.raises(StoredPlanError, match=r"it is for shape .*sha256"):
+        run_sweep(cfg, path, progress=False)
+    assert episodes(path) == []
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(_LINES, max_size=6), st.booleans(), st.binary(max_size=30))
+def test_repair_never_loses_or_changes_a_row(lines, meta_first, tail):
+    from robocage.errors import ResultsFileError
+    from robocage.experiments.results import repair_results
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "r.jsonl"
+        head = [json.dumps({"type": "meta", "config": {}}).encode()] if meta_first else []
+        data = b"\n".join(head + lines) + (b"\n" if head or lines else b"") + tail
+        path.write_bytes(data)
+        before = read_results(path)[0]
+        try:
+            rep = repair_results(path)
+        except ResultsFileError:
+            assert path.read_bytes() == data  # refused: nothing changed
+            return
+        after = path.read_bytes()
+        corrupt = Path(d) / "r.jsonl.corrupt"
+        moved = corrupt.read_bytes() if corrupt.exists() else b""
+        if rep.moved_bytes:  # only the unparsable last line went, and it is kept aside
+            assert after + moved == data + b"\n" and moved.rstrip(b"\n") == data[len(after):]
+        else:
+            assert after == data + (b"\n" if rep.newline_added else b"")
+        rows = read_results(path)[0]
+        assert [dict(r) for r in before] == [dict(r) for r in rows]  # no row lost or changed

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
 from typing import Any
 
 from ..errors import InvalidParameterError
+from ..limits import LIMITS
 from ._types import int_in
 from .common import check_output_dir
 from .sweep import add_execution_arguments
@@ -30,8 +29,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("name", choices=EXPERIMENTS, help="experiment")
     p.add_argument("--seeds", type=int_in(1, 10_000), default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
-    p.add_argument("--out", default=None, metavar="DIR",
-                   help="output folder (default out/NAME; out/ is created in the working folder)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/NAME)")
     p.add_argument("--periods", default=None, metavar="T1,T2,...",
                    help="control periods in seconds (default 0.064,0.128,0.256)")
     p.add_argument("--controller", choices=("virtual", "leader"), action="append", default=None,
@@ -62,8 +60,10 @@ def parse_periods(text: str | None) -> tuple[float, ...] | None:
     except ValueError:
         raise InvalidParameterError(f"--periods must be comma-separated seconds, "
                                     f"got {text[:60]!r}") from None
-    if not periods or not all(math.isfinite(v) and 0 < v <= 10 for v in periods):
-        raise InvalidParameterError(f"--periods must be seconds in (0, 10], got {text[:60]!r}")
+    lim = LIMITS["period"]  # the limit of simulate --period and of a config's periods
+    if not periods or any(lim.problem(v) is not None for v in periods):
+        raise InvalidParameterError(f"--periods must be seconds in {lim.range_text}, "
+                                    f"got {text[:60]!r}")
     return periods
 
 
@@ -80,6 +80,7 @@ def _run_experiment(args: argparse.Namespace, out: str,
         return run_paper_experiment(
             seeds=args.seeds, out_dir=out, workers=args.workers, scheduler=args.scheduler,
             progress=progress, figures=not args.no_figures, reduced=args.reduced,
+            verbose=args.verbose,
             periods=periods or PAPER.periods, planar_mode=args.planar_mode,
             config=args.config, controllers=modes or None)
     for flag, value in (("--periods", periods), ("--planar-mode", args.planar_mode),
@@ -93,7 +94,7 @@ def _run_experiment(args: argparse.Namespace, out: str,
     seeds: dict[str, int] = {} if args.seeds is None else {"seeds": args.seeds}
     return run_breaking_experiment(
         out_dir=out, reduced=args.reduced, workers=args.workers, scheduler=args.scheduler,
-        progress=progress, figures=not args.no_figures,
+        progress=progress, figures=not args.no_figures, verbose=args.verbose,
         controller=modes[0] if modes else None, **seeds)
 
 
@@ -104,14 +105,8 @@ def run(args: argparse.Namespace) -> int:
     periods = parse_periods(args.periods)
     if args.seeds is not None and not 1 <= args.seeds <= 10_000:
         raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
-    if args.out is None:
-        # the default out/NAME: its parent out/ is created too (from any working folder)
-        out = os.path.join("out", args.name)
-        check_output_dir("out")
-        os.makedirs("out", exist_ok=True)
-    else:
-        out = args.out
-    check_output_dir(out)
+    out = args.out or f"out/{args.name}"
+    check_output_dir(out)  # missing folders (out/ too) are created, from any working folder
     try:
         result = _run_experiment(args, out, periods)
     except KeyboardInterrupt:

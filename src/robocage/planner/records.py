@@ -9,6 +9,7 @@ import enum
 import os
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from .._json import SCHEMA_VERSION, plain, readonly
 from .._result import ResultMixin, as_axes, short_repr
+from ..config import PAPER
 from ..errors import InvalidInputError
 from ..shapes import Shape, as_pose, shape_from_json, transform_points
 
@@ -210,6 +212,11 @@ class KTrial:
                    sampling=str(d.get("sampling", "")))
 
 
+#: the field a missing 0.1 name stands for (messages name today's field)
+_NEW_NAMES = {"robots": "robot_count", "positions": "robot_positions",
+              "contacts": "contact_points", "tolerance": "eps_star", "k": "robot_count"}
+
+
 def _freeze(v: Any) -> Any:
     if isinstance(v, dict):
         return MappingProxyType({k: _freeze(x) for k, x in v.items()})
@@ -327,6 +334,23 @@ class Plan(ResultMixin):
         """Area centroid ``(2,)`` (m) of the shape in the object frame (reported)."""
         return self.shape.centroid
 
+    @cached_property
+    def tipping(self) -> Any:
+        """Quasi-static tipping prediction on the paper's slope (:mod:`robocage.tipping`).
+
+        A :class:`~robocage.tipping.TippingPrediction` for the crossing along ``+x``, with
+        the robots' height of the mesh source (the paper's otherwise); ``None`` when it does
+        not apply (a mesh whose file can no longer be read).
+        """
+        from ..errors import RobocageError
+        from ..tipping import predict_tipping
+
+        h = getattr(self.shape.source, "robot_height", None) or PAPER.robot_height
+        try:
+            return predict_tipping(self.shape, robot_height=h)
+        except RobocageError:
+            return None
+
     def world_positions(self, pose: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Robot centres ``(k, 2)`` in the world for the object at ``pose`` (x, y, theta)."""
         return transform_points(self.robot_positions, as_pose(pose))
@@ -358,6 +382,7 @@ class Plan(ResultMixin):
             "shape": self.shape.to_json(),
             "robot_radius": self.robot_radius,
             "params": plain(self.params),
+            "tipping": None if self.tipping is None else self.tipping.to_json(),
         }
 
     @classmethod
@@ -388,17 +413,27 @@ class Plan(ResultMixin):
                 search_seconds=float(data.get("search_seconds", 0.0)),
                 certify_seconds=float(data.get("certify_seconds", 0.0)),
             )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InvalidInputError(f"invalid plan JSON: {exc}") from None
+        except InvalidInputError as exc:  # the shape's own message (file, field)
+            raise InvalidInputError(f"not a robocage plan: {exc}") from None
+        except KeyError as exc:
+            name = _NEW_NAMES.get(str(exc.args[0]), str(exc.args[0])) if exc.args else "?"
+            raise InvalidInputError(f"not a robocage plan: it lacks the field {name!r}") \
+                from None
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidInputError("not a robocage plan: its fields do not have the types "
+                                    "and shapes of a plan (docs/schema/plan.schema.json)") \
+                from None
 
     def tau_profile(self, **kwargs: Any) -> dict:
         """Compute |T_tau| and the best scatter as functions of tau.
 
-        See :func:`robocage.planner.tau_profile`.
+        See :func:`robocage.planner.tau_profile`. For an object of several pieces, the
+        profile of the envelope the formations were searched around.
         """
         from .profile import tau_profile
 
-        return tau_profile(self.shape, self.robot_radius, self.robot_count, **kwargs)
+        shape = self.shape.envelope()[0] if hasattr(self.shape, "envelope") else self.shape
+        return tau_profile(shape, self.robot_radius, self.robot_count, **kwargs)
 
     def __repr__(self) -> str:
         return short_repr(self, "robot_count", "verdict", "eps_star", "eps_star_capped",

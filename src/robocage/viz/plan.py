@@ -287,5 +287,8 @@ def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = Tr
         y = min([0.005, *[v - 0.01 for v in low]])
         fig.text(0.5, y, note, ha="center", va="top", fontsize=8, color="#444444")
     if target is not None:
+        from .._result import make_parents
+
+        make_parents(target)  # the one output policy: missing folders are created
         fig.savefig(target, dpi=130, bbox_inches="tight")
     return fig

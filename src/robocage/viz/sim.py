@@ -58,6 +58,12 @@ def _obstacle_patches(ax, result) -> None:
 def _outline(shape, pose) -> np.ndarray:
     from ..shapes import transform_points
 
+    if hasattr(shape, "pieces"):  # several pieces: closed rings separated by NaN rows
+        out = []
+        for p in shape.pieces:
+            w = transform_points(np.asarray(p.vertices), pose)
+            out.append(np.vstack([w, w[:1], [[np.nan, np.nan]]]))
+        return np.vstack(out)[:-1]
     if hasattr(shape, "vertices"):
         v = np.asarray(shape.vertices)
     else:
@@ -198,7 +204,10 @@ def plot_episode(result, path=None):
 
 
 def check_video_path(path) -> str:
-    """Check a video path: ``.gif`` or ``.mp4``, its directory created, writable.
+    """Check a video path: ``.gif`` or ``.mp4``, and the one output-path policy.
+
+    Missing folders are created when the video is written; special and read-only places
+    are refused.
 
     Raises :class:`~robocage.errors.InvalidParameterError` for another extension and
     :class:`~robocage.errors.OutputError` for a path that cannot be written.
@@ -209,13 +218,6 @@ def check_video_path(path) -> str:
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".gif", ".mp4"):
         raise InvalidParameterError(f"animation path must end in .gif or .mp4, got {p!r}")
-    parent = os.path.dirname(p)
-    if parent:
-        try:
-            os.makedirs(parent, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"video {p}: cannot create directory {parent} "
-                              f"({exc.strerror or exc})") from None
     check_output_path(p, (".gif", ".mp4"), what="video")
     return p
 
@@ -228,6 +230,13 @@ def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
     p = check_video_path(path)
     if not frames:
         raise InvalidParameterError("no frames to write")
+    from .._result import make_parents
+
+    try:
+        make_parents(p)
+    except OSError as exc:
+        raise OutputError(f"video {p}: cannot create its folder ({exc.strerror or exc})") \
+            from None
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise InvalidParameterError(f"fps must be a finite number > 0, got {fps!r}")
