@@ -90,7 +90,7 @@ def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
     if title:
         verdict = str(getattr(result.verdict, "value", result.verdict))
         secs = float(_get(result, "certify_seconds", "seconds", 0.0) or 0.0)
-        ax.set_title(f"{shape_label(result.shape)}: {verdict} (band {result.band * 100:.2g} cm, "
+        ax.set_title(f"{shape_label(result.shape)}: {verdict} (band {result.band:.2g} m, "
                      f"{secs * 1000:.0f} ms)\n{mode_note(result.shape)}", fontsize=9,
                      color=VERDICT_COLORS.get(verdict, "black"))
     _legend_below(ax)
