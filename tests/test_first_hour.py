@@ -222,6 +222,7 @@ def test_short_reprs_plot_returns_the_axes_and_png_for_jupyter():
     assert np.asarray(p.robot_positions).shape == (4, 2)
 
 
+@pytest.mark.slow
 def test_every_demo_json_carries_a_schema_version(tmp_path):
     """``plans/summary.json`` and ``cage/paper-X.json`` of ``robocage demo`` (step 1)."""
     import json
