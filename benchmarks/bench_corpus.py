@@ -10,8 +10,9 @@ Each object is scaled (seeded per object) so that its larger horizontal extent i
 as a user would export it, then :func:`robocage.shapes.from_mesh` and :func:`robocage.plan`
 run on it with the defaults (band mode, paper robots, certified). Reported: the success rate,
 the robot counts, the distribution of the time per object (mesh to certified plan, after a
-warm-up plan so that numba's first compile is not counted), and the failures grouped by
-message (numbers replaced by ``#``).
+warm-up plan so that numba's first compile is not counted; wall time, and the worker's CPU
+time, which a loaded machine inflates far less), and the failures grouped by message
+(numbers replaced by ``#``).
 
 Environment: ``ROBOCAGE_CORPUS_LIMIT`` (objects, default all), ``ROBOCAGE_CORPUS_WORKERS``
 (processes, default 2), ``ROBOCAGE_CORPUS_NAMED`` (``0``: random objects only).
@@ -78,11 +79,13 @@ def _one(job: tuple[int, str]) -> dict:
         else Path(path).name
     rng = np.random.default_rng(idx)
     t0 = time.perf_counter()
+    c0 = time.process_time()
     try:
         tm = trimesh.load(path, force="mesh")
         ext = np.ptp(np.asarray(tm.vertices), axis=0)
         tm.apply_scale(rng.uniform(0.5, 1.2) / max(float(ext[0]), float(ext[1]), 1e-12))
         t1 = time.perf_counter()
+        c1 = time.process_time()
         shape = from_mesh(tm, name=name)
         plan = robocage.plan(shape)
         out = {"object": name, "ok": True, "robot_count": int(plan.robot_count),
@@ -90,13 +93,14 @@ def _one(job: tuple[int, str]) -> dict:
                "bodies": shape.source.bodies.to_json() if shape.source.bodies else None,
                "weld": shape.source.weld}
     except RobocageError as exc:
-        t1 = t1 if "t1" in locals() else t0
+        t1, c1 = (t1, c1) if "t1" in locals() else (t0, c0)
         out = {"object": name, "ok": False, "error": type(exc).__name__, "message": str(exc)}
     except Exception as exc:  # noqa: BLE001 - an internal error is a finding, recorded
-        t1 = t1 if "t1" in locals() else t0
+        t1, c1 = (t1, c1) if "t1" in locals() else (t0, c0)
         out = {"object": name, "ok": False, "error": "internal " + type(exc).__name__,
                "message": str(exc)[:300]}
     out["seconds"] = time.perf_counter() - t1
+    out["cpu_seconds"] = time.process_time() - c1  # this process's CPU: robust to a loaded machine
     return out
 
 
@@ -124,6 +128,7 @@ def main() -> dict:
     wall = time.perf_counter() - t0
     ok = [r for r in rows if r["ok"]]
     secs = sorted(r["seconds"] for r in rows)
+    cpu = sorted(r["cpu_seconds"] for r in rows)
     counts = collections.Counter(r["robot_count"] for r in ok)
     fails = collections.Counter(f"{r['error']}: {_kind(r['message'])}" for r in rows if not r["ok"])
     summary = {
@@ -133,13 +138,18 @@ def main() -> dict:
         "seconds": {"median": statistics.median(secs) if secs else None,
                     "p90": secs[int(0.9 * (len(secs) - 1))] if secs else None,
                     "max": secs[-1] if secs else None},
+        "cpu_seconds": {"median": statistics.median(cpu) if cpu else None,
+                        "p90": cpu[int(0.9 * (len(cpu) - 1))] if cpu else None,
+                        "max": cpu[-1] if cpu else None},
         "internal_errors": sum(r["error"].startswith("internal") for r in rows if not r["ok"]),
         "failures": dict(fails.most_common()), "workers": workers, "wall_seconds": wall,
         "rows": rows,
     }
     print(f"{len(ok)}/{len(rows)} planned ({summary['success_rate']:.1%}); robot counts "
           f"{summary['robot_counts']}; seconds per object median {summary['seconds']['median']:.2f}, "
-          f"p90 {summary['seconds']['p90']:.2f}, max {summary['seconds']['max']:.2f}; "
+          f"p90 {summary['seconds']['p90']:.2f}, max {summary['seconds']['max']:.2f} (CPU "
+          f"{summary['cpu_seconds']['median']:.2f} / {summary['cpu_seconds']['p90']:.2f} / "
+          f"{summary['cpu_seconds']['max']:.2f}); "
           f"internal errors {summary['internal_errors']}")
     for kind, n in fails.most_common(12):
         print(f"  {n:4d}  {kind}")

@@ -102,6 +102,11 @@ class CertifierTolerances:
     exact_vertices : int
         Polygons with more vertices are certified by the slab engine on a simplified inner
         approximation (for ``caged``) and outer approximation (for ``escapes``).
+    fine_vertices, fine_error : int, float
+        Polygons with more than ``fine_vertices`` (and at most ``exact_vertices``) vertices
+        are certified on inner and outer approximations within ``fine_error`` times their
+        size (m per m) when those have at most half the vertices (a tessellated mesh's
+        section: most vertices nearly collinear); the error is added to the band.
     max_slabs : int
         Largest ``max_slabs`` budget a caller may ask for.
     """
@@ -116,6 +121,8 @@ class CertifierTolerances:
     min_band_fraction: float = 1e-7
     simplify_vertices: int = 32
     exact_vertices: int = 256
+    fine_vertices: int = 64
+    fine_error: float = 1e-4
     max_slabs: int = 65536
 
 

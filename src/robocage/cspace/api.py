@@ -147,13 +147,38 @@ class _Scene:
 
     # slab engine ------------------------------------------------------------------
     def approximation(self, kind: str) -> Approximation | None:
-        """Inner or outer simplified polygon for large polygons (cached)."""
+        """Inner or outer simplified polygon for large polygons (cached).
+
+        ``kind`` is ``"inner"`` / ``"outer"`` (errors ``band / 4`` / ``band / 2``), or
+        ``"inner-fine"`` / ``"outer-fine"``: errors of ``fine_error`` times the object's
+        size, for the many nearly collinear vertices of a tessellated mesh's section.
+        """
         if kind not in self._approx:
             lim = CERTIFIER_TOL.simplify_vertices
-            make = inner_polygon if kind == "inner" else outer_polygon
-            err = self.band / (4.0 if kind == "inner" else 2.0)
+            make = inner_polygon if kind.startswith("inner") else outer_polygon
+            if kind.endswith("fine"):
+                err = min(self.band / 4.0, CERTIFIER_TOL.fine_error * max(1.0, self.shape.rho))
+            else:
+                err = self.band / (4.0 if kind == "inner" else 2.0)
             self._approx[kind] = make(self.shape, err, lim)  # type: ignore[arg-type]
         return self._approx[kind]
+
+    def _kinds(self) -> tuple[str, str] | None:
+        """Which approximations certify this scene: ``("outer", "inner")``, the fine pair, or
+        None (the polygon itself)."""
+        if not (isinstance(self.shape, Polygon) and self.approximate):
+            return None
+        n = len(self.shape.vertices)
+        if n > CERTIFIER_TOL.exact_vertices:
+            return "outer", "inner"
+        if n <= CERTIFIER_TOL.fine_vertices:
+            return None
+        # a fine pair only where it at least halves the vertices of both sides
+        for kind in ("inner-fine", "outer-fine"):
+            got = self.approximation(kind)
+            if got is None or 2 * len(got.shape.vertices) > n:  # type: ignore[attr-defined]
+                return None
+        return "outer-fine", "inner-fine"
 
     def _engine(self, shape: Shape, r: float, g_user: float, find_escape: bool, tight: bool,
                 partition: list | None, max_slabs: int | None = None,
@@ -197,15 +222,14 @@ class _Scene:
             fast = self._cycle_result(r)
             if fast is not None:
                 return fast
-        big = (isinstance(self.shape, Polygon) and self.approximate
-               and len(self.shape.vertices) > CERTIFIER_TOL.exact_vertices)
-        if not big:
+        kinds = self._kinds()
+        if kinds is None:
             out, frame, eng = self._engine(self.shape, r, g_user, find_escape, tight, partition,
                                            max_slabs, hint)
             return self._from_engine(self.shape, None, r, out, frame, eng, find_escape)
         notes = []
         if find_escape:
-            outer = self.approximation("outer")
+            outer = self.approximation(kinds[0])
             if outer is not None:
                 g_o = float(clearance_of(outer.shape, self.robots, r, np.array([self.pose]))[0])
                 if g_o > 0:
@@ -215,7 +239,7 @@ class _Scene:
                     if res.verdict == Verdict.ESCAPES:
                         return res
                     notes.append(f"outer: {res.verdict.value}")
-        inner = self.approximation("inner")
+        inner = self.approximation(kinds[1])
         if inner is None:
             return _Certified(Verdict.UNCERTAIN, math.inf, 0,
                               "polygon too large for the exact engine and no certified inner "
