@@ -164,8 +164,10 @@ class _Scene:
         return self._approx[kind]
 
     def _kinds(self) -> tuple[str, str] | None:
-        """Which approximations certify this scene: ``("outer", "inner")``, the fine pair, or
-        None (the polygon itself)."""
+        """Return the approximations that certify this scene, or None for the polygon itself.
+
+        ``("outer", "inner")`` above ``exact_vertices``, the fine pair where it pays.
+        """
         if not (isinstance(self.shape, Polygon) and self.approximate):
             return None
         n = len(self.shape.vertices)
