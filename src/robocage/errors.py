@@ -26,6 +26,7 @@ __all__ = [
     "MeshError",
     "ClusterError",
     "ResultsFileError",
+    "WorldError",
 ]
 
 
@@ -94,3 +95,7 @@ class ClusterError(RobocageError, RuntimeError):
 
 class ResultsFileError(RobocageError, OSError):
     """A results file is unusable (written by another version, not writable, corrupt)."""
+
+
+class WorldError(InvalidInputError):
+    """A world file or value is invalid (schema, geometry, starts), or a task cannot be laid out in it."""

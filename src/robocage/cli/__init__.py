@@ -22,7 +22,8 @@ from ..errors import RobocageError
 __all__ = ["main", "build_parser"]
 
 #: subcommand modules, in the order they are listed in ``robocage --help``
-_COMMANDS = ("demo", "check", "plan", "simulate", "replay", "sweep", "experiment", "report")
+_COMMANDS = ("demo", "check", "plan", "simulate", "replay", "sweep", "experiment", "report",
+             "world", "task")
 
 
 def one_line(text: object, limit: int = 500) -> str:

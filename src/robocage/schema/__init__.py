@@ -27,7 +27,7 @@ from ..errors import InvalidInputError, MissingDependencyError
 __all__ = ["NAMES", "FORBIDDEN_KEYS", "load", "validate"]
 
 #: the outputs that have a schema
-NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary")
+NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary", "world")
 
 #: names that no output may use (each quantity has one name; see docs/vocabulary.md)
 FORBIDDEN_KEYS = ("k", "robots", "positions", "plan_positions", "contacts", "tolerance",

@@ -1,0 +1,135 @@
+"""Top views of a world and of a task plan in it (m, world frame).
+
+:func:`plot_world`: the floor, walls (dark) and obstacles (grey), terrain patches shaded by
+slope (up warm, down cool, flat tops light), the object's start pose (an arrow for its
+heading), the goal region (green) and the robots' given starts.
+:func:`plot_task`: the world, the object at its start with the slots and standoff points,
+each robot's gather path, the route of the object (the footprint drawn at its waypoints and
+at sampled poses) and, when certified, the route's poses coloured by eps*.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import fill_geometry, pyplot
+
+__all__ = ["plot_world", "plot_task"]
+
+
+def _draw_world(ax: Any, world: Any) -> None:
+    import shapely
+
+    xmin, ymin, xmax, ymax = world.bounds
+    ax.add_patch(pyplot().Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False,
+                                    edgecolor="black", linewidth=1.2))
+    for patch in world.terrain_patches():
+        colour = "#e8c79a" if patch.slope > 0 else "#9ac3e8" if patch.slope < 0 else "#efe6d2"
+        fill_geometry(ax, shapely.Polygon(patch.polygon), facecolor=colour, edgecolor="#b09a7a",
+                      linewidth=0.5, zorder=0)
+        c = np.asarray(patch.polygon).mean(axis=0)
+        if patch.slope != 0:
+            ax.text(c[0], c[1], f"{patch.part} {abs(patch.slope):g} rad", ha="center", va="center",
+                    fontsize=7, color="#5a4a3a", zorder=1)
+    for s in world.walls:
+        fill_geometry(ax, s.geometry(), facecolor="#444444", edgecolor="black", zorder=2)
+    for s in world.obstacles:
+        fill_geometry(ax, s.geometry(), facecolor="#999999", edgecolor="#555555", zorder=2)
+        c = np.asarray(s.polygon).mean(axis=0)
+        ax.text(c[0], c[1], s.name, ha="center", va="center", fontsize=6, color="white", zorder=3)
+    fill_geometry(ax, shapely.Polygon(world.goal), facecolor="#5cb85c", alpha=0.35,
+                  edgecolor="#2d7a2d", zorder=1)
+    g = np.asarray(world.goal).mean(axis=0)
+    ax.text(g[0], g[1], "goal", ha="center", va="center", fontsize=8, color="#1d5a1d", zorder=3)
+    x, y, th = world.object_pose
+    ax.annotate("", xy=(x + 0.4 * math.cos(th), y + 0.4 * math.sin(th)), xytext=(x, y),
+                arrowprops=dict(arrowstyle="->", color="#c0392b", lw=1.5), zorder=6)
+    ax.plot([x], [y], "o", color="#c0392b", ms=4, zorder=6)
+    ax.set_xlim(xmin - 0.3, xmax + 0.3)
+    ax.set_ylim(ymin - 0.3, ymax + 0.3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def plot_world(world: Any, ax: Any = None, *, robot_starts: Any = None, shape: Any = None) -> Any:
+    """Draw the top view of ``world`` (module docstring); return the Figure.
+
+    ``robot_starts`` (k, 2) (m) are drawn as robot disks of radius 0.15 m; ``shape`` draws the
+    object at its start pose.
+    """
+    plt = pyplot()
+    fig = ax.figure if ax is not None else plt.figure(figsize=(8, 6))
+    ax = ax if ax is not None else fig.add_subplot(111)
+    _draw_world(ax, world)
+    if shape is not None:
+        fill_geometry(ax, shape.to_shapely(world.object_pose), facecolor="#e74c3c", alpha=0.6,
+                      edgecolor="#922b21", zorder=4)
+    starts = world.given_starts if robot_starts is None else np.asarray(robot_starts)
+    if starts is not None:
+        for i, p in enumerate(starts):
+            ax.add_patch(plt.Circle(tuple(p), 0.15, facecolor="#3498db", edgecolor="#1f618d",
+                                    zorder=5))
+            ax.text(p[0], p[1], str(i), ha="center", va="center", fontsize=6, color="white", zorder=6)
+    ax.set_title(f"world {world.name}", fontsize=10)
+    return fig
+
+
+def plot_task(task: Any, ax: Any = None) -> Any:
+    """Draw the top view of a :class:`robocage.world.TaskPlan` (module docstring); return the Figure."""
+    import shapely
+
+    from ..world.route import footprint_at, sample_route
+
+    plt = pyplot()
+    fig = ax.figure if ax is not None else plt.figure(figsize=(9, 7))
+    ax = ax if ax is not None else fig.add_subplot(111)
+    world = task.world
+    pl = task.plan
+    r = pl.robot_radius
+    _draw_world(ax, world)
+    route = task.route
+    if route.found:
+        for p in sample_route(route.poses, spacing=0.5, angle=0.3):
+            fill_geometry(ax, shapely.Polygon(footprint_at(route.footprint, p)), facecolor="none",
+                          edgecolor="#8e44ad", linewidth=0.4, alpha=0.5, zorder=3)
+        ax.plot(route.poses[:, 0], route.poses[:, 1], "-", color="#8e44ad", lw=1.5, zorder=4,
+                label=f"route ({route.length:.2f} m, heading {route.heading})")
+        last = route.poses[-1]
+        fill_geometry(ax, pl.shape.to_shapely(tuple(last)), facecolor="#e74c3c", alpha=0.3,
+                      edgecolor="#922b21", zorder=4)
+    elif route.passage is not None:
+        ps = route.passage
+        ax.plot([ps.where[0]], [ps.where[1]], "x", color="red", ms=12, mew=2.5, zorder=7,
+                label=f"narrowest passage {ps.width:.2f} m (formation >= {ps.formation_min_width:.2f} m)")
+    cert = task.certificate
+    if cert is not None:
+        sc = ax.scatter(cert.poses[:, 0], cert.poses[:, 1], c=cert.eps_star * 1000, s=8,
+                        cmap="viridis", zorder=5)
+        fig.colorbar(sc, ax=ax, shrink=0.6, label="eps* along the route (mm)")
+        q = cert.eps_star_min_pose
+        ax.plot([q[0]], [q[1]], "v", color="black", ms=7, zorder=7,
+                label=f"least eps* {cert.eps_star_min * 1000:.1f} mm")
+    fill_geometry(ax, pl.shape.to_shapely(world.object_pose), facecolor="#e74c3c", alpha=0.6,
+                  edgecolor="#922b21", zorder=4)
+    g = task.gather
+    if g is not None and len(g.slots):
+        for path in g.paths:
+            ax.plot(path.waypoints[:, 0], path.waypoints[:, 1], "--", color="#2874a6", lw=1,
+                    zorder=5)
+        for i, (s, o) in enumerate(zip(g.slots, g.standoffs)):
+            ax.add_patch(plt.Circle(tuple(s), r, facecolor="#3498db", edgecolor="#1f618d",
+                                    alpha=0.9, zorder=6))
+            ax.add_patch(plt.Circle(tuple(o), r, facecolor="none", edgecolor="#1f618d",
+                                    linestyle=":", zorder=6))
+            ax.text(s[0], s[1], str(i), ha="center", va="center", fontsize=6, color="white", zorder=7)
+        for p in g.starts:
+            ax.add_patch(plt.Circle(tuple(p), r, facecolor="#aed6f1", edgecolor="#1f618d", zorder=5))
+    ax.set_title(f"task in {world.name}: {task.status} (robot_count {pl.robot_count}, "
+                 f"planar_mode {pl.shape.planar_mode})", fontsize=10)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
+    return fig

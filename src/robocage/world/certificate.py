@@ -1,0 +1,199 @@
+"""The cage certified at poses sampled along a route: flat floor, slopes, turns, next to walls.
+
+At each sampled object pose the formation's footprint is laid on the terrain patches it
+overlaps (:meth:`robocage.world.World.terrain_patches`); where it lies on the flat floor or
+a flat top, the object's planar caging shape is certified; on a slope, the *slope section*
+of the tilted object (:func:`robocage.terrain.slope_section`) at the object's heading
+relative to the slope's ascent direction, placed where the formation holds it
+(:func:`robocage.terrain.ridge_tolerance`). Where the footprint straddles several patches
+(the foot or the crest of a slope) every one of them is certified and the least eps* taken;
+the mixed case itself (some robots on the slope, some not) is not modelled and such samples
+are marked ``transition``.
+
+**Walls never count as part of the cage**: the certificate is the robots' alone. The wall
+clearance at each sample (the footprint's distance to the walls, obstacles and floor edge)
+is reported beside it.
+
+The caging test is invariant under rigid motions of the object and the robots together, so
+the certificate of one terrain class (flat, or a slope at one relative heading) is the same
+at every pose of that class: each class is certified once, at its first sample, and the
+result is shared by its other samples (a test checks the invariance). On the flat floor and
+on a slope at a constant relative heading this covers every pose between the samples too.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import PAPER
+from .model import World, _ro
+from .route import Footprint, footprint_at, sample_route
+
+__all__ = ["RouteCertificate", "certify_route"]
+
+
+@dataclass(frozen=True, eq=False)
+class RouteCertificate:
+    """eps* along a route (module docstring).
+
+    Attributes
+    ----------
+    poses : ndarray, shape (N, 3)
+        Sampled object poses (m, m, rad).
+    eps_star : ndarray, shape (N,)
+        Proven eps* (m) at each sample; 0 where the cage is not proven.
+    terrain : tuple of str
+        Per sample: ``flat``, ``up``/``down`` (a slope, with its angle) or ``transition``.
+    wall_clearance : ndarray, shape (N,)
+        Distance (m) from the footprint to the walls, obstacles and floor edge.
+    eps_star_min : float
+        The least eps* (m) along the route.
+    eps_star_min_pose : tuple of float
+        Where it occurs (the first such sample).
+    eps_star_capped : bool
+        Every class's eps* reached the robot radius (cap of the test).
+    wall_clearance_min : float
+        The least wall clearance (m) and ``wall_clearance_min_pose`` where.
+    formation_error : float
+        The formation error (m) the route was planned for; ``covered`` = eps* >= it everywhere.
+    classes : tuple of dict
+        The distinct terrain classes certified (``terrain``, ``slope``, ``heading`` relative to
+        the slope, ``eps_star``, ``verdict``).
+    certify_seconds : float
+    """
+
+    poses: np.ndarray
+    eps_star: np.ndarray
+    terrain: tuple
+    wall_clearance: np.ndarray
+    eps_star_min: float
+    eps_star_min_pose: tuple
+    eps_star_capped: bool
+    wall_clearance_min: float
+    wall_clearance_min_pose: tuple
+    formation_error: float
+    classes: tuple
+    certify_seconds: float
+
+    @property
+    def covered(self) -> bool:
+        """Whether eps* >= the formation error at every sample."""
+        return bool(self.eps_star_min >= self.formation_error)
+
+    def to_json(self) -> dict:
+        """Plain JSON."""
+        return {"poses": self.poses.tolist(), "eps_star": self.eps_star.tolist(),
+                "terrain": list(self.terrain), "wall_clearance": self.wall_clearance.tolist(),
+                "eps_star_min": self.eps_star_min, "eps_star_min_pose": list(self.eps_star_min_pose),
+                "eps_star_capped": self.eps_star_capped,
+                "wall_clearance_min": self.wall_clearance_min,
+                "wall_clearance_min_pose": list(self.wall_clearance_min_pose),
+                "formation_error": self.formation_error, "covered": self.covered,
+                "classes": list(self.classes), "certify_seconds": self.certify_seconds}
+
+
+def _rotate(points: np.ndarray, theta: float) -> np.ndarray:
+    c, s = math.cos(theta), math.sin(theta)
+    return points @ np.array([[c, s], [-s, c]])
+
+
+def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: float,  # noqa: PLR0913
+                  route_poses: Any, footprint: Footprint, *, robot_height: float = PAPER.robot_height,
+                  spacing: float = 0.1, angle: float = 0.05, resolution: float = 1e-3) -> RouteCertificate:
+    """Certify the cage at poses along a route (module docstring).
+
+    Parameters
+    ----------
+    world : World
+    shape : Shape
+        The object with its 3-D metadata (for slope sections).
+    robot_positions : array_like, shape (k, 2)
+        The formation (m, object frame).
+    robot_radius, robot_height : float
+        Robot size (m).
+    route_poses : array_like, shape (M, 3)
+        The route's waypoints (:attr:`Route.poses`).
+    footprint : Footprint
+        The footprint the route was planned for (its ``formation_error`` is compared).
+    spacing, angle : float
+        Largest distance (m) and turn (rad) between two samples.
+    resolution : float
+        Bisection resolution (m) of each eps*.
+    """
+    import shapely
+
+    from ..cspace import cage_tolerance
+    from ..terrain import ridge_tolerance
+
+    t0 = time.perf_counter()
+    pos = np.asarray(robot_positions, dtype=float).reshape(-1, 2)
+    r = float(robot_radius)
+    poses = sample_route(route_poses, spacing, angle)
+    patches = world.terrain_patches()
+    pgeoms = [p.geometry() for p in patches]
+    cover = shapely.union_all(pgeoms) if pgeoms else None
+    cache: dict[tuple, tuple[float, str, bool]] = {}
+    ridge_cache: dict[tuple, Any] = {}
+    classes = []
+
+    def flat() -> tuple[float, str, bool]:
+        key = ("flat",)
+        if key not in cache:
+            tol = cage_tolerance(shape, pos, r, (0.0, 0.0, 0.0), resolution=resolution)
+            v = str(tol.verdict_at_zero)
+            cache[key] = (float(tol.eps_star) if v == "caged" else 0.0, v, bool(tol.eps_star_capped))
+            classes.append({"terrain": "flat", "slope": 0.0, "heading": None, "eps_star": cache[key][0],
+                            "verdict": v})
+        return cache[key]
+
+    def sloped(slope: float, rel: float) -> tuple[float, str, bool]:
+        rel = math.remainder(rel, 2 * math.pi)
+        key = ("slope", round(slope, 12), round(rel, 9))
+        if key not in cache:
+            rk = (round(abs(slope), 12), round(rel, 9))
+            if rk not in ridge_cache:
+                ridge_cache[rk] = ridge_tolerance(shape, _rotate(pos, rel), r, robot_height=robot_height,
+                                                  slope=abs(slope), pose=(0.0, 0.0, rel),
+                                                  resolution=resolution)
+            rt = ridge_cache[rk]
+            part = rt.up if slope > 0 else rt.down
+            eps = float(part.eps_star)
+            cache[key] = (eps, "caged" if eps > 0 else "uncertain", bool(part.eps_star_capped))
+            classes.append({"terrain": "up" if slope > 0 else "down", "slope": slope, "heading": rel,
+                            "eps_star": eps, "verdict": cache[key][1]})
+        return cache[key]
+
+    eps = np.zeros(len(poses))
+    kinds = []
+    clear = np.zeros(len(poses))
+    capped_all = True
+    for q, p in enumerate(poses):
+        fp = shapely.Polygon(footprint_at(footprint, p))
+        clear[q] = -1.0 if fp.intersects(world.blocked) else float(fp.distance(world.blocked))
+        results = []
+        labels = []
+        if cover is None or not cover.contains(fp):
+            results.append(flat())
+            labels.append("flat")
+        for patch, g in zip(patches, pgeoms):
+            if g.intersects(fp) and g.intersection(fp).area > 1e-9:
+                if patch.slope == 0.0:
+                    results.append(flat())
+                    labels.append("flat")
+                else:
+                    results.append(sloped(patch.slope, float(p[2]) - patch.direction))
+                    labels.append(f"{'up' if patch.slope > 0 else 'down'} {abs(patch.slope):g} rad")
+        eps[q] = min(res[0] for res in results)
+        capped_all = capped_all and all(res[2] for res in results)
+        kinds.append(labels[0] if len(set(labels)) == 1 else "transition")
+    qmin = int(np.argmin(eps))
+    cmin = int(np.argmin(clear))
+    return RouteCertificate(_ro(poses), _ro(eps), tuple(kinds), _ro(clear), float(eps[qmin]),
+                            tuple(float(v) for v in poses[qmin]), capped_all, float(clear[cmin]),
+                            tuple(float(v) for v in poses[cmin]), float(footprint.formation_error),
+                            tuple(classes), time.perf_counter() - t0)
