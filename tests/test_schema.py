@@ -33,7 +33,9 @@ def test_schemas_are_valid_draft_2020_12_and_published(name):
     data = schema.load(name)
     jsonschema.Draft202012Validator.check_schema(data)
     assert data["$schema"] == "https://json-schema.org/draft/2020-12/schema"
-    if name != "sweep-row":  # rows are lines of one file; see its description
+    # rows are lines of one file (see its description); a world is an input file, where
+    # schema_version is optional
+    if name not in ("sweep-row", "world"):
         assert "schema_version" in data["required"]
     published = ROOT / "docs" / "schema" / f"{name}.schema.json"
     assert json.loads(published.read_text()) == data, f"docs/schema/{name} differs"

@@ -1,8 +1,8 @@
 """JSON Schemas (draft 2020-12) of robocage's outputs, and a validator.
 
 One schema per output: ``plan`` (``robocage plan``), ``check``, ``simulate`` (also the
-episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``
-and ``report-summary``. Each output carries ``schema_version``
+episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``,
+``report-summary``, ``task`` (``robocage task``), and one input, ``world`` (a world file). Each output carries ``schema_version``
 (:data:`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
 The same files are published in ``docs/schema/``.
 
@@ -27,7 +27,8 @@ from ..errors import InvalidInputError, MissingDependencyError
 __all__ = ["NAMES", "FORBIDDEN_KEYS", "load", "validate"]
 
 #: the outputs that have a schema
-NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary", "world")
+NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary", "world",
+         "task")
 
 #: names that no output may use (each quantity has one name; see docs/vocabulary.md)
 FORBIDDEN_KEYS = ("k", "robots", "positions", "plan_positions", "contacts", "tolerance",
