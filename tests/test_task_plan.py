@@ -119,7 +119,8 @@ def test_a_wide_corridor_lets_the_box_formation_through():
     assert route.found
 
 
-@pytest.mark.parametrize("name,formation", [("corridor-turn", BOX), ("cluttered", BOX), ("paper-ridge", TRIANGLE)])
+@pytest.mark.parametrize("name,formation", [("corridor-turn", BOX), ("cluttered", BOX),
+                                            ("paper-ridge", TRIANGLE)])
 def test_gather_is_collision_free_and_never_touches_the_object(name, formation):
     world = load_world(name)
     shape, pos, nrm = formation
@@ -180,7 +181,8 @@ def test_certificate_on_the_ridge_matches_the_terrain_certificate():
     assert kinds == {"flat", "up", "down"}
     assert set(cert.terrain) >= {"flat", "transition"}  # the foot and crest straddle two patches
     ridge = ridge_tolerance(shape, pos, R, slope=0.2)
-    assert cert.eps_star_min == pytest.approx(min(ridge.flat.eps_star, ridge.up.eps_star, ridge.down.eps_star))
+    assert cert.eps_star_min == pytest.approx(min(ridge.flat.eps_star, ridge.up.eps_star,
+                                                  ridge.down.eps_star))
     assert cert.eps_star_min == pytest.approx(cert.eps_star.min())
     assert cert.wall_clearance_min > 0
     # rigid invariance: eps* certified at a flat pose of the route, directly, is the shared one
@@ -199,7 +201,8 @@ def test_certificate_rotated_route_is_certified_at_each_heading():
     assert cert.covered and cert.eps_star_min > ERR
     assert len(cert.poses) >= len(route.poses)
     q = cert.poses[len(cert.poses) // 2]
-    assert cage_tolerance(shape, place(pos, q), R, tuple(q)).eps_star == pytest.approx(cert.eps_star_min, abs=2e-3)
+    direct = cage_tolerance(shape, place(pos, q), R, tuple(q))
+    assert direct.eps_star == pytest.approx(cert.eps_star_min, abs=2e-3)
 
 
 def test_cli_task_writes_a_schema_valid_plan(tmp_path, capsys):

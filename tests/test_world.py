@@ -111,8 +111,9 @@ def test_scattered_starts_are_deterministic_and_keep_their_distances():
         assert x0 <= p[0] <= x1 and y0 <= p[1] <= y1
         for q in a[i + 1:]:
             assert math.dist(p, q) >= 2 * r + sc["min_separation"] - 1e-12
-    other = world_from_json({**w.to_json(), "robot_starts": {"scatter": {**w.to_json()["robot_starts"]["scatter"],
-                                                                          "seed": 99}}})
+    doc = w.to_json()
+    doc["robot_starts"]["scatter"]["seed"] = 99
+    other = world_from_json(doc)
     assert not np.array_equal(other.robot_starts(5, box, r), a)
 
 
@@ -180,8 +181,9 @@ def test_world_package_never_imports_sim_or_plotting():
             "from robocage.world import gather, certificate, task\n"
             "from robocage.shapes import rectangle\n"
             "w = load_world('doorway')\n"
-            "plan_route(w, formation_footprint(rectangle(1.0, 0.6), [[0.7, 0], [-0.7, 0], [0, 0.5], [0, -0.5]],"
-            " 0.15, 0.02), headings=8)\n"
+            "fp = formation_footprint(rectangle(1.0, 0.6), [[0.7, 0], [-0.7, 0], [0, 0.5], [0, -0.5]],"
+            " 0.15, 0.02)\n"
+            "plan_route(w, fp, headings=8)\n"
             "bad = [m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'mujoco', 'dask') "
             "or m.startswith(('robocage.sim', 'robocage.viz', 'robocage.experiments'))]\n"
             "print(','.join(sorted(bad)))\n")

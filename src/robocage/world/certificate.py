@@ -5,7 +5,7 @@ overlaps (:meth:`robocage.world.World.terrain_patches`); where it lies on the fl
 a flat top, the object's planar caging shape is certified; on a slope, the *slope section*
 of the tilted object (:func:`robocage.terrain.slope_section`) at the object's heading
 relative to the slope's ascent direction, placed where the formation holds it
-(:func:`robocage.terrain.ridge_tolerance`). Where the footprint straddles several patches
+(as :func:`robocage.terrain.ridge_tolerance` places it). Where the footprint straddles several patches
 (the foot or the crest of a slope) every one of them is certified and the least eps* taken;
 the mixed case itself (some robots on the slope, some not) is not modelled and such samples
 are marked ``transition``.
@@ -102,6 +102,53 @@ def _rotate(points: np.ndarray, theta: float) -> np.ndarray:
     return points @ np.array([[c, s], [-s, c]])
 
 
+def _clearances(section: Any, robots: np.ndarray, r: float, poses: np.ndarray) -> np.ndarray:
+    """Least robot-section gap (m) at each pose (M, 3), as terrain.ridge_tolerance measures it."""
+    th = poses[:, 2][:, None]
+    c, s = np.cos(th), np.sin(th)
+    rel0 = robots[None, :, 0] - poses[:, 0][:, None]
+    rel1 = robots[None, :, 1] - poses[:, 1][:, None]
+    local = np.stack([c * rel0 + s * rel1, -s * rel0 + c * rel1], axis=-1)  # (M, k, 2)
+    d = np.asarray(section.signed_distance(local.reshape(-1, 2))).reshape(len(poses), -1)
+    return d.min(axis=1) - r
+
+
+def _slope_tolerance(shape: Any, robots: np.ndarray, r: float, slope: float, heading: float,
+                     robot_height: float, resolution: float) -> tuple[float, bool]:
+    """eps* of the formation around the object resting on a slope (terrain's certificate).
+
+    The slope section (:func:`robocage.terrain.slope_section`) at the object's heading
+    relative to the slope, placed at the translation of the pose ``(0, 0, heading)`` with the
+    largest robot clearance: the same placement as :func:`robocage.terrain.ridge_tolerance`
+    (a grid of 5 mm over +-6 cm, then of 1 mm over +-5 mm; first largest in the same order),
+    evaluated at once per grid instead of pose by pose. ``robots`` (k, 2) are around the
+    object at that pose.
+    """
+    from ..cspace import cage_tolerance
+    from ..errors import CollisionError
+    from ..terrain import slope_section
+
+    sec = slope_section(shape, slope, robot_radius=r, robot_height=robot_height, heading=heading)
+    best = np.array([0.0, 0.0, heading])
+    best_c = float(_clearances(sec, robots, r, best[None])[0])
+    for half, step in ((0.06, 0.005), (0.005, 0.001)):
+        grid = np.arange(-half, half + step / 2, step)
+        dx, dy = np.meshgrid(grid, grid, indexing="ij")
+        cand = np.column_stack([best[0] + dx.ravel(), best[1] + dy.ravel(),
+                                np.full(dx.size, best[2])])
+        cl = _clearances(sec, robots, r, cand)
+        q = int(np.argmax(cl))
+        if cl[q] > best_c:
+            best, best_c = cand[q], float(cl[q])
+    if best_c <= 0:
+        return 0.0, False
+    try:
+        tol = cage_tolerance(sec, robots, r, pose=tuple(float(v) for v in best), resolution=resolution)
+    except CollisionError:
+        return 0.0, False
+    return float(tol.eps_star), bool(tol.eps_star_capped)
+
+
 def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: float,  # noqa: PLR0913
                   route_poses: Any, footprint: Footprint, *, robot_height: float = PAPER.robot_height,
                   spacing: float = 0.1, angle: float = 0.05, resolution: float = 1e-3) -> RouteCertificate:
@@ -128,7 +175,6 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
     import shapely
 
     from ..cspace import cage_tolerance
-    from ..terrain import ridge_tolerance
 
     t0 = time.perf_counter()
     pos = np.asarray(robot_positions, dtype=float).reshape(-1, 2)
@@ -138,7 +184,6 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
     pgeoms = [p.geometry() for p in patches]
     cover = shapely.union_all(pgeoms) if pgeoms else None
     cache: dict[tuple, tuple[float, str, bool]] = {}
-    ridge_cache: dict[tuple, Any] = {}
     classes = []
 
     def flat() -> tuple[float, str, bool]:
@@ -155,15 +200,9 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
         rel = math.remainder(rel, 2 * math.pi)
         key = ("slope", round(slope, 12), round(rel, 9))
         if key not in cache:
-            rk = (round(abs(slope), 12), round(rel, 9))
-            if rk not in ridge_cache:
-                ridge_cache[rk] = ridge_tolerance(shape, _rotate(pos, rel), r, robot_height=robot_height,
-                                                  slope=abs(slope), pose=(0.0, 0.0, rel),
-                                                  resolution=resolution)
-            rt = ridge_cache[rk]
-            part = rt.up if slope > 0 else rt.down
-            eps = float(part.eps_star)
-            cache[key] = (eps, "caged" if eps > 0 else "uncertain", bool(part.eps_star_capped))
+            eps, capped = _slope_tolerance(shape, _rotate(pos, rel), r, slope, rel, robot_height,
+                                           resolution)
+            cache[key] = (eps, "caged" if eps > 0 else "uncertain", capped)
             classes.append({"terrain": "up" if slope > 0 else "down", "slope": slope, "heading": rel,
                             "eps_star": eps, "verdict": cache[key][1]})
         return cache[key]

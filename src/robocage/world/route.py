@@ -44,7 +44,7 @@ __all__ = ["Footprint", "Passage", "Route", "formation_footprint", "plan_route",
            "narrowest_passage", "sample_route", "footprint_at"]
 
 #: Sides of the circumscribed polygon of a robot disk in the footprint.
-_DISK_SIDES = 32
+_DISK_SIDES = 24
 #: Numeric margin (m) added to every clearance test of the route.
 _MARGIN = 1e-6
 #: Largest number of grid states of a route search.
@@ -113,12 +113,17 @@ def formation_footprint(shape: Any, robot_positions: Any, robot_radius: float,
     e = float(formation_error)
     if not (r >= 0 and e >= 0 and math.isfinite(r) and math.isfinite(e)):
         raise InvalidParameterError("robot radius and formation error must be finite and >= 0")
-    obj = shape.to_shapely().buffer(e + 1e-3, quad_segs=16)  # 1 mm covers inscribed arcs
-    pts = [np.asarray(shapely.get_coordinates(obj.convex_hull))]
-    rc = (r + e) / math.cos(math.pi / _DISK_SIDES)
     ang = 2 * math.pi * np.arange(_DISK_SIDES) / _DISK_SIDES
-    ring = np.column_stack([np.cos(ang), np.sin(ang)]) * rc
-    pts += [p + ring for p in pos]
+    unit = np.column_stack([np.cos(ang), np.sin(ang)]) / math.cos(math.pi / _DISK_SIDES)
+    from ..shapes import Disk
+
+    if isinstance(shape, Disk):  # circumscribed polygon of the grown disk
+        pts = [np.asarray(shape.center, dtype=float) + unit * (shape.radius + e)]
+    else:  # the hull grown by e with mitred corners contains the grown object
+        hull = shape.to_shapely().convex_hull
+        grown = hull.buffer(e, join_style="mitre") if e > 0 else hull
+        pts = [np.asarray(shapely.get_coordinates(grown))]
+    pts += [p + unit * (r + e) for p in pos]
     hull = convex_hull_points(np.concatenate(pts))
     rad = float(np.hypot(hull[:, 0], hull[:, 1]).max())
     wmin, wmax = _widths(hull)
