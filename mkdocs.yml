@@ -14,11 +14,13 @@ nav:
       - Sweeps and clusters: sweeps.md
       - Gymnasium environment: envs.md
       - The section on a slope: slope-section.md
+      - Worlds and the whole task: worlds.md
   - API reference:
       - Shapes: api/shapes.md
       - Planner: api/planner.md
       - Caging test: api/cspace.md
       - Terrain: api/terrain.md
+      - Worlds and tasks: api/world.md
       - Simulation: api/sim.md
       - Environment: api/envs.md
       - Experiments: api/experiments.md
