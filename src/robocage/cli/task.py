@@ -4,10 +4,13 @@ Example::
 
     robocage task --world doorway --shape paper:a --out out/doorway
     robocage task --world my-world.toml --shape paper:b --robots 4 --json
+    robocage task --world corridor-turn --shape paper:b --controller leader --video out/c.gif
 
-Writes ``task.json`` (schema ``task``) and ``task.png`` (top view) into ``--out``. The exit
-code is 0 when the task is planned, 1 when no route fits or the robots cannot gather (the
-JSON and the text say where and why), 2 on bad input.
+Writes ``task.json`` (schema ``task``) and ``task.png`` (top view) into ``--out``; with
+``--simulate`` (or ``--video``) both phases run in MuJoCo and the episode's metrics join the
+JSON (``episode``). The exit code is 0 when the task is planned (and, when simulated,
+delivered), 1 when no route fits, the robots cannot gather or the simulation ends otherwise
+(the JSON and the text say where and why), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -63,8 +66,18 @@ def register(subparsers: Any) -> None:
                    help="auto: keep the heading when a route exists, else turn (default)")
     p.add_argument("--no-alternatives", action="store_true",
                    help="do not try other formations or more robots when no route fits")
-    p.add_argument("--video", metavar="FILE", help="simulate both phases and write a video "
-                   "(not available yet: the plan is written and a warning says so)")
+    p.add_argument("--simulate", action="store_true",
+                   help="simulate both phases in MuJoCo (gather, then carry along the route)")
+    p.add_argument("--period", type=float_in(0.002, 2.0), default=0.064, metavar="S",
+                   help="control period of every robot in s (default 0.064)")
+    p.add_argument("--noise", type=float_in(0, 0.5), default=0.01, metavar="M",
+                   help="control error in m, 1 sigma (default 0.01)")
+    p.add_argument("--speed", type=float_in(0.01, 2.0), default=0.2, metavar="M/S",
+                   help="carry speed in m/s (default 0.2)")
+    p.add_argument("--seed", type=int_in(0, 2**31 - 1), default=0, metavar="N",
+                   help="seed of the controllers' clocks and noise (default 0)")
+    p.add_argument("--video", metavar="FILE", help="simulate and write a top-view animation "
+                   "(.gif, or .mp4 with imageio-ffmpeg)")
     p.add_argument("--out", metavar="DIR", help="write task.json and task.png into DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -118,6 +131,10 @@ def run(args: argparse.Namespace) -> int:
     from ..world.task import plan_task
 
     out = check_output_dir(args.out)
+    if args.video:
+        from ..viz.sim import check_video_path
+
+        check_video_path(args.video)
     world = load_world(args.world)
     shape = shape_from_args(args)
     err = args.formation_error
@@ -130,22 +147,52 @@ def run(args: argparse.Namespace) -> int:
                      alternatives=not args.no_alternatives)
     doc = task.to_json()
     doc["controller"] = args.controller
-    written = []
+    written: list = []
+    episode = None
+    if (args.simulate or args.video) and task.status != "planned":
+        warn(f"nothing to simulate: the task is not planned ({task.status})")
+    elif args.simulate or args.video:
+        from ..sim.task_episode import TaskEpisodeConfig, run_task_episode
+
+        episode = run_task_episode(task, TaskEpisodeConfig(
+            controller=args.controller, period=args.period, noise=args.noise, seed=args.seed,
+            speed=args.speed))
+        doc["episode"] = episode.to_json()
+        if args.video:
+            from ..viz.world import animate_task
+
+            written.append(("video", animate_task(task, episode, args.video)))
     if out is not None:
         from ..viz import save_figure
 
         out.mkdir(exist_ok=True)
-        written.append(("json", write_or_fallback(
+        written.insert(0, ("json", write_or_fallback(
             lambda path: path.write_text(dumps(doc, indent=2) + "\n"), out / "task.json",
             "the task JSON")))
-        written.append(("figure", write_or_fallback(lambda path: save_figure(task.plot(), path),
-                                                    out / "task.png", "the task figure")))
-    if args.video:
-        warn("--video: the simulation of the whole task is not built yet; wrote the plan only")
+        written.insert(1, ("figure", write_or_fallback(lambda path: save_figure(task.plot(), path),
+                                                       out / "task.png", "the task figure")))
     if args.json:
         print_json(doc)
     else:
         print(format_task(task))
+        if episode is not None:
+            e = episode
+            lines = [f"simulation ({e.controller}, period {e.period * 1000:.0f} ms, noise {e.noise:g} m, "
+                     f"seed {e.seed}): {e.outcome}" + (f" ({e.reason})" if e.reason else "")]
+            lines.append(f"  gather {_s(e.gather_time)}, deliver {_s(e.deliver_time)} after the "
+                         f"gather, object path {e.path_length:.2f} m, object moved "
+                         f"{e.gather_displacement:.4f} m before the cage closed")
+            err = "-" if e.max_formation_error is None else f"{e.max_formation_error:.4f} m"
+            lines.append(f"  formation error {err} (eps* along the route "
+                         f"{format_eps(e.eps_star_route)}), least robot-wall gap "
+                         f"{e.min_wall_clearance:.4f} m, {e.sim_seconds:.1f} s simulated in "
+                         f"{e.wall_seconds:.1f} s ({e.real_time_factor:.0f}x real time)")
+            print("\n".join(lines))
         for name, path in written:
             print(f"{name}: {path}")
-    return 0 if task.status == "planned" else 1
+    ok = task.status == "planned" and (episode is None or episode.outcome == "delivered")
+    return 0 if ok else 1
+
+
+def _s(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f} s"

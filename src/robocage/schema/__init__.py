@@ -2,8 +2,9 @@
 
 One schema per output: ``plan`` (``robocage plan``), ``check``, ``simulate`` (also the
 episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``,
-``report-summary``, ``task`` (``robocage task``), and one input, ``world`` (a world file). Each output carries ``schema_version``
-(:data:`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
+``report-summary``, ``task`` (``robocage task``), and one input, ``world`` (a world file).
+Each output carries ``schema_version`` (:data:`robocage._json.SCHEMA_VERSION`); the field
+names follow ``docs/vocabulary.md``.
 The same files are published in ``docs/schema/``.
 
 Examples

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import fill_geometry, pyplot
 
-__all__ = ["plot_world", "plot_task"]
+__all__ = ["plot_world", "plot_task", "animate_task"]
 
 
 def _draw_world(ax: Any, world: Any) -> None:
@@ -133,3 +133,58 @@ def plot_task(task: Any, ax: Any = None) -> Any:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=8, ncol=2)
     return fig
+
+
+def animate_task(task: Any, episode: Any, path: Any, *, fps: float = 20.0, speedup: float = 20.0,
+                 dpi: int = 80) -> str:
+    """Write a top-view animation (GIF or MP4) of a simulated task; return the path.
+
+    ``episode`` is a :class:`robocage.sim.task_episode.TaskEpisodeResult` (its recorded
+    series); one frame every ``speedup / fps`` simulated seconds.
+    """
+    from matplotlib.patches import Polygon as MplPolygon
+
+    from .sim import check_video_path, write_frames
+
+    p = check_video_path(path)
+    plt = pyplot()
+    fig = plt.figure(figsize=(8, 6), dpi=dpi)
+    ax = fig.add_subplot(111)
+    _draw_world(ax, task.world)
+    if task.route.found:
+        ax.plot(task.route.poses[:, 0], task.route.poses[:, 1], "-", color="#8e44ad", lw=1, zorder=3)
+    r = task.plan.robot_radius
+    t = np.asarray(episode.times)
+    xy = np.asarray(episode.robot_xy)
+    poses = np.asarray(episode.object_pose)
+    outline = np.asarray(task.plan.shape.to_shapely().exterior.coords)
+    obj = MplPolygon(outline, closed=True, facecolor="#e74c3c", alpha=0.7, edgecolor="#922b21", zorder=5,
+                     animated=True)
+    ax.add_patch(obj)
+    disks = [plt.Circle((0, 0), r, facecolor="#3498db", edgecolor="#1f618d", zorder=6, animated=True)
+             for _ in range(xy.shape[1])]
+    for d in disks:
+        ax.add_patch(d)
+    title = ax.text(0.5, 1.02, "", transform=ax.transAxes, ha="center", va="bottom", fontsize=9,
+                    animated=True)
+    fig.canvas.draw()  # the background once; the moving artists are blitted over it
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    step = max(1, int(round(speedup / fps / max(float(np.median(np.diff(t))) if len(t) > 1 else 1.0, 1e-9))))
+    idx = list(range(0, len(t), step))
+    if idx and idx[-1] != len(t) - 1:
+        idx.append(len(t) - 1)
+    for q in idx:
+        x, y, th = poses[q]
+        c, s = math.cos(th), math.sin(th)
+        obj.set_xy(outline @ np.array([[c, s], [-s, c]]) + np.array([x, y]))
+        for d, pxy in zip(disks, xy[q]):
+            d.center = (float(pxy[0]), float(pxy[1]))
+        title.set_text(f"{task.world.name}: t = {t[q]:5.1f} s  ({episode.controller}, "
+                       f"period {episode.period * 1000:.0f} ms)  {episode.outcome if q == idx[-1] else ''}")
+        fig.canvas.restore_region(background)
+        for artist in (obj, *disks, title):
+            ax.draw_artist(artist)
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
+    plt.close(fig)
+    return write_frames(frames, p, fps=fps)
