@@ -125,6 +125,8 @@ class TaskEpisodeResult:
         the carry; compare with ``eps_star_route`` (the least eps* along the route).
     eps_star_route : float or None
     sim_seconds, wall_seconds : float
+    physics_seconds : float
+        Wall time (s) spent inside ``mj_step`` (the rest is control, monitor and recording).
     times : ndarray, shape (T,)
     robot_xy : ndarray, shape (T, k, 2)
     object_pose : ndarray, shape (T, 3)
@@ -147,6 +149,7 @@ class TaskEpisodeResult:
     eps_star_route: float | None
     sim_seconds: float
     wall_seconds: float
+    physics_seconds: float
     times: np.ndarray = field(repr=False)
     robot_xy: np.ndarray = field(repr=False)
     object_pose: np.ndarray = field(repr=False)
@@ -166,7 +169,8 @@ class TaskEpisodeResult:
                 "min_wall_clearance": self.min_wall_clearance,
                 "max_formation_error": self.max_formation_error,
                 "eps_star_route": self.eps_star_route, "sim_seconds": self.sim_seconds,
-                "wall_seconds": self.wall_seconds, "real_time_factor": self.real_time_factor}
+                "wall_seconds": self.wall_seconds, "physics_seconds": self.physics_seconds,
+                "real_time_factor": self.real_time_factor}
 
 
 # references ------------------------------------------------------------------------------
@@ -310,6 +314,7 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
     t = 0.0
     next_sample = 0.0
     ctrl_idx = np.arange(2 * k)
+    physics = 0.0
     while t < max_time:
         # control ticks due now
         xy = scene.robot_xy(data)
@@ -331,7 +336,9 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
         data.ctrl[ctrl_idx] = cmd.reshape(-1)
         t_next = min(float(next_tick.min()), next_sample)
         n = max(1, int(round((t_next - t) / dt)))
+        p0 = time.perf_counter()
         mujoco.mj_step(model, data, nstep=n)
+        physics += time.perf_counter() - p0
         t += n * dt
         if t + 1e-12 < next_sample:
             continue
@@ -389,5 +396,6 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
         deliver_time=deliver, path_length=path_len, gather_displacement=gather_disp,
         min_wall_clearance=min_clear, max_formation_error=max_err if t >= ref.t_carry else None,
         eps_star_route=None if task.certificate is None else task.certificate.eps_star_min,
-        sim_seconds=t, wall_seconds=time.perf_counter() - t_wall, times=np.array(times),
+        sim_seconds=t, wall_seconds=time.perf_counter() - t_wall, physics_seconds=physics,
+        times=np.array(times),
         robot_xy=np.array(rxy), object_pose=np.array(opose))
