@@ -244,3 +244,18 @@ def test_cli_task_bad_world_is_one_line(capsys):
     assert main(["task", "--world", "nowhere", "--shape", "paper:b"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown world" in err
+
+
+def test_no_route_tries_other_formations_and_more_robots():
+    from robocage.world.task import plan_task
+
+    task = plan_task(load_world("doorway"), "circle:1.0", robot_count=3, headings=8, step=0.1)
+    assert task.status == "no-route" and task.first_route is None
+    labels = [a["alternative"] for a in task.alternatives]
+    assert labels == ["another formation of 3 robots (alpha 0.5)",
+                      "another formation of 3 robots (alpha 0.9)", "4 robots", "5 robots"]
+    for a in task.alternatives:  # a 2 m disk cannot pass a 1.5 m door with any formation
+        assert not a["found"]
+        if "formation_min_width" in a:
+            assert a["formation_min_width"] > 2.0
+    assert task.gather.found and task.certificate is None
