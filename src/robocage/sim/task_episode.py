@@ -42,7 +42,7 @@ from .result import rigid_fit_residuals
 from .scene import SceneConfig
 from .world_scene import WorldScene, build_world_scene
 
-__all__ = ["TASK_OUTCOMES", "TaskEpisodeConfig", "TaskEpisodeResult", "run_task_episode"]
+__all__ = ["TASK_OUTCOMES", "TaskEpisodeConfig", "TaskEpisodeResult", "TaskSim", "run_task_episode"]
 
 TASK_OUTCOMES = ("delivered", "escaped", "robot-wall collision", "tipped", "jammed", "timeout")
 
@@ -256,7 +256,174 @@ def _hull_contains(points: np.ndarray, xy: np.ndarray) -> bool:
     return bool(gaps.max() <= math.pi)
 
 
-def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> TaskEpisodeResult:  # noqa: PLR0915
+class TaskSim:
+    """The task's physics with its monitor, stepped by whoever commands the robots.
+
+    :func:`run_task_episode` drives it with the built-in controllers; the environments of
+    :mod:`robocage.envs.world_env` with the agents' actions. Robot ``i`` of the scene stands
+    at the start assigned to slot ``i`` of the plan.
+
+    Parameters
+    ----------
+    task : robocage.world.TaskPlan
+        With ``status == "planned"``.
+    config : TaskEpisodeConfig, optional
+    """
+
+    def __init__(self, task: Any, config: TaskEpisodeConfig | None = None) -> None:
+        import shapely  # noqa: F401 - fail early when missing
+
+        cfg = config or TaskEpisodeConfig()
+        if task.status != "planned":
+            raise InvalidParameterError(f"the task is not planned ({task.status}: {task.reason})")
+        self._t_wall = time.perf_counter()
+        self.task = task
+        self.config = cfg
+        self.world = task.world
+        pl = task.plan
+        self.r = pl.robot_radius
+        scfg = cfg.scene
+        if abs(scfg.robot_radius - self.r) > 1e-12:
+            from dataclasses import replace
+
+            scfg = replace(scfg, robot_radius=self.r)
+        self.scene_config = scfg
+        self.ref = _References(task, cfg.speed)
+        self.k = self.ref.k
+        self.scene: WorldScene = build_world_scene(self.world, pl.shape, self.ref.starts, scfg)
+        self.model = self.scene.model
+        self.data = self.scene.make_data()
+        self.dt = float(self.model.opt.timestep)
+        self.max_time = cfg.max_time if cfg.max_time is not None else self.ref.t_end + 30.0
+        self.t = 0.0
+        self.done = False
+        self.outcome = "timeout"
+        self.kind: str | None = None
+        self.reason = f"not delivered in {self.max_time:.1f} s"
+        self._deliver: float | None = None
+        self._next_sample = 0.0
+        self._start_xy = np.array(self.world.object_pose[:2])
+        self._closed_t = self.ref.t_close0 + (task.gather.closed_at or 1.0) * (
+            self.ref.t_close1 - self.ref.t_close0)
+        self._times: list = []
+        self._rxy: list = []
+        self._opose: list = []
+        self._gather_disp = 0.0
+        self._min_clear = math.inf
+        self._max_err = 0.0
+        self._path_len = 0.0
+        self._last_xy: np.ndarray | None = None
+        self._jam: list[tuple[float, np.ndarray]] = []
+        self._physics = 0.0
+        self._ctrl_idx = np.arange(2 * self.k)
+        self._vadr = np.array([[self.model.jnt_dofadr[self.model.joint(f"robot{i}_{a}").id] for a in "xy"]
+                               for i in range(self.k)])
+
+    def robot_xy(self) -> np.ndarray:
+        """World positions (m) of the robot centres, shape ``(k, 2)``."""
+        return self.scene.robot_xy(self.data)
+
+    def robot_velocity(self) -> np.ndarray:
+        """Planar velocities (m/s) of the robots, shape ``(k, 2)``."""
+        return self.data.qvel[self._vadr].copy()
+
+    def object_pose(self) -> np.ndarray:
+        """Planar pose ``(x, y, theta)`` of the object frame."""
+        return np.array(self.scene.object_pose(self.data))
+
+    def step_to(self, t_target: float, commands: Any) -> bool:
+        """Hold the velocity ``commands`` (k, 2) (m/s) until ``t_target`` (s) or an outcome.
+
+        Returns whether the episode is over.
+        """
+        if self.done:
+            return True
+        self.data.ctrl[self._ctrl_idx] = np.asarray(commands, dtype=float).reshape(-1)
+        t_target = min(float(t_target), self.max_time)
+        while self.t < t_target - 1e-12 and not self.done:
+            t_next = min(t_target, self._next_sample)
+            n = max(1, int(round((t_next - self.t) / self.dt)))
+            p0 = time.perf_counter()
+            mujoco.mj_step(self.model, self.data, nstep=n)
+            self._physics += time.perf_counter() - p0
+            self.t += n * self.dt
+            if self.t + 1e-12 >= self._next_sample:
+                self._next_sample += _SAMPLE
+                self._monitor()
+        if not self.done and self.t >= self.max_time - 1e-12:
+            self.done = True
+        return self.done
+
+    def _stop(self, outcome: str, reason: str, kind: str | None = None) -> None:
+        self.done = True
+        self.outcome, self.reason, self.kind = outcome, reason, kind
+
+    def _monitor(self) -> None:  # noqa: PLR0911 - one exit per outcome
+        import shapely
+
+        t = self.t
+        ref = self.ref
+        world = self.world
+        xy = self.robot_xy()
+        pose = self.object_pose()
+        self._times.append(t)
+        self._rxy.append(xy.copy())
+        self._opose.append(pose)
+        if not np.all(np.isfinite(pose)):
+            return self._stop("escaped", "the simulation became unstable")
+        d = shapely.distance(shapely.points(xy), world.blocked) - self.r
+        self._min_clear = min(self._min_clear, float(d.min()))
+        if t < self._closed_t:
+            self._gather_disp = max(self._gather_disp, float(np.hypot(*(pose[:2] - self._start_xy))))
+        hits = self.scene.robot_wall_contacts(self.data)
+        if hits:
+            return self._stop("robot-wall collision", f"robot {hits[0][0]} hit a wall at t = {t:.2f} s")
+        if self.scene.object_tilt(self.data) > _TIP:
+            return self._stop("tipped", f"the object tilted beyond {_TIP} rad at t = {t:.2f} s")
+        if t >= ref.t_close1:
+            ground = float(world.terrain_height(pose[:2]))
+            top = self.scene.object_rest_z + ground + self.scene_config.robot_height
+            if self.scene.object_z(self.data) > top:
+                return self._stop("escaped", f"the object rose above the robots at t = {t:.2f} s", "vertical")
+            if not _hull_contains(xy, pose[:2]):
+                return self._stop("escaped", f"the object left the robots' hull at t = {t:.2f} s", "planar")
+        if t >= ref.t_carry:
+            self._max_err = max(self._max_err, float(rigid_fit_residuals(ref.pos, xy).max()))
+            if self._last_xy is not None:
+                self._path_len += float(np.hypot(*(pose[:2] - self._last_xy)))
+            self._last_xy = pose[:2].copy()
+            if world.in_goal(pose[:2]):
+                self._deliver = t - ref.t_carry
+                return self._stop("delivered", "")
+            self._jam.append((t, pose[:2].copy()))
+            while self._jam and self._jam[0][0] < t - _JAM_WINDOW:
+                self._jam.pop(0)
+            moved = float(np.hypot(*(self._jam[-1][1] - self._jam[0][1])))
+            if t - ref.t_carry > _JAM_WINDOW and t < ref.t_end and moved < _JAM_MOVE:
+                return self._stop("jammed", f"the object did not move for {_JAM_WINDOW:g} s at t = {t:.2f} s")
+            if t > ref.t_end + _END_GRACE:
+                return self._stop("jammed", f"not delivered {_END_GRACE:g} s after the reference ended")
+        return None
+
+    def result(self) -> TaskEpisodeResult:
+        """Return the episode so far as a :class:`TaskEpisodeResult`."""
+        t = self.t
+        ref = self.ref
+        cfg = self.config
+        return TaskEpisodeResult(
+            outcome=self.outcome, escape_kind=self.kind, reason=self.reason,
+            controller=cfg.controller, period=cfg.period, noise=cfg.noise, seed=cfg.seed,
+            gather_time=ref.t_close1 if t >= ref.t_close1 else None, deliver_time=self._deliver,
+            path_length=self._path_len, gather_displacement=self._gather_disp,
+            min_wall_clearance=self._min_clear,
+            max_formation_error=self._max_err if t >= ref.t_carry else None,
+            eps_star_route=None if self.task.certificate is None else self.task.certificate.eps_star_min,
+            sim_seconds=t, wall_seconds=time.perf_counter() - self._t_wall,
+            physics_seconds=self._physics, times=np.array(self._times),
+            robot_xy=np.array(self._rxy), object_pose=np.array(self._opose))
+
+
+def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> TaskEpisodeResult:
     """Simulate the gather and the carry of a planned task (module docstring).
 
     Parameters
@@ -270,61 +437,25 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
     InvalidParameterError
         The task is not planned.
     """
-    import shapely
-
     cfg = config or TaskEpisodeConfig()
-    if task.status != "planned":
-        raise InvalidParameterError(f"the task is not planned ({task.status}: {task.reason})")
-    t_wall = time.perf_counter()
-    world = task.world
-    pl = task.plan
-    r = pl.robot_radius
-    scfg = cfg.scene
-    if abs(scfg.robot_radius - r) > 1e-12:
-        from dataclasses import replace
-
-        scfg = replace(scfg, robot_radius=r)
-    ref = _References(task, cfg.speed)
-    k = ref.k
-    # robot i of the scene stands at the start assigned to slot i
-    scene: WorldScene = build_world_scene(world, pl.shape, ref.starts, scfg)
-    model = scene.model
-    data = scene.make_data()
-    dt = model.opt.timestep
+    sim = TaskSim(task, cfg)
+    ref = sim.ref
+    k = sim.k
     rng = np.random.default_rng(cfg.seed)
     rngs = [np.random.default_rng(s) for s in rng.integers(0, 2**63, size=k)]
     period = cfg.period
-    phase = np.array([g.uniform(0, period) for g in rngs])
-    next_tick = phase.copy()
+    next_tick = np.array([g.uniform(0, period) for g in rngs])
     cmd = np.zeros((k, 2))
     leader = 0
-    max_time = cfg.max_time if cfg.max_time is not None else ref.t_end + 30.0
-    start_xy = np.array(world.object_pose[:2])
-    blocked = world.blocked
-    times, rxy, opose = [], [], []
-    gather_disp = 0.0
-    min_clear = math.inf
-    max_err = 0.0
-    path_len = 0.0
-    last_xy = None
-    jam_ref: list[tuple[float, np.ndarray]] = []
-    outcome, kind, reason = "timeout", None, f"not delivered in {max_time:.1f} s"
-    deliver = None
-    closed_t = ref.t_close0 + (task.gather.closed_at or 1.0) * (ref.t_close1 - ref.t_close0)
-    t = 0.0
-    next_sample = 0.0
-    ctrl_idx = np.arange(2 * k)
-    physics = 0.0
-    while t < max_time:
-        # control ticks due now
-        xy = scene.robot_xy(data)
+    while not sim.done:
+        t = sim.t
+        xy = sim.robot_xy()
         for i in np.nonzero(next_tick <= t + 1e-12)[0]:
             if cfg.controller == "leader" and t >= ref.t_carry and i != leader:
                 lx = xy[leader] + rngs[i].normal(0, cfg.noise, 2)
                 th = ref.pose(t)[2]
                 c, s = math.cos(th), math.sin(th)
-                off = (ref.pos[i] - ref.pos[leader]) @ np.array([[c, s], [-s, c]])
-                target = lx + off
+                target = lx + (ref.pos[i] - ref.pos[leader]) @ np.array([[c, s], [-s, c]])
             else:
                 target = ref.slot(int(i), t + period) + rngs[i].normal(0, cfg.noise, 2)
             v = (target - xy[i]) / period
@@ -333,69 +464,5 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
                 v *= cfg.max_speed / sp
             cmd[i] = v
             next_tick[i] += period
-        data.ctrl[ctrl_idx] = cmd.reshape(-1)
-        t_next = min(float(next_tick.min()), next_sample)
-        n = max(1, int(round((t_next - t) / dt)))
-        p0 = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=n)
-        physics += time.perf_counter() - p0
-        t += n * dt
-        if t + 1e-12 < next_sample:
-            continue
-        next_sample += _SAMPLE
-        xy = scene.robot_xy(data)
-        pose = np.array(scene.object_pose(data))
-        times.append(t)
-        rxy.append(xy.copy())
-        opose.append(pose)
-        if not np.all(np.isfinite(pose)):
-            outcome, reason = "escaped", "the simulation became unstable"
-            break
-        d = shapely.distance(shapely.points(xy), blocked) - r
-        min_clear = min(min_clear, float(d.min()))
-        if t < closed_t:
-            gather_disp = max(gather_disp, float(np.hypot(*(pose[:2] - start_xy))))
-        hits = scene.robot_wall_contacts(data)
-        if hits:
-            outcome, reason = "robot-wall collision", f"robot {hits[0][0]} hit a wall at t = {t:.2f} s"
-            break
-        if scene.object_tilt(data) > _TIP:
-            outcome, reason = "tipped", f"the object tilted beyond {_TIP} rad at t = {t:.2f} s"
-            break
-        if t >= ref.t_close1:
-            ground = float(world.terrain_height(pose[:2]))
-            if scene.object_z(data) > scene.object_rest_z + ground + scfg.robot_height:
-                outcome, kind = "escaped", "vertical"
-                reason = f"the object rose above the robots at t = {t:.2f} s"
-                break
-            if not _hull_contains(xy, pose[:2]):
-                outcome, kind = "escaped", "planar"
-                reason = f"the object left the robots' hull at t = {t:.2f} s"
-                break
-        if t >= ref.t_carry:
-            max_err = max(max_err, float(rigid_fit_residuals(ref.pos, xy).max()))
-            if last_xy is not None:
-                path_len += float(np.hypot(*(pose[:2] - last_xy)))
-            last_xy = pose[:2].copy()
-            if world.in_goal(pose[:2]):
-                outcome, reason, deliver = "delivered", "", t - ref.t_carry
-                break
-            jam_ref.append((t, pose[:2].copy()))
-            while jam_ref and jam_ref[0][0] < t - _JAM_WINDOW:
-                jam_ref.pop(0)
-            moved = float(np.hypot(*(jam_ref[-1][1] - jam_ref[0][1])))
-            if t - ref.t_carry > _JAM_WINDOW and t < ref.t_end and moved < _JAM_MOVE:
-                outcome, reason = "jammed", f"the object did not move for {_JAM_WINDOW:g} s at t = {t:.2f} s"
-                break
-            if t > ref.t_end + _END_GRACE:
-                outcome, reason = "jammed", f"not delivered {_END_GRACE:g} s after the reference ended"
-                break
-    return TaskEpisodeResult(
-        outcome=outcome, escape_kind=kind, reason=reason, controller=cfg.controller, period=period,
-        noise=cfg.noise, seed=cfg.seed, gather_time=ref.t_close1 if t >= ref.t_close1 else None,
-        deliver_time=deliver, path_length=path_len, gather_displacement=gather_disp,
-        min_wall_clearance=min_clear, max_formation_error=max_err if t >= ref.t_carry else None,
-        eps_star_route=None if task.certificate is None else task.certificate.eps_star_min,
-        sim_seconds=t, wall_seconds=time.perf_counter() - t_wall, physics_seconds=physics,
-        times=np.array(times),
-        robot_xy=np.array(rxy), object_pose=np.array(opose))
+        sim.step_to(float(next_tick.min()), cmd)
+    return sim.result()
