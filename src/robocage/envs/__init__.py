@@ -30,13 +30,15 @@ ENV_ID = "robocage/RidgeTransport-v0"
 
 
 def register_envs() -> None:
-    """Register ``robocage/RidgeTransport-v0`` with gymnasium (idempotent)."""
+    """Register ``robocage/RidgeTransport-v0`` and ``robocage/WorldTransport-v0`` (idempotent)."""
     # the registration module, not the gymnasium package: this also runs while gymnasium
     # itself is loading its plugins
     from gymnasium.envs.registration import register, registry
 
     if ENV_ID not in registry:
         register(id=ENV_ID, entry_point="robocage.envs.env:RidgeTransportEnv")
+    if "robocage/WorldTransport-v0" not in registry:  # the whole task in a world (world=)
+        register(id="robocage/WorldTransport-v0", entry_point="robocage.envs.world_env:WorldTransportEnv")
 
 
 try:
