@@ -259,3 +259,29 @@ def test_no_route_tries_other_formations_and_more_robots():
         if "formation_min_width" in a:
             assert a["formation_min_width"] > 2.0
     assert task.gather.found and task.certificate is None
+
+
+LAB = """
+name = "lab"
+object_pose = [0.0, 0.0, 0.0]
+[floor]
+bounds = [-2.0, -2.0, 6.0, 2.0]
+[[walls]]
+polygon = [[2.0, -2.0], [2.2, -2.0], [2.2, -0.8], [2.0, -0.8]]
+height = 0.5
+[goal]
+box = [4.0, -1.0, 5.5, 1.0]
+[robot_starts]
+given = [[-1.5, 1.5], [-1.5, -1.5], [1.5, 1.5], [1.5, -1.5]]
+"""
+
+
+def test_cli_task_on_a_world_file_of_ones_own(tmp_path, capsys):
+    p = tmp_path / "lab.toml"
+    p.write_text(LAB)
+    assert main(["task", "--world", str(p), "--shape", "paper:b", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "planned" and doc["world"]["name"] == "lab"
+    # the given starts are used, in the plan's slot order
+    given = np.array(json.loads(json.dumps(doc["world"]["robot_starts"]["given"])))[:3]
+    assert sorted(map(tuple, np.round(doc["gather"]["starts"], 9))) == sorted(map(tuple, np.round(given, 9)))
