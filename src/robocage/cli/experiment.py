@@ -1,4 +1,5 @@
-"""``robocage experiment paper|breaking``: the paper's experiment, what breaks a cage."""
+"""``robocage experiment paper|breaking|worlds``: the paper's experiment, what breaks a cage,
+the whole task across worlds."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from .sweep import add_execution_arguments
 __all__ = ["register", "run", "parse_periods"]
 
 #: the experiments
-EXPERIMENTS = ("breaking", "paper")
+EXPERIMENTS = ("breaking", "paper", "worlds")
 
 
 def register(subparsers: Any) -> None:
@@ -24,8 +25,9 @@ def register(subparsers: Any) -> None:
         description="paper: objects a-d, the planner's least robot count and one more, control "
                     "periods 64/128/256 ms, 1 cm noise, N seeds, under both controllers, plus a "
                     "period x noise heatmap for the ball. breaking: raise the control error "
-                    "(and the leader speed) until cages break, against eps*. Resumable: rerun "
-                    "with the same --out.")
+                    "(and the leader speed) until cages break, against eps*. worlds: the whole "
+                    "task (gather, carry) in the packaged worlds x objects x controllers x "
+                    "periods x seeds. Resumable: rerun with the same --out.")
     p.add_argument("name", choices=EXPERIMENTS, help="experiment")
     p.add_argument("--seeds", type=int_in(1, 10_000), default=None, metavar="N",
                    help="seeds per cell (default 10; 2 with --reduced)")
@@ -41,6 +43,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="start from another configuration than the packaged one")
     p.add_argument("--no-figures", action="store_true", help="report without figures")
+    p.add_argument("--worlds", default=None, metavar="W1,W2,...",
+                   help="worlds experiment: worlds (names or files; default every packaged world)")
+    p.add_argument("--objects", default=None, metavar="S1,S2,...",
+                   help="worlds experiment: objects (default paper:a,paper:b,paper:c,paper:d)")
     add_execution_arguments(p)
     p.set_defaults(func=run)
 
@@ -104,6 +110,11 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"--seeds must be in 1..10000, got {args.seeds}")
     out = args.out or f"out/{args.name}"
     check_output_dir(out)
+    if args.name == "worlds":
+        return _run_worlds(args, out, periods)
+    for flag, value in (("--worlds", args.worlds), ("--objects", args.objects)):
+        if value is not None:
+            raise InvalidParameterError(f"{flag} is an option of the worlds experiment only")
     try:
         result = _run_experiment(args, out, periods)
     except KeyboardInterrupt:
@@ -119,4 +130,26 @@ def run(args: argparse.Namespace) -> int:
     results = result.parent
     if (results / "results.jsonl").exists():
         print_verdicts(analyze(results / "results.jsonl"))
+    return 0
+
+
+def _run_worlds(args: argparse.Namespace, out: str, periods: tuple[float, ...] | None) -> int:
+    from ..experiments.worlds import run_worlds_experiment
+
+    for flag, value in (("--planar-mode", args.planar_mode), ("--config", args.config)):
+        if value is not None:
+            raise InvalidParameterError(f"{flag} is not an option of the worlds experiment")
+    split = lambda text: tuple(v.strip() for v in text.split(",") if v.strip()) if text else None  # noqa: E731
+    seeds = args.seeds if args.seeds is not None else (2 if args.reduced else 10)
+    try:
+        report = run_worlds_experiment(
+            out, worlds=split(args.worlds), objects=split(args.objects),
+            controllers=tuple(dict.fromkeys(args.controller or ("virtual", "leader"))),
+            periods=periods or ((0.064,) if args.reduced else (0.064, 0.128, 0.256)), seeds=seeds,
+            workers=args.workers, scheduler=args.scheduler, figures=not args.no_figures)
+    except KeyboardInterrupt:
+        print(f"robocage: interrupted; rows so far are kept in {out}, rerun the same command "
+              "to resume", file=sys.stderr)
+        return 130
+    print(f"report: {report}")
     return 0

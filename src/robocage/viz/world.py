@@ -17,7 +17,7 @@ import numpy as np
 
 from . import fill_geometry, pyplot
 
-__all__ = ["plot_world", "plot_task", "animate_task"]
+__all__ = ["plot_world", "plot_task", "animate_task", "plot_worlds_report"]
 
 
 def _draw_world(ax: Any, world: Any) -> None:
@@ -188,3 +188,44 @@ def animate_task(task: Any, episode: Any, path: Any, *, fps: float = 20.0, speed
         frames.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
     plt.close(fig)
     return write_frames(frames, p, fps=fps)
+
+
+def plot_worlds_report(summary: dict) -> Any:
+    """Draw the delivered fraction per world and object, one panel per controller.
+
+    Bars per control period with their 95 % Wilson intervals; tasks that could not be
+    planned are listed under the panels. Returns the Figure.
+    """
+    plt = pyplot()
+    cells = summary["cells"]
+    ctrls = sorted({c["controller"] for c in cells}) or ["virtual"]
+    periods = sorted({c["period"] for c in cells})
+    groups = sorted({(c["world"], c["object"]) for c in cells})
+    fig, axes = plt.subplots(len(ctrls), 1, figsize=(max(6, 0.9 * len(groups) * max(len(periods), 1) + 2),
+                                                     3.2 * len(ctrls)), squeeze=False)
+    width = 0.8 / max(len(periods), 1)
+    for ax, ctrl in zip(axes[:, 0], ctrls):
+        for j, p in enumerate(periods):
+            xs, ys, lo, hi = [], [], [], []
+            for g, (w, o) in enumerate(groups):
+                c = next((c for c in cells if (c["world"], c["object"], c["controller"], c["period"])
+                          == (w, o, ctrl, p)), None)
+                if c is None:
+                    continue
+                xs.append(g + (j - (len(periods) - 1) / 2) * width)
+                ys.append(c["success_rate"])
+                lo.append(c["success_rate"] - c["wilson_low"])
+                hi.append(c["wilson_high"] - c["success_rate"])
+            ax.bar(xs, ys, width=width, yerr=[lo, hi], capsize=2, label=f"{p * 1000:.0f} ms")
+        ax.set_xticks(range(len(groups)))
+        ax.set_xticklabels([f"{w}\n{o}" for w, o in groups], fontsize=7)
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("delivered")
+        ax.set_title(f"controller {ctrl} (95 % Wilson intervals)", fontsize=9)
+        ax.legend(fontsize=7, loc="lower right")
+    failed = [f"{t['world']} / {t['object']}: {t['status']}" for t in summary["tasks"]
+              if t["status"] != "planned"]
+    if failed:
+        fig.text(0.01, 0.0, "not planned: " + "; ".join(failed), fontsize=7, va="top")
+    fig.tight_layout()
+    return fig

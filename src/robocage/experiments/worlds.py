@@ -1,0 +1,227 @@
+"""The whole task across worlds: worlds x objects x controllers x periods x seeds.
+
+For each world and object the task is planned once (:func:`robocage.world.task.plan_task`,
+the least certified k); a task that cannot be planned (no route, no gather) is reported with
+its reason and runs no episode. Every planned task is simulated
+(:func:`robocage.sim.task_episode.run_task_episode`) under each controller, period and seed,
+on the local process pool or a Dask cluster (the sweep machinery's workers); each episode is
+one line of ``results.jsonl``, keyed by ``world|object|controller|period|noise|seed``, so a
+rerun with the same folder skips the episodes already there (resumable) and gives the same
+report. The report (``report.json``, ``report.md``, ``worlds.png``) gives, per world, object,
+controller and period, the delivered fraction with its 95 % Wilson interval, the outcomes,
+the median formation error against the least eps* along the route, and the median times to
+gather and to deliver.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import Counter
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._json import SCHEMA_VERSION, dumps
+from ..errors import InvalidParameterError
+
+__all__ = ["simulate_world_task", "run_worlds_experiment", "summarize_worlds", "TARGET"]
+
+#: the episode function the workers run
+TARGET = "robocage.experiments.worlds:simulate_world_task"
+_OBJECTS = ("paper:a", "paper:b", "paper:c", "paper:d")
+
+
+@cache
+def _task(world: str, obj: str, robots: int | None) -> Any:
+    from ..world import load_world
+    from ..world.task import plan_task
+
+    return plan_task(load_world(world), obj, robot_count=robots)
+
+
+def simulate_world_task(spec: dict, plan: Any = None, *, series: bool = False) -> dict:  # noqa: ARG001
+    """Run one episode of the experiment (the workers' entry point); return its metrics.
+
+    ``spec``: ``world``, ``object``, ``robots`` (or None), ``controller``, ``period``,
+    ``noise``, ``seed``. The task is planned once per process (deterministic).
+    """
+    from ..sim.task_episode import TaskEpisodeConfig, run_task_episode
+
+    task = _task(spec["world"], spec["object"], spec.get("robots"))
+    res = run_task_episode(task, TaskEpisodeConfig(
+        controller=spec["controller"], period=float(spec["period"]), noise=float(spec["noise"]),
+        seed=int(spec["seed"])))
+    out = res.to_json()
+    out["robot_count"] = task.plan.robot_count
+    return out
+
+
+def _key(spec: dict) -> str:
+    return "|".join(str(spec[n]) for n in ("world", "object", "controller", "period", "noise", "seed"))
+
+
+def _read(path: Path) -> dict[str, dict]:
+    rows: dict[str, dict] = {}
+    if not path.exists():
+        return rows
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut by an interruption: its episode runs again
+        if isinstance(row, dict) and row.get("status") == "ok" and "key" in row:
+            rows[row["key"]] = row
+    return rows
+
+
+def run_worlds_experiment(out_dir: str | os.PathLike = "out/worlds", *,  # noqa: PLR0913
+                          worlds: Sequence[str] | None = None, objects: Sequence[str] | None = None,
+                          controllers: Sequence[str] = ("virtual", "leader"),
+                          periods: Sequence[float] = (0.064, 0.128, 0.256), seeds: int = 10,
+                          noise: float = 0.01, workers: int | None = None, scheduler: Any = None,
+                          figures: bool = True) -> Path:
+    """Run (or resume) the experiment and write its report; return the report's path.
+
+    Parameters
+    ----------
+    out_dir : path
+        Folder of ``results.jsonl`` and the report.
+    worlds, objects : sequence of str, optional
+        Default: every packaged world; the paper's objects a-d.
+    controllers, periods, seeds, noise :
+        The grid (``seeds`` per cell: 0 .. seeds - 1).
+    workers : int, optional
+        Local processes (default: the CPU count; 1 runs in this process).
+    scheduler : str or dask Client, optional
+        A Dask scheduler address: run there instead of locally.
+    figures : bool
+        Also draw ``worlds.png``.
+    """
+    from ..world import world_names
+
+    worlds = tuple(worlds or world_names())
+    objects = tuple(objects or _OBJECTS)
+    if seeds < 1:
+        raise InvalidParameterError(f"seeds must be >= 1, got {seeds}")
+    for c in controllers:
+        if c not in ("virtual", "leader"):
+            raise InvalidParameterError(f"controller must be virtual or leader, got {c!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.jsonl"
+    done = _read(results)
+    tasks = []
+    jobs = []
+    from ._pool import Job
+
+    for w in worlds:
+        for o in objects:
+            task = _task(w, o, None)
+            cert = task.certificate
+            tasks.append({"world": w, "object": o, "status": task.status, "reason": task.reason,
+                          "robot_count": task.plan.robot_count,
+                          "eps_star_route": None if cert is None else cert.eps_star_min,
+                          "route_length": task.route.length if task.route.found else None})
+            if task.status != "planned":
+                continue
+            for c in controllers:
+                for p in periods:
+                    for s in range(seeds):
+                        spec = {"world": w, "object": o, "robots": None, "controller": c,
+                                "period": float(p), "noise": float(noise), "seed": s}
+                        key = _key(spec)
+                        if key not in done:
+                            jobs.append(Job({"key": key, "spec": spec}, None, False))
+    with results.open("a", encoding="utf-8") as fh:
+        def emit(row: dict) -> None:
+            fh.write(dumps(row) + "\n")
+            fh.flush()
+            if row.get("status") == "ok":
+                done[row["key"]] = row
+
+        if scheduler is not None:
+            from ._dask import run_dask
+
+            run_dask(TARGET, jobs, scheduler, emit)
+        elif (workers or os.cpu_count() or 1) <= 1:
+            from ._worker import execute
+
+            for job in jobs:
+                emit(execute(TARGET, *job))
+        else:
+            from ._pool import run_local
+
+            run_local(TARGET, jobs, int(workers or os.cpu_count() or 1), emit)
+    wanted = {_key({"world": t["world"], "object": t["object"], "controller": c, "period": float(p),
+                    "noise": float(noise), "seed": s})
+              for t in tasks if t["status"] == "planned" for c in controllers for p in periods
+              for s in range(seeds)}
+    summary = summarize_worlds([r for k, r in done.items() if k in wanted], tasks)
+    (out / "report.json").write_text(dumps(summary, indent=2) + "\n", encoding="utf-8")
+    (out / "report.md").write_text(_markdown(summary), encoding="utf-8")
+    if figures:
+        from ..viz import save_figure
+        from ..viz.world import plot_worlds_report
+
+        save_figure(plot_worlds_report(summary), out / "worlds.png")
+    return out / "report.md"
+
+
+def summarize_worlds(rows: Sequence[dict], tasks: Sequence[dict]) -> dict:
+    """Success per world, object, controller and period (95 % Wilson intervals)."""
+    from .claims import wilson_interval
+
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        sp = r["spec"]
+        cells.setdefault((sp["world"], sp["object"], sp["controller"], sp["period"]), []).append(r["result"])
+    out = []
+    for (w, o, c, p), res in sorted(cells.items()):
+        n = len(res)
+        ok = sum(1 for x in res if x["outcome"] == "delivered")
+        lo, hi = wilson_interval(ok, n)
+
+        def med(name: str, values: list[dict] = res) -> float | None:
+            v = [x[name] for x in values if x.get(name) is not None]
+            return float(np.median(v)) if v else None
+
+        out.append({"world": w, "object": o, "controller": c, "period": p, "episodes": n,
+                    "delivered": ok, "success_rate": ok / n, "wilson_low": lo, "wilson_high": hi,
+                    "outcomes": dict(Counter(x["outcome"] for x in res)),
+                    "robot_count": res[0].get("robot_count"),
+                    "median_formation_error": med("max_formation_error"),
+                    "eps_star_route": res[0].get("eps_star_route"),
+                    "median_gather_time": med("gather_time"),
+                    "median_deliver_time": med("deliver_time")})
+    return {"schema_version": SCHEMA_VERSION, "tasks": list(tasks), "cells": out}
+
+
+def _markdown(summary: dict) -> str:
+    def f(v: Any, nd: int = 3) -> str:
+        return "-" if v is None else f"{v:.{nd}f}"
+
+    lines = ["# The whole task across worlds", "",
+             "Delivered fraction with its 95 % Wilson interval; formation error (median of the "
+             "episodes' largest rigid-fit residual, m) against the least eps* along the route (m).",
+             "", "## Tasks", "",
+             "| world | object | robot_count | status | least eps* along the route | reason |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for t in summary["tasks"]:
+        lines.append(f"| {t['world']} | {t['object']} | {t['robot_count']} | {t['status']} | "
+                     f"{f(t['eps_star_route'], 4)} | {t['reason'][:160]} |")
+    lines += ["", "## Episodes", "",
+              "| world | object | controller | period (s) | delivered | rate [95 % Wilson] | outcomes | "
+              "formation error | eps* | gather (s) | deliver (s) |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for c in summary["cells"]:
+        oc = ", ".join(f"{k} {v}" for k, v in sorted(c["outcomes"].items()))
+        lines.append(f"| {c['world']} | {c['object']} | {c['controller']} | {c['period']:g} | "
+                     f"{c['delivered']}/{c['episodes']} | {c['success_rate']:.2f} "
+                     f"[{c['wilson_low']:.2f}, {c['wilson_high']:.2f}] | {oc} | "
+                     f"{f(c['median_formation_error'], 4)} | {f(c['eps_star_route'], 4)} | "
+                     f"{f(c['median_gather_time'], 1)} | {f(c['median_deliver_time'], 1)} |")
+    return "\n".join(lines) + "\n"
