@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from .._result import ResultMixin
 from ..config import PAPER
 from ..errors import NotCageableError
 from .certificate import RouteCertificate, certify_route
@@ -34,8 +35,8 @@ TASK_STATUSES = ("planned", "no-route", "no-gather")
 
 
 @dataclass(frozen=True, eq=False)
-class TaskPlan:
-    """The task plan (module docstring).
+class TaskPlan(ResultMixin):
+    """The task plan (module docstring); ``save(path)`` writes its JSON or its top view.
 
     Attributes
     ----------
