@@ -31,6 +31,7 @@ def test_worlds_experiment_runs_resumes_and_reports(tmp_path, capsys):
     assert (cell["wilson_low"], cell["wilson_high"]) == pytest.approx(wilson_interval(ok, 2))
     (task,) = report["tasks"]
     assert task["status"] == "planned" and task["eps_star_route"] == cell["eps_star_route"]
+    assert task["formation_error"] == 0.02 and {r["spec"]["formation_error"] for r in rows} == {0.02}
     assert (out / "report.md").exists() and (out / "worlds.png").stat().st_size > 1000
     # a rerun runs nothing new and reports the same
     assert main(argv) == 0

@@ -9,8 +9,9 @@ one line of ``results.jsonl``, keyed by ``world|object|controller|period|noise|s
 rerun with the same folder skips the episodes already there (resumable) and gives the same
 report. The report (``report.json``, ``report.md``, ``worlds.png``) gives, per world, object,
 controller and period, the delivered fraction with its 95 % Wilson interval, the outcomes,
-the median formation error against the least eps* along the route, and the median times to
-gather and to deliver.
+the median formation error against the least eps* along the route, the least robot-wall gap,
+and the median times to gather and to deliver. Each controller's route is planned for the
+formation error it is expected to have (:data:`FORMATION_ERROR`: 2 cm virtual, 4 cm leader).
 """
 
 from __future__ import annotations
@@ -33,25 +34,27 @@ __all__ = ["simulate_world_task", "run_worlds_experiment", "summarize_worlds", "
 #: the episode function the workers run
 TARGET = "robocage.experiments.worlds:simulate_world_task"
 _OBJECTS = ("paper:a", "paper:b", "paper:c", "paper:d")
+#: the formation error (m) each controller's route is planned for (as ``robocage task``)
+FORMATION_ERROR = {"virtual": 0.02, "leader": 0.04}
 
 
 @cache
-def _task(world: str, obj: str, robots: int | None) -> Any:
+def _task(world: str, obj: str, robots: int | None, formation_error: float) -> Any:
     from ..world import load_world
     from ..world.task import plan_task
 
-    return plan_task(load_world(world), obj, robot_count=robots)
+    return plan_task(load_world(world), obj, robot_count=robots, formation_error=formation_error)
 
 
 def simulate_world_task(spec: dict, plan: Any = None, *, series: bool = False) -> dict:  # noqa: ARG001
     """Run one episode of the experiment (the workers' entry point); return its metrics.
 
-    ``spec``: ``world``, ``object``, ``robots`` (or None), ``controller``, ``period``,
-    ``noise``, ``seed``. The task is planned once per process (deterministic).
+    ``spec``: ``world``, ``object``, ``robots`` (or None), ``formation_error``, ``controller``,
+    ``period``, ``noise``, ``seed``. The task is planned once per process (deterministic).
     """
     from ..sim.task_episode import TaskEpisodeConfig, run_task_episode
 
-    task = _task(spec["world"], spec["object"], spec.get("robots"))
+    task = _task(spec["world"], spec["object"], spec.get("robots"), float(spec["formation_error"]))
     res = run_task_episode(task, TaskEpisodeConfig(
         controller=spec["controller"], period=float(spec["period"]), noise=float(spec["noise"]),
         seed=int(spec["seed"])))
@@ -61,7 +64,8 @@ def simulate_world_task(spec: dict, plan: Any = None, *, series: bool = False) -
 
 
 def _key(spec: dict) -> str:
-    return "|".join(str(spec[n]) for n in ("world", "object", "controller", "period", "noise", "seed"))
+    return "|".join(str(spec[n]) for n in ("world", "object", "controller", "formation_error", "period",
+                                           "noise", "seed"))
 
 
 def _read(path: Path) -> dict[str, dict]:
@@ -120,19 +124,21 @@ def run_worlds_experiment(out_dir: str | os.PathLike = "out/worlds", *,  # noqa:
 
     for w in worlds:
         for o in objects:
-            task = _task(w, o, None)
-            cert = task.certificate
-            tasks.append({"world": w, "object": o, "status": task.status, "reason": task.reason,
-                          "robot_count": task.plan.robot_count,
-                          "eps_star_route": None if cert is None else cert.eps_star_min,
-                          "route_length": task.route.length if task.route.found else None})
-            if task.status != "planned":
-                continue
             for c in controllers:
+                fe = FORMATION_ERROR[c]
+                task = _task(w, o, None, fe)
+                cert = task.certificate
+                tasks.append({"world": w, "object": o, "controller": c, "formation_error": fe,
+                              "status": task.status, "reason": task.reason,
+                              "robot_count": task.plan.robot_count,
+                              "eps_star_route": None if cert is None else cert.eps_star_min,
+                              "route_length": task.route.length if task.route.found else None})
+                if task.status != "planned":
+                    continue
                 for p in periods:
                     for s in range(seeds):
-                        spec = {"world": w, "object": o, "robots": None, "controller": c,
-                                "period": float(p), "noise": float(noise), "seed": s}
+                        spec = {"world": w, "object": o, "robots": None, "formation_error": fe,
+                                "controller": c, "period": float(p), "noise": float(noise), "seed": s}
                         key = _key(spec)
                         if key not in done:
                             jobs.append(Job({"key": key, "spec": spec}, None, False))
@@ -156,10 +162,10 @@ def run_worlds_experiment(out_dir: str | os.PathLike = "out/worlds", *,  # noqa:
             from ._pool import run_local
 
             run_local(TARGET, jobs, int(workers or os.cpu_count() or 1), emit)
-    wanted = {_key({"world": t["world"], "object": t["object"], "controller": c, "period": float(p),
+    wanted = {_key({"world": t["world"], "object": t["object"], "controller": t["controller"],
+                    "formation_error": t["formation_error"], "period": float(p),
                     "noise": float(noise), "seed": s})
-              for t in tasks if t["status"] == "planned" for c in controllers for p in periods
-              for s in range(seeds)}
+              for t in tasks if t["status"] == "planned" for p in periods for s in range(seeds)}
     summary = summarize_worlds([r for k, r in done.items() if k in wanted], tasks)
     (out / "report.json").write_text(dumps(summary, indent=2) + "\n", encoding="utf-8")
     (out / "report.md").write_text(_markdown(summary), encoding="utf-8")
@@ -196,6 +202,7 @@ def summarize_worlds(rows: Sequence[dict], tasks: Sequence[dict]) -> dict:
                     "median_formation_error": med("max_formation_error"),
                     "eps_star_route": res[0].get("eps_star_route"),
                     "median_gather_time": med("gather_time"),
+                    "min_wall_clearance": min(x["min_wall_clearance"] for x in res),
                     "median_deliver_time": med("deliver_time")})
     return {"schema_version": SCHEMA_VERSION, "tasks": list(tasks), "cells": out}
 
@@ -208,20 +215,23 @@ def _markdown(summary: dict) -> str:
              "Delivered fraction with its 95 % Wilson interval; formation error (median of the "
              "episodes' largest rigid-fit residual, m) against the least eps* along the route (m).",
              "", "## Tasks", "",
-             "| world | object | robot_count | status | least eps* along the route | reason |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "| world | object | controller (formation error, m) | robot_count | status | "
+             "least eps* along the route | reason |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for t in summary["tasks"]:
-        lines.append(f"| {t['world']} | {t['object']} | {t['robot_count']} | {t['status']} | "
-                     f"{f(t['eps_star_route'], 4)} | {t['reason'][:160]} |")
+        lines.append(f"| {t['world']} | {t['object']} | {t['controller']} ({t['formation_error']:g}) | "
+                     f"{t['robot_count']} | {t['status']} | {f(t['eps_star_route'], 4)} | "
+                     f"{t['reason'][:160]} |")
     lines += ["", "## Episodes", "",
               "| world | object | controller | period (s) | delivered | rate [95 % Wilson] | outcomes | "
-              "formation error | eps* | gather (s) | deliver (s) |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "formation error | eps* | least robot-wall gap | gather (s) | deliver (s) |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for c in summary["cells"]:
         oc = ", ".join(f"{k} {v}" for k, v in sorted(c["outcomes"].items()))
         lines.append(f"| {c['world']} | {c['object']} | {c['controller']} | {c['period']:g} | "
                      f"{c['delivered']}/{c['episodes']} | {c['success_rate']:.2f} "
                      f"[{c['wilson_low']:.2f}, {c['wilson_high']:.2f}] | {oc} | "
                      f"{f(c['median_formation_error'], 4)} | {f(c['eps_star_route'], 4)} | "
+                     f"{f(c['min_wall_clearance'], 4)} | "
                      f"{f(c['median_gather_time'], 1)} | {f(c['median_deliver_time'], 1)} |")
     return "\n".join(lines) + "\n"

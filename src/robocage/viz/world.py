@@ -223,8 +223,8 @@ def plot_worlds_report(summary: dict) -> Any:
         ax.set_ylabel("delivered")
         ax.set_title(f"controller {ctrl} (95 % Wilson intervals)", fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
-    failed = [f"{t['world']} / {t['object']}: {t['status']}" for t in summary["tasks"]
-              if t["status"] != "planned"]
+    failed = sorted({f"{t['world']} / {t['object']}: {t['status']}" for t in summary["tasks"]
+                     if t["status"] != "planned"})
     if failed:
         fig.text(0.01, 0.0, "not planned: " + "; ".join(failed), fontsize=7, va="top")
     fig.tight_layout()
