@@ -285,3 +285,20 @@ def test_cli_task_on_a_world_file_of_ones_own(tmp_path, capsys):
     # the given starts are used, in the plan's slot order
     given = np.array(json.loads(json.dumps(doc["world"]["robot_starts"]["given"])))[:3]
     assert sorted(map(tuple, np.round(doc["gather"]["starts"], 9))) == sorted(map(tuple, np.round(given, 9)))
+
+
+@pytest.mark.parametrize("name", ["corridor-turn", "cluttered"])
+def test_ompl_route_is_collision_free_and_seeded(name):
+    pytest.importorskip("ompl")
+    world = load_world(name)
+    shape, pos, _ = BOX
+    fp = formation_footprint(shape, pos, R, ERR)
+    route = plan_route(world, fp, planner="ompl", seed=0, time_limit=20.0)
+    assert route.found, route.reason
+    assert np.allclose(route.poses[0], world.object_pose) and world.in_goal(route.poses[-1][:2])
+    walls, inside = world.solid_geometry, floor_box(world)
+    for pose in sample_route(route.poses, spacing=0.02, angle=0.01):
+        g = exact_footprint(shape, pos, pose, ERR)
+        assert not g.intersects(walls) and inside.contains(g), pose
+    again = plan_route(world, fp, planner="ompl", seed=0, time_limit=20.0)
+    assert np.array_equal(again.poses, route.poses)

@@ -64,6 +64,9 @@ def register(subparsers: Any) -> None:
                    help="headings of the route search when the formation turns (default 36)")
     p.add_argument("--rotate", choices=("auto", "never", "always"), default="auto",
                    help="auto: keep the heading when a route exists, else turn (default)")
+    p.add_argument("--route-planner", choices=("grid", "ompl"), default="grid",
+                   help="grid: sound configuration-space A* (default; says where no route fits); "
+                        "ompl: OMPL's RRTConnect in SE(2), its segments checked exactly")
     p.add_argument("--no-alternatives", action="store_true",
                    help="do not try other formations or more robots when no route fits")
     p.add_argument("--simulate", action="store_true",
@@ -144,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     task = plan_task(world, shape, robot_count=args.robots, robot_radius=args.robot_radius,
                      robot_height=height, formation_error=err, standoff=args.standoff,
                      step=args.step, headings=args.headings, rotate=args.rotate,
-                     alternatives=not args.no_alternatives)
+                     alternatives=not args.no_alternatives, route_planner=args.route_planner)
     doc = task.to_json()
     doc["controller"] = args.controller
     written: list = []

@@ -135,7 +135,8 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
               robot_radius: float = PAPER.robot_radius, robot_height: float = PAPER.robot_height,
               formation_error: float = 0.02, standoff: float = 0.3, step: float = 0.05,
               headings: int = 36, rotate: str = "auto", alternatives: bool = True,
-              certify: bool = True, spacing: float = 0.1, plan: Any = None) -> TaskPlan:
+              certify: bool = True, spacing: float = 0.1, plan: Any = None,
+              route_planner: str = "grid") -> TaskPlan:
     """Plan the whole task in ``world`` (module docstring).
 
     Parameters
@@ -154,6 +155,8 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
         Gather standoff (m), see :func:`plan_gather`.
     step, headings, rotate :
         Route grid (see :func:`plan_route`); ``step`` is also the gather grid.
+    route_planner : str
+        ``grid`` or ``ompl`` (see :func:`plan_route`).
     alternatives : bool
         Try other formations and more robots when no route fits.
     certify : bool
@@ -170,7 +173,7 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
     shp = parse_shape(shape)
     plan_kw: dict = {}
     pl = plan if plan is not None else make_plan(shp, robot_radius, robot_count=robot_count, **plan_kw)
-    route_kw: dict[str, Any] = dict(step=step, headings=headings, rotate=rotate)
+    route_kw: dict[str, Any] = dict(step=step, headings=headings, rotate=rotate, planner=route_planner)
     fp = formation_footprint(pl.shape, pl.robot_positions, pl.robot_radius, formation_error)
     route = plan_route(world, fp, **route_kw)
     first = None
