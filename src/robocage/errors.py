@@ -27,6 +27,7 @@ __all__ = [
     "ClusterError",
     "ResultsFileError",
     "StoredPlanError",
+    "WorldError",
 ]
 
 
@@ -99,3 +100,7 @@ class ResultsFileError(RobocageError, OSError):
 
 class StoredPlanError(InvalidInputError):
     """A plan read from a file does not re-certify (shape, robots or verdict differ)."""
+
+
+class WorldError(InvalidInputError):
+    """A world file or value is invalid (schema, geometry, starts), or a task cannot be laid out in it."""

@@ -1,12 +1,12 @@
 """JSON Schemas (draft 2020-12) of robocage's outputs and inputs, and a validator.
 
 One schema per output: ``plan`` (``robocage plan``), ``check``, ``simulate`` (also the
-episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``
-and ``report-summary``. Each output carries ``schema_version``
+episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``,
+``report-summary`` and ``task`` (``robocage task``). Each output carries ``schema_version``
 (:data:`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
 One schema per input: ``sweep-config`` (a sweep configuration, TOML; its bounds are those
-of :data:`robocage.limits.LIMITS`, the command line's). The same files are published in
-``docs/schema/``.
+of :data:`robocage.limits.LIMITS`, the command line's) and ``world`` (a world file). The
+same files are published in ``docs/schema/``.
 
 Examples
 --------
@@ -29,9 +29,11 @@ from ..errors import InvalidInputError, MissingDependencyError
 __all__ = ["NAMES", "INPUTS", "FORBIDDEN_KEYS", "load", "validate"]
 
 #: the outputs that have a schema
-NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary")
+NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary", "world",
+         "task")
 
-#: the inputs that have a schema
+#: the inputs whose bounds are the command line's (:data:`robocage.limits.LIMITS`); the
+#: world file's schema is listed with :data:`NAMES`
 INPUTS = ("sweep-config",)
 
 #: names that no output may use (each quantity has one name; see docs/vocabulary.md)
