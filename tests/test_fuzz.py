@@ -274,6 +274,11 @@ def _files(d: Path) -> None:
         fh.truncate(300 * 2**20)
     w("toy.toml", TOY + 'results = "toy.jsonl"\n')
     os.symlink("/dev/full", d / "full.png")
+    # mesh files whose parsers fail inside (PLY: an index error, OBJ: a broadcast error,
+    # OFF: int('X')): the message must be the user's terms, not the parser's
+    w("bad.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n")
+    w("bad.obj", "v 0 0 0\nv 1 0 0\nf 1 2 3 4\nv\n")
+    w("bad.off", "OFF\nX 1 0\n")
 
 
 CASES: dict[str, dict[str, tuple]] = {
@@ -290,6 +295,13 @@ CASES: dict[str, dict[str, tuple]] = {
                                  r"--robot-radius: must be in \(0, 10\] m, got '1e308'"),
         "rect 1,001,000 m": (["plan", "--shape", "rect:1001000,1"], 2,
                              r"rectangle width 1001000 m exceeds the limit of 1000000 m"),
+    },
+    "mesh file": {
+        "truncated PLY": (["plan", "--shape", "bad.ply"], 2,
+                          r"bad\.ply is not a readable PLY mesh: its 68 bytes do not parse"),
+        "truncated OBJ": (["plan", "--shape", "bad.obj"], 2, r"not a readable OBJ mesh|holds no"),
+        "OFF with a letter": (["plan", "--shape", "bad.off"], 2,
+                              r"bad\.off is not a readable OFF mesh"),
     },
     "sweep configuration": {
         "periods = [11.0]": (["sweep", "p11.toml"], 2,
@@ -354,6 +366,10 @@ CASES: dict[str, dict[str, tuple]] = {
                                  r"/sys is a special file system"),
         "experiment --out /proc": (["experiment", "paper", "--out", "/proc/p"], 2,
                                    r"/proc is a special file system"),
+        "task --out /proc": (["task", "--world", "doorway", "--shape", "paper:a", "--out",
+                              "/proc/t"], 2, r"/proc is a special file system"),
+        "task --video /proc": (["task", "--world", "doorway", "--shape", "paper:a", "--video",
+                                "/proc/v.gif"], 2, r"video /proc/v.gif: /proc is a special"),
         "check --plot /proc": (["check", "--shape", "paper:a", "--robots",
                                 "[[0.68,0],[-0.68,0],[0,0.48],[0,-0.48]]", "--plot",
                                 "/proc/c.png"], 2, r"/proc is a special file system"),

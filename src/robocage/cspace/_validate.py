@@ -23,8 +23,23 @@ from typing import Any
 import numpy as np
 
 from ..config import CERTIFIER_TOL
-from ..errors import CollisionError, InvalidInputError, InvalidShapeError, LimitExceededError
-from ..shapes import Disk, MultiPiece, Polygon, Shape, parse_shape
+from ..errors import (
+    CollisionError,
+    InvalidInputError,
+    InvalidParameterError,
+    InvalidShapeError,
+    LimitExceededError,
+)
+from ..shapes import (
+    Disk,
+    MultiPiece,
+    Polygon,
+    Shape,
+    as_pose,
+    check_nonnegative,
+    check_positive,
+    parse_shape,
+)
 
 __all__: list[str] = []
 
@@ -155,3 +170,25 @@ def check_start(g_user: float, margin: float) -> None:
     """The start pose may touch a robot but not overlap it (clearance >= -margin/2)."""
     if g_user < -0.5 * margin:
         raise CollisionError(f"the start pose overlaps a robot (clearance {g_user:.3g} m)")
+
+
+def validated(shape: Any, robots: Any, robot_radius: float, pose: Any, band: float,
+              max_slabs: int, n_slabs0: int) -> tuple[Shape, np.ndarray, float, tuple, float, int]:
+    """Validate a scene: ``(shape, robots (k, 2), r, pose, band, max_slabs)``; typed errors."""
+    shp = as_shape(shape)
+    c = as_robots(robots)
+    r = check_nonnegative("robot radius", robot_radius)
+    p = as_pose(pose)
+    b = check_positive("band", band)
+    try:
+        ms = int(max_slabs)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameterError(f"max_slabs must be an integer, got {max_slabs!r}") from None
+    if ms < n_slabs0:
+        raise InvalidParameterError(f"max_slabs must be >= {n_slabs0}, got {max_slabs!r}")
+    if ms > CERTIFIER_TOL.max_slabs:
+        raise InvalidParameterError(f"max_slabs must be <= {CERTIFIER_TOL.max_slabs} "
+                                    f"(limit max_slabs), got {max_slabs!r}")
+    check_scene_size(shp, c, r, b)
+    check_feasible(c, r)
+    return shp, c, r, p, b, ms

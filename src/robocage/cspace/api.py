@@ -15,20 +15,16 @@ import numpy as np
 
 from .._json import readonly
 from ..config import CERTIFIER_TOL
-from ..errors import InvalidParameterError
-from ..shapes import Polygon, Shape, as_pose, check_nonnegative, check_positive
+from ..shapes import Polygon, Shape, check_nonnegative, check_positive
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
 from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
 from ._engine import N_SLABS0, EngineOutcome, _Engine
 from ._validate import (
     Frame,
-    as_robots,
-    as_shape,
-    check_feasible,
-    check_scene_size,
     check_start,
     internal_frame,
+    validated,
 )
 from .clearance import PathCheck, clearance_of, verify_path
 from .results import CageResult, CageTolerance, Verdict
@@ -424,7 +420,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     so such a scene is at best ``uncertain``; the approximation string says so.
     """
     t_start = time.perf_counter()
-    shp, c, r, p, b, ms = _validated(shape, robots, robot_radius, pose, band, max_slabs)
+    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, band, max_slabs, N_SLABS0)
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial),
                    approximate=bool(approximate))
     g0 = float(clearance_of(shp, c, r, np.array([p]))[0])
@@ -504,7 +500,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         (``eps_star_capped = True``) if even point robots cage the object.
     """
     t0 = time.perf_counter()
-    shp, c, r, p, b, ms = _validated(shape, robots, robot_radius, pose, band, max_slabs)
+    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, band, max_slabs, N_SLABS0)
     res = check_positive("resolution", resolution)
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial))
     need = check_nonnegative("require", require)
@@ -637,24 +633,3 @@ def _to_user_path(path: np.ndarray, frame: Frame, kappa: float) -> np.ndarray:
         t = np.linspace(0.0, 1.0, m + 1)[1:, None]
         pts.extend(a + t * (b - a))
     return frame.poses_out(np.array(pts))
-
-
-def _validated(shape: Any, robots: Any, robot_radius: float, pose: Any, band: float,
-               max_slabs: int) -> tuple[Shape, np.ndarray, float, tuple, float, int]:
-    shp = as_shape(shape)
-    c = as_robots(robots)
-    r = check_nonnegative("robot radius", robot_radius)
-    p = as_pose(pose)
-    b = check_positive("band", band)
-    try:
-        ms = int(max_slabs)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameterError(f"max_slabs must be an integer, got {max_slabs!r}") from None
-    if ms < N_SLABS0:
-        raise InvalidParameterError(f"max_slabs must be >= {N_SLABS0}, got {max_slabs!r}")
-    if ms > CERTIFIER_TOL.max_slabs:
-        raise InvalidParameterError(f"max_slabs must be <= {CERTIFIER_TOL.max_slabs} "
-                                    f"(limit max_slabs), got {max_slabs!r}")
-    check_scene_size(shp, c, r, b)
-    check_feasible(c, r)
-    return shp, c, r, p, b, ms

@@ -206,9 +206,12 @@ def _load_bytes(data: bytes, name: str) -> Any:
             loaded = trimesh.load(io.BytesIO(data), file_type=suffix, force="mesh")
     except MeshError:
         raise
-    except Exception as exc:  # noqa: BLE001 - trimesh raises anything on garbage input
-        msg = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
-        raise MeshError(f"mesh file {name} is not a readable {suffix.upper()} mesh: {msg}") from None
+    except Exception:  # noqa: BLE001 - trimesh raises anything on garbage input
+        # the parser's own words ("list index out of range") say nothing to a user
+        size = len(data)
+        raise MeshError(f"mesh file {name} is not a readable {suffix.upper()} mesh: its "
+                        f"{size:,} bytes do not parse as {suffix.upper()} (truncated, "
+                        "malformed, or another format under this name)") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshError(f"mesh file {name} holds no triangles (not a {suffix.upper()} mesh?)")
     return loaded
