@@ -228,16 +228,26 @@ def _unpaired(faces: np.ndarray) -> np.ndarray:
     face, both copies on the shared face) is inside the object, so both copies go."""
     if len(faces) == 0:
         return np.zeros(0, dtype=bool)
-    key = np.sort(faces, axis=1)
-    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    f = np.sort(faces, axis=1).astype(np.int64)
+    n = int(f.max()) + 1
+    if n < 2_000_000:  # one int64 per triangle: a 1-D unique (fast)
+        key = (f[:, 0] * n + f[:, 1]) * n + f[:, 2]
+        _, inv, counts = np.unique(key, return_inverse=True, return_counts=True)
+    else:
+        _, inv, counts = np.unique(f, axis=0, return_inverse=True, return_counts=True)
     return counts[inv.ravel()] == 1
 
 
-def _tri_keys(v: np.ndarray, f: np.ndarray) -> list:
-    """A key per triangle, the same for the same three corners in any order."""
+def _tri_keys(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """A key per triangle (F,), the same for the same three corners in any order.
+
+    The corners, rounded to 1e-12 m and sorted, as one 72-byte record each.
+    """
     corners = np.round(v[f], 12)  # (F, 3, 3)
     order = np.lexsort((corners[..., 2], corners[..., 1], corners[..., 0]), axis=-1)
-    return np.take_along_axis(corners, order[..., None], axis=1).reshape(-1, 9).tolist()
+    rows = np.ascontiguousarray(np.take_along_axis(corners, order[..., None], axis=1)
+                                .reshape(-1, 9)) + 0.0  # -0.0 and 0.0 alike
+    return rows.view(np.dtype((np.void, rows.dtype.itemsize * 9))).ravel()
 
 
 def _without_copies(parts: list, ext: float) -> list:
@@ -290,19 +300,32 @@ def one_solid(tm: Any, touch: float = 0.0) -> tuple[Any, BodyReport]:
     m.update_faces(m.nondegenerate_faces())
     m.update_faces(_unpaired(np.asarray(m.faces)))
     m.remove_unreferenced_vertices()
-    # trimesh's split fills simple holes of each part (repair=True); a part with a face
-    # the file did not have was closed so
-    parts = _without_copies(list(m.split(only_watertight=False, repair=True)), ext) if len(m.faces) else []
-    given = set(map(tuple, _tri_keys(np.asarray(m.vertices), np.asarray(m.faces))))
+    clean = len(m.faces) > 0 and m.is_watertight and m.is_winding_consistent
+    if clean:  # every body closed (the usual file): no repair, no copies
+        one = int(trimesh.graph.connected_components(m.edges, min_len=1).__len__()) == 1
+        parts = [m] if one else list(m.split(only_watertight=False, repair=False))
+        given = None
+    else:
+        # trimesh's split fills simple holes of each part (repair=True); a part with a
+        # face the file did not have was closed so
+        parts = _without_copies(list(m.split(only_watertight=False, repair=True)), ext) \
+            if len(m.faces) else []
+        given = _tri_keys(np.asarray(m.vertices), np.asarray(m.faces))
     found = len(parts)
     closed_n = hulled = dropped = 0
     solids: list = []
     open_parts: list = []
     for p in parts:
+        if clean:  # closed and consistently wound: only its orientation may need a flip
+            if _volume(np.asarray(p.vertices), np.asarray(p.faces)) < 0:
+                p.invert()
+            solids.append(p)
+            continue
         if p.is_watertight and p.is_winding_consistent:
             solids.append(_closed(p))
-            keys = _tri_keys(np.asarray(p.vertices), np.asarray(p.faces))
-            closed_n += int(not all(tuple(t) in given for t in keys))
+            if given is not None:
+                keys = _tri_keys(np.asarray(p.vertices), np.asarray(p.faces))
+                closed_n += int(not np.isin(keys, given).all())
             continue
         c = _closed(p)
         if c is not None and abs(c.volume) > 1e-12 * ext**3:
@@ -317,7 +340,8 @@ def one_solid(tm: Any, touch: float = 0.0) -> tuple[Any, BodyReport]:
         else:
             solids.append(h)
             hulled += 1
-    solids = [s for s in solids if s is not None and abs(s.volume) > 1e-12 * ext**3]
+    solids = [s for s in solids if s is not None
+              and abs(_volume(np.asarray(s.vertices), np.asarray(s.faces))) > 1e-12 * ext**3]
     if not solids and open_parts:  # only flat sheets (a box of zero-thickness walls)
         h = _hull(trimesh.util.concatenate(open_parts))
         if h is not None:
