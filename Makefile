@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e ".[test,video,rl,dev,docs]"
+	$(PY) -m robocage.warmup
 	@touch $(STAMP)
 
 venv: $(STAMP)

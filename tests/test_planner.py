@@ -502,17 +502,18 @@ def test_window_tables_match_the_dense_tables(k):
 
 
 def test_aspiration_sentinels_and_growth():
+    from robocage._kernels import TopInit
     from robocage.planner.cells import _aspiration_growth, _with_sentinels
 
     sc = np.array([1.0, 2.0, 5.0, np.inf])
     et = np.array([0.3, 0.2, 0.1, -np.inf])
     idx = np.array([[0, 1, 2], [0, 1, 3], [0, 2, 4], [-1, -1, -1]])
-    s2, e2, i2, fill = _with_sentinels((sc, et, idx, 3), 2.5, 9)
+    s2, e2, i2, fill = _with_sentinels(TopInit(sc, et, idx, 3), 2.5, 9)
     assert fill == 4 and list(s2) == [1.0, 2.0, 2.5, 2.5]
     assert list(e2[2:]) == [-np.inf, -np.inf] and (i2[2:] == 9).all()
     assert (i2[:2] == idx[:2]).all() and (idx[2] == [0, 2, 4]).all()  # input untouched
     # a sentinel of an earlier round is replaced even below the new cut
-    s3, _, i3, _ = _with_sentinels((s2, e2, i2, 4), 3.0, 9)
+    s3, _, i3, _ = _with_sentinels(TopInit(s2, e2, i2, 4), 3.0, 9)
     assert list(s3) == [1.0, 2.0, 3.0, 3.0] and (i3[2:] == 9).all()
     # members grow like cut^((k-1)/2): 8 of 64 found at k = 3 asks for 8x more cut (x1.5)
     assert _aspiration_growth(8, 64, 3) == pytest.approx(12.0)
@@ -1038,3 +1039,34 @@ def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
         assert got == closes == (count > 0)
         seen.add(bool(closes))
     assert seen == {True, False}
+
+
+def test_kernel_results_are_named_and_match_brute_force():
+    """The searches' results come back from numba as NamedTuples read by field name: the
+    convex enumeration's count and top list, the span-aware search's (non-convex) and the
+    three-robot one's, each against the brute-force enumeration of the same samples."""
+    from robocage import _kernels as K
+    from robocage.immobilization import ANGLE_TOL
+    from robocage.planner.search import _enumerate
+    from robocage.planner.span_search import _span_call, _span_run, _SpanTables
+
+    t = build_tables(paper_object("a"), 0.15, samples=40)
+    brute = brute_force_search(t, 4, top_m=5)
+    found, cycles = _enumerate(t, 4, brute.tau, 5)
+    assert isinstance(found, K.Cycles) and found.complete and cycles >= found.members
+    assert found.members == brute.count and found.fill == 5
+    assert [tuple(int(i) for i in r) for r in found.top_idx] == [c.indices for c in brute.candidates]
+    init = found.top()
+    assert isinstance(init, K.TopInit) and init.fill == 5 and init.idx is found.top_idx
+
+    t = build_tables(L_SHAPE, 0.15, samples=48)
+    brute = brute_force_search(t, 4, top_m=3)
+    res = _span_call(t, _SpanTables.of(t), _span_run(4, brute.tau, 3), budget=[10**9])
+    assert isinstance(res, K.SpanCycles) and res.complete and res.scans > 0
+    assert res.members == brute.count and res.stop == t.n
+    assert [tuple(int(i) for i in r) for r in res.top_idx] == [c.indices for c in brute.candidates]
+    brute = brute_force_search(t, 3, top_m=3)
+    tri = K.triangles(t.W1, t.Wc, t.dist, t.angles, float(brute.tau), math.pi - ANGLE_TOL, 3,
+                      K.RANK, 1 << 62)
+    assert isinstance(tri, K.Triangles) and tri.members == brute.count
+    assert [tuple(int(i) for i in r) for r in tri.top_idx] == [c.indices for c in brute.candidates]

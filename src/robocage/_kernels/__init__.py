@@ -11,7 +11,7 @@ formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
 
 ``e_t`` of a formation is the minimum weight over its k edges. Only entries above (W1) or
 below (Wc) the diagonal are read. Modules: :mod:`.params` (the NamedTuple parameter
-objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
+and result objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
 :mod:`.tables` (pair-table programmes), :mod:`.edge_runs` (the rows of allowed edges
 summed or OR-ed by runs), :mod:`.convex` (the pair-decomposed search),
 :mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search), :mod:`.window`
@@ -21,10 +21,24 @@ by bit rows, non-convex).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from .cache import drop_stale_caches
 from .convex import enumerate_cycles
 from .distance import boundary_distance
-from .params import Bound, Cell, EdgeLists, Pairs, Scratch, Search, SpanTabs, TopInit
+from .params import (
+    Bound,
+    Cell,
+    Cycles,
+    EdgeLists,
+    Pairs,
+    Scratch,
+    Search,
+    SpanCycles,
+    SpanTabs,
+    TopInit,
+    Triangles,
+)
 from .span import span_cycles
 from .span_tables import PAIR_BLOCK, angle_classes, span_masks, span_pairs
 from .tables import (
@@ -44,11 +58,13 @@ from .toplist import scatter_of
 from .triangles import BEST, COUNT, RANK, triangles
 from .window import clear_window, edge_lists, window_closes, window_tables
 
-# numba reads its cache at a kernel's first call, so this may follow the imports
-drop_stale_caches()
+# numba reads its cache at a kernel's first call, so this may follow the imports (the
+# folder is numba's for these modules: __pycache__, or under NUMBA_CACHE_DIR)
+drop_stale_caches(cache=Path(enumerate_cycles.stats.cache_path)
+                  if hasattr(enumerate_cycles, "stats") else None)
 
-__all__ = ["BEST", "COUNT", "PAIR_BLOCK", "RANK", "Bound", "Cell", "EdgeLists", "Pairs", "Scratch", "Search",
-           "SpanTabs", "TopInit",
+__all__ = ["BEST", "COUNT", "PAIR_BLOCK", "RANK", "Bound", "Cell", "Cycles", "EdgeLists", "Pairs",
+           "Scratch", "Search", "SpanCycles", "SpanTabs", "TopInit", "Triangles",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "edge_range", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_bounds", "perimeter_range",

@@ -5,14 +5,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
+from .params import Cycles
 from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
 
 __all__ = ["enumerate_cycles"]
 
 
-@njit(cache=True)
+@kernel
 def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
@@ -231,7 +232,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
                 m += 1
                 if m < k:
                     nxt[m] = found + 1
-    return (st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
-            st.best_idx, st.out_et, st.out_sc, complete)
+    return Cycles(st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
+                  st.best_idx, st.out_et, st.out_sc, complete)
 
 

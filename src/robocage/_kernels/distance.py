@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .jit import kernel
 
 __all__ = ["boundary_distance"]
 
 
-@njit(cache=True)
+@kernel
 def _seg_d2(px, py, ax, ay, ex, ey, ll):
     """Squared distance from (px, py) to the segment a -> a + e (``ll`` = |e|^2)."""
     dx = px - ax
@@ -26,7 +27,7 @@ def _seg_d2(px, py, ax, ay, ex, ey, ll):
     return dx * dx + dy * dy
 
 
-@njit(cache=True)
+@kernel
 def boundary_distance(points, seg_a, seg_b):
     """Euclidean distance (m) from each point ``(M, 2)`` to the nearest of the segments
     ``seg_a[i] -> seg_b[i]`` ``(S, 2)``; shape ``(M,)``. Exact point-segment distances

@@ -10,8 +10,8 @@ rows (:func:`_block_ors`, :func:`_or_run`). Used by :mod:`.tables` and
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
 from .toplist import _NEG
 
 __all__: list[str] = []
@@ -20,7 +20,7 @@ __all__: list[str] = []
 OR_BLOCK = 16
 
 
-@njit(cache=True)
+@kernel(readonly=True)
 def _edge_runs(W1, tau):
     """Each row's runs of allowed forward edges (``W1[j, nx] >= tau``, finite, nx > j):
     ``(lo, hi, ptr)``, row j's runs ``lo[p] .. hi[p]`` (inclusive) for p in
@@ -49,7 +49,7 @@ def _edge_runs(W1, tau):
     return lo, hi, ptr
 
 
-@njit(cache=True)
+@kernel
 def _suffix_sums(prev):
     """Turn ``prev`` into its suffix sums in place: ``prev[a, s] = sum_{nx >= a} prev[nx, s]``
     for s < a (the entries that the rows j < a read, s < j)."""
@@ -61,7 +61,7 @@ def _suffix_sums(prev):
             pa[s] += pb[s]
 
 
-@njit(cache=True)
+@kernel
 def _add_runs(row, j, suf, lo, hi, ptr):
     """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j
     (``suf[N] = 0``): the sum of the counts over the allowed nx, from the suffix sums of
@@ -80,7 +80,7 @@ def _add_runs(row, j, suf, lo, hi, ptr):
                 row[s] += sa[s]
 
 
-@njit(cache=True)
+@kernel
 def _block_ors(V, suf, pre):
     """The in-block ORs of the rows of ``V`` (N, N), blocks of ``OR_BLOCK`` rows.
 
@@ -112,7 +112,7 @@ def _block_ors(V, suf, pre):
                 row[s] = v[s]
 
 
-@njit(cache=True)
+@kernel
 def _or_run(out, V, suf, pre, a, b, m):
     """``out[s] |= OR of V[a .. b, s]`` for s < m <= a, from :func:`_block_ors`: the
     suffix of a's block, the whole blocks between, the prefix of b's block (or the rows

@@ -1,4 +1,5 @@
-"""Parameter objects of the search kernels (NamedTuples: numba passes them in nopython mode).
+"""Parameter and result objects of the search kernels (NamedTuples: numba passes them in
+and returns them in nopython mode, so every kernel result is read by field name).
 
 Lengths are metres, angles radians; ``(N, N)`` tables are over ordered pairs of the N
 boundary samples.
@@ -11,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "EdgeLists", "SpanTabs", "Scratch",
-           "SpanTest", "SplitWork"]
+           "SpanTest", "SplitWork", "Cycles", "SpanCycles", "Triangles"]
 
 
 class Pairs(NamedTuple):
@@ -181,3 +182,76 @@ class SplitWork(NamedTuple):
     gw: np.ndarray
     gc: np.ndarray
     gn: np.ndarray
+
+
+class Cycles(NamedTuple):
+    """What a depth-first formation search found (:func:`~.convex.enumerate_cycles`).
+
+    ``members``: the members of T_tau visited (leaves; with pruning only those the
+    search reached), the top list ``top_sc`` (m^3) / ``top_et`` (m) ``(top_m,)``, ``top_idx``
+    ``(top_m, k)`` with ``fill`` entries held, the largest e_t ``best_et`` (m) and its
+    formation ``best_idx`` ``(k,)`` (-1s: none), the profile ``out_et`` / ``out_sc``
+    ``(cap,)`` of the first ``cap`` members, and ``complete`` (False: the budget of
+    candidate checks ran out)."""
+
+    members: int
+    top_sc: np.ndarray
+    top_et: np.ndarray
+    top_idx: np.ndarray
+    fill: int
+    best_et: float
+    best_idx: np.ndarray
+    out_et: np.ndarray
+    out_sc: np.ndarray
+    complete: bool
+
+    def top(self) -> TopInit:
+        """The top list held, to start another search from."""
+        return TopInit(self.top_sc, self.top_et, self.top_idx, int(self.fill))
+
+
+class SpanCycles(NamedTuple):
+    """What the span-aware search found (:func:`~.span.span_cycles`): the fields of
+    :class:`Cycles`, then the candidate checks made ``scans``, the diagnostics
+    ``level_nodes`` / ``level_scans`` ``(k,)`` (nodes entered, candidates checked per
+    level) and ``stop``: the start being searched when the budget ran out (the starts
+    before it are done), else the end of the starts."""
+
+    members: int
+    top_sc: np.ndarray
+    top_et: np.ndarray
+    top_idx: np.ndarray
+    fill: int
+    best_et: float
+    best_idx: np.ndarray
+    out_et: np.ndarray
+    out_sc: np.ndarray
+    complete: bool
+    scans: int
+    level_nodes: np.ndarray
+    level_scans: np.ndarray
+    stop: int
+
+    def top(self) -> TopInit:
+        """The top list held, to start another search from."""
+        return TopInit(self.top_sc, self.top_et, self.top_idx, int(self.fill))
+
+
+class Triangles(NamedTuple):
+    """What the three-robot search by bit rows found (:func:`~.triangles.triangles`):
+    ``members`` counted (mode BEST: of the pairs that could still beat the best e_t), the
+    top list ``top_sc`` / ``top_et`` ``(top_m,)``, ``top_idx`` ``(top_m, 3)`` with ``fill``
+    entries (mode RANK), the largest e_t ``best_et`` (m; mode BEST, else -inf) and its
+    lexicographically first member ``best_idx`` ``(3,)`` (-1s: none)."""
+
+    members: int
+    top_sc: np.ndarray
+    top_et: np.ndarray
+    top_idx: np.ndarray
+    fill: int
+    best_et: float
+    best_idx: np.ndarray
+
+    def top(self) -> TopInit:
+        """The top list held, to start another search from."""
+        return TopInit(self.top_sc, self.top_et, self.top_idx, int(self.fill))

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..config import PLANNER_TOL
-from .params import Scratch, SpanTest, SplitWork
+from .jit import kernel
+from .params import Scratch, SpanCycles, SpanTest, SplitWork
 from .span_tables import _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
 from .toplist import (
     _NEG,
@@ -30,7 +30,7 @@ _REL = PLANNER_TOL.scatter_bound  # relative margin of the distance window
 _PAD = PLANNER_TOL.scatter_abs  # absolute pad (per metre) of the distance window
 
 
-@njit(cache=True)
+@kernel
 def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
     """Range [dlo, dhi] of the next adjacent distance of a formation with scatter <= sigma
     whose first m - 1 distances (sum ssum, min dmn, max dmx) are known (m >= 2).
@@ -56,7 +56,7 @@ def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
     return True, dmx - 2.0 * delta - pad, dmn + 2.0 * delta + pad
 
 
-@njit(cache=True)
+@kernel
 def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     """Candidates (increasing indices) for position m of the formation; returns
     (count, scans). ``tb`` are the span tables (:class:`~.params.SpanTabs`), ``scratch`` the
@@ -169,7 +169,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     return u, scans
 
 
-@njit(cache=True)
+@kernel
 def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
 
@@ -349,7 +349,8 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             level_nodes[m] += 1
             ncand[m] = c
             ptrs[m] = 0
-    return (st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
-            st.best_idx, st.out_et, st.out_sc, complete, scans, level_nodes, level_scans, stop)
+    return SpanCycles(st.ints[0], st.top_sc, st.top_et, st.top_idx, st.ints[1], st.best[0],
+                      st.best_idx, st.out_et, st.out_sc, complete, scans, level_nodes,
+                      level_scans, stop)
 
 

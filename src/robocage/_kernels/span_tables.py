@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ..config import PLANNER_TOL
 from .edge_runs import _block_ors, _edge_runs, _or_run
+from .jit import kernel
 
 __all__ = ["PAIR_BLOCK", "angle_classes", "span_masks", "span_pairs"]
 
@@ -36,7 +36,7 @@ _SPAN_DELTA = PLANNER_TOL.angle
 _CLASS_TOL = PLANNER_TOL.angle_class
 
 
-@njit(cache=True)
+@kernel
 def _group_classes(val, ptr, n):
     """Mask groups (at most 63) of the angle classes: consecutive classes.
 
@@ -90,7 +90,7 @@ def _group_classes(val, ptr, n):
     return group
 
 
-@njit(cache=True)
+@kernel
 def angle_classes(angles, span_limit):
     """Classes of equal normal angle and the tables of the span pruning.
 
@@ -189,7 +189,7 @@ def angle_classes(angles, span_limit):
     return val, cls, ptr, items, sparse, lg, up, dn, group, bits
 
 
-@njit(cache=True)
+@kernel
 def span_masks(W1, reach, k, tau, bits, M, work):
     """Angle groups (bits, :func:`angle_classes`) of the samples that can complete a
     partial formation.
@@ -238,7 +238,7 @@ def span_masks(W1, reach, k, tau, bits, M, work):
     return M
 
 
-@njit(cache=True)
+@kernel
 def _first_above(v, x):
     """Smallest i with v[i] > x (len(v) if none); v increasing."""
     lo, hi = 0, v.shape[0]
@@ -251,7 +251,7 @@ def _first_above(v, x):
     return lo
 
 
-@njit(cache=True)
+@kernel
 def _first_at_least(v, x):
     """Smallest i with v[i] >= x (len(v) if none); v increasing."""
     lo, hi = 0, v.shape[0]
@@ -269,7 +269,7 @@ _PAIR_GROUPS = 16
 PAIR_BLOCK = 64
 
 
-@njit(cache=True)
+@kernel
 def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
     """Joint groups of the last two samples of the completions (for r = 2 remaining).
 
@@ -344,7 +344,7 @@ def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
     return J, g16c, ext
 
 
-@njit(cache=True)
+@kernel
 def _mask16(c0, c1, C, g16c):
     """16-bit mask of the coarse groups of classes c0..c1 (doubled indices)."""
     if c1 < c0:
@@ -363,7 +363,7 @@ def _mask16(c0, c1, C, g16c):
     return ((((1 << (last - a + 1)) - 1) << a) | ((1 << (b + 1)) - 1)) & 0xFFFF
 
 
-@njit(cache=True)
+@kernel
 def _pair_hit(J, X, Y):
     """Some (a in X, b in Y) with bit b of J[a] (16-bit group masks)."""
     for a in range(_PAIR_GROUPS):
@@ -373,7 +373,7 @@ def _pair_hit(J, X, Y):
     return False
 
 
-@njit(cache=True)
+@kernel
 def _ext_in(ext, g, w0, w1, C, want_max):
     """Largest (want_max) or smallest class of coarse group g inside the doubled class
     range [w0, w1]; -1 if none."""
@@ -394,7 +394,7 @@ def _ext_in(ext, g, w0, w1, C, want_max):
     return best
 
 
-@njit(cache=True)
+@kernel
 def _pair_split_hit(J, mA, mB, A0, A1, B0, B1, ext, up, C):
     """Two completion samples closing one gap between them: the first (in angle) within L
     after its start (window A), the last within L before its end (window B), and the two
@@ -422,7 +422,7 @@ def _pair_split_hit(J, mA, mB, A0, A1, B0, B1, ext, up, C):
     return False
 
 
-@njit(cache=True)
+@kernel
 def _pair_ok(J, gw, gc, gn, ng, ext, up, C):
     """Joint test of the last two samples: ``ng`` large gaps with needs ``gn``, 16-bit
     window masks ``gw[t] = (A, B, I)`` and class ranges ``gc[t]`` (:func:`_windows`)."""
@@ -439,7 +439,7 @@ def _pair_ok(J, gw, gc, gn, ng, ext, up, C):
     return _pair_hit(J, X, Y) or _pair_hit(J, Y, X)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _gap_need(g, L):
     if g < L:
         return 0
@@ -448,7 +448,7 @@ def _gap_need(g, L):
     return 2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _windows(ca, cb, C, up, dn, out):
     """Class ranges (doubled indices) for closing the gap from class ca to class cb
     (counter-clockwise): ``out[0]`` within L after ca, ``out[1]`` within L before cb (any
@@ -467,7 +467,7 @@ def _windows(ca, cb, C, up, dn, out):
     out[2, 1] = out[0, 1]
 
 
-@njit(cache=True)
+@kernel
 def _range_ok(c0, c1, q0, C, sparse, lg, group, pm):
     """Some sample of classes c0..c1 (doubled indices) has index >= q0 and its group is
     in the path mask pm."""
@@ -500,7 +500,7 @@ def _range_ok(c0, c1, q0, C, sparse, lg, group, pm):
     return x >= q0
 
 
-@njit(cache=True)
+@kernel
 def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
     """Gaps of the sorted prefix angles ``sv[:m]`` (classes ``sc[:m]``), their needs and
     window ranges (``wins[t]``, see :func:`_windows`). Returns the total need."""
@@ -521,7 +521,7 @@ def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
     return need
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
     """Span test of the prefix (m samples, total need need0) plus one sample (angle x,
     class cx) with r more samples of index >= q0 from the path mask pm (``Jrow``: row of
@@ -587,7 +587,7 @@ def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
     return True
 
 
-@njit(cache=True)
+@kernel
 def _record_gap(w, nd, ng, C, g16c, gw, gc, gn):
     """Store gap ``ng`` (windows ``w`` (3, 2), need ``nd``) for the joint pair test: its
     16-bit class masks in ``gw``, windows in ``gc``, need in ``gn``; return ``ng + 1``."""
@@ -599,7 +599,7 @@ def _record_gap(w, nd, ng, C, g16c, gw, gc, gn):
     return ng + 1
 
 
-@njit(cache=True)
+@kernel
 def _gap_ok(w, nd, forced, q0, C, sparse, lg, group, pm):
     """A large gap with windows w (:func:`_windows`) and need nd can be closed: one
     sample in both windows when it gets exactly one (forced, nd 1), else samples in each."""
@@ -610,7 +610,7 @@ def _gap_ok(w, nd, forced, q0, C, sparse, lg, group, pm):
     return _range_ok(w[1, 0], w[1, 1], q0, C, sparse, lg, group, pm)
 
 
-@njit(cache=True)
+@kernel
 def _insert_sorted(sv, sc, m, x, cx, dv, dc):
     """dv/dc[:m + 1] = sv/sc[:m] with (x, cx) inserted in angle order."""
     u = 0

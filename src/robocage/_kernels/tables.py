@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .edge_runs import _add_runs, _edge_runs, _suffix_sums
+from .jit import kernel
 from .toplist import _NEG, _evaluate, _moved_edges, _try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing_bound",
@@ -13,7 +13,7 @@ __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing
            "reach_tables", "separation_conflict"]
 
 
-@njit(cache=True)
+@kernel
 def equal_spacing_bound(W1, Wc, k):
     """Best e_t among the N formations of k samples spaced N/k apart (a lower bound)."""
     n = W1.shape[0]
@@ -47,7 +47,7 @@ def equal_spacing_bound(W1, Wc, k):
     return best
 
 
-@njit(cache=True)
+@kernel(readonly=True)
 def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     """Largest bottleneck (min edge weight) over all k-cycles ``i_1 < ... < i_k``.
 
@@ -111,7 +111,7 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     return best
 
 
-@njit(cache=True)
+@kernel
 def edge_range(W1, Wc, dist, tau):
     """Shortest and longest ``dist`` over the edges of finite weight >= tau, forward
     (``W1`` above the diagonal) and closing (``Wc`` below it); ``(inf, -inf)`` when there
@@ -140,7 +140,7 @@ def edge_range(W1, Wc, dist, tau):
 _EXACT_SUMS = 2.0 ** 52
 
 
-@njit(cache=True)
+@kernel
 def reach_tables(W1, Wc, k, tau):
     """Reachability tables and the number of k-cycles with every edge weight >= tau.
 
@@ -152,7 +152,7 @@ def reach_tables(W1, Wc, k, tau):
     return _reach_counts(W1, Wc, k, tau, _EXACT_SUMS)
 
 
-@njit(cache=True)
+@kernel
 def _closing_level(Wc, tau, reach, prev):
     """Level 0: ``prev[nx, s] = 1`` and ``reach[0, nx, s]`` where the closing edge nx -> s
     is allowed."""
@@ -165,7 +165,7 @@ def _closing_level(Wc, tau, reach, prev):
                 reach[0, nx, s] = True
 
 
-@njit(cache=True)
+@kernel
 def _reach_counts(W1, Wc, k, tau, exact_below):
     """:func:`reach_tables`, adding each row's runs of allowed edges by suffix sums.
 
@@ -221,7 +221,7 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
     return reach, count
 
 
-@njit(cache=True)
+@kernel
 def reachability(W1, Wc, k, tau):
     """The ``reach`` table of :func:`reach_tables` alone, without the count of k-cycles.
 
@@ -249,7 +249,7 @@ def reachability(W1, Wc, k, tau):
     return reach
 
 
-@njit(cache=True)
+@kernel
 def completion_ranges(W1, dist, reach, k, tau):
     """Smallest / largest total length of the completions of a partial formation.
 
@@ -295,7 +295,7 @@ def completion_ranges(W1, dist, reach, k, tau):
 
 
 
-@njit(cache=True)
+@kernel
 def separation_conflict(dist, min_sep):
     """Can two non-adjacent robots of a formation be closer than ``min_sep``?
 
@@ -323,7 +323,7 @@ def separation_conflict(dist, min_sep):
     return False
 
 
-@njit(cache=True)
+@kernel(readonly=True)
 def perimeter_range(W1, Wc, dist, k, tau):
     """Smallest and largest sum of adjacent distances (m) over k-cycles with edges >= tau.
 
@@ -377,7 +377,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
     return pmin, pmax
 
 
-@njit(cache=True)
+@kernel
 def _block_tables(W1, Wc, dist, tau, B):
     """Edge tables of blocks of B consecutive samples (see :func:`perimeter_bounds`).
 
@@ -414,7 +414,7 @@ def _block_tables(W1, Wc, dist, tau, B):
     return True, W1b, Wcb, dlo, dhi
 
 
-@njit(cache=True)
+@kernel
 def perimeter_bounds(W1, Wc, dist, k, tau, B):
     """Bounds of the k-cycles with edges >= tau from blocks of B consecutive samples.
 
@@ -446,7 +446,7 @@ def perimeter_bounds(W1, Wc, dist, k, tau, B):
     return pmin, pmax, xmax, ymin
 
 
-@njit(cache=True)
+@kernel
 def guided_seeds(W1, dist, reach, k, tau, targets):
     """Members of T_tau built greedily: from every start s, repeatedly step to the allowed
     sample (forward edge >= tau, cycle still closable by ``reach``) whose distance is
@@ -487,7 +487,7 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
 
 
 
-@njit(cache=True)
+@kernel
 def polish_et(seeds, pr, span_limit, k, min_sep):
     """Best e_t over immobilizing seed formations after a local search on e_t.
 

@@ -9,9 +9,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ..config import PLANNER_TOL
+from .jit import kernel
 
 __all__ = ["State", "new_state", "polish_seeds", "record_leaf", "scatter_cut", "scatter_of"]
 
@@ -22,7 +22,7 @@ _ARC_REL = PLANNER_TOL.scatter_abs  # relative margin of the arc-length bound
 _POLISH_SKIP = 4.0
 
 
-@njit(cache=True)
+@kernel
 def scatter_of(d):
     """mean(d) * population variance(d), summed left to right (the reference formula)."""
     k = d.shape[0]
@@ -37,7 +37,7 @@ def scatter_of(d):
     return mean * (v / k)
 
 
-@njit(cache=True)
+@kernel
 def _max_gap(ang, k, buf):
     for t in range(k):
         buf[t] = ang[t]
@@ -57,12 +57,12 @@ def _max_gap(ang, k, buf):
     return g
 
 
-@njit(cache=True)
+@kernel
 def _cubic(mu, a1, a2, a3):
     return mu * (a1 + mu * (a2 + mu * a3))
 
 
-@njit(cache=True)
+@kernel
 def _cubic_min(a1, a2, a3, lo, hi):
     """Least value of ``mu (a1 + a2 mu + a3 mu^2)`` over ``mu`` in [lo, hi]."""
     best = _cubic(lo, a1, a2, a3)
@@ -80,7 +80,7 @@ def _cubic_min(a1, a2, a3, lo, hi):
     return best
 
 
-@njit(cache=True)
+@kernel
 def _scatter_bound(S, Q, m, k, rlo, rhi):
     """Lower bound on mean * population variance of k distances, m of them known.
 
@@ -104,7 +104,7 @@ def _scatter_bound(S, Q, m, k, rlo, rhi):
     return best
 
 
-@njit(cache=True)
+@kernel
 def _scatter_bound_sq(S, Q, k, rlo, rhi, qmin):
     """Lower bound on mean * population variance when the unknown distances' sum of
     squares is at least ``qmin`` (m^2) and their sum R lies in [rlo, rhi].
@@ -124,7 +124,7 @@ def _scatter_bound_sq(S, Q, k, rlo, rhi, qmin):
     return best
 
 
-@njit(cache=True)
+@kernel
 def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
     """-1 if (sc, et, idx) ranks before entry q of the top list, 0 if equal, 1 if after."""
     if sc < top_sc[q]:
@@ -143,7 +143,7 @@ def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
     return 0
 
 
-@njit(cache=True)
+@kernel
 def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
     """Insert a formation into the sorted top list (no duplicates); returns the new fill."""
     pos = nfill
@@ -170,7 +170,7 @@ def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
     return nfill + 1 if nfill < top_m else nfill
 
 
-@njit(cache=True)
+@kernel
 def _separated(idx, m, nx, dist, min_sep):
     """True if sample nx is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
     for t in range(m):
@@ -179,7 +179,7 @@ def _separated(idx, m, nx, dist, min_sep):
     return True
 
 
-@njit(cache=True)
+@kernel
 def _evaluate(idx, pr, tau, k, check_span, span_limit, min_sep, d, ang, buf):
     """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
     every pair of samples at least ``min_sep`` (m) apart (feasible formations). ``pr`` are
@@ -237,7 +237,7 @@ class State(NamedTuple):
     ints: np.ndarray
 
 
-@njit(cache=True)
+@kernel
 def new_state(sp, init):
     """A fresh :class:`State` for search ``sp`` (:class:`~.params.Search`), starting from
     the top list ``init`` (:class:`~.params.TopInit`)."""
@@ -260,7 +260,7 @@ def new_state(sp, init):
                  np.full(k, -1, np.int64), ints)
 
 
-@njit(cache=True)
+@kernel
 def _moved_edges(cur, t, x, pr, tau, k):
     """The two edges of formation ``cur`` (k,) touching position t when its sample moves
     to x: ``(ok, d_in, d_out, w_in, w_out)``; ok False when the order i_1 < ... < i_k
@@ -277,7 +277,7 @@ def _moved_edges(cur, t, x, pr, tau, k):
     return True, pr.dist[a, x], pr.dist[x, b], w_in, w_out
 
 
-@njit(cache=True)
+@kernel
 def polish_seeds(seeds, pr, sp, st):
     """Evaluate the seed formations ``(S, k)`` (rows starting with -1 are skipped), each
     polished by a local search (move one index by up to 3 while the scatter drops), and
@@ -349,7 +349,7 @@ def polish_seeds(seeds, pr, sp, st):
                                  cur, k, sp.top_m)
 
 
-@njit(cache=True)
+@kernel
 def _try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
     """Move sample t of formation ``cur`` (k,) to x if it stays feasible (x at least
     ``min_sep`` from the others) and, with ``check_span``, immobilizing; True if moved
@@ -367,7 +367,7 @@ def _try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
     return good
 
 
-@njit(cache=True)
+@kernel
 def _separated_all(idx, t, k, dist, min_sep):
     """True if sample ``idx[t]`` is at least ``min_sep`` (m) from every other of ``idx``."""
     x = idx[t]
@@ -377,7 +377,7 @@ def _separated_all(idx, t, k, dist, min_sep):
     return True
 
 
-@njit(cache=True)
+@kernel
 def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
     """True if every completion of the prefix ``idx[:m]`` + sample nx (edge length dl; the
     prefix's distance sums ``ssum``/``qsum``) back to start s has a scatter above ``worst``
@@ -428,7 +428,7 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
     return False
 
 
-@njit(cache=True)
+@kernel
 def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PLR0913
     """Lower bound on mean * population variance of k distances, m of them known (sum S,
     sum of squares Q), from the centred completion values ``cent`` (G,) of one entry of
@@ -478,7 +478,7 @@ def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PL
     return best
 
 
-@njit(cache=True)
+@kernel
 def _lex_less(a, b, k):
     """True if the index tuple ``a`` (k,) is lexicographically before ``b`` (k,); False
     when ``b`` is unset (-1s: no formation yet)."""
@@ -490,7 +490,7 @@ def _lex_less(a, b, k):
     return False
 
 
-@njit(cache=True)
+@kernel
 def record_leaf(st, sp, idx, et, sc):
     """Count a member ``idx`` (k,) of T_tau with its e_t and scatter: profile arrays, best
     e_t (lexicographically first maximiser, whatever the order the leaves come in) and the

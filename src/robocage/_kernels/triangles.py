@@ -15,9 +15,11 @@ import math
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
 
+from .jit import kernel
+from .params import Triangles
 from .span_tables import _first_above, _first_at_least
 from .toplist import _NEG, _insert, _lex_less, scatter_of
 
@@ -46,7 +48,7 @@ def _lowest_bit(_typingctx, _x):
     return sig, codegen
 
 
-@njit(cache=True)
+@kernel
 def _suffix_start(v, x, wrap, lim):
     """First rank r with ``x - v[r] < lim`` (``wrap``: ``(x + 2 pi) - v[r] < lim``).
 
@@ -64,7 +66,7 @@ def _suffix_start(v, x, wrap, lim):
     return lo
 
 
-@njit(cache=True)
+@kernel
 def _prefix_end(v, x, wrap, lim):
     """Number of ranks r with ``v[r] - x < lim`` (``wrap``: ``(v[r] + 2 pi) - x < lim``).
 
@@ -81,7 +83,7 @@ def _prefix_end(v, x, wrap, lim):
     return lo
 
 
-@njit(cache=True)
+@kernel
 def _rank_rows(W1, Wc, order, tau):
     """Edge rows in angle order: bit r of ``fwd[j]`` is set when ``c = order[r] > j`` and
     ``W1[j, c] >= tau``; of ``clo[i]`` when ``c > i`` and ``Wc[c, i] >= tau``.
@@ -110,7 +112,7 @@ def _rank_rows(W1, Wc, order, tau):
 COUNT, RANK, BEST = 0, 1, 2
 
 
-@njit(cache=True)
+@kernel
 def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR0912, PLR0915
               rank_limit=1 << 62):
     """Count, rank or maximize the three-robot members of T_tau.
@@ -140,16 +142,12 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
 
     Returns
     -------
-    count : int
-        Number of members (BEST: of the pairs that could still beat the best e_t).
-    top_sc, top_et : float arrays (top_m,)
-    top_idx : int array (top_m, 3)
-    nfill : int
-        Entries of the top list filled (RANK).
-    best_et : float
-        Largest e_t of a member (BEST; -inf otherwise or without members).
-    best_idx : int array (3,)
-        Its lexicographically first member (-1s when none).
+    Triangles
+        ``members`` (int): number of members (BEST: of the pairs that could still beat the
+        best e_t); ``top_sc``, ``top_et`` (top_m,), ``top_idx`` (top_m, 3) and ``fill``:
+        the top list (RANK); ``best_et``: largest e_t of a member (BEST; -inf otherwise
+        or without members); ``best_idx`` (3,): its lexicographically first member (-1s
+        when none).
     """
     n = W1.shape[0]
     order = np.argsort(angles, kind="mergesort")
@@ -244,4 +242,4 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
                             continue
                         et = min(wij, W1[j, c], Wc[c, i])
                         nfill = _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, 3, top_m)
-    return count, top_sc, top_et, top_idx, nfill, best_et, best_idx
+    return Triangles(count, top_sc, top_et, top_idx, nfill, best_et, best_idx)

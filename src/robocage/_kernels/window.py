@@ -12,15 +12,15 @@ say where each entry's row is.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .jit import kernel
 from .params import EdgeLists
 from .toplist import _NEG
 
 __all__ = ["clear_window", "edge_lists", "window_closes", "window_tables"]
 
 
-@njit(cache=True)
+@kernel
 def _grow(ent, need):
     if need <= ent.shape[0]:
         return ent
@@ -32,7 +32,7 @@ def _grow(ent, need):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _new_slot(vals, cnt, G):
     """Room for entry ``cnt`` in the value table (grown by doubling)."""
     if cnt < vals.shape[0]:
@@ -42,7 +42,7 @@ def _new_slot(vals, cnt, G):
     return out
 
 
-@njit(cache=True)
+@kernel
 def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  # noqa: PLR0913
                   starts, fwd, heads):
     """Fill ``reach`` and the entry values for the edges of weight >= tau and length in [lo, hi].
@@ -176,7 +176,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
     return stop > start, ent, vals, cnt
 
 
-@njit(cache=True)
+@kernel
 def window_closes(W1, el, k, lo, hi, bits, heads):
     """Does some k-cycle have all its edges in the window (the ``closes`` of
     :func:`window_tables`), without its value tables?
@@ -228,14 +228,14 @@ def window_closes(W1, el, k, lo, hi, bits, heads):
     return False
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _from_start(fwd, m, j, s):
     """True when m forward edges of the window reach j from s (``fwd`` of
     :func:`window_closes`)."""
     return (fwd[m - 1, j, s >> 6] >> np.uint64(s & 63)) & np.uint64(1) != np.uint64(0)
 
 
-@njit(cache=True)
+@kernel
 def edge_lists(W1, Wc, dord, dsort, tau):
     """The edges of weight >= tau listed for :func:`window_tables`, by distance.
 
@@ -287,7 +287,7 @@ def edge_lists(W1, Wc, dord, dsort, tau):
     return EdgeLists(pptr, pj, pd, cptr, cj, cd)
 
 
-@njit(cache=True)
+@kernel
 def clear_window(reach, by_start, slot, ent, count):
     """Reset the ``count`` entries ``ent`` of ``reach`` and ``slot`` (k-1, N, N) set by
     :func:`window_tables` (with the same ``by_start``)."""

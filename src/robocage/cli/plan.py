@@ -26,6 +26,7 @@ from .common import (
     source_line,
     write_or_fallback,
 )
+from .compile_notice import compile_notice
 from .outputs import plan_document
 
 __all__ = ["register", "run", "format_plan"]
@@ -132,10 +133,11 @@ def run(args: argparse.Namespace) -> int:
     plot = check_figure_path(args.plot)
     out = check_json_path(args.out, "--out")
     shape = shape_from_args(args)
-    p = _make_plan(shape, args, args.robots)
-    doc = plan_document(p)
-    if args.terrain == "ridge":
-        p, doc = _require_on_ridge(shape, args, p, doc)
+    with compile_notice():  # one line when the kernels must compile (cold cache)
+        p = _make_plan(shape, args, args.robots)
+        doc = plan_document(p)
+        if args.terrain == "ridge":
+            p, doc = _require_on_ridge(shape, args, p, doc)
     written = []
     if out is not None:
         from .._json import dumps

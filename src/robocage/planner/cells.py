@@ -24,27 +24,29 @@ _CENT_GRID = 3
 _MAX_CELLS = 48.0
 #: Relative widening of the mean range of the first and last cell's centred bound.
 _EDGE_REL = 1e-9
+#: The profile arrays of a cells' result (none kept).
+_NO_PROFILE = np.empty(0)
 #: Samples per block of the perimeter bounds (:func:`_mu_range`).
 _PERIMETER_BLOCK = 4
 
 
 def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
-                  count: float, seeded: tuple, only_start: int,
-                  span: Callable | None = None) -> tuple | None:
+                  count: float, seeded: K.Cycles | K.SpanCycles, only_start: int,
+                  span: Callable | None = None) -> K.Cycles | None:
     """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
 
-    ``seeded`` holds the top list of the seeds in positions 1-4 (kernel outputs), whose
-    worst scatter is sigma when it is full. When T_tau (``count`` cycles of the pair
+    ``seeded`` holds the top list of the seeds (a search's result), whose worst scatter
+    is sigma when it is full. When T_tau (``count`` cycles of the pair
     tables) is large, the cells are first searched under an aspiration cut just above the
     best seed's scatter, growing; then under sigma. None when the top list is not full
     and no aspiration round found it, or when the windows would span most edge lengths:
     the caller then searches without cells.
     """
     top_m, lmin, lmax = base.top_m, base.lmin, base.lmax
-    init = (seeded[1], seeded[2], seeded[3], seeded[4])
-    sigma = float(seeded[1][top_m - 1]) if seeded[4] == top_m else np.inf
-    cut = float(seeded[1][0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
-    aspire = (lmax > 0.0 and seeded[4] > 0 and count > _ASPIRATION_MIN_COUNT * top_m
+    init = seeded.top()
+    sigma = float(seeded.top_sc[top_m - 1]) if seeded.fill == top_m else np.inf
+    cut = float(seeded.top_sc[0]) * _ASPIRATION_START + _ASPIRATION_FLOOR * lmax ** 3
+    aspire = (lmax > 0.0 and seeded.fill > 0 and count > _ASPIRATION_MIN_COUNT * top_m
               and sigma > _ASPIRATION_MIN_GAIN * cut)
     # non-convex: a window of half-width delta = sqrt(k c / mu) around a cell of means
     # (scatter cut c) that spans much of the edge lengths prunes little, and its sparse
@@ -52,8 +54,8 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
     # left to that search (judged at the best seed's mean). The convex search without
     # cells is slower still: its cells always run.
     mu_ref = 1.0
-    if span is not None and seeded[4] > 0:
-        i = seeded[3][0]
+    if span is not None and seeded.fill > 0:
+        i = seeded.top_idx[0]
         mu_ref = float(np.mean(t.dist[i, np.roll(i, -1)]))
 
     def narrow(c: float) -> bool:  # a cell's window is 4 delta wide
@@ -75,15 +77,15 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         while cut < min(sigma, lmax ** 3) and narrow(cut):
             got = _cells(t, k, tau, base, mu_rng, _with_sentinels(got_init, cut, t.n), cut,
                          only_start, work, span)
-            if not np.any(got[3][:, 0] >= t.n):  # no sentinel left
+            if not np.any(got.top_idx[:, 0] >= t.n):  # no sentinel left
                 return got
-            got_init = got[1:5]
-            found = int(np.sum(got[3][:, 0] < t.n))
+            got_init = got.top()
+            found = int(np.sum(got.top_idx[:, 0] < t.n))
             # the members found all lie far below the cut (the symmetric formations of a
             # symmetric shape: zero scatter up to rounding), or no new one did: the count
             # model of the growth does not hold there
             stalled = found == found_before or (
-                found > 0 and float(got[1][found - 1]) * _FAR_BELOW < cut)
+                found > 0 and float(got.top_sc[found - 1]) * _FAR_BELOW < cut)
             growth = _aspiration_growth(found, top_m, k, stalled=stalled)
             cut = max(cut, floor) * growth if stalled else max(cut * growth, floor)
             found_before = found
@@ -151,7 +153,7 @@ def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) ->
     return float(min(_FAR_BELOW, max(4.0, 1.5 * want)))
 
 
-def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
+def _with_sentinels(init: K.TopInit, cut: float, n: int) -> K.TopInit:
     """Replace every entry of the top list ``init`` above ``cut`` (or a sentinel) by a sentinel.
 
     A sentinel has scatter ``cut``, e_t -inf and indices ``n`` (no real sample), so it
@@ -159,11 +161,10 @@ def _with_sentinels(init: tuple, cut: float, n: int) -> tuple:
     pruned search then cuts every branch that cannot reach scatter ``cut``. A sentinel
     still held at the end means fewer than top_m members have scatter <= cut.
     """
-    sc, et, idx, fill = (np.array(init[0]), np.array(init[1]), np.array(init[2]),
-                         int(init[3]))
+    sc, et, idx, fill = np.array(init.sc), np.array(init.et), np.array(init.idx), int(init.fill)
     over = (np.arange(len(sc)) >= fill) | (sc > cut) | (idx[:, 0] >= n)
     sc[over], et[over], idx[over] = cut, -np.inf, n
-    return sc, et, idx, len(sc)
+    return K.TopInit(sc, et, idx, len(sc))
 
 
 def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
@@ -184,14 +185,15 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
 
 
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
-           init: tuple, sigma: float, only_start: int, work: tuple,
-           span: Callable | None = None) -> tuple:
+           init: K.TopInit, sigma: float, only_start: int, work: tuple,
+           span: Callable | None = None) -> K.Cycles:
     """Search the mu-cells of ``mu_rng`` (:func:`_mu_range`) for the top list under sigma.
 
     Every formation with scatter <= sigma has all its adjacent distances within
     ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
-    edges in that window, with its own reachability tables. Returns the kernel's first
-    seven outputs (visited, top_sc, top_et, top_idx, nfill, best_et, best_idx).
+    edges in that window, with its own reachability tables. Returns the formations
+    visited, the top list and the best e_t of all the cells (:class:`robocage._kernels.Cycles`
+    without profile).
 
     ``work`` is :func:`_cell_work`. ``span(reach_t, run)`` runs the span-aware search of a
     cell instead of the convex one (with the window's reachability laid out by start,
@@ -238,14 +240,15 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
                     mu_hi=mu_b if mu_b <= mu_max else np.inf, win_lo=lo, win_hi=hi,
                     slot=slot, vals=vals, cgrid=cgrid, cent_lo=c_lo, cent_hi=c_hi,
                     starts=starts))
-                init = (res[1], res[2], res[3], res[4])
-                visited += int(res[0])
-                if res[5] > best_et:
-                    best_et, best_idx = res[5], res[6]
+                init = res.top()
+                visited += int(res.members)
+                if res.best_et > best_et:
+                    best_et, best_idx = res.best_et, res.best_idx
         finally:  # clear even when the search stops (budget): t keeps the arrays
             K.clear_window(reach, span is not None, slot, ent, used)
         mu_a = mu_b
-    return (visited, init[0], init[1], init[2], init[3], best_et, best_idx)
+    return K.Cycles(visited, init.sc, init.et, init.idx, int(init.fill), float(best_et), best_idx,
+                    _NO_PROFILE, _NO_PROFILE, True)
 
 
 def _mu_range(t: SearchTables, k: int, tau: float, lmin: float,

@@ -37,10 +37,10 @@ def tau_profile(shape: Shape, robot_radius: float, k: int, *, samples: int | Non
             break
         n = max(3 * k, int(n * (max_formations / count) ** (1.0 / k) * 0.95))
     cap = int(count) + 1
-    res = _enumerate(t, k, -np.inf, 1, cap=cap, max_formations=max(max_formations, cap))
-    cnt = int(res[0])
-    et = res[7][:cnt]
-    sc = res[8][:cnt]
+    res, _ = _enumerate(t, k, -np.inf, 1, cap=cap, max_formations=max(max_formations, cap))
+    cnt = int(res.members)
+    et = res.out_et[:cnt]
+    sc = res.out_sc[:cnt]
     if cnt == 0:
         return {"tau": [], "size": [], "best_scatter": [], "tau_max": None,
                 "samples": n, "formations": 0}

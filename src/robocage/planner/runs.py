@@ -179,7 +179,7 @@ class _Run:
     prune: bool = False
     seeds: np.ndarray | None = None
     stop_after: int = 0
-    init: tuple | None = None
+    init: K.TopInit | None = None
     mu_lo: float = -np.inf
     mu_hi: float = np.inf
     maximize: bool = False
@@ -224,7 +224,7 @@ class _Run:
         if self.init is None:
             return K.TopInit(np.full(self.top_m, np.inf), np.full(self.top_m, -np.inf),
                              np.full((self.top_m, self.k), -1, dtype=np.int64), 0)
-        return K.TopInit(self.init[0], self.init[1], self.init[2], int(self.init[3]))
+        return self.init
 
     def seed_rows(self) -> np.ndarray:
         if self.seeds is None:
@@ -233,16 +233,21 @@ class _Run:
 
 
 def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndarray,
-                 run: _Run) -> tuple:
+                 run: _Run) -> K.Cycles:
+    """One run of :func:`robocage._kernels.enumerate_cycles`.
+
+    Raises SearchBudgetError when it ran out of its candidate checks (unless it was to
+    stop after ``run.stop_after`` members).
+    """
     pr = K.Pairs(W1, Wc, t.dist, t.angles)
     res = K.enumerate_cycles(pr, reach, run.search(t, not t.monotone), run.bound(t),
                              run.seed_rows(), run.top(),
                              run.cell())
-    if not res[-1] and run.stop_after == 0:
+    if not res.complete and run.stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={run.k} exceeded its budget of "
             f"{run.max_scans:.3g} candidate checks on {t.n} samples: use fewer samples")
-    return res[:-1]
+    return res
 
 
 def _sorted_rows(t: SearchTables) -> tuple[np.ndarray, np.ndarray]:

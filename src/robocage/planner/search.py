@@ -45,7 +45,7 @@ _EXACT_COUNT_LIMIT = 20_000_000
 def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  # noqa: PLR0913
                max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
                prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
-    """Run the T_tau enumeration; returns the kernel's tuple plus the matrix cycle count.
+    """Run the T_tau enumeration; returns what it found and the matrix cycle count.
 
     With ``prune`` (convex O+ only), the top list is first seeded with polished equally
     spaced formations; then, if it is full with worst scatter sigma, the search is split
@@ -54,6 +54,10 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     needs the edges in a narrow length window, with its own reachability tables (strong
     pruning of paths that cannot close). Each formation belongs to exactly one cell, so
     the top list is the same as without the split.
+
+    Returns ``(found, cycles)``: the search result (:class:`robocage._kernels.Cycles`;
+    from the cells, without profile) and the number of k-cycles of the pair tables at tau
+    (an upper bound of ``|T_tau|``).
 
     Before that, when T_tau is large, the cells are searched under an *aspiration cut*
     just above the best seed's scatter: the top list is padded with sentinels of scatter
@@ -72,7 +76,7 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     if not prune:
         res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, stop_after=stop_after))
-        return res + (count,)
+        return res, count
     # 1. seeds only (a start s beyond the last sample: no DFS)
     seeds = _start_seeds(t, k, tau, reach)
     res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
@@ -82,9 +86,9 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
         res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
-            init=(res[1], res[2], res[3], res[4]), ranges=ranges))
-        return res + (count,)
-    return got + (np.empty(0), np.empty(0), count)
+            init=res.top(), ranges=ranges))
+        return res, count
+    return got, count
 
 
 def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
@@ -140,14 +144,15 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     # may still be closer than 2r for k >= 4)
     # (hops only to samples whose cycle can still close above lb: the reachability there)
     reach_t = _by_start(_reachable(tables, k, float(lb)))
+    reach_t.setflags(write=False)  # read-only like the kernels' own calls: one compile
     ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb, reach_t)
     if not np.isfinite(ub):
         return _none(k, a, t0, "fast")
     # the lexicographically first feasible formation attaining the bound, if any
-    res = _enumerate(tables, k, float(ub), 1, max_formations=max_formations, stop_after=1,
-                     max_scans=scans)
-    if int(res[4]) > 0 and res[5] == ub:
-        tmax, best_idx = float(ub), res[6]
+    first, _ = _enumerate(tables, k, float(ub), 1, max_formations=max_formations,
+                          stop_after=1, max_scans=scans)
+    if int(first.fill) > 0 and first.best_et == ub:
+        tmax, best_idx = float(ub), first.best_idx
     else:  # non-adjacent pairs too close at the bound: branch and bound on e_t
         found = _max_feasible_et(tables, k, scans)
         if found is None:
@@ -158,22 +163,24 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
         tau = tmax
     # convex: every cycle of the threshold graph is immobilizing; the DFS prunes on the
     # scatter and checks every pair's separation
-    (_, top_sc, top_et, top_idx, nfill, _, _, _, _, mcount) = _enumerate(
-        tables, k, tau, top_m, max_formations=max_formations, prune=True, max_scans=scans)
+    top, mcount = _enumerate(tables, k, tau, top_m, max_formations=max_formations, prune=True,
+                             max_scans=scans)
+    nfill = int(top.fill)
     count = int(round(mcount))
     count_exact = True
     if k >= 4 and K.separation_conflict(tables.dist, float(tables.min_sep)):
         # the matrix count may hold formations whose non-adjacent robots overlap: count
         # the feasible ones exactly when that is affordable, else report the upper bound
         if mcount <= exact_count_limit:
-            count = int(_enumerate(tables, k, tau, 1, max_formations=max_formations,
-                                   max_scans=scans)[0])
+            every, _ = _enumerate(tables, k, tau, 1, max_formations=max_formations,
+                                  max_scans=scans)
+            count = int(every.members)
         else:
             count_exact = False
     if count == 0 or nfill == 0:  # pragma: no cover - consistency
         raise RuntimeError(f"formation search inconsistent: T_tau empty at tau_max {tmax}")
-    cands = tuple(Candidate(tuple(int(i) for i in top_idx[q]), float(top_et[q]),
-                            float(top_sc[q])) for q in range(nfill))
+    cands = tuple(Candidate(tuple(int(i) for i in top.top_idx[q]), float(top.top_et[q]),
+                            float(top.top_sc[q])) for q in range(nfill))
     return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=int(count),
                            candidates=cands, tau_max_indices=tuple(int(i) for i in best_idx),
                            seconds=time.perf_counter() - t0, method="fast",
@@ -194,8 +201,8 @@ def _max_feasible_et(t: SearchTables, k: int, scans: int):
     res = _kernel_call(t, t.W1, t.Wc, reach, _Run(k=k, tau=floor, top_m=1, lmin=lmin,
                                                    lmax=lmax, max_scans=scans, maximize=True,
                                                    et_floor=floor))
-    if res[6][0] < 0:
+    if res.best_idx[0] < 0:
         return None
-    return float(res[5]), res[6]
+    return float(res.best_et), res.best_idx
 
 

@@ -110,7 +110,8 @@ def _bare_tabs(sp: _SpanTables, k: int) -> K.SpanTabs:
 
 def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
                reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
-               reach_t: np.ndarray | None = None, lengths: tuple | None = None) -> tuple:
+               reach_t: np.ndarray | None = None,
+               lengths: tuple | None = None) -> K.SpanCycles:
     """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
 
     ``budget`` is a one-element list of the candidate checks still allowed; it is
@@ -131,8 +132,8 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
                         run.search(t, True), run.bound(t), tabs, run.seed_rows(), run.top(),
                         run.cell())
-    budget[0] -= int(res[10])
-    if not res[9] and run.stop_after == 0:
+    budget[0] -= int(res.scans)
+    if not res.complete and run.stop_after == 0:
         raise SearchBudgetError(
             f"exact formation search for k={k} exceeded its budget of candidate checks on "
             f"{t.n} samples")
@@ -144,8 +145,12 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
 _GUIDED_LEVELS = (0.5,)
 
 
+#: :func:`robocage._kernels.triangles` in mode BEST: no rank limit (passed, so that the
+#: kernel compiles once for both modes).
+_NO_RANK_LIMIT = 1 << 62
 #: No reachability tables (:func:`robocage._kernels.bottleneck_cycle` then reads none).
 _NO_REACH = np.zeros((0, 0, 0), dtype=np.bool_)
+_NO_REACH.setflags(write=False)  # read-only like the kernels' own calls: one compile
 
 
 def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
@@ -227,7 +232,7 @@ def _coarse_lower_bound(t: SearchTables, k: int, lb: float) -> float:
                                    et_floor=floor), budget=[_COARSE_SCANS])
     except SearchBudgetError:
         return lb
-    return max(lb, float(res[5])) if res[6][0] >= 0 else lb
+    return max(lb, float(res.best_et)) if res.best_idx[0] >= 0 else lb
 
 
 def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
@@ -273,38 +278,40 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     else:
         thr, floor = -np.inf, -np.inf
     if k == 3:  # every pair is adjacent: the members by bit rows (:func:`K.triangles`)
-        best = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST)[5:]
+        tri = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST, _NO_RANK_LIMIT)
+        best_et, best_idx = tri.best_et, tri.best_idx
     else:
-        best = _maximize(t, sp, k, thr, floor, budget)
-    if best[1][0] < 0:
+        best_et, best_idx = _maximize(t, sp, k, thr, floor, budget)
+    if best_idx[0] < 0:
         return _none(k, a, t0, "fast")
-    tmax = float(best[0])
-    tidx = tuple(int(i) for i in best[1])
+    tmax = float(best_et)
+    tidx = tuple(int(i) for i in best_idx)
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
     exact = True
+    res: K.Triangles | K.SpanCycles | K.Cycles
     if k == 3:
         # the members are counted by bit rows, and ranked one by one when there are few
         # enough (else by the branch and bound on the scatter)
         res = K.triangles(t.W1, t.Wc, t.dist, t.angles, float(tau), lim, top_m, K.RANK,
                           int(exact_limit))
-        count = int(res[0])
+        count = int(res.members)
         if count > exact_limit:
-            res = _span_pruned(t, sp, k, tau, top_m, tidx, budget)[0]
+            res, _, _ = _span_pruned(t, sp, k, tau, top_m, tidx, budget)
     else:
         reach, sup = _reach_tables(t, k, tau)
         if sup <= exact_limit:
             res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
-            count = int(res[0])
+            count = int(res.members)
         else:
             res, count, exact = _span_pruned(t, sp, k, tau, top_m, tidx, budget, reach,
                                              sup)
-    nfill = int(res[4])
+    nfill = int(res.fill)
     if nfill == 0:  # pragma: no cover - the tau_max formation is a member
         raise RuntimeError("formation search inconsistent: T_tau is empty")
-    cands = tuple(Candidate(tuple(int(i) for i in res[3][q]), float(res[2][q]),
-                            float(res[1][q])) for q in range(nfill))
+    cands = tuple(Candidate(tuple(int(i) for i in res.top_idx[q]), float(res.top_et[q]),
+                            float(res.top_sc[q])) for q in range(nfill))
     return FormationSearch(k=k, tau_max=tmax, tau=tau, alpha=a, count=count,
                            candidates=cands, tau_max_indices=tidx,
                            seconds=time.perf_counter() - t0, method="fast",
@@ -325,7 +332,7 @@ _SCAN_REF_N = 440
 
 
 def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
-              budget: list) -> tuple:
+              budget: list) -> tuple[float, np.ndarray]:
     """Run the branch and bound on e_t above ``thr``; returns (tau_max, formation).
 
     The formation is an index array (k,), all -1 when no cycle has e_t > ``floor``.
@@ -345,10 +352,10 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
     if k >= _BARE_FROM:
         tables_ns = _TABLE_NS * int(np.count_nonzero(t.W1 >= thr)) * t.n * (k + 1)
         scan_ns = _SCAN_NS * (t.n / _SCAN_REF_N) ** 2
-        climb = _climb(t, sp, k, thr, floor, int(tables_ns / scan_ns), scan_ns)
-        if climb[0]:
-            return climb[1], climb[2]
-        inc_et, inc_idx = climb[1], climb[2]
+        done, inc_et, inc_idx = _climb(t, sp, k, thr, floor, int(tables_ns / scan_ns),
+                                       scan_ns)
+        if done:
+            return inc_et, inc_idx
         if inc_idx[0] >= 0:  # only a formation above the one found can change the result
             thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
     reach = _reachable(t, k, thr)
@@ -356,8 +363,8 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
                      budget=budget, tabs=tabs,
                      reach_t=_by_start(reach))
-    if res[6][0] >= 0:
-        return float(res[5]), res[6]
+    if res.best_idx[0] >= 0:
+        return float(res.best_et), res.best_idx
     return inc_et, inc_idx
 
 
@@ -372,7 +379,7 @@ _CLIMB_SHARE = 0.5
 
 
 def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  # noqa: PLR0913
-           cap: int, scan_ns: float) -> tuple:
+           cap: int, scan_ns: float) -> tuple[bool, float, np.ndarray]:
     """Run the branch and bound on e_t without span tables, raising its threshold on the way.
 
     The reachability tables prune by the threshold they are built at, not by the best e_t
@@ -414,25 +421,25 @@ def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  
             lmax=lmax, max_scans=int(min(left, cap - used)))
         res = K.span_cycles(pr, reach_t, run.search(t, True), run.bound(t), tabs,
                             run.seed_rows(), run.top(), run.cell())
-        used += int(res[10])
-        if res[6][0] >= 0:  # above floor, so above the incumbent
-            inc_et, inc_idx = float(res[5]), res[6].copy()
-        if res[9]:
+        used += int(res.scans)
+        if res.best_idx[0] >= 0:  # above floor, so above the incumbent
+            inc_et, inc_idx = float(res.best_et), res.best_idx.copy()
+        if res.complete:
             return True, inc_et, inc_idx
         if used >= cap:
             return False, inc_et, inc_idx
-        start = int(res[13])
+        start = int(res.stop)
         if inc_idx[0] >= 0:
             thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
 
 
 def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
                  tidx: tuple, budget: list, reach: np.ndarray | None = None,
-                 sup: float = 0.0) -> tuple:
+                 sup: float = 0.0) -> tuple[K.Cycles | K.SpanCycles, int, bool]:
     """Find the top list of T_tau by :func:`_span_top`, seeded with the tau_max formation.
 
     ``reach`` and ``sup`` (:func:`_reach_tables` at tau) are built when not given. Returns
-    the kernel's outputs, ``|T_tau|`` reported as the tables' cycle count ``sup`` (an
+    the search's result, ``|T_tau|`` reported as the tables' cycle count ``sup`` (an
     upper bound) and False (not exact).
     """
     if reach is None:
@@ -444,7 +451,8 @@ def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: in
 
 
 def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
-              seeds: np.ndarray, reach: np.ndarray, count: float, budget: list) -> tuple:
+              seeds: np.ndarray, reach: np.ndarray, count: float,
+              budget: list) -> K.Cycles | K.SpanCycles:
     """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
 
     The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
@@ -452,8 +460,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     completion tables, without span tables (:func:`_bare_tabs`: within the narrow
     windows the masks of all the edges at tau, a sound relaxation, pruned little for
     their cost). When the cells cannot be used, one search with the completion tables
-    and the span tables (built then). Returns the kernel's
-    outputs (top list in positions 1-4).
+    and the span tables (built then). Returns the search's result (its top list).
     """
     bare = _bare_tabs(sp, k)
     lmin, lmax = _edge_range(t, tau)
@@ -461,7 +468,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     res = _span_call(t, sp, dataclasses.replace(base, seeds=seeds, only_start=t.n),
                      budget=budget, tabs=bare, reach_t=np.zeros((k - 1, 1, 1), dtype=np.bool_),
                      lengths=(lmin, lmax))
-    def run_cell(reach_w: np.ndarray, run: _Run) -> tuple:
+    def run_cell(reach_w: np.ndarray, run: _Run) -> K.SpanCycles:
         return _span_call(t, sp, run, budget=budget, tabs=bare, reach_t=reach_w,
                           lengths=(run.lmin, run.lmax))
 
