@@ -126,7 +126,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
                             cand[m, c] = it
                             c += 1
         if c > 1 and not (m == k - 1 and sp.stop_after == 0 and sp.cap == 0):
-            cand[m, :c] = np.sort(cand[m, :c])
+            cand[m, :c].sort()  # in place (an array assigned to a slice compiles slowly)
         ncheck = c
         listed = True
     elif use_d:
@@ -138,7 +138,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
                 cand[m, c] = it
                 c += 1
         if c > 1 and not (m == k - 1 and sp.stop_after == 0 and sp.cap == 0):
-            cand[m, :c] = np.sort(cand[m, :c])
+            cand[m, :c].sort()  # in place (an array assigned to a slice compiles slowly)
         ncheck = c
         listed = True
     else:

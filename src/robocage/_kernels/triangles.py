@@ -232,7 +232,8 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
                             if et > best_et or (et == best_et
                                                 and _lex_less(idx, best_idx, 3)):
                                 best_et = et
-                                best_idx[:] = idx
+                                for t in range(3):  # (a loop compiles faster)
+                                    best_idx[t] = idx[t]
                             continue
                         d[0] = dij
                         d[1] = dist[j, c]

@@ -28,7 +28,8 @@ def _grow(ent, need):
     while size < need:
         size *= 2
     out = np.empty(size, np.int64)
-    out[:ent.shape[0]] = ent
+    for i in range(ent.shape[0]):  # a loop: an array assigned to a slice compiles for 3 s
+        out[i] = ent[i]
     return out
 
 
@@ -38,7 +39,9 @@ def _new_slot(vals, cnt, G):
     if cnt < vals.shape[0]:
         return vals
     out = np.empty((max(2 * vals.shape[0], cnt + 1), 3 + G))
-    out[:vals.shape[0]] = vals
+    for i in range(vals.shape[0]):  # a loop: an array assigned to a slice compiles for 2 s
+        for j in range(vals.shape[1]):
+            out[i, j] = vals[i, j]
     return out
 
 

@@ -16,11 +16,11 @@ from ..warmup import on_kernel_compile
 
 __all__ = ["NOTICE", "compile_notice"]
 
-#: The line printed (measured on 2 cores: 20-35 s for a convex shape, as long again for
-#: the first non-convex one).
-NOTICE = ("robocage: compiling the planner's kernels once (about 30 s, as long again for "
-          "the first non-convex shape; `python -m robocage.warmup` does it ahead); later "
-          "runs start at once")
+#: The line printed (measured with an empty cache: 30-43 s of CPU for the first plan of a
+#: convex shape, 37-39 s more for the first non-convex one; `make venv` runs the warm-up).
+NOTICE = ("robocage: compiling the planner's kernels once (about 40 s, and 40 s more for the "
+          "first non-convex shape; `python -m robocage.warmup` does it ahead); later runs "
+          "start at once")
 
 
 @contextlib.contextmanager
