@@ -27,6 +27,7 @@ from .cache import drop_stale_caches
 from .convex import enumerate_cycles
 from .distance import boundary_distance
 from .params import (
+    AngleClasses,
     Bound,
     Cell,
     Cycles,
@@ -63,8 +64,8 @@ from .window import clear_window, edge_lists, window_closes, window_tables
 drop_stale_caches(cache=Path(enumerate_cycles.stats.cache_path)
                   if hasattr(enumerate_cycles, "stats") else None)
 
-__all__ = ["BEST", "COUNT", "PAIR_BLOCK", "RANK", "Bound", "Cell", "Cycles", "EdgeLists", "Pairs",
-           "Scratch", "Search", "SpanCycles", "SpanTabs", "TopInit", "Triangles",
+__all__ = ["BEST", "COUNT", "PAIR_BLOCK", "RANK", "AngleClasses", "Bound", "Cell", "Cycles",
+           "EdgeLists", "Pairs", "Scratch", "Search", "SpanCycles", "SpanTabs", "TopInit", "Triangles",
            "angle_classes", "bottleneck_cycle", "boundary_distance", "clear_window",
            "completion_ranges", "edge_lists", "edge_range", "enumerate_cycles", "equal_spacing_bound",
            "guided_seeds", "perimeter_bounds", "perimeter_range",

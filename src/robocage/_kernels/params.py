@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["Pairs", "Search", "Bound", "TopInit", "Cell", "EdgeLists", "SpanTabs", "Scratch",
-           "SpanTest", "SplitWork", "Cycles", "SpanCycles", "Triangles"]
+           "SpanTest", "SplitWork", "AngleClasses", "Cycles", "SpanCycles", "Triangles"]
 
 
 class Pairs(NamedTuple):
@@ -182,6 +182,27 @@ class SplitWork(NamedTuple):
     gw: np.ndarray
     gc: np.ndarray
     gn: np.ndarray
+
+
+class AngleClasses(NamedTuple):
+    """The classes of equal normal angle and the span pruning's tables
+    (:func:`~.span_tables.angle_classes`): distinct angles ``val`` ``(C,)`` increasing,
+    the class ``cls`` ``(N,)`` of each sample, the samples of class c
+    ``items[ptr[c]:ptr[c + 1]]``, the sparse table ``sparse`` ``(Lv, 2 C)`` of the largest
+    sample index over runs of classes with its ``lg`` ``(2 C + 1,)`` (floor log2), the
+    classes within the span limit after / before each class ``up`` / ``dn`` ``(C,)``, the
+    mask bit ``group`` ``(C,)`` of each class and ``bits`` ``(N,)`` of each sample."""
+
+    val: np.ndarray
+    cls: np.ndarray
+    ptr: np.ndarray
+    items: np.ndarray
+    sparse: np.ndarray
+    lg: np.ndarray
+    up: np.ndarray
+    dn: np.ndarray
+    group: np.ndarray
+    bits: np.ndarray
 
 
 class Cycles(NamedTuple):

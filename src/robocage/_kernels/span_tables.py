@@ -9,6 +9,7 @@ import numpy as np
 from ..config import PLANNER_TOL
 from .edge_runs import _block_ors, _edge_runs, _or_run
 from .jit import kernel
+from .params import AngleClasses
 
 __all__ = ["PAIR_BLOCK", "angle_classes", "span_masks", "span_pairs"]
 
@@ -103,6 +104,8 @@ def angle_classes(angles, span_limit):
 
     Returns
     -------
+    AngleClasses
+        These fields:
     val : float array (C,)
         Distinct angles, increasing.
     cls : int array (N,)
@@ -186,7 +189,7 @@ def angle_classes(angles, span_limit):
     bits = np.empty(n, np.uint64)
     for i in range(n):
         bits[i] = np.uint64(1) << np.uint64(group[cls[i]])
-    return val, cls, ptr, items, sparse, lg, up, dn, group, bits
+    return AngleClasses(val, cls, ptr, items, sparse, lg, up, dn, group, bits)
 
 
 @kernel

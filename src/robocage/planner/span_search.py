@@ -49,8 +49,10 @@ class _SpanTables:
     """
 
     def __init__(self, t: SearchTables):
-        (self.val, self.cls, self.ptr, self.items, self.sparse, self.lg, self.up, self.dn,
-         self.group, self.bits) = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
+        ac = K.angle_classes(t.angles, math.pi - ANGLE_TOL)
+        self.val, self.cls, self.ptr, self.items = ac.val, ac.cls, ac.ptr, ac.items
+        self.sparse, self.lg, self.up, self.dn = ac.sparse, ac.lg, ac.up, ac.dn
+        self.group, self.bits = ac.group, ac.bits
         self.dord, self.dsort = _sorted_rows(t)
 
     @classmethod
