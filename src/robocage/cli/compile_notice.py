@@ -16,9 +16,10 @@ from ..warmup import on_kernel_compile
 
 __all__ = ["NOTICE", "compile_notice"]
 
-#: The line printed (measured with an empty cache: 30-43 s of CPU for the first plan of a
-#: convex shape, 37-39 s more for the first non-convex one; `make venv` runs the warm-up).
-NOTICE = ("robocage: compiling the planner's kernels once (about 40 s, and 40 s more for the "
+#: The line printed (measured with an empty cache on 2 cores: 21-30 s of CPU for the first
+#: plan of a convex shape, 27-30 s more for the first non-convex one; `make venv` runs the
+#: warm-up).
+NOTICE = ("robocage: compiling the planner's kernels once (about 25 s, and 30 s more for the "
           "first non-convex shape; `python -m robocage.warmup` does it ahead); later runs "
           "start at once")
 
