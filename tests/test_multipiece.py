@@ -184,3 +184,15 @@ def test_a_table_is_planned_and_certified_on_its_legs():
     again = robocage.Plan.from_json(plan.to_json()) if hasattr(robocage, "Plan") else None
     if again is not None:
         assert isinstance(again.shape, MultiPiece)
+
+
+def test_envelope_of_slender_pieces_is_their_hull():
+    # four 2 cm legs on a 1 m square: no closing joins them (the shrink separates them again)
+    thin = MultiPiece([_square(x, y, 0.02) for x in (0.0, 1.0) for y in (0.0, 1.0)])
+    env, rad = thin.envelope()
+    assert rad == math.inf and env.to_shapely().covers(thin.to_shapely())
+    assert env.area == pytest.approx(1.02**2, rel=1e-6)
+    # chunky pieces close together: a closing joins them, far smaller than the hull
+    chunky = MultiPiece([_square(0, 0, 0.3), _square(0.35, 0.0, 0.3)])
+    env2, rad2 = chunky.envelope()
+    assert 0.025 <= rad2 <= 0.05 and env2.to_shapely().covers(chunky.to_shapely())

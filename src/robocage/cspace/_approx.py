@@ -47,8 +47,10 @@ class Approximation:
             return "the object itself"
         if self.kind == "envelope":
             n = len(self.shape.vertices) if isinstance(self.shape, Polygon) else 0
-            return (f"an envelope of the pieces ({n} vertices; closing radius {self.error:.3g} m: "
-                    "the gaps between them bridged)")
+            how = ("their convex hull" if not math.isfinite(self.error) else
+                   f"closing radius {self.error:.3g} m")
+            return (f"an envelope of the pieces ({n} vertices; {how}: the gaps between them "
+                    "bridged)")
         n = len(self.shape.vertices) if isinstance(self.shape, Polygon) else 0
         return (f"{self.kind} approximation ({n} vertices, Hausdorff error <= "
                 f"{self.error:.2g} m, containment checked by GEOS covers)")

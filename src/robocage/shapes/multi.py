@@ -19,6 +19,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -160,36 +161,42 @@ class MultiPiece(Shape):
 
         The pieces closed by the least radius ``rho`` (within 5 %) that joins them into one
         (grow by ``rho``, shrink by ``rho``, united with the pieces, holes filled): it bridges
-        the gaps between the pieces and keeps their outline elsewhere. The planner searches
-        formations around it and certifies them on the pieces themselves (a robot on a
-        bridge stands in a gap, touching nothing).
+        the gaps between the pieces and keeps their outline elsewhere. Slender pieces may
+        not join under any closing (two thin legs: the shrink separates them again); then,
+        or past four times the largest gap, the envelope is their convex hull (``rho`` is
+        then ``inf``). The planner searches formations around it and certifies them on the
+        pieces themselves (a robot on a bridge stands in a gap, touching nothing).
         """
         u = self.to_shapely()
 
         def closed(rad: float) -> Any:
             grown = u.buffer(rad, quad_segs=4, join_style="round")
             c = shapely.union(u, grown.buffer(-rad, quad_segs=4, join_style="round"))
-            parts = [g for g in shapely.get_parts(c) if g.geom_type == "Polygon" and g.area > 0]
-            return parts
+            return [g for g in shapely.get_parts(c) if g.geom_type == "Polygon" and g.area > 0]
 
-        lo, hi = 0.0, float(self.gaps().max())
-        hi = max(hi, 1e-9)
-        while len(closed(hi)) != 1:  # pragma: no cover - half the largest gap always joins
-            hi *= 2.0
-        for _ in range(30):
-            if hi - lo <= 0.05 * hi:
-                break
-            mid = 0.5 * (lo + hi)
-            if len(closed(mid)) == 1:
-                hi = mid
-            else:
-                lo = mid
-        rad = hi * 1.05
-        parts = closed(rad)
-        if len(parts) != 1:
-            rad = hi
-            parts = closed(rad)
-        outline = shapely.Polygon(parts[0].exterior)
+        gap = max(float(self.gaps().max()), 1e-9)
+        lo, hi = 0.0, gap
+        while len(closed(hi)) != 1 and hi <= 4.0 * gap:
+            lo, hi = hi, 2.0 * hi
+        parts: list = []
+        rad = math.inf
+        if hi <= 4.0 * gap:
+            for _ in range(30):
+                if hi - lo <= 0.05 * hi:
+                    break
+                mid = 0.5 * (lo + hi)
+                if len(closed(mid)) == 1:
+                    hi = mid
+                else:
+                    lo = mid
+            for rad in (hi * 1.05, hi):
+                parts = closed(rad)
+                if len(parts) == 1:
+                    break
+        if len(parts) == 1:
+            outline = shapely.Polygon(parts[0].exterior)
+        else:
+            outline, rad = u.convex_hull, math.inf
         simple = shapely.simplify(outline, 1e-4 * max(1.0, self.rho), preserve_topology=True)
         if simple.is_valid and simple.covers(u):
             outline = shapely.Polygon(simple.exterior)
