@@ -14,7 +14,7 @@ import shapely
 import trimesh
 
 from robocage.minkowski import boundary_samples
-from robocage.shapes import MultiPiece, from_mesh, parse_shape
+from robocage.shapes import MultiPiece, Polygon, from_mesh, parse_shape
 from robocage.shapes._bodies import one_solid
 
 
@@ -128,3 +128,14 @@ def test_samples_near_flat_concave_vertices_stay_on_the_grown_outline(seed):
     s = boundary_samples(poly, 0.15)
     d = poly.signed_distance(s.points)
     assert np.all(np.abs(d - 0.15) < 1e-6)
+
+
+def test_samples_at_a_nanometre_edge_with_a_reflex_turn_stay_on_the_outline():
+    # a mesh section's 5 nm edge turning 0.3 rad the wrong way passes the cross-product
+    # convexity test; the exact convex sampler must not be used on it
+    a = np.array([0.3, 0.0])
+    d = 5e-9 * np.array([np.cos(0.3), np.sin(0.3)])
+    v = np.array([[0, 0], a, a + d, [0.6, 0.0], [0.6, 0.5], [0, 0.5]])
+    poly = Polygon(v)
+    s = boundary_samples(poly, 0.15)
+    assert np.all(np.abs(poly.signed_distance(s.points) - 0.15) < 1e-6)

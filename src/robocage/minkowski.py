@@ -396,6 +396,19 @@ def _convex_polygon_boundary(vertices: np.ndarray, r: float, s: np.ndarray) -> t
     return pts, nrm
 
 
+def _turns_convex(vertices: np.ndarray) -> bool:
+    """Tell whether no vertex turns the wrong way by more than 1e-9 rad (exact sampler).
+
+    ``Polygon.is_convex`` tolerates a small cross product, which a reflex turn of 0.3 rad
+    at a 5 nm edge of a mesh section passes; the exact formula then put samples 6 cm
+    inside the object.
+    """
+    e = np.roll(vertices, -1, axis=0) - vertices
+    a = np.arctan2(e[:, 1], e[:, 0])
+    turn = np.mod(a - np.roll(a, 1) + np.pi, 2 * np.pi) - np.pi
+    return bool(np.all(turn >= -1e-9))
+
+
 def boundary_samples(shape: Shape, robot_radius: float, *, spacing: float | None = None,
                      count: int | None = None, min_count: int = 360) -> BoundarySamples:
     """Sample the boundary of ``O+ = shape (+) disk(robot_radius)`` by arc length.
@@ -431,7 +444,8 @@ def boundary_samples(shape: Shape, robot_radius: float, *, spacing: float | None
                 "envelope of the pieces instead")
         length = float(grown.exterior.length)
     elif isinstance(shape, Polygon):
-        if shape.is_convex:
+        exact = _turns_convex(shape.vertices)
+        if exact:
             length = shape.perimeter + 2 * math.pi * r
         else:
             length = float(dilate(shape, r).polygon.exterior.length) if r > 0 else shape.perimeter
@@ -459,7 +473,7 @@ def boundary_samples(shape: Shape, robot_radius: float, *, spacing: float | None
         nrm = d / np.hypot(d[:, 0], d[:, 1])[:, None]
         return BoundarySamples(q + r * nrm, nrm, s, length, r, False)
     assert isinstance(shape, Polygon)
-    if shape.is_convex:
+    if exact:
         if r == 0.0:
             # offset s by half a spacing so that no sample lands exactly on a vertex
             s = s + 0.5 * length / count
