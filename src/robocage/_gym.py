@@ -15,18 +15,22 @@ import sys
 from typing import Any
 
 ENV_ID = "robocage/RidgeTransport-v0"
-ENTRY_POINT = "robocage.envs.env:RidgeTransportEnv"
+
+#: every environment id -> its entry point (the whole task in a world: ``world=``)
+ENVS = {ENV_ID: "robocage.envs.env:RidgeTransportEnv",
+        "robocage/WorldTransport-v0": "robocage.envs.world_env:WorldTransportEnv"}
 
 
 def register() -> None:
-    """Register :data:`ENV_ID` with gymnasium (idempotent; gymnasium must be importable)."""
+    """Register every id of :data:`ENVS` with gymnasium (idempotent; needs gymnasium)."""
     # the registration module, not the gymnasium package: this also runs while gymnasium
     # itself is loading
     from gymnasium.envs.registration import register as _register
     from gymnasium.envs.registration import registry
 
-    if ENV_ID not in registry:
-        _register(id=ENV_ID, entry_point=ENTRY_POINT)
+    for env_id, entry_point in ENVS.items():
+        if env_id not in registry:
+            _register(id=env_id, entry_point=entry_point)
 
 
 class _Loader(importlib.abc.Loader):

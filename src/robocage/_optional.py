@@ -32,6 +32,7 @@ EXTRAS = {
     "dask": "dask",
     "distributed": "dask",
     "gymnasium": "rl",
+    "pettingzoo": "rl",
     "imageio_ffmpeg": "video",
 }
 

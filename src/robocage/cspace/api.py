@@ -15,20 +15,16 @@ import numpy as np
 
 from .._json import readonly
 from ..config import CERTIFIER_TOL
-from ..errors import InvalidParameterError
-from ..shapes import Polygon, Shape, as_pose, check_nonnegative, check_positive
+from ..shapes import Polygon, Shape, check_nonnegative, check_positive
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
 from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
 from ._engine import N_SLABS0, EngineOutcome, _Engine
 from ._validate import (
     Frame,
-    as_robots,
-    as_shape,
-    check_feasible,
-    check_scene_size,
     check_start,
     internal_frame,
+    validated,
 )
 from .clearance import PathCheck, clearance_of, verify_path
 from .results import CageResult, CageTolerance, Verdict
@@ -147,13 +143,40 @@ class _Scene:
 
     # slab engine ------------------------------------------------------------------
     def approximation(self, kind: str) -> Approximation | None:
-        """Inner or outer simplified polygon for large polygons (cached)."""
+        """Inner or outer simplified polygon for large polygons (cached).
+
+        ``kind`` is ``"inner"`` / ``"outer"`` (errors ``band / 4`` / ``band / 2``), or
+        ``"inner-fine"`` / ``"outer-fine"``: errors of ``fine_error`` times the object's
+        size, for the many nearly collinear vertices of a tessellated mesh's section.
+        """
         if kind not in self._approx:
             lim = CERTIFIER_TOL.simplify_vertices
-            make = inner_polygon if kind == "inner" else outer_polygon
-            err = self.band / (4.0 if kind == "inner" else 2.0)
+            make = inner_polygon if kind.startswith("inner") else outer_polygon
+            if kind.endswith("fine"):
+                err = min(self.band / 4.0, CERTIFIER_TOL.fine_error * max(1.0, self.shape.rho))
+            else:
+                err = self.band / (4.0 if kind == "inner" else 2.0)
             self._approx[kind] = make(self.shape, err, lim)  # type: ignore[arg-type]
         return self._approx[kind]
+
+    def _kinds(self) -> tuple[str, str] | None:
+        """Return the approximations that certify this scene, or None for the polygon itself.
+
+        ``("outer", "inner")`` above ``exact_vertices``, the fine pair where it pays.
+        """
+        if not (isinstance(self.shape, Polygon) and self.approximate):
+            return None
+        n = len(self.shape.vertices)
+        if n > CERTIFIER_TOL.exact_vertices:
+            return "outer", "inner"
+        if n <= CERTIFIER_TOL.fine_vertices:
+            return None
+        # a fine pair only where it at least halves the vertices of both sides
+        for kind in ("inner-fine", "outer-fine"):
+            got = self.approximation(kind)
+            if got is None or 2 * len(got.shape.vertices) > n:  # type: ignore[attr-defined]
+                return None
+        return "outer-fine", "inner-fine"
 
     def _engine(self, shape: Shape, r: float, g_user: float, find_escape: bool, tight: bool,
                 partition: list | None, max_slabs: int | None = None,
@@ -197,15 +220,14 @@ class _Scene:
             fast = self._cycle_result(r)
             if fast is not None:
                 return fast
-        big = (isinstance(self.shape, Polygon) and self.approximate
-               and len(self.shape.vertices) > CERTIFIER_TOL.exact_vertices)
-        if not big:
+        kinds = self._kinds()
+        if kinds is None:
             out, frame, eng = self._engine(self.shape, r, g_user, find_escape, tight, partition,
                                            max_slabs, hint)
             return self._from_engine(self.shape, None, r, out, frame, eng, find_escape)
         notes = []
         if find_escape:
-            outer = self.approximation("outer")
+            outer = self.approximation(kinds[0])
             if outer is not None:
                 g_o = float(clearance_of(outer.shape, self.robots, r, np.array([self.pose]))[0])
                 if g_o > 0:
@@ -215,7 +237,7 @@ class _Scene:
                     if res.verdict == Verdict.ESCAPES:
                         return res
                     notes.append(f"outer: {res.verdict.value}")
-        inner = self.approximation("inner")
+        inner = self.approximation(kinds[1])
         if inner is None:
             return _Certified(Verdict.UNCERTAIN, math.inf, 0,
                               "polygon too large for the exact engine and no certified inner "
@@ -398,7 +420,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     so such a scene is at best ``uncertain``; the approximation string says so.
     """
     t_start = time.perf_counter()
-    shp, c, r, p, b, ms = _validated(shape, robots, robot_radius, pose, band, max_slabs)
+    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, band, max_slabs, N_SLABS0)
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial),
                    approximate=bool(approximate))
     g0 = float(clearance_of(shp, c, r, np.array([p]))[0])
@@ -478,7 +500,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         (``eps_star_capped = True``) if even point robots cage the object.
     """
     t0 = time.perf_counter()
-    shp, c, r, p, b, ms = _validated(shape, robots, robot_radius, pose, band, max_slabs)
+    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, band, max_slabs, N_SLABS0)
     res = check_positive("resolution", resolution)
     scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial))
     need = check_nonnegative("require", require)
@@ -611,24 +633,3 @@ def _to_user_path(path: np.ndarray, frame: Frame, kappa: float) -> np.ndarray:
         t = np.linspace(0.0, 1.0, m + 1)[1:, None]
         pts.extend(a + t * (b - a))
     return frame.poses_out(np.array(pts))
-
-
-def _validated(shape: Any, robots: Any, robot_radius: float, pose: Any, band: float,
-               max_slabs: int) -> tuple[Shape, np.ndarray, float, tuple, float, int]:
-    shp = as_shape(shape)
-    c = as_robots(robots)
-    r = check_nonnegative("robot radius", robot_radius)
-    p = as_pose(pose)
-    b = check_positive("band", band)
-    try:
-        ms = int(max_slabs)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidParameterError(f"max_slabs must be an integer, got {max_slabs!r}") from None
-    if ms < N_SLABS0:
-        raise InvalidParameterError(f"max_slabs must be >= {N_SLABS0}, got {max_slabs!r}")
-    if ms > CERTIFIER_TOL.max_slabs:
-        raise InvalidParameterError(f"max_slabs must be <= {CERTIFIER_TOL.max_slabs} "
-                                    f"(limit max_slabs), got {max_slabs!r}")
-    check_scene_size(shp, c, r, b)
-    check_feasible(c, r)
-    return shp, c, r, p, b, ms

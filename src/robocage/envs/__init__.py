@@ -32,7 +32,7 @@ ENV_ID = _gym.ENV_ID
 
 
 def register_envs() -> None:
-    """Register ``robocage/RidgeTransport-v0`` with gymnasium (idempotent)."""
+    """Register ``robocage/RidgeTransport-v0`` and ``robocage/WorldTransport-v0`` (idempotent)."""
     _gym.register()
 
 
