@@ -8,9 +8,9 @@ The main API is exported lazily: ``import robocage`` is cheap, and the first use
 >>> round(box.area, 6)
 0.6
 
-The geometry core (:mod:`robocage.shapes`, :mod:`robocage.minkowski`, :mod:`robocage.cspace`,
-:mod:`robocage.immobilization`, :mod:`robocage.robustness`, :mod:`robocage.planner`) never
-imports the simulation (:mod:`robocage.sim`) or plotting (:mod:`robocage.viz`). The
+The geometry core (`robocage.shapes`, `robocage.minkowski`, `robocage.cspace`,
+`robocage.immobilization`, `robocage.robustness`, `robocage.planner`) never
+imports the simulation (`robocage.sim`) or plotting (`robocage.viz`). The
 definitions behind every name are in ``docs/design.md``.
 """
 

@@ -22,7 +22,7 @@ ENVS = {ENV_ID: "robocage.envs.env:RidgeTransportEnv",
 
 
 def register() -> None:
-    """Register every id of :data:`ENVS` with gymnasium (idempotent; needs gymnasium)."""
+    """Register every id of `ENVS` with gymnasium (idempotent; needs gymnasium)."""
     # the registration module, not the gymnasium package: this also runs while gymnasium
     # itself is loading
     from gymnasium.envs.registration import register as _register

@@ -39,7 +39,7 @@ def check_regular_file(path: Any, what: str, error: type[Exception],
 
 def read_bytes(path: Any, what: str, error: type[Exception],
                max_bytes: int = DEFAULT_MAX_BYTES) -> bytes:
-    """Return the bytes of the regular file ``path`` (see :func:`check_regular_file`)."""
+    """Return the bytes of the regular file ``path`` (see `check_regular_file`)."""
     p = os.fspath(path)
     check_regular_file(p, what, error, max_bytes)
     try:

@@ -1,7 +1,7 @@
 """The one JSON encoding of robocage, and the one read-only array helper.
 
 Every JSON output (plan, check, simulate, sweep rows, report summaries) goes through
-:func:`plain` / :func:`dumps`, so numpy scalars and arrays, enums, result values and
+`plain` / `dumps`, so numpy scalars and arrays, enums, result values and
 non-finite floats are handled the same everywhere.
 """
 
@@ -56,7 +56,7 @@ def plain(value: Any) -> Any:
 
 
 def dumps(value: Any, *, indent: int | None = None, sort_keys: bool = False) -> str:
-    """JSON text of :func:`plain` ``(value)``; compact unless ``indent`` is given."""
+    """JSON text of `plain` ``(value)``; compact unless ``indent`` is given."""
     seps = (",", ":") if indent is None else (",", ": ")
     return json.dumps(plain(value), indent=indent, sort_keys=sort_keys, separators=seps,
                       allow_nan=False)

@@ -52,7 +52,7 @@ def _message(module: str, what: str | None) -> str:
 
 
 def require(module: str, what: str | None = None) -> ModuleType:
-    """Import ``module`` or raise :class:`MissingDependencyError` naming the extra.
+    """Import ``module`` or raise `MissingDependencyError` naming the extra.
 
     Parameters
     ----------

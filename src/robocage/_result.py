@@ -7,12 +7,12 @@ A result (``Shape``, ``Plan``, ``CageResult``, ``CageTolerance``, ``EpisodeResul
 * ``plot(ax=None, **kw)`` -> the matplotlib ``Axes`` it drew into (``ax`` when given, else
   the main axes of a new figure; ``.figure`` is the figure);
 * ``save(path)``: a figure for ``.png/.pdf/.svg``, JSON for ``.json``; the extension and the
-  target are validated **before** any work is done (:func:`check_output_place`, the one
+  target are validated **before** any work is done (`check_output_place`, the one
   output-path policy: missing folders are created, special and read-only places refused);
 * a short ``repr`` (the headline numbers, never whole arrays) and ``_repr_png_`` (the
   figure, for Jupyter).
 
-The mixin keeps the protocol in one place; plotting stays in :mod:`robocage.viz`.
+The mixin keeps the protocol in one place; plotting stays in `robocage.viz`.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def _probe(folder: Path, p: Path, what: str) -> None:
 
 
 def make_parents(path: Any) -> None:
-    """Create the missing folders of an output file (the policy of :func:`check_output_place`)."""
+    """Create the missing folders of an output file (the policy of `check_output_place`)."""
     parent = Path(os.fspath(path)).parent
     if str(parent) and not parent.is_dir():
         parent.mkdir(parents=True, exist_ok=True)
@@ -133,10 +133,10 @@ def make_parents(path: Any) -> None:
 
 def check_output_path(path: Any, suffixes: tuple[str, ...] = FIGURE_SUFFIXES + JSON_SUFFIXES,
                       *, what: str = "output", overwrite: bool = True) -> Path:
-    """Validate an output file path before any work; return it as a :class:`Path`.
+    """Validate an output file path before any work; return it as a `Path`.
 
     The suffix must be one of ``suffixes``; then the one policy of
-    :func:`check_output_place` (missing folders are created when writing; special file
+    `check_output_place` (missing folders are created when writing; special file
     systems, devices and read-only places are refused), and not an existing file when
     ``overwrite`` is False.
 
@@ -224,8 +224,8 @@ class ResultMixin:
     def save(self, path: Any, **kwargs: Any) -> Path:
         """Write a figure (``.png``, ``.pdf``, ``.svg``) or JSON (``.json``) by suffix.
 
-        The path is validated first (:func:`check_output_path`); ``kwargs`` go to
-        :meth:`plot`. Returns the path written.
+        The path is validated first (`check_output_path`); ``kwargs`` go to
+        `plot`. Returns the path written.
         """
         p = check_output_path(path, what=f"{type(self).__name__} output")
         make_parents(p)
@@ -245,7 +245,7 @@ class ResultMixin:
         return p
 
     def _repr_png_(self) -> bytes | None:
-        """The figure of :meth:`plot` as PNG bytes (Jupyter shows it); None if it cannot draw."""
+        """The figure of `plot` as PNG bytes (Jupyter shows it); None if it cannot draw."""
         from .errors import RobocageError
 
         try:

@@ -1,10 +1,10 @@
 """The one exception hierarchy of robocage.
 
-Every error raised on purpose by robocage derives from :class:`RobocageError`, and the
+Every error raised on purpose by robocage derives from `RobocageError`, and the
 input errors also derive from the matching built-in (``ValueError``, ``OSError``), so
 ``except ValueError`` keeps working for callers that do not know robocage.
 
-The CLI turns any :class:`RobocageError` into one line on stderr and exit code 2.
+The CLI turns any `RobocageError` into one line on stderr and exit code 2.
 """
 
 from __future__ import annotations

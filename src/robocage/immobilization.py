@@ -8,7 +8,7 @@ holds for any shape, convex or not.
 
 For a convex ``O+`` the normal angle is monotone along the boundary, so for contacts taken
 in boundary order the angular gaps are the gaps between *consecutive* contacts: the test
-decomposes into adjacent pairs (:func:`gap_tables`), which is what makes the planner's
+decomposes into adjacent pairs (`gap_tables`), which is what makes the planner's
 search fast.
 
 A gap is counted as "< pi" only if it is below ``pi - ANGLE_TOL``: formations that are
@@ -117,10 +117,10 @@ def unwrapped_angles(normals: Any, tol: float = PLANNER_TOL.unwrap_angle
     Returns
     -------
     (angles, wraps) or None
-        ``angles`` (N,) in ``[0, 2 pi)`` as :func:`normal_angles`, and ``wraps`` (N,) int
+        ``angles`` (N,) in ``[0, 2 pi)`` as `normal_angles`, and ``wraps`` (N,) int
         in {0, 1}: the unwrapped angle is ``angles + 2 pi * wraps``, non-decreasing, spanning
         at most 2 pi. None when the normal angle is not monotone (a non-convex ``O+``), so
-        that the pair decomposition of :func:`gap_tables` does not apply.
+        that the pair decomposition of `gap_tables` does not apply.
     """
     a = normal_angles(normals)
     d = np.diff(a)
@@ -145,7 +145,7 @@ def gap_tables(angles: np.ndarray, wraps: np.ndarray,
     Parameters
     ----------
     angles, wraps : ndarray, shape (N,)
-        From :func:`unwrapped_angles`.
+        From `unwrapped_angles`.
     tol : float
         Margin (rad) below pi.
 
@@ -162,7 +162,7 @@ def gap_tables(angles: np.ndarray, wraps: np.ndarray,
     -----
     A formation ``i_1 < ... < i_k`` is immobilizing iff ``forward[i_t, i_{t+1}]`` for every t
     and ``closing[i_k, i_1]``. Each gap is computed with the same floating-point operations
-    as :func:`angular_gaps` applies to the sorted angles of the formation, so both tests
+    as `angular_gaps` applies to the sorted angles of the formation, so both tests
     agree exactly.
     """
     a = np.asarray(angles, dtype=float)

@@ -1,8 +1,8 @@
 """The one table of input limits, shared by the command line, the Python API and sweep configs.
 
 Every number a user gives robocage (a CLI flag, a field of an
-:class:`~robocage.sim.EpisodeSpec`, an entry of a sweep configuration, a parameter of
-:func:`robocage.planner.plan`) is checked against the same :class:`Limit`, so a value refused
+`EpisodeSpec`, an entry of a sweep configuration, a parameter of
+`robocage.planner.plan`) is checked against the same `Limit`, so a value refused
 on the command line is refused in a file too, with the same words. The sweep configuration
 schema (``robocage/schema/sweep-config.schema.json``) is built from this table
 (``python -m robocage.schema._sweep_config``; a test keeps the file and the table equal).
@@ -57,7 +57,7 @@ class Limit:
     Attributes
     ----------
     name : str
-        The parameter's name (an :class:`~robocage.sim.EpisodeSpec` field or a
+        The parameter's name (an `EpisodeSpec` field or a
         configuration key).
     lo, hi : float
         Smallest and largest accepted value (``lo`` excluded with ``open_lo``).
@@ -115,7 +115,7 @@ class Limit:
         return None
 
     def check(self, value: Any, name: str | None = None) -> Any:
-        """Return ``value`` (an ``int`` or ``float``) or raise the typed error of :meth:`problem`.
+        """Return ``value`` (an ``int`` or ``float``) or raise the typed error of `problem`.
 
         ``name`` replaces the parameter's name in the message (e.g. ``"--period"``).
         """
@@ -177,5 +177,5 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in _TABLE}
 
 
 def check_limit(name: str, value: Any, label: str | None = None) -> Any:
-    """Check ``value`` against ``LIMITS[name]`` (see :meth:`Limit.check`)."""
+    """Check ``value`` against ``LIMITS[name]`` (see `Limit.check`)."""
     return LIMITS[name].check(value, label)

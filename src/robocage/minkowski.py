@@ -10,7 +10,7 @@ which one it returns, because soundness depends on it:
 
 A set used as an obstacle in a proof of caging must be inscribed (the true obstacle is
 larger, so the free space is over-approximated); a set used to certify free space must be
-circumscribed. :func:`dilate` builds both flavours itself from exact edge rectangles and
+circumscribed. `dilate` builds both flavours itself from exact edge rectangles and
 polygonised vertex sectors (GEOS buffers are not used: their arc pieces may span 1.5 angle
 quanta, which breaks the usual radius-scaling argument for circumscribed polygons).
 
@@ -52,7 +52,7 @@ def arc_error(radius: float, quad_segs: int) -> float:
 
 
 def quad_segs_for(radius: float, max_error: float = GEOMETRY_TOL.arc_error) -> int:
-    """Smallest segments-per-quarter-circle such that :func:`arc_error` <= ``max_error``."""
+    """Smallest segments-per-quarter-circle such that `arc_error` <= ``max_error``."""
     if radius <= 0.0:
         return 1
     if max_error <= 0.0:

@@ -1,7 +1,7 @@
 """Brute-force reference for the caging test: a grid flood fill in ``(x, y, theta)``.
 
 Slow and simple on purpose; used by tests and benchmarks to check
-:func:`robocage.cspace.check_cage`. It shares no geometry code with it: the clearance is
+`robocage.cspace.check_cage`. It shares no geometry code with it: the clearance is
 computed here with numpy only (segment distances and a crossing-number inside test), and
 no polygon offsetting or set operations are used.
 
@@ -101,7 +101,7 @@ def clearance(shape: Shape, robots: Any, robot_radius: float, poses: Any) -> np.
     Returns
     -------
     ndarray, shape (M,)
-        >= 0 iff the pose is free (negative: penetration).
+        Non-negative iff the pose is free (negative: penetration).
     """
     shape = _check_shape(shape)
     c = _robots(robots)
@@ -135,7 +135,7 @@ def _clearance(shape: Shape, c: np.ndarray, r: float, q: np.ndarray) -> np.ndarr
 
 @dataclass(frozen=True)
 class ReferenceResult:
-    """Verdict of the grid flood fill :func:`reference_cage`.
+    """Verdict of the grid flood fill `reference_cage`.
 
     Attributes
     ----------
@@ -254,7 +254,7 @@ def reference_cage(shape: Shape, robots: Any, robot_radius: float,  # noqa: PLR0
         Cell size (m) and number of theta cells. Give both, or give ``band`` instead.
     band : float, optional
         Largest allowed cell margin ``L`` (m); chooses ``h`` and ``n_theta`` by
-        :func:`grid_for_band`.
+        `grid_for_band`.
     max_cells : int
         Refuse grids with more cells than this (LimitExceededError, before any allocation).
     max_slice_cells : int

@@ -20,11 +20,11 @@ How depth is computed, and what is exact:
   for a convex ``K`` the distance to the complement of ``K (+) disk(2r)`` is ``2r`` plus
   the distance to the complement of ``K``).
 * Non-convex polygon: ``K`` is the union of ``C_a (+) (-C_b)`` over all pairs of convex
-  pieces of O (:func:`convex_pieces`: a constrained Delaunay triangulation merged by
+  pieces of O (`convex_pieces`: a constrained Delaunay triangulation merged by
   Hertel-Mehlhorn; exact polygon up to floating point). The
   depth is a **sound lower bound**: the larger of ``2 r - sd(v, K)`` (a lower bound for any
   K) and the depth in an inscribed polygonal buffer of K by 2r (a subset of D). The true
-  depth exceeds the value by at most :attr:`DifferenceBody.error`.
+  depth exceeds the value by at most `DifferenceBody.error`.
 
 Examples
 --------
@@ -119,14 +119,14 @@ class DifferenceBody:
 
     @property
     def exact(self) -> bool:
-        """True when :meth:`depth` is exact (up to floating point)."""
+        """True when `depth` is exact (up to floating point)."""
         return self.error == 0.0
 
     def depth(self, vectors: Any) -> np.ndarray:
         """Depth (m) of difference vectors ``(M, 2)`` in D; shape ``(M,)``.
 
         Positive inside D (distance to its boundary), negative outside. For a non-convex
-        shape this is a lower bound within :attr:`error` of the true depth.
+        shape this is a lower bound within `error` of the true depth.
         """
         v = np.asarray(vectors, dtype=float).reshape(-1, 2)
         two_r = 2.0 * self.robot_radius

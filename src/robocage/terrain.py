@@ -20,7 +20,7 @@ slanted planes. It lies inside every robot's real obstruction, so a cage certifi
 it holds for the real robots (a smaller object can only escape more easily). The
 derivation for a box, with its closed form, is in ``docs/slope-section.md``.
 
-Frames: the object frame is the user's (see :mod:`robocage.shapes`); the solid is tilted
+Frames: the object frame is the user's (see `robocage.shapes`); the solid is tilted
 about the horizontal axis through the frame origin at ground level, so the section is
 given in the object frame's horizontal projection.
 """
@@ -48,7 +48,7 @@ _CYLINDER_SECTIONS = 128
 
 
 def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
-    """Return the 3-D radius (m) of the ball whose planar caging shape is ``shape`` (a :class:`Disk`).
+    """Return the 3-D radius (m) of the ball whose planar caging shape is ``shape`` (a `Disk`).
 
     The paper's ball ``paper:c`` is known by name: radius 0.5 m. For any other ball the
     planar radius ``rho`` is inverted: in ``projection`` mode the ball radius is ``rho``;
@@ -74,8 +74,8 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
     ----------
     shape : Shape
         A planar shape with its 3-D metadata: a mesh source (``shape.source``), a ball
-        (``solid == "ball"``), an upright cylinder (a :class:`Disk`) or a prism (a
-        :class:`Polygon` extruded by ``shape.height``, 0.4 m when unset).
+        (``solid == "ball"``), an upright cylinder (a `Disk`) or a prism (a
+        `Polygon` extruded by ``shape.height``, 0.4 m when unset).
     robot_height : float
         Robot height (m), used to recover a ball's radius from its band section.
 
@@ -176,7 +176,7 @@ def slope_section(shape: Shape, slope: float, *, robot_radius: float = PAPER.rob
     Parameters
     ----------
     shape : Shape
-        The object (see :func:`solid_mesh`).
+        The object (see `solid_mesh`).
     slope : float
         Inclination (rad): positive rises along +x (the ridge's up slope), negative falls
         (the down slope); 0 gives the flat band section of the solid.
@@ -369,7 +369,7 @@ def ridge_tolerance(shape: Shape, positions: Any, robot_radius: float, *,
         On a slope the section is placed at the translation of ``pose`` (within 6 cm) with
         the largest robot clearance, where the formation holds the tilted object.
     resolution : float
-        Bisection resolution (m) of each :func:`robocage.cspace.cage_tolerance`.
+        Bisection resolution (m) of each `robocage.cspace.cage_tolerance`.
 
     Returns
     -------

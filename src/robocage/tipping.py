@@ -14,7 +14,7 @@ the moment balance about that edge gives
 so the object tips at slopes steeper than ``phi* = atan(d / |z_p - z_c|)`` (never, if the push
 is at the height of the centre of mass). The push height is a range: a vertical side touches
 the robot over the whole band ``0..min(h, H)`` (resultant at its middle), a rounded side at
-one point; :func:`predict_tipping` reports the critical slope for the band's middle (the
+one point; `predict_tipping` reports the critical slope for the band's middle (the
 ``typical`` case) and for its worst end (the top going uphill, the ground going downhill).
 
 Quasi-static only: accelerations, the robots' lag and the crest of a ridge push harder;

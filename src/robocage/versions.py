@@ -2,14 +2,14 @@
 
 A sweep row is only comparable with rows made by the same code and physics engine. Each
 row carries ``versions = {"package": ..., "planner": ..., "scenario": ..., "mujoco": ...}``
-(:func:`versions`), and a sweep refuses to add rows to a results file written by other
+(`versions`), and a sweep refuses to add rows to a results file written by other
 versions unless asked to. MuJoCo is recorded because its releases change trajectories (the
 same episode ends 0.5 rad apart in the object's final heading under 4.0.1 and 4.1.0); its
 version is read from the installed distribution, without importing it.
 
-* :data:`PLANNER_VERSION`: bump when a change to the formation search or the certificate
+* `PLANNER_VERSION`: bump when a change to the formation search or the certificate
   can change a plan (robot count, positions, eps*).
-* :data:`SCENARIO_VERSION`: bump when a change to the simulated scene, controller or
+* `SCENARIO_VERSION`: bump when a change to the simulated scene, controller or
   monitor can change an episode's outcome or metrics.
 
 Examples

@@ -8,7 +8,7 @@ installing; after a plain ``pip install`` run it yourself::
 
     python -m robocage.warmup
 
-It plans convex and non-convex shapes (:data:`SHAPES`, the default settings of
+It plans convex and non-convex shapes (`SHAPES`, the default settings of
 ``robocage plan``), the two kinds in two processes at once, and prints what was compiled
 and how long it took. With a warm cache it compiles nothing and takes a few
 seconds. A kernel source that changed invalidates its cache (the next plan, or this,
@@ -91,7 +91,7 @@ def _one(shapes: list[str]) -> ShapeWarmUp:
 def warm_up(shapes: Sequence[Sequence[str]] = SHAPES, jobs: int = 2) -> list[ShapeWarmUp]:
     """Plan each group of ``shapes`` in a fresh process, ``jobs`` processes at a time.
 
-    numba caches the kernels they compile. Returns one :class:`ShapeWarmUp` per group.
+    numba caches the kernels they compile. Returns one `ShapeWarmUp` per group.
 
     Raises
     ------

@@ -1,4 +1,4 @@
-"""Numba kernels of the formation search (private; see :mod:`robocage.planner`).
+"""Numba kernels of the formation search (private; see `robocage.planner`).
 
 Conventions shared by every kernel. Samples are indexed ``0 .. N-1`` in boundary order; a
 formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
@@ -10,12 +10,12 @@ formation is ``i_1 < i_2 < ... < i_k``. Edge tables:
 * ``dist[a, b]``: Euclidean distance between samples (symmetric).
 
 ``e_t`` of a formation is the minimum weight over its k edges. Only entries above (W1) or
-below (Wc) the diagonal are read. Modules: :mod:`.params` (the NamedTuple parameter
-and result objects), :mod:`.toplist` (the one top list, leaf and seed code of both searches),
-:mod:`.tables` (pair-table programmes), :mod:`.edge_runs` (the rows of allowed edges
-summed or OR-ed by runs), :mod:`.convex` (the pair-decomposed search),
-:mod:`.span_tables` and :mod:`.span` (the span-aware non-convex search), :mod:`.window`
-(the tables of one edge window, for the mu-cells) and :mod:`.triangles` (three robots
+below (Wc) the diagonal are read. Modules: `.params` (the NamedTuple parameter
+and result objects), `.toplist` (the one top list, leaf and seed code of both searches),
+`.tables` (pair-table programmes), `.edge_runs` (the rows of allowed edges
+summed or OR-ed by runs), `.convex` (the pair-decomposed search),
+`.span_tables` and `.span` (the span-aware non-convex search), `.window`
+(the tables of one edge window, for the mu-cells) and `.triangles` (three robots
 by bit rows, non-convex).
 """
 

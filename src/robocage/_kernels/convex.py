@@ -17,13 +17,13 @@ __all__ = ["enumerate_cycles"]
 def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     """Enumerate every k-cycle with all edge weights >= tau (the set T_tau).
 
-    ``pr`` holds the pair tables (:class:`~.params.Pairs`), ``sp`` what to search
-    (:class:`~.params.Search`: k, tau, top_m, cap, prune, stop_after, max_scans,
+    ``pr`` holds the pair tables (`Pairs`), ``sp`` what to search
+    (`Search`: k, tau, top_m, cap, prune, stop_after, max_scans,
     maximize, et_floor, min_sep, span_limit, check_span), ``bd`` the scatter bound's
-    inputs (:class:`~.params.Bound`: lmin, lmax, abs_margin, arc, length, the dense
+    inputs (`Bound`: lmin, lmax, abs_margin, arc, length, the dense
     completion tables or a window's tables), ``init`` the top list to start from
-    (:class:`~.params.TopInit`) and
-    ``cell`` the restriction (:class:`~.params.Cell`: only_start, mu_lo, mu_hi, win_lo,
+    (`TopInit`) and
+    ``cell`` the restriction (`Cell`: only_start, mu_lo, mu_hi, win_lo,
     win_hi, starts).
 
     Parameters
@@ -42,7 +42,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
     only_start : int
         If >= 0, only formations whose smallest index is ``only_start``.
     prune : bool
-        Branch and bound on the scatter (:func:`_scatter_bound`): the distances still to
+        Branch and bound on the scatter (`_scatter_bound`): the distances still to
         come, from the current sample nx back to s, sum to at least ``max(|c_s - c_l|,
         h lmin)`` and at most ``min(h lmax, boundary arc from nx to s)`` (chords are shorter
         than the arcs they cut off; ``arc`` is the arc-length parameter, ``length`` the
@@ -70,9 +70,9 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
         Only edges whose length is in ``[win_lo, win_hi]`` are followed (the windowed
         search; ``reach`` must then be the window's own tables).
     use_ranges : bool
-        Use ``ranges`` (:func:`completion_ranges`) as the exact range of the sum
+        Use ``ranges`` (`completion_ranges`) as the exact range of the sum
         of the distances still to come in the scatter bound; with ``use_slot``, a
-        window's tables (:func:`~.window.window_tables`) give it, and the centred bound.
+        window's tables (`window_tables`) give it, and the centred bound.
     starts : bool array (N,)
         If not empty, only formations whose first index s has ``starts[s]``.
     maximize : bool

@@ -2,9 +2,9 @@
 
 Programmes that combine the rows of the allowed edges (sums of path counts, unions of
 group masks) then combine a run in O(1) rows instead of one row per edge: counts by
-suffix sums (:func:`_suffix_sums`, :func:`_add_runs`), unions by the ORs of blocks of
-rows (:func:`_block_ors`, :func:`_or_run`). Used by :mod:`.tables` and
-:mod:`.span_tables`.
+suffix sums (`_suffix_sums`, `_add_runs`), unions by the ORs of blocks of
+rows (`_block_ors`, `_or_run`). Used by `.tables` and
+`.span_tables`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from .toplist import _NEG
 
 __all__: list[str] = []
 
-#: Rows per block of :func:`_block_ors`.
+#: Rows per block of `_block_ors`.
 OR_BLOCK = 16
 
 
@@ -65,7 +65,7 @@ def _suffix_sums(prev):
 def _add_runs(row, j, suf, lo, hi, ptr):
     """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j
     (``suf[N] = 0``): the sum of the counts over the allowed nx, from the suffix sums of
-    :func:`_suffix_sums` and the runs of :func:`_edge_runs`."""
+    `_suffix_sums` and the runs of `_edge_runs`."""
     n = suf.shape[0]
     for s in range(j):
         row[s] = 0
@@ -86,7 +86,7 @@ def _block_ors(V, suf, pre):
 
     ``suf[q, s]`` (s < q) = OR of ``V[q .. end of q's block, s]``; ``pre[q, s]`` (s below
     the block's first row) = OR of ``V[first row of q's block .. q, s]``. Only the entries
-    that :func:`_or_run` reads are written.
+    that `_or_run` reads are written.
     """
     n = V.shape[0]
     for q in range(n - 1, -1, -1):
@@ -114,7 +114,7 @@ def _block_ors(V, suf, pre):
 
 @kernel
 def _or_run(out, V, suf, pre, a, b, m):
-    """``out[s] |= OR of V[a .. b, s]`` for s < m <= a, from :func:`_block_ors`: the
+    """``out[s] |= OR of V[a .. b, s]`` for s < m <= a, from `_block_ors`: the
     suffix of a's block, the whole blocks between, the prefix of b's block (or the rows
     themselves within one block)."""
     if a // OR_BLOCK == b // OR_BLOCK:

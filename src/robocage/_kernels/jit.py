@@ -4,7 +4,7 @@ numba compiles a function once per argument-type signature. Called from another 
 a constant argument (``f(1, ...)``, or a counter set to 0 before a loop while its type is
 still being inferred) is typed as a literal (``Literal[int](1)``), and numba compiles a
 specialisation for it beside the ``int64`` one: the same function compiled two or three
-times (the span search's level builder, 8.9 s of compile for its two). :class:`Kernel`
+times (the span search's level builder, 8.9 s of compile for its two). `Kernel`
 compiles calls from other kernels for the non-literal types instead (a literal converts
 to them), and, for the kernels declared ``readonly``, for read-only arrays (a writable
 array converts to a read-only one; the planner's tables are read-only, its work arrays
@@ -48,7 +48,7 @@ class _ReadonlyKernel(Kernel):
 
 
 def kernel(fn: Callable | None = None, *, readonly: bool = False, **options: Any) -> Any:
-    """Compile ``fn`` with ``njit(cache=True, **options)`` as a :class:`Kernel`.
+    """Compile ``fn`` with ``njit(cache=True, **options)`` as a `Kernel`.
 
     ``@kernel``, ``@kernel(inline="always")``; ``readonly=True``: the kernel only reads its
     array arguments, which other kernels then pass read-only (one specialisation for the

@@ -26,7 +26,7 @@ class Pairs(NamedTuple):
 
 
 class Search(NamedTuple):
-    """What one depth-first search looks for (see :func:`enumerate_cycles`)."""
+    """What one depth-first search looks for (see `enumerate_cycles`)."""
 
     k: int
     tau: float
@@ -45,9 +45,9 @@ class Search(NamedTuple):
 class Bound(NamedTuple):
     """Inputs of the scatter bound: edge length range ``[lmin, lmax]``, absolute margin
     (m^3), arc-length parameter ``arc`` ``(N,)`` and perimeter ``length`` (m), optional
-    completion tables ``ranges`` ``(3, k-1, N, N)`` of :func:`completion_ranges`: least
+    completion tables ``ranges`` ``(3, k-1, N, N)`` of `completion_ranges`: least
     and largest sum of the distances to come, and least sum of their squares; or, with
-    ``use_slot``, the window tables of :func:`~.window.window_tables`: ``slot``
+    ``use_slot``, the window tables of `window_tables`: ``slot``
     ``(k-1, N, N)`` (row + 1 of an entry in ``vals``) and ``vals`` ``(E, 3 + G)`` (the same
     three values, then the least sum of squared deviations of the distances to come from
     each length of ``cgrid`` ``(G,)``, increasing, m), valid for the formations whose mean
@@ -92,7 +92,7 @@ class Cell(NamedTuple):
 
 
 class EdgeLists(NamedTuple):
-    """The edges of weight >= tau by distance (:func:`~.window.edge_lists`): forward
+    """The edges of weight >= tau by distance (`edge_lists`): forward
     edges by head (``pptr``, tails ``pj``, lengths ``pd``), closing edges by start
     (``cptr``, ``cj``, ``cd``)."""
 
@@ -106,7 +106,7 @@ class EdgeLists(NamedTuple):
 
 class SpanTabs(NamedTuple):
     """Tables of the span-aware (non-convex) search: angle classes
-    (:func:`angle_classes`), path masks ``M``, distance-sorted rows ``dord``/``dsort`` and
+    (`angle_classes`), path masks ``M``, distance-sorted rows ``dord``/``dsort`` and
     the joint table of the last two samples (``use_pairs``, ``J``, ``g16c``, ``ext``).
     ``masks`` False: ``M`` and ``J`` were not built (placeholders); the search then
     prunes a prefix by its own gaps only, without the masks of the completions."""
@@ -153,7 +153,7 @@ class Scratch(NamedTuple):
 
 class SpanTest(NamedTuple):
     """What the per-candidate span test reads of the span tables: span limit ``L`` (rad)
-    and the :class:`SpanTabs` fields ``C, up, dn, sparse, lg, group, use_pairs, g16c,
+    and the `SpanTabs` fields ``C, up, dn, sparse, lg, group, use_pairs, g16c,
     ext`` (a small bundle: numba flattens tuple arguments into every call)."""
 
     L: float
@@ -170,8 +170,8 @@ class SpanTest(NamedTuple):
 
 class SplitWork(NamedTuple):
     """The prefix of one search level as the span test reads it: sorted angles ``sv`` /
-    classes ``sc`` (rows of :class:`Scratch`), gap needs ``needs`` and windows ``wins``
-    (:func:`~.span_tables._prefix_gaps`), and the :class:`Scratch` buffers ``tmp``,
+    classes ``sc`` (rows of `Scratch`), gap needs ``needs`` and windows ``wins``
+    (`_prefix_gaps`), and the `Scratch` buffers ``tmp``,
     ``gw``, ``gc``, ``gn``."""
 
     sv: np.ndarray
@@ -186,7 +186,7 @@ class SplitWork(NamedTuple):
 
 class AngleClasses(NamedTuple):
     """The classes of equal normal angle and the span pruning's tables
-    (:func:`~.span_tables.angle_classes`): distinct angles ``val`` ``(C,)`` increasing,
+    (`angle_classes`): distinct angles ``val`` ``(C,)`` increasing,
     the class ``cls`` ``(N,)`` of each sample, the samples of class c
     ``items[ptr[c]:ptr[c + 1]]``, the sparse table ``sparse`` ``(Lv, 2 C)`` of the largest
     sample index over runs of classes with its ``lg`` ``(2 C + 1,)`` (floor log2), the
@@ -206,7 +206,7 @@ class AngleClasses(NamedTuple):
 
 
 class Cycles(NamedTuple):
-    """What a depth-first formation search found (:func:`~.convex.enumerate_cycles`).
+    """What a depth-first formation search found (`enumerate_cycles`).
 
     ``members``: the members of T_tau visited (leaves; with pruning only those the
     search reached), the top list ``top_sc`` (m^3) / ``top_et`` (m) ``(top_m,)``, ``top_idx``
@@ -232,8 +232,8 @@ class Cycles(NamedTuple):
 
 
 class SpanCycles(NamedTuple):
-    """What the span-aware search found (:func:`~.span.span_cycles`): the fields of
-    :class:`Cycles`, then the candidate checks made ``scans``, the diagnostics
+    """What the span-aware search found (`span_cycles`): the fields of
+    `Cycles`, then the candidate checks made ``scans``, the diagnostics
     ``level_nodes`` / ``level_scans`` ``(k,)`` (nodes entered, candidates checked per
     level) and ``stop``: the start being searched when the budget ran out (the starts
     before it are done), else the end of the starts."""
@@ -259,7 +259,7 @@ class SpanCycles(NamedTuple):
 
 
 class Triangles(NamedTuple):
-    """What the three-robot search by bit rows found (:func:`~.triangles.triangles`):
+    """What the three-robot search by bit rows found (`triangles`):
     ``members`` counted (mode BEST: of the pairs that could still beat the best e_t), the
     top list ``top_sc`` / ``top_et`` ``(top_m,)``, ``top_idx`` ``(top_m, 3)`` with ``fill``
     entries (mode RANK), the largest e_t ``best_et`` (m; mode BEST, else -inf) and its

@@ -59,8 +59,8 @@ def _dist_window(k, ssum, dmn, dmx, lmin, sigma, abs_margin):
 @kernel
 def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     """Candidates (increasing indices) for position m of the formation; returns
-    (count, scans). ``tb`` are the span tables (:class:`~.params.SpanTabs`), ``scratch`` the
-    scratch buffers (:class:`~.params.Scratch`). With ``win = (use_d, dlo, dhi)`` and
+    (count, scans). ``tb`` are the span tables (`SpanTabs`), ``scratch`` the
+    scratch buffers (`Scratch`). With ``win = (use_d, dlo, dhi)`` and
     ``use_d``, only samples at a distance in ``[dlo, dhi]`` from the last one are
     candidates (gathered from ``dord`` / ``dsort``: each row's samples sorted by
     distance)."""
@@ -173,24 +173,24 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
 def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
 
-    Same contract as :func:`enumerate_cycles` with ``check_span`` (the leaf test is the
-    exact :func:`_max_gap` test, so the result equals exhaustive enumeration), plus span
+    Same contract as `enumerate_cycles` with ``check_span`` (the leaf test is the
+    exact `_max_gap` test, so the result equals exhaustive enumeration), plus span
     pruning of prefixes (see the section comment).
 
     Parameters
     ----------
     pr, sp, bd, seeds, init, cell
-        As in :func:`~.convex.enumerate_cycles`; with a finite ``cell`` window, every edge
+        As in `enumerate_cycles`; with a finite ``cell`` window, every edge
         (the first one too) is gathered from that distance window.
     reach_t : bool array (k-1, N, N)
-        ``reach_t[h, s, nx] = reach[h, nx, s]`` of :func:`reach_tables` (scan-friendly).
+        ``reach_t[h, s, nx] = reach[h, nx, s]`` of `reach_tables` (scan-friendly).
     tb : SpanTabs
-        Angle classes of :func:`angle_classes` (``cls, C, ptr, items, sparse, lg, up, dn,
-        group``); path masks ``M`` (uint64 ``(k-1, N, N)``) of :func:`span_masks` at the
+        Angle classes of `angle_classes` (``cls, C, ptr, items, sparse, lg, up, dn,
+        group``); path masks ``M`` (uint64 ``(k-1, N, N)``) of `span_masks` at the
         same tau; ``dord``, ``dsort`` ``(N, N)``: each row's sample indices sorted by
         distance and the sorted distances (with ``prune``, candidates are gathered from
-        the distance window of :func:`_dist_window`); ``use_pairs, J, g16c, ext``: joint
-        table of the last two samples (:func:`span_pairs`). With ``masks`` False, ``M``
+        the distance window of `_dist_window`); ``use_pairs, J, g16c, ext``: joint
+        table of the last two samples (`span_pairs`). With ``masks`` False, ``M``
         and ``J`` are placeholders and not read (no mask or pair pruning).
 
     Candidates of a level are visited in increasing index order, so the depth-first order

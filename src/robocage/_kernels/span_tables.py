@@ -1,4 +1,4 @@
-"""Angle classes and span tests of the non-convex search (see :mod:`.span`)."""
+"""Angle classes and span tests of the non-convex search (see `.span`)."""
 
 from __future__ import annotations
 
@@ -25,13 +25,13 @@ __all__ = ["PAIR_BLOCK", "angle_classes", "span_masks", "span_pairs"]
 #   the one sample of each gap must lie within L of both ends;
 # * a sample can only come from the boundary suffix (index after the last chosen one) and
 #   from the samples that can still appear in a completion through edges >= tau that
-#   close back to the first sample (path masks, :func:`span_masks`).
+#   close back to the first sample (path masks, `span_masks`).
 #
 # Angles are handled as *classes* of equal value (a polygon edge is one class), so the
 # strict "between a and b" tests are exact class-index ranges; only the "within L" bounds
 # carry a margin of ``_SPAN_DELTA`` rad against rounding. The gaps of the prefix are
 # computed with the same floating-point operations as the exact leaf test
-# (:func:`_max_gap`), so a cut never removes a formation that the leaf test accepts.
+# (`_max_gap`), so a cut never removes a formation that the leaf test accepts.
 
 _SPAN_DELTA = PLANNER_TOL.angle
 _CLASS_TOL = PLANNER_TOL.angle_class
@@ -121,7 +121,7 @@ def angle_classes(angles, span_limit):
         Number of classes counter-clockwise after (clockwise before) class c whose angular
         offset from c is < ``L + _SPAN_DELTA``.
     group : int array (C,)
-        Mask bit (0..62) of each class, see :func:`_group_classes`.
+        Mask bit (0..62) of each class, see `_group_classes`.
     bits : uint64 array (N,)
         ``1 << group[cls]`` of each sample.
     """
@@ -194,12 +194,12 @@ def angle_classes(angles, span_limit):
 
 @kernel
 def span_masks(W1, reach, k, tau, bits, M, work):
-    """Angle groups (bits, :func:`angle_classes`) of the samples that can complete a
+    """Angle groups (bits, `angle_classes`) of the samples that can complete a
     partial formation.
 
     ``M[h, s, nx]`` (nx > s) = union, over every way to add h more samples after nx (forward
     edges >= tau, closing back to s as in ``reach``), of the groups of those h samples;
-    ``M[0] = 0``. O(k N^2) by the runs of allowed edges (:mod:`.edge_runs`). (Layout
+    ``M[0] = 0``. O(k N^2) by the runs of allowed edges (`.edge_runs`). (Layout
     ``[h, s, nx]``: the search scans nx.) ``M`` is the output buffer ``(k-1, N, N)``
     uint64, overwritten (a fresh array or an earlier output); it is returned. ``work`` is
     a ``(5, N, N)`` uint64 work array, zero at first and then left to later calls (each
@@ -211,7 +211,7 @@ def span_masks(W1, reach, k, tau, bits, M, work):
     Mt = work[:2]
     lo, hi, ptr = _edge_runs(W1, tau)
     # V[q, s]: what q brings to the prefixes that step to it (s < q); each row nx is the
-    # OR of V over the runs of its allowed edges (:func:`~.edge_runs._or_run`)
+    # OR of V over the runs of its allowed edges (`_or_run`)
     V, suf, pre = work[2], work[3], work[4]
     zero = np.uint64(0)
     M[0] = zero
@@ -268,7 +268,7 @@ def _first_at_least(v, x):
 
 
 _PAIR_GROUPS = 16
-#: Rows of the pair table built at a time by :func:`span_pairs` before their transposition.
+#: Rows of the pair table built at a time by `span_pairs` before their transposition.
 PAIR_BLOCK = 64
 
 
@@ -305,7 +305,7 @@ def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
         b16[i] = np.uint16(1 << g16[i])
     # every inner loop below runs over s along a contiguous row (vectorised); R holds
     # the row of q's groups masked by q's reachability to s, and the rows of the allowed
-    # edges are OR-ed by runs (:mod:`.edge_runs`)
+    # edges are OR-ed by runs (`.edge_runs`)
     lo, hi, ptr = _edge_runs(W1, tau)
     R, M1t, suf, pre = work[0], work[1], work[2], work[3]
     for q2 in range(n):
@@ -428,7 +428,7 @@ def _pair_split_hit(J, mA, mB, A0, A1, B0, B1, ext, up, C):
 @kernel
 def _pair_ok(J, gw, gc, gn, ng, ext, up, C):
     """Joint test of the last two samples: ``ng`` large gaps with needs ``gn``, 16-bit
-    window masks ``gw[t] = (A, B, I)`` and class ranges ``gc[t]`` (:func:`_windows`)."""
+    window masks ``gw[t] = (A, B, I)`` and class ranges ``gc[t]`` (`_windows`)."""
     if ng == 1 and gn[0] == 1:
         Iw = gw[0, 2]
         if _pair_hit(J, Iw, 0xFFFF) or _pair_hit(J, 0xFFFF, Iw):
@@ -506,7 +506,7 @@ def _range_ok(c0, c1, q0, C, sparse, lg, group, pm):
 @kernel
 def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
     """Gaps of the sorted prefix angles ``sv[:m]`` (classes ``sc[:m]``), their needs and
-    window ranges (``wins[t]``, see :func:`_windows`). Returns the total need."""
+    window ranges (``wins[t]``, see `_windows`). Returns the total need."""
     need = 0
     for t in range(m):
         if t < m - 1:
@@ -528,8 +528,8 @@ def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
 def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
     """Span test of the prefix (m samples, total need need0) plus one sample (angle x,
     class cx) with r more samples of index >= q0 from the path mask pm (``Jrow``: row of
-    the pair table ``J``). ``tt`` are the span-test tables (:class:`~.params.SpanTest`),
-    ``wk`` the prefix's gaps / windows and work buffers (:class:`~.params.SplitWork`).
+    the pair table ``J``). ``tt`` are the span-test tables (`SpanTest`),
+    ``wk`` the prefix's gaps / windows and work buffers (`SplitWork`).
     Equivalent to the prefix test on the merged sorted angles."""
     L, C, up, dn, sparse, lg, group, use_pairs, g16c, ext = tt
     sv, sc, needs, wins, tmp, gw, gc, gn = wk
@@ -604,7 +604,7 @@ def _record_gap(w, nd, ng, C, g16c, gw, gc, gn):
 
 @kernel
 def _gap_ok(w, nd, forced, q0, C, sparse, lg, group, pm):
-    """A large gap with windows w (:func:`_windows`) and need nd can be closed: one
+    """A large gap with windows w (`_windows`) and need nd can be closed: one
     sample in both windows when it gets exactly one (forced, nd 1), else samples in each."""
     if forced and nd == 1:
         return _range_ok(w[2, 0], w[2, 1], q0, C, sparse, lg, group, pm)

@@ -56,9 +56,9 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     value cannot beat the incumbent are skipped (sound: the bottleneck only decreases along
     a path). Returns ``max(lower, best)``; ``lower`` must be the value of a real formation
     (or -inf). A hop i -> j only follows the runs of edges ``W1[i, j] >= lower``
-    (:func:`~.edge_runs._edge_runs`; any other cannot beat the incumbent): O(N^2 k) times
+    (`_edge_runs`; any other cannot beat the incumbent): O(N^2 k) times
     the allowed edges per row in the worst case. With ``reach_t`` (bool ``(k-1, N, N)``,
-    ``reach[h, s, j]`` of :func:`reachability` at ``lower``, laid out by start) a path only
+    ``reach[h, s, j]`` of `reachability` at ``lower``, laid out by start) a path only
     reaches the samples from which its cycle can still close with every edge >= lower (the
     others cannot beat the incumbent either); an array of another shape is not read.
     """
@@ -136,7 +136,7 @@ def edge_range(W1, Wc, dist, tau):
 
 
 #: Suffix sums of path counts below this are exact integers in float64 (2^52, a margin
-#: under 2^53): then :func:`reach_tables` adds a row's runs of edges by differences.
+#: under 2^53): then `reach_tables` adds a row's runs of edges by differences.
 _EXACT_SUMS = 2.0 ** 52
 
 
@@ -147,7 +147,7 @@ def reach_tables(W1, Wc, k, tau):
     ``cnt[h, nx, s]`` (for nx > s) = number of ways to add h more samples after nx (forward
     edges >= tau) and close back to s (``Wc >= tau``); ``reach = cnt > 0``. The number of
     k-cycles is ``sum_s sum_l [W1[s, nx] >= tau] cnt[k-2, nx, s]`` (float64: exact below
-    2^53). See :func:`_reach_counts`.
+    2^53). See `_reach_counts`.
     """
     return _reach_counts(W1, Wc, k, tau, _EXACT_SUMS)
 
@@ -167,7 +167,7 @@ def _closing_level(Wc, tau, reach, prev):
 
 @kernel
 def _reach_counts(W1, Wc, k, tau, exact_below):
-    """:func:`reach_tables`, adding each row's runs of allowed edges by suffix sums.
+    """`reach_tables`, adding each row's runs of allowed edges by suffix sums.
 
     A level's counts ``cur[j, s] = sum over allowed nx > j of prev[nx, s]``; the allowed
     nx of a row form about one run (1.2 per row for the 1 m L, 488 samples), so with the
@@ -223,10 +223,10 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
 
 @kernel
 def reachability(W1, Wc, k, tau):
-    """The ``reach`` table of :func:`reach_tables` alone, without the count of k-cycles.
+    """The ``reach`` table of `reach_tables` alone, without the count of k-cycles.
 
     ``reach[h, nx, s]`` (nx > s): some h more samples after nx (forward edges >= tau)
-    close back to s (``Wc >= tau``). By the runs of :func:`_reach_counts`, each level
+    close back to s (``Wc >= tau``). By the runs of `_reach_counts`, each level
     counting only the reachable samples (0 or 1 each, so every sum is below N and exact
     in int32): 2-4.4x faster than OR-ing bit rows over the edges at 415-888 samples.
     """
@@ -328,7 +328,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
     """Smallest and largest sum of adjacent distances (m) over k-cycles with edges >= tau.
 
     Min-plus / max-plus programme backwards from the closing edge, like
-    :func:`reach_tables`: ``lo[j, s]`` / ``hi[j, s]`` (s < j) are the least / largest
+    `reach_tables`: ``lo[j, s]`` / ``hi[j, s]`` (s < j) are the least / largest
     total length of the ways to add h more samples after j and close back to s (inf /
     -inf when there is none); the cycle then starts with the edge ``s -> i``. The inner
     loops run over s along contiguous rows (vectorised); O(N^3 k / 6), two (N, N) planes
@@ -379,7 +379,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
 
 @kernel
 def _block_tables(W1, Wc, dist, tau, B):
-    """Edge tables of blocks of B consecutive samples (see :func:`perimeter_bounds`).
+    """Edge tables of blocks of B consecutive samples (see `perimeter_bounds`).
 
     Returns ``(ok, W1b, Wcb, dlo, dhi)``: block a -> b has an edge when one of its pairs
     has weight >= tau, ``dlo`` / ``dhi`` the least / largest distance of those pairs
@@ -425,7 +425,7 @@ def perimeter_bounds(W1, Wc, dist, k, tau, B):
     samples' cost, bound:
 
     * ``pmin`` / ``pmax``: the least / largest perimeter (below / above
-      :func:`perimeter_range`);
+      `perimeter_range`);
     * ``xmax``: the largest shortest edge over the cycles (above it, no cycle has every
       edge that long; ``inf`` when the samples' programme ran);
     * ``ymin``: the least longest edge (below it, no cycle has every edge that short;
@@ -494,7 +494,7 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
     Each seed (increasing indices) that is immobilizing is improved by moving one index by
     up to 16 samples while e_t grows (strictly) and the formation stays immobilizing; only
     real formations are ever evaluated, so the result is a lower bound of tau_max. ``pr``
-    are the pair tables (:class:`Pairs`). Returns (best e_t, indices (k,)); (-inf, -1s) if
+    are the pair tables (`Pairs`). Returns (best e_t, indices (k,)); (-inf, -1s) if
     no seed is immobilizing. A move is rejected in O(1) unless both its new edges beat
     the current e_t.
     """

@@ -1,6 +1,6 @@
 """The one top list of the formation searches: evaluation, ordering, seeds, leaves.
 
-Shared by the convex (:mod:`.convex`) and non-convex (:mod:`.span`) searches.
+Shared by the convex (`.convex`) and non-convex (`.span`) searches.
 """
 
 from __future__ import annotations
@@ -183,7 +183,7 @@ def _separated(idx, m, nx, dist, min_sep):
 def _evaluate(idx, pr, tau, k, check_span, span_limit, min_sep, d, ang, buf):
     """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
     every pair of samples at least ``min_sep`` (m) apart (feasible formations). ``pr`` are
-    the pair tables (:class:`Pairs`); ``d``, ``ang``, ``buf`` ``(k,)`` are scratch."""
+    the pair tables (`Pairs`); ``d``, ``ang``, ``buf`` ``(k,)`` are scratch."""
     W1, Wc, dist, angles = pr.W1, pr.Wc, pr.dist, pr.angles
     et = np.inf
     for t in range(1, k):
@@ -239,8 +239,8 @@ class State(NamedTuple):
 
 @kernel
 def new_state(sp, init):
-    """A fresh :class:`State` for search ``sp`` (:class:`~.params.Search`), starting from
-    the top list ``init`` (:class:`~.params.TopInit`)."""
+    """A fresh `State` for search ``sp`` (`Search`), starting from
+    the top list ``init`` (`TopInit`)."""
     k = sp.k
     top_m = sp.top_m
     top_sc = np.full(top_m, np.inf)
@@ -282,7 +282,7 @@ def polish_seeds(seeds, pr, sp, st):
     """Evaluate the seed formations ``(S, k)`` (rows starting with -1 are skipped), each
     polished by a local search (move one index by up to 3 while the scatter drops), and
     insert them into the top list; every formation inserted is a real member of T_tau,
-    evaluated in full (:func:`_evaluate`). Seeds only speed up the pruning: they are not
+    evaluated in full (`_evaluate`). Seeds only speed up the pruning: they are not
     counted. In a pruned search, a seed more than ``_POLISH_SKIP`` times the worst scatter
     of a full top list is not polished (3,900 seeds at k = 8 took 10 ms).
 
@@ -354,7 +354,7 @@ def _try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
     """Move sample t of formation ``cur`` (k,) to x if it stays feasible (x at least
     ``min_sep`` from the others) and, with ``check_span``, immobilizing; True if moved
     (``cur`` is left as it was otherwise). The order and the two new edges are the
-    caller's (:func:`_moved_edges`)."""
+    caller's (`_moved_edges`)."""
     old = cur[t]
     cur[t] = x
     good = _separated_all(cur, t, k, pr.dist, min_sep)
@@ -381,8 +381,8 @@ def _separated_all(idx, t, k, dist, min_sep):
 def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
     """True if every completion of the prefix ``idx[:m]`` + sample nx (edge length dl; the
     prefix's distance sums ``ssum``/``qsum``) back to start s has a scatter above ``worst``
-    by more than the margins (:func:`_scatter_bound`; ``bd`` is a
-    :class:`~.params.Bound`): the branch can be cut without changing the top list.
+    by more than the margins (`_scatter_bound`; ``bd`` is a
+    `Bound`): the branch can be cut without changing the top list.
 
     The distances still to come sum to at least ``max(|c_s - c_l|, h lmin)`` and at most
     ``min(h lmax, boundary arc from nx to s)`` (chords are shorter than the arcs they cut
@@ -432,7 +432,7 @@ def scatter_cut(m, nx, s, dl, ssum, qsum, pr, bd, sp, worst):
 def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PLR0913
     """Lower bound on mean * population variance of k distances, m of them known (sum S,
     sum of squares Q), from the centred completion values ``cent`` (G,) of one entry of
-    :func:`.window.window_tables`.
+    `.window.window_tables`.
 
     The h + 1 = k - m distances to come, from sample nx back to s, sum to R in [rlo, rhi],
     and for every length c their sum of squared deviations from c is at least

@@ -1,7 +1,7 @@
 """The members of T_tau for three robots, by bit rows (non-convex O+).
 
-With k = 3 every pair of robots is adjacent, so a member ``i < j < l`` needs three edges
->= tau and normals whose three angular gaps are all below the span limit L. For a fixed
+With k = 3 every pair of robots is adjacent, so a member ``i < j < l`` needs three
+edges >= tau and normals whose three angular gaps are all below the span limit L. For a fixed
 pair (i, j) the third normals that pass are up to three runs of the samples sorted by
 angle (below both angles, between them, above both), and the bounds of each run follow
 from one of the two angles alone. With the edge rows laid out in that angle order, the
@@ -107,7 +107,7 @@ def _rank_rows(W1, Wc, order, tau):
     return fwd, clo
 
 
-#: What :func:`triangles` does with the members: count them, rank them (top list), or
+#: What `triangles` does with the members: count them, rank them (top list), or
 #: find the largest e_t.
 COUNT, RANK, BEST = 0, 1, 2
 
@@ -133,8 +133,8 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
     top_m : int
         Length of the top list.
     mode : int
-        :data:`COUNT` (count only), :data:`RANK` (also the top list: scatter, then e_t
-        larger first, then indices) or :data:`BEST` (also the largest e_t and its
+        `COUNT` (count only), `RANK` (also the top list: scatter, then e_t
+        larger first, then indices) or `BEST` (also the largest e_t and its
         lexicographically first member).
     rank_limit : int
         RANK: once more than this many members are counted, the rest are only counted

@@ -1,11 +1,11 @@
 """Sparse reachability and completion tables of one edge window (the mu-cells).
 
-The mu-cells of the convex top-list search (:func:`robocage.planner.search._cells`) only
+The mu-cells of the convex top-list search (`robocage.planner.search._cells`) only
 allow the edges whose length lies in a narrow window ``[lo, hi]`` (m). Their tables
-(:func:`.tables.reach_tables`, :func:`.tables.completion_ranges`) are then nearly empty,
+(`.tables.reach_tables`, `.tables.completion_ranges`) are then nearly empty,
 so they are built here from the entries that are reached, in time proportional to those
 entries times the in-degree of the window: the values go to a table with one row per entry,
-and dense maps (allocated once per search, cleared entry by entry by :func:`clear_window`)
+and dense maps (allocated once per search, cleared entry by entry by `clear_window`)
 say where each entry's row is.
 """
 
@@ -53,7 +53,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
     Parameters
     ----------
     W1 : (N, N) forward edge weights (its shape only).
-    el : :class:`~.params.EdgeLists` of :func:`edge_lists` at tau.
+    el : `EdgeLists` of `edge_lists` at tau.
     cgrid : float (G,) lengths c (m) of the centred values.
     reach : bool (k-1, N, N), all False on entry (a fresh or cleared buffer). The last
         level ``h = k - 2`` only holds the entries ``(j, s)`` whose first edge ``s -> j``
@@ -66,12 +66,12 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
         entry's values in ``vals``.
     vals : float (E, 3 + G) value table (grown when needed): per entry the least and
         largest sum of the h + 1 distances still to come, the least sum of their squares
-        (what :func:`.tables.completion_ranges` holds), and for each ``cgrid[g]`` the least
+        (what `.tables.completion_ranges` holds), and for each ``cgrid[g]`` the least
         sum of ``(d - cgrid[g])**2`` over them (min-plus).
     ent : int64 (E,) work buffer for the entry list (grown when needed).
     starts : bool (N,) output: ``starts[s]`` True when some k-cycle of the window has s as
         its first index.
-    fwd : uint64 (k-1, N, ceil(N / 64)), the starts' bit rows that :func:`window_closes`
+    fwd : uint64 (k-1, N, ceil(N / 64)), the starts' bit rows that `window_closes`
         filled for the same window. Only the entries ``(h, nx, s)`` that k - 1 - h forward
         edges of the window reach from s are built: the search only reads those (its
         prefixes are such paths), and their completions are all such entries, so their
@@ -85,7 +85,7 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
     ent : int64 array
         Flat indices ``(h * N + j) * N + s`` of the entries set in ``reach`` (first
         ``count``, in the order of their rows in ``vals``); pass them to
-        :func:`clear_window` before the buffers are reused.
+        `clear_window` before the buffers are reused.
     vals : float array
         The value table (a new one if it grew).
     count : int
@@ -182,9 +182,9 @@ def window_tables(W1, el, k, lo, hi, cgrid, reach, by_start, slot, vals, ent,  #
 @kernel
 def window_closes(W1, el, k, lo, hi, bits, heads):
     """Does some k-cycle have all its edges in the window (the ``closes`` of
-    :func:`window_tables`), without its value tables?
+    `window_tables`), without its value tables?
 
-    ``W1``: the forward weights (their shape only); ``el``: :func:`edge_lists` at tau. A
+    ``W1``: the forward weights (their shape only); ``el``: `edge_lists` at tau. A
     forward programme over the same edge lists whose entry sets are bit rows over the
     starts s (64 per word): ``bits[m - 1, j]`` holds the starts s from which m forward
     edges of the window reach j. A window costs its edges times N / 64 words instead of
@@ -192,7 +192,7 @@ def window_closes(W1, el, k, lo, hi, bits, heads):
     cycle, and skip the tables. The window closes when a closing edge ``nx -> s`` of the
     window has s in ``bits[k - 2, nx]``. ``bits`` is a buffer uint64 ``(k - 1, N,
     (N + 63) // 64)`` and ``heads`` int64 ``(2, N)`` (each head's forward edges in the
-    window: ``pj[heads[0, x]:heads[1, x]]``), both overwritten; :func:`window_tables` of
+    window: ``pj[heads[0, x]:heads[1, x]]``), both overwritten; `window_tables` of
     the same window reads them.
     """
     n = W1.shape[0]
@@ -234,15 +234,15 @@ def window_closes(W1, el, k, lo, hi, bits, heads):
 @kernel(inline="always")
 def _from_start(fwd, m, j, s):
     """True when m forward edges of the window reach j from s (``fwd`` of
-    :func:`window_closes`)."""
+    `window_closes`)."""
     return (fwd[m - 1, j, s >> 6] >> np.uint64(s & 63)) & np.uint64(1) != np.uint64(0)
 
 
 @kernel
 def edge_lists(W1, Wc, dord, dsort, tau):
-    """The edges of weight >= tau listed for :func:`window_tables`, by distance.
+    """The edges of weight >= tau listed for `window_tables`, by distance.
 
-    Returns :class:`~.params.EdgeLists`: for each head nx, the tails j < nx of its
+    Returns `EdgeLists`: for each head nx, the tails j < nx of its
     forward edges (``pj[pptr[nx]:pptr[nx+1]]``, lengths ``pd`` increasing), and for each
     start s, the samples nx > s of its closing edges nx -> s (``cj`` / ``cd`` from
     ``cptr``). ``dord``, ``dsort``: each row's samples sorted by distance, and those
@@ -293,7 +293,7 @@ def edge_lists(W1, Wc, dord, dsort, tau):
 @kernel
 def clear_window(reach, by_start, slot, ent, count):
     """Reset the ``count`` entries ``ent`` of ``reach`` and ``slot`` (k-1, N, N) set by
-    :func:`window_tables` (with the same ``by_start``)."""
+    `window_tables` (with the same ``by_start``)."""
     n = reach.shape[1]
     nn = n * n
     for e in range(count):

@@ -3,7 +3,7 @@
 Each subcommand lives in its own module of this package and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` to a callable taking the
 parsed arguments and returning an exit code. Errors derived from
-:class:`robocage.errors.RobocageError` become one line on stderr and exit code 2; set
+`robocage.errors.RobocageError` become one line on stderr and exit code 2; set
 ``ROBOCAGE_DEBUG=1`` to see tracebacks.
 """
 

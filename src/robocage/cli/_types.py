@@ -44,7 +44,7 @@ def float_in(lo: float, hi: float, *, open_lo: bool = False) -> Callable[[str], 
 
 
 def limited(name: str) -> Callable[[str], float | int]:
-    """An argparse type for the value of :data:`robocage.limits.LIMITS` ``[name]``.
+    """An argparse type for the value of `robocage.limits.LIMITS` ``[name]``.
 
     The flag and a sweep configuration's field of the same name obey one limit, in the
     same words.

@@ -2,10 +2,10 @@
 
 Every subcommand takes its object with ``--shape`` (built-in syntax, a JSON shape file or
 a mesh file) and validates every output path *before* it starts work, under one policy
-(:func:`robocage._result.check_output_place`): missing folders are created when writing;
+(`robocage._result.check_output_place`): missing folders are created when writing;
 special file systems (``/proc``, ``/sys``, ``/dev``), devices and read-only places are
 refused. A result that was computed is never lost
-because writing it failed: :func:`write_or_fallback` writes it to a temporary path instead
+because writing it failed: `write_or_fallback` writes it to a temporary path instead
 and says where.
 """
 
@@ -53,7 +53,7 @@ SHAPE_HELP = ("rect:W,H | triangle:S | regular:N,R | circle:R | polygon:x1,y1;x2
 #: most boundary samples ``plan --samples`` accepts (the planner's own limit)
 MAX_SAMPLES = int(LIMITS["samples"].hi)
 
-#: largest accepted object height, mass and density (:data:`robocage.limits.LIMITS`)
+#: largest accepted object height, mass and density (`robocage.limits.LIMITS`)
 MAX_HEIGHT_M = float(LIMITS["height"].hi)
 MAX_MASS_KG = float(LIMITS["mass"].hi)
 MAX_DENSITY = float(LIMITS["density"].hi)
@@ -223,7 +223,7 @@ def parse_size(text: str, name: str = "--size") -> tuple[int, int]:
 
 
 def dumps(data: Any) -> str:
-    """The one JSON encoding (:func:`robocage._json.dumps`)."""
+    """The one JSON encoding (`robocage._json.dumps`)."""
     return _json.dumps(data)
 
 
@@ -243,7 +243,7 @@ def check_json_path(path: str | None, flag: str) -> Path | None:
 
 
 def check_output_dir(path: str | None, flag: str = "--out") -> Path | None:
-    """Validate an output folder before any work (:func:`robocage._result.check_output_place`).
+    """Validate an output folder before any work (`robocage._result.check_output_place`).
 
     The folder may exist (it must then be a writable directory) or not (it and its missing
     parents are created when writing; the nearest existing ancestor must be a writable
@@ -258,7 +258,7 @@ def write_or_fallback(write: Callable[[Path], Any], path: Path | str, what: str)
     """Call ``write(path)``; if that fails with an OS error, write to a temporary path.
 
     The result is never lost: on failure a warning line names the fallback path, which is
-    returned. A second failure raises :class:`OutputError`.
+    returned. A second failure raises `OutputError`.
     """
     p = Path(path)
     try:

@@ -26,7 +26,7 @@ NOTICE = ("robocage: compiling the planner's kernels once (about 25 s, and 30 s 
 
 @contextlib.contextmanager
 def compile_notice(stream: TextIO | None = None) -> Iterator[None]:
-    """Print :data:`NOTICE` to ``stream`` (stderr) at the first kernel compile in the block."""
+    """Print `NOTICE` to ``stream`` (stderr) at the first kernel compile in the block."""
     said: list[str] = []
 
     def say(name: str) -> None:

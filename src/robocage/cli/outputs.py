@@ -39,7 +39,7 @@ def vocabulary(doc: dict) -> dict:
 
 
 def plan_document(plan: Any) -> dict:
-    """The JSON output of ``robocage plan`` for a :class:`~robocage.planner.Plan`."""
+    """The JSON output of ``robocage plan`` for a `Plan`."""
     return vocabulary(plain(plan.to_json()))
 
 

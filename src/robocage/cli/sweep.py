@@ -56,7 +56,7 @@ def register(subparsers: Any) -> None:
 
 
 def check_results_path(path: str | os.PathLike | None, flag: str = "--results") -> None:
-    """A results file: the one output policy (:func:`robocage._result.check_output_place`)."""
+    """A results file: the one output policy (`robocage._result.check_output_place`)."""
     if path is None:
         return
     check_output_place(path, flag)

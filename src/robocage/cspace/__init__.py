@@ -1,16 +1,16 @@
 """Configuration space of a planar object among disk robots, and the certified caging test.
 
-The object (a :class:`~robocage.shapes.Polygon`, convex or not, or a
-:class:`~robocage.shapes.Disk`) moves in ``R^2 x S^1``; ``k`` disk robots of radius ``r``
+The object (a `Polygon`, convex or not, or a
+`Disk`) moves in ``R^2 x S^1``; ``k`` disk robots of radius ``r``
 sit at fixed positions ``c_i``. With ``O`` the shape in its object frame, the object at pose
 ``(p, theta)`` (rotation about the object-frame origin, then translation) collides with
 robot ``i`` iff ``dist(c_i, p + Rot(theta) O) < r``, i.e. iff ``p`` is in the open
 C-obstacle ``CO_i(theta) = (c_i - Rot(theta) O) (+) B_r``. Touching is allowed: the free
 space is closed. Every position in and out is in the user's object frame.
 
-:func:`check_cage` returns ``caged`` only with a proof, ``escapes`` only with an explicit
+`check_cage` returns ``caged`` only with a proof, ``escapes`` only with an explicit
 escape path that was re-checked collision-free, and ``uncertain`` otherwise, with the width
-of the band it could not resolve. :func:`cage_tolerance` gives the tolerance ``eps*``: the
+of the band it could not resolve. `cage_tolerance` gives the tolerance ``eps*``: the
 largest robot displacement under which the cage is still proven.
 
 The package is split along its seams: ``_validate`` (inputs, limits, internal frame),

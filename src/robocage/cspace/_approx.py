@@ -123,7 +123,7 @@ _PIECES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def convex_inner(shape: Shape, max_vertices: int) -> tuple[ConvexPiece, np.ndarray, float] | None:
-    """:func:`convex_piece`, cached per (immutable) shape object."""
+    """`convex_piece`, cached per (immutable) shape object."""
     per = _PIECES.setdefault(shape, {})
     if max_vertices not in per:
         per[max_vertices] = convex_piece(shape, max_vertices)

@@ -1,6 +1,6 @@
 """Rotation-limited combinatorial proof: the ring walk holds until rotation is blocked.
 
-Extends the theorem of :mod:`robocage.cspace._cycle` (same notation: convex piece ``K``
+Extends the theorem of `robocage.cspace._cycle` (same notation: convex piece ``K``
 around the origin, anchors ``c_i`` in every ``CO_i(theta)``) to cages that rely on the
 object not being able to rotate far.
 
@@ -16,7 +16,7 @@ C-obstacles (so it holds no free position). Then the object is caged.
 leaves ``(alpha, beta)``; let ``T`` be the first time it reaches ``alpha`` or ``beta``. On
 ``[0, T]`` the orientation stays in ``[alpha, beta]``, where the pair condition holds, so the
 winding number of ``Gamma(theta(t))`` around ``p(t)`` is constant (the local-constancy
-argument of :mod:`robocage.cspace._cycle`, which only needs the pair condition at the
+argument of `robocage.cspace._cycle`, which only needs the pair condition at the
 orientations the path visits), hence ``W != 0`` at ``T``: ``p(T)`` is a free position inside
 ``Gamma(theta(T))``, which contradicts the covering. So the orientation stays in
 ``(alpha, beta)``, the winding number stays ``W``, and positions stay inside curves in the

@@ -1,6 +1,6 @@
-"""The theta-slab engine of the caging test (see :func:`robocage.cspace.check_cage` Notes).
+"""The theta-slab engine of the caging test (see `robocage.cspace.check_cage` Notes).
 
-Works in the internal frame of :mod:`robocage.cspace._validate` (centred shape, robots
+Works in the internal frame of `robocage.cspace._validate` (centred shape, robots
 relative to their mean); the caller converts poses and paths.
 """
 
@@ -43,7 +43,7 @@ class Stop(enum.StrEnum):
 
 @dataclass(frozen=True)
 class EngineOutcome:
-    """What :meth:`_Engine.run` found (internal frame)."""
+    """What `_Engine.run` found (internal frame)."""
 
     verdict: Verdict
     slabs: list
@@ -98,7 +98,7 @@ def _hinted(slabs: list, hint: frozenset) -> set[int]:
 
 
 class _Engine:
-    """State of one :func:`check_cage` run (validated scene, caches)."""
+    """State of one `check_cage` run (validated scene, caches)."""
 
     def __init__(self, shape: Shape, robots: np.ndarray, r: float, pose: tuple,
                  band: float, max_slabs: int, *, g0: float = math.inf,
@@ -296,10 +296,10 @@ class _Engine:
 
     def reach(self, slabs: list, settle: bool = False,
               hint: frozenset | None = None) -> tuple[dict, Any, bool]:
-        """Inner free components reachable from the start: (parents, hit) of :meth:`bfs`.
+        """Inner free components reachable from the start: (parents, hit) of `bfs`.
 
         Slabs are computed lazily, outward from the start slabs in growing chunks (4, 8,
-        16, 16, ... per side: :data:`_LAZY_CHUNK`, :data:`_LAZY_MAX`), until
+        16, 16, ... per side: `_LAZY_CHUNK`, `_LAZY_MAX`), until
         no reached component borders a slab not yet computed: the slabs the object cannot
         reach are never built (a cage that limits rotation needs only part of the circle).
 
@@ -384,7 +384,7 @@ class _Engine:
 
         ``slabs`` may give a starting partition (e.g. the final one of a previous run on
         the same scene): any partition of ``S^1`` into closed slabs is valid for the proof.
-        ``hint``: slab keys to build first (see :meth:`reach`); the verdict does not depend
+        ``hint``: slab keys to build first (see `reach`); the verdict does not depend
         on it. The outcome carries the slab keys of a path to the unbounded component
         (``witness``), a hint for the next run: the path of the final partition when the
         cage is not proven, else the last one a refinement closed (empty if none).

@@ -1,7 +1,7 @@
 """Polygonal C-obstacles (GEOS) and paths inside polygons, for the slab engine.
 
-``c_obstacle`` draws the C-obstacle slice of a scene; :func:`mirror_place` places copies of
-a dilated shape at ``c_i - Rot(theta) O+``; :func:`path_in_polygon` builds a polyline
+``c_obstacle`` draws the C-obstacle slice of a scene; `mirror_place` places copies of
+a dilated shape at ``c_i - Rot(theta) O+``; `path_in_polygon` builds a polyline
 inside a polygon through a constrained Delaunay triangulation (witness paths).
 """
 

@@ -1,6 +1,6 @@
 """Input validation, size limits and the internal (centroid) frame of the certifier.
 
-Every public function of :mod:`robocage.cspace` takes positions in the user's object frame
+Every public function of `robocage.cspace` takes positions in the user's object frame
 (pose ``(0, 0, 0)`` is the shape exactly as given). Internally the certifier works in a
 frame whose object origin is the area centroid ``c`` of the shape and whose world origin
 is the mean robot position ``m``. With the centred shape ``O_c = O - c``, the object at user
@@ -45,7 +45,7 @@ __all__: list[str] = []
 
 
 def as_shape(shape: Any) -> Shape:
-    """A :class:`Polygon`, :class:`Disk` or :class:`MultiPiece` from a shape or a spec; checks the limits."""
+    """A `Polygon`, `Disk` or `MultiPiece` from a shape or a spec; checks the limits."""
     if isinstance(shape, (Polygon, Disk, MultiPiece)):
         shp: Shape = shape
     elif isinstance(shape, Shape):  # pragma: no cover - only the two concrete shapes exist
@@ -159,7 +159,7 @@ class Frame:
 
 
 def internal_frame(shape: Shape, robots: np.ndarray) -> tuple[Shape, Frame]:
-    """The centred shape and the :class:`Frame` mapping user coordinates to internal ones."""
+    """The centred shape and the `Frame` mapping user coordinates to internal ones."""
     centred = shape.centred()
     # centred() keeps the shape itself when its centroid is already at the origin
     c = np.zeros(2) if centred is shape else np.array(shape.centroid, dtype=float)

@@ -1,7 +1,7 @@
-"""The certified caging test :func:`check_cage` and the tolerance :func:`cage_tolerance`.
+"""The certified caging test `check_cage` and the tolerance `cage_tolerance`.
 
 Every position in and out is in the user's object frame; the work is done in the internal
-frame of :mod:`robocage.cspace._validate`.
+frame of `robocage.cspace._validate`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from .results import CageResult, CageTolerance, Verdict
 __all__ = ["check_cage", "cage_tolerance"]
 
 #: Slab budget of the verdict at the full radius of a formation that misses the
-#: requirement of :func:`cage_tolerance` (only reported, never used for a proof).
+#: requirement of `cage_tolerance` (only reported, never used for a proof).
 _QUICK_SLABS = 4 * N_SLABS0
 
 
@@ -296,7 +296,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     ----------
     shape : Polygon or Disk or str
         The object in the user's object frame (a string is parsed with
-        :func:`~robocage.shapes.parse_shape`). Any simple polygon, convex or not, or a disk
+        `parse_shape`). Any simple polygon, convex or not, or a disk
         (possibly off-centre).
     robots : array_like, shape (k, 2)
         Robot centres (m, user frame), k >= 1, pairwise at least ``2 r`` apart.
@@ -340,11 +340,11 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
         overlap each other (centres closer than ``2 r``, or identical).
     LimitExceededError
         Too many vertices or robots, a scene larger than ``max_scene_size`` or a band too
-        small for it (the limits of :class:`~robocage.config.CertifierTolerances`).
+        small for it (the limits of `CertifierTolerances`).
 
     Notes
     -----
-    **Order of the methods.** (1) The combinatorial proof of :mod:`robocage.cspace._cycle`
+    **Order of the methods.** (1) The combinatorial proof of `robocage.cspace._cycle`
     on a convex piece ``K`` inside the object (the object itself if convex; otherwise an
     eroded convex hull whose containment GEOS confirmed): robots whose distance is below
     ``w_min(K) + 2r`` block ``K`` at every orientation, and a closed walk of such pairs that
@@ -367,7 +367,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
       ``|p + Rot(theta) o - c_i| <= s + delta < r``; if ``s < 0``: the ball of radius ``-s``
       around the point ``o'`` lies in ``O`` and ``Rot(m_j - theta) o'`` is within ``delta`` of
       ``o'``, so ``O`` has a point within ``r - mu`` of it). Polygons are inscribed
-      (:func:`~robocage.minkowski.dilate` with ``inscribed=True``); ``mu`` = numeric margin.
+      (`dilate` with ``inscribed=True``); ``mu`` = numeric margin.
     * ``B_ij = c_i - Rot(m_j) (O (+) B_{r + delta_j + kappa + mu})`` (circumscribed) contains
       every ``CO_i(theta)``, theta in ``I_j``, with room ``kappa``.
 
@@ -400,7 +400,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     polyline through a constrained Delaunay triangulation), crosses to the next slab at a
     point of both components by rotating in place to the common slab boundary, and ends at
     a pose beyond ``R_c + rho + r`` from the mean robot position, from which translating
-    radially outward is free. The whole path is then re-checked by :func:`verify_path`
+    radially outward is free. The whole path is then re-checked by `verify_path`
     (exact clearance, Lipschitz-dense samples); only if that passes is the verdict
     ``escapes``.
 
@@ -413,7 +413,7 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     (GEOS rounding then scales with the size of the scene rather than its offset). This is
     a rigid change of coordinates, so verdicts carry over exactly; the escape path is
     converted back to the user's frame (rotations subdivided) and re-checked there by
-    :func:`verify_path` before it is returned.
+    `verify_path` before it is returned.
 
     A start pose that touches a robot (clearance below a few ``1e-9`` m) can be proven
     ``caged`` but not certified to escape (the Lipschitz re-check needs positive clearance),
@@ -449,7 +449,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                    upper_escape: bool = False, require: float = 0.0) -> CageTolerance:
     """Tolerance ``eps*`` (m): largest robot displacement under which the cage holds.
 
-    Sound test: the cage is certified by :func:`check_cage` with every robot
+    Sound test: the cage is certified by `check_cage` with every robot
     radius reduced by ``eps`` (a robot displaced by at most ``eps`` covers the shrunk disk
     around its planned position, so it blocks at least as much). Smaller robots only enlarge
     the free space, so the shrunk-radius cage is monotone in ``eps``; the function bisects
@@ -457,7 +457,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     therefore never larger than the truth (of the shrunk-radius test).
 
     The search starts from the closed-form lower bound of the combinatorial proof
-    (``(w_min + 2r - g*) / 2``, see :mod:`robocage.cspace._cycle`), which needs no slabs.
+    (``(w_min + 2r - g*) / 2``, see `robocage.cspace._cycle`), which needs no slabs.
     Above it the slab engine first brackets ``eps*`` by doubling steps (from 8
     resolutions), as tolerances are usually a small fraction of the robot radius and the
     checks that are not proven, refined down to the band, are the expensive ones; the
@@ -468,15 +468,15 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     Parameters
     ----------
     shape, robots, robot_radius, pose
-        As for :func:`check_cage`.
+        As for `check_cage`.
     resolution : float
         Stop bisecting when the unresolved interval ``[eps, upper]`` is narrower (m).
     band : float
-        ``band`` of each :func:`check_cage` call (m).
+        ``band`` of each `check_cage` call (m).
     max_slabs : int
         Slab budget of each call.
     combinatorial : bool
-        Use the combinatorial proofs (as in :func:`check_cage`).
+        Use the combinatorial proofs (as in `check_cage`).
     slabs : bool
         Also bisect with the slab engine above the combinatorial bound (slower; it can
         prove more for cages the combinatorial proofs do not capture). Always used when no

@@ -1,8 +1,8 @@
-"""Result values of the caging test: :class:`Verdict`, :class:`CageResult`, :class:`CageTolerance`.
+"""Result values of the caging test: `Verdict`, `CageResult`, `CageTolerance`.
 
 Both results are frozen values with the result protocol of robocage: ``to_json()`` (with
 ``schema_version``), ``plot(ax=None, **kw)`` returning a matplotlib Figure (drawn by
-:mod:`robocage.viz`), and ``save(path)`` by suffix. Lengths are metres, times seconds, and
+`robocage.viz`), and ``save(path)`` by suffix. Lengths are metres, times seconds, and
 every position is in the user's object frame.
 """
 
@@ -31,7 +31,7 @@ class Verdict(enum.StrEnum):
     UNCERTAIN = "uncertain"
 
 
-#: the three verdicts of :func:`~robocage.cspace.check_cage`, as strings
+#: the three verdicts of `check_cage`, as strings
 VERDICTS = tuple(v.value for v in Verdict)
 
 
@@ -41,7 +41,7 @@ def _deprecated(old: str, new: str) -> None:
 
 @dataclass(frozen=True)
 class CageResult(ResultMixin):
-    """Certified caging verdict of :func:`~robocage.cspace.check_cage`.
+    """Certified caging verdict of `check_cage`.
 
     Attributes
     ----------
@@ -57,7 +57,7 @@ class CageResult(ResultMixin):
         For ``escapes``: user-frame poses ``(x, y, theta)`` (theta unwrapped) from the start
         pose to a pose from which the object translates to infinity; the path is the linear
         interpolation of these poses and was re-checked by
-        :func:`~robocage.cspace.verify_path` in the user frame.
+        `verify_path` in the user frame.
     certify_seconds : float
         Wall time of the check (s).
     slabs : int
@@ -111,13 +111,13 @@ class CageResult(ResultMixin):
 
     @property
     def robots(self) -> np.ndarray:
-        """Deprecated alias of :attr:`robot_positions`."""
+        """Deprecated alias of `robot_positions`."""
         _deprecated("CageResult.robots", "robot_positions")
         return self.robot_positions
 
     @property
     def seconds(self) -> float:
-        """Deprecated alias of :attr:`certify_seconds`."""
+        """Deprecated alias of `certify_seconds`."""
         _deprecated("CageResult.seconds", "certify_seconds")
         return self.certify_seconds
 
@@ -145,7 +145,7 @@ class CageResult(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Draw the scene, the C-obstacle slice at the start angle and any escape path.
 
-        Delegates to :func:`robocage.viz.cage.plot_cage`; returns the matplotlib Axes.
+        Delegates to `robocage.viz.cage.plot_cage`; returns the matplotlib Axes.
         """
         from ..viz.cage import plot_cage
 
@@ -157,7 +157,7 @@ class CageResult(ResultMixin):
 
 @dataclass(frozen=True)
 class CageTolerance(ResultMixin):
-    """Tolerance ``eps*`` of a formation, from :func:`~robocage.cspace.cage_tolerance`.
+    """Tolerance ``eps*`` of a formation, from `cage_tolerance`.
 
     Attributes
     ----------
@@ -189,8 +189,8 @@ class CageTolerance(ResultMixin):
     escape_path : ndarray (M, 3) or None
         When ``verdict_at_zero`` is ``escapes``: its certified escape path (object poses
         ``x, y, theta`` in m and rad, user frame, re-checked by
-        :func:`~robocage.cspace.verify_path`), as :attr:`CageResult.escape_path`; else
-        None. Not in :meth:`to_json` (a check's own output carries the path).
+        `verify_path`), as `CageResult.escape_path`; else
+        None. Not in `to_json` (a check's own output carries the path).
     """
 
     eps_star: float
@@ -212,25 +212,25 @@ class CageTolerance(ResultMixin):
 
     @property
     def eps(self) -> float:
-        """Deprecated alias of :attr:`eps_star`."""
+        """Deprecated alias of `eps_star`."""
         _deprecated("CageTolerance.eps", "eps_star")
         return self.eps_star
 
     @property
     def resolution(self) -> float:
-        """Deprecated alias of :attr:`eps_star_resolution`."""
+        """Deprecated alias of `eps_star_resolution`."""
         _deprecated("CageTolerance.resolution", "eps_star_resolution")
         return self.eps_star_resolution
 
     @property
     def capped(self) -> bool:
-        """Deprecated alias of :attr:`eps_star_capped`."""
+        """Deprecated alias of `eps_star_capped`."""
         _deprecated("CageTolerance.capped", "eps_star_capped")
         return self.eps_star_capped
 
     @property
     def seconds(self) -> float:
-        """Deprecated alias of :attr:`certify_seconds`."""
+        """Deprecated alias of `certify_seconds`."""
         _deprecated("CageTolerance.seconds", "certify_seconds")
         return self.certify_seconds
 
@@ -252,7 +252,7 @@ class CageTolerance(ResultMixin):
                 f"{self.upper * 100:.3g} cm{uv}")
 
     def __str__(self) -> str:
-        """Return :meth:`describe`."""
+        """Return `describe`."""
         return self.describe()
 
     def to_json(self) -> dict:
@@ -276,7 +276,7 @@ class CageTolerance(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Bar of the proven and unresolved ``eps*`` against the robot radius; returns the Axes.
 
-        Delegates to :func:`robocage.viz.tolerance.plot_tolerance`.
+        Delegates to `robocage.viz.tolerance.plot_tolerance`.
         """
         from ..viz.tolerance import plot_tolerance
 

@@ -34,7 +34,7 @@ def sample_mesh(name: str = "bracket") -> Path:
     Parameters
     ----------
     name : str
-        A key of :data:`SAMPLES` (default ``"bracket"``).
+        A key of `SAMPLES` (default ``"bracket"``).
 
     Returns
     -------

@@ -1,10 +1,10 @@
 """Gymnasium environments of the caging transport (needs the ``rl`` extra: gymnasium).
 
-* :class:`RidgeTransportEnv`, registered as ``robocage/RidgeTransport-v0``: k robots carry
+* `RidgeTransportEnv`, registered as ``robocage/RidgeTransport-v0``: k robots carry
   a caged object over the ridge; the agent gives one planar velocity command per robot and
-  control period; the episode ends by the same monitor as :func:`robocage.sim.run_episode`.
-* :class:`FormationPolicy`: the virtual-leader formation controller as a scripted policy.
-* :func:`register_envs`: registers the environment. ``import robocage`` already arranges it
+  control period; the episode ends by the same monitor as `robocage.sim.run_episode`.
+* `FormationPolicy`: the virtual-leader formation controller as a scripted policy.
+* `register_envs`: registers the environment. ``import robocage`` already arranges it
   (at once if gymnasium is loaded, else right after ``import gymnasium``), because
   gymnasium 1.x does not load the ``gymnasium.envs`` plugin entry point.
 

@@ -1,13 +1,13 @@
 """A steppable transport episode: the one place the environment touches the simulator.
 
-:class:`SteppedEpisode` wraps the simulator's steppable :class:`robocage.sim.Episode`: the
-same scene, virtual-leader path and outcome monitor as :func:`robocage.sim.run_episode`,
+`SteppedEpisode` wraps the simulator's steppable `robocage.sim.Episode`: the
+same scene, virtual-leader path and outcome monitor as `robocage.sim.run_episode`,
 but the caller's velocity commands drive the robots, one control period at a time. The
 monitor runs at the same recording ticks (every ``record_dt`` = 16 ms), so an environment
 episode ends for exactly the reasons a batch episode does.
 
-The compiled MuJoCo model and the plan are built once per :class:`SteppedEpisode` and
-reused by every :meth:`SteppedEpisode.reset`.
+The compiled MuJoCo model and the plan are built once per `SteppedEpisode` and
+reused by every `SteppedEpisode.reset`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ __all__ = ["EpisodeState", "SteppedEpisode", "make_spec", "plan_attr"]
 
 
 def make_spec(shape_spec: str, robot_count: int | None = None, **kwargs: Any) -> Any:
-    """An :class:`robocage.sim.EpisodeSpec` (``shape_spec``, ``robot_count``, more fields)."""
+    """An `robocage.sim.EpisodeSpec` (``shape_spec``, ``robot_count``, more fields)."""
     from ..sim import EpisodeSpec
 
     return EpisodeSpec(shape_spec=shape_spec, robot_count=robot_count, **kwargs)
@@ -82,7 +82,7 @@ class SteppedEpisode:
         Object, robot count and size, period and time limit (``noise`` is applied by the
         caller, not here).
     plan : robocage.planner.Plan, optional
-        Reused if given; planned with :func:`robocage.planner.plan` otherwise.
+        Reused if given; planned with `robocage.planner.plan` otherwise.
     config : robocage.sim.EpisodeConfig, optional
         Scene, control limits and monitor thresholds (default scenario ``ridge-v1``).
     shape : Shape, optional

@@ -1,8 +1,8 @@
 """``RidgeTransportEnv``: the caging transport over the ridge as a Gymnasium environment.
 
 The scene, the virtual leader's path and the outcome monitor are those of
-:func:`robocage.sim.run_episode` (scenario ``ridge-v1``); the agent replaces the robots'
-formation controllers. One :meth:`~RidgeTransportEnv.step` applies one planar velocity
+`robocage.sim.run_episode` (scenario ``ridge-v1``); the agent replaces the robots'
+formation controllers. One `step` applies one planar velocity
 command per robot for one control period (``period`` seconds, all robots together).
 
 Observation (``Dict``; with ``flat=True`` the same values concatenated in this order into
@@ -28,7 +28,7 @@ from the previous command to ``max_accel * period``. With ``noise > 0`` each com
 Gaussian noise of standard deviation ``noise / period`` (m/s) per component (a position error
 of ``noise`` metres after one period: the controllers' control error), then the bounds.
 
-Reward per step (:class:`RewardWeights`)::
+Reward per step (`RewardWeights`)::
 
     progress * (d_goal_before - d_goal_after)                   # metres towards the goal
   - formation * (formation_error / eps_star) ** 2 * period      # deviation, in units of eps*
@@ -37,7 +37,7 @@ Reward per step (:class:`RewardWeights`)::
 
 ``d_goal`` is the distance (m) from the object reference point to the goal centre;
 ``formation_error`` is the largest rigid-fit residual (m) of a robot against the planned
-formation (:func:`robocage.sim.rigid_fit_residuals`).
+formation (`robocage.sim.rigid_fit_residuals`).
 
 Termination: the monitor's outcome ``delivered``, ``escaped``, ``jammed`` or ``unstable``.
 Truncation: ``max_time`` reached (outcome ``timeout``). ``info``: ``outcome`` (``None`` while
@@ -116,7 +116,7 @@ class RewardWeights:
 
 @dataclass(frozen=True)
 class EnvOptions:
-    """Less common settings of :class:`RidgeTransportEnv`.
+    """Less common settings of `RidgeTransportEnv`.
 
     Attributes
     ----------
@@ -163,9 +163,9 @@ class RidgeTransportEnv(gym.Env):
     Parameters
     ----------
     object : str or Shape
-        Anything :func:`robocage.shapes.parse_shape` takes (``"paper:b"``,
+        Anything `robocage.shapes.parse_shape` takes (``"paper:b"``,
         ``"rect:1,0.6"``, a polygon spec, a shape or mesh file, a shapely polygon, a
-        :class:`~robocage.shapes.Shape`); default ``"paper:b"``. A mesh given by its file is
+        `Shape`); default ``"paper:b"``. A mesh given by its file is
         simulated as the real mesh; a shape object as its planar shape extruded.
     robot_count : int, optional
         Number of robots; default the planner's least certified number.
@@ -352,7 +352,7 @@ class RidgeTransportEnv(gym.Env):
         return out
 
     def _formation_error(self, rob: np.ndarray) -> float:
-        """Largest rigid-fit residual (m) of a robot, as :func:`robocage.sim.rigid_fit_residuals`.
+        """Largest rigid-fit residual (m) of a robot, as `robocage.sim.rigid_fit_residuals`.
 
         In complex numbers: with the centred plan ``p`` and centred positions ``q``, the best
         rotation is ``z / |z|`` for ``z = sum(conj(p) q)``; the residuals are ``|q - rot p|``.

@@ -3,7 +3,7 @@
 At every step each robot aims at its slot at the end of the control period (the
 observation's ``slots``, the virtual leader one period ahead plus the robot's planned
 position), commands the constant velocity that reaches it in one period, and bounds the
-command like :class:`robocage.sim.RobotControllers`: norm at most ``max_speed``, change per
+command like `robocage.sim.RobotControllers`: norm at most ``max_speed``, change per
 step at most ``max_accel * period``.
 """
 
@@ -20,7 +20,7 @@ __all__ = ["FormationPolicy"]
 
 
 class FormationPolicy:
-    """Scripted policy for :class:`robocage.envs.RidgeTransportEnv`.
+    """Scripted policy for `robocage.envs.RidgeTransportEnv`.
 
     Parameters
     ----------

@@ -1,15 +1,15 @@
 """The whole task in a world as environments: one agent per robot, or one agent for all.
 
-Both environments run :class:`robocage.sim.task_episode.TaskSim` (the world in MuJoCo, the
+Both environments run `robocage.sim.task_episode.TaskSim` (the world in MuJoCo, the
 gather then the carry, the same outcome monitor as ``robocage task --simulate``) on a task
-planned by :func:`robocage.world.task.plan_task` (or given).
+planned by `robocage.world.task.plan_task` (or given).
 
-* :class:`WorldTransportParallelEnv`: a PettingZoo ``ParallelEnv``. Each robot is an agent
+* `WorldTransportParallelEnv`: a PettingZoo ``ParallelEnv``. Each robot is an agent
   (``robot0`` .. ``robot{k-1}``), an independent process with its own control period and
-  clock phase: one :meth:`~WorldTransportParallelEnv.step` advances the physics by
+  clock phase: one `step` advances the physics by
   ``step_time`` seconds; within it, each agent's action takes effect at its own ticks
   (``phase_i + n * period_i``) and is held until its next tick.
-* :class:`WorldTransportEnv`, registered as ``robocage/WorldTransport-v0`` (``world=``): the
+* `WorldTransportEnv`, registered as ``robocage/WorldTransport-v0`` (``world=``): the
   same with one Gymnasium agent commanding every robot (observations concatenated in robot
   order, actions ``(k, 2)``).
 
@@ -175,7 +175,7 @@ class WorldTransportParallelEnv(_ParallelBase):
     Parameters
     ----------
     world : str or World
-        A packaged world's name, a world file, or a :class:`robocage.world.World`.
+        A packaged world's name, a world file, or a `robocage.world.World`.
     shape : Shape or str
         The object.
     robot_count : int, optional
@@ -269,7 +269,7 @@ class WorldTransportParallelEnv(_ParallelBase):
 
 
 def parallel_env(**kw: Any) -> WorldTransportParallelEnv:
-    """PettingZoo's constructor convention: :class:`WorldTransportParallelEnv` ``(**kw)``."""
+    """PettingZoo's constructor convention: `WorldTransportParallelEnv` ``(**kw)``."""
     return WorldTransportParallelEnv(**kw)
 
 
@@ -284,7 +284,7 @@ except ImportError:  # pragma: no cover - gymnasium is the rl extra
 class WorldTransportEnv(_EnvBase):
     """The whole task as a Gymnasium environment with one agent commanding every robot.
 
-    Same parameters as :class:`WorldTransportParallelEnv`; observations are the robots'
+    Same parameters as `WorldTransportParallelEnv`; observations are the robots'
     concatenated (``k * (11 + 2 (k - 1))`` values), actions ``(k, 2)`` velocities (m/s).
     """
 

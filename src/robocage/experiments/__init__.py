@@ -1,18 +1,18 @@
 """Experiments: sweeps of episodes (local pool or Dask), the paper's experiment, reports.
 
-This package sits above :mod:`robocage.sim` and :mod:`robocage.planner`; the geometry core
-never imports it. Figures are drawn by :mod:`robocage.viz.report` (imported lazily).
+This package sits above `robocage.sim` and `robocage.planner`; the geometry core
+never imports it. Figures are drawn by `robocage.viz.report` (imported lazily).
 
-* :mod:`.config`: :class:`SweepConfig` (TOML, every grid entry validated);
-  :mod:`.tasks`: grid expansion and planning; :mod:`.results`: the results file and
-  :class:`ResultSet`; :mod:`.runner`: :func:`run_sweep` (resumable, local process pool or
-  Dask); :mod:`.registry`: which functions a configuration may name; :mod:`.sweep` gathers
+* `.config`: `SweepConfig` (TOML, every grid entry validated);
+  `.tasks`: grid expansion and planning; `.results`: the results file and
+  `ResultSet`; `.runner`: `run_sweep` (resumable, local process pool or
+  Dask); `.registry`: which functions a configuration may name; `.sweep` gathers
   their public names.
-* :mod:`.paper`: :func:`paper_config`, :func:`run_paper_experiment`.
-* :mod:`.claims`: the paper's claims and their verdicts (Wilson intervals, per controller).
-* :mod:`.analysis`: :func:`analyze` (the report's numbers, an :class:`Analysis`).
-* :mod:`.report`: :func:`build_report` (HTML + Markdown + CSV + raw results).
-* :mod:`.breaking`: :func:`run_breaking_experiment` (what breaks a cage).
+* `.paper`: `paper_config`, `run_paper_experiment`.
+* `.claims`: the paper's claims and their verdicts (Wilson intervals, per controller).
+* `.analysis`: `analyze` (the report's numbers, an `Analysis`).
+* `.report`: `build_report` (HTML + Markdown + CSV + raw results).
+* `.breaking`: `run_breaking_experiment` (what breaks a cage).
 """
 
 from __future__ import annotations

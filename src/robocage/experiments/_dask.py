@@ -1,7 +1,7 @@
 """Sweeps on a Dask distributed cluster: failures of the cluster are never episode results.
 
 * The address is checked, then probed with a bounded handshake (an HTTP server or a silent
-  port gives a :class:`~robocage.errors.ClusterError` within the timeout, and SIGTERM still
+  port gives a `ClusterError` within the timeout, and SIGTERM still
   interrupts the wait).
 * With no worker (at the start, or when all have left mid-sweep), the sweep reports
   "waiting for workers" and gives up after the timeout.
@@ -51,7 +51,7 @@ async def _identity(address: str, timeout: float) -> Any:
 
 
 def check_address(address: Any) -> str:
-    """Return ``address`` stripped, or raise :class:`ClusterError` at once (no network).
+    """Return ``address`` stripped, or raise `ClusterError` at once (no network).
 
     The form must be ``tcp://HOST:PORT`` (or another Dask protocol) with a port in 1..65535.
     """
@@ -71,7 +71,7 @@ def quiet_dask_logging(verbose: bool = False) -> Iterator[None]:
     """Keep Dask's (and its network stack's) log lines off stderr unless ``verbose``.
 
     A lost scheduler makes ``distributed`` log tracebacks of 30+ lines; the sweep says the
-    same in one :class:`ClusterError` line. Each of their loggers (``distributed.client``
+    same in one `ClusterError` line. Each of their loggers (``distributed.client``
     has its own stderr handler) gets a ``NullHandler`` and stops propagating for the
     duration (so Python's last-resort handler prints nothing either).
     """
@@ -97,7 +97,7 @@ def quiet_dask_logging(verbose: bool = False) -> Iterator[None]:
 
 
 def probe_scheduler(address: str, timeout: float = DASK_TIMEOUT) -> None:
-    """Raise :class:`ClusterError` unless a Dask scheduler answers at ``address`` in time."""
+    """Raise `ClusterError` unless a Dask scheduler answers at ``address`` in time."""
     address = check_address(address)
     try:
         reply = asyncio.run(_identity(address, timeout))
@@ -165,7 +165,7 @@ def run_dask(target: str, jobs: Sequence[Job], scheduler: Any, emit: Callable[[d
              verbose: bool = False) -> None:
     """Run ``jobs`` on a Dask cluster, calling ``emit`` with each row.
 
-    Dask's own log lines stay off stderr unless ``verbose`` (:func:`quiet_dask_logging`).
+    Dask's own log lines stay off stderr unless ``verbose`` (`quiet_dask_logging`).
 
     Raises
     ------

@@ -54,7 +54,7 @@ def execute(target: str, base: Mapping[str, Any], plan: dict | None, series: boo
     """Run one episode in a worker and return its row; never raises for an episode error.
 
     ``target`` is a ``module:function`` already allowed by the parent
-    (:func:`robocage.experiments.registry.resolve_target`).
+    (`robocage.experiments.registry.resolve_target`).
     """
     t0 = time.perf_counter()
     row: dict[str, Any] = {**base, "worker": f"{os.uname().nodename}:{os.getpid()}"}

@@ -1,8 +1,8 @@
 """The experiment's statistics: success cells, claim verdicts, eps*, Fig. 12, escape kinds.
 
-:func:`analyze` turns a results file (:class:`~robocage.experiments.sweep.ResultSet`) into an
-:class:`Analysis`: plain numbers, no figures and no files (see
-:mod:`robocage.experiments.report` for those, and :mod:`robocage.viz.report` for the
+`analyze` turns a results file (`ResultSet`) into an
+`Analysis`: plain numbers, no figures and no files (see
+`robocage.experiments.report` for those, and `robocage.viz.report` for the
 drawings, which receive these numbers).
 
 What the numbers are:
@@ -86,10 +86,10 @@ __all__ = [
 FIG12_MIN_GROWTH = 0.001
 
 def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
-    """Group episode rows (or their :func:`episode_fields`) into :class:`Cell` s.
+    """Group episode rows (or their `episode_fields`) into `Cell` s.
 
     Keys are ``(shape_spec, controller, robot_count, period, noise)`` with periods and noises
-    rounded to 6 decimals. Error rows count in :attr:`Cell.errors`, not in ``n``; malformed
+    rounded to 6 decimals. Error rows count in `Cell.errors`, not in ``n``; malformed
     rows are ignored.
     """
     acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
@@ -206,7 +206,7 @@ def eps_analysis(episodes: Iterable[Mapping[str, Any]],
     Parameters
     ----------
     episodes : iterable of dict
-        Episode rows or their :func:`episode_fields` (error and malformed rows are ignored).
+        Episode rows or their `episode_fields` (error and malformed rows are ignored).
     eps_stars : dict, optional
         ``(shape_spec, robot_count) -> eps*`` (m); default: the eps* the episodes report.
     robot_radius : float
@@ -361,7 +361,7 @@ class Analysis(ResultMixin):
     errors : tuple of dict
         Error rows (key, message).
     fig12 : tuple of dict
-        :func:`formation_error_stats` rows.
+        `formation_error_stats` rows.
     controllers : tuple of str
         Controller modes present in the results (at least ``virtual``).
     skipped : tuple of dict
@@ -415,7 +415,7 @@ class Analysis(ResultMixin):
                       "thresholds": list(self.thresholds), "robot_radius": self.robot_radius})
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """Draw the success-rate table (:func:`robocage.viz.report.plot_success`)."""
+        """Draw the success-rate table (`robocage.viz.report.plot_success`)."""
         from ..viz.report import plot_success
 
         out = plot_success(list(self.table), ax=ax, **kw)
@@ -426,7 +426,7 @@ def _grid_controllers(grid: Mapping[str, Any]) -> set[str]:
     """Return the controller modes a grid ran.
 
     Its ``controllers`` axis, its defaults' ``controller``, else the configuration's
-    (``_controllers`` / ``_controller``, set by :func:`analyze`), else ``virtual`` (what
+    (``_controllers`` / ``_controller``, set by `analyze`), else ``virtual`` (what
     every file before the leader mode ran).
     """
     ctl = (grid.get("controllers") or (grid.get("defaults") or {}).get("controller")
@@ -512,7 +512,7 @@ def _ctl_order(c: str) -> tuple[int, str]:
 
 def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCESS_RATE,
             failure_rate: float = FAILURE_RATE) -> Analysis:
-    """Compute the report's numbers from a results file or :class:`ResultSet`."""
+    """Compute the report's numbers from a results file or `ResultSet`."""
     rs = results if isinstance(results, ResultSet) else load_results(results)
     cfg = as_mapping(rs.config)
     defaults = as_mapping(cfg.get("defaults"))

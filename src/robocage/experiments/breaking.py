@@ -8,7 +8,7 @@ geometric grid, then bisects (geometric midpoints) the bracket between the last 
 still succeeds and the first that fails, every point with >= 10 seeds.
 
 Every round of every search runs through the sweep machinery
-(:func:`robocage.experiments.run_sweep`) into one results file, ``breaking/results.jsonl``:
+(`robocage.experiments.run_sweep`) into one results file, ``breaking/results.jsonl``:
 episodes already there are skipped, so an interrupted run resumes where it stopped and
 gives the same answer.
 
@@ -145,7 +145,7 @@ def breaking_search(evaluate: Callable[[list[tuple[Any, float]]], Mapping[tuple[
     ----------
     evaluate : callable
         Called with the round's ``[(search id, value), ...]``; returns a
-        :class:`PointStats` for each.
+        `PointStats` for each.
     searches : dict
         Search id -> its coarse grid of values (ascending).
     steps : int
@@ -154,7 +154,7 @@ def breaking_search(evaluate: Callable[[list[tuple[Any, float]]], Mapping[tuple[
     Returns
     -------
     dict
-        Search id -> value -> :class:`PointStats`.
+        Search id -> value -> `PointStats`.
     """
     points: dict[Any, dict[float, PointStats]] = {s: {} for s in searches}
     while True:
@@ -271,7 +271,7 @@ def _row(search: Mapping[str, Any], pts: Mapping[float, PointStats], plan: Mappi
 
 @dataclass(frozen=True)
 class BreakingResult(ResultMixin):
-    """The breaking analysis: one :class:`BreakingRow` per search, a verdict per object.
+    """The breaking analysis: one `BreakingRow` per search, a verdict per object.
 
     Attributes
     ----------
@@ -304,7 +304,7 @@ class BreakingResult(ResultMixin):
                       "rows": [r.to_json() for r in self.rows]})
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """eps*, breaking sigma and the error at breaking (:func:`robocage.viz.report.plot_breaking`)."""
+        """eps*, breaking sigma and the error at breaking (`robocage.viz.report.plot_breaking`)."""
         from ..viz.report import plot_breaking
 
         out = plot_breaking([r.to_json() for r in self.rows], ax=ax, **kw)
@@ -357,7 +357,7 @@ def _stats(value: float, fields: Sequence[Mapping[str, Any]]) -> PointStats:
 
 @dataclass(frozen=True)
 class BreakingOptions:
-    """What the breaking analysis searches (see :func:`run_breaking_experiment`).
+    """What the breaking analysis searches (see `run_breaking_experiment`).
 
     Attributes
     ----------
@@ -371,7 +371,7 @@ class BreakingOptions:
     episode, planner : str or None
         ``"module:function"`` of the sweep (tests pass cheap synthetic functions).
     grids : dict or None
-        Coarse grid per axis (default :data:`AXES`).
+        Coarse grid per axis (default `AXES`).
     """
 
     objects: Sequence[str] | None = None
@@ -401,13 +401,13 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
         Seeds per evaluated point (>= 10).
     reduced : bool
         Demo version: the prism only, its least k, sigma only, a 3-point grid
-        (:data:`REDUCED_AXES`) and one bisection step.
+        (`REDUCED_AXES`) and one bisection step.
     workers, scheduler, progress, verbose :
-        As for :func:`robocage.experiments.run_sweep`.
+        As for `robocage.experiments.run_sweep`.
     figures : bool
         Write ``breaking.png``.
     **options
-        :class:`BreakingOptions` fields.
+        `BreakingOptions` fields.
     """
     try:
         opt = BreakingOptions(**options)

@@ -1,7 +1,7 @@
 """The paper's claims (Section VI) as data, and verdicts the evidence supports.
 
-A claim is a list of :class:`Expectation` (object, robot counts, control period, noise,
-expected outcome). Each expectation is checked against the matching :class:`Cell` of
+A claim is a list of `Expectation` (object, robot counts, control period, noise,
+expected outcome). Each expectation is checked against the matching `Cell` of
 episodes, separately for every controller mode (``virtual``, ``leader``).
 
 A verdict rests on the 95 % Wilson interval of each cell's success rate, never on the point
@@ -157,14 +157,14 @@ class Cell:
 
     @property
     def robots(self) -> int:
-        """Deprecated name of :attr:`robot_count`."""
+        """Deprecated name of `robot_count`."""
         warnings.warn("Cell.robots is deprecated; use Cell.robot_count", DeprecationWarning,
                       stacklevel=2)
         return self.robot_count
 
     @property
     def object(self) -> str:
-        """Deprecated name of :attr:`shape_spec`."""
+        """Deprecated name of `shape_spec`."""
         warnings.warn("Cell.object is deprecated; use Cell.shape_spec", DeprecationWarning,
                       stacklevel=2)
         return self.shape_spec
@@ -321,7 +321,7 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
 )
 
 #: Judged from the fitted slope of the formation error against the period (see
-#: :func:`robocage.experiments.analysis.formation_error_stats`).
+#: `robocage.experiments.analysis.formation_error_stats`).
 FIG12_CLAIM = Claim(
     "error-grows-with-period",
     "The formation error grows with the length of the control time step (Fig. 12).",
@@ -385,7 +385,7 @@ def evaluate_claim(claim: Claim, cells: Mapping[tuple, Cell], controller: str = 
 
     ``cells`` are keyed ``(shape_spec, controller, robot_count, period, noise)`` with periods
     and noises rounded to 6 decimals (see
-    :func:`robocage.experiments.analysis.success_cells`).
+    `robocage.experiments.analysis.success_cells`).
     """
     evidence, statuses = [], []
     for e in claim.expectations:
@@ -527,14 +527,14 @@ def claim_variant(claim: Claim, label: str) -> Claim | None:
 
 
 def fig12_verdict(rows: Sequence[Mapping[str, Any]], controller: str) -> ClaimVerdict:
-    """Judge :data:`FIG12_CLAIM` from per-object slope fits under one controller.
+    """Judge `FIG12_CLAIM` from per-object slope fits under one controller.
 
-    Each row (from :func:`robocage.experiments.analysis.formation_error_stats`) gives the
+    Each row (from `robocage.experiments.analysis.formation_error_stats`) gives the
     slope of the max formation error against the period and its 95 % interval. An object
     *matches* when the interval's lower bound is above 0, *contradicts* when the growth
     over the periods tested is shown below ``min_growth`` (interval upper bound times the
     period range), and is ``consistent`` / ``leans against`` otherwise by its estimate.
-    A fit with fewer than :data:`FIG12_MIN_N` episodes at some period never matches or
+    A fit with fewer than `FIG12_MIN_N` episodes at some period never matches or
     contradicts (the same evidence standard as a cell).
     """
     evidence, statuses = [], []

@@ -1,20 +1,20 @@
 """Sweep configurations: TOML loading and validation of every grid entry.
 
-A sweep is described by a :class:`SweepConfig` (read from TOML with :func:`load_config`):
-one or more :class:`Grid` blocks, each the product objects x robot counts x controllers x
+A sweep is described by a `SweepConfig` (read from TOML with `load_config`):
+one or more `Grid` blocks, each the product objects x robot counts x controllers x
 control periods x noise levels x seeds. The robot counts may be relative to the planner's
 least certified count (``"least"``, ``"least+1"``), to the paper's count (``"paper"``,
 ``"paper+1"``) or explicit integers (3..64, as ``--robots``).
 
 Everything that can be checked without running an episode is checked here, before anything
-runs, in this order: the nesting depth (at most :data:`~robocage.limits.MAX_NESTING`), the
+runs, in this order: the nesting depth (at most `MAX_NESTING`), the
 size of every grid counted from the lengths of its axes before anything is built (at most
-:data:`MAX_EPISODES` episodes, :class:`~robocage.errors.LimitExceededError` otherwise), the
-JSON Schema ``sweep-config`` (:mod:`robocage.schema`; unknown fields, empty lists, types,
+`MAX_EPISODES` episodes, `LimitExceededError` otherwise), the
+JSON Schema ``sweep-config`` (`robocage.schema`; unknown fields, empty lists, types,
 controller names, and every value within the limit of the CLI flag it mirrors,
-:data:`robocage.limits.LIMITS`), then the rules a schema cannot say (unique grid names,
+`robocage.limits.LIMITS`), then the rules a schema cannot say (unique grid names,
 mass or density). Shapes and plans are checked when the tasks are expanded
-(:mod:`robocage.experiments.tasks`).
+(`robocage.experiments.tasks`).
 
 Examples
 --------
@@ -66,7 +66,7 @@ _LEAVES = frozenset({int, float, str, bool, type(None)})
 
 
 def _depth_problem(data: Any) -> str | None:
-    """Where ``data`` nests lists and tables deeper than :data:`MAX_NESTING` (iteratively)."""
+    """Where ``data`` nests lists and tables deeper than `MAX_NESTING` (iteratively)."""
     stack: list[tuple[Any, int]] = [(data, 1)]
     while stack:
         value, depth = stack.pop()
@@ -101,7 +101,7 @@ def _grid_count(data: Mapping[str, Any]) -> tuple[int, str]:
 
 
 def _check_counts(grids: list[tuple[str, Mapping[str, Any]]]) -> None:
-    """Bound every grid, and all together, by :data:`MAX_EPISODES` before building any."""
+    """Bound every grid, and all together, by `MAX_EPISODES` before building any."""
     total = 0
     for name, raw in grids:
         n, how = _grid_count(raw)
@@ -306,7 +306,7 @@ class Grid:
         Episode seeds.
     series_seeds : int
         Store the time series of the episodes whose seed is among the first
-        ``series_seeds`` seeds of :attr:`seeds` (for figures).
+        ``series_seeds`` seeds of `seeds` (for figures).
     defaults : tuple of (str, value)
         Episode-spec fields of this grid only, over the configuration's ``[defaults]``
         (e.g. ``planar_mode = "projection"``).
@@ -360,7 +360,7 @@ class Grid:
                 * len(self.periods) * len(self.noises) * len(self.seeds))
 
     def check_size(self) -> None:
-        """Raise :class:`~robocage.errors.LimitExceededError` above :data:`MAX_EPISODES`."""
+        """Raise `LimitExceededError` above `MAX_EPISODES`."""
         if self.size > MAX_EPISODES:
             raise LimitExceededError(f"grid {self.name!r} has {self.size} episodes, more than "
                                      f"the limit of {MAX_EPISODES} per sweep (MAX_EPISODES)")
@@ -387,7 +387,7 @@ class SweepConfig:
     grids : tuple of Grid
     defaults : tuple of (str, value)
         Episode-spec fields shared by every episode (e.g. ``robot_radius``, ``max_time``);
-        see :attr:`defaults_dict`.
+        see `defaults_dict`.
     episode : str
         A built-in name (``"simulate"``), a registered ``robocage.episodes`` entry point, or
         (only with ``allow_code``) ``"module:function"``; called as
@@ -397,11 +397,11 @@ class SweepConfig:
         robot_count, robot_radius=.., planar_mode=.., robot_height=..)`` and returning the
         plan as a dict with an int ``robot_count``; ``""`` runs episodes without plans.
     results : str
-        Results file (JSON Lines); relative paths are relative to :attr:`base_dir`.
+        Results file (JSON Lines); relative paths are relative to `base_dir`.
     base_dir : str
         Folder of the configuration file (``"."`` for in-memory configurations).
     allow_code : bool
-        The configuration is trusted as code (:func:`load_config` ``allow_code=True``, CLI
+        The configuration is trusted as code (`load_config` ``allow_code=True``, CLI
         ``--allow-code``): its ``episode`` / ``planner`` may name any ``module:function``.
         Never written to results files.
     """
@@ -420,7 +420,7 @@ class SweepConfig:
                   allow_code: bool = False) -> SweepConfig:
         """Build from the TOML structure (see the module docstring and ``data/paper.toml``).
 
-        ``allow_code=True`` trusts the configuration as code (see :attr:`allow_code`).
+        ``allow_code=True`` trusts the configuration as code (see `allow_code`).
         """
         if not isinstance(data, Mapping):
             raise ConfigError("sweep configuration must be a table")
@@ -463,7 +463,7 @@ class SweepConfig:
 
     @property
     def results_path(self) -> Path:
-        """The results file, resolved against :attr:`base_dir`."""
+        """The results file, resolved against `base_dir`."""
         p = Path(self.results)
         return p if p.is_absolute() else Path(self.base_dir) / p
 
@@ -473,7 +473,7 @@ class SweepConfig:
         return sum(g.size for g in self.grids)
 
     def grid(self, name: str) -> Grid:
-        """Return the grid called ``name`` (:class:`~robocage.errors.ConfigError` if none)."""
+        """Return the grid called ``name`` (`ConfigError` if none)."""
         for g in self.grids:
             if g.name == name:
                 return g
@@ -515,7 +515,7 @@ class SweepConfig:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> SweepConfig:
-        """Inverse of :meth:`to_json`."""
+        """Inverse of `to_json`."""
         d = dict(data)
         d["grid"] = d.pop("grids", [])
         return cls.from_dict(d)
@@ -533,7 +533,7 @@ def load_config(path: str | os.PathLike, *, allow_code: bool = False) -> SweepCo
     ConfigError
         If the file is missing, is not TOML, or describes an invalid sweep.
     LimitExceededError
-        If the grids hold more than :data:`MAX_EPISODES` episodes.
+        If the grids hold more than `MAX_EPISODES` episodes.
     """
     p = Path(path)
     text = read_text(p, "configuration file", ConfigError)

@@ -1,10 +1,10 @@
 """Episodes whose spec also sets the controller mode and the leader speed.
 
 The sweeps of the paper experiment and of the breaking analysis name
-:func:`simulate_controlled`: one MuJoCo episode (:func:`robocage.sim.run_episode`) whose
+`simulate_controlled`: one MuJoCo episode (`robocage.sim.run_episode`) whose
 spec may carry ``controller`` (``"virtual"`` / ``"leader"``) and ``leader_speed`` (m/s). When
 the simulation's episode spec has such a field the value goes there; otherwise into the
-episode's :class:`~robocage.sim.ControlConfig`.
+episode's `ControlConfig`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ _CONTROL_FIELDS = ("controller", "leader_speed")
 def _split_spec(spec: Mapping[str, Any]) -> tuple[dict, dict]:
     """(episode-spec fields, control fields the episode spec does not have).
 
-    Anything else is left to :meth:`robocage.sim.EpisodeSpec.from_json` to accept (older
+    Anything else is left to `robocage.sim.EpisodeSpec.from_json` to accept (older
     field names) or reject (unknown fields).
     """
     from ..sim import EpisodeSpec
@@ -108,7 +108,7 @@ def has_controller_axis() -> bool:
 
 
 def _run_sweep(cfg: Any, results: Path, **kw: Any) -> Any:
-    """:func:`run_sweep` of a configuration built here in code (trusted: ``allow_code``)."""
+    """`run_sweep` of a configuration built here in code (trusted: ``allow_code``)."""
     import inspect
 
     from .sweep import run_sweep

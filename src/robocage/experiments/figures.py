@@ -1,7 +1,7 @@
-"""Which figures the report draws, from which numbers (drawing itself: :mod:`robocage.viz.report`).
+"""Which figures the report draws, from which numbers (drawing itself: `robocage.viz.report`).
 
 Each figure is a ``(section, caption, png bytes, file name)`` tuple. The statistics come
-from an :class:`~robocage.experiments.analysis.Analysis`; only the time series and plan
+from an `Analysis`; only the time series and plan
 geometry are read from the results here.
 """
 

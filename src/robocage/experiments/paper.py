@@ -6,10 +6,10 @@ its ground projection (what the paper did); plus a period x noise heatmap for th
 (virtual controller only, to keep the run short).
 
 The default configuration ships as package data (``robocage/data/paper.toml``);
-:func:`paper_config` loads and adjusts it: every grid but the heatmap is run once per
+`paper_config` loads and adjusts it: every grid but the heatmap is run once per
 controller (a copy named ``"<grid>@leader"`` sets ``controller = "leader"`` in its episode
 defaults; the virtual grids keep their episode keys, so older results files resume).
-:func:`run_paper_experiment` runs the sweep (resumable) and writes the report.
+`run_paper_experiment` runs the sweep (resumable) and writes the report.
 
 Examples
 --------
@@ -106,7 +106,7 @@ def paper_config(seeds: int | None = None, periods: Sequence[float] | None = Non
                  reduced: bool = False, planar_mode: str | None = None,
                  config: str | os.PathLike | None = None,
                  controllers: Sequence[str] | None = None) -> SweepConfig:
-    """Build the paper experiment's :class:`SweepConfig`.
+    """Build the paper experiment's `SweepConfig`.
 
     Parameters
     ----------
@@ -173,11 +173,11 @@ def run_paper_experiment(seeds: int | None = None, out_dir: str | os.PathLike = 
     progress, figures : bool
         Progress bar; figures in the report.
     verbose : bool
-        Let Dask's own log lines through to stderr (see :func:`run_sweep`).
+        Let Dask's own log lines through to stderr (see `run_sweep`).
     sweep_config : SweepConfig, optional
-        Run this configuration instead of :func:`paper_config`'s.
+        Run this configuration instead of `paper_config`'s.
     **config_options
-        :func:`paper_config` options: ``periods``, ``reduced``, ``planar_mode``,
+        `paper_config` options: ``periods``, ``reduced``, ``planar_mode``,
         ``config``, ``controllers``.
 
     Returns

@@ -95,7 +95,7 @@ def resolve_target(name: Any, role: str, *, allow_code: bool = False) -> str:
 
 
 def load_target(target: str) -> Callable[..., Any]:
-    """Import a resolved ``module:function`` (from :func:`resolve_target`) and return it.
+    """Import a resolved ``module:function`` (from `resolve_target`) and return it.
 
     Raises
     ------

@@ -1,6 +1,6 @@
-"""The experiment report: HTML page, Markdown summary, CSV and JSON from an :class:`Analysis`.
+"""The experiment report: HTML page, Markdown summary, CSV and JSON from an `Analysis`.
 
-:func:`build_report` computes the :class:`~robocage.experiments.analysis.Analysis` of a
+`build_report` computes the `Analysis` of a
 results file and writes
 
 * ``report.html``: the page, styled by ``report.css`` and showing the PNG files of
@@ -74,7 +74,7 @@ figcaption { font-size: 13px; color: #444; }
 
 @dataclass(frozen=True)
 class Report(ResultMixin):
-    """Files written by :func:`build_report` and the analysis behind them."""
+    """Files written by `build_report` and the analysis behind them."""
 
     html_path: str
     markdown_path: str

@@ -1,4 +1,4 @@
-"""Results files of sweeps: JSON Lines rows, the one writer, and :class:`ResultSet`.
+"""Results files of sweeps: JSON Lines rows, the one writer, and `ResultSet`.
 
 Row layout (plain JSON, one row a line)::
 
@@ -19,15 +19,15 @@ Rules, chosen so that a results file is data that can be trusted:
   warning; it never replaces the real row. An ``error`` row may be superseded by a later
   row of the same key (``retry_errors``).
 * **Unreadable lines are counted**, never silently dropped: ``skipped_lines``.
-* **Nothing written is lost.** On resume (:func:`repair_results`) the size (at most
-  :data:`MAX_RESULTS_BYTES`) and the format (first line a sweep row) are checked before
+* **Nothing written is lost.** On resume (`repair_results`) the size (at most
+  `MAX_RESULTS_BYTES`) and the format (first line a sweep row) are checked before
   any repair; a complete last row without its newline is kept (the newline is added); only
   a last line that does not parse is cut, and its bytes go to ``RESULTS.corrupt``.
-* **Versions.** Rows carry :func:`robocage.versions.versions`; rows written before
+* **Versions.** Rows carry `robocage.versions.versions`; rows written before
   versions existed read as ``None`` versions. Rows without ``controller`` read as
   ``"virtual"``, older names (``k``, ``object``) as ``robot_count`` and ``shape_spec``.
-* **Writability first.** :class:`ResultsWriter` refuses directories, devices, read-only files
-  and read-only folders with a :class:`~robocage.errors.ResultsFileError` before anything
+* **Writability first.** `ResultsWriter` refuses directories, devices, read-only files
+  and read-only folders with a `ResultsFileError` before anything
   runs, and never appends to a file that is not a results file (one whose first line is not
   a sweep row: a configuration cannot make a sweep write into ``~/.bashrc``); a failed write
   (disk full) stops the sweep with every earlier row intact.
@@ -56,7 +56,7 @@ __all__ = ["read_results", "repair_results", "Repair", "MAX_RESULTS_BYTES", "Res
            "normalize_row", "VOLATILE_FIELDS", "final_rows"]
 
 #: fields that depend on the machine and load, not on the episode (excluded by
-#: :func:`row_signature` when comparing runs)
+#: `row_signature` when comparing runs)
 VOLATILE_FIELDS = frozenset({"wall_seconds", "realtime_factor", "plan_seconds", "setup_seconds",
                              "worker"})
 
@@ -122,7 +122,7 @@ def _parse_row(line: bytes, number: int) -> dict[str, Any] | None:
 
 @dataclass(frozen=True)
 class Repair:
-    """What :func:`repair_results` did to the end of a results file.
+    """What `repair_results` did to the end of a results file.
 
     Attributes
     ----------
@@ -157,8 +157,8 @@ def _check_size(p: Path) -> None:
 def repair_results(path: str | os.PathLike) -> Repair:
     """Make the end of a results file whole, losing nothing.
 
-    Size and format are checked first (:data:`MAX_RESULTS_BYTES`, a regular file whose first
-    line is a sweep row; :class:`~robocage.errors.ResultsFileError` otherwise, and nothing is
+    Size and format are checked first (`MAX_RESULTS_BYTES`, a regular file whose first
+    line is a sweep row; `ResultsFileError` otherwise, and nothing is
     changed). Then, if the file does not end with a newline:
 
     * a last line that is a complete row is kept, and the newline is added;
@@ -166,7 +166,7 @@ def repair_results(path: str | os.PathLike) -> Repair:
       appended to ``RESULTS.corrupt`` next to the file (flushed before the cut).
 
     Lines in the middle of the file are never changed (unreadable ones are counted by
-    :func:`read_results`).
+    `read_results`).
     """
     p = Path(path)
     if not (p.exists() or p.is_symlink()):
@@ -210,13 +210,13 @@ def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[di
     path : path
         JSON Lines file; a missing file has no rows.
     repair : bool
-        First make the end of the file whole (:func:`repair_results`: a complete last row
+        First make the end of the file whole (`repair_results`: a complete last row
         gets its newline; an unparsable last line is moved to ``RESULTS.corrupt``).
 
     Returns
     -------
     rows : list of dict
-        In file order, normalised (:func:`normalize_row`); each knows its ``line``.
+        In file order, normalised (`normalize_row`); each knows its ``line``.
     skipped_lines : int
         Lines that were not complete JSON row objects (counted, ignored).
 
@@ -224,7 +224,7 @@ def read_results(path: str | os.PathLike, repair: bool = False) -> tuple[list[di
     ------
     ResultsFileError
         If the path cannot be read (a directory, no permission), or is larger than
-        :data:`MAX_RESULTS_BYTES`.
+        `MAX_RESULTS_BYTES`.
     """
     p = Path(path)
     if repair:
@@ -282,7 +282,7 @@ def _looks_like_results(path: Path) -> bool:
 
 
 def check_results_path(path: Path) -> None:
-    """Raise :class:`ResultsFileError` unless ``path`` can be appended to as a results file."""
+    """Raise `ResultsFileError` unless ``path`` can be appended to as a results file."""
     if path.is_dir():
         raise ResultsFileError(f"results file {path} is a directory")
     if path.exists():
@@ -309,7 +309,7 @@ class ResultsWriter:
     """The one writer of a results file: checks it, locks it, appends whole rows.
 
     Each row is one line, flushed and fsync'ed. A write that fails (disk full, file size
-    limit) is cut back to the last complete row and raises :class:`ResultsFileError`.
+    limit) is cut back to the last complete row and raises `ResultsFileError`.
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -356,7 +356,7 @@ class ResultsWriter:
 
 
 def row_signature(row: Mapping[str, Any]) -> str:
-    """Return the row as canonical JSON without machine-dependent fields (:data:`VOLATILE_FIELDS`)."""
+    """Return the row as canonical JSON without machine-dependent fields (`VOLATILE_FIELDS`)."""
 
     def strip(v: Any) -> Any:
         if isinstance(v, Mapping):
@@ -401,7 +401,7 @@ class ResultSet(ResultMixin):
 
     @property
     def dropped(self) -> int:
-        """Deprecated name of :attr:`skipped_lines`."""
+        """Deprecated name of `skipped_lines`."""
         warnings.warn("ResultSet.dropped is deprecated; use skipped_lines",
                       DeprecationWarning, stacklevel=2)
         return self.skipped_lines
@@ -417,7 +417,7 @@ class ResultSet(ResultMixin):
         return [None if v is None else dict(v) for v in self.version_sets]
 
     def sweep_config(self) -> Any:
-        """Return the :class:`~robocage.experiments.config.SweepConfig` of the latest run, or None."""
+        """Return the `SweepConfig` of the latest run, or None."""
         from .config import SweepConfig
 
         return SweepConfig.from_json(self.config) if self.config else None
@@ -442,8 +442,8 @@ class ResultSet(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Success rate per (object, controller, robots) and period; returns the Axes.
 
-        The statistics are computed first (:func:`robocage.experiments.analysis.success_cells`)
-        and drawn by :func:`robocage.viz.report.plot_success`.
+        The statistics are computed first (`robocage.experiments.analysis.success_cells`)
+        and drawn by `robocage.viz.report.plot_success`.
         """
         from ..viz.report import plot_success
         from .analysis import success_cells
@@ -460,7 +460,7 @@ def version_key(v: Any) -> tuple[tuple[str, str], ...] | None:
 
 
 def load_results(path: str | os.PathLike) -> ResultSet:
-    """Read a results file into a :class:`ResultSet`.
+    """Read a results file into a `ResultSet`.
 
     Warns (``UserWarning``) when rows were ignored as duplicates of final rows.
 

@@ -1,22 +1,22 @@
 """Running a sweep: resumable, on a local process pool or a Dask cluster.
 
-:func:`run_sweep` works in this order, so that nothing runs before everything is known to
+`run_sweep` works in this order, so that nothing runs before everything is known to
 be right:
 
 1. the results file is checked (writable regular file or new file in a writable folder)
    and locked (one writer);
-2. its end is made whole, losing nothing (:func:`~robocage.experiments.results.repair_results`:
+2. its end is made whole, losing nothing (`repair_results`:
    size and format first; a complete last row gets its newline, a half row is moved to
    ``RESULTS.corrupt``), its rows are read (unreadable lines counted); rows written by
-   other :func:`~robocage.versions.versions` stop the sweep unless ``allow_mixed``;
-3. every grid entry is checked and planned (:func:`~robocage.experiments.tasks.expand_tasks`);
+   other `versions` stop the sweep unless ``allow_mixed``;
+3. every grid entry is checked and planned (`expand_tasks`);
    every stored plan row of the built-in planner is re-certified before it is reused;
 4. the episodes not yet in the file run, each finished row appended at once (flushed and
    fsync'ed by the parent only).
 
 Ctrl-C and SIGTERM stop cleanly (``interrupted``); a SIGKILL loses at most the rows in
 flight, and the pool's workers exit with their parent. A lost Dask cluster raises
-:class:`~robocage.errors.ClusterError` and writes no row for the episodes that did not run.
+`ClusterError` and writes no row for the episodes that did not run.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ __all__ = ["SweepSummary", "run_sweep"]
 
 @dataclass(frozen=True)
 class SweepSummary(ResultMixin):
-    """What a call of :func:`run_sweep` did.
+    """What a call of `run_sweep` did.
 
     Attributes
     ----------
@@ -94,7 +94,7 @@ class SweepSummary(ResultMixin):
 
     @property
     def episodes_per_second(self) -> float:
-        """Episodes finished per second of :attr:`wall_seconds`."""
+        """Episodes finished per second of `wall_seconds`."""
         return self.ran / self.wall_seconds if self.wall_seconds > 0 else 0.0
 
     @property
@@ -113,7 +113,7 @@ class SweepSummary(ResultMixin):
         return d
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Bar chart of ok / error / skipped episodes (:func:`robocage.viz.report.plot_summary`)."""
+        """Bar chart of ok / error / skipped episodes (`robocage.viz.report.plot_summary`)."""
         from ..viz.report import plot_summary
 
         out = plot_summary(self, ax=ax, **kwargs)
@@ -224,7 +224,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
     ----------
     config : SweepConfig
     results : path, optional
-        Results file (JSON Lines); default :attr:`SweepConfig.results_path`.
+        Results file (JSON Lines); default `SweepConfig.results_path`.
     workers : int, optional
         Local worker processes (default: the number of CPUs, at most the number of episodes).
     scheduler : str or distributed.Client, optional
@@ -246,7 +246,7 @@ def run_sweep(config: SweepConfig, results: str | os.PathLike | None = None, *, 
         Seconds to wait for a Dask scheduler to answer, and for its first worker.
     verbose : bool
         Let Dask's own log lines through to stderr (off by default: a lost cluster is one
-        :class:`~robocage.errors.ClusterError` line).
+        `ClusterError` line).
 
     Returns
     -------

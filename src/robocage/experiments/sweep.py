@@ -2,11 +2,11 @@
 
 This module gathers the public names of the sweep engine, which lives in
 
-* :mod:`.config`: :class:`Grid`, :class:`SweepConfig`, :func:`load_config` (TOML, validation);
-* :mod:`.registry`: which episode and planner functions a configuration may name;
-* :mod:`.tasks`: the built-in :func:`simulate` and :func:`plan_object`, :func:`expand_tasks`;
-* :mod:`.results`: the results file (JSON Lines), :class:`ResultSet`, :func:`load_results`;
-* :mod:`.runner`: :func:`run_sweep` and its :class:`SweepSummary`.
+* `.config`: `Grid`, `SweepConfig`, `load_config` (TOML, validation);
+* `.registry`: which episode and planner functions a configuration may name;
+* `.tasks`: the built-in `simulate` and `plan_object`, `expand_tasks`;
+* `.results`: the results file (JSON Lines), `ResultSet`, `load_results`;
+* `.runner`: `run_sweep` and its `SweepSummary`.
 
 Examples
 --------

@@ -1,11 +1,11 @@
 """Sweep tasks: the built-in episode and planner functions, planning, grid expansion, keys.
 
-:func:`expand_tasks` turns a :class:`~robocage.experiments.config.SweepConfig` into the list
-of :class:`Task` s to run. Every grid entry is checked on the way, before any episode runs:
-the functions must be allowed (:mod:`robocage.experiments.registry`), every shape must parse,
+`expand_tasks` turns a `SweepConfig` into the list
+of `Task` s to run. Every grid entry is checked on the way, before any episode runs:
+the functions must be allowed (`robocage.experiments.registry`), every shape must parse,
 every episode spec must be valid, and every (object, robot count) must plan. A plan that
 fails is deterministic and needs no infrastructure, so it is a
-:class:`~robocage.errors.ConfigError` naming the grid entries, not a row of errors.
+`ConfigError` naming the grid entries, not a row of errors.
 
 Plans are computed once per (object, robot count, robot size, planar mode) and reused from
 the results file's ``"plan"`` rows.
@@ -31,7 +31,7 @@ from .registry import BUILTIN_EPISODES, BUILTIN_PLANNERS, load_target, resolve_t
 __all__ = ["Task", "simulate", "plan_object", "canonical_key", "expand_tasks",
            "SERIES_FIELDS"]
 
-#: time series kept in the results file by :func:`simulate` (the report's figures use them)
+#: time series kept in the results file by `simulate` (the report's figures use them)
 SERIES_FIELDS = ("t", "pairs", "distances", "deviation", "tracking", "object_pose")
 
 
@@ -118,11 +118,11 @@ def simulate(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
     Parameters
     ----------
     spec : dict
-        :class:`robocage.sim.EpisodeSpec` fields (JSON form) and ``controller``.
+        `robocage.sim.EpisodeSpec` fields (JSON form) and ``controller``.
     plan : dict or None
-        :meth:`robocage.planner.Plan.to_json` output; ``None`` lets the episode plan itself.
+        `robocage.planner.Plan.to_json` output; ``None`` lets the episode plan itself.
     series : bool
-        Include the downsampled time series (:data:`SERIES_FIELDS`) in the result.
+        Include the downsampled time series (`SERIES_FIELDS`) in the result.
     """
     from ..sim import run_episode
 
@@ -145,7 +145,7 @@ simulate.episode_key = _sim_key  # type: ignore[attr-defined]
 
 def plan_object(shape_spec: str, robot_count: int | None, *, robot_radius: float = 0.15,
                 planar_mode: str = "band", robot_height: float = 0.28) -> dict[str, Any]:
-    """Planner function of the default sweeps: :func:`robocage.planner.plan` as JSON.
+    """Planner function of the default sweeps: `robocage.planner.plan` as JSON.
 
     Parameters
     ----------
@@ -176,7 +176,7 @@ class Task:
     key : str
         Episode key (the row key in the results file).
     spec : tuple of (str, value)
-        Episode-spec fields (see :attr:`spec_dict`).
+        Episode-spec fields (see `spec_dict`).
     label : str
         Robot-count label of the grid (``"least"``, ``"least+1"``, ``"4"``, ...).
     plan_key : str or None
@@ -229,7 +229,7 @@ class _Planner:
               defaults: Mapping[str, Any]) -> dict:
         """Return a stored plan row after re-certifying it (built-in planner only).
 
-        Raises :class:`~robocage.errors.StoredPlanError` naming the file, line and key.
+        Raises `StoredPlanError` naming the file, line and key.
         """
         key = row.get("key")
         if self.target not in BUILTIN_PLANNERS.values() or key in self.verified:
@@ -266,7 +266,7 @@ class _Planner:
         return f"plan|{obj}|{request}|{digest}"
 
     def get(self, obj: str, request: str | int, defaults: Mapping[str, Any]) -> dict:
-        """Return the plan row (``status`` ok), or raise :class:`ConfigError` with the reason."""
+        """Return the plan row (``status`` ok), or raise `ConfigError` with the reason."""
         key = self.key(obj, request, defaults)
         row = self.known.get(key)
         if row is not None and row.get("status") == "ok":
@@ -364,7 +364,7 @@ def expand_tasks(cfg: SweepConfig, known_plans: Mapping[str, dict] | None = None
     plans_source : str
         Where ``known_plans`` were read (``"results file r.jsonl"``), for messages. Each
         stored plan of the built-in planner is re-certified before it is used
-        (:func:`robocage.planner.verify.verify_plan`).
+        (`robocage.planner.verify.verify_plan`).
 
     Returns
     -------

@@ -1,9 +1,9 @@
 """The whole task across worlds: worlds x objects x controllers x periods x seeds.
 
-For each world and object the task is planned once (:func:`robocage.world.task.plan_task`,
+For each world and object the task is planned once (`robocage.world.task.plan_task`,
 the least certified k); a task that cannot be planned (no route, no gather) is reported with
 its reason and runs no episode. Every planned task is simulated
-(:func:`robocage.sim.task_episode.run_task_episode`) under each controller, period and seed,
+(`robocage.sim.task_episode.run_task_episode`) under each controller, period and seed,
 on the local process pool or a Dask cluster (the sweep machinery's workers); each episode is
 one line of ``results.jsonl``, keyed by ``world|object|controller|period|noise|seed``, so a
 rerun with the same folder skips the episodes already there (resumable) and gives the same
@@ -11,7 +11,7 @@ report. The report (``report.json``, ``report.md``, ``worlds.png``) gives, per w
 controller and period, the delivered fraction with its 95 % Wilson interval, the outcomes,
 the median formation error against the least eps* along the route, the least robot-wall gap,
 and the median times to gather and to deliver. Each controller's route is planned for the
-formation error it is expected to have (:data:`FORMATION_ERROR`: 2 cm virtual, 4 cm leader).
+formation error it is expected to have (`FORMATION_ERROR`: 2 cm virtual, 4 cm leader).
 """
 
 from __future__ import annotations

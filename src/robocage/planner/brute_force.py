@@ -1,4 +1,4 @@
-"""Exhaustive enumeration of formations: the reference of :func:`fast_search` in the tests.
+"""Exhaustive enumeration of formations: the reference of `fast_search` in the tests.
 
 Lengths are metres, angles radians; index tuples are increasing sample indices (boundary
 order).
@@ -39,9 +39,9 @@ def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha,
     """Exhaustive enumeration of every k-subset of the samples (reference for the tests).
 
     The immobilization test sorts the k normal angles of every subset
-    (:func:`robocage.immobilization.angular_gaps`), e_t is the min depth over the cyclic
+    (`robocage.immobilization.angular_gaps`), e_t is the min depth over the cyclic
     boundary-order pairs and the scatter uses the same formula; it shares only the depth
-    and distance tables with :func:`fast_search`.
+    and distance tables with `fast_search`.
     """
     k = _int_param("k", k, 3)
     a = _alpha(alpha)

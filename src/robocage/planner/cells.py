@@ -1,6 +1,6 @@
 """The mean-distance cells of the pruned top-list searches (convex and non-convex).
 
-See :func:`_top_by_cells` and the "formation search" section of the design notes.
+See `_top_by_cells` and the "formation search" section of the design notes.
 """
 
 from __future__ import annotations
@@ -26,14 +26,14 @@ _MAX_CELLS = 48.0
 _EDGE_REL = 1e-9
 #: The profile arrays of a cells' result (none kept).
 _NO_PROFILE = np.empty(0)
-#: Samples per block of the perimeter bounds (:func:`_mu_range`).
+#: Samples per block of the perimeter bounds (`_mu_range`).
 _PERIMETER_BLOCK = 4
 
 
 def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
                   count: float, seeded: K.Cycles | K.SpanCycles, only_start: int,
                   span: Callable | None = None) -> K.Cycles | None:
-    """Find the exact top list by the mu-cells (:func:`_cells`) from the seeded one.
+    """Find the exact top list by the mu-cells (`_cells`) from the seeded one.
 
     ``seeded`` holds the top list of the seeds (a search's result), whose worst scatter
     is sigma when it is full. When T_tau (``count`` cycles of the pair
@@ -104,7 +104,7 @@ _WIDE_WINDOW = 0.25
 #: The aspiration cut of the pruned top-list search starts at this multiple of the best
 #: seed's scatter (plus ``_ASPIRATION_FLOOR * lmax**3`` m^3, so that a zero-scatter seed,
 #: robots exactly evenly spread, gives a positive cut) and grows while fewer than top_m
-#: members lie below it (:func:`_aspiration_growth`).
+#: members lie below it (`_aspiration_growth`).
 _ASPIRATION_START = 1.25
 _ASPIRATION_FLOOR = 1e-10
 #: Aspiration only pays when the matrix count of T_tau exceeds this multiple of top_m.
@@ -115,7 +115,7 @@ _ASPIRATION_MIN_GAIN = 2.0
 
 
 def _floor_cut(k: int, mu_rng: tuple) -> float:
-    """Find the scatter cut (m^3) below which the cells of :func:`_cells` keep their least width.
+    """Find the scatter cut (m^3) below which the cells of `_cells` keep their least width.
 
     A cell is ``max(2 delta, (mu_max - mu_min) / _MAX_CELLS)`` wide, with ``delta =
     sqrt(k c / mu)``: under this cut (at ``mu_min``) the cells and their windows are
@@ -129,7 +129,7 @@ def _floor_cut(k: int, mu_rng: tuple) -> float:
 
 
 #: The largest growth of the aspiration cut; members below 1 / this of the cut lie "far
-#: below" it (:func:`_top_by_cells`).
+#: below" it (`_top_by_cells`).
 _FAR_BELOW = 64.0
 
 
@@ -143,7 +143,7 @@ def _aspiration_growth(found: int, top_m: int, k: int, stalled: bool = False) ->
     members found sit far below the cut (a symmetric shape has many formations of nearly
     zero scatter) and the next ones lie an unknown way above it, so the cut grows by the
     largest factor (the 5-point star at k = 5: 11 rounds -> 5), from at least the floor
-    cut (:func:`_floor_cut`; a round found its 39 members of scatter 1e-13 m^3 under a
+    cut (`_floor_cut`; a round found its 39 members of scatter 1e-13 m^3 under a
     cut of 3e-11, the next one the same 39 at the floor 3e-7, the third all 64 at 64
     times the floor: now the second).
     """
@@ -173,10 +173,10 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     The edge lists at tau, the dense maps of the window tables, ``reach`` (bool) and
     ``slot`` (int32) (each cell sets and then clears its own entries), the first indices
     of a window's cycles, and the bit rows and head ranges of
-    :func:`robocage._kernels.window_closes`.
+    `robocage._kernels.window_closes`.
     """
     dord, dsort = _sorted_rows(t)
-    # reach and slot: t's work arrays, all clear again after each cell (:func:`_cells`)
+    # reach and slot: t's work arrays, all clear again after each cell (`_cells`)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
             t.work("cell reach", (k - 1, t.n, t.n), np.bool_),
             t.work("cell slot", (k - 1, t.n, t.n), np.int32), np.empty(t.n, dtype=np.bool_),
@@ -187,15 +187,15 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
 def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
            init: K.TopInit, sigma: float, only_start: int, work: tuple,
            span: Callable | None = None) -> K.Cycles:
-    """Search the mu-cells of ``mu_rng`` (:func:`_mu_range`) for the top list under sigma.
+    """Search the mu-cells of ``mu_rng`` (`_mu_range`) for the top list under sigma.
 
     Every formation with scatter <= sigma has all its adjacent distances within
     ``sqrt(k sigma / mu)`` of its mean mu, so each cell of mean distances only needs the
     edges in that window, with its own reachability tables. Returns the formations
-    visited, the top list and the best e_t of all the cells (:class:`robocage._kernels.Cycles`
+    visited, the top list and the best e_t of all the cells (`robocage._kernels.Cycles`
     without profile).
 
-    ``work`` is :func:`_cell_work`. ``span(reach_t, run)`` runs the span-aware search of a
+    ``work`` is `_cell_work`. ``span(reach_t, run)`` runs the span-aware search of a
     cell instead of the convex one (with the window's reachability laid out by start,
     ``reach_t[h, s, nx]``).
     """
@@ -260,7 +260,7 @@ def _mu_range(t: SearchTables, k: int, tau: float, lmin: float,
     at 1 cm sampling, 3-10x cheaper than the samples' own programmes, convex or not: the
     cells out of range hold no cycle and cost one cheap test). Returns ``(mu_min, mu_max,
     xmax, ymin)``: no cycle has every edge longer than ``xmax`` or every edge shorter than
-    ``ymin`` (:func:`robocage._kernels.perimeter_bounds`).
+    ``ymin`` (`robocage._kernels.perimeter_bounds`).
     """
     pmin, pmax, xmax, ymin = K.perimeter_bounds(t.W1, t.Wc, t.dist, k, float(tau),
                                                 _PERIMETER_BLOCK)

@@ -1,6 +1,6 @@
 """Certification of one candidate formation for the planner (the calls into cspace).
 
-The certifier is imported lazily: without :mod:`robocage.cspace` the planner still runs,
+The certifier is imported lazily: without `robocage.cspace` the planner still runs,
 and every candidate reads ``not certified``.
 """
 
@@ -37,10 +37,10 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
 
     First the certified escape paths of earlier candidates (``escapes``, a list this
     appends the new ones to): candidates of one search are often near-copies of each
-    other, and one such path that :func:`robocage.cspace.verify_path` re-checks (exact
+    other, and one such path that `robocage.cspace.verify_path` re-checks (exact
     clearance on Lipschitz-dense samples, ending beyond the robots' reach) is a proof of
     ``escapes`` for these robots too, at a few ms. Else one
-    :func:`robocage.cspace.cage_tolerance` run on one scene: the formation itself
+    `robocage.cspace.cage_tolerance` run on one scene: the formation itself
     (not caged -> that verdict), then the radii reduced by ``require`` (not proven ->
     caged, but eps* < require is not excluded, so the candidate does not qualify), and
     only for a candidate that qualifies the search of eps* above ``require``.

@@ -5,7 +5,7 @@ boundary is an envelope whose bridges span the gaps, and robots spaced along it 
 slip between them unless there are many. A table is held from *inside* with one robot per
 leg: each robot stands under the top against the inner side of its leg, so no leg can move
 towards the centre without hitting its robot, and the legs cannot all move away from it
-together. :func:`inside_formation` proposes that formation; the planner certifies it on the
+together. `inside_formation` proposes that formation; the planner certifies it on the
 pieces like any other candidate (the proposal itself proves nothing).
 """
 

@@ -2,7 +2,7 @@
 
 Every position that comes out is in the user's object frame. Internally the shape is
 planned in a canonical frame (centroid at the origin, first longest edge along +x,
-coordinates rounded to :attr:`PlannerTolerances.canonical_grid`), so that a rigidly moved
+coordinates rounded to `PlannerTolerances.canonical_grid`), so that a rigidly moved
 polygon gets the rigidly moved plan: the samples, the tables, every tie and the
 certification are then the same numbers in both frames.
 """
@@ -159,7 +159,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     Parameters
     ----------
     shape : Polygon, Disk or str
-        The planar caging shape (a string is parsed by :func:`robocage.shapes.parse_shape`),
+        The planar caging shape (a string is parsed by `robocage.shapes.parse_shape`),
         in the user's object frame.
     robot_radius : float
         r (m), default 0.15.
@@ -182,9 +182,9 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         copies of a candidate already tried are skipped); the first that meets the
         requirement is taken.
     band, resolution : float
-        Passed to :func:`robocage.cspace.cage_tolerance` (m).
+        Passed to `robocage.cspace.cage_tolerance` (m).
     certify : bool
-        If False (or if :mod:`robocage.cspace` is unavailable), no certification: verdict
+        If False (or if `robocage.cspace` is unavailable), no certification: verdict
         ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
     max_samples, max_vertices, max_nonconvex_vertices : int
         Limits checked before any work: boundary samples of the search, and the vertices
@@ -340,7 +340,7 @@ def _search_and_certify(k: int, shp: Shape, r: float, a: float, top_m: int,  # n
 def _planning_shape(user: Shape, vmax: int, vnc: int, simplify: bool):
     """Choose the shape the search runs on: ``user``, or a certified outer approximation.
 
-    Returns an :class:`robocage.cspace._approx.Approximation` (``kind`` "exact" for
+    Returns an `robocage.cspace._approx.Approximation` (``kind`` "exact" for
     ``user`` itself). Raises LimitExceededError naming the limit when the polygon is over
     it and cannot (or may not) be simplified under it.
     """
@@ -394,7 +394,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
     """Certify the candidates of T_tau best first; stop at the first that qualifies.
 
     ``escapes`` collects the certified escape paths of the plan's candidates (all k),
-    re-checked first on each new one (:func:`_certify`).
+    re-checked first on each new one (`_certify`).
 
     Returns (trials, (accepted trial, positions) or None, certification state).
     """

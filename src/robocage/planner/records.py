@@ -1,4 +1,4 @@
-"""The records of a plan: certified candidates, the per-k log and the :class:`Plan` itself.
+"""The records of a plan: certified candidates, the per-k log and the `Plan` itself.
 
 Lengths are metres, times seconds; every position is in the user's object frame.
 """
@@ -88,7 +88,7 @@ class CandidateTrial:
 
     @property
     def tolerance(self) -> float | None:
-        """Deprecated alias of :attr:`eps_star`."""
+        """Deprecated alias of `eps_star`."""
         _deprecated("CandidateTrial.tolerance", "eps_star")
         return self.eps_star
 
@@ -102,7 +102,7 @@ class CandidateTrial:
 
     @classmethod
     def from_json(cls, d: dict) -> CandidateTrial:
-        """Inverse of :meth:`to_json` (also reads the 0.1.0 names)."""
+        """Inverse of `to_json` (also reads the 0.1.0 names)."""
         return cls(indices=tuple(int(i) for i in d["indices"]), e_t=float(d["e_t"]),
                    scatter=float(d["scatter"]), verdict=str(d["verdict"]),
                    eps_star=_opt(_get(d, "eps_star", "tolerance")),
@@ -167,7 +167,7 @@ class KTrial:
 
     @property
     def k(self) -> int:
-        """Deprecated alias of :attr:`robot_count`."""
+        """Deprecated alias of `robot_count`."""
         _deprecated("KTrial.k", "robot_count")
         return self.robot_count
 
@@ -179,7 +179,7 @@ class KTrial:
 
     @property
     def best_tolerance(self) -> float | None:
-        """Deprecated alias of :attr:`best_eps_star`."""
+        """Deprecated alias of `best_eps_star`."""
         _deprecated("KTrial.best_tolerance", "best_eps_star")
         return self.best_eps_star
 
@@ -199,7 +199,7 @@ class KTrial:
 
     @classmethod
     def from_json(cls, d: dict) -> KTrial:
-        """Inverse of :meth:`to_json` (also reads the 0.1.0 names)."""
+        """Inverse of `to_json` (also reads the 0.1.0 names)."""
         return cls(robot_count=int(_get(d, "robot_count", "k")),
                    immobilizing=bool(d["immobilizing"]), tau_max=_opt(d["tau_max"]),
                    tau=_opt(d["tau"]), t_tau_size=int(d["t_tau_size"]),
@@ -268,7 +268,7 @@ class Plan(ResultMixin):
     params : mapping
         Every parameter, the sampling and the approximations used (read-only).
     plan_seconds, search_seconds, certify_seconds : float
-        Wall time (s) of :func:`robocage.planner.plan`, of its formation searches and of
+        Wall time (s) of `robocage.planner.plan`, of its formation searches and of
         its certification.
     """
 
@@ -300,31 +300,31 @@ class Plan(ResultMixin):
     # deprecated 0.1.0 names ------------------------------------------------------------
     @property
     def k(self) -> int:
-        """Deprecated alias of :attr:`robot_count`."""
+        """Deprecated alias of `robot_count`."""
         _deprecated("Plan.k", "robot_count")
         return self.robot_count
 
     @property
     def positions(self) -> np.ndarray:
-        """Deprecated alias of :attr:`robot_positions`."""
+        """Deprecated alias of `robot_positions`."""
         _deprecated("Plan.positions", "robot_positions")
         return self.robot_positions
 
     @property
     def contacts(self) -> np.ndarray:
-        """Deprecated alias of :attr:`contact_points`."""
+        """Deprecated alias of `contact_points`."""
         _deprecated("Plan.contacts", "contact_points")
         return self.contact_points
 
     @property
     def tolerance(self) -> float | None:
-        """Deprecated alias of :attr:`eps_star`."""
+        """Deprecated alias of `eps_star`."""
         _deprecated("Plan.tolerance", "eps_star")
         return self.eps_star
 
     @property
     def seconds(self) -> float:
-        """Deprecated alias of :attr:`plan_seconds`."""
+        """Deprecated alias of `plan_seconds`."""
         _deprecated("Plan.seconds", "plan_seconds")
         return self.plan_seconds
 
@@ -336,9 +336,9 @@ class Plan(ResultMixin):
 
     @cached_property
     def tipping(self) -> Any:
-        """Quasi-static tipping prediction on the paper's slope (:mod:`robocage.tipping`).
+        """Quasi-static tipping prediction on the paper's slope (`robocage.tipping`).
 
-        A :class:`~robocage.tipping.TippingPrediction` for the crossing along ``+x``, with
+        A `TippingPrediction` for the crossing along ``+x``, with
         the robots' height of the mesh source (the paper's otherwise); ``None`` when it does
         not apply (a mesh whose file can no longer be read).
         """
@@ -356,7 +356,7 @@ class Plan(ResultMixin):
         return transform_points(self.robot_positions, as_pose(pose))
 
     def to_json(self) -> dict:
-        """Plain-JSON form (lists, floats, strings); inverse of :meth:`from_json`."""
+        """Plain-JSON form (lists, floats, strings); inverse of `from_json`."""
         return {
             "schema_version": SCHEMA_VERSION,
             "robot_count": self.robot_count,
@@ -387,7 +387,7 @@ class Plan(ResultMixin):
 
     @classmethod
     def from_json(cls, data: dict) -> Plan:
-        """Rebuild a plan from :meth:`to_json` output; also reads 0.1.0 plan JSON."""
+        """Rebuild a plan from `to_json` output; also reads 0.1.0 plan JSON."""
         if not isinstance(data, dict):
             raise InvalidInputError("plan JSON must be an object")
         try:
@@ -427,7 +427,7 @@ class Plan(ResultMixin):
     def tau_profile(self, **kwargs: Any) -> dict:
         """Compute |T_tau| and the best scatter as functions of tau.
 
-        See :func:`robocage.planner.tau_profile`. For an object of several pieces, the
+        See `robocage.planner.tau_profile`. For an object of several pieces, the
         profile of the envelope the formations were searched around.
         """
         from .profile import tau_profile
@@ -443,7 +443,7 @@ class Plan(ResultMixin):
         """Draw the plan; returns the matplotlib ``Axes`` of the plan panel.
 
         Shape, O+, robots, adjacent C-obstacle intersections (paper Fig. 5) and |T_tau| /
-        best scatter versus tau (Fig. 6), drawn by :func:`robocage.viz.plan.plot_plan`.
+        best scatter versus tau (Fig. 6), drawn by `robocage.viz.plan.plot_plan`.
         """
         from ..viz.plan import plot_plan
 

@@ -1,7 +1,7 @@
 """One formation search run: its result types, parameters and the convex kernel call.
 
-Shared by the convex search (:mod:`.search`), its mean-distance cells (:mod:`.cells`)
-and the non-convex search (:mod:`.span_search`). Lengths are metres; index tuples are
+Shared by the convex search (`.search`), its mean-distance cells (`.cells`)
+and the non-convex search (`.span_search`). Lengths are metres; index tuples are
 increasing sample indices (boundary order).
 """
 
@@ -59,7 +59,7 @@ class FormationSearch:
     count : int
         ``|T_tau|``.
     candidates : tuple of (indices, e_t, scatter)
-        The best formations of T_tau under :data:`TIE_RULE`, best first.
+        The best formations of T_tau under `TIE_RULE`, best first.
     tau_max_indices : tuple of int or None
         The lexicographically first formation attaining tau_max.
     seconds : float
@@ -111,7 +111,7 @@ def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, floa
 
 
 def _reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
-    """Build the reachability tables of :func:`_reach_tables` alone.
+    """Build the reachability tables of `_reach_tables` alone.
 
     By 0/1 counts in int32: faster where the count of k-cycles is not needed.
     """
@@ -139,7 +139,7 @@ _GUIDE_FRACTIONS = (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
 
 def _guided(t: SearchTables, k: int, tau: float, reach: np.ndarray,
             fractions: tuple = _GUIDE_FRACTIONS) -> np.ndarray:
-    """Build greedy members of T_tau (:func:`robocage._kernels.guided_seeds`).
+    """Build greedy members of T_tau (`robocage._kernels.guided_seeds`).
 
     One per start and target distance ``f * perimeter / k`` for f in ``fractions``; rows of
     -1 where there is none.
@@ -165,7 +165,7 @@ def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
 class _Run:
     """One depth-first search run, built by keyword.
 
-    What to look for: see :func:`robocage._kernels.enumerate_cycles`.
+    What to look for: see `robocage._kernels.enumerate_cycles`.
     """
 
     k: int
@@ -234,7 +234,7 @@ class _Run:
 
 def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndarray,
                  run: _Run) -> K.Cycles:
-    """One run of :func:`robocage._kernels.enumerate_cycles`.
+    """One run of `robocage._kernels.enumerate_cycles`.
 
     Raises SearchBudgetError when it ran out of its candidate checks (unless it was to
     stop after ``run.stop_after`` members).

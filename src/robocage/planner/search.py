@@ -1,6 +1,6 @@
 """The exact formation search over boundary samples (fast) and its brute-force reference.
 
-See :mod:`robocage.planner` for the method. Lengths are metres, angles radians; index
+See `robocage.planner` for the method. Lengths are metres, angles radians; index
 tuples are increasing sample indices (boundary order).
 """
 
@@ -55,15 +55,15 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     pruning of paths that cannot close). Each formation belongs to exactly one cell, so
     the top list is the same as without the split.
 
-    Returns ``(found, cycles)``: the search result (:class:`robocage._kernels.Cycles`;
+    Returns ``(found, cycles)``: the search result (`robocage._kernels.Cycles`;
     from the cells, without profile) and the number of k-cycles of the pair tables at tau
     (an upper bound of ``|T_tau|``).
 
     Before that, when T_tau is large, the cells are searched under an *aspiration cut*
     just above the best seed's scatter: the top list is padded with sentinels of scatter
-    ``cut`` (:func:`_with_sentinels`), so the windows are as narrow as that cut allows.
+    ``cut`` (`_with_sentinels`), so the windows are as narrow as that cut allows.
     A round that ends with no sentinel held has found top_m members below the cut and
-    is the exact answer; otherwise the cut grows (:func:`_aspiration_growth`) until it
+    is the exact answer; otherwise the cut grows (`_aspiration_growth`) until it
     reaches the seeds' own worst scatter.
     """
     reach, count = _reach_tables(t, k, tau)

@@ -1,6 +1,6 @@
 """The exact formation search for non-monotone normals (non-convex O+).
 
-See :func:`_span_search` and :mod:`robocage.planner`.
+See `_span_search` and `robocage.planner`.
 """
 
 from __future__ import annotations
@@ -44,8 +44,8 @@ _SPAN_RANGES_FROM = 5
 class _SpanTables:
     """Angle classes of the samples and the distance-sorted rows.
 
-    For the span-aware search (non-convex O+); built once per :class:`SearchTables` (see
-    :meth:`of`).
+    For the span-aware search (non-convex O+); built once per `SearchTables` (see
+    `of`).
     """
 
     def __init__(self, t: SearchTables):
@@ -69,10 +69,10 @@ class _SpanTables:
 
 def _span_tabs(t: SearchTables, sp: _SpanTables, k: int, tau: float,
                reach: np.ndarray) -> K.SpanTabs:
-    """Build the span tables of :func:`robocage._kernels.span_cycles` at threshold tau.
+    """Build the span tables of `robocage._kernels.span_cycles` at threshold tau.
 
     Path masks and the joint table of the last two samples, from ``reach``, in the work
-    arrays of ``t`` (:meth:`SearchTables.work`): tables at one threshold overwrite those
+    arrays of ``t`` (`SearchTables.work`): tables at one threshold overwrite those
     at another, so tables are used only until the next ones are built.
     """
     n = t.n
@@ -114,11 +114,11 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
                reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
                reach_t: np.ndarray | None = None,
                lengths: tuple | None = None) -> K.SpanCycles:
-    """One run of :func:`robocage._kernels.span_cycles` at threshold ``run.tau``.
+    """One run of `robocage._kernels.span_cycles` at threshold ``run.tau``.
 
     ``budget`` is a one-element list of the candidate checks still allowed; it is
     decreased, and SearchBudgetError raised when a search does not finish within it.
-    ``tabs`` (:func:`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
+    ``tabs`` (`_span_tabs`), ``reach_t`` (``reach[h, s, nx]``) and the edge
     ``lengths`` ``(lmin, lmax)`` may be given (the mu-cells: the span tables of all the
     edges at tau are a sound relaxation of a window's); else they are built from
     ``reach``.
@@ -147,10 +147,10 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
 _GUIDED_LEVELS = (0.5,)
 
 
-#: :func:`robocage._kernels.triangles` in mode BEST: no rank limit (passed, so that the
+#: `robocage._kernels.triangles` in mode BEST: no rank limit (passed, so that the
 #: kernel compiles once for both modes).
 _NO_RANK_LIMIT = 1 << 62
-#: No reachability tables (:func:`robocage._kernels.bottleneck_cycle` then reads none).
+#: No reachability tables (`robocage._kernels.bottleneck_cycle` then reads none).
 _NO_REACH = np.zeros((0, 0, 0), dtype=np.bool_)
 _NO_REACH.setflags(write=False)  # read-only like the kernels' own calls: one compile
 
@@ -159,7 +159,7 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     """Raise the lower bound lb of tau_max with greedy formations above thresholds.
 
     At each threshold between lb and the bottleneck estimate, the greedy formations
-    of :func:`robocage._kernels.guided_seeds` (edges >= the threshold) are polished on
+    of `robocage._kernels.guided_seeds` (edges >= the threshold) are polished on
     e_t; the best immobilizing one is a real formation, so its e_t is a lower bound of
     tau_max. The branch and bound then only follows edges above it (for the 5-point
     star at k = 4 the bound rises from 0.353 to tau_max = 0.435 m).
@@ -185,7 +185,7 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     return lb
 
 
-#: Every this many samples form the coarse tables of :func:`_coarse_lower_bound`, used
+#: Every this many samples form the coarse tables of `_coarse_lower_bound`, used
 #: from this many samples on (below, the full tables are cheap enough).
 _COARSE_STEP = 4
 _COARSE_MIN_SAMPLES = 16 * _COARSE_STEP
@@ -238,18 +238,18 @@ def _coarse_lower_bound(t: SearchTables, k: int, lb: float) -> float:
 
 
 def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
-    """Build a :class:`_Run` for :func:`_span_call` (lengths and budget filled in there)."""
+    """Build a `_Run` for `_span_call` (lengths and budget filled in there)."""
     return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
 
 
 def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                  t0: float, exact_limit: int) -> FormationSearch:
-    """Run the exact search for non-monotone normals (non-convex O+), see :func:`fast_search`.
+    """Run the exact search for non-monotone normals (non-convex O+), see `fast_search`.
 
     1. Lower bound of tau_max: equally spaced formations polished by a local search on
        e_t (immobilizing ones only), raised at k = 3 by the exact search on the coarse
-       samples (:func:`_coarse_lower_bound`), from k = 4 by greedy formations
-       (:func:`_guided_lower_bound`; the coarse search when both find nothing).
+       samples (`_coarse_lower_bound`), from k = 4 by greedy formations
+       (`_guided_lower_bound`; the coarse search when both find nothing).
     2. tau_max: branch and bound on e_t (edges strictly above the incumbent, starting
        just below the lower bound), with span pruning; exact, and its formation is the
        lexicographically first attaining tau_max (lexicographic depth-first order; ties
@@ -259,7 +259,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
        bound on the scatter (top list exact, ``|T_tau|`` reported as that upper bound).
 
     At k = 3 every pair of robots is adjacent, and steps 2 and 3 run on bit rows instead
-    (:func:`robocage._kernels.triangles`): tau_max over the members at the lower bound,
+    (`robocage._kernels.triangles`): tau_max over the members at the lower bound,
     the exact count of T_tau, and its top list from the members when they are at most
     ``exact_limit`` (else by the branch and bound). The count is then always exact.
     """
@@ -279,7 +279,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         thr, floor = float(lb), float(np.nextafter(lb, -np.inf))
     else:
         thr, floor = -np.inf, -np.inf
-    if k == 3:  # every pair is adjacent: the members by bit rows (:func:`K.triangles`)
+    if k == 3:  # every pair is adjacent: the members by bit rows (`K.triangles`)
         tri = K.triangles(t.W1, t.Wc, t.dist, t.angles, thr, lim, 1, K.BEST, _NO_RANK_LIMIT)
         best_et, best_idx = tri.best_et, tri.best_idx
     else:
@@ -321,7 +321,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
 
 
 #: From this k on, the tau_max search first runs without the span tables (see
-#: :func:`_maximize`).
+#: `_maximize`).
 _BARE_FROM = 5
 #: Estimated cost of the span tables at a threshold: this many ns per edge >= it, per
 #: sample and per robot plus one (measured 0.07-0.38 at 440-888 samples, k = 4-8).
@@ -339,8 +339,8 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
 
     The formation is an index array (k,), all -1 when no cycle has e_t > ``floor``.
 
-    From k = ``_BARE_FROM`` it first runs without the span tables (:func:`_bare_tabs`,
-    by :func:`_climb`): near tau_max the bound on e_t prunes most branches, and there the
+    From k = ``_BARE_FROM`` it first runs without the span tables (`_bare_tabs`,
+    by `_climb`): near tau_max the bound on e_t prunes most branches, and there the
     tables often prune nothing more (5-point star and 1 m L at k = 5-8: the same
     candidate checks). That run is allowed the candidate checks that the tables'
     estimated cost would pay for (``_TABLE_NS``, ``_SCAN_NS``); when it does not finish
@@ -375,7 +375,7 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
 #: k = 5-8, with the bit rows the parts were tuned with; 1.0-1.4 by the 0/1 counts since:
 #: the parts are now about two thirds of the tables' cost).
 _REACH_NS = 1.7
-#: :func:`_climb` rebuilds the tables after this fraction of their estimated cost in
+#: `_climb` rebuilds the tables after this fraction of their estimated cost in
 #: candidate checks.
 _CLIMB_SHARE = 0.5
 
@@ -438,9 +438,9 @@ def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  
 def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int,  # noqa: PLR0913
                  tidx: tuple, budget: list, reach: np.ndarray | None = None,
                  sup: float = 0.0) -> tuple[K.Cycles | K.SpanCycles, int, bool]:
-    """Find the top list of T_tau by :func:`_span_top`, seeded with the tau_max formation.
+    """Find the top list of T_tau by `_span_top`, seeded with the tau_max formation.
 
-    ``reach`` and ``sup`` (:func:`_reach_tables` at tau) are built when not given. Returns
+    ``reach`` and ``sup`` (`_reach_tables` at tau) are built when not given. Returns
     the search's result, ``|T_tau|`` reported as the tables' cycle count ``sup`` (an
     upper bound) and False (not exact).
     """
@@ -457,9 +457,9 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
               budget: list) -> K.Cycles | K.SpanCycles:
     """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
 
-    The seeds (polished) start the top list; the mu-cells (:func:`_top_by_cells`) are
+    The seeds (polished) start the top list; the mu-cells (`_top_by_cells`) are
     then searched by the span-aware search, each with its window's reachability and
-    completion tables, without span tables (:func:`_bare_tabs`: within the narrow
+    completion tables, without span tables (`_bare_tabs`: within the narrow
     windows the masks of all the edges at tau, a sound relaxation, pruned little for
     their cost). When the cells cannot be used, one search with the completion tables
     and the span tables (built then). Returns the search's result (its top list).

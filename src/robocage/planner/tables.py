@@ -44,7 +44,7 @@ class SearchTables:
         True if the normal angle is monotone along the boundary (convex O+): pair
         decomposition of the immobilization test.
     W1, Wc : ndarray, shape (N, N)
-        Forward / closing edge weights (``-inf`` = forbidden), see :mod:`robocage._kernels`.
+        Forward / closing edge weights (``-inf`` = forbidden), see `robocage._kernels`.
         Pairs of samples closer than ``min_sep`` are forbidden edges.
     min_sep : float
         Feasibility: the robot centres of a formation are pairwise at least ``min_sep`` =
@@ -98,7 +98,7 @@ def build_tables(shape: Shape, robot_radius: float, samples: int | None = None,
     spacing : float, optional
         Largest arc length between samples (m), default 0.01.
     max_samples : int
-        Limit on the number of samples (default :data:`MAX_SAMPLES`), checked before any
+        Limit on the number of samples (default `MAX_SAMPLES`), checked before any
         table is allocated.
 
     Raises
@@ -153,7 +153,7 @@ def _int_param(name: str, value: Any, lo: int) -> int:
 
 def sample_count(shape: Shape, robot_radius: float, spacing: float | None = None,
                  min_count: int = 360) -> int:
-    """Count the samples :func:`robocage.minkowski.boundary_samples` takes at ``spacing``.
+    """Count the samples `robocage.minkowski.boundary_samples` takes at ``spacing``.
 
     ``spacing`` in m (default 0.01); from the perimeter of O+ (an upper bound for non-convex
     O+).

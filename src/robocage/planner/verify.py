@@ -8,10 +8,10 @@ resume, a replay of a results file's episode) is checked before any episode uses
 2. **its robots**: ``robot_count`` finite ``(k, 2)`` robot centres, k within the robot-count
    limit (3..64), the robot radius of the episode, robots pairwise at least ``2 r`` apart
    and clear of the object;
-3. **its verdict**: the certified caging test (:func:`robocage.cspace.check_cage`, a few
+3. **its verdict**: the certified caging test (`robocage.cspace.check_cage`, a few
    ms) is run again on the stored robots, and must give the stored verdict.
 
-A mismatch is a :class:`~robocage.errors.StoredPlanError` naming the file (and row) and
+A mismatch is a `StoredPlanError` naming the file (and row) and
 what differs; it is never an episode.
 """
 
@@ -49,12 +49,12 @@ def shape_digest(shape: Any) -> str:
 def verify_plan(plan: Any, source: str, *, shape: Any = None,  # noqa: PLR0913
                 robot_radius: float | None = None, robot_count: int | None = None,
                 hint: str = "plan it again") -> None:
-    """Raise :class:`StoredPlanError` unless the stored ``plan`` re-certifies.
+    """Raise `StoredPlanError` unless the stored ``plan`` re-certifies.
 
     Parameters
     ----------
     plan : robocage.planner.Plan
-        The plan as read back (:meth:`Plan.from_json`).
+        The plan as read back (`Plan.from_json`).
     source : str
         Where it was read, for the message (``"plan file p.json"``, ``"results file r.jsonl
         line 3 (plan row 'plan|paper:b|3|...')"``).

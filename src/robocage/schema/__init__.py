@@ -3,9 +3,9 @@
 One schema per output: ``plan`` (``robocage plan``), ``check``, ``simulate`` (also the
 episode's ``metrics.json``), ``sweep-row`` (one line of a results file), ``sweep-summary``,
 ``report-summary`` and ``task`` (``robocage task``). Each output carries ``schema_version``
-(:data:`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
+(`robocage._json.SCHEMA_VERSION`); the field names follow ``docs/vocabulary.md``.
 One schema per input: ``sweep-config`` (a sweep configuration, TOML; its bounds are those
-of :data:`robocage.limits.LIMITS`, the command line's) and ``world`` (a world file). The
+of `robocage.limits.LIMITS`, the command line's) and ``world`` (a world file). The
 same files are published in ``docs/schema/``.
 
 Examples
@@ -32,8 +32,8 @@ __all__ = ["NAMES", "INPUTS", "FORBIDDEN_KEYS", "load", "validate"]
 NAMES = ("plan", "check", "simulate", "sweep-row", "sweep-summary", "report-summary", "world",
          "task")
 
-#: the inputs whose bounds are the command line's (:data:`robocage.limits.LIMITS`); the
-#: world file's schema is listed with :data:`NAMES`
+#: the inputs whose bounds are the command line's (`robocage.limits.LIMITS`); the
+#: world file's schema is listed with `NAMES`
 INPUTS = ("sweep-config",)
 
 #: names that no output may use (each quantity has one name; see docs/vocabulary.md)

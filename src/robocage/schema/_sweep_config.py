@@ -1,4 +1,4 @@
-"""The sweep-config JSON Schema, built from :data:`robocage.limits.LIMITS` (one table).
+"""The sweep-config JSON Schema, built from `robocage.limits.LIMITS` (one table).
 
 ``sweep-config.schema.json`` (here and in ``docs/schema/``) is this function's output; a test
 keeps them equal. After changing a limit, write both files again with::

@@ -5,21 +5,21 @@ Conventions:
 * Lengths in metres, angles in radians, masses in kilograms, point arrays of shape ``(N, 2)``.
 * The **object frame** is the frame the user gave the shape in: pose ``(0, 0, 0)`` is the
   shape exactly as given, never re-centred. The area centroid is reported
-  (:attr:`Polygon.centroid`, and ``centroid`` in the JSON form) and may serve as an internal
-  reference (:meth:`Shape.centred`), but it is never imposed on the user's coordinates. The
+  (`Polygon.centroid`, and ``centroid`` in the JSON form) and may serve as an internal
+  reference (`Shape.centred`), but it is never imposed on the user's coordinates. The
   built-in constructors (``rect``, ``triangle``, ``regular``, ``circle``, ``paper``) define
   their shapes with the centroid at the origin.
 * A **pose** ``(x, y, theta)`` rotates the shape by ``theta`` counter-clockwise about the
   object-frame origin, then translates it by ``(x, y)``.
 * Every shape carries the solid it stands for: ``solid`` (prism, cylinder, ball, mesh),
   ``height`` (m), ``mass`` (kg, ``None`` = the simulation's default of 5 kg) and
-  ``planar_mode`` (footprint, band, projection); :meth:`Shape.with_height` and
-  :meth:`Shape.with_mass` change them.
-* Meshes (:func:`from_mesh`) become polygons with a ``source`` record
-  (:class:`~robocage.shapes.mesh.MeshSource`) that holds the 3-D mesh for the simulation.
+  ``planar_mode`` (footprint, band, projection); `Shape.with_height` and
+  `Shape.with_mass` change them.
+* Meshes (`from_mesh`) become polygons with a ``source`` record
+  (`MeshSource`) that holds the 3-D mesh for the simulation.
 
-Modules: :mod:`~robocage.shapes.core` (the values), :mod:`~robocage.shapes.constructors`,
-:mod:`~robocage.shapes.parse` (the shape syntax and JSON), :mod:`~robocage.shapes.mesh`.
+Modules: `core` (the values), `constructors`,
+`parse` (the shape syntax and JSON), `mesh`.
 
 Examples
 --------

@@ -1,4 +1,4 @@
-"""The bodies of one mesh file made into one rigid solid (see :func:`one_solid`).
+"""The bodies of one mesh file made into one rigid solid (see `one_solid`).
 
 Real files are rarely one clean shell: convex decompositions whose hulls overlap, blocks
 that touch face to face, a cup and its handle, CAD assemblies exported as several shells,
@@ -14,7 +14,7 @@ faces split at texture seams. Every body of a file is part of one rigid object:
    refused the bodies are kept side by side (the planar section is the same either way:
    the union of their projections).
 
-Bodies that neither overlap nor touch still make one rigid object; :class:`BodyReport`
+Bodies that neither overlap nor touch still make one rigid object; `BodyReport`
 says how many separate objects the file holds and the least distance between them.
 """
 

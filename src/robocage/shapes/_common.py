@@ -21,7 +21,7 @@ PLANAR_MODES = ("footprint", "band", "projection")
 
 
 def finite_float(name: str, value: Any) -> float:
-    """``value`` as a finite float, or :class:`InvalidParameterError`."""
+    """``value`` as a finite float, or `InvalidParameterError`."""
     if isinstance(value, (bool, np.bool_, str, bytes)):  # '0.15' is text, not a length
         raise InvalidParameterError(f"{name} must be a number, got {value!r}"[:200])
     try:
@@ -34,7 +34,7 @@ def finite_float(name: str, value: Any) -> float:
 
 
 def check_positive(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise :class:`InvalidParameterError` unless finite and > 0."""
+    """Return ``value`` as a float, or raise `InvalidParameterError` unless finite and > 0."""
     v = finite_float(name, value)
     if v <= 0.0:
         raise InvalidParameterError(f"{name} must be > 0, got {v!r}")
@@ -42,7 +42,7 @@ def check_positive(name: str, value: Any) -> float:
 
 
 def check_nonnegative(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise :class:`InvalidParameterError` unless finite and >= 0."""
+    """Return ``value`` as a float, or raise `InvalidParameterError` unless finite and >= 0."""
     v = finite_float(name, value)
     if v < 0.0:
         raise InvalidParameterError(f"{name} must be >= 0, got {v!r}")
@@ -50,7 +50,7 @@ def check_nonnegative(name: str, value: Any) -> float:
 
 
 def check_size_limit(name: str, value: float) -> float:
-    """Raise :class:`LimitExceededError` if ``|value|`` exceeds the coordinate limit."""
+    """Raise `LimitExceededError` if ``|value|`` exceeds the coordinate limit."""
     lim = GEOMETRY_TOL.max_coordinate
     if abs(value) > lim:
         raise LimitExceededError(f"{name} {fmt(float(value), 'm')} exceeds the limit of "
@@ -119,7 +119,7 @@ def exterior_of(geom: Any) -> np.ndarray:
     """The exterior ring ``(N, 2)`` of a shapely ``Polygon`` without holes.
 
     A polygon with holes, a ``MultiPolygon``, a ``GeometryCollection`` or any other geometry
-    is an :class:`InvalidShapeError`.
+    is an `InvalidShapeError`.
     """
     kind = geom.geom_type
     if kind != "Polygon":

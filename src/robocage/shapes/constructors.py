@@ -33,7 +33,7 @@ def polygon(vertices: Any, name: str = "polygon", height: float | None = 0.4,
             mass: float | None = None) -> Polygon:
     """Make a simple polygon from a vertex list ``(N, 2)`` or a shapely ``Polygon``.
 
-    See :class:`Polygon`; ``height`` (m) and ``mass`` (kg) describe the prism.
+    See `Polygon`; ``height`` (m) and ``mass`` (kg) describe the prism.
     """
     return Polygon(vertices, name=name, height=height, mass=mass)
 

@@ -1,4 +1,4 @@
-"""Shape values: :class:`Shape`, :class:`Polygon` and :class:`Disk` (immutable, metres).
+"""Shape values: `Shape`, `Polygon` and `Disk` (immutable, metres).
 
 A shape lives in the user's **object frame**: pose ``(0, 0, 0)`` is the shape exactly as
 given. Point arrays are ``(N, 2)``.
@@ -47,7 +47,7 @@ __all__ = ["Shape", "Polygon", "Disk", "AnyShape"]
 
 @dataclass(frozen=True, eq=False)
 class Shape(ResultMixin):
-    """Common interface of planar shapes (abstract; use :class:`Polygon` or :class:`Disk`).
+    """Common interface of planar shapes (abstract; use `Polygon` or `Disk`).
 
     Attributes
     ----------
@@ -59,13 +59,13 @@ class Shape(ResultMixin):
     mass : float or None
         Mass (kg) of the solid for simulation; ``None`` = the simulation's default (5 kg).
     solid : {"prism", "cylinder", "ball", "mesh"}
-        What the 3-D object is. Any other value is an :class:`InvalidShapeError`.
+        What the 3-D object is. Any other value is an `InvalidShapeError`.
     planar_mode : {"footprint", "band", "projection"}
         How the planar caging shape was obtained from the solid: ``"footprint"`` (prisms
         and upright cylinders), ``"band"`` (the part of the solid inside the robots' height
         band, projected) or ``"projection"`` (whole ground projection, as in the paper).
     source : MeshSource or None
-        Where a mesh shape came from (:func:`robocage.shapes.from_mesh`); ``None`` otherwise.
+        Where a mesh shape came from (`robocage.shapes.from_mesh`); ``None`` otherwise.
     """
 
     name: str = field(default="", kw_only=True)
@@ -149,7 +149,7 @@ class Shape(ResultMixin):
         raise NotImplementedError  # pragma: no cover - abstract
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Draw the shape (object frame, m); see :func:`robocage.viz.shape.plot_shape`.
+        """Draw the shape (object frame, m); see `robocage.viz.shape.plot_shape`.
 
         Returns the matplotlib ``Axes``.
         """
@@ -374,7 +374,7 @@ class Disk(Shape):
         return c
 
     def centred(self) -> Disk:
-        """Return the same disk moved to the origin (see :meth:`Polygon.centred`)."""
+        """Return the same disk moved to the origin (see `Polygon.centred`)."""
         if self.center == (0.0, 0.0):
             return self
         return Disk(self.radius, **self._meta())

@@ -1,8 +1,8 @@
-"""3-D meshes as caging objects: :func:`from_mesh` and the :class:`MeshSource` record.
+"""3-D meshes as caging objects: `from_mesh` and the `MeshSource` record.
 
 A mesh file (``.stl .obj .ply .glb .gltf .off``, read with trimesh) or a ``trimesh.Trimesh``
-becomes a :class:`~robocage.shapes.Polygon`, the planar caging shape, that carries a
-:class:`MeshSource`: where it came from and the 3-D mesh for the simulation.
+becomes a `Polygon`, the planar caging shape, that carries a
+`MeshSource`: where it came from and the 3-D mesh for the simulation.
 
 Frame and units
     Lengths are converted to metres (``units``: ``m``, ``cm`` or ``mm``; CAD files are
@@ -17,7 +17,7 @@ Planar mode
 Holes
     A hole of the section is never reachable by robots standing outside the object, so the
     caging shape is the outer boundary; the filled holes are recorded in
-    :attr:`MeshSource.holes_filled` (area, inscribed radius, whether a robot fits).
+    `MeshSource.holes_filled` (area, inscribed radius, whether a robot fits).
 
 Examples
 --------
@@ -122,8 +122,8 @@ class MeshSource:
 
         Vertices are in metres, z up, resting on z = 0, in the user's x-y frame; triangles
         (int) are counter-clockwise seen from outside.
-        After a JSON round trip the mesh is read again from :attr:`file`; a file that
-        changed since (another SHA-256) is a :class:`MeshError`.
+        After a JSON round trip the mesh is read again from `file`; a file that
+        changed since (another SHA-256) is a `MeshError`.
         """
         if not self._mesh:
             if self.file is None:
@@ -142,7 +142,7 @@ class MeshSource:
         return self._mesh[0]
 
     def trimesh(self) -> Any:
-        """Return the solid as a new ``trimesh.Trimesh`` (see :meth:`mesh`)."""
+        """Return the solid as a new ``trimesh.Trimesh`` (see `mesh`)."""
         import trimesh
 
         v, f = self.mesh()
@@ -219,10 +219,10 @@ def _load_bytes(data: bytes, name: str) -> Any:
 
 def _prepare(tm: Any, units: str, up: str, name: str,
              touch: float = 0.0) -> tuple[Any, tuple[str, ...], BodyReport]:
-    """Validate ``tm`` and make its bodies one solid (:func:`one_solid`).
+    """Validate ``tm`` and make its bodies one solid (`one_solid`).
 
     Returns the solid in metres, z up, resting on z = 0, the repairs made and the
-    :class:`BodyReport`.
+    `BodyReport`.
     """
     import trimesh
 
@@ -424,7 +424,7 @@ def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
 def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str = "band",
               robot_height: float = PAPER.robot_height, robot_radius: float = PAPER.robot_radius,
               name: str | None = None, mass: float | None = None) -> Polygon:
-    """Return the planar caging shape of a 3-D mesh, carrying its :class:`MeshSource`.
+    """Return the planar caging shape of a 3-D mesh, carrying its `MeshSource`.
 
     Parameters
     ----------
@@ -448,7 +448,7 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     -------
     Polygon or MultiPiece
         With ``solid="mesh"``, ``height`` the solid's height (m) and ``source`` set. A
-        section of several pieces (a table's legs in the band) is a :class:`MultiPiece`:
+        section of several pieces (a table's legs in the band) is a `MultiPiece`:
         the pieces move as one rigid body, joined above the band.
 
     Raises

@@ -1,4 +1,4 @@
-"""A planar object of several pieces that move as one rigid body: :class:`MultiPiece`.
+"""A planar object of several pieces that move as one rigid body: `MultiPiece`.
 
 The band section of a table is its legs; of a chair, its legs; of a block with feet, the
 feet. Above the band the pieces are joined (the table top), so they move rigidly together,
@@ -53,7 +53,7 @@ class MultiPiece(Shape):
     InvalidShapeError
         Fewer than two pieces, an invalid piece, pieces that touch, overlap or nest.
     LimitExceededError
-        More than :data:`MAX_PIECES` pieces.
+        More than `MAX_PIECES` pieces.
     """
 
     pieces: Any = field(default_factory=tuple)

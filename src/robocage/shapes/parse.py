@@ -6,7 +6,7 @@ Shape JSON keys (lengths in metres, mass in kg):
     ``"polygon"`` (with ``vertices``: ``[[x, y], ...]``), ``"circle"`` (with ``radius`` and
     optional ``center``: ``[x, y]``) or ``"mesh"`` (with ``file``, relative to the JSON
     file, and optional ``units``, ``up``, ``planar_mode``, ``robot_height``,
-    ``robot_radius``, ``mass``: read by :func:`~robocage.shapes.from_mesh`).
+    ``robot_radius``, ``mass``: read by `from_mesh`).
 ``name``
     A label for output.
 ``height``
@@ -22,7 +22,7 @@ Shape JSON keys (lengths in metres, mass in kg):
     Written on output (the area centroid in the object frame; the JSON layout version);
     ignored on input.
 ``source``
-    Where a mesh section came from (see :class:`~robocage.shapes.mesh.MeshSource`).
+    Where a mesh section came from (see `MeshSource`).
 
 Vertices keep the coordinates they are given in (the object frame).
 
@@ -92,8 +92,8 @@ def parse_shape(spec: Any, mode: str = "band", robot_height: float = PAPER.robot
         the polygons separated by ``|``) | ``paper:a`` ... ``paper:d`` | ``sample:bracket`` (a
         sample mesh shipped with robocage, see `robocage.data`) | a JSON shape file (see the
         module docstring) | a mesh file (``.stl .obj .ply .glb .gltf .off``, read by
-        :func:`~robocage.shapes.from_mesh`). A :class:`Shape` is returned unchanged; a
-        shapely ``Polygon`` (without holes) becomes a :class:`Polygon` in its coordinates; a
+        `from_mesh`). A `Shape` is returned unchanged; a
+        shapely ``Polygon`` (without holes) becomes a `Polygon` in its coordinates; a
         dict is read as shape JSON.
     mode : {"band", "projection"}
         Planar mode of 3-D solids: ``paper:c`` and meshes.
@@ -187,7 +187,7 @@ def _mesh(spec: Any, mode: str, robot_height: float, robot_radius: float,
 
 
 def load_shape_file(path: Any) -> AnyShape:
-    """Read a shape from a JSON file; raise :class:`ShapeFileError` if unreadable."""
+    """Read a shape from a JSON file; raise `ShapeFileError` if unreadable."""
     p = os.fspath(path)
     text = read_text(p, "shape file", ShapeFileError, max_bytes=GEOMETRY_TOL.max_shape_file_bytes)
     try:

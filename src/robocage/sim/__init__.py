@@ -1,12 +1,12 @@
 """Physics simulation of the caging transport (needs MuJoCo).
 
-A :class:`~robocage.planner.Plan` places k robots around the object; the scene
-(:mod:`robocage.sim.scene`) puts the object on a flat start area in front of a ridge
+A `Plan` places k robots around the object; the scene
+(`robocage.sim.scene`) puts the object on a flat start area in front of a ridge
 (up 0.2 rad, down 0.2 rad) with the goal region beyond; a reference point follows a
 potential-field path and every robot runs its own sampled controller, in ``virtual`` or
-``leader`` mode (:mod:`robocage.sim.control`). :class:`Episode`
-(:mod:`robocage.sim.episode`) steps the physics one control period at a time and
-:func:`run_episode` runs it to the end; the monitor (:mod:`robocage.sim.monitor`) reports
+``leader`` mode (`robocage.sim.control`). `Episode`
+(`robocage.sim.episode`) steps the physics one control period at a time and
+`run_episode` runs it to the end; the monitor (`robocage.sim.monitor`) reports
 the outcome ``delivered``, ``escaped`` (with its kind), ``jammed``, ``timeout`` or
 ``unstable`` with the formation metrics of the paper's Figs. 10-13.
 

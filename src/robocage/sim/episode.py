@@ -1,9 +1,9 @@
 """One transport episode: plan -> scene -> formation control -> outcome and metrics.
 
-:class:`Episode` is the steppable form (``reset()``, ``step(commands)`` one control
+`Episode` is the steppable form (``reset()``, ``step(commands)`` one control
 period at a time, ``observe()``, ``result()``), for environments and custom controllers;
-:func:`run_episode` is the loop over it with the built-in controller. The outcomes and
-their tests are in :mod:`robocage.sim.monitor`.
+`run_episode` is the loop over it with the built-in controller. The outcomes and
+their tests are in `robocage.sim.monitor`.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class Episode:
     spec : EpisodeSpec
     plan : robocage.planner.Plan, optional
         Reused if given (its robot count and radius must match ``spec``); computed with
-        :func:`robocage.planner.plan` otherwise.
+        `robocage.planner.plan` otherwise.
     config : EpisodeConfig, optional
         Scene, controller and monitor parameters (default scenario ``ridge-v1``). The
         spec's ``controller`` sets ``config.control.mode``.
@@ -95,11 +95,11 @@ class Episode:
 
     Notes
     -----
-    :meth:`step` with ``commands=None`` runs the built-in controller (every robot at its
+    `step` with ``commands=None`` runs the built-in controller (every robot at its
     own ticks); with ``commands`` of shape ``(k, 2)`` (m/s) those planar velocities are
     held for the whole period (clipped to ``ControlConfig.max_speed``). One step is
     ``spec.period`` rounded to the physics step. The episode ends at the first outcome
-    (:attr:`done`); :meth:`result` is available at any time.
+    (`done`); `result` is available at any time.
 
     Examples
     --------
@@ -189,7 +189,7 @@ class Episode:
 
     # lifecycle ---------------------------------------------------------------------
     def reset(self) -> dict:
-        """Back to the start (same seed: the same episode); returns :meth:`observe`."""
+        """Back to the start (same seed: the same episode); returns `observe`."""
         spec, cfg = self.spec, self.config
         ctl = cfg.control
         self.d = self.scene.make_data()
@@ -248,7 +248,7 @@ class Episode:
 
     # stepping ----------------------------------------------------------------------
     def step(self, commands: Any = None) -> dict:
-        """Advance one control period; returns :meth:`observe`.
+        """Advance one control period; returns `observe`.
 
         Parameters
         ----------
@@ -279,9 +279,9 @@ class Episode:
         return self.observe()
 
     def run(self) -> EpisodeResult:
-        """Run the built-in controller to the end of the episode; return :meth:`result`.
+        """Run the built-in controller to the end of the episode; return `result`.
 
-        The same as calling ``step()`` until :attr:`done` (without building observations).
+        The same as calling ``step()`` until `done` (without building observations).
         """
         while not self.done:
             w0 = time.perf_counter()
@@ -450,7 +450,7 @@ class Episode:
         }
 
     def result(self) -> EpisodeResult:
-        """Return the :class:`EpisodeResult` so far (``timeout`` if the episode has not ended)."""
+        """Return the `EpisodeResult` so far (``timeout`` if the episode has not ended)."""
         spec, k, n = self.spec, self.k, self.n
         sl = slice(0, n)
         ii, jj = np.triu_indices(k, 1)
@@ -516,7 +516,7 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
     spec : EpisodeSpec
     plan : robocage.planner.Plan, optional
         Reused if given (its robot count and radius must match ``spec``); computed with
-        :func:`robocage.planner.plan` otherwise.
+        `robocage.planner.plan` otherwise.
     config : EpisodeConfig, optional
         Scene, controller and monitor parameters (default scenario ``ridge-v1``).
     disturbance : callable ``(t, model, data)``, optional
@@ -530,6 +530,6 @@ def run_episode(spec: EpisodeSpec, plan: Any = None, *, config: EpisodeConfig | 
     Raises
     ------
     InvalidInputError
-        Bad spec, shape or plan (typed errors from :mod:`robocage.errors`).
+        Bad spec, shape or plan (typed errors from `robocage.errors`).
     """
     return Episode(spec, plan, config, disturbance=disturbance).run()

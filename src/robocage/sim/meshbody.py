@@ -44,7 +44,7 @@ _DECOMPOSITIONS = ("auto", "coacd", "hull")
 
 @dataclass(frozen=True, eq=False)
 class MeshBody:
-    """What :func:`add_mesh_object` added to the body.
+    """What `add_mesh_object` added to the body.
 
     Attributes
     ----------
@@ -170,7 +170,7 @@ def convex_parts(vertices: Any, faces: Any, *, threshold: float = 0.05, max_part
     seed : int
         Seed of CoACD's random search.
     cache : bool
-        Read and write the disk cache (:func:`cache_dir`).
+        Read and write the disk cache (`cache_dir`).
 
     Returns
     -------
@@ -239,12 +239,12 @@ def add_mesh_object(spec: Any, body: Any, shape: Any, *, mass: float | None = No
     body : mujoco.MjsBody
         The object's body (with its free joint).
     shape : Shape, MeshSource or trimesh.Trimesh
-        A shape made by :func:`robocage.shapes.from_mesh` (its ``source`` holds the mesh).
+        A shape made by `robocage.shapes.from_mesh` (its ``source`` holds the mesh).
     mass, density : float, optional
         Total mass (kg) or density (kg/m^3); at most one. Default: ``shape.mass`` if set,
         else 5 kg.
     decomposition : {"auto", "coacd", "hull"} or Decomposition
-        The method, or a :class:`Decomposition` with the CoACD options.
+        The method, or a `Decomposition` with the CoACD options.
     geom_kwargs : dict, optional
         Extra geom attributes (``contype``, ``conaffinity``, ``rgba``, ``group``, ...).
         ``condim=1`` and zero friction are always set.

@@ -11,12 +11,12 @@ Outcomes (checked at every recording tick, every ``record_dt`` = 16 ms of simula
     robot centres, so the object can translate away along the separating direction
     without touching a robot. When the object's reference point is outside the robots'
     convex hull (a robot may still push it from behind), the certified caging test
-    :func:`robocage.cspace.check_cage` decides (rate limited); its verdict ``escapes``
+    `robocage.cspace.check_cage` decides (rate limited); its verdict ``escapes``
     ends the episode. A formation error above the plan's eps* alone does not end it: the
     certified test is run (sparsely) and the instants where the cage was open are
     reported in ``cage_open_times``. An object lifted above the robots' top or tipped over
     (tilt > ``max_tilt``) has left the planar cage too. Every escape has an
-    :class:`EscapeKind`, from the samples of the last ``rim_window`` seconds before the
+    `EscapeKind`, from the samples of the last ``rim_window`` seconds before the
     escape: ``vertical`` when it was lifted above the robots or tipped over, or when a robot
     centre got more than ``overlap_depth`` inside the object's whole ground projection
     while the 3-D contact penetration stayed below ``tunnel_depth`` (the object was above
@@ -68,7 +68,7 @@ class Outcome(enum.StrEnum):
     UNSTABLE = "unstable"
 
 
-#: The outcome names, in the order of :class:`Outcome`.
+#: The outcome names, in the order of `Outcome`.
 OUTCOMES = tuple(o.value for o in Outcome)
 
 

@@ -4,7 +4,7 @@ Needs an OpenGL context: set ``MUJOCO_GL=egl`` (or ``osmesa``) on a headless mac
 before importing mujoco. About 10-15 frames/s at 960 x 540 on a CPU-only machine. Every
 renderer is closed, also on error.
 
-Cameras (:class:`FrameRenderer`):
+Cameras (`FrameRenderer`):
 
 ``follow``
     From above at an angle (55 degrees down, from the -y side, the goal to the right),
@@ -16,7 +16,7 @@ Cameras (:class:`FrameRenderer`):
 any other name
     A camera of the model (the scenes carry ``overview`` and ``follow``).
 
-Overlays (:class:`Overlays`): the planned slots, the certified eps* disk around each slot
+Overlays (`Overlays`): the planned slots, the certified eps* disk around each slot
 and the goal region, drawn as flat translucent markers.
 """
 
@@ -221,9 +221,9 @@ def _draw_overlays(scn: Any, ov: Overlays) -> None:
 def render_frames(result: Any, width: int = 960, height: int = 540, camera: str = "follow",
                   max_frames: int | None = 150, fps: float = 10.0, speed: float = 1.0,
                   overlays: bool = False) -> list[np.ndarray]:
-    """Render frames of an :class:`~robocage.sim.EpisodeResult` from its stored states.
+    """Render frames of an `EpisodeResult` from its stored states.
 
-    Frames are at the playback times of :func:`robocage.sim.replay.playback_times` (real
+    Frames are at the playback times of `robocage.sim.replay.playback_times` (real
     time at ``fps`` divided by ``speed``, at most ``max_frames``), the same times the
     top-view animation uses.
 
@@ -247,9 +247,9 @@ def render_frames(result: Any, width: int = 960, height: int = 540, camera: str 
 
 def render_video(result: Any, path: Any, fps: float = 10.0, max_frames: int | None = 150,
                  speed: float = 1.0, **kwargs: Any) -> str:
-    """Render like :func:`render_frames` and write a GIF or MP4 to ``path``.
+    """Render like `render_frames` and write a GIF or MP4 to ``path``.
 
-    The clip plays at the same speed as :func:`robocage.viz.sim.animate_topview` with the
+    The clip plays at the same speed as `robocage.viz.sim.animate_topview` with the
     same ``fps``, ``max_frames`` and ``speed``.
     """
     from ..viz.sim import check_video_path, write_frames

@@ -1,14 +1,14 @@
 """Replay of recorded transport episodes: load, check, render to video, view.
 
 A run directory written by ``robocage simulate --out DIR`` (or
-:meth:`robocage.sim.EpisodeResult.save_run`) holds ``trajectory.npz`` (the MuJoCo ``qpos`` of
+`robocage.sim.EpisodeResult.save_run`) holds ``trajectory.npz`` (the MuJoCo ``qpos`` of
 every recording tick and the planar series), ``scene.xml`` (the MJCF scene) and
-``metrics.json`` (spec, plan positions, eps*, course). :func:`load_run` reads and checks
-it (:func:`robocage.cli.replay.run_from_results` re-runs one episode row of a sweep
-results file deterministically instead). :func:`render_run` writes a video,
-:func:`view_run` plays it in MuJoCo's passive viewer.
+``metrics.json`` (spec, plan positions, eps*, course). `load_run` reads and checks
+it (`robocage.cli.replay.run_from_results` re-runs one episode row of a sweep
+results file deterministically instead). `render_run` writes a video,
+`view_run` plays it in MuJoCo's passive viewer.
 
-Playback speed is one rule everywhere (:func:`playback_times`): frame ``i`` shows simulated
+Playback speed is one rule everywhere (`playback_times`): frame ``i`` shows simulated
 time ``t_from + i * speed / fps``, so a clip plays in real time at ``speed = 1`` whatever
 its frame rate; the top-view animation uses the same times.
 """
@@ -78,7 +78,7 @@ class Run:
 
     @classmethod
     def from_result(cls, result: Any) -> Run:
-        """Make the run of an in-memory :class:`~robocage.sim.EpisodeResult`."""
+        """Make the run of an in-memory `EpisodeResult`."""
         pos = _first(result, ("robot_positions", "plan_positions"))
         tol = _first(result, ("eps_star", "tolerance"))
         spec = result.spec
@@ -206,7 +206,7 @@ def _float_or_none(x: Any) -> float | None:
 
 
 def check_matches(run: Run, model: Any, where: str = "the run") -> None:
-    """Raise :class:`ResultsFileError` unless the trajectory belongs to ``model``."""
+    """Raise `ResultsFileError` unless the trajectory belongs to ``model``."""
     if run.qpos.shape[1] != model.nq:
         raise ResultsFileError(f"{where}: trajectory has {run.qpos.shape[1]} state values per "
                                f"sample but the scene has {model.nq}")
@@ -295,7 +295,7 @@ def playback_times(t: Any, fps: float = 20.0, speed: float = 1.0, t_from: float 
 
 @dataclass(frozen=True)
 class Clip:
-    """Which part of a run to play and how fast (see :func:`playback_times`).
+    """Which part of a run to play and how fast (see `playback_times`).
 
     Attributes
     ----------
@@ -316,7 +316,7 @@ class Clip:
     max_frames: int | None = None
 
     def times(self, t: Any) -> tuple[np.ndarray, np.ndarray, float]:
-        """Apply :func:`playback_times` to the recording times ``t`` (s)."""
+        """Apply `playback_times` to the recording times ``t`` (s)."""
         return playback_times(t, self.fps, self.speed, self.t_from, self.t_to, self.max_frames)
 
 
@@ -385,7 +385,7 @@ def _all_positions(run: Run, model: Any, qadr: Any, origin: Any) -> np.ndarray:
 def render_run(run: Run, path: Any, **kwargs: Any) -> dict:
     """Write a video (``.mp4`` or ``.gif``) of ``run``; return ``path``, frame count, size, fps.
 
-    Keyword arguments are those of :func:`render_run_frames`.
+    Keyword arguments are those of `render_run_frames`.
     """
     from ..viz.sim import check_video_path, write_frames
 

@@ -1,4 +1,4 @@
-"""The result of one episode: :class:`EpisodeResult` and :func:`rigid_fit_residuals`."""
+"""The result of one episode: `EpisodeResult` and `rigid_fit_residuals`."""
 
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ class EpisodeResult(ResultMixin):
         The leader robot in ``leader`` mode.
     max_formation_error, mean_formation_error : float
         Largest and mean rigid-fit residual (m) of the robots over the episode (see
-        :func:`rigid_fit_residuals`), to compare with ``eps_star``.
+        `rigid_fit_residuals`), to compare with ``eps_star``.
     max_tracking_error : float
         Largest distance (m) of a robot from its formation slot on the reference path.
     eps_star : float or None
@@ -126,7 +126,7 @@ class EpisodeResult(ResultMixin):
     plan_seconds : float
         Time (s) spent planning (0 when a plan was given).
     course : dict
-        The course layout (:class:`robocage.sim.Course` as JSON).
+        The course layout (`robocage.sim.Course` as JSON).
     t : ndarray, shape (T,)
     robot_xy : ndarray, shape (T, k, 2)
     object_pose : ndarray, shape (T, 3)
@@ -135,7 +135,7 @@ class EpisodeResult(ResultMixin):
     leader_xy : ndarray, shape (T, 2)
         The reference point on the path.
     pairs : ndarray, shape (P, 2)
-        Robot index pairs of :attr:`distances` (all pairs).
+        Robot index pairs of `distances` (all pairs).
     distances : ndarray, shape (T, P)
         Inter-robot centre distances (m); row 0 is the initial formation.
     deviation : ndarray, shape (T, k)
@@ -206,19 +206,19 @@ class EpisodeResult(ResultMixin):
     # deprecated 0.1 names ------------------------------------------------------------
     @property
     def robots(self) -> int:
-        """Deprecated alias of :attr:`robot_count`."""
+        """Deprecated alias of `robot_count`."""
         _deprecated("robots", "robot_count")
         return self.robot_count
 
     @property
     def tolerance(self) -> float | None:
-        """Deprecated alias of :attr:`eps_star`."""
+        """Deprecated alias of `eps_star`."""
         _deprecated("tolerance", "eps_star")
         return self.eps_star
 
     @property
     def plan_positions(self) -> np.ndarray:
-        """Deprecated alias of :attr:`robot_positions`."""
+        """Deprecated alias of `robot_positions`."""
         _deprecated("plan_positions", "robot_positions")
         return self.robot_positions
 
@@ -290,7 +290,7 @@ class EpisodeResult(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Plot the top view and the inter-robot distances; return the top view's ``Axes``.
 
-        With ``ax``, only the top view is drawn into it (:mod:`robocage.viz.sim`).
+        With ``ax``, only the top view is drawn into it (`robocage.viz.sim`).
         """
         from ..viz.sim import plot_episode, plot_paths
 
@@ -321,7 +321,7 @@ class EpisodeResult(ResultMixin):
     def save(self, path: Any, **kwargs: Any) -> Any:
         """Write a figure (``.png``, ``.pdf``, ``.svg``) or the JSON summary (``.json``).
 
-        A path without a suffix is a run directory: deprecated, use :meth:`save_run`.
+        A path without a suffix is a run directory: deprecated, use `save_run`.
         """
         suffix = Path(os.fspath(path)).suffix.lower()
         if not suffix:

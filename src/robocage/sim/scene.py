@@ -1,4 +1,4 @@
-"""The transport scene, built in code with :class:`mujoco.MjSpec`.
+"""The transport scene, built in code with `mujoco.MjSpec`.
 
 Layout (world frame, metres, x towards the goal, z up)::
 
@@ -17,7 +17,7 @@ Layout (world frame, metres, x towards the goal, z up)::
   servos alone decide their motion (ground friction makes robots lag their commands).
   A robot body sits at its start position, so slide-joint ``qpos`` is the displacement
   from there (``qpos`` of a slide joint is relative to the body's position);
-  :meth:`Scene.robot_xy` converts to world coordinates. The terrain contact of a robot is
+  `Scene.robot_xy` converts to world coordinates. The terrain contact of a robot is
   one small sphere ("wheel") under its centre: a robot cannot tilt (slide joints only), so
   one contact suffices; on a slope the upright cylinder's uphill rim therefore dips up to
   ``r tan(slope)`` (3 cm) into the slope surface visually (it does not collide with the
@@ -139,7 +139,7 @@ class SceneConfig:
 
     @classmethod
     def from_json(cls, data: dict) -> SceneConfig:
-        """Inverse of :meth:`to_json`."""
+        """Inverse of `to_json`."""
         d = dict(data)
         d["obstacles"] = tuple(tuple(o) for o in d.get("obstacles", ()))
         return cls(**d)
@@ -147,7 +147,7 @@ class SceneConfig:
 
 @dataclass(frozen=True)
 class Course:
-    """The course geometry derived from a :class:`SceneConfig` and the formation size.
+    """The course geometry derived from a `SceneConfig` and the formation size.
 
     Attributes
     ----------
@@ -243,7 +243,7 @@ class Scene:
         World position (m) of each robot body at ``qpos = 0``.
     object_points : ndarray, shape (M, 3)
         Points in the object body frame whose convex hull is the solid (for a ball: the
-        centre only; add :attr:`object_radius3d`).
+        centre only; add `object_radius3d`).
     """
 
     model: Any
@@ -270,7 +270,7 @@ class Scene:
 
     # state access ---------------------------------------------------------------
     def make_data(self):
-        """Return a fresh :class:`mujoco.MjData` at the start configuration (forward computed)."""
+        """Return a fresh `mujoco.MjData` at the start configuration (forward computed)."""
         d = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, d)
         return d
@@ -347,7 +347,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     start_pose : (x, y, theta)
         Start pose of the object (m, m, rad).
     course : Course, optional
-        Default: :func:`make_course` with the formation radius measured from
+        Default: `make_course` with the formation radius measured from
         ``robots_world`` around ``start_pose``.
 
     Returns

@@ -7,7 +7,7 @@ contact is frictionless (``condim=1``). A prism is the planar polygon extruded b
 ``shape.height``: a rectangle is a box geom; any other polygon is split into convex
 pieces (itself if convex, else constrained Delaunay triangles), each a convex mesh,
 because MuJoCo collides meshes by their convex hulls. A mesh object is added by
-:func:`robocage.sim.meshbody.add_mesh_object` (the real solid, in convex parts), with the
+`robocage.sim.meshbody.add_mesh_object` (the real solid, in convex parts), with the
 body origin on the ground.
 """
 

@@ -1,6 +1,6 @@
-"""What an episode simulates: :class:`EpisodeSpec`, :class:`MonitorConfig`, :class:`EpisodeConfig`.
+"""What an episode simulates: `EpisodeSpec`, `MonitorConfig`, `EpisodeConfig`.
 
-Every field of :class:`EpisodeSpec` is a plain JSON value, so a spec is a row of a sweep
+Every field of `EpisodeSpec` is a plain JSON value, so a spec is a row of a sweep
 and reproduces its episode exactly (same spec and seed -> same outcome and metrics).
 """
 
@@ -53,7 +53,7 @@ class EpisodeSpec:
     ----------
     shape_spec : str
         Shape specification (``paper:a``, ``rect:1,0.6``, a file, ...; see
-        :func:`robocage.shapes.parse_shape`).
+        `robocage.shapes.parse_shape`).
     robot_count : int or None
         Number of robots (3..64, as ``--robots``); ``None`` = the planner's least number.
     period : float
@@ -65,13 +65,13 @@ class EpisodeSpec:
     robot_radius, robot_height : float
         Robot cylinder size (m).
     planar_mode : {"band", "projection"}
-        Planar shape of a 3-D object (see :func:`robocage.shapes.parse_shape`).
+        Planar shape of a 3-D object (see `robocage.shapes.parse_shape`).
     speed_noise : float
         Standard deviation (m/s) of additive noise on each velocity command.
     max_time : float
         Simulated time limit (s).
     controller : {"virtual", "leader"}
-        Formation controller (see :mod:`robocage.sim.control`); overrides
+        Formation controller (see `robocage.sim.control`); overrides
         ``ControlConfig.mode`` of the episode's configuration.
     height : float or None
         Object height (m) of a prism or cylinder; ``None`` = the shape's own (0.4 m default).
@@ -159,13 +159,13 @@ class EpisodeSpec:
     # deprecated 0.1 names ------------------------------------------------------------
     @property
     def object(self) -> str:
-        """Deprecated alias of :attr:`shape_spec`."""
+        """Deprecated alias of `shape_spec`."""
         _deprecated("object", "shape_spec")
         return self.shape_spec
 
     @property
     def robots(self) -> int | None:
-        """Deprecated alias of :attr:`robot_count`."""
+        """Deprecated alias of `robot_count`."""
         _deprecated("robots", "robot_count")
         return self.robot_count
 
@@ -176,7 +176,7 @@ class EpisodeSpec:
 
     @classmethod
     def from_json(cls, data: dict) -> EpisodeSpec:
-        """Inverse of :meth:`to_json`; rows of 0.1 (``object``, ``robots``) load too."""
+        """Inverse of `to_json`; rows of 0.1 (``object``, ``robots``) load too."""
         if not isinstance(data, dict):
             raise InvalidParameterError("episode spec JSON must be an object")
         d = dict(data)
@@ -212,7 +212,7 @@ class EpisodeSpec:
         return f"{name}-k{k}-T{self.period:g}-n{self.noise:g}-s{self.seed}-{digest}"
 
     def shape(self) -> Shape:
-        """Return the planar caging shape of :attr:`shape_spec` (with ``height`` applied)."""
+        """Return the planar caging shape of `shape_spec` (with ``height`` applied)."""
         shp = parse_shape(self.shape_spec, mode=self.planar_mode, robot_height=self.robot_height,
                           units=self.units, up=self.up, robot_radius=self.robot_radius)
         if (self.height is not None and getattr(shp, "solid", None) != "ball"
@@ -279,7 +279,7 @@ class MonitorConfig:
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """Everything about an episode that is not in :class:`EpisodeSpec`.
+    """Everything about an episode that is not in `EpisodeSpec`.
 
     The defaults are the standard scenario ``ridge-v1``.
     """

@@ -1,4 +1,4 @@
-"""Simulate the whole task of a :class:`robocage.world.TaskPlan`: gather, close the cage, carry.
+"""Simulate the whole task of a `robocage.world.TaskPlan`: gather, close the cage, carry.
 
 The references come from the task plan:
 
@@ -10,7 +10,7 @@ The references come from the task plan:
   ``speed``) and each robot's slot is the plan's robot position at that pose.
 
 Each robot runs its own sampled controller (own period and clock phase, own noise), as in
-:mod:`robocage.sim.control`: at each of its ticks it commands the constant velocity that
+`robocage.sim.control`: at each of its ticks it commands the constant velocity that
 reaches its target one period later (bounded by ``max_speed``) and holds it. ``virtual``:
 the target is its reference slot one period ahead plus a Gaussian control error.
 ``leader`` (the paper's scheme, during the carry): one robot (the first in the formation)
@@ -104,7 +104,7 @@ class TaskEpisodeResult:
     Attributes
     ----------
     outcome : str
-        One of :data:`TASK_OUTCOMES`.
+        One of `TASK_OUTCOMES`.
     escape_kind : str or None
         ``planar`` or ``vertical`` when escaped.
     reason : str
@@ -259,8 +259,8 @@ def _hull_contains(points: np.ndarray, xy: np.ndarray) -> bool:
 class TaskSim:
     """The task's physics with its monitor, stepped by whoever commands the robots.
 
-    :func:`run_task_episode` drives it with the built-in controllers; the environments of
-    :mod:`robocage.envs.world_env` with the agents' actions. Robot ``i`` of the scene stands
+    `run_task_episode` drives it with the built-in controllers; the environments of
+    `robocage.envs.world_env` with the agents' actions. Robot ``i`` of the scene stands
     at the start assigned to slot ``i`` of the plan.
 
     Parameters
@@ -406,7 +406,7 @@ class TaskSim:
         return None
 
     def result(self) -> TaskEpisodeResult:
-        """Return the episode so far as a :class:`TaskEpisodeResult`."""
+        """Return the episode so far as a `TaskEpisodeResult`."""
         t = self.t
         ref = self.ref
         cfg = self.config

@@ -1,7 +1,7 @@
 """A world in MuJoCo: floor, walls and obstacles, ridges and ramps, the object and its robots.
 
-Built in code with :class:`mujoco.MjSpec`, like :mod:`robocage.sim.scene` (whose physical
-parameters, :class:`~robocage.sim.scene.SceneConfig`, it takes): the ground is a plane; each
+Built in code with `mujoco.MjSpec`, like `robocage.sim.scene` (whose physical
+parameters, `SceneConfig`, it takes): the ground is a plane; each
 wall or obstacle is a static prism (its convex pieces as convex meshes, colliding with the
 object and the robots' bodies); each terrain feature is three static boxes whose top faces
 are its up slope, flat top and down slope, turned to the feature's direction; the object is
@@ -60,7 +60,7 @@ class WorldScene:
     object_geoms: np.ndarray = field(repr=False)
 
     def make_data(self) -> Any:
-        """Return a fresh :class:`mujoco.MjData` at the start (forward computed)."""
+        """Return a fresh `mujoco.MjData` at the start (forward computed)."""
         d = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, d)
         return d

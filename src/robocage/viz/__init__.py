@@ -2,7 +2,7 @@
 
 Result values (``CageResult``, ``Plan``, ``EpisodeResult``, ...) have a ``.plot()`` method
 that delegates to a function of this package. Modules here import matplotlib lazily through
-:func:`pyplot`, which selects the non-interactive Agg backend unless one is already chosen.
+`pyplot`, which selects the non-interactive Agg backend unless one is already chosen.
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ def _outline(shape: Any, pose: Any) -> np.ndarray:
 
 def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
               outlines: int = 6, title: bool = True) -> Any:
-    """Draw a :class:`~robocage.cspace.CageResult`.
+    """Draw a `CageResult`.
 
     Parameters
     ----------

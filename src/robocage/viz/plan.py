@@ -8,7 +8,7 @@ boundary samples when the enumeration fits the work bound (otherwise the figure 
 sampling it used), with the plan's tau marked.
 
 Legends sit below their axes, outside the data; robot numbers carry a white halo and sit
-beside the robot's normal arrow. The title is short (:func:`shape_label`), and the planar
+beside the robot's normal arrow. The title is short (`shape_label`), and the planar
 mode and units are written on every figure.
 """
 
@@ -218,7 +218,7 @@ def _draw_profile(ax: Any, plan: Any, max_formations: int) -> None:
 
 def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = True,
               profile_max_formations: int = 3_000_000, quad_segs: int = 32) -> Any:
-    """Draw a :class:`~robocage.planner.Plan`.
+    """Draw a `Plan`.
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 Every function returns a matplotlib ``Figure`` (or draws on ``ax`` when given) and takes
 precomputed statistics (lists, dicts, cells), so the experiments package decides what to
-plot and this module only how; it never imports :mod:`robocage.experiments`. Lengths in metres,
+plot and this module only how; it never imports `robocage.experiments`. Lengths in metres,
 times in seconds (periods are labelled in ms).
 
 Colours are colour-blind safe: rates use the ``cividis`` map (dark blue to yellow, no
@@ -70,7 +70,7 @@ def plot_success(cells: Sequence[Any], ax: Any = None, noise: float | None = Non
     Parameters
     ----------
     cells : sequence of Cell
-        Precomputed cells (:func:`robocage.experiments.analysis.success_cells`): objects with
+        Precomputed cells (`robocage.experiments.analysis.success_cells`): objects with
         ``shape_spec``, ``controller``, ``robot_count``, ``period`` (s), ``noise`` (m),
         ``n``, ``successes`` and ``rate``.
     noise : float, optional
@@ -114,7 +114,7 @@ def plot_formation_error(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> A
     Parameters
     ----------
     rows : sequence of dict
-        :func:`robocage.experiments.analysis.formation_error_stats` rows: ``shape_spec``,
+        `robocage.experiments.analysis.formation_error_stats` rows: ``shape_spec``,
         ``controller``, ``robot_count`` and ``periods``, a list of dicts with ``period`` (s),
         ``max_error_mean`` and ``mean_error_mean`` (m, or None).
     ax : matplotlib Axes, optional
@@ -159,7 +159,7 @@ def plot_breaking(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
     Parameters
     ----------
     rows : sequence of dict
-        :class:`robocage.experiments.breaking.BreakingRow` JSON: ``label`` (str),
+        `robocage.experiments.breaking.BreakingRow` JSON: ``label`` (str),
         ``eps_star`` (m or None), ``axis`` (``"noise"`` or ``"leader_speed"``),
         ``breaking_value`` (m or m/s, None when it never broke) and
         ``error_at_breaking`` (m or None).
@@ -404,7 +404,7 @@ def plot_heatmap(panels: Sequence[Mapping[str, Any]], title: str = ""):
 
 
 def plot_summary(summary, ax=None):
-    """Bar chart of a :class:`~robocage.experiments.sweep.SweepSummary`."""
+    """Bar chart of a `SweepSummary`."""
     plt = pyplot()
     if ax is None:
         fig, ax = plt.subplots(figsize=(4, 2.5), layout="constrained")

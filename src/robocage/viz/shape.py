@@ -19,7 +19,7 @@ __all__ = ["plot_shape"]
 
 def plot_shape(shape: Any, ax: Any = None, *, robot_radius: float | None = None,
                quad_segs: int = 32) -> Any:
-    """Draw a :class:`~robocage.shapes.Shape` in its object frame.
+    """Draw a `Shape` in its object frame.
 
     Parameters
     ----------

@@ -1,15 +1,15 @@
-"""Figures and animations of transport episodes (:class:`robocage.sim.EpisodeResult`).
+"""Figures and animations of transport episodes (`robocage.sim.EpisodeResult`).
 
-* :func:`plot_distances` - inter-robot distances over time with their initial values as
+* `plot_distances` - inter-robot distances over time with their initial values as
   horizontal lines (the paper's Figs. 10-13), and each robot's formation error against
   the plan's tolerance eps*.
-* :func:`plot_paths` - top view: course (slopes, goal region), leader path, object path,
+* `plot_paths` - top view: course (slopes, goal region), leader path, object path,
   robot paths, start and final formations.
-* :func:`animate_topview` - the top view as an animation (GIF with Pillow, MP4 with
+* `animate_topview` - the top view as an animation (GIF with Pillow, MP4 with
   imageio-ffmpeg).
-* :func:`write_frames` - write RGB frames (e.g. MuJoCo offscreen renders) as GIF or MP4.
+* `write_frames` - write RGB frames (e.g. MuJoCo offscreen renders) as GIF or MP4.
 
-matplotlib is imported lazily through :func:`robocage.viz.pyplot`.
+matplotlib is imported lazily through `robocage.viz.pyplot`.
 """
 
 from __future__ import annotations
@@ -209,8 +209,8 @@ def check_video_path(path) -> str:
     Missing folders are created when the video is written; special and read-only places
     are refused.
 
-    Raises :class:`~robocage.errors.InvalidParameterError` for another extension and
-    :class:`~robocage.errors.OutputError` for a path that cannot be written.
+    Raises `InvalidParameterError` for another extension and
+    `OutputError` for a path that cannot be written.
     """
     from .._result import check_output_path
 
@@ -296,7 +296,7 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
         ``(width, height)`` in pixels (width at least 960 by default).
     speed : float
         Playback speed: 1 = real time (the MuJoCo render uses the same frame times, see
-        :func:`robocage.sim.replay.playback_times`).
+        `robocage.sim.replay.playback_times`).
     t_from, t_to : float, optional
         Time window (s).
     progress : callable, optional

@@ -1,4 +1,4 @@
-"""Figure of a formation's tolerance ``eps*`` (:class:`~robocage.cspace.CageTolerance`).
+"""Figure of a formation's tolerance ``eps*`` (`CageTolerance`).
 
 One horizontal bar in centimetres from 0 to the robot radius: the proven part
 ``[0, eps_star]``, the unresolved bracket ``[eps_star, upper]`` and the rest.
@@ -22,7 +22,7 @@ def plot_tolerance(tol: Any, ax: Any = None, *, title: bool = True) -> Any:
     ax : matplotlib Axes, optional
         Drawn on a new figure if omitted.
     title : bool
-        Put :meth:`~robocage.cspace.CageTolerance.describe` in the title.
+        Put `describe` in the title.
     """
     plt = pyplot()
     if ax is None:

@@ -1,9 +1,9 @@
 """Top views of a world and of a task plan in it (m, world frame).
 
-:func:`plot_world`: the floor, walls (dark) and obstacles (grey), terrain patches shaded by
+`plot_world`: the floor, walls (dark) and obstacles (grey), terrain patches shaded by
 slope (up warm, down cool, flat tops light), the object's start pose (an arrow for its
 heading), the goal region (green) and the robots' given starts.
-:func:`plot_task`: the world, the object at its start with the slots and standoff points,
+`plot_task`: the world, the object at its start with the slots and standoff points,
 each robot's gather path, the route of the object (the footprint drawn at its waypoints and
 at sampled poses) and, when certified, the route's poses coloured by eps*.
 """
@@ -79,7 +79,7 @@ def plot_world(world: Any, ax: Any = None, *, robot_starts: Any = None, shape: A
 
 
 def plot_task(task: Any, ax: Any = None) -> Any:
-    """Draw the top view of a :class:`robocage.world.TaskPlan` (module docstring); return the Figure."""
+    """Draw the top view of a `robocage.world.TaskPlan` (module docstring); return the Figure."""
     import shapely
 
     from ..world.route import footprint_at, sample_route
@@ -139,7 +139,7 @@ def animate_task(task: Any, episode: Any, path: Any, *, fps: float = 20.0, speed
                  dpi: int = 80) -> str:
     """Write a top-view animation (GIF or MP4) of a simulated task; return the path.
 
-    ``episode`` is a :class:`robocage.sim.task_episode.TaskEpisodeResult` (its recorded
+    ``episode`` is a `robocage.sim.task_episode.TaskEpisodeResult` (its recorded
     series); one frame every ``speedup / fps`` simulated seconds.
     """
     from matplotlib.patches import Polygon as MplPolygon

@@ -1,16 +1,16 @@
 """Worlds and the whole task in them: gather the robots, close the cage, carry it along a route.
 
-A :class:`World` (:mod:`~robocage.world.model`) holds the floor, walls and obstacles, terrain,
+A `World` (`model`) holds the floor, walls and obstacles, terrain,
 the object's start pose, the goal region and the robots' starts. Task planning is geometry
 only (no simulation, no plotting):
 
-* :mod:`~robocage.world.route`: a route in SE(2) for the caged formation's footprint, and the
+* `route`: a route in SE(2) for the caged formation's footprint, and the
   narrowest passage when none fits;
-* :mod:`~robocage.world.gather`: collision-free paths from the starts to the caging slots,
+* `gather`: collision-free paths from the starts to the caging slots,
   with a standoff so that no robot touches the object before the cage closes, and the
   certificate of the cage as it closes;
-* :mod:`~robocage.world.certificate`: eps* at poses sampled along the route;
-* :mod:`~robocage.world.task`: all of it for one world, object and robot count.
+* `certificate`: eps* at poses sampled along the route;
+* `task`: all of it for one world, object and robot count.
 
 This package imports the geometry core (shapes, cspace, planner, terrain) and never the
 simulation or plotting.

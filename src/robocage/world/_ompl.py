@@ -1,8 +1,8 @@
-"""OMPL's route planner for :func:`robocage.world.route.plan_route` (``planner="ompl"``).
+"""OMPL's route planner for `robocage.world.route.plan_route` (``planner="ompl"``).
 
 RRTConnect in SE(2) and OMPL's path simplifier, seeded; every state OMPL tries is checked
 against the walls and every motion by the exact swept footprint (a ``MotionValidator``), so
-its routes are collision-free; :func:`finish_ompl` checks the result again.
+its routes are collision-free; `finish_ompl` checks the result again.
 """
 
 from __future__ import annotations

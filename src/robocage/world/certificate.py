@@ -1,11 +1,11 @@
 """The cage certified at poses sampled along a route: flat floor, slopes, turns, next to walls.
 
 At each sampled object pose the formation's footprint is laid on the terrain patches it
-overlaps (:meth:`robocage.world.World.terrain_patches`); where it lies on the flat floor or
+overlaps (`robocage.world.World.terrain_patches`); where it lies on the flat floor or
 a flat top, the object's planar caging shape is certified; on a slope, the *slope section*
-of the tilted object (:func:`robocage.terrain.slope_section`) at the object's heading
+of the tilted object (`robocage.terrain.slope_section`) at the object's heading
 relative to the slope's ascent direction, placed where the formation holds it
-(as :func:`robocage.terrain.ridge_tolerance` places it). Where the footprint straddles several patches
+(as `robocage.terrain.ridge_tolerance` places it). Where the footprint straddles several patches
 (the foot or the crest of a slope) every one of them is certified and the least eps* taken;
 the mixed case itself (some robots on the slope, some not) is not modelled and such samples
 are marked ``transition``.
@@ -117,9 +117,9 @@ def _slope_tolerance(shape: Any, robots: np.ndarray, r: float, slope: float, hea
                      robot_height: float, resolution: float) -> tuple[float, bool]:
     """eps* of the formation around the object resting on a slope (terrain's certificate).
 
-    The slope section (:func:`robocage.terrain.slope_section`) at the object's heading
+    The slope section (`robocage.terrain.slope_section`) at the object's heading
     relative to the slope, placed at the translation of the pose ``(0, 0, heading)`` with the
-    largest robot clearance: the same placement as :func:`robocage.terrain.ridge_tolerance`
+    largest robot clearance: the same placement as `robocage.terrain.ridge_tolerance`
     (a grid of 5 mm over +-6 cm, then of 1 mm over +-5 mm; first largest in the same order),
     evaluated at once per grid instead of pose by pose. ``robots`` (k, 2) are around the
     object at that pose.
@@ -164,7 +164,7 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
     robot_radius, robot_height : float
         Robot size (m).
     route_poses : array_like, shape (M, 3)
-        The route's waypoints (:attr:`Route.poses`).
+        The route's waypoints (`Route.poses`).
     footprint : Footprint
         The footprint the route was planned for (its ``formation_error`` is compared).
     spacing, angle : float

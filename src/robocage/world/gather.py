@@ -16,9 +16,9 @@ in two phases:
 2. **Close**: all robots move together, straight and at the same speed, from their standoff
    points to their slots. The plan checks this motion at fine steps: the robots stay at least
    ``2 r`` apart, off the walls, and off the object (so it is never touched, let alone pushed,
-   before the cage holds). The cage is certified (:func:`robocage.cspace.check_cage`) at
+   before the cage holds). The cage is certified (`robocage.cspace.check_cage`) at
    fractions ``s`` of the close-in; ``closed_at`` is the least sampled ``s`` from which every
-   later sample is proven caged, and eps* at the slots is :func:`robocage.cspace.cage_tolerance`.
+   later sample is proven caged, and eps* at the slots is `robocage.cspace.cage_tolerance`.
 
 The object's *displacement margin* is the least gap (m) between a robot and the object over
 the whole gather: positive means no contact, so a rigid, quasi-static object is not displaced.

@@ -1,16 +1,16 @@
 """The world value: floor, walls, obstacles, terrain, start and goal of the whole task.
 
-A world is read from a TOML file (or the JSON of :meth:`World.to_json`), checked against the
-shipped JSON Schema ``world`` (:mod:`robocage.schema`) and then geometrically (valid polygons,
-inside the floor, start and goal free), and becomes an immutable :class:`World`.
+A world is read from a TOML file (or the JSON of `World.to_json`), checked against the
+shipped JSON Schema ``world`` (`robocage.schema`) and then geometrically (valid polygons,
+inside the floor, start and goal free), and becomes an immutable `World`.
 
 Frames: the world frame has x, y on the floor and z up. The object frame is placed at
 ``object_pose = (x, y, theta)``: a point ``q`` of the object frame is at
 ``(x, y) + Rot(theta) q`` in the world.
 
-Terrain features are ridges and ramps (:class:`TerrainFeature`): along their ascent direction
+Terrain features are ridges and ramps (`TerrainFeature`): along their ascent direction
 ``u`` from the foot line, an up slope, a flat top and a down slope, each a rectangular
-*patch* (:class:`TerrainPatch`) of the floor. A ridge has the same slope up and down (the
+*patch* (`TerrainPatch`) of the floor. A ridge has the same slope up and down (the
 paper's), a ramp may differ. Walls and obstacles never count as part of a cage.
 """
 
@@ -193,7 +193,7 @@ class TerrainFeature:
 
 @dataclass(frozen=True, eq=False)
 class World:
-    """A world of the whole task (module docstring). Build with :func:`load_world`.
+    """A world of the whole task (module docstring). Build with `load_world`.
 
     Attributes
     ----------
@@ -372,11 +372,11 @@ class World:
 
     @classmethod
     def from_json(cls, data: dict, source: str = "") -> World:
-        """Inverse of :meth:`to_json` (validated like a file)."""
+        """Inverse of `to_json` (validated like a file)."""
         return world_from_json(data, source)
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """Top view of the world (delegates to :func:`robocage.viz.world.plot_world`)."""
+        """Top view of the world (delegates to `robocage.viz.world.plot_world`)."""
         from ..viz.world import plot_world
 
         return plot_world(self, ax=ax, **kw)
@@ -446,7 +446,7 @@ def _polygon(name: str, pts: Any, where: str) -> np.ndarray:
 
 
 def world_from_json(data: Any, source: str = "") -> World:
-    """Validate a world document (schema, then geometry) and build the :class:`World`.
+    """Validate a world document (schema, then geometry) and build the `World`.
 
     Raises
     ------
@@ -529,7 +529,7 @@ def world_from_json(data: Any, source: str = "") -> World:
 
 
 def parse_world(text: str, source: str = "") -> World:
-    """Parse the TOML text of a world file (see :func:`world_from_json`)."""
+    """Parse the TOML text of a world file (see `world_from_json`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -544,7 +544,7 @@ def world_names() -> tuple[str, ...]:
 
 
 def load_world(name_or_path: Any) -> World:
-    """Load a packaged world by name (see :func:`world_names`) or a world file (TOML or JSON).
+    """Load a packaged world by name (see `world_names`) or a world file (TOML or JSON).
 
     Raises
     ------

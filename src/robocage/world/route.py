@@ -1,6 +1,6 @@
 """A route in SE(2) for the caged formation's footprint, and the narrowest passage.
 
-The footprint (:func:`formation_footprint`) is the convex hull of the object and the robot
+The footprint (`formation_footprint`) is the convex hull of the object and the robot
 disks, each inflated by the formation error the controller is expected to have; it moves
 rigidly with the object pose ``(x, y, theta)``. The route is searched on a grid of object
 positions (step ``h``, aligned with the start) times ``headings`` equally spaced headings
@@ -22,7 +22,7 @@ and rotates only when no such route exists. The found path is shortened by strin
 along runs of one heading, each new segment checked exactly (the swept hull against the
 walls), and every segment of the result is checked again the same way.
 
-When no route exists, :func:`narrowest_passage` finds the bottleneck of the widest way from
+When no route exists, `narrowest_passage` finds the bottleneck of the widest way from
 the start to the goal (the largest disk clearance over all paths of the object's reference
 point) and reports where it is and its width, to compare with the formation's width.
 """
@@ -422,7 +422,7 @@ def plan_route(world: World, footprint: Footprint, *, step: float = 0.05,  # noq
     ----------
     world : World
     footprint : Footprint
-        The caged formation's footprint (:func:`formation_footprint`).
+        The caged formation's footprint (`formation_footprint`).
     step : float
         Grid step (m) of object positions.
     headings : int

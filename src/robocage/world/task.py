@@ -1,16 +1,16 @@
 """The task plan in a world: plan the cage, gather the robots, route the formation, certify it.
 
-:func:`plan_task` runs, for one world, object and robot count:
+`plan_task` runs, for one world, object and robot count:
 
-1. :func:`robocage.plan` (the least certified k, or the given one);
-2. the robots' starts (:meth:`World.robot_starts`) and the gather (:func:`plan_gather`);
-3. the route of the formation's footprint (:func:`plan_route`); when none fits, the
+1. `robocage.plan` (the least certified k, or the given one);
+2. the robots' starts (`World.robot_starts`) and the gather (`plan_gather`);
+3. the route of the formation's footprint (`plan_route`); when none fits, the
    narrowest passage and the alternatives that could fit: another formation of the same k
    (``alpha`` 0.5 and 0.9 instead of 0.7), more robots (k + 1, k + 2), each with its
    footprint's width and whether a route exists; the first that fits is used;
-4. the certificate along the route (:func:`certify_route`).
+4. the certificate along the route (`certify_route`).
 
-The result :class:`TaskPlan` is geometry only; the simulation of both phases uses it.
+The result `TaskPlan` is geometry only; the simulation of both phases uses it.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class TaskPlan(ResultMixin):
     plan : Plan
         The formation used (the alternative's when the first did not fit).
     status : str
-        One of :data:`TASK_STATUSES`.
+        One of `TASK_STATUSES`.
     reason : str
     formation_error : float
         Expected formation error (m) the footprint was inflated by.
@@ -95,7 +95,7 @@ class TaskPlan(ResultMixin):
         })
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
-        """Top view of the task (delegates to :func:`robocage.viz.world.plot_task`)."""
+        """Top view of the task (delegates to `robocage.viz.world.plot_task`)."""
         from ..viz.world import plot_task
 
         return plot_task(self, ax=ax, **kw)
@@ -143,7 +143,7 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
     ----------
     world : World
     shape : Shape or str
-        The object (parsed by :func:`robocage.shapes.parse_shape`).
+        The object (parsed by `robocage.shapes.parse_shape`).
     robot_count : int, optional
         k; default the planner's least certified k.
     robot_radius, robot_height : float
@@ -152,11 +152,11 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
         Expected formation error (m) of the controller: the footprint is inflated by it and
         the certificate compares eps* with it.
     standoff : float
-        Gather standoff (m), see :func:`plan_gather`.
+        Gather standoff (m), see `plan_gather`.
     step, headings, rotate :
-        Route grid (see :func:`plan_route`); ``step`` is also the gather grid.
+        Route grid (see `plan_route`); ``step`` is also the gather grid.
     route_planner : str
-        ``grid`` or ``ompl`` (see :func:`plan_route`).
+        ``grid`` or ``ompl`` (see `plan_route`).
     alternatives : bool
         Try other formations and more robots when no route fits.
     certify : bool
