@@ -102,6 +102,17 @@ def test_api_reference_builds_strictly(tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     assert (tmp_path / "site" / "design" / "index.html").exists()
     assert "check_cage" in (tmp_path / "site" / "api" / "cspace" / "index.html").read_text()
+    # numpy-style docstrings in Markdown: no Sphinx role is rendered literally
+    api = "".join(p.read_text() for p in (tmp_path / "site" / "api").rglob("index.html"))
+    for role in (":func:", ":mod:", ":class:", ":meth:", ":attr:", ":data:", ":exc:"):
+        assert role not in api, role
+    # the deprecated 0.1 aliases are not in the table of contents
+    planner = (tmp_path / "site" / "api" / "planner" / "index.html").read_text()
+    assert 'id="robocage.planner.Plan.world_positions"' in planner
+    for alias in ("k", "positions", "contacts", "tolerance", "seconds"):
+        assert f'id="robocage.planner.Plan.{alias}"' not in planner, alias
+    home = (tmp_path / "site" / "index.html").read_text()
+    assert "img/plan-paper-a.png" in home and "pip install" in home
 
 
 # --------------------------------------------------------------------------- snippets
