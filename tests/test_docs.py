@@ -11,7 +11,7 @@ lines in order, through ``bash``, in a fresh folder of its own (other lines, suc
 ``make``, are not run). A ```` ```toml ```` block whose first line is ``# NAME.toml`` is
 written to ``NAME.toml`` in that folder first. Every command must exit 0, except one that
 asks for a viewer window, which must say in one line that there is no display. Blocks that
-simulate, sweep, render or read a mesh are marked slow.
+simulate, sweep, render, read a mesh or plan a task in a world are marked slow.
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def test_api_reference_builds_strictly(tmp_path):
 DOCS = ["README.md", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))]
 _FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```", re.S | re.M)
 _SLOW = re.compile(r"simulate|run_episode|gym\.make|experiment |sweep |replay |report |--terrain"
-                   r"|sample:|sample_mesh|from_mesh")
+                   r"|sample:|sample_mesh|from_mesh|robocage task |plan_task|World")
 SNIPPET_SECONDS = 900
 
 
