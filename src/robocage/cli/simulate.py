@@ -17,10 +17,10 @@ import argparse
 import json
 import os
 import tempfile
-import warnings
 from pathlib import Path
 from typing import Any
 
+from .._deprecation import deprecated
 from .._io import read_text
 from ..config import PAPER
 from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
@@ -157,7 +157,7 @@ def _episode_config(args: argparse.Namespace) -> Any:
 
 def _validate(args: argparse.Namespace) -> Path | None:
     if args.object is not None:
-        warnings.warn("--object is deprecated, use --shape", DeprecationWarning, stacklevel=2)
+        deprecated("--object", "--shape")
         warn("--object is deprecated, use --shape")
         if args.shape is not None and args.shape != args.object:
             raise InvalidParameterError("give the shape once: --shape (--object is its "

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .._deprecation import deprecated
 from .._json import SCHEMA_VERSION, plain
 from .._result import ResultMixin, as_axes, short_repr
 from ..shapes import Shape
@@ -36,7 +37,7 @@ VERDICTS = tuple(v.value for v in Verdict)
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"{old} is deprecated, use {new}", DeprecationWarning, stacklevel=3)
+    deprecated(old, new, stacklevel=4)
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._deprecation import deprecated
 from .._io import DEFAULT_MAX_BYTES, check_regular_file, read_bytes
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin, as_axes
@@ -77,8 +78,7 @@ class _Row(dict):
 
     def __missing__(self, name: str) -> Any:
         if name in _LEGACY:
-            warnings.warn(f"row field {name!r} is deprecated; use {_LEGACY[name]!r}",
-                          DeprecationWarning, stacklevel=2)
+            deprecated(f"row field {name!r}", repr(_LEGACY[name]))
             return self[_LEGACY[name]]
         raise KeyError(name)
 
@@ -402,8 +402,7 @@ class ResultSet(ResultMixin):
     @property
     def dropped(self) -> int:
         """Deprecated name of `skipped_lines`."""
-        warnings.warn("ResultSet.dropped is deprecated; use skipped_lines",
-                      DeprecationWarning, stacklevel=2)
+        deprecated("ResultSet.dropped", "skipped_lines")
         return self.skipped_lines
 
     @property

@@ -12,12 +12,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from .._deprecation import deprecated
 from ..config import CERTIFIER_TOL, GEOMETRY_TOL, PAPER, PLANNER_TOL
 from ..errors import (
     CollisionError,
@@ -227,8 +227,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
                    band=check_positive("band", band),
                    resolution=check_positive("resolution", resolution))
     if robots is not None:
-        warnings.warn("plan(robots=) is deprecated, use robot_count=", DeprecationWarning,
-                      stacklevel=2)
+        deprecated("plan(robots=)", "robot_count=")
         if robot_count is not None and robot_count != robots:
             raise InvalidParameterError("give robot_count or robots, not both")
         robot_count = robots

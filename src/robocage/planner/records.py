@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import enum
 import os
-import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
@@ -15,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .._deprecation import deprecated
 from .._json import SCHEMA_VERSION, plain, readonly
 from .._result import ResultMixin, as_axes, short_repr
 from ..config import PAPER
@@ -33,7 +33,7 @@ class CertState(enum.StrEnum):
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"{old} is deprecated, use {new}", DeprecationWarning, stacklevel=3)
+    deprecated(old, new, stacklevel=4)
 
 
 def _opt(v: Any) -> float | None:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 import os
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._deprecation import deprecated
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import FIGURE_SUFFIXES, JSON_SUFFIXES, ResultMixin, as_axes, short_repr
 from ..errors import OutputError
@@ -72,8 +72,7 @@ def _downsample(n: int, limit: int) -> np.ndarray:
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"EpisodeResult.{old} is deprecated; use {new}", DeprecationWarning,
-                  stacklevel=3)
+    deprecated(f"EpisodeResult.{old}", new, stacklevel=4)
 
 
 @dataclass(frozen=True, eq=False)
@@ -325,8 +324,7 @@ class EpisodeResult(ResultMixin):
         """
         suffix = Path(os.fspath(path)).suffix.lower()
         if not suffix:
-            warnings.warn("EpisodeResult.save(directory) is deprecated; use save_run(directory)",
-                          DeprecationWarning, stacklevel=2)
+            deprecated("EpisodeResult.save(directory)", "save_run(directory)")
             return self.save_run(path, **kwargs)
         if suffix not in FIGURE_SUFFIXES + JSON_SUFFIXES:
             raise OutputError(f"EpisodeResult output {path}: unsupported extension {suffix!r} "

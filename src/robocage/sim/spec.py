@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import warnings
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+from .._deprecation import deprecated
 from ..config import PAPER
 from ..errors import InvalidParameterError
 from ..limits import check_limit
@@ -29,8 +29,7 @@ _NEW_FIELDS = ("controller", "height", "mass", "density", "units", "up")
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"EpisodeSpec {old!r} is deprecated; use {new!r}", DeprecationWarning,
-                  stacklevel=3)
+    deprecated(f"EpisodeSpec {old!r}", repr(new), stacklevel=4)
 
 
 def _check_count(value: Any) -> int | None:
