@@ -82,6 +82,8 @@ def _one(job: tuple[int, str]) -> dict:
     c0 = time.process_time()
     try:
         tm = trimesh.load(path, force="mesh")
+        if len(tm.vertices) == 0:  # nothing to scale: robocage's own reading says why
+            from_mesh(path)
         ext = np.ptp(np.asarray(tm.vertices), axis=0)
         tm.apply_scale(rng.uniform(0.5, 1.2) / max(float(ext[0]), float(ext[1]), 1e-12))
         t1 = time.perf_counter()

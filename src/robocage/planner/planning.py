@@ -13,7 +13,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -22,6 +22,7 @@ from ..config import CERTIFIER_TOL, GEOMETRY_TOL, PAPER, PLANNER_TOL
 from ..errors import (
     CollisionError,
     InvalidParameterError,
+    InvalidShapeError,
     LimitExceededError,
     NotCageableError,
     SearchBudgetError,
@@ -98,14 +99,18 @@ def canonical_frame(shape: Shape) -> _Frame:
     co, si = math.cos(phi), math.sin(phi)
     rot = np.array([[co, si], [-si, co]])  # row vectors: user = canonical @ rot
     g = PLANNER_TOL.canonical_grid
-    if isinstance(shape, MultiPiece):
-        pieces = [np.round((v @ rot.T) / g) * g for v in rings]
-        return _Frame(MultiPiece(pieces, name=shape.name, height=shape.height,
-                                 solid=shape.solid, planar_mode=shape.planar_mode), rot, c)
-    q = np.round((rings[0] @ rot.T) / g) * g
-    canon = Polygon(q, name=shape.name, height=shape.height, solid=shape.solid,
-                    planar_mode=shape.planar_mode)
-    return _Frame(canon, rot, c)
+    meta: dict[str, Any] = {"name": shape.name, "height": shape.height, "solid": shape.solid,
+                            "planar_mode": shape.planar_mode}
+    make = MultiPiece if isinstance(shape, MultiPiece) else (lambda r, **m: Polygon(r[0], **m))
+    for grid in (g, 0.0):
+        try:  # rounding (or rotating) a polygon with a near-touching slit can break it
+            q = [np.round((v @ rot.T) / grid) * grid if grid else v @ rot.T for v in rings]
+            return _Frame(make(q, **meta), rot, c)
+        except InvalidShapeError:
+            continue
+    # the shape itself (valid by construction), in the user's frame: no canonical frame for
+    # this one (no symmetry is then found about the origin, which only costs time)
+    return _Frame(shape, np.eye(2), np.zeros(2))
 
 
 def _closest_pair(pos: np.ndarray) -> tuple[int, int, float]:

@@ -402,6 +402,38 @@ def _welded(polys: list, weld_max: float) -> tuple[list, float]:
     return parts, w
 
 
+def _sturdy(poly: Any, weld_max: float) -> tuple[Any, float]:
+    """``poly``, or it closed by the least radius that keeps it simple when it is moved.
+
+    A section can be valid as computed but hold a slit whose sides touch within rounding:
+    moved to its centroid or turned (as the planner and the certifier do), it is no
+    longer simple. Such a slit is closed (the weld; the radius is returned, 0 if none).
+    """
+    def fragile(g: Any) -> bool:
+        c = np.asarray(g.centroid.coords[0])
+        xy = np.asarray(g.exterior.coords) - c
+        turned = xy @ np.array([[np.cos(0.7), np.sin(0.7)], [-np.sin(0.7), np.cos(0.7)]])
+        return not (shapely.Polygon(xy).is_valid and shapely.Polygon(turned).is_valid)
+
+    if not fragile(poly):
+        return poly, 0.0
+    b = np.asarray(poly.bounds, dtype=float)
+    w = max(1e-9 * float(max(b[2] - b[0], b[3] - b[1])), 1e-12)
+    while w <= weld_max:
+        g = _polygon_of_parts(shapely.union(poly, poly.buffer(w, quad_segs=8)
+                                            .buffer(-w, quad_segs=8)))
+        if g is not None and not fragile(g):
+            return g, w
+        w *= 4.0
+    return poly, 0.0
+
+
+def _polygon_of_parts(geom: Any) -> Any:
+    """Return the largest polygon of ``geom`` without holes, or None."""
+    parts = [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon" and g.area > 0]
+    return shapely.Polygon(max(parts, key=lambda g: g.area).exterior) if parts else None
+
+
 def _pieces_error(name: str, geom: Any, vertices: np.ndarray,
                   zmax: float | None, weld_max: float) -> MeshError:
     parts = sorted((g for g in shapely.get_parts(geom) if g.area > 0), key=lambda g: -g.area)
@@ -486,7 +518,9 @@ def from_mesh(source: Any, *, units: str = "m", up: str = "z", planar_mode: str 
     for poly in polys:
         outer, filled = _holes(poly, r)
         holes.extend(filled)
-        ring = np.asarray(shapely.orient_polygons(shapely.simplify(outer, 0.0)).exterior.coords)[:-1]
+        outer, closed_by = _sturdy(shapely.simplify(outer, 0.0), GEOMETRY_TOL.weld_rel * r)
+        weld = max(weld, closed_by)
+        ring = np.asarray(shapely.orient_polygons(outer).exterior.coords)[:-1]
         start = int(np.lexsort((ring[:, 1], ring[:, 0]))[0])  # canonical first vertex: min x, y
         rings.append(np.roll(ring, -start, axis=0))
     rings.sort(key=lambda g: (float(g[0, 0]), float(g[0, 1])))  # pieces in a canonical order
