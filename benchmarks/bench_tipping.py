@@ -36,7 +36,8 @@ def main() -> dict:
         pred = predict_tipping(shape)
         t0 = time.perf_counter()
         plan = robocage.plan(shape)
-        ep = EpisodeSpec(shape, robot_count=plan.robot_count, period=0.064, seed=0)
+        ep = EpisodeSpec(spec, robot_count=plan.robot_count, period=0.064, seed=0,
+                         height=height)
         res = run_episode(ep, plan)
         z = np.asarray(res.object_z)
         rows.append({"shape": spec, "height": shape.height, "predicted": pred.verdict,

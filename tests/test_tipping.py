@@ -24,7 +24,16 @@ def test_box_critical_slope_is_the_moment_balance(w, H):
     downhill = math.atan2(d, zc)  # held back at the ground
     assert p.critical_slope_worst == pytest.approx(min(uphill, downhill))
     assert p.verdict == ("tips" if p.critical_slope <= 0.2 else
-                         "may tip" if p.critical_slope_worst <= 0.2 else "stable")
+                         "may tip" if p.critical_slope_worst <= 0.2 or p.critical_slope < 0.3
+                         else "stable")
+
+
+def test_the_dynamic_margin_matches_the_simulated_boxes():
+    # bench_tipping: the 1.6 m box (critical 0.29 rad) tipped in MuJoCo, the 1.2 m one not
+    assert predict_tipping(rectangle(0.4, 0.4).with_height(1.6)).verdict == "may tip"
+    assert predict_tipping(rectangle(0.4, 0.4).with_height(1.2)).verdict == "stable"
+    assert predict_tipping(rectangle(0.4, 0.4).with_height(1.6), dynamic_margin=1.0).verdict \
+        == "stable"
 
 
 def test_the_paper_box_is_stable_and_a_column_tips():

@@ -42,7 +42,7 @@ from .config import PAPER
 from .errors import InvalidParameterError
 from .shapes import Disk, Shape, check_nonnegative, check_positive
 
-__all__ = ["TippingPrediction", "predict_tipping"]
+__all__ = ["TippingPrediction", "predict_tipping", "DYNAMIC_MARGIN"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,9 +52,11 @@ class TippingPrediction(ResultMixin):
     Attributes
     ----------
     verdict : {"stable", "may tip", "tips", "rolls"}
-        ``tips``: it tips at ``slope`` with the push at the band's middle; ``may tip``: only
-        with the push at the band's worst end; ``stable``: neither; ``rolls``: a ball (no
-        support polygon; it rolls instead, which the cage holds).
+        ``tips``: it tips at ``slope`` with the push at the band's middle; ``may tip``: it
+        tips with the push at the band's worst end, or its critical slope is below
+        ``dynamic_margin`` times the slope (the ridge's crest and the robots' lag push harder
+        than the quasi-static balance); ``stable``: neither; ``rolls``: a ball (no support
+        polygon; it rolls instead, which the cage holds).
     slope : float
         Slope angle (rad) checked.
     critical_slope : float
@@ -145,8 +147,15 @@ def _critical(d: float, lever: float) -> float:
     return math.atan2(d, lever)
 
 
+#: critical slopes below this multiple of the slope read ``may tip``: in the simulation
+#: (``benchmarks/bench_tipping.py``) a 0.4 x 0.4 x 1.6 m box, critical 0.29 rad (1.47x the
+#: 0.2 rad ridge), tipped; the 1.2 m one, 0.41 rad (2.05x), was delivered
+DYNAMIC_MARGIN = 1.5
+
+
 def predict_tipping(shape: Shape, *, robot_height: float = PAPER.robot_height,
-                    slope: float = PAPER.slope, direction: Any = (1.0, 0.0)) -> TippingPrediction:
+                    slope: float = PAPER.slope, direction: Any = (1.0, 0.0),
+                    dynamic_margin: float = DYNAMIC_MARGIN) -> TippingPrediction:
     """Predict whether ``shape`` tips over when pushed on a slope of angle ``slope`` (rad).
 
     Parameters
@@ -160,6 +169,8 @@ def predict_tipping(shape: Shape, *, robot_height: float = PAPER.robot_height,
     direction : array_like, shape (2,), or None
         Direction of travel in the object frame (the ridge is crossed along ``+x`` with the
         object at heading 0); ``None``: the worst direction.
+    dynamic_margin : float
+        A critical slope below this multiple of ``slope`` reads ``may tip`` (>= 1).
 
     Returns
     -------
@@ -167,6 +178,9 @@ def predict_tipping(shape: Shape, *, robot_height: float = PAPER.robot_height,
     """
     h = check_positive("robot height", robot_height)
     phi = check_nonnegative("slope", slope)
+    dyn = check_positive("dynamic margin", dynamic_margin)
+    if dyn < 1.0:
+        raise InvalidParameterError(f"dynamic_margin must be >= 1, got {dynamic_margin!r}")
     if phi >= 0.5 * math.pi:
         raise InvalidParameterError(f"slope must be below pi/2 rad, got {slope!r}")
     com0 = tuple(float(x) for x in (*np.asarray(shape.centroid, float), 0.0))
@@ -197,6 +211,7 @@ def predict_tipping(shape: Shape, *, robot_height: float = PAPER.robot_height,
             if t < typical or (t == typical and du < d):
                 typical, d = t, du
             worst = min(worst, _critical(du, push[2] - com[2]), _critical(du, com[2] - push[0]))
-    verdict = "tips" if typical <= phi else "may tip" if worst <= phi else "stable"
+    verdict = ("tips" if typical <= phi else
+               "may tip" if worst <= phi or typical < dyn * phi else "stable")
     return TippingPrediction(verdict, phi, typical, worst, udir,
                              tuple(float(x) for x in com), d, push, method)
