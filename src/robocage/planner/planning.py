@@ -393,6 +393,12 @@ def _empty_trial(k: int, reason: str, secs: float, samples: int | None,
                   search_seconds=secs, certify_seconds=0.0, samples=samples, sampling=note)
 
 
+def _rejected(idx: tuple, et: float, sc: float, state: CertState, note: str) -> CandidateTrial:
+    """Record a candidate set aside before (or by) its certification, with the reason."""
+    return CandidateTrial(indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
+                          accepted=False, certify_seconds=0.0, state=state, note=note)
+
+
 def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTables,  # noqa: PLR0913
                     opt: _Options, state: CertState, escapes: list):
     """Certify the candidates of T_tau best first; stop at the first that qualifies.
@@ -419,31 +425,24 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
         pos = c + opt.beta * fs.tau_max * bs.normals[ii]
         i, j, dmin = _closest_pair(pos)
         if dmin < tb.min_sep:
-            trials.append(CandidateTrial(
-                indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
-                accepted=False, certify_seconds=0.0, state=state,
-                note=f"infeasible after fine tuning: robots {i} and {j} are {dmin:.4f} m "
-                     f"apart < 2r = {tb.min_sep:.4f} m"))
+            trials.append(_rejected(idx, et, sc, state,
+                                    f"infeasible after fine tuning: robots {i} and {j} are "
+                                    f"{dmin:.4f} m apart < 2r = {tb.min_sep:.4f} m"))
             continue
         target = shp if opt.certify_on is None else opt.certify_on
         gap = float(np.min(target.signed_distance(pos))) - opt.r
         if gap < -GEOMETRY_TOL.length * max(1.0, target.rho):
             # a sample off the grown outline: this candidate is wrong, not the user's input
-            trials.append(CandidateTrial(
-                indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
-                accepted=False, certify_seconds=0.0, state=state,
-                note=f"rejected: a robot of this candidate overlaps the object by "
-                     f"{-gap:.3g} m (a boundary sample off the grown outline)"))
+            trials.append(_rejected(idx, et, sc, state,
+                                    f"rejected: a robot of this candidate overlaps the object "
+                                    f"by {-gap:.3g} m (a boundary sample off the grown outline)"))
             continue
         if state is CertState.CERTIFIED:
             try:
                 cert = _certify(target, pos, opt.r, opt.band, opt.resolution, opt.require,
                                 escapes)
             except CollisionError as exc:
-                trials.append(CandidateTrial(
-                    indices=idx, e_t=et, scatter=sc, verdict="uncertain", eps_star=None,
-                    accepted=False, certify_seconds=0.0, state=state,
-                    note=f"rejected by the certifier: {exc}"))
+                trials.append(_rejected(idx, et, sc, state, f"rejected by the certifier: {exc}"))
                 continue
             state = cert.state
         else:

@@ -39,7 +39,7 @@ from ..config import PAPER
 from ..errors import InvalidParameterError, SimulationError
 from ..shapes import Shape, check_nonnegative, check_positive
 from ._mj import mujoco
-from .solids import _OBJECT, _ROBOT, _TERRAIN, _WHEEL, add_object, ball_radius, solid_of
+from .solids import _OBJECT, _ROBOT, _TERRAIN, add_object, add_robots, ball_radius, solid_of
 
 __all__ = [
     "SceneConfig",
@@ -427,29 +427,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
                   mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
 
     # robots --------------------------------------------------------------------------
-    colours = [[0.15, 0.45, 0.85, 1], [0.2, 0.7, 0.3, 1], [0.9, 0.7, 0.1, 1],
-               [0.6, 0.3, 0.8, 1], [0.1, 0.7, 0.7, 1], [0.8, 0.2, 0.5, 1]]
-    for i, (px, py) in enumerate(pts):
-        rb = s.worldbody.add_body(name=f"robot{i}", pos=[float(px), float(py), h / 2])
-        for ax, name in (([1, 0, 0], "x"), ([0, 1, 0], "y"), ([0, 0, 1], "z")):
-            rb.add_joint(name=f"robot{i}_{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax)
-        rb.add_geom(name=f"robot{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
-                    mass=cfg.robot_mass, rgba=colours[i % len(colours)],
-                    contype=_ROBOT, conaffinity=_ROBOT, **frictionless)
-        # the ground contact is one small sphere at the bottom centre ("wheel"): the robot
-        # cannot tilt (slide joints only), so one contact is enough and much cheaper than
-        # the cylinder's rim contacts
-        rw = min(0.05, r / 2, h / 4)
-        rb.add_geom(name=f"robot{i}_wheel", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[rw, 0, 0],
-                    pos=[0, 0, -h / 2 + rw], mass=1e-3 * cfg.robot_mass, group=3,
-                    contype=_WHEEL, conaffinity=_TERRAIN, rgba=[0.2, 0.2, 0.2, 1],
-                    **frictionless)
-        for name in ("x", "y"):
-            act = s.add_actuator(name=f"robot{i}_v{name}", target=f"robot{i}_{name}",
-                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_velocity(kv=cfg.robot_kv)
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-cfg.robot_force, cfg.robot_force]
+    add_robots(s, pts, np.zeros(len(pts)), r, h, cfg, frictionless)
 
     try:
         model = s.compile()

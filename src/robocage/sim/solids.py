@@ -183,3 +183,39 @@ def _rectangle_of(shape: Shape) -> tuple[float, float, float, float, float] | No
 def _area(p: np.ndarray) -> float:
     x, y = p[:, 0], p[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+#: robot colours, one per robot in turn
+_ROBOT_COLOURS = ([0.15, 0.45, 0.85, 1], [0.2, 0.7, 0.3, 1], [0.9, 0.7, 0.1, 1],
+                  [0.6, 0.3, 0.8, 1], [0.1, 0.7, 0.7, 1], [0.8, 0.2, 0.5, 1])
+
+
+def add_robots(s: Any, pts: Any, ground: Any, r: float, h: float, cfg: Any,
+               frictionless: dict) -> None:
+    """Add the robots: cylinders of radius ``r`` and height ``h`` (m) on slide joints.
+
+    ``pts`` (k, 2) are their centres, ``ground`` (k,) the ground height under each (m).
+    Each robot has x / y velocity actuators (gain ``cfg.robot_kv``, force limit
+    ``cfg.robot_force``) and one small "wheel" sphere for its ground contact: the robot
+    cannot tilt (slide joints only), so one contact is enough and much cheaper than the
+    cylinder's rim contacts.
+    """
+    for i, (px, py) in enumerate(np.asarray(pts, dtype=float)):
+        rb = s.worldbody.add_body(name=f"robot{i}",
+                                  pos=[float(px), float(py), float(ground[i]) + h / 2])
+        for ax, name in (([1, 0, 0], "x"), ([0, 1, 0], "y"), ([0, 0, 1], "z")):
+            rb.add_joint(name=f"robot{i}_{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax)
+        rb.add_geom(name=f"robot{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
+                    mass=cfg.robot_mass, rgba=list(_ROBOT_COLOURS[i % len(_ROBOT_COLOURS)]),
+                    contype=_ROBOT, conaffinity=_ROBOT, **frictionless)
+        rw = min(0.05, r / 2, h / 4)
+        rb.add_geom(name=f"robot{i}_wheel", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[rw, 0, 0],
+                    pos=[0, 0, -h / 2 + rw], mass=1e-3 * cfg.robot_mass, group=3,
+                    contype=_WHEEL, conaffinity=_TERRAIN, rgba=[0.2, 0.2, 0.2, 1],
+                    **frictionless)
+        for name in ("x", "y"):
+            act = s.add_actuator(name=f"robot{i}_v{name}", target=f"robot{i}_{name}",
+                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_velocity(kv=cfg.robot_kv)
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-cfg.robot_force, cfg.robot_force]

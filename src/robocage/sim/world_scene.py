@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SimulationError
 from ._mj import mujoco
 from .scene import SceneConfig
-from .solids import _OBJECT, _ROBOT, _TERRAIN, _WHEEL, _prism_vertices, add_object, solid_of
+from .solids import _OBJECT, _ROBOT, _TERRAIN, _prism_vertices, add_object, add_robots, solid_of
 
 __all__ = ["WorldScene", "build_world_scene"]
 
@@ -223,26 +223,7 @@ def build_world_scene(world: Any, shape: Any, robot_starts: Any,
                 rgba=[0.2, 0.8, 0.3, 0.35], contype=0, conaffinity=0, group=2)
     obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
     _, _, _, z0, _, _ = add_object(s, wb, shape, solid, cfg, world.object_pose, obj_bits)
-    colours = [[0.15, 0.45, 0.85, 1], [0.2, 0.7, 0.3, 1], [0.9, 0.7, 0.1, 1],
-               [0.6, 0.3, 0.8, 1], [0.1, 0.7, 0.7, 1], [0.8, 0.2, 0.5, 1]]
-    ground = world.terrain_height(pts)
-    for i, (px, py) in enumerate(pts):
-        rb = wb.add_body(name=f"robot{i}", pos=[float(px), float(py), float(ground[i]) + h / 2])
-        for ax, nm in (([1, 0, 0], "x"), ([0, 1, 0], "y"), ([0, 0, 1], "z")):
-            rb.add_joint(name=f"robot{i}_{nm}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax)
-        rb.add_geom(name=f"robot{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
-                    mass=cfg.robot_mass, rgba=colours[i % len(colours)],
-                    contype=_ROBOT, conaffinity=_ROBOT, **frictionless)
-        rw = min(0.05, r / 2, h / 4)
-        rb.add_geom(name=f"robot{i}_wheel", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[rw, 0, 0],
-                    pos=[0, 0, -h / 2 + rw], mass=1e-3 * cfg.robot_mass, group=3,
-                    contype=_WHEEL, conaffinity=_TERRAIN, rgba=[0.2, 0.2, 0.2, 1], **frictionless)
-        for nm in ("x", "y"):
-            act = s.add_actuator(name=f"robot{i}_v{nm}", target=f"robot{i}_{nm}",
-                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_velocity(kv=cfg.robot_kv)
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-cfg.robot_force, cfg.robot_force]
+    add_robots(s, pts, world.terrain_height(pts), r, h, cfg, frictionless)
     try:
         model = s.compile()
     except Exception as exc:  # noqa: BLE001 - mujoco raises ValueError with the compiler message
