@@ -333,6 +333,25 @@ class Scene:
         return p
 
 
+def new_spec(name: str, cfg: SceneConfig) -> Any:
+    """Return an empty ``mujoco.MjSpec`` with the options every robocage scene uses.
+
+    Radians, ``cfg.timestep``, the implicit-fast integrator, pyramidal cones, no automatic
+    reset (NaN must reach the monitor as outcome "unstable", not be hidden by a silent
+    reset), a 640 x 480 offscreen buffer.
+    """
+    s = mujoco.MjSpec()
+    s.modelname = name
+    s.compiler.degree = False
+    s.option.timestep = cfg.timestep
+    s.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    s.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    s.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    s.visual.global_.offwidth = 640
+    s.visual.global_.offheight = 480
+    return s
+
+
 def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = None,
                 start_pose: Any = (0.0, 0.0, 0.0), course: Course | None = None) -> Scene:
     """Build and compile the transport scene.
@@ -373,16 +392,7 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
         course = make_course(cfg, max(fr, shape.rho + 2 * r))
     solid = solid_of(shape)
 
-    s = mujoco.MjSpec()
-    s.modelname = "robocage_transport"
-    s.compiler.degree = False
-    s.option.timestep = cfg.timestep
-    s.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    s.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
-    # NaN must reach the monitor (outcome "unstable"), not be hidden by a silent reset
-    s.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    s.visual.global_.offwidth = 640
-    s.visual.global_.offheight = 480
+    s = new_spec("robocage_transport", cfg)
     s.stat.center = [0.5 * (course.start[0] + course.goal[0]), 0.0, 0.0]
     s.stat.extent = max(4.0, course.goal_box[1] - course.start[0])
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ._mj import mujoco
-from .scene import SceneConfig
+from .scene import SceneConfig, new_spec
 from .solids import _OBJECT, _ROBOT, _TERRAIN, _prism_vertices, add_object, add_robots, solid_of
 
 __all__ = ["WorldScene", "build_world_scene"]
@@ -182,15 +182,7 @@ def build_world_scene(world: Any, shape: Any, robot_starts: Any,
     k = len(pts)
     r, h = cfg.robot_radius, cfg.robot_height
     solid = solid_of(shape)
-    s = mujoco.MjSpec()
-    s.modelname = f"robocage_world_{world.name}"
-    s.compiler.degree = False
-    s.option.timestep = cfg.timestep
-    s.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    s.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
-    s.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
-    s.visual.global_.offwidth = 640
-    s.visual.global_.offheight = 480
+    s = new_spec(f"robocage_world_{world.name}", cfg)
     xmin, ymin, xmax, ymax = world.bounds
     s.stat.center = [0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 0.0]
     s.stat.extent = max(4.0, xmax - xmin, ymax - ymin)
