@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections import deque
+from collections import OrderedDict, deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,7 +19,7 @@ from ..config import CERTIFIER_TOL, GEOMETRY_TOL
 from ..errors import CollisionError
 from ..minkowski import dilate, quad_segs_for
 from ..shapes import Disk, Shape
-from ._geom import largest_polygon, mirror_place, path_in_polygon
+from ._geom import largest_polygon, lean_dilation, mirror_place, path_in_polygon
 from .clearance import PathCheck, verify_path
 from .results import Verdict
 
@@ -30,6 +30,28 @@ _LAZY_CHUNK = 4  # slabs added on each open side of the reached set, doubling pe
 #: ... up to this many: a larger last chunk builds slabs past the end of the reach (the
 #: 1.5 m U's proofs reach 140 of 328 slabs; uncapped chunks built 250, capped 154)
 _LAZY_MAX = 16
+
+
+#: dilations of the object shared by every engine of the process (the checks of one plan
+#: or one eps* search use the same few radii): key -> polygon, least recently used last
+_DILATIONS: OrderedDict = OrderedDict()
+_DILATIONS_MAX = 256
+
+
+def _shape_key(shape: Shape) -> tuple:
+    """A key equal for equal shapes: kind and exact coordinates."""
+    if isinstance(shape, Disk):
+        return ("disk", float(shape.radius), tuple(shape.center))
+    pieces = getattr(shape, "pieces", None)
+    if pieces is not None:
+        return ("pieces",) + tuple(np.asarray(p.vertices).tobytes() for p in pieces)
+    return ("polygon", np.asarray(shape.vertices).tobytes())  # type: ignore[attr-defined]
+
+
+def _quantized(m: float) -> float:
+    """``m`` rounded up to a power of two (a larger margin is only more conservative), so
+    that scenes of one object share their dilation radii."""
+    return float(2.0 ** math.ceil(math.log2(m))) if m > 0 else m
 
 
 class Stop(enum.StrEnum):
@@ -118,8 +140,8 @@ class _Engine:
         scale = max(1.0, self.rc + self.rho + r)
         self.scale = scale
         # rounding in GEOS grows with the magnitude of the coordinates
-        self.margin = CERTIFIER_TOL.numeric_margin * max(scale, float(np.abs(self.cbar).max())
-                                               + scale, float(np.abs(self.p0).max()))
+        self.margin = _quantized(CERTIFIER_TOL.numeric_margin * max(
+            scale, float(np.abs(self.cbar).max()) + scale, float(np.abs(self.p0).max())))
         self.kappa = band / 4.0
         self.far = self.rc + self.rho + r  # beyond: every pose is free
         self.d0 = 2 * math.pi / N_SLABS0
@@ -136,7 +158,7 @@ class _Engine:
         self.u0 = self.d0 / 2
         self.inner = _Slabs()
         self.outer = _Slabs()
-        self._dil: dict = {}
+        self._key = _shape_key(shape)
         self.g0 = float(g0)  # exact clearance of the start pose (m)
         self._start_comp: tuple[Any, float] | None | bool = False  # False: not computed yet
         self.failed_check: PathCheck | None = None
@@ -161,11 +183,16 @@ class _Engine:
         return self.base + 0.5 * (lo + hi)
 
     def _dilation(self, radius: float, inscribed: bool, max_error: float) -> Any:
-        k = (round(radius, 15), inscribed, max_error)
-        if k not in self._dil:
-            self._dil[k] = dilate(self.shape, radius, inscribed=inscribed,
-                                  max_error=max_error).polygon
-        return self._dil[k]
+        k = (self._key, round(radius, 15), inscribed, max_error)
+        got = _DILATIONS.get(k)
+        if got is None:
+            got = lean_dilation(self.shape, radius, inscribed, max_error)
+            _DILATIONS[k] = got
+            if len(_DILATIONS) > _DILATIONS_MAX:
+                _DILATIONS.popitem(last=False)
+        else:
+            _DILATIONS.move_to_end(k)
+        return got
 
     def arc_error(self, level: int) -> float:
         """Arc polygonisation error (m) used at a slab level: a fraction of its delta."""

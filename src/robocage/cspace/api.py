@@ -19,7 +19,7 @@ from ..shapes import Polygon, Shape, check_nonnegative, check_positive
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
 from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
-from ._engine import N_SLABS0, EngineOutcome, _Engine
+from ._engine import N_SLABS0, EngineOutcome, Stop, _Engine
 from ._validate import (
     Frame,
     check_start,
@@ -48,6 +48,8 @@ class _Certified:
     check: PathCheck | None = None
     partition: list | None = None  # final slab partition of the exact engine, for reuse
     witness: frozenset = frozenset()  # EngineOutcome.witness: a hint for the next check
+    budget: bool = False  # an engine run of this check stopped at the slab budget
+    near: bool = False  # its caging run stopped on a path to infinity at the band
 
 
 @dataclass
@@ -226,6 +228,7 @@ class _Scene:
                                            max_slabs, hint)
             return self._from_engine(self.shape, None, r, out, frame, eng, find_escape)
         notes = []
+        budget = False
         if find_escape:
             outer = self.approximation(kinds[0])
             if outer is not None:
@@ -237,6 +240,7 @@ class _Scene:
                     if res.verdict == Verdict.ESCAPES:
                         return res
                     notes.append(f"outer: {res.verdict.value}")
+                    budget = res.budget
         inner = self.approximation(kinds[1])
         if inner is None:
             return _Certified(Verdict.UNCERTAIN, math.inf, 0,
@@ -247,7 +251,8 @@ class _Scene:
         res = self._from_engine(inner.shape, inner, r, out, frame, eng, False)
         if notes and res.verdict != Verdict.CAGED:
             return _Certified(res.verdict, res.band, res.slabs,
-                              res.approximation + "; " + "; ".join(notes))
+                              res.approximation + "; " + "; ".join(notes),
+                              budget=budget or res.budget, near=res.near)
         return res
 
     def _from_engine(self, shape: Shape, approx: Approximation | None, r: float,
@@ -282,7 +287,8 @@ class _Scene:
             text += f"; stopped: {out.stopped.value if out.stopped else 'unknown'}"
             if find_escape and eng.g0 <= 8 * eng.margin:
                 text += "; the start pose touches a robot, so no escape path can be certified"
-        return _Certified(out.verdict, band, n, text, None, None, out.slabs, out.witness)
+        return _Certified(out.verdict, band, n, text, None, None, out.slabs, out.witness,
+                          budget=out.stopped == Stop.BUDGET, near=out.stopped == Stop.PATH)
 
 
 def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
@@ -446,7 +452,8 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                    pose: Any = (0.0, 0.0, 0.0), *, resolution: float = 1e-3,
                    band: float = 0.01, max_slabs: int = 2048,
                    combinatorial: bool = True, slabs: bool = False,
-                   upper_escape: bool = False, require: float = 0.0) -> CageTolerance:
+                   upper_escape: bool = False, require: float = 0.0,
+                   resolve: bool = True) -> CageTolerance:
     """Tolerance ``eps*`` (m): largest robot displacement under which the cage holds.
 
     Sound test: the cage is certified by `check_cage` with every robot
@@ -485,12 +492,18 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         Search a certified escape at ``upper`` so that ``upper_verdict`` can read
         ``escapes`` (one more check); otherwise it is ``uncertain`` (not proven caged).
     require : float
-        A tolerance (m) the caller needs. The formation itself is then checked with at
-        most 128 slabs (``verdict_at_zero`` ``uncertain`` may mean that budget; ``caged``
-        and ``escapes`` are proven as always), then with the radii reduced by
-        ``require``, whose proof also proves ``caged``. When that is not proven the
-        search stops there (``eps_star`` < ``require`` is not excluded, ``upper`` =
-        ``require``). 0 (the default) always searches to the resolution.
+        A tolerance (m) the caller needs. The radii reduced by ``require`` are then checked
+        first; their proof also proves ``caged``. When it is not proven, the formation
+        itself is checked with at most 128 slabs (``verdict_at_zero`` ``uncertain`` may mean
+        that budget, which is then raised to ``max_slabs`` once unless the caging run
+        found a path to infinity at the band; ``caged`` and ``escapes`` are proven as
+        always) and the search stops there (``eps_star`` < ``require`` is not excluded,
+        ``upper`` = ``require``). 0 (the default) always searches to the resolution.
+    resolve : bool
+        With ``require``: raise the budget of an ``uncertain`` verdict of the formation
+        itself that the 128 slabs stopped. False: do not search an escape of a formation
+        that misses the requirement either (its verdict is then ``caged`` or
+        ``uncertain``), for a caller that only needs to know whether ``require`` holds.
 
     Returns
     -------
@@ -506,22 +519,27 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     need = check_nonnegative("require", require)
     need = need if need < r else 0.0
     checks = 1
-    first = scene.certify(r, find_escape=True,
-                          max_slabs=min(ms, _QUICK_SLABS) if need > 0.0 else None)
-    v0 = first.verdict
     pre: _Certified | None = None
-    if need > 0.0 and v0 != Verdict.ESCAPES:
-        # then the requirement; its proof also proves the cage at r (larger robots only
-        # shrink the free space)
-        checks += 1
+    if need > 0.0:
+        # the requirement first: its proof also proves the cage at r (larger robots only
+        # shrink the free space), so a formation that qualifies needs no other check
         pre = scene.certify(r - need, find_escape=False)
-        if pre.verdict == Verdict.CAGED:
-            v0 = Verdict.CAGED
-            if first.verdict != Verdict.CAGED:
-                first = pre
-        elif v0 == Verdict.UNCERTAIN and ms > _QUICK_SLABS:
-            # the formation misses the requirement; resolve its own verdict with the full
-            # budget (a thin L's escape needs ~370 slabs), so the caller learns why
+    if pre is not None and pre.verdict == Verdict.CAGED:
+        first, v0 = pre, Verdict.CAGED
+    else:
+        # the formation's own verdict (for a formation that misses the requirement, only
+        # reported, so first on a small budget)
+        checks += 0 if pre is None else 1
+        first = scene.certify(r, find_escape=resolve or need == 0.0,
+                              max_slabs=min(ms, _QUICK_SLABS) if need > 0.0 else None)
+        v0 = first.verdict
+        if (v0 == Verdict.UNCERTAIN and need > 0.0 and resolve and ms > _QUICK_SLABS
+                and first.budget and not first.near):
+            # the small budget stopped it: resolve it with the full budget (a thin L's
+            # escape needs ~370 slabs), so the caller learns why. Not when the check
+            # stopped at the band (it would only repeat itself), nor when the caging run
+            # already holds a path to infinity through slabs at the band: then the
+            # formation is within the band of an escape, which more slabs rarely certify
             checks += 1
             full = scene.certify(r, find_escape=True, partition=first.partition,
                                  hint=first.witness or None)

@@ -32,7 +32,8 @@ _REUSED_PATHS = 4
 
 
 def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa: PLR0913
-             resolution: float, require: float, escapes: list | None = None) -> _Cert:
+             resolution: float, require: float, escapes: list | None = None,
+             resolve: bool = True) -> _Cert:
     """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
 
     First the certified escape paths of earlier candidates (``escapes``, a list this
@@ -43,7 +44,8 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
     `robocage.cspace.cage_tolerance` run on one scene: the formation itself
     (not caged -> that verdict), then the radii reduced by ``require`` (not proven ->
     caged, but eps* < require is not excluded, so the candidate does not qualify), and
-    only for a candidate that qualifies the search of eps* above ``require``.
+    only for a candidate that qualifies the search of eps* above ``require``. ``resolve``:
+    re-check a verdict that the small first budget left ``uncertain`` with the full one.
     """
     t0 = time.perf_counter()
     try:
@@ -65,7 +67,7 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
                          CertState.CERTIFIED)
     need = require if 0.0 < require < r else 0.0
     tol = cspace.cage_tolerance(shape, positions, r, (0.0, 0.0, 0.0), resolution=resolution,
-                                band=band, require=need)
+                                band=band, require=need, resolve=resolve)
     v0 = str(tol.verdict_at_zero)
     if v0 != "caged":
         if tol.escape_path is not None and escapes is not None:

@@ -439,8 +439,12 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
             continue
         if state is CertState.CERTIFIED:
             try:
+                # the verdict of a formation that misses the requirement is only reported:
+                # resolved (escape search, full budget) for the first candidate of each k
+                # certified, whose escape path the others then re-check first
+                first = all(t.certify_seconds == 0.0 for t in trials)
                 cert = _certify(target, pos, opt.r, opt.band, opt.resolution, opt.require,
-                                escapes)
+                                escapes, resolve=first)
             except CollisionError as exc:
                 trials.append(_rejected(idx, et, sc, state, f"rejected by the certifier: {exc}"))
                 continue
