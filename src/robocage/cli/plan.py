@@ -159,12 +159,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _make_plan(shape: Any, args: argparse.Namespace, robot_count: int | None) -> Any:
+    from ..planner import PlanOptions
     from ..planner import plan as make_plan
 
-    return make_plan(shape, args.robot_radius, require=args.require, alpha=args.alpha,
-                     beta=args.beta, samples=args.samples, robot_count=robot_count,
-                     max_robots=args.max_robots, candidates=args.candidates, band=args.band,
-                     certify=not args.no_certify)
+    options = PlanOptions(require=args.require, alpha=args.alpha, beta=args.beta,
+                          samples=args.samples, robot_count=robot_count,
+                          max_robots=args.max_robots, candidates=args.candidates,
+                          band=args.band, certify=not args.no_certify)
+    return make_plan(shape, args.robot_radius, options=options)
 
 
 def _require_on_ridge(shape: Any, args: argparse.Namespace, p: Any,

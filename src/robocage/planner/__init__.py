@@ -92,6 +92,7 @@ from __future__ import annotations
 
 from ..errors import SearchBudgetError
 from .brute_force import brute_force_search
+from .options import MAX_INPUT_VERTICES, PlanOptions
 from .planning import MAX_NONCONVEX_VERTICES, MAX_VERTICES, _congruent, _symmetries, canonical_frame, plan
 from .profile import tau_profile
 from .records import CandidateTrial, CertState, KTrial, Plan
@@ -103,6 +104,7 @@ __all__ = [
     "MAX_SAMPLES",
     "MAX_VERTICES",
     "MAX_NONCONVEX_VERTICES",
+    "MAX_INPUT_VERTICES",
     "SearchBudgetError",
     "SearchTables",
     "FormationSearch",
@@ -115,6 +117,7 @@ __all__ = [
     "fast_search",
     "brute_force_search",
     "tau_profile",
+    "PlanOptions",
     "plan",
 ]
 

@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .._deprecation import deprecated
-from ..config import CERTIFIER_TOL, GEOMETRY_TOL, PAPER, PLANNER_TOL
+from ..config import GEOMETRY_TOL, PAPER, PLANNER_TOL
 from ..errors import (
     CollisionError,
     InvalidParameterError,
@@ -29,32 +29,21 @@ from ..errors import (
 )
 from ..immobilization import ANGLE_TOL
 from ..limits import check_limit
-from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative, check_positive
+from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative
 from .certify import _Cert, _certify
 from .inside import InsideFormation, make_inside_plan, try_inside
+from .options import MAX_INPUT_VERTICES, MAX_NONCONVEX_VERTICES, MAX_VERTICES, PlanOptions
 from .records import CandidateTrial, CertState, KTrial, Plan
-from .runs import _MAX_SCANS, TIE_RULE, FormationSearch, _alpha
+from .runs import _MAX_SCANS, TIE_RULE, FormationSearch
 from .search import fast_search
 from .span_search import _SPAN_MAX_SCANS
 from .symmetry import _congruent, _symmetries
-from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
+from .tables import SearchTables, build_tables
 
-__all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
+__all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "PlanOptions", "plan"]
 
-#: Largest polygon (vertex count) the planner accepts; simplify larger sections first
-#: (the certifier offers a certified simplification).
-MAX_VERTICES = 2000
-#: Largest non-convex polygon planned exactly: its difference body is a union over pairs
-#: of convex pieces (quadratic in their number; tables of a 160-vertex wavy polygon, 34
-#: pieces, take about 0.9 s).
-MAX_NONCONVEX_VERTICES = 160
-
-
-#: Largest polygon accepted at all (the caging test's own limit, as every candidate is
-#: certified on the polygon itself); above the exact limits the planner plans on a
-#: certified outer approximation (``simplify``).
-MAX_INPUT_VERTICES = CERTIFIER_TOL.max_vertices
-#: First error (m, per metre of object radius, at least 1 m) asked of that approximation:
+#: First error (m, per metre of object radius, at least 1 m) asked of a certified outer
+#: approximation of a polygon over the vertex limits (``PlanOptions.simplify``):
 #: the reported Hausdorff bound is 2.5x this, about 1 mm; it doubles (up to 8x) while
 #: the approximation has more vertices than the exact limit.
 _SIMPLIFY_ERROR = 4e-4
@@ -136,29 +125,19 @@ class _Choice:
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Options:
+class _Options(PlanOptions):
+    """A plan's `PlanOptions` (``beta`` resolved) with the robot radius ``r`` (m).
+
+    ``certify_on``: the user's shape (canonical frame) when the plan is made on an
+    approximation of it; the candidates are then certified on it.
+    """
+
     r: float
-    require: float
-    alpha: float
-    beta: float
-    candidates: int
-    band: float
-    resolution: float
-    #: the user's shape (canonical frame) when the plan is made on an approximation of
-    #: it: the candidates are then certified on the shape itself
     certify_on: Shape | None = None
 
 
-def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noqa: PLR0913
-         require: float = PAPER.require, alpha: float = PAPER.alpha,
-         beta: float | None = None, samples: int | None = None,
-         robot_count: int | None = None, max_robots: int = PAPER.max_robots,
-         candidates: int = 4, band: float = 0.01,
-         resolution: float = 1e-3, certify: bool = True, max_samples: int = MAX_SAMPLES,
-         max_vertices: int = MAX_VERTICES,
-         max_nonconvex_vertices: int = MAX_NONCONVEX_VERTICES,
-         simplify: bool = True, max_input_vertices: int = MAX_INPUT_VERTICES,
-         robots: int | None = None) -> Plan:
+def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
+         options: PlanOptions | None = None, **overrides: Any) -> Plan:
     """Plan a certified robust cage with the least number of robots.
 
     Parameters
@@ -168,48 +147,25 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
         in the user's object frame.
     robot_radius : float
         r (m), default 0.15.
-    require : float
-        Required tolerance eps* (m), default 0.01 (the paper's 1 cm control error).
-    alpha : float
-        ``tau = alpha * tau_max``, default 0.7.
-    beta : float, optional
-        Fine tuning ``beta * tau_max`` (default 0.1, or 0.01 when ``shape.solid == "ball"``).
-    samples : int, optional
-        Boundary samples (default: spacing <= 1 cm and at least 360).
-    robot_count : int, optional
-        Fix k (the plan is returned even if it does not meet ``require``; see ``accepted``).
-    robots : int, optional
-        Deprecated alias of ``robot_count``.
-    max_robots : int
-        Largest k tried (default 8).
-    candidates : int
-        Candidates of T_tau certified per k, best first, before trying k + 1 (symmetric
-        copies of a candidate already tried are skipped); the first that meets the
-        requirement is taken.
-    band, resolution : float
-        Passed to `robocage.cspace.cage_tolerance` (m).
-    certify : bool
-        If False (or if `robocage.cspace` is unavailable), no certification: verdict
-        ``uncertain`` and k is accepted by the paper's rule ``tau_max >= require``.
-    max_samples, max_vertices, max_nonconvex_vertices : int
-        Limits checked before any work: boundary samples of the search, and the vertices
-        of a polygon (convex, non-convex) planned exactly.
-    simplify : bool
-        A polygon over the vertex limits is planned on a certified outer approximation
-        (it contains the polygon, within a reported Hausdorff error of about 1-4 mm, and
-        has at most the limit's vertices), so the robots never overlap the object; every
-        candidate is then certified on the polygon itself. ``params["planning_shape"]``
-        says which. False: such a polygon raises LimitExceededError.
-    max_input_vertices : int
-        Largest polygon accepted at all (default 200,000 vertices, the caging test's limit).
+    options : PlanOptions, optional
+        The planner's tuning knobs (default ``PlanOptions()``: the paper's parameters).
+    **overrides
+        Fields of `PlanOptions` given as keywords (``plan(shape, r, robot_count=4)``);
+        each overrides the same field of ``options``. ``robots=`` is a deprecated alias
+        of ``robot_count=``.
 
     Returns
     -------
     Plan
         Robot positions pairwise at least 2 r apart, in the user's frame.
+        ``params["options"]`` records the options used (``beta`` resolved), and
+        ``params["planning_shape"]`` whether the search ran on the polygon itself or on
+        a certified outer approximation (``simplify``).
 
     Raises
     ------
+    InvalidParameterError
+        A bad option value, or a keyword that is not an option (the message names it).
     NotCageableError
         No k up to ``max_robots`` qualifies (the message names the best found).
     LimitExceededError
@@ -218,46 +174,41 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     t_start = time.perf_counter()
     from ..shapes import parse_shape
 
+    if "robots" in overrides:
+        deprecated("plan(robots=)", "robot_count=")
+        robots = overrides.pop("robots")
+        if overrides.get("robot_count", robots) != robots:
+            raise InvalidParameterError("give robot_count or robots, not both")
+        overrides["robot_count"] = robots
+    given = PlanOptions.merged(options, overrides)
     user = parse_shape(shape)
     r = check_nonnegative("robot radius", robot_radius)
     if r > 0.0:  # the limit of --robot-radius (0 = point robots)
         check_limit("robot_radius", r, "robot radius")
-    a = _alpha(alpha)
-    if beta is None:
+    b = given.beta
+    if b is None:
         b = PAPER.beta_ball if getattr(user, "solid", "") == "ball" else PAPER.beta
-    else:
-        b = check_nonnegative("beta", beta)
-    opt = _Options(r=r, require=check_nonnegative("require", require), alpha=a, beta=b,
-                   candidates=_int_param("candidates", candidates, 1),
-                   band=check_positive("band", band),
-                   resolution=check_positive("resolution", resolution))
-    if robots is not None:
-        deprecated("plan(robots=)", "robot_count=")
-        if robot_count is not None and robot_count != robots:
-            raise InvalidParameterError("give robot_count or robots, not both")
-        robot_count = robots
-    robots = robot_count
-    kmax = _int_param("max_robots", max_robots, 3)
-    ks = [_int_param("robot_count", robots, 3)] if robots is not None else list(range(3, kmax + 1))
-    vmax = _int_param("max_vertices", max_vertices, 3)
-    vnc = _int_param("max_nonconvex_vertices", max_nonconvex_vertices, 3)
-    vin = _int_param("max_input_vertices", max_input_vertices, 3)
+    opt = _Options(**given.replace(beta=b).to_json(), r=r)
+    a, robots, kmax = opt.alpha, opt.robot_count, opt.max_robots
+    ks = [robots] if robots is not None else list(range(3, kmax + 1))
+    vin = opt.max_input_vertices
     if isinstance(user, Polygon) and len(user.vertices) > vin:
         raise LimitExceededError(
             f"polygon has {len(user.vertices)} vertices, over the planner's input limit of "
             f"{vin} (max_input_vertices): simplify it first")
     frame = canonical_frame(user)
     # an approximation is made in the canonical frame, so that it moves with the polygon
-    planned = _planning_shape(frame.shape, vmax, vnc, bool(simplify))
+    planned = _planning_shape(frame.shape, opt.max_vertices, opt.max_nonconvex_vertices,
+                              opt.simplify)
     shp = planned.shape
     if planned.kind != "exact":
         opt = dataclasses.replace(opt, certify_on=frame.shape)
-    tables = build_tables(shp, r, samples=samples, max_samples=max_samples)
+    tables = build_tables(shp, r, samples=opt.samples, max_samples=opt.max_samples)
     n_full = tables.n
     cache = {n_full: tables}
     # the pieces' own symmetries (candidates are certified on them), not the envelope's
     syms = _symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
-    state = CertState.CERTIFIED if certify else CertState.NOT_REQUESTED
+    state = CertState.CERTIFIED if opt.certify else CertState.NOT_REQUESTED
     top_m = max(64, 16 * opt.candidates)
     tried: list[KTrial] = []
     chosen: _Choice | None = None
@@ -501,6 +452,7 @@ def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTable
                      + ("" if t.sampling == "default" else f" ({t.sampling})")
                      for t in tried],
         "robot_count": robots, "max_robots": kmax, "candidates": opt.candidates,
+        "options": opt.to_json(),
         "band": opt.band, "resolution": opt.resolution,
         "certified": state is CertState.CERTIFIED, "certification": str(state),
         "angle_tol": ANGLE_TOL, "monotone_normals": tables.monotone,
