@@ -35,6 +35,7 @@ from ._engine import _Engine  # noqa: F401 - for the white-box soundness tests
 from ._geom import c_obstacle, mirror_place
 from .api import cage_tolerance, check_cage
 from .clearance import PathCheck, pose_clearance, verify_path
+from .options import ToleranceOptions
 from .results import VERDICTS, CageResult, CageTolerance, Verdict
 
 _mirror_place = mirror_place  # for the white-box soundness tests
@@ -47,6 +48,7 @@ __all__ = [
     "PathCheck",
     "check_cage",
     "cage_tolerance",
+    "ToleranceOptions",
     "pose_clearance",
     "verify_path",
     "c_obstacle",

@@ -15,7 +15,7 @@ import numpy as np
 
 from .._json import readonly
 from ..config import CERTIFIER_TOL
-from ..shapes import Polygon, Shape, check_nonnegative, check_positive
+from ..shapes import Polygon, Shape
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
 from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
@@ -27,6 +27,7 @@ from ._validate import (
     validated,
 )
 from .clearance import PathCheck, clearance_of, verify_path
+from .options import ToleranceOptions
 from .results import CageResult, CageTolerance, Verdict
 
 __all__ = ["check_cage", "cage_tolerance"]
@@ -442,11 +443,9 @@ def check_cage(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
     )
 
 
-def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR0913
-                   pose: Any = (0.0, 0.0, 0.0), *, resolution: float = 1e-3,
-                   band: float = 0.01, max_slabs: int = 2048,
-                   combinatorial: bool = True, slabs: bool = False,
-                   upper_escape: bool = False, require: float = 0.0) -> CageTolerance:
+def cage_tolerance(shape: Any, robots: Any, robot_radius: float,
+                   pose: Any = (0.0, 0.0, 0.0), *, options: ToleranceOptions | None = None,
+                   **overrides: Any) -> CageTolerance:
     """Tolerance ``eps*`` (m): largest robot displacement under which the cage holds.
 
     Sound test: the cage is certified by `check_cage` with every robot
@@ -469,28 +468,12 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     ----------
     shape, robots, robot_radius, pose
         As for `check_cage`.
-    resolution : float
-        Stop bisecting when the unresolved interval ``[eps, upper]`` is narrower (m).
-    band : float
-        ``band`` of each `check_cage` call (m).
-    max_slabs : int
-        Slab budget of each call.
-    combinatorial : bool
-        Use the combinatorial proofs (as in `check_cage`).
-    slabs : bool
-        Also bisect with the slab engine above the combinatorial bound (slower; it can
-        prove more for cages the combinatorial proofs do not capture). Always used when no
-        combinatorial proof applies.
-    upper_escape : bool
-        Search a certified escape at ``upper`` so that ``upper_verdict`` can read
-        ``escapes`` (one more check); otherwise it is ``uncertain`` (not proven caged).
-    require : float
-        A tolerance (m) the caller needs. The formation itself is then checked with at
-        most 128 slabs (``verdict_at_zero`` ``uncertain`` may mean that budget; ``caged``
-        and ``escapes`` are proven as always), then with the radii reduced by
-        ``require``, whose proof also proves ``caged``. When that is not proven the
-        search stops there (``eps_star`` < ``require`` is not excluded, ``upper`` =
-        ``require``). 0 (the default) always searches to the resolution.
+    options : ToleranceOptions, optional
+        How the search runs (``resolution``, ``band``, ``max_slabs``, ``combinatorial``,
+        ``slabs``, ``upper_escape``, ``require``); default ``ToleranceOptions()``.
+    **overrides
+        Fields of `ToleranceOptions` as keywords (``resolution=2e-3``); each overrides
+        the same field of ``options``. Any other keyword is an InvalidParameterError.
 
     Returns
     -------
@@ -500,12 +483,23 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         (``eps_star_capped = True``) if even point robots cage the object.
     """
     t0 = time.perf_counter()
-    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, band, max_slabs, N_SLABS0)
-    res = check_positive("resolution", resolution)
-    scene = _Scene(shp, c, p, b, ms, combinatorial=bool(combinatorial))
-    need = check_nonnegative("require", require)
-    need = need if need < r else 0.0
+    opt = ToleranceOptions.merged(options, overrides)
+    shp, c, r, p, b, ms = validated(shape, robots, robot_radius, pose, opt.band,
+                                    opt.max_slabs, N_SLABS0)
+    res = opt.resolution
+    scene = _Scene(shp, c, p, b, ms, combinatorial=opt.combinatorial)
+    need = opt.require if opt.require < r else 0.0
     checks = 1
+
+    def result(eps: float, upper: float, upper_verdict: Verdict | None, *,
+               capped: bool = False, path: np.ndarray | None = None) -> CageTolerance:
+        """Return the result with ``v0`` and ``checks`` as they are now (late-bound)."""
+        return CageTolerance(eps_star=eps, eps_star_resolution=upper - eps, upper=upper,
+                             upper_verdict=upper_verdict, verdict_at_zero=v0,
+                             eps_star_capped=capped, checks=checks,
+                             certify_seconds=time.perf_counter() - t0, band=b,
+                             robot_radius=r, escape_path=path)
+
     first = scene.certify(r, find_escape=True,
                           max_slabs=min(ms, _QUICK_SLABS) if need > 0.0 else None)
     v0 = first.verdict
@@ -528,20 +522,17 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
             if full.verdict != Verdict.UNCERTAIN:
                 first, v0 = full, full.verdict
     if v0 != Verdict.CAGED:
-        return CageTolerance(0.0, 0.0, 0.0, v0, v0, False, checks, time.perf_counter() - t0,
-                             b, r, escape_path=None if first.path is None
-                             else readonly(first.path))
+        return result(0.0, 0.0, v0, path=None if first.path is None else readonly(first.path))
     lo = 0.0
     cyc = scene.cycle(r)
     if cyc is not None and cyc[0].proves(r, scene.margin):
         lo = cyc[0].max_shrink(r, scene.margin)
         if lo >= r:  # even point robots: the cap of the sufficient test
-            return CageTolerance(r, 0.0, r, None, v0, True, checks + 1,
-                                 time.perf_counter() - t0, b, r)
+            checks += 1
+            return result(r, r, None, capped=True)
     if pre is not None and pre.verdict != Verdict.CAGED and lo < need:
         # caged, but not proven with the radii reduced by require: stop there
-        return CageTolerance(lo, need - lo, need, pre.verdict, v0, False, checks,
-                             time.perf_counter() - t0, b, r)
+        return result(lo, need, pre.verdict)
     partition = first.partition
     hi = r
     upper_verdict: Verdict | None = None
@@ -572,7 +563,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
                 fhi = mid
         hi = fhi if fhi < r else r
     # phase 2: the slab engine above the combinatorial bound, where it can prove more
-    use_slabs = bool(slabs) or lo == 0.0 or (pre is not None and pre.slabs > 0)
+    use_slabs = opt.slabs or lo == 0.0 or (pre is not None and pre.slabs > 0)
     if not use_slabs:
         upper_verdict = Verdict.UNCERTAIN
     if pre is not None and pre.verdict == Verdict.CAGED and lo < need:  # proven above
@@ -609,13 +600,12 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
         else:
             upper_verdict = got.verdict
     if lo >= r:
-        return CageTolerance(r, 0.0, r, None, v0, True, checks, time.perf_counter() - t0, b, r)
-    if upper_escape and upper_verdict != Verdict.ESCAPES:
+        return result(r, r, None, capped=True)
+    if opt.upper_escape and upper_verdict != Verdict.ESCAPES:
         # a proven escape at the upper end says the shrunk-radius cage really fails there
         got = attempt(hi, escape=True)
         upper_verdict = Verdict.UNCERTAIN if got.verdict == Verdict.CAGED else got.verdict
-    return CageTolerance(lo, hi - lo, hi, upper_verdict, v0, False, checks,
-                         time.perf_counter() - t0, b, r)
+    return result(lo, hi, upper_verdict)
 
 
 def _to_user_path(path: np.ndarray, frame: Frame, kappa: float) -> np.ndarray:

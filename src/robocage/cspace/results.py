@@ -156,7 +156,7 @@ class CageResult(ResultMixin):
         return ax if ax is not None else as_axes(out)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CageTolerance(ResultMixin):
     """Tolerance ``eps*`` of a formation, from `cage_tolerance`.
 
@@ -240,8 +240,10 @@ class CageTolerance(ResultMixin):
 
         Examples
         --------
-        >>> CageTolerance(0.15, 0.0, 0.15, None, Verdict.CAGED, True, 2, 0.0, 0.01,
-        ...               0.15).describe()
+        >>> CageTolerance(eps_star=0.15, eps_star_resolution=0.0, upper=0.15,
+        ...               upper_verdict=None, verdict_at_zero=Verdict.CAGED,
+        ...               eps_star_capped=True, checks=2, certify_seconds=0.0, band=0.01,
+        ...               robot_radius=0.15).describe()
         'eps* >= 15 cm = r (cap of the test)'
         """
         if self.verdict_at_zero != Verdict.CAGED:
