@@ -5,9 +5,11 @@ Lengths are metres, angles radians, times seconds.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["PaperParameters", "PAPER", "GeometryTolerances",
+__all__ = ["PaperParameters", "PAPER", "EpisodeDefaults", "EPISODE_DEFAULTS", "GeometryTolerances",
            "CertifierTolerances", "PlannerTolerances", "SimTolerances", "GEOMETRY_TOL",
            "CERTIFIER_TOL", "PLANNER_TOL", "SIM_TOL"]
 
@@ -218,3 +220,38 @@ class PaperParameters:
 
 
 PAPER = PaperParameters()
+
+
+@dataclass(frozen=True)
+class EpisodeDefaults:
+    """The defaults of an episode: the fields of `robocage.sim.EpisodeSpec` that have one.
+
+    The one table of them: the spec's fields, the ``simulate`` command's flags and the sweep
+    and report code (which must not import the simulation, and MuJoCo, to know them) all
+    read it. Units: m, s, m/s.
+    """
+
+    period: float = 0.064
+    noise: float = PAPER.control_noise
+    seed: int = 0
+    robot_radius: float = PAPER.robot_radius
+    robot_height: float = PAPER.robot_height
+    planar_mode: str = "band"
+    speed_noise: float = 0.0
+    max_time: float = 120.0
+    controller: str = "virtual"
+
+    def get(self, values: Mapping[str, Any], name: str) -> Any:
+        """Return ``values[name]`` if given, else the default of ``name``.
+
+        ``values`` is a spec's JSON or a sweep's ``[defaults]`` table.
+
+        Examples
+        --------
+        >>> EPISODE_DEFAULTS.get({"period": 0.128}, "period"), EPISODE_DEFAULTS.get({}, "period")
+        (0.128, 0.064)
+        """
+        return values.get(name, getattr(self, name))
+
+
+EPISODE_DEFAULTS = EpisodeDefaults()

@@ -22,7 +22,7 @@ from typing import Any
 
 from .._deprecation import deprecated
 from .._io import read_text
-from ..config import PAPER
+from ..config import EPISODE_DEFAULTS as D
 from ..errors import InvalidInputError, InvalidParameterError, RobocageError, ShapeFileError
 from ._types import int_in, limited
 from .common import (
@@ -50,7 +50,7 @@ def register(subparsers: Any) -> None:
                     "timeout or unstable.")
     p.add_argument("--shape", default=None, metavar="SHAPE", help=SHAPE_HELP)
     p.add_argument("--object", default=None, metavar="SHAPE", help=argparse.SUPPRESS)
-    p.add_argument("--planar-mode", choices=("band", "projection"), default="band",
+    p.add_argument("--planar-mode", choices=("band", "projection"), default=D.planar_mode,
                    help="planar caging shape of a ball or a mesh: band = what robots of robot "
                         "height can touch (default), projection = whole ground projection; "
                         "prisms and cylinders always use their footprint")
@@ -70,20 +70,21 @@ def register(subparsers: Any) -> None:
     p.add_argument("--controller", choices=("virtual", "leader"), default=None,
                    help="formation controller: virtual leader (default) or the paper's "
                         "leader robot with followers")
-    p.add_argument("--period", type=limited("period"), default=0.064, metavar="S",
-                   help="control period of every robot in s (default 0.064)")
-    p.add_argument("--noise", type=limited("noise"), default=PAPER.control_noise, metavar="M",
-                   help=f"Gaussian position error sigma in m (default {PAPER.control_noise})")
-    p.add_argument("--speed-noise", type=limited("speed_noise"), default=0.0, metavar="M/S",
-                   help="Gaussian speed noise sigma in m/s (default 0)")
-    p.add_argument("--seed", type=limited("seed"), default=0, help="random seed (default 0)")
-    p.add_argument("--max-time", type=limited("max_time"), default=120.0, metavar="S",
-                   help="simulated time limit in s (default 120)")
-    p.add_argument("--robot-radius", type=limited("robot_radius"), default=PAPER.robot_radius, metavar="M",
-                   help=f"robot radius in m (default {PAPER.robot_radius})")
+    p.add_argument("--period", type=limited("period"), default=D.period, metavar="S",
+                   help=f"control period of every robot in s (default {D.period:g})")
+    p.add_argument("--noise", type=limited("noise"), default=D.noise, metavar="M",
+                   help=f"Gaussian position error sigma in m (default {D.noise:g})")
+    p.add_argument("--speed-noise", type=limited("speed_noise"), default=D.speed_noise,
+                   metavar="M/S", help=f"Gaussian speed noise sigma in m/s (default {D.speed_noise:g})")
+    p.add_argument("--seed", type=limited("seed"), default=D.seed,
+                   help=f"random seed (default {D.seed})")
+    p.add_argument("--max-time", type=limited("max_time"), default=D.max_time, metavar="S",
+                   help=f"simulated time limit in s (default {D.max_time:g})")
+    p.add_argument("--robot-radius", type=limited("robot_radius"), default=D.robot_radius,
+                   metavar="M", help=f"robot radius in m (default {D.robot_radius:g})")
     p.add_argument("--robot-height", type=limited("robot_height"),
-                   default=PAPER.robot_height, metavar="M",
-                   help=f"robot height in m (default {PAPER.robot_height})")
+                   default=D.robot_height, metavar="M",
+                   help=f"robot height in m (default {D.robot_height:g})")
     p.add_argument("--plan", metavar="FILE", help="reuse a plan JSON written by 'robocage plan'")
     p.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
                    help="a round post (m) that the potential-field path avoids (repeatable)")
@@ -142,7 +143,7 @@ def _spec(args: argparse.Namespace) -> Any:
                        noise=args.noise, seed=args.seed, robot_radius=args.robot_radius,
                        robot_height=args.robot_height, planar_mode=args.planar_mode,
                        speed_noise=args.speed_noise, max_time=args.max_time,
-                       controller=args.controller or "virtual", height=args.height,
+                       controller=args.controller or D.controller, height=args.height,
                        mass=args.mass, density=args.density, units=args.units, up=args.up)
 
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from .._json import SCHEMA_VERSION, plain
 from .._result import ResultMixin, as_axes
+from ..config import EPISODE_DEFAULTS
 from .claims import (
     CONTROLLERS,
     FAILURE_RATE,
@@ -516,8 +517,8 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     rs = results if isinstance(results, ResultSet) else load_results(results)
     cfg = as_mapping(rs.config)
     defaults = as_mapping(cfg.get("defaults"))
-    mode = defaults.get("planar_mode", "band")
-    radius = float(defaults.get("robot_radius", 0.15))
+    mode = EPISODE_DEFAULTS.get(defaults, "planar_mode")
+    radius = float(EPISODE_DEFAULTS.get(defaults, "robot_radius"))
     top = {"_controllers": cfg.get("controllers"), "_controller": defaults.get("controller")}
     grids = {g["name"]: {**top, **g} for g in cfg.get("grids", [])
              if isinstance(g, Mapping) and "name" in g}

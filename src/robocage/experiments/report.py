@@ -32,6 +32,7 @@ from typing import Any
 
 from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin
+from ..config import EPISODE_DEFAULTS
 from .analysis import Analysis, EpsRow, analyze
 from .claims import FAILURE_RATE, SUCCESS_RATE, Cell, ClaimVerdict, Verdict, wilson_interval
 from .figures import draw_figures, label_for
@@ -123,8 +124,8 @@ def build_report(results: ResultSet | str | os.PathLike, out_dir: str | os.PathL
     a = analyze(rs, success_rate, failure_rate)
     cfg = as_mapping(rs.config)
     defaults = as_mapping(cfg.get("defaults"))
-    mode = defaults.get("planar_mode", "band")
-    height = float(defaults.get("robot_height", 0.28))
+    mode = EPISODE_DEFAULTS.get(defaults, "planar_mode")
+    height = float(EPISODE_DEFAULTS.get(defaults, "robot_height"))
 
     res_copy = out / "results.jsonl"
     if Path(rs.path).resolve() != res_copy.resolve():
@@ -406,8 +407,8 @@ def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -
                 f"{_code(_esc(banner.split(':', 1)[1]))}</p>"] if banner else []),
              f"<p>Generated {now}. {_esc(counts_text(a, os.path.basename(rs.path)))}</p>",
              f"<p>Robots: radius {_esc(a.robot_radius)} m, height "
-             f"{_esc(defaults.get('robot_height', 0.28))} m; planar mode "
-             f"<b>{_esc(defaults.get('planar_mode', 'band'))}</b>; controller modes: "
+             f"{_esc(EPISODE_DEFAULTS.get(defaults, 'robot_height'))} m; planar mode "
+             f"<b>{_esc(EPISODE_DEFAULTS.get(defaults, 'planar_mode'))}</b>; controller modes: "
              f"{_esc(', '.join(ctls))}. A cell <i>succeeds</i> when the 95% Wilson lower bound "
              f"of its success rate is &ge; {a.thresholds[0]:g} and <i>fails</i> when the upper "
              f"bound is &le; {a.thresholds[1]:g}; a claim is confirmed or refuted only then, "

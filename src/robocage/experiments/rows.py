@@ -11,6 +11,7 @@ import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from ..config import EPISODE_DEFAULTS
 from .claims import PAPER_OBJECT_NAMES
 
 __all__ = [
@@ -106,8 +107,9 @@ def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
         raise TypeError
     res = res if isinstance(res, Mapping) else {}
     obj, k = _first(spec, "shape_spec", "object"), _first(spec, "robot_count", "robots")
-    mode = spec.get("planar_mode", "band")
-    controller = _first(spec, "controller") or _first(res, "controller") or "virtual"
+    mode = EPISODE_DEFAULTS.get(spec, "planar_mode")
+    controller = (_first(spec, "controller") or _first(res, "controller")
+                  or EPISODE_DEFAULTS.controller)
     seed = spec.get("seed")
     if not (isinstance(obj, str) and isinstance(mode, str) and isinstance(controller, str)):
         raise TypeError

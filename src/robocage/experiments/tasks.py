@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from .._json import dumps, plain
+from ..config import EPISODE_DEFAULTS
 from ..errors import ConfigError, RobocageError, StoredPlanError
 from ..limits import check_limit
 from ..versions import versions
@@ -143,8 +144,10 @@ def simulate(spec: Mapping[str, Any], plan: Mapping[str, Any] | None = None,
 simulate.episode_key = _sim_key  # type: ignore[attr-defined]
 
 
-def plan_object(shape_spec: str, robot_count: int | None, *, robot_radius: float = 0.15,
-                planar_mode: str = "band", robot_height: float = 0.28) -> dict[str, Any]:
+def plan_object(shape_spec: str, robot_count: int | None, *,
+                robot_radius: float = EPISODE_DEFAULTS.robot_radius,
+                planar_mode: str = EPISODE_DEFAULTS.planar_mode,
+                robot_height: float = EPISODE_DEFAULTS.robot_height) -> dict[str, Any]:
     """Planner function of the default sweeps: `robocage.planner.plan` as JSON.
 
     Parameters
@@ -245,9 +248,9 @@ class _Planner:
             plan = Plan.from_json(dict(row.get("plan") or {}))
         except RobocageError as exc:
             raise StoredPlanError(f"{where}: {exc}; {hint}") from None
-        shape = parse_shape(obj, mode=defaults.get("planar_mode", "band"),
-                            robot_height=defaults.get("robot_height", 0.28))
-        verify_plan(plan, where, shape=shape, robot_radius=defaults.get("robot_radius", 0.15),
+        shape = parse_shape(obj, mode=EPISODE_DEFAULTS.get(defaults, "planar_mode"),
+                            robot_height=EPISODE_DEFAULTS.get(defaults, "robot_height"))
+        verify_plan(plan, where, shape=shape, robot_radius=EPISODE_DEFAULTS.get(defaults, "robot_radius"),
                     robot_count=count if count is not None else row.get("robot_count"),
                     hint=hint)
         if plan_count(row.get("plan")) != row.get("robot_count"):
@@ -258,9 +261,9 @@ class _Planner:
 
     def key(self, obj: str, request: str | int, defaults: Mapping[str, Any]) -> str:
         ident = {"planner": self.target, "object": obj, "request": request,
-                 "robot_radius": defaults.get("robot_radius", 0.15),
-                 "planar_mode": defaults.get("planar_mode", "band"),
-                 "robot_height": defaults.get("robot_height", 0.28),
+                 "robot_radius": EPISODE_DEFAULTS.get(defaults, "robot_radius"),
+                 "planar_mode": EPISODE_DEFAULTS.get(defaults, "planar_mode"),
+                 "robot_height": EPISODE_DEFAULTS.get(defaults, "robot_height"),
                  "planner_version": versions()["planner"]}
         digest = hashlib.sha256(dumps(ident, sort_keys=True).encode()).hexdigest()[:10]
         return f"plan|{obj}|{request}|{digest}"
@@ -290,7 +293,7 @@ class _Planner:
             raise ConfigError(f"planner {self.cfg.planner!r} returned no integer 'robot_count'")
         row = {"type": "plan", "key": key, "status": "ok", "shape_spec": obj,
                "request": request, "robot_count": k, "plan": plan, "error": None,
-               "planar_mode": defaults.get("planar_mode", "band"),
+               "planar_mode": EPISODE_DEFAULTS.get(defaults, "planar_mode"),
                "plan_seconds": round(time.perf_counter() - t0, 4), "versions": versions()}
         self.computed += 1
         self.known[key] = row
@@ -340,8 +343,8 @@ def _check_shapes(cfg: SweepConfig) -> None:
         d = {**cfg.defaults_dict, **dict(grid.defaults)}
         for obj in grid.objects:
             try:
-                parse_shape(obj, mode=d.get("planar_mode", "band"),
-                            robot_height=d.get("robot_height", 0.28))
+                parse_shape(obj, mode=EPISODE_DEFAULTS.get(d, "planar_mode"),
+                            robot_height=EPISODE_DEFAULTS.get(d, "robot_height"))
             except RobocageError as exc:
                 raise ConfigError(f"grid {grid.name!r}: object {obj!r}: {exc}") from None
 

@@ -6,13 +6,15 @@ and reproduces its episode exactly (same spec and seed -> same outcome and metri
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
-from dataclasses import dataclass, field, fields, replace
+from collections.abc import Callable
+from dataclasses import KW_ONLY, dataclass, field, fields, replace
 from typing import Any
 
 from .._deprecation import deprecated
-from ..config import PAPER
+from ..config import EPISODE_DEFAULTS as D
 from ..errors import InvalidParameterError
 from ..limits import check_limit
 from ..shapes import Shape, check_positive, parse_shape
@@ -44,7 +46,7 @@ def _opt_positive(name: str, value: Any) -> float | None:
     return None if value is None else float(check_limit(name, value))
 
 
-@dataclass(frozen=True, init=False)
+@dataclass(frozen=True)
 class EpisodeSpec:
     """What to simulate; every field is a plain JSON value.
 
@@ -83,75 +85,58 @@ class EpisodeSpec:
 
     Notes
     -----
+    The defaults are `robocage.config.EPISODE_DEFAULTS` (one table, also read by the
+    ``simulate`` command and the sweeps). The fields from ``controller`` on are keyword-only.
     The 0.1 keywords ``object=`` and ``robots=`` are still accepted (DeprecationWarning).
     """
 
     shape_spec: str
     robot_count: int | None = None
-    period: float = 0.064
-    noise: float = PAPER.control_noise
-    seed: int = 0
-    robot_radius: float = PAPER.robot_radius
-    robot_height: float = PAPER.robot_height
-    planar_mode: str = "band"
-    speed_noise: float = 0.0
-    max_time: float = 120.0
-    controller: str = "virtual"
+    period: float = D.period
+    noise: float = D.noise
+    seed: int = D.seed
+    robot_radius: float = D.robot_radius
+    robot_height: float = D.robot_height
+    planar_mode: str = D.planar_mode
+    speed_noise: float = D.speed_noise
+    max_time: float = D.max_time
+    _: KW_ONLY
+    controller: str = D.controller
     height: float | None = None
     mass: float | None = None
     density: float | None = None
     units: str | None = None
     up: str | None = None
 
-    def __init__(  # noqa: PLR0913 - a flat JSON record
-            self, shape_spec: str | None = None, robot_count: int | None = None,
-                 period: float = 0.064, noise: float = PAPER.control_noise, seed: int = 0,
-                 robot_radius: float = PAPER.robot_radius,
-                 robot_height: float = PAPER.robot_height, planar_mode: str = "band",
-                 speed_noise: float = 0.0, max_time: float = 120.0, *,
-                 controller: str = "virtual", height: float | None = None,
-                 mass: float | None = None, density: float | None = None,
-                 units: str | None = None, up: str | None = None,
-                 **legacy: Any) -> None:  # noqa: PLR0913 - a flat JSON record
-        if "object" in legacy:
-            _deprecated("object", "shape_spec")
-            if shape_spec is not None:
-                raise InvalidParameterError("give shape_spec or object, not both")
-            shape_spec = legacy.pop("object")
-        if "robots" in legacy:
-            _deprecated("robots", "robot_count")
-            if robot_count is not None:
-                raise InvalidParameterError("give robot_count or robots, not both")
-            robot_count = legacy.pop("robots")
-        if legacy:
-            raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(legacy))}")
+    def __post_init__(self) -> None:
+        shape_spec, seed = self.shape_spec, self.seed
         if not isinstance(shape_spec, str) or not shape_spec.strip():
             raise InvalidParameterError("shape_spec must be a non-empty shape specification string")
-        p = float(check_limit("period", period))  # at least one physics step (2 ms)
+        p = float(check_limit("period", self.period))  # at least one physics step (2 ms)
         if isinstance(seed, float):
             raise InvalidParameterError(f"seed must be a non-negative integer, got {seed!r}")
         seed = check_limit("seed", seed)
+        planar_mode, controller = self.planar_mode, self.controller
         if planar_mode not in ("band", "projection"):
             raise InvalidParameterError(f"planar_mode must be 'band' or 'projection', got {planar_mode!r}")
         if controller not in CONTROLLERS:
             raise InvalidParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, "
                                         f"got {controller!r}")
-        if mass is not None and density is not None:
+        if self.mass is not None and self.density is not None:
             raise InvalidParameterError("give the object's mass or its density, not both")
-        if units not in (None, "m", "cm", "mm"):
-            raise InvalidParameterError(f"units must be m, cm or mm, got {units!r}")
-        if up not in (None, "z", "y"):
-            raise InvalidParameterError(f"up must be z or y, got {up!r}")
+        if self.units not in (None, "m", "cm", "mm"):
+            raise InvalidParameterError(f"units must be m, cm or mm, got {self.units!r}")
+        if self.up not in (None, "z", "y"):
+            raise InvalidParameterError(f"up must be z or y, got {self.up!r}")
         values = dict(
-            shape_spec=shape_spec, robot_count=_check_count(robot_count), period=p,
-            noise=float(check_limit("noise", noise)), seed=int(seed),
-            robot_radius=float(check_limit("robot_radius", robot_radius)),
-            robot_height=float(check_limit("robot_height", robot_height)),
-            planar_mode=planar_mode,
-            speed_noise=float(check_limit("speed_noise", speed_noise)),
-            max_time=float(check_limit("max_time", max_time)), controller=str(controller),
-            height=_opt_positive("height", height), mass=_opt_positive("mass", mass),
-            density=_opt_positive("density", density), units=units, up=up)
+            robot_count=_check_count(self.robot_count), period=p,
+            noise=float(check_limit("noise", self.noise)), seed=int(seed),
+            robot_radius=float(check_limit("robot_radius", self.robot_radius)),
+            robot_height=float(check_limit("robot_height", self.robot_height)),
+            speed_noise=float(check_limit("speed_noise", self.speed_noise)),
+            max_time=float(check_limit("max_time", self.max_time)), controller=str(controller),
+            height=_opt_positive("height", self.height), mass=_opt_positive("mass", self.mass),
+            density=_opt_positive("density", self.density))
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
@@ -218,6 +203,31 @@ class EpisodeSpec:
                 and getattr(shp, "source", None) is None):  # a mesh keeps its own height
             shp = replace(shp, height=self.height)
         return shp
+
+
+def _with_legacy_keywords(init: Callable[..., None]) -> Callable[..., None]:
+    """Wrap the generated ``__init__``: the 0.1 keywords, and one-line errors for the rest."""
+    names = {f.name for f in fields(EpisodeSpec)}
+
+    @functools.wraps(init)
+    def __init__(self: EpisodeSpec, *args: Any, **kwargs: Any) -> None:
+        for position, (new, old) in enumerate(_LEGACY_NAMES.items()):
+            if old in kwargs:
+                _deprecated(old, new)
+                if new in kwargs or len(args) > position:
+                    raise InvalidParameterError(f"give {new} or {old}, not both")
+                kwargs[new] = kwargs.pop(old)
+        unknown = set(kwargs) - names
+        if unknown:
+            raise InvalidParameterError(f"unknown episode spec field(s): {', '.join(sorted(unknown))}")
+        if not args and "shape_spec" not in kwargs:
+            raise InvalidParameterError("shape_spec must be a non-empty shape specification string")
+        init(self, *args, **kwargs)
+
+    return __init__
+
+
+EpisodeSpec.__init__ = _with_legacy_keywords(EpisodeSpec.__init__)  # type: ignore[method-assign]
 
 
 @dataclass(frozen=True)
