@@ -28,10 +28,12 @@ __version__ = "1.0.0"
 _LAZY: dict[str, str] = {
     "plan": "robocage.planner",
     "Plan": "robocage.planner",
+    "PlanOptions": "robocage.planner",
     "check_cage": "robocage.cspace",
     "cage_tolerance": "robocage.cspace",
     "CageResult": "robocage.cspace",
     "CageTolerance": "robocage.cspace",
+    "ToleranceOptions": "robocage.cspace",
     "run_episode": "robocage.sim",
     "EpisodeSpec": "robocage.sim",
     "run_sweep": "robocage.experiments",
@@ -72,8 +74,14 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
-    from .cspace import CageResult, CageTolerance, cage_tolerance, check_cage  # noqa: F401
-    from .planner import Plan, plan  # noqa: F401
+    from .cspace import (  # noqa: F401
+        CageResult,
+        CageTolerance,
+        ToleranceOptions,
+        cage_tolerance,
+        check_cage,
+    )
+    from .planner import Plan, PlanOptions, plan  # noqa: F401
     from .shapes import (  # noqa: F401
         Disk,
         Polygon,
