@@ -76,20 +76,24 @@ class PlanOptions:
         Largest k tried, 3..64 (default 8).
     candidates : int
         Candidates of T_tau certified per k, best first, before trying k + 1 (1..1000,
-        default 4; symmetric copies of a candidate already tried are skipped).
+        default 4; symmetric copies of a candidate already tried are skipped); the first
+        that meets the requirement is taken.
     band, resolution : float
         ``band`` and ``resolution`` (m) of `robocage.cspace.cage_tolerance` (defaults 0.01
         and 0.001), both > 0.
     certify : bool
-        False: no certification, verdict ``uncertain`` and k accepted by the paper's rule
-        ``tau_max >= require``.
+        False (or if `robocage.cspace` is unavailable): no certification, verdict
+        ``uncertain`` and k accepted by the paper's rule ``tau_max >= require``.
     max_samples : int
         Limit on the boundary samples of the search (default 4000), checked before any work.
     max_vertices, max_nonconvex_vertices : int
         Largest convex and non-convex polygon planned exactly (defaults 2000 and 160).
     simplify : bool
-        A polygon over those limits is planned on a certified outer approximation (every
-        candidate is then certified on the polygon itself); False: LimitExceededError.
+        A polygon over those limits is planned on a certified outer approximation (it
+        contains the polygon, within a reported Hausdorff error of about 1-4 mm, and has
+        at most the limit's vertices, so the robots never overlap the object); every
+        candidate is then certified on the polygon itself, and ``params["planning_shape"]``
+        says which. False: such a polygon raises LimitExceededError.
     max_input_vertices : int
         Largest polygon accepted at all (default 200,000 vertices, the caging test's limit).
     """

@@ -25,6 +25,7 @@ import numpy as np
 from .._json import dumps
 from ..errors import CollisionError, InvalidInputError, RobocageError, StoredPlanError
 from ..limits import LIMITS
+from .options import PlanOptions
 
 __all__ = ["shape_digest", "verify_plan"]
 
@@ -95,7 +96,9 @@ def verify_plan(plan: Any, source: str, *, shape: Any = None,  # noqa: PLR0913
                    f"radii ({2 * r:g} m)")
     from ..cspace import check_cage
 
-    band = plan.params.get("band", 0.01) if hasattr(plan.params, "get") else 0.01
+    band = PlanOptions().band  # the plan's own band, else the planner's default
+    if hasattr(plan.params, "get"):
+        band = plan.params.get("band", band)
     try:
         got = check_cage(plan.shape, pos, r, band=float(band)).verdict
     except CollisionError as exc:
