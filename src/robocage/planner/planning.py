@@ -132,6 +132,7 @@ class _Options(PlanOptions):
     approximation of it; the candidates are then certified on it.
     """
 
+    beta: float  # resolved: never None here
     r: float
     certify_on: Shape | None = None
 
