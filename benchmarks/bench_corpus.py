@@ -93,7 +93,9 @@ def _one(job: tuple[int, str]) -> dict:
         out = {"object": name, "ok": True, "robot_count": int(plan.robot_count),
                "verdict": str(plan.verdict), "eps_star": plan.eps_star,
                "bodies": shape.source.bodies.to_json() if shape.source.bodies else None,
-               "weld": shape.source.weld}
+               "weld": shape.source.weld, "search_seconds": plan.search_seconds,
+               "certify_seconds": plan.certify_seconds,
+               "samples": [t.samples for t in plan.tried if t.samples is not None]}
     except RobocageError as exc:
         t1, c1 = (t1, c1) if "t1" in locals() else (t0, c0)
         out = {"object": name, "ok": False, "error": type(exc).__name__, "message": str(exc)}
@@ -142,7 +144,9 @@ def main() -> dict:
                     "max": secs[-1] if secs else None},
         "cpu_seconds": {"median": statistics.median(cpu) if cpu else None,
                         "p90": cpu[int(0.9 * (len(cpu) - 1))] if cpu else None,
-                        "max": cpu[-1] if cpu else None},
+                        "max": cpu[-1] if cpu else None,
+                        "within_1s": sum(c <= 1.0 for c in cpu) / max(1, len(cpu)),
+                        "within_3s": sum(c <= 3.0 for c in cpu) / max(1, len(cpu))},
         "internal_errors": sum(r["error"].startswith("internal") for r in rows if not r["ok"]),
         "failures": dict(fails.most_common()), "workers": workers, "wall_seconds": wall,
         "rows": rows,
@@ -151,7 +155,9 @@ def main() -> dict:
           f"{summary['robot_counts']}; seconds per object median {summary['seconds']['median']:.2f}, "
           f"p90 {summary['seconds']['p90']:.2f}, max {summary['seconds']['max']:.2f} (CPU "
           f"{summary['cpu_seconds']['median']:.2f} / {summary['cpu_seconds']['p90']:.2f} / "
-          f"{summary['cpu_seconds']['max']:.2f}); "
+          f"{summary['cpu_seconds']['max']:.2f}; <= 1 s: "
+          f"{summary['cpu_seconds']['within_1s']:.0%}, <= 3 s: "
+          f"{summary['cpu_seconds']['within_3s']:.0%}); "
           f"internal errors {summary['internal_errors']}")
     for kind, n in fails.most_common(12):
         print(f"  {n:4d}  {kind}")

@@ -384,10 +384,16 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
         target = shp if opt.certify_on is None else opt.certify_on
         gap = float(np.min(target.signed_distance(pos))) - opt.r
         if gap < -GEOMETRY_TOL.length * max(1.0, target.rho):
-            # a sample off the grown outline: this candidate is wrong, not the user's input
+            # this candidate is wrong, not the user's input: a sample off the grown
+            # outline, or fine tuning that pushes a robot across a notch of the object
+            why = ("a boundary sample off the grown outline"
+                   if float(np.min(target.signed_distance(c))) - opt.r
+                   < -GEOMETRY_TOL.length * max(1.0, target.rho) else
+                   f"fine tuning by beta * tau_max = {opt.beta * fs.tau_max:.3g} m moves it "
+                   "into another part of the object")
             trials.append(_rejected(idx, et, sc, state,
                                     f"rejected: a robot of this candidate overlaps the object "
-                                    f"by {-gap:.3g} m (a boundary sample off the grown outline)"))
+                                    f"by {-gap:.3g} m ({why})"))
             continue
         if state is CertState.CERTIFIED:
             try:
