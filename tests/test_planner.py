@@ -304,7 +304,7 @@ def test_polish_et_is_a_local_optimum_below_tau_max(k):
     lim = math.pi - ANGLE_TOL
     et, idx = K.polish_et(_seeds(t.n, k), pr, lim, k, float(t.min_sep))
     scratch = (np.empty(k), np.empty(k), np.empty(k))
-    ok, et0, _ = K.toplist._evaluate(idx, pr, -np.inf, k, True, lim, float(t.min_sep), *scratch)
+    ok, et0, _ = K.toplist.evaluate(idx, pr, -np.inf, k, True, lim, float(t.min_sep), *scratch)
     assert ok and et0 == et
     for u in range(k):
         for step in (-16, -8, -4, -2, -1, 1, 2, 4, 8, 16):
@@ -312,7 +312,7 @@ def test_polish_et_is_a_local_optimum_below_tau_max(k):
             tr[u] += step
             if not 0 <= tr[u] < t.n:
                 continue
-            ok2, et2, _ = K.toplist._evaluate(tr, pr, -np.inf, k, True, lim, float(t.min_sep),
+            ok2, et2, _ = K.toplist.evaluate(tr, pr, -np.inf, k, True, lim, float(t.min_sep),
                                              *scratch)
             assert not (ok2 and et2 > et), (u, step)
     assert et <= brute_force_search(t, k).tau_max

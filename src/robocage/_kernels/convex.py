@@ -8,7 +8,7 @@ import numpy as np
 
 from .jit import kernel
 from .params import Cycles
-from .toplist import _NEG, _max_gap, _separated, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of
+from .toplist import NEG, max_gap, new_state, polish_seeds, record_leaf, scatter_cut, scatter_of, separated
 
 __all__ = ["enumerate_cycles"]
 
@@ -139,7 +139,7 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
                 if check_span:
                     for t in range(k):
                         ang[t] = angles[idx[t]]
-                    if _max_gap(ang, k, buf) >= span_limit:
+                    if max_gap(ang, k, buf) >= span_limit:
                         ok = False
                 if ok:
                     for t in range(k - 1):
@@ -200,14 +200,14 @@ def enumerate_cycles(pr, reach, sp, bd, seeds, init, cell):
             while nx < n:
                 scans += 1
                 w = W1[j, nx]
-                if w >= tau and w > _NEG and reach[h, nx, s]:
+                if w >= tau and w > NEG and reach[h, nx, s]:
                     if not (cell.win_lo <= dist[j, nx] <= cell.win_hi):
                         nx += 1
                         continue
                     if maximize and not (w > st.best[0]):
                         nx += 1
                         continue
-                    if not _separated(idx, m, nx, dist, sp.min_sep):
+                    if not separated(idx, m, nx, dist, sp.min_sep):
                         nx += 1
                         continue
                     if sp.prune and st.ints[1] == sp.top_m and scatter_cut(

@@ -2,8 +2,8 @@
 
 Programmes that combine the rows of the allowed edges (sums of path counts, unions of
 group masks) then combine a run in O(1) rows instead of one row per edge: counts by
-suffix sums (`_suffix_sums`, `_add_runs`), unions by the ORs of blocks of
-rows (`_block_ors`, `_or_run`). Used by `.tables` and
+suffix sums (`suffix_sums`, `add_runs`), unions by the ORs of blocks of
+rows (`block_ors`, `or_run`). Used by `.tables` and
 `.span_tables`.
 """
 
@@ -12,16 +12,16 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
-from .toplist import _NEG
+from .toplist import NEG
 
 __all__: list[str] = []
 
-#: Rows per block of `_block_ors`.
+#: Rows per block of `block_ors`.
 OR_BLOCK = 16
 
 
 @kernel(readonly=True)
-def _edge_runs(W1, tau):
+def allowed_runs(W1, tau):
     """Each row's runs of allowed forward edges (``W1[j, nx] >= tau``, finite, nx > j):
     ``(lo, hi, ptr)``, row j's runs ``lo[p] .. hi[p]`` (inclusive) for p in
     ``ptr[j] .. ptr[j + 1]``."""
@@ -34,7 +34,7 @@ def _edge_runs(W1, tau):
         inside = False
         for nx in range(j + 1, n):
             w = W1[j, nx]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 if not inside:
                     lo[p] = nx
                     inside = True
@@ -50,7 +50,7 @@ def _edge_runs(W1, tau):
 
 
 @kernel
-def _suffix_sums(prev):
+def suffix_sums(prev):
     """Turn ``prev`` into its suffix sums in place: ``prev[a, s] = sum_{nx >= a} prev[nx, s]``
     for s < a (the entries that the rows j < a read, s < j)."""
     n = prev.shape[0]
@@ -62,10 +62,10 @@ def _suffix_sums(prev):
 
 
 @kernel
-def _add_runs(row, j, suf, lo, hi, ptr):
+def add_runs(row, j, suf, lo, hi, ptr):
     """``row[s] = sum over row j's runs a .. b of suf[a, s] - suf[b + 1, s]`` for s < j
     (``suf[N] = 0``): the sum of the counts over the allowed nx, from the suffix sums of
-    `_suffix_sums` and the runs of `_edge_runs`."""
+    `suffix_sums` and the runs of `allowed_runs`."""
     n = suf.shape[0]
     for s in range(j):
         row[s] = 0
@@ -81,12 +81,12 @@ def _add_runs(row, j, suf, lo, hi, ptr):
 
 
 @kernel
-def _block_ors(V, suf, pre):
+def block_ors(V, suf, pre):
     """The in-block ORs of the rows of ``V`` (N, N), blocks of ``OR_BLOCK`` rows.
 
     ``suf[q, s]`` (s < q) = OR of ``V[q .. end of q's block, s]``; ``pre[q, s]`` (s below
     the block's first row) = OR of ``V[first row of q's block .. q, s]``. Only the entries
-    that `_or_run` reads are written.
+    that `or_run` reads are written.
     """
     n = V.shape[0]
     for q in range(n - 1, -1, -1):
@@ -113,8 +113,8 @@ def _block_ors(V, suf, pre):
 
 
 @kernel
-def _or_run(out, V, suf, pre, a, b, m):
-    """``out[s] |= OR of V[a .. b, s]`` for s < m <= a, from `_block_ors`: the
+def or_run(out, V, suf, pre, a, b, m):
+    """``out[s] |= OR of V[a .. b, s]`` for s < m <= a, from `block_ors`: the
     suffix of a's block, the whole blocks between, the prefix of b's block (or the rows
     themselves within one block)."""
     if a // OR_BLOCK == b // OR_BLOCK:

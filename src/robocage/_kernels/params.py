@@ -171,7 +171,7 @@ class SpanTest(NamedTuple):
 class SplitWork(NamedTuple):
     """The prefix of one search level as the span test reads it: sorted angles ``sv`` /
     classes ``sc`` (rows of `Scratch`), gap needs ``needs`` and windows ``wins``
-    (`_prefix_gaps`), and the `Scratch` buffers ``tmp``,
+    (`prefix_gaps`), and the `Scratch` buffers ``tmp``,
     ``gw``, ``gc``, ``gn``."""
 
     sv: np.ndarray

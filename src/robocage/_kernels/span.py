@@ -9,17 +9,17 @@ import numpy as np
 from ..config import PLANNER_TOL
 from .jit import kernel
 from .params import Scratch, SpanCycles, SpanTest, SplitWork
-from .span_tables import _first_above, _first_at_least, _insert_sorted, _prefix_gaps, _split_ok
+from .span_tables import first_above, first_at_least, insert_sorted, prefix_gaps, split_ok
 from .toplist import (
-    _NEG,
-    _lex_less,
-    _max_gap,
-    _separated,
+    NEG,
+    lex_less,
+    max_gap,
     new_state,
     polish_seeds,
     record_leaf,
     scatter_cut,
     scatter_of,
+    separated,
 )
 
 __all__ = ["span_cycles"]
@@ -87,7 +87,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
     scans = 0
     svr = sv[m - 1]
     scr = sc[m - 1]
-    need = _prefix_gaps(svr, scr, m, L, C, up, dn, gaps, needs, wins)
+    need = prefix_gaps(svr, scr, m, L, C, up, dn, gaps, needs, wins)
     # small per-level bundles of what the per-candidate span test reads (the full
     # SpanTabs / Scratch would be flattened into every call)
     tt = SpanTest(L, C, up, dn, sparse, lg, group, use_pairs, g16c, ext)
@@ -130,8 +130,8 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
         ncheck = c
         listed = True
     elif use_d:
-        p0 = _first_at_least(dsort[j], dlo)
-        p1 = _first_above(dsort[j], dhi)
+        p0 = first_at_least(dsort[j], dlo)
+        p1 = first_above(dsort[j], dhi)
         for q in range(p0, p1):
             it = dord[j, q]
             if it > j:
@@ -153,7 +153,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
             if not (dj >= dlo and dj <= dhi):
                 continue
         w = W1[j, nx]
-        if not (w >= tau and w > _NEG and reach_t[h, s, nx]):
+        if not (w >= tau and w > NEG and reach_t[h, s, nx]):
             continue
         if maximize and not (w > best_et or (m == k - 1 and w == best_et)):
             continue  # a leaf may tie the best (lists of leaves are not sorted)
@@ -162,7 +162,7 @@ def _build_level(m, idx, s, pr, reach_t, tb, sp, best_et, scratch, win):
                 pm, jrow = M[r - 1, s, nx], J[s, nx]
             else:  # no tables: every group may complete the prefix
                 pm, jrow = _ALL_GROUPS, J[0, 0]
-            if not _split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, pm, jrow, tt, wk):
+            if not split_ok(angles[nx], cls[nx], m, need, r - 1, nx + 1, pm, jrow, tt, wk):
                 continue
         cand[m, u] = nx
         u += 1
@@ -174,7 +174,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
     """Enumerate the immobilizing k-cycles with every edge weight >= tau (non-convex O+).
 
     Same contract as `enumerate_cycles` with ``check_span`` (the leaf test is the
-    exact `_max_gap` test, so the result equals exhaustive enumeration), plus span
+    exact `max_gap` test, so the result equals exhaustive enumeration), plus span
     pruning of prefixes (see the section comment).
 
     Parameters
@@ -285,7 +285,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             w = W1[j, nx]
             if maximize and not (w > st.best[0] or (m == k - 1 and w == st.best[0])):
                 continue
-            if not _separated(idx, m, nx, dist, sp.min_sep):
+            if not separated(idx, m, nx, dist, sp.min_sep):
                 continue
             dl = dist[j, nx]
             if sp.prune and st.ints[1] == top_m and scatter_cut(
@@ -301,11 +301,11 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
                     et = wc
                 idx[k - 1] = nx
                 if maximize and not (et > st.best[0] or (
-                        et == st.best[0] and _lex_less(idx, st.best_idx, k))):
+                        et == st.best[0] and lex_less(idx, st.best_idx, k))):
                     continue
                 for t in range(k):
                     ang[t] = angles[idx[t]]
-                if _max_gap(ang, k, buf) >= L:
+                if max_gap(ang, k, buf) >= L:
                     continue
                 for t in range(k - 1):
                     d[t] = dist[idx[t], idx[t + 1]]
@@ -327,7 +327,7 @@ def span_cycles(pr, reach_t, sp, bd, tb, seeds, init, cell):
             qsum[m] = qsum[m - 1] + dl * dl
             dmn[m] = dl if dl < dmn[m - 1] else dmn[m - 1]
             dmx[m] = dl if dl > dmx[m - 1] else dmx[m - 1]
-            _insert_sorted(sv[m - 1], scl[m - 1], m, angles[nx], cls[nx], sv[m], scl[m])
+            insert_sorted(sv[m - 1], scl[m - 1], m, angles[nx], cls[nx], sv[m], scl[m])
             m += 1
             use_d = False
             dlo = 0.0

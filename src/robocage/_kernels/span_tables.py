@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..config import PLANNER_TOL
-from .edge_runs import _block_ors, _edge_runs, _or_run
+from .edge_runs import allowed_runs, block_ors, or_run
 from .jit import kernel
 from .params import AngleClasses
 
@@ -31,7 +31,7 @@ __all__ = ["PAIR_BLOCK", "angle_classes", "span_masks", "span_pairs"]
 # strict "between a and b" tests are exact class-index ranges; only the "within L" bounds
 # carry a margin of ``_SPAN_DELTA`` rad against rounding. The gaps of the prefix are
 # computed with the same floating-point operations as the exact leaf test
-# (`_max_gap`), so a cut never removes a formation that the leaf test accepts.
+# (`max_gap`), so a cut never removes a formation that the leaf test accepts.
 
 _SPAN_DELTA = PLANNER_TOL.angle
 _CLASS_TOL = PLANNER_TOL.angle_class
@@ -209,9 +209,9 @@ def span_masks(W1, reach, k, tau, bits, M, work):
     # Mt[h % 2, nx, s]: the level being built and the one before, by rows nx (entries
     # s >= nx are never written: 0)
     Mt = work[:2]
-    lo, hi, ptr = _edge_runs(W1, tau)
+    lo, hi, ptr = allowed_runs(W1, tau)
     # V[q, s]: what q brings to the prefixes that step to it (s < q); each row nx is the
-    # OR of V over the runs of its allowed edges (`_or_run`)
+    # OR of V over the runs of its allowed edges (`or_run`)
     V, suf, pre = work[2], work[3], work[4]
     zero = np.uint64(0)
     M[0] = zero
@@ -226,14 +226,14 @@ def span_masks(W1, reach, k, tau, bits, M, work):
             m = last[q]
             for s in range(q):
                 v[s] = (bq | m[s]) if r[s] else zero
-        _block_ors(V, suf, pre)
+        block_ors(V, suf, pre)
         out = Mt[h % 2]
         for nx in range(n):
             row = out[nx]
             for s in range(nx):
                 row[s] = zero
             for p in range(ptr[nx], ptr[nx + 1]):
-                _or_run(row, V, suf, pre, lo[p], hi[p], nx)
+                or_run(row, V, suf, pre, lo[p], hi[p], nx)
         dst = M[h]
         for nx in range(n):
             for s in range(n):
@@ -242,7 +242,7 @@ def span_masks(W1, reach, k, tau, bits, M, work):
 
 
 @kernel
-def _first_above(v, x):
+def first_above(v, x):
     """Smallest i with v[i] > x (len(v) if none); v increasing."""
     lo, hi = 0, v.shape[0]
     while lo < hi:
@@ -255,7 +255,7 @@ def _first_above(v, x):
 
 
 @kernel
-def _first_at_least(v, x):
+def first_at_least(v, x):
     """Smallest i with v[i] >= x (len(v) if none); v increasing."""
     lo, hi = 0, v.shape[0]
     while lo < hi:
@@ -306,24 +306,24 @@ def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
     # every inner loop below runs over s along a contiguous row (vectorised); R holds
     # the row of q's groups masked by q's reachability to s, and the rows of the allowed
     # edges are OR-ed by runs (`.edge_runs`)
-    lo, hi, ptr = _edge_runs(W1, tau)
+    lo, hi, ptr = allowed_runs(W1, tau)
     R, M1t, suf, pre = work[0], work[1], work[2], work[3]
     for q2 in range(n):
         bb = b16[q2]
         for s in range(q2):
             R[q2, s] = bb if reach[0, q2, s] else np.uint16(0)
     # last-sample groups: M1t[q1, s] = groups of q2 > q1 with W1[q1, q2], Wc[q2, s] >= tau
-    _block_ors(R, suf, pre)
+    block_ors(R, suf, pre)
     for q1 in range(n):
         row = M1t[q1]
         for s in range(q1):
             row[s] = 0
         for p in range(ptr[q1], ptr[q1 + 1]):
-            _or_run(row, R, suf, pre, lo[p], hi[p], q1)
+            or_run(row, R, suf, pre, lo[p], hi[p], q1)
     for q1 in range(n):
         for s in range(q1):
             R[q1, s] = M1t[q1, s] if reach[1, q1, s] else np.uint16(0)
-    _block_ors(R, suf, pre)
+    block_ors(R, suf, pre)
     # the last sample of the stretch of equal coarse groups from each sample on
     gend = np.empty(n, np.int64)
     for q in range(n - 1, -1, -1):
@@ -338,7 +338,7 @@ def span_pairs(W1, reach, tau, group, cls, J, work, Jt):
                 a = lo[p]
                 while a <= hi[p]:  # the run's stretches of one coarse group each
                     b = min(hi[p], gend[a])
-                    _or_run(Jt[nx - b0, g16[a]], R, suf, pre, a, b, nx)
+                    or_run(Jt[nx - b0, g16[a]], R, suf, pre, a, b, nx)
                     a = b + 1
         for s in range(b1 - 1):
             for nx in range(max(b0, s + 1), b1):
@@ -504,7 +504,7 @@ def _range_ok(c0, c1, q0, C, sparse, lg, group, pm):
 
 
 @kernel
-def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
+def prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
     """Gaps of the sorted prefix angles ``sv[:m]`` (classes ``sc[:m]``), their needs and
     window ranges (``wins[t]``, see `_windows`). Returns the total need."""
     need = 0
@@ -525,7 +525,7 @@ def _prefix_gaps(sv, sc, m, L, C, up, dn, gaps, needs, wins):
 
 
 @kernel(inline="always")
-def _split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
+def split_ok(x, cx, m, need0, r, q0, pm, Jrow, tt, wk):
     """Span test of the prefix (m samples, total need need0) plus one sample (angle x,
     class cx) with r more samples of index >= q0 from the path mask pm (``Jrow``: row of
     the pair table ``J``). ``tt`` are the span-test tables (`SpanTest`),
@@ -614,7 +614,7 @@ def _gap_ok(w, nd, forced, q0, C, sparse, lg, group, pm):
 
 
 @kernel
-def _insert_sorted(sv, sc, m, x, cx, dv, dc):
+def insert_sorted(sv, sc, m, x, cx, dv, dc):
     """dv/dc[:m + 1] = sv/sc[:m] with (x, cx) inserted in angle order."""
     u = 0
     placed = False

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .edge_runs import _add_runs, _edge_runs, _suffix_sums
+from .edge_runs import add_runs, allowed_runs, suffix_sums
 from .jit import kernel
-from .toplist import _NEG, _evaluate, _moved_edges, _try_move
+from .toplist import NEG, evaluate, moved_edges, try_move
 
 __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing_bound",
            "guided_seeds", "perimeter_bounds", "perimeter_range", "polish_et", "reachability",
@@ -17,7 +17,7 @@ __all__ = ["bottleneck_cycle", "completion_ranges", "edge_range", "equal_spacing
 def equal_spacing_bound(W1, Wc, k):
     """Best e_t among the N formations of k samples spaced N/k apart (a lower bound)."""
     n = W1.shape[0]
-    best = _NEG
+    best = NEG
     idx = np.empty(k, np.int64)
     for s in range(n):
         # indices s + floor(t n / k) mod n, rotated so that they increase
@@ -56,7 +56,7 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     value cannot beat the incumbent are skipped (sound: the bottleneck only decreases along
     a path). Returns ``max(lower, best)``; ``lower`` must be the value of a real formation
     (or -inf). A hop i -> j only follows the runs of edges ``W1[i, j] >= lower``
-    (`_edge_runs`; any other cannot beat the incumbent): O(N^2 k) times
+    (`allowed_runs`; any other cannot beat the incumbent): O(N^2 k) times
     the allowed edges per row in the worst case. With ``reach_t`` (bool ``(k-1, N, N)``,
     ``reach[h, s, j]`` of `reachability` at ``lower``, laid out by start) a path only
     reaches the samples from which its cycle can still close with every edge >= lower (the
@@ -66,11 +66,11 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
     best = lower
     P = np.empty(n)
     Q = np.empty(n)
-    lo, hi, ptr = _edge_runs(W1, lower)
+    lo, hi, ptr = allowed_runs(W1, lower)
     use_r = reach_t.shape[0] == k - 1 and reach_t.shape[1] == n and reach_t.shape[2] == n
     for s in range(n - k + 1):
         for i in range(n):
-            P[i] = _NEG
+            P[i] = NEG
         anyv = False
         for i in range(s + 1, n):
             if use_r and not reach_t[k - 2, s, i]:
@@ -82,7 +82,7 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
             continue
         for m in range(2, k):
             for j in range(n):
-                Q[j] = _NEG
+                Q[j] = NEG
             for i in range(s + m - 1, n):
                 v = P[i]
                 if v <= best:
@@ -97,7 +97,7 @@ def bottleneck_cycle(W1, Wc, k, lower, reach_t):
             if use_r:
                 r = reach_t[k - 1 - m, s]
                 for j in range(n):
-                    P[j] = Q[j] if r[j] else _NEG
+                    P[j] = Q[j] if r[j] else NEG
             else:
                 for j in range(n):
                     P[j] = Q[j]
@@ -160,7 +160,7 @@ def _closing_level(Wc, tau, reach, prev):
     for nx in range(n):
         for s in range(nx):
             w = Wc[nx, s]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 prev[nx, s] = 1
                 reach[0, nx, s] = True
 
@@ -184,7 +184,7 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
     cur = np.zeros((n, n))
     col = np.empty(n)
     _closing_level(Wc, tau, reach, prev)
-    lo, hi, ptr = _edge_runs(W1, tau)
+    lo, hi, ptr = allowed_runs(W1, tau)
     for h in range(1, k - 1):
         # the largest suffix sum, sum_{nx > s} prev[nx, s] (computed below 2^52: then
         # every partial sum is an exact integer)
@@ -195,17 +195,17 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
                 col[s] += pn[s]
         by_runs = col.max() < exact_below
         if by_runs:
-            _suffix_sums(prev)
+            suffix_sums(prev)
         for j in range(n):
             row = cur[j]
             if by_runs:
-                _add_runs(row, j, prev, lo, hi, ptr)
+                add_runs(row, j, prev, lo, hi, ptr)
             else:
                 for s in range(j):
                     row[s] = 0.0
                 for nx in range(j + 1, n):
                     w = W1[j, nx]
-                    if w >= tau and w > _NEG:
+                    if w >= tau and w > NEG:
                         src = prev[nx]
                         for s in range(j):
                             row[s] += src[s]
@@ -216,7 +216,7 @@ def _reach_counts(W1, Wc, k, tau, exact_below):
     for s in range(n):
         for nx in range(s + 1, n):
             w = W1[s, nx]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 count += prev[nx, s]
     return reach, count
 
@@ -235,12 +235,12 @@ def reachability(W1, Wc, k, tau):
     prev = np.zeros((n, n), np.int32)
     cur = np.zeros((n, n), np.int32)
     _closing_level(Wc, tau, reach, prev)
-    lo, hi, ptr = _edge_runs(W1, tau)
+    lo, hi, ptr = allowed_runs(W1, tau)
     for h in range(1, k - 1):
-        _suffix_sums(prev)
+        suffix_sums(prev)
         for j in range(n):
             row = cur[j]
-            _add_runs(row, j, prev, lo, hi, ptr)
+            add_runs(row, j, prev, lo, hi, ptr)
             for s in range(j):
                 r = row[s] > 0
                 reach[h, j, s] = r
@@ -277,7 +277,7 @@ def completion_ranges(W1, dist, reach, k, tau):
         for j in range(n):
             for nx in range(j + 1, n):
                 w = W1[j, nx]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     djl = dist[j, nx]
                     d2 = djl * djl
                     for s in range(j):
@@ -342,7 +342,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
     for nx in range(n):
         for s in range(nx):
             w = Wc[nx, s]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 lo[nx, s] = dist[nx, s]
                 hi[nx, s] = dist[nx, s]
     for _h in range(1, k - 1):
@@ -354,7 +354,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
                 b[s] = -np.inf
             for nx in range(j + 1, n):
                 w = W1[j, nx]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     d = dist[j, nx]
                     pa = lo[nx]
                     pb = hi[nx]
@@ -368,7 +368,7 @@ def perimeter_range(W1, Wc, dist, k, tau):
     for s in range(n):
         for i in range(s + 1, n):
             w = W1[s, i]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 d = dist[s, i]
                 if d + lo[i, s] < pmin:
                     pmin = d + lo[i, s]
@@ -388,8 +388,8 @@ def _block_tables(W1, Wc, dist, tau, B):
     """
     n = W1.shape[0]
     nb = (n + B - 1) // B
-    W1b = np.full((nb, nb), _NEG)
-    Wcb = np.full((nb, nb), _NEG)
+    W1b = np.full((nb, nb), NEG)
+    Wcb = np.full((nb, nb), NEG)
     dlo = np.full((nb, nb), np.inf)
     dhi = np.full((nb, nb), -np.inf)
     for i in range(n):
@@ -398,14 +398,14 @@ def _block_tables(W1, Wc, dist, tau, B):
             b = j // B
             d = dist[i, j]
             w = W1[i, j]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 if a == b:
                     return False, W1b, Wcb, dlo, dhi
                 W1b[a, b] = max(W1b[a, b], w)
                 dlo[a, b] = min(dlo[a, b], d)
                 dhi[a, b] = max(dhi[a, b], d)
             w = Wc[j, i]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 if a == b:
                     return False, W1b, Wcb, dlo, dhi
                 Wcb[b, a] = max(Wcb[b, a], w)
@@ -441,8 +441,8 @@ def perimeter_bounds(W1, Wc, dist, k, tau, B):
     pmax = perimeter_range(W1b, Wcb, dhi, k, tau)[1]
     # bottleneck programmes over the block edges' lengths (missing edges -inf)
     none = np.zeros((0, 0, 0), np.bool_)
-    xmax = bottleneck_cycle(dhi, dhi, k, _NEG, none)
-    ymin = -bottleneck_cycle(-dlo, -dlo, k, _NEG, none)
+    xmax = bottleneck_cycle(dhi, dhi, k, NEG, none)
+    ymin = -bottleneck_cycle(-dlo, -dlo, k, NEG, none)
     return pmin, pmax, xmax, ymin
 
 
@@ -456,7 +456,7 @@ def guided_seeds(W1, dist, reach, k, tau, targets):
     n = W1.shape[0]
     nt = targets.shape[0]
     out = np.full((n * nt, k), -1, np.int64)
-    lo, hi, ptr = _edge_runs(W1, tau)  # the allowed steps, in increasing order
+    lo, hi, ptr = allowed_runs(W1, tau)  # the allowed steps, in increasing order
     for s in range(n):
         for q in range(nt):
             L = targets[q]
@@ -498,7 +498,7 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
     no seed is immobilizing. A move is rejected in O(1) unless both its new edges beat
     the current e_t.
     """
-    best = _NEG
+    best = NEG
     best_idx = np.full(k, -1, np.int64)
     cur = np.empty(k, np.int64)
     ew = np.empty(k)  # ew[t]: weight of the edge from sample t to the next (cyclic)
@@ -510,7 +510,7 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
             continue
         for t in range(k):
             cur[t] = seeds[q, t]
-        ok, et, _ = _evaluate(cur, pr, _NEG, k, True, span_limit, min_sep, d, ang, buf)
+        ok, et, _ = evaluate(cur, pr, NEG, k, True, span_limit, min_sep, d, ang, buf)
         if not ok:
             continue
         for t in range(k - 1):
@@ -525,9 +525,9 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
                 tp = t - 1 if t > 0 else k - 1
                 for step in (-16, -8, -4, -2, -1, 1, 2, 4, 8, 16):
                     # a move changes the two edges at t: e_t can only grow if both do
-                    # (O(1) reject); the rest of the test is that of _evaluate
+                    # (O(1) reject); the rest of the test is that of evaluate
                     x = cur[t] + step
-                    ok2, _, _, w_in, w_out = _moved_edges(cur, t, x, pr, _NEG, k)
+                    ok2, _, _, w_in, w_out = moved_edges(cur, t, x, pr, NEG, k)
                     if not ok2 or not (w_in > et and w_out > et):
                         continue
                     et2 = min(w_in, w_out)
@@ -536,7 +536,7 @@ def polish_et(seeds, pr, span_limit, k, min_sep):
                             et2 = ew[u]
                     if not (et2 > et):
                         continue
-                    if not _try_move(cur, t, x, pr, k, min_sep, True, span_limit, ang, buf):
+                    if not try_move(cur, t, x, pr, k, min_sep, True, span_limit, ang, buf):
                         continue
                     ew[tp] = w_in
                     ew[t] = w_out

@@ -15,7 +15,7 @@ from .jit import kernel
 
 __all__ = ["State", "new_state", "polish_seeds", "record_leaf", "scatter_cut", "scatter_of"]
 
-_NEG = -np.inf
+NEG = -np.inf
 _CUT_REL = PLANNER_TOL.scatter_bound  # relative margin of the scatter cut
 _ARC_REL = PLANNER_TOL.scatter_abs  # relative margin of the arc-length bound
 #: A seed whose scatter is above this multiple of a full top list's worst is not polished.
@@ -38,7 +38,7 @@ def scatter_of(d):
 
 
 @kernel
-def _max_gap(ang, k, buf):
+def max_gap(ang, k, buf):
     for t in range(k):
         buf[t] = ang[t]
     # insertion sort (k <= ~16)
@@ -144,7 +144,7 @@ def _better(sc, et, idx, q, top_sc, top_et, top_idx, k):
 
 
 @kernel
-def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
+def insert_top(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
     """Insert a formation into the sorted top list (no duplicates); returns the new fill."""
     pos = nfill
     while pos > 0:
@@ -171,7 +171,7 @@ def _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, k, top_m):
 
 
 @kernel
-def _separated(idx, m, nx, dist, min_sep):
+def separated(idx, m, nx, dist, min_sep):
     """True if sample nx is at least ``min_sep`` (m) from each of ``idx[0..m-1]``."""
     for t in range(m):
         if dist[idx[t], nx] < min_sep:
@@ -180,32 +180,32 @@ def _separated(idx, m, nx, dist, min_sep):
 
 
 @kernel
-def _evaluate(idx, pr, tau, k, check_span, span_limit, min_sep, d, ang, buf):
+def evaluate(idx, pr, tau, k, check_span, span_limit, min_sep, d, ang, buf):
     """(ok, e_t, scatter) of formation idx (increasing) as a member of T_tau; members have
     every pair of samples at least ``min_sep`` (m) apart (feasible formations). ``pr`` are
     the pair tables (`Pairs`); ``d``, ``ang``, ``buf`` ``(k,)`` are scratch."""
     W1, Wc, dist, angles = pr.W1, pr.Wc, pr.dist, pr.angles
     et = np.inf
     for t in range(1, k):
-        if not _separated(idx, t, idx[t], dist, min_sep):
+        if not separated(idx, t, idx[t], dist, min_sep):
             return False, 0.0, 0.0
     for t in range(k - 1):
         if idx[t + 1] <= idx[t]:
             return False, 0.0, 0.0
         w = W1[idx[t], idx[t + 1]]
-        if not (w >= tau and w > _NEG):
+        if not (w >= tau and w > NEG):
             return False, 0.0, 0.0
         if w < et:
             et = w
     w = Wc[idx[k - 1], idx[0]]
-    if not (w >= tau and w > _NEG):
+    if not (w >= tau and w > NEG):
         return False, 0.0, 0.0
     if w < et:
         et = w
     if check_span:
         for t in range(k):
             ang[t] = angles[idx[t]]
-        if _max_gap(ang, k, buf) >= span_limit:
+        if max_gap(ang, k, buf) >= span_limit:
             return False, 0.0, 0.0
     for t in range(k - 1):
         d[t] = dist[idx[t], idx[t + 1]]
@@ -244,14 +244,14 @@ def new_state(sp, init):
     k = sp.k
     top_m = sp.top_m
     top_sc = np.full(top_m, np.inf)
-    top_et = np.full(top_m, _NEG)
+    top_et = np.full(top_m, NEG)
     top_idx = np.full((top_m, k), -1, np.int64)
     for q in range(init.fill):
         top_sc[q] = init.sc[q]
         top_et[q] = init.et[q]
         for t in range(k):
             top_idx[q, t] = init.idx[q, t]
-    best = np.full(1, _NEG)
+    best = np.full(1, NEG)
     if sp.maximize:
         best[0] = sp.et_floor
     ints = np.zeros(2, np.int64)
@@ -261,7 +261,7 @@ def new_state(sp, init):
 
 
 @kernel
-def _moved_edges(cur, t, x, pr, tau, k):
+def moved_edges(cur, t, x, pr, tau, k):
     """The two edges of formation ``cur`` (k,) touching position t when its sample moves
     to x: ``(ok, d_in, d_out, w_in, w_out)``; ok False when the order i_1 < ... < i_k
     breaks or an edge is below tau."""
@@ -272,7 +272,7 @@ def _moved_edges(cur, t, x, pr, tau, k):
         return False, 0.0, 0.0, 0.0, 0.0
     w_in = pr.W1[a, x] if t > 0 else pr.Wc[a, x]
     w_out = pr.W1[x, b] if t < k - 1 else pr.Wc[x, b]
-    if not (w_in >= tau and w_in > _NEG and w_out >= tau and w_out > _NEG):
+    if not (w_in >= tau and w_in > NEG and w_out >= tau and w_out > NEG):
         return False, 0.0, 0.0, 0.0, 0.0
     return True, pr.dist[a, x], pr.dist[x, b], w_in, w_out
 
@@ -282,7 +282,7 @@ def polish_seeds(seeds, pr, sp, st):
     """Evaluate the seed formations ``(S, k)`` (rows starting with -1 are skipped), each
     polished by a local search (move one index by up to 3 while the scatter drops), and
     insert them into the top list; every formation inserted is a real member of T_tau,
-    evaluated in full (`_evaluate`). Seeds only speed up the pruning: they are not
+    evaluated in full (`evaluate`). Seeds only speed up the pruning: they are not
     counted. In a pruned search, a seed more than ``_POLISH_SKIP`` times the worst scatter
     of a full top list is not polished (3,900 seeds at k = 8 took 10 ms).
 
@@ -300,7 +300,7 @@ def polish_seeds(seeds, pr, sp, st):
             continue
         for t in range(k):
             cur[t] = seeds[q, t]
-        ok, et, sc = _evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
+        ok, et, sc = evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
                                d, ang, buf)
         if not ok:
             continue
@@ -324,7 +324,7 @@ def polish_seeds(seeds, pr, sp, st):
                 tp = t - 1 if t > 0 else k - 1
                 for step in (-3, -2, -1, 1, 2, 3):
                     x = cur[t] + step
-                    ok2, din, dout, _, _ = _moved_edges(cur, t, x, pr, sp.tau, k)
+                    ok2, din, dout, _, _ = moved_edges(cur, t, x, pr, sp.tau, k)
                     if not ok2:
                         continue
                     s2 = ssum - dd[tp] - dd[t] + din + dout
@@ -333,7 +333,7 @@ def polish_seeds(seeds, pr, sp, st):
                     sc2 = mu2 * (q2 / k - mu2 * mu2)
                     if not (sc2 < cur_sc):
                         continue
-                    if not _try_move(cur, t, x, pr, k, sp.min_sep, sp.check_span,
+                    if not try_move(cur, t, x, pr, k, sp.min_sep, sp.check_span,
                                      sp.span_limit, ang, buf):
                         continue
                     dd[tp] = din
@@ -342,26 +342,26 @@ def polish_seeds(seeds, pr, sp, st):
                     qsum = q2
                     cur_sc = sc2
                     improved = True
-        ok, et, sc = _evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
+        ok, et, sc = evaluate(cur, pr, sp.tau, k, sp.check_span, sp.span_limit, sp.min_sep,
                                d, ang, buf)
         if ok:  # always true: every accepted move keeps a member of T_tau
-            st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et,
+            st.ints[1] = insert_top(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et,
                                  cur, k, sp.top_m)
 
 
 @kernel
-def _try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
+def try_move(cur, t, x, pr, k, min_sep, check_span, span_limit, ang, buf):
     """Move sample t of formation ``cur`` (k,) to x if it stays feasible (x at least
     ``min_sep`` from the others) and, with ``check_span``, immobilizing; True if moved
     (``cur`` is left as it was otherwise). The order and the two new edges are the
-    caller's (`_moved_edges`)."""
+    caller's (`moved_edges`)."""
     old = cur[t]
     cur[t] = x
     good = _separated_all(cur, t, k, pr.dist, min_sep)
     if good and check_span:
         for u in range(k):
             ang[u] = pr.angles[cur[u]]
-        good = _max_gap(ang, k, buf) < span_limit
+        good = max_gap(ang, k, buf) < span_limit
     if not good:
         cur[t] = old
     return good
@@ -479,7 +479,7 @@ def _centred_bound(S, Q, m, k, rlo, rhi, cgrid, cent, mu_lo, mu_hi):  # noqa: PL
 
 
 @kernel
-def _lex_less(a, b, k):
+def lex_less(a, b, k):
     """True if the index tuple ``a`` (k,) is lexicographically before ``b`` (k,); False
     when ``b`` is unset (-1s: no formation yet)."""
     if b[0] < 0:
@@ -500,10 +500,10 @@ def record_leaf(st, sp, idx, et, sc):
         st.out_et[count] = et
         st.out_sc[count] = sc
     st.ints[0] = count + 1
-    if et > st.best[0] or (et == st.best[0] and _lex_less(idx, st.best_idx, sp.k)):
+    if et > st.best[0] or (et == st.best[0] and lex_less(idx, st.best_idx, sp.k)):
         st.best[0] = et
         for t in range(sp.k):
             st.best_idx[t] = idx[t]
-    st.ints[1] = _insert(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et, idx, sp.k,
+    st.ints[1] = insert_top(st.top_sc, st.top_et, st.top_idx, st.ints[1], sc, et, idx, sp.k,
                          sp.top_m)
     return sp.stop_after > 0 and st.ints[0] >= sp.stop_after

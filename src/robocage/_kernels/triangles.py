@@ -20,8 +20,8 @@ from numba.extending import intrinsic
 
 from .jit import kernel
 from .params import Triangles
-from .span_tables import _first_above, _first_at_least
-from .toplist import _NEG, _insert, _lex_less, scatter_of
+from .span_tables import first_above, first_at_least
+from .toplist import NEG, insert_top, lex_less, scatter_of
 
 __all__ = ["BEST", "COUNT", "RANK", "triangles"]
 
@@ -99,10 +99,10 @@ def _rank_rows(W1, Wc, order, tau):
         q = r >> 6
         for j in range(c):
             w = W1[j, c]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 fwd[j, q] |= bit
             w = Wc[c, j]
-            if w >= tau and w > _NEG:
+            if w >= tau and w > NEG:
                 clo[j, q] |= bit
     return fwd, clo
 
@@ -168,15 +168,15 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
         pre[x] = _prefix_end(v, a, False, lim)
         pre_w[x] = _prefix_end(v, a, True, lim)
         suf_w[x] = _suffix_start(v, a, True, lim)
-        first[x] = _first_at_least(v, a)
-        past[x] = _first_above(v, a)
+        first[x] = first_at_least(v, a)
+        past[x] = first_above(v, a)
     fwd, clo = _rank_rows(W1, Wc, order, tau)
     top_sc = np.full(top_m, np.inf)
-    top_et = np.full(top_m, _NEG)
+    top_et = np.full(top_m, NEG)
     top_idx = np.full((top_m, 3), -1, np.int64)
     nfill = 0
     count = 0
-    best_et = _NEG
+    best_et = NEG
     best_idx = np.full(3, -1, np.int64)
     idx = np.empty(3, np.int64)
     d = np.empty(3)
@@ -187,7 +187,7 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
         ci = clo[i]
         for j in range(i + 1, n):
             wij = W1[i, j]
-            if not (wij >= tau and wij > _NEG) or (mode == BEST and wij < best_et):
+            if not (wij >= tau and wij > NEG) or (mode == BEST and wij < best_et):
                 continue
             if angles[i] <= angles[j]:
                 xa, xb = i, j
@@ -230,7 +230,7 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
                         if mode == BEST:
                             et = min(wij, W1[j, c], Wc[c, i])
                             if et > best_et or (et == best_et
-                                                and _lex_less(idx, best_idx, 3)):
+                                                and lex_less(idx, best_idx, 3)):
                                 best_et = et
                                 for t in range(3):  # (a loop compiles faster)
                                     best_idx[t] = idx[t]
@@ -242,5 +242,5 @@ def triangles(W1, Wc, dist, angles, tau, span_limit, top_m, mode,  # noqa: PLR09
                         if nfill == top_m and sc > top_sc[top_m - 1]:
                             continue
                         et = min(wij, W1[j, c], Wc[c, i])
-                        nfill = _insert(top_sc, top_et, top_idx, nfill, sc, et, idx, 3, top_m)
+                        nfill = insert_top(top_sc, top_et, top_idx, nfill, sc, et, idx, 3, top_m)
     return Triangles(count, top_sc, top_et, top_idx, nfill, best_et, best_idx)

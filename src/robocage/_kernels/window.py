@@ -15,7 +15,7 @@ import numpy as np
 
 from .jit import kernel
 from .params import EdgeLists
-from .toplist import _NEG
+from .toplist import NEG
 
 __all__ = ["clear_window", "edge_lists", "window_closes", "window_tables"]
 
@@ -258,11 +258,11 @@ def edge_lists(W1, Wc, dord, dsort, tau):
             y = dord[x, q]
             if y < x:
                 w = W1[y, x]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     cp += 1
             elif y > x:
                 w = Wc[y, x]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     cc += 1
         pptr[x + 1] = pptr[x] + cp
         cptr[x + 1] = cptr[x] + cc
@@ -277,13 +277,13 @@ def edge_lists(W1, Wc, dord, dsort, tau):
             y = dord[x, q]
             if y < x:
                 w = W1[y, x]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     pj[p] = y
                     pd[p] = dsort[x, q]
                     p += 1
             elif y > x:
                 w = Wc[y, x]
-                if w >= tau and w > _NEG:
+                if w >= tau and w > NEG:
                     cj[c] = y
                     cd[c] = dsort[x, q]
                     c += 1
