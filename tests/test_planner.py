@@ -196,12 +196,12 @@ def test_completion_tables_match_enumeration(k):
     from itertools import combinations
 
     from robocage import _kernels as K
-    from robocage.planner.runs import _reach_tables
+    from robocage.planner.runs import reach_tables
 
     t = build_tables(rectangle(0.8, 0.3), 0.15, samples=14)
     w = t.W1[np.isfinite(t.W1)]
     tau = float(np.quantile(w, 0.3))  # some pairs allowed, some not
-    reach, _ = _reach_tables(t, k, tau)
+    reach, _ = reach_tables(t, k, tau)
     rng = K.completion_ranges(t.W1, t.dist, reach, k, tau)
     assert reach.any() and not reach.all()
     n = t.n
@@ -297,12 +297,12 @@ def test_polish_et_is_a_local_optimum_below_tau_max(k):
     evaluation), and it is at most tau_max of the brute-force search."""
     from robocage import _kernels as K
     from robocage.immobilization import ANGLE_TOL
-    from robocage.planner.runs import _seeds
+    from robocage.planner.runs import spaced_seeds
 
     t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.15, samples=40)
     pr = K.Pairs(t.W1, t.Wc, t.dist, t.angles)
     lim = math.pi - ANGLE_TOL
-    et, idx = K.polish_et(_seeds(t.n, k), pr, lim, k, float(t.min_sep))
+    et, idx = K.polish_et(spaced_seeds(t.n, k), pr, lim, k, float(t.min_sep))
     scratch = (np.empty(k), np.empty(k), np.empty(k))
     ok, et0, _ = K.toplist.evaluate(idx, pr, -np.inf, k, True, lim, float(t.min_sep), *scratch)
     assert ok and et0 == et
@@ -339,7 +339,7 @@ def test_span_tables_match_enumeration():
     M[h, s, nx] holds the groups of the h samples added, J[s, nx, a] bit b the coarse
     groups (a, b) of (q1, q2)."""
     from robocage import _kernels as K
-    from robocage.planner.runs import _reach_tables
+    from robocage.planner.runs import reach_tables
     from robocage.planner.span_search import _SpanTables
 
     t = build_tables(parse_shape("polygon:0,0;1,0;1,0.4;0.4,0.4;0.4,1;0,1"), 0.15, samples=24)
@@ -348,7 +348,7 @@ def test_span_tables_match_enumeration():
     tau = float(np.quantile(w, 0.3))
     k = 4
     sp = _SpanTables(t)
-    reach, _ = _reach_tables(t, k, tau)
+    reach, _ = reach_tables(t, k, tau)
     n = t.n
     mwork = np.zeros((5, n, n), np.uint64)  # zero at first, then left to later calls
     pwork = np.full((4, n, n), 0xFFFF, np.uint16)  # any contents
@@ -377,7 +377,7 @@ def test_span_tables_match_enumeration():
     # an earlier output as the buffer, and the work arrays of an earlier call (the search
     # reuses both), give the tables of fresh arrays at another threshold
     tau2 = float(np.quantile(w, 0.6))
-    reach2, _ = _reach_tables(t, k, tau2)
+    reach2, _ = reach_tables(t, k, tau2)
     fresh = (K.span_masks(t.W1, reach2, k, tau2, sp.bits, np.empty_like(M),
                           np.zeros_like(mwork)),
              K.span_pairs(t.W1, reach2, tau2, sp.group, sp.cls, np.zeros_like(J),
@@ -443,11 +443,11 @@ def test_window_tables_match_the_dense_tables(k):
     edge is allowed), and the shared maps are clean again after each window (reused
     across three windows, as the mu-cells do)."""
     from robocage import _kernels as K
-    from robocage.planner.runs import _sorted_rows
+    from robocage.planner.runs import sorted_rows
 
     t = build_tables(rectangle(0.8, 0.3), 0.15, samples=60)
     tau = float(fast_search(t, k, alpha=0.8).tau)  # T_tau is not empty
-    dord, dsort = _sorted_rows(t)
+    dord, dsort = sorted_rows(t)
     reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
     slot = np.zeros((k - 1, t.n, t.n), dtype=np.int32)
     cgrid = np.array([0.5, 0.7, 0.9]) * t.samples.length / k
@@ -698,21 +698,21 @@ def test_tau_profile_matches_counts():
 
 
 def test_symmetry_groups_and_candidate_dedupe():
-    from robocage.planner import _congruent, _symmetries
+    from robocage.planner.symmetry import congruent, symmetries
 
-    assert len(_symmetries(rectangle(1.0, 0.6))) == 4
-    assert len(_symmetries(paper_object("b"))) == 6
-    assert len(_symmetries(regular_polygon(5, 0.5))) == 10
-    assert len(_symmetries(polygon([[0, 0], [1.0, 0.05], [0.85, 0.6], [0.2, 0.75]]))) == 1
+    assert len(symmetries(rectangle(1.0, 0.6))) == 4
+    assert len(symmetries(paper_object("b"))) == 6
+    assert len(symmetries(regular_polygon(5, 0.5))) == 10
+    assert len(symmetries(polygon([[0, 0], [1.0, 0.05], [0.85, 0.6], [0.2, 0.75]]))) == 1
     box = rectangle(1.0, 0.6)
     c = np.array([[0.3, -0.45], [0.65, 0.1], [-0.2, 0.45]])
     mirrored = c * np.array([-1.0, 1.0])
-    assert _congruent(box, _symmetries(box), c, mirrored, 1e-9)
-    assert not _congruent(box, _symmetries(box), c, c + [0.05, 0.0], 1e-3)
+    assert congruent(box, symmetries(box), c, mirrored, 1e-9)
+    assert not congruent(box, symmetries(box), c, c + [0.05, 0.0], 1e-3)
     disk = Disk(0.5)
     a = 0.65 * np.column_stack([np.cos([0.0, 2.0, 4.0]), np.sin([0.0, 2.0, 4.0])])
     b = a @ rotation(0.7).T
-    assert _congruent(disk, [], a, b, 1e-9)
+    assert congruent(disk, [], a, b, 1e-9)
 
 
 # --------------------------------------------------------------------------- issue 3 follow-up
@@ -961,7 +961,7 @@ def test_edge_range_is_the_masked_extremes(seed):
     diagonal, closing below it, finite weights only) are numpy's masked min and max; none
     allowed gives ``(0, 0)``."""
     from robocage import _kernels as K
-    from robocage.planner.runs import _edge_range
+    from robocage.planner.runs import edge_length_range
 
     rng = np.random.default_rng(seed)
     n = 37
@@ -975,14 +975,14 @@ def test_edge_range_is_the_masked_extremes(seed):
         want = (dist[ok].min(), dist[ok].max()) if ok.any() else (np.inf, -np.inf)
         assert K.edge_range(W1, Wc, dist, tau) == want
     t = build_tables(parse_shape("rect:0.8,0.3"), 0.15, samples=40)
-    assert _edge_range(t, np.inf) == (0.0, 0.0)
+    assert edge_length_range(t, np.inf) == (0.0, 0.0)
 
 
 def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
     """A candidate near an earlier one that escapes is proven to escape by re-checking
     that certified path (the engine agrees, independently); a formation that cages the
     object rejects the path and gets its own certification; only engine paths are kept."""
-    from robocage.planner.certify import _certify
+    from robocage.planner.certify import certify_positions
 
     box = rectangle(0.8, 0.3)
     a = np.array([[0.0, 0.45], [-0.55, -0.3], [0.55, -0.3]])  # three robots: escapes
@@ -991,14 +991,14 @@ def test_escape_path_of_an_earlier_candidate_is_reused_only_where_it_rechecks():
     assert cspace.check_cage(box, a, 0.15).verdict == "escapes"
     assert cspace.check_cage(box, b, 0.15).verdict == "escapes"  # the engine's own verdict
     escapes: list = []
-    first = _certify(box, a, 0.15, 0.01, 1e-3, 0.01, escapes)
+    first = certify_positions(box, a, 0.15, 0.01, 1e-3, 0.01, escapes)
     assert first.verdict == "escapes" and "check_cage" in first.note and len(escapes) == 1
     path = escapes[0]
     assert path.shape[1] == 3 and np.allclose(path[0], 0.0)
     assert cspace.verify_path(box, b, 0.15, path).ok
-    again = _certify(box, b, 0.15, 0.01, 1e-3, 0.01, escapes)
+    again = certify_positions(box, b, 0.15, 0.01, 1e-3, 0.01, escapes)
     assert again.verdict == "escapes" and "verify_path" in again.note and len(escapes) == 1
-    own = _certify(box, caged, 0.15, 0.01, 1e-3, 0.01, escapes)
+    own = certify_positions(box, caged, 0.15, 0.01, 1e-3, 0.01, escapes)
     assert not cspace.verify_path(box, caged, 0.15, path).ok
     assert own.verdict == "caged" and own.eps_star is not None and len(escapes) == 1
 
@@ -1011,12 +1011,12 @@ def test_window_closes_is_the_closes_of_the_window_tables(spec, k):
     on the windowed weights does, and as the window tables built from its rows, on random
     windows of convex and non-convex tables (both outcomes occur)."""
     from robocage import _kernels as K
-    from robocage.planner.runs import _sorted_rows
+    from robocage.planner.runs import sorted_rows
     from robocage.shapes import parse_shape
 
     t = build_tables(parse_shape(spec), 0.15, samples=90)
     tau = float(fast_search(t, k, alpha=0.8).tau)
-    dord, dsort = _sorted_rows(t)
+    dord, dsort = sorted_rows(t)
     el = K.edge_lists(t.W1, t.Wc, dord, dsort, tau)
     reach = np.zeros((k - 1, t.n, t.n), dtype=bool)
     slot = np.zeros((k - 1, t.n, t.n), dtype=np.int32)
@@ -1047,12 +1047,12 @@ def test_kernel_results_are_named_and_match_brute_force():
     three-robot one's, each against the brute-force enumeration of the same samples."""
     from robocage import _kernels as K
     from robocage.immobilization import ANGLE_TOL
-    from robocage.planner.search import _enumerate
+    from robocage.planner.search import enumerate_formations
     from robocage.planner.span_search import _span_call, _span_run, _SpanTables
 
     t = build_tables(paper_object("a"), 0.15, samples=40)
     brute = brute_force_search(t, 4, top_m=5)
-    found, cycles = _enumerate(t, 4, brute.tau, 5)
+    found, cycles = enumerate_formations(t, 4, brute.tau, 5)
     assert isinstance(found, K.Cycles) and found.complete and cycles >= found.members
     assert found.members == brute.count and found.fill == 5
     assert [tuple(int(i) for i in r) for r in found.top_idx] == [c.indices for c in brute.candidates]

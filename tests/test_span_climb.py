@@ -23,13 +23,13 @@ def test_climb_from_nothing_equals_brute_force(monkeypatch, spec, samples, k, pa
     t = build_tables(parse_shape(spec), 0.1, samples=samples)
     b = brute_force_search(t, k, top_m=1)
     builds = []
-    reachable = span_search._reachable
+    reachable = span_search.reachable
 
     def counted(*args):
         builds.append(args[2:])
         return reachable(*args)
 
-    monkeypatch.setattr(span_search, "_reachable", counted)
+    monkeypatch.setattr(span_search, "reachable", counted)
     scan_ns = span_search._CLIMB_SHARE * span_search._REACH_NS * (k - 1) * t.n ** 2 / part
     done, et, idx = span_search._climb(t, span_search._SpanTables.of(t), k, -np.inf,
                                        -np.inf, 10**9, scan_ns)

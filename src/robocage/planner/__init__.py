@@ -73,8 +73,8 @@ is reported as that upper bound (``count_exact``). Depth there is a sound lower 
 `robocage.robustness`). At 1 cm sampling, k = 3 to 8 take 0.08-0.2 s on a 1 m L or a
 5-point star, and 0.3-0.7 s for k = 3 and 4 on a 2 m L.
 
-**Budget.** Every depth-first search has a budget of candidate checks (``_MAX_SCANS``
-convex, ``_SPAN_MAX_SCANS`` non-convex). When the search for a k exceeds it,
+**Budget.** Every depth-first search has a budget of candidate checks (``MAX_SCANS``
+convex, ``SPAN_MAX_SCANS`` non-convex). When the search for a k exceeds it,
 `plan` halves the number of samples for that k until it fits (not below
 ``_MIN_FALLBACK_SAMPLES``), records it in the per-k log (``KTrial.samples`` /
 ``KTrial.sampling``) and in ``params["sampling"]``, and continues; larger k start at the
@@ -92,7 +92,7 @@ from __future__ import annotations
 
 from ..errors import SearchBudgetError
 from .brute_force import brute_force_search
-from .planning import MAX_NONCONVEX_VERTICES, MAX_VERTICES, _congruent, _symmetries, canonical_frame, plan
+from .planning import MAX_NONCONVEX_VERTICES, MAX_VERTICES, canonical_frame, plan
 from .profile import tau_profile
 from .records import CandidateTrial, CertState, KTrial, Plan
 from .search import TIE_RULE, FormationSearch, fast_search
@@ -117,5 +117,3 @@ __all__ = [
     "tau_profile",
     "plan",
 ]
-
-_ = (_congruent, _symmetries)  # re-exported for the tests

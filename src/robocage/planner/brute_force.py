@@ -13,8 +13,8 @@ import numpy as np
 
 from ..config import PAPER
 from ..immobilization import ANGLE_TOL
-from .runs import Candidate, FormationSearch, _alpha, _none
-from .tables import SearchTables, _int_param
+from .runs import Candidate, FormationSearch, check_alpha, no_formation
+from .tables import SearchTables, int_param
 
 __all__ = ["brute_force_search"]
 
@@ -43,8 +43,8 @@ def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha,
     boundary-order pairs and the scatter uses the same formula; it shares only the depth
     and distance tables with `fast_search`.
     """
-    k = _int_param("k", k, 3)
-    a = _alpha(alpha)
+    k = int_param("k", k, 3)
+    a = check_alpha(alpha)
     t0 = time.perf_counter()
     n = tables.n
     ang = tables.angles
@@ -94,7 +94,7 @@ def brute_force_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha,
             tmax = float(et[j])
             tmax_idx = tuple(int(i) for i in c[j])
     if not np.isfinite(tmax):
-        return _none(k, a, t0, "brute-force")
+        return no_formation(k, a, t0, "brute-force")
     tau = a * tmax
     if tau > tmax:
         tau = tmax

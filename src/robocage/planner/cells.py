@@ -1,6 +1,6 @@
 """The mean-distance cells of the pruned top-list searches (convex and non-convex).
 
-See `_top_by_cells` and the "formation search" section of the design notes.
+See `top_by_cells` and the "formation search" section of the design notes.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _kernels as K
 from ..config import PLANNER_TOL
-from .runs import _TINY, _kernel_call, _Run, _sorted_rows
+from .runs import TINY, SearchRun, kernel_call, sorted_rows
 from .tables import SearchTables
 
 __all__: list[str] = []
@@ -30,7 +30,7 @@ _NO_PROFILE = np.empty(0)
 _PERIMETER_BLOCK = 4
 
 
-def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0913
+def top_by_cells(t: SearchTables, k: int, tau: float, base: SearchRun,  # noqa: PLR0913
                   count: float, seeded: K.Cycles | K.SpanCycles, only_start: int,
                   span: Callable | None = None) -> K.Cycles | None:
     """Find the exact top list by the mu-cells (`_cells`) from the seeded one.
@@ -59,7 +59,7 @@ def _top_by_cells(t: SearchTables, k: int, tau: float, base: _Run,  # noqa: PLR0
         mu_ref = float(np.mean(t.dist[i, np.roll(i, -1)]))
 
     def narrow(c: float) -> bool:  # a cell's window is 4 delta wide
-        return span is None or (4.0 * math.sqrt(k * c / max(mu_ref, _TINY))
+        return span is None or (4.0 * math.sqrt(k * c / max(mu_ref, TINY))
                                 < _WIDE_WINDOW * (lmax - lmin))
 
     aspire = aspire and narrow(cut)
@@ -129,7 +129,7 @@ def _floor_cut(k: int, mu_rng: tuple) -> float:
 
 
 #: The largest growth of the aspiration cut; members below 1 / this of the cut lie "far
-#: below" it (`_top_by_cells`).
+#: below" it (`top_by_cells`).
 _FAR_BELOW = 64.0
 
 
@@ -175,7 +175,7 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
     of a window's cycles, and the bit rows and head ranges of
     `robocage._kernels.window_closes`.
     """
-    dord, dsort = _sorted_rows(t)
+    dord, dsort = sorted_rows(t)
     # reach and slot: t's work arrays, all clear again after each cell (`_cells`)
     return (K.edge_lists(t.W1, t.Wc, dord, dsort, float(tau)),
             t.work("cell reach", (k - 1, t.n, t.n), np.bool_),
@@ -184,7 +184,7 @@ def _cell_work(t: SearchTables, k: int, tau: float) -> tuple:
             np.empty((2, t.n), dtype=np.int64))
 
 
-def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # noqa: PLR0913
+def _cells(t: SearchTables, k: int, tau: float, base: SearchRun, mu_rng: tuple,  # noqa: PLR0913
            init: K.TopInit, sigma: float, only_start: int, work: tuple,
            span: Callable | None = None) -> K.Cycles:
     """Search the mu-cells of ``mu_rng`` (`_mu_range`) for the top list under sigma.
@@ -210,7 +210,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
     mu_a = mu_min
     cells = 0
     while mu_a <= mu_max:
-        delta = math.sqrt(k * sig / max(mu_a, _TINY))
+        delta = math.sqrt(k * sig / max(mu_a, TINY))
         width = max(2.0 * delta, (mu_max - mu_min) / _MAX_CELLS, PLANNER_TOL.scatter_abs)
         mu_b = mu_a + width
         lo, hi = mu_a - delta, mu_b + delta
@@ -233,7 +233,7 @@ def _cells(t: SearchTables, k: int, tau: float, base: _Run, mu_rng: tuple,  # no
                                                   ent, starts, bits, heads)
         try:
             if closes:
-                res = (span or partial(_kernel_call, t, t.W1, t.Wc))(reach, _Run(
+                res = (span or partial(kernel_call, t, t.W1, t.Wc))(reach, SearchRun(
                     k=k, tau=tau, top_m=base.top_m, lmin=max(lmin, lo), lmax=min(lmax, hi),
                     max_scans=base.max_scans, only_start=only_start, prune=True, init=init,
                     mu_lo=mu_a if cells > 1 else -np.inf,

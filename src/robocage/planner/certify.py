@@ -17,7 +17,7 @@ from .records import CertState
 __all__: list[str] = []
 
 
-class _Cert(NamedTuple):
+class CertResult(NamedTuple):
     verdict: str
     eps_star: float | None
     capped: bool
@@ -31,8 +31,8 @@ class _Cert(NamedTuple):
 _REUSED_PATHS = 4
 
 
-def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa: PLR0913
-             resolution: float, require: float, escapes: list | None = None) -> _Cert:
+def certify_positions(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa: PLR0913
+             resolution: float, require: float, escapes: list | None = None) -> CertResult:
     """Verdict and eps* of robots at ``positions`` (object at pose 0), cheapest test first.
 
     First the certified escape paths of earlier candidates (``escapes``, a list this
@@ -50,14 +50,14 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
         from .. import cspace
     except ModuleNotFoundError as exc:
         if exc.name == "robocage.cspace":
-            return _Cert("uncertain", None, False, "not certified: robocage.cspace is not "
+            return CertResult("uncertain", None, False, "not certified: robocage.cspace is not "
                          "available", time.perf_counter() - t0, CertState.UNAVAILABLE)
         raise
     known = escapes or []
     for n in range(len(known) - 1, max(len(known) - _REUSED_PATHS, 0) - 1, -1):
         chk = cspace.verify_path(shape, positions, r, known[n])
         if chk.ok:
-            return _Cert("escapes", None, False,
+            return CertResult("escapes", None, False,
                          f"robocage.cspace.verify_path: escapes along escape path {n + 1} of "
                          f"this plan (certified for an earlier candidate), re-checked here "
                          f"on {chk.samples} exact samples (min clearance "
@@ -70,10 +70,10 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
     if v0 != "caged":
         if tol.escape_path is not None and escapes is not None:
             escapes.append(tol.escape_path)
-        return _Cert(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
+        return CertResult(v0, None, False, f"robocage.cspace.check_cage: {v0}, band {band:g} m",
                      time.perf_counter() - t0, CertState.CERTIFIED)
     if need > 0.0 and tol.eps_star < need:
-        return _Cert("caged", None, False,
+        return CertResult("caged", None, False,
                      f"robocage.cspace.check_cage: caged, but {tol.upper_verdict} with radii "
                      f"reduced by require {require:g} m (eps* < require not excluded), band "
                      f"{band:g} m", time.perf_counter() - t0, CertState.CERTIFIED)
@@ -82,5 +82,5 @@ def _certify(shape: Shape, positions: np.ndarray, r: float, band: float,  # noqa
     note = (f"robocage.cspace.cage_tolerance: {tol.checks} check(s), band {tol.band:g} m, "
             f"eps* in [{tol.eps_star:.4f}, {tol.upper:.4f}] m"
             + (" (capped at the robot radius)" if capped else ""))
-    return _Cert("caged", eps, capped, note, time.perf_counter() - t0,
+    return CertResult("caged", eps, capped, note, time.perf_counter() - t0,
                  CertState.CERTIFIED)

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import CollisionError
 from ..robustness import difference_body, scatter, translational_robustness
 from ..shapes import MultiPiece, Shape
-from .certify import _certify
+from .certify import certify_positions
 from .records import CandidateTrial, KTrial, Plan
 
 __all__: list[str] = []
@@ -101,7 +101,7 @@ def try_inside(target: MultiPiece, r: float, beta: float, band: float,  # noqa: 
     if form is None:
         return None
     try:
-        cert = _certify(target, form.positions, r, band, resolution, require,
+        cert = certify_positions(target, form.positions, r, band, resolution, require,
                         escapes)
     except CollisionError:  # pragma: no cover - inside_formation keeps the robots clear
         return None

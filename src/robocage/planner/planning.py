@@ -30,14 +30,14 @@ from ..errors import (
 from ..immobilization import ANGLE_TOL
 from ..limits import check_limit
 from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative, check_positive
-from .certify import _Cert, _certify
+from .certify import CertResult, certify_positions
 from .inside import InsideFormation, make_inside_plan, try_inside
 from .records import CandidateTrial, CertState, KTrial, Plan
-from .runs import _MAX_SCANS, TIE_RULE, FormationSearch, _alpha
+from .runs import MAX_SCANS, TIE_RULE, FormationSearch, check_alpha
 from .search import fast_search
-from .span_search import _SPAN_MAX_SCANS
-from .symmetry import _congruent, _symmetries
-from .tables import MAX_SAMPLES, SearchTables, _int_param, build_tables
+from .span_search import SPAN_MAX_SCANS
+from .symmetry import congruent, symmetries
+from .tables import MAX_SAMPLES, SearchTables, build_tables, int_param
 
 __all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "plan"]
 
@@ -222,13 +222,13 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     r = check_nonnegative("robot radius", robot_radius)
     if r > 0.0:  # the limit of --robot-radius (0 = point robots)
         check_limit("robot_radius", r, "robot radius")
-    a = _alpha(alpha)
+    a = check_alpha(alpha)
     if beta is None:
         b = PAPER.beta_ball if getattr(user, "solid", "") == "ball" else PAPER.beta
     else:
         b = check_nonnegative("beta", beta)
     opt = _Options(r=r, require=check_nonnegative("require", require), alpha=a, beta=b,
-                   candidates=_int_param("candidates", candidates, 1),
+                   candidates=int_param("candidates", candidates, 1),
                    band=check_positive("band", band),
                    resolution=check_positive("resolution", resolution))
     if robots is not None:
@@ -237,11 +237,11 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
             raise InvalidParameterError("give robot_count or robots, not both")
         robot_count = robots
     robots = robot_count
-    kmax = _int_param("max_robots", max_robots, 3)
-    ks = [_int_param("robot_count", robots, 3)] if robots is not None else list(range(3, kmax + 1))
-    vmax = _int_param("max_vertices", max_vertices, 3)
-    vnc = _int_param("max_nonconvex_vertices", max_nonconvex_vertices, 3)
-    vin = _int_param("max_input_vertices", max_input_vertices, 3)
+    kmax = int_param("max_robots", max_robots, 3)
+    ks = [int_param("robot_count", robots, 3)] if robots is not None else list(range(3, kmax + 1))
+    vmax = int_param("max_vertices", max_vertices, 3)
+    vnc = int_param("max_nonconvex_vertices", max_nonconvex_vertices, 3)
+    vin = int_param("max_input_vertices", max_input_vertices, 3)
     if isinstance(user, Polygon) and len(user.vertices) > vin:
         raise LimitExceededError(
             f"polygon has {len(user.vertices)} vertices, over the planner's input limit of "
@@ -256,7 +256,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,  # noq
     n_full = tables.n
     cache = {n_full: tables}
     # the pieces' own symmetries (candidates are certified on them), not the envelope's
-    syms = _symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
+    syms = symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
     state = CertState.CERTIFIED if certify else CertState.NOT_REQUESTED
     top_m = max(64, 16 * opt.candidates)
     tried: list[KTrial] = []
@@ -404,7 +404,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
     """Certify the candidates of T_tau best first; stop at the first that qualifies.
 
     ``escapes`` collects the certified escape paths of the plan's candidates (all k),
-    re-checked first on each new one (`_certify`).
+    re-checked first on each new one (`certify_positions`).
 
     Returns (trials, (accepted trial, positions) or None, certification state).
     """
@@ -419,7 +419,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
             break
         ii = np.array(idx)
         c = bs.points[ii]
-        if any(_congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
+        if any(congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
             continue
         done.append(c)
         pos = c + opt.beta * fs.tau_max * bs.normals[ii]
@@ -439,7 +439,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
             continue
         if state is CertState.CERTIFIED:
             try:
-                cert = _certify(target, pos, opt.r, opt.band, opt.resolution, opt.require,
+                cert = certify_positions(target, pos, opt.r, opt.band, opt.resolution, opt.require,
                                 escapes)
             except CollisionError as exc:
                 trials.append(_rejected(idx, et, sc, state, f"rejected by the certifier: {exc}"))
@@ -448,7 +448,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE
                    else "certify=False")
-            cert = _Cert("uncertain", None, False, f"not certified ({why})", 0.0, state)
+            cert = CertResult("uncertain", None, False, f"not certified ({why})", 0.0, state)
         if state is CertState.CERTIFIED:
             ok = cert.verdict == "caged" and cert.eps_star is not None \
                 and cert.eps_star >= opt.require
@@ -509,7 +509,7 @@ def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTable
         "search": "pair-decomposed DP + DFS" if tables.monotone
         else "DFS with span pruning of prefixes and positive-span test at the leaves "
              "(non-convex)",
-        "search_budget": _MAX_SCANS if tables.monotone else _SPAN_MAX_SCANS,
+        "search_budget": MAX_SCANS if tables.monotone else SPAN_MAX_SCANS,
         "depth": tables.body.approximation, "depth_error": tables.body.error,
         "samples_exact": fbs.exact, "tie_rule": TIE_RULE,
         "planar_mode": getattr(shp, "planar_mode", ""),

@@ -6,9 +6,9 @@ import numpy as np
 
 from ..minkowski import boundary_samples
 from ..shapes import Shape
-from .runs import _reach_tables
-from .search import _enumerate
-from .tables import _int_param, build_tables
+from .runs import reach_tables
+from .search import enumerate_formations
+from .tables import build_tables, int_param
 
 __all__ = ["tau_profile"]
 
@@ -27,17 +27,17 @@ def tau_profile(shape: Shape, robot_radius: float, k: int, *, samples: int | Non
         ``tau`` (points,), ``size`` (points,), ``best_scatter`` (points,) (NaN where T_tau is
         empty), ``tau_max``, ``samples``, ``formations``.
     """
-    k = _int_param("k", k, 3)
+    k = int_param("k", k, 3)
     n = samples if samples is not None else len(boundary_samples(shape, robot_radius))
     n = int(n)
     while True:
         t = build_tables(shape, robot_radius, samples=n)
-        _, count = _reach_tables(t, k, -np.inf)
+        _, count = reach_tables(t, k, -np.inf)
         if count <= max_formations or n <= 3 * k:
             break
         n = max(3 * k, int(n * (max_formations / count) ** (1.0 / k) * 0.95))
     cap = int(count) + 1
-    res, _ = _enumerate(t, k, -np.inf, 1, cap=cap, max_formations=max(max_formations, cap))
+    res, _ = enumerate_formations(t, k, -np.inf, 1, cap=cap, max_formations=max(max_formations, cap))
     cnt = int(res.members)
     et = res.out_et[:cnt]
     sc = res.out_sc[:cnt]

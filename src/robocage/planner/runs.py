@@ -27,13 +27,13 @@ __all__ = ["TIE_RULE", "Candidate", "FormationSearch"]
 TIE_RULE = ("smallest scatter, then largest e_t, then lexicographically smallest index "
             "tuple (i_1 < ... < i_k)")
 
-_MAX_SCANS = 1_500_000_000
+MAX_SCANS = 1_500_000_000
 _NO_RANGE = np.zeros((3, 1, 1, 1))
 _NO_GRID = np.zeros(2)
 _ALL_STARTS = np.zeros(0, dtype=np.bool_)
 _NO_SLOT = np.zeros((1, 1, 1), dtype=np.int32)
 _NO_VALS = np.zeros((1, 5))
-_TINY = 1e-300  # guards divisions by a zero length
+TINY = 1e-300  # guards divisions by a zero length
 
 
 class Candidate(NamedTuple):
@@ -98,27 +98,27 @@ class FormationSearch:
                                for i, e, s in self.candidates]}
 
 
-def _none(k: int, a: float, t0: float, method: str) -> FormationSearch:
+def no_formation(k: int, a: float, t0: float, method: str) -> FormationSearch:
     """Return the search result when no feasible immobilizing formation of k samples exists."""
     return FormationSearch(k=k, tau_max=None, tau=None, alpha=a, count=0, candidates=(),
                            tau_max_indices=None, seconds=time.perf_counter() - t0,
                            method=method)
 
 
-def _reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
+def reach_tables(t: SearchTables, k: int, tau: float) -> tuple[np.ndarray, float]:
     """Reachability tables ``(k-1, N, N)`` at threshold tau and the number of k-cycles."""
     return K.reach_tables(t.W1, t.Wc, int(k), float(tau))
 
 
-def _reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
-    """Build the reachability tables of `_reach_tables` alone.
+def reachable(t: SearchTables, k: int, tau: float) -> np.ndarray:
+    """Build the reachability tables of `reach_tables` alone.
 
     By 0/1 counts in int32: faster where the count of k-cycles is not needed.
     """
     return K.reachability(t.W1, t.Wc, int(k), float(tau))
 
 
-def _by_start(reach: np.ndarray) -> np.ndarray:
+def by_start(reach: np.ndarray) -> np.ndarray:
     """Lay the reachability tables out by start: ``reach_t[h, s, nx] = reach[h, nx, s]``.
 
     Contiguous in nx, which the searches scan.
@@ -126,7 +126,7 @@ def _by_start(reach: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(reach.transpose(0, 2, 1))
 
 
-def _seeds(n: int, k: int) -> np.ndarray:
+def spaced_seeds(n: int, k: int) -> np.ndarray:
     """Equally spaced formations (one per start), sorted, to seed the scatter pruning."""
     s = np.arange(n)[:, None]
     f = np.sort((s + (np.arange(k)[None, :] * n) // k) % n, axis=1)
@@ -137,7 +137,7 @@ def _seeds(n: int, k: int) -> np.ndarray:
 _GUIDE_FRACTIONS = (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)
 
 
-def _guided(t: SearchTables, k: int, tau: float, reach: np.ndarray,
+def guided(t: SearchTables, k: int, tau: float, reach: np.ndarray,
             fractions: tuple = _GUIDE_FRACTIONS) -> np.ndarray:
     """Build greedy members of T_tau (`robocage._kernels.guided_seeds`).
 
@@ -148,12 +148,12 @@ def _guided(t: SearchTables, k: int, tau: float, reach: np.ndarray,
     return K.guided_seeds(t.W1, t.dist, reach, k, float(tau), targets)
 
 
-def _start_seeds(t: SearchTables, k: int, tau: float, reach: np.ndarray) -> np.ndarray:
+def start_seeds(t: SearchTables, k: int, tau: float, reach: np.ndarray) -> np.ndarray:
     """Build the seeds of the pruned top-list searches: equally spaced and greedy ones."""
-    return np.concatenate([_seeds(t.n, k), _guided(t, k, tau, reach)])
+    return np.concatenate([spaced_seeds(t.n, k), guided(t, k, tau, reach)])
 
 
-def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
+def edge_length_range(t: SearchTables, tau: float) -> tuple[float, float]:
     """Shortest and longest edge (m) of weight >= tau; (0, 0) when there is none."""
     lo, hi = K.edge_range(t.W1, t.Wc, t.dist, float(tau))
     if lo > hi:
@@ -162,7 +162,7 @@ def _edge_range(t: SearchTables, tau: float) -> tuple[float, float]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Run:
+class SearchRun:
     """One depth-first search run, built by keyword.
 
     What to look for: see `robocage._kernels.enumerate_cycles`.
@@ -206,7 +206,7 @@ class _Run:
                         float(math.pi - ANGLE_TOL), bool(check_span))
 
     def bound(self, t: SearchTables) -> K.Bound:
-        margin = PLANNER_TOL.scatter_abs * max(self.lmax, _TINY) ** 3
+        margin = PLANNER_TOL.scatter_abs * max(self.lmax, TINY) ** 3
         if t.samples.exact:
             arc = np.ascontiguousarray(t.samples.s, dtype=np.float64)
             length = float(t.samples.length)
@@ -232,8 +232,8 @@ class _Run:
         return np.ascontiguousarray(self.seeds, dtype=np.int64)
 
 
-def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndarray,
-                 run: _Run) -> K.Cycles:
+def kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndarray,
+                 run: SearchRun) -> K.Cycles:
     """One run of `robocage._kernels.enumerate_cycles`.
 
     Raises SearchBudgetError when it ran out of its candidate checks (unless it was to
@@ -250,7 +250,7 @@ def _kernel_call(t: SearchTables, W1: np.ndarray, Wc: np.ndarray, reach: np.ndar
     return res
 
 
-def _sorted_rows(t: SearchTables) -> tuple[np.ndarray, np.ndarray]:
+def sorted_rows(t: SearchTables) -> tuple[np.ndarray, np.ndarray]:
     """Each row's samples sorted by distance ``(N, N)`` and those distances (cached)."""
     got = t._cache.get("dsorted")
     if got is None:
@@ -260,7 +260,7 @@ def _sorted_rows(t: SearchTables) -> tuple[np.ndarray, np.ndarray]:
     return got
 
 
-def _alpha(alpha: Any) -> float:
+def check_alpha(alpha: Any) -> float:
     a = check_nonnegative("alpha", alpha)
     if a > 1.0:
         raise InvalidParameterError(f"alpha must be in [0, 1], got {a!r}")

@@ -16,25 +16,25 @@ from .. import _kernels as K
 from ..config import PAPER
 from ..errors import InvalidParameterError
 from ..immobilization import ANGLE_TOL
-from .cells import _top_by_cells
+from .cells import top_by_cells
 from .runs import (
-    _MAX_SCANS,
+    MAX_SCANS,
     TIE_RULE,
     Candidate,
     FormationSearch,
-    _alpha,
-    _by_start,
-    _edge_range,
-    _kernel_call,
-    _none,
-    _reach_tables,
-    _reachable,
-    _Run,
-    _seeds,
-    _start_seeds,
+    SearchRun,
+    by_start,
+    check_alpha,
+    edge_length_range,
+    kernel_call,
+    no_formation,
+    reach_tables,
+    reachable,
+    spaced_seeds,
+    start_seeds,
 )
-from .span_search import _SPAN_MAX_SCANS, _span_search
-from .tables import SearchTables, _int_param
+from .span_search import SPAN_MAX_SCANS, nonconvex_search
+from .tables import SearchTables, int_param
 
 __all__ = ["TIE_RULE", "Candidate", "FormationSearch", "fast_search"]
 
@@ -42,9 +42,9 @@ _MAX_FORMATIONS = 200_000_000
 _EXACT_COUNT_LIMIT = 20_000_000
 
 
-def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  # noqa: PLR0913
+def enumerate_formations(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  # noqa: PLR0913
                max_formations: int = _MAX_FORMATIONS, only_start: int = -1,
-               prune: bool = False, stop_after: int = 0, max_scans: int = _MAX_SCANS):
+               prune: bool = False, stop_after: int = 0, max_scans: int = MAX_SCANS):
     """Run the T_tau enumeration; returns what it found and the matrix cycle count.
 
     With ``prune`` (convex O+ only), the top list is first seeded with polished equally
@@ -66,25 +66,25 @@ def _enumerate(t: SearchTables, k: int, tau: float, top_m: int, cap: int = 0,  #
     is the exact answer; otherwise the cut grows (`_aspiration_growth`) until it
     reaches the seeds' own worst scatter.
     """
-    reach, count = _reach_tables(t, k, tau)
+    reach, count = reach_tables(t, k, tau)
     if count > max_formations and not prune and stop_after == 0:
         raise InvalidParameterError(
             f"T_tau would hold {count:.3g} formations (> {max_formations:.3g}) for k={k}: "
             "use fewer --samples or a larger --alpha")
-    lmin, lmax = _edge_range(t, tau)
-    base = _Run(k=k, tau=tau, top_m=top_m, lmin=lmin, lmax=lmax, max_scans=max_scans)
+    lmin, lmax = edge_length_range(t, tau)
+    base = SearchRun(k=k, tau=tau, top_m=top_m, lmin=lmin, lmax=lmax, max_scans=max_scans)
     if not prune:
-        res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+        res = kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, stop_after=stop_after))
         return res, count
     # 1. seeds only (a start s beyond the last sample: no DFS)
-    seeds = _start_seeds(t, k, tau, reach)
-    res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+    seeds = start_seeds(t, k, tau, reach)
+    res = kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
         base, only_start=t.n, prune=True, seeds=seeds))
-    got = _top_by_cells(t, k, tau, base, count, res, only_start)
+    got = top_by_cells(t, k, tau, base, count, res, only_start)
     if got is None:
         ranges = K.completion_ranges(t.W1, t.dist, reach, k, float(tau))
-        res = _kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
+        res = kernel_call(t, t.W1, t.Wc, reach, dataclasses.replace(
             base, cap=cap, only_start=only_start, prune=True, stop_after=stop_after,
             init=res.top(), ranges=ranges))
         return res, count
@@ -110,7 +110,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
         Refuse (InvalidParameterError) when T_tau would be larger than this.
     max_scans : int, optional
         Budget of candidate checks of the depth-first searches (default
-        ``_MAX_SCANS`` for convex O+, ``_SPAN_MAX_SCANS`` shared by the non-convex
+        ``MAX_SCANS`` for convex O+, ``SPAN_MAX_SCANS`` shared by the non-convex
         searches); SearchBudgetError when exceeded.
     exact_count_limit : int
         ``|T_tau|`` is counted exactly (leaf by leaf) when its superset (cycles of the
@@ -128,42 +128,42 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
     SearchBudgetError
         The search did not finish within its budget (use fewer samples).
     """
-    k = _int_param("k", k, 3)
-    a = _alpha(alpha)
+    k = int_param("k", k, 3)
+    a = check_alpha(alpha)
     t0 = time.perf_counter()
     n = tables.n
     if k > n:
-        return _none(k, a, t0, "fast")
+        return no_formation(k, a, t0, "fast")
     if not tables.monotone:
-        return _span_search(tables, k, a, top_m,
-                            _SPAN_MAX_SCANS if max_scans is None else int(max_scans), t0,
+        return nonconvex_search(tables, k, a, top_m,
+                            SPAN_MAX_SCANS if max_scans is None else int(max_scans), t0,
                             int(exact_count_limit))
-    scans = _MAX_SCANS if max_scans is None else int(max_scans)
+    scans = MAX_SCANS if max_scans is None else int(max_scans)
     lb = K.equal_spacing_bound(tables.W1, tables.Wc, k)
     # upper bound: the bottleneck k-cycle over feasible adjacent pairs (non-adjacent pairs
     # may still be closer than 2r for k >= 4)
     # (hops only to samples whose cycle can still close above lb: the reachability there)
-    reach_t = _by_start(_reachable(tables, k, float(lb)))
+    reach_t = by_start(reachable(tables, k, float(lb)))
     reach_t.setflags(write=False)  # read-only like the kernels' own calls: one compile
     ub = K.bottleneck_cycle(tables.W1, tables.Wc, k, lb, reach_t)
     if not np.isfinite(ub):
-        return _none(k, a, t0, "fast")
+        return no_formation(k, a, t0, "fast")
     # the lexicographically first feasible formation attaining the bound, if any
-    first, _ = _enumerate(tables, k, float(ub), 1, max_formations=max_formations,
+    first, _ = enumerate_formations(tables, k, float(ub), 1, max_formations=max_formations,
                           stop_after=1, max_scans=scans)
     if int(first.fill) > 0 and first.best_et == ub:
         tmax, best_idx = float(ub), first.best_idx
     else:  # non-adjacent pairs too close at the bound: branch and bound on e_t
         found = _max_feasible_et(tables, k, scans)
         if found is None:
-            return _none(k, a, t0, "fast")
+            return no_formation(k, a, t0, "fast")
         tmax, best_idx = found
     tau = a * tmax
     if tau > tmax:  # rounding for alpha = 1
         tau = tmax
     # convex: every cycle of the threshold graph is immobilizing; the DFS prunes on the
     # scatter and checks every pair's separation
-    top, mcount = _enumerate(tables, k, tau, top_m, max_formations=max_formations, prune=True,
+    top, mcount = enumerate_formations(tables, k, tau, top_m, max_formations=max_formations, prune=True,
                              max_scans=scans)
     nfill = int(top.fill)
     count = int(round(mcount))
@@ -172,7 +172,7 @@ def fast_search(tables: SearchTables, k: int, alpha: float = PAPER.alpha, *,
         # the matrix count may hold formations whose non-adjacent robots overlap: count
         # the feasible ones exactly when that is affordable, else report the upper bound
         if mcount <= exact_count_limit:
-            every, _ = _enumerate(tables, k, tau, 1, max_formations=max_formations,
+            every, _ = enumerate_formations(tables, k, tau, 1, max_formations=max_formations,
                                   max_scans=scans)
             count = int(every.members)
         else:
@@ -193,12 +193,12 @@ def _max_feasible_et(t: SearchTables, k: int, scans: int):
     None when no feasible immobilizing formation exists; the maximiser is the
     lexicographically first.
     """
-    lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles),
+    lb, _ = K.polish_et(spaced_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles),
                         math.pi - ANGLE_TOL, k, float(t.min_sep))
     floor = float(np.nextafter(lb, -np.inf)) if np.isfinite(lb) else -np.inf
-    reach = _reachable(t, k, floor)
-    lmin, lmax = _edge_range(t, floor)
-    res = _kernel_call(t, t.W1, t.Wc, reach, _Run(k=k, tau=floor, top_m=1, lmin=lmin,
+    reach = reachable(t, k, floor)
+    lmin, lmax = edge_length_range(t, floor)
+    res = kernel_call(t, t.W1, t.Wc, reach, SearchRun(k=k, tau=floor, top_m=1, lmin=lmin,
                                                    lmax=lmax, max_scans=scans, maximize=True,
                                                    et_floor=floor))
     if res.best_idx[0] < 0:

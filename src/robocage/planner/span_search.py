@@ -1,6 +1,6 @@
 """The exact formation search for non-monotone normals (non-convex O+).
 
-See `_span_search` and `robocage.planner`.
+See `nonconvex_search` and `robocage.planner`.
 """
 
 from __future__ import annotations
@@ -16,27 +16,27 @@ from .. import _kernels as K
 from ..errors import SearchBudgetError
 from ..immobilization import ANGLE_TOL
 from ..minkowski import BoundarySamples
-from .cells import _top_by_cells
+from .cells import top_by_cells
 from .runs import (
     Candidate,
     FormationSearch,
-    _by_start,
-    _edge_range,
-    _guided,
-    _none,
-    _reach_tables,
-    _reachable,
-    _Run,
-    _seeds,
-    _sorted_rows,
-    _start_seeds,
+    SearchRun,
+    by_start,
+    edge_length_range,
+    guided,
+    no_formation,
+    reach_tables,
+    reachable,
+    sorted_rows,
+    spaced_seeds,
+    start_seeds,
 )
 from .tables import SearchTables
 
 __all__: list[str] = []
 
 #: Candidate checks allowed to the non-convex searches of one k (about 3-5 s).
-_SPAN_MAX_SCANS = 120_000_000
+SPAN_MAX_SCANS = 120_000_000
 #: Smallest k whose non-convex top-list search uses the completion tables.
 _SPAN_RANGES_FROM = 5
 
@@ -53,7 +53,7 @@ class _SpanTables:
         self.val, self.cls, self.ptr, self.items = ac.val, ac.cls, ac.ptr, ac.items
         self.sparse, self.lg, self.up, self.dn = ac.sparse, ac.lg, ac.up, ac.dn
         self.group, self.bits = ac.group, ac.bits
-        self.dord, self.dsort = _sorted_rows(t)
+        self.dord, self.dsort = sorted_rows(t)
 
     @classmethod
     def of(cls, t: SearchTables) -> _SpanTables:
@@ -110,7 +110,7 @@ def _bare_tabs(sp: _SpanTables, k: int) -> K.SpanTabs:
                       sp.dsort, False, J, g16c, ext, False)
 
 
-def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # noqa: PLR0913
+def _span_call(t: SearchTables, sp: _SpanTables, run: SearchRun, *, budget: list,  # noqa: PLR0913
                reach: np.ndarray | None = None, tabs: K.SpanTabs | None = None,
                reach_t: np.ndarray | None = None,
                lengths: tuple | None = None) -> K.SpanCycles:
@@ -126,10 +126,10 @@ def _span_call(t: SearchTables, sp: _SpanTables, run: _Run, *, budget: list,  # 
     k, tau = run.k, float(run.tau)
     if tabs is None or reach_t is None:
         if reach is None:
-            reach = _reachable(t, k, tau)
+            reach = reachable(t, k, tau)
         tabs = _span_tabs(t, sp, k, tau, reach)
-        reach_t = _by_start(reach)
-    lmin, lmax = _edge_range(t, tau) if lengths is None else lengths
+        reach_t = by_start(reach)
+    lmin, lmax = edge_length_range(t, tau) if lengths is None else lengths
     run = dataclasses.replace(run, lmin=lmin, lmax=lmax, max_scans=int(max(budget[0], 0)))
     res = K.span_cycles(K.Pairs(t.W1, t.Wc, t.dist, t.angles), reach_t,
                         run.search(t, True), run.bound(t), tabs, run.seed_rows(), run.top(),
@@ -177,8 +177,8 @@ def _guided_lower_bound(t: SearchTables, k: int, lb: float) -> float:
         level = lb + f * (ub - lb) if np.isfinite(lb) else f * ub
         if not level > lb:
             break
-        reach = _reachable(t, k, level)
-        seeds = _guided(t, k, level, reach, (0.7, 0.8, 0.9, 1.0))
+        reach = reachable(t, k, level)
+        seeds = guided(t, k, level, reach, (0.7, 0.8, 0.9, 1.0))
         got, _ = K.polish_et(seeds, pr, math.pi - ANGLE_TOL, k, float(t.min_sep))
         if got > lb:
             return float(got)
@@ -237,12 +237,12 @@ def _coarse_lower_bound(t: SearchTables, k: int, lb: float) -> float:
     return max(lb, float(res.best_et)) if res.best_idx[0] >= 0 else lb
 
 
-def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> _Run:
-    """Build a `_Run` for `_span_call` (lengths and budget filled in there)."""
-    return _Run(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
+def _span_run(k: int, tau: float, top_m: int, **kw: Any) -> SearchRun:
+    """Build a `SearchRun` for `_span_call` (lengths and budget filled in there)."""
+    return SearchRun(k=k, tau=tau, top_m=top_m, lmin=0.0, lmax=0.0, max_scans=0, **kw)
 
 
-def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
+def nonconvex_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
                  t0: float, exact_limit: int) -> FormationSearch:
     """Run the exact search for non-monotone normals (non-convex O+), see `fast_search`.
 
@@ -266,7 +266,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     sp = _SpanTables.of(t)
     lim = math.pi - ANGLE_TOL
     budget = [int(max_scans)]
-    lb, _ = K.polish_et(_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
+    lb, _ = K.polish_et(spaced_seeds(t.n, k), K.Pairs(t.W1, t.Wc, t.dist, t.angles), lim, k,
                         float(t.min_sep))
     lb = float(lb)
     if k == 3:  # the polished and guided bounds were measured weak here
@@ -285,7 +285,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
     else:
         best_et, best_idx = _maximize(t, sp, k, thr, floor, budget)
     if best_idx[0] < 0:
-        return _none(k, a, t0, "fast")
+        return no_formation(k, a, t0, "fast")
     tmax = float(best_et)
     tidx = tuple(int(i) for i in best_idx)
     tau = a * tmax
@@ -302,7 +302,7 @@ def _span_search(t: SearchTables, k: int, a: float, top_m: int, max_scans: int,
         if count > exact_limit:
             res, _, _ = _span_pruned(t, sp, k, tau, top_m, tidx, budget)
     else:
-        reach, sup = _reach_tables(t, k, tau)
+        reach, sup = reach_tables(t, k, tau)
         if sup <= exact_limit:
             res = _span_call(t, sp, _span_run(k, tau, top_m), budget=budget, reach=reach)
             count = int(res.members)
@@ -360,11 +360,11 @@ def _maximize(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float
             return inc_et, inc_idx
         if inc_idx[0] >= 0:  # only a formation above the one found can change the result
             thr, floor = float(np.nextafter(inc_et, np.inf)), inc_et
-    reach = _reachable(t, k, thr)
+    reach = reachable(t, k, thr)
     tabs = _span_tabs(t, sp, k, thr, reach)
     res = _span_call(t, sp, _span_run(k, thr, 1, maximize=True, et_floor=floor),
                      budget=budget, tabs=tabs,
-                     reach_t=_by_start(reach))
+                     reach_t=by_start(reach))
     if res.best_idx[0] >= 0:
         return float(res.best_et), res.best_idx
     return inc_et, inc_idx
@@ -409,8 +409,8 @@ def _climb(t: SearchTables, sp: _SpanTables, k: int, thr: float, floor: float,  
     built_at, start, used, reach_t = -np.inf, 0, 0, None
     while True:
         if reach_t is None or inc_et > built_at:
-            reach_t = _by_start(_reachable(t, k, thr))
-            lmin, lmax = _edge_range(t, thr)
+            reach_t = by_start(reachable(t, k, thr))
+            lmin, lmax = edge_length_range(t, thr)
             built_at, left = inc_et, part
         else:  # nothing new since the last build: a part twice as long, same tables
             left *= 2
@@ -440,13 +440,13 @@ def _span_pruned(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: in
                  sup: float = 0.0) -> tuple[K.Cycles | K.SpanCycles, int, bool]:
     """Find the top list of T_tau by `_span_top`, seeded with the tau_max formation.
 
-    ``reach`` and ``sup`` (`_reach_tables` at tau) are built when not given. Returns
+    ``reach`` and ``sup`` (`reach_tables` at tau) are built when not given. Returns
     the search's result, ``|T_tau|`` reported as the tables' cycle count ``sup`` (an
     upper bound) and False (not exact).
     """
     if reach is None:
-        reach, sup = _reach_tables(t, k, tau)
-    seeds = np.concatenate([_start_seeds(t, k, tau, reach),
+        reach, sup = reach_tables(t, k, tau)
+    seeds = np.concatenate([start_seeds(t, k, tau, reach),
                             np.array([tidx], dtype=np.int64)])
     res = _span_top(t, sp, k, tau, top_m, seeds, reach, sup, budget)
     return res, int(round(sup)), False
@@ -457,7 +457,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
               budget: list) -> K.Cycles | K.SpanCycles:
     """Find the exact top list of T_tau by branch and bound on the scatter (non-convex O+).
 
-    The seeds (polished) start the top list; the mu-cells (`_top_by_cells`) are
+    The seeds (polished) start the top list; the mu-cells (`top_by_cells`) are
     then searched by the span-aware search, each with its window's reachability and
     completion tables, without span tables (`_bare_tabs`: within the narrow
     windows the masks of all the edges at tau, a sound relaxation, pruned little for
@@ -465,16 +465,16 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
     and the span tables (built then). Returns the search's result (its top list).
     """
     bare = _bare_tabs(sp, k)
-    lmin, lmax = _edge_range(t, tau)
+    lmin, lmax = edge_length_range(t, tau)
     base = _span_run(k, tau, top_m, prune=True)
     res = _span_call(t, sp, dataclasses.replace(base, seeds=seeds, only_start=t.n),
                      budget=budget, tabs=bare, reach_t=np.zeros((k - 1, 1, 1), dtype=np.bool_),
                      lengths=(lmin, lmax))
-    def run_cell(reach_w: np.ndarray, run: _Run) -> K.SpanCycles:
+    def run_cell(reach_w: np.ndarray, run: SearchRun) -> K.SpanCycles:
         return _span_call(t, sp, run, budget=budget, tabs=bare, reach_t=reach_w,
                           lengths=(run.lmin, run.lmax))
 
-    got = _top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), count,
+    got = top_by_cells(t, k, tau, dataclasses.replace(base, lmin=lmin, lmax=lmax), count,
                         res, -1, span=run_cell)
     if got is not None:
         return got
@@ -484,7 +484,7 @@ def _span_top(t: SearchTables, sp: _SpanTables, k: int, tau: float, top_m: int, 
               if k >= _SPAN_RANGES_FROM else None)
     return _span_call(t, sp, dataclasses.replace(base, seeds=seeds, ranges=ranges),
                       budget=budget, tabs=_span_tabs(t, sp, k, tau, reach),
-                      reach_t=_by_start(reach),
+                      reach_t=by_start(reach),
                       lengths=(lmin, lmax))
 
 

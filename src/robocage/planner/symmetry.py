@@ -13,7 +13,7 @@ from ..shapes import Disk, MultiPiece, Polygon, Shape
 __all__: list[str] = []
 
 
-def _symmetries(shape: Shape) -> list[np.ndarray]:
+def symmetries(shape: Shape) -> list[np.ndarray]:
     """Orthogonal 2x2 maps (about the centroid) that map a polygon (or pieces) onto itself."""
     if isinstance(shape, MultiPiece):
         v = np.vstack([p.vertices for p in shape.pieces])
@@ -44,7 +44,7 @@ def _symmetries(shape: Shape) -> list[np.ndarray]:
     return out or [np.eye(2)]
 
 
-def _congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
+def congruent(shape: Shape, syms: list[np.ndarray], a: np.ndarray, b: np.ndarray,
                tol: float) -> bool:
     """Tell whether some symmetry of the shape maps contact set a (k, 2) onto b within tol."""
     if len(a) != len(b):

@@ -107,9 +107,9 @@ def build_tables(shape: Shape, robot_radius: float, samples: int | None = None,
         The sampling needs more than ``max_samples`` samples.
     """
     r = check_nonnegative("robot radius", robot_radius)
-    limit = _int_param("max_samples", max_samples, 3)
+    limit = int_param("max_samples", max_samples, 3)
     if samples is not None:
-        n = _int_param("samples", samples, 3)
+        n = int_param("samples", samples, 3)
         _check_samples(n, limit, "--samples")
         bs = boundary_samples(shape, r, count=n)
     else:
@@ -140,7 +140,7 @@ def build_tables(shape: Shape, robot_radius: float, samples: int | None = None,
                         np.ascontiguousarray(W1), np.ascontiguousarray(Wc), min_sep)
 
 
-def _int_param(name: str, value: Any, lo: int) -> int:
+def int_param(name: str, value: Any, lo: int) -> int:
     try:
         v = int(value)
     except (TypeError, ValueError):
