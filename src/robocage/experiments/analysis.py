@@ -46,19 +46,20 @@ from .claims import (
     evaluate_claims,
 )
 from .rows import (
-    _base,
-    _first,
-    _plan_label,
-    _plan_ok,
-    _r6,
     as_mapping,
+    base_label,
     display_name,
     episode_fields,
     eps_text,
+    first_of,
     fmt,
     is_capped,
     object_label,
+    plan_label,
+    plan_ok,
     plan_summary,
+    round6,
+    success_cells,
     valid_episodes,
 )
 from .sweep import ResultSet, load_results
@@ -84,36 +85,6 @@ __all__ = [
 #: growth of the formation error (m) over the periods tested below which "error grows with
 #: the time step" is refuted
 FIG12_MIN_GROWTH = 0.001
-
-def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
-    """Group episode rows (or their `episode_fields`) into `Cell` s.
-
-    Keys are ``(shape_spec, controller, robot_count, period, noise)`` with periods and noises
-    rounded to 6 decimals. Error rows count in `Cell.errors`, not in ``n``; malformed
-    rows are ignored.
-    """
-    acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
-                                                  "x": Counter()})
-    for row in episodes:
-        f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
-        if f is None:
-            continue
-        key = (f["shape_spec"], f["controller"], f["robot_count"], _r6(f["period"]),
-               _r6(f["noise"]))
-        a = acc[key]
-        if f["status"] != "ok":
-            a["e"] += 1
-            continue
-        a["n"] += 1
-        a["s"] += bool(f["success"])
-        a["o"][f["outcome"]] += 1
-        if f["outcome"] == "escaped":
-            a["x"][f["escape_kind"]] += 1
-    return {k: Cell(k[0], k[1], k[2], k[3], k[4], n=a["n"], successes=a["s"], errors=a["e"],
-                    outcomes=tuple(sorted(a["o"].items())),
-                    escape_kinds=tuple(sorted(a["x"].items())))
-            for k, a in sorted(acc.items())}
-
 
 @dataclass(frozen=True)
 class EpsRow:
@@ -294,15 +265,15 @@ def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[st
     for row in episodes:
         f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
         if f is not None and f["success"] and f["max_formation_error"] is not None:
-            groups[(f["shape_spec"], f["controller"], f["robot_count"], _r6(f["noise"]))
+            groups[(f["shape_spec"], f["controller"], f["robot_count"], round6(f["noise"]))
                    ].append(f)
     out = []
     for key in sorted(groups):
         fs = groups[key]
-        periods = sorted({_r6(f["period"]) for f in fs})
+        periods = sorted({round6(f["period"]) for f in fs})
         per = []
         for p in periods:
-            at = [f for f in fs if _r6(f["period"]) == p]
+            at = [f for f in fs if round6(f["period"]) == p]
             means = [f["mean_formation_error"] for f in at if f["mean_formation_error"] is not None]
             per.append({"period": p, "n": len(at),
                         "max_error_mean": float(np.mean([f["max_formation_error"] for f in at])),
@@ -446,8 +417,8 @@ def _in_grid(f: Mapping[str, Any], grid: Mapping[str, Any],
             ks = {resolve_label(lab, f["shape_spec"], least_k) for lab in grid["robots"]}
             if f["robot_count"] not in ks:
                 return False
-        return (_r6(f["period"]) in {_r6(p) for p in grid["periods"]}
-                and _r6(f["noise"]) in {_r6(p) for p in grid["noises"]}
+        return (round6(f["period"]) in {round6(p) for p in grid["periods"]}
+                and round6(f["noise"]) in {round6(p) for p in grid["noises"]}
                 and f["seed"] in set(grid["seeds"]))
     except (KeyError, TypeError, ValueError):
         return False
@@ -459,7 +430,7 @@ def resolve_label(label: Any, obj: str, least_k: Mapping[str, int | None]) -> in
         return label
     base, _, plus = str(label).partition("+")
     extra = int(plus) if plus.isdigit() else 0
-    k = least_k.get(obj) if base == "least" else PAPER_LEAST_ROBOTS.get(_base(obj))
+    k = least_k.get(obj) if base == "least" else PAPER_LEAST_ROBOTS.get(base_label(obj))
     return None if k is None else k + extra
 
 
@@ -469,8 +440,8 @@ def _heatmap(fields: Sequence[Mapping[str, Any]], grid: Mapping[str, Any],
         obj = object_label(grid["objects"][0], (grid.get("defaults") or {}).get("planar_mode",
                                                                                   mode))
         sub = {**grid, "objects": [grid["objects"][0]]}
-        periods = sorted({_r6(p) for p in grid["periods"]})
-        noises = sorted({_r6(p) for p in grid["noises"]})
+        periods = sorted({round6(p) for p in grid["periods"]})
+        noises = sorted({round6(p) for p in grid["noises"]})
     except (KeyError, TypeError, IndexError, ValueError):
         return None
     cells = success_cells([f for f in fields if _in_grid(f, sub, least_k, mode)])
@@ -501,7 +472,7 @@ def _fig12_claim_rows(fig12: Sequence[dict], least_k: Mapping[str, int | None]) 
     Each object's least k, band-mode labels only (a planar-mode variant such as
     ``paper:c [projection]`` is another experiment).
     """
-    rows = [r for r in fig12 if r["shape_spec"] == _base(r["shape_spec"])]
+    rows = [r for r in fig12 if r["shape_spec"] == base_label(r["shape_spec"])]
     least = [r for r in rows if least_k.get(r["shape_spec"]) == r["robot_count"]]
     return least or rows
 
@@ -523,18 +494,18 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
              if isinstance(g, Mapping) and "name" in g}
     table_grids = [g for name, g in grids.items() if name != "heatmap"]
     fields, skipped = valid_episodes(rs.episodes)
-    good_plans = [p for p in rs.plans if _plan_ok(p)]
+    good_plans = [p for p in rs.plans if plan_ok(p)]
     skipped += [{"key": p.get("key") if isinstance(p, Mapping) else None,
                  "reason": "malformed plan row"} for p in rs.plans
-                if isinstance(p, Mapping) and p.get("status") == "ok" and not _plan_ok(p)]
+                if isinstance(p, Mapping) and p.get("status") == "ok" and not plan_ok(p)]
     least_k: dict[str, int | None] = {}
     least_plans: dict[str, dict | None] = {}
     for p in rs.plans:
         if isinstance(p, Mapping) and p.get("request") == "least" and isinstance(
-                _first(p, "shape_spec", "object"), str):
-            lab = _plan_label(p, mode)
-            least_k[lab] = _first(p, "robot_count", "k") if _plan_ok(p) else None
-            least_plans[lab] = p["plan"] if _plan_ok(p) else None
+                first_of(p, "shape_spec", "object"), str):
+            lab = plan_label(p, mode)
+            least_k[lab] = first_of(p, "robot_count", "k") if plan_ok(p) else None
+            least_plans[lab] = p["plan"] if plan_ok(p) else None
     table_names = {g["name"] for g in table_grids}
     main = ([f for f in fields if f["grid"] in table_names
              or any(_in_grid(f, g, least_k, mode) for g in table_grids)]
@@ -543,13 +514,13 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
     all_cells = success_cells(fields)
     controllers = tuple(sorted({"virtual", *(f["controller"] for f in fields)}, key=_ctl_order))
     fig12 = formation_error_stats(main)
-    paper_least = {o: k for o, k in least_k.items() if _base(o) in PAPER_LEAST_ROBOTS}
-    paper_plans = {o: p for o, p in least_plans.items() if _base(o) in PAPER_LEAST_ROBOTS}
+    paper_least = {o: k for o, k in least_k.items() if base_label(o) in PAPER_LEAST_ROBOTS}
+    paper_plans = {o: p for o, p in least_plans.items() if base_label(o) in PAPER_LEAST_ROBOTS}
     verdicts = evaluate_claims(
         all_cells, paper_least or None, paper_plans or None, success_rate=success_rate,
         failure_rate=failure_rate, controllers=controllers,
         variants=sorted({c.shape_spec for c in all_cells.values()
-                         if c.shape_spec != _base(c.shape_spec)}),
+                         if c.shape_spec != base_label(c.shape_spec)}),
         fig12=_fig12_claim_rows(fig12, least_k))
     eps_stars, capped = {}, {}
     for p in good_plans:

@@ -37,8 +37,14 @@ from .._json import SCHEMA_VERSION, dumps, plain
 from .._result import ResultMixin, as_axes
 from ..config import PAPER
 from ..errors import InvalidParameterError
-from .controlled import EPISODE, _run_sweep, controller_supported, has_controller_axis, simulate_controlled
-from .rows import _first, _r6, episode_fields, eps_text, fmt, is_capped
+from .controlled import (
+    EPISODE,
+    controller_supported,
+    has_controller_axis,
+    run_trusted_sweep,
+    simulate_controlled,
+)
+from .rows import episode_fields, eps_text, first_of, fmt, is_capped, round6
 
 __all__ = [
     "AXES",
@@ -256,7 +262,7 @@ def _row(search: Mapping[str, Any], pts: Mapping[float, PointStats], plan: Mappi
         for k, n in p.escape_kinds.items():
             failures[k] += n
     verdict, below = _verdict(eps, hi, planar, failures, search["axis"], max(pts) if pts else 0)
-    k = _first(plan, "robot_count", "k", "robots")
+    k = first_of(plan, "robot_count", "k", "robots")
     return BreakingRow(
         label=f"{search['shape_spec']} {search['robots']} {search['axis']}",
         shape_spec=search["shape_spec"], controller=search["controller"], axis=search["axis"],
@@ -467,7 +473,7 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
                                               "robot_height": PAPER.robot_height}}
         if planner is not None:
             cfg_d["planner"] = planner
-        summary = _run_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
+        summary = run_trusted_sweep(SweepConfig.from_dict(cfg_d), results, workers=workers,
                              scheduler=scheduler, progress=progress, verbose=verbose)
         if getattr(summary, "interrupted", False):
             raise KeyboardInterrupt
@@ -480,10 +486,10 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
             speed = v if s["axis"] == "leader_speed" else None
             fs = [f for f in map(episode_fields, rs.episodes) if f is not None
                   and f["label"] == s["robots"] and f["object"] == s["shape_spec"]
-                  and _r6(f["period"]) == _r6(s["period"]) and _r6(f["noise"]) == _r6(noise)
+                  and round6(f["period"]) == round6(s["period"]) and round6(f["noise"]) == round6(noise)
                   and f["controller"] == controller]
             fs = [f for f in fs if speeds.get(f["key"]) == (None if speed is None
-                                                            else _r6(speed))]
+                                                            else round6(speed))]
             got[(sid, v)] = _stats(v, fs)
         plans.update(_plans_for(rs, searches))
         return got
@@ -505,7 +511,7 @@ def run_breaking_experiment(out_dir: str | os.PathLike = "out/breaking", seeds: 
 def _speed(row: Mapping[str, Any]) -> float | None:
     spec = row.get("spec")
     v = spec.get("leader_speed") if isinstance(spec, Mapping) else None
-    return _r6(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+    return round6(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
 
 
 def _plans_for(rs: Any, searches: Mapping[Any, Mapping[str, Any]]) -> dict[Any, Mapping[str, Any]]:
@@ -519,6 +525,6 @@ def _plans_for(rs: Any, searches: Mapping[Any, Mapping[str, Any]]) -> dict[Any, 
                 continue
             p = by_key.get(r.get("plan_key"))
             if p and isinstance(p.get("plan"), Mapping):
-                out[sid] = {**p["plan"], "robot_count": _first(p, "robot_count", "k")}
+                out[sid] = {**p["plan"], "robot_count": first_of(p, "robot_count", "k")}
                 break
     return out

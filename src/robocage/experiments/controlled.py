@@ -107,7 +107,7 @@ def has_controller_axis() -> bool:
     return "controllers" in {f.name for f in dataclasses.fields(Grid)}
 
 
-def _run_sweep(cfg: Any, results: Path, **kw: Any) -> Any:
+def run_trusted_sweep(cfg: Any, results: Path, **kw: Any) -> Any:
     """`run_sweep` of a configuration built here in code (trusted: ``allow_code``)."""
     import inspect
 

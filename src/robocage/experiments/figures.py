@@ -15,14 +15,14 @@ import numpy as np
 from .analysis import Analysis
 from .claims import PAPER_LEAST_ROBOTS
 from .rows import (
-    _first,
-    _plan_label,
-    _plan_ok,
-    _r6,
     as_mapping,
     display_name,
     episode_fields,
     eps_text,
+    first_of,
+    plan_label,
+    plan_ok,
+    round6,
 )
 from .sweep import ResultSet
 
@@ -95,8 +95,8 @@ def _series_panels(rs: ResultSet, obj: str, controller: str, k: int,
             if f is None or f["status"] != "ok":
                 continue
             if ((f["shape_spec"], f["controller"], f["robot_count"]) == (obj, controller, k)
-                    and _r6(f["period"]) == _r6(period)
-                    and (noise is None or _r6(f["noise"]) == _r6(noise))
+                    and round6(f["period"]) == round6(period)
+                    and (noise is None or round6(f["noise"]) == round6(noise))
                     and isinstance(r["result"].get("series"), Mapping)):
                 cands.append((f["seed"], r))
         if not cands:
@@ -127,10 +127,10 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
                  robot_height: float, eps_label: str) -> tuple[Any, str]:
     plan = row["plan"]
     planar_mode = row.get("planar_mode", planar_mode)
-    k = _first(row, "robot_count", "k")
+    k = first_of(row, "robot_count", "k")
     eps = (f"eps* {eps_label.replace(' (cap', ' m (cap')}" if eps_label.startswith(">=")
            else f"eps* = {eps_label} m")
-    title = f"{_plan_label(row, planar_mode)}  k={k}  {eps}  {plan.get('verdict', '')}"
+    title = f"{plan_label(row, planar_mode)}  k={k}  {eps}  {plan.get('verdict', '')}"
     try:
         from ..planner import Plan
 
@@ -144,7 +144,7 @@ def _plan_figure(row: Mapping[str, Any], robot_radius: float, planar_mode: str,
     from ..shapes import parse_shape
     from ..viz.report import plot_plan
 
-    shape = parse_shape(str(_first(row, "shape_spec", "object")), mode=planar_mode,
+    shape = parse_shape(str(first_of(row, "shape_spec", "object")), mode=planar_mode,
                         robot_height=robot_height)
     pos = plan.get("robot_positions", plan.get("positions", []))
     return plot_plan(shape, pos, robot_radius, title=title,
@@ -188,7 +188,7 @@ def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
                      f"distances_{slug(obj)}_{ctl}_k{k}.png"))
     summaries = {p["key"]: p for p in a.plans}
     seen = set()
-    for p in sorted((p for p in rs.plans if _plan_ok(p)), key=lambda p: p.get("request") != "least"):
+    for p in sorted((p for p in rs.plans if plan_ok(p)), key=lambda p: p.get("request") != "least"):
         s = summaries.get(p.get("key")) or {}
         ident = (s.get("shape_spec"), s.get("robot_count"))
         if ident in seen:

@@ -441,11 +441,11 @@ class ResultSet(ResultMixin):
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Success rate per (object, controller, robots) and period; returns the Axes.
 
-        The statistics are computed first (`robocage.experiments.analysis.success_cells`)
+        The statistics are computed first (`robocage.experiments.rows.success_cells`)
         and drawn by `robocage.viz.report.plot_success`.
         """
         from ..viz.report import plot_success
-        from .analysis import success_cells
+        from .rows import success_cells
 
         fig = plot_success(list(success_cells(self.episodes).values()), ax=ax, **kwargs)
         return ax if ax is not None else as_axes(fig)

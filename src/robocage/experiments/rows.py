@@ -8,10 +8,11 @@ report), never an exception. Rows without a ``controller`` ran the ``virtual`` m
 from __future__ import annotations
 
 import math
+from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from .claims import PAPER_OBJECT_NAMES
+from .claims import PAPER_OBJECT_NAMES, Cell
 
 __all__ = [
     "OUTCOMES",
@@ -25,6 +26,7 @@ __all__ = [
     "plan_summary",
     "fmt",
     "eps_text",
+    "success_cells",
 ]
 
 OUTCOMES = ("delivered", "escaped", "jammed", "timeout", "unstable")
@@ -34,7 +36,7 @@ FAILED = OUTCOMES[1:]
 EPS_CAP_MARGIN = 1e-12
 
 
-def _r6(x: float) -> float:
+def round6(x: float) -> float:
     return round(float(x), 6)
 
 
@@ -43,13 +45,13 @@ def object_label(obj: str, planar_mode: str | None = None) -> str:
     return obj if planar_mode in (None, "", "band") else f"{obj} [{planar_mode}]"
 
 
-def _base(label: str) -> str:
+def base_label(label: str) -> str:
     return label.split(" [", 1)[0]
 
 
 def display_name(label: str) -> str:
     """Return the readable object name: ``"ball (c) [projection]"``."""
-    base = _base(label)
+    base = base_label(label)
     return PAPER_OBJECT_NAMES.get(base, base) + label[len(base):]
 
 
@@ -75,7 +77,7 @@ def as_mapping(v: Any) -> Mapping[str, Any]:
     return v if isinstance(v, Mapping) else {}
 
 
-def _first(d: Mapping[str, Any], *names: str) -> Any:
+def first_of(d: Mapping[str, Any], *names: str) -> Any:
     for n in names:
         if d.get(n) is not None:
             return d[n]
@@ -105,9 +107,9 @@ def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
     if status == "ok" and not isinstance(res, Mapping):
         raise TypeError
     res = res if isinstance(res, Mapping) else {}
-    obj, k = _first(spec, "shape_spec", "object"), _first(spec, "robot_count", "robots")
+    obj, k = first_of(spec, "shape_spec", "object"), first_of(spec, "robot_count", "robots")
     mode = spec.get("planar_mode", "band")
-    controller = _first(spec, "controller") or _first(res, "controller") or "virtual"
+    controller = first_of(spec, "controller") or first_of(res, "controller") or "virtual"
     seed = spec.get("seed")
     if not (isinstance(obj, str) and isinstance(mode, str) and isinstance(controller, str)):
         raise TypeError
@@ -139,9 +141,9 @@ def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
                escape_kind=(kind or "unclassified") if outcome == "escaped" else kind,
                max_formation_error=_opt_num(res.get("max_formation_error")),
                mean_formation_error=_opt_num(res.get("mean_formation_error")),
-               eps_star=_opt_num(_first(res, "eps_star", "tolerance")),
+               eps_star=_opt_num(first_of(res, "eps_star", "tolerance")),
                sim_seconds=_opt_num(res.get("sim_seconds")),
-               wall_seconds=_opt_num(_first(res, "wall_seconds")),
+               wall_seconds=_opt_num(first_of(res, "wall_seconds")),
                error=row.get("error") if isinstance(row.get("error"), str) else None)
     return out
 
@@ -160,16 +162,16 @@ def valid_episodes(episodes: Iterable[Mapping[str, Any]]) -> tuple[list[dict], l
     return good, bad
 
 
-def _plan_label(row: Mapping[str, Any], mode: str = "band") -> str:
-    return object_label(str(_first(row, "shape_spec", "object")), row.get("planar_mode", mode))
+def plan_label(row: Mapping[str, Any], mode: str = "band") -> str:
+    return object_label(str(first_of(row, "shape_spec", "object")), row.get("planar_mode", mode))
 
 
-def _plan_ok(row: Any) -> bool:
+def plan_ok(row: Any) -> bool:
     if not isinstance(row, Mapping) or row.get("status") != "ok":
         return False
-    k = _first(row, "robot_count", "k")
+    k = first_of(row, "robot_count", "k")
     return (isinstance(row.get("plan"), Mapping) and isinstance(k, int)
-            and not isinstance(k, bool) and isinstance(_first(row, "shape_spec", "object"), str))
+            and not isinstance(k, bool) and isinstance(first_of(row, "shape_spec", "object"), str))
 
 
 def plan_summary(row: Mapping[str, Any], mode: str, robot_radius: float) -> dict[str, Any]:
@@ -177,10 +179,10 @@ def plan_summary(row: Mapping[str, Any], mode: str, robot_radius: float) -> dict
     plan = as_mapping(row.get("plan"))
     eps = plan.get("eps_star", plan.get("tolerance"))
     eps = eps if isinstance(eps, (int, float)) and not isinstance(eps, bool) else None
-    obj = _first(row, "shape_spec", "object")
-    return {"key": row.get("key"), "shape_spec": _plan_label(row, mode) if isinstance(obj, str)
+    obj = first_of(row, "shape_spec", "object")
+    return {"key": row.get("key"), "shape_spec": plan_label(row, mode) if isinstance(obj, str)
             else None, "request": row.get("request"),
-            "robot_count": _first(row, "robot_count", "k"), "status": row.get("status"),
+            "robot_count": first_of(row, "robot_count", "k"), "status": row.get("status"),
             "error": row.get("error"), "eps_star": eps,
             "eps_star_capped": is_capped(eps, robot_radius, plan.get("eps_star_capped")),
             "tau_max": plan.get("tau_max"), "e_t": plan.get("e_t"),
@@ -207,3 +209,33 @@ def eps_text(eps_star: float | None, capped: bool, robot_radius: float) -> str:
     if eps_star is None:
         return "-"
     return f">= {robot_radius:g} (cap of the test)" if capped else fmt(eps_star)
+
+
+def success_cells(episodes: Iterable[Mapping[str, Any]]) -> dict[tuple, Cell]:
+    """Group episode rows (or their `episode_fields`) into `Cell` s.
+
+    Keys are ``(shape_spec, controller, robot_count, period, noise)`` with periods and noises
+    rounded to 6 decimals. Error rows count in `Cell.errors`, not in ``n``; malformed
+    rows are ignored.
+    """
+    acc: dict[tuple, dict] = defaultdict(lambda: {"n": 0, "s": 0, "e": 0, "o": Counter(),
+                                                  "x": Counter()})
+    for row in episodes:
+        f = dict(row) if "spec" not in row and "outcome" in row else episode_fields(row)
+        if f is None:
+            continue
+        key = (f["shape_spec"], f["controller"], f["robot_count"], round6(f["period"]),
+               round6(f["noise"]))
+        a = acc[key]
+        if f["status"] != "ok":
+            a["e"] += 1
+            continue
+        a["n"] += 1
+        a["s"] += bool(f["success"])
+        a["o"][f["outcome"]] += 1
+        if f["outcome"] == "escaped":
+            a["x"][f["escape_kind"]] += 1
+    return {k: Cell(k[0], k[1], k[2], k[3], k[4], n=a["n"], successes=a["s"], errors=a["e"],
+                    outcomes=tuple(sorted(a["o"].items())),
+                    escape_kinds=tuple(sorted(a["x"].items())))
+            for k, a in sorted(acc.items())}
