@@ -64,7 +64,7 @@ def warn(message: str) -> None:
     print(f"robocage: warning: {message}", file=sys.stderr)
 
 
-def _finite_positive(name: str, value: Any, upper: float) -> float:
+def finite_positive(name: str, value: Any, upper: float) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -131,7 +131,7 @@ def shape_from_args(args: argparse.Namespace, attr: str = "shape") -> Any:
     shape = shapes.parse_shape(spec, mode, **kw)
     height = getattr(args, "height", None)
     if height is not None:
-        h = _finite_positive("--height", height, MAX_HEIGHT_M)
+        h = finite_positive("--height", height, MAX_HEIGHT_M)
         try:
             shape = dataclasses.replace(shape, height=h)
         except (TypeError, ValueError) as exc:

@@ -27,10 +27,10 @@ from ..errors import InvalidInputError, InvalidParameterError, RobocageError, Sh
 from ._types import int_in, limited
 from .common import (
     SHAPE_HELP,
-    _finite_positive,
     check_mesh_options,
     check_output_dir,
     dumps,
+    finite_positive,
     format_eps,
     parse_floats,
     parse_size,
@@ -171,7 +171,7 @@ def _validate(args: argparse.Namespace) -> Path | None:
     if not 1 <= args.frames <= 10_000:
         raise InvalidParameterError(f"--frames must be in 1..10000, got {args.frames}")
     if args.speed is not None:
-        _finite_positive("--speed", args.speed, 1000.0)
+        finite_positive("--speed", args.speed, 1000.0)
     if args.size is not None:
         parse_size(args.size)
     return check_output_dir(args.out)
