@@ -315,7 +315,7 @@ def test_lazy_escape_sets_give_the_result_of_all_sets(monkeypatch, d, r):
     args = (BOX, box_cross(d), r)
     built = {}
     runs = {}
-    orig_escape = _engine._Engine.escape
+    orig_escape = _engine.Engine.escape
     for eager in (False, True):
         def escape(self, slabs, reach, _eager=eager):
             if _eager:
@@ -325,7 +325,7 @@ def test_lazy_escape_sets_give_the_result_of_all_sets(monkeypatch, d, r):
             built[_eager] = len(self.outer.parts)
             return got
 
-        monkeypatch.setattr(_engine._Engine, "escape", escape)
+        monkeypatch.setattr(_engine.Engine, "escape", escape)
         runs[eager] = check_cage(*args, combinatorial=False)
     lazy, full = runs[False], runs[True]
     assert (lazy.verdict, lazy.slabs, lazy.band) == (full.verdict, full.slabs, full.band)
@@ -352,14 +352,14 @@ def test_settled_path_gives_the_verdict_of_the_whole_reachable_set(monkeypatch, 
     bar = rectangle(2.0, 0.1)
     built = {}
     runs = {}
-    orig_reach = _engine._Engine.reach
+    orig_reach = _engine.Engine.reach
     for settle in (True, False):
         def reach(self, slabs, settle=False, hint=None, _on=settle):
             got = orig_reach(self, slabs, settle=settle and _on, hint=hint)
             built[_on] = len(self.inner.parts)
             return got
 
-        monkeypatch.setattr(_engine._Engine, "reach", reach)
+        monkeypatch.setattr(_engine.Engine, "reach", reach)
         runs[settle] = check_cage(bar, BAR_ROBOTS, r, find_escape=False, combinatorial=False)
     assert runs[True].verdict == runs[False].verdict
     if runs[True].verdict == "uncertain":
@@ -383,7 +383,7 @@ def test_escape_route_hints_change_only_the_work(monkeypatch):
     from robocage.cspace import _engine
 
     u = polygon([(0, 0), (1.5, 0), (1.5, 1), (1, 1), (1, 0.4), (0.5, 0.4), (0.5, 1), (0, 1)])
-    orig_run = _engine._Engine.run
+    orig_run = _engine.Engine.run
     logs: dict = {}
     for use in (True, False):
         log = logs[use] = []
@@ -394,7 +394,7 @@ def test_escape_route_hints_change_only_the_work(monkeypatch):
             _log.append((self.r, out.verdict, proof, len(self.inner.parts)))
             return out
 
-        monkeypatch.setattr(_engine._Engine, "run", run)
+        monkeypatch.setattr(_engine.Engine, "run", run)
         logs[use].append(cage_tolerance(u, U_ROBOTS, 0.15, require=0.01))
     with_hints, without = logs[True], logs[False]
     same = [dataclasses.replace(t[-1], certify_seconds=0.0) for t in (with_hints, without)]

@@ -133,7 +133,7 @@ def slab_set_extremes(shape, robots, r, key, *, pose=(0.0, 0.0, 0.0), band=0.01,
     the second >= 0 (outside the outer obstacles the clearance is >= kappa).
     """
     robots = np.asarray(robots, dtype=float)
-    eng = cspace._Engine(shape, robots, r, pose, band, 1 << 20)
+    eng = cspace._engine.Engine(shape, robots, r, pose, band, 1 << 20)
     lo, hi = eng.lohi(key)
     ths = eng.base + np.linspace(lo, hi, nth)
     out = []

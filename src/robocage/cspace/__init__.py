@@ -31,7 +31,6 @@ True
 
 from __future__ import annotations
 
-from ._engine import _Engine  # noqa: F401 - for the white-box soundness tests
 from ._geom import c_obstacle, mirror_place
 from .api import cage_tolerance, check_cage
 from .clearance import PathCheck, pose_clearance, verify_path

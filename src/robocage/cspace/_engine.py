@@ -43,7 +43,7 @@ class Stop(enum.StrEnum):
 
 @dataclass(frozen=True)
 class EngineOutcome:
-    """What `_Engine.run` found (internal frame)."""
+    """What `Engine.run` found (internal frame)."""
 
     verdict: Verdict
     slabs: list
@@ -97,7 +97,7 @@ def _hinted(slabs: list, hint: frozenset) -> set[int]:
     return out
 
 
-class _Engine:
+class Engine:
     """State of one `check_cage` run (validated scene, caches)."""
 
     def __init__(self, shape: Shape, robots: np.ndarray, r: float, pose: tuple,

@@ -19,7 +19,7 @@ from ..shapes import Polygon, Shape, check_nonnegative, check_positive
 from ._approx import Approximation, convex_inner, inner_polygon, outer_polygon
 from ._blocked import BlockedProof, blocked_proof
 from ._cycle import CycleProof, winding_cycle
-from ._engine import N_SLABS0, EngineOutcome, _Engine
+from ._engine import N_SLABS0, Engine, EngineOutcome
 from ._validate import (
     Frame,
     check_start,
@@ -180,17 +180,17 @@ class _Scene:
 
     def _engine(self, shape: Shape, r: float, g_user: float, find_escape: bool, tight: bool,
                 partition: list | None, max_slabs: int | None = None,
-                hint: frozenset | None = None) -> tuple[EngineOutcome, Frame, _Engine]:
+                hint: frozenset | None = None) -> tuple[EngineOutcome, Frame, Engine]:
         centred, frame = internal_frame(shape, self.robots)
         c_int = frame.robots_in(self.robots)
         p_int = frame.pose_in(self.pose)
         g_int = float(clearance_of(centred, c_int, r, np.array([p_int]))[0])
-        eng = _Engine(centred, c_int, r, p_int, self.band, max_slabs or self.max_slabs,
+        eng = Engine(centred, c_int, r, p_int, self.band, max_slabs or self.max_slabs,
                       g0=min(g_user, g_int), extra_reach=2.0 * float(np.hypot(*frame.c)))
         return eng.run(find_escape, tight=tight, slabs=partition, hint=hint), frame, eng
 
     def _escape_path(self, shape: Shape, r: float, out: EngineOutcome, frame: Frame,
-                     eng: _Engine) -> tuple[np.ndarray, PathCheck, str] | None:
+                     eng: Engine) -> tuple[np.ndarray, PathCheck, str] | None:
         """Convert the engine's path to the user frame and re-check it there.
 
         Falls back to the internal-frame check of the same motion if that re-check fails.
@@ -251,7 +251,7 @@ class _Scene:
         return res
 
     def _from_engine(self, shape: Shape, approx: Approximation | None, r: float,
-                     out: EngineOutcome, frame: Frame, eng: _Engine,
+                     out: EngineOutcome, frame: Frame, eng: Engine,
                      find_escape: bool) -> _Certified:
         n = len(out.slabs)
         what = "" if approx is None else approx.describe() + "; "
@@ -547,7 +547,7 @@ def cage_tolerance(shape: Any, robots: Any, robot_radius: float,  # noqa: PLR091
     upper_verdict: Verdict | None = None
 
     # where to look for an escape route first: the path of the last check that failed,
-    # else the last one a refinement closed (see _Engine.reach; it only orders the work)
+    # else the last one a refinement closed (see Engine.reach; it only orders the work)
     witness, failed = (pre.witness if pre is not None and pre.witness else first.witness), False
 
     def attempt(eps: float, escape: bool = False) -> _Certified:
