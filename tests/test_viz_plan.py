@@ -13,7 +13,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from robocage.errors import OutputError  # noqa: E402
 from robocage.planner import plan  # noqa: E402
-from robocage.viz.plan import _get, plot_plan, shape_label  # noqa: E402
+from robocage.viz.plan import field_of, plot_plan, shape_label  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,7 @@ def test_plan_figure_layout(plans, name, tmp_path):
     fig.canvas.draw()
     rend = fig.canvas.get_renderer()
     robots = _robot_boxes(fig, rend)
-    k = _get(p, "robot_count", "k")
+    k = field_of(p, "robot_count", "k")
     assert len(robots) == k
     legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
     assert len(legends) == 3
@@ -73,7 +73,7 @@ def test_plan_figure_layout(plans, name, tmp_path):
     # robot numbers: a halo, and off the normal arrow through the robot centre
     nums = [t for t in main.texts if t.get_text().isdigit()]
     assert len(nums) == k and all(t.get_path_effects() for t in nums)
-    pos = np.asarray(_get(p, "robot_positions", "positions"))
+    pos = np.asarray(field_of(p, "robot_positions", "positions"))
     for t in nums:
         off = np.hypot(*(np.asarray(t.get_position()) - pos[int(t.get_text())]))
         assert off >= 0.5 * p.robot_radius
@@ -110,7 +110,7 @@ def test_cage_figure(plans):
     from robocage.cspace import check_cage
 
     p = plans["box"]
-    pos = np.asarray(_get(p, "robot_positions", "positions"))
+    pos = np.asarray(field_of(p, "robot_positions", "positions"))
     caged = check_cage(p.shape, pos, p.robot_radius)
     loose = check_cage(p.shape, pos * 1.6, p.robot_radius)
     for res in (caged, loose):

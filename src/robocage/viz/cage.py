@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from . import VERDICT_COLORS, fill_geometry, pyplot
-from .plan import _get, _halo, _legend_below, mode_note, shape_label
+from .plan import field_of, legend_below, mode_note, shape_label, text_halo
 
 __all__ = ["plot_cage", "VERDICT_COLORS"]
 
@@ -59,7 +59,7 @@ def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
     plt = pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(6.4, 6.4))
-    robots = np.asarray(_get(result, "robot_positions", "robots"), float).reshape(-1, 2)
+    robots = np.asarray(field_of(result, "robot_positions", "robots"), float).reshape(-1, 2)
     r = float(result.robot_radius)
     pose = tuple(result.pose)
     if show_obstacle:
@@ -70,7 +70,7 @@ def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
         ax.add_patch(plt.Circle((x, y), r if r > 0 else 0.01, color="#444444", alpha=0.8,
                                 label="robots" if i == 0 else None, gid=f"robot{i}"))
         ax.text(x, y, str(i), ha="center", va="center", fontsize=8, fontweight="bold",
-                color="black", path_effects=_halo(), zorder=5)
+                color="black", path_effects=text_halo(), zorder=5)
     start = _outline(result.shape, pose)
     ax.plot(start[:, 0], start[:, 1], color="black", lw=1.5, label="object at start")
     ax.plot([pose[0]], [pose[1]], "k+", ms=8, label="object-frame origin")
@@ -89,9 +89,9 @@ def plot_cage(result: Any, ax: Any = None, *, show_obstacle: bool = True,
     ax.set_ylabel("y (m)")
     if title:
         verdict = str(getattr(result.verdict, "value", result.verdict))
-        secs = float(_get(result, "certify_seconds", "seconds", 0.0) or 0.0)
+        secs = float(field_of(result, "certify_seconds", "seconds", 0.0) or 0.0)
         ax.set_title(f"{shape_label(result.shape)}: {verdict} (band {result.band:.2g} m, "
                      f"{secs * 1000:.0f} ms)\n{mode_note(result.shape)}", fontsize=9,
                      color=VERDICT_COLORS.get(verdict, "black"))
-    _legend_below(ax)
+    legend_below(ax)
     return ax.figure

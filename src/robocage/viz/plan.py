@@ -24,7 +24,7 @@ from . import fill_geometry, pyplot
 __all__ = ["plot_plan", "shape_label", "mode_note"]
 
 
-def _get(obj: Any, new: str, old: str, default: Any = None) -> Any:
+def field_of(obj: Any, new: str, old: str, default: Any = None) -> Any:
     """``obj.new``, else the 0.1 name ``obj.old`` (deprecation warnings silenced)."""
     import warnings
 
@@ -87,7 +87,7 @@ def mode_note(shape: Any, robot_height: float | None = None) -> str:
     return f"planar mode: {mode} ({what}){filled}; {units}"
 
 
-def _line(ax: Any, geom: Any, **kw: Any) -> None:
+def draw_line(ax: Any, geom: Any, **kw: Any) -> None:
     import shapely
 
     first = True
@@ -100,7 +100,7 @@ def _line(ax: Any, geom: Any, **kw: Any) -> None:
         first = False
 
 
-def _legend_below(ax: Any, handles: Any = None, labels: Any = None) -> Any:
+def legend_below(ax: Any, handles: Any = None, labels: Any = None) -> Any:
     """Put the legend under the axes, below the tick labels and the x label: never on data."""
     from matplotlib.transforms import offset_copy
 
@@ -112,7 +112,7 @@ def _legend_below(ax: Any, handles: Any = None, labels: Any = None) -> Any:
     return ax.legend(handles, labels, **kw)
 
 
-def _halo() -> list:
+def text_halo() -> list:
     from matplotlib import patheffects
 
     return [patheffects.withStroke(linewidth=2.5, foreground="white")]
@@ -124,9 +124,9 @@ def _draw_robots(ax: Any, plan: Any, quad_segs: int) -> None:
     obj = shape.to_shapely(quad_segs=quad_segs)
     oplus = obj.buffer(r, quad_segs=quad_segs) if r > 0 else obj
     fill_geometry(ax, obj, color="#c9c9c9", lw=0, label="object O")
-    _line(ax, oplus, color="#555555", ls="--", lw=1, label="O+ = O (+) robot disk")
-    pos = np.asarray(_get(plan, "robot_positions", "positions"), float).reshape(-1, 2)
-    con = np.asarray(_get(plan, "contact_points", "contacts"), float).reshape(-1, 2)
+    draw_line(ax, oplus, color="#555555", ls="--", lw=1, label="O+ = O (+) robot disk")
+    pos = np.asarray(field_of(plan, "robot_positions", "positions"), float).reshape(-1, 2)
+    con = np.asarray(field_of(plan, "contact_points", "contacts"), float).reshape(-1, 2)
     nrm = np.asarray(plan.normals, float).reshape(-1, 2)
     for i, (x, y) in enumerate(pos):
         ax.add_patch(plt.Circle((x, y), r, fill=False, color="#1f77b4", lw=1.5,
@@ -142,7 +142,7 @@ def _draw_robots(ax: Any, plan: Any, quad_segs: int) -> None:
     for i, (p, t) in enumerate(zip(pos, tang, strict=True)):
         q = p + 0.6 * r * t
         ax.text(q[0], q[1], str(i), ha="center", va="center", fontsize=9, fontweight="bold",
-                color="#1f4e8c", path_effects=_halo(), zorder=5)
+                color="#1f4e8c", path_effects=text_halo(), zorder=5)
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.set_xlabel("x (m)")
@@ -156,12 +156,12 @@ def _draw_obstacles(ax: Any, plan: Any, quad_segs: int) -> None:
     obj = shape.to_shapely(quad_segs=quad_segs)
     oplus = obj.buffer(r, quad_segs=quad_segs) if r > 0 else obj
     neg = affinity.scale(oplus, -1.0, -1.0, origin=(0.0, 0.0))
-    pos = np.asarray(_get(plan, "robot_positions", "positions"), float).reshape(-1, 2)
+    pos = np.asarray(field_of(plan, "robot_positions", "positions"), float).reshape(-1, 2)
     cos = [affinity.translate(neg, float(x), float(y)) for x, y in pos]
     for i, g in enumerate(cos):
         fill_geometry(ax, g, color="#9bb7d4", alpha=0.35, lw=0,
                       label="C-obstacles c_i - O+ (theta = 0)" if i == 0 else None)
-        _line(ax, g, color="#4a78a8", lw=0.8)
+        draw_line(ax, g, color="#4a78a8", lw=0.8)
     k = len(cos)
     first = True
     for i in range(k):
@@ -189,7 +189,7 @@ def _draw_profile(ax: Any, plan: Any, max_formations: int) -> None:
     taus = np.asarray(prof["tau"], dtype=float)
     size = np.asarray(prof["size"], dtype=float)
     best = np.array([np.nan if v is None else v for v in prof["best_scatter"]], float)
-    k = _get(plan, "robot_count", "k")
+    k = field_of(plan, "robot_count", "k")
     if len(taus):
         ax.semilogy(taus, np.maximum(size, 0.5), color="k", label="|T_tau|")
     ax.set_xlabel("tau (m)")
@@ -213,7 +213,7 @@ def _draw_profile(ax: Any, plan: Any, max_formations: int) -> None:
     ax.set_title(f"k = {k}: T_tau and scatter\n{where}", fontsize=9)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    _legend_below(ax, h1 + h2, l1 + l2)
+    legend_below(ax, h1 + h2, l1 + l2)
 
 
 def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = True,
@@ -261,14 +261,14 @@ def plot_plan(plan: Any, path: Any = None, *, ax: Any = None, profile: bool = Tr
         axes = [ax]
         fig = ax.figure
     _draw_robots(axes[0], plan, quad_segs)
-    _legend_below(axes[0])
+    legend_below(axes[0])
     if len(axes) > 1:
         _draw_obstacles(axes[1], plan, quad_segs)
-        _legend_below(axes[1])
+        legend_below(axes[1])
     if len(axes) > 2 and profile:
         _draw_profile(axes[2], plan, profile_max_formations)
-    k = _get(plan, "robot_count", "k")
-    eps = _get(plan, "eps_star", "tolerance")
+    k = field_of(plan, "robot_count", "k")
+    eps = field_of(plan, "eps_star", "tolerance")
     capped = bool(getattr(plan, "eps_star_capped", False))
     tol = "-" if eps is None else (f">= {eps:.3f} m (cap)" if capped else f"{eps:.3f} m")
     title = f"{shape_label(plan.shape)}: {k} robots, {plan.verdict}, eps* {tol}"

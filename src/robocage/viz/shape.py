@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import fill_geometry, pyplot
-from .plan import _legend_below, _line, mode_note, shape_label
+from .plan import draw_line, legend_below, mode_note, shape_label
 
 __all__ = ["plot_shape"]
 
@@ -41,17 +41,17 @@ def plot_shape(shape: Any, ax: Any = None, *, robot_radius: float | None = None,
         _, ax = plt.subplots(figsize=(5.6, 5.6))
     geom = shape.to_shapely(quad_segs=quad_segs)
     fill_geometry(ax, geom, color="#c9c9c9", lw=0, label="planar caging shape")
-    _line(ax, geom, color="#333333", lw=1.0)
+    draw_line(ax, geom, color="#333333", lw=1.0)
     src = getattr(shape, "source", None)
     if src is not None and getattr(shape, "planar_mode", "") == "band":
         from ..shapes._section import down_pieces, project_union
 
         v, f = src.mesh()
         whole, _ = project_union(down_pieces(v, f, None))
-        _line(ax, whole, color="#8c564b", ls=":", lw=1.2,
+        draw_line(ax, whole, color="#8c564b", ls=":", lw=1.2,
               label="whole ground projection (above the robots)")
     if robot_radius:
-        _line(ax, geom.buffer(float(robot_radius), quad_segs=quad_segs), color="#555555",
+        draw_line(ax, geom.buffer(float(robot_radius), quad_segs=quad_segs), color="#555555",
               ls="--", lw=1, label=f"O+ (robot radius {robot_radius:g} m)")
     c = np.asarray(shape.centroid)
     ax.plot([c[0]], [c[1]], "x", color="#d62728", ms=8, mew=2, label="centroid")
@@ -66,5 +66,5 @@ def plot_shape(shape: Any, ax: Any = None, *, robot_radius: float | None = None,
         extra = f"\n{src.faces:,} faces" + (f", {holes} hole(s) filled" if holes else "")
     ax.set_title(f"{shape_label(shape)}: area {shape.area:.4g} m^2{extra}\n{mode_note(shape)}",
                  fontsize=9)
-    _legend_below(ax)
+    legend_below(ax)
     return ax.figure
