@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -163,3 +164,33 @@ def astar(free, goal, heur, start, h, rot_cost, allow_rot):  # pragma: no cover 
         out[q] = v
         v = parent[v]
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class Grid:
+    """A square grid of positions: ``x0 + h i``, ``y0 + h j`` (m) for ``i < nx``, ``j < ny``."""
+
+    x0: float
+    y0: float
+    h: float
+    nx: int
+    ny: int
+
+    def xy(self) -> tuple[np.ndarray, np.ndarray]:
+        xs = self.x0 + self.h * np.arange(self.nx)
+        ys = self.y0 + self.h * np.arange(self.ny)
+        return np.meshgrid(xs, ys, indexing="ij")
+
+    def node(self, x: float, y: float) -> tuple[int, int]:
+        return int(round((x - self.x0) / self.h)), int(round((y - self.y0) / self.h))
+
+
+def grid_for(bounds: tuple, origin: tuple[float, float], h: float) -> Grid:
+    """The grid of step ``h`` (m) through ``origin`` that covers ``bounds`` (xmin, ymin, xmax, ymax)."""
+    xmin, ymin, xmax, ymax = bounds
+    sx, sy = origin
+    x0 = sx - h * math.floor((sx - xmin) / h + 1e-9)
+    y0 = sy - h * math.floor((sy - ymin) / h + 1e-9)
+    nx = int(math.floor((xmax - x0) / h + 1e-9)) + 1
+    ny = int(math.floor((ymax - y0) / h + 1e-9)) + 1
+    return Grid(x0, y0, h, nx, ny)

@@ -1,25 +1,32 @@
 """OMPL's route planner for `robocage.world.route.plan_route` (``planner="ompl"``).
 
 RRTConnect in SE(2) and OMPL's path simplifier, seeded; every state OMPL tries is checked
-against the walls and every motion by the exact swept footprint (a ``MotionValidator``), so
-its routes are collision-free; `finish_ompl` checks the result again.
+by the caller's ``pose_free`` (the footprint against the walls) and every motion by its
+``motion_free`` (the exact swept footprint, a ``MotionValidator``), so its routes are
+collision-free; `robocage.world.route` checks the result again. The checks come from the
+route module, which imports this one (not the other way round).
 """
 
 from __future__ import annotations
 
 import math
-import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from .model import World, _ro
-from .route import Footprint, Route, _segment_clearance, _swept, footprint_at, narrowest_passage
+from .model import World
 
 
-def ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: int,
-                time_limit: float) -> tuple[np.ndarray | None, str]:
-    """Route by OMPL (RRTConnect in SE(2), then its path simplifier), or None and why."""
+def ompl_route(world: World, start: tuple, rotate: str, seed: int, time_limit: float,  # noqa: PLR0913
+               pose_free: Callable[[float, float, float], bool],
+               motion_free: Callable[[np.ndarray, np.ndarray], bool]) -> tuple[np.ndarray | None, str]:
+    """Route by OMPL (RRTConnect in SE(2), then its path simplifier), or None and why.
+
+    ``pose_free(x, y, theta)``: the footprint at that pose is off the walls;
+    ``motion_free(a, b)``: so is its sweep over the linear move from pose ``a`` to ``b``
+    (each ``(3,)``, headings unwrapped).
+    """
     try:
         from ompl import base as ob
         from ompl import geometric as og
@@ -32,11 +39,8 @@ def ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: int
     import shapely
 
     ou.setLogLevel(ou.LOG_NONE)
-    blocked = world.blocked
     keep = rotate == "never"
-
-    def free(x: float, y: float, th: float) -> bool:
-        return not blocked.intersects(shapely.Polygon(footprint_at(fp, (x, y, th))))
+    free = pose_free
 
     def pose_of(st: Any) -> tuple[float, float, float]:
         return (st.getX(), st.getY(), start[2] if keep else st.getYaw())
@@ -48,7 +52,7 @@ def ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: int
             a, b = np.array(pose_of(s1)), np.array(pose_of(s2))
             # OMPL interpolates the yaw the short way round
             b[2] = a[2] + math.remainder(b[2] - a[2], 2 * math.pi)
-            return not _swept(fp.hull, a, b).intersects(blocked)
+            return motion_free(a, b)
 
     space = ob.SE2StateSpace()
     bounds = ob.RealVectorBounds(2)
@@ -100,23 +104,3 @@ def ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: int
     poses[:, 2] += start[2] - poses[0, 2]
     poses[0] = start
     return poses, ""
-
-
-def finish_ompl(world: World, fp: Footprint, start: tuple, rotate: str, seed: int,  # noqa: PLR0913
-                 time_limit: float, step: float, t0: float) -> Route:
-    poses, reason = ompl_route(world, fp, start, rotate, seed, time_limit)
-    tried = ({"planner": "ompl", "found": poses is not None, "reason": reason},)
-    if poses is not None:
-        clear = min(_segment_clearance(world, fp.hull, poses[q], poses[q + 1])
-                    for q in range(len(poses) - 1))
-        if clear < 0:
-            poses, reason = None, "OMPL's path failed the exact sweep check"
-    if poses is None:
-        return Route(False, _ro(np.zeros((0, 3))), 0.0, 0.0, "kept", step, 0, fp, None,
-                     narrowest_passage(world, fp, step=step), reason, time.perf_counter() - t0,
-                     tried)
-    d = np.diff(poses, axis=0)
-    rotation = float(np.sum(np.abs(d[:, 2])))
-    return Route(True, _ro(poses), float(np.sum(np.hypot(d[:, 0], d[:, 1]))), rotation,
-                 "rotated" if rotation > 1e-12 else "kept", step, 0, fp, clear, None, "",
-                 time.perf_counter() - t0, tried)

@@ -30,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from .._json import readonly
 from ..config import PAPER
-from .model import World, _ro
+from .model import World
 from .route import Footprint, footprint_at, sample_route
 
 __all__ = ["RouteCertificate", "certify_route"]
@@ -232,7 +233,7 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
         kinds.append(labels[0] if len(set(labels)) == 1 else "transition")
     qmin = int(np.argmin(eps))
     cmin = int(np.argmin(clear))
-    return RouteCertificate(_ro(poses), _ro(eps), tuple(kinds), _ro(clear), float(eps[qmin]),
+    return RouteCertificate(readonly(poses), readonly(eps), tuple(kinds), readonly(clear), float(eps[qmin]),
                             tuple(float(v) for v in poses[qmin]), capped_all, float(clear[cmin]),
                             tuple(float(v) for v in poses[cmin]), float(footprint.formation_error),
                             tuple(classes), time.perf_counter() - t0)

@@ -33,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
+from .._json import readonly
 from ..errors import InvalidParameterError
 from ._grid import astar
-from .model import World, _ro, placed_geometry
+from .model import World, placed_geometry
 
 __all__ = ["RobotPath", "Gather", "plan_gather", "gather_slots"]
 
@@ -171,8 +172,8 @@ def _path_2d(free_geom: Any, start: np.ndarray, goal: np.ndarray, bounds: tuple,
     """
     import shapely
 
-    from .route import _grid_for
-    grid = _grid_for(bounds, (float(start[0]), float(start[1])), h)
+    from ._grid import grid_for
+    grid = grid_for(bounds, (float(start[0]), float(start[1])), h)
     X, Y = grid.xy()
     inflated = free_geom.buffer(h * math.sqrt(2) / 2 + 1e-6, quad_segs=4)
     shapely.prepare(inflated)
@@ -268,8 +269,8 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
     empty = np.zeros((0, 2))
 
     def fail(reason: str, slots=empty, offs=empty, starts_=empty) -> Gather:
-        return Gather(False, reason, _ro(starts_), _ro(offs), _ro(slots), (), standoff, 0.0, 0.0,
-                      None, None, None, "uncertain", None, False, time.perf_counter() - t0, 0.0)
+        return Gather(False, reason, readonly(starts_), readonly(offs), readonly(slots), (), standoff,
+                      0.0, 0.0, None, None, None, "uncertain", None, False, time.perf_counter() - t0, 0.0)
 
     # standoff points: off the walls and apart
     d = float(standoff)
@@ -341,7 +342,7 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
         others = [np.asarray(p) for q, p in where.items() if q != rb]
         cr = min(float(line.distance(shapely.Point(p))) - 2 * r for p in others) if others else math.inf
         margin = min(margin, co)
-        out.append(RobotPath(rb, slot, _ro(wp), length, tcur, tcur + length / speed, cw, co, cr))
+        out.append(RobotPath(rb, slot, readonly(wp), length, tcur, tcur + length / speed, cw, co, cr))
         tcur += length / speed
         where[rb] = offs[slot]
 
@@ -360,9 +361,9 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
     if gap_wall.min() < 0 or sep < 0 or margin <= 0:
         why = ("a robot touches a wall" if gap_wall.min() < 0 else
                "two robots touch" if sep < 0 else "a robot touches the object")
-        return Gather(False, f"the close-in fails: {why}", _ro(st[robot_of]), _ro(offs), _ro(slots),
-                      tuple(out), d, close_time, tcur + close_time, margin, sep, None, "uncertain",
-                      None, False, plan_s, 0.0)
+        return Gather(False, f"the close-in fails: {why}", readonly(st[robot_of]), readonly(offs),
+                      readonly(slots), tuple(out), d, close_time, tcur + close_time, margin, sep,
+                      None, "uncertain", None, False, plan_s, 0.0)
     verdict, eps, capped, closed_at = "uncertain", None, False, None
     t1 = time.perf_counter()
     if certify:
@@ -384,5 +385,5 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
         eps = float(tol.eps_star) if verdict == "caged" else None
         capped = bool(tol.eps_star_capped)
     cert_s = time.perf_counter() - t1
-    return Gather(True, "", _ro(st[robot_of]), _ro(offs), _ro(slots), tuple(out), d, close_time,
-                  tcur + close_time, margin, sep, closed_at, verdict, eps, capped, plan_s, cert_s)
+    return Gather(True, "", readonly(st[robot_of]), readonly(offs), readonly(slots), tuple(out), d,
+                  close_time, tcur + close_time, margin, sep, closed_at, verdict, eps, capped, plan_s, cert_s)

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._json import readonly
 from ..errors import WorldError
 
 __all__ = ["Solid", "TerrainFeature", "TerrainPatch", "World", "load_world", "parse_world",
@@ -40,12 +41,6 @@ _SCATTER_SEPARATION = 0.3
 _SCATTER_WALL_GAP = 0.05
 #: Rejection-sampling attempts when scattering starts.
 _SCATTER_TRIES = 20000
-
-
-def _ro(a: Any) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 def _rot(theta: float) -> np.ndarray:
@@ -168,7 +163,7 @@ class TerrainFeature:
                 w = self.width / 2
                 poly = np.array([self.foot + a * u - w * v, self.foot + b * u - w * v,
                                  self.foot + b * u + w * v, self.foot + a * u + w * v])
-                out.append(TerrainPatch(_ro(poly), float(sl), self.direction, self.name, part))
+                out.append(TerrainPatch(readonly(poly), float(sl), self.direction, self.name, part))
             s0 += run
         return tuple(out)
 
@@ -326,7 +321,7 @@ class World:
                 i, j = (int(v) for v in np.unravel_index(int(np.argmin(d)), d.shape))
                 raise WorldError(f"world {self.name}: robot starts {i} and {j} overlap "
                                  f"({d[i, j]:.3f} m apart, robots need {2 * r:.3f} m)")
-            return _ro(pts)
+            return readonly(pts)
         sc = self.scatter or {}
         rng = np.random.default_rng(int(sc.get("seed", 0)))
         dmin = float(sc.get("min_distance", _SCATTER_DISTANCE))
@@ -349,7 +344,7 @@ class World:
             raise WorldError(f"world {self.name}: no room to scatter {k} robots in region "
                              f"{[xmin, ymin, xmax, ymax]} (placed {len(out)}); enlarge the region "
                              f"or lower min_distance / min_separation")
-        return _ro(np.array(out))
+        return readonly(np.array(out))
 
     # I/O -------------------------------------------------------------------------------
     def to_json(self) -> dict:
@@ -442,7 +437,7 @@ def _polygon(name: str, pts: Any, where: str) -> np.ndarray:
                          f"({shapely.is_valid_reason(g)})")
     if not g.exterior.is_ccw:
         a = a[::-1]
-    return _ro(a)
+    return readonly(a)
 
 
 def world_from_json(data: Any, source: str = "") -> World:
@@ -482,7 +477,7 @@ def world_from_json(data: Any, source: str = "") -> World:
                              f"use kind = \"ramp\"")
         foot = _finite(f"terrain[{i}] foot", t["foot"], where)
         width = float(t.get("width", max(b[2] - b[0], b[3] - b[1]) * 2))
-        terrain.append(TerrainFeature(t["kind"], label, _ro(foot), float(t.get("direction", 0.0)),
+        terrain.append(TerrainFeature(t["kind"], label, readonly(foot), float(t.get("direction", 0.0)),
                                       slope, down, float(t["height"]), float(t.get("top", 0.0)), width))
     blocked = shapely.union_all([s.geometry() for v in solids.values() for s in v])
     pose = tuple(float(v) for v in _finite("object_pose", data["object_pose"], where))
@@ -496,7 +491,7 @@ def world_from_json(data: Any, source: str = "") -> World:
         gb = _finite("goal box", g["box"], where)
         if not (gb[0] < gb[2] and gb[1] < gb[3]):
             raise WorldError(f"{where}: goal box must be [xmin, ymin, xmax, ymax], got {gb.tolist()}")
-        goal = _ro(np.array([[gb[0], gb[1]], [gb[2], gb[1]], [gb[2], gb[3]], [gb[0], gb[3]]]))
+        goal = readonly(np.array([[gb[0], gb[1]], [gb[2], gb[1]], [gb[2], gb[3]], [gb[0], gb[3]]]))
     else:
         goal = _polygon("goal polygon", g["polygon"], where)
     free_goal = shapely.Polygon(goal).intersection(floor)
@@ -508,7 +503,7 @@ def world_from_json(data: Any, source: str = "") -> World:
     given = None
     scatter = None
     if "given" in rs:
-        given = _ro(_finite("robot_starts given", rs["given"], where))
+        given = readonly(_finite("robot_starts given", rs["given"], where))
         for i, p in enumerate(given):
             pt = shapely.Point(p)
             if not floor.contains(pt) or (not blocked.is_empty and blocked.contains(pt)):

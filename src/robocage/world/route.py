@@ -36,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from .._json import readonly
 from ..errors import InvalidParameterError, WorldError
-from ._grid import astar, convex_hull_points, minkowski_diff, raster_blocked
-from .model import World, _ro
+from ._grid import Grid, astar, convex_hull_points, grid_for, minkowski_diff, raster_blocked
+from .model import World
 
 __all__ = ["Footprint", "Passage", "Route", "formation_footprint", "plan_route",
            "narrowest_passage", "sample_route", "footprint_at"]
@@ -127,7 +128,7 @@ def formation_footprint(shape: Any, robot_positions: Any, robot_radius: float,
     hull = convex_hull_points(np.concatenate(pts))
     rad = float(np.hypot(hull[:, 0], hull[:, 1]).max())
     wmin, wmax = _widths(hull)
-    return Footprint(_ro(hull), rad, e, wmin, wmax)
+    return Footprint(readonly(hull), rad, e, wmin, wmax)
 
 
 def footprint_at(fp: Footprint | np.ndarray, pose: Any) -> np.ndarray:
@@ -240,34 +241,7 @@ def _convex_pieces(world: World, pad: float) -> list[np.ndarray]:
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class _Grid:
-    x0: float
-    y0: float
-    h: float
-    nx: int
-    ny: int
-
-    def xy(self) -> tuple[np.ndarray, np.ndarray]:
-        xs = self.x0 + self.h * np.arange(self.nx)
-        ys = self.y0 + self.h * np.arange(self.ny)
-        return np.meshgrid(xs, ys, indexing="ij")
-
-    def node(self, x: float, y: float) -> tuple[int, int]:
-        return int(round((x - self.x0) / self.h)), int(round((y - self.y0) / self.h))
-
-
-def _grid_for(bounds: tuple, origin: tuple[float, float], h: float) -> _Grid:
-    xmin, ymin, xmax, ymax = bounds
-    sx, sy = origin
-    x0 = sx - h * math.floor((sx - xmin) / h + 1e-9)
-    y0 = sy - h * math.floor((sy - ymin) / h + 1e-9)
-    nx = int(math.floor((xmax - x0) / h + 1e-9)) + 1
-    ny = int(math.floor((ymax - y0) / h + 1e-9)) + 1
-    return _Grid(x0, y0, h, nx, ny)
-
-
-def _goal_and_heuristic(world: World, grid: _Grid) -> tuple[np.ndarray, np.ndarray]:
+def _goal_and_heuristic(world: World, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     import shapely
 
     X, Y = grid.xy()
@@ -277,7 +251,7 @@ def _goal_and_heuristic(world: World, grid: _Grid) -> tuple[np.ndarray, np.ndarr
     return goal, np.where(goal, 0.0, heur)
 
 
-def _blocked(grid: _Grid, hull: np.ndarray, theta0: float, nt: int,
+def _blocked(grid: Grid, hull: np.ndarray, theta0: float, nt: int,
              pieces: list[np.ndarray]) -> np.ndarray:
     """free[nx, ny, nt] of the sound configuration space (module docstring)."""
     R = float(np.hypot(hull[:, 0], hull[:, 1]).max())
@@ -299,7 +273,7 @@ def _blocked(grid: _Grid, hull: np.ndarray, theta0: float, nt: int,
 
 
 # exact checks -----------------------------------------------------------------------------
-def _swept(hull: np.ndarray, a: Any, b: Any) -> Any:
+def swept_footprint(hull: np.ndarray, a: Any, b: Any) -> Any:
     """Shapely polygon containing the footprint over the move from pose a to pose b.
 
     The pose moves linearly in ``(x, y, theta)``. A translation sweeps the hull of the two end
@@ -331,8 +305,8 @@ def _swept(hull: np.ndarray, a: Any, b: Any) -> Any:
     return shapely.union_all(parts)
 
 
-def _segment_clearance(world: World, hull: np.ndarray, a: Any, b: Any) -> float:
-    g = _swept(hull, a, b)
+def segment_clearance(world: World, hull: np.ndarray, a: Any, b: Any) -> float:
+    g = swept_footprint(hull, a, b)
     if g.intersects(world.blocked):
         return -1.0
     return float(g.distance(world.blocked))
@@ -351,7 +325,7 @@ def _pull(world: World, hull: np.ndarray, poses: np.ndarray) -> np.ndarray:
             while k_end + 1 < n and abs(poses[k_end + 1][2] - poses[i][2]) < 1e-12:
                 k_end += 1
             k = k_end
-            while k > j and _segment_clearance(world, hull, poses[i], poses[k]) < 0:
+            while k > j and segment_clearance(world, hull, poses[i], poses[k]) < 0:
                 k -= 1
             j = k
         out.append(poses[j])
@@ -383,7 +357,7 @@ def _merge(poses: np.ndarray) -> np.ndarray:
 # the planner ------------------------------------------------------------------------------
 def _search(world: World, fp: Footprint, start: tuple, nt: int, h: float,
             rot_weight: float) -> tuple[np.ndarray | None, str]:
-    grid = _grid_for(world.bounds, (start[0], start[1]), h)
+    grid = grid_for(world.bounds, (start[0], start[1]), h)
     if grid.nx * grid.ny * nt > _MAX_STATES:
         raise WorldError(f"world {world.name}: the route grid would have {grid.nx * grid.ny * nt} "
                          f"states (limit {_MAX_STATES}); use a coarser step")
@@ -456,9 +430,7 @@ def plan_route(world: World, footprint: Footprint, *, step: float = 0.05,  # noq
         raise InvalidParameterError(f"route planner must be grid or ompl, got {planner!r}")
     start = tuple(float(v) for v in world.object_pose)
     if planner == "ompl":
-        from ._ompl import finish_ompl
-
-        return finish_ompl(world, footprint, start, rotate, seed, time_limit, step, t0)
+        return _ompl_route(world, footprint, start, rotate, seed, time_limit, step, t0)
     tried = []
     poses = None
     reason = ""
@@ -472,10 +444,10 @@ def plan_route(world: World, footprint: Footprint, *, step: float = 0.05,  # noq
             break
     if poses is None:
         passage = narrowest_passage(world, footprint, step=step)
-        return Route(False, _ro(np.zeros((0, 3))), 0.0, 0.0, "kept", step, nt_used, footprint,
+        return Route(False, readonly(np.zeros((0, 3))), 0.0, 0.0, "kept", step, nt_used, footprint,
                      None, passage, reason, time.perf_counter() - t0, tuple(tried))
     poses = _merge(_pull(world, footprint.hull, _merge(poses)))
-    clear = min(_segment_clearance(world, footprint.hull, poses[q], poses[q + 1])
+    clear = min(segment_clearance(world, footprint.hull, poses[q], poses[q + 1])
                 for q in range(len(poses) - 1)) if len(poses) > 1 else float(
         world.blocked.distance(__import__("shapely").Polygon(footprint_at(footprint, poses[0]))))
     if clear < 0:
@@ -483,8 +455,41 @@ def plan_route(world: World, footprint: Footprint, *, step: float = 0.05,  # noq
     d = np.diff(poses, axis=0)
     length = float(np.sum(np.hypot(d[:, 0], d[:, 1])))
     rotation = float(np.sum(np.abs(d[:, 2])))
-    return Route(True, _ro(poses), length, rotation, "rotated" if rotation > 1e-12 else "kept",
+    return Route(True, readonly(poses), length, rotation, "rotated" if rotation > 1e-12 else "kept",
                  step, nt_used, footprint, clear, None, "", time.perf_counter() - t0, tuple(tried))
+
+
+def _ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: int,  # noqa: PLR0913
+                time_limit: float, step: float, t0: float) -> Route:
+    """`plan_route` by OMPL (`robocage.world._ompl`), its path checked again exactly."""
+    import shapely
+
+    from ._ompl import ompl_route
+
+    blocked = world.blocked
+
+    def pose_free(x: float, y: float, th: float) -> bool:
+        return not blocked.intersects(shapely.Polygon(footprint_at(fp, (x, y, th))))
+
+    def motion_free(a: np.ndarray, b: np.ndarray) -> bool:
+        return not swept_footprint(fp.hull, a, b).intersects(blocked)
+
+    poses, reason = ompl_route(world, start, rotate, seed, time_limit, pose_free, motion_free)
+    tried = ({"planner": "ompl", "found": poses is not None, "reason": reason},)
+    if poses is not None:
+        clear = min(segment_clearance(world, fp.hull, poses[q], poses[q + 1])
+                    for q in range(len(poses) - 1))
+        if clear < 0:
+            poses, reason = None, "OMPL's path failed the exact sweep check"
+    if poses is None:
+        return Route(False, readonly(np.zeros((0, 3))), 0.0, 0.0, "kept", step, 0, fp, None,
+                     narrowest_passage(world, fp, step=step), reason, time.perf_counter() - t0,
+                     tried)
+    d = np.diff(poses, axis=0)
+    rotation = float(np.sum(np.abs(d[:, 2])))
+    return Route(True, readonly(poses), float(np.sum(np.hypot(d[:, 0], d[:, 1]))), rotation,
+                 "rotated" if rotation > 1e-12 else "kept", step, 0, fp, clear, None, "",
+                 time.perf_counter() - t0, tried)
 
 
 def sample_route(poses: Any, spacing: float = 0.05, angle: float = 0.05) -> np.ndarray:
@@ -513,7 +518,7 @@ def narrowest_passage(world: World, footprint: Footprint, *, step: float = 0.05)
     from scipy import ndimage
 
     start = world.object_pose
-    grid = _grid_for(world.bounds, (start[0], start[1]), step)
+    grid = grid_for(world.bounds, (start[0], start[1]), step)
     X, Y = grid.xy()
     clear = shapely.distance(shapely.points(X.ravel(), Y.ravel()), world.blocked).reshape(X.shape)
     clear = np.where(shapely.intersects_xy(world.blocked, X, Y), 0.0, clear)
