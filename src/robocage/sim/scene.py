@@ -39,7 +39,7 @@ from ..config import PAPER
 from ..errors import InvalidParameterError, SimulationError
 from ..shapes import Shape, check_nonnegative, check_positive
 from ._mj import mujoco
-from .solids import _OBJECT, _ROBOT, _TERRAIN, add_object, add_robots, ball_radius, solid_of
+from .solids import OBJECT_BIT, ROBOT_BIT, TERRAIN_BIT, add_object, add_robots, ball_radius, solid_of
 
 __all__ = [
     "SceneConfig",
@@ -406,10 +406,10 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     frictionless = dict(condim=1, friction=[0.0, 0.0, 0.0])
     extent = max(20.0, course.goal_box[1] + 5.0, course.half_width + 2.0)
     wb.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[extent, extent, 0.1],
-                material="grid", contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
+                material="grid", contype=TERRAIN_BIT, conaffinity=TERRAIN_BIT, **frictionless)
     wb.add_light(name="sun", pos=[course.goal[0] / 2, 0, 8], dir=[0, 0, -1],
                  diffuse=[0.8, 0.8, 0.8], castshadow=False)
-    _add_ridge(wb, course, dict(contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless))
+    _add_ridge(wb, course, dict(contype=TERRAIN_BIT, conaffinity=TERRAIN_BIT, **frictionless))
     gx0, gx1, gy0, gy1 = course.goal_box
     wb.add_geom(name="goal_region", type=mujoco.mjtGeom.mjGEOM_BOX,
                 pos=[(gx0 + gx1) / 2, (gy0 + gy1) / 2, 0.001],
@@ -422,13 +422,13 @@ def build_scene(shape: Shape, robots_world: Any, config: SceneConfig | None = No
     for i, (ox, oy, orad) in enumerate(cfg.obstacles):
         wb.add_geom(name=f"obstacle{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                     pos=[ox, oy, 0.5], size=[orad, 0.5, 0], rgba=[0.4, 0.4, 0.4, 1],
-                    contype=_TERRAIN | _ROBOT, conaffinity=_TERRAIN, **frictionless)
+                    contype=TERRAIN_BIT | ROBOT_BIT, conaffinity=TERRAIN_BIT, **frictionless)
     wb.add_camera(name="overview", pos=[course.goal[0] / 2, -course.goal[0] * 0.9 - 3,
                                         course.goal[0] * 0.6 + 2],
                   quat=_look_quat(elev=0.55), mode=mujoco.mjtCamLight.mjCAMLIGHT_FIXED)
 
     # object ------------------------------------------------------------------------
-    obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
+    obj_bits = dict(contype=OBJECT_BIT, conaffinity=TERRAIN_BIT | ROBOT_BIT, **frictionless)
     ob, obj_pts, height, z0, r3d, m_obj = add_object(s, wb, shape, solid, cfg, (sx, sy, sth),
                                                        obj_bits)
 

@@ -27,7 +27,7 @@ __all__ = ["ball_radius", "solid_of", "add_object", "quat_z"]
 
 # collision bits: terrain-object, terrain-wheel, object-robot, robot-robot collide;
 # robot bodies do not touch the terrain (their wheel does), wheels touch nothing else
-_TERRAIN, _ROBOT, _WHEEL, _OBJECT = 1, 2, 4, 8
+TERRAIN_BIT, ROBOT_BIT, WHEEL_BIT, OBJECT_BIT = 1, 2, 4, 8
 
 
 def quat_z(theta: float) -> list[float]:
@@ -35,7 +35,7 @@ def quat_z(theta: float) -> list[float]:
     return [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
 
 
-def _prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
+def prism_vertices(poly2d: np.ndarray, height: float) -> list[float]:
     out: list[float] = []
     for z in (-height / 2, height / 2):
         for x, y in poly2d:
@@ -154,7 +154,7 @@ def add_object(s: Any, wb: Any, shape: Shape, solid: str, cfg: Any,
     pieces = [c for p in polys for c in _convex_pieces(p)]
     areas = np.array([abs(_area(p)) for p in pieces])
     for j, piece in enumerate(pieces):
-        s.add_mesh(name=f"object{j}", uservert=_prism_vertices(piece, height))
+        s.add_mesh(name=f"object{j}", uservert=prism_vertices(piece, height))
         ob.add_geom(name=f"object{j}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"object{j}",
                     mass=m_obj * areas[j] / areas.sum(), rgba=rgba, **bits)
     return ob, obj_pts, height, z0, None, m_obj
@@ -207,11 +207,11 @@ def add_robots(s: Any, pts: Any, ground: Any, r: float, h: float, cfg: Any,
             rb.add_joint(name=f"robot{i}_{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=ax)
         rb.add_geom(name=f"robot{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, h / 2, 0],
                     mass=cfg.robot_mass, rgba=list(_ROBOT_COLOURS[i % len(_ROBOT_COLOURS)]),
-                    contype=_ROBOT, conaffinity=_ROBOT, **frictionless)
+                    contype=ROBOT_BIT, conaffinity=ROBOT_BIT, **frictionless)
         rw = min(0.05, r / 2, h / 4)
         rb.add_geom(name=f"robot{i}_wheel", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[rw, 0, 0],
                     pos=[0, 0, -h / 2 + rw], mass=1e-3 * cfg.robot_mass, group=3,
-                    contype=_WHEEL, conaffinity=_TERRAIN, rgba=[0.2, 0.2, 0.2, 1],
+                    contype=WHEEL_BIT, conaffinity=TERRAIN_BIT, rgba=[0.2, 0.2, 0.2, 1],
                     **frictionless)
         for name in ("x", "y"):
             act = s.add_actuator(name=f"robot{i}_v{name}", target=f"robot{i}_{name}",

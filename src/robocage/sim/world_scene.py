@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SimulationError
 from ._mj import mujoco
 from .scene import SceneConfig, new_spec
-from .solids import _OBJECT, _ROBOT, _TERRAIN, _prism_vertices, add_object, add_robots, solid_of
+from .solids import OBJECT_BIT, ROBOT_BIT, TERRAIN_BIT, add_object, add_robots, prism_vertices, solid_of
 
 __all__ = ["WorldScene", "build_world_scene"]
 
@@ -191,20 +191,20 @@ def build_world_scene(world: Any, shape: Any, robot_starts: Any,
     half = max(xmax - xmin, ymax - ymin)
     wb.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE,
                 pos=[0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 0.0], size=[half, half, 0.1],
-                rgba=[0.8, 0.8, 0.78, 1], contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
+                rgba=[0.8, 0.8, 0.78, 1], contype=TERRAIN_BIT, conaffinity=TERRAIN_BIT, **frictionless)
     wb.add_light(name="sun", pos=[0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 10], dir=[0, 0, -1],
                  diffuse=[0.8, 0.8, 0.8], castshadow=False)
-    tbits = dict(contype=_TERRAIN, conaffinity=_TERRAIN, **frictionless)
+    tbits = dict(contype=TERRAIN_BIT, conaffinity=TERRAIN_BIT, **frictionless)
     for i, f in enumerate(world.terrain):
         _add_feature(wb, f, tbits, i)
     wall_names = []
-    wbits = dict(contype=_TERRAIN | _ROBOT, conaffinity=_TERRAIN, **frictionless)
+    wbits = dict(contype=TERRAIN_BIT | ROBOT_BIT, conaffinity=TERRAIN_BIT, **frictionless)
     for i, solid_ in enumerate(world.solids):
         grey = [0.3, 0.3, 0.3, 1] if i < len(world.walls) else [0.55, 0.55, 0.55, 1]
         for j, piece in enumerate(_pieces(solid_.polygon)):
             name = f"solid{i}_{j}"
             z = solid_.height / 2
-            s.add_mesh(name=name, uservert=_prism_vertices(piece, solid_.height))
+            s.add_mesh(name=name, uservert=prism_vertices(piece, solid_.height))
             wb.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, pos=[0, 0, z],
                         rgba=grey, **wbits)
             wall_names.append(name)
@@ -213,7 +213,7 @@ def build_world_scene(world: Any, shape: Any, robot_starts: Any,
                 pos=[float(gx[:, 0].mean()), float(gx[:, 1].mean()), 0.001],
                 size=[float(np.ptp(gx[:, 0])) / 2, float(np.ptp(gx[:, 1])) / 2, 0.001],
                 rgba=[0.2, 0.8, 0.3, 0.35], contype=0, conaffinity=0, group=2)
-    obj_bits = dict(contype=_OBJECT, conaffinity=_TERRAIN | _ROBOT, **frictionless)
+    obj_bits = dict(contype=OBJECT_BIT, conaffinity=TERRAIN_BIT | ROBOT_BIT, **frictionless)
     _, _, _, z0, _, _ = add_object(s, wb, shape, solid, cfg, world.object_pose, obj_bits)
     add_robots(s, pts, world.terrain_height(pts), r, h, cfg, frictionless)
     try:
