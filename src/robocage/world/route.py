@@ -273,7 +273,7 @@ def _blocked(grid: Grid, hull: np.ndarray, theta0: float, nt: int,
 
 
 # exact checks -----------------------------------------------------------------------------
-def swept_footprint(hull: np.ndarray, a: Any, b: Any) -> Any:
+def _swept(hull: np.ndarray, a: Any, b: Any) -> Any:
     """Shapely polygon containing the footprint over the move from pose a to pose b.
 
     The pose moves linearly in ``(x, y, theta)``. A translation sweeps the hull of the two end
@@ -305,8 +305,8 @@ def swept_footprint(hull: np.ndarray, a: Any, b: Any) -> Any:
     return shapely.union_all(parts)
 
 
-def segment_clearance(world: World, hull: np.ndarray, a: Any, b: Any) -> float:
-    g = swept_footprint(hull, a, b)
+def _segment_clearance(world: World, hull: np.ndarray, a: Any, b: Any) -> float:
+    g = _swept(hull, a, b)
     if g.intersects(world.blocked):
         return -1.0
     return float(g.distance(world.blocked))
@@ -325,7 +325,7 @@ def _pull(world: World, hull: np.ndarray, poses: np.ndarray) -> np.ndarray:
             while k_end + 1 < n and abs(poses[k_end + 1][2] - poses[i][2]) < 1e-12:
                 k_end += 1
             k = k_end
-            while k > j and segment_clearance(world, hull, poses[i], poses[k]) < 0:
+            while k > j and _segment_clearance(world, hull, poses[i], poses[k]) < 0:
                 k -= 1
             j = k
         out.append(poses[j])
@@ -447,7 +447,7 @@ def plan_route(world: World, footprint: Footprint, *, step: float = 0.05,  # noq
         return Route(False, readonly(np.zeros((0, 3))), 0.0, 0.0, "kept", step, nt_used, footprint,
                      None, passage, reason, time.perf_counter() - t0, tuple(tried))
     poses = _merge(_pull(world, footprint.hull, _merge(poses)))
-    clear = min(segment_clearance(world, footprint.hull, poses[q], poses[q + 1])
+    clear = min(_segment_clearance(world, footprint.hull, poses[q], poses[q + 1])
                 for q in range(len(poses) - 1)) if len(poses) > 1 else float(
         world.blocked.distance(__import__("shapely").Polygon(footprint_at(footprint, poses[0]))))
     if clear < 0:
@@ -472,12 +472,12 @@ def _ompl_route(world: World, fp: Footprint, start: tuple, rotate: str, seed: in
         return not blocked.intersects(shapely.Polygon(footprint_at(fp, (x, y, th))))
 
     def motion_free(a: np.ndarray, b: np.ndarray) -> bool:
-        return not swept_footprint(fp.hull, a, b).intersects(blocked)
+        return not _swept(fp.hull, a, b).intersects(blocked)
 
     poses, reason = ompl_route(world, start, rotate, seed, time_limit, pose_free, motion_free)
     tried = ({"planner": "ompl", "found": poses is not None, "reason": reason},)
     if poses is not None:
-        clear = min(segment_clearance(world, fp.hull, poses[q], poses[q + 1])
+        clear = min(_segment_clearance(world, fp.hull, poses[q], poses[q + 1])
                     for q in range(len(poses) - 1))
         if clear < 0:
             poses, reason = None, "OMPL's path failed the exact sweep check"
