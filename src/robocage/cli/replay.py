@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         if not (math.isfinite(v) and v > 0):
             raise InvalidParameterError(f"--{name} must be a finite number > 0, got {v}")
     if args.video:
-        from ..viz.sim import check_video_path
+        from .._video import check_video_path
 
         check_video_path(args.video)
     from ..sim.replay import Clip, load_run, render_run, view_run

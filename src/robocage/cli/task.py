@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = check_output_dir(args.out)
     if args.video:
-        from ..viz.sim import check_video_path
+        from .._video import check_video_path
 
         check_video_path(args.video)
     world = load_world(args.world)

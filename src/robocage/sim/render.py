@@ -29,10 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from .._video import check_video_path, write_frames
 from ..errors import InvalidParameterError, SimulationError
 from ._mj import mujoco
+from .playback import Clip, Run, check_matches
 
-__all__ = ["Overlays", "FrameRenderer", "render_frames", "render_video", "frame_camera"]
+__all__ = ["Overlays", "FrameRenderer", "render_run_frames", "render_frames", "render_video",
+           "frame_camera"]
 
 _ELEVATION = -55.0  # degrees: camera looks down at this angle
 _AZIMUTH = 90.0  # degrees: looking along +y, so +x (towards the goal) is to the right
@@ -218,12 +221,72 @@ def _draw_overlays(scn: Any, ov: Overlays) -> None:
                       [0.1, 0.1, 0.1, 0.9])
 
 
+def render_run_frames(run: Run, width: int = 960, height: int = 540, camera: str = "follow",
+                      clip: Clip | None = None, overlays: bool = True, progress: Any = None
+                      ) -> tuple[list[np.ndarray], float]:
+    """Render the frames of a clip of ``run``.
+
+    Returns the frames, each ``(height, width, 3)`` uint8, and the clip's frame rate.
+    ``progress``, if given, is called as ``progress(done, total)`` after each frame.
+    """
+    times, idx, rate = (clip or Clip()).times(run.t)
+    model = run.model()
+    check_matches(run, model)
+    data = mujoco.MjData(model)
+    nrob = len(run.robot_positions)
+    qadr = _robot_qadr(model, nrob)
+    origin = np.array([model.body(f"robot{i}").pos[:2] for i in range(nrob)]) if qadr is not None else None
+    frame_on = None
+    if camera == "top":
+        frame_on = _all_positions(run, model, qadr, origin)
+    goal = run.course.get("goal_box")
+    frames: list[np.ndarray] = []
+    with FrameRenderer(model, width, height) as fr:
+        for n in idx:
+            q = run.qpos[n]
+            if not np.all(np.isfinite(q)):
+                break
+            data.qpos[:] = q
+            mujoco.mj_forward(model, data)
+            rob = None if qadr is None else origin + q[qadr]
+            ov = (Overlays(slots=run.slots(int(n)), eps_star=run.eps_star,
+                           goal_box=None if goal is None else tuple(goal), ground=run.ground)
+                  if overlays else None)
+            frames.append(fr.render(data, camera=camera, robots_xy=rob, frame_on=frame_on,
+                                    overlays=ov))
+            if progress is not None:
+                progress(len(frames), len(idx))
+    if not frames:
+        raise SimulationError("the run has no finite state to render")
+    return frames, rate
+
+
+def _robot_qadr(model: Any, k: int) -> np.ndarray | None:
+    try:
+        return np.array([[model.jnt_qposadr[model.joint(f"robot{i}_{a}").id] for a in "xy"]
+                         for i in range(k)])
+    except KeyError:
+        return None
+
+
+def _all_positions(run: Run, model: Any, qadr: Any, origin: Any) -> np.ndarray:
+    pts = [run.qpos[:, :2]]
+    try:
+        oq = int(model.jnt_qposadr[model.joint("object").id])
+        pts = [run.qpos[:, oq:oq + 2]]
+    except KeyError:
+        pass
+    if qadr is not None:
+        pts.append((origin[None] + run.qpos[:, qadr]).reshape(-1, 2))
+    return np.vstack(pts)
+
+
 def render_frames(result: Any, width: int = 960, height: int = 540, camera: str = "follow",
                   max_frames: int | None = 150, fps: float = 10.0, speed: float = 1.0,
                   overlays: bool = False) -> list[np.ndarray]:
     """Render frames of an `EpisodeResult` from its stored states.
 
-    Frames are at the playback times of `robocage.sim.replay.playback_times` (real
+    Frames are at the playback times of `robocage.sim.playback.playback_times` (real
     time at ``fps`` divided by ``speed``, at most ``max_frames``), the same times the
     top-view animation uses.
 
@@ -236,8 +299,6 @@ def render_frames(result: Any, width: int = 960, height: int = 540, camera: str 
     SimulationError
         No OpenGL context (e.g. ``MUJOCO_GL`` unset on a headless machine).
     """
-    from .replay import Clip, Run, render_run_frames
-
     run = Run.from_result(result)
     frames, _ = render_run_frames(run, width=width, height=height, camera=camera,
                                   clip=Clip(fps=fps, speed=speed, max_frames=max_frames),
@@ -252,9 +313,6 @@ def render_video(result: Any, path: Any, fps: float = 10.0, max_frames: int | No
     The clip plays at the same speed as `robocage.viz.sim.animate_topview` with the
     same ``fps``, ``max_frames`` and ``speed``.
     """
-    from ..viz.sim import check_video_path, write_frames
-    from .replay import Clip, Run, render_run_frames
-
     check_video_path(path)
     run = Run.from_result(result)
     frames, rate = render_run_frames(run, clip=Clip(fps=fps, speed=speed, max_frames=max_frames),

@@ -7,21 +7,20 @@
   robot paths, start and final formations.
 * `animate_topview` - the top view as an animation (GIF with Pillow, MP4 with
   imageio-ffmpeg).
-* `write_frames` - write RGB frames (e.g. MuJoCo offscreen renders) as GIF or MP4.
+* `write_frames`, `check_video_path` - write RGB frames (e.g. MuJoCo offscreen renders)
+  as GIF or MP4 (from `robocage._video`, which the simulation uses too).
 
 matplotlib is imported lazily through `robocage.viz.pyplot`.
 """
 
 from __future__ import annotations
 
-import math
-import os
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidParameterError, MissingDependencyError, OutputError
+from .._video import check_video_path, write_frames
+from ..errors import InvalidParameterError
 from . import pyplot, save_figure
 
 __all__ = ["plot_distances", "plot_paths", "plot_episode", "animate_topview", "write_frames",
@@ -203,80 +202,6 @@ def plot_episode(result, path=None):
     return save_figure(fig, path)
 
 
-def check_video_path(path) -> str:
-    """Check a video path: ``.gif`` or ``.mp4``, and the one output-path policy.
-
-    Missing folders are created when the video is written; special and read-only places
-    are refused.
-
-    Raises `InvalidParameterError` for another extension and
-    `OutputError` for a path that cannot be written.
-    """
-    from .._result import check_output_path
-
-    p = os.fspath(path)
-    ext = os.path.splitext(p)[1].lower()
-    if ext not in (".gif", ".mp4"):
-        raise InvalidParameterError(f"animation path must end in .gif or .mp4, got {p!r}")
-    check_output_path(p, (".gif", ".mp4"), what="video")
-    return p
-
-
-def write_frames(frames: Sequence[np.ndarray], path, fps: float = 15) -> str:
-    """Write RGB frames ``(H, W, 3)`` uint8 as a GIF (Pillow) or MP4 (imageio-ffmpeg).
-
-    ``fps`` (frames/s) may be fractional; a GIF stores whole milliseconds per frame.
-    """
-    p = check_video_path(path)
-    if not frames:
-        raise InvalidParameterError("no frames to write")
-    from .._result import make_parents
-
-    try:
-        make_parents(p)
-    except OSError as exc:
-        raise OutputError(f"video {p}: cannot create its folder ({exc.strerror or exc})") \
-            from None
-    fps = float(fps)
-    if not (math.isfinite(fps) and fps > 0):
-        raise InvalidParameterError(f"fps must be a finite number > 0, got {fps!r}")
-    try:
-        if p.lower().endswith(".gif"):
-            _write_gif(frames, p, fps)
-        else:
-            _write_mp4(frames, p, fps)
-    except OSError as exc:  # disk full, path vanished, ffmpeg could not open it
-        why = " ".join(str(exc).strip().splitlines()[0].split())[:160] if str(exc).strip() else ""
-        raise OutputError(f"cannot write video {p}: {why or type(exc).__name__}") from None
-    return p
-
-
-def _write_gif(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
-    from PIL import Image
-
-    imgs = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-    imgs[0].save(p, save_all=True, append_images=imgs[1:],
-                 duration=max(1, int(round(1000 / fps))), loop=0, optimize=False)
-
-
-def _write_mp4(frames: Sequence[np.ndarray], p: str, fps: float) -> None:
-    try:
-        import imageio_ffmpeg
-    except ImportError as exc:
-        raise MissingDependencyError("MP4 output needs imageio-ffmpeg: pip install "
-                                     "'robocage[video]' (or write a .gif)") from exc
-    h, w = np.asarray(frames[0]).shape[:2]
-    h2, w2 = h - h % 2, w - w % 2
-    writer = imageio_ffmpeg.write_frames(p, (w2, h2), fps=fps, macro_block_size=1,
-                                         ffmpeg_log_level="quiet")
-    writer.send(None)
-    try:
-        for f in frames:
-            writer.send(np.ascontiguousarray(np.asarray(f, dtype=np.uint8)[:h2, :w2]))
-    finally:
-        writer.close()
-
-
 def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,  # noqa: PLR0913
                     size: tuple[int, int] = (1152, 480), speed: float = 1.0,
                     t_from: float | None = None, t_to: float | None = None,
@@ -296,13 +221,13 @@ def animate_topview(result, path, fps: float = 10, max_frames: int | None = 150,
         ``(width, height)`` in pixels (width at least 960 by default).
     speed : float
         Playback speed: 1 = real time (the MuJoCo render uses the same frame times, see
-        `robocage.sim.replay.playback_times`).
+        `robocage.sim.playback.playback_times`).
     t_from, t_to : float, optional
         Time window (s).
     progress : callable, optional
         Called as ``progress(done, total)`` after each frame (the CLI prints it).
     """
-    from ..sim.replay import playback_times
+    from ..sim.playback import playback_times
 
     check_video_path(path)
     plt = pyplot()
