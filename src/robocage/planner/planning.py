@@ -30,14 +30,14 @@ from ..errors import (
 from ..immobilization import ANGLE_TOL
 from ..limits import check_limit
 from ..shapes import Disk, MultiPiece, Polygon, Shape, check_nonnegative
-from .certify import _Cert, _certify
+from .certify import CertResult, certify_positions
 from .inside import InsideFormation, make_inside_plan, try_inside
 from .options import MAX_INPUT_VERTICES, MAX_NONCONVEX_VERTICES, MAX_VERTICES, PlanOptions
 from .records import CandidateTrial, CertState, KTrial, Plan
-from .runs import _MAX_SCANS, TIE_RULE, FormationSearch
+from .runs import MAX_SCANS, TIE_RULE, FormationSearch
 from .search import fast_search
-from .span_search import _SPAN_MAX_SCANS
-from .symmetry import _congruent, _symmetries
+from .span_search import SPAN_MAX_SCANS
+from .symmetry import congruent, symmetries
 from .tables import SearchTables, build_tables
 
 __all__ = ["MAX_INPUT_VERTICES", "MAX_NONCONVEX_VERTICES", "MAX_VERTICES", "PlanOptions", "plan"]
@@ -208,7 +208,7 @@ def plan(shape: Shape | str, robot_radius: float = PAPER.robot_radius, *,
     n_full = tables.n
     cache = {n_full: tables}
     # the pieces' own symmetries (candidates are certified on them), not the envelope's
-    syms = _symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
+    syms = symmetries(opt.certify_on if isinstance(opt.certify_on, MultiPiece) else shp)
     state = CertState.CERTIFIED if opt.certify else CertState.NOT_REQUESTED
     top_m = max(64, 16 * opt.candidates)
     tried: list[KTrial] = []
@@ -356,7 +356,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
     """Certify the candidates of T_tau best first; stop at the first that qualifies.
 
     ``escapes`` collects the certified escape paths of the plan's candidates (all k),
-    re-checked first on each new one (`_certify`).
+    re-checked first on each new one (`certify_positions`).
 
     Returns (trials, (accepted trial, positions) or None, certification state).
     """
@@ -371,7 +371,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
             break
         ii = np.array(idx)
         c = bs.points[ii]
-        if any(_congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
+        if any(congruent(shp, syms, d, c, 1.01 * spacing) for d in done):
             continue
         done.append(c)
         pos = c + opt.beta * fs.tau_max * bs.normals[ii]
@@ -401,7 +401,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
                 # resolved (escape search, full budget) for the first candidate of each k
                 # certified, whose escape path the others then re-check first
                 first = all(t.certify_seconds == 0.0 for t in trials)
-                cert = _certify(target, pos, opt.r, opt.band, opt.resolution, opt.require,
+                cert = certify_positions(target, pos, opt.r, opt.band, opt.resolution, opt.require,
                                 escapes, resolve=first)
             except CollisionError as exc:
                 trials.append(_rejected(idx, et, sc, state, f"rejected by the certifier: {exc}"))
@@ -410,7 +410,7 @@ def _try_candidates(shp: Shape, syms: list, fs: FormationSearch, tb: SearchTable
         else:
             why = ("robocage.cspace is not available" if state is CertState.UNAVAILABLE
                    else "certify=False")
-            cert = _Cert("uncertain", None, False, f"not certified ({why})", 0.0, state)
+            cert = CertResult("uncertain", None, False, f"not certified ({why})", 0.0, state)
         if state is CertState.CERTIFIED:
             ok = cert.verdict == "caged" and cert.eps_star is not None \
                 and cert.eps_star >= opt.require
@@ -472,7 +472,7 @@ def _params(opt: _Options, tried: list, tables: SearchTables, final: SearchTable
         "search": "pair-decomposed DP + DFS" if tables.monotone
         else "DFS with span pruning of prefixes and positive-span test at the leaves "
              "(non-convex)",
-        "search_budget": _MAX_SCANS if tables.monotone else _SPAN_MAX_SCANS,
+        "search_budget": MAX_SCANS if tables.monotone else SPAN_MAX_SCANS,
         "depth": tables.body.approximation, "depth_error": tables.body.error,
         "samples_exact": fbs.exact, "tie_rule": TIE_RULE,
         "planar_mode": getattr(shp, "planar_mode", ""),
