@@ -102,8 +102,8 @@ def _quad_segs_both(radius: float, max_error: float) -> int:
 
 
 def _fan(centre: np.ndarray, radius: float, a0: float, sweep: float, quantum: float,
-         outside: bool) -> _ShapelyPolygon:
-    """Polygon ``centre, arc`` approximating a circular sector.
+         outside: bool) -> np.ndarray:
+    """Vertices (m, 2) of the polygon ``centre, arc`` approximating a circular sector.
 
     The sector starts at angle ``a0`` (rad) and sweeps ``sweep`` rad (signed,
     ``|sweep| < 2 pi``), radius ``radius`` around ``centre``.
@@ -124,7 +124,15 @@ def _fan(centre: np.ndarray, radius: float, a0: float, sweep: float, quantum: fl
         ang = a0 + np.arange(m + 1) * phi
         rad = np.full(m + 1, radius)
     arc = centre + rad[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
-    return _ShapelyPolygon(np.vstack([centre[None, :], arc]))
+    return np.vstack([centre[None, :], arc])
+
+
+def _polygons(rings: list[np.ndarray]) -> np.ndarray:
+    """Polygons of the given vertex arrays (each (m, 2), not closed), built at once."""
+    if not rings:
+        return np.empty(0, dtype=object)
+    idx = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+    return shapely.polygons(shapely.linearrings(np.vstack(rings), indices=idx))
 
 
 def _drop_slivers(geom: Any, tiny: float, inscribed: bool) -> Any:
@@ -240,7 +248,8 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
     back_b = w - (sign * rad) * nrm
     # rectangles on both sides of each edge: every point is within s of the edge, and the
     # polygon's boundary lies inside their union (no coincident edges for the overlay)
-    pieces = [_ShapelyPolygon([back_a[i], back_b[i], off_b[i], off_a[i]]) for i in range(len(v))]
+    rects = shapely.polygons(np.stack([back_a, back_b, off_b, off_a], axis=1))
+    fans: list[np.ndarray] = []
     prev = np.roll(nrm, 1, axis=0)  # normal of the edge ending at vertex i
     turn = np.arctan2(prev[:, 0] * nrm[:, 1] - prev[:, 1] * nrm[:, 0],
                       np.einsum("ij,ij->i", prev, nrm))
@@ -253,10 +262,11 @@ def dilate(shape: Shape, radius: float, *, inscribed: bool = True,
         t = float(turn[i])
         a_prev = math.atan2(sign * prev[i, 1], sign * prev[i, 0])
         if sign * t > 0.0:  # convex vertex of a dilation, reflex vertex of an erosion
-            pieces.append(_fan(v[i], rad, a_prev - sign * eps, t + 2.0 * sign * eps, quantum,
-                               outside))
+            fans.append(_fan(v[i], rad, a_prev - sign * eps, t + 2.0 * sign * eps, quantum,
+                             outside))
         elif abs(t) < eps:  # (nearly) straight vertex: cover the seam between rectangles
-            pieces.append(_fan(v[i], rad, a_prev + 0.5 * t - eps, 2.0 * eps, quantum, outside))
+            fans.append(_fan(v[i], rad, a_prev + 0.5 * t - eps, 2.0 * eps, quantum, outside))
+    pieces = list(rects) + list(_polygons(fans))
     ring = shapely.union_all(np.array(pieces, dtype=object))
     poly = shapely.union(base, ring) if r > 0.0 else shapely.difference(base, ring)
     if r > 0.0 and poly.geom_type != "Polygon":
