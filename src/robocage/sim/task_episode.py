@@ -29,8 +29,10 @@ ended), ``timeout``.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -186,8 +188,24 @@ def _polyline_at(wp: np.ndarray, s: float) -> np.ndarray:
     return wp[i] + f * (wp[i + 1] - wp[i])
 
 
+def _polyline_xy(wp: list, d: list, cum: list, s: float) -> tuple[float, float]:
+    """`_polyline_at` on float lists (``d``, ``cum``: segment lengths, cumulated from 0)."""
+    if s <= 0 or len(wp) == 1:
+        return wp[0]
+    if s >= cum[-1]:
+        return wp[-1]
+    i = bisect.bisect_right(cum, s) - 1
+    f = (s - cum[i]) / max(d[i], 1e-12)
+    (x0, y0), (x1, y1) = wp[i], wp[i + 1]
+    return x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+
+
 class _References:
-    """Reference slot of every robot at time t (module docstring)."""
+    """Reference slot of every robot at time t (module docstring).
+
+    `slot_xy` and `pose_xyt` are the per-tick forms (Python floats, no array allocation);
+    `slot`, `pose` and `carry_slots` return arrays. Both give the same numbers.
+    """
 
     def __init__(self, task: Any, speed: float) -> None:
         g = task.gather
@@ -211,36 +229,67 @@ class _References:
         self.route = np.asarray(route)
         self.cum = np.concatenate([[0.0], np.cumsum(seg)])
         self.t_end = self.t_carry + float(self.cum[-1])
+        # the same data as Python floats for the per-tick forms
+        self._route = [tuple(r) for r in self.route.tolist()]
+        self._cum = self.cum.tolist()
+        self._slots = [tuple(v) for v in self.slots.tolist()]
+        self._offs = [tuple(v) for v in self.offs.tolist()]
+        self._paths: dict[int, tuple[float, list, list, list]] = {}
+        for i, p in self.paths.items():
+            wp = np.asarray(p.waypoints, dtype=float)
+            d = np.hypot(*np.diff(wp, axis=0).T)
+            cum = np.concatenate([[0.0], np.cumsum(d)])
+            self._paths[i] = (float(p.start_time), [tuple(v) for v in wp.tolist()], d.tolist(),
+                              cum.tolist())
+        self._slot_cache: tuple[float, list] = (math.nan, [])
 
     def pose(self, t: float) -> np.ndarray:
+        return np.array(self.pose_xyt(t))
+
+    def pose_xyt(self, t: float) -> tuple[float, float, float]:
+        """Return the reference object pose ``(x, y, theta)`` at time ``t`` (s) as floats."""
         tc = t - self.t_carry
-        if tc <= 0 or len(self.route) == 1:
-            return self.route[0]
-        if tc >= self.cum[-1]:
-            return self.route[-1]
-        i = int(np.searchsorted(self.cum, tc, side="right")) - 1
-        f = (tc - self.cum[i]) / max(self.cum[i + 1] - self.cum[i], 1e-12)
-        return self.route[i] + f * (self.route[i + 1] - self.route[i])
+        route = self._route
+        if tc <= 0 or len(route) == 1:
+            return route[0]
+        cum = self._cum
+        if tc >= cum[-1]:
+            return route[-1]
+        i = bisect.bisect_right(cum, tc) - 1
+        f = (tc - cum[i]) / max(cum[i + 1] - cum[i], 1e-12)
+        (x0, y0, h0), (x1, y1, h1) = route[i], route[i + 1]
+        return (x0 + f * (x1 - x0), y0 + f * (y1 - y0), h0 + f * (h1 - h0))
 
     def carry_slots(self, t: float) -> np.ndarray:
-        x, y, th = self.pose(t)
+        x, y, th = self.pose_xyt(t)
         c, s = math.cos(th), math.sin(th)
         return self.pos @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
     def slot(self, i: int, t: float) -> np.ndarray:
+        return np.array(self.slot_xy(i, t))
+
+    def slot_xy(self, i: int, t: float) -> tuple[float, float]:
+        """Return robot ``i``'s reference slot ``(x, y)`` (m) at time ``t`` (s) as floats."""
         if t >= self.t_carry:
-            return self.carry_slots(t)[i]
+            t0, rows = self._slot_cache
+            if t0 != t:  # robots ticking at the same instant share the formation's slots
+                rows = self.carry_slots(t).tolist()
+                self._slot_cache = (t, rows)
+            return rows[i][0], rows[i][1]
         if t >= self.t_close1:
-            return self.slots[i]
+            return self._slots[i]
+        ox, oy = self._offs[i]
         if t >= self.t_close0:
             f = (t - self.t_close0) / max(self.t_close1 - self.t_close0, 1e-12)
-            return self.offs[i] + f * (self.slots[i] - self.offs[i])
-        p = self.paths.get(i)
+            sx, sy = self._slots[i]
+            return ox + f * (sx - ox), oy + f * (sy - oy)
+        p = self._paths.get(i)
         if p is None:
-            return self.offs[i]
-        if t <= p.start_time:
-            return np.asarray(p.waypoints[0])
-        return _polyline_at(np.asarray(p.waypoints), (t - p.start_time) * self.gather_speed)
+            return ox, oy
+        start, wp, d, cum = p
+        if t <= start:
+            return wp[0]
+        return _polyline_xy(wp, d, cum, (t - start) * self.gather_speed)
 
 
 def _hull_contains(points: np.ndarray, xy: np.ndarray) -> bool:
@@ -254,6 +303,33 @@ def _hull_contains(points: np.ndarray, xy: np.ndarray) -> bool:
     a = np.sort(np.arctan2(d[:, 1], d[:, 0]))
     gaps = np.diff(np.concatenate([a, a[:1] + 2 * math.pi]))
     return bool(gaps.max() <= math.pi)
+
+
+#: Half-width (rad) of the band around pi in which `_hull_contains_xy` defers to
+#: `_hull_contains` (math.atan2 and numpy's arctan2 agree to a few ulps, far inside it).
+_GAP_BAND = 1e-9
+
+
+def _hull_contains_xy(rx: list, ry: list, px: float, py: float) -> bool:
+    """`_hull_contains` on float lists: the same answer, without arrays.
+
+    The largest angular gap is computed with `math.atan2`; only within `_GAP_BAND` of pi,
+    or with a point within 1e-6 m of ``(px, py)``, is the array version asked.
+    """
+    a = []
+    for x, y in zip(rx, ry):
+        dx, dy = x - px, y - py
+        if dx * dx + dy * dy < 1e-12:
+            return _hull_contains(np.column_stack([rx, ry]), np.array([px, py]))
+        a.append(math.atan2(dy, dx))
+    a.sort()
+    gap = a[0] + 2 * math.pi - a[-1]
+    for u, v in zip(a, a[1:]):
+        if v - u > gap:
+            gap = v - u
+    if abs(gap - math.pi) <= _GAP_BAND:
+        return _hull_contains(np.column_stack([rx, ry]), np.array([px, py]))
+    return gap < math.pi
 
 
 class TaskSim:
@@ -305,19 +381,36 @@ class TaskSim:
         self._start_xy = np.array(self.world.object_pose[:2])
         self._closed_t = self.ref.t_close0 + (task.gather.closed_at or 1.0) * (
             self.ref.t_close1 - self.ref.t_close0)
-        self._times: list = []
-        self._rxy: list = []
-        self._opose: list = []
+        self._times: list[float] = []
+        self._q: list[list[float]] = []  # qpos at each sample
+        self._opose: list[tuple[float, float, float]] = []
+        self._n_carry = 0  # samples that reached the carry checks (they end the series)
+        self._carry0: int | None = None  # index of the first of them
+        self._jam: deque = deque()
+        self._physics = 0.0
+        m = self.model
+        self._vadr = np.array([[m.jnt_dofadr[m.joint(f"robot{i}_{a}").id] for a in "xy"]
+                               for i in range(self.k)])
+        sc = self.scene
+        self._qx = [int(a) for a in sc.robot_qadr[:, 0]]
+        self._qy = [int(a) for a in sc.robot_qadr[:, 1]]
+        self._ox = [float(v) for v in sc.robot_origin[:, 0]]
+        self._oy = [float(v) for v in sc.robot_origin[:, 1]]
+        self._oq = int(sc.object_qadr)
+        # robot-wall geom pairs, for a vectorised screen of the contact list
+        rw = np.zeros((m.ngeom, m.ngeom), dtype=bool)
+        if len(sc.wall_geoms):
+            rw[np.ix_(sc.robot_geoms, sc.wall_geoms)] = True
+            rw[np.ix_(sc.wall_geoms, sc.robot_geoms)] = True
+        self._rw = rw if len(sc.wall_geoms) else None
+        self._top0 = sc.object_rest_z + scfg.robot_height  # the rise test at ground height 0
+        self._goal_box = tuple(float(v) for v in self.world.goal_geometry.bounds)
+        self._metrics_n = 0  # samples folded into the metrics below
         self._gather_disp = 0.0
         self._min_clear = math.inf
         self._max_err = 0.0
         self._path_len = 0.0
-        self._last_xy: np.ndarray | None = None
-        self._jam: list[tuple[float, np.ndarray]] = []
-        self._physics = 0.0
-        self._ctrl_idx = np.arange(2 * self.k)
-        self._vadr = np.array([[self.model.jnt_dofadr[self.model.joint(f"robot{i}_{a}").id] for a in "xy"]
-                               for i in range(self.k)])
+        self._last_xy: tuple[float, float] | None = None
 
     def robot_xy(self) -> np.ndarray:
         """World positions (m) of the robot centres, shape ``(k, 2)``."""
@@ -338,15 +431,21 @@ class TaskSim:
         """
         if self.done:
             return True
-        self.data.ctrl[self._ctrl_idx] = np.asarray(commands, dtype=float).reshape(-1)
-        t_target = min(float(t_target), self.max_time)
+        self.data.ctrl[:2 * self.k] = np.asarray(commands, dtype=float).reshape(-1)
+        return self._advance(float(t_target))
+
+    def _advance(self, t_target: float) -> bool:
+        """Physics with the current ``data.ctrl`` to ``t_target`` (s), sampling on the way."""
+        t_target = min(t_target, self.max_time)
+        m, d, dt = self.model, self.data, self.dt
+        clock = time.perf_counter
         while self.t < t_target - 1e-12 and not self.done:
             t_next = min(t_target, self._next_sample)
-            n = max(1, int(round((t_next - self.t) / self.dt)))
-            p0 = time.perf_counter()
-            mujoco.mj_step(self.model, self.data, nstep=n)
-            self._physics += time.perf_counter() - p0
-            self.t += n * self.dt
+            n = max(1, int(round((t_next - self.t) / dt)))
+            p0 = clock()
+            mujoco.mj_step(m, d, nstep=n)
+            self._physics += clock() - p0
+            self.t += n * dt
             if self.t + 1e-12 >= self._next_sample:
                 self._next_sample += _SAMPLE
                 self._monitor()
@@ -359,57 +458,130 @@ class TaskSim:
         self.outcome, self.reason, self.kind = outcome, reason, kind
 
     def _monitor(self) -> None:  # noqa: PLR0911 - one exit per outcome
-        import shapely
+        """Record a sample and decide the outcome, on floats (no arrays, no shapely).
 
+        Metrics that do not decide the outcome (wall clearance, gather displacement,
+        formation error, path length) are computed from the recorded samples, vectorised,
+        by `_fold_metrics`.
+        """
         t = self.t
         ref = self.ref
-        world = self.world
-        xy = self.robot_xy()
-        pose = self.object_pose()
+        ql = self.data.qpos.tolist()
+        oq = self._oq
+        px, py = ql[oq], ql[oq + 1]
+        w, x, y, z = ql[oq + 3], ql[oq + 4], ql[oq + 5], ql[oq + 6]
+        pose = (px, py, math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z)))
         self._times.append(t)
-        self._rxy.append(xy.copy())
+        self._q.append(ql)
         self._opose.append(pose)
-        if not np.all(np.isfinite(pose)):
+        if not (math.isfinite(pose[0]) and math.isfinite(pose[1]) and math.isfinite(pose[2])):
             return self._stop("escaped", "the simulation became unstable")
-        d = shapely.distance(shapely.points(xy), world.blocked) - self.r
-        self._min_clear = min(self._min_clear, float(d.min()))
-        if t < self._closed_t:
-            self._gather_disp = max(self._gather_disp, float(np.hypot(*(pose[:2] - self._start_xy))))
-        hits = self.scene.robot_wall_contacts(self.data)
-        if hits:
-            return self._stop("robot-wall collision", f"robot {hits[0][0]} hit a wall at t = {t:.2f} s")
-        if self.scene.object_tilt(self.data) > _TIP:
+        if self._rw is not None and self.data.ncon:
+            con = self.data.contact
+            g = con.geom
+            if np.any(self._rw[g[:, 0], g[:, 1]] & (con.dist < -1e-3)):
+                hits = self.scene.robot_wall_contacts(self.data)
+                if hits:
+                    return self._stop("robot-wall collision",
+                                      f"robot {hits[0][0]} hit a wall at t = {t:.2f} s")
+        nq = w * w + x * x + y * y + z * z
+        r22 = 1 - 2 * (x * x + y * y) / (nq if nq > 0 else 1.0)
+        if math.acos(max(-1.0, min(1.0, r22))) > _TIP:
             return self._stop("tipped", f"the object tilted beyond {_TIP} rad at t = {t:.2f} s")
         if t >= ref.t_close1:
-            ground = float(world.terrain_height(pose[:2]))
-            top = self.scene.object_rest_z + ground + self.scene_config.robot_height
-            if self.scene.object_z(self.data) > top:
-                return self._stop("escaped", f"the object rose above the robots at t = {t:.2f} s", "vertical")
-            if not _hull_contains(xy, pose[:2]):
+            # the floor height is >= 0, so below the rise test at height 0 it cannot pass
+            oz = ql[oq + 2]
+            if oz > self._top0:
+                ground = float(self.world.terrain_height(np.array(pose[:2])))
+                top = self.scene.object_rest_z + ground + self.scene_config.robot_height
+                if oz > top:
+                    return self._stop("escaped", f"the object rose above the robots at t = {t:.2f} s",
+                                      "vertical")
+            ox, oy, qx, qy = self._ox, self._oy, self._qx, self._qy
+            rx = [ox[i] + ql[qx[i]] for i in range(self.k)]
+            ry = [oy[i] + ql[qy[i]] for i in range(self.k)]
+            if not _hull_contains_xy(rx, ry, px, py):
                 return self._stop("escaped", f"the object left the robots' hull at t = {t:.2f} s", "planar")
         if t >= ref.t_carry:
-            self._max_err = max(self._max_err, float(rigid_fit_residuals(ref.pos, xy).max()))
-            if self._last_xy is not None:
-                self._path_len += float(np.hypot(*(pose[:2] - self._last_xy)))
-            self._last_xy = pose[:2].copy()
-            if world.in_goal(pose[:2]):
+            if self._carry0 is None:
+                self._carry0 = len(self._times) - 1
+            self._n_carry += 1
+            gx0, gy0, gx1, gy1 = self._goal_box
+            if gx0 <= px <= gx1 and gy0 <= py <= gy1 and self.world.in_goal(pose[:2]):
                 self._deliver = t - ref.t_carry
                 return self._stop("delivered", "")
-            self._jam.append((t, pose[:2].copy()))
-            while self._jam and self._jam[0][0] < t - _JAM_WINDOW:
-                self._jam.pop(0)
-            moved = float(np.hypot(*(self._jam[-1][1] - self._jam[0][1])))
-            if t - ref.t_carry > _JAM_WINDOW and t < ref.t_end and moved < _JAM_MOVE:
-                return self._stop("jammed", f"the object did not move for {_JAM_WINDOW:g} s at t = {t:.2f} s")
+            jam = self._jam
+            jam.append((t, px, py))
+            while jam and jam[0][0] < t - _JAM_WINDOW:
+                jam.popleft()
+            if t - ref.t_carry > _JAM_WINDOW and t < ref.t_end:
+                moved = float(np.hypot(jam[-1][1] - jam[0][1], jam[-1][2] - jam[0][2]))
+                if moved < _JAM_MOVE:
+                    return self._stop("jammed", f"the object did not move for {_JAM_WINDOW:g} s "
+                                      f"at t = {t:.2f} s")
             if t > ref.t_end + _END_GRACE:
                 return self._stop("jammed", f"not delivered {_END_GRACE:g} s after the reference ended")
         return None
 
+    def _series(self, i0: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return times (T,), robot centres (T, k, 2) and object poses (T, 3) from sample ``i0``."""
+        q = np.array(self._q[i0:], dtype=float).reshape(-1, self.model.nq)
+        xy = self.scene.robot_origin[None] + q[:, self.scene.robot_qadr[:, :2]]
+        return (np.array(self._times[i0:], dtype=float), xy,
+                np.array(self._opose[i0:], dtype=float).reshape(-1, 3))
+
+    def _fold_metrics(self) -> None:
+        """Fold the samples recorded since the last call into the episode's metrics.
+
+        Every sample counts for the wall clearance and (before the cage closed) the gather
+        displacement, except a last one with a non-finite pose; the carry metrics count the
+        samples that reached the carry checks (all carry samples but one that ended the
+        episode earlier in the checks).
+        """
+        import shapely
+
+        n = len(self._times)
+        i0 = self._metrics_n
+        if n == i0:
+            return
+        times, xy, pose = self._series(i0)
+        ok = np.isfinite(pose).all(axis=1)
+        if ok.any():
+            d = shapely.distance(shapely.points(xy[ok].reshape(-1, 2)), self.world.blocked) - self.r
+            per = d.reshape(-1, self.k).min(axis=1)  # a NaN robot voids its sample
+            per = per[~np.isnan(per)]
+            if len(per):
+                self._min_clear = min(self._min_clear, float(per.min()))
+            pre = ok & (times < self._closed_t)
+            if pre.any():
+                disp = np.hypot(pose[pre, 0] - self._start_xy[0], pose[pre, 1] - self._start_xy[1])
+                self._gather_disp = max(self._gather_disp, float(disp.max()))
+        if self._carry0 is not None:
+            c0 = max(self._carry0, i0)
+            c1 = self._carry0 + self._n_carry
+            if c1 > c0:
+                sl = slice(c0 - i0, c1 - i0)
+                err = rigid_fit_residuals(self.ref.pos, xy[sl]).max(axis=1)
+                self._max_err = max(self._max_err, float(err.max()))
+                pts = pose[sl, :2]
+                last = self._last_xy
+                if last is not None:
+                    pts = np.vstack([last, pts])
+                steps = np.hypot(*np.diff(pts, axis=0).T).tolist()
+                total = self._path_len
+                for v in steps:
+                    total += v
+                self._path_len = total
+                self._last_xy = (float(pts[-1, 0]), float(pts[-1, 1]))
+        self._metrics_n = n
+
     def result(self) -> TaskEpisodeResult:
         """Return the episode so far as a `TaskEpisodeResult`."""
+        self._fold_metrics()
         t = self.t
         ref = self.ref
         cfg = self.config
+        times, rxy, opose = self._series()
         return TaskEpisodeResult(
             outcome=self.outcome, escape_kind=self.kind, reason=self.reason,
             controller=cfg.controller, period=cfg.period, noise=cfg.noise, seed=cfg.seed,
@@ -419,8 +591,7 @@ class TaskSim:
             max_formation_error=self._max_err if t >= ref.t_carry else None,
             eps_star_route=None if self.task.certificate is None else self.task.certificate.eps_star_min,
             sim_seconds=t, wall_seconds=time.perf_counter() - self._t_wall,
-            physics_seconds=self._physics, times=np.array(self._times),
-            robot_xy=np.array(self._rxy), object_pose=np.array(self._opose))
+            physics_seconds=self._physics, times=times, robot_xy=rxy, object_pose=opose)
 
 
 def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> TaskEpisodeResult:
@@ -444,25 +615,56 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
     rng = np.random.default_rng(cfg.seed)
     rngs = [np.random.default_rng(s) for s in rng.integers(0, 2**63, size=k)]
     period = cfg.period
-    next_tick = np.array([g.uniform(0, period) for g in rngs])
-    cmd = np.zeros((k, 2))
+    next_tick = [g.uniform(0, period) for g in rngs]
+    # each robot's Gaussian draws, in blocks: the same stream as normal(0, noise, 2) per tick
+    bufs: list[list[float]] = [[] for _ in range(k)]
+    at = [0] * k
+
+    def normal_pair(i: int) -> tuple[float, float]:
+        j = at[i]
+        b = bufs[i]
+        if j + 2 > len(b):
+            b = bufs[i] = rngs[i].standard_normal(256).tolist()
+            j = 0
+        at[i] = j + 2
+        return noise * b[j], noise * b[j + 1]
+
+    noise = cfg.noise
+    vmax = cfg.max_speed
+    hypot = np.hypot  # numpy's (libm) hypot, as the array form used
+    leader_mode = cfg.controller == "leader"
     leader = 0
+    pos = ref.pos.tolist()
+    ctrl = sim.data.ctrl
+    cmd = [0.0] * (2 * k)
+    ox, oy, qx, qy = sim._ox, sim._oy, sim._qx, sim._qy
     while not sim.done:
         t = sim.t
-        xy = sim.robot_xy()
-        for i in np.nonzero(next_tick <= t + 1e-12)[0]:
-            if cfg.controller == "leader" and t >= ref.t_carry and i != leader:
-                lx = xy[leader] + rngs[i].normal(0, cfg.noise, 2)
-                th = ref.pose(t)[2]
+        due = t + 1e-12
+        q = sim.data.qpos.tolist()
+        for i in range(k):
+            if next_tick[i] > due:
+                continue
+            x, y = ox[i] + q[qx[i]], oy[i] + q[qy[i]]
+            if leader_mode and t >= ref.t_carry and i != leader:
+                ex, ey = normal_pair(i)
+                lx = ox[leader] + q[qx[leader]] + ex
+                ly = oy[leader] + q[qy[leader]] + ey
+                th = ref.pose_xyt(t)[2]
                 c, s = math.cos(th), math.sin(th)
-                target = lx + (ref.pos[i] - ref.pos[leader]) @ np.array([[c, s], [-s, c]])
+                dx, dy = pos[i][0] - pos[leader][0], pos[i][1] - pos[leader][1]
+                tx, ty = lx + (dx * c + dy * -s), ly + (dx * s + dy * c)
             else:
-                target = ref.slot(int(i), t + period) + rngs[i].normal(0, cfg.noise, 2)
-            v = (target - xy[i]) / period
-            sp = float(np.hypot(*v))
-            if sp > cfg.max_speed:
-                v *= cfg.max_speed / sp
-            cmd[i] = v
+                sx, sy = ref.slot_xy(i, t + period)
+                ex, ey = normal_pair(i)
+                tx, ty = sx + ex, sy + ey
+            vx, vy = (tx - x) / period, (ty - y) / period
+            sp = float(hypot(vx, vy))
+            if sp > vmax:
+                f = vmax / sp
+                vx, vy = vx * f, vy * f
+            cmd[2 * i], cmd[2 * i + 1] = vx, vy
             next_tick[i] += period
-        sim.step_to(float(next_tick.min()), cmd)
+        ctrl[:2 * k] = cmd
+        sim._advance(min(next_tick))
     return sim.result()
