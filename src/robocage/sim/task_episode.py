@@ -233,6 +233,7 @@ class _References:
         self._route = [tuple(r) for r in self.route.tolist()]
         self._cum = self.cum.tolist()
         self._slots = [tuple(v) for v in self.slots.tolist()]
+        self._pos = [tuple(v) for v in self.pos.tolist()]
         self._offs = [tuple(v) for v in self.offs.tolist()]
         self._paths: dict[int, tuple[float, list, list, list]] = {}
         for i, p in self.paths.items():
@@ -241,7 +242,6 @@ class _References:
             cum = np.concatenate([[0.0], np.cumsum(d)])
             self._paths[i] = (float(p.start_time), [tuple(v) for v in wp.tolist()], d.tolist(),
                               cum.tolist())
-        self._slot_cache: tuple[float, list] = (math.nan, [])
 
     def pose(self, t: float) -> np.ndarray:
         return np.array(self.pose_xyt(t))
@@ -261,9 +261,17 @@ class _References:
         return (x0 + f * (x1 - x0), y0 + f * (y1 - y0), h0 + f * (h1 - h0))
 
     def carry_slots(self, t: float) -> np.ndarray:
+        return np.array(self.carry_slots_xy(t))
+
+    def carry_slots_xy(self, t: float) -> list[tuple[float, float]]:
+        """Return the formation's slots at the reference pose of time ``t`` (s), as floats.
+
+        Each slot is ``(x + px cos - py sin, y + px sin + py cos)``, written out rather than
+        a matrix product, whose BLAS kernel (fused multiply-add or not) depends on the CPU.
+        """
         x, y, th = self.pose_xyt(t)
         c, s = math.cos(th), math.sin(th)
-        return self.pos @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+        return [(x + (px * c - py * s), y + (px * s + py * c)) for px, py in self._pos]
 
     def slot(self, i: int, t: float) -> np.ndarray:
         return np.array(self.slot_xy(i, t))
@@ -271,11 +279,10 @@ class _References:
     def slot_xy(self, i: int, t: float) -> tuple[float, float]:
         """Return robot ``i``'s reference slot ``(x, y)`` (m) at time ``t`` (s) as floats."""
         if t >= self.t_carry:
-            t0, rows = self._slot_cache
-            if t0 != t:  # robots ticking at the same instant share the formation's slots
-                rows = self.carry_slots(t).tolist()
-                self._slot_cache = (t, rows)
-            return rows[i][0], rows[i][1]
+            x, y, th = self.pose_xyt(t)
+            c, s = math.cos(th), math.sin(th)
+            px, py = self._pos[i]
+            return x + (px * c - py * s), y + (px * s + py * c)
         if t >= self.t_close1:
             return self._slots[i]
         ox, oy = self._offs[i]
@@ -403,6 +410,8 @@ class TaskSim:
             rw[np.ix_(sc.robot_geoms, sc.wall_geoms)] = True
             rw[np.ix_(sc.wall_geoms, sc.robot_geoms)] = True
         self._rw = rw if len(sc.wall_geoms) else None
+        self._anchor = [(math.nan, math.nan)] * self.k  # see _near_wall
+        self._anchor_d = [math.nan] * self.k
         self._top0 = sc.object_rest_z + scfg.robot_height  # the rise test at ground height 0
         self._goal_box = tuple(float(v) for v in self.world.goal_geometry.bounds)
         self._metrics_n = 0  # samples folded into the metrics below
@@ -436,20 +445,25 @@ class TaskSim:
 
     def _advance(self, t_target: float) -> bool:
         """Physics with the current ``data.ctrl`` to ``t_target`` (s), sampling on the way."""
-        t_target = min(t_target, self.max_time)
+        if t_target > self.max_time:
+            t_target = self.max_time
         m, d, dt = self.model, self.data, self.dt
-        clock = time.perf_counter
-        while self.t < t_target - 1e-12 and not self.done:
-            t_next = min(t_target, self._next_sample)
-            n = max(1, int(round((t_next - self.t) / dt)))
+        step, clock = mujoco.mj_step, time.perf_counter
+        t = self.t
+        end = t_target - 1e-12
+        while t < end and not self.done:
+            ns = self._next_sample
+            n = int(round(((t_target if t_target < ns else ns) - t) / dt))
             p0 = clock()
-            mujoco.mj_step(m, d, nstep=n)
+            step(m, d, n if n > 1 else 1)
             self._physics += clock() - p0
-            self.t += n * dt
-            if self.t + 1e-12 >= self._next_sample:
-                self._next_sample += _SAMPLE
+            t += (n if n > 1 else 1) * dt
+            if t + 1e-12 >= ns:
+                self._next_sample = ns + _SAMPLE
+                self.t = t
                 self._monitor()
-        if not self.done and self.t >= self.max_time - 1e-12:
+        self.t = t
+        if not self.done and t >= self.max_time - 1e-12:
             self.done = True
         return self.done
 
@@ -476,10 +490,10 @@ class TaskSim:
         self._opose.append(pose)
         if not (math.isfinite(pose[0]) and math.isfinite(pose[1]) and math.isfinite(pose[2])):
             return self._stop("escaped", "the simulation became unstable")
-        if self._rw is not None and self.data.ncon:
+        if self._rw is not None and self._near_wall(ql) and self.data.ncon:
             con = self.data.contact
-            g = con.geom
-            if np.any(self._rw[g[:, 0], g[:, 1]] & (con.dist < -1e-3)):
+            dist = con.dist
+            if dist.min() < -1e-3 and np.any(self._rw[con.geom[:, 0], con.geom[:, 1]] & (dist < -1e-3)):
                 hits = self.scene.robot_wall_contacts(self.data)
                 if hits:
                     return self._stop("robot-wall collision",
@@ -522,6 +536,32 @@ class TaskSim:
             if t > ref.t_end + _END_GRACE:
                 return self._stop("jammed", f"not delivered {_END_GRACE:g} s after the reference ended")
         return None
+
+    def _near_wall(self, ql: list[float]) -> bool:
+        """Whether a robot's disk may overlap a wall (else no robot-wall contact exists).
+
+        The distance to a set is 1-Lipschitz: a robot that was ``D`` from the blocked
+        region at its anchor point and has moved ``u`` since is at least ``D - u`` from it.
+        While that bound exceeds ``r`` plus a millimetre for every robot, its disk (the
+        footprint of its collision cylinder) is off every wall, and MuJoCo has no contact
+        between them. Otherwise the robot's anchor is refreshed with an exact distance.
+        """
+        import shapely
+
+        anchor, dist = self._anchor, self._anchor_d
+        ox, oy, qx, qy = self._ox, self._oy, self._qx, self._qy
+        need = self.r + 1e-3
+        near = False
+        for i in range(self.k):
+            x, y = ox[i] + ql[qx[i]], oy[i] + ql[qy[i]]
+            ax, ay = anchor[i]
+            if dist[i] - math.hypot(x - ax, y - ay) > need:
+                continue
+            anchor[i] = (x, y)
+            dist[i] = float(shapely.distance(shapely.Point(x, y), self.world.blocked))
+            if not dist[i] > need:  # NaN positions are near too
+                near = True
+        return near
 
     def _series(self, i0: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return times (T,), robot centres (T, k, 2) and object poses (T, 3) from sample ``i0``."""
@@ -631,12 +671,13 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
 
     noise = cfg.noise
     vmax = cfg.max_speed
+    vmax2 = (vmax * (1 - 1e-9)) ** 2
     hypot = np.hypot  # numpy's (libm) hypot, as the array form used
     leader_mode = cfg.controller == "leader"
     leader = 0
     pos = ref.pos.tolist()
     ctrl = sim.data.ctrl
-    cmd = [0.0] * (2 * k)
+    ctrl[:2 * k] = 0.0
     ox, oy, qx, qy = sim._ox, sim._oy, sim._qx, sim._qy
     while not sim.done:
         t = sim.t
@@ -659,12 +700,13 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
                 ex, ey = normal_pair(i)
                 tx, ty = sx + ex, sy + ey
             vx, vy = (tx - x) / period, (ty - y) / period
-            sp = float(hypot(vx, vy))
-            if sp > vmax:
-                f = vmax / sp
-                vx, vy = vx * f, vy * f
-            cmd[2 * i], cmd[2 * i + 1] = vx, vy
+            if vx * vx + vy * vy >= vmax2:  # else |v| < vmax for sure (hypot within 1 ulp)
+                sp = float(hypot(vx, vy))
+                if sp > vmax:
+                    f = vmax / sp
+                    vx, vy = vx * f, vy * f
+            ctrl[2 * i] = vx
+            ctrl[2 * i + 1] = vy
             next_tick[i] += period
-        ctrl[:2 * k] = cmd
         sim._advance(min(next_tick))
     return sim.result()
