@@ -34,7 +34,8 @@ def test_gather_and_carry_deliver_without_touching_the_object_first(doorway_task
     last = res.object_pose[-1]
     assert doorway_task.world.in_goal(last[:2])
     again = run_task_episode(doorway_task, TaskEpisodeConfig(seed=3))
-    timing = {"wall_seconds": 0, "physics_seconds": 0, "real_time_factor": 0}
+    timing = {"wall_seconds": 0, "physics_seconds": 0, "setup_seconds": 0, "physics_share": 0,
+              "real_time_factor": 0}
     assert again.to_json() | timing == res.to_json() | timing
     assert np.array_equal(again.robot_xy, res.robot_xy)
 

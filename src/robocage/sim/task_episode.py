@@ -129,6 +129,8 @@ class TaskEpisodeResult:
     sim_seconds, wall_seconds : float
     physics_seconds : float
         Wall time (s) spent inside ``mj_step`` (the rest is control, monitor and recording).
+    setup_seconds : float
+        Wall time (s) of building the scene (included in ``wall_seconds``).
     times : ndarray, shape (T,)
     robot_xy : ndarray, shape (T, k, 2)
     object_pose : ndarray, shape (T, 3)
@@ -155,6 +157,12 @@ class TaskEpisodeResult:
     times: np.ndarray = field(repr=False)
     robot_xy: np.ndarray = field(repr=False)
     object_pose: np.ndarray = field(repr=False)
+    setup_seconds: float = 0.0
+
+    @property
+    def physics_share(self) -> float:
+        """Share of the episode loop's wall time (setup excluded) spent inside ``mj_step``."""
+        return self.physics_seconds / max(self.wall_seconds - self.setup_seconds, 1e-9)
 
     @property
     def real_time_factor(self) -> float:
@@ -172,6 +180,7 @@ class TaskEpisodeResult:
                 "max_formation_error": self.max_formation_error,
                 "eps_star_route": self.eps_star_route, "sim_seconds": self.sim_seconds,
                 "wall_seconds": self.wall_seconds, "physics_seconds": self.physics_seconds,
+                "setup_seconds": self.setup_seconds, "physics_share": self.physics_share,
                 "real_time_factor": self.real_time_factor}
 
 
@@ -377,6 +386,7 @@ class TaskSim:
         self.model = self.scene.model
         self.data = self.scene.make_data()
         self.dt = float(self.model.opt.timestep)
+        self._setup = time.perf_counter() - self._t_wall
         self.max_time = cfg.max_time if cfg.max_time is not None else self.ref.t_end + 30.0
         self.t = 0.0
         self.done = False
@@ -631,7 +641,8 @@ class TaskSim:
             max_formation_error=self._max_err if t >= ref.t_carry else None,
             eps_star_route=None if self.task.certificate is None else self.task.certificate.eps_star_min,
             sim_seconds=t, wall_seconds=time.perf_counter() - self._t_wall,
-            physics_seconds=self._physics, times=times, robot_xy=rxy, object_pose=opose)
+            physics_seconds=self._physics, times=times, robot_xy=rxy, object_pose=opose,
+            setup_seconds=self._setup)
 
 
 def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> TaskEpisodeResult:
