@@ -126,8 +126,9 @@ def test_gather_is_collision_free_and_never_touches_the_object(name, formation):
     shape, pos, nrm = formation
     k = len(pos)
     starts = world.robot_starts(k, shape, R)
-    g = plan_gather(world, shape, pos, nrm, R, starts)
+    g = plan_gather(world, shape, pos, nrm, R, starts, schedule="sequential")
     assert g.found, g.reason
+    assert g.schedule == "sequential" and g.schedule_note == ""
     obj = shape.to_shapely(world.object_pose)
     blocked = world.blocked
     where = {p.robot: np.asarray(starts[p.robot]) for p in g.paths}

@@ -2,9 +2,10 @@
 
 The references come from the task plan:
 
-* **gather**: each robot follows its approach path (robots one at a time, at the plan's
-  speed), waits at its standoff point, then all close in together to their slots;
-  after a settling second the carry starts;
+* **gather**: each robot follows its approach path at the plan's speed from the plan's
+  start time (all at once after their delays with the ``parallel`` schedule, one at a time
+  with the ``sequential`` one), waits at its standoff point, then all close in together to
+  their slots; after a settling second the carry starts;
 * **carry**: the object pose moves along the route (translations at ``speed``, turns in
   place at ``speed / R`` with ``R`` the footprint's radius, so its outermost point moves at
   ``speed``) and each robot's slot is the plan's robot position at that pose.
@@ -114,6 +115,8 @@ class TaskEpisodeResult:
         As configured.
     gather_time : float or None
         Simulated time (s) at which the close-in ended.
+    gather_schedule : str
+        The plan's approach schedule that was executed, ``parallel`` or ``sequential``.
     deliver_time : float or None
         Simulated time (s) from the start of the carry to delivery.
     path_length : float
@@ -158,6 +161,7 @@ class TaskEpisodeResult:
     robot_xy: np.ndarray = field(repr=False)
     object_pose: np.ndarray = field(repr=False)
     setup_seconds: float = 0.0
+    gather_schedule: str = "sequential"
 
     @property
     def physics_share(self) -> float:
@@ -174,6 +178,7 @@ class TaskEpisodeResult:
         return {"outcome": self.outcome, "escape_kind": self.escape_kind, "reason": self.reason,
                 "controller": self.controller, "period": self.period, "noise": self.noise,
                 "seed": self.seed, "gather_time": self.gather_time,
+                "gather_schedule": self.gather_schedule,
                 "deliver_time": self.deliver_time, "path_length": self.path_length,
                 "gather_displacement": self.gather_displacement,
                 "min_wall_clearance": self.min_wall_clearance,
@@ -642,7 +647,7 @@ class TaskSim:
             eps_star_route=None if self.task.certificate is None else self.task.certificate.eps_star_min,
             sim_seconds=t, wall_seconds=time.perf_counter() - self._t_wall,
             physics_seconds=self._physics, times=times, robot_xy=rxy, object_pose=opose,
-            setup_seconds=self._setup)
+            setup_seconds=self._setup, gather_schedule=getattr(self.task.gather, "schedule", "sequential"))
 
 
 def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> TaskEpisodeResult:

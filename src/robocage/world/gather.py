@@ -4,15 +4,28 @@ The slots are the plan's robot positions placed at the object's start pose. Each
 *standoff* point, ``standoff`` metres out along the slot's outward normal. The gather runs
 in two phases:
 
-1. **Approach**, one robot at a time (prioritised planning): each robot drives from its
-   start to its standoff point on a collision-free path that keeps its disk off the walls,
-   off the object dilated by a keep-out gap, and off every other robot where it stands (the
-   robots already gathered at their standoff points, the others at their starts). Robots
-   are assigned to slots by least total distance (Hungarian); the approach order is the
-   robots' distance to their standoff points, nearest first, and the next orders are tried
-   when a robot finds no path. Paths are searched on a grid (A*, with obstacles dilated by
-   half a grid diagonal so that grid moves are collision-free), shortened by string pulling
-   and every segment checked exactly (shapely distances).
+1. **Approach.** Each robot drives from its start to its standoff point on a
+   collision-free path that keeps its disk off the walls and off the object dilated by a
+   keep-out gap. Robots are assigned to slots by least total distance (Hungarian). Paths
+   are searched on a grid (A*, with obstacles dilated by half a grid diagonal so that grid
+   moves are collision-free), shortened by string pulling and every segment checked
+   exactly (shapely distances). Two schedules:
+
+   * ``parallel`` (the default): every robot's path also keeps off every other robot's start
+     and standoff point, so two robots can only meet while both move. All robots drive
+     at the same speed, each after its own delay: prioritised planning in the order of the
+     robots' distance to their standoff points, nearest first, each robot taking the least
+     delay (on a ``_DELAY_STEP`` grid) at which it stays ``2 r + _GAP / 2`` apart from every
+     robot scheduled before it, sampled every ``_GAP / (4 * speed)`` seconds (two robots
+     close by at most ``2 * speed * dt`` between samples, so they never come within
+     ``2 r``). Waiting for every earlier robot to arrive is always such a delay, so the
+     schedule exists whenever the paths do; every rotation of the order is tried and the
+     shortest schedule kept. The whole schedule is checked again on the sample grid.
+   * ``sequential``, one robot at a time: each path keeps off every other robot where it
+     stands (the robots already gathered at their standoff points, the others at their
+     starts); the next orders are tried when a robot finds no path. Used when asked for,
+     or when the parallel schedule finds no paths (``Gather.schedule`` says which, and
+     ``schedule_note`` why).
 2. **Close**: all robots move together, straight and at the same speed, from their standoff
    points to their slots. The plan checks this motion at fine steps: the robots stay at least
    ``2 r`` apart, off the walls, and off the object (so it is never touched, let alone pushed,
@@ -37,13 +50,17 @@ from ..errors import InvalidParameterError
 from ._grid import astar
 from .model import World, _ro, placed_geometry
 
-__all__ = ["RobotPath", "Gather", "plan_gather", "gather_slots"]
+__all__ = ["RobotPath", "Gather", "plan_gather", "gather_slots", "gather_positions", "SCHEDULES"]
 
 #: Gap (m) kept between two robots' edges, and between a robot and a wall, on the approach.
 _GAP = 0.02
 #: Samples of the close-in motion checked for contacts, and fractions certified.
 _CLOSE_SAMPLES = 200
 _CLOSE_CERTIFY = 11
+#: Grid (s) of the parallel schedule's delays.
+_DELAY_STEP = 0.1
+#: The gather schedules.
+SCHEDULES = ("parallel", "sequential")
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,10 +78,12 @@ class RobotPath:
     length : float
         Path length (m).
     start_time, end_time : float
-        When the robot moves (s), at the gather speed, robots one at a time.
+        When the robot moves (s), at the gather speed (it stands at its start before and at
+        its standoff point after).
     clearance_walls, clearance_object, clearance_robots : float
-        Least gap (m) of its disk to the walls, to the object, to the other robots (where
-        they stand while it moves).
+        Least gap (m) of its disk to the walls, to the object, to the other robots' disks
+        (``sequential``: where they stand while it moves; ``parallel``: over the whole
+        schedule, on its sample grid).
     """
 
     robot: int
@@ -97,13 +116,13 @@ class Gather:
     starts, standoffs, slots : ndarray, shape (k, 2)
         Per slot: the assigned robot's start, its standoff point, the slot (m, world).
     paths : tuple of RobotPath
-        In the order the robots move.
+        In the order the robots were scheduled.
     standoff : float
         Standoff distance (m) used.
     close_time : float
         Duration (s) of the close-in.
     gather_time : float
-        Total duration (s): approaches plus close-in.
+        Total duration (s): the approach (the last arrival) plus the close-in.
     displacement_margin : float
         Least robot-object gap (m) over the gather (approach and close-in); > 0: untouched.
     min_separation : float
@@ -113,6 +132,10 @@ class Gather:
     verdict, eps_star, eps_star_capped :
         Certificate of the formation at the slots.
     plan_seconds, certify_seconds : float
+    schedule : str
+        ``parallel`` or ``sequential`` (module docstring): the schedule used.
+    schedule_note : str
+        Why the sequential schedule was used when the parallel one was asked for ("" else).
     """
 
     found: bool
@@ -132,6 +155,18 @@ class Gather:
     eps_star_capped: bool
     plan_seconds: float
     certify_seconds: float
+    schedule: str = "sequential"
+    schedule_note: str = ""
+
+    def positions_at(self, t: Any) -> np.ndarray:
+        """Robot centres (m) per slot at plan time(s) ``t`` (s), shape ``(k, 2)`` or ``(T, k, 2)``.
+
+        Approach only (the robots stand at their standoff points after it); see
+        `gather_positions`.
+        """
+        wps = {p.slot: (p.waypoints, p.start_time, p.end_time) for p in self.paths}
+        return gather_positions([wps.get(i, (self.standoffs[i:i + 1], 0.0, 0.0))
+                                 for i in range(len(self.slots))], t)
 
     def to_json(self) -> dict:
         """Plain JSON."""
@@ -143,7 +178,8 @@ class Gather:
                 "min_separation": self.min_separation, "closed_at": self.closed_at,
                 "verdict": self.verdict, "eps_star": self.eps_star,
                 "eps_star_capped": self.eps_star_capped, "plan_seconds": self.plan_seconds,
-                "certify_seconds": self.certify_seconds}
+                "certify_seconds": self.certify_seconds, "schedule": self.schedule,
+                "schedule_note": self.schedule_note}
 
 
 def _place(points: np.ndarray, pose: Any) -> np.ndarray:
@@ -160,6 +196,76 @@ def gather_slots(world: World, robot_positions: Any, normals: Any,
     nrm = _place(np.asarray(normals, dtype=float), (0.0, 0.0, pose[2]))
     nrm = nrm / np.hypot(nrm[:, 0], nrm[:, 1])[:, None]
     return slots, slots + standoff * nrm
+
+
+def gather_positions(paths: Any, t: Any) -> np.ndarray:
+    """Positions (m) of robots moving at constant speed along polylines, at time(s) ``t``.
+
+    Parameters
+    ----------
+    paths : sequence of (waypoints (M, 2), start_time, end_time)
+        Each robot stands at ``waypoints[0]`` until ``start_time`` (s), moves along the
+        polyline at constant speed and stands at ``waypoints[-1]`` from ``end_time`` on.
+    t : float or array_like, shape (T,)
+
+    Returns
+    -------
+    ndarray, shape (k, 2) or (T, k, 2)
+    """
+    ts = np.asarray(t, dtype=float)
+    tt = ts.reshape(-1)
+    out = np.empty((len(tt), len(paths), 2))
+    for j, (wp, t0, t1) in enumerate(paths):
+        w = np.asarray(wp, dtype=float).reshape(-1, 2)
+        cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(w, axis=0).T))])
+        if len(w) == 1 or cum[-1] <= 0 or t1 <= t0:
+            out[:, j] = np.where((tt >= t1)[:, None], w[-1], w[0])
+            continue
+        s = np.clip((tt - t0) / (t1 - t0), 0.0, 1.0) * cum[-1]
+        out[:, j, 0] = np.interp(s, cum, w[:, 0])
+        out[:, j, 1] = np.interp(s, cum, w[:, 1])
+    return out.reshape(ts.shape + (len(paths), 2))
+
+
+def _min_separation(pos: np.ndarray) -> float:
+    """Least distance (m) between two robots over samples ``pos`` (T, k, 2)."""
+    k = pos.shape[1]
+    if k < 2 or len(pos) == 0:
+        return math.inf
+    ii, jj = np.triu_indices(k, 1)
+    return float(np.hypot(*(pos[:, ii] - pos[:, jj]).transpose(2, 0, 1)).min())
+
+
+def _parallel_schedule(wps: dict, order: list, r: float, speed: float) -> tuple[dict, float]:
+    """Delays (s) per slot for paths ``wps`` (slot -> (M, 2)) in priority ``order``.
+
+    Returns the delays and the makespan (s). See the module docstring.
+    """
+    need = 2 * r + _GAP / 2
+    dt = _GAP / (4 * speed)
+    dur = {s: float(np.sum(np.hypot(*np.diff(w, axis=0).T))) / speed for s, w in wps.items()}
+    delays: dict = {}
+    for slot in order:
+        horizon = max((delays[q] + dur[q] for q in delays), default=0.0)
+        tau = 0.0
+        while tau < horizon and delays:
+            t = np.arange(tau, tau + dur[slot] + dt, dt)
+            mine = gather_positions([(wps[slot], tau, tau + dur[slot])], t)[:, 0]
+            ok = True
+            for q, tq in delays.items():
+                lo, hi = max(tau, tq), min(tau + dur[slot], tq + dur[q])
+                if hi < lo:
+                    continue  # never both moving: the paths avoid each other's start and standoff
+                sel = (t >= lo - dt) & (t <= hi + dt)
+                other = gather_positions([(wps[q], tq, tq + dur[q])], t[sel])[:, 0]
+                if np.hypot(*(mine[sel] - other).T).min() < need:
+                    ok = False
+                    break
+            if ok:
+                break
+            tau = min(horizon, tau + _DELAY_STEP)
+        delays[slot] = tau
+    return delays, max((delays[q] + dur[q] for q in delays), default=0.0)
 
 
 def _path_2d(free_geom: Any, start: np.ndarray, goal: np.ndarray, bounds: tuple,
@@ -214,10 +320,114 @@ def _path_2d(free_geom: Any, start: np.ndarray, goal: np.ndarray, bounds: tuple,
     return res
 
 
+def _plan_sequential(world: World, st: np.ndarray, offs: np.ndarray, robot_of: np.ndarray,  # noqa: PLR0913
+                     base_order: list, fixed: Any, walls: Any, obj: Any, r: float, step: float,
+                     speed: float) -> tuple[list, float] | str:
+    """One robot at a time (module docstring): the paths and the least object gap, or why not."""
+    import shapely
+
+    k = len(st)
+    reason = "no order of the robots finds every approach path"
+    paths: list = []
+    for rot in range(k):
+        order = base_order[rot:] + base_order[:rot]
+        where = {int(robot_of[s]): st[robot_of[s]] for s in range(k)}  # robot -> current position
+        paths = []
+        failed = False
+        for slot in order:
+            rb = int(robot_of[slot])
+            others = [shapely.Point(p).buffer(2 * r + _GAP, quad_segs=8)
+                      for q, p in where.items() if q != rb]
+            geom = shapely.union_all([fixed, *others])
+            shapely.prepare(geom)
+            wp = _path_2d(geom, st[rb], offs[slot], world.bounds, step)
+            if wp is None:
+                failed = True
+                reason = (f"robot {rb} finds no path from {np.round(st[rb], 3).tolist()} to its "
+                          f"standoff point {np.round(offs[slot], 3).tolist()}")
+                break
+            paths.append((rb, int(slot), wp))
+            where[rb] = offs[slot]
+        if not failed:
+            break
+    else:
+        return reason
+    # timing and exact clearances of the approach
+    out = []
+    tcur = 0.0
+    where = {int(robot_of[s]): st[robot_of[s]] for s in range(k)}
+    margin = np.inf
+    for rb, slot, wp in paths:
+        line = shapely.LineString(wp) if len(wp) > 1 else shapely.Point(wp[0])
+        length = float(np.sum(np.hypot(*np.diff(wp, axis=0).T))) if len(wp) > 1 else 0.0
+        cw = float(line.distance(walls)) - r
+        co = float(line.distance(obj)) - r
+        others = [np.asarray(p) for q, p in where.items() if q != rb]
+        cr = min(float(line.distance(shapely.Point(p))) - 2 * r for p in others) if others else math.inf
+        margin = min(margin, co)
+        out.append(RobotPath(rb, slot, _ro(wp), length, tcur, tcur + length / speed, cw, co, cr))
+        tcur += length / speed
+        where[rb] = offs[slot]
+    return out, float(margin)
+
+
+def _plan_parallel(world: World, st: np.ndarray, offs: np.ndarray, robot_of: np.ndarray,  # noqa: PLR0913
+                   base_order: list, fixed: Any, walls: Any, obj: Any, r: float, step: float,
+                   speed: float) -> tuple[list, float] | str:
+    """All robots at once, each after its delay (module docstring), or why not."""
+    import shapely
+
+    k = len(st)
+    slot_of = np.empty(k, dtype=int)
+    slot_of[robot_of] = np.arange(k)
+    wps: dict = {}
+    for slot in range(k):
+        rb = int(robot_of[slot])
+        others = [shapely.Point(p).buffer(2 * r + _GAP, quad_segs=8) for q in range(k) if q != rb
+                  for p in (st[q], offs[slot_of[q]])]
+        geom = shapely.union_all([fixed, *others])
+        shapely.prepare(geom)
+        wp = _path_2d(geom, st[rb], offs[slot], world.bounds, step)
+        if wp is None:
+            return (f"robot {rb} finds no path from {np.round(st[rb], 3).tolist()} to its standoff "
+                    f"point {np.round(offs[slot], 3).tolist()} around the other robots' starts and "
+                    "standoff points")
+        wps[slot] = wp
+    best: tuple | None = None
+    for rot in range(k):
+        order = [int(s) for s in base_order[rot:] + base_order[:rot]]
+        delays, span = _parallel_schedule(wps, order, r, speed)
+        if best is None or span < best[2] - 1e-9:
+            best = (order, delays, span)
+    assert best is not None
+    order, delays, span = best
+    length = {s: float(np.sum(np.hypot(*np.diff(w, axis=0).T))) for s, w in wps.items()}
+    # the whole schedule on the sample grid
+    t = np.arange(0.0, span + _GAP / (4 * speed), _GAP / (4 * speed))
+    spec = [(wps[s], delays[s], delays[s] + length[s] / speed) for s in range(k)]
+    pos = gather_positions(spec, t)
+    if _min_separation(pos) < 2 * r + _GAP / 2 - 1e-9:
+        return "the delays found leave two robots too close"
+    out = []
+    margin = np.inf
+    for slot in order:
+        wp = wps[slot]
+        line = shapely.LineString(wp) if len(wp) > 1 else shapely.Point(wp[0])
+        cw = float(line.distance(walls)) - r
+        co = float(line.distance(obj)) - r
+        d = np.hypot(*(pos[:, [q for q in range(k) if q != slot]] - pos[:, slot:slot + 1]).transpose(2, 0, 1))
+        cr = float(d.min()) - 2 * r if k > 1 else math.inf
+        margin = min(margin, co)
+        out.append(RobotPath(int(robot_of[slot]), slot, _ro(wp), length[slot], delays[slot],
+                             delays[slot] + length[slot] / speed, cw, co, cr))
+    return out, float(margin)
+
+
 def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  # noqa: PLR0913
                 robot_radius: float,
                 starts: Any, *, standoff: float = 0.3, speed: float = 0.3, close_speed: float = 0.05,
-                step: float = 0.05, keep_out: float | None = None, certify: bool = True) -> Gather:
+                step: float = 0.05, keep_out: float | None = None, certify: bool = True,
+                schedule: str = "parallel") -> Gather:
     """Plan the gather (module docstring).
 
     Parameters
@@ -245,6 +455,9 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
     certify : bool
         Certify the cage as it closes (``check_cage`` at fractions of the close-in and
         ``cage_tolerance`` at the slots).
+    schedule : {"parallel", "sequential"}
+        The approach schedule (module docstring); ``parallel`` falls back to
+        ``sequential`` when it finds no paths.
 
     Returns
     -------
@@ -260,6 +473,9 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
     st = np.asarray(starts, dtype=float).reshape(-1, 2)
     if len(st) != k:
         raise InvalidParameterError(f"gather needs {k} starts, got {len(st)}")
+    if schedule not in SCHEDULES:
+        raise InvalidParameterError(f"gather schedule must be one of {', '.join(SCHEDULES)}, "
+                                    f"got {schedule!r}")
     for name, v in (("standoff", standoff), ("speed", speed), ("close_speed", close_speed), ("step", step)):
         if not (v > 0 and math.isfinite(v)):
             raise InvalidParameterError(f"gather {name} must be > 0, got {v!r}")
@@ -302,48 +518,23 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
     walls_r = walls.buffer(r + _GAP, quad_segs=8)
     obj_r = obj.buffer(r + ko, quad_segs=16)
     fixed = shapely.union_all([walls_r, obj_r])
-    reason = "no order of the robots finds every approach path"
-    paths: list = []
-    for rot in range(k):
-        order = base_order[rot:] + base_order[:rot]
-        where = {int(robot_of[s]): st[robot_of[s]] for s in range(k)}  # robot -> current position
-        paths = []
-        failed = False
-        for slot in order:
-            rb = int(robot_of[slot])
-            others = [shapely.Point(p).buffer(2 * r + _GAP, quad_segs=8)
-                      for q, p in where.items() if q != rb]
-            geom = shapely.union_all([fixed, *others])
-            shapely.prepare(geom)
-            wp = _path_2d(geom, st[rb], offs[slot], world.bounds, step)
-            if wp is None:
-                failed = True
-                reason = (f"robot {rb} finds no path from {np.round(st[rb], 3).tolist()} to its "
-                          f"standoff point {np.round(offs[slot], 3).tolist()}")
-                break
-            paths.append((rb, int(slot), wp))
-            where[rb] = offs[slot]
-        if not failed:
-            break
-    else:
-        return fail(reason, slots, offs, st[robot_of])
-
-    # timing and exact clearances of the approach
-    out = []
-    tcur = 0.0
-    where = {int(robot_of[s]): st[robot_of[s]] for s in range(k)}
+    out: list = []
     margin = np.inf
-    for rb, slot, wp in paths:
-        line = shapely.LineString(wp) if len(wp) > 1 else shapely.Point(wp[0])
-        length = float(np.sum(np.hypot(*np.diff(wp, axis=0).T))) if len(wp) > 1 else 0.0
-        cw = float(line.distance(walls)) - r
-        co = float(line.distance(obj)) - r
-        others = [np.asarray(p) for q, p in where.items() if q != rb]
-        cr = min(float(line.distance(shapely.Point(p))) - 2 * r for p in others) if others else math.inf
-        margin = min(margin, co)
-        out.append(RobotPath(rb, slot, _ro(wp), length, tcur, tcur + length / speed, cw, co, cr))
-        tcur += length / speed
-        where[rb] = offs[slot]
+    used, note = "sequential", ""
+    if schedule == "parallel":
+        par = _plan_parallel(world, st, offs, robot_of, base_order, fixed, walls, obj, r, step, speed)
+        if isinstance(par, str):
+            note = f"parallel schedule: {par}; sequential used"
+        else:
+            out, margin = par
+            used = "parallel"
+    if used == "sequential":
+        seq = _plan_sequential(world, st, offs, robot_of, base_order, fixed, walls, obj, r, step,
+                               speed)
+        if isinstance(seq, str):
+            return fail(seq, slots, offs, st[robot_of])
+        out, margin = seq
+    tcur = max((p.end_time for p in out), default=0.0)
 
     # close-in: all together, straight, same speed
     s = np.linspace(0.0, 1.0, _CLOSE_SAMPLES + 1)
@@ -362,7 +553,7 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
                "two robots touch" if sep < 0 else "a robot touches the object")
         return Gather(False, f"the close-in fails: {why}", _ro(st[robot_of]), _ro(offs), _ro(slots),
                       tuple(out), d, close_time, tcur + close_time, margin, sep, None, "uncertain",
-                      None, False, plan_s, 0.0)
+                      None, False, plan_s, 0.0, used, note)
     verdict, eps, capped, closed_at = "uncertain", None, False, None
     t1 = time.perf_counter()
     if certify:
@@ -385,4 +576,5 @@ def plan_gather(world: World, shape: Any, robot_positions: Any, normals: Any,  #
         capped = bool(tol.eps_star_capped)
     cert_s = time.perf_counter() - t1
     return Gather(True, "", _ro(st[robot_of]), _ro(offs), _ro(slots), tuple(out), d, close_time,
-                  tcur + close_time, margin, sep, closed_at, verdict, eps, capped, plan_s, cert_s)
+                  tcur + close_time, margin, sep, closed_at, verdict, eps, capped, plan_s, cert_s,
+                  used, note)

@@ -136,7 +136,7 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
               formation_error: float = 0.02, standoff: float = 0.3, step: float = 0.05,
               headings: int = 36, rotate: str = "auto", alternatives: bool = True,
               certify: bool = True, spacing: float = 0.1, plan: Any = None,
-              route_planner: str = "grid") -> TaskPlan:
+              route_planner: str = "grid", gather_schedule: str = "parallel") -> TaskPlan:
     """Plan the whole task in ``world`` (module docstring).
 
     Parameters
@@ -153,6 +153,9 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
         the certificate compares eps* with it.
     standoff : float
         Gather standoff (m), see `plan_gather`.
+    gather_schedule : {"parallel", "sequential"}
+        The robots' approach schedule, see `plan_gather` (``parallel`` falls back to
+        ``sequential``; ``TaskPlan.gather.schedule`` says which was used).
     step, headings, rotate :
         Route grid (see `plan_route`); ``step`` is also the gather grid.
     route_planner : str
@@ -184,7 +187,7 @@ def plan_task(world: World, shape: Any, *, robot_count: int | None = None,  # no
             first, pl, route = route, alt, alt_route
     starts = world.robot_starts(pl.robot_count, pl.shape, pl.robot_radius)
     gather = plan_gather(world, pl.shape, pl.robot_positions, pl.normals, pl.robot_radius, starts,
-                         standoff=standoff, step=step, certify=certify)
+                         standoff=standoff, step=step, certify=certify, schedule=gather_schedule)
     cert = None
     if route.found and certify:
         cert = certify_route(world, pl.shape, pl.robot_positions, pl.robot_radius, route.poses,
