@@ -97,7 +97,8 @@ def format_task(task: Any) -> str:
     g = task.gather
     if g is not None:
         if g.found:
-            lines.append(f"gather: {len(g.paths)} robots, one at a time, to standoff points "
+            how = "in parallel" if g.schedule == "parallel" else "one at a time"
+            lines.append(f"gather: {len(g.paths)} robots, {how}, to standoff points "
                          f"{g.standoff:g} m out, then close in together; {g.gather_time:.1f} s; "
                          f"least robot-object gap {g.displacement_margin:.4f} m (object untouched), "
                          f"least robot gap in the close-in {g.min_separation:.4f} m")
