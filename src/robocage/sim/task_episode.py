@@ -467,12 +467,22 @@ class TaskSim:
         t = self.t
         end = t_target - 1e-12
         while t < end and not self.done:
+            # the steps to the next sample or to the target, rounded to the physics step: a
+            # rounding that falls short of the target adds one more step. Nothing is decided
+            # between them, so they run as one mj_step call (the clock adds them one by one,
+            # as stepping them one call at a time would)
             ns = self._next_sample
-            n = int(round(((t_target if t_target < ns else ns) - t) / dt))
+            total = 0
+            while True:
+                n = int(round(((t_target if t_target < ns else ns) - t) / dt))
+                n = n if n > 1 else 1
+                total += n
+                t += n * dt
+                if t + 1e-12 >= ns or not t < end:
+                    break
             p0 = clock()
-            step(m, d, n if n > 1 else 1)
+            step(m, d, total)
             self._physics += clock() - p0
-            t += (n if n > 1 else 1) * dt
             if t + 1e-12 >= ns:
                 self._next_sample = ns + _SAMPLE
                 self.t = t
