@@ -2,71 +2,113 @@
 
 Goal (issue 23): the simulation of the whole task runs at >= 50x real time with walls, and
 within 10% of raw physics: the episode loop (controllers, per-robot clocks, monitor,
-recording) costs at most ~10% on top of ``mj_step``, i.e. >= ~90% of its time is inside
-``mj_step``. For the paper's triangle (paper:b) in each packaged world:
+recording) costs at most ~10% on top of ``mj_step``. For the paper's triangle (paper:b) in
+each packaged world, both controllers (virtual, leader) at 64, 128 and 256 ms with 1 cm
+control error (seed 0):
 
-* ``rows`` - both controllers (virtual, leader) at 64, 128 and 256 ms, control error 1 cm,
-  best of ``REPEATS``: ``physics_share`` (wall time inside ``mj_step`` over the episode
-  loop's wall time, scene build excluded; both clocks in the same process and the same
-  run, so a busy machine slows both alike), ``real_time_factor`` (simulated seconds per
-  CPU second of the whole episode, scene build included), ``setup_seconds``;
-* ``raw`` (64 ms virtual only) - bare ``mj_step`` for the same number of physics steps on
-  the same model (robots holding still: fewer contacts than the task, so a low
-  baseline) and ``overhead`` = (episode CPU - raw CPU) / raw CPU.
+* ``episode_cpu_s`` - process CPU time of `run_task_episode` (scene build and result
+  included), best of ``REPEATS``;
+* ``raw_cpu_s`` - **raw physics of the same episode**: the episode's own sequence of
+  ``mj_step`` calls (step counts and the controls set before each) recorded once, then
+  replayed on a fresh ``MjData`` in a bare loop, best of ``REPEATS``; the replay ends in
+  the episode's final state bit for bit (``replay_identical``), so it is the same physics
+  (contacts included), without the controllers, clocks, monitor and recording;
+* ``overhead`` = episode / raw - 1 (goal <= ~0.10) and ``raw_share`` = raw / episode;
+* ``physics_share`` - the episode's own measure (wall time inside ``mj_step`` over the
+  loop's wall time), which a busy machine makes noisy;
+* ``real_time_factor`` - simulated seconds per CPU second of the episode.
+
+CPU times, in the same process, so the ratio does not depend on how busy the machine is.
 """
 
 from __future__ import annotations
 
 import time
 
-REPEATS = 2
+import numpy as np
+
+REPEATS = 3
 PERIODS = (0.064, 0.128, 0.256)
 
 
-def main() -> dict:
+def _recorded(task, cfg):
+    """The episode with its mj_step calls recorded: (result, [(nstep, ctrl)], final qpos)."""
+    from robocage.sim import task_episode as te
+
+    real = te.mujoco
+    calls: list = []
+    final: list = []
+
+    class _Recorder:
+        def __getattr__(self, name):
+            return getattr(real, name)
+
+        @staticmethod
+        def mj_step(m, d, nstep=1):
+            calls.append((nstep, d.ctrl.copy()))
+            real.mj_step(m, d, nstep)
+            final[:] = [d.qpos.copy()]
+
+    te.mujoco = _Recorder()
+    try:
+        res = te.run_task_episode(task, cfg)
+    finally:
+        te.mujoco = real
+    return res, calls, final[0]
+
+
+def _replay(scene, calls) -> tuple[float, np.ndarray]:
     import mujoco
 
-    from robocage.sim.task_episode import TaskEpisodeConfig, run_task_episode
-    from robocage.sim.world_scene import build_world_scene
+    d = scene.make_data()
+    m = scene.model
+    step = mujoco.mj_step
+    ctrl = d.ctrl
+    c0 = time.process_time()
+    for n, c in calls:
+        ctrl[:] = c
+        step(m, d, n)
+    return time.process_time() - c0, d.qpos.copy()
+
+
+def main() -> dict:
+    from robocage.sim.task_episode import TaskEpisodeConfig, TaskSim, run_task_episode
     from robocage.world import load_world, world_names
     from robocage.world.task import plan_task
 
-    rows, raw = [], []
+    rows = []
     for name in world_names():
         task = plan_task(load_world(name), "paper:b")
         for controller in ("virtual", "leader"):
             for period in PERIODS:
-                best: dict = {}
+                cfg = TaskEpisodeConfig(controller=controller, period=period, noise=0.01, seed=0)
+                _, calls, q_rec = _recorded(task, cfg)
+                scene = TaskSim(task, cfg).scene
+                ep_cpu, raw_cpu, share = np.inf, np.inf, 0.0
+                final = None
                 for _ in range(REPEATS):
                     c0 = time.process_time()
-                    r = run_task_episode(task, TaskEpisodeConfig(controller=controller, period=period,
-                                                                 noise=0.01, seed=0))
-                    cpu = time.process_time() - c0
-                    if not best or r.physics_share > best["physics_share"]:
-                        best = {"world": name, "controller": controller, "period": period,
-                                "outcome": r.outcome, "sim_seconds": r.sim_seconds,
-                                "episode_cpu_s": cpu, "physics_share": r.physics_share,
-                                "setup_seconds": r.setup_seconds,
-                                "real_time_factor": r.sim_seconds / cpu}
-                rows.append(best)
-                print(f"{name:14s} {controller:7s} {period * 1000:3.0f} ms {best['outcome']:10s} "
-                      f"{best['sim_seconds']:6.1f} s simulated, {best['real_time_factor']:4.0f}x real "
-                      f"time, in mj_step {best['physics_share']:.1%} of the loop", flush=True)
-        first = next(r for r in rows if r["world"] == name)
-        scene = build_world_scene(task.world, task.plan.shape, task.gather.starts)
-        steps = int(round(first["sim_seconds"] / scene.model.opt.timestep))
-        phys = float("inf")
-        for _ in range(REPEATS):
-            data = scene.make_data()
-            c0 = time.process_time()
-            mujoco.mj_step(scene.model, data, nstep=steps)
-            phys = min(phys, time.process_time() - c0)
-        raw.append({"world": name, "physics_cpu_s": phys, "episode_cpu_s": first["episode_cpu_s"],
-                    "overhead": (first["episode_cpu_s"] - phys) / phys})
-    shares = [r["physics_share"] for r in rows]
-    out = {"rows": rows, "raw": raw, "min_physics_share": min(shares),
-           "mean_physics_share": sum(shares) / len(shares),
-           "min_real_time_factor": min(r["real_time_factor"] for r in rows)}
-    print(f"in mj_step: min {out['min_physics_share']:.1%}, mean {out['mean_physics_share']:.1%}; "
+                    r = run_task_episode(task, cfg)
+                    ep_cpu = min(ep_cpu, time.process_time() - c0)
+                    share = max(share, r.physics_share)
+                    rc, final = _replay(scene, calls)
+                    raw_cpu = min(raw_cpu, rc)
+                row = {"world": name, "controller": controller, "period": period,
+                       "outcome": r.outcome, "sim_seconds": r.sim_seconds, "mj_step_calls": len(calls),
+                       "episode_cpu_s": ep_cpu, "raw_cpu_s": raw_cpu,
+                       "overhead": ep_cpu / raw_cpu - 1, "raw_share": raw_cpu / ep_cpu,
+                       "physics_share": share, "real_time_factor": r.sim_seconds / ep_cpu,
+                       "replay_identical": bool(np.array_equal(final, q_rec))}
+                rows.append(row)
+                print(f"{name:14s} {controller:7s} {period * 1000:3.0f} ms {row['outcome']:10s} "
+                      f"{row['sim_seconds']:5.1f} s simulated, {row['real_time_factor']:4.0f}x real time, "
+                      f"episode {ep_cpu:.3f} s CPU vs raw physics {raw_cpu:.3f} s: overhead "
+                      f"{row['overhead']:+.1%} (in mj_step {share:.1%} of the loop's wall time)"
+                      f"{'' if row['replay_identical'] else ' REPLAY DIFFERS'}", flush=True)
+    over = [r["overhead"] for r in rows]
+    out = {"rows": rows, "max_overhead": max(over), "mean_overhead": sum(over) / len(over),
+           "min_real_time_factor": min(r["real_time_factor"] for r in rows),
+           "all_replays_identical": all(r["replay_identical"] for r in rows)}
+    print(f"overhead over raw physics: max {out['max_overhead']:+.1%}, mean {out['mean_overhead']:+.1%}; "
           f"real time factor >= {out['min_real_time_factor']:.0f}x", flush=True)
     return out

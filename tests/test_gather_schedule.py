@@ -41,8 +41,8 @@ def positions(paths, k, standoffs, t):
     return out
 
 
-@pytest.mark.parametrize("name,formation", [("cluttered", BOX), ("doorway", TRIANGLE),
-                                            ("paper-ridge", TRIANGLE)])
+@pytest.mark.parametrize("name,formation", [("cluttered", BOX), ("corridor-turn", BOX),
+                                            ("doorway", TRIANGLE), ("paper-ridge", TRIANGLE)])
 def test_parallel_gather_keeps_robots_apart_and_off_the_object(name, formation):
     world = load_world(name)
     shape, pos, nrm = formation
@@ -99,3 +99,16 @@ def test_sequential_fallback_says_why(monkeypatch):
     assert all(b[0] >= a[1] - 1e-12 for a, b in zip(ends, ends[1:]))  # one at a time
     with pytest.raises(InvalidParameterError, match="schedule"):
         plan_gather(world, shape, pos, nrm, R, starts, schedule="together")
+
+
+def test_a_path_over_a_standoff_point_is_scheduled_before_the_robot_parks_there():
+    # robot 1 drives through robot 0's standoff point (0, 0) at t = 8 / 0.3 s; robot 0 may only
+    # arrive there after it has passed, and if robot 0 goes first nothing can fix it
+    wps = {0: np.array([[0.0, -4.0], [0.0, 0.0]]), 1: np.array([[-8.0, 0.0], [2.0, 0.0]])}
+    assert _parallel_schedule(wps, [0, 1], R, 0.3) == (None, float("inf"))
+    delays, span = _parallel_schedule(wps, [1, 0], R, 0.3)
+    assert delays[1] == 0.0 and delays[0] > 0.0
+    t = np.arange(0.0, span + DT, DT)
+    a = np.column_stack([0 * t, np.clip((t - delays[0]) * 0.3, 0, 4) - 4])
+    b = np.column_stack([np.clip(t * 0.3, 0, 10) - 8, 0 * t])
+    assert np.hypot(*(a - b).T).min() >= 2 * R

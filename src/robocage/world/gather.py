@@ -12,15 +12,18 @@ in two phases:
    exactly (shapely distances). Two schedules:
 
    * ``parallel`` (the default): every robot's path also keeps off every other robot's start
-     and standoff point, so two robots can only meet while both move. All robots drive
-     at the same speed, each after its own delay: prioritised planning in the order of the
-     robots' distance to their standoff points, nearest first, each robot taking the least
-     delay (on a ``_DELAY_STEP`` grid) at which it stays ``2 r + _GAP / 2`` apart from every
-     robot scheduled before it, sampled every ``_GAP / (4 * speed)`` seconds (two robots
-     close by at most ``2 * speed * dt`` between samples, so they never come within
-     ``2 r``). Waiting for every earlier robot to arrive is always such a delay, so the
-     schedule exists whenever the paths do; every rotation of the order is tried and the
-     shortest schedule kept. The whole schedule is checked again on the sample grid.
+     and standoff point where it can (else off their standoff points only, else off the
+     walls and the object only). All robots drive at the same speed, each after its own
+     delay: prioritised planning in the order of the robots' distance to their standoff
+     points, nearest first, each robot taking the least delay (on a ``_DELAY_STEP`` grid,
+     up to the last arrival of the robots before it) at which it stays ``2 r + _GAP / 2``
+     apart from every robot scheduled before it over the whole gather (waiting at their
+     starts, moving, standing at their standoff points), sampled every
+     ``_GAP / (4 * speed)`` seconds (two robots close in by at most ``2 * speed * dt``
+     between samples, so they never come within ``2 r``). With the first kind of paths,
+     waiting for every earlier robot is always such a delay. Every rotation of the order is
+     tried and the shortest schedule kept; the whole schedule is checked again on the
+     sample grid.
    * ``sequential``, one robot at a time: each path keeps off every other robot where it
      stands (the robots already gathered at their standoff points, the others at their
      starts); the next orders are tried when a robot finds no path. Used when asked for,
@@ -236,10 +239,12 @@ def _min_separation(pos: np.ndarray) -> float:
     return float(np.hypot(*(pos[:, ii] - pos[:, jj]).transpose(2, 0, 1)).min())
 
 
-def _parallel_schedule(wps: dict, order: list, r: float, speed: float) -> tuple[dict, float]:
+def _parallel_schedule(wps: dict, order: list, r: float, speed: float) -> tuple[dict | None, float]:
     """Delays (s) per slot for paths ``wps`` (slot -> (M, 2)) in priority ``order``.
 
-    Returns the delays and the makespan (s). See the module docstring.
+    Returns the delays and the makespan (s), or ``(None, inf)`` when a robot finds no delay
+    up to the last arrival of the robots before it (possible only when a path crosses
+    another robot's start). See the module docstring.
     """
     need = 2 * r + _GAP / 2
     dt = _GAP / (4 * speed)
@@ -248,21 +253,15 @@ def _parallel_schedule(wps: dict, order: list, r: float, speed: float) -> tuple[
     for slot in order:
         horizon = max((delays[q] + dur[q] for q in delays), default=0.0)
         tau = 0.0
-        while tau < horizon and delays:
-            t = np.arange(tau, tau + dur[slot] + dt, dt)
+        while delays:
+            # the whole time, standing included: a path may cross a waiting robot's start
+            t = np.arange(0.0, max(horizon, tau + dur[slot]) + 2 * dt, dt)
             mine = gather_positions([(wps[slot], tau, tau + dur[slot])], t)[:, 0]
-            ok = True
-            for q, tq in delays.items():
-                lo, hi = max(tau, tq), min(tau + dur[slot], tq + dur[q])
-                if hi < lo:
-                    continue  # never both moving: the paths avoid each other's start and standoff
-                sel = (t >= lo - dt) & (t <= hi + dt)
-                other = gather_positions([(wps[q], tq, tq + dur[q])], t[sel])[:, 0]
-                if np.hypot(*(mine[sel] - other).T).min() < need:
-                    ok = False
-                    break
-            if ok:
+            others = gather_positions([(wps[q], tq, tq + dur[q]) for q, tq in delays.items()], t)
+            if np.hypot(*(others - mine[:, None]).transpose(2, 0, 1)).min() >= need:
                 break
+            if tau >= horizon:
+                return None, math.inf
             tau = min(horizon, tau + _DELAY_STEP)
         delays[slot] = tau
     return delays, max((delays[q] + dur[q] for q in delays), default=0.0)
@@ -383,23 +382,31 @@ def _plan_parallel(world: World, st: np.ndarray, offs: np.ndarray, robot_of: np.
     wps: dict = {}
     for slot in range(k):
         rb = int(robot_of[slot])
-        others = [shapely.Point(p).buffer(2 * r + _GAP, quad_segs=8) for q in range(k) if q != rb
-                  for p in (st[q], offs[slot_of[q]])]
-        geom = shapely.union_all([fixed, *others])
-        shapely.prepare(geom)
-        wp = _path_2d(geom, st[rb], offs[slot], world.bounds, step)
+        wp = None
+        # around the others' starts and standoff points; else around their standoff points only,
+        # else around the walls and the object only (then the delays keep it off robots still
+        # waiting at their starts or already standing at their standoff points)
+        for avoid in ((st, offs), (offs,), ()):
+            others = [shapely.Point(pts[slot_of[q]] if pts is offs else pts[q]).buffer(
+                2 * r + _GAP, quad_segs=8) for q in range(k) if q != rb for pts in avoid]
+            geom = shapely.union_all([fixed, *others])
+            shapely.prepare(geom)
+            wp = _path_2d(geom, st[rb], offs[slot], world.bounds, step)
+            if wp is not None:
+                break
         if wp is None:
             return (f"robot {rb} finds no path from {np.round(st[rb], 3).tolist()} to its standoff "
-                    f"point {np.round(offs[slot], 3).tolist()} around the other robots' starts and "
-                    "standoff points")
+                    f"point {np.round(offs[slot], 3).tolist()}")
         wps[slot] = wp
     best: tuple | None = None
     for rot in range(k):
         order = [int(s) for s in base_order[rot:] + base_order[:rot]]
         delays, span = _parallel_schedule(wps, order, r, speed)
-        if best is None or span < best[2] - 1e-9:
+        if delays is not None and (best is None or span < best[2] - 1e-9):
             best = (order, delays, span)
-    assert best is not None
+    if best is None:
+        return ("no order of delays keeps the robots apart (a path crosses a robot waiting at its "
+                "start or standing at its standoff point)")
     order, delays, span = best
     length = {s: float(np.sum(np.hypot(*np.diff(w, axis=0).T))) for s, w in wps.items()}
     # the whole schedule on the sample grid
