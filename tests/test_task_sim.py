@@ -81,3 +81,29 @@ def test_cli_task_simulate_and_video(tmp_path, capsys):
     schema.validate(doc, "task")
     assert doc["episode"]["outcome"] == "delivered"
     assert video.stat().st_size > 10_000
+
+
+def test_fast_monitor_paths_agree_with_their_exact_forms(doorway_task):
+    import math
+
+    import shapely
+
+    from robocage.sim.task_episode import TaskSim, _hull_contains, _hull_contains_xy
+
+    sim = TaskSim(doorway_task)
+    rng = np.random.default_rng(7)
+    # the least wall clearance over a random walk that brushes the walls: pruned by the
+    # 1-Lipschitz bound against every sample computed exactly
+    lo, hi = np.array(sim.world.bounds[:2]), np.array(sim.world.bounds[2:])
+    walk = np.cumsum(rng.normal(0, 0.05, (600, sim.k, 2)), axis=0) + rng.uniform(lo, hi, (1, sim.k, 2))
+    walk = np.clip(walk, lo - 0.3, hi + 0.3)
+    exact = shapely.distance(shapely.points(walk.reshape(-1, 2)), sim.world.blocked).min() - sim.r
+    assert sim._least_clearance(walk) == exact
+    assert sim._least_clearance(walk, stride=1) == exact
+    # the hull test on floats against the array form, points near the hull's edges included
+    for _ in range(2000):
+        pts = rng.normal(0, 1, (3, 2))
+        p = pts[0] + rng.uniform(-0.2, 1.2) * (pts[1] - pts[0]) if rng.random() < 0.3 else rng.normal(0, 1, 2)
+        assert _hull_contains_xy(list(pts[:, 0]), list(pts[:, 1]), float(p[0]), float(p[1])) == \
+            _hull_contains(pts, p)
+    assert math.isinf(sim._least_clearance(np.full((3, sim.k, 2), np.nan)))

@@ -595,6 +595,33 @@ class TaskSim:
         return (np.array(self._times[i0:], dtype=float), xy,
                 np.array(self._opose[i0:], dtype=float).reshape(-1, 3))
 
+    def _least_clearance(self, xy: np.ndarray, stride: int = 16) -> float:
+        """Least gap (m) between a robot's disk and the blocked region over samples ``xy``.
+
+        ``xy`` is (T, k, 2); a sample with a non-finite robot position does not count. Exact
+        distances are computed at every ``stride``-th sample; the distance to a set is
+        1-Lipschitz, so a sample ``u`` metres from such an anchor is at least ``D - u`` away
+        and is computed exactly only when that bound is below the least exact gap found:
+        the result is the minimum over all samples.
+        """
+        import shapely
+
+        blocked = self.world.blocked
+        xy = xy[np.isfinite(xy).all(axis=(1, 2))]
+        if len(xy) == 0:
+            return math.inf
+        T, k = xy.shape[0], xy.shape[1]
+        idx = np.arange(0, T, stride)
+        d_anchor = shapely.distance(shapely.points(xy[idx].reshape(-1, 2)), blocked).reshape(-1, k)
+        best = float(d_anchor.min())
+        near = np.repeat(np.arange(len(idx)), stride)[:T]  # each sample's anchor
+        lower = d_anchor[near] - np.hypot(*(xy - xy[idx][near]).transpose(2, 0, 1))
+        cand = np.nonzero((lower < best).any(axis=1))[0]
+        if len(cand):
+            d = shapely.distance(shapely.points(xy[cand].reshape(-1, 2)), blocked)
+            best = min(best, float(d.min()))
+        return best - self.r
+
     def _fold_metrics(self) -> None:
         """Fold the samples recorded since the last call into the episode's metrics.
 
@@ -603,8 +630,6 @@ class TaskSim:
         samples that reached the carry checks (all carry samples but one that ended the
         episode earlier in the checks).
         """
-        import shapely
-
         n = len(self._times)
         i0 = self._metrics_n
         if n == i0:
@@ -612,11 +637,7 @@ class TaskSim:
         times, xy, pose = self._series(i0)
         ok = np.isfinite(pose).all(axis=1)
         if ok.any():
-            d = shapely.distance(shapely.points(xy[ok].reshape(-1, 2)), self.world.blocked) - self.r
-            per = d.reshape(-1, self.k).min(axis=1)  # a NaN robot voids its sample
-            per = per[~np.isnan(per)]
-            if len(per):
-                self._min_clear = min(self._min_clear, float(per.min()))
+            self._min_clear = min(self._min_clear, self._least_clearance(xy[ok]))
             pre = ok & (times < self._closed_t)
             if pre.any():
                 disp = np.hypot(pose[pre, 0] - self._start_xy[0], pose[pre, 1] - self._start_xy[1])
