@@ -10,8 +10,10 @@ same starts and slots:
   used: it falls back to sequential when it finds no paths);
 * ``plan_s`` - wall time (s) of `plan_gather` without its certificate, best of ``REPEATS``;
 * ``sim_gather_time`` - the simulated time (s) at which the close-in ended
-  (`run_task_episode`, virtual, 64 ms, 1 cm control error), with the simulated
-  ``gather_displacement`` (m, before the cage closed) and the episode's outcome.
+  (`run_task_episode`, virtual, 64 ms, 1 cm control error): the robots' references follow
+  the plan's timing, so it is the plan's; what the simulation adds is that the robots
+  executed it: the simulated ``gather_displacement`` (m, how far the object moved before
+  the cage closed) and the episode's outcome.
 """
 
 from __future__ import annotations

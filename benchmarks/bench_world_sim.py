@@ -13,7 +13,10 @@ control error (seed 0):
   replayed on a fresh ``MjData`` in a bare loop, best of ``REPEATS``; the replay ends in
   the episode's final state bit for bit (``replay_identical``), so it is the same physics
   (contacts included), without the controllers, clocks, monitor and recording;
-* ``overhead`` = episode / raw - 1 (goal <= ~0.10) and ``raw_share`` = raw / episode;
+* ``overhead`` = episode / raw - 1 and ``raw_share`` = raw / episode;
+* ``setup_cpu_s`` - CPU time of building the scene (`TaskSim` alone), best of ``REPEATS``,
+  and ``loop_overhead`` = (episode - setup) / raw - 1: the episode loop (controllers,
+  clocks, monitor, recording, the metrics at the end) on top of raw physics (goal <= ~0.10);
 * ``physics_share`` - the episode's own measure (wall time inside ``mj_step`` over the
   loop's wall time), which a busy machine makes noisy;
 * ``real_time_factor`` - simulated seconds per CPU second of the episode.
@@ -84,7 +87,7 @@ def main() -> dict:
                 cfg = TaskEpisodeConfig(controller=controller, period=period, noise=0.01, seed=0)
                 _, calls, q_rec = _recorded(task, cfg)
                 scene = TaskSim(task, cfg).scene
-                ep_cpu, raw_cpu, share = np.inf, np.inf, 0.0
+                ep_cpu, raw_cpu, setup_cpu, share = np.inf, np.inf, np.inf, 0.0
                 final = None
                 for _ in range(REPEATS):
                     c0 = time.process_time()
@@ -93,22 +96,33 @@ def main() -> dict:
                     share = max(share, r.physics_share)
                     rc, final = _replay(scene, calls)
                     raw_cpu = min(raw_cpu, rc)
+                    c0 = time.process_time()
+                    TaskSim(task, cfg)
+                    setup_cpu = min(setup_cpu, time.process_time() - c0)
                 row = {"world": name, "controller": controller, "period": period,
                        "outcome": r.outcome, "sim_seconds": r.sim_seconds, "mj_step_calls": len(calls),
                        "episode_cpu_s": ep_cpu, "raw_cpu_s": raw_cpu,
                        "overhead": ep_cpu / raw_cpu - 1, "raw_share": raw_cpu / ep_cpu,
+                       "setup_cpu_s": setup_cpu, "loop_overhead": (ep_cpu - setup_cpu) / raw_cpu - 1,
                        "physics_share": share, "real_time_factor": r.sim_seconds / ep_cpu,
                        "replay_identical": bool(np.array_equal(final, q_rec))}
                 rows.append(row)
                 print(f"{name:14s} {controller:7s} {period * 1000:3.0f} ms {row['outcome']:10s} "
                       f"{row['sim_seconds']:5.1f} s simulated, {row['real_time_factor']:4.0f}x real time, "
                       f"episode {ep_cpu:.3f} s CPU vs raw physics {raw_cpu:.3f} s: overhead "
-                      f"{row['overhead']:+.1%} (in mj_step {share:.1%} of the loop's wall time)"
+                      f"{row['overhead']:+.1%}, loop only {row['loop_overhead']:+.1%} (in mj_step "
+                      f"{share:.1%} of the loop's wall time)"
                       f"{'' if row['replay_identical'] else ' REPLAY DIFFERS'}", flush=True)
     over = [r["overhead"] for r in rows]
+    loop = [r["loop_overhead"] for r in rows]
+    shares = [r["physics_share"] for r in rows]
     out = {"rows": rows, "max_overhead": max(over), "mean_overhead": sum(over) / len(over),
+           "max_loop_overhead": max(loop), "mean_loop_overhead": sum(loop) / len(loop),
+           "min_physics_share": min(shares), "mean_physics_share": sum(shares) / len(shares),
            "min_real_time_factor": min(r["real_time_factor"] for r in rows),
            "all_replays_identical": all(r["replay_identical"] for r in rows)}
     print(f"overhead over raw physics: max {out['max_overhead']:+.1%}, mean {out['mean_overhead']:+.1%}; "
-          f"real time factor >= {out['min_real_time_factor']:.0f}x", flush=True)
+          f"loop only: max {out['max_loop_overhead']:+.1%}, mean {out['mean_loop_overhead']:+.1%}; in "
+          f"mj_step {out['min_physics_share']:.1%}-{max(shares):.1%} of the loop's wall time; real time "
+          f"factor >= {out['min_real_time_factor']:.0f}x", flush=True)
     return out
