@@ -98,6 +98,8 @@ def format_task(task: Any) -> str:
     if g is not None:
         if g.found:
             how = "in parallel" if g.schedule == "parallel" else "one at a time"
+            if g.schedule_note:
+                how += f" ({g.schedule_note})"
             lines.append(f"gather: {len(g.paths)} robots, {how}, to standoff points "
                          f"{g.standoff:g} m out, then close in together; {g.gather_time:.1f} s; "
                          f"least robot-object gap {g.displacement_margin:.4f} m (object untouched), "
