@@ -706,16 +706,6 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
     # each robot's Gaussian draws, in blocks: the same stream as normal(0, noise, 2) per tick
     bufs: list[list[float]] = [[] for _ in range(k)]
     at = [0] * k
-
-    def normal_pair(i: int) -> tuple[float, float]:
-        j = at[i]
-        b = bufs[i]
-        if j + 2 > len(b):
-            b = bufs[i] = rngs[i].standard_normal(256).tolist()
-            j = 0
-        at[i] = j + 2
-        return noise * b[j], noise * b[j + 1]
-
     noise = cfg.noise
     vmax = cfg.max_speed
     vmax2 = (vmax * (1 - 1e-9)) ** 2
@@ -725,28 +715,38 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
     pos = ref.pos.tolist()
     ctrl = sim.data.ctrl
     ctrl[:2 * k] = 0.0
+    qpos = sim.data.qpos
     ox, oy, qx, qy = sim._ox, sim._oy, sim._qx, sim._qy
-    while not sim.done:
+    slot_xy, pose_xyt, t_carry = ref.slot_xy, ref.pose_xyt, ref.t_carry
+    advance = sim._advance
+    robots = range(k)
+    done = sim.done
+    while not done:
         t = sim.t
         due = t + 1e-12
-        q = sim.data.qpos.tolist()
-        for i in range(k):
+        q = qpos.tolist()
+        for i in robots:
             if next_tick[i] > due:
                 continue
-            x, y = ox[i] + q[qx[i]], oy[i] + q[qy[i]]
-            if leader_mode and t >= ref.t_carry and i != leader:
-                ex, ey = normal_pair(i)
+            j = at[i]
+            b = bufs[i]
+            if j + 2 > len(b):
+                b = bufs[i] = rngs[i].standard_normal(256).tolist()
+                j = 0
+            at[i] = j + 2
+            ex, ey = noise * b[j], noise * b[j + 1]
+            if leader_mode and t >= t_carry and i != leader:
                 lx = ox[leader] + q[qx[leader]] + ex
                 ly = oy[leader] + q[qy[leader]] + ey
-                th = ref.pose_xyt(t)[2]
+                th = pose_xyt(t)[2]
                 c, s = math.cos(th), math.sin(th)
                 dx, dy = pos[i][0] - pos[leader][0], pos[i][1] - pos[leader][1]
                 tx, ty = lx + (dx * c + dy * -s), ly + (dx * s + dy * c)
             else:
-                sx, sy = ref.slot_xy(i, t + period)
-                ex, ey = normal_pair(i)
+                sx, sy = slot_xy(i, t + period)
                 tx, ty = sx + ex, sy + ey
-            vx, vy = (tx - x) / period, (ty - y) / period
+            vx = (tx - (ox[i] + q[qx[i]])) / period
+            vy = (ty - (oy[i] + q[qy[i]])) / period
             if vx * vx + vy * vy >= vmax2:  # else |v| < vmax for sure (hypot within 1 ulp)
                 sp = float(hypot(vx, vy))
                 if sp > vmax:
@@ -755,5 +755,5 @@ def run_task_episode(task: Any, config: TaskEpisodeConfig | None = None) -> Task
             ctrl[2 * i] = vx
             ctrl[2 * i + 1] = vy
             next_tick[i] += period
-        sim._advance(min(next_tick))
+        done = advance(min(next_tick))
     return sim.result()
