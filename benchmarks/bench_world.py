@@ -1,7 +1,7 @@
 """Speed of the task plan in the packaged worlds (``python -m benchmarks world``).
 
 Goals (issue 23): a route and gather plan in a packaged world in <= 1 s; the certificate
-along a route in <= 1 s. For each packaged world and the paper's objects a, b, d (their
+along a route in <= 1 s. For each packaged world and the paper's objects a-d (their
 least certified plans, made once and not timed), best of ``REPEATS`` wall-clock runs of:
 
 * ``route_s`` - :func:`robocage.world.route.plan_route` (keep the heading, else turn with 36
@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 
 REPEATS = 3
-OBJECTS = ("paper:a", "paper:b", "paper:d")
+OBJECTS = ("paper:a", "paper:b", "paper:c", "paper:d")
 
 
 def _best(fn, *args, **kw) -> tuple[float, object]:

@@ -120,3 +120,20 @@ def test_ridge_tolerance_of_the_box_plan():
     out = rt.to_json()
     assert out["eps_star"] == rt.eps_star and "schema_version" in out
     assert set(out) >= {"flat", "up", "down"}
+
+
+@pytest.mark.parametrize("spec", ["paper:a", "paper:c", "paper:d"])
+@pytest.mark.parametrize("normal", [(-math.tan(0.2), 0.0, 1.0), (0.0, 0.0, 1.0)])
+def test_convex_slab_projection_equals_the_cut_mesh_union(spec, normal):
+    """The hull of the slab's vertices and edge crossings (convex solids) against the trimesh
+    cut and the union of the projected triangles (the general path)."""
+    from robocage.terrain import _tilt, slab_projection, solid_mesh
+
+    v, f = solid_mesh(parse_shape(spec))
+    vt = _tilt(v, 0.2, 0.7)
+    n = np.asarray(normal)
+    fast = slab_projection(vt, f, n, 0.03, 0.25, convex=True)
+    cut = slab_projection(vt, f, n, 0.03, 0.25, convex=False)
+    assert cut.area > 0.1
+    assert fast.symmetric_difference(cut).area < 1e-9
+    assert slab_projection(vt, f, n, 5.0, 6.0, convex=True) is None  # above the object

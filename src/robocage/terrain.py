@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -38,8 +39,8 @@ from .config import PAPER, SIM_TOL
 from .errors import CollisionError, InvalidParameterError, InvalidShapeError
 from .shapes import Disk, Polygon, Shape, check_positive
 
-__all__ = ["ball_radius", "solid_mesh", "ground_projection", "slope_band", "slope_section", "SlopeTolerance",
-           "RidgeTolerance", "ridge_tolerance"]
+__all__ = ["ball_radius", "solid_mesh", "ground_projection", "slab_projection", "slope_band",
+           "slope_section", "SlopeTolerance", "RidgeTolerance", "ridge_tolerance", "clearances", "best_pose"]
 
 #: Icosphere subdivisions of a ball (vertices on the sphere: the mesh is inscribed).
 _BALL_SUBDIVISIONS = 4
@@ -153,6 +154,77 @@ def ground_projection(vertices: np.ndarray, faces: np.ndarray) -> Any:
     return shapely.union_all(shapely.polygons(np.concatenate([tri, tri[:, :1]], axis=1)))
 
 
+def _is_convex(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the closed triangle mesh is convex (cached on its bytes: a ball costs 60 ms)."""
+    return _is_convex_cached(np.ascontiguousarray(vertices, dtype=float).tobytes(),
+                             np.ascontiguousarray(faces, dtype=np.int64).tobytes())
+
+
+@lru_cache(maxsize=64)
+def _is_convex_cached(vb: bytes, fb: bytes) -> bool:
+    trimesh = require("trimesh", "the section on a slope")
+    v = np.frombuffer(vb, dtype=float).reshape(-1, 3)
+    f = np.frombuffer(fb, dtype=np.int64).reshape(-1, 3)
+    return bool(trimesh.Trimesh(vertices=v, faces=f, process=False).is_convex)
+
+
+def slab_projection(vertices: np.ndarray, faces: np.ndarray, normal: np.ndarray, lo: float, hi: float,
+                    *, convex: bool | None = None) -> Any:
+    """Horizontal projection of the part of a closed mesh with ``lo <= normal . p <= hi``.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (V, 3)
+        Metres.
+    faces : ndarray, shape (F, 3)
+        Triangles.
+    normal : ndarray, shape (3,)
+        The slab's normal (not necessarily unit; ``(0, 0, 1)``: a horizontal slab).
+    lo, hi : float
+        The slab's bounds along ``normal`` (m for a unit normal).
+    convex : bool, optional
+        Whether the mesh is convex (checked when not given). A convex solid's slab is the hull
+        of its vertices inside the slab and its edges' crossings of the two planes, and its
+        projection the hull of theirs, exactly; otherwise the mesh is cut (trimesh, capped)
+        and its triangles' projections united.
+
+    Returns
+    -------
+    shapely geometry or None
+        None when nothing of the mesh lies in the slab.
+    """
+    import shapely
+
+    v = np.asarray(vertices, dtype=float)
+    f = np.asarray(faces, dtype=np.int64)
+    n = np.asarray(normal, dtype=float)
+    if convex is None:
+        convex = _is_convex(v, f)
+    if convex:
+        lev = v @ n
+        e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])  # each edge twice: harmless
+        a, b = lev[e[:, 0]], lev[e[:, 1]]
+        pts = [v[(lev >= lo) & (lev <= hi)]]
+        for level in (lo, hi):
+            cross = (np.minimum(a, b) < level) & (np.maximum(a, b) > level)
+            t = (level - a[cross]) / (b[cross] - a[cross])
+            pa, pb = v[e[cross, 0]], v[e[cross, 1]]
+            pts.append(pa + t[:, None] * (pb - pa))
+        xy = np.concatenate(pts)[:, :2]
+        if len(xy) < 3:
+            return None
+        return shapely.MultiPoint(xy).convex_hull
+    trimesh = require("trimesh", "the section on a slope")
+    m = trimesh.Trimesh(vertices=v, faces=f, process=False)
+    m = m.slice_plane(n * lo / float(n @ n), n, cap=True)
+    if m is None or len(m.faces) == 0:
+        return None
+    m = m.slice_plane(n * hi / float(n @ n), -n, cap=True)
+    if m is None or len(m.faces) == 0:
+        return None
+    return ground_projection(np.asarray(m.vertices), np.asarray(m.faces))
+
+
 def _tilt(v: np.ndarray, slope: float, heading: float) -> np.ndarray:
     """Turn the solid by ``heading`` about z, tilt it onto the slope, drop it onto it."""
     c, s = math.cos(heading), math.sin(heading)
@@ -199,18 +271,14 @@ def slope_section(shape: Shape, slope: float, *, robot_radius: float = PAPER.rob
     """
     import shapely
 
-    trimesh = require("trimesh", "the section on a slope")
     lo, hi = slope_band(slope, robot_radius, robot_height)
     v, f = solid_mesh(shape, robot_height)
     vt = _tilt(v, float(slope), float(heading))
-    m = trimesh.Trimesh(vertices=vt, faces=f, process=False)
-    n = np.array([-math.tan(slope), 0.0, 1.0])
-    m = m.slice_plane([0.0, 0.0, lo], n, cap=True)
-    if m is None or len(m.faces) == 0:
+    geom = slab_projection(vt, f, np.array([-math.tan(slope), 0.0, 1.0]), lo, hi,
+                           convex=_is_convex(v, f))
+    if geom is None:
         raise InvalidShapeError(f"{shape.name}: nothing of the object lies in the robots' band "
                                 f"on a {slope:g} rad slope")
-    m = m.slice_plane([0.0, 0.0, hi], -n, cap=True)
-    geom = ground_projection(np.asarray(m.vertices), np.asarray(m.faces))
     if geom.is_empty:
         raise InvalidShapeError(f"{shape.name}: empty section on a {slope:g} rad slope")
     tol = SIM_TOL.section_simplify
@@ -302,28 +370,67 @@ class RidgeTolerance:
                 "down": self.down.to_json()}
 
 
+def clearances(section: Shape, robots: np.ndarray, r: float, poses: np.ndarray) -> np.ndarray:
+    """Least robot-section gap (m) at each object pose.
+
+    Parameters
+    ----------
+    section : Shape
+        The planar shape (object frame).
+    robots : ndarray, shape (k, 2)
+        Robot centres (m, world).
+    r : float
+        Robot radius (m).
+    poses : ndarray, shape (M, 3)
+        Object poses (m, m, rad).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Signed gap (m), negative where a robot overlaps the section.
+    """
+    import shapely
+
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    th = poses[:, 2][:, None]
+    c, s = np.cos(th), np.sin(th)
+    rel0 = robots[None, :, 0] - poses[:, 0][:, None]
+    rel1 = robots[None, :, 1] - poses[:, 1][:, None]
+    local = np.stack([c * rel0 + s * rel1, -s * rel0 + c * rel1], axis=-1).reshape(-1, 2)  # (M k, 2)
+    if isinstance(section, Polygon):
+        # GEOS point-to-ring distances: the same numbers as Polygon.signed_distance, 7x faster
+        poly = section.to_shapely()
+        ring = poly.exterior
+        shapely.prepare(poly)
+        d = np.asarray(shapely.distance(shapely.points(local), ring))
+        d = np.where(shapely.contains_xy(poly, local[:, 0], local[:, 1]), -d, d)
+    else:
+        d = np.asarray(section.signed_distance(local))
+    return d.reshape(len(poses), -1).min(axis=1) - r
+
+
 def _clearance(section: Shape, robots: np.ndarray, r: float, pose: tuple) -> float:
-    x, y, th = pose
-    c, s = math.cos(th), math.sin(th)
-    rel = robots - np.array([x, y])
-    local = np.column_stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1]])
-    return float(np.min(section.signed_distance(local))) - r
+    return float(clearances(section, robots, r, np.asarray(pose, dtype=float))[0])
 
 
-def _best_pose(section: Shape, robots: np.ndarray, r: float, start: tuple) -> tuple[tuple, float]:
-    """Find the translation of ``start`` (grid search, 5 mm then 1 mm) with the largest clearance."""
-    best = (float(start[0]), float(start[1]), float(start[2]))
-    best_c = _clearance(section, robots, r, best)
+def best_pose(section: Shape, robots: np.ndarray, r: float, start: Any) -> tuple[tuple, float]:
+    """Find the translation of ``start`` with the largest robot clearance (where robots hold it).
+
+    A grid of 5 mm over +-6 cm around ``start``, then of 1 mm over +-5 mm around the best;
+    the first largest in row order (x outer, y inner), and only a strictly larger clearance
+    moves the pose. ``robots`` (k, 2) in m; returns ``((x, y, theta), clearance)``.
+    """
+    best = np.array([float(v) for v in start])
+    best_c = _clearance(section, robots, r, tuple(best))
     for half, step in ((0.06, 0.005), (0.005, 0.001)):
-        cx, cy = best[0], best[1]
         grid = np.arange(-half, half + step / 2, step)
-        for dx in grid:
-            for dy in grid:
-                p = (cx + dx, cy + dy, best[2])
-                cl = _clearance(section, robots, r, p)
-                if cl > best_c:
-                    best, best_c = p, cl
-    return best, best_c
+        dx, dy = np.meshgrid(grid, grid, indexing="ij")
+        cand = np.column_stack([best[0] + dx.ravel(), best[1] + dy.ravel(), np.full(dx.size, best[2])])
+        cl = clearances(section, robots, r, cand)
+        q = int(np.argmax(cl))
+        if cl[q] > best_c:
+            best, best_c = cand[q], float(cl[q])
+    return (float(best[0]), float(best[1]), float(best[2])), best_c
 
 
 def _certify(section: Shape, robots: np.ndarray, r: float, slope: float,
@@ -333,7 +440,7 @@ def _certify(section: Shape, robots: np.ndarray, r: float, slope: float,
     if slope == 0.0:
         pose, clear = start, _clearance(section, robots, r, start)
     else:
-        pose, clear = _best_pose(section, robots, r, start)
+        pose, clear = best_pose(section, robots, r, start)
     pose = (float(pose[0]), float(pose[1]), float(pose[2]))
     area = float(section.area)
     if clear <= 0:

@@ -102,17 +102,6 @@ def _rotate(points: np.ndarray, theta: float) -> np.ndarray:
     return points @ np.array([[c, s], [-s, c]])
 
 
-def _clearances(section: Any, robots: np.ndarray, r: float, poses: np.ndarray) -> np.ndarray:
-    """Least robot-section gap (m) at each pose (M, 3), as terrain.ridge_tolerance measures it."""
-    th = poses[:, 2][:, None]
-    c, s = np.cos(th), np.sin(th)
-    rel0 = robots[None, :, 0] - poses[:, 0][:, None]
-    rel1 = robots[None, :, 1] - poses[:, 1][:, None]
-    local = np.stack([c * rel0 + s * rel1, -s * rel0 + c * rel1], axis=-1)  # (M, k, 2)
-    d = np.asarray(section.signed_distance(local.reshape(-1, 2))).reshape(len(poses), -1)
-    return d.min(axis=1) - r
-
-
 def _slope_tolerance(shape: Any, robots: np.ndarray, r: float, slope: float, heading: float,
                      robot_height: float, resolution: float) -> tuple[float, bool]:
     """eps* of the formation around the object resting on a slope (terrain's certificate).
@@ -120,26 +109,14 @@ def _slope_tolerance(shape: Any, robots: np.ndarray, r: float, slope: float, hea
     The slope section (`robocage.terrain.slope_section`) at the object's heading
     relative to the slope, placed at the translation of the pose ``(0, 0, heading)`` with the
     largest robot clearance: the same placement as `robocage.terrain.ridge_tolerance`
-    (a grid of 5 mm over +-6 cm, then of 1 mm over +-5 mm; first largest in the same order),
-    evaluated at once per grid instead of pose by pose. ``robots`` (k, 2) are around the
-    object at that pose.
+    (`robocage.terrain.best_pose`). ``robots`` (k, 2) are around the object at that pose.
     """
     from ..cspace import cage_tolerance
     from ..errors import CollisionError
-    from ..terrain import slope_section
+    from ..terrain import best_pose, slope_section
 
     sec = slope_section(shape, slope, robot_radius=r, robot_height=robot_height, heading=heading)
-    best = np.array([0.0, 0.0, heading])
-    best_c = float(_clearances(sec, robots, r, best[None])[0])
-    for half, step in ((0.06, 0.005), (0.005, 0.001)):
-        grid = np.arange(-half, half + step / 2, step)
-        dx, dy = np.meshgrid(grid, grid, indexing="ij")
-        cand = np.column_stack([best[0] + dx.ravel(), best[1] + dy.ravel(),
-                                np.full(dx.size, best[2])])
-        cl = _clearances(sec, robots, r, cand)
-        q = int(np.argmax(cl))
-        if cl[q] > best_c:
-            best, best_c = cand[q], float(cl[q])
+    best, best_c = best_pose(sec, robots, r, (0.0, 0.0, heading))
     if best_c <= 0:
         return 0.0, False
     try:
