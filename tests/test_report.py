@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import html
 import json
+import math
 import re
 import sys
 import warnings
@@ -341,3 +342,46 @@ def test_rows_of_the_split_sweep_engine(tmp_path):
     assert {(c.controller, c.successes, c.n) for c in a.table} == {("virtual", 1, 2),
                                                                    ("leader", 1, 2)}
     assert a.controllers == ("virtual", "leader")
+
+
+def test_tipping_prediction_is_reported_next_to_the_tipped_outcomes(tmp_path):
+    """A small generated report: per object the plan's quasi-static prediction (computed by
+    robocage.tipping) against its simulated episodes, and a finding for each disagreement."""
+    from robocage.experiments.analysis import tipping_check
+    from robocage.shapes import parse_shape, rectangle
+    from robocage.tipping import predict_tipping
+
+    shapes = {"paper:a": parse_shape("paper:a"),                      # stable
+              "paper:c": parse_shape("paper:c"),                      # a ball rolls
+              "paper:b": rectangle(0.2, 0.2).with_height(2.0),        # tips (0.12 rad)
+              "paper:d": rectangle(0.4, 0.4).with_height(2.0)}        # may tip (0.23 rad)
+    tipped = {"paper:a": 1, "paper:c": 0, "paper:b": 0, "paper:d": 2}  # of 3 episodes each
+    rows = []
+    for obj, shape in shapes.items():
+        k = mk.LEAST[obj]
+        plan = mk.plan_row(obj, k, "least")
+        plan["plan"]["tipping"] = predict_tipping(shape).to_json()
+        rows.append(plan)
+        for seed in range(3):
+            row = mk.episode_row(obj, k, "least", 0.064, 0.01, seed, True, False)
+            if seed < tipped[obj]:
+                row["result"].update(outcome="escaped", success=False, escape_kind="vertical",
+                                     reason=f"object tipped over (tilt 0.8 rad) at t = {seed + 3}.0 s")
+            rows.append(row)
+    path = tmp_path / "tip.jsonl"
+    path.write_text("\n".join(json.dumps(r) for r in rows) + "\n")
+    rep = build_report(path, tmp_path / "out", figures=True)
+    got = {t["shape_spec"]: (t["prediction"], t["tipped"], t["episodes"], t["agreement"])
+           for t in rep.analysis.tipping}
+    assert got == {"paper:a": ("stable", 1, 3, "disagrees"), "paper:c": ("rolls", 0, 3, "agrees"),
+                   "paper:b": ("tips", 0, 3, "disagrees"), "paper:d": ("may tip", 2, 3, "consistent")}
+    crit = {t["shape_spec"]: t["critical_slope"] for t in rep.analysis.tipping}
+    assert crit["paper:b"] == pytest.approx(math.atan2(0.1, 1.0 - 0.14))  # d / (z_c - mid push)
+    md = Path(rep.markdown_path).read_text()
+    assert "## Tipping: prediction against the simulation" in md
+    assert md.count("Finding: ") == 2 and "1/3 episodes tipped over" in md
+    page = Path(rep.html_path).read_text()
+    assert "Tipping: prediction against the simulation" in page and "figures/tipping.png" in page
+    assert (tmp_path / "out" / "figures" / "tipping.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "out" / "analysis.json").read_text())["tipping"][0]["episodes"] == 3
+    assert tipping_check(None, 1, 3) == ("no prediction", None)

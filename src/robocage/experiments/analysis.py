@@ -79,6 +79,8 @@ __all__ = [
     "object_label",
     "is_capped",
     "analyze",
+    "tipping_check",
+    "tipping_analysis",
 ]
 
 #: growth of the formation error (m) over the periods tested below which "error grows with
@@ -318,6 +320,76 @@ def formation_error_stats(episodes: Iterable[Mapping[str, Any]]) -> list[dict[st
     return out
 
 
+def tipping_check(prediction: Mapping[str, Any] | None, tipped: int, episodes: int) -> tuple[str, str | None]:
+    """Compare a quasi-static tipping prediction with the simulation's ``tipped`` outcomes.
+
+    Parameters
+    ----------
+    prediction : mapping or None
+        `robocage.tipping.TippingPrediction.to_json` (``verdict``, ``critical_slope`` ...).
+    tipped, episodes : int
+        Finished episodes of the object, and how many of them tipped over.
+
+    Returns
+    -------
+    agreement : str
+        ``agrees`` (predicted stable or rolls, none tipped; predicted tips, some tipped),
+        ``consistent`` (``may tip``: either outcome), ``disagrees``, or ``no prediction`` /
+        ``no episodes``.
+    finding : str or None
+        One line when they disagree.
+
+    Examples
+    --------
+    >>> tipping_check({"verdict": "stable", "critical_slope": 0.9}, 2, 10)[0]
+    'disagrees'
+    """
+    if not prediction or not isinstance(prediction.get("verdict"), str):
+        return "no prediction", None
+    if episodes <= 0:
+        return "no episodes", None
+    v = prediction["verdict"]
+    crit = prediction.get("critical_slope")
+    crit_t = f"{crit:.3f} rad" if isinstance(crit, (int, float)) and crit < 0.5 * math.pi - 1e-12 else "never"
+    if v == "may tip":
+        return "consistent", None
+    if v in ("stable", "rolls"):
+        if tipped == 0:
+            return "agrees", None
+        return "disagrees", (f"predicted {v} (critical slope {crit_t}) but {tipped}/{episodes} "
+                             "episodes tipped over: the quasi-static check missed a dynamic push")
+    if tipped > 0:
+        return "agrees", None
+    return "disagrees", (f"predicted to tip (critical slope {crit_t}) but none of {episodes} "
+                         "episodes tipped over: the check is conservative here")
+
+
+def tipping_analysis(fields: Iterable[Mapping[str, Any]], predictions: Mapping[str, Any]) -> tuple[dict, ...]:
+    """Per object: the tipping prediction next to the simulation's ``tipped`` outcomes.
+
+    ``fields``: `valid_episodes` rows; ``predictions``: object label -> the plan's
+    ``tipping`` JSON (None when it does not apply). Rows: ``shape_spec``, ``prediction``
+    (verdict), ``critical_slope`` and ``critical_slope_worst`` (rad), ``slope`` (rad),
+    ``episodes``, ``tipped``, ``agreement`` and ``finding`` (`tipping_check`).
+    """
+    n: Counter = Counter()
+    tipped: Counter = Counter()
+    for f in fields:
+        if f.get("status") == "ok":
+            n[f["shape_spec"]] += 1
+            tipped[f["shape_spec"]] += bool(f.get("tipped"))
+    out = []
+    for obj in sorted(set(n) | set(predictions)):
+        pred = as_mapping(predictions.get(obj))
+        agreement, finding = tipping_check(pred or None, tipped[obj], n[obj])
+        out.append({"shape_spec": obj, "prediction": pred.get("verdict"),
+                    "critical_slope": pred.get("critical_slope"),
+                    "critical_slope_worst": pred.get("critical_slope_worst"),
+                    "slope": pred.get("slope"), "episodes": n[obj], "tipped": tipped[obj],
+                    "agreement": agreement, "finding": finding})
+    return tuple(out)
+
+
 def _skipped_lines(rs: ResultSet) -> int:
     """Unreadable lines of the file (``skipped_lines``; ``dropped`` in older result sets)."""
     n = getattr(rs, "skipped_lines", None)
@@ -372,6 +444,9 @@ class Analysis(ResultMixin):
         (success rate, failure rate) the Wilson bounds must clear.
     robot_radius : float
         Robot radius (m) of the sweep (eps* cannot exceed it).
+    tipping : tuple of dict
+        Per object, the plans' tipping prediction against the ``tipped`` episodes
+        (`tipping_analysis`).
     """
 
     title: str
@@ -389,6 +464,7 @@ class Analysis(ResultMixin):
     versions: dict = dataclasses.field(default_factory=dict)
     thresholds: tuple[float, float] = (SUCCESS_RATE, FAILURE_RATE)
     robot_radius: float = 0.15
+    tipping: tuple[dict, ...] = ()
 
     def __repr__(self) -> str:
         c = self.counts
@@ -412,7 +488,8 @@ class Analysis(ResultMixin):
                       "plans": list(self.plans), "heatmap": self.heatmap,
                       "fig12": list(self.fig12), "errors": list(self.errors),
                       "skipped": list(self.skipped), "versions": self.versions,
-                      "thresholds": list(self.thresholds), "robot_radius": self.robot_radius})
+                      "thresholds": list(self.thresholds), "robot_radius": self.robot_radius,
+                      "tipping": list(self.tipping)})
 
     def plot(self, ax: Any = None, **kw: Any) -> Any:
         """Draw the success-rate table (`robocage.viz.report.plot_success`)."""
@@ -529,6 +606,11 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
                 if isinstance(p, Mapping) and p.get("status") == "ok" and not _plan_ok(p)]
     least_k: dict[str, int | None] = {}
     least_plans: dict[str, dict | None] = {}
+    predictions: dict[str, Any] = {}
+    for p in good_plans:  # the prediction depends on the object only (any of its plans)
+        tip = as_mapping(p.get("plan")).get("tipping")
+        if isinstance(tip, Mapping):
+            predictions.setdefault(_plan_label(p, mode), dict(tip))
     for p in rs.plans:
         if isinstance(p, Mapping) and p.get("request") == "least" and isinstance(
                 _first(p, "shape_spec", "object"), str):
@@ -571,4 +653,5 @@ def analyze(results: ResultSet | str | os.PathLike, success_rate: float = SUCCES
                                 if isinstance(p, Mapping)),
                     heatmap=heat, errors=errors, fig12=tuple(fig12), controllers=controllers,
                     skipped=tuple(skipped[:50]), versions=_versions(rs),
-                    thresholds=(success_rate, failure_rate), robot_radius=radius)
+                    thresholds=(success_rate, failure_rate), robot_radius=radius,
+                    tipping=tipping_analysis(fields, predictions))

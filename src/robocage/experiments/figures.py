@@ -161,6 +161,7 @@ def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
         plot_formation_error,
         plot_heatmap,
         plot_success,
+        plot_tipping,
     )
 
     figs: list[Figure] = []
@@ -214,6 +215,11 @@ def draw_figures(rs: ResultSet, a: Analysis, radius: float, mode: str,
                      "bar; dashed with an arrow where eps* reached the robot radius, the cap of "
                      "the test: a lower bound, not a measured limit), one panel per controller.",
                      figure_png(plot_eps(groups)), "eps.png"))
+    if a.tipping:
+        figs.append(("tipping", "Tipping: each object's quasi-static critical slope (push at the "
+                     "band's middle and at its worst end; pi/2 = never) against the slope, with "
+                     "the episodes that tipped over.", figure_png(plot_tipping(list(a.tipping))),
+                     "tipping.png"))
     if a.heatmap:
         h = a.heatmap
         panels = []

@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import html
+import math
 import os
 import shutil
 from collections.abc import Mapping, Sequence
@@ -378,6 +379,33 @@ _FIG12_HEAD = ("object", "controller", "k", "max/mean formation error per period
 # --------------------------------------------------------------------------- HTML
 
 
+_TIP_HEAD = ["object", "prediction (quasi-static)", "critical slope, middle push (rad)",
+             "critical slope, worst push (rad)", "tipped in the simulation", "agreement"]
+
+
+def _slope_text(v: Any) -> str:
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return "-"
+    return "never" if v >= 0.5 * math.pi - 1e-12 else f"{v:.3f}"
+
+
+def _tipping_rows(a: Analysis) -> list[list[str]]:
+    return [[display_name(str(t["shape_spec"])), fmt(t["prediction"]), _slope_text(t["critical_slope"]),
+             _slope_text(t["critical_slope_worst"]), f"{t['tipped']}/{t['episodes']}",
+             str(t["agreement"])] for t in a.tipping]
+
+
+def _tipping_findings(a: Analysis) -> list[str]:
+    """One finding per object whose prediction the simulation contradicts (else one line)."""
+    out = [f"Finding: {display_name(str(t['shape_spec']))}: {t['finding']}."
+           for t in a.tipping if t.get("finding")]
+    if out:
+        return out
+    checked = sum(1 for t in a.tipping if t["agreement"] in ("agrees", "consistent"))
+    return [f"The tipping prediction agrees with the simulation for {checked} of "
+            f"{len(a.tipping)} objects (``may tip`` is consistent with either outcome)."]
+
+
 def _html_table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return ("<table><tr>" + "".join(f"<th>{_esc(h)}</th>" for h in head) + "</tr>"
             + "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in r) + "</tr>"
@@ -453,6 +481,11 @@ def _html(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any]) -
                  + _html_table(_EPS_HEAD, [_eps_cells(e, a.robot_radius) for e in a.eps])
                  + f"<p class='note'>{_esc(_eps_conclusion(a))}</p>")
     parts += _fig_html(figs, "eps")
+    if a.tipping:
+        parts.append("<h2>Tipping: prediction against the simulation</h2>"
+                     + _html_table(_TIP_HEAD, _tipping_rows(a))
+                     + "".join(f"<p class='note'>{_esc(t)}</p>" for t in _tipping_findings(a)))
+        parts += _fig_html(figs, "tipping")
     parts.append("<h2>Inter-robot distances (like the paper's Figs. 10-14)</h2>")
     parts += _fig_html(figs, "distances") or ["<p>No time series in the results.</p>"]
     if a.heatmap:
@@ -532,6 +565,10 @@ def _markdown(a: Analysis, rs: ResultSet, figs: list, defaults: Mapping[str, Any
     lines += ["", "## eps* against the measured max formation error", ""]
     lines += _md_table(_EPS_HEAD, [_eps_cells(e, a.robot_radius) for e in a.eps])
     lines += ["", _eps_conclusion(a), ""]
+    if a.tipping:
+        lines += ["## Tipping: prediction against the simulation", ""]
+        lines += _md_table(_TIP_HEAD, _tipping_rows(a))
+        lines += ["", *_tipping_findings(a), ""]
     if a.errors or a.skipped:
         lines += [f"## Error rows ({len(a.errors)}) and skipped rows "
                   f"({a.counts['skipped_rows']})", ""]

@@ -140,6 +140,8 @@ def _fields(row: Mapping[str, Any]) -> dict[str, Any]:
                max_formation_error=_opt_num(res.get("max_formation_error")),
                mean_formation_error=_opt_num(res.get("mean_formation_error")),
                eps_star=_opt_num(_first(res, "eps_star", "tolerance")),
+               tipped=outcome == "tipped" or (outcome == "escaped"
+                                               and "tipped over" in str(res.get("reason", ""))),
                sim_seconds=_opt_num(res.get("sim_seconds")),
                wall_seconds=_opt_num(_first(res, "wall_seconds")),
                error=row.get("error") if isinstance(row.get("error"), str) else None)

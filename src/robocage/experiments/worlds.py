@@ -10,7 +10,9 @@ rerun with the same folder skips the episodes already there (resumable) and give
 report. The report (``report.json``, ``report.md``, ``worlds.png``) gives, per world, object,
 controller and period, the delivered fraction with its 95 % Wilson interval, the outcomes,
 the median formation error against the least eps* along the route, the least robot-wall gap,
-and the median times to gather and to deliver. Each controller's route is planned for the
+and the median times to gather and to deliver; per object, the plan's tipping prediction
+against the ``tipped`` episodes (a finding when they disagree), and the cells with episodes
+that were not delivered. Each controller's route is planned for the
 formation error it is expected to have (`FORMATION_ERROR`: 2 cm virtual, 4 cm leader).
 """
 
@@ -132,7 +134,8 @@ def run_worlds_experiment(out_dir: str | os.PathLike = "out/worlds", *,  # noqa:
                               "status": task.status, "reason": task.reason,
                               "robot_count": task.plan.robot_count,
                               "eps_star_route": None if cert is None else cert.eps_star_min,
-                              "route_length": task.route.length if task.route.found else None})
+                              "route_length": task.route.length if task.route.found else None,
+                              "tipping": None if task.plan.tipping is None else task.plan.tipping.to_json()})
                 if task.status != "planned":
                     continue
                 for p in periods:
@@ -204,7 +207,43 @@ def summarize_worlds(rows: Sequence[dict], tasks: Sequence[dict]) -> dict:
                     "median_gather_time": med("gather_time"),
                     "min_wall_clearance": min(x["min_wall_clearance"] for x in res),
                     "median_deliver_time": med("deliver_time")})
-    return {"schema_version": SCHEMA_VERSION, "tasks": list(tasks), "cells": out}
+    return {"schema_version": SCHEMA_VERSION, "tasks": list(tasks), "cells": out,
+            "tipping": _tipping(rows, tasks), "findings": _findings(out)}
+
+
+def _tipping(rows: Sequence[dict], tasks: Sequence[dict]) -> list[dict]:
+    """Per object: the plan's tipping prediction against the ``tipped`` episodes (all worlds)."""
+    from .analysis import tipping_check
+
+    pred: dict[str, Any] = {}
+    for t in tasks:
+        if t.get("tipping") is not None:
+            pred.setdefault(t["object"], t["tipping"])
+    n: Counter = Counter()
+    tipped: Counter = Counter()
+    for r in rows:
+        o = r["spec"]["object"]
+        n[o] += 1
+        tipped[o] += r["result"]["outcome"] == "tipped"
+    out = []
+    for o in sorted(set(n) | set(pred)):
+        p = pred.get(o) or {}
+        agreement, finding = tipping_check(p or None, tipped[o], n[o])
+        out.append({"object": o, "prediction": p.get("verdict"), "critical_slope": p.get("critical_slope"),
+                    "critical_slope_worst": p.get("critical_slope_worst"), "episodes": n[o],
+                    "tipped": tipped[o], "agreement": agreement, "finding": finding})
+    return out
+
+
+def _findings(cells: Sequence[dict]) -> list[str]:
+    """One line per cell with episodes that were not delivered (the outcomes and their counts)."""
+    out = []
+    for c in cells:
+        bad = {k: v for k, v in c["outcomes"].items() if k != "delivered"}
+        if bad:
+            out.append(f"{c['world']}, {c['object']}, {c['controller']}, {c['period'] * 1000:.0f} ms: "
+                       + ", ".join(f"{k} {v}/{c['episodes']}" for k, v in sorted(bad.items())))
+    return out
 
 
 def _markdown(summary: dict) -> str:
@@ -234,4 +273,18 @@ def _markdown(summary: dict) -> str:
                      f"{f(c['median_formation_error'], 4)} | {f(c['eps_star_route'], 4)} | "
                      f"{f(c['min_wall_clearance'], 4)} | "
                      f"{f(c['median_gather_time'], 1)} | {f(c['median_deliver_time'], 1)} |")
+    tip = summary.get("tipping") or []
+    if tip:
+        lines += ["", "## Tipping: prediction against the simulation", "",
+                  "| object | prediction (quasi-static) | critical slope, middle push (rad) | "
+                  "critical slope, worst push (rad) | tipped | agreement |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        for t in tip:
+            lines.append(f"| {t['object']} | {t['prediction'] or '-'} | {f(t['critical_slope'])} | "
+                         f"{f(t['critical_slope_worst'])} | {t['tipped']}/{t['episodes']} | "
+                         f"{t['agreement']} |")
+        lines += [""] + [f"Finding: {t['object']}: {t['finding']}." for t in tip if t["finding"]]
+    found = summary.get("findings") or []
+    lines += ["", "## Episodes not delivered", ""]
+    lines += [f"- {x}" for x in found] or ["Every episode was delivered."]
     return "\n".join(lines) + "\n"

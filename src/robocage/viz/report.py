@@ -33,6 +33,7 @@ __all__ = [
     "plot_eps",
     "plot_heatmap",
     "plot_summary",
+    "plot_tipping",
     "OUTCOME_COLORS",
 ]
 
@@ -416,3 +417,37 @@ def plot_summary(summary, ax=None):
     ax.set_ylabel("episodes")
     ax.set_title(f"sweep: {summary.episodes_per_second:.2f} episodes/s")
     return fig
+
+
+def plot_tipping(rows: Sequence[Mapping[str, Any]], ax: Any = None) -> Any:
+    """Tipping prediction against the simulation, one bar group per object.
+
+    ``rows``: ``shape_spec``, ``critical_slope`` and ``critical_slope_worst`` (rad; None for a
+    ball), ``slope`` (rad), ``episodes``, ``tipped``, ``prediction``, ``agreement``. Bars: the
+    critical slope with the push at the band's middle and at its worst end (capped at
+    pi/2: never), the dashed line the slope; above each group the verdict and the tipped
+    episodes (``n/N``).
+    """
+    fig = None
+    if ax is None:
+        fig, ax = pyplot().subplots(figsize=(min(MAX_WIDTH, 2.0 + 1.6 * max(1, len(rows))), 3.8))
+    cap = 0.5 * np.pi
+    x = np.arange(len(rows))
+    mid = [min(cap, r["critical_slope"]) if r.get("critical_slope") is not None else np.nan for r in rows]
+    worst = [min(cap, r["critical_slope_worst"]) if r.get("critical_slope_worst") is not None
+             else np.nan for r in rows]
+    ax.bar(x - 0.2, mid, 0.4, color=LINE_COLORS[0], label="critical slope (push at the band's middle)")
+    ax.bar(x + 0.2, worst, 0.4, color=LINE_COLORS[1], label="critical slope (worst push height)")
+    slopes = {r["slope"] for r in rows if r.get("slope") is not None}
+    for sl in slopes:
+        ax.axhline(sl, color="black", ls="--", lw=1)
+    for i, r in enumerate(rows):
+        ax.text(i, cap * 1.02, f"{r.get('prediction') or '-'}\ntipped {r['tipped']}/{r['episodes']}"
+                f"\n{r.get('agreement')}", ha="center", va="bottom", fontsize=9)
+    ax.set_xticks(x, [str(r["shape_spec"]) for r in rows], fontsize=9)
+    ax.set_ylim(0, cap * 1.35)
+    ax.set_ylabel("slope angle (rad)")
+    ax.set_title("Tipping: quasi-static prediction against the simulation (dashed: the slope)",
+                 fontsize=10)
+    ax.legend(fontsize=9, loc="lower right")
+    return fig if fig is not None else ax
