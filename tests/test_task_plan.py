@@ -178,11 +178,17 @@ def test_certificate_on_the_ridge_matches_the_terrain_certificate():
     assert route.found and route.heading == "kept"
     cert = certify_route(world, shape, pos, R, route.poses, fp)
     kinds = {c["terrain"] for c in cert.classes}
-    assert kinds == {"flat", "up", "down"}
+    assert kinds == {"flat", "up", "down", "transition"}
     assert set(cert.terrain) >= {"flat", "transition"}  # the foot and crest straddle two patches
     ridge = ridge_tolerance(shape, pos, R, slope=0.2)
-    assert cert.eps_star_min == pytest.approx(min(ridge.flat.eps_star, ridge.up.eps_star,
-                                                  ridge.down.eps_star))
+    pure = {c["terrain"]: c["eps_star"] for c in cert.classes if c["terrain"] != "transition"}
+    assert pure == pytest.approx({"flat": ridge.flat.eps_star, "up": ridge.up.eps_star,
+                                  "down": ridge.down.eps_star})
+    # the transition bound covers the pure positions next to the slope change too: no larger
+    mixed = cert.eps_star[np.array(cert.terrain) == "transition"]
+    assert {m for m, t in zip(cert.method, cert.terrain) if t == "transition"} == {"transition bound"}
+    assert mixed.max() <= min(pure.values()) + 1e-3
+    assert all("transition bound" in c["approximation"] for c in cert.classes if c["terrain"] == "transition")
     assert cert.eps_star_min == pytest.approx(cert.eps_star.min())
     assert cert.wall_clearance_min > 0
     # rigid invariance: eps* certified at a flat pose of the route, directly, is the shared one

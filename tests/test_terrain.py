@@ -137,3 +137,63 @@ def test_convex_slab_projection_equals_the_cut_mesh_union(spec, normal):
     assert cut.area > 0.1
     assert fast.symmetric_difference(cut).area < 1e-9
     assert slab_projection(vt, f, n, 5.0, 6.0, convex=True) is None  # above the object
+
+
+_RIDGE = np.array([[0.0, 0.0], [0.25 / math.tan(0.2), 0.25], [0.25 / math.tan(0.2) + 0.6, 0.25],
+                   [2 * 0.25 / math.tan(0.2) + 0.6, 0.0]])
+
+
+def _brute_blocked(points, u, t, ball_radius=None):
+    """Object-frame (x, y) of the solid's sample points a robot surely covers, brute force:
+    pitch the point cloud by t, lift it onto the ridge by its own points, keep the heights
+    r tan a .. h - r tan a above the terrain under each point."""
+    ct, st = math.cos(t), math.sin(t)
+    x = ct * points[:, 0] - st * points[:, 2] + u
+    z = st * points[:, 0] + ct * points[:, 2]
+    if ball_radius is None:
+        z = z + np.max(np.interp(x, _RIDGE[:, 0], _RIDGE[:, 1]) - z)
+    else:  # a sphere: centre height from a dense sampling of the ridge line
+        q = np.linspace(u - ball_radius, u + ball_radius, 4001)
+        zq = np.interp(q, _RIDGE[:, 0], _RIDGE[:, 1])
+        zc = np.max(zq + np.sqrt(np.maximum(ball_radius ** 2 - (q - u) ** 2, 0.0)))
+        z = z + zc - ball_radius
+    zeta = z - np.interp(x, _RIDGE[:, 0], _RIDGE[:, 1])
+    lo, hi = slope_band(0.2, R, H)
+    keep = (zeta >= lo - 0.005) & (zeta <= hi + 0.005)
+    return np.column_stack([x[keep] - u, points[keep, 1]])
+
+
+@pytest.mark.parametrize("spec", ["paper:a", "paper:c"])
+def test_transition_bound_lies_inside_brute_force_configurations(spec):
+    """The bound across the crest against brute-force sampled configurations: random object
+    positions in the window (off the bound's grid) and pitches between the slopes under it."""
+    import shapely
+
+    from robocage.terrain import transition_section
+
+    shape = parse_shape(spec)
+    ts = transition_section(shape, _RIDGE, 0.0, (0.9, 1.6), robot_radius=R, robot_height=H,
+                            du=0.05, margin=0.008)
+    assert ts.section is not None and "transition bound" in ts.approximation
+    sec = ts.section.to_shapely()
+    g = np.arange(-1.0, 1.0001, 0.02)
+    if spec == "paper:c":
+        X, Y, Z = np.meshgrid(g * 0.5, g * 0.5, (g + 1.0) * 0.5, indexing="ij")
+        pts = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+        pts = pts[np.linalg.norm(pts - [0, 0, 0.5], axis=1) <= 0.5]
+    else:
+        X, Y, Z = np.meshgrid(g * 0.5, g * 0.3, (g + 1.0) * 0.2, indexing="ij")
+        pts = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+    from scipy.spatial import cKDTree
+
+    inner = sec.buffer(-0.005)
+    probe = shapely.get_coordinates(inner.exterior.segmentize(0.01))
+    rng = np.random.default_rng(7)
+    for u in rng.uniform(0.9, 1.6, 5):  # straddling the crest (up 0.2 rad | top): pitch 0..0.2
+        for t in [0.0] if spec == "paper:c" else rng.uniform(0.0, 0.2, 2):
+            blocked = _brute_blocked(pts, u, t, 0.5 if spec == "paper:c" else None)
+            d, _ = cKDTree(blocked).query(probe)
+            # a point of the true blocked set is within a 2 cm cell's half-diagonal of a sample
+            assert d.max() < 0.0145, (u, t, d.max())
+    # the bound is strictly inside the flat section (the band and the pitch cost something)
+    assert sec.area < shape.to_shapely().area

@@ -188,6 +188,7 @@ def summarize_worlds(rows: Sequence[dict], tasks: Sequence[dict]) -> dict:
     for r in rows:
         sp = r["spec"]
         cells.setdefault((sp["world"], sp["object"], sp["controller"], sp["period"]), []).append(r["result"])
+    route_eps = {(t["world"], t["object"], t["controller"]): t.get("eps_star_route") for t in tasks}
     out = []
     for (w, o, c, p), res in sorted(cells.items()):
         n = len(res)
@@ -203,7 +204,8 @@ def summarize_worlds(rows: Sequence[dict], tasks: Sequence[dict]) -> dict:
                     "outcomes": dict(Counter(x["outcome"] for x in res)),
                     "robot_count": res[0].get("robot_count"),
                     "median_formation_error": med("max_formation_error"),
-                    "eps_star_route": res[0].get("eps_star_route"),
+                    # the task's certificate as planned now (rows keep the one of their run)
+                    "eps_star_route": route_eps.get((w, o, c), res[0].get("eps_star_route")),
                     "median_gather_time": med("gather_time"),
                     "min_wall_clearance": min(x["min_wall_clearance"] for x in res),
                     "median_deliver_time": med("deliver_time")})

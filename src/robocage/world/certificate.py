@@ -6,9 +6,16 @@ a flat top, the object's planar caging shape is certified; on a slope, the *slop
 of the tilted object (`robocage.terrain.slope_section`) at the object's heading
 relative to the slope's ascent direction, placed where the formation holds it
 (as `robocage.terrain.ridge_tolerance` places it). Where the footprint straddles several patches
-(the foot or the crest of a slope) every one of them is certified and the least eps* taken;
-the mixed case itself (some robots on the slope, some not) is not modelled and such samples
-are marked ``transition``.
+(the foot or the crest of a slope: some robots on the slope, some not) the sample is marked
+``transition`` and certified with a conservative bound (`robocage.terrain.transition_section`):
+the part of the object every robot is sure to block wherever the object may stand while caged
+(its origin within its own reach of the robots' hull: an object clear of that hull could
+translate away, so a bounded cage never lets it there), resting on the terrain, pitched
+between the slopes it straddles, with each robot covering the heights ``r tan a .. h - r tan a``
+above the terrain under each point it holds; the cage is certified for that bound with the
+robot radius reduced by the bound's margin. Consecutive transition samples of one feature at
+one heading share one bound (the union of their windows). Each class says its
+``approximation``; ``method`` names it per sample.
 
 **Walls never count as part of the cage**: the certificate is the robots' alone. The wall
 clearance at each sample (the footprint's distance to the walls, obstacles and floor edge)
@@ -63,8 +70,11 @@ class RouteCertificate:
         The formation error (m) the route was planned for; ``covered`` = eps* >= it everywhere.
     classes : tuple of dict
         The distinct terrain classes certified (``terrain``, ``slope``, ``heading`` relative to
-        the slope, ``eps_star``, ``verdict``).
+        the slope, ``eps_star``, ``verdict``, ``approximation``).
     certify_seconds : float
+    method : tuple of str
+        Per sample, the approximation its eps* came from: ``flat section``, ``slope
+        section`` or ``transition bound``.
     """
 
     poses: np.ndarray
@@ -79,6 +89,7 @@ class RouteCertificate:
     formation_error: float
     classes: tuple
     certify_seconds: float
+    method: tuple = ()
 
     @property
     def covered(self) -> bool:
@@ -94,7 +105,8 @@ class RouteCertificate:
                 "wall_clearance_min": self.wall_clearance_min,
                 "wall_clearance_min_pose": list(self.wall_clearance_min_pose),
                 "formation_error": self.formation_error, "covered": self.covered,
-                "classes": list(self.classes), "certify_seconds": self.certify_seconds}
+                "classes": list(self.classes), "certify_seconds": self.certify_seconds,
+                "method": list(self.method)}
 
 
 def _rotate(points: np.ndarray, theta: float) -> np.ndarray:
@@ -170,7 +182,7 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
             v = str(tol.verdict_at_zero)
             cache[key] = (float(tol.eps_star) if v == "caged" else 0.0, v, bool(tol.eps_star_capped))
             classes.append({"terrain": "flat", "slope": 0.0, "heading": None, "eps_star": cache[key][0],
-                            "verdict": v})
+                            "verdict": v, "approximation": "flat section: the band section on the floor"})
         return cache[key]
 
     def sloped(slope: float, rel: float) -> tuple[float, str, bool]:
@@ -181,13 +193,17 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
                                            resolution)
             cache[key] = (eps, "caged" if eps > 0 else "uncertain", capped)
             classes.append({"terrain": "up" if slope > 0 else "down", "slope": slope, "heading": rel,
-                            "eps_star": eps, "verdict": cache[key][1]})
+                            "eps_star": eps, "verdict": cache[key][1],
+                            "approximation": "slope section: the tilted object on the slope plane, "
+                                             "rigid along it (terrain.slope_section)"})
         return cache[key]
 
     eps = np.zeros(len(poses))
     kinds = []
+    method = []
     clear = np.zeros(len(poses))
     capped_all = True
+    mixed: list[tuple[int, Any]] = []  # transition samples and the feature they straddle
     for q, p in enumerate(poses):
         fp = shapely.Polygon(footprint_at(footprint, p))
         clear[q] = -1.0 if fp.intersects(world.blocked) else float(fp.distance(world.blocked))
@@ -207,9 +223,134 @@ def certify_route(world: World, shape: Any, robot_positions: Any, robot_radius: 
         eps[q] = min(res[0] for res in results)
         capped_all = capped_all and all(res[2] for res in results)
         kinds.append(labels[0] if len(set(labels)) == 1 else "transition")
+        method.append("flat section" if labels[0] == "flat" and len(set(labels)) == 1 else
+                      "slope section" if len(set(labels)) == 1 else "transition bound")
+        if kinds[-1] == "transition":
+            feats = {patch.feature for patch, g in zip(patches, pgeoms)
+                     if g.intersects(fp) and g.intersection(fp).area > 1e-9}
+            mixed.append((q, feats))
+    for group in _groups(mixed, poses):
+        for q, (e, capped, cls) in zip(group, _transition(world, shape, pos, r, poses, group,
+                                                          robot_height, resolution)):
+            eps[q] = e
+            capped_all = capped_all and capped
+            if cls not in classes:
+                classes.append(cls)
     qmin = int(np.argmin(eps))
     cmin = int(np.argmin(clear))
     return RouteCertificate(_ro(poses), _ro(eps), tuple(kinds), _ro(clear), float(eps[qmin]),
                             tuple(float(v) for v in poses[qmin]), capped_all, float(clear[cmin]),
                             tuple(float(v) for v in poses[cmin]), float(footprint.formation_error),
-                            tuple(classes), time.perf_counter() - t0)
+                            tuple(classes), time.perf_counter() - t0, tuple(method))
+
+
+def _groups(mixed: list[tuple[int, Any]], poses: np.ndarray) -> list[list[int]]:
+    """Consecutive transition samples of one feature at one heading."""
+    out: list[list[int]] = []
+    last: tuple | None = None
+    for q, feats in mixed:
+        key = (tuple(sorted(feats)), round(float(poses[q][2]), 9))
+        if out and last == key and out[-1][-1] == q - 1:
+            out[-1].append(q)
+        else:
+            out.append([q])
+        last = key
+    return out
+
+
+def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.ndarray,  # noqa: PLR0913
+                group: list[int], robot_height: float, resolution: float) -> list[tuple[float, bool, dict]]:
+    """eps* of each transition sample of a run, from `robocage.terrain.transition_sections`.
+
+    One grid of object positions serves the run; each sample's window is its own (the
+    object's reach from the robots' hull at that sample). Samples whose windows select the
+    same grid points share one bound and one caging test.
+    """
+    from ..cspace import cage_tolerance
+    from ..errors import CollisionError
+    from ..terrain import best_pose, transition_sections
+
+    names = {f for q in group for f in _features_at(world, shape, pos, r, poses[q])}
+    base: dict[str, Any] = {"terrain": "transition", "slope": None, "heading": None, "eps_star": 0.0,
+                            "verdict": "uncertain"}
+    feats = [f for f in world.terrain if f.name in names]
+    if len(feats) != 1:
+        base["approximation"] = ("transition bound: not modelled where the footprint reaches "
+                                 f"{len(feats)} terrain features")
+        return [(0.0, False, base)] * len(group)
+    feat = feats[0]
+    d = np.array([math.cos(feat.direction), math.sin(feat.direction)])
+    n = np.array([-d[1], d[0]])
+    up, top, down = feat.runs
+    prof = [(0.0, 0.0), (up, feat.height)] + ([(up + top, feat.height)] if top > 0 else []) + \
+        [(up + top + down, 0.0)]
+    rho = _reach(shape, robot_height, max(feat.slope, feat.down_slope))
+    wins, lat = [], 0.0
+    for q in group:
+        p = poses[q]
+        world_pos = _rotate(pos, float(p[2])) + p[:2]
+        along = (world_pos - feat.foot) @ d
+        wins.append((round(float(along.min()) - r - rho, 9), round(float(along.max()) + r + rho, 9)))
+        lat = max(lat, float(np.max(np.abs((world_pos - feat.foot) @ n))) + r + rho)
+    heading = math.remainder(float(poses[group[0]][2]) - feat.direction, 2 * math.pi)
+    base["heading"] = heading
+    if lat > feat.width / 2:
+        base["approximation"] = "transition bound: not modelled next to the side edge of a slope"
+        return [(0.0, False, base)] * len(group)
+    sections = transition_sections(shape, np.array(prof), heading, wins, robot_radius=r,
+                                   robot_height=robot_height, du=TRANSITION_STEP,
+                                   margin=TRANSITION_MARGIN)
+    rel = _rotate(pos, heading)  # the robots around the object at its heading on the profile
+    done: dict[int, tuple[float, bool, dict]] = {}
+    out = []
+    for ts in sections:
+        key = ts.positions if ts.section is None else id(ts.section)
+        cls = {**base, "approximation": ts.approximation, "margin_xy": ts.margin_xy,
+               "margin_z": ts.margin_z}
+        e, capped, verdict = 0.0, False, "uncertain"
+        r_eff = r - ts.margin_xy
+        if ts.section is not None:
+            if key not in done:
+                best, best_c = best_pose(ts.section, rel, r_eff, (0.0, 0.0, heading))
+                if best_c > 0:
+                    try:
+                        tol = cage_tolerance(ts.section, rel, r_eff, pose=tuple(float(x) for x in best),
+                                             resolution=resolution)
+                        if str(tol.verdict_at_zero) == "caged" and tol.eps_star > 0:
+                            e, capped, verdict = float(tol.eps_star), bool(tol.eps_star_capped), "caged"
+                    except CollisionError:
+                        pass
+                done[key] = (e, capped, {"verdict": verdict})
+            e, capped, verdict = done[key][0], done[key][1], done[key][2]["verdict"]
+        cls.update(eps_star=e, verdict=verdict)
+        out.append((e, capped, cls))
+    return out
+
+
+def _reach(shape: Any, robot_height: float, slope: float) -> float:
+    """Return the object's reach: the largest horizontal distance (m) of its points from its origin.
+
+    Pitched by up to ``slope`` (41 pitches, plus what a point can move between two of them).
+    """
+    from ..terrain import solid_mesh
+
+    v, _ = solid_mesh(shape, robot_height)
+    ts = np.linspace(-slope, slope, 41)
+    x = np.cos(ts)[:, None] * v[None, :, 0] - np.sin(ts)[:, None] * v[None, :, 2]
+    h = np.sqrt(x ** 2 + v[None, :, 1] ** 2)
+    return float(h.max() + np.max(np.linalg.norm(v, axis=1)) * (ts[1] - ts[0]) / 2)
+
+
+def _features_at(world: World, shape: Any, pos: np.ndarray, r: float, pose: np.ndarray) -> set[str]:
+    """Return the terrain features whose patches the formation at ``pose`` reaches."""
+    import shapely
+
+    slope = max((max(f.slope, f.down_slope) for f in world.terrain), default=0.0)
+    rho = _reach(shape, PAPER.robot_height, slope)
+    reach = shapely.MultiPoint(_rotate(pos, float(pose[2])) + pose[:2]).convex_hull.buffer(r + rho)
+    return {p.feature for p in world.terrain_patches() if p.geometry().intersects(reach)}
+
+
+#: position step (m) and pitch margin (m) of the transition bound (`robocage.terrain.transition_section`)
+TRANSITION_STEP = 0.05
+TRANSITION_MARGIN = 0.008
