@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -262,9 +263,10 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
                 group: list[int], robot_height: float, resolution: float) -> list[tuple[float, bool, dict]]:
     """eps* of each transition sample of a run, from `robocage.terrain.transition_sections`.
 
-    One grid of object positions serves the run; each sample's window is its own (the
-    object's reach from the robots' hull at that sample). Samples whose windows select the
-    same grid points share one bound and one caging test.
+    One grid of object positions serves the run; every ``TRANSITION_CHUNK`` consecutive
+    samples share one window (the union of the object's reach from the robots' hull at each),
+    one bound and one caging test: a larger window only shrinks the bound, so it stays sound
+    for each of them.
     """
     from ..cspace import cage_tolerance
     from ..errors import CollisionError
@@ -286,12 +288,15 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
         [(up + top + down, 0.0)]
     rho = _reach(shape, robot_height, max(feat.slope, feat.down_slope))
     wins, lat = [], 0.0
-    for q in group:
-        p = poses[q]
-        world_pos = _rotate(pos, float(p[2])) + p[:2]
-        along = (world_pos - feat.foot) @ d
-        wins.append((round(float(along.min()) - r - rho, 9), round(float(along.max()) + r + rho, 9)))
-        lat = max(lat, float(np.max(np.abs((world_pos - feat.foot) @ n))) + r + rho)
+    for i in range(0, len(group), TRANSITION_CHUNK):
+        lo, hi = math.inf, -math.inf
+        for q in group[i:i + TRANSITION_CHUNK]:
+            p = poses[q]
+            world_pos = _rotate(pos, float(p[2])) + p[:2]
+            along = (world_pos - feat.foot) @ d
+            lo, hi = min(lo, float(along.min()) - r - rho), max(hi, float(along.max()) + r + rho)
+            lat = max(lat, float(np.max(np.abs((world_pos - feat.foot) @ n))) + r + rho)
+        wins.append((round(lo, 9), round(hi, 9)))
     heading = math.remainder(float(poses[group[0]][2]) - feat.direction, 2 * math.pi)
     base["heading"] = heading
     if lat > feat.width / 2:
@@ -303,7 +308,8 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
     rel = _rotate(pos, heading)  # the robots around the object at its heading on the profile
     done: dict[int, tuple[float, bool, dict]] = {}
     out = []
-    for ts in sections:
+    for j in range(len(group)):
+        ts = sections[j // TRANSITION_CHUNK]
         key = ts.positions if ts.section is None else id(ts.section)
         cls = {**base, "approximation": ts.approximation, "margin_xy": ts.margin_xy,
                "margin_z": ts.margin_z}
@@ -327,6 +333,7 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
     return out
 
 
+@lru_cache(maxsize=32)
 def _reach(shape: Any, robot_height: float, slope: float) -> float:
     """Return the object's reach: the largest horizontal distance (m) of its points from its origin.
 
@@ -354,3 +361,5 @@ def _features_at(world: World, shape: Any, pos: np.ndarray, r: float, pose: np.n
 #: position step (m) and pitch margin (m) of the transition bound (`robocage.terrain.transition_section`)
 TRANSITION_STEP = 0.05
 TRANSITION_MARGIN = 0.008
+#: consecutive transition samples (0.1 m apart) certified with one bound
+TRANSITION_CHUNK = 8
