@@ -119,9 +119,11 @@ def format_task(task: Any) -> str:
     c = task.certificate
     if c is not None:
         q = c.eps_star_min_pose
+        qi = int(c.eps_star.argmin()) if len(c.eps_star) else 0
+        how = f" ({c.method[qi]})" if c.method else ""
         lines.append(f"certificate along the route: {len(c.poses)} poses, least eps* "
                      f"{format_eps(c.eps_star_min, c.eps_star_capped)} at ({q[0]:.2f}, {q[1]:.2f}, "
-                     f"{q[2]:.3f}); {'covers' if c.covered else 'does NOT cover'} the formation "
+                     f"{q[2]:.3f}){how}; {'covers' if c.covered else 'does NOT cover'} the formation "
                      f"error {c.formation_error:g} m; walls never count; least wall clearance "
                      f"{c.wall_clearance_min:.4f} m; {c.certify_seconds:.2f} s")
     lines.append(f"planned in {task.plan_seconds:.2f} s")
