@@ -48,6 +48,8 @@ __all__ = ["ball_radius", "solid_mesh", "ground_projection", "slab_projection", 
 _BALL_SUBDIVISIONS = 4
 #: Sides of an upright cylinder's inscribed polygon.
 _CYLINDER_SECTIONS = 128
+#: ... and in the transition bound (`transition_sections`)
+_TRANSITION_SECTIONS = 48
 
 
 def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float:
@@ -70,7 +72,8 @@ def ball_radius(shape: Shape, robot_height: float = PAPER.robot_height) -> float
     return rho
 
 
-def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[np.ndarray, np.ndarray]:
+def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height, *,
+               cylinder_sections: int = _CYLINDER_SECTIONS) -> tuple[np.ndarray, np.ndarray]:
     """Return the object's solid as the simulation models it, resting on ``z = 0``.
 
     Parameters
@@ -81,6 +84,8 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
         `Polygon` extruded by ``shape.height``, 0.4 m when unset).
     robot_height : float
         Robot height (m), used to recover a ball's radius from its band section.
+    cylinder_sections : int
+        Sides of an upright cylinder's inscribed prism.
 
     Returns
     -------
@@ -104,7 +109,7 @@ def solid_mesh(shape: Shape, robot_height: float = PAPER.robot_height) -> tuple[
         else:
             H = float(shape.height) if shape.height else 0.4
             m = trimesh.creation.cylinder(radius=shape.radius, height=H,
-                                          sections=_CYLINDER_SECTIONS)
+                                          sections=cylinder_sections)
             m.apply_translation([cx, cy, H / 2])
     elif isinstance(shape, Polygon):
         H = float(shape.height) if shape.height else 0.4
@@ -646,7 +651,9 @@ def transition_sections(shape: Shape, profile: Any, heading: float,  # noqa: PLR
     slopes = [p[2] for p in pieces]
     a_max = max(abs(math.atan(s)) for s in slopes)
     lo0, hi0 = slope_band(a_max, r, h) if a_max > 0 else (0.0, h)
-    v, f = solid_mesh(shape, robot_height)
+    # an upright cylinder as a 48-sided inscribed prism (the gap to the simulated cylinder, 2 mm
+    # for 1 m, is a band margin): the pitch sampling costs 10x less than with 128 sides
+    v, f = solid_mesh(shape, robot_height, cylinder_sections=_TRANSITION_SECTIONS)
     convex = _is_convex(v, f)
     edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
     c, s = math.cos(heading), math.sin(heading)
@@ -656,7 +663,7 @@ def transition_sections(shape: Shape, profile: Any, heading: float,  # noqa: PLR
     R = ball_radius(shape, robot_height) if ball else 0.0
     gap = 0.0
     if isinstance(shape, Disk) and not ball:  # the simulated cylinder around its inscribed mesh
-        gap = shape.radius * (1 - math.cos(math.pi / _CYLINDER_SECTIONS))
+        gap = shape.radius * (1 - math.cos(math.pi / _TRANSITION_SECTIONS))
     dt_max = 2 * margin / rho
     wins = [(float(min(w)), float(max(w))) for w in windows]
     lo_u, hi_u = min(w[0] for w in wins), max(w[1] for w in wins)
