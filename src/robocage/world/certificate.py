@@ -321,7 +321,7 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
                 if best_c > 0:
                     try:
                         tol = cage_tolerance(ts.section, rel, r_eff, pose=tuple(float(x) for x in best),
-                                             resolution=resolution)
+                                             resolution=resolution, max_slabs=TRANSITION_SLABS)
                         if str(tol.verdict_at_zero) == "caged" and tol.eps_star > 0:
                             e, capped, verdict = float(tol.eps_star), bool(tol.eps_star_capped), "caged"
                     except CollisionError:
@@ -363,3 +363,6 @@ TRANSITION_STEP = 0.05
 TRANSITION_MARGIN = 0.008
 #: consecutive transition samples (0.1 m apart) certified with one bound
 TRANSITION_CHUNK = 8
+#: slab budget of each caging check of a transition bound (what the budget leaves unproven
+#: reads uncertain: sound, only less tight)
+TRANSITION_SLABS = 256
