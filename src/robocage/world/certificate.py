@@ -294,8 +294,9 @@ def _transition(world: World, shape: Any, pos: np.ndarray, r: float, poses: np.n
             p = poses[q]
             world_pos = _rotate(pos, float(p[2])) + p[:2]
             along = (world_pos - feat.foot) @ d
-            lo, hi = min(lo, float(along.min()) - r - rho), max(hi, float(along.max()) + r + rho)
-            lat = max(lat, float(np.max(np.abs((world_pos - feat.foot) @ n))) + r + rho)
+            # a robot displaced by eps <= r reaches 2 r from its planned centre
+            lo, hi = min(lo, float(along.min()) - 2 * r - rho), max(hi, float(along.max()) + 2 * r + rho)
+            lat = max(lat, float(np.max(np.abs((world_pos - feat.foot) @ n))) + 2 * r + rho)
         wins.append((round(lo, 9), round(hi, 9)))
     heading = math.remainder(float(poses[group[0]][2]) - feat.direction, 2 * math.pi)
     base["heading"] = heading
@@ -354,7 +355,7 @@ def _features_at(world: World, shape: Any, pos: np.ndarray, r: float, pose: np.n
 
     slope = max((max(f.slope, f.down_slope) for f in world.terrain), default=0.0)
     rho = _reach(shape, PAPER.robot_height, slope)
-    reach = shapely.MultiPoint(_rotate(pos, float(pose[2])) + pose[:2]).convex_hull.buffer(r + rho)
+    reach = shapely.MultiPoint(_rotate(pos, float(pose[2])) + pose[:2]).convex_hull.buffer(2 * r + rho)
     return {p.feature for p in world.terrain_patches() if p.geometry().intersects(reach)}
 
 
