@@ -25,7 +25,7 @@ import robocage
 from robocage import errors
 
 CORE = ["robocage.shapes", "robocage.minkowski", "robocage.cspace", "robocage.immobilization",
-        "robocage.robustness", "robocage.planner", "robocage.terrain"]
+        "robocage.robustness", "robocage.planner", "robocage.terrain", "robocage.transition"]
 SRC = Path(robocage.__file__).resolve().parent
 
 
