@@ -1,14 +1,17 @@
 # robocage: the two commands a newcomer needs.
 #   make demo   set up .venv (if needed) and run the main job on the embedded default -> out/
-#   make test   set up or update .venv and run the test suite (every test, as CI does)
-# Development: make test-fast (skips @slow), make lint (ruff + mypy), make docs (API reference,
-# strict), make wheel-check (wheel in a clean venv), make bench.
+#   make test   set up or update .venv and run the test suite without the @slow tests
+#               (<= 3 min on 2 cores once installed; the documented snippets are parsed, not run)
+#   make test-all  every test, the slow ones too (the documented snippets run as written, the
+#               wheel, the strict docs build): what CI runs
+# Development: make lint (ruff + mypy), make docs (API reference, strict), make wheel-check
+# (wheel in a clean venv), make bench; make test-fast is make test.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint docs schemas wheel wheel-check bench clean venv
+.PHONY: demo test test-all test-fast lint docs schemas wheel wheel-check bench clean venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -22,11 +25,16 @@ venv: $(STAMP)
 demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m robocage demo --out out
 
-test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile
+# two workers, one test file each at a time (a file's module fixtures are built once)
+TEST := $(PY) -m pytest -q -n 2 --dist loadfile
 
-test-fast: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m "not slow"
+test: $(STAMP)
+	$(TEST) -m "not slow"
+
+test-all: $(STAMP)
+	$(TEST)
+
+test-fast: test
 
 lint: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks

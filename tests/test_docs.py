@@ -11,13 +11,18 @@ lines in order, through ``bash``, in a fresh folder of its own (other lines, suc
 ``make``, are not run). A ```` ```toml ```` block whose first line is ``# NAME.toml`` is
 written to ``NAME.toml`` in that folder first. Every command must exit 0, except one that
 asks for a viewer window, which must say in one line that there is no display. Blocks that
-simulate, sweep, render, read a mesh or plan a task in a world are marked slow.
+simulate, sweep, render, read a mesh or plan a task in a world are marked slow; the default
+run (``make test``, without the slow tests) still parses every documented command with the CLI's
+own parser and checks that every Python block compiles and names only what exists.
 """
 
 from __future__ import annotations
 
+import ast
+import importlib
 import os
 import re
+import shlex
 import subprocess
 import sys
 import tomllib
@@ -187,6 +192,63 @@ def test_the_docs_have_snippets_to_run():
     kinds = {(p.values[0], p.values[1]) for p in _cases()}
     assert ("README.md", "python") in kinds and ("README.md", "shell") in kinds
     assert ("docs/index.md", "python") in kinds and ("docs/envs.md", "shell") in kinds
+
+
+def _resolve(module: str, names: list[str]) -> list[str]:
+    """The ``names`` that ``module`` lacks (as attributes or submodules)."""
+    mod = importlib.import_module(module)
+    missing = []
+    for n in names:
+        if not hasattr(mod, n):
+            try:
+                importlib.import_module(f"{module}.{n}")
+            except ModuleNotFoundError:
+                missing.append(f"{module}.{n}")
+    return missing
+
+
+def test_every_documented_snippet_parses_without_running_it():
+    """What the slow runs check first, in the default run: nothing documented has gone stale.
+
+    Each documented ``robocage ...`` line (comments removed, quoted as a POSIX shell does)
+    is accepted by the command line's parser (no unknown subcommand, option or choice); each
+    Python block compiles, its imports resolve, and every ``robocage.NAME`` it uses exists.
+    """
+    from robocage.cli import build_parser
+
+    parser = build_parser()
+    bad: list[str] = []
+    n_cmd = n_py = 0
+    for p in _cases():
+        name, kind, body = p.values
+        if kind == "shell":
+            for cmd in _commands(body):
+                argv = shlex.split(cmd, comments=True)
+                assert argv[0] == "robocage", cmd
+                try:
+                    parser.parse_args(argv[1:])
+                except SystemExit as exc:
+                    bad.append(f"{name}: {cmd} (exit {exc.code})")
+                n_cmd += 1
+            continue
+        n_py += 1
+        tree = ast.parse(body, filename=name)
+        compile(tree, name, "exec")
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                bad += [f"{name}: {m}" for m in _resolve(node.module, [a.name for a in node.names])]
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    importlib.import_module(a.name)
+            elif (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                  and node.value.id == "robocage"):
+                bad += [f"{name}: {m}" for m in _resolve("robocage", [node.attr])]
+    assert bad == [], "\n".join(bad)
+    assert n_cmd >= 10 and n_py >= 3, (n_cmd, n_py)
+    # the checks have teeth: a stale option and a stale name are caught
+    with pytest.raises(SystemExit):
+        parser.parse_args(["plan", "--shape", "paper:a", "--robot-radiuss", "0.15"])
+    assert _resolve("robocage", ["plan", "no_such_function"]) == ["robocage.no_such_function"]
 
 
 @pytest.mark.parametrize("name, kind, body", list(_cases()))
