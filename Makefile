@@ -3,7 +3,7 @@
 #   make test   set up or update .venv and run the test suite without the @slow tests
 #               (<= 3 min on 2 cores once installed; the documented snippets are parsed, not run)
 #   make test-all  every test, the slow ones too (the documented snippets run as written, the
-#               wheel, the strict docs build): what CI runs
+#               wheel, the strict docs build); CI runs make test, then make test-slow (the rest)
 # Development: make lint (ruff + mypy), make docs (API reference, strict), make wheel-check
 # (wheel in a clean venv), make bench; make test-fast is make test.
 PYTHON ?= python3
@@ -11,7 +11,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all test-fast lint docs schemas wheel wheel-check bench clean venv
+.PHONY: demo test test-all test-slow test-fast lint docs schemas wheel wheel-check bench clean venv
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -33,6 +33,9 @@ test: $(STAMP)
 
 test-all: $(STAMP)
 	$(TEST)
+
+test-slow: $(STAMP)
+	$(TEST) -m slow
 
 test-fast: test
 
