@@ -1,10 +1,11 @@
-"""Shared test configuration: say what ``make test`` leaves to ``make test-all``.
+"""Shared test configuration: say what ``make test`` leaves to ``make test-slow``.
 
-``make test`` runs the suite without the tests marked ``slow`` (``-m "not slow"``); each of
-those has a cheaper test of the same property in the default run (for the documented
-snippets: every command parsed and every Python block resolved,
-``test_every_documented_snippet_parses_without_running_it``). ``make test-all`` and CI run
-everything.
+``make test`` runs the suite without the tests marked ``slow`` (``-m "not slow"``). The
+documented snippets have a cheaper stand-in there (every command parsed and every Python
+block resolved, ``test_every_documented_snippet_parses_without_running_it``); the other
+slow tests (the wheel in a clean venv, long episodes and sweeps) run only in
+``make test-slow``. CI runs ``make test`` and then ``make test-slow``; ``make test-all``
+runs everything at once.
 """
 
 from __future__ import annotations
@@ -35,5 +36,5 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     if "not slow" in expr and _DESELECTED["n"]:
         terminalreporter.write_line(
             f"robocage: {_DESELECTED['n']} slow test(s) not run (the documented snippets run as "
-            "written, the wheel, the strict docs build, long episodes): `make test-all` runs "
-            "them, as CI does")
+            "written, the wheel, the strict docs build, long episodes): `make test-slow` runs "
+            "them, as CI does after make test")
