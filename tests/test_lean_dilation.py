@@ -90,23 +90,3 @@ def test_thinned_keeps_a_polygon_with_a_hole_valid():
         assert out.is_valid and len(out.interiors) == 1
         assert (ring.covers(out) if shrink else out.covers(ring))
         assert shapely.get_num_coordinates(out) < shapely.get_num_coordinates(ring)
-
-
-def test_free_space_is_the_same_split_between_threads(monkeypatch):
-    from robocage.cspace import _geom
-
-    shape = _blob(3, 60, True)
-    geom = lean_dilation(shape, 0.12, True, 5e-4)
-    robots = np.array([[0.5, 0.0], [-0.3, 0.45], [-0.3, -0.45], [0.1, 0.6]])
-    angles = np.linspace(0.0, 2.0 * math.pi, 23, endpoint=False)
-    box = shapely.box(-3.0, -3.0, 3.0, 3.0)
-    monkeypatch.setattr(_geom, "THREADS", 1)
-    one = _geom.free_space(geom, robots, angles, box)
-    monkeypatch.setattr(_geom, "THREADS", 2)
-    two = _geom.free_space(geom, robots, angles, box)
-    assert len(one) == len(two) == len(angles)
-    assert [shapely.to_wkb(g) for g in one] == [shapely.to_wkb(g) for g in two]
-    # and each is the box minus the union of the placed obstacles at its angle
-    j = 7
-    ref = box.difference(shapely.union_all(_geom.mirror_place(geom, robots, angles[j:j + 1])[0]))
-    assert shapely.equals(ref, one[j])

@@ -19,7 +19,7 @@ from ..config import CERTIFIER_TOL, GEOMETRY_TOL
 from ..errors import CollisionError
 from ..minkowski import dilate, quad_segs_for
 from ..shapes import Disk, Shape
-from ._geom import free_space, largest_polygon, lean_dilation, path_in_polygon
+from ._geom import largest_polygon, lean_dilation, mirror_place, path_in_polygon
 from .clearance import PathCheck, verify_path
 from .results import Verdict
 
@@ -220,7 +220,9 @@ class Engine:
             self._store(store, ks, self._free(geom, mids))
 
     def _free(self, geom: Any, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        free = free_space(geom, self.robots, angles, self.box)
+        obst = mirror_place(geom, self.robots, angles)
+        unions = shapely.union_all(obst, axis=1)
+        free = shapely.difference(self.box, unions)
         parts, idx = shapely.get_parts(free, return_index=True)
         keep = shapely.area(parts) > 0
         return parts[keep], idx[keep]

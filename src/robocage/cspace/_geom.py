@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import heapq
 import math
-import os
 from typing import Any
 
 import numpy as np
@@ -42,35 +41,6 @@ def mirror_place(geom: Any, robots: np.ndarray, angles: np.ndarray) -> np.ndarra
     geoms = np.empty(n * k, dtype=object)
     geoms[:] = [geom] * (n * k)
     return shapely.transform(geoms, f).reshape(n, k)
-
-
-#: Threads that build the free space of a batch of slabs (GEOS releases the GIL); 1 turns
-#: it off. ``ROBOCAGE_THREADS`` overrides the default of ``min(2, cores)``.
-THREADS = max(1, int(os.environ.get("ROBOCAGE_THREADS", "0") or 0)
-              or min(2, os.cpu_count() or 1))
-#: Smallest batch split between the threads (smaller ones cost more to hand over).
-_SPLIT_FROM = 8
-_POOL: list = []
-
-
-def free_space(geom: Any, robots: np.ndarray, angles: np.ndarray, box: Any) -> np.ndarray:
-    """``box`` minus the union of ``c_i - Rot(theta_j) geom`` over i, for each angle j.
-
-    Returns an array (n,) of geometries, the same whether or not the batch is split between
-    `THREADS` threads (each part is computed alone and the parts are concatenated in order).
-    """
-    def part(a: np.ndarray) -> np.ndarray:
-        return shapely.difference(box, shapely.union_all(mirror_place(geom, robots, a), axis=1))
-
-    if THREADS < 2 or len(angles) < _SPLIT_FROM:
-        return part(angles)
-    if not _POOL or _POOL[0] != os.getpid():
-        # (re)made in each process: a forked worker does not inherit the parent's threads
-        from concurrent.futures import ThreadPoolExecutor
-
-        _POOL[:] = [os.getpid(), ThreadPoolExecutor(THREADS, thread_name_prefix="robocage-slabs")]
-    chunks = np.array_split(angles, THREADS)
-    return np.concatenate(list(_POOL[1].map(part, chunks)))
 
 
 def c_obstacle(shape: Shape, robots: Any, robot_radius: float, theta: float, *,
