@@ -20,13 +20,12 @@ robocage.errors.InvalidParameterError: max_slabs must be >= 32, got 10
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from .._options import OptionsBase, flag
 from ..config import CERTIFIER_TOL
 from ..errors import InvalidParameterError
 from ..shapes import check_nonnegative, check_positive
@@ -36,7 +35,7 @@ __all__ = ["ToleranceOptions"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class ToleranceOptions:
+class ToleranceOptions(OptionsBase):
     """How `robocage.cspace.cage_tolerance` searches ``eps*``, validated on construction.
 
     Attributes
@@ -75,6 +74,9 @@ class ToleranceOptions:
         (default True).
     """
 
+    OPTIONS_OF: ClassVar[str] = "cage_tolerance()"
+    OPTIONS_JSON: ClassVar[str] = "tolerance options"
+
     resolution: float = 1e-3
     band: float = 0.01
     max_slabs: int = 2048
@@ -89,63 +91,14 @@ class ToleranceOptions:
             "resolution": check_positive("resolution", self.resolution),
             "band": check_positive("band", self.band),
             "max_slabs": _slabs(self.max_slabs),
-            "combinatorial": _flag("combinatorial", self.combinatorial),
-            "slabs": _flag("slabs", self.slabs),
-            "upper_escape": _flag("upper_escape", self.upper_escape),
+            "combinatorial": flag("combinatorial", self.combinatorial),
+            "slabs": flag("slabs", self.slabs),
+            "upper_escape": flag("upper_escape", self.upper_escape),
             "require": check_nonnegative("require", self.require),
-            "resolve": _flag("resolve", self.resolve),
+            "resolve": flag("resolve", self.resolve),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        """Return the option names, in declaration order."""
-        return tuple(f.name for f in fields(ToleranceOptions))
-
-    @classmethod
-    def merged(cls, options: ToleranceOptions | None, overrides: Mapping[str, Any],
-               where: str = "cage_tolerance()") -> ToleranceOptions:
-        """``options`` (default `ToleranceOptions()`) with ``overrides``; an override wins.
-
-        Raises
-        ------
-        InvalidParameterError
-            An override is not an option (the message names it and the valid ones), or
-            ``options`` is not a `ToleranceOptions`.
-        """
-        if options is not None and not isinstance(options, ToleranceOptions):
-            raise InvalidParameterError(f"{where} options must be a ToleranceOptions, got "
-                                        f"{type(options).__name__}")
-        _check_names(overrides, where)
-        base = ToleranceOptions() if options is None else options
-        return base.replace(**overrides) if overrides else base
-
-    def replace(self, **changes: Any) -> ToleranceOptions:
-        """Return a copy with ``changes`` applied (validated like the constructor)."""
-        _check_names(changes, "ToleranceOptions.replace()")
-        return dataclasses.replace(self, **changes)
-
-    def to_json(self) -> dict[str, Any]:
-        """Return the options as plain JSON."""
-        return {name: getattr(self, name) for name in self.names()}
-
-    @classmethod
-    def from_json(cls, data: Any) -> ToleranceOptions:
-        """Inverse of `to_json`; absent fields take their defaults, unknown ones are refused."""
-        if not isinstance(data, Mapping):
-            raise InvalidParameterError("tolerance options JSON must be an object")
-        _check_names(data, "tolerance options JSON")
-        return cls(**dict(data))
-
-
-def _check_names(given: Any, where: str) -> None:
-    unknown = sorted(set(given) - set(ToleranceOptions.names()))
-    if unknown:
-        word = "option" if len(unknown) == 1 else "options"
-        raise InvalidParameterError(
-            f"{where}: unknown {word} {', '.join(map(repr, unknown))}; valid: "
-            f"{', '.join(ToleranceOptions.names())}")
 
 
 def _slabs(value: Any) -> int:
@@ -164,8 +117,3 @@ def _slabs(value: Any) -> int:
                                     f"(limit max_slabs), got {value!r}")
     return ms
 
-
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise InvalidParameterError(f"{name} must be True or False, got {value!r}")
-    return bool(value)

@@ -21,13 +21,12 @@ robocage.errors.InvalidParameterError: alpha must be in [0, 1], got 1.5
 
 from __future__ import annotations
 
-import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from .._options import OptionsBase, flag
 from ..config import CERTIFIER_TOL, PAPER
 from ..errors import InvalidParameterError, LimitExceededError
 from ..limits import check_limit
@@ -50,7 +49,7 @@ MAX_INPUT_VERTICES = CERTIFIER_TOL.max_vertices
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlanOptions:
+class PlanOptions(OptionsBase):
     """The tuning knobs of `robocage.planner.plan`, validated on construction.
 
     Every field is keyword-only and a plain JSON value (`to_json`). Values are checked
@@ -98,6 +97,9 @@ class PlanOptions:
         Largest polygon accepted at all (default 200,000 vertices, the caging test's limit).
     """
 
+    OPTIONS_OF: ClassVar[str] = "plan()"
+    OPTIONS_JSON: ClassVar[str] = "plan options"
+
     require: float = PAPER.require
     alpha: float = PAPER.alpha
     beta: float | None = None
@@ -132,65 +134,16 @@ class PlanOptions:
             "candidates": _count("candidates", self.candidates),
             "band": check_positive("band", self.band),
             "resolution": check_positive("resolution", self.resolution),
-            "certify": _flag("certify", self.certify),
+            "certify": flag("certify", self.certify),
             "max_samples": max_samples,
             "max_vertices": _integer("max_vertices", self.max_vertices, 3),
             "max_nonconvex_vertices": _integer("max_nonconvex_vertices",
                                                  self.max_nonconvex_vertices, 3),
-            "simplify": _flag("simplify", self.simplify),
+            "simplify": flag("simplify", self.simplify),
             "max_input_vertices": _integer("max_input_vertices", self.max_input_vertices, 3),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        """Return the option names, in declaration order."""
-        return tuple(f.name for f in fields(PlanOptions))
-
-    @classmethod
-    def merged(cls, options: PlanOptions | None, overrides: dict[str, Any],
-               where: str = "plan()") -> PlanOptions:
-        """``options`` (default `PlanOptions()`) with ``overrides`` applied; an override wins.
-
-        Raises
-        ------
-        InvalidParameterError
-            An override is not an option (the message names it and the valid ones), or
-            ``options`` is not a `PlanOptions`.
-        """
-        if options is not None and not isinstance(options, PlanOptions):
-            raise InvalidParameterError(f"{where} options must be a PlanOptions, got "
-                                        f"{type(options).__name__}")
-        _check_names(overrides, where)
-        base = PlanOptions() if options is None else options
-        return base.replace(**overrides) if overrides else base
-
-    def replace(self, **changes: Any) -> PlanOptions:
-        """Return a copy with ``changes`` applied (validated like the constructor)."""
-        _check_names(changes, "PlanOptions.replace()")
-        return dataclasses.replace(self, **changes)
-
-    def to_json(self) -> dict[str, Any]:
-        """Return the options as plain JSON (``null`` for the automatic ``None`` values)."""
-        return {name: getattr(self, name) for name in self.names()}
-
-    @classmethod
-    def from_json(cls, data: Any) -> PlanOptions:
-        """Inverse of `to_json`; absent fields take their defaults, unknown ones are refused."""
-        if not isinstance(data, Mapping):
-            raise InvalidParameterError("plan options JSON must be an object")
-        _check_names(data, "plan options JSON")
-        return cls(**dict(data))
-
-
-def _check_names(given: Any, where: str) -> None:
-    unknown = sorted(set(given) - set(PlanOptions.names()))
-    if unknown:
-        word = "option" if len(unknown) == 1 else "options"
-        raise InvalidParameterError(
-            f"{where}: unknown {word} {', '.join(map(repr, unknown))}; valid: "
-            f"{', '.join(PlanOptions.names())}")
 
 
 def _count(name: str, value: Any) -> int:
@@ -215,8 +168,3 @@ def _fraction(name: str, value: Any) -> float:
         raise InvalidParameterError(f"{name} must be in [0, 1], got {v!r}")
     return v
 
-
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise InvalidParameterError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
