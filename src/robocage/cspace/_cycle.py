@@ -71,6 +71,17 @@ class ConvexPiece:
         """``(vertices, a, b)`` of ``K (+) (-K)`` (None for a disk), computed once."""
         return None if self.vertices is None else _difference_body(self.vertices)
 
+    @cached_property
+    def difference_edges(self) -> tuple | None:
+        """`difference_body` with its edges ``e`` (n, 2), their squared lengths and the
+        next vertex's indices, computed once (None for a disk)."""
+        db = self.difference_body
+        if db is None:
+            return None
+        pts, ja, jb = db
+        e = np.roll(pts, -1, axis=0) - pts
+        return pts, ja, jb, e, np.einsum("ij,ij->i", e, e), np.roll(ja, -1), np.roll(jb, -1)
+
     @property
     def min_width(self) -> float:
         """Least width (m) of ``K`` (attained at an edge normal for a polygon)."""
@@ -119,8 +130,7 @@ def _difference_body(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return np.array(pts), np.array(ja), np.array(jb)
 
 
-def _nearest_split(piece: ConvexPiece, db: tuple | None,
-                   d: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def _nearest_split(piece: ConvexPiece, d: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """``(o_1, o_2)`` in ``K`` with ``o_1 - o_2`` the point of ``DB`` nearest to ``d``."""
     if piece.vertices is None:
         rad = 2.0 * piece.disk_radius
@@ -128,15 +138,11 @@ def _nearest_split(piece: ConvexPiece, db: tuple | None,
         z = d if nd <= rad else d * (rad / nd)
         return 0.5 * z, -0.5 * z
     v = piece.vertices
-    pts, ja, jb = db  # type: ignore[misc]
-    q = np.roll(pts, -1, axis=0)
-    e = q - pts
-    ee = np.einsum("ij,ij->i", e, e)
+    pts, ja, jb, e, ee, a2, b2 = piece.difference_edges  # type: ignore[misc]
     t = np.clip(np.einsum("ij,ij->i", d - pts, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
     near = pts + t[:, None] * e
     cross = e[:, 0] * (d[1] - pts[:, 1]) - e[:, 1] * (d[0] - pts[:, 0])
     k = int(np.argmin(np.hypot(*(near - d).T)))
-    a2, b2 = np.roll(ja, -1), np.roll(jb, -1)
     o1 = (1 - t[k]) * v[ja[k]] + t[k] * v[a2[k]]
     o2 = (1 - t[k]) * v[jb[k]] + t[k] * v[b2[k]]
     if np.all(cross >= 0.0):  # d inside DB: scale the boundary point along the ray to d
@@ -236,7 +242,6 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
     cand = dist[iu, ju] < wmin + 2.0 * r - 2.0 * margin
     order = np.argsort(dist[iu, ju][cand], kind="stable")
     iu, ju = iu[cand][order], ju[cand][order]
-    db = piece.difference_body
     cs, sn = math.cos(theta0), math.sin(theta0)
     rot = np.array([[cs, -sn], [sn, cs]])
     half_u = 0.0
@@ -253,7 +258,7 @@ def winding_cycle(piece: ConvexPiece, robots: np.ndarray, r: float, p0: np.ndarr
     for i, j in zip(iu.tolist(), ju.tolist(), strict=False):
         ca, cb = robots[i], robots[j]
         dloc = rot.T @ (ca - cb)
-        split = _nearest_split(piece, db, dloc)
+        split = _nearest_split(piece, dloc)
         if split is None:
             continue
         o1, o2 = split
@@ -357,14 +362,13 @@ def ring_curve(piece: ConvexPiece, robots: np.ndarray, order: np.ndarray, r: flo
                theta: float, margin: float) -> np.ndarray | None:
     """The closed polyline ``c_a -> x_ab -> c_b -> ...`` at ``theta`` (M, 2), or None if an
     ``x`` could not be placed in both obstacles with room ``margin``."""
-    db = piece.difference_body
     cs, sn = math.cos(theta), math.sin(theta)
     rot = np.array([[cs, -sn], [sn, cs]])
     pts = []
     for a, b in zip(order, np.roll(order, -1), strict=False):
         ca, cb = robots[a], robots[b]
         dloc = rot.T @ (ca - cb)
-        split = _nearest_split(piece, db, dloc)
+        split = _nearest_split(piece, dloc)
         if split is None:
             return None
         o1, o2 = split
