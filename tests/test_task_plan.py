@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import shapely
 
+from _world_text import MINIMAL_WORLD
 from robocage import schema
 from robocage.cli import main
 from robocage.cspace import cage_tolerance, check_cage
@@ -268,19 +269,7 @@ def test_no_route_tries_other_formations_and_more_robots():
     assert task.gather.found and task.certificate is None
 
 
-LAB = """
-name = "lab"
-object_pose = [0.0, 0.0, 0.0]
-[floor]
-bounds = [-2.0, -2.0, 6.0, 2.0]
-[[walls]]
-polygon = [[2.0, -2.0], [2.2, -2.0], [2.2, -0.8], [2.0, -0.8]]
-height = 0.5
-[goal]
-box = [4.0, -1.0, 5.5, 1.0]
-[robot_starts]
-given = [[-1.5, 1.5], [-1.5, -1.5], [1.5, 1.5], [1.5, -1.5]]
-"""
+LAB = MINIMAL_WORLD.replace('name = "tiny"', 'name = "lab"')
 
 
 def test_cli_task_on_a_world_file_of_ones_own(tmp_path, capsys):

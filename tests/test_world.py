@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import shapely
 
+from _world_text import MINIMAL_WORLD
 from robocage import schema
 from robocage.cli import main
 from robocage.errors import InvalidInputError, WorldError
@@ -17,19 +18,7 @@ from robocage.world import World, load_world, parse_world, world_from_json, worl
 
 PACKAGED = ("paper-ridge", "corridor-turn", "doorway", "cluttered")
 
-MINIMAL = """
-name = "tiny"
-object_pose = [0.0, 0.0, 0.0]
-[floor]
-bounds = [-2.0, -2.0, 6.0, 2.0]
-[[walls]]
-polygon = [[2.0, -2.0], [2.2, -2.0], [2.2, -0.8], [2.0, -0.8]]
-height = 0.5
-[goal]
-box = [4.0, -1.0, 5.5, 1.0]
-[robot_starts]
-given = [[-1.5, 1.5], [-1.5, -1.5], [1.5, 1.5], [1.5, -1.5]]
-"""
+MINIMAL = MINIMAL_WORLD
 
 
 def test_packaged_worlds_are_listed_and_load():
